@@ -1,0 +1,310 @@
+//! The `facebake` command line: parses flags into checked inputs, then runs a stage.
+
+use std::path::{Path, PathBuf};
+
+use clap::{Args, Parser, Subcommand};
+
+use crate::error::{Error, Result};
+use crate::facs::{Facs, Region};
+use crate::mesh::Mesh;
+use crate::model::{FaceModel, Pose};
+use crate::pose::{parse_action_unit, parse_assignment, PoseBuilder};
+use crate::rig::{self, RigFile};
+use crate::timing::Pattern;
+
+/// Bake facial muscle simulation into glTF 2.0 blendshapes and animations.
+///
+/// With no arguments, `facebake bake` bakes the built-in MakeHuman head into out/.
+#[derive(Parser, Debug)]
+#[command(name = "facebake", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// List muscles, Action Units, expressions, emotions and time patterns.
+    List(ListArgs),
+    /// Pose the head and write an OBJ (metres).
+    Eval(EvalArgs),
+    /// Print the resolved rig: every muscle with explicit points and vertices.
+    Rig(RigArgs),
+}
+
+/// Where the mesh, rig and tables come from.
+#[derive(Args, Debug, Clone, Default)]
+pub struct Inputs {
+    /// A face mesh (OBJ); default: the built-in MakeHuman hm08 head.
+    #[arg(long, value_name = "OBJ")]
+    pub mesh: Option<PathBuf>,
+    /// Metres per unit of --mesh.
+    #[arg(long, value_name = "M", default_value_t = 1.0)]
+    pub unit: f64,
+    /// A rig file (TOML, docs/RIG.md); default: the built-in hm08 rig.
+    #[arg(long, value_name = "TOML")]
+    pub rig: Option<PathBuf>,
+    /// FACS tables (TOML, like assets/facs.toml); default: the built-in tables.
+    #[arg(long, value_name = "TOML")]
+    pub facs: Option<PathBuf>,
+}
+
+/// The loaded, checked inputs.
+pub struct Loaded {
+    /// The mesh.
+    pub mesh: Mesh,
+    /// The tables.
+    pub facs: Facs,
+    /// The rig text, for digests.
+    pub rig_text: String,
+    /// The resolved model.
+    pub model: FaceModel,
+}
+
+fn read(path: &Path) -> Result<String> {
+    std::fs::read_to_string(path).map_err(|e| Error::io(path, e))
+}
+
+impl Inputs {
+    /// Loads and resolves everything once.
+    pub fn load(&self) -> Result<Loaded> {
+        let facs = match &self.facs {
+            Some(p) => Facs::from_toml(&read(p)?, &p.display().to_string())?,
+            None => Facs::builtin(),
+        };
+        let mesh = match &self.mesh {
+            Some(p) => Mesh::from_obj_file(p, self.unit)?,
+            None => Mesh::builtin_head(),
+        };
+        let (rig_text, origin) = match &self.rig {
+            Some(p) => (read(p)?, p.display().to_string()),
+            None => (rig::BUILTIN_TOML.to_string(), "built-in rig".to_string()),
+        };
+        let file = RigFile::from_toml(&rig_text, &origin)?;
+        let model = rig::resolve(&file, &origin, &mesh, &facs)?;
+        Ok(Loaded {
+            mesh,
+            facs,
+            rig_text,
+            model,
+        })
+    }
+}
+
+#[derive(Args, Debug)]
+struct ListArgs {
+    #[command(flatten)]
+    inputs: Inputs,
+}
+
+/// What to pose: any mix adds up.
+#[derive(Args, Debug, Clone, Default)]
+pub struct PoseArgs {
+    /// A basic expression (Table 3): happiness, surprise, fear, sadness, disgust, anger.
+    #[arg(long, value_name = "NAME")]
+    pub expression: Option<String>,
+    /// An emotion of Table 2, by name or number 1-34.
+    #[arg(long, value_name = "NAME")]
+    pub emotion: Option<String>,
+    /// An Action Unit with optional side and weight: 12, 12L=0.5, AU4_R=1 (repeatable).
+    #[arg(long = "au", value_name = "AU[=W]")]
+    pub action_units: Vec<String>,
+    /// A muscle instance or kind with a contraction rate: zygomaticus_major_L=0.3 (repeatable).
+    #[arg(long = "muscle", value_name = "NAME=K")]
+    pub muscles: Vec<String>,
+    /// Extra jaw rotation, degrees.
+    #[arg(long, value_name = "DEG", default_value_t = 0.0)]
+    pub jaw: f64,
+    /// Scales every contraction rate and the jaw angle.
+    #[arg(long, value_name = "F", default_value_t = 1.0)]
+    pub intensity: f64,
+}
+
+impl PoseArgs {
+    /// The pose these flags describe.
+    pub fn pose(&self, model: &FaceModel, facs: &Facs) -> Result<Pose> {
+        if !self.intensity.is_finite() || !self.jaw.is_finite() {
+            return Err(Error::input(
+                "command line",
+                "--intensity and --jaw must be finite numbers",
+            ));
+        }
+        let mut b = PoseBuilder::new(model, facs).jaw(self.jaw);
+        if let Some(e) = &self.expression {
+            b = b.expression(e, 1.0)?;
+        }
+        if let Some(e) = &self.emotion {
+            b = b.emotion(e, 1.0)?;
+        }
+        for spec in &self.action_units {
+            let (au, sides, w) = parse_action_unit(spec)?;
+            b = b.action_unit(au, sides, w)?;
+        }
+        for spec in &self.muscles {
+            let (name, k) = parse_assignment(spec)?;
+            b = b.muscle(name, k)?;
+        }
+        Ok(b.build().scaled(self.intensity))
+    }
+
+    /// A short file-name-friendly label.
+    pub fn label(&self) -> String {
+        let mut parts: Vec<String> = Vec::new();
+        parts.extend(self.expression.iter().cloned());
+        parts.extend(self.emotion.iter().cloned());
+        parts.extend(
+            self.action_units
+                .iter()
+                .map(|a| format!("AU{}", a.replace('=', "-"))),
+        );
+        parts.extend(self.muscles.iter().map(|m| m.replace('=', "-")));
+        if self.jaw != 0.0 {
+            parts.push(format!("jaw{}", self.jaw));
+        }
+        if parts.is_empty() {
+            parts.push("neutral".into());
+        }
+        parts.join("+")
+    }
+}
+
+#[derive(Args, Debug)]
+struct EvalArgs {
+    #[command(flatten)]
+    inputs: Inputs,
+    #[command(flatten)]
+    pose: PoseArgs,
+    /// Output OBJ; default: out/<pose>.obj.
+    #[arg(short, long, value_name = "OBJ")]
+    output: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+struct RigArgs {
+    #[command(flatten)]
+    inputs: Inputs,
+    /// Print JSON (the only format; kept for clarity in scripts).
+    #[arg(long)]
+    json: bool,
+    /// Write to a file instead of standard output.
+    #[arg(short, long, value_name = "FILE")]
+    output: Option<PathBuf>,
+}
+
+/// Runs the command line.
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::List(a) => list(&a.inputs),
+        Command::Eval(a) => eval(&a),
+        Command::Rig(a) => rig_json(&a),
+    }
+}
+
+fn list(inputs: &Inputs) -> Result<()> {
+    let l = inputs.load()?;
+    println!(
+        "Muscles of the rig `{}` ({} + jaw), seed section 2.3.3:",
+        l.model.name,
+        l.model.muscles.len()
+    );
+    for m in &l.model.muscles {
+        let kind = l.facs.muscle(&m.kind).expect("resolved");
+        println!(
+            "  {:<44} {:<9} {:<6} {} vertices  ({})",
+            m.name,
+            format!("{:?}", kind.model).to_lowercase(),
+            m.region.name(),
+            m.vertices.len(),
+            kind.name
+        );
+    }
+    if let Some(j) = &l.model.jaw {
+        println!(
+            "  {:<44} {:<9} {:<6} {} skin + {} rigid vertices",
+            "jaw",
+            "jaw",
+            "lower",
+            j.region.len(),
+            j.rigid.len()
+        );
+    }
+    println!("\nAction Units (Table 1; weight 1.0 = the rates shown):");
+    for a in &l.facs.action_units {
+        let rates: Vec<_> = a.rates.iter().map(|(k, r)| format!("{k} {r}")).collect();
+        println!("  AU{:<3} {:<22} {}", a.au, a.name, rates.join(", "));
+    }
+    println!("\nBasic expressions (Table 3 rates, Table 4 appearance times in s: shortest / representative / longest):");
+    for e in &l.facs.expressions {
+        let a = e.appearance_s;
+        let rates: Vec<_> = e.rates.iter().map(|(k, r)| format!("{k} {r}")).collect();
+        println!(
+            "  {:<10} {:>4.2} / {:>4.2} / {:>4.2}   {}",
+            e.id,
+            a.shortest,
+            a.representative,
+            a.longest,
+            rates.join(", ")
+        );
+    }
+    println!("\nEmotions (Table 2: upper / middle / lower region expressions):");
+    for e in &l.facs.emotions {
+        let r: Vec<_> = Region::ALL
+            .iter()
+            .map(|&g| e.regions[g as usize].as_str())
+            .collect();
+        println!(
+            "  {:>2} {:<17} {:<14} {:<30} [{}]",
+            e.number,
+            e.id,
+            e.ja,
+            r.join(" / "),
+            e.source
+        );
+    }
+    println!("\nTime-variation patterns (Fig. 7; docs/MODEL.md):");
+    for p in Pattern::ALL {
+        println!("  {:<4} {}", p.name(), p.description());
+    }
+    Ok(())
+}
+
+fn eval(a: &EvalArgs) -> Result<()> {
+    let l = a.inputs.load()?;
+    let pose = a.pose.pose(&l.model, &l.facs)?;
+    let positions = l.model.positions(&pose);
+    let path = a
+        .output
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(format!("{}.obj", a.pose.label())));
+    let max = l
+        .model
+        .displacements(&pose)
+        .iter()
+        .map(|d| d.length())
+        .fold(0.0, f64::max);
+    crate::obj::write(
+        &path,
+        &l.mesh,
+        &positions,
+        &format!("facebake eval: {}", a.pose.label()),
+    )?;
+    println!(
+        "wrote {} ({} vertices, largest displacement {:.2} mm)",
+        path.display(),
+        positions.len(),
+        max * l.mesh.unit_m * 1000.0
+    );
+    Ok(())
+}
+
+fn rig_json(a: &RigArgs) -> Result<()> {
+    let l = a.inputs.load()?;
+    let json = serde_json::to_string_pretty(&l.model).expect("model serialises");
+    match &a.output {
+        Some(p) => crate::atomic::write_bytes(p, json.as_bytes()),
+        None => {
+            println!("{json}");
+            Ok(())
+        }
+    }
+}

@@ -1,0 +1,120 @@
+//! The jaw rotation model, seed eq. (5).
+//!
+//! The lower jaw rotates about the line through the two jaw joints. A skin point of
+//! the lower face rotates by
+//!
+//! ```text
+//! α = θ · √(1 − 8d²/(9l²))          0 ≤ d ≤ l                         (5)
+//! α = (d − L) · θ / (3(l − L))      l < d ≤ L
+//! ```
+//!
+//! Reconstruction (docs/MODEL.md §3): d is the point's lateral distance from the
+//! face's mid-plane, l the half-width of the mouth and L the half-width of the jaw;
+//! each skin point's α is scaled by its jaw-region weight w ∈ [0, 1] (w = 1 is the
+//! seed's binary region); the lower teeth and tongue rotate rigidly by θ.
+
+use glam::{DQuat, DVec3};
+use serde::Serialize;
+
+/// A resolved jaw. Lengths in mesh units.
+#[derive(Debug, Clone, Serialize)]
+pub struct Jaw {
+    /// A point on the rotation axis (the mid-point between the jaw joints).
+    pub pivot: DVec3,
+    /// Unit rotation axis, pointing to the character's left; a positive angle opens
+    /// the mouth.
+    pub axis: DVec3,
+    /// Half-width of the mouth l, > 0.
+    pub l: f64,
+    /// Half-width of the jaw L, > l.
+    pub big_l: f64,
+    /// Skin vertices that follow the jaw, with their region weight w.
+    pub region: Vec<(u32, f64)>,
+    /// Vertices that rotate rigidly by θ (lower teeth, tongue).
+    pub rigid: Vec<u32>,
+}
+
+/// The rotation angle α(d) of eq. (5) for jaw angle `theta` (any angular unit).
+pub fn angle_at(d: f64, theta: f64, l: f64, big_l: f64) -> f64 {
+    let d = d.abs();
+    if d <= l {
+        theta * (1.0 - 8.0 * d * d / (9.0 * l * l)).sqrt()
+    } else if d <= big_l {
+        (d - big_l) * theta / (3.0 * (l - big_l))
+    } else {
+        0.0
+    }
+}
+
+impl Jaw {
+    /// Lateral distance d of `p` from the mid-plane through the pivot.
+    pub fn lateral_distance(&self, p: DVec3) -> f64 {
+        (p - self.pivot).dot(self.axis).abs()
+    }
+
+    /// `p` rotated about the jaw axis by `alpha` radians.
+    pub fn rotate(&self, p: DVec3, alpha: f64) -> DVec3 {
+        self.pivot + DQuat::from_axis_angle(self.axis, alpha) * (p - self.pivot)
+    }
+
+    /// Displacement of a skin point with region weight `w` at jaw angle `theta_deg`.
+    pub fn skin_displacement(&self, p: DVec3, w: f64, theta_deg: f64) -> DVec3 {
+        let alpha = w * angle_at(
+            self.lateral_distance(p),
+            theta_deg.to_radians(),
+            self.l,
+            self.big_l,
+        );
+        self.rotate(p, alpha) - p
+    }
+
+    /// Displacement of a rigid point (teeth, tongue) at jaw angle `theta_deg`.
+    pub fn rigid_displacement(&self, p: DVec3, theta_deg: f64) -> DVec3 {
+        self.rotate(p, theta_deg.to_radians()) - p
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn eq5_at_its_landmarks() {
+        let (l, big_l, theta) = (0.3, 0.8, 14.4);
+        assert_eq!(angle_at(0.0, theta, l, big_l), theta);
+        let lower = theta * (1.0f64 - 8.0 / 9.0).sqrt();
+        let upper = (l - big_l) * theta / (3.0 * (l - big_l));
+        assert!((lower - theta / 3.0).abs() < 1e-12 && (upper - theta / 3.0).abs() < 1e-12);
+        assert!((angle_at(l, theta, l, big_l) - theta / 3.0).abs() < 1e-12);
+        assert!((angle_at(l + 1e-12, theta, l, big_l) - theta / 3.0).abs() < 1e-9);
+        assert!(angle_at(big_l, theta, l, big_l).abs() < 1e-12);
+        assert_eq!(angle_at(1.0, theta, l, big_l), 0.0);
+        assert_eq!(
+            angle_at(-0.2, theta, l, big_l),
+            angle_at(0.2, theta, l, big_l)
+        );
+    }
+
+    #[test]
+    fn rigid_points_keep_their_distances_and_open_downwards() {
+        let jaw = Jaw {
+            pivot: DVec3::new(0.0, 7.0, 0.6),
+            axis: DVec3::X,
+            l: 0.3,
+            big_l: 0.8,
+            region: vec![],
+            rigid: vec![],
+        };
+        let a = DVec3::new(0.0, 6.6, 1.2);
+        let b = DVec3::new(-0.2, 6.5, 1.1);
+        let (a2, b2) = (
+            a + jaw.rigid_displacement(a, 10.0),
+            b + jaw.rigid_displacement(b, 10.0),
+        );
+        assert!(((a2 - b2).length() - (a - b).length()).abs() < 1e-12);
+        assert!(((a2 - jaw.pivot).length() - (a - jaw.pivot).length()).abs() < 1e-12);
+        assert!(a2.y < a.y, "the chin goes down when the jaw opens");
+        let angle = (a - jaw.pivot).angle_between(a2 - jaw.pivot);
+        assert!((angle - 10f64.to_radians()).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,150 @@
+//! Stage 2: the muscle model of a face and its evaluation.
+//!
+//! A [`FaceModel`] is a checked, resolved rig: every muscle with explicit points,
+//! axes and radii in mesh units and the list of vertices it may move, plus the jaw.
+//! [`FaceModel::displacements`] evaluates a [`Pose`] (one contraction per muscle and
+//! a jaw angle): each muscle's displacement by its equation, summed over muscles
+//! (seed section 2.3: "the displacements are summed"), in parallel.
+
+pub mod jaw;
+pub mod linear;
+pub mod sphincter;
+
+use glam::DVec3;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::facs::Region;
+pub use jaw::Jaw;
+pub use linear::LinearMuscle;
+pub use sphincter::{Part, Sphincter};
+
+/// The geometry of one muscle.
+#[derive(Debug, Clone, Serialize)]
+#[serde(tag = "model", rename_all = "lowercase")]
+pub enum Shape {
+    /// Eqs. (1)–(3).
+    Linear(LinearMuscle),
+    /// Eq. (4).
+    Sphincter(Sphincter),
+}
+
+/// One muscle instance, e.g. `zygomaticus_major_L`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Muscle {
+    /// Instance name: the kind, plus `_L` / `_R` for paired kinds.
+    pub name: String,
+    /// Muscle kind id (a row of Table 3).
+    pub kind: String,
+    /// Table 2 region.
+    pub region: Region,
+    /// Geometry.
+    #[serde(flatten)]
+    pub shape: Shape,
+    /// The vertices inside the zone, the only ones it can move.
+    pub vertices: Vec<u32>,
+}
+
+impl Muscle {
+    /// Displacement of a point at contraction `k`.
+    pub fn displacement(&self, p: DVec3, k: f64) -> DVec3 {
+        match &self.shape {
+            Shape::Linear(m) => m.displacement(p, k),
+            Shape::Sphincter(s) => s.displacement(p, k),
+        }
+    }
+
+    /// Whether `p` lies in the muscle's zone of influence.
+    pub fn reaches(&self, p: DVec3) -> bool {
+        match &self.shape {
+            Shape::Linear(m) => m.weight(p) > 0.0,
+            Shape::Sphincter(s) => s.weight(p) > 0.0,
+        }
+    }
+}
+
+/// A resolved rig on a mesh.
+#[derive(Debug, Clone, Serialize)]
+pub struct FaceModel {
+    /// Rig name.
+    pub name: String,
+    /// Muscles, in rig order; a [`Pose`] has one contraction per muscle.
+    pub muscles: Vec<Muscle>,
+    /// The jaw, when the rig has one.
+    pub jaw: Option<Jaw>,
+    /// Rest positions of the mesh the rig was resolved on, mesh units.
+    #[serde(skip)]
+    pub rest: Vec<DVec3>,
+}
+
+/// The model's input: contraction rates and a jaw angle.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pose {
+    /// Contraction rate per muscle of the [`FaceModel`] (0 = relaxed, < 0 relaxation).
+    pub contraction: Vec<f64>,
+    /// Jaw rotation θ, degrees.
+    pub jaw_deg: f64,
+}
+
+impl Pose {
+    /// The rest pose of `model`.
+    pub fn neutral(model: &FaceModel) -> Pose {
+        Pose {
+            contraction: vec![0.0; model.muscles.len()],
+            jaw_deg: 0.0,
+        }
+    }
+
+    /// Every rate and the jaw angle times `factor`.
+    pub fn scaled(&self, factor: f64) -> Pose {
+        Pose {
+            contraction: self.contraction.iter().map(|k| k * factor).collect(),
+            jaw_deg: self.jaw_deg * factor,
+        }
+    }
+}
+
+impl FaceModel {
+    /// The index of muscle `name`.
+    pub fn muscle_index(&self, name: &str) -> Option<usize> {
+        self.muscles.iter().position(|m| m.name == name)
+    }
+
+    /// Per-vertex displacement of `pose` from the rest positions.
+    pub fn displacements(&self, pose: &Pose) -> Vec<DVec3> {
+        let mut out = vec![DVec3::ZERO; self.rest.len()];
+        let moved: Vec<Vec<(u32, DVec3)>> = self
+            .muscles
+            .par_iter()
+            .zip(&pose.contraction)
+            .filter(|(_, k)| **k != 0.0)
+            .map(|(m, &k)| {
+                m.vertices
+                    .iter()
+                    .map(|&v| (v, m.displacement(self.rest[v as usize], k)))
+                    .collect()
+            })
+            .collect();
+        for (v, d) in moved.into_iter().flatten() {
+            out[v as usize] += d;
+        }
+        if let (Some(jaw), true) = (&self.jaw, pose.jaw_deg != 0.0) {
+            for &(v, w) in &jaw.region {
+                out[v as usize] += jaw.skin_displacement(self.rest[v as usize], w, pose.jaw_deg);
+            }
+            for &v in &jaw.rigid {
+                out[v as usize] += jaw.rigid_displacement(self.rest[v as usize], pose.jaw_deg);
+            }
+        }
+        out
+    }
+
+    /// Deformed positions of `pose`.
+    pub fn positions(&self, pose: &Pose) -> Vec<DVec3> {
+        self.rest
+            .iter()
+            .zip(self.displacements(pose))
+            .map(|(p, d)| *p + d)
+            .collect()
+    }
+}

@@ -1,0 +1,232 @@
+//! Stage 1b: the rig file, a human-readable TOML that places every muscle on a mesh.
+//!
+//! [`RigFile`] is the file as written (points given relative to mesh vertices, radii
+//! as fractions of the muscle's length, left-side muscles mirrored to the right);
+//! [`resolve`] checks it against a [`Mesh`](crate::mesh::Mesh) once and turns it into
+//! a [`FaceModel`](crate::model::FaceModel) with explicit coordinates, which
+//! evaluation never re-checks. The format is documented in `docs/RIG.md`.
+
+mod resolve;
+
+use serde::Deserialize;
+
+use crate::error::{Error, Result};
+use crate::model::Part;
+pub use resolve::resolve;
+
+/// The built-in rig for the hm08 head, `assets/hm08.rig.toml`.
+pub const BUILTIN_TOML: &str = include_str!("../../assets/hm08.rig.toml");
+
+/// How a rig names vertices.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum VertexIds {
+    /// Indices of MakeHuman's hm08 base mesh, mapped through the mesh's hm08 table
+    /// (the built-in head has one; any other mesh is taken to be in hm08 order).
+    Hm08,
+    /// Indices of the loaded mesh.
+    Mesh,
+}
+
+/// Where a muscle is defined: on the left (and mirrored to the right), on the
+/// right (mirrored to the left), or once on the mid-plane.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+pub enum Side {
+    /// Character's left (+X); mirrored to `_R`.
+    L,
+    /// Character's right (−X); mirrored to `_L`.
+    R,
+    /// A single, unpaired muscle.
+    #[serde(rename = "mid")]
+    Mid,
+}
+
+/// A point on the mesh: exactly one of `vertex`, `vertices`, `joint`, `xyz`, then
+/// optionally moved along the (blended) vertex normal and by a fixed offset.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PointSpec {
+    /// One vertex.
+    pub vertex: Option<u32>,
+    /// A weighted blend of vertices `[[index, weight], …]`; weights are normalised.
+    pub vertices: Option<Vec<(u32, f64)>>,
+    /// A named joint of the mesh (the built-in head: `jaw_pivot`, `eye_L`, …).
+    pub joint: Option<String>,
+    /// Bare coordinates, mesh units.
+    pub xyz: Option<[f64; 3]>,
+    /// Distance along the outward vertex normal, mesh units; negative = into the
+    /// head (bone attachments). Default value: 0.
+    #[serde(default)]
+    pub normal_offset: f64,
+    /// A fixed offset, mesh units. Default value: [0, 0, 0].
+    #[serde(default)]
+    pub offset: [f64; 3],
+}
+
+/// A Waters linear muscle (eqs. 1–3) as written in the rig.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinearSpec {
+    /// Muscle kind id (facs.toml).
+    pub muscle: String,
+    /// Side the entry describes.
+    pub side: Side,
+    /// Bone attachment V1.
+    pub v1: PointSpec,
+    /// Skin attachment V2.
+    pub v2: PointSpec,
+    /// Zone half angle B, degrees, in (0, 180).
+    pub half_angle_deg: f64,
+    /// rs as a multiple of |V1V2|, > 0.
+    pub rs: f64,
+    /// rf as a multiple of |V1V2|, > rs.
+    pub rf: f64,
+    /// Length scale s as a multiple of |V1V2|, > 0. Default value: 1.
+    #[serde(default = "one")]
+    pub scale: f64,
+    /// Vertex groups or masks the muscle may move. Default value: `["skin"]`.
+    #[serde(default = "skin")]
+    pub groups: Vec<String>,
+}
+
+/// An elliptical sphincter (eq. 4) as written in the rig.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SphincterSpec {
+    /// Muscle kind id (facs.toml).
+    pub muscle: String,
+    /// Side the entry describes.
+    pub side: Side,
+    /// Centre O.
+    pub centre: PointSpec,
+    /// In-plane axis of lx (normalised; made orthogonal to nothing: give it exactly).
+    pub x_axis: [f64; 3],
+    /// In-plane axis of ly, orthogonal to `x_axis`.
+    pub y_axis: [f64; 3],
+    /// Semi-axis lx, mesh units, > 0.
+    pub lx: f64,
+    /// Semi-axis ly, mesh units, > 0.
+    pub ly: f64,
+    /// `whole`, `upper` or `lower` half. Default value: `whole`.
+    #[serde(default = "whole")]
+    pub part: Part,
+    /// Signed distance range from the ellipse's plane along x̂ × ŷ that moves, mesh
+    /// units, min < max.
+    pub depth: [f64; 2],
+    /// Length scale s as a multiple of ly, > 0. Default value: 1.
+    #[serde(default = "one")]
+    pub scale: f64,
+    /// Vertex groups or masks the sphincter may move. Default value: `["skin"]`.
+    #[serde(default = "skin")]
+    pub groups: Vec<String>,
+}
+
+/// The jaw (eq. 5) as written in the rig.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JawSpec {
+    /// A point on the axis through the two jaw joints, on the mid-plane.
+    pub pivot: PointSpec,
+    /// Axis direction towards the character's left. Default value: [1, 0, 0].
+    #[serde(default = "x_axis")]
+    pub axis: [f64; 3],
+    /// Half-width of the mouth l, mesh units, > 0.
+    pub l: f64,
+    /// Half-width of the jaw L, mesh units, > l.
+    #[serde(rename = "L")]
+    pub big_l: f64,
+    /// Weight map giving each skin vertex's membership of the lower face (the
+    /// built-in head: `jaw`, MakeHuman's jaw-bone weights); absent = weight 1 for
+    /// every vertex of `groups`.
+    pub weight_map: Option<String>,
+    /// Weights below this are left out (and those at or above it are kept as they
+    /// are). Default value: 0.
+    #[serde(default)]
+    pub min_weight: f64,
+    /// Groups or masks that follow the jaw. Default value: `["skin"]`.
+    #[serde(default = "skin")]
+    pub groups: Vec<String>,
+    /// Groups that rotate rigidly by θ. Default value: `[]`.
+    #[serde(default)]
+    pub rigid_groups: Vec<String>,
+}
+
+/// A named vertex mask: the vertices of `groups` whose `weight_map` value lies in
+/// [min, max).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaskSpec {
+    /// Name usable in `groups` lists.
+    pub name: String,
+    /// Groups it selects from.
+    pub groups: Vec<String>,
+    /// Weight map it thresholds.
+    pub weight_map: String,
+    /// Lower bound, inclusive. Default value: −∞.
+    #[serde(default = "neg_inf")]
+    pub min: f64,
+    /// Upper bound, exclusive. Default value: +∞.
+    #[serde(default = "pos_inf")]
+    pub max: f64,
+}
+
+/// A rig file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RigFile {
+    /// Always `facebake-rig-1`.
+    pub format: String,
+    /// Rig name.
+    pub name: String,
+    /// How vertex indices are meant.
+    pub vertex_ids: VertexIds,
+    /// Vertex masks.
+    #[serde(default, rename = "mask")]
+    pub masks: Vec<MaskSpec>,
+    /// Linear muscles.
+    #[serde(default, rename = "linear")]
+    pub linear: Vec<LinearSpec>,
+    /// Sphincters.
+    #[serde(default, rename = "sphincter")]
+    pub sphincters: Vec<SphincterSpec>,
+    /// The jaw.
+    pub jaw: Option<JawSpec>,
+}
+
+fn one() -> f64 {
+    1.0
+}
+fn skin() -> Vec<String> {
+    vec!["skin".into()]
+}
+fn whole() -> Part {
+    Part::Whole
+}
+fn x_axis() -> [f64; 3] {
+    [1.0, 0.0, 0.0]
+}
+fn neg_inf() -> f64 {
+    f64::NEG_INFINITY
+}
+fn pos_inf() -> f64 {
+    f64::INFINITY
+}
+
+impl RigFile {
+    /// Parses a rig; `origin` names the file in errors.
+    pub fn from_toml(text: &str, origin: &str) -> Result<RigFile> {
+        let rig: RigFile = toml::from_str(text).map_err(|e| Error::input(origin, e.to_string()))?;
+        if rig.format != "facebake-rig-1" {
+            return Err(Error::input(
+                origin,
+                format!("format `{}`, expected `facebake-rig-1`", rig.format),
+            ));
+        }
+        Ok(rig)
+    }
+
+    /// The built-in hm08 rig.
+    pub fn builtin() -> RigFile {
+        RigFile::from_toml(BUILTIN_TOML, "assets/hm08.rig.toml").expect("built-in rig parses")
+    }
+}

@@ -1,0 +1,448 @@
+//! Rig file + mesh → checked [`FaceModel`].
+
+use std::collections::HashMap;
+
+use glam::DVec3;
+
+use super::{JawSpec, LinearSpec, MaskSpec, PointSpec, RigFile, Side, SphincterSpec, VertexIds};
+use crate::error::{Error, Result};
+use crate::facs::{Facs, MuscleModel};
+use crate::mesh::Mesh;
+use crate::model::{FaceModel, Jaw, LinearMuscle, Muscle, Shape, Sphincter};
+
+/// Resolves `rig` (read from `origin`) on `mesh`, checking every reference and
+/// parameter; muscle kinds come from `facs`.
+pub fn resolve(rig: &RigFile, origin: &str, mesh: &Mesh, facs: &Facs) -> Result<FaceModel> {
+    let ctx = Context::new(rig, origin, mesh, facs)?;
+    let mut muscles = Vec::new();
+    for (i, spec) in rig.linear.iter().enumerate() {
+        let at = format!("linear[{i}]");
+        for (name, mirrored) in ctx.instances(&at, &spec.muscle, spec.side, MuscleModel::Linear)? {
+            let at = format!("{at} ({name})");
+            muscles.push(ctx.linear(&at, name, spec, mirrored)?);
+        }
+    }
+    for (i, spec) in rig.sphincters.iter().enumerate() {
+        let at = format!("sphincter[{i}]");
+        for (name, mirrored) in
+            ctx.instances(&at, &spec.muscle, spec.side, MuscleModel::Sphincter)?
+        {
+            let at = format!("{at} ({name})");
+            muscles.push(ctx.sphincter(&at, name, spec, mirrored)?);
+        }
+    }
+    let kind_order = |m: &Muscle| facs.muscles.iter().position(|k| k.id == m.kind);
+    muscles.sort_by_key(|m| (kind_order(m), m.name.clone()));
+    if let Some(w) = muscles.windows(2).find(|w| w[0].name == w[1].name) {
+        return Err(ctx.err("", format!("muscle `{}` is defined twice", w[0].name)));
+    }
+    let jaw = rig.jaw.as_ref().map(|j| ctx.jaw(j)).transpose()?;
+    Ok(FaceModel {
+        name: rig.name.clone(),
+        muscles,
+        jaw,
+        rest: mesh.positions.clone(),
+    })
+}
+
+struct Context<'a> {
+    origin: &'a str,
+    mesh: &'a Mesh,
+    facs: &'a Facs,
+    ids: VertexIds,
+    hm08: HashMap<u32, u32>,
+    normals: Vec<DVec3>,
+    mirror: Option<Vec<u32>>,
+    masks: &'a [MaskSpec],
+}
+
+impl<'a> Context<'a> {
+    fn new(
+        rig: &'a RigFile,
+        origin: &'a str,
+        mesh: &'a Mesh,
+        facs: &'a Facs,
+    ) -> Result<Context<'a>> {
+        let hm08 = match (&mesh.hm08_index, rig.vertex_ids) {
+            (Some(table), VertexIds::Hm08) => table
+                .iter()
+                .enumerate()
+                .map(|(i, &h)| (h, i as u32))
+                .collect(),
+            _ => HashMap::new(),
+        };
+        let needs_mirror = rig
+            .linear
+            .iter()
+            .map(|s| s.side)
+            .chain(rig.sphincters.iter().map(|s| s.side))
+            .any(|s| s != Side::Mid);
+        let mirror = if needs_mirror {
+            Some(mesh.mirror_table(1e-4 * mesh.head_height())?)
+        } else {
+            None
+        };
+        Ok(Context {
+            origin,
+            mesh,
+            facs,
+            ids: rig.vertex_ids,
+            hm08,
+            normals: mesh.vertex_normals(&mesh.positions),
+            mirror,
+            masks: &rig.masks,
+        })
+    }
+
+    fn err(&self, at: &str, message: impl std::fmt::Display) -> Error {
+        let sep = if at.is_empty() { "" } else { ": " };
+        Error::input(self.origin, format!("{at}{sep}{message}"))
+    }
+
+    /// The instance names an entry creates, each with whether it is the mirror image.
+    fn instances(
+        &self,
+        at: &str,
+        kind: &str,
+        side: Side,
+        model: MuscleModel,
+    ) -> Result<Vec<(String, bool)>> {
+        let k = self.facs.muscle(kind).ok_or_else(|| {
+            let known: Vec<_> = self
+                .facs
+                .muscles
+                .iter()
+                .filter(|m| m.model == model)
+                .map(|m| m.id.as_str())
+                .collect();
+            self.err(
+                at,
+                format!(
+                    "unknown muscle `{kind}`; expected one of: {}",
+                    known.join(", ")
+                ),
+            )
+        })?;
+        if k.model != model {
+            return Err(self.err(
+                at,
+                format!("muscle `{kind}` uses the {:?} model, not this one", k.model),
+            ));
+        }
+        match (k.paired, side) {
+            (false, Side::Mid) => Ok(vec![(kind.to_string(), false)]),
+            (true, Side::L) => Ok(vec![
+                (format!("{kind}_L"), false),
+                (format!("{kind}_R"), true),
+            ]),
+            (true, Side::R) => Ok(vec![
+                (format!("{kind}_R"), false),
+                (format!("{kind}_L"), true),
+            ]),
+            (true, Side::Mid) => Err(self.err(
+                at,
+                format!("`{kind}` is paired: give side = \"L\" or \"R\" and it is mirrored"),
+            )),
+            (false, _) => Err(self.err(
+                at,
+                format!("`{kind}` is a single mid-plane muscle: give side = \"mid\""),
+            )),
+        }
+    }
+
+    fn vertex(&self, at: &str, v: u32, mirrored: bool) -> Result<u32> {
+        let n = self.mesh.positions.len();
+        let idx = match (self.ids, self.hm08.is_empty()) {
+            (VertexIds::Hm08, false) => *self.hm08.get(&v).ok_or_else(|| {
+                self.err(
+                    at,
+                    format!(
+                        "hm08 vertex {v} is not part of the mesh ({n} vertices kept from hm08)"
+                    ),
+                )
+            })?,
+            _ if (v as usize) < n => v,
+            _ => {
+                return Err(self.err(
+                    at,
+                    format!("vertex {v} out of range (mesh has {n} vertices)"),
+                ))
+            }
+        };
+        Ok(match (mirrored, &self.mirror) {
+            (true, Some(m)) => m[idx as usize],
+            _ => idx,
+        })
+    }
+
+    fn point(&self, at: &str, p: &PointSpec, mirrored: bool) -> Result<DVec3> {
+        let flip = |v: DVec3| {
+            if mirrored {
+                DVec3::new(-v.x, v.y, v.z)
+            } else {
+                v
+            }
+        };
+        let given = [
+            p.vertex.is_some(),
+            p.vertices.is_some(),
+            p.joint.is_some(),
+            p.xyz.is_some(),
+        ];
+        if given.iter().filter(|g| **g).count() != 1 {
+            return Err(self.err(at, "give exactly one of vertex, vertices, joint, xyz"));
+        }
+        let blend: Vec<(u32, f64)> = match (&p.vertex, &p.vertices) {
+            (Some(v), _) => vec![(self.vertex(at, *v, mirrored)?, 1.0)],
+            (_, Some(list)) => list
+                .iter()
+                .map(|&(v, w)| Ok((self.vertex(at, v, mirrored)?, w)))
+                .collect::<Result<_>>()?,
+            _ => Vec::new(),
+        };
+        let base = if let Some(name) = &p.joint {
+            let name = if mirrored {
+                mirror_name(name)
+            } else {
+                name.clone()
+            };
+            *self.mesh.joints.get(&name).ok_or_else(|| {
+                self.err(
+                    at,
+                    format!(
+                        "the mesh has no joint `{name}`; it has: {:?}",
+                        self.mesh.joints.keys().collect::<Vec<_>>()
+                    ),
+                )
+            })?
+        } else if let Some(xyz) = p.xyz {
+            flip(DVec3::from(xyz))
+        } else {
+            let total: f64 = blend.iter().map(|b| b.1).sum();
+            if !(total > 0.0) {
+                return Err(self.err(at, "vertex weights must sum to a positive number"));
+            }
+            let pos = blend
+                .iter()
+                .map(|&(v, w)| self.mesh.positions[v as usize] * w)
+                .sum::<DVec3>()
+                / total;
+            let normal = blend
+                .iter()
+                .map(|&(v, w)| self.normals[v as usize] * w)
+                .sum::<DVec3>()
+                .normalize_or_zero();
+            pos + normal * p.normal_offset
+        };
+        let out = base + flip(DVec3::from(p.offset));
+        if !out.is_finite() {
+            return Err(self.err(at, "point is not finite"));
+        }
+        Ok(out)
+    }
+
+    /// Per-vertex membership of `groups` (group names or mask names).
+    fn selection(&self, at: &str, groups: &[String]) -> Result<Vec<bool>> {
+        let mut sel = vec![false; self.mesh.positions.len()];
+        for name in groups {
+            if let Some(g) = self.mesh.group(name) {
+                sel[g.vertices.start as usize..g.vertices.end as usize].fill(true);
+            } else if let Some(mask) = self.masks.iter().find(|m| &m.name == name) {
+                let inner = self.selection(&format!("{at}: mask `{name}`"), &mask.groups)?;
+                let weights = self.weight_map(at, &mask.weight_map)?;
+                for (i, s) in sel.iter_mut().enumerate() {
+                    *s |= inner[i] && weights[i] >= mask.min && weights[i] < mask.max;
+                }
+            } else {
+                let groups: Vec<_> = self
+                    .mesh
+                    .groups
+                    .iter()
+                    .map(|g| g.name.as_str())
+                    .chain(self.masks.iter().map(|m| m.name.as_str()))
+                    .collect();
+                return Err(self.err(
+                    at,
+                    format!(
+                        "unknown group `{name}`; the mesh and rig have: {}",
+                        groups.join(", ")
+                    ),
+                ));
+            }
+        }
+        Ok(sel)
+    }
+
+    fn weight_map(&self, at: &str, name: &str) -> Result<&'a Vec<f64>> {
+        self.mesh
+            .weight_maps
+            .get(name)
+            .ok_or_else(|| self.err(at, format!("the mesh has no weight map `{name}`")))
+    }
+
+    fn zone(
+        &self,
+        at: &str,
+        groups: &[String],
+        reaches: impl Fn(DVec3) -> bool,
+    ) -> Result<Vec<u32>> {
+        let sel = self.selection(at, groups)?;
+        Ok((0..self.mesh.positions.len() as u32)
+            .filter(|&v| sel[v as usize] && reaches(self.mesh.positions[v as usize]))
+            .collect())
+    }
+
+    fn linear(&self, at: &str, name: String, s: &LinearSpec, mirrored: bool) -> Result<Muscle> {
+        let v1 = self.point(&format!("{at}.v1"), &s.v1, mirrored)?;
+        let v2 = self.point(&format!("{at}.v2"), &s.v2, mirrored)?;
+        let len = v1.distance(v2);
+        if !(len > 1e-9 * self.mesh.head_height()) {
+            return Err(self.err(at, "zero-length muscle: v1 and v2 coincide"));
+        }
+        if !(s.half_angle_deg > 0.0 && s.half_angle_deg < 180.0) {
+            return Err(self.err(
+                at,
+                format!("half_angle_deg {} must lie in (0, 180)", s.half_angle_deg),
+            ));
+        }
+        if !(s.rs > 0.0 && s.rf > s.rs && s.rf.is_finite()) {
+            return Err(self.err(
+                at,
+                format!("need 0 < rs < rf, got rs = {}, rf = {}", s.rs, s.rf),
+            ));
+        }
+        positive(s.scale)
+            .map_err(|_| self.err(at, format!("scale {} must be positive", s.scale)))?;
+        let m = LinearMuscle {
+            v1,
+            v2,
+            half_angle: s.half_angle_deg.to_radians(),
+            rs: s.rs * len,
+            rf: s.rf * len,
+            scale: s.scale * len,
+        };
+        let vertices = self.zone(at, &s.groups, |p| m.weight(p) > 0.0)?;
+        Ok(self.muscle(name, &s.muscle, Shape::Linear(m), vertices))
+    }
+
+    fn sphincter(
+        &self,
+        at: &str,
+        name: String,
+        s: &SphincterSpec,
+        mirrored: bool,
+    ) -> Result<Muscle> {
+        let centre = self.point(&format!("{at}.centre"), &s.centre, mirrored)?;
+        let axis = |a: [f64; 3], what: &str| {
+            DVec3::from(a)
+                .try_normalize()
+                .ok_or_else(|| self.err(at, format!("{what} is a zero vector")))
+        };
+        let (mut x, mut y) = (axis(s.x_axis, "x_axis")?, axis(s.y_axis, "y_axis")?);
+        if x.dot(y).abs() > 1e-6 {
+            return Err(self.err(at, "x_axis and y_axis must be orthogonal"));
+        }
+        if mirrored {
+            // Reflect through x = 0 and flip x̂ so that x̂ × ŷ still points out of the face.
+            x = DVec3::new(x.x, -x.y, -x.z);
+            y = DVec3::new(-y.x, y.y, y.z);
+        }
+        if !(s.lx > 0.0 && s.ly > 0.0 && s.lx.is_finite() && s.ly.is_finite()) {
+            return Err(self.err(
+                at,
+                format!("zero or negative semi-axis: lx = {}, ly = {}", s.lx, s.ly),
+            ));
+        }
+        if !(s.depth[0] < s.depth[1]) {
+            return Err(self.err(
+                at,
+                format!("depth {:?} must be [min, max] with min < max", s.depth),
+            ));
+        }
+        positive(s.scale)
+            .map_err(|_| self.err(at, format!("scale {} must be positive", s.scale)))?;
+        let sp = Sphincter {
+            centre,
+            x_axis: x,
+            y_axis: y,
+            lx: s.lx,
+            ly: s.ly,
+            part: s.part,
+            depth: s.depth,
+            scale: s.scale * s.ly,
+        };
+        let vertices = self.zone(at, &s.groups, |p| sp.weight(p) > 0.0)?;
+        Ok(self.muscle(name, &s.muscle, Shape::Sphincter(sp), vertices))
+    }
+
+    fn muscle(&self, name: String, kind: &str, shape: Shape, vertices: Vec<u32>) -> Muscle {
+        let region = self.facs.muscle(kind).expect("kind checked").region;
+        Muscle {
+            name,
+            kind: kind.to_string(),
+            region,
+            shape,
+            vertices,
+        }
+    }
+
+    fn jaw(&self, j: &JawSpec) -> Result<Jaw> {
+        let at = "jaw";
+        let pivot = self.point("jaw.pivot", &j.pivot, false)?;
+        let axis = DVec3::from(j.axis)
+            .try_normalize()
+            .ok_or_else(|| self.err(at, "axis is a zero vector"))?;
+        if !(j.l > 0.0 && j.big_l > j.l && j.big_l.is_finite()) {
+            return Err(self.err(
+                at,
+                format!("need 0 < l < L, got l = {}, L = {}", j.l, j.big_l),
+            ));
+        }
+        let sel = self.selection(at, &j.groups)?;
+        let weights = j
+            .weight_map
+            .as_deref()
+            .map(|w| self.weight_map(at, w))
+            .transpose()?;
+        let region = (0..self.mesh.positions.len())
+            .filter(|&v| sel[v])
+            .map(|v| (v as u32, weights.map_or(1.0, |w| w[v])))
+            .filter(|&(v, w)| {
+                w > 0.0
+                    && w >= j.min_weight
+                    && (self.mesh.positions[v as usize] - pivot).dot(axis).abs() <= j.big_l
+            })
+            .collect();
+        let rigid_sel = self.selection(at, &j.rigid_groups)?;
+        let rigid = (0..self.mesh.positions.len() as u32)
+            .filter(|&v| rigid_sel[v as usize] && !sel[v as usize])
+            .collect();
+        Ok(Jaw {
+            pivot,
+            axis,
+            l: j.l,
+            big_l: j.big_l,
+            region,
+            rigid,
+        })
+    }
+}
+
+fn positive(x: f64) -> std::result::Result<f64, ()> {
+    if x > 0.0 && x.is_finite() {
+        Ok(x)
+    } else {
+        Err(())
+    }
+}
+
+/// `eye_L` ↔ `eye_R`; other names unchanged.
+fn mirror_name(name: &str) -> String {
+    if let Some(stem) = name.strip_suffix("_L") {
+        format!("{stem}_R")
+    } else if let Some(stem) = name.strip_suffix("_R") {
+        format!("{stem}_L")
+    } else {
+        name.to_string()
+    }
+}
