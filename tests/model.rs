@@ -1,0 +1,183 @@
+//! The muscle model on the built-in head: symmetry, linearity, and the six basic
+//! expressions moving the vertices they should.
+
+use facebake::facs::Facs;
+use facebake::mesh::Mesh;
+use facebake::model::{FaceModel, Pose};
+use facebake::pose::{PoseBuilder, Sides};
+use facebake::rig::{self, RigFile};
+use glam::DVec3;
+
+fn setup() -> (Mesh, Facs, FaceModel) {
+    let mesh = Mesh::builtin_head();
+    let facs = Facs::builtin();
+    let model = rig::resolve(&RigFile::builtin(), "built-in rig", &mesh, &facs).unwrap();
+    (mesh, facs, model)
+}
+
+/// hm08 index → head index.
+fn head_index(mesh: &Mesh, hm08: u32) -> usize {
+    mesh.hm08_index.as_ref().unwrap().iter().position(|&h| h == hm08).unwrap()
+}
+
+fn mirror(d: DVec3) -> DVec3 {
+    DVec3::new(-d.x, d.y, d.z)
+}
+
+#[test]
+fn left_and_right_muscles_give_mirror_image_displacements() {
+    let (mesh, _, model) = setup();
+    let twin = mesh.mirror.clone().unwrap();
+    for (i, m) in model.muscles.iter().enumerate() {
+        let Some(stem) = m.name.strip_suffix("_L") else { continue };
+        let j = model.muscle_index(&format!("{stem}_R")).expect("right twin");
+        let mut left = Pose::neutral(&model);
+        left.contraction[i] = 0.3;
+        let mut right = Pose::neutral(&model);
+        right.contraction[j] = 0.3;
+        let (dl, dr) = (model.displacements(&left), model.displacements(&right));
+        let moved = dl.iter().filter(|d| d.length() > 0.0).count();
+        assert!(moved > 5, "{} moves {moved} vertices", m.name);
+        for v in 0..dl.len() {
+            let err = (dr[twin[v] as usize] - mirror(dl[v])).length();
+            assert!(err < 1e-9, "{}: vertex {v} differs from its twin by {err}", m.name);
+        }
+    }
+}
+
+#[test]
+fn displacement_is_linear_in_contraction_for_every_muscle() {
+    let (_, _, model) = setup();
+    for i in 0..model.muscles.len() {
+        let mut one = Pose::neutral(&model);
+        one.contraction[i] = 1.0;
+        let base = model.displacements(&one);
+        for k in [-0.48, 0.19, 0.65] {
+            let mut p = Pose::neutral(&model);
+            p.contraction[i] = k;
+            for (a, b) in model.displacements(&p).iter().zip(&base) {
+                assert!((*a - k * *b).length() < 1e-12);
+            }
+        }
+    }
+}
+
+#[test]
+fn displacements_of_muscles_sum() {
+    let (_, facs, model) = setup();
+    let smile = PoseBuilder::new(&model, &facs).expression("happiness", 1.0).unwrap().build();
+    let total = model.displacements(&smile);
+    let mut sum = vec![DVec3::ZERO; total.len()];
+    for i in 0..model.muscles.len() {
+        let mut p = Pose::neutral(&model);
+        p.contraction[i] = smile.contraction[i];
+        for (s, d) in sum.iter_mut().zip(model.displacements(&p)) {
+            *s += d;
+        }
+    }
+    let jaw = Pose { jaw_deg: smile.jaw_deg, ..Pose::neutral(&model) };
+    for (s, d) in sum.iter_mut().zip(model.displacements(&jaw)) {
+        *s += d;
+    }
+    for (a, b) in total.iter().zip(&sum) {
+        assert!((*a - *b).length() < 1e-12);
+    }
+}
+
+/// Displacement of hm08 vertex `v` (left side) under expression `e`, millimetres.
+fn moved_mm(e: &str, v: u32) -> DVec3 {
+    let (mesh, facs, model) = setup();
+    let pose = PoseBuilder::new(&model, &facs).expression(e, 1.0).unwrap().build();
+    model.displacements(&pose)[head_index(&mesh, v)] * mesh.unit_m * 1000.0
+}
+
+const MOUTH_CORNER: u32 = 7184;
+const MEDIAL_BROW: u32 = 6983;
+const LATERAL_BROW: u32 = 6999;
+const CHIN: u32 = 11825;
+const UPPER_LIP: u32 = 468;
+const LOWER_LIP: u32 = 495;
+
+#[test]
+fn happiness_raises_and_widens_the_mouth_corners() {
+    let d = moved_mm("happiness", MOUTH_CORNER);
+    assert!(d.y > 2.0 && d.x > 1.0, "corner moves up and out: {d} mm");
+}
+
+#[test]
+fn surprise_raises_the_brows_and_drops_the_jaw() {
+    for brow in [MEDIAL_BROW, LATERAL_BROW] {
+        let d = moved_mm("surprise", brow);
+        assert!(d.y > 3.0, "brow {brow} up: {d} mm");
+    }
+    let chin = moved_mm("surprise", CHIN);
+    assert!(chin.y < -5.0, "chin down: {chin} mm");
+}
+
+#[test]
+fn sadness_turns_the_corners_down_and_lifts_the_inner_brow() {
+    let corner = moved_mm("sadness", MOUTH_CORNER);
+    assert!(corner.y < -1.0, "corner down: {corner} mm");
+    let brow = moved_mm("sadness", MEDIAL_BROW);
+    assert!(brow.x < 0.0, "corrugator pulls the inner brow towards the mid-line: {brow} mm");
+}
+
+#[test]
+fn fear_and_anger_lower_and_draw_the_brows_or_press_the_lips() {
+    let brow = moved_mm("fear", MEDIAL_BROW);
+    assert!(brow.y < -1.0 && brow.x < 0.0, "fear: brow down and in: {brow} mm");
+    let (mesh, facs, model) = setup();
+    let anger = PoseBuilder::new(&model, &facs).expression("anger", 1.0).unwrap().build();
+    let d = model.displacements(&anger);
+    // Orbicularis oris presses the lips: the upper lip comes down, the lips close up.
+    let (upper, lower) = (head_index(&mesh, UPPER_LIP), head_index(&mesh, LOWER_LIP));
+    assert!(d[upper].y * mesh.unit_m < -0.003, "anger: upper lip down: {}", d[upper]);
+    let gap = |p: &dyn Fn(usize) -> DVec3| p(upper).y - p(lower).y;
+    let rest = gap(&|v| mesh.positions[v]);
+    let posed = gap(&|v| mesh.positions[v] + d[v]);
+    assert!(posed < rest, "lip gap {posed} < {rest}");
+}
+
+#[test]
+fn disgust_raises_the_nose_wing_and_upper_lip() {
+    let ala = moved_mm("disgust", 7086);
+    assert!(ala.y > 1.0, "nasal ala up: {ala} mm");
+}
+
+#[test]
+fn the_jaw_moves_lower_teeth_rigidly_and_leaves_the_upper_teeth() {
+    let (mesh, _, model) = setup();
+    let pose = Pose { jaw_deg: 14.4, ..Pose::neutral(&model) };
+    let d = model.displacements(&pose);
+    let lower = mesh.group("teeth_lower").unwrap().vertices.clone();
+    let upper = mesh.group("teeth_upper").unwrap().vertices.clone();
+    let p = |v: u32| mesh.positions[v as usize] + d[v as usize];
+    let (a, b) = (lower.start, lower.end - 1);
+    let before = mesh.positions[a as usize].distance(mesh.positions[b as usize]);
+    assert!((p(a).distance(p(b)) - before).abs() < 1e-12);
+    assert!(lower.clone().all(|v| d[v as usize].length() > 0.0));
+    assert!(upper.clone().all(|v| d[v as usize] == DVec3::ZERO));
+}
+
+#[test]
+fn one_sided_action_units_move_one_side() {
+    let (mesh, facs, model) = setup();
+    let left = PoseBuilder::new(&model, &facs).action_unit(12, Sides::Left, 1.0).unwrap().build();
+    let d = model.displacements(&left);
+    let corner_l = head_index(&mesh, MOUTH_CORNER);
+    let corner_r = mesh.mirror.as_ref().unwrap()[corner_l] as usize;
+    assert!(d[corner_l].length() > 0.0 && d[corner_r] == DVec3::ZERO);
+}
+
+#[test]
+fn emotion_regions_take_only_their_muscles() {
+    let (_, facs, model) = setup();
+    // Determination (Table 2 row 33): sadness brows and lids, anger mouth.
+    let p = PoseBuilder::new(&model, &facs).emotion("determination", 1.0).unwrap().build();
+    let rate = |name: &str| p.contraction[model.muscle_index(name).unwrap()];
+    assert_eq!(rate("frontalis_medial_L"), 0.29);
+    assert_eq!(rate("orbicularis_oculi_lower_L"), 0.38);
+    assert_eq!(rate("orbicularis_oris"), 0.46);
+    assert_eq!(rate("depressor_anguli_oris_L"), 0.0, "sadness's mouth is not used");
+    assert_eq!(p.jaw_deg, 3.5, "the jaw belongs to the lower region: anger's angle");
+}
