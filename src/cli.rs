@@ -30,6 +30,8 @@ enum Command {
     Eval(EvalArgs),
     /// Print the resolved rig: every muscle with explicit points and vertices.
     Rig(RigArgs),
+    /// Shaded PNG previews: a pose (front and three-quarter) or the six expressions.
+    Render(RenderArgs),
 }
 
 /// Where the mesh, rig and tables come from.
@@ -191,12 +193,34 @@ struct RigArgs {
     output: Option<PathBuf>,
 }
 
+#[derive(Args, Debug)]
+struct RenderArgs {
+    #[command(flatten)]
+    inputs: Inputs,
+    #[command(flatten)]
+    pose: PoseArgs,
+    /// Render the sheet of neutral and the six basic expressions (the seed's Fig. 9);
+    /// the default when no pose is given.
+    #[arg(long)]
+    sheet: bool,
+    /// Tint skin by how far it moved (red = the pose's largest displacement).
+    #[arg(long)]
+    heatmap: bool,
+    /// Pixels per view (square).
+    #[arg(long, value_name = "PX", default_value_t = 512, value_parser = clap::value_parser!(u32).range(64..=4096))]
+    size: u32,
+    /// Output folder.
+    #[arg(short, long, value_name = "DIR", default_value = "out/render")]
+    output: PathBuf,
+}
+
 /// Runs the command line.
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::List(a) => list(&a.inputs),
         Command::Eval(a) => eval(&a),
         Command::Rig(a) => rig_json(&a),
+        Command::Render(a) => render(&a),
     }
 }
 
@@ -307,4 +331,52 @@ fn rig_json(a: &RigArgs) -> Result<()> {
             Ok(())
         }
     }
+}
+
+fn render(a: &RenderArgs) -> Result<()> {
+    use crate::render::{contact_sheet, FacePreview};
+    use rayon::prelude::*;
+    let l = a.inputs.load()?;
+    let preview = FacePreview::new(&l.mesh);
+    let write_png = |name: String, image: &crate::render::Image| -> Result<()> {
+        let path = a.output.join(name);
+        crate::atomic::write_file(&path, |w| image.write_png(w).map_err(std::io::Error::other))?;
+        println!("wrote {}", path.display());
+        Ok(())
+    };
+    let posed = a.pose.label() != "neutral";
+    if posed {
+        let pose = a.pose.pose(&l.model, &l.facs)?;
+        let image = preview.pair(&l.model.positions(&pose), a.size, a.heatmap);
+        write_png(format!("{}.png", a.pose.label()), &image)?;
+    }
+    if a.sheet || !posed {
+        let mut names = vec!["neutral".to_string()];
+        names.extend(l.facs.expressions.iter().map(|e| e.id.clone()));
+        let tiles: Vec<(String, crate::render::Image)> = names
+            .par_iter()
+            .map(|name| {
+                let pose = match name.as_str() {
+                    "neutral" => Pose::neutral(&l.model),
+                    e => PoseBuilder::new(&l.model, &l.facs)
+                        .expression(e, a.pose.intensity)?
+                        .build(),
+                };
+                Ok((
+                    name.clone(),
+                    preview.pair(
+                        &l.model.positions(&pose),
+                        a.size / 2 + a.size / 4,
+                        a.heatmap,
+                    ),
+                ))
+            })
+            .collect::<Result<_>>()?;
+        let title = format!(
+            "facebake: six basic expressions (Table 3 rates x {}), rig {}",
+            a.pose.intensity, l.model.name
+        );
+        write_png("expressions.png".into(), &contact_sheet(&tiles, 2, &title))?;
+    }
+    Ok(())
 }

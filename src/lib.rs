@@ -39,5 +39,6 @@ pub mod mesh;
 pub mod model;
 pub mod obj;
 pub mod pose;
+pub mod render;
 pub mod rig;
 pub mod timing;

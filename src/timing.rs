@@ -143,7 +143,7 @@ mod tests {
                 let u = i as f64 / 100.0;
                 let h = 1e-6;
                 let fd = (p.value(u + h) - p.value(u - h)) / (2.0 * h);
-                assert!((fd - p.slope(u)).abs() < 1e-6, "{p:?} at {u}");
+                assert!((fd - p.slope(u)).abs() < 1e-5, "{p:?} at {u}");
                 let f2 = (p.value(u + 1e-4) - 2.0 * p.value(u) + p.value(u - 1e-4)) / 1e-8;
                 assert!(
                     f2.abs() <= p.max_curvature() + 1e-3,

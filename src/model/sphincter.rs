@@ -47,6 +47,10 @@ pub struct Sphincter {
     pub depth: [f64; 2],
     /// Length scale s: a point at O's side of the ellipse moves 2·k·s at ρ = 0.
     pub scale: f64,
+    /// Core radius r0 (an option beside the seed): within r0 of the centre, in the
+    /// plane, the motion is scaled by |OP|/r0 so points cannot pass through O while
+    /// the model stays linear in k. 0 = off, the literal eq. (4).
+    pub core: f64,
 }
 
 impl Sphincter {
@@ -82,8 +86,10 @@ impl Sphincter {
         let w = self.weight(p);
         let op = p - self.centre;
         let in_plane = op - op.dot(self.normal()) * self.normal();
+        let r = in_plane.length();
+        let core = if r < self.core { r / self.core } else { 1.0 };
         match in_plane.try_normalize() {
-            Some(dir) if w > 0.0 => -(2.0 * k * self.scale * w) * dir,
+            Some(dir) if w > 0.0 => -(2.0 * k * self.scale * w * core) * dir,
             _ => DVec3::ZERO,
         }
     }
@@ -103,6 +109,7 @@ mod tests {
             part,
             depth: [-0.5, 1.0],
             scale: 0.1,
+            core: 0.0,
         }
     }
 
@@ -139,6 +146,26 @@ mod tests {
         assert_eq!(up.displacement(below, 1.0), DVec3::ZERO);
         assert!(low.displacement(below, 1.0).y > 0.0);
         assert_eq!(low.displacement(above, 1.0), DVec3::ZERO);
+    }
+
+    #[test]
+    fn core_radius_scales_motion_near_the_centre() {
+        let literal = eye(Part::Whole);
+        let cored = Sphincter {
+            core: 0.4,
+            ..eye(Part::Whole)
+        };
+        let inside = DVec3::new(0.1, 0.1, 0.0); // |OP| = 0.1414 < r0
+        let ratio =
+            cored.displacement(inside, 1.0).length() / literal.displacement(inside, 1.0).length();
+        assert!((ratio - 0.02f64.sqrt() / 0.4).abs() < 1e-12);
+        let outside = DVec3::new(0.8, 0.3, 0.0);
+        assert_eq!(
+            cored.displacement(outside, 1.0),
+            literal.displacement(outside, 1.0)
+        );
+        let one = cored.displacement(inside, 1.0);
+        assert!((cored.displacement(inside, 0.46) - 0.46 * one).length() < 1e-15);
     }
 
     #[test]

@@ -116,6 +116,10 @@ pub struct SphincterSpec {
     /// Length scale s as a multiple of ly, > 0. Default value: 1.
     #[serde(default = "one")]
     pub scale: f64,
+    /// Core radius r0, mesh units, ≥ 0: within r0 of the centre the motion shrinks
+    /// linearly to 0, so lips or lids cannot cross. Default value: 0 (literal eq. 4).
+    #[serde(default)]
+    pub core: f64,
     /// Vertex groups or masks the sphincter may move. Default value: `["skin"]`.
     #[serde(default = "skin")]
     pub groups: Vec<String>,

@@ -219,7 +219,7 @@ impl<'a> Context<'a> {
             flip(DVec3::from(xyz))
         } else {
             let total: f64 = blend.iter().map(|b| b.1).sum();
-            if !(total > 0.0) {
+            if total.is_nan() || total <= 0.0 {
                 return Err(self.err(at, "vertex weights must sum to a positive number"));
             }
             let pos = blend
@@ -296,7 +296,7 @@ impl<'a> Context<'a> {
         let v1 = self.point(&format!("{at}.v1"), &s.v1, mirrored)?;
         let v2 = self.point(&format!("{at}.v2"), &s.v2, mirrored)?;
         let len = v1.distance(v2);
-        if !(len > 1e-9 * self.mesh.head_height()) {
+        if len <= 1e-9 * self.mesh.head_height() {
             return Err(self.err(at, "zero-length muscle: v1 and v2 coincide"));
         }
         if !(s.half_angle_deg > 0.0 && s.half_angle_deg < 180.0) {
@@ -353,7 +353,7 @@ impl<'a> Context<'a> {
                 format!("zero or negative semi-axis: lx = {}, ly = {}", s.lx, s.ly),
             ));
         }
-        if !(s.depth[0] < s.depth[1]) {
+        if s.depth.iter().any(|d| d.is_nan()) || s.depth[0] >= s.depth[1] {
             return Err(self.err(
                 at,
                 format!("depth {:?} must be [min, max] with min < max", s.depth),
@@ -361,6 +361,9 @@ impl<'a> Context<'a> {
         }
         positive(s.scale)
             .map_err(|_| self.err(at, format!("scale {} must be positive", s.scale)))?;
+        if !(s.core >= 0.0 && s.core.is_finite()) {
+            return Err(self.err(at, format!("core {} must be 0 or positive", s.core)));
+        }
         let sp = Sphincter {
             centre,
             x_axis: x,
@@ -370,6 +373,7 @@ impl<'a> Context<'a> {
             part: s.part,
             depth: s.depth,
             scale: s.scale * s.ly,
+            core: s.core,
         };
         let vertices = self.zone(at, &s.groups, |p| sp.weight(p) > 0.0)?;
         Ok(self.muscle(name, &s.muscle, Shape::Sphincter(sp), vertices))

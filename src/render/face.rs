@@ -1,0 +1,121 @@
+//! Face previews: colours the built-in groups (skin, eyes with irises, teeth,
+//! tongue), frames the face from its rest pose, and renders posed positions.
+
+use glam::{DVec3, Vec3};
+
+use crate::mesh::Mesh;
+use crate::render::{draw, Camera, Image, RenderMesh, View};
+
+const SKIN: [f32; 3] = [0.70, 0.42, 0.31];
+const SCLERA: [f32; 3] = [0.86, 0.85, 0.82];
+const IRIS: [f32; 3] = [0.10, 0.06, 0.035];
+const TEETH: [f32; 3] = [0.86, 0.82, 0.70];
+const TONGUE: [f32; 3] = [0.55, 0.16, 0.16];
+const HEAT: [f32; 3] = [0.95, 0.05, 0.02];
+const BACKGROUND: [u8; 3] = [58, 62, 70];
+
+/// Renders one mesh in several poses with a fixed camera.
+pub struct FacePreview<'a> {
+    mesh: &'a Mesh,
+    colors: Vec<[f32; 3]>,
+    triangles: Vec<[u32; 3]>,
+    frame: Vec<Vec3>,
+}
+
+impl<'a> FacePreview<'a> {
+    /// Prepares colours and framing from the rest pose.
+    pub fn new(mesh: &'a Mesh) -> FacePreview<'a> {
+        let mut colors = vec![SKIN; mesh.positions.len()];
+        for g in &mesh.groups {
+            let range = g.vertices.start as usize..g.vertices.end as usize;
+            let centre =
+                mesh.positions[range.clone()].iter().sum::<DVec3>() / range.len().max(1) as f64;
+            for v in range {
+                colors[v] = match g.name.as_str() {
+                    n if n.starts_with("eye") => {
+                        let facing = (mesh.positions[v] - centre).normalize_or_zero().z;
+                        if facing > 0.9 {
+                            IRIS
+                        } else {
+                            SCLERA
+                        }
+                    }
+                    n if n.starts_with("teeth") => TEETH,
+                    "tongue" => TONGUE,
+                    _ => SKIN,
+                };
+            }
+        }
+        let (lo, hi) = mesh.bounds(mesh.group("skin").map(|g| g.vertices.clone()));
+        // The face: the front of the head, from the chin to the upper forehead.
+        let depth_cut = lo.z + 0.62 * (hi.z - lo.z);
+        let (bottom, top) = (lo.y + 0.06 * (hi.y - lo.y), lo.y + 0.74 * (hi.y - lo.y));
+        let frame = mesh
+            .positions
+            .iter()
+            .filter(|p| p.z >= depth_cut && p.y >= bottom && p.y <= top)
+            .map(|p| p.as_vec3())
+            .collect();
+        FacePreview {
+            mesh,
+            colors,
+            triangles: mesh.triangles(),
+            frame,
+        }
+    }
+
+    /// Renders `positions` from `view` into a `size` × `size` image. With `heat`,
+    /// skin is tinted by each vertex's distance from its rest position relative to
+    /// the largest one.
+    pub fn render(&self, positions: &[DVec3], view: View, size: u32, heat: bool) -> Image {
+        let normals: Vec<Vec3> = self
+            .mesh
+            .vertex_normals(positions)
+            .iter()
+            .map(|n| n.as_vec3())
+            .collect();
+        let points: Vec<Vec3> = positions.iter().map(|p| p.as_vec3()).collect();
+        let colors = if heat {
+            self.heat_colors(positions)
+        } else {
+            self.colors.clone()
+        };
+        let mesh = RenderMesh {
+            positions: &points,
+            normals: &normals,
+            colors: &colors,
+            triangles: &self.triangles,
+        };
+        let camera = Camera::framing_points(view, &self.frame, size, size);
+        let mut image = Image::new(size, size, BACKGROUND);
+        draw(&mut image, &mesh, &camera);
+        image
+    }
+
+    fn heat_colors(&self, positions: &[DVec3]) -> Vec<[f32; 3]> {
+        let dist: Vec<f64> = positions
+            .iter()
+            .zip(&self.mesh.positions)
+            .map(|(p, r)| p.distance(*r))
+            .collect();
+        let max = dist.iter().cloned().fold(0.0, f64::max).max(1e-12);
+        self.colors
+            .iter()
+            .zip(&dist)
+            .map(|(c, d)| {
+                let t = (d / max) as f32;
+                [0, 1, 2].map(|i| c[i] + (HEAT[i] - c[i]) * t)
+            })
+            .collect()
+    }
+
+    /// Front and three-quarter views side by side, `size` pixels each.
+    pub fn pair(&self, positions: &[DVec3], size: u32, heat: bool) -> Image {
+        let front = self.render(positions, View::Front, size, heat);
+        let side = self.render(positions, View::ThreeQuarter, size, heat);
+        let mut both = Image::new(2 * size, size, BACKGROUND);
+        both.blit(&front, 0, 0);
+        both.blit(&side, size, 0);
+        both
+    }
+}
