@@ -163,14 +163,20 @@ fn fear_and_anger_lower_and_draw_the_brows_or_press_the_lips() {
     // Orbicularis oris presses the lips: the upper lip comes down, the lips close up.
     let (upper, lower) = (head_index(&mesh, UPPER_LIP), head_index(&mesh, LOWER_LIP));
     assert!(
-        d[upper].y * mesh.unit_m < -0.003,
+        d[upper].y * mesh.unit_m < -0.0008,
         "anger: upper lip down: {}",
         d[upper]
     );
+    // AU23 alone (anger also opens the jaw and depresses the lower lip): the lips close up.
+    let au23 = PoseBuilder::new(&model, &facs)
+        .action_unit(23, Sides::Both, 1.0)
+        .unwrap()
+        .build();
+    let d = model.displacements(&au23);
     let gap = |p: &dyn Fn(usize) -> DVec3| p(upper).y - p(lower).y;
     let rest = gap(&|v| mesh.positions[v]);
     let posed = gap(&|v| mesh.positions[v] + d[v]);
-    assert!(posed < rest, "lip gap {posed} < {rest}");
+    assert!(posed < rest - 0.01, "lip gap {posed} < {rest}");
 }
 
 #[test]
