@@ -32,6 +32,8 @@ enum Command {
     Rig(RigArgs),
     /// Shaded PNG previews: a pose (front and three-quarter) or the six expressions.
     Render(RenderArgs),
+    /// Bake morph targets and animations to glTF 2.0 (default: the built-in head into out/).
+    Bake(BakeArgs),
 }
 
 /// Where the mesh, rig and tables come from.
@@ -59,6 +61,8 @@ pub struct Loaded {
     pub facs: Facs,
     /// The rig text, for digests.
     pub rig_text: String,
+    /// The FACS tables' text, for digests.
+    pub facs_text: String,
     /// The resolved model.
     pub model: FaceModel,
 }
@@ -70,10 +74,15 @@ fn read(path: &Path) -> Result<String> {
 impl Inputs {
     /// Loads and resolves everything once.
     pub fn load(&self) -> Result<Loaded> {
-        let facs = match &self.facs {
-            Some(p) => Facs::from_toml(&read(p)?, &p.display().to_string())?,
-            None => Facs::builtin(),
+        let facs_text = match &self.facs {
+            Some(p) => read(p)?,
+            None => crate::facs::BUILTIN_TOML.to_string(),
         };
+        let facs_origin = self
+            .facs
+            .as_ref()
+            .map_or("assets/facs.toml".to_string(), |p| p.display().to_string());
+        let facs = Facs::from_toml(&facs_text, &facs_origin)?;
         let mesh = match &self.mesh {
             Some(p) => Mesh::from_obj_file(p, self.unit)?,
             None => Mesh::builtin_head(),
@@ -88,6 +97,7 @@ impl Inputs {
             mesh,
             facs,
             rig_text,
+            facs_text,
             model,
         })
     }
@@ -214,6 +224,65 @@ struct RenderArgs {
     output: PathBuf,
 }
 
+#[derive(Args, Debug)]
+struct BakeArgs {
+    /// Face meshes (OBJ) to bake with --rig; default: the built-in head.
+    #[arg(value_name = "OBJ")]
+    meshes: Vec<PathBuf>,
+    #[command(flatten)]
+    inputs: Inputs,
+    /// Target sets to write.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "muscles,facs,expressions"
+    )]
+    sets: Vec<crate::targets::TargetSet>,
+    /// Clip sets to write (`none` for no animations).
+    #[arg(long, value_delimiter = ',', default_value = "onsets,emotions,timelines", value_parser = parse_clip_set)]
+    clips: Vec<Option<crate::bake::ClipSet>>,
+    /// Only these emotions (names or numbers; repeatable); default: all 34.
+    #[arg(long = "emotion", value_name = "NAME")]
+    emotions: Vec<String>,
+    /// Timeline files (TOML, docs/TIMELINE.md; repeatable); default: assets/story.timeline.toml.
+    #[arg(long = "timeline", value_name = "TOML")]
+    timelines: Vec<PathBuf>,
+    /// Time-variation pattern I-V (seed Fig. 7).
+    #[arg(long, default_value = "III", value_parser = |s: &str| Pattern::parse(s).map_err(|e| e.message()))]
+    pattern: Pattern,
+    /// Which Table 4 appearance time.
+    #[arg(long, value_enum, default_value_t = crate::clips::TimeChoice::Representative)]
+    time: crate::clips::TimeChoice,
+    /// Scales contraction rates and jaw angles of all clips.
+    #[arg(long, default_value_t = 1.0)]
+    intensity: f64,
+    /// Seconds an emotion clip holds the expression.
+    #[arg(long, default_value_t = 1.0)]
+    hold: f64,
+    /// Animation key interpolation.
+    #[arg(long, value_enum, default_value_t = crate::clips::Interpolation::Linear)]
+    interpolation: crate::clips::Interpolation,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = crate::bake::Format::Glb)]
+    format: crate::bake::Format,
+    /// Output folder.
+    #[arg(short, long, value_name = "DIR", default_value = "out")]
+    out_dir: PathBuf,
+    /// Skip re-importing and validating the output.
+    #[arg(long)]
+    no_validate: bool,
+}
+
+fn parse_clip_set(s: &str) -> std::result::Result<Option<crate::bake::ClipSet>, String> {
+    use clap::ValueEnum;
+    if s == "none" {
+        return Ok(None);
+    }
+    crate::bake::ClipSet::from_str(s, true)
+        .map(Some)
+        .map_err(|_| format!("`{s}`: expected onsets, emotions, timelines or none"))
+}
+
 /// Runs the command line.
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
@@ -221,6 +290,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Eval(a) => eval(&a),
         Command::Rig(a) => rig_json(&a),
         Command::Render(a) => render(&a),
+        Command::Bake(a) => crate::bake_cli::run(&a.to_job_args()?),
     }
 }
 
@@ -330,6 +400,61 @@ fn rig_json(a: &RigArgs) -> Result<()> {
             println!("{json}");
             Ok(())
         }
+    }
+}
+
+impl BakeArgs {
+    fn to_job_args(&self) -> Result<crate::bake_cli::BakeJobs> {
+        for (name, v) in [("--intensity", self.intensity), ("--hold", self.hold)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(Error::input(
+                    "command line",
+                    format!("{name} must be a number >= 0"),
+                ));
+            }
+        }
+        let timelines = if self.timelines.is_empty() {
+            vec![(
+                "assets/story.timeline.toml".to_string(),
+                crate::bake::STORY.to_string(),
+            )]
+        } else {
+            self.timelines
+                .iter()
+                .map(|p| Ok((p.display().to_string(), read(p)?)))
+                .collect::<Result<_>>()?
+        };
+        let settings = crate::bake::Settings {
+            sets: self.sets.clone(),
+            clips: self.clips.iter().flatten().copied().collect(),
+            emotions: self.emotions.clone(),
+            timelines,
+            pattern: self.pattern,
+            time: self.time,
+            intensity: self.intensity,
+            hold: self.hold,
+            interpolation: self.interpolation,
+            key_tolerance: 2e-3,
+            jaw_tolerance: 2.5e-4,
+        };
+        let inputs = if self.meshes.is_empty() {
+            vec![self.inputs.clone()]
+        } else {
+            self.meshes
+                .iter()
+                .map(|m| Inputs {
+                    mesh: Some(m.clone()),
+                    ..self.inputs.clone()
+                })
+                .collect()
+        };
+        Ok(crate::bake_cli::BakeJobs {
+            inputs,
+            settings,
+            format: self.format,
+            out_dir: self.out_dir.clone(),
+            validate: !self.no_validate,
+        })
     }
 }
 

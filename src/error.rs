@@ -45,6 +45,14 @@ impl Error {
         }
     }
 
+    /// The problem without its origin (for re-wrapping under another origin).
+    pub fn message(&self) -> String {
+        match self {
+            Error::Input { message, .. } => message.clone(),
+            other => other.to_string(),
+        }
+    }
+
     /// The process exit code: 1 for a failed validation, 2 for everything else.
     pub fn exit_code(&self) -> i32 {
         match self {

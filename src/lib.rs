@@ -32,13 +32,20 @@
 //! ```
 
 pub mod atomic;
+pub mod bake;
+pub mod bake_cli;
 pub mod cli;
+pub mod clips;
 pub mod error;
 pub mod facs;
+pub mod gltf_writer;
 pub mod mesh;
 pub mod model;
 pub mod obj;
 pub mod pose;
 pub mod render;
 pub mod rig;
+pub mod targets;
+pub mod timeline;
 pub mod timing;
+pub mod validate;

@@ -1,0 +1,273 @@
+//! Stage orchestration for `facebake bake`: targets and clips from one loaded model,
+//! written as glTF, re-imported and validated, with a JSON report beside it.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use serde_json::{json, Value};
+use sha2::{Digest, Sha256};
+
+use crate::clips::{self, Clip, Interpolation, Keys, TargetLayout, TimeChoice};
+use crate::error::{Error, Result};
+use crate::facs::Facs;
+use crate::gltf_writer::{self, Asset, SampledClip};
+use crate::mesh::Mesh;
+use crate::model::FaceModel;
+use crate::targets::{self, jaw_target_name, muscle_target_name, JawSteps, Target, TargetSet};
+use crate::timeline::Timeline;
+use crate::timing::Pattern;
+
+/// Which clips to bake.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ClipSet {
+    /// Onset and offset of each basic expression.
+    Onsets,
+    /// One clip per emotion of Table 2.
+    Emotions,
+    /// The timelines (`--timeline`, default: the built-in story).
+    Timelines,
+}
+
+/// Bake settings.
+#[derive(Debug, Clone)]
+pub struct Settings {
+    /// Target sets.
+    pub sets: Vec<TargetSet>,
+    /// Clip sets.
+    pub clips: Vec<ClipSet>,
+    /// Only these emotions (empty = all 34).
+    pub emotions: Vec<String>,
+    /// Timelines as (origin, text).
+    pub timelines: Vec<(String, String)>,
+    /// Time-variation pattern.
+    pub pattern: Pattern,
+    /// Table 4 time.
+    pub time: TimeChoice,
+    /// Intensity factor.
+    pub intensity: f64,
+    /// Emotion hold, seconds.
+    pub hold: f64,
+    /// Key interpolation.
+    pub interpolation: Interpolation,
+    /// Key tolerance, fraction of a transition's range.
+    pub key_tolerance: f64,
+    /// Jaw in-between tolerance, fraction of head height.
+    pub jaw_tolerance: f64,
+}
+
+/// The built-in story timeline.
+pub const STORY: &str = include_str!("../assets/story.timeline.toml");
+
+/// Everything baked for one input, before writing.
+pub struct Baked {
+    /// Targets.
+    pub targets: Vec<Target>,
+    /// Clips with their keys.
+    pub clips: Vec<(Clip, Keys)>,
+    /// Jaw in-betweens.
+    pub jaw: JawSteps,
+}
+
+/// Hex SHA-256 of a mesh's rest positions and faces.
+pub fn mesh_digest(mesh: &Mesh) -> String {
+    let mut h = Sha256::new();
+    for p in &mesh.positions {
+        for c in p.to_array() {
+            h.update(c.to_le_bytes());
+        }
+    }
+    for c in &mesh.corner_vertex {
+        h.update(c.to_le_bytes());
+    }
+    hex(h.finalize().as_slice())
+}
+
+/// Hex SHA-256 of a text (rig, tables).
+pub fn text_digest(text: &str) -> String {
+    hex(Sha256::digest(text.as_bytes()).as_slice())
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// The clips of `settings` for `model`.
+pub fn build_clips(model: &FaceModel, facs: &Facs, s: &Settings) -> Result<Vec<Clip>> {
+    let mut out = Vec::new();
+    if s.clips.contains(&ClipSet::Onsets) {
+        for e in &facs.expressions {
+            for onset in [true, false] {
+                out.push(clips::expression_clip(
+                    model,
+                    facs,
+                    &e.id,
+                    onset,
+                    s.time,
+                    s.pattern,
+                    s.intensity,
+                )?);
+            }
+        }
+    }
+    if s.clips.contains(&ClipSet::Emotions) {
+        let ids: Vec<String> = if s.emotions.is_empty() {
+            facs.emotions.iter().map(|e| e.id.clone()).collect()
+        } else {
+            s.emotions.clone()
+        };
+        for id in ids {
+            out.push(clips::emotion_clip(
+                model,
+                facs,
+                &id,
+                s.hold,
+                s.time,
+                s.pattern,
+                s.intensity,
+            )?);
+        }
+    }
+    if s.clips.contains(&ClipSet::Timelines) {
+        for (origin, text) in &s.timelines {
+            out.push(Timeline::from_toml(text, origin)?.clip(model, facs, origin)?);
+        }
+    }
+    Ok(out)
+}
+
+/// Evaluates targets and samples clips.
+pub fn bake(model: &FaceModel, facs: &Facs, mesh: &Mesh, s: &Settings) -> Result<Baked> {
+    let clips = build_clips(model, facs, s)?;
+    if !clips.is_empty() && !s.sets.contains(&TargetSet::Muscles) {
+        return Err(Error::input(
+            "command line",
+            "clips drive the muscle basis: add `muscles` to --sets, or bake with --clips none",
+        ));
+    }
+    let largest_jaw = clips
+        .iter()
+        .flat_map(|c| c.jaw.transitions.iter().flat_map(|x| [x.from, x.to]))
+        .fold(
+            facs.expressions
+                .iter()
+                .filter_map(|e| e.rates.get("jaw"))
+                .fold(0.0, |a: f64, b| a.max(*b))
+                * s.intensity.max(1.0),
+            f64::max,
+        );
+    let jaw = JawSteps::plan(model, largest_jaw, s.jaw_tolerance * mesh.head_height());
+    let planned = targets::plan(model, facs, &s.sets, jaw)?;
+    let targets = targets::evaluate(model, &planned);
+    let layout = layout(model, &targets, jaw);
+    let clips = clips
+        .into_iter()
+        .map(|c| {
+            let keys = clips::sample(&c, &layout, s.interpolation, s.key_tolerance);
+            (c, keys)
+        })
+        .collect();
+    Ok(Baked {
+        targets,
+        clips,
+        jaw,
+    })
+}
+
+/// Where the muscle basis sits among `targets`.
+pub fn layout(model: &FaceModel, targets: &[Target], jaw: JawSteps) -> TargetLayout {
+    let find = |name: &str| targets.iter().position(|t| t.name == name);
+    let muscles = model
+        .muscles
+        .iter()
+        .filter_map(|m| {
+            Some((
+                m.name.clone(),
+                (
+                    find(&muscle_target_name(&m.name, false))?,
+                    find(&muscle_target_name(&m.name, true)),
+                ),
+            ))
+        })
+        .collect();
+    let jaw = (jaw.count > 0)
+        .then(|| find(&jaw_target_name(1, jaw.count)).map(|i| (jaw, i)))
+        .flatten();
+    TargetLayout {
+        target_count: targets.len(),
+        muscles,
+        jaw,
+    }
+}
+
+/// Output file format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    /// Binary glTF, one file.
+    Glb,
+    /// JSON glTF with a separate .bin.
+    Gltf,
+}
+
+/// Writes the baked asset; returns the paths written and the bytes of the main file.
+pub fn write(
+    path: &Path,
+    format: Format,
+    mesh: &Mesh,
+    baked: &Baked,
+    interpolation: Interpolation,
+    provenance: Value,
+) -> Result<Vec<PathBuf>> {
+    let clips = baked
+        .clips
+        .iter()
+        .map(|(clip, keys)| SampledClip {
+            clip,
+            keys,
+            interpolation,
+        })
+        .collect();
+    let asset = Asset {
+        mesh,
+        targets: &baked.targets,
+        clips,
+        provenance,
+    };
+    let (mut json, bin) = gltf_writer::build(&asset);
+    match format {
+        Format::Glb => {
+            crate::atomic::write_bytes(path, &gltf_writer::glb(&json, &bin))?;
+            Ok(vec![path.to_path_buf()])
+        }
+        Format::Gltf => {
+            let bin_path = path.with_extension("bin");
+            let uri = bin_path
+                .file_name()
+                .expect("file name")
+                .to_string_lossy()
+                .to_string();
+            json["buffers"][0]["uri"] = json!(uri);
+            crate::atomic::write_bytes(&bin_path, &bin)?;
+            crate::atomic::write_bytes(
+                path,
+                serde_json::to_string_pretty(&json)
+                    .expect("JSON")
+                    .as_bytes(),
+            )?;
+            Ok(vec![path.to_path_buf(), bin_path])
+        }
+    }
+}
+
+/// A stopwatch for the report.
+pub struct Timer(Instant);
+
+impl Timer {
+    /// Starts.
+    pub fn start() -> Timer {
+        Timer(Instant::now())
+    }
+    /// Seconds since start.
+    pub fn seconds(&self) -> f64 {
+        self.0.elapsed().as_secs_f64()
+    }
+}

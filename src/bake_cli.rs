@@ -1,0 +1,224 @@
+//! `facebake bake`: several inputs in parallel, with progress, a summary line and a
+//! JSON report beside each output.
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use serde_json::{json, Value};
+
+use crate::bake::{self, Format, Settings, Timer};
+use crate::cli::Inputs;
+use crate::error::{Error, Result};
+use crate::targets::TargetSet;
+use crate::validate;
+
+/// The jobs of one `bake` command.
+pub struct BakeJobs {
+    /// One entry per input mesh.
+    pub inputs: Vec<Inputs>,
+    /// Shared settings.
+    pub settings: Settings,
+    /// Output format.
+    pub format: Format,
+    /// Output folder.
+    pub out_dir: PathBuf,
+    /// Re-import and validate each output.
+    pub validate: bool,
+}
+
+/// Progress: bars on a terminal, plain lines otherwise.
+enum Progress {
+    Bars(MultiProgress),
+    Lines,
+}
+
+impl Progress {
+    fn new() -> Progress {
+        if std::io::stderr().is_terminal() {
+            Progress::Bars(MultiProgress::new())
+        } else {
+            Progress::Lines
+        }
+    }
+
+    fn job(&self, name: &str, steps: u64) -> Step {
+        match self {
+            Progress::Bars(m) => {
+                let bar = m.add(ProgressBar::new(steps));
+                bar.set_style(
+                    ProgressStyle::with_template("{prefix:>24} [{bar:30}] {pos}/{len} {msg}")
+                        .expect("template")
+                        .progress_chars("=> "),
+                );
+                bar.set_prefix(name.to_string());
+                Step {
+                    name: name.to_string(),
+                    bar: Some(bar),
+                }
+            }
+            Progress::Lines => Step {
+                name: name.to_string(),
+                bar: None,
+            },
+        }
+    }
+}
+
+struct Step {
+    name: String,
+    bar: Option<ProgressBar>,
+}
+
+impl Step {
+    fn next(&self, what: &str) {
+        match &self.bar {
+            Some(b) => {
+                b.inc(1);
+                b.set_message(what.to_string());
+            }
+            None => eprintln!("{}: {what}", self.name),
+        }
+    }
+
+    fn done(&self) {
+        if let Some(b) = &self.bar {
+            b.finish_with_message("done");
+        }
+    }
+}
+
+/// Runs all jobs; the first failure is returned after every job has finished.
+pub fn run(jobs: &BakeJobs) -> Result<()> {
+    std::fs::create_dir_all(&jobs.out_dir).map_err(|e| Error::io(&jobs.out_dir, e))?;
+    let progress = Progress::new();
+    let results: Vec<Result<String>> = jobs
+        .inputs
+        .par_iter()
+        .map(|inputs| run_one(jobs, inputs, &progress))
+        .collect();
+    let mut first_error = None;
+    for r in results {
+        match r {
+            Ok(summary) => println!("{summary}"),
+            Err(e) => {
+                eprintln!("facebake: error: {e}");
+                first_error.get_or_insert(e);
+            }
+        }
+    }
+    match first_error {
+        None => Ok(()),
+        Some(e) if jobs.inputs.len() == 1 => Err(e),
+        Some(e) => Err(Error::input(
+            "bake",
+            format!("some inputs failed (first: {})", e.message()),
+        )),
+    }
+}
+
+fn run_one(jobs: &BakeJobs, inputs: &Inputs, progress: &Progress) -> Result<String> {
+    let timer = Timer::start();
+    let stem = inputs
+        .mesh
+        .as_ref()
+        .and_then(|m| m.file_stem())
+        .map_or("facebake_head".to_string(), |s| {
+            s.to_string_lossy().to_string()
+        });
+    let ext = match jobs.format {
+        Format::Glb => "glb",
+        Format::Gltf => "gltf",
+    };
+    let path = jobs.out_dir.join(format!("{stem}.{ext}"));
+    let step = progress.job(&stem, 4 + jobs.validate as u64);
+    step.next("loading mesh and rig");
+    let l = inputs.load()?;
+    step.next("evaluating targets and clips");
+    let s = &jobs.settings;
+    let baked = bake::bake(&l.model, &l.facs, &l.mesh, s)?;
+    let bake_s = timer.seconds();
+    step.next("writing glTF");
+    let provenance = json!({
+        "mesh": { "origin": l.mesh.origin, "digest": bake::mesh_digest(&l.mesh), "unit_m": l.mesh.unit_m, "vertices": l.mesh.positions.len() },
+        "rig": { "name": l.model.name, "digest": bake::text_digest(&l.rig_text), "text": l.rig_text },
+        "facs": { "digest": bake::text_digest(&l.facs_text) },
+        "jaw_steps": baked.jaw,
+        "settings": { "pattern": s.pattern.name(), "time": s.time.name(), "intensity": s.intensity, "hold_s": s.hold,
+            "key_tolerance": s.key_tolerance, "jaw_tolerance_of_head_height": s.jaw_tolerance },
+    });
+    let written = bake::write(
+        &path,
+        jobs.format,
+        &l.mesh,
+        &baked,
+        s.interpolation,
+        provenance,
+    )?;
+    let bytes = std::fs::metadata(&path)
+        .map_err(|e| Error::io(&path, e))?
+        .len()
+        + written
+            .get(1)
+            .map_or(0, |b| std::fs::metadata(b).map(|m| m.len()).unwrap_or(0));
+    let mut report = json!({
+        "output": written.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+        "bytes": bytes,
+        "mesh": l.mesh.origin,
+        "targets": {
+            "total": baked.targets.len(),
+            "muscles": baked.targets.iter().filter(|t| t.set == TargetSet::Muscles).count(),
+            "facs": baked.targets.iter().filter(|t| t.set == TargetSet::Facs).count(),
+            "expressions": baked.targets.iter().filter(|t| t.set == TargetSet::Expressions).count(),
+            "jaw_inbetweens": baked.jaw.count,
+        },
+        "clips": baked.clips.iter().map(|(c, k)| json!({ "name": c.name, "duration_s": c.duration, "keys": k.times.len() })).collect::<Vec<_>>(),
+        "seconds": { "bake": bake_s },
+    });
+    let mut verdict = String::new();
+    if jobs.validate {
+        step.next("re-importing and validating");
+        let v = validate::validate_file(&path, &l)?;
+        verdict = format!(
+            ", validation {}",
+            if v.passed { "passed" } else { "FAILED" }
+        );
+        report["validation"] = serde_json::to_value(&v).expect("report serialises");
+        report["seconds"]["validate"] = json!(timer.seconds() - bake_s);
+        if !v.passed {
+            write_report(&path, &report)?;
+            step.done();
+            return Err(Error::ValidationFailed(format!(
+                "{}: {}",
+                path.display(),
+                v.summary()
+            )));
+        }
+    }
+    report["seconds"]["total"] = json!(timer.seconds());
+    write_report(&path, &report)?;
+    step.done();
+    Ok(format!(
+        "{}: {} targets, {} clips, {:.2} MB, {:.1} s{verdict}; report {}",
+        path.display(),
+        baked.targets.len(),
+        baked.clips.len(),
+        bytes as f64 / 1e6,
+        timer.seconds(),
+        report_path(&path).display()
+    ))
+}
+
+fn report_path(path: &std::path::Path) -> PathBuf {
+    path.with_extension("report.json")
+}
+
+fn write_report(path: &std::path::Path, report: &Value) -> Result<()> {
+    crate::atomic::write_bytes(
+        &report_path(path),
+        serde_json::to_string_pretty(report)
+            .expect("JSON")
+            .as_bytes(),
+    )
+}

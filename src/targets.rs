@@ -1,0 +1,296 @@
+//! Stage 3b: morph targets, the model evaluated offline.
+//!
+//! Three sets, each target a [`Pose`] evaluated by the model:
+//! * **muscles** — every muscle at unit contraction (`M_<muscle>`), a relaxation
+//!   target (`M_<muscle>_relax`, contraction −1) for muscles that Table 3 or Table 1
+//!   relax (the upper eyelid), and the jaw as in-betweens `JAW_<i>of<n>` at
+//!   i/n of the largest angle. Clips drive this basis: eqs. (1)–(4) are linear in
+//!   k, so weight k on a unit target is exact; eq. (5) is not, hence in-betweens.
+//! * **facs** — the Action Units of Table 1 at their weight-1.0 rates,
+//!   `AU12_lip_corner_puller_L` / `_R` where the muscles are paired.
+//! * **expressions** — the six basic expressions at Table 3 rates, `EXPR_happiness`.
+
+use std::collections::BTreeMap;
+
+use glam::DVec3;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::facs::Facs;
+use crate::model::{FaceModel, Pose};
+use crate::pose::{PoseBuilder, Sides};
+
+/// A set of targets the user can choose.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum TargetSet {
+    /// Unit muscle contractions, relaxations and jaw in-betweens (drive the clips).
+    Muscles,
+    /// Table 1 Action Units, left and right.
+    Facs,
+    /// Table 3 basic expressions.
+    Expressions,
+}
+
+impl TargetSet {
+    /// The set's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            TargetSet::Muscles => "muscles",
+            TargetSet::Facs => "facs",
+            TargetSet::Expressions => "expressions",
+        }
+    }
+}
+
+/// What a target was made from, as stored in glTF `extras`: enough to re-evaluate
+/// the model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PoseRecord {
+    /// Muscle instance → contraction (zeros omitted).
+    pub contraction: BTreeMap<String, f64>,
+    /// Jaw angle θ, degrees.
+    pub jaw_deg: f64,
+}
+
+impl PoseRecord {
+    /// Records `pose` of `model`.
+    pub fn of(model: &FaceModel, pose: &Pose) -> PoseRecord {
+        let contraction = model
+            .muscles
+            .iter()
+            .zip(&pose.contraction)
+            .filter(|(_, k)| **k != 0.0)
+            .map(|(m, k)| (m.name.clone(), *k))
+            .collect();
+        PoseRecord {
+            contraction,
+            jaw_deg: pose.jaw_deg,
+        }
+    }
+
+    /// The pose again, for `model`; unknown muscle names are an error.
+    pub fn pose(&self, model: &FaceModel, origin: &str) -> Result<Pose> {
+        let mut pose = Pose::neutral(model);
+        pose.jaw_deg = self.jaw_deg;
+        for (name, k) in &self.contraction {
+            let i = model.muscle_index(name).ok_or_else(|| {
+                Error::input(
+                    origin,
+                    format!("names muscle `{name}`, which the rig does not have"),
+                )
+            })?;
+            pose.contraction[i] = *k;
+        }
+        Ok(pose)
+    }
+}
+
+/// One morph target.
+#[derive(Debug, Clone)]
+pub struct Target {
+    /// Name, unique in the asset.
+    pub name: String,
+    /// The set it belongs to.
+    pub set: TargetSet,
+    /// What it was made from.
+    pub pose: PoseRecord,
+    /// Per mesh vertex, the displacement from rest, mesh units.
+    pub displacement: Vec<DVec3>,
+}
+
+/// The jaw in-betweens: `count` targets at `i / count · max_deg`, i = 1..=count.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct JawSteps {
+    /// Largest angle, degrees.
+    pub max_deg: f64,
+    /// Number of in-between targets.
+    pub count: usize,
+}
+
+impl JawSteps {
+    /// Enough in-betweens that linear blending between neighbours departs from the
+    /// exact rotation of eq. (5) by at most `tolerance` mesh units: a point at
+    /// distance r from the axis rotating by c·θ deviates from its chord by at most
+    /// r·(c·Δθ)²/8.
+    pub fn plan(model: &FaceModel, max_deg: f64, tolerance: f64) -> JawSteps {
+        let Some(jaw) = &model.jaw else {
+            return JawSteps { max_deg, count: 0 };
+        };
+        let radius = |v: u32| {
+            let p = model.rest[v as usize] - jaw.pivot;
+            (p - p.dot(jaw.axis) * jaw.axis).length()
+        };
+        let worst = jaw
+            .region
+            .iter()
+            .map(|&(v, w)| radius(v) * w * w)
+            .chain(jaw.rigid.iter().map(|&v| radius(v)))
+            .fold(0.0, f64::max);
+        let max_step = (8.0 * tolerance / worst.max(1e-12)).sqrt();
+        let count = (max_deg.to_radians() / max_step).ceil().max(1.0) as usize;
+        JawSteps { max_deg, count }
+    }
+
+    /// The angle of in-between `i` (1-based), degrees.
+    pub fn angle(&self, i: usize) -> f64 {
+        self.max_deg * i as f64 / self.count as f64
+    }
+
+    /// Target weights for jaw angle `deg`: piecewise-linear between neighbouring
+    /// in-betweens (0 = rest), extrapolated beyond the largest.
+    pub fn weights(&self, deg: f64) -> Vec<f64> {
+        let mut w = vec![0.0; self.count];
+        if self.count == 0 || deg == 0.0 {
+            return w;
+        }
+        let step = self.max_deg / self.count as f64;
+        let x = deg / step;
+        let seg = (x.floor().max(0.0) as usize).min(self.count - 1);
+        let t = x - seg as f64;
+        if seg > 0 {
+            w[seg - 1] = 1.0 - t;
+        }
+        w[seg] = t;
+        w
+    }
+}
+
+/// Names: `M_<muscle>`, `M_<muscle>_relax`, `JAW_<i>of<n>`, `AU<nn>_<name>[_L|_R]`,
+/// `EXPR_<expression>`.
+pub fn muscle_target_name(muscle: &str, relax: bool) -> String {
+    if relax {
+        format!("M_{muscle}_relax")
+    } else {
+        format!("M_{muscle}")
+    }
+}
+
+/// The name of jaw in-between `i` of `n`.
+pub fn jaw_target_name(i: usize, n: usize) -> String {
+    format!("JAW_{i}of{n}")
+}
+
+/// Muscle kinds that some table relaxes (a negative rate).
+pub fn relaxed_kinds(facs: &Facs) -> Vec<String> {
+    let mut kinds: Vec<String> = facs
+        .expressions
+        .iter()
+        .flat_map(|e| e.rates.iter())
+        .chain(facs.action_units.iter().flat_map(|a| a.rates.iter()))
+        .filter(|(_, r)| **r < 0.0)
+        .map(|(k, _)| k.clone())
+        .collect();
+    kinds.sort();
+    kinds.dedup();
+    kinds
+}
+
+/// The poses of the chosen sets, named, in a fixed order.
+pub fn plan(
+    model: &FaceModel,
+    facs: &Facs,
+    sets: &[TargetSet],
+    jaw: JawSteps,
+) -> Result<Vec<(String, TargetSet, Pose)>> {
+    let mut out = Vec::new();
+    let relaxed = relaxed_kinds(facs);
+    if sets.contains(&TargetSet::Muscles) {
+        for (i, m) in model.muscles.iter().enumerate() {
+            let mut unit = Pose::neutral(model);
+            unit.contraction[i] = 1.0;
+            out.push((
+                muscle_target_name(&m.name, false),
+                TargetSet::Muscles,
+                unit.clone(),
+            ));
+            if relaxed.contains(&m.kind) {
+                out.push((
+                    muscle_target_name(&m.name, true),
+                    TargetSet::Muscles,
+                    unit.scaled(-1.0),
+                ));
+            }
+        }
+        for i in 1..=jaw.count {
+            out.push((
+                jaw_target_name(i, jaw.count),
+                TargetSet::Muscles,
+                Pose {
+                    jaw_deg: jaw.angle(i),
+                    ..Pose::neutral(model)
+                },
+            ));
+        }
+    }
+    if sets.contains(&TargetSet::Facs) {
+        for au in &facs.action_units {
+            let paired = au
+                .rates
+                .keys()
+                .all(|k| facs.muscle(k).is_some_and(|m| m.paired));
+            let base = format!("AU{:02}_{}", au.au, au.name.replace(' ', "_"));
+            let sides: &[(Sides, &str)] = if paired {
+                &[(Sides::Left, "_L"), (Sides::Right, "_R")]
+            } else {
+                &[(Sides::Both, "")]
+            };
+            for (sides, suffix) in sides {
+                let pose = PoseBuilder::new(model, facs)
+                    .action_unit(au.au, *sides, 1.0)?
+                    .build();
+                out.push((format!("{base}{suffix}"), TargetSet::Facs, pose));
+            }
+        }
+    }
+    if sets.contains(&TargetSet::Expressions) {
+        for e in &facs.expressions {
+            let pose = PoseBuilder::new(model, facs)
+                .expression(&e.id, 1.0)?
+                .build();
+            out.push((format!("EXPR_{}", e.id), TargetSet::Expressions, pose));
+        }
+    }
+    Ok(out)
+}
+
+/// Evaluates the planned poses in parallel.
+pub fn evaluate(model: &FaceModel, planned: &[(String, TargetSet, Pose)]) -> Vec<Target> {
+    planned
+        .par_iter()
+        .map(|(name, set, pose)| Target {
+            name: name.clone(),
+            set: *set,
+            pose: PoseRecord::of(model, pose),
+            displacement: model.displacements(pose),
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn jaw_weights_interpolate_between_neighbours() {
+        let s = JawSteps {
+            max_deg: 12.0,
+            count: 4,
+        };
+        assert_eq!(s.weights(0.0), [0.0; 4]);
+        assert_eq!(s.weights(3.0), [1.0, 0.0, 0.0, 0.0]);
+        assert_eq!(s.weights(4.5), [0.5, 0.5, 0.0, 0.0]);
+        assert_eq!(s.weights(12.0), [0.0, 0.0, 0.0, 1.0]);
+        assert_eq!(s.weights(1.5), [0.5, 0.0, 0.0, 0.0]);
+        let beyond = s.weights(15.0);
+        assert!((beyond[2] + 0.25).abs() < 1e-12 && (beyond[3] - 1.25).abs() < 1e-12);
+    }
+
+    #[test]
+    fn relaxed_kinds_are_the_upper_eyelid() {
+        assert_eq!(relaxed_kinds(&Facs::builtin()), ["orbicularis_oculi_upper"]);
+    }
+}

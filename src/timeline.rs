@@ -1,0 +1,166 @@
+//! Timelines: a documented TOML file of emotion or expression changes becomes one
+//! clip (docs/TIMELINE.md; example `assets/story.timeline.toml`).
+//!
+//! Each event, at its time, moves every face region from where it is directly to the
+//! new state, each region at its own pace (Table 4 via the region's expression)
+//! unless the event gives a `transition` time; `via_neutral = true` returns to
+//! neutral first.
+
+use serde::Deserialize;
+
+use crate::clips::{Clip, ClipBuilder, ClipInfo, TimeChoice};
+use crate::error::{Error, Result};
+use crate::facs::{Facs, Region};
+use crate::model::FaceModel;
+use crate::timing::Pattern;
+
+/// One change.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Event {
+    /// Start time, seconds, ≥ 0, later than the previous event's arrival.
+    pub at: f64,
+    /// An emotion of Table 2 (name or number).
+    pub emotion: Option<String>,
+    /// A basic expression of Table 3.
+    pub expression: Option<String>,
+    /// Back to neutral.
+    #[serde(default)]
+    pub neutral: bool,
+    /// Intensity factor on rates and jaw angle, ≥ 0. Default value: 1.
+    #[serde(default = "one")]
+    pub intensity: f64,
+    /// Transition time for every region, seconds, > 0. Default value: Table 4.
+    pub transition: Option<f64>,
+    /// Return to neutral before the change. Default value: false (direct).
+    #[serde(default)]
+    pub via_neutral: bool,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// A timeline file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Timeline {
+    /// Always `facebake-timeline-1`.
+    pub format: String,
+    /// Clip name (the clip is called `timeline_<name>`).
+    pub name: String,
+    /// Time-variation pattern I–V. Default value: III.
+    #[serde(default)]
+    pub pattern: Option<String>,
+    /// Table 4 time: shortest, representative, longest. Default value: representative.
+    #[serde(default)]
+    pub time: Option<String>,
+    /// Clip length, seconds. Default value: the last arrival.
+    pub end: Option<f64>,
+    /// The changes, in time order.
+    #[serde(rename = "event")]
+    pub events: Vec<Event>,
+}
+
+impl Timeline {
+    /// Parses a timeline; `origin` names the file in errors.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Timeline> {
+        let t: Timeline = toml::from_str(text).map_err(|e| Error::input(origin, e.to_string()))?;
+        if t.format != "facebake-timeline-1" {
+            return Err(Error::input(
+                origin,
+                format!("format `{}`, expected `facebake-timeline-1`", t.format),
+            ));
+        }
+        Ok(t)
+    }
+
+    /// The clip, checking times: no negative or overlapping events.
+    pub fn clip(&self, model: &FaceModel, facs: &Facs, origin: &str) -> Result<Clip> {
+        let bad = |i: usize, m: String| Error::input(origin, format!("event[{i}]: {m}"));
+        let pattern = self
+            .pattern
+            .as_deref()
+            .map(Pattern::parse)
+            .transpose()
+            .map_err(|e| Error::input(origin, e.message()))?
+            .unwrap_or_default();
+        let time = match self.time.as_deref().unwrap_or("representative") {
+            "shortest" => TimeChoice::Shortest,
+            "representative" => TimeChoice::Representative,
+            "longest" => TimeChoice::Longest,
+            other => {
+                return Err(Error::input(
+                    origin,
+                    format!("time `{other}`: expected shortest, representative or longest"),
+                ))
+            }
+        };
+        let mut b = ClipBuilder::new(model, facs, time, pattern);
+        let mut free_at = 0.0;
+        for (i, e) in self.events.iter().enumerate() {
+            if !(e.at.is_finite() && e.at >= 0.0) {
+                return Err(bad(
+                    i,
+                    format!("time at = {} is negative or not a number", e.at),
+                ));
+            }
+            if e.at < free_at {
+                return Err(bad(i, format!("starts at {} s, overlapping the previous change, which ends at {free_at:.3} s", e.at)));
+            }
+            if !(e.intensity.is_finite() && e.intensity >= 0.0) {
+                return Err(bad(
+                    i,
+                    format!("intensity {} must be 0 or more", e.intensity),
+                ));
+            }
+            if e.transition.is_some_and(|d| !(d.is_finite() && d > 0.0)) {
+                return Err(bad(
+                    i,
+                    "transition must be a positive number of seconds".into(),
+                ));
+            }
+            let targets = self.targets(facs, e).map_err(|m| bad(i, m))?;
+            let mut start = e.at;
+            if e.via_neutral {
+                start = b
+                    .go_to(start, [None; 3], e.intensity, e.transition)
+                    .map_err(|m| bad(i, m.message()))?;
+            }
+            let refs = [0, 1, 2].map(|r| targets[r].as_deref());
+            free_at = b
+                .go_to(start, refs, e.intensity, e.transition)
+                .map_err(|m| bad(i, m.message()))?;
+        }
+        if let Some(end) = self.end {
+            if !(end.is_finite() && end >= free_at) {
+                return Err(Error::input(
+                    origin,
+                    format!("end = {end} s comes before the last change ends ({free_at:.3} s)"),
+                ));
+            }
+        }
+        let info = ClipInfo {
+            kind: "timeline".into(),
+            subject: self.name.clone(),
+            intensity: 1.0,
+            time: time.name().into(),
+        };
+        Ok(b.build(format!("timeline_{}", self.name), self.end, info))
+    }
+
+    fn targets(&self, facs: &Facs, e: &Event) -> std::result::Result<[Option<String>; 3], String> {
+        match (&e.emotion, &e.expression, e.neutral) {
+            (Some(id), None, false) => {
+                let em = facs.emotion(id).map_err(|x| x.message())?;
+                Ok(Region::ALL.map(|r| em.region_expression(r).map(str::to_string)))
+            }
+            (None, Some(id), false) => {
+                facs.expression(id).map_err(|x| x.message())?;
+                Ok([Some(id.clone()), Some(id.clone()), Some(id.clone())])
+            }
+            (None, None, true) => Ok([None, None, None]),
+            _ => Err("give exactly one of emotion, expression or neutral = true".into()),
+        }
+    }
+}

@@ -1,0 +1,330 @@
+//! Re-import through the `gltf` crate (a reader independent of our writer), after
+//! checking every accessor against its buffer so hostile files fail cleanly:
+//! truncated or garbage GLB, accessors out of bounds, counts in the billions, URIs
+//! that leave the file's folder.
+
+use std::path::Path;
+
+use gltf::Gltf;
+use serde_json::Value;
+
+use super::interp::{Interpolation, Sampler};
+use crate::error::{Error, Result};
+
+/// Largest accessor element count accepted (far above any face mesh).
+const MAX_COUNT: usize = 1 << 26;
+/// Largest file accepted, bytes.
+const MAX_FILE: u64 = 1 << 31;
+
+/// One target's position and normal deltas, per vertex.
+pub type TargetDeltas = (Vec<[f32; 3]>, Vec<[f32; 3]>);
+
+/// One primitive as read back.
+pub struct Primitive {
+    /// `extras.facebake.group`, or `primitive N`.
+    pub group: String,
+    /// Base positions, metres.
+    pub base: Vec<[f32; 3]>,
+    /// Base normals.
+    pub normals: Vec<[f32; 3]>,
+    /// Per target: position and normal deltas.
+    pub targets: Vec<TargetDeltas>,
+}
+
+/// One animation as read back.
+pub struct Animation {
+    /// Name.
+    pub name: String,
+    /// Its weights sampler.
+    pub sampler: Sampler,
+    /// `extras.facebake`, if any.
+    pub extras: Option<Value>,
+}
+
+/// A file as read back.
+pub struct Imported {
+    /// `asset.extras.facebake`.
+    pub provenance: Option<Value>,
+    /// `mesh.extras.targetNames`.
+    pub target_names: Vec<String>,
+    /// `mesh.extras.facebake.targets`.
+    pub target_records: Option<Value>,
+    /// Primitives of mesh 0.
+    pub primitives: Vec<Primitive>,
+    /// Animations targeting mesh 0's weights.
+    pub animations: Vec<Animation>,
+}
+
+fn extras(raw: &gltf::json::Extras) -> Option<Value> {
+    raw.as_ref()
+        .and_then(|r| serde_json::from_str(r.get()).ok())
+}
+
+/// Reads `path`; any problem is an input error naming the file.
+pub fn read(path: &Path) -> Result<Imported> {
+    let origin = path.display().to_string();
+    let bad = |m: String| Error::input(&origin, m);
+    let size = std::fs::metadata(path)
+        .map_err(|e| Error::io(path, e))?
+        .len();
+    if size > MAX_FILE {
+        return Err(bad(format!(
+            "{size} bytes is larger than the {MAX_FILE}-byte limit"
+        )));
+    }
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let gltf = Gltf::from_slice(&bytes).map_err(|e| {
+        bad(format!(
+            "not a valid glTF 2.0 file: {}",
+            shorten(&e.to_string())
+        ))
+    })?;
+    let buffers = load_buffers(&gltf, path).map_err(bad)?;
+    check_accessors(&gltf, &buffers).map_err(bad)?;
+    let get = |b: gltf::Buffer| buffers.get(b.index()).map(|v| v.as_slice());
+    let mesh = gltf
+        .meshes()
+        .next()
+        .ok_or_else(|| bad("has no mesh".into()))?;
+    let mesh_extras = extras(mesh.extras());
+    let target_names = mesh_extras
+        .as_ref()
+        .and_then(|e| e.get("targetNames"))
+        .and_then(|n| serde_json::from_value::<Vec<String>>(n.clone()).ok())
+        .unwrap_or_default();
+    let mut primitives = Vec::new();
+    for (pi, prim) in mesh.primitives().enumerate() {
+        let reader = prim.reader(get);
+        let base: Vec<[f32; 3]> = reader
+            .read_positions()
+            .ok_or_else(|| {
+                bad(format!(
+                    "meshes[0].primitives[{pi}]: POSITION missing or out of its buffer"
+                ))
+            })?
+            .collect();
+        let normals: Vec<[f32; 3]> = reader
+            .read_normals()
+            .map(|n| n.collect())
+            .unwrap_or_default();
+        let mut targets = Vec::new();
+        for (ti, (mt, (pos, nrm, _))) in prim
+            .morph_targets()
+            .zip(reader.read_morph_targets())
+            .enumerate()
+        {
+            let at = format!("meshes[0].primitives[{pi}].targets[{ti}]");
+            let p = read_vec3(mt.positions(), pos.map(|i| i.collect()), base.len())
+                .map_err(|m| bad(format!("{at}.POSITION: {m}")))?;
+            let n = read_vec3(mt.normals(), nrm.map(|i| i.collect()), base.len())
+                .map_err(|m| bad(format!("{at}.NORMAL: {m}")))?;
+            targets.push((p, n));
+        }
+        let group = extras(prim.extras())
+            .and_then(|e| e["facebake"]["group"].as_str().map(str::to_string))
+            .unwrap_or(format!("primitive {pi}"));
+        primitives.push(Primitive {
+            group,
+            base,
+            normals,
+            targets,
+        });
+    }
+    let counts: Vec<usize> = primitives.iter().map(|p| p.targets.len()).collect();
+    if counts.windows(2).any(|w| w[0] != w[1]) {
+        return Err(bad(format!("primitives have different target counts {counts:?}; glTF requires the same targets on every primitive")));
+    }
+    let width = counts.first().copied().unwrap_or(0);
+    let mut animations = Vec::new();
+    for (ai, anim) in gltf.animations().enumerate() {
+        for channel in anim
+            .channels()
+            .filter(|c| c.target().property() == gltf::animation::Property::MorphTargetWeights)
+        {
+            let at = format!("animations[{ai}]");
+            let r = channel.reader(get);
+            let times: Vec<f32> = r
+                .read_inputs()
+                .ok_or_else(|| bad(format!("{at}: sampler input out of its buffer")))?
+                .collect();
+            let outputs: Vec<f32> = match r.read_outputs() {
+                Some(gltf::animation::util::ReadOutputs::MorphTargetWeights(w)) => {
+                    w.into_f32().collect()
+                }
+                _ => return Err(bad(format!("{at}: sampler output is not morph weights"))),
+            };
+            let interpolation = match channel.sampler().interpolation() {
+                gltf::animation::Interpolation::Step => Interpolation::Step,
+                gltf::animation::Interpolation::Linear => Interpolation::Linear,
+                gltf::animation::Interpolation::CubicSpline => Interpolation::CubicSpline,
+            };
+            let per_key = width
+                * if interpolation == Interpolation::CubicSpline {
+                    3
+                } else {
+                    1
+                };
+            if times.is_empty() || outputs.len() != times.len() * per_key {
+                return Err(bad(format!(
+                    "{at}: {} outputs for {} keys of {width} targets",
+                    outputs.len(),
+                    times.len()
+                )));
+            }
+            if times.iter().any(|t| !t.is_finite()) || times.windows(2).any(|w| w[0] >= w[1]) {
+                return Err(bad(format!("{at}: key times are not strictly increasing")));
+            }
+            let name = anim.name().unwrap_or("").to_string();
+            animations.push(Animation {
+                name,
+                sampler: Sampler {
+                    interpolation,
+                    times,
+                    outputs,
+                    width,
+                },
+                extras: extras(anim.extras()),
+            });
+        }
+    }
+    Ok(Imported {
+        provenance: extras(&gltf.document.as_json().asset.extras)
+            .and_then(|e| e.get("facebake").cloned()),
+        target_names,
+        target_records: mesh_extras
+            .and_then(|e| e.get("facebake").and_then(|f| f.get("targets")).cloned()),
+        primitives,
+        animations,
+    })
+}
+
+/// The first few of a long list of problems.
+fn shorten(message: &str) -> String {
+    let parts: Vec<&str> = message.split("; ").collect();
+    if parts.len() <= 3 {
+        return message.to_string();
+    }
+    format!("{}; and {} more", parts[..3].join("; "), parts.len() - 3)
+}
+
+/// A VEC3 accessor's values: `None` from the reader is all zeros only when the
+/// accessor has neither a bufferView nor sparse data.
+fn read_vec3(
+    accessor: Option<gltf::Accessor>,
+    values: Option<Vec<[f32; 3]>>,
+    count: usize,
+) -> std::result::Result<Vec<[f32; 3]>, String> {
+    let out = match (accessor, values) {
+        (None, _) => vec![[0.0; 3]; count],
+        (Some(_), Some(v)) => v,
+        (Some(a), None) if a.view().is_none() && a.sparse().is_none() => vec![[0.0; 3]; a.count()],
+        (Some(_), None) => return Err("data out of its buffer".into()),
+    };
+    if out.len() != count {
+        return Err(format!("{} elements for {count} vertices", out.len()));
+    }
+    Ok(out)
+}
+
+/// Buffer contents: the GLB blob, or files beside the glTF (no absolute paths, no
+/// `..`, no URI schemes).
+fn load_buffers(gltf: &Gltf, path: &Path) -> std::result::Result<Vec<Vec<u8>>, String> {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    gltf.buffers()
+        .map(|b| {
+            let data = match b.source() {
+                gltf::buffer::Source::Bin => gltf
+                    .blob
+                    .clone()
+                    .ok_or("buffers[0] refers to a GLB BIN chunk the file does not have")?,
+                gltf::buffer::Source::Uri(uri) => {
+                    let rel = Path::new(uri);
+                    let safe = !uri.contains(':')
+                        && !rel.is_absolute()
+                        && rel
+                            .components()
+                            .all(|c| matches!(c, std::path::Component::Normal(_)));
+                    if !safe {
+                        return Err(format!(
+                            "buffers[{}].uri `{uri}` points outside the file's folder; refused",
+                            b.index()
+                        ));
+                    }
+                    let full = dir.join(rel);
+                    let len = std::fs::metadata(&full)
+                        .map_err(|e| format!("buffers[{}].uri `{uri}`: {e}", b.index()))?
+                        .len();
+                    if len > MAX_FILE {
+                        return Err(format!("buffers[{}] is too large", b.index()));
+                    }
+                    std::fs::read(&full)
+                        .map_err(|e| format!("buffers[{}].uri `{uri}`: {e}", b.index()))?
+                }
+            };
+            if data.len() < b.length() {
+                return Err(format!(
+                    "buffers[{}]: byteLength {} but only {} bytes present (truncated?)",
+                    b.index(),
+                    b.length(),
+                    data.len()
+                ));
+            }
+            Ok(data)
+        })
+        .collect()
+}
+
+/// Every accessor and bufferView lies inside its buffer, with sane counts.
+fn check_accessors(gltf: &Gltf, buffers: &[Vec<u8>]) -> std::result::Result<(), String> {
+    for v in gltf.views() {
+        let end = v
+            .offset()
+            .checked_add(v.length())
+            .ok_or("bufferView overflows")?;
+        if end > buffers[v.buffer().index()].len() {
+            return Err(format!(
+                "bufferViews[{}]: bytes {}..{end} lie outside buffers[{}]",
+                v.index(),
+                v.offset(),
+                v.buffer().index()
+            ));
+        }
+    }
+    for a in gltf.accessors() {
+        let at = format!("accessors[{}]", a.index());
+        if a.count() == 0 || a.count() > MAX_COUNT {
+            return Err(format!("{at}: count {} outside 1..={MAX_COUNT}", a.count()));
+        }
+        if let Some(v) = a.view() {
+            let stride = v.stride().unwrap_or(a.size());
+            let need = a.offset() + stride * (a.count() - 1) + a.size();
+            if stride < a.size() || need > v.length() {
+                return Err(format!(
+                    "{at}: needs {need} bytes of bufferViews[{}], which has {}",
+                    v.index(),
+                    v.length()
+                ));
+            }
+        }
+        if let Some(s) = a.sparse() {
+            if s.count() == 0 || s.count() > a.count() {
+                return Err(format!(
+                    "{at}.sparse: count {} outside 1..={}",
+                    s.count(),
+                    a.count()
+                ));
+            }
+            let iv = s.indices().view();
+            let isize = s.indices().index_type().size();
+            let vv = s.values().view();
+            if s.indices().offset() + isize * s.count() > iv.length()
+                || s.values().offset() + a.size() * s.count() > vv.length()
+            {
+                return Err(format!(
+                    "{at}.sparse: indices or values lie outside their bufferViews"
+                ));
+            }
+        }
+    }
+    Ok(())
+}
