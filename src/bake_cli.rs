@@ -101,7 +101,7 @@ pub fn run(jobs: &BakeJobs) -> Result<()> {
     let mut first_error = None;
     for r in results {
         match r {
-            Ok(summary) => println!("{summary}"),
+            Ok(summary) => crate::say!("{summary}"),
             Err(e) => {
                 eprintln!("facebake: error: {e}");
                 first_error.get_or_insert(e);

@@ -34,6 +34,8 @@ enum Command {
     Render(RenderArgs),
     /// Bake morph targets and animations to glTF 2.0 (default: the built-in head into out/).
     Bake(BakeArgs),
+    /// Re-import a baked .glb/.gltf and compare it with direct evaluation of the model.
+    Validate(ValidateArgs),
 }
 
 /// Where the mesh, rig and tables come from.
@@ -74,6 +76,11 @@ fn read(path: &Path) -> Result<String> {
 impl Inputs {
     /// Loads and resolves everything once.
     pub fn load(&self) -> Result<Loaded> {
+        self.load_with_rig_text(None)
+    }
+
+    /// Like [`Inputs::load`], with the rig given as `(origin, text)` instead of a file.
+    pub fn load_with_rig_text(&self, rig: Option<(String, String)>) -> Result<Loaded> {
         let facs_text = match &self.facs {
             Some(p) => read(p)?,
             None => crate::facs::BUILTIN_TOML.to_string(),
@@ -87,9 +94,10 @@ impl Inputs {
             Some(p) => Mesh::from_obj_file(p, self.unit)?,
             None => Mesh::builtin_head(),
         };
-        let (rig_text, origin) = match &self.rig {
-            Some(p) => (read(p)?, p.display().to_string()),
-            None => (rig::BUILTIN_TOML.to_string(), "built-in rig".to_string()),
+        let (rig_text, origin) = match (&self.rig, rig) {
+            (Some(p), _) => (read(p)?, p.display().to_string()),
+            (None, Some((origin, text))) => (text, origin),
+            (None, None) => (rig::BUILTIN_TOML.to_string(), "built-in rig".to_string()),
         };
         let file = RigFile::from_toml(&rig_text, &origin)?;
         let model = rig::resolve(&file, &origin, &mesh, &facs)?;
@@ -273,6 +281,94 @@ struct BakeArgs {
     no_validate: bool,
 }
 
+#[derive(Args, Debug)]
+struct ValidateArgs {
+    /// The baked file (.glb or .gltf).
+    file: PathBuf,
+    /// The mesh it was baked from (default: the built-in head).
+    #[arg(long, value_name = "OBJ")]
+    mesh: Option<PathBuf>,
+    /// Metres per unit of --mesh.
+    #[arg(long, value_name = "M", default_value_t = 1.0)]
+    unit: f64,
+    /// The rig it was baked from (default: the rig stored in the file).
+    #[arg(long, value_name = "TOML")]
+    rig: Option<PathBuf>,
+    /// FACS tables (default: built-in).
+    #[arg(long, value_name = "TOML")]
+    facs: Option<PathBuf>,
+    /// Where to write the report as JSON (default: FILE with .validation.json).
+    #[arg(long, value_name = "JSON")]
+    json: Option<PathBuf>,
+    /// Also compare vertex positions computed by another reader (three.js,
+    /// pygltflib: see tools/) with direct evaluation.
+    #[arg(long, value_name = "JSON")]
+    external: Vec<PathBuf>,
+    /// Compare with another file instead (e.g. ours re-saved by Blender): target by
+    /// target and clip by clip.
+    #[arg(long, value_name = "FILE")]
+    reference: Option<PathBuf>,
+}
+
+fn validate(a: &ValidateArgs) -> Result<()> {
+    use crate::validate;
+    if let Some(other) = &a.reference {
+        let report = validate::reference::compare(&a.file, other)?;
+        crate::say!("{}", report.table().trim_end());
+        write_json(
+            &a.json
+                .clone()
+                .unwrap_or_else(|| a.file.with_extension("reference.json")),
+            &report,
+        )?;
+        return finish(report.passed, &report.summary());
+    }
+    let rig = match &a.rig {
+        Some(_) => None,
+        None => Some(validate::read::stored_rig(&a.file)?),
+    };
+    let inputs = Inputs {
+        mesh: a.mesh.clone(),
+        unit: a.unit,
+        rig: a.rig.clone(),
+        facs: a.facs.clone(),
+    };
+    let l = inputs.load_with_rig_text(rig)?;
+    let mut report = validate::validate_file(&a.file, &l)?;
+    for ext in &a.external {
+        report.clips.push(validate::external::compare(ext, &l)?);
+    }
+    report.passed = report.targets.iter().chain(&report.clips).all(|r| r.passed);
+    crate::say!("{}", report.table().trim_end());
+    write_json(
+        &a.json
+            .clone()
+            .unwrap_or_else(|| a.file.with_extension("validation.json")),
+        &report,
+    )?;
+    finish(report.passed, &report.summary())
+}
+
+fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
+    crate::atomic::write_bytes(
+        path,
+        serde_json::to_string_pretty(value)
+            .expect("JSON")
+            .as_bytes(),
+    )?;
+    crate::say!("report: {}", path.display());
+    Ok(())
+}
+
+fn finish(passed: bool, summary: &str) -> Result<()> {
+    if passed {
+        crate::say!("PASSED: {summary}");
+        Ok(())
+    } else {
+        Err(Error::ValidationFailed(summary.to_string()))
+    }
+}
+
 fn parse_clip_set(s: &str) -> std::result::Result<Option<crate::bake::ClipSet>, String> {
     use clap::ValueEnum;
     if s == "none" {
@@ -291,19 +387,20 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Rig(a) => rig_json(&a),
         Command::Render(a) => render(&a),
         Command::Bake(a) => crate::bake_cli::run(&a.to_job_args()?),
+        Command::Validate(a) => validate(&a),
     }
 }
 
 fn list(inputs: &Inputs) -> Result<()> {
     let l = inputs.load()?;
-    println!(
+    crate::say!(
         "Muscles of the rig `{}` ({} + jaw), seed section 2.3.3:",
         l.model.name,
         l.model.muscles.len()
     );
     for m in &l.model.muscles {
         let kind = l.facs.muscle(&m.kind).expect("resolved");
-        println!(
+        crate::say!(
             "  {:<44} {:<9} {:<6} {} vertices  ({})",
             m.name,
             format!("{:?}", kind.model).to_lowercase(),
@@ -313,7 +410,7 @@ fn list(inputs: &Inputs) -> Result<()> {
         );
     }
     if let Some(j) = &l.model.jaw {
-        println!(
+        crate::say!(
             "  {:<44} {:<9} {:<6} {} skin + {} rigid vertices",
             "jaw",
             "jaw",
@@ -322,16 +419,16 @@ fn list(inputs: &Inputs) -> Result<()> {
             j.rigid.len()
         );
     }
-    println!("\nAction Units (Table 1; weight 1.0 = the rates shown):");
+    crate::say!("\nAction Units (Table 1; weight 1.0 = the rates shown):");
     for a in &l.facs.action_units {
         let rates: Vec<_> = a.rates.iter().map(|(k, r)| format!("{k} {r}")).collect();
-        println!("  AU{:<3} {:<22} {}", a.au, a.name, rates.join(", "));
+        crate::say!("  AU{:<3} {:<22} {}", a.au, a.name, rates.join(", "));
     }
-    println!("\nBasic expressions (Table 3 rates, Table 4 appearance times in s: shortest / representative / longest):");
+    crate::say!("\nBasic expressions (Table 3 rates, Table 4 appearance times in s: shortest / representative / longest):");
     for e in &l.facs.expressions {
         let a = e.appearance_s;
         let rates: Vec<_> = e.rates.iter().map(|(k, r)| format!("{k} {r}")).collect();
-        println!(
+        crate::say!(
             "  {:<10} {:>4.2} / {:>4.2} / {:>4.2}   {}",
             e.id,
             a.shortest,
@@ -340,13 +437,13 @@ fn list(inputs: &Inputs) -> Result<()> {
             rates.join(", ")
         );
     }
-    println!("\nEmotions (Table 2: upper / middle / lower region expressions):");
+    crate::say!("\nEmotions (Table 2: upper / middle / lower region expressions):");
     for e in &l.facs.emotions {
         let r: Vec<_> = Region::ALL
             .iter()
             .map(|&g| e.regions[g as usize].as_str())
             .collect();
-        println!(
+        crate::say!(
             "  {:>2} {:<17} {:<14} {:<30} [{}]",
             e.number,
             e.id,
@@ -355,9 +452,9 @@ fn list(inputs: &Inputs) -> Result<()> {
             e.source
         );
     }
-    println!("\nTime-variation patterns (Fig. 7; docs/MODEL.md):");
+    crate::say!("\nTime-variation patterns (Fig. 7; docs/MODEL.md):");
     for p in Pattern::ALL {
-        println!("  {:<4} {}", p.name(), p.description());
+        crate::say!("  {:<4} {}", p.name(), p.description());
     }
     Ok(())
 }
@@ -382,7 +479,7 @@ fn eval(a: &EvalArgs) -> Result<()> {
         &positions,
         &format!("facebake eval: {}", a.pose.label()),
     )?;
-    println!(
+    crate::say!(
         "wrote {} ({} vertices, largest displacement {:.2} mm)",
         path.display(),
         positions.len(),
@@ -397,7 +494,7 @@ fn rig_json(a: &RigArgs) -> Result<()> {
     match &a.output {
         Some(p) => crate::atomic::write_bytes(p, json.as_bytes()),
         None => {
-            println!("{json}");
+            crate::say!("{json}");
             Ok(())
         }
     }
@@ -466,7 +563,7 @@ fn render(a: &RenderArgs) -> Result<()> {
     let write_png = |name: String, image: &crate::render::Image| -> Result<()> {
         let path = a.output.join(name);
         crate::atomic::write_file(&path, |w| image.write_png(w).map_err(std::io::Error::other))?;
-        println!("wrote {}", path.display());
+        crate::say!("wrote {}", path.display());
         Ok(())
     };
     let posed = a.pose.label() != "neutral";

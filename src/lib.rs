@@ -36,6 +36,20 @@ pub mod bake;
 pub mod bake_cli;
 pub mod cli;
 pub mod clips;
+/// `println!` that ends the process quietly when standard output is closed (for
+/// example `facebake list | head`), instead of panicking.
+#[macro_export]
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        if let Err(e) = writeln!(std::io::stdout(), $($arg)*) {
+            if e.kind() == std::io::ErrorKind::BrokenPipe {
+                std::process::exit(0);
+            }
+        }
+    }};
+}
+
 pub mod error;
 pub mod facs;
 pub mod gltf_writer;

@@ -4,8 +4,10 @@
 //! keys and at least 120 times a second, using the specification's interpolation
 //! ([`interp`]).
 
+pub mod external;
 pub mod interp;
 pub mod read;
+pub mod reference;
 
 use std::collections::HashMap;
 use std::path::Path;

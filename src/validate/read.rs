@@ -60,6 +60,23 @@ fn extras(raw: &gltf::json::Extras) -> Option<Value> {
         .and_then(|r| serde_json::from_str(r.get()).ok())
 }
 
+/// The rig text stored in a baked file's `asset.extras.facebake.rig.text`, as
+/// `(origin, text)`.
+pub fn stored_rig(path: &Path) -> Result<(String, String)> {
+    let imported = read(path)?;
+    let text = imported
+        .provenance
+        .as_ref()
+        .and_then(|p| p["rig"]["text"].as_str())
+        .ok_or_else(|| {
+            Error::input(
+                path.display(),
+                "asset.extras.facebake.rig.text is missing: give the rig with --rig",
+            )
+        })?;
+    Ok((format!("{} (stored rig)", path.display()), text.to_string()))
+}
+
 /// Reads `path`; any problem is an input error naming the file.
 pub fn read(path: &Path) -> Result<Imported> {
     let origin = path.display().to_string();

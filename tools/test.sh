@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# The whole test suite, from a fresh clone: installs the real readers it needs
+# (npm: gltf-validator, three; PyPI: trimesh, pymeshlab, pygltflib, numpy), runs
+# the Rust tests, bakes the built-in head, and checks the result with every reader.
+#   tools/test.sh
+set -euo pipefail
+cd "$(dirname "$0")/.."
+passed=0
+failed=0
+step() {
+  local name=$1
+  shift
+  echo "== $name"
+  if "$@"; then passed=$((passed + 1)); else failed=$((failed + 1)); echo "FAILED: $name"; fi
+}
+
+echo "== installing readers"
+(cd tools && npm ci --no-audit --no-fund --loglevel=error)
+python3 -m pip install --quiet --disable-pip-version-check -r tools/requirements.txt
+
+step "cargo fmt --check" cargo fmt --check
+step "cargo clippy" cargo clippy --all-targets --quiet -- -D warnings
+step "cargo test" cargo test --release
+cargo build --release --quiet
+bin=target/release/facebake
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+step "bake the built-in head" "$bin" bake --out-dir "$work"
+glb="$work/facebake_head.glb"
+step "bake .gltf + .bin, CUBICSPLINE" "$bin" bake --out-dir "$work/gltf" --format gltf --interpolation cubicspline --clips onsets,emotions --emotion 33 --emotion hidden_sadness
+step "eval OBJs" "$bin" eval --expression happiness -o "$work/happiness.obj"
+step "Khronos glTF Validator" node tools/gltf_validate.mjs "$glb" "$work/gltf/facebake_head.gltf"
+step "three.js GLTFLoader + AnimationMixer" node tools/threejs_check.mjs "$glb" "$work/threejs.json"
+step "pygltflib, trimesh, pymeshlab" python3 tools/python_check.py "$glb" "$work/happiness.obj" --positions "$work/pygltflib.json"
+step "facebake validate (+ three.js, pygltflib positions)" "$bin" validate "$glb" --external "$work/threejs.json" --external "$work/pygltflib.json"
+step "validate the CUBICSPLINE .gltf" "$bin" validate "$work/gltf/facebake_head.gltf"
+echo "checks: $passed passed, $failed failed"
+[ "$failed" -eq 0 ]

@@ -1,0 +1,75 @@
+// Loads a baked file with three.js's GLTFLoader in Node (no browser), checks that
+// every target name is in each mesh's morphTargetDictionary and every clip is an
+// AnimationClip, then plays clips with an AnimationMixer and writes the resulting
+// vertex positions for `facebake validate FILE --external OUT.json` to compare with
+// direct evaluation of the model.
+//   node tools/threejs_check.mjs out/facebake_head.glb out/threejs_positions.json
+import fs from 'fs';
+import * as THREE from 'three';
+import { GLTFLoader } from 'three/examples/jsm/loaders/GLTFLoader.js';
+
+const [file, outPath] = process.argv.slice(2);
+if (!file || !outPath) {
+  console.error('usage: node tools/threejs_check.mjs FILE.glb OUT.json');
+  process.exit(2);
+}
+const bytes = fs.readFileSync(file);
+const data = bytes.buffer.slice(bytes.byteOffset, bytes.byteOffset + bytes.byteLength);
+
+function fail(message) {
+  console.error(`threejs_check: ${file}: ${message}`);
+  process.exit(1);
+}
+
+new GLTFLoader().parse(data, '', async (gltf) => {
+  const json = gltf.parser.json;
+  const names = json.meshes[0].extras.targetNames;
+  const head = await gltf.parser.getDependency('mesh', 0);
+  const meshes = head.isMesh ? [head] : head.children.filter((c) => c.isMesh);
+  for (const m of meshes) {
+    for (const n of names) {
+      if (!(n in m.morphTargetDictionary)) fail(`${m.name}: target ${n} missing from morphTargetDictionary`);
+    }
+  }
+  const clipNames = gltf.animations.map((a) => a.name);
+  for (const a of json.animations || []) {
+    if (!clipNames.includes(a.name)) fail(`clip ${a.name} not loaded as an AnimationClip`);
+  }
+  // The scene graph holds the same meshes the mixer animates.
+  const scene = gltf.scene;
+  const live = [];
+  scene.traverse((o) => { if (o.isMesh) live.push(o); });
+  const base = live.map((m) => Array.from(m.geometry.attributes.position.array));
+  const picks = ['onset_happiness', 'offset_surprise', 'emotion_01_surprise', 'emotion_33_determination', 'timeline_story']
+    .filter((n) => clipNames.includes(n));
+  const samples = [];
+  for (const name of picks) {
+    const clip = THREE.AnimationClip.findByName(gltf.animations, name);
+    const times = [0.13, 0.37, 0.5, 0.71, 0.94].map((f) => f * clip.duration);
+    for (const t of times) {
+      const mixer = new THREE.AnimationMixer(scene);
+      const action = mixer.clipAction(clip);
+      action.setLoop(THREE.LoopOnce, 1);
+      action.clampWhenFinished = true;
+      action.play();
+      mixer.setTime(t);
+      const positions = live.map((m) => {
+        const pos = m.geometry.attributes.position.array;
+        const morphs = m.geometry.morphAttributes.position;
+        const w = m.morphTargetInfluences;
+        const out = Float32Array.from(pos);
+        if (!m.geometry.morphTargetsRelative) fail('expected relative morph targets');
+        for (let j = 0; j < w.length; j++) {
+          if (w[j] === 0) continue;
+          const d = morphs[j].array;
+          for (let i = 0; i < out.length; i++) out[i] += w[j] * d[i];
+        }
+        return Array.from(out);
+      });
+      samples.push({ clip: name, t, positions });
+      mixer.stopAllAction();
+    }
+  }
+  fs.writeFileSync(outPath, JSON.stringify({ reader: `three.js ${THREE.REVISION}`, file, base, samples }));
+  console.log(`threejs_check: ${file}: ${meshes.length} meshes, ${names.length} targets in every morphTargetDictionary, ${clipNames.length} clips; ${samples.length} mixer samples -> ${outPath}`);
+}, (err) => fail(String(err)));
