@@ -2,7 +2,7 @@
 //!
 //! Each pattern maps normalised time u ∈ [0, 1] to the fraction f(u) ∈ [0, 1] of the
 //! way from the start value to the end value. The seed adopts pattern III. The shapes
-//! are a reconstruction (docs/MODEL.md §4) that keeps what the seed reports: III and
+//! are a reconstruction (docs/MODEL.md §5) that keeps what the seed reports: III and
 //! IV look natural both ways, V pauses (its speed drops to zero) midway.
 
 use std::f64::consts::PI;

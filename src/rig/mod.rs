@@ -140,7 +140,7 @@ pub struct JawSpec {
     #[serde(rename = "L")]
     pub big_l: f64,
     /// Weight map giving each skin vertex's membership of the lower face (the
-    /// built-in head: `jaw`, MakeHuman's jaw-bone weights); absent = weight 1 for
+    /// built-in rig: `jaw_region`, derived from MakeHuman's `mouth-open` unit); absent = weight 1 for
     /// every vertex of `groups`.
     pub weight_map: Option<String>,
     /// Weights below this are left out (and those at or above it are kept as they

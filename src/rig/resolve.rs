@@ -165,7 +165,14 @@ impl<'a> Context<'a> {
             _ => {
                 return Err(self.err(
                     at,
-                    format!("vertex {v} out of range (mesh has {n} vertices)"),
+                    format!(
+                        "vertex {v} out of range (mesh has {n} vertices){}",
+                        if self.ids == VertexIds::Hm08 {
+                            "; the rig uses hm08 ids and this mesh has no hm08 table, so it must be a whole MakeHuman body in hm08 order (else write vertex_ids = \"mesh\")"
+                        } else {
+                            ""
+                        }
+                    ),
                 ))
             }
         };
@@ -248,6 +255,9 @@ impl<'a> Context<'a> {
             if let Some(g) = self.mesh.group(name) {
                 sel[g.vertices.start as usize..g.vertices.end as usize].fill(true);
             } else if let Some(mask) = self.masks.iter().find(|m| &m.name == name) {
+                if at.matches("mask `").count() > self.masks.len() {
+                    return Err(self.err(at, format!("mask `{name}` refers to itself through its groups")));
+                }
                 let inner = self.selection(&format!("{at}: mask `{name}`"), &mask.groups)?;
                 let weights = self.weight_map(at, &mask.weight_map)?;
                 for (i, s) in sel.iter_mut().enumerate() {
