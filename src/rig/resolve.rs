@@ -256,7 +256,10 @@ impl<'a> Context<'a> {
                 sel[g.vertices.start as usize..g.vertices.end as usize].fill(true);
             } else if let Some(mask) = self.masks.iter().find(|m| &m.name == name) {
                 if at.matches("mask `").count() > self.masks.len() {
-                    return Err(self.err(at, format!("mask `{name}` refers to itself through its groups")));
+                    return Err(self.err(
+                        at,
+                        format!("mask `{name}` refers to itself through its groups"),
+                    ));
                 }
                 let inner = self.selection(&format!("{at}: mask `{name}`"), &mask.groups)?;
                 let weights = self.weight_map(at, &mask.weight_map)?;
