@@ -97,15 +97,7 @@ pub fn build_clips(model: &FaceModel, facs: &Facs, s: &Settings) -> Result<Vec<C
     if s.clips.contains(&ClipSet::Onsets) {
         for e in &facs.expressions {
             for onset in [true, false] {
-                out.push(clips::expression_clip(
-                    model,
-                    facs,
-                    &e.id,
-                    onset,
-                    s.time,
-                    s.pattern,
-                    s.intensity,
-                )?);
+                out.push(clips::expression_clip(model, facs, &e.id, onset, s.time, s.pattern, s.intensity)?);
             }
         }
     }
@@ -116,15 +108,7 @@ pub fn build_clips(model: &FaceModel, facs: &Facs, s: &Settings) -> Result<Vec<C
             s.emotions.clone()
         };
         for id in ids {
-            out.push(clips::emotion_clip(
-                model,
-                facs,
-                &id,
-                s.hold,
-                s.time,
-                s.pattern,
-                s.intensity,
-            )?);
+            out.push(clips::emotion_clip(model, facs, &id, s.hold, s.time, s.pattern, s.intensity)?);
         }
     }
     if s.clips.contains(&ClipSet::Timelines) {
@@ -144,17 +128,11 @@ pub fn bake(model: &FaceModel, facs: &Facs, mesh: &Mesh, s: &Settings) -> Result
             "clips drive the muscle basis: add `muscles` to --sets, or bake with --clips none",
         ));
     }
-    let largest_jaw = clips
-        .iter()
-        .flat_map(|c| c.jaw.transitions.iter().flat_map(|x| [x.from, x.to]))
-        .fold(
-            facs.expressions
-                .iter()
-                .filter_map(|e| e.rates.get("jaw"))
-                .fold(0.0, |a: f64, b| a.max(*b))
-                * s.intensity.max(1.0),
-            f64::max,
-        );
+    let largest_jaw = clips.iter().flat_map(|c| c.jaw.transitions.iter().flat_map(|x| [x.from, x.to])).fold(
+        facs.expressions.iter().filter_map(|e| e.rates.get("jaw")).fold(0.0, |a: f64, b| a.max(*b))
+            * s.intensity.max(1.0),
+        f64::max,
+    );
     let jaw = JawSteps::plan(model, largest_jaw, s.jaw_tolerance * mesh.head_height());
     let planned = targets::plan(model, facs, &s.sets, jaw)?;
     let targets = targets::evaluate(model, &planned);
@@ -166,11 +144,7 @@ pub fn bake(model: &FaceModel, facs: &Facs, mesh: &Mesh, s: &Settings) -> Result
             (c, keys)
         })
         .collect();
-    Ok(Baked {
-        targets,
-        clips,
-        jaw,
-    })
+    Ok(Baked { targets, clips, jaw })
 }
 
 /// Where the muscle basis sits among `targets`.
@@ -182,21 +156,12 @@ pub fn layout(model: &FaceModel, targets: &[Target], jaw: JawSteps) -> TargetLay
         .filter_map(|m| {
             Some((
                 m.name.clone(),
-                (
-                    find(&muscle_target_name(&m.name, false))?,
-                    find(&muscle_target_name(&m.name, true)),
-                ),
+                (find(&muscle_target_name(&m.name, false))?, find(&muscle_target_name(&m.name, true))),
             ))
         })
         .collect();
-    let jaw = (jaw.count > 0)
-        .then(|| find(&jaw_target_name(1, jaw.count)).map(|i| (jaw, i)))
-        .flatten();
-    TargetLayout {
-        target_count: targets.len(),
-        muscles,
-        jaw,
-    }
+    let jaw = (jaw.count > 0).then(|| find(&jaw_target_name(1, jaw.count)).map(|i| (jaw, i))).flatten();
+    TargetLayout { target_count: targets.len(), muscles, jaw }
 }
 
 /// Output file format.
@@ -208,7 +173,7 @@ pub enum Format {
     Gltf,
 }
 
-/// Writes the baked asset; returns the paths written and the bytes of the main file.
+/// Writes the baked asset with sparse targets; returns the paths written.
 pub fn write(
     path: &Path,
     format: Format,
@@ -217,21 +182,21 @@ pub fn write(
     interpolation: Interpolation,
     provenance: Value,
 ) -> Result<Vec<PathBuf>> {
-    let clips = baked
-        .clips
-        .iter()
-        .map(|(clip, keys)| SampledClip {
-            clip,
-            keys,
-            interpolation,
-        })
-        .collect();
-    let asset = Asset {
-        mesh,
-        targets: &baked.targets,
-        clips,
-        provenance,
-    };
+    write_with(path, format, mesh, baked, interpolation, provenance, false)
+}
+
+/// [`write`], with every target dense when `dense` (for size comparisons).
+pub fn write_with(
+    path: &Path,
+    format: Format,
+    mesh: &Mesh,
+    baked: &Baked,
+    interpolation: Interpolation,
+    provenance: Value,
+    dense: bool,
+) -> Result<Vec<PathBuf>> {
+    let clips = baked.clips.iter().map(|(clip, keys)| SampledClip { clip, keys, interpolation }).collect();
+    let asset = Asset { mesh, targets: &baked.targets, clips, provenance, dense };
     let (mut json, bin) = gltf_writer::build(&asset);
     match format {
         Format::Glb => {
@@ -240,19 +205,10 @@ pub fn write(
         }
         Format::Gltf => {
             let bin_path = path.with_extension("bin");
-            let uri = bin_path
-                .file_name()
-                .expect("file name")
-                .to_string_lossy()
-                .to_string();
+            let uri = bin_path.file_name().expect("file name").to_string_lossy().to_string();
             json["buffers"][0]["uri"] = json!(uri);
             crate::atomic::write_bytes(&bin_path, &bin)?;
-            crate::atomic::write_bytes(
-                path,
-                serde_json::to_string_pretty(&json)
-                    .expect("JSON")
-                    .as_bytes(),
-            )?;
+            crate::atomic::write_bytes(path, serde_json::to_string_pretty(&json).expect("JSON").as_bytes())?;
             Ok(vec![path.to_path_buf(), bin_path])
         }
     }

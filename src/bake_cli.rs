@@ -26,6 +26,12 @@ pub struct BakeJobs {
     pub out_dir: PathBuf,
     /// Re-import and validate each output.
     pub validate: bool,
+    /// Also write the targets texture (EXR).
+    pub exr: bool,
+    /// Also write a vertex animation texture per clip at this frame rate.
+    pub vat_fps: Option<f64>,
+    /// Write targets densely.
+    pub dense: bool,
 }
 
 /// Progress: bars on a terminal, plain lines otherwise.
@@ -53,15 +59,9 @@ impl Progress {
                         .progress_chars("=> "),
                 );
                 bar.set_prefix(name.to_string());
-                Step {
-                    name: name.to_string(),
-                    bar: Some(bar),
-                }
+                Step { name: name.to_string(), bar: Some(bar) }
             }
-            Progress::Lines => Step {
-                name: name.to_string(),
-                bar: None,
-            },
+            Progress::Lines => Step { name: name.to_string(), bar: None },
         }
     }
 }
@@ -93,11 +93,7 @@ impl Step {
 pub fn run(jobs: &BakeJobs) -> Result<()> {
     std::fs::create_dir_all(&jobs.out_dir).map_err(|e| Error::io(&jobs.out_dir, e))?;
     let progress = Progress::new();
-    let results: Vec<Result<String>> = jobs
-        .inputs
-        .par_iter()
-        .map(|inputs| run_one(jobs, inputs, &progress))
-        .collect();
+    let results: Vec<Result<String>> = jobs.inputs.par_iter().map(|inputs| run_one(jobs, inputs, &progress)).collect();
     let mut first_error = None;
     for r in results {
         match r {
@@ -111,10 +107,7 @@ pub fn run(jobs: &BakeJobs) -> Result<()> {
     match first_error {
         None => Ok(()),
         Some(e) if jobs.inputs.len() == 1 => Err(e),
-        Some(e) => Err(Error::input(
-            "bake",
-            format!("some inputs failed (first: {})", e.message()),
-        )),
+        Some(e) => Err(Error::input("bake", format!("some inputs failed (first: {})", e.message()))),
     }
 }
 
@@ -124,9 +117,7 @@ fn run_one(jobs: &BakeJobs, inputs: &Inputs, progress: &Progress) -> Result<Stri
         .mesh
         .as_ref()
         .and_then(|m| m.file_stem())
-        .map_or("facebake_head".to_string(), |s| {
-            s.to_string_lossy().to_string()
-        });
+        .map_or("facebake_head".to_string(), |s| s.to_string_lossy().to_string());
     let ext = match jobs.format {
         Format::Glb => "glb",
         Format::Gltf => "gltf",
@@ -148,20 +139,28 @@ fn run_one(jobs: &BakeJobs, inputs: &Inputs, progress: &Progress) -> Result<Stri
         "settings": { "pattern": s.pattern.name(), "time": s.time.name(), "intensity": s.intensity, "hold_s": s.hold,
             "key_tolerance": s.key_tolerance, "jaw_tolerance_of_head_height": s.jaw_tolerance },
     });
-    let written = bake::write(
-        &path,
-        jobs.format,
-        &l.mesh,
-        &baked,
-        s.interpolation,
-        provenance,
-    )?;
-    let bytes = std::fs::metadata(&path)
-        .map_err(|e| Error::io(&path, e))?
-        .len()
-        + written
-            .get(1)
-            .map_or(0, |b| std::fs::metadata(b).map(|m| m.len()).unwrap_or(0));
+    let mut written = bake::write_with(&path, jobs.format, &l.mesh, &baked, s.interpolation, provenance, jobs.dense)?;
+    let bytes: u64 = written.iter().map(|p| std::fs::metadata(p).map(|m| m.len()).unwrap_or(0)).sum();
+    if jobs.exr {
+        let exr = jobs.out_dir.join(format!("{stem}.targets.exr"));
+        crate::exr_writer::write_rows(
+            &exr,
+            &crate::exr_writer::targets_rows(&l.mesh, &baked.targets),
+            "facebake targets",
+        )?;
+        written.push(exr);
+    }
+    if let Some(fps) = jobs.vat_fps {
+        for (clip, _) in &baked.clips {
+            let vat = jobs.out_dir.join(format!("{stem}.{}.vat.exr", clip.name));
+            crate::exr_writer::write_rows(
+                &vat,
+                &crate::exr_writer::clip_rows(&l.model, &l.mesh, clip, fps),
+                &clip.name,
+            )?;
+            written.push(vat);
+        }
+    }
     let mut report = json!({
         "output": written.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
         "bytes": bytes,
@@ -180,20 +179,13 @@ fn run_one(jobs: &BakeJobs, inputs: &Inputs, progress: &Progress) -> Result<Stri
     if jobs.validate {
         step.next("re-importing and validating");
         let v = validate::validate_file(&path, &l)?;
-        verdict = format!(
-            ", validation {}",
-            if v.passed { "passed" } else { "FAILED" }
-        );
+        verdict = format!(", validation {}", if v.passed { "passed" } else { "FAILED" });
         report["validation"] = serde_json::to_value(&v).expect("report serialises");
         report["seconds"]["validate"] = json!(timer.seconds() - bake_s);
         if !v.passed {
             write_report(&path, &report)?;
             step.done();
-            return Err(Error::ValidationFailed(format!(
-                "{}: {}",
-                path.display(),
-                v.summary()
-            )));
+            return Err(Error::ValidationFailed(format!("{}: {}", path.display(), v.summary())));
         }
     }
     report["seconds"]["total"] = json!(timer.seconds());
@@ -215,10 +207,5 @@ fn report_path(path: &std::path::Path) -> PathBuf {
 }
 
 fn write_report(path: &std::path::Path, report: &Value) -> Result<()> {
-    crate::atomic::write_bytes(
-        &report_path(path),
-        serde_json::to_string_pretty(report)
-            .expect("JSON")
-            .as_bytes(),
-    )
+    crate::atomic::write_bytes(&report_path(path), serde_json::to_string_pretty(report).expect("JSON").as_bytes())
 }

@@ -85,10 +85,7 @@ impl Inputs {
             Some(p) => read(p)?,
             None => crate::facs::BUILTIN_TOML.to_string(),
         };
-        let facs_origin = self
-            .facs
-            .as_ref()
-            .map_or("assets/facs.toml".to_string(), |p| p.display().to_string());
+        let facs_origin = self.facs.as_ref().map_or("assets/facs.toml".to_string(), |p| p.display().to_string());
         let facs = Facs::from_toml(&facs_text, &facs_origin)?;
         let mesh = match &self.mesh {
             Some(p) => Mesh::from_obj_file(p, self.unit)?,
@@ -101,13 +98,7 @@ impl Inputs {
         };
         let file = RigFile::from_toml(&rig_text, &origin)?;
         let model = rig::resolve(&file, &origin, &mesh, &facs)?;
-        Ok(Loaded {
-            mesh,
-            facs,
-            rig_text,
-            facs_text,
-            model,
-        })
+        Ok(Loaded { mesh, facs, rig_text, facs_text, model })
     }
 }
 
@@ -144,10 +135,7 @@ impl PoseArgs {
     /// The pose these flags describe.
     pub fn pose(&self, model: &FaceModel, facs: &Facs) -> Result<Pose> {
         if !self.intensity.is_finite() || !self.jaw.is_finite() {
-            return Err(Error::input(
-                "command line",
-                "--intensity and --jaw must be finite numbers",
-            ));
+            return Err(Error::input("command line", "--intensity and --jaw must be finite numbers"));
         }
         let mut b = PoseBuilder::new(model, facs).jaw(self.jaw);
         if let Some(e) = &self.expression {
@@ -172,11 +160,7 @@ impl PoseArgs {
         let mut parts: Vec<String> = Vec::new();
         parts.extend(self.expression.iter().cloned());
         parts.extend(self.emotion.iter().cloned());
-        parts.extend(
-            self.action_units
-                .iter()
-                .map(|a| format!("AU{}", a.replace('=', "-"))),
-        );
+        parts.extend(self.action_units.iter().map(|a| format!("AU{}", a.replace('=', "-"))));
         parts.extend(self.muscles.iter().map(|m| m.replace('=', "-")));
         if self.jaw != 0.0 {
             parts.push(format!("jaw{}", self.jaw));
@@ -240,11 +224,7 @@ struct BakeArgs {
     #[command(flatten)]
     inputs: Inputs,
     /// Target sets to write.
-    #[arg(
-        long,
-        value_delimiter = ',',
-        default_value = "muscles,facs,expressions"
-    )]
+    #[arg(long, value_delimiter = ',', default_value = "muscles,facs,expressions")]
     sets: Vec<crate::targets::TargetSet>,
     /// Clip sets to write (`none` for no animations).
     #[arg(long, value_delimiter = ',', default_value = "onsets,emotions,timelines", value_parser = parse_clip_set)]
@@ -279,6 +259,16 @@ struct BakeArgs {
     /// Skip re-importing and validating the output.
     #[arg(long)]
     no_validate: bool,
+    /// Also write the targets as a float32 EXR texture (row = target, column = vertex,
+    /// RGB = displacement in metres).
+    #[arg(long)]
+    exr: bool,
+    /// Write every morph target densely instead of sparse (larger; for comparison).
+    #[arg(long)]
+    dense: bool,
+    /// Also write a vertex animation texture (EXR, row = frame) per clip at this rate.
+    #[arg(long, value_name = "FPS")]
+    vat_fps: Option<f64>,
 }
 
 #[derive(Args, Debug)]
@@ -315,24 +305,14 @@ fn validate(a: &ValidateArgs) -> Result<()> {
     if let Some(other) = &a.reference {
         let report = validate::reference::compare(&a.file, other)?;
         crate::say!("{}", report.table().trim_end());
-        write_json(
-            &a.json
-                .clone()
-                .unwrap_or_else(|| a.file.with_extension("reference.json")),
-            &report,
-        )?;
+        write_json(&a.json.clone().unwrap_or_else(|| a.file.with_extension("reference.json")), &report)?;
         return finish(report.passed, &report.summary());
     }
     let rig = match &a.rig {
         Some(_) => None,
         None => Some(validate::read::stored_rig(&a.file)?),
     };
-    let inputs = Inputs {
-        mesh: a.mesh.clone(),
-        unit: a.unit,
-        rig: a.rig.clone(),
-        facs: a.facs.clone(),
-    };
+    let inputs = Inputs { mesh: a.mesh.clone(), unit: a.unit, rig: a.rig.clone(), facs: a.facs.clone() };
     let l = inputs.load_with_rig_text(rig)?;
     let mut report = validate::validate_file(&a.file, &l)?;
     for ext in &a.external {
@@ -340,22 +320,12 @@ fn validate(a: &ValidateArgs) -> Result<()> {
     }
     report.passed = report.targets.iter().chain(&report.clips).all(|r| r.passed);
     crate::say!("{}", report.table().trim_end());
-    write_json(
-        &a.json
-            .clone()
-            .unwrap_or_else(|| a.file.with_extension("validation.json")),
-        &report,
-    )?;
+    write_json(&a.json.clone().unwrap_or_else(|| a.file.with_extension("validation.json")), &report)?;
     finish(report.passed, &report.summary())
 }
 
 fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
-    crate::atomic::write_bytes(
-        path,
-        serde_json::to_string_pretty(value)
-            .expect("JSON")
-            .as_bytes(),
-    )?;
+    crate::atomic::write_bytes(path, serde_json::to_string_pretty(value).expect("JSON").as_bytes())?;
     crate::say!("report: {}", path.display());
     Ok(())
 }
@@ -393,11 +363,7 @@ pub fn run(cli: Cli) -> Result<()> {
 
 fn list(inputs: &Inputs) -> Result<()> {
     let l = inputs.load()?;
-    crate::say!(
-        "Muscles of the rig `{}` ({} + jaw), seed section 2.3.3:",
-        l.model.name,
-        l.model.muscles.len()
-    );
+    crate::say!("Muscles of the rig `{}` ({} + jaw), seed section 2.3.3:", l.model.name, l.model.muscles.len());
     for m in &l.model.muscles {
         let kind = l.facs.muscle(&m.kind).expect("resolved");
         crate::say!(
@@ -424,7 +390,9 @@ fn list(inputs: &Inputs) -> Result<()> {
         let rates: Vec<_> = a.rates.iter().map(|(k, r)| format!("{k} {r}")).collect();
         crate::say!("  AU{:<3} {:<22} {}", a.au, a.name, rates.join(", "));
     }
-    crate::say!("\nBasic expressions (Table 3 rates, Table 4 appearance times in s: shortest / representative / longest):");
+    crate::say!(
+        "\nBasic expressions (Table 3 rates, Table 4 appearance times in s: shortest / representative / longest):"
+    );
     for e in &l.facs.expressions {
         let a = e.appearance_s;
         let rates: Vec<_> = e.rates.iter().map(|(k, r)| format!("{k} {r}")).collect();
@@ -439,18 +407,8 @@ fn list(inputs: &Inputs) -> Result<()> {
     }
     crate::say!("\nEmotions (Table 2: upper / middle / lower region expressions):");
     for e in &l.facs.emotions {
-        let r: Vec<_> = Region::ALL
-            .iter()
-            .map(|&g| e.regions[g as usize].as_str())
-            .collect();
-        crate::say!(
-            "  {:>2} {:<17} {:<14} {:<30} [{}]",
-            e.number,
-            e.id,
-            e.ja,
-            r.join(" / "),
-            e.source
-        );
+        let r: Vec<_> = Region::ALL.iter().map(|&g| e.regions[g as usize].as_str()).collect();
+        crate::say!("  {:>2} {:<17} {:<14} {:<30} [{}]", e.number, e.id, e.ja, r.join(" / "), e.source);
     }
     crate::say!("\nTime-variation patterns (Fig. 7; docs/MODEL.md):");
     for p in Pattern::ALL {
@@ -463,22 +421,9 @@ fn eval(a: &EvalArgs) -> Result<()> {
     let l = a.inputs.load()?;
     let pose = a.pose.pose(&l.model, &l.facs)?;
     let positions = l.model.positions(&pose);
-    let path = a
-        .output
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("out").join(format!("{}.obj", a.pose.label())));
-    let max = l
-        .model
-        .displacements(&pose)
-        .iter()
-        .map(|d| d.length())
-        .fold(0.0, f64::max);
-    crate::obj::write(
-        &path,
-        &l.mesh,
-        &positions,
-        &format!("facebake eval: {}", a.pose.label()),
-    )?;
+    let path = a.output.clone().unwrap_or_else(|| PathBuf::from("out").join(format!("{}.obj", a.pose.label())));
+    let max = l.model.displacements(&pose).iter().map(|d| d.length()).fold(0.0, f64::max);
+    crate::obj::write(&path, &l.mesh, &positions, &format!("facebake eval: {}", a.pose.label()))?;
     crate::say!(
         "wrote {} ({} vertices, largest displacement {:.2} mm)",
         path.display(),
@@ -504,22 +449,13 @@ impl BakeArgs {
     fn to_job_args(&self) -> Result<crate::bake_cli::BakeJobs> {
         for (name, v) in [("--intensity", self.intensity), ("--hold", self.hold)] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(Error::input(
-                    "command line",
-                    format!("{name} must be a number >= 0"),
-                ));
+                return Err(Error::input("command line", format!("{name} must be a number >= 0")));
             }
         }
         let timelines = if self.timelines.is_empty() {
-            vec![(
-                "assets/story.timeline.toml".to_string(),
-                crate::bake::STORY.to_string(),
-            )]
+            vec![("assets/story.timeline.toml".to_string(), crate::bake::STORY.to_string())]
         } else {
-            self.timelines
-                .iter()
-                .map(|p| Ok((p.display().to_string(), read(p)?)))
-                .collect::<Result<_>>()?
+            self.timelines.iter().map(|p| Ok((p.display().to_string(), read(p)?))).collect::<Result<_>>()?
         };
         let settings = crate::bake::Settings {
             sets: self.sets.clone(),
@@ -537,20 +473,20 @@ impl BakeArgs {
         let inputs = if self.meshes.is_empty() {
             vec![self.inputs.clone()]
         } else {
-            self.meshes
-                .iter()
-                .map(|m| Inputs {
-                    mesh: Some(m.clone()),
-                    ..self.inputs.clone()
-                })
-                .collect()
+            self.meshes.iter().map(|m| Inputs { mesh: Some(m.clone()), ..self.inputs.clone() }).collect()
         };
+        if self.vat_fps.is_some_and(|f| !(f.is_finite() && f > 0.0 && f <= 1000.0)) {
+            return Err(Error::input("command line", "--vat-fps must be a rate in (0, 1000]"));
+        }
         Ok(crate::bake_cli::BakeJobs {
             inputs,
             settings,
             format: self.format,
             out_dir: self.out_dir.clone(),
             validate: !self.no_validate,
+            exr: self.exr,
+            vat_fps: self.vat_fps,
+            dense: self.dense,
         })
     }
 }
@@ -580,24 +516,13 @@ fn render(a: &RenderArgs) -> Result<()> {
             .map(|name| {
                 let pose = match name.as_str() {
                     "neutral" => Pose::neutral(&l.model),
-                    e => PoseBuilder::new(&l.model, &l.facs)
-                        .expression(e, a.pose.intensity)?
-                        .build(),
+                    e => PoseBuilder::new(&l.model, &l.facs).expression(e, a.pose.intensity)?.build(),
                 };
-                Ok((
-                    name.clone(),
-                    preview.pair(
-                        &l.model.positions(&pose),
-                        a.size / 2 + a.size / 4,
-                        a.heatmap,
-                    ),
-                ))
+                Ok((name.clone(), preview.pair(&l.model.positions(&pose), a.size / 2 + a.size / 4, a.heatmap)))
             })
             .collect::<Result<_>>()?;
-        let title = format!(
-            "facebake: six basic expressions (Table 3 rates x {}), rig {}",
-            a.pose.intensity, l.model.name
-        );
+        let title =
+            format!("facebake: six basic expressions (Table 3 rates x {}), rig {}", a.pose.intensity, l.model.name);
         write_png("expressions.png".into(), &contact_sheet(&tiles, 2, &title))?;
     }
     Ok(())

@@ -45,11 +45,14 @@ pub struct Asset<'a> {
     pub clips: Vec<SampledClip<'a>>,
     /// Stored as `asset.extras.facebake`.
     pub provenance: Value,
+    /// Write every target densely (for comparison; sparse is the default).
+    pub dense: bool,
 }
 
 /// The binary buffer and the JSON objects that point into it.
 #[derive(Default)]
 struct Builder {
+    dense: bool,
     bin: Vec<u8>,
     views: Vec<Value>,
     accessors: Vec<Value>,
@@ -88,10 +91,7 @@ impl Builder {
 
     fn indices(&mut self, data: &[u32], target: Option<u32>) -> (usize, u32) {
         if data.iter().all(|&i| i < u16::MAX as u32) {
-            let bytes: Vec<u8> = data
-                .iter()
-                .flat_map(|&i| (i as u16).to_le_bytes())
-                .collect();
+            let bytes: Vec<u8> = data.iter().flat_map(|&i| (i as u16).to_le_bytes()).collect();
             (self.view(&bytes, target), UNSIGNED_SHORT)
         } else {
             let bytes: Vec<u8> = data.iter().flat_map(|i| i.to_le_bytes()).collect();
@@ -103,11 +103,12 @@ impl Builder {
     /// than dense (one zero entry when nothing moves).
     fn vec3_delta(&mut self, values: &[[f32; 3]], with_bounds: bool) -> usize {
         let count = values.len();
-        let moved: Vec<u32> = (0..count as u32)
-            .filter(|&i| values[i as usize] != [0.0; 3])
-            .collect();
+        let moved: Vec<u32> = (0..count as u32).filter(|&i| values[i as usize] != [0.0; 3]).collect();
         let flat: Vec<f32> = values.iter().flatten().copied().collect();
-        let mut a = if moved.is_empty() {
+        let mut a = if self.dense {
+            let view = self.view(&f32_bytes(&flat), Some(ARRAY_BUFFER));
+            json!({ "bufferView": view, "componentType": FLOAT, "count": count, "type": "VEC3" })
+        } else if moved.is_empty() {
             // Sparse with one explicit zero: some readers (the gltf crate among them)
             // reject accessors that have neither a bufferView nor sparse data.
             let (iv, ity) = self.indices(&[0], None);
@@ -172,18 +173,11 @@ struct Split {
 
 fn split(mesh: &Mesh, group: &Group) -> Split {
     let mut index: HashMap<(u32, Option<u32>), u32> = HashMap::new();
-    let mut s = Split {
-        vertex: Vec::new(),
-        uv: Vec::new(),
-        triangles: Vec::new(),
-    };
+    let mut s = Split { vertex: Vec::new(), uv: Vec::new(), triangles: Vec::new() };
     for f in group.faces.start as usize..group.faces.end as usize {
         let corners: Vec<u32> = (mesh.face_start[f]..mesh.face_start[f + 1])
             .map(|c| {
-                let key = (
-                    mesh.corner_vertex[c as usize],
-                    mesh.corner_uv.get(c as usize).copied(),
-                );
+                let key = (mesh.corner_vertex[c as usize], mesh.corner_uv.get(c as usize).copied());
                 *index.entry(key).or_insert_with(|| {
                     s.vertex.push(key.0);
                     s.uv.push(key.1);
@@ -221,33 +215,17 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
         .targets
         .par_iter()
         .map(|t| {
-            let posed: Vec<DVec3> = mesh
-                .positions
-                .iter()
-                .zip(&t.displacement)
-                .map(|(p, d)| *p + *d)
-                .collect();
-            mesh.vertex_normals(&posed)
-                .iter()
-                .zip(&rest_normals)
-                .map(|(n, r)| *n - *r)
-                .collect()
+            let posed: Vec<DVec3> = mesh.positions.iter().zip(&t.displacement).map(|(p, d)| *p + *d).collect();
+            mesh.vertex_normals(&posed).iter().zip(&rest_normals).map(|(n, r)| *n - *r).collect()
         })
         .collect();
-    let mut b = Builder::default();
+    let mut b = Builder { dense: asset.dense, ..Builder::default() };
     let mut primitives = Vec::new();
     for group in mesh.groups.iter().filter(|g| !g.faces.is_empty()) {
         let s = split(mesh, group);
-        let pos: Vec<f32> = s
-            .vertex
-            .iter()
-            .flat_map(|&v| (mesh.positions[v as usize] * unit).as_vec3().to_array())
-            .collect();
-        let nrm: Vec<f32> = s
-            .vertex
-            .iter()
-            .flat_map(|&v| rest_normals[v as usize].as_vec3().to_array())
-            .collect();
+        let pos: Vec<f32> =
+            s.vertex.iter().flat_map(|&v| (mesh.positions[v as usize] * unit).as_vec3().to_array()).collect();
+        let nrm: Vec<f32> = s.vertex.iter().flat_map(|&v| rest_normals[v as usize].as_vec3().to_array()).collect();
         let mut attributes = json!({
             "POSITION": b.floats(&pos, "VEC3", Some(ARRAY_BUFFER), true),
             "NORMAL": b.floats(&nrm, "VEC3", Some(ARRAY_BUFFER), false),
@@ -263,30 +241,21 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
             attributes["TEXCOORD_0"] = json!(b.floats(&uv, "VEC2", Some(ARRAY_BUFFER), false));
         }
         if group.name.starts_with("eye") {
-            attributes["COLOR_0"] = json!(b.floats(
-                &iris_colors(mesh, group, &s.vertex),
-                "VEC3",
-                Some(ARRAY_BUFFER),
-                false
-            ));
+            attributes["COLOR_0"] =
+                json!(b.floats(&iris_colors(mesh, group, &s.vertex), "VEC3", Some(ARRAY_BUFFER), false));
         }
         let (iview, itype) = b.indices(&s.triangles, Some(ELEMENT_ARRAY_BUFFER));
-        let indices = b.accessor(json!({ "bufferView": iview, "componentType": itype, "count": s.triangles.len(), "type": "SCALAR" }));
+        let indices = b.accessor(
+            json!({ "bufferView": iview, "componentType": itype, "count": s.triangles.len(), "type": "SCALAR" }),
+        );
         let targets: Vec<Value> = asset
             .targets
             .iter()
             .zip(&target_normals)
             .map(|(t, tn)| {
-                let dp: Vec<[f32; 3]> = s
-                    .vertex
-                    .iter()
-                    .map(|&v| (t.displacement[v as usize] * unit).as_vec3().to_array())
-                    .collect();
-                let dn: Vec<[f32; 3]> = s
-                    .vertex
-                    .iter()
-                    .map(|&v| tn[v as usize].as_vec3().to_array())
-                    .collect();
+                let dp: Vec<[f32; 3]> =
+                    s.vertex.iter().map(|&v| (t.displacement[v as usize] * unit).as_vec3().to_array()).collect();
+                let dn: Vec<[f32; 3]> = s.vertex.iter().map(|&v| tn[v as usize].as_vec3().to_array()).collect();
                 json!({ "POSITION": b.vec3_delta(&dp, true), "NORMAL": b.vec3_delta(&dn, false) })
             })
             .collect();
@@ -298,11 +267,8 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
         primitives.push(prim);
     }
     let names: Vec<&str> = asset.targets.iter().map(|t| t.name.as_str()).collect();
-    let records: Vec<Value> = asset
-        .targets
-        .iter()
-        .map(|t| json!({ "name": t.name, "set": t.set, "pose": t.pose }))
-        .collect();
+    let records: Vec<Value> =
+        asset.targets.iter().map(|t| json!({ "name": t.name, "set": t.set, "pose": t.pose })).collect();
     let mut gltf_mesh = json!({ "name": "head", "primitives": primitives,
         "extras": { "targetNames": names, "facebake": { "targets": records } } });
     if !asset.targets.is_empty() {

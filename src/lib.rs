@@ -51,6 +51,7 @@ macro_rules! say {
 }
 
 pub mod error;
+pub mod exr_writer;
 pub mod facs;
 pub mod gltf_writer;
 pub mod mesh;

@@ -4,14 +4,15 @@
 //! axes and radii in mesh units and the list of vertices it may move, plus the jaw.
 //! [`FaceModel::displacements`] evaluates a [`Pose`] (one contraction per muscle and
 //! a jaw angle): each muscle's displacement by its equation, summed over muscles
-//! (seed section 2.3: "the displacements are summed"), in parallel.
+//! (seed section 2.3: "the displacements are summed"). One pose is evaluated
+//! serially (about 50 µs on the built-in head); callers evaluate many poses in
+//! parallel (targets, clip samples).
 
 pub mod jaw;
 pub mod linear;
 pub mod sphincter;
 
 use glam::DVec3;
-use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::facs::Region;
@@ -89,18 +90,12 @@ pub struct Pose {
 impl Pose {
     /// The rest pose of `model`.
     pub fn neutral(model: &FaceModel) -> Pose {
-        Pose {
-            contraction: vec![0.0; model.muscles.len()],
-            jaw_deg: 0.0,
-        }
+        Pose { contraction: vec![0.0; model.muscles.len()], jaw_deg: 0.0 }
     }
 
     /// Every rate and the jaw angle times `factor`.
     pub fn scaled(&self, factor: f64) -> Pose {
-        Pose {
-            contraction: self.contraction.iter().map(|k| k * factor).collect(),
-            jaw_deg: self.jaw_deg * factor,
-        }
+        Pose { contraction: self.contraction.iter().map(|k| k * factor).collect(), jaw_deg: self.jaw_deg * factor }
     }
 }
 
@@ -113,20 +108,10 @@ impl FaceModel {
     /// Per-vertex displacement of `pose` from the rest positions.
     pub fn displacements(&self, pose: &Pose) -> Vec<DVec3> {
         let mut out = vec![DVec3::ZERO; self.rest.len()];
-        let moved: Vec<Vec<(u32, DVec3)>> = self
-            .muscles
-            .par_iter()
-            .zip(&pose.contraction)
-            .filter(|(_, k)| **k != 0.0)
-            .map(|(m, &k)| {
-                m.vertices
-                    .iter()
-                    .map(|&v| (v, m.displacement(self.rest[v as usize], k)))
-                    .collect()
-            })
-            .collect();
-        for (v, d) in moved.into_iter().flatten() {
-            out[v as usize] += d;
+        for (m, &k) in self.muscles.iter().zip(&pose.contraction).filter(|(_, k)| **k != 0.0) {
+            for &v in &m.vertices {
+                out[v as usize] += m.displacement(self.rest[v as usize], k);
+            }
         }
         if let (Some(jaw), true) = (&self.jaw, pose.jaw_deg != 0.0) {
             for &(v, w) in &jaw.region {
@@ -141,10 +126,6 @@ impl FaceModel {
 
     /// Deformed positions of `pose`.
     pub fn positions(&self, pose: &Pose) -> Vec<DVec3> {
-        self.rest
-            .iter()
-            .zip(self.displacements(pose))
-            .map(|(p, d)| *p + d)
-            .collect()
+        self.rest.iter().zip(self.displacements(pose)).map(|(p, d)| *p + d).collect()
     }
 }
