@@ -33,6 +33,13 @@ step "Khronos glTF Validator" node tools/gltf_validate.mjs "$glb" "$work/gltf/fa
 step "three.js GLTFLoader + AnimationMixer" node tools/threejs_check.mjs "$glb" "$work/threejs.json"
 step "pygltflib, trimesh, pymeshlab" python3 tools/python_check.py "$glb" "$work/happiness.obj" --positions "$work/pygltflib.json"
 step "facebake validate (+ three.js, pygltflib positions)" "$bin" validate "$glb" --external "$work/threejs.json" --external "$work/pygltflib.json"
-step "validate the CUBICSPLINE .gltf" "$bin" validate "$work/gltf/facebake_head.gltf"
+step "pygltflib, trimesh, pymeshlab (CUBICSPLINE .gltf)" python3 tools/python_check.py "$work/gltf/facebake_head.gltf" "$work/happiness.obj" --positions "$work/pygltflib_cubic.json"
+step "validate the CUBICSPLINE .gltf (+ pygltflib positions)" "$bin" validate "$work/gltf/facebake_head.gltf" --external "$work/pygltflib_cubic.json"
+if command -v blender >/dev/null; then
+  step "Blender glTF importer" blender -b --factory-startup --python tools/blender_check.py -- "$glb" "$work/blender.json"
+  step "facebake validate (Blender positions)" "$bin" validate "$glb" --external "$work/blender.json"
+else
+  echo "== Blender not installed: skipping the Blender importer check (apt-get install blender python3-numpy)"
+fi
 echo "checks: $passed passed, $failed failed"
 [ "$failed" -eq 0 ]
