@@ -79,9 +79,7 @@ impl Track {
             Side::Before => x.start < t && t <= x.end(),
             Side::After => x.start <= t && t < x.end(),
         });
-        active.map_or(0.0, |x| {
-            (x.to - x.from) * x.pattern.slope((t - x.start) / x.duration) / x.duration
-        })
+        active.map_or(0.0, |x| (x.to - x.from) * x.pattern.slope((t - x.start) / x.duration) / x.duration)
     }
 
     /// The value last reached.
@@ -182,16 +180,8 @@ pub struct ClipBuilder<'a> {
 
 impl<'a> ClipBuilder<'a> {
     /// Starts at neutral at time 0.
-    pub fn new(
-        model: &'a FaceModel,
-        facs: &'a Facs,
-        time: TimeChoice,
-        pattern: Pattern,
-    ) -> ClipBuilder<'a> {
-        let neutral = RegionState {
-            expression: None,
-            intensity: 0.0,
-        };
+    pub fn new(model: &'a FaceModel, facs: &'a Facs, time: TimeChoice, pattern: Pattern) -> ClipBuilder<'a> {
+        let neutral = RegionState { expression: None, intensity: 0.0 };
         ClipBuilder {
             model,
             facs,
@@ -209,9 +199,7 @@ impl<'a> ClipBuilder<'a> {
     pub fn start_from(&mut self, targets: [Option<&str>; 3], intensity: f64) -> Result<()> {
         for region in Region::ALL {
             if let Some(e) = targets[region as usize] {
-                let pose = PoseBuilder::new(self.model, self.facs)
-                    .region_expression(e, region, intensity)?
-                    .build();
+                let pose = PoseBuilder::new(self.model, self.facs).region_expression(e, region, intensity)?.build();
                 for (i, m) in self.model.muscles.iter().enumerate() {
                     if m.region == region {
                         self.current.contraction[i] = pose.contraction[i];
@@ -220,10 +208,7 @@ impl<'a> ClipBuilder<'a> {
                 if region == Region::Lower {
                     self.current.jaw_deg = pose.jaw_deg;
                 }
-                self.regions[region as usize] = RegionState {
-                    expression: Some(e.to_string()),
-                    intensity,
-                };
+                self.regions[region as usize] = RegionState { expression: Some(e.to_string()), intensity };
             }
         }
         Ok(())
@@ -254,10 +239,7 @@ impl<'a> ClipBuilder<'a> {
         let mut arrive = start;
         for region in Region::ALL {
             let r = region as usize;
-            let next = RegionState {
-                expression: targets[r].map(str::to_string),
-                intensity,
-            };
+            let next = RegionState { expression: targets[r].map(str::to_string), intensity };
             if next.expression.is_none() && self.regions[r].expression.is_none() {
                 continue;
             }
@@ -267,9 +249,7 @@ impl<'a> ClipBuilder<'a> {
             };
             let d = duration.unwrap_or(pace);
             let pose = match &next.expression {
-                Some(e) => PoseBuilder::new(self.model, self.facs)
-                    .region_expression(e, region, intensity)?
-                    .build(),
+                Some(e) => PoseBuilder::new(self.model, self.facs).region_expression(e, region, intensity)?.build(),
                 None => Pose::neutral(self.model),
             };
             for (i, m) in self.model.muscles.iter().enumerate() {
@@ -285,14 +265,7 @@ impl<'a> ClipBuilder<'a> {
                 }
             }
             if region == Region::Lower {
-                push(
-                    &mut self.jaw,
-                    &mut self.current.jaw_deg,
-                    start,
-                    d,
-                    pose.jaw_deg,
-                    self.pattern,
-                );
+                push(&mut self.jaw, &mut self.current.jaw_deg, start, d, pose.jaw_deg, self.pattern);
             }
             self.regions[r] = next;
             arrive = arrive.max(start + d);
@@ -316,32 +289,13 @@ impl<'a> ClipBuilder<'a> {
             .filter(|(_, t)| !t.transitions.is_empty())
             .map(|(m, t)| (m.name.clone(), t))
             .collect();
-        Clip {
-            name,
-            duration: duration.unwrap_or(self.end).max(self.end),
-            muscles,
-            jaw: self.jaw,
-            info,
-        }
+        Clip { name, duration: duration.unwrap_or(self.end).max(self.end), muscles, jaw: self.jaw, info }
     }
 }
 
-fn push(
-    track: &mut Track,
-    current: &mut f64,
-    start: f64,
-    duration: f64,
-    to: f64,
-    pattern: Pattern,
-) {
+fn push(track: &mut Track, current: &mut f64, start: f64, duration: f64, to: f64, pattern: Pattern) {
     if *current != to {
-        track.transitions.push(Transition {
-            start,
-            duration,
-            from: *current,
-            to,
-            pattern,
-        });
+        track.transitions.push(Transition { start, duration, from: *current, to, pattern });
         *current = to;
     }
 }
@@ -365,12 +319,7 @@ pub fn expression_clip(
         b.start_from(ClipBuilder::all_regions(Some(id)), intensity)?;
         b.go_to(0.0, ClipBuilder::all_regions(None), intensity, None)?;
     }
-    let info = ClipInfo {
-        kind: kind.into(),
-        subject: id.into(),
-        intensity,
-        time: time.name().into(),
-    };
+    let info = ClipInfo { kind: kind.into(), subject: id.into(), intensity, time: time.name().into() };
     Ok(b.build(format!("{kind}_{id}"), None, info))
 }
 
@@ -389,18 +338,8 @@ pub fn emotion_clip(
     let mut b = ClipBuilder::new(model, facs, time, pattern);
     let regions = Region::ALL.map(|r| em.region_expression(r));
     let arrive = b.go_to(0.0, regions, intensity, None)?;
-    b.go_to(
-        arrive + hold,
-        ClipBuilder::all_regions(None),
-        intensity,
-        None,
-    )?;
-    let info = ClipInfo {
-        kind: "emotion".into(),
-        subject: em.id.clone(),
-        intensity,
-        time: time.name().into(),
-    };
+    b.go_to(arrive + hold, ClipBuilder::all_regions(None), intensity, None)?;
+    let info = ClipInfo { kind: "emotion".into(), subject: em.id.clone(), intensity, time: time.name().into() };
     Ok(b.build(format!("emotion_{:02}_{}", em.number, em.id), None, info))
 }
 
@@ -479,20 +418,14 @@ pub enum Interpolation {
 /// departs from each pattern by at most `tolerance` of the transition's range
 /// (|f''|·h²/8 ≤ tolerance); CUBICSPLINE keys sit at transition ends (and inside
 /// the patterns that are not one cubic).
-pub fn sample(
-    clip: &Clip,
-    layout: &TargetLayout,
-    interpolation: Interpolation,
-    tolerance: f64,
-) -> Keys {
+pub fn sample(clip: &Clip, layout: &TargetLayout, interpolation: Interpolation, tolerance: f64) -> Keys {
     let mut times = vec![0.0, clip.duration];
     for track in clip.tracks() {
         for x in &track.transitions {
             let pieces = match interpolation {
-                Interpolation::Linear => (x.pattern.max_curvature() / (8.0 * tolerance))
-                    .sqrt()
-                    .ceil()
-                    .max(1.0) as usize,
+                Interpolation::Linear => {
+                    (x.pattern.max_curvature() / (8.0 * tolerance)).sqrt().ceil().max(1.0) as usize
+                }
                 Interpolation::Cubicspline => match x.pattern {
                     Pattern::IV => 8,
                     Pattern::V => 2,
@@ -512,19 +445,10 @@ pub fn sample(
     let tangents = (interpolation == Interpolation::Cubicspline).then(|| {
         times
             .iter()
-            .map(|&t| {
-                (
-                    layout.weight_slopes(clip, t, Side::Before),
-                    layout.weight_slopes(clip, t, Side::After),
-                )
-            })
+            .map(|&t| (layout.weight_slopes(clip, t, Side::Before), layout.weight_slopes(clip, t, Side::After)))
             .collect()
     });
-    Keys {
-        times,
-        values,
-        tangents,
-    }
+    Keys { times, values, tangents }
 }
 
 /// Times at which the jaw angle passes an in-between angle, where the weights'
@@ -560,20 +484,8 @@ mod tests {
     fn track() -> Track {
         Track {
             transitions: vec![
-                Transition {
-                    start: 1.0,
-                    duration: 2.0,
-                    from: 0.0,
-                    to: 0.5,
-                    pattern: Pattern::III,
-                },
-                Transition {
-                    start: 4.0,
-                    duration: 1.0,
-                    from: 0.5,
-                    to: 0.0,
-                    pattern: Pattern::I,
-                },
+                Transition { start: 1.0, duration: 2.0, from: 0.0, to: 0.5, pattern: Pattern::III },
+                Transition { start: 4.0, duration: 1.0, from: 0.5, to: 0.0, pattern: Pattern::I },
             ],
         }
     }

@@ -31,18 +31,12 @@ pub enum Error {
 impl Error {
     /// Bad input from `origin` (a file name or `command line`).
     pub fn input(origin: impl std::fmt::Display, message: impl Into<String>) -> Error {
-        Error::Input {
-            origin: origin.to_string(),
-            message: message.into(),
-        }
+        Error::Input { origin: origin.to_string(), message: message.into() }
     }
 
     /// An I/O failure on `path`.
     pub fn io(path: &Path, source: std::io::Error) -> Error {
-        Error::Io {
-            path: path.display().to_string(),
-            source,
-        }
+        Error::Io { path: path.display().to_string(), source }
     }
 
     /// The problem without its origin (for re-wrapping under another origin).

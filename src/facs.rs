@@ -169,10 +169,7 @@ impl Facs {
 
     fn check(&self) -> std::result::Result<(), String> {
         if self.format != "facebake-facs-1" {
-            return Err(format!(
-                "format `{}`, expected `facebake-facs-1`",
-                self.format
-            ));
+            return Err(format!("format `{}`, expected `facebake-facs-1`", self.format));
         }
         let known_kind = |id: &str| self.muscles.iter().any(|m| m.id == id);
         for au in &self.action_units {
@@ -181,10 +178,7 @@ impl Facs {
                     return Err(format!("action_unit AU{}: unknown muscle `{kind}`", au.au));
                 }
                 if !rate.is_finite() {
-                    return Err(format!(
-                        "action_unit AU{}: rate of `{kind}` is not finite",
-                        au.au
-                    ));
+                    return Err(format!("action_unit AU{}: rate of `{kind}` is not finite", au.au));
                 }
             }
         }
@@ -195,20 +189,17 @@ impl Facs {
                 }
             }
             let a = e.appearance_s;
-            if !(a.shortest > 0.0
-                && a.shortest <= a.representative
-                && a.representative <= a.longest)
-            {
-                return Err(format!("expression `{}`: appearance times must satisfy 0 < shortest <= representative <= longest", e.id));
+            if !(a.shortest > 0.0 && a.shortest <= a.representative && a.representative <= a.longest) {
+                return Err(format!(
+                    "expression `{}`: appearance times must satisfy 0 < shortest <= representative <= longest",
+                    e.id
+                ));
             }
         }
         for em in &self.emotions {
             for r in &em.regions {
                 if r != NEUTRAL && !self.expressions.iter().any(|e| &e.id == r) {
-                    return Err(format!(
-                        "emotion `{}`: unknown region expression `{r}`",
-                        em.id
-                    ));
+                    return Err(format!("emotion `{}`: unknown region expression `{r}`", em.id));
                 }
             }
             if self.emotions.iter().filter(|o| o.id == em.id).count() > 1 {
@@ -227,49 +218,31 @@ impl Facs {
     pub fn expression(&self, id: &str) -> Result<&Expression> {
         self.expressions.iter().find(|e| e.id == id).ok_or_else(|| {
             let known: Vec<_> = self.expressions.iter().map(|e| e.id.as_str()).collect();
+            Error::input("command line", format!("unknown expression `{id}`; expected one of: {}", known.join(", ")))
+        })
+    }
+
+    /// The emotion `id` (or its row number), or an error listing the known ones.
+    pub fn emotion(&self, id: &str) -> Result<&Emotion> {
+        self.emotions.iter().find(|e| e.id == id || e.number.to_string() == id).ok_or_else(|| {
+            let known: Vec<_> = self.emotions.iter().map(|e| e.id.as_str()).collect();
             Error::input(
                 "command line",
                 format!(
-                    "unknown expression `{id}`; expected one of: {}",
+                    "unknown emotion `{id}`; expected a number 1-{} or one of: {}",
+                    self.emotions.len(),
                     known.join(", ")
                 ),
             )
         })
     }
 
-    /// The emotion `id` (or its row number), or an error listing the known ones.
-    pub fn emotion(&self, id: &str) -> Result<&Emotion> {
-        self.emotions
-            .iter()
-            .find(|e| e.id == id || e.number.to_string() == id)
-            .ok_or_else(|| {
-                let known: Vec<_> = self.emotions.iter().map(|e| e.id.as_str()).collect();
-                Error::input(
-                    "command line",
-                    format!(
-                        "unknown emotion `{id}`; expected a number 1-{} or one of: {}",
-                        self.emotions.len(),
-                        known.join(", ")
-                    ),
-                )
-            })
-    }
-
     /// Action Unit number `au`, or an error listing the known ones.
     pub fn action_unit(&self, au: u32) -> Result<&ActionUnit> {
-        self.action_units
-            .iter()
-            .find(|a| a.au == au)
-            .ok_or_else(|| {
-                let known: Vec<_> = self.action_units.iter().map(|a| a.au.to_string()).collect();
-                Error::input(
-                    "command line",
-                    format!(
-                        "unknown Action Unit {au}; Table 1 has AU {}",
-                        known.join(", ")
-                    ),
-                )
-            })
+        self.action_units.iter().find(|a| a.au == au).ok_or_else(|| {
+            let known: Vec<_> = self.action_units.iter().map(|a| a.au.to_string()).collect();
+            Error::input("command line", format!("unknown Action Unit {au}; Table 1 has AU {}", known.join(", ")))
+        })
     }
 
     /// The rates of `expression` restricted to the muscles of `region`.
@@ -296,11 +269,7 @@ mod tests {
         assert_eq!(f.action_units.len(), 14, "Table 1 has 14 AUs");
         assert_eq!(f.expressions.len(), 6);
         assert_eq!(f.emotions.len(), 34);
-        let linear = f
-            .muscles
-            .iter()
-            .filter(|m| m.model == MuscleModel::Linear)
-            .count();
+        let linear = f.muscles.iter().filter(|m| m.model == MuscleModel::Linear).count();
         assert_eq!(linear, 11, "Table 3 has eleven linear muscle kinds");
         for (i, e) in f.emotions.iter().enumerate() {
             assert_eq!(e.number as usize, i + 1);
@@ -332,12 +301,7 @@ mod tests {
         for e in &Facs::builtin().expressions {
             let a = e.appearance_s;
             let g = (a.shortest * a.longest).sqrt();
-            assert!(
-                (g - a.representative).abs() < 0.03,
-                "{}: {g} vs {}",
-                e.id,
-                a.representative
-            );
+            assert!((g - a.representative).abs() < 0.03, "{}: {g} vs {}", e.id, a.representative);
         }
     }
 
@@ -355,17 +319,10 @@ mod tests {
     fn unknown_names_are_clear_errors() {
         let f = Facs::builtin();
         let msg = f.emotion("glee").unwrap_err().to_string();
-        assert!(
-            msg.contains("unknown emotion `glee`") && msg.contains("hidden_sadness"),
-            "{msg}"
-        );
+        assert!(msg.contains("unknown emotion `glee`") && msg.contains("hidden_sadness"), "{msg}");
         assert!(f.action_unit(3).is_err());
-        let bad =
-            BUILTIN_TOML.replace("rates = { risorius = 0.13 }", "rates = { risoruis = 0.13 }");
+        let bad = BUILTIN_TOML.replace("rates = { risorius = 0.13 }", "rates = { risoruis = 0.13 }");
         let msg = Facs::from_toml(&bad, "my.toml").unwrap_err().to_string();
-        assert!(
-            msg.starts_with("my.toml: ") && msg.contains("risoruis"),
-            "{msg}"
-        );
+        assert!(msg.starts_with("my.toml: ") && msg.contains("risoruis"), "{msg}");
     }
 }

@@ -78,10 +78,8 @@ struct HeadMeta {
 impl Mesh {
     /// The built-in head: MakeHuman hm08's head, decimetres, +Y up, face to +Z.
     pub fn builtin_head() -> Mesh {
-        let mut mesh = Mesh::from_obj_text(BUILTIN_OBJ, "built-in head", 0.1)
-            .expect("built-in head.obj is valid");
-        mesh.attach_meta(BUILTIN_META)
-            .expect("built-in head.json matches head.obj");
+        let mut mesh = Mesh::from_obj_text(BUILTIN_OBJ, "built-in head", 0.1).expect("built-in head.obj is valid");
+        mesh.attach_meta(BUILTIN_META).expect("built-in head.json matches head.obj");
         mesh
     }
 
@@ -93,17 +91,12 @@ impl Mesh {
 
     /// Parses OBJ text; `origin` names it in errors.
     pub fn from_obj_text(text: &str, origin: &str, unit_m: f64) -> Result<Mesh> {
-        let options = tobj::LoadOptions {
-            single_index: false,
-            triangulate: false,
-            ignore_points: true,
-            ignore_lines: true,
-        };
-        let (models, _) =
-            tobj::load_obj_buf(&mut BufReader::new(text.as_bytes()), &options, |_| {
-                Err(tobj::LoadError::MaterialParseError)
-            })
-            .map_err(|e| Error::input(origin, format!("not a readable OBJ file: {e}")))?;
+        let options =
+            tobj::LoadOptions { single_index: false, triangulate: false, ignore_points: true, ignore_lines: true };
+        let (models, _) = tobj::load_obj_buf(&mut BufReader::new(text.as_bytes()), &options, |_| {
+            Err(tobj::LoadError::MaterialParseError)
+        })
+        .map_err(|e| Error::input(origin, format!("not a readable OBJ file: {e}")))?;
         let mut mesh = Mesh {
             origin: origin.to_string(),
             positions: Vec::new(),
@@ -130,18 +123,10 @@ impl Mesh {
         let vbase = self.positions.len() as u32;
         let tbase = self.uvs.len() as u32;
         let fbase = self.face_count() as u32;
-        self.positions.extend(
-            m.positions
-                .chunks_exact(3)
-                .map(|p| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)),
-        );
-        self.uvs
-            .extend(m.texcoords.chunks_exact(2).map(|t| [t[0], t[1]]));
-        let arities: Vec<u32> = if m.face_arities.is_empty() {
-            vec![3; m.indices.len() / 3]
-        } else {
-            m.face_arities.clone()
-        };
+        self.positions.extend(m.positions.chunks_exact(3).map(|p| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)));
+        self.uvs.extend(m.texcoords.chunks_exact(2).map(|t| [t[0], t[1]]));
+        let arities: Vec<u32> =
+            if m.face_arities.is_empty() { vec![3; m.indices.len() / 3] } else { m.face_arities.clone() };
         let mut corner = 0usize;
         for arity in arities {
             for c in corner..corner + arity as usize {
@@ -165,10 +150,7 @@ impl Mesh {
             return Err("the OBJ has no faces; expected a polygon mesh".into());
         }
         if let Some(i) = self.positions.iter().position(|p| !p.is_finite()) {
-            return Err(format!(
-                "vertex {i} has a non-finite coordinate {:?}",
-                self.positions[i]
-            ));
+            return Err(format!("vertex {i} has a non-finite coordinate {:?}", self.positions[i]));
         }
         if !self.corner_uv.is_empty() && self.corner_uv.len() != self.corner_vertex.len() {
             return Err("some faces have UVs and others do not; expected all or none".into());
@@ -188,28 +170,19 @@ impl Mesh {
             || meta.hm08_index.len() != n
             || meta.mirror.len() != n
         {
-            return Err(bad(format!(
-                "metadata is for {} vertices, the mesh has {n}",
-                meta.vertex_count
-            )));
+            return Err(bad(format!("metadata is for {} vertices, the mesh has {n}", meta.vertex_count)));
         }
         for (name, sparse) in [("jaw", meta.jaw_weight), ("jaw_region", meta.jaw_region)] {
             let mut dense = vec![0.0; n];
             for (i, w) in sparse {
-                *dense
-                    .get_mut(i as usize)
-                    .ok_or_else(|| bad(format!("{name} vertex {i} out of range")))? = w;
+                *dense.get_mut(i as usize).ok_or_else(|| bad(format!("{name} vertex {i} out of range")))? = w;
             }
             self.weight_maps.insert(name.into(), dense);
         }
         self.unit_m = meta.unit_m;
         self.hm08_index = Some(meta.hm08_index);
         self.mirror = Some(meta.mirror);
-        self.joints = meta
-            .joints
-            .into_iter()
-            .map(|(k, v)| (k, DVec3::from(v)))
-            .collect();
+        self.joints = meta.joints.into_iter().map(|(k, v)| (k, DVec3::from(v))).collect();
         Ok(())
     }
 
@@ -238,10 +211,7 @@ impl Mesh {
         let r = range.unwrap_or(0..self.positions.len() as u32);
         self.positions[r.start as usize..r.end as usize]
             .iter()
-            .fold(
-                (DVec3::splat(f64::MAX), DVec3::splat(f64::MIN)),
-                |(lo, hi), p| (lo.min(*p), hi.max(*p)),
-            )
+            .fold((DVec3::splat(f64::MAX), DVec3::splat(f64::MIN)), |(lo, hi), p| (lo.min(*p), hi.max(*p)))
     }
 
     /// Height of the head (the skin group, else all vertices) in mesh units.
@@ -270,19 +240,13 @@ impl Mesh {
             for i in 0..c.len() {
                 let a = positions[c[i] as usize];
                 let b = positions[c[(i + 1) % c.len()] as usize];
-                fnorm += DVec3::new(
-                    (a.y - b.y) * (a.z + b.z),
-                    (a.z - b.z) * (a.x + b.x),
-                    (a.x - b.x) * (a.y + b.y),
-                );
+                fnorm += DVec3::new((a.y - b.y) * (a.z + b.z), (a.z - b.z) * (a.x + b.x), (a.x - b.x) * (a.y + b.y));
             }
             for &v in c {
                 n[v as usize] += fnorm;
             }
         }
-        n.iter()
-            .map(|v| v.try_normalize().unwrap_or(DVec3::Y))
-            .collect()
+        n.iter().map(|v| v.try_normalize().unwrap_or(DVec3::Y)).collect()
     }
 
     /// The mirror twin of each vertex: the built-in table when present, else the
@@ -292,15 +256,8 @@ impl Mesh {
             return Ok(m.clone());
         }
         let mut order: Vec<u32> = (0..self.positions.len() as u32).collect();
-        order.sort_by(|a, b| {
-            self.positions[*a as usize]
-                .y
-                .total_cmp(&self.positions[*b as usize].y)
-        });
-        let ys: Vec<f64> = order
-            .iter()
-            .map(|&i| self.positions[i as usize].y)
-            .collect();
+        order.sort_by(|a, b| self.positions[*a as usize].y.total_cmp(&self.positions[*b as usize].y));
+        let ys: Vec<f64> = order.iter().map(|&i| self.positions[i as usize].y).collect();
         let mut out = Vec::with_capacity(self.positions.len());
         for (i, p) in self.positions.iter().enumerate() {
             let target = DVec3::new(-p.x, p.y, p.z);
@@ -340,8 +297,7 @@ mod tests {
     fn broken_obj_and_nan_are_input_errors() {
         let e = Mesh::from_obj_text("v 0 0 0\nf 1 2 3\n", "bad.obj", 1.0).unwrap_err();
         assert!(e.to_string().starts_with("bad.obj: "), "{e}");
-        let e = Mesh::from_obj_text("v nan 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", "nan.obj", 1.0)
-            .unwrap_err();
+        let e = Mesh::from_obj_text("v nan 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", "nan.obj", 1.0).unwrap_err();
         assert!(e.to_string().contains("non-finite"), "{e}");
         assert_eq!(e.exit_code(), 2);
         assert!(Mesh::from_obj_text("", "empty.obj", 1.0).is_err());
@@ -354,21 +310,10 @@ mod tests {
         let mirror = m.mirror.as_ref().unwrap();
         for (i, p) in m.positions.iter().enumerate() {
             let q = m.positions[mirror[i] as usize];
-            assert!(
-                (q - DVec3::new(-p.x, p.y, p.z)).length() < 1e-3,
-                "vertex {i} (hm08 {})",
-                hm[i]
-            );
+            assert!((q - DVec3::new(-p.x, p.y, p.z)).length() < 1e-3, "vertex {i} (hm08 {})", hm[i]);
             assert_eq!(mirror[mirror[i] as usize] as usize, i);
         }
-        for g in [
-            "skin",
-            "eye_L",
-            "eye_R",
-            "teeth_upper",
-            "teeth_lower",
-            "tongue",
-        ] {
+        for g in ["skin", "eye_L", "eye_R", "teeth_upper", "teeth_lower", "tongue"] {
             assert!(m.group(g).is_some(), "group {g}");
         }
         let h = m.head_height() * m.unit_m;
@@ -381,10 +326,6 @@ mod tests {
         let table = m.mirror.take().unwrap();
         let computed = m.mirror_table(1e-3).unwrap();
         let same = table.iter().zip(&computed).filter(|(a, b)| a == b).count();
-        assert!(
-            same as f64 >= 0.99 * table.len() as f64,
-            "{same} of {}",
-            table.len()
-        );
+        assert!(same as f64 >= 0.99 * table.len() as f64, "{same} of {}", table.len());
     }
 }

@@ -16,12 +16,7 @@ pub fn write(path: &Path, mesh: &Mesh, positions: &[DVec3], comment: &str) -> Re
 }
 
 /// Writes the OBJ text to `w`.
-pub fn write_to(
-    w: &mut dyn Write,
-    mesh: &Mesh,
-    positions: &[DVec3],
-    comment: &str,
-) -> std::io::Result<()> {
+pub fn write_to(w: &mut dyn Write, mesh: &Mesh, positions: &[DVec3], comment: &str) -> std::io::Result<()> {
     for line in comment.lines() {
         writeln!(w, "# {line}")?;
     }
@@ -59,8 +54,7 @@ mod tests {
         let mesh = Mesh::builtin_head();
         let mut buf = Vec::new();
         write_to(&mut buf, &mesh, &mesh.positions, "test").unwrap();
-        let back =
-            Mesh::from_obj_text(std::str::from_utf8(&buf).unwrap(), "back.obj", 1.0).unwrap();
+        let back = Mesh::from_obj_text(std::str::from_utf8(&buf).unwrap(), "back.obj", 1.0).unwrap();
         assert_eq!(back.positions.len(), mesh.positions.len());
         assert_eq!(back.corner_vertex, mesh.corner_vertex);
         assert_eq!(back.corner_uv, mesh.corner_uv);

@@ -40,11 +40,7 @@ pub struct PoseBuilder<'a> {
 impl<'a> PoseBuilder<'a> {
     /// Starts from the neutral pose.
     pub fn new(model: &'a FaceModel, facs: &'a Facs) -> PoseBuilder<'a> {
-        PoseBuilder {
-            model,
-            facs,
-            pose: Pose::neutral(model),
-        }
+        PoseBuilder { model, facs, pose: Pose::neutral(model) }
     }
 
     /// Adds `rate` to every instance of muscle kind `kind` on `sides` (`jaw`: degrees).
@@ -63,42 +59,29 @@ impl<'a> PoseBuilder<'a> {
     /// Adds a basic expression (Table 3) at `intensity` (1 = the table's rates).
     pub fn expression(self, id: &str, intensity: f64) -> Result<PoseBuilder<'a>> {
         let e = self.facs.expression(id)?;
-        Ok(e.rates.iter().fold(self, |b, (kind, rate)| {
-            b.kind(kind, rate * intensity, Sides::Both)
-        }))
+        Ok(e.rates.iter().fold(self, |b, (kind, rate)| b.kind(kind, rate * intensity, Sides::Both)))
     }
 
     /// Adds basic expression `id`'s rates for the muscles of `region` only.
-    pub fn region_expression(
-        self,
-        id: &str,
-        region: Region,
-        intensity: f64,
-    ) -> Result<PoseBuilder<'a>> {
+    pub fn region_expression(self, id: &str, region: Region, intensity: f64) -> Result<PoseBuilder<'a>> {
         let facs = self.facs;
         let e = facs.expression(id)?;
-        Ok(facs.region_rates(e, region).fold(self, |b, (kind, rate)| {
-            b.kind(kind, rate * intensity, Sides::Both)
-        }))
+        Ok(facs.region_rates(e, region).fold(self, |b, (kind, rate)| b.kind(kind, rate * intensity, Sides::Both)))
     }
 
     /// Adds an emotion (Table 2): each region's expression on that region.
     pub fn emotion(self, id: &str, intensity: f64) -> Result<PoseBuilder<'a>> {
         let em = self.facs.emotion(id)?;
-        Region::ALL
-            .iter()
-            .try_fold(self, |b, &region| match em.region_expression(region) {
-                Some(expr) => b.region_expression(expr, region, intensity),
-                None => Ok(b),
-            })
+        Region::ALL.iter().try_fold(self, |b, &region| match em.region_expression(region) {
+            Some(expr) => b.region_expression(expr, region, intensity),
+            None => Ok(b),
+        })
     }
 
     /// Adds Action Unit `au` (Table 1) at `weight` on `sides`.
     pub fn action_unit(self, au: u32, sides: Sides, weight: f64) -> Result<PoseBuilder<'a>> {
         let a = self.facs.action_unit(au)?;
-        Ok(a.rates
-            .iter()
-            .fold(self, |b, (kind, rate)| b.kind(kind, rate * weight, sides)))
+        Ok(a.rates.iter().fold(self, |b, (kind, rate)| b.kind(kind, rate * weight, sides)))
     }
 
     /// Adds contraction `k` to a muscle instance (`zygomaticus_major_L`) or to every
@@ -109,16 +92,11 @@ impl<'a> PoseBuilder<'a> {
             b.pose.contraction[i] += k;
             return Ok(b);
         }
-        if self.model.muscles.iter().any(|m| m.kind == name)
-            || (name == "jaw" && self.model.jaw.is_some())
-        {
+        if self.model.muscles.iter().any(|m| m.kind == name) || (name == "jaw" && self.model.jaw.is_some()) {
             return Ok(self.kind(name, k, Sides::Both));
         }
         let known: Vec<_> = self.model.muscles.iter().map(|m| m.name.as_str()).collect();
-        Err(Error::input(
-            "command line",
-            format!("unknown muscle `{name}`; the rig has: {}", known.join(", ")),
-        ))
+        Err(Error::input("command line", format!("unknown muscle `{name}`; the rig has: {}", known.join(", "))))
     }
 
     /// Adds `degrees` of jaw rotation.
@@ -136,17 +114,12 @@ impl<'a> PoseBuilder<'a> {
 /// Parses `NAME=VALUE` (value defaults to 1 when `=VALUE` is absent).
 pub fn parse_assignment(spec: &str) -> Result<(&str, f64)> {
     let (name, value) = spec.split_once('=').unwrap_or((spec, "1"));
-    let v: f64 = value.trim().parse().map_err(|_| {
-        Error::input(
-            "command line",
-            format!("`{spec}`: `{value}` is not a number"),
-        )
-    })?;
+    let v: f64 = value
+        .trim()
+        .parse()
+        .map_err(|_| Error::input("command line", format!("`{spec}`: `{value}` is not a number")))?;
     if !v.is_finite() {
-        return Err(Error::input(
-            "command line",
-            format!("`{spec}`: value must be finite"),
-        ));
+        return Err(Error::input("command line", format!("`{spec}`: value must be finite")));
     }
     Ok((name.trim(), v))
 }
@@ -160,12 +133,9 @@ pub fn parse_action_unit(spec: &str) -> Result<(u32, Sides, f64)> {
         d if bare.ends_with('R') => (d, Sides::Right),
         d => (d, Sides::Both),
     };
-    let au = digits.parse().map_err(|_| {
-        Error::input(
-            "command line",
-            format!("`{spec}`: expected an AU like 12, 12L or AU12_R"),
-        )
-    })?;
+    let au = digits
+        .parse()
+        .map_err(|_| Error::input("command line", format!("`{spec}`: expected an AU like 12, 12L or AU12_R")))?;
     Ok((au, sides, weight))
 }
 
@@ -175,18 +145,12 @@ mod tests {
 
     #[test]
     fn parses_specs() {
-        assert_eq!(
-            parse_assignment("zygomaticus_major_L=0.3").unwrap(),
-            ("zygomaticus_major_L", 0.3)
-        );
+        assert_eq!(parse_assignment("zygomaticus_major_L=0.3").unwrap(), ("zygomaticus_major_L", 0.3));
         assert_eq!(parse_assignment("jaw").unwrap(), ("jaw", 1.0));
         assert!(parse_assignment("x=abc").is_err());
         assert!(parse_assignment("x=NaN").is_err());
         assert_eq!(parse_action_unit("12").unwrap(), (12, Sides::Both, 1.0));
-        assert_eq!(
-            parse_action_unit("AU12_L=0.5").unwrap(),
-            (12, Sides::Left, 0.5)
-        );
+        assert_eq!(parse_action_unit("AU12_L=0.5").unwrap(), (12, Sides::Left, 0.5));
         assert_eq!(parse_action_unit("4R").unwrap(), (4, Sides::Right, 1.0));
         assert!(parse_action_unit("brow").is_err());
     }

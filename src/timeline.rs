@@ -67,10 +67,7 @@ impl Timeline {
     pub fn from_toml(text: &str, origin: &str) -> Result<Timeline> {
         let t: Timeline = toml::from_str(text).map_err(|e| Error::input(origin, e.to_string()))?;
         if t.format != "facebake-timeline-1" {
-            return Err(Error::input(
-                origin,
-                format!("format `{}`, expected `facebake-timeline-1`", t.format),
-            ));
+            return Err(Error::input(origin, format!("format `{}`, expected `facebake-timeline-1`", t.format)));
         }
         Ok(t)
     }
@@ -100,37 +97,27 @@ impl Timeline {
         let mut free_at = 0.0;
         for (i, e) in self.events.iter().enumerate() {
             if !(e.at.is_finite() && e.at >= 0.0) {
-                return Err(bad(
-                    i,
-                    format!("time at = {} is negative or not a number", e.at),
-                ));
+                return Err(bad(i, format!("time at = {} is negative or not a number", e.at)));
             }
             if e.at < free_at {
-                return Err(bad(i, format!("starts at {} s, overlapping the previous change, which ends at {free_at:.3} s", e.at)));
+                return Err(bad(
+                    i,
+                    format!("starts at {} s, overlapping the previous change, which ends at {free_at:.3} s", e.at),
+                ));
             }
             if !(e.intensity.is_finite() && e.intensity >= 0.0) {
-                return Err(bad(
-                    i,
-                    format!("intensity {} must be 0 or more", e.intensity),
-                ));
+                return Err(bad(i, format!("intensity {} must be 0 or more", e.intensity)));
             }
             if e.transition.is_some_and(|d| !(d.is_finite() && d > 0.0)) {
-                return Err(bad(
-                    i,
-                    "transition must be a positive number of seconds".into(),
-                ));
+                return Err(bad(i, "transition must be a positive number of seconds".into()));
             }
             let targets = self.targets(facs, e).map_err(|m| bad(i, m))?;
             let mut start = e.at;
             if e.via_neutral {
-                start = b
-                    .go_to(start, [None; 3], e.intensity, e.transition)
-                    .map_err(|m| bad(i, m.message()))?;
+                start = b.go_to(start, [None; 3], e.intensity, e.transition).map_err(|m| bad(i, m.message()))?;
             }
             let refs = [0, 1, 2].map(|r| targets[r].as_deref());
-            free_at = b
-                .go_to(start, refs, e.intensity, e.transition)
-                .map_err(|m| bad(i, m.message()))?;
+            free_at = b.go_to(start, refs, e.intensity, e.transition).map_err(|m| bad(i, m.message()))?;
         }
         if let Some(end) = self.end {
             if !(end.is_finite() && end >= free_at) {
@@ -140,12 +127,8 @@ impl Timeline {
                 ));
             }
         }
-        let info = ClipInfo {
-            kind: "timeline".into(),
-            subject: self.name.clone(),
-            intensity: 1.0,
-            time: time.name().into(),
-        };
+        let info =
+            ClipInfo { kind: "timeline".into(), subject: self.name.clone(), intensity: 1.0, time: time.name().into() };
         Ok(b.build(format!("timeline_{}", self.name), self.end, info))
     }
 

@@ -30,13 +30,7 @@ pub enum Pattern {
 
 impl Pattern {
     /// All five, in order.
-    pub const ALL: [Pattern; 5] = [
-        Pattern::I,
-        Pattern::II,
-        Pattern::III,
-        Pattern::IV,
-        Pattern::V,
-    ];
+    pub const ALL: [Pattern; 5] = [Pattern::I, Pattern::II, Pattern::III, Pattern::IV, Pattern::V];
 
     /// f(u), with u clamped to [0, 1].
     pub fn value(self, u: f64) -> f64 {
@@ -145,10 +139,7 @@ mod tests {
                 let fd = (p.value(u + h) - p.value(u - h)) / (2.0 * h);
                 assert!((fd - p.slope(u)).abs() < 1e-5, "{p:?} at {u}");
                 let f2 = (p.value(u + 1e-4) - 2.0 * p.value(u) + p.value(u - 1e-4)) / 1e-8;
-                assert!(
-                    f2.abs() <= p.max_curvature() + 1e-3,
-                    "{p:?} f'' {f2} at {u}"
-                );
+                assert!(f2.abs() <= p.max_curvature() + 1e-3, "{p:?} f'' {f2} at {u}");
             }
         }
     }

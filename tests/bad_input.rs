@@ -14,25 +14,11 @@ fn scratch(name: &str) -> PathBuf {
 
 /// Runs facebake; asserts exit code 2, no panic, and `expect` in the message.
 fn fails_with(args: &[&str], expect: &[&str]) {
-    let out = Command::new(env!("CARGO_BIN_EXE_facebake"))
-        .args(args)
-        .output()
-        .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_facebake")).args(args).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(
-        out.status.code(),
-        Some(2),
-        "{args:?}: exit {:?}, stderr: {err}",
-        out.status.code()
-    );
+    assert_eq!(out.status.code(), Some(2), "{args:?}: exit {:?}, stderr: {err}", out.status.code());
     assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
-    assert_eq!(
-        err.lines()
-            .filter(|l| l.starts_with("facebake: error"))
-            .count(),
-        1,
-        "one error line: {err}"
-    );
+    assert_eq!(err.lines().filter(|l| l.starts_with("facebake: error")).count(), 1, "one error line: {err}");
     for e in expect {
         assert!(err.contains(e), "{args:?}: expected `{e}` in: {err}");
     }
@@ -57,12 +43,7 @@ fn bad_rig(name: &str, from: &str, to: &str, expect: &[&str]) {
 
 #[test]
 fn rig_naming_a_missing_vertex() {
-    bad_rig(
-        "missing",
-        "vertex = 7184 }",
-        "vertex = 91234 }",
-        &["hm08 vertex 91234", "v2"],
-    );
+    bad_rig("missing", "vertex = 7184 }", "vertex = 91234 }", &["hm08 vertex 91234", "v2"]);
 }
 
 #[test]
@@ -77,84 +58,43 @@ fn zero_length_muscle() {
 
 #[test]
 fn rs_not_below_rf() {
-    bad_rig(
-        "rsrf",
-        "rs = 0.9\nrf = 1.4",
-        "rs = 1.4\nrf = 1.4",
-        &["rs < rf", "corrugator"],
-    );
+    bad_rig("rsrf", "rs = 0.9\nrf = 1.4", "rs = 1.4\nrf = 1.4", &["rs < rf", "corrugator"]);
 }
 
 #[test]
 fn zero_semi_axis() {
-    bad_rig(
-        "axis",
-        "lx = 0.42",
-        "lx = 0.0",
-        &["semi-axis", "orbicularis_oris"],
-    );
+    bad_rig("axis", "lx = 0.42", "lx = 0.0", &["semi-axis", "orbicularis_oris"]);
 }
 
 #[test]
 fn unknown_muscle_kind_and_group() {
-    bad_rig(
-        "kind",
-        "muscle = \"risorius\"",
-        "muscle = \"risorious\"",
-        &["unknown muscle `risorious`"],
-    );
-    bad_rig(
-        "group",
-        "groups = [\"lower_face\"]",
-        "groups = [\"chin\"]",
-        &["unknown group `chin`"],
-    );
+    bad_rig("kind", "muscle = \"risorius\"", "muscle = \"risorious\"", &["unknown muscle `risorious`"]);
+    bad_rig("group", "groups = [\"lower_face\"]", "groups = [\"chin\"]", &["unknown group `chin`"]);
 }
 
 #[test]
 fn malformed_rig_toml() {
-    bad_rig(
-        "toml",
-        "format = \"facebake-rig-1\"",
-        "format = facebake",
-        &["rig.toml"],
-    );
+    bad_rig("toml", "format = \"facebake-rig-1\"", "format = facebake", &["rig.toml"]);
 }
 
 #[test]
 fn broken_and_nan_obj() {
     let dir = scratch("obj");
     let broken = write(&dir, "broken.obj", "v 0 0 0\nv 1 0 0\nf 1 2 7\n");
-    fails_with(
-        &["eval", "--rig", "/nonexistent.toml"],
-        &["/nonexistent.toml"],
-    );
+    fails_with(&["eval", "--rig", "/nonexistent.toml"], &["/nonexistent.toml"]);
     fails_with(&["eval", "--mesh", &broken], &["broken.obj"]);
     let nan = write(&dir, "nan.obj", "v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n");
     fails_with(&["eval", "--mesh", &nan], &["nan.obj", "non-finite"]);
-    fails_with(
-        &[
-            "eval",
-            "--mesh",
-            &dir.join("absent.obj").display().to_string(),
-        ],
-        &["absent.obj"],
-    );
+    fails_with(&["eval", "--mesh", &dir.join("absent.obj").display().to_string()], &["absent.obj"]);
 }
 
 #[test]
 fn unknown_names_on_the_command_line() {
-    fails_with(
-        &["eval", "--expression", "joy"],
-        &["unknown expression `joy`", "happiness"],
-    );
+    fails_with(&["eval", "--expression", "joy"], &["unknown expression `joy`", "happiness"]);
     fails_with(&["eval", "--emotion", "glee"], &["unknown emotion `glee`"]);
     fails_with(&["eval", "--emotion", "35"], &["unknown emotion `35`"]);
     fails_with(&["eval", "--au", "3"], &["unknown Action Unit 3"]);
-    fails_with(
-        &["eval", "--muscle", "buccinator=0.2"],
-        &["unknown muscle `buccinator`"],
-    );
+    fails_with(&["eval", "--muscle", "buccinator=0.2"], &["unknown muscle `buccinator`"]);
     fails_with(&["eval", "--muscle", "risorius_L=abc"], &["not a number"]);
 }
 

@@ -15,11 +15,7 @@ fn bake(args: &[&str], name: &str) -> (std::path::PathBuf, String) {
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout).to_string();
-    assert!(
-        out.status.success(),
-        "bake {args:?}: {}\n{stdout}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "bake {args:?}: {}\n{stdout}", String::from_utf8_lossy(&out.stderr));
     (dir, stdout)
 }
 
@@ -32,14 +28,9 @@ fn default_bake_follows_the_conventions() {
     let gltf = Gltf::from_slice(&bytes).unwrap();
     let blob = gltf.blob.clone().unwrap();
     let mesh = gltf.meshes().next().unwrap();
-    let extras: serde_json::Value =
-        serde_json::from_str(mesh.extras().as_ref().unwrap().get()).unwrap();
+    let extras: serde_json::Value = serde_json::from_str(mesh.extras().as_ref().unwrap().get()).unwrap();
     let names: Vec<String> = serde_json::from_value(extras["targetNames"].clone()).unwrap();
-    assert!(
-        names.len() <= 200 && names.len() > 60,
-        "{} targets",
-        names.len()
-    );
+    assert!(names.len() <= 200 && names.len() > 60, "{} targets", names.len());
     let mut unique = names.clone();
     unique.sort();
     unique.dedup();
@@ -57,11 +48,7 @@ fn default_bake_follows_the_conventions() {
     assert!(mesh.weights().unwrap().iter().all(|w| *w == 0.0));
     let mut sparse = 0;
     for prim in mesh.primitives() {
-        assert_eq!(
-            prim.morph_targets().count(),
-            names.len(),
-            "every primitive has every target"
-        );
+        assert_eq!(prim.morph_targets().count(), names.len(), "every primitive has every target");
         let reader = prim.reader(|_| Some(&blob[..]));
         let pos: Vec<[f32; 3]> = reader.read_positions().unwrap().collect();
         // POSITION min/max are the stored float32 values' bounds.
@@ -69,14 +56,8 @@ fn default_bake_follows_the_conventions() {
         let min: Vec<f32> = serde_json::from_value(acc.min().unwrap()).unwrap();
         let max: Vec<f32> = serde_json::from_value(acc.max().unwrap()).unwrap();
         for k in 0..3 {
-            assert_eq!(
-                min[k],
-                pos.iter().map(|p| p[k]).fold(f32::INFINITY, f32::min)
-            );
-            assert_eq!(
-                max[k],
-                pos.iter().map(|p| p[k]).fold(f32::NEG_INFINITY, f32::max)
-            );
+            assert_eq!(min[k], pos.iter().map(|p| p[k]).fold(f32::INFINITY, f32::min));
+            assert_eq!(max[k], pos.iter().map(|p| p[k]).fold(f32::NEG_INFINITY, f32::max));
         }
         for (p, (dp, _, _)) in prim.morph_targets().zip(reader.read_morph_targets()) {
             let a = p.positions().unwrap();
@@ -88,33 +69,19 @@ fn default_bake_follows_the_conventions() {
             }
         }
     }
-    assert!(
-        sparse > names.len() * 3,
-        "most targets are sparse ({sparse})"
-    );
+    assert!(sparse > names.len() * 3, "most targets are sparse ({sparse})");
     // Metres, +Y up, face to +Z: a head 0.2-0.3 m tall whose nose points to +Z.
     let (lo, hi) = {
         let prim = mesh.primitives().next().unwrap();
         let b = prim.bounding_box();
         (b.min, b.max)
     };
-    assert!(
-        (0.2..0.3).contains(&(hi[1] - lo[1])) && hi[2] > -lo[2],
-        "{lo:?} {hi:?}"
-    );
-    let anims: Vec<String> = gltf
-        .animations()
-        .map(|a| a.name().unwrap().to_string())
-        .collect();
+    assert!((0.2..0.3).contains(&(hi[1] - lo[1])) && hi[2] > -lo[2], "{lo:?} {hi:?}");
+    let anims: Vec<String> = gltf.animations().map(|a| a.name().unwrap().to_string()).collect();
     assert_eq!(anims.len(), 6 * 2 + 34 + 1);
-    assert!(
-        anims.contains(&"emotion_33_determination".to_string())
-            && anims.contains(&"timeline_story".to_string())
-    );
-    let report: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(dir.join("facebake_head.report.json")).unwrap(),
-    )
-    .unwrap();
+    assert!(anims.contains(&"emotion_33_determination".to_string()) && anims.contains(&"timeline_story".to_string()));
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("facebake_head.report.json")).unwrap()).unwrap();
     assert_eq!(report["validation"]["passed"], true);
     assert_eq!(report["targets"]["total"], names.len());
     std::fs::remove_dir_all(dir).unwrap();
@@ -123,50 +90,26 @@ fn default_bake_follows_the_conventions() {
 #[test]
 fn emotion_regions_keep_their_own_pace() {
     // Row 33, determination: sad brows (sadness, 0.78 s) and anger's lips (0.50 s).
-    let (dir, _) = bake(
-        &[
-            "--sets",
-            "muscles",
-            "--clips",
-            "emotions",
-            "--emotion",
-            "determination",
-            "--no-validate",
-        ],
-        "pace",
-    );
+    let (dir, _) =
+        bake(&["--sets", "muscles", "--clips", "emotions", "--emotion", "determination", "--no-validate"], "pace");
     let bytes = std::fs::read(dir.join("facebake_head.glb")).unwrap();
     let gltf = Gltf::from_slice(&bytes).unwrap();
     let anim = gltf.animations().next().unwrap();
-    let extras: serde_json::Value =
-        serde_json::from_str(anim.extras().as_ref().unwrap().get()).unwrap();
-    let clip: facebake::clips::Clip =
-        serde_json::from_value(extras["facebake"]["clip"].clone()).unwrap();
+    let extras: serde_json::Value = serde_json::from_str(anim.extras().as_ref().unwrap().get()).unwrap();
+    let clip: facebake::clips::Clip = serde_json::from_value(extras["facebake"]["clip"].clone()).unwrap();
     let brow = &clip.muscles["frontalis_medial_L"].transitions[0];
     let lips = &clip.muscles["orbicularis_oris"].transitions[0];
     assert_eq!((brow.start, brow.duration, brow.to), (0.0, 0.78, 0.29));
     assert_eq!((lips.start, lips.duration, lips.to), (0.0, 0.50, 0.46));
     let offset = &clip.muscles["orbicularis_oris"].transitions[1];
-    assert!(
-        (offset.start - (0.78 + 1.0)).abs() < 1e-12,
-        "offset after the slowest region and the hold"
-    );
+    assert!((offset.start - (0.78 + 1.0)).abs() < 1e-12, "offset after the slowest region and the hold");
     std::fs::remove_dir_all(dir).unwrap();
 }
 
 #[test]
 fn gltf_and_cubicspline_variant_validates() {
-    let (dir, stdout) = bake(
-        &[
-            "--format",
-            "gltf",
-            "--interpolation",
-            "cubicspline",
-            "--clips",
-            "onsets,timelines",
-        ],
-        "cubic",
-    );
+    let (dir, stdout) =
+        bake(&["--format", "gltf", "--interpolation", "cubicspline", "--clips", "onsets,timelines"], "cubic");
     assert!(stdout.contains("validation passed"), "{stdout}");
     assert!(dir.join("facebake_head.gltf").exists() && dir.join("facebake_head.bin").exists());
     let out = Command::new(env!("CARGO_BIN_EXE_facebake"))
@@ -174,11 +117,7 @@ fn gltf_and_cubicspline_variant_validates() {
         .arg(dir.join("facebake_head.gltf"))
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stdout)
-    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stdout));
     std::fs::remove_dir_all(dir).unwrap();
 }
 
@@ -189,19 +128,10 @@ fn bad_bake_input_is_refused_without_output() {
     let timeline = dir.join("t.toml");
     std::fs::write(&timeline, "format = \"facebake-timeline-1\"\nname = \"x\"\n[[event]]\nat = 1.0\nemotion = \"happiness\"\n[[event]]\nat = 1.2\nemotion = \"anger\"\n").unwrap();
     let cases: Vec<(Vec<String>, &str)> = vec![
-        (
-            vec!["--emotion".into(), "glee".into()],
-            "unknown emotion `glee`",
-        ),
+        (vec!["--emotion".into(), "glee".into()], "unknown emotion `glee`"),
         (vec!["--sets".into(), "wrinkles".into()], "wrinkles"),
-        (
-            vec!["--timeline".into(), timeline.display().to_string()],
-            "overlapping",
-        ),
-        (
-            vec!["--sets".into(), "facs".into()],
-            "clips drive the muscle basis",
-        ),
+        (vec!["--timeline".into(), timeline.display().to_string()], "overlapping"),
+        (vec!["--sets".into(), "facs".into()], "clips drive the muscle basis"),
     ];
     for (args, expect) in cases {
         let out = Command::new(env!("CARGO_BIN_EXE_facebake"))
@@ -213,17 +143,11 @@ fn bad_bake_input_is_refused_without_output() {
             .unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
-        assert!(
-            err.contains(expect) && !err.contains("panicked"),
-            "{args:?}: {err}"
-        );
+        assert!(err.contains(expect) && !err.contains("panicked"), "{args:?}: {err}");
     }
     let negative = dir.join("n.toml");
-    std::fs::write(
-        &negative,
-        "format = \"facebake-timeline-1\"\nname = \"n\"\n[[event]]\nat = -1.0\nneutral = true\n",
-    )
-    .unwrap();
+    std::fs::write(&negative, "format = \"facebake-timeline-1\"\nname = \"n\"\n[[event]]\nat = -1.0\nneutral = true\n")
+        .unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_facebake"))
         .args(["bake", "--timeline"])
         .arg(&negative)

@@ -17,12 +17,7 @@ fn setup() -> (Mesh, Facs, FaceModel) {
 
 /// hm08 index → head index.
 fn head_index(mesh: &Mesh, hm08: u32) -> usize {
-    mesh.hm08_index
-        .as_ref()
-        .unwrap()
-        .iter()
-        .position(|&h| h == hm08)
-        .unwrap()
+    mesh.hm08_index.as_ref().unwrap().iter().position(|&h| h == hm08).unwrap()
 }
 
 fn mirror(d: DVec3) -> DVec3 {
@@ -37,9 +32,7 @@ fn left_and_right_muscles_give_mirror_image_displacements() {
         let Some(stem) = m.name.strip_suffix("_L") else {
             continue;
         };
-        let j = model
-            .muscle_index(&format!("{stem}_R"))
-            .expect("right twin");
+        let j = model.muscle_index(&format!("{stem}_R")).expect("right twin");
         let mut left = Pose::neutral(&model);
         left.contraction[i] = 0.3;
         let mut right = Pose::neutral(&model);
@@ -49,11 +42,7 @@ fn left_and_right_muscles_give_mirror_image_displacements() {
         assert!(moved > 5, "{} moves {moved} vertices", m.name);
         for v in 0..dl.len() {
             let err = (dr[twin[v] as usize] - mirror(dl[v])).length();
-            assert!(
-                err < 1e-9,
-                "{}: vertex {v} differs from its twin by {err}",
-                m.name
-            );
+            assert!(err < 1e-9, "{}: vertex {v} differs from its twin by {err}", m.name);
         }
     }
 }
@@ -78,10 +67,7 @@ fn displacement_is_linear_in_contraction_for_every_muscle() {
 #[test]
 fn displacements_of_muscles_sum() {
     let (_, facs, model) = setup();
-    let smile = PoseBuilder::new(&model, &facs)
-        .expression("happiness", 1.0)
-        .unwrap()
-        .build();
+    let smile = PoseBuilder::new(&model, &facs).expression("happiness", 1.0).unwrap().build();
     let total = model.displacements(&smile);
     let mut sum = vec![DVec3::ZERO; total.len()];
     for i in 0..model.muscles.len() {
@@ -91,10 +77,7 @@ fn displacements_of_muscles_sum() {
             *s += d;
         }
     }
-    let jaw = Pose {
-        jaw_deg: smile.jaw_deg,
-        ..Pose::neutral(&model)
-    };
+    let jaw = Pose { jaw_deg: smile.jaw_deg, ..Pose::neutral(&model) };
     for (s, d) in sum.iter_mut().zip(model.displacements(&jaw)) {
         *s += d;
     }
@@ -106,10 +89,7 @@ fn displacements_of_muscles_sum() {
 /// Displacement of hm08 vertex `v` (left side) under expression `e`, millimetres.
 fn moved_mm(e: &str, v: u32) -> DVec3 {
     let (mesh, facs, model) = setup();
-    let pose = PoseBuilder::new(&model, &facs)
-        .expression(e, 1.0)
-        .unwrap()
-        .build();
+    let pose = PoseBuilder::new(&model, &facs).expression(e, 1.0).unwrap().build();
     model.displacements(&pose)[head_index(&mesh, v)] * mesh.unit_m * 1000.0
 }
 
@@ -141,37 +121,21 @@ fn sadness_turns_the_corners_down_and_lifts_the_inner_brow() {
     let corner = moved_mm("sadness", MOUTH_CORNER);
     assert!(corner.y < -1.0, "corner down: {corner} mm");
     let brow = moved_mm("sadness", MEDIAL_BROW);
-    assert!(
-        brow.x < 0.0,
-        "corrugator pulls the inner brow towards the mid-line: {brow} mm"
-    );
+    assert!(brow.x < 0.0, "corrugator pulls the inner brow towards the mid-line: {brow} mm");
 }
 
 #[test]
 fn fear_and_anger_lower_and_draw_the_brows_or_press_the_lips() {
     let brow = moved_mm("fear", MEDIAL_BROW);
-    assert!(
-        brow.y < -1.0 && brow.x < 0.0,
-        "fear: brow down and in: {brow} mm"
-    );
+    assert!(brow.y < -1.0 && brow.x < 0.0, "fear: brow down and in: {brow} mm");
     let (mesh, facs, model) = setup();
-    let anger = PoseBuilder::new(&model, &facs)
-        .expression("anger", 1.0)
-        .unwrap()
-        .build();
+    let anger = PoseBuilder::new(&model, &facs).expression("anger", 1.0).unwrap().build();
     let d = model.displacements(&anger);
     // Orbicularis oris presses the lips: the upper lip comes down, the lips close up.
     let (upper, lower) = (head_index(&mesh, UPPER_LIP), head_index(&mesh, LOWER_LIP));
-    assert!(
-        d[upper].y * mesh.unit_m < -0.0008,
-        "anger: upper lip down: {}",
-        d[upper]
-    );
+    assert!(d[upper].y * mesh.unit_m < -0.0008, "anger: upper lip down: {}", d[upper]);
     // AU23 alone (anger also opens the jaw and depresses the lower lip): the lips close up.
-    let au23 = PoseBuilder::new(&model, &facs)
-        .action_unit(23, Sides::Both, 1.0)
-        .unwrap()
-        .build();
+    let au23 = PoseBuilder::new(&model, &facs).action_unit(23, Sides::Both, 1.0).unwrap().build();
     let d = model.displacements(&au23);
     let gap = |p: &dyn Fn(usize) -> DVec3| p(upper).y - p(lower).y;
     let rest = gap(&|v| mesh.positions[v]);
@@ -188,10 +152,7 @@ fn disgust_raises_the_nose_wing_and_upper_lip() {
 #[test]
 fn the_jaw_moves_lower_teeth_rigidly_and_leaves_the_upper_teeth() {
     let (mesh, _, model) = setup();
-    let pose = Pose {
-        jaw_deg: 14.4,
-        ..Pose::neutral(&model)
-    };
+    let pose = Pose { jaw_deg: 14.4, ..Pose::neutral(&model) };
     let d = model.displacements(&pose);
     let lower = mesh.group("teeth_lower").unwrap().vertices.clone();
     let upper = mesh.group("teeth_upper").unwrap().vertices.clone();
@@ -206,10 +167,7 @@ fn the_jaw_moves_lower_teeth_rigidly_and_leaves_the_upper_teeth() {
 #[test]
 fn one_sided_action_units_move_one_side() {
     let (mesh, facs, model) = setup();
-    let left = PoseBuilder::new(&model, &facs)
-        .action_unit(12, Sides::Left, 1.0)
-        .unwrap()
-        .build();
+    let left = PoseBuilder::new(&model, &facs).action_unit(12, Sides::Left, 1.0).unwrap().build();
     let d = model.displacements(&left);
     let corner_l = head_index(&mesh, MOUTH_CORNER);
     let corner_r = mesh.mirror.as_ref().unwrap()[corner_l] as usize;
@@ -220,21 +178,11 @@ fn one_sided_action_units_move_one_side() {
 fn emotion_regions_take_only_their_muscles() {
     let (_, facs, model) = setup();
     // Determination (Table 2 row 33): sadness brows and lids, anger mouth.
-    let p = PoseBuilder::new(&model, &facs)
-        .emotion("determination", 1.0)
-        .unwrap()
-        .build();
+    let p = PoseBuilder::new(&model, &facs).emotion("determination", 1.0).unwrap().build();
     let rate = |name: &str| p.contraction[model.muscle_index(name).unwrap()];
     assert_eq!(rate("frontalis_medial_L"), 0.29);
     assert_eq!(rate("orbicularis_oculi_lower_L"), 0.38);
     assert_eq!(rate("orbicularis_oris"), 0.46);
-    assert_eq!(
-        rate("depressor_anguli_oris_L"),
-        0.0,
-        "sadness's mouth is not used"
-    );
-    assert_eq!(
-        p.jaw_deg, 3.5,
-        "the jaw belongs to the lower region: anger's angle"
-    );
+    assert_eq!(rate("depressor_anguli_oris_L"), 0.0, "sadness's mouth is not used");
+    assert_eq!(p.jaw_deg, 3.5, "the jaw belongs to the lower region: anger's angle");
 }

@@ -59,12 +59,7 @@ impl Jaw {
 
     /// Displacement of a skin point with region weight `w` at jaw angle `theta_deg`.
     pub fn skin_displacement(&self, p: DVec3, w: f64, theta_deg: f64) -> DVec3 {
-        let alpha = w * angle_at(
-            self.lateral_distance(p),
-            theta_deg.to_radians(),
-            self.l,
-            self.big_l,
-        );
+        let alpha = w * angle_at(self.lateral_distance(p), theta_deg.to_radians(), self.l, self.big_l);
         self.rotate(p, alpha) - p
     }
 
@@ -89,28 +84,16 @@ mod tests {
         assert!((angle_at(l + 1e-12, theta, l, big_l) - theta / 3.0).abs() < 1e-9);
         assert!(angle_at(big_l, theta, l, big_l).abs() < 1e-12);
         assert_eq!(angle_at(1.0, theta, l, big_l), 0.0);
-        assert_eq!(
-            angle_at(-0.2, theta, l, big_l),
-            angle_at(0.2, theta, l, big_l)
-        );
+        assert_eq!(angle_at(-0.2, theta, l, big_l), angle_at(0.2, theta, l, big_l));
     }
 
     #[test]
     fn rigid_points_keep_their_distances_and_open_downwards() {
-        let jaw = Jaw {
-            pivot: DVec3::new(0.0, 7.0, 0.6),
-            axis: DVec3::X,
-            l: 0.3,
-            big_l: 0.8,
-            region: vec![],
-            rigid: vec![],
-        };
+        let jaw =
+            Jaw { pivot: DVec3::new(0.0, 7.0, 0.6), axis: DVec3::X, l: 0.3, big_l: 0.8, region: vec![], rigid: vec![] };
         let a = DVec3::new(0.0, 6.6, 1.2);
         let b = DVec3::new(-0.2, 6.5, 1.1);
-        let (a2, b2) = (
-            a + jaw.rigid_displacement(a, 10.0),
-            b + jaw.rigid_displacement(b, 10.0),
-        );
+        let (a2, b2) = (a + jaw.rigid_displacement(a, 10.0), b + jaw.rigid_displacement(b, 10.0));
         assert!(((a2 - b2).length() - (a - b).length()).abs() < 1e-12);
         assert!(((a2 - jaw.pivot).length() - (a - jaw.pivot).length()).abs() < 1e-12);
         assert!(a2.y < a.y, "the chin goes down when the jaw opens");

@@ -86,14 +86,7 @@ mod tests {
     use super::*;
 
     fn muscle() -> LinearMuscle {
-        LinearMuscle {
-            v1: DVec3::ZERO,
-            v2: DVec3::new(0.0, 2.0, 0.0),
-            half_angle: 0.5,
-            rs: 1.5,
-            rf: 3.0,
-            scale: 0.25,
-        }
+        LinearMuscle { v1: DVec3::ZERO, v2: DVec3::new(0.0, 2.0, 0.0), half_angle: 0.5, rs: 1.5, rf: 3.0, scale: 0.25 }
     }
 
     #[test]
@@ -101,10 +94,7 @@ mod tests {
         let m = muscle();
         let p = DVec3::new(0.0, 1.5, 0.0);
         let d = m.displacement(p, 0.4);
-        assert!(
-            (d - DVec3::new(0.0, -0.4 * 0.25, 0.0)).length() < 1e-15,
-            "{d}"
-        );
+        assert!((d - DVec3::new(0.0, -0.4 * 0.25, 0.0)).length() < 1e-15, "{d}");
     }
 
     #[test]
@@ -121,9 +111,7 @@ mod tests {
     #[test]
     fn radial_factor_is_continuous_at_rs_and_hand_computed_inside() {
         let (rs, rf) = (1.5, 3.0);
-        assert!(
-            (radial_falloff(rs - 1e-9, rs, rf) - radial_falloff(rs + 1e-9, rs, rf)).abs() < 1e-8
-        );
+        assert!((radial_falloff(rs - 1e-9, rs, rf) - radial_falloff(rs + 1e-9, rs, rf)).abs() < 1e-8);
         // d = rs/2: cos(π/4); d = (rs+rf)/2: cos(π/4).
         let h = std::f64::consts::FRAC_1_SQRT_2;
         assert!((radial_falloff(0.75, rs, rf) - h).abs() < 1e-15);

@@ -151,19 +151,12 @@ mod tests {
     #[test]
     fn core_radius_scales_motion_near_the_centre() {
         let literal = eye(Part::Whole);
-        let cored = Sphincter {
-            core: 0.4,
-            ..eye(Part::Whole)
-        };
+        let cored = Sphincter { core: 0.4, ..eye(Part::Whole) };
         let inside = DVec3::new(0.1, 0.1, 0.0); // |OP| = 0.1414 < r0
-        let ratio =
-            cored.displacement(inside, 1.0).length() / literal.displacement(inside, 1.0).length();
+        let ratio = cored.displacement(inside, 1.0).length() / literal.displacement(inside, 1.0).length();
         assert!((ratio - 0.02f64.sqrt() / 0.4).abs() < 1e-12);
         let outside = DVec3::new(0.8, 0.3, 0.0);
-        assert_eq!(
-            cored.displacement(outside, 1.0),
-            literal.displacement(outside, 1.0)
-        );
+        assert_eq!(cored.displacement(outside, 1.0), literal.displacement(outside, 1.0));
         let one = cored.displacement(inside, 1.0);
         assert!((cored.displacement(inside, 0.46) - 0.46 * one).length() < 1e-15);
     }

@@ -28,8 +28,7 @@ impl<'a> FacePreview<'a> {
         let mut colors = vec![SKIN; mesh.positions.len()];
         for g in &mesh.groups {
             let range = g.vertices.start as usize..g.vertices.end as usize;
-            let centre =
-                mesh.positions[range.clone()].iter().sum::<DVec3>() / range.len().max(1) as f64;
+            let centre = mesh.positions[range.clone()].iter().sum::<DVec3>() / range.len().max(1) as f64;
             for v in range {
                 colors[v] = match g.name.as_str() {
                     n if n.starts_with("eye") => {
@@ -56,36 +55,17 @@ impl<'a> FacePreview<'a> {
             .filter(|p| p.z >= depth_cut && p.y >= bottom && p.y <= top)
             .map(|p| p.as_vec3())
             .collect();
-        FacePreview {
-            mesh,
-            colors,
-            triangles: mesh.triangles(),
-            frame,
-        }
+        FacePreview { mesh, colors, triangles: mesh.triangles(), frame }
     }
 
     /// Renders `positions` from `view` into a `size` × `size` image. With `heat`,
     /// skin is tinted by each vertex's distance from its rest position relative to
     /// the largest one.
     pub fn render(&self, positions: &[DVec3], view: View, size: u32, heat: bool) -> Image {
-        let normals: Vec<Vec3> = self
-            .mesh
-            .vertex_normals(positions)
-            .iter()
-            .map(|n| n.as_vec3())
-            .collect();
+        let normals: Vec<Vec3> = self.mesh.vertex_normals(positions).iter().map(|n| n.as_vec3()).collect();
         let points: Vec<Vec3> = positions.iter().map(|p| p.as_vec3()).collect();
-        let colors = if heat {
-            self.heat_colors(positions)
-        } else {
-            self.colors.clone()
-        };
-        let mesh = RenderMesh {
-            positions: &points,
-            normals: &normals,
-            colors: &colors,
-            triangles: &self.triangles,
-        };
+        let colors = if heat { self.heat_colors(positions) } else { self.colors.clone() };
+        let mesh = RenderMesh { positions: &points, normals: &normals, colors: &colors, triangles: &self.triangles };
         let camera = Camera::framing_points(view, &self.frame, size, size);
         let mut image = Image::new(size, size, BACKGROUND);
         draw(&mut image, &mesh, &camera);
@@ -93,11 +73,7 @@ impl<'a> FacePreview<'a> {
     }
 
     fn heat_colors(&self, positions: &[DVec3]) -> Vec<[f32; 3]> {
-        let dist: Vec<f64> = positions
-            .iter()
-            .zip(&self.mesh.positions)
-            .map(|(p, r)| p.distance(*r))
-            .collect();
+        let dist: Vec<f64> = positions.iter().zip(&self.mesh.positions).map(|(p, r)| p.distance(*r)).collect();
         let max = dist.iter().cloned().fold(0.0, f64::max).max(1e-12);
         self.colors
             .iter()

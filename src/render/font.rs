@@ -119,9 +119,7 @@ const ASCII: [[u8; 8]; 95] = [
 const DEGREE: [u8; 8] = [0b01100, 0b10010, 0b10010, 0b01100, 0, 0, 0, 0];
 
 /// Shown for characters the font does not cover: a hollow box.
-const UNKNOWN: [u8; 8] = [
-    0b11111, 0b10001, 0b10001, 0b10001, 0b10001, 0b10001, 0b11111, 0,
-];
+const UNKNOWN: [u8; 8] = [0b11111, 0b10001, 0b10001, 0b10001, 0b10001, 0b10001, 0b11111, 0];
 
 /// Bitmap of `c`, falling back to a hollow box for unsupported characters.
 fn glyph(c: char) -> &'static [u8; 8] {
@@ -139,9 +137,7 @@ pub fn text_width(text: &str, scale: u32) -> u32 {
     text.split('\n')
         .map(|line| {
             let n = line.chars().count() as u32;
-            (n.saturating_mul(ADVANCE)
-                .saturating_sub(ADVANCE - GLYPH_WIDTH))
-            .saturating_mul(scale)
+            (n.saturating_mul(ADVANCE).saturating_sub(ADVANCE - GLYPH_WIDTH)).saturating_mul(scale)
         })
         .max()
         .unwrap_or(0)

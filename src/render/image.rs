@@ -36,8 +36,7 @@ impl Image {
 
     /// Returns the pixel at `(x, y)`, or `None` outside the image.
     pub fn pixel(&self, x: u32, y: u32) -> Option<[u8; 3]> {
-        self.offset(x, y)
-            .map(|i| [self.rgb[i], self.rgb[i + 1], self.rgb[i + 2]])
+        self.offset(x, y).map(|i| [self.rgb[i], self.rgb[i + 1], self.rgb[i + 2]])
     }
 
     /// Sets the pixel at `(x, y)`; does nothing outside the image.
@@ -80,9 +79,7 @@ impl Image {
             let (Some(s), Some(d)) = (src.offset(0, row), self.offset(x, y + row)) else {
                 continue;
             };
-            let n = (w as usize * 3)
-                .min(src.rgb.len() - s)
-                .min(self.rgb.len() - d);
+            let n = (w as usize * 3).min(src.rgb.len() - s).min(self.rgb.len() - d);
             self.rgb[d..d + n].copy_from_slice(&src.rgb[s..s + n]);
         }
     }

@@ -52,8 +52,7 @@ impl View {
             View::Front => Mat3::IDENTITY,
             // camera-to-world = Ry(35°) · Rx(-10°); world-to-view is its transpose.
             View::ThreeQuarter => {
-                Mat3::from_rotation_x(10f32.to_radians())
-                    * Mat3::from_rotation_y(-35f32.to_radians())
+                Mat3::from_rotation_x(10f32.to_radians()) * Mat3::from_rotation_y(-35f32.to_radians())
             }
         }
     }
@@ -116,28 +115,14 @@ impl Camera {
             (Vec2::ZERO, Vec2::splat(2.0))
         };
         let usable = Vec2::new(width.max(1) as f32, height.max(1) as f32) * (1.0 - 2.0 * MARGIN);
-        let sx = if extent.x > 0.0 {
-            usable.x / extent.x
-        } else {
-            f32::INFINITY
-        };
-        let sy = if extent.y > 0.0 {
-            usable.y / extent.y
-        } else {
-            f32::INFINITY
-        };
+        let sx = if extent.x > 0.0 { usable.x / extent.x } else { f32::INFINITY };
+        let sy = if extent.y > 0.0 { usable.y / extent.y } else { f32::INFINITY };
         let mut scale = sx.min(sy);
         if !scale.is_finite() || scale <= 0.0 {
             // A single point (or garbage): show a unit-sized neighbourhood.
             scale = usable.x.min(usable.y);
         }
-        Camera {
-            world_to_view: rot,
-            center,
-            scale,
-            width,
-            height,
-        }
+        Camera { world_to_view: rot, center, scale, width, height }
     }
 
     /// Image width this camera was built for.
@@ -207,9 +192,7 @@ struct TriInfo {
 impl TriInfo {
     /// Barycentric weights of vertices b and c at internal point `p`.
     fn bary(&self, p: Vec2) -> (f32, f32) {
-        let e = |u: Vec2, v: Vec2| {
-            ((v.x - u.x) * (p.y - u.y) - (v.y - u.y) * (p.x - u.x)) * self.inv_area
-        };
+        let e = |u: Vec2, v: Vec2| ((v.x - u.x) * (p.y - u.y) - (v.y - u.y) * (p.x - u.x)) * self.inv_area;
         (e(self.c, self.a), e(self.a, self.b))
     }
 }
@@ -270,11 +253,7 @@ fn srgb_to_linear(c: u8) -> f32 {
 
 /// Exact linear → sRGB byte conversion (used to build the lookup table).
 fn linear_to_srgb_exact(c: f32) -> u8 {
-    let s = if c <= 0.003_130_8 {
-        c * 12.92
-    } else {
-        1.055 * c.powf(1.0 / 2.4) - 0.055
-    };
+    let s = if c <= 0.003_130_8 { c * 12.92 } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 };
     (s * 255.0 + 0.5) as u8
 }
 
@@ -291,9 +270,7 @@ impl ColorLuts {
     fn get() -> &'static ColorLuts {
         static LUTS: std::sync::OnceLock<ColorLuts> = std::sync::OnceLock::new();
         LUTS.get_or_init(|| ColorLuts {
-            to_srgb: (0..SRGB_LUT_SIZE)
-                .map(|i| linear_to_srgb_exact(i as f32 / (SRGB_LUT_SIZE - 1) as f32))
-                .collect(),
+            to_srgb: (0..SRGB_LUT_SIZE).map(|i| linear_to_srgb_exact(i as f32 / (SRGB_LUT_SIZE - 1) as f32)).collect(),
             to_linear: std::array::from_fn(|i| srgb_to_linear(i as u8)),
         })
     }
@@ -331,10 +308,7 @@ pub fn draw(image: &mut Image, mesh: &RenderMesh, camera: &Camera) {
     } else {
         (ow as f32 / camera.width as f32).min(oh as f32 / camera.height as f32)
     };
-    let off = Vec2::new(
-        (ow as f32 - camera.width as f32 * k) * 0.5,
-        (oh as f32 - camera.height as f32 * k) * 0.5,
-    );
+    let off = Vec2::new((ow as f32 - camera.width as f32 * k) * 0.5, (oh as f32 - camera.height as f32 * k) * 0.5);
     let ss = SS as f32;
     let rot = camera.world_to_view;
 
@@ -347,9 +321,8 @@ pub fn draw(image: &mut Image, mesh: &RenderMesh, camera: &Camera) {
             Vec3::new((s.x * k + off.x) * ss, (s.y * k + off.y) * ss, s.z)
         })
         .collect();
-    let view_nrm: Vec<Vec3> = (0..mesh.positions.len())
-        .map(|i| mesh.normals.get(i).map_or(Vec3::ZERO, |&n| rot * n))
-        .collect();
+    let view_nrm: Vec<Vec3> =
+        (0..mesh.positions.len()).map(|i| mesh.normals.get(i).map_or(Vec3::ZERO, |&n| rot * n)).collect();
     let albedo: Vec<Vec3> = (0..mesh.positions.len())
         .map(|i| {
             mesh.colors
@@ -360,13 +333,7 @@ pub fn draw(image: &mut Image, mesh: &RenderMesh, camera: &Camera) {
         })
         .collect();
 
-    let mut samples = vec![
-        Sample {
-            depth: f32::NEG_INFINITY,
-            tri: NO_TRI
-        };
-        w * h
-    ];
+    let mut samples = vec![Sample { depth: f32::NEG_INFINITY, tri: NO_TRI }; w * h];
     let mut infos = vec![TriInfo::default(); mesh.triangles.len()];
 
     for (t, tri) in mesh.triangles.iter().enumerate() {
@@ -388,23 +355,10 @@ pub fn draw(image: &mut Image, mesh: &RenderMesh, camera: &Camera) {
         let face = (p1 - p0).cross(p2 - p0).normalize_or_zero();
         let avg_n = view_nrm[idx[0]] + view_nrm[idx[1]] + view_nrm[idx[2]];
         let outward = if face.dot(avg_n) < 0.0 { -face } else { face };
-        let info = TriInfo {
-            a: a.truncate(),
-            b: b.truncate(),
-            c: c.truncate(),
-            inv_area,
-            outward,
-            front: outward.z > 0.0,
-        };
+        let info =
+            TriInfo { a: a.truncate(), b: b.truncate(), c: c.truncate(), inv_area, outward, front: outward.z > 0.0 };
         infos[t] = info;
-        rasterize(
-            &mut samples,
-            w,
-            h,
-            t as u32,
-            &info,
-            Vec3::new(a.z, b.z, c.z),
-        );
+        rasterize(&mut samples, w, h, t as u32, &info, Vec3::new(a.z, b.z, c.z));
     }
 
     // Resolve: shade covered samples and box-filter 2×2 into the image,
@@ -423,8 +377,7 @@ pub fn draw(image: &mut Image, mesh: &RenderMesh, camera: &Camera) {
         if n == Vec3::ZERO {
             n = info.outward;
         }
-        let alb =
-            (albedo[i0] * b0 + albedo[i1] * b1 + albedo[i2] * b2).clamp(Vec3::ZERO, Vec3::ONE);
+        let alb = (albedo[i0] * b0 + albedo[i1] * b1 + albedo[i2] * b2).clamp(Vec3::ZERO, Vec3::ONE);
         if info.front {
             lights.shade(n, alb)
         } else {
@@ -436,12 +389,7 @@ pub fn draw(image: &mut Image, mesh: &RenderMesh, camera: &Camera) {
         let row0 = &samples[oy * SS * w..(oy * SS + 1) * w];
         let row1 = &samples[(oy * SS + 1) * w..(oy * SS + 2) * w];
         for ox in 0..ow {
-            let quad = [
-                row0[ox * 2],
-                row0[ox * 2 + 1],
-                row1[ox * 2],
-                row1[ox * 2 + 1],
-            ];
+            let quad = [row0[ox * 2], row0[ox * 2 + 1], row1[ox * 2], row1[ox * 2 + 1]];
             let first = quad[0].tri;
             let c = if first != NO_TRI && quad.iter().all(|s| s.tri == first) {
                 shade_at(first, Vec2::new((ox * SS + 1) as f32, (oy * SS + 1) as f32))
@@ -450,10 +398,7 @@ pub fn draw(image: &mut Image, mesh: &RenderMesh, camera: &Camera) {
                 let mut covered = 0usize;
                 for (i, s) in quad.iter().enumerate() {
                     if s.tri != NO_TRI {
-                        let p = Vec2::new(
-                            (ox * SS + i % 2) as f32 + 0.5,
-                            (oy * SS + i / 2) as f32 + 0.5,
-                        );
+                        let p = Vec2::new((ox * SS + i % 2) as f32 + 0.5, (oy * SS + i / 2) as f32 + 0.5);
                         sum += shade_at(s.tri, p);
                         covered += 1;
                     }
@@ -495,19 +440,12 @@ fn rasterize(samples: &mut [Sample], w: usize, h: usize, t: u32, tri: &TriInfo, 
     if min_x > max_x || min_y > max_y {
         return; // entirely off screen
     }
-    let (x0, x1, y0, y1) = (
-        min_x as usize,
-        max_x as usize,
-        min_y as usize,
-        max_y as usize,
-    );
+    let (x0, x1, y0, y1) = (min_x as usize, max_x as usize, min_y as usize, max_y as usize);
 
     let inv = tri.inv_area;
     // Normalised edge functions e(p; u, v) = ((v-u) × (p-u)) / area give the
     // barycentric weight of the vertex opposite edge u→v.
-    let at = |u: Vec2, v: Vec2, px: f32, py: f32| {
-        ((v.x - u.x) * (py - u.y) - (v.y - u.y) * (px - u.x)) * inv
-    };
+    let at = |u: Vec2, v: Vec2, px: f32, py: f32| ((v.x - u.x) * (py - u.y) - (v.y - u.y) * (px - u.x)) * inv;
     let (d0, d1, d2) = (-(c.y - b.y) * inv, -(a.y - c.y) * inv, -(b.y - a.y) * inv);
     // Depth is linear in x as well.
     let dz = d0 * z.x + d1 * z.y + d2 * z.z;
@@ -538,11 +476,7 @@ fn rasterize(samples: &mut [Sample], w: usize, h: usize, t: u32, tri: &TriInfo, 
             continue;
         }
         let skip = (xs - x0) as f32;
-        let (mut w0, mut w1, mut w2) = (
-            w_start[0] + d0 * skip,
-            w_start[1] + d1 * skip,
-            w_start[2] + d2 * skip,
-        );
+        let (mut w0, mut w1, mut w2) = (w_start[0] + d0 * skip, w_start[1] + d1 * skip, w_start[2] + d2 * skip);
         let mut depth = w0 * z.x + w1 * z.y + w2 * z.z;
         let row = &mut samples[y * w + xs..=y * w + xe];
         for s in row {
@@ -570,12 +504,7 @@ mod tests {
         triangles: &[[u32; 3]],
         size: u32,
     ) -> Image {
-        let mesh = RenderMesh {
-            positions,
-            normals,
-            colors,
-            triangles,
-        };
+        let mesh = RenderMesh { positions, normals, colors, triangles };
         let cam = Camera::framing(View::Front, Vec3::splat(-1.0), Vec3::splat(1.0), size, size);
         let mut img = Image::new(size, size, BG);
         draw(&mut img, &mesh, &cam);
@@ -584,11 +513,7 @@ mod tests {
 
     #[test]
     fn single_triangle_covers_centre_not_corners() {
-        let p = [
-            Vec3::new(-1.0, -1.0, 0.0),
-            Vec3::new(1.0, -1.0, 0.0),
-            Vec3::new(0.0, 1.0, 0.0),
-        ];
+        let p = [Vec3::new(-1.0, -1.0, 0.0), Vec3::new(1.0, -1.0, 0.0), Vec3::new(0.0, 1.0, 0.0)];
         let n = [Vec3::Z; 3];
         let c = [[0.8, 0.8, 0.8]; 3];
         let img = tri_mesh_draw(&p, &n, &c, &[[0, 1, 2]], 64);
@@ -600,10 +525,7 @@ mod tests {
         // Seen from behind (reversed winding, outward normal -Z) it is darker.
         let back = tri_mesh_draw(&p, &[-Vec3::Z; 3], &c, &[[0, 2, 1]], 64);
         let bc = back.pixel(32, 32).unwrap();
-        assert!(
-            bc[0] > 0 && bc[0] < centre[0],
-            "back {bc:?} vs front {centre:?}"
-        );
+        assert!(bc[0] > 0 && bc[0] < centre[0], "back {bc:?} vs front {centre:?}");
     }
 
     #[test]
@@ -611,28 +533,14 @@ mod tests {
         // Red triangle at z = +0.5 (towards the camera), green at z = -0.5.
         let mut p = Vec::new();
         for z in [0.5, -0.5] {
-            p.extend([
-                Vec3::new(-1.0, -1.0, z),
-                Vec3::new(1.0, -1.0, z),
-                Vec3::new(0.0, 1.0, z),
-            ]);
+            p.extend([Vec3::new(-1.0, -1.0, z), Vec3::new(1.0, -1.0, z), Vec3::new(0.0, 1.0, z)]);
         }
         let n = [Vec3::Z; 6];
-        let c = [
-            [1.0, 0.0, 0.0],
-            [1.0, 0.0, 0.0],
-            [1.0, 0.0, 0.0],
-            [0.0, 1.0, 0.0],
-            [0.0, 1.0, 0.0],
-            [0.0, 1.0, 0.0],
-        ];
+        let c = [[1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
         for order in [[[0, 1, 2], [3, 4, 5]], [[3, 4, 5], [0, 1, 2]]] {
             let img = tri_mesh_draw(&p, &n, &c, &order, 32);
             let px = img.pixel(16, 16).unwrap();
-            assert!(
-                px[0] > 100 && px[1] < 40,
-                "order {order:?}: centre {px:?} not red"
-            );
+            assert!(px[0] > 100 && px[1] < 40, "order {order:?}: centre {px:?} not red");
         }
     }
 
@@ -655,14 +563,8 @@ mod tests {
                 }
                 let (wf, hf) = (w as f32, h as f32);
                 // At least 5% margin on every side...
-                assert!(
-                    mn.x >= 0.05 * wf && mx.x <= 0.95 * wf,
-                    "{view:?} {w}x{h}: x {mn} {mx}"
-                );
-                assert!(
-                    mn.y >= 0.05 * hf && mx.y <= 0.95 * hf,
-                    "{view:?} {w}x{h}: y {mn} {mx}"
-                );
+                assert!(mn.x >= 0.05 * wf && mx.x <= 0.95 * wf, "{view:?} {w}x{h}: x {mn} {mx}");
+                assert!(mn.y >= 0.05 * hf && mx.y <= 0.95 * hf, "{view:?} {w}x{h}: y {mn} {mx}");
                 // ...but the limiting axis is still mostly filled (≥ 80%).
                 let fill = ((mx.x - mn.x) / wf).max((mx.y - mn.y) / hf);
                 assert!(fill >= 0.8, "{view:?} {w}x{h}: fill {fill}");
@@ -691,10 +593,7 @@ mod tests {
         let proj: Vec<Vec3> = pts[..2000].iter().map(|&p| cam.project(p)).collect();
         let min_x = proj.iter().map(|p| p.x).fold(f32::MAX, f32::min);
         let max_x = proj.iter().map(|p| p.x).fold(f32::MIN, f32::max);
-        assert!(
-            min_x >= 7.0 && max_x <= 93.0 && max_x - min_x >= 80.0,
-            "{min_x}..{max_x}"
-        );
+        assert!(min_x >= 7.0 && max_x <= 93.0 && max_x - min_x >= 80.0, "{min_x}..{max_x}");
         // The centre of the sphere maps to the image centre.
         let c = cam.project(Vec3::ZERO);
         assert!((c.x - 50.0).abs() < 1.0 && (c.y - 50.0).abs() < 1.0, "{c}");
@@ -733,35 +632,16 @@ mod tests {
             Vec3::new(51.0, 50.0, 0.0),
             Vec3::new(50.0, 51.0, 0.0),
         ];
-        let tris = [
-            [0, 1, 3],
-            [0, 0, 1],
-            [0, 1, 1],
-            [4, 5, 0],
-            [6, 7, 8],
-            [0, 1, 99],
-            [2, 2, 2],
-        ];
+        let tris = [[0, 1, 3], [0, 0, 1], [0, 1, 1], [4, 5, 0], [6, 7, 8], [0, 1, 99], [2, 2, 2]];
         // No normals, no colours, junk triangles: nothing valid to draw
         // except the huge [4,5,0] one, which must not panic either.
         let img = tri_mesh_draw(&p, &[], &[], &tris, 16);
         assert_eq!(img.rgb.len(), 16 * 16 * 3);
         // Only degenerate/off-screen triangles: image untouched.
-        let img = tri_mesh_draw(
-            &p,
-            &[],
-            &[],
-            &[[0, 1, 3], [0, 0, 1], [6, 7, 8], [0, 1, 99]],
-            16,
-        );
+        let img = tri_mesh_draw(&p, &[], &[], &[[0, 1, 3], [0, 0, 1], [6, 7, 8], [0, 1, 99]], 16);
         assert!(img.rgb.iter().all(|&v| v == 0));
         // Empty mesh and empty image.
-        let empty = RenderMesh {
-            positions: &[],
-            normals: &[],
-            colors: &[],
-            triangles: &[],
-        };
+        let empty = RenderMesh { positions: &[], normals: &[], colors: &[], triangles: &[] };
         let cam = Camera::framing(View::Front, Vec3::ZERO, Vec3::ZERO, 0, 0);
         let mut zero = Image::new(0, 0, BG);
         draw(&mut zero, &empty, &cam);

@@ -25,33 +25,15 @@ pub fn contact_sheet(tiles: &[(String, Image)], cols: usize, title: &str) -> Ima
 
     let label_scale = if cell_w >= 160 { 2 } else { 1 };
     let has_labels = tiles.iter().any(|(l, _)| !l.trim().is_empty());
-    let label_h = if has_labels {
-        LABEL_GAP + GLYPH_HEIGHT * label_scale
-    } else {
-        0
-    };
+    let label_h = if has_labels { LABEL_GAP + GLYPH_HEIGHT * label_scale } else { 0 };
 
-    let width = (cols as u32)
-        .saturating_mul(cell_w.saturating_add(PAD))
-        .saturating_add(PAD);
+    let width = (cols as u32).saturating_mul(cell_w.saturating_add(PAD)).saturating_add(PAD);
     let title = title.replace('\n', " ");
-    let title_scale = (1..=3u32)
-        .rev()
-        .find(|&s| text_width(&title, s) + 2 * PAD <= width)
-        .unwrap_or(1);
-    let title_h = if title.is_empty() {
-        0
-    } else {
-        GLYPH_HEIGHT * title_scale + PAD
-    };
-    let width = if title.is_empty() {
-        width
-    } else {
-        width.max(text_width(&title, 1) + 2 * PAD)
-    };
-    let height = (PAD + title_h).saturating_add(
-        (rows as u32).saturating_mul(cell_h.saturating_add(label_h).saturating_add(PAD)),
-    );
+    let title_scale = (1..=3u32).rev().find(|&s| text_width(&title, s) + 2 * PAD <= width).unwrap_or(1);
+    let title_h = if title.is_empty() { 0 } else { GLYPH_HEIGHT * title_scale + PAD };
+    let width = if title.is_empty() { width } else { width.max(text_width(&title, 1) + 2 * PAD) };
+    let height = (PAD + title_h)
+        .saturating_add((rows as u32).saturating_mul(cell_h.saturating_add(label_h).saturating_add(PAD)));
 
     let mut sheet = Image::new(width, height, BACKGROUND);
     if !title.is_empty() {
@@ -64,21 +46,11 @@ pub fn contact_sheet(tiles: &[(String, Image)], cols: usize, title: &str) -> Ima
         let (c, r) = ((i % cols) as u32, (i / cols) as u32);
         let cell_x = grid_x + PAD + c * (cell_w + PAD);
         let cell_y = PAD + title_h + r * (cell_h + label_h + PAD);
-        sheet.blit(
-            tile,
-            cell_x + (cell_w - tile.width) / 2,
-            cell_y + (cell_h - tile.height) / 2,
-        );
+        sheet.blit(tile, cell_x + (cell_w - tile.width) / 2, cell_y + (cell_h - tile.height) / 2);
         if has_labels {
             let text = fit_label(label, cell_w, label_scale);
             let lx = cell_x + (cell_w.saturating_sub(text_width(&text, label_scale))) / 2;
-            sheet.draw_text(
-                lx,
-                cell_y + cell_h + LABEL_GAP,
-                label_scale,
-                LABEL_COLOR,
-                &text,
-            );
+            sheet.draw_text(lx, cell_y + cell_h + LABEL_GAP, label_scale, LABEL_COLOR, &text);
         }
     }
     sheet
@@ -124,46 +96,26 @@ mod tests {
     fn six_tiles_three_columns() {
         let (tw, th) = (100u32, 80u32);
         let colors: Vec<[u8; 3]> = (0..6).map(|i| [200, 40 * i as u8, 7]).collect();
-        let tiles: Vec<(String, Image)> = colors
-            .iter()
-            .enumerate()
-            .map(|(i, &c)| (format!("tile {i}"), Image::new(tw, th, c)))
-            .collect();
+        let tiles: Vec<(String, Image)> =
+            colors.iter().enumerate().map(|(i, &c)| (format!("tile {i}"), Image::new(tw, th, c))).collect();
         let sheet = contact_sheet(&tiles, 3, "Title");
         assert_eq!(sheet.rgb.len(), (sheet.width * sheet.height * 3) as usize);
         // 3 tiles side by side and 2 rows (+ labels + title) must fit, with
         // only modest padding around them.
-        assert!(
-            sheet.width >= 3 * tw && sheet.width <= 3 * tw + 100,
-            "width {}",
-            sheet.width
-        );
-        assert!(
-            sheet.height >= 2 * th + 2 * 7 + 7 && sheet.height <= 2 * th + 150,
-            "height {}",
-            sheet.height
-        );
+        assert!(sheet.width >= 3 * tw && sheet.width <= 3 * tw + 100, "width {}", sheet.width);
+        assert!(sheet.height >= 2 * th + 2 * 7 + 7 && sheet.height <= 2 * th + 150, "height {}", sheet.height);
 
         // Every tile appears once, unscaled, in row-major 3×2 order.
-        let boxes: Vec<_> = colors
-            .iter()
-            .map(|&c| find(&sheet, c).expect("tile missing"))
-            .collect();
+        let boxes: Vec<_> = colors.iter().map(|&c| find(&sheet, c).expect("tile missing")).collect();
         for &(x0, y0, x1, y1) in &boxes {
             assert_eq!((x1 - x0 + 1, y1 - y0 + 1), (tw, th));
         }
         for r in 0..2 {
             let row = &boxes[r * 3..r * 3 + 3];
             assert!(row.iter().all(|b| b.1 == row[0].1), "row {r} not aligned");
-            assert!(
-                row[0].2 < row[1].0 && row[1].2 < row[2].0,
-                "row {r} overlaps"
-            );
+            assert!(row[0].2 < row[1].0 && row[1].2 < row[2].0, "row {r} overlaps");
         }
-        assert!(
-            boxes[3].1 > boxes[0].3 + 7,
-            "no room for the first row's labels"
-        );
+        assert!(boxes[3].1 > boxes[0].3 + 7, "no room for the first row's labels");
         assert_eq!(boxes[3].0, boxes[0].0);
         // Labels are drawn under each tile.
         for &(x0, _, x1, y1) in &boxes {
@@ -183,14 +135,7 @@ mod tests {
     fn degenerate_sheets() {
         let s = contact_sheet(&[], 0, "");
         assert_eq!(s.rgb.len(), (s.width * s.height * 3) as usize);
-        let s = contact_sheet(
-            &[(
-                "a very long label that will not fit".into(),
-                Image::new(20, 10, [1, 1, 1]),
-            )],
-            4,
-            "t",
-        );
+        let s = contact_sheet(&[("a very long label that will not fit".into(), Image::new(20, 10, [1, 1, 1]))], 4, "t");
         assert!(s.width >= 20 && s.height >= 10);
         assert_eq!(fit_label("abcdef", 6 * 4 + 5, 1), "abc..");
     }

@@ -221,10 +221,7 @@ impl RigFile {
     pub fn from_toml(text: &str, origin: &str) -> Result<RigFile> {
         let rig: RigFile = toml::from_str(text).map_err(|e| Error::input(origin, e.to_string()))?;
         if rig.format != "facebake-rig-1" {
-            return Err(Error::input(
-                origin,
-                format!("format `{}`, expected `facebake-rig-1`", rig.format),
-            ));
+            return Err(Error::input(origin, format!("format `{}`, expected `facebake-rig-1`", rig.format)));
         }
         Ok(rig)
     }

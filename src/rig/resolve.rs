@@ -24,9 +24,7 @@ pub fn resolve(rig: &RigFile, origin: &str, mesh: &Mesh, facs: &Facs) -> Result<
     }
     for (i, spec) in rig.sphincters.iter().enumerate() {
         let at = format!("sphincter[{i}]");
-        for (name, mirrored) in
-            ctx.instances(&at, &spec.muscle, spec.side, MuscleModel::Sphincter)?
-        {
+        for (name, mirrored) in ctx.instances(&at, &spec.muscle, spec.side, MuscleModel::Sphincter)? {
             let at = format!("{at} ({name})");
             muscles.push(ctx.sphincter(&at, name, spec, mirrored)?);
         }
@@ -37,12 +35,7 @@ pub fn resolve(rig: &RigFile, origin: &str, mesh: &Mesh, facs: &Facs) -> Result<
         return Err(ctx.err("", format!("muscle `{}` is defined twice", w[0].name)));
     }
     let jaw = rig.jaw.as_ref().map(|j| ctx.jaw(j)).transpose()?;
-    Ok(FaceModel {
-        name: rig.name.clone(),
-        muscles,
-        jaw,
-        rest: mesh.positions.clone(),
-    })
+    Ok(FaceModel { name: rig.name.clone(), muscles, jaw, rest: mesh.positions.clone() })
 }
 
 struct Context<'a> {
@@ -57,31 +50,14 @@ struct Context<'a> {
 }
 
 impl<'a> Context<'a> {
-    fn new(
-        rig: &'a RigFile,
-        origin: &'a str,
-        mesh: &'a Mesh,
-        facs: &'a Facs,
-    ) -> Result<Context<'a>> {
+    fn new(rig: &'a RigFile, origin: &'a str, mesh: &'a Mesh, facs: &'a Facs) -> Result<Context<'a>> {
         let hm08 = match (&mesh.hm08_index, rig.vertex_ids) {
-            (Some(table), VertexIds::Hm08) => table
-                .iter()
-                .enumerate()
-                .map(|(i, &h)| (h, i as u32))
-                .collect(),
+            (Some(table), VertexIds::Hm08) => table.iter().enumerate().map(|(i, &h)| (h, i as u32)).collect(),
             _ => HashMap::new(),
         };
-        let needs_mirror = rig
-            .linear
-            .iter()
-            .map(|s| s.side)
-            .chain(rig.sphincters.iter().map(|s| s.side))
-            .any(|s| s != Side::Mid);
-        let mirror = if needs_mirror {
-            Some(mesh.mirror_table(1e-4 * mesh.head_height())?)
-        } else {
-            None
-        };
+        let needs_mirror =
+            rig.linear.iter().map(|s| s.side).chain(rig.sphincters.iter().map(|s| s.side)).any(|s| s != Side::Mid);
+        let mirror = if needs_mirror { Some(mesh.mirror_table(1e-4 * mesh.head_height())?) } else { None };
         Ok(Context {
             origin,
             mesh,
@@ -100,53 +76,22 @@ impl<'a> Context<'a> {
     }
 
     /// The instance names an entry creates, each with whether it is the mirror image.
-    fn instances(
-        &self,
-        at: &str,
-        kind: &str,
-        side: Side,
-        model: MuscleModel,
-    ) -> Result<Vec<(String, bool)>> {
+    fn instances(&self, at: &str, kind: &str, side: Side, model: MuscleModel) -> Result<Vec<(String, bool)>> {
         let k = self.facs.muscle(kind).ok_or_else(|| {
-            let known: Vec<_> = self
-                .facs
-                .muscles
-                .iter()
-                .filter(|m| m.model == model)
-                .map(|m| m.id.as_str())
-                .collect();
-            self.err(
-                at,
-                format!(
-                    "unknown muscle `{kind}`; expected one of: {}",
-                    known.join(", ")
-                ),
-            )
+            let known: Vec<_> = self.facs.muscles.iter().filter(|m| m.model == model).map(|m| m.id.as_str()).collect();
+            self.err(at, format!("unknown muscle `{kind}`; expected one of: {}", known.join(", ")))
         })?;
         if k.model != model {
-            return Err(self.err(
-                at,
-                format!("muscle `{kind}` uses the {:?} model, not this one", k.model),
-            ));
+            return Err(self.err(at, format!("muscle `{kind}` uses the {:?} model, not this one", k.model)));
         }
         match (k.paired, side) {
             (false, Side::Mid) => Ok(vec![(kind.to_string(), false)]),
-            (true, Side::L) => Ok(vec![
-                (format!("{kind}_L"), false),
-                (format!("{kind}_R"), true),
-            ]),
-            (true, Side::R) => Ok(vec![
-                (format!("{kind}_R"), false),
-                (format!("{kind}_L"), true),
-            ]),
-            (true, Side::Mid) => Err(self.err(
-                at,
-                format!("`{kind}` is paired: give side = \"L\" or \"R\" and it is mirrored"),
-            )),
-            (false, _) => Err(self.err(
-                at,
-                format!("`{kind}` is a single mid-plane muscle: give side = \"mid\""),
-            )),
+            (true, Side::L) => Ok(vec![(format!("{kind}_L"), false), (format!("{kind}_R"), true)]),
+            (true, Side::R) => Ok(vec![(format!("{kind}_R"), false), (format!("{kind}_L"), true)]),
+            (true, Side::Mid) => {
+                Err(self.err(at, format!("`{kind}` is paired: give side = \"L\" or \"R\" and it is mirrored")))
+            }
+            (false, _) => Err(self.err(at, format!("`{kind}` is a single mid-plane muscle: give side = \"mid\""))),
         }
     }
 
@@ -190,29 +135,19 @@ impl<'a> Context<'a> {
                 v
             }
         };
-        let given = [
-            p.vertex.is_some(),
-            p.vertices.is_some(),
-            p.joint.is_some(),
-            p.xyz.is_some(),
-        ];
+        let given = [p.vertex.is_some(), p.vertices.is_some(), p.joint.is_some(), p.xyz.is_some()];
         if given.iter().filter(|g| **g).count() != 1 {
             return Err(self.err(at, "give exactly one of vertex, vertices, joint, xyz"));
         }
         let blend: Vec<(u32, f64)> = match (&p.vertex, &p.vertices) {
             (Some(v), _) => vec![(self.vertex(at, *v, mirrored)?, 1.0)],
-            (_, Some(list)) => list
-                .iter()
-                .map(|&(v, w)| Ok((self.vertex(at, v, mirrored)?, w)))
-                .collect::<Result<_>>()?,
+            (_, Some(list)) => {
+                list.iter().map(|&(v, w)| Ok((self.vertex(at, v, mirrored)?, w))).collect::<Result<_>>()?
+            }
             _ => Vec::new(),
         };
         let base = if let Some(name) = &p.joint {
-            let name = if mirrored {
-                mirror_name(name)
-            } else {
-                name.clone()
-            };
+            let name = if mirrored { mirror_name(name) } else { name.clone() };
             *self.mesh.joints.get(&name).ok_or_else(|| {
                 self.err(
                     at,
@@ -229,16 +164,8 @@ impl<'a> Context<'a> {
             if total.is_nan() || total <= 0.0 {
                 return Err(self.err(at, "vertex weights must sum to a positive number"));
             }
-            let pos = blend
-                .iter()
-                .map(|&(v, w)| self.mesh.positions[v as usize] * w)
-                .sum::<DVec3>()
-                / total;
-            let normal = blend
-                .iter()
-                .map(|&(v, w)| self.normals[v as usize] * w)
-                .sum::<DVec3>()
-                .normalize_or_zero();
+            let pos = blend.iter().map(|&(v, w)| self.mesh.positions[v as usize] * w).sum::<DVec3>() / total;
+            let normal = blend.iter().map(|&(v, w)| self.normals[v as usize] * w).sum::<DVec3>().normalize_or_zero();
             pos + normal * p.normal_offset
         };
         let out = base + flip(DVec3::from(p.offset));
@@ -256,10 +183,7 @@ impl<'a> Context<'a> {
                 sel[g.vertices.start as usize..g.vertices.end as usize].fill(true);
             } else if let Some(mask) = self.masks.iter().find(|m| &m.name == name) {
                 if at.matches("mask `").count() > self.masks.len() {
-                    return Err(self.err(
-                        at,
-                        format!("mask `{name}` refers to itself through its groups"),
-                    ));
+                    return Err(self.err(at, format!("mask `{name}` refers to itself through its groups")));
                 }
                 let inner = self.selection(&format!("{at}: mask `{name}`"), &mask.groups)?;
                 let weights = self.weight_map(at, &mask.weight_map)?;
@@ -274,31 +198,19 @@ impl<'a> Context<'a> {
                     .map(|g| g.name.as_str())
                     .chain(self.masks.iter().map(|m| m.name.as_str()))
                     .collect();
-                return Err(self.err(
-                    at,
-                    format!(
-                        "unknown group `{name}`; the mesh and rig have: {}",
-                        groups.join(", ")
-                    ),
-                ));
+                return Err(
+                    self.err(at, format!("unknown group `{name}`; the mesh and rig have: {}", groups.join(", ")))
+                );
             }
         }
         Ok(sel)
     }
 
     fn weight_map(&self, at: &str, name: &str) -> Result<&'a Vec<f64>> {
-        self.mesh
-            .weight_maps
-            .get(name)
-            .ok_or_else(|| self.err(at, format!("the mesh has no weight map `{name}`")))
+        self.mesh.weight_maps.get(name).ok_or_else(|| self.err(at, format!("the mesh has no weight map `{name}`")))
     }
 
-    fn zone(
-        &self,
-        at: &str,
-        groups: &[String],
-        reaches: impl Fn(DVec3) -> bool,
-    ) -> Result<Vec<u32>> {
+    fn zone(&self, at: &str, groups: &[String], reaches: impl Fn(DVec3) -> bool) -> Result<Vec<u32>> {
         let sel = self.selection(at, groups)?;
         Ok((0..self.mesh.positions.len() as u32)
             .filter(|&v| sel[v as usize] && reaches(self.mesh.positions[v as usize]))
@@ -313,19 +225,12 @@ impl<'a> Context<'a> {
             return Err(self.err(at, "zero-length muscle: v1 and v2 coincide"));
         }
         if !(s.half_angle_deg > 0.0 && s.half_angle_deg < 180.0) {
-            return Err(self.err(
-                at,
-                format!("half_angle_deg {} must lie in (0, 180)", s.half_angle_deg),
-            ));
+            return Err(self.err(at, format!("half_angle_deg {} must lie in (0, 180)", s.half_angle_deg)));
         }
         if !(s.rs > 0.0 && s.rf > s.rs && s.rf.is_finite()) {
-            return Err(self.err(
-                at,
-                format!("need 0 < rs < rf, got rs = {}, rf = {}", s.rs, s.rf),
-            ));
+            return Err(self.err(at, format!("need 0 < rs < rf, got rs = {}, rf = {}", s.rs, s.rf)));
         }
-        positive(s.scale)
-            .map_err(|_| self.err(at, format!("scale {} must be positive", s.scale)))?;
+        positive(s.scale).map_err(|_| self.err(at, format!("scale {} must be positive", s.scale)))?;
         let m = LinearMuscle {
             v1,
             v2,
@@ -338,18 +243,10 @@ impl<'a> Context<'a> {
         Ok(self.muscle(name, &s.muscle, Shape::Linear(m), vertices))
     }
 
-    fn sphincter(
-        &self,
-        at: &str,
-        name: String,
-        s: &SphincterSpec,
-        mirrored: bool,
-    ) -> Result<Muscle> {
+    fn sphincter(&self, at: &str, name: String, s: &SphincterSpec, mirrored: bool) -> Result<Muscle> {
         let centre = self.point(&format!("{at}.centre"), &s.centre, mirrored)?;
         let axis = |a: [f64; 3], what: &str| {
-            DVec3::from(a)
-                .try_normalize()
-                .ok_or_else(|| self.err(at, format!("{what} is a zero vector")))
+            DVec3::from(a).try_normalize().ok_or_else(|| self.err(at, format!("{what} is a zero vector")))
         };
         let (mut x, mut y) = (axis(s.x_axis, "x_axis")?, axis(s.y_axis, "y_axis")?);
         if x.dot(y).abs() > 1e-6 {
@@ -361,19 +258,12 @@ impl<'a> Context<'a> {
             y = DVec3::new(-y.x, y.y, y.z);
         }
         if !(s.lx > 0.0 && s.ly > 0.0 && s.lx.is_finite() && s.ly.is_finite()) {
-            return Err(self.err(
-                at,
-                format!("zero or negative semi-axis: lx = {}, ly = {}", s.lx, s.ly),
-            ));
+            return Err(self.err(at, format!("zero or negative semi-axis: lx = {}, ly = {}", s.lx, s.ly)));
         }
         if s.depth.iter().any(|d| d.is_nan()) || s.depth[0] >= s.depth[1] {
-            return Err(self.err(
-                at,
-                format!("depth {:?} must be [min, max] with min < max", s.depth),
-            ));
+            return Err(self.err(at, format!("depth {:?} must be [min, max] with min < max", s.depth)));
         }
-        positive(s.scale)
-            .map_err(|_| self.err(at, format!("scale {} must be positive", s.scale)))?;
+        positive(s.scale).map_err(|_| self.err(at, format!("scale {} must be positive", s.scale)))?;
         if !(s.core >= 0.0 && s.core.is_finite()) {
             return Err(self.err(at, format!("core {} must be 0 or positive", s.core)));
         }
@@ -394,54 +284,29 @@ impl<'a> Context<'a> {
 
     fn muscle(&self, name: String, kind: &str, shape: Shape, vertices: Vec<u32>) -> Muscle {
         let region = self.facs.muscle(kind).expect("kind checked").region;
-        Muscle {
-            name,
-            kind: kind.to_string(),
-            region,
-            shape,
-            vertices,
-        }
+        Muscle { name, kind: kind.to_string(), region, shape, vertices }
     }
 
     fn jaw(&self, j: &JawSpec) -> Result<Jaw> {
         let at = "jaw";
         let pivot = self.point("jaw.pivot", &j.pivot, false)?;
-        let axis = DVec3::from(j.axis)
-            .try_normalize()
-            .ok_or_else(|| self.err(at, "axis is a zero vector"))?;
+        let axis = DVec3::from(j.axis).try_normalize().ok_or_else(|| self.err(at, "axis is a zero vector"))?;
         if !(j.l > 0.0 && j.big_l > j.l && j.big_l.is_finite()) {
-            return Err(self.err(
-                at,
-                format!("need 0 < l < L, got l = {}, L = {}", j.l, j.big_l),
-            ));
+            return Err(self.err(at, format!("need 0 < l < L, got l = {}, L = {}", j.l, j.big_l)));
         }
         let sel = self.selection(at, &j.groups)?;
-        let weights = j
-            .weight_map
-            .as_deref()
-            .map(|w| self.weight_map(at, w))
-            .transpose()?;
+        let weights = j.weight_map.as_deref().map(|w| self.weight_map(at, w)).transpose()?;
         let region = (0..self.mesh.positions.len())
             .filter(|&v| sel[v])
             .map(|v| (v as u32, weights.map_or(1.0, |w| w[v])))
             .filter(|&(v, w)| {
-                w > 0.0
-                    && w >= j.min_weight
-                    && (self.mesh.positions[v as usize] - pivot).dot(axis).abs() <= j.big_l
+                w > 0.0 && w >= j.min_weight && (self.mesh.positions[v as usize] - pivot).dot(axis).abs() <= j.big_l
             })
             .collect();
         let rigid_sel = self.selection(at, &j.rigid_groups)?;
-        let rigid = (0..self.mesh.positions.len() as u32)
-            .filter(|&v| rigid_sel[v as usize] && !sel[v as usize])
-            .collect();
-        Ok(Jaw {
-            pivot,
-            axis,
-            l: j.l,
-            big_l: j.big_l,
-            region,
-            rigid,
-        })
+        let rigid =
+            (0..self.mesh.positions.len() as u32).filter(|&v| rigid_sel[v as usize] && !sel[v as usize]).collect();
+        Ok(Jaw { pivot, axis, l: j.l, big_l: j.big_l, region, rigid })
     }
 }
 

@@ -41,8 +41,7 @@ struct Sample {
 pub fn compare(path: &Path, l: &Loaded) -> Result<Row> {
     let origin = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let ext: External =
-        serde_json::from_str(&text).map_err(|e| Error::input(&origin, e.to_string()))?;
+    let ext: External = serde_json::from_str(&text).map_err(|e| Error::input(&origin, e.to_string()))?;
     let imported = super::read::read(Path::new(&ext.file))?;
     let clips: HashMap<String, Clip> = imported
         .animations
@@ -50,16 +49,13 @@ pub fn compare(path: &Path, l: &Loaded) -> Result<Row> {
         .filter_map(|a| {
             Some((
                 a.name.clone(),
-                serde_json::from_value(a.extras.as_ref()?.get("facebake")?.get("clip")?.clone())
-                    .ok()?,
+                serde_json::from_value(a.extras.as_ref()?.get("facebake")?.get("clip")?.clone()).ok()?,
             ))
         })
         .collect();
     let mut by_pos: HashMap<[u32; 3], u32> = HashMap::new();
     for (i, p) in l.mesh.positions.iter().enumerate() {
-        by_pos
-            .entry(key((*p * l.mesh.unit_m).as_vec3().to_array()))
-            .or_insert(i as u32);
+        by_pos.entry(key((*p * l.mesh.unit_m).as_vec3().to_array())).or_insert(i as u32);
     }
     let vertex: Vec<Vec<u32>> = ext
         .base
@@ -70,31 +66,21 @@ pub fn compare(path: &Path, l: &Loaded) -> Result<Row> {
                     by_pos
                         .get(&key([p[0], p[1], p[2]]))
                         .copied()
-                        .ok_or_else(|| {
-                            Error::input(
-                                &origin,
-                                format!("base vertex {p:?} matches no mesh vertex"),
-                            )
-                        })
+                        .ok_or_else(|| Error::input(&origin, format!("base vertex {p:?} matches no mesh vertex")))
                 })
                 .collect()
         })
         .collect::<Result<_>>()?;
     let mut e = Errors::default();
     for s in &ext.samples {
-        let clip = clips.get(&s.clip).ok_or_else(|| {
-            Error::input(&origin, format!("clip `{}` is not in {}", s.clip, ext.file))
-        })?;
+        let clip = clips
+            .get(&s.clip)
+            .ok_or_else(|| Error::input(&origin, format!("clip `{}` is not in {}", s.clip, ext.file)))?;
         let want = l.model.positions(&clip.pose_at(&l.model, s.t));
         if s.positions.len() != vertex.len() {
             return Err(Error::input(
                 &origin,
-                format!(
-                    "sample at {} s has {} primitives, base has {}",
-                    s.t,
-                    s.positions.len(),
-                    vertex.len()
-                ),
+                format!("sample at {} s has {} primitives, base has {}", s.t, s.positions.len(), vertex.len()),
             ));
         }
         let at = format!("{} t = {:.3} s", s.clip, s.t);
@@ -120,11 +106,5 @@ pub fn compare(path: &Path, l: &Loaded) -> Result<Row> {
     if ext.samples.is_empty() {
         return Err(Error::input(&origin, "has no samples"));
     }
-    Ok(e.row(
-        format!("{}: {} samples", ext.reader, ext.samples.len()),
-        ext.samples.len(),
-        l,
-        CLIP_TOLERANCE,
-        false,
-    ))
+    Ok(e.row(format!("{}: {} samples", ext.reader, ext.samples.len()), ext.samples.len(), l, CLIP_TOLERANCE, false))
 }

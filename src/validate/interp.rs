@@ -32,9 +32,7 @@ pub struct Sampler {
 impl Sampler {
     fn value(&self, key: usize, i: usize) -> f64 {
         match self.interpolation {
-            Interpolation::CubicSpline => {
-                self.outputs[key * 3 * self.width + self.width + i] as f64
-            }
+            Interpolation::CubicSpline => self.outputs[key * 3 * self.width + self.width + i] as f64,
             _ => self.outputs[key * self.width + i] as f64,
         }
     }
@@ -86,12 +84,7 @@ mod tests {
     use super::*;
 
     fn sampler(interpolation: Interpolation, outputs: Vec<f32>) -> Sampler {
-        Sampler {
-            interpolation,
-            times: vec![1.0, 2.0, 4.0],
-            outputs,
-            width: 1,
-        }
+        Sampler { interpolation, times: vec![1.0, 2.0, 4.0], outputs, width: 1 }
     }
 
     #[test]
@@ -118,10 +111,7 @@ mod tests {
         // (tangents are per second; the spec scales them by the key interval).
         let p = |t: f32| t * t * t - t;
         let dp = |t: f32| 3.0 * t * t - 1.0;
-        let out: Vec<f32> = [1.0f32, 2.0, 4.0]
-            .iter()
-            .flat_map(|&t| [dp(t), p(t), dp(t)])
-            .collect();
+        let out: Vec<f32> = [1.0f32, 2.0, 4.0].iter().flat_map(|&t| [dp(t), p(t), dp(t)]).collect();
         let s = sampler(Interpolation::CubicSpline, out);
         for t in [1.0, 1.3, 1.999, 2.5, 3.7] {
             assert!((s.sample(t)[0] - (t * t * t - t)).abs() < 1e-4, "{t}");

@@ -90,12 +90,7 @@ impl Report {
             .iter()
             .chain(&self.clips)
             .filter(|r| !r.passed)
-            .map(|r| {
-                format!(
-                    "{} ({:.4} mm at vertex {})",
-                    r.name, r.max_mm, r.worst.vertex
-                )
-            })
+            .map(|r| format!("{} ({:.4} mm at vertex {})", r.name, r.max_mm, r.worst.vertex))
             .collect();
         if failed.is_empty() {
             "all within tolerance".into()
@@ -106,22 +101,14 @@ impl Report {
 
     /// The error table.
     pub fn table(&self) -> String {
-        let mut s = format!(
-            "{}  (head height {:.1} mm)\n",
-            self.file, self.head_height_mm
-        );
+        let mut s = format!("{}  (head height {:.1} mm)\n", self.file, self.head_height_mm);
         s += &format!(
             "{:<32} {:>6} {:>11} {:>11} {:>10} {:>9} {:>5}  worst at\n",
             "targets / clip", "items", "max mm", "rms mm", "max/height", "normal°", "ok"
         );
         for r in self.targets.iter().chain(&self.clips) {
-            let normal = r
-                .max_normal_deg
-                .map_or("-".to_string(), |d| format!("{d:.4}"));
-            let hm = r
-                .worst
-                .hm08
-                .map_or(String::new(), |h| format!(" (hm08 {h})"));
+            let normal = r.max_normal_deg.map_or("-".to_string(), |d| format!("{d:.4}"));
+            let hm = r.worst.hm08.map_or(String::new(), |h| format!(" (hm08 {h})"));
             s += &format!(
                 "{:<32} {:>6} {:>11.6} {:>11.6} {:>10.2e} {:>9} {:>5}  vertex {}{hm} {} {}\n",
                 r.name,
@@ -153,9 +140,7 @@ fn key(p: [f32; 3]) -> [u32; 3] {
 fn match_vertices(imported: &Imported, l: &Loaded, origin: &str) -> Result<Matching> {
     let mut by_pos: HashMap<[u32; 3], u32> = HashMap::new();
     for (i, p) in l.mesh.positions.iter().enumerate() {
-        by_pos
-            .entry(key((*p * l.mesh.unit_m).as_vec3().to_array()))
-            .or_insert(i as u32);
+        by_pos.entry(key((*p * l.mesh.unit_m).as_vec3().to_array())).or_insert(i as u32);
     }
     let vertex = imported
         .primitives
@@ -237,9 +222,17 @@ pub fn validate_file(path: &Path, l: &Loaded) -> Result<Report> {
     let records: Vec<(String, TargetSet, PoseRecord)> = imported
         .target_records
         .clone()
-        .map(|r| serde_json::from_value::<Vec<TargetRecord>>(r).map_err(|e| Error::input(&origin, format!("mesh.extras.facebake.targets: {e}"))))
+        .map(|r| {
+            serde_json::from_value::<Vec<TargetRecord>>(r)
+                .map_err(|e| Error::input(&origin, format!("mesh.extras.facebake.targets: {e}")))
+        })
         .transpose()?
-        .ok_or_else(|| Error::input(&origin, "mesh.extras.facebake.targets is missing: not a facebake file, or its extras were stripped"))?
+        .ok_or_else(|| {
+            Error::input(
+                &origin,
+                "mesh.extras.facebake.targets is missing: not a facebake file, or its extras were stripped",
+            )
+        })?
         .into_iter()
         .map(|r| (r.name, r.set, r.pose))
         .collect();
@@ -247,23 +240,13 @@ pub fn validate_file(path: &Path, l: &Loaded) -> Result<Report> {
     if records.len() != width || imported.target_names.len() != width {
         return Err(Error::input(
             &origin,
-            format!(
-                "{width} targets but {} records and {} targetNames",
-                records.len(),
-                imported.target_names.len()
-            ),
+            format!("{width} targets but {} records and {} targetNames", records.len(), imported.target_names.len()),
         ));
     }
     let targets = compare_targets(&imported, &matching, l, &records, &origin)?;
     let clips = compare_clips(&imported, &matching, l, &origin)?;
     let passed = targets.iter().chain(&clips).all(|r| r.passed);
-    Ok(Report {
-        file: origin,
-        head_height_mm: l.mesh.head_height() * l.mesh.unit_m * 1e3,
-        targets,
-        clips,
-        passed,
-    })
+    Ok(Report { file: origin, head_height_mm: l.mesh.head_height() * l.mesh.unit_m * 1e3, targets, clips, passed })
 }
 
 #[derive(serde::Deserialize)]
@@ -275,17 +258,11 @@ struct TargetRecord {
 
 fn check_digests(imported: &Imported, l: &Loaded, origin: &str) -> Result<()> {
     let p = imported.provenance.as_ref().ok_or_else(|| {
-        Error::input(
-            origin,
-            "asset.extras.facebake is missing: not a facebake file, or its extras were stripped",
-        )
+        Error::input(origin, "asset.extras.facebake is missing: not a facebake file, or its extras were stripped")
     })?;
     let want_mesh = crate::bake::mesh_digest(&l.mesh);
     let want_rig = crate::bake::text_digest(&l.rig_text);
-    for (what, field, want) in [
-        ("mesh", &p["mesh"]["digest"], want_mesh),
-        ("rig", &p["rig"]["digest"], want_rig),
-    ] {
+    for (what, field, want) in [("mesh", &p["mesh"]["digest"], want_mesh), ("rig", &p["rig"]["digest"], want_rig)] {
         if field.as_str() != Some(want.as_str()) {
             return Err(Error::input(origin, format!("{what} digest mismatch: the file was baked from {what} {}, the given {what} is {want}; pass the {what} it was baked from", field)));
         }
@@ -312,18 +289,12 @@ fn compare_targets(
             for (pi, prim) in imported.primitives.iter().enumerate() {
                 let (dp, dn) = &prim.targets[j];
                 for (i, &v) in m.vertex[pi].iter().enumerate() {
-                    let got = DVec3::from(prim.base[i].map(f64::from))
-                        + DVec3::from(dp[i].map(f64::from));
+                    let got = DVec3::from(prim.base[i].map(f64::from)) + DVec3::from(dp[i].map(f64::from));
                     e.add((got - posed[v as usize] * unit).length(), v, name);
                     if let Some(n0) = prim.normals.get(i) {
-                        let n = (DVec3::from(n0.map(f64::from))
-                            + DVec3::from(dn[i].map(f64::from)))
-                        .normalize_or_zero();
-                        let angle = n
-                            .dot(normals[v as usize])
-                            .clamp(-1.0, 1.0)
-                            .acos()
-                            .to_degrees();
+                        let n =
+                            (DVec3::from(n0.map(f64::from)) + DVec3::from(dn[i].map(f64::from))).normalize_or_zero();
+                        let angle = n.dot(normals[v as usize]).clamp(-1.0, 1.0).acos().to_degrees();
                         e.max_normal = e.max_normal.max(angle);
                     }
                 }
@@ -333,35 +304,19 @@ fn compare_targets(
         .collect::<Result<_>>()?;
     let mut rows = Vec::new();
     for set in [TargetSet::Muscles, TargetSet::Facs, TargetSet::Expressions] {
-        let of_set: Vec<Errors> = per_target
-            .iter()
-            .filter(|(s, _)| *s == set)
-            .map(|(_, e)| clone_errors(e))
-            .collect();
+        let of_set: Vec<Errors> = per_target.iter().filter(|(s, _)| *s == set).map(|(_, e)| clone_errors(e)).collect();
         if of_set.is_empty() {
             continue;
         }
         let n = of_set.len();
         let e = of_set.into_iter().fold(Errors::default(), Errors::merge);
-        rows.push(e.row(
-            format!("targets: {}", set.name()),
-            n,
-            l,
-            TARGET_TOLERANCE,
-            true,
-        ));
+        rows.push(e.row(format!("targets: {}", set.name()), n, l, TARGET_TOLERANCE, true));
     }
     Ok(rows)
 }
 
 fn clone_errors(e: &Errors) -> Errors {
-    Errors {
-        max: e.max,
-        sum_sq: e.sum_sq,
-        n: e.n,
-        worst: e.worst.clone(),
-        max_normal: e.max_normal,
-    }
+    Errors { max: e.max, sum_sq: e.sum_sq, n: e.n, worst: e.worst.clone(), max_normal: e.max_normal }
 }
 
 /// Sample times: every key, the middle of every key interval, and a uniform grid of
@@ -405,20 +360,9 @@ fn compare_clips(imported: &Imported, m: &Matching, l: &Loaded, origin: &str) ->
             .and_then(|e| e.get("facebake")?.get("clip").cloned())
             .map(serde_json::from_value)
             .transpose()
-            .map_err(|e| {
-                Error::input(
-                    origin,
-                    format!("animation `{}`: extras.facebake.clip: {e}", anim.name),
-                )
-            })?
+            .map_err(|e| Error::input(origin, format!("animation `{}`: extras.facebake.clip: {e}", anim.name)))?
             .ok_or_else(|| {
-                Error::input(
-                    origin,
-                    format!(
-                        "animation `{}` has no extras.facebake.clip to compare with",
-                        anim.name
-                    ),
-                )
+                Error::input(origin, format!("animation `{}` has no extras.facebake.clip to compare with", anim.name))
             })?;
         let times = sample_times(&anim.sampler.times, clip.duration);
         let e = times
@@ -428,12 +372,7 @@ fn compare_clips(imported: &Imported, m: &Matching, l: &Loaded, origin: &str) ->
                 let mut got: Vec<Vec<DVec3>> = imported
                     .primitives
                     .iter()
-                    .map(|p| {
-                        p.base
-                            .iter()
-                            .map(|b| DVec3::from(b.map(f64::from)))
-                            .collect()
-                    })
+                    .map(|p| p.base.iter().map(|b| DVec3::from(b.map(f64::from))).collect())
                     .collect();
                 for (j, w) in weights.iter().enumerate().filter(|(_, w)| **w != 0.0) {
                     for &(pi, i, d) in &deltas[j] {
@@ -452,13 +391,7 @@ fn compare_clips(imported: &Imported, m: &Matching, l: &Loaded, origin: &str) ->
                 e
             })
             .reduce(Errors::default, Errors::merge);
-        rows.push(e.row(
-            format!("clip: {}", anim.name),
-            times.len(),
-            l,
-            CLIP_TOLERANCE,
-            false,
-        ));
+        rows.push(e.row(format!("clip: {}", anim.name), times.len(), l, CLIP_TOLERANCE, false));
     }
     Ok(rows)
 }

@@ -5,6 +5,7 @@
 
 use std::path::Path;
 
+use gltf::accessor::{DataType, Dimensions};
 use gltf::Gltf;
 use serde_json::Value;
 
@@ -56,24 +57,22 @@ pub struct Imported {
 }
 
 fn extras(raw: &gltf::json::Extras) -> Option<Value> {
-    raw.as_ref()
-        .and_then(|r| serde_json::from_str(r.get()).ok())
+    raw.as_ref().and_then(|r| serde_json::from_str(r.get()).ok())
 }
 
 /// The rig text stored in a baked file's `asset.extras.facebake.rig.text`, as
 /// `(origin, text)`.
 pub fn stored_rig(path: &Path) -> Result<(String, String)> {
     let imported = read(path)?;
-    let text = imported
-        .provenance
-        .as_ref()
-        .and_then(|p| p["rig"]["text"].as_str())
-        .ok_or_else(|| {
-            Error::input(
-                path.display(),
-                "asset.extras.facebake.rig.text is missing: give the rig with --rig",
-            )
-        })?;
+    let provenance = imported.provenance.as_ref().ok_or_else(|| {
+        Error::input(
+            path.display(),
+            "asset.extras.facebake is missing: not a facebake file, or its extras were stripped",
+        )
+    })?;
+    let text = provenance["rig"]["text"].as_str().ok_or_else(|| {
+        Error::input(path.display(), "asset.extras.facebake.rig.text is missing: give the rig with --rig")
+    })?;
     Ok((format!("{} (stored rig)", path.display()), text.to_string()))
 }
 
@@ -81,28 +80,23 @@ pub fn stored_rig(path: &Path) -> Result<(String, String)> {
 pub fn read(path: &Path) -> Result<Imported> {
     let origin = path.display().to_string();
     let bad = |m: String| Error::input(&origin, m);
-    let size = std::fs::metadata(path)
-        .map_err(|e| Error::io(path, e))?
-        .len();
+    let size = std::fs::metadata(path).map_err(|e| Error::io(path, e))?.len();
     if size > MAX_FILE {
-        return Err(bad(format!(
-            "{size} bytes is larger than the {MAX_FILE}-byte limit"
-        )));
+        return Err(bad(format!("{size} bytes is larger than the {MAX_FILE}-byte limit")));
     }
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    let gltf = Gltf::from_slice(&bytes).map_err(|e| {
-        bad(format!(
-            "not a valid glTF 2.0 file: {}",
-            shorten(&e.to_string())
-        ))
-    })?;
+    check_glb_header(&bytes).map_err(bad)?;
+    let not_gltf = |e: gltf::Error| bad(format!("not a valid glTF 2.0 file: {}", shorten(&e.to_string())));
+    // gltf-json's validation indexes `accessors` by each primitive's POSITION before
+    // checking that index, so it is checked first here.
+    let raw = Gltf::from_slice_without_validation(&bytes).map_err(not_gltf)?;
+    check_position_indices(raw.document.as_json()).map_err(bad)?;
+    let gltf =
+        Gltf { document: gltf::Document::from_json(raw.document.into_json()).map_err(not_gltf)?, blob: raw.blob };
     let buffers = load_buffers(&gltf, path).map_err(bad)?;
     check_accessors(&gltf, &buffers).map_err(bad)?;
     let get = |b: gltf::Buffer| buffers.get(b.index()).map(|v| v.as_slice());
-    let mesh = gltf
-        .meshes()
-        .next()
-        .ok_or_else(|| bad("has no mesh".into()))?;
+    let mesh = gltf.meshes().next().ok_or_else(|| bad("has no mesh".into()))?;
     let mesh_extras = extras(mesh.extras());
     let target_names = mesh_extras
         .as_ref()
@@ -111,63 +105,73 @@ pub fn read(path: &Path) -> Result<Imported> {
         .unwrap_or_default();
     let mut primitives = Vec::new();
     for (pi, prim) in mesh.primitives().enumerate() {
+        let at = format!("meshes[0].primitives[{pi}]");
+        for (what, a) in
+            [("POSITION", prim.get(&gltf::Semantic::Positions)), ("NORMAL", prim.get(&gltf::Semantic::Normals))]
+        {
+            float_vec3(a.as_ref()).map_err(|m| bad(format!("{at}.{what}: {m}")))?;
+        }
         let reader = prim.reader(get);
         let base: Vec<[f32; 3]> = reader
             .read_positions()
-            .ok_or_else(|| {
-                bad(format!(
-                    "meshes[0].primitives[{pi}]: POSITION missing or out of its buffer"
-                ))
-            })?
+            .ok_or_else(|| bad(format!("meshes[0].primitives[{pi}]: POSITION missing or out of its buffer")))?
             .collect();
-        let normals: Vec<[f32; 3]> = reader
-            .read_normals()
-            .map(|n| n.collect())
-            .unwrap_or_default();
+        let normals: Vec<[f32; 3]> = reader.read_normals().map(|n| n.collect()).unwrap_or_default();
         let mut targets = Vec::new();
-        for (ti, (mt, (pos, nrm, _))) in prim
-            .morph_targets()
-            .zip(reader.read_morph_targets())
-            .enumerate()
-        {
+        for (ti, (mt, (pos, nrm, _))) in prim.morph_targets().zip(reader.read_morph_targets()).enumerate() {
             let at = format!("meshes[0].primitives[{pi}].targets[{ti}]");
-            let p = read_vec3(mt.positions(), pos.map(|i| i.collect()), base.len())
-                .map_err(|m| bad(format!("{at}.POSITION: {m}")))?;
-            let n = read_vec3(mt.normals(), nrm.map(|i| i.collect()), base.len())
-                .map_err(|m| bad(format!("{at}.NORMAL: {m}")))?;
+            let p = read_vec3(mt.positions(), pos, base.len()).map_err(|m| bad(format!("{at}.POSITION: {m}")))?;
+            let n = read_vec3(mt.normals(), nrm, base.len()).map_err(|m| bad(format!("{at}.NORMAL: {m}")))?;
             targets.push((p, n));
         }
         let group = extras(prim.extras())
             .and_then(|e| e["facebake"]["group"].as_str().map(str::to_string))
             .unwrap_or(format!("primitive {pi}"));
-        primitives.push(Primitive {
-            group,
-            base,
-            normals,
-            targets,
-        });
+        primitives.push(Primitive { group, base, normals, targets });
     }
     let counts: Vec<usize> = primitives.iter().map(|p| p.targets.len()).collect();
     if counts.windows(2).any(|w| w[0] != w[1]) {
-        return Err(bad(format!("primitives have different target counts {counts:?}; glTF requires the same targets on every primitive")));
+        return Err(bad(format!(
+            "primitives have different target counts {counts:?}; glTF requires the same targets on every primitive"
+        )));
     }
     let width = counts.first().copied().unwrap_or(0);
     let mut animations = Vec::new();
+    // gltf-json does not check channel targets, and the gltf crate's
+    // `Target::node` unwraps them.
+    let root = gltf.document.as_json();
+    for (ai, anim) in root.animations.iter().enumerate() {
+        for (ci, c) in anim.channels.iter().enumerate() {
+            if c.target.node.value() >= root.nodes.len() {
+                return Err(bad(format!(
+                    "animations[{ai}].channels[{ci}].target.node: node {} does not exist ({} nodes)",
+                    c.target.node.value(),
+                    root.nodes.len()
+                )));
+            }
+        }
+    }
     for (ai, anim) in gltf.animations().enumerate() {
-        for channel in anim
-            .channels()
-            .filter(|c| c.target().property() == gltf::animation::Property::MorphTargetWeights)
+        for channel in
+            anim.channels().filter(|c| c.target().property() == gltf::animation::Property::MorphTargetWeights)
         {
             let at = format!("animations[{ai}]");
+            let (input, output) = (channel.sampler().input(), channel.sampler().output());
+            // The gltf crate reads inputs as f32 whatever they hold, and panics on
+            // UNSIGNED_INT weights.
+            if input.dimensions() != Dimensions::Scalar
+                || input.data_type() != DataType::F32
+                || output.dimensions() != Dimensions::Scalar
+                || output.data_type() == DataType::U32
+            {
+                return Err(bad(format!("{at}: sampler input must be SCALAR FLOAT and output SCALAR FLOAT or normalized BYTE/SHORT, not {:?} {:?} and {:?} {:?}",
+                    input.dimensions(), input.data_type(), output.dimensions(), output.data_type())));
+            }
             let r = channel.reader(get);
-            let times: Vec<f32> = r
-                .read_inputs()
-                .ok_or_else(|| bad(format!("{at}: sampler input out of its buffer")))?
-                .collect();
+            let times: Vec<f32> =
+                r.read_inputs().ok_or_else(|| bad(format!("{at}: sampler input out of its buffer")))?.collect();
             let outputs: Vec<f32> = match r.read_outputs() {
-                Some(gltf::animation::util::ReadOutputs::MorphTargetWeights(w)) => {
-                    w.into_f32().collect()
-                }
+                Some(gltf::animation::util::ReadOutputs::MorphTargetWeights(w)) => w.into_f32().collect(),
                 _ => return Err(bad(format!("{at}: sampler output is not morph weights"))),
             };
             let interpolation = match channel.sampler().interpolation() {
@@ -175,12 +179,7 @@ pub fn read(path: &Path) -> Result<Imported> {
                 gltf::animation::Interpolation::Linear => Interpolation::Linear,
                 gltf::animation::Interpolation::CubicSpline => Interpolation::CubicSpline,
             };
-            let per_key = width
-                * if interpolation == Interpolation::CubicSpline {
-                    3
-                } else {
-                    1
-                };
+            let per_key = width * if interpolation == Interpolation::CubicSpline { 3 } else { 1 };
             if times.is_empty() || outputs.len() != times.len() * per_key {
                 return Err(bad(format!(
                     "{at}: {} outputs for {} keys of {width} targets",
@@ -194,22 +193,15 @@ pub fn read(path: &Path) -> Result<Imported> {
             let name = anim.name().unwrap_or("").to_string();
             animations.push(Animation {
                 name,
-                sampler: Sampler {
-                    interpolation,
-                    times,
-                    outputs,
-                    width,
-                },
+                sampler: Sampler { interpolation, times, outputs, width },
                 extras: extras(anim.extras()),
             });
         }
     }
     Ok(Imported {
-        provenance: extras(&gltf.document.as_json().asset.extras)
-            .and_then(|e| e.get("facebake").cloned()),
+        provenance: extras(&gltf.document.as_json().asset.extras).and_then(|e| e.get("facebake").cloned()),
         target_names,
-        target_records: mesh_extras
-            .and_then(|e| e.get("facebake").and_then(|f| f.get("targets")).cloned()),
+        target_records: mesh_extras.and_then(|e| e.get("facebake").and_then(|f| f.get("targets")).cloned()),
         primitives,
         animations,
     })
@@ -225,15 +217,23 @@ fn shorten(message: &str) -> String {
 }
 
 /// A VEC3 accessor's values: `None` from the reader is all zeros only when the
-/// accessor has neither a bufferView nor sparse data.
+/// accessor has neither a bufferView nor sparse data. Type and count are checked
+/// before anything is read (a sparse accessor can claim millions of elements in a
+/// few bytes).
 fn read_vec3(
     accessor: Option<gltf::Accessor>,
-    values: Option<Vec<[f32; 3]>>,
+    values: Option<impl Iterator<Item = [f32; 3]>>,
     count: usize,
 ) -> std::result::Result<Vec<[f32; 3]>, String> {
+    float_vec3(accessor.as_ref())?;
+    if let Some(a) = &accessor {
+        if a.count() != count {
+            return Err(format!("{} elements for {count} vertices", a.count()));
+        }
+    }
     let out = match (accessor, values) {
         (None, _) => vec![[0.0; 3]; count],
-        (Some(_), Some(v)) => v,
+        (Some(_), Some(v)) => v.collect(),
         (Some(a), None) if a.view().is_none() && a.sparse().is_none() => vec![[0.0; 3]; a.count()],
         (Some(_), None) => return Err("data out of its buffer".into()),
     };
@@ -243,6 +243,56 @@ fn read_vec3(
     Ok(out)
 }
 
+/// Positions and normals must be VEC3 FLOAT: the gltf crate reads them as such
+/// whatever the accessor says, and panics when a smaller type sits in a narrow
+/// byteStride.
+fn float_vec3(accessor: Option<&gltf::Accessor>) -> std::result::Result<(), String> {
+    match accessor {
+        Some(a) if a.dimensions() != Dimensions::Vec3 || a.data_type() != DataType::F32 => {
+            Err(format!("accessors[{}] is {:?} {:?}, expected VEC3 FLOAT", a.index(), a.dimensions(), a.data_type()))
+        }
+        _ => Ok(()),
+    }
+}
+
+/// A GLB's header length must be the file's length: the gltf crate ignores bytes
+/// past it (and underflows on lengths below the header's own 12 bytes).
+fn check_glb_header(bytes: &[u8]) -> std::result::Result<(), String> {
+    if !bytes.starts_with(b"glTF") {
+        return Ok(());
+    }
+    if bytes.len() < 12 {
+        return Err(format!("GLB header truncated: {} of its 12 bytes present", bytes.len()));
+    }
+    let length = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize;
+    if length != bytes.len() {
+        return Err(format!(
+            "GLB header gives a length of {length} bytes but the file has {} (truncated or damaged)",
+            bytes.len()
+        ));
+    }
+    Ok(())
+}
+
+/// Every primitive's POSITION names an accessor that exists.
+fn check_position_indices(root: &gltf::json::Root) -> std::result::Result<(), String> {
+    for (mi, mesh) in root.meshes.iter().enumerate() {
+        for (pi, prim) in mesh.primitives.iter().enumerate() {
+            let position = gltf::json::validation::Checked::Valid(gltf::Semantic::Positions);
+            if let Some(i) = prim.attributes.get(&position) {
+                if i.value() >= root.accessors.len() {
+                    return Err(format!(
+                        "meshes[{mi}].primitives[{pi}].attributes.POSITION: accessor {} does not exist ({} accessors)",
+                        i.value(),
+                        root.accessors.len()
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Buffer contents: the GLB blob, or files beside the glTF (no absolute paths, no
 /// `..`, no URI schemes).
 fn load_buffers(gltf: &Gltf, path: &Path) -> std::result::Result<Vec<Vec<u8>>, String> {
@@ -250,17 +300,14 @@ fn load_buffers(gltf: &Gltf, path: &Path) -> std::result::Result<Vec<Vec<u8>>, S
     gltf.buffers()
         .map(|b| {
             let data = match b.source() {
-                gltf::buffer::Source::Bin => gltf
-                    .blob
-                    .clone()
-                    .ok_or("buffers[0] refers to a GLB BIN chunk the file does not have")?,
+                gltf::buffer::Source::Bin => {
+                    gltf.blob.clone().ok_or("buffers[0] refers to a GLB BIN chunk the file does not have")?
+                }
                 gltf::buffer::Source::Uri(uri) => {
                     let rel = Path::new(uri);
                     let safe = !uri.contains(':')
                         && !rel.is_absolute()
-                        && rel
-                            .components()
-                            .all(|c| matches!(c, std::path::Component::Normal(_)));
+                        && rel.components().all(|c| matches!(c, std::path::Component::Normal(_)));
                     if !safe {
                         return Err(format!(
                             "buffers[{}].uri `{uri}` points outside the file's folder; refused",
@@ -268,14 +315,12 @@ fn load_buffers(gltf: &Gltf, path: &Path) -> std::result::Result<Vec<Vec<u8>>, S
                         ));
                     }
                     let full = dir.join(rel);
-                    let len = std::fs::metadata(&full)
-                        .map_err(|e| format!("buffers[{}].uri `{uri}`: {e}", b.index()))?
-                        .len();
+                    let len =
+                        std::fs::metadata(&full).map_err(|e| format!("buffers[{}].uri `{uri}`: {e}", b.index()))?.len();
                     if len > MAX_FILE {
                         return Err(format!("buffers[{}] is too large", b.index()));
                     }
-                    std::fs::read(&full)
-                        .map_err(|e| format!("buffers[{}].uri `{uri}`: {e}", b.index()))?
+                    std::fs::read(&full).map_err(|e| format!("buffers[{}].uri `{uri}`: {e}", b.index()))?
                 }
             };
             if data.len() < b.length() {
@@ -297,7 +342,7 @@ fn check_accessors(gltf: &Gltf, buffers: &[Vec<u8>]) -> std::result::Result<(), 
         let end = v
             .offset()
             .checked_add(v.length())
-            .ok_or("bufferView overflows")?;
+            .ok_or_else(|| format!("bufferViews[{}]: byteOffset + byteLength overflows", v.index()))?;
         if end > buffers[v.buffer().index()].len() {
             return Err(format!(
                 "bufferViews[{}]: bytes {}..{end} lie outside buffers[{}]",
@@ -314,7 +359,11 @@ fn check_accessors(gltf: &Gltf, buffers: &[Vec<u8>]) -> std::result::Result<(), 
         }
         if let Some(v) = a.view() {
             let stride = v.stride().unwrap_or(a.size());
-            let need = a.offset() + stride * (a.count() - 1) + a.size();
+            let need = stride
+                .checked_mul(a.count() - 1)
+                .and_then(|n| n.checked_add(a.offset()))
+                .and_then(|n| n.checked_add(a.size()))
+                .unwrap_or(usize::MAX);
             if stride < a.size() || need > v.length() {
                 return Err(format!(
                     "{at}: needs {need} bytes of bufferViews[{}], which has {}",
@@ -325,21 +374,21 @@ fn check_accessors(gltf: &Gltf, buffers: &[Vec<u8>]) -> std::result::Result<(), 
         }
         if let Some(s) = a.sparse() {
             if s.count() == 0 || s.count() > a.count() {
-                return Err(format!(
-                    "{at}.sparse: count {} outside 1..={}",
-                    s.count(),
-                    a.count()
-                ));
+                return Err(format!("{at}.sparse: count {} outside 1..={}", s.count(), a.count()));
             }
             let iv = s.indices().view();
             let isize = s.indices().index_type().size();
             let vv = s.values().view();
-            if s.indices().offset() + isize * s.count() > iv.length()
-                || s.values().offset() + a.size() * s.count() > vv.length()
-            {
-                return Err(format!(
-                    "{at}.sparse: indices or values lie outside their bufferViews"
-                ));
+            // The spec forbids byteStride here; the gltf crate would honour it and
+            // panic on a stride narrower than an element.
+            if iv.stride().is_some() || vv.stride().is_some() {
+                return Err(format!("{at}.sparse: its bufferViews must not have a byteStride"));
+            }
+            let end = |offset: usize, size: usize| {
+                size.checked_mul(s.count()).and_then(|n| n.checked_add(offset)).unwrap_or(usize::MAX)
+            };
+            if end(s.indices().offset(), isize) > iv.length() || end(s.values().offset(), a.size()) > vv.length() {
+                return Err(format!("{at}.sparse: indices or values lie outside their bufferViews"));
             }
         }
     }

@@ -41,17 +41,10 @@ pub struct Comparison {
 impl Comparison {
     /// The table.
     pub fn table(&self) -> String {
-        let mut s = format!(
-            "{} vs {}\n{:<40} {:>12} {:>4}\n",
-            self.files[0], self.files[1], "target / clip", "max mm", "ok"
-        );
+        let mut s =
+            format!("{} vs {}\n{:<40} {:>12} {:>4}\n", self.files[0], self.files[1], "target / clip", "max mm", "ok");
         for l in &self.lines {
-            s += &format!(
-                "{:<40} {:>12.6} {:>4}\n",
-                l.name,
-                l.max_mm,
-                if l.passed { "yes" } else { "NO" }
-            );
+            s += &format!("{:<40} {:>12.6} {:>4}\n", l.name, l.max_mm, if l.passed { "yes" } else { "NO" });
         }
         for m in &self.missing {
             s += &format!("{m:<40} {:>12} {:>4}\n", "missing", "NO");
@@ -73,18 +66,11 @@ struct Flat {
 }
 
 fn flatten(f: &Imported) -> Flat {
-    let base = f
-        .primitives
-        .iter()
-        .flat_map(|p| p.base.iter().map(|b| DVec3::from(b.map(f64::from))))
-        .collect();
+    let base = f.primitives.iter().flat_map(|p| p.base.iter().map(|b| DVec3::from(b.map(f64::from)))).collect();
     let width = f.primitives.first().map_or(0, |p| p.targets.len());
     let targets = (0..width)
         .map(|j| {
-            f.primitives
-                .iter()
-                .flat_map(|p| p.targets[j].0.iter().map(|d| DVec3::from(d.map(f64::from))))
-                .collect()
+            f.primitives.iter().flat_map(|p| p.targets[j].0.iter().map(|d| DVec3::from(d.map(f64::from)))).collect()
         })
         .collect();
     Flat { base, targets }
@@ -95,21 +81,13 @@ pub fn compare(a: &Path, b: &Path) -> Result<Comparison> {
     let (fa, fb) = (read(a)?, read(b)?);
     let (xa, xb) = (flatten(&fa), flatten(&fb));
     let cell = |p: DVec3| (p * 1e6).round().as_i64vec3().to_array();
-    let index: HashMap<[i64; 3], usize> = xb
-        .base
-        .iter()
-        .enumerate()
-        .map(|(i, p)| (cell(*p), i))
-        .collect();
+    let index: HashMap<[i64; 3], usize> = xb.base.iter().enumerate().map(|(i, p)| (cell(*p), i)).collect();
     let map: Vec<usize> = xa
         .base
         .iter()
         .map(|p| {
             index.get(&cell(*p)).copied().ok_or_else(|| {
-                Error::input(
-                    b.display(),
-                    format!("has no vertex at {p:?} m, where {} has one", a.display()),
-                )
+                Error::input(b.display(), format!("has no vertex at {p:?} m, where {} has one", a.display()))
             })
         })
         .collect::<Result<_>>()?;
@@ -120,23 +98,13 @@ pub fn compare(a: &Path, b: &Path) -> Result<Comparison> {
             missing.push(format!("target {name}"));
             continue;
         };
-        let max = map
-            .iter()
-            .enumerate()
-            .map(|(i, &k)| (xa.targets[ja][i] - xb.targets[jb][k]).length())
-            .fold(0.0, f64::max);
-        lines.push(Line {
-            name: format!("target {name}"),
-            max_mm: max * 1e3,
-            passed: max <= TOLERANCE_M,
-        });
+        let max =
+            map.iter().enumerate().map(|(i, &k)| (xa.targets[ja][i] - xb.targets[jb][k]).length()).fold(0.0, f64::max);
+        lines.push(Line { name: format!("target {name}"), max_mm: max * 1e3, passed: max <= TOLERANCE_M });
     }
     // Target j of `a` is target pair[j] of `b`.
-    let pair: Vec<Option<usize>> = fa
-        .target_names
-        .iter()
-        .map(|n| fb.target_names.iter().position(|m| m == n))
-        .collect();
+    let pair: Vec<Option<usize>> =
+        fa.target_names.iter().map(|n| fb.target_names.iter().position(|m| m == n)).collect();
     for anim in &fa.animations {
         let Some(other) = fb.animations.iter().find(|o| o.name == anim.name) else {
             missing.push(format!("clip {}", anim.name));
@@ -155,24 +123,12 @@ pub fn compare(a: &Path, b: &Path) -> Result<Comparison> {
                 .filter(|&(j, k)| wa[j] != 0.0 || wb[k] != 0.0)
                 .collect();
             for (i, &v) in map.iter().enumerate() {
-                let d: DVec3 = active
-                    .iter()
-                    .map(|&(j, k)| wa[j] * xa.targets[j][i] - wb[k] * xb.targets[k][v])
-                    .sum();
+                let d: DVec3 = active.iter().map(|&(j, k)| wa[j] * xa.targets[j][i] - wb[k] * xb.targets[k][v]).sum();
                 max = max.max(d.length());
             }
         }
-        lines.push(Line {
-            name: format!("clip {}", anim.name),
-            max_mm: max * 1e3,
-            passed: max <= TOLERANCE_M * 10.0,
-        });
+        lines.push(Line { name: format!("clip {}", anim.name), max_mm: max * 1e3, passed: max <= TOLERANCE_M * 10.0 });
     }
     let passed = missing.is_empty() && lines.iter().all(|l| l.passed);
-    Ok(Comparison {
-        files: [a.display().to_string(), b.display().to_string()],
-        lines,
-        missing,
-        passed,
-    })
+    Ok(Comparison { files: [a.display().to_string(), b.display().to_string()], lines, missing, passed })
 }

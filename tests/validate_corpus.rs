@@ -1,0 +1,554 @@
+//! Hostile files for `facebake validate`: every file of `tests/corpus/` (written by
+//! [`corpus`] below, deterministically, from a small baked file) must be refused with
+//! exit code 2 and one message naming the file and the problem, without a panic and
+//! quickly; every truncation of a baked GLB must be refused by the reader; and a baked
+//! file tampered with in one float must fail validation (exit 1) naming what changed.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+use facebake::bake::{self, ClipSet, Format, Settings};
+use facebake::cli::Inputs;
+use facebake::clips::{Interpolation, TimeChoice};
+use facebake::targets::TargetSet;
+use facebake::timing::Pattern;
+use serde_json::{json, Value};
+
+/// Longest `facebake validate` may take to refuse a hostile file.
+const LIMIT: Duration = Duration::from_secs(10);
+/// Longest a full validation of the baked file may take (unoptimised builds are
+/// much slower).
+const FULL_LIMIT: Duration = Duration::from_secs(if cfg!(debug_assertions) { 600 } else { 60 });
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("facebake-corpus-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// A valid baked file (built-in head, muscle targets, onset clips).
+struct Valid {
+    path: PathBuf,
+    bytes: Vec<u8>,
+    /// Rest positions of the built-in head in metres, as f32 (what the file stores).
+    mesh_positions: Vec<[f32; 3]>,
+}
+
+fn valid() -> &'static Valid {
+    static VALID: OnceLock<Valid> = OnceLock::new();
+    VALID.get_or_init(|| {
+        let inputs = Inputs {
+            unit: 1.0,
+            ..Inputs::default()
+        };
+        let l = inputs.load().expect("built-in inputs load");
+        let s = Settings {
+            sets: vec![TargetSet::Muscles],
+            clips: vec![ClipSet::Onsets],
+            emotions: vec![],
+            timelines: vec![],
+            pattern: Pattern::default(),
+            time: TimeChoice::default(),
+            intensity: 1.0,
+            hold: 1.0,
+            interpolation: Interpolation::Linear,
+            key_tolerance: 2e-3,
+            jaw_tolerance: 2.5e-4,
+        };
+        let baked = bake::bake(&l.model, &l.facs, &l.mesh, &s).expect("bake");
+        let provenance = json!({
+            "mesh": { "origin": l.mesh.origin, "digest": bake::mesh_digest(&l.mesh), "unit_m": l.mesh.unit_m, "vertices": l.mesh.positions.len() },
+            "rig": { "name": l.model.name, "digest": bake::text_digest(&l.rig_text), "text": l.rig_text },
+            "facs": { "digest": bake::text_digest(&l.facs_text) },
+            "jaw_steps": baked.jaw,
+            "settings": { "pattern": s.pattern.name(), "time": s.time.name(), "intensity": s.intensity, "hold_s": s.hold,
+                "key_tolerance": s.key_tolerance, "jaw_tolerance_of_head_height": s.jaw_tolerance },
+        });
+        let path = scratch("valid").join("valid.glb");
+        bake::write(
+            &path,
+            Format::Glb,
+            &l.mesh,
+            &baked,
+            s.interpolation,
+            provenance,
+        )
+        .expect("write");
+        let mesh_positions = l
+            .mesh
+            .positions
+            .iter()
+            .map(|p| (*p * l.mesh.unit_m).as_vec3().to_array())
+            .collect();
+        Valid {
+            bytes: std::fs::read(&path).unwrap(),
+            path,
+            mesh_positions,
+        }
+    })
+}
+
+/// A GLB split into its JSON and its BIN chunk, with the BIN chunk's file offset.
+struct Glb {
+    json: Value,
+    bin: Vec<u8>,
+    bin_at: usize,
+}
+
+fn u32_at(b: &[u8], at: usize) -> usize {
+    u32::from_le_bytes(b[at..at + 4].try_into().unwrap()) as usize
+}
+
+fn split(bytes: &[u8]) -> Glb {
+    assert_eq!(&bytes[..4], b"glTF");
+    let json_len = u32_at(bytes, 12);
+    let json = serde_json::from_slice(&bytes[20..20 + json_len]).unwrap();
+    let bin_at = 20 + json_len + 8;
+    let bin_len = u32_at(bytes, 20 + json_len);
+    Glb { json, bin: bytes[bin_at..bin_at + bin_len].to_vec(), bin_at }
+}
+
+fn glb(json: &Value, bin: &[u8]) -> Vec<u8> {
+    facebake::gltf_writer::glb(json, bin)
+}
+
+fn f32s(v: &[f32]) -> Vec<u8> {
+    v.iter().flat_map(|f| f.to_le_bytes()).collect()
+}
+
+/// A miniature facebake file: one triangle, one sparse morph target, one clip, with
+/// the provenance (`asset`) of the valid baked file. The hostile variants are each
+/// one change to it, so each is a few kilobytes.
+fn mini(asset: &Value) -> (Value, Vec<u8>) {
+    let mut bin = Vec::new();
+    bin.extend(f32s(&[0.0, 0.0, 0.0, 0.01, 0.0, 0.0, 0.0, 0.01, 0.0])); // 0: positions @0
+    bin.extend(f32s(&[0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0])); // 1: normals @36
+    bin.extend([0, 0, 1, 0, 2, 0, 0, 0]); // 2: indices @72
+    bin.extend([1, 0, 0, 0]); // 3: sparse indices @80
+    bin.extend(f32s(&[0.0, 0.0, 0.001])); // 4: sparse values @84
+    bin.extend(f32s(&[0.0, 0.5])); // 5: key times @96
+    bin.extend(f32s(&[0.0, 1.0])); // 6: weights @104
+    let view = |offset: usize, length: usize| json!({ "buffer": 0, "byteOffset": offset, "byteLength": length });
+    let json = json!({
+        "asset": asset,
+        "scene": 0,
+        "scenes": [{ "nodes": [0] }],
+        "nodes": [{ "name": "head", "mesh": 0 }],
+        "meshes": [{ "name": "head", "weights": [0.0],
+            "primitives": [{ "attributes": { "POSITION": 0, "NORMAL": 1 }, "indices": 2, "mode": 4,
+                "targets": [{ "POSITION": 3 }], "extras": { "facebake": { "group": "skin" } } }],
+            "extras": { "targetNames": ["t0"], "facebake": { "targets": [] } } }],
+        "animations": [{ "name": "clip",
+            "samplers": [{ "input": 4, "output": 5, "interpolation": "LINEAR" }],
+            "channels": [{ "sampler": 0, "target": { "node": 0, "path": "weights" } }] }],
+        "accessors": [
+            { "bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0.0, 0.0, 0.0], "max": [0.01, 0.01, 0.0] },
+            { "bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC3" },
+            { "bufferView": 2, "componentType": 5123, "count": 3, "type": "SCALAR" },
+            { "componentType": 5126, "count": 3, "type": "VEC3",
+              "sparse": { "count": 1, "indices": { "bufferView": 3, "componentType": 5123 }, "values": { "bufferView": 4 } } },
+            { "bufferView": 5, "componentType": 5126, "count": 2, "type": "SCALAR", "min": [0.0], "max": [0.5] },
+            { "bufferView": 6, "componentType": 5126, "count": 2, "type": "SCALAR" }
+        ],
+        "bufferViews": [view(0, 36), view(36, 36), view(72, 6), view(80, 2), view(84, 12), view(96, 8), view(104, 8)],
+        "buffers": [{ "byteLength": bin.len() }],
+    });
+    (json, bin)
+}
+
+/// One hostile file: its name, its bytes, and words the error message must contain.
+struct Case {
+    name: &'static str,
+    bytes: Vec<u8>,
+    expect: &'static str,
+}
+
+/// Deterministic pseudo-random bytes.
+fn garbage(n: usize, mut seed: u64) -> Vec<u8> {
+    (0..n)
+        .map(|_| {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 33) as u8
+        })
+        .collect()
+}
+
+/// The hostile corpus, derived from the valid baked file and its miniature.
+fn corpus() -> Vec<Case> {
+    let v = valid();
+    let full = split(&v.bytes);
+    let (mj, mb) = mini(&full.json["asset"]);
+    let mini_glb = glb(&mj, &mb);
+    let json_len = u32_at(&mini_glb, 12);
+    let mut cases = Vec::new();
+    let mut add = |name: &'static str, bytes: Vec<u8>, expect: &'static str| cases.push(Case { name, bytes, expect });
+    // A variant of the miniature with one change to its JSON.
+    let edit = |f: &dyn Fn(&mut Value)| {
+        let mut j = mj.clone();
+        f(&mut j);
+        glb(&j, &mb)
+    };
+    // A variant of the miniature with one change to its bytes.
+    let patch = |at: usize, value: u32| {
+        let mut b = mini_glb.clone();
+        b[at..at + 4].copy_from_slice(&value.to_le_bytes());
+        b
+    };
+    let gltf_uri = |uri: &str| {
+        let mut j = mj.clone();
+        j["buffers"][0]["uri"] = json!(uri);
+        serde_json::to_vec_pretty(&j).unwrap()
+    };
+
+    add("empty.glb", vec![], "not a valid glTF");
+    add("garbage.glb", garbage(4096, 1), "not a valid glTF");
+    let mut magic = garbage(4096, 2);
+    magic[..4].copy_from_slice(b"glTF");
+    magic[4..8].copy_from_slice(&2u32.to_le_bytes());
+    magic[8..12].copy_from_slice(&4096u32.to_le_bytes());
+    add("garbage_after_magic.glb", magic, "not a valid glTF");
+    add("truncated_in_header.glb", v.bytes[..7].to_vec(), "GLB header");
+    add("truncated_after_header.glb", v.bytes[..12].to_vec(), "GLB header");
+    add("truncated_mid_json.glb", v.bytes[..20 + 4000].to_vec(), "GLB header");
+    add("truncated_mid_bin.glb", mini_glb[..mini_glb.len() - 40].to_vec(), "GLB header");
+    add("truncated_mid_bin_of_baked.glb", v.bytes[..full.bin_at + 4096].to_vec(), "GLB header");
+    add("not_gltf.gltf", br#"{"hello": 1}"#.to_vec(), "not a valid glTF");
+    let mut no_asset = mj.clone();
+    no_asset.as_object_mut().unwrap().remove("asset");
+    add("missing_asset.gltf", serde_json::to_vec_pretty(&no_asset).unwrap(), "asset");
+    let deep = format!("{}{}", "[".repeat(100_000), "]".repeat(100_000));
+    add("deep_nesting.gltf", deep.into_bytes(), "not a valid glTF");
+    add("uri_parent.gltf", gltf_uri("../../etc/passwd"), "outside the file's folder");
+    add("uri_absolute.gltf", gltf_uri("/etc/passwd"), "outside the file's folder");
+    add("uri_http.gltf", gltf_uri("http://example.com/x.bin"), "outside the file's folder");
+    add("uri_missing.gltf", gltf_uri("missing.bin"), "missing.bin");
+    let mut no_bin = mini_glb[..12 + 8 + json_len].to_vec();
+    let total = no_bin.len() as u32;
+    no_bin[8..12].copy_from_slice(&total.to_le_bytes());
+    add("no_bin_chunk.glb", no_bin, "BIN chunk");
+    add("accessor_offset_past_view.glb", edit(&|j| j["accessors"][0]["byteOffset"] = json!(24)), "accessors[0]");
+    add("accessor_count_past_view.glb", edit(&|j| j["accessors"][1]["count"] = json!(100)), "accessors[1]");
+    add("accessor_offset_huge.glb", edit(&|j| j["accessors"][0]["byteOffset"] = json!(u64::MAX - 7)), "accessors[0]");
+    add("accessor_count_4000000000.glb", edit(&|j| j["accessors"][1]["count"] = json!(4_000_000_000u64)), "4000000000");
+    add("sparse_only_count_huge.glb", edit(&|j| j["accessors"][3]["count"] = json!(1u64 << 26)), "targets[0].POSITION");
+    add("view_past_buffer.glb", edit(&|j| j["bufferViews"][1]["byteOffset"] = json!(100)), "bufferViews[1]");
+    add("view_offset_huge.glb", edit(&|j| j["bufferViews"][1]["byteOffset"] = json!(u64::MAX - 7)), "bufferViews[1]");
+    add("buffer_length_huge.glb", edit(&|j| j["buffers"][0]["byteLength"] = json!(1u64 << 40)), "byteLength");
+    add("sparse_count_past_accessor_count.glb", edit(&|j| j["accessors"][3]["sparse"]["count"] = json!(5)), "sparse");
+    add(
+        "sparse_values_past_view.glb",
+        edit(&|j| j["accessors"][3]["sparse"]["values"]["byteOffset"] = json!(8)),
+        "sparse",
+    );
+    add("sparse_values_with_stride.glb", edit(&|j| j["bufferViews"][4]["byteStride"] = json!(4)), "sparse");
+    add(
+        "normal_scalar_with_stride.glb",
+        edit(&|j| {
+            j["accessors"][1]["type"] = json!("SCALAR");
+            j["bufferViews"][1]["byteStride"] = json!(4);
+        }),
+        "NORMAL",
+    );
+    add(
+        "position_index_out_of_range.glb",
+        edit(&|j| j["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = json!(99)),
+        "POSITION",
+    );
+    add(
+        "target_position_index_out_of_range.glb",
+        edit(&|j| j["meshes"][0]["primitives"][0]["targets"][0]["POSITION"] = json!(99)),
+        "not a valid glTF",
+    );
+    add("target_position_scalar.glb", edit(&|j| j["accessors"][3]["type"] = json!("SCALAR")), "expected VEC3 FLOAT");
+    add(
+        "animation_output_index_out_of_range.glb",
+        edit(&|j| j["animations"][0]["samplers"][0]["output"] = json!(99)),
+        "not a valid glTF",
+    );
+    add(
+        "channel_node_out_of_range.glb",
+        edit(&|j| j["animations"][0]["channels"][0]["target"]["node"] = json!(99)),
+        "target.node",
+    );
+    add(
+        "target_counts_differ.glb",
+        edit(&|j| {
+            let mut second = j["meshes"][0]["primitives"][0].clone();
+            second.as_object_mut().unwrap().remove("targets");
+            j["meshes"][0]["primitives"].as_array_mut().unwrap().push(second);
+        }),
+        "different target counts",
+    );
+    add("weights_unsigned_int.glb", edit(&|j| j["accessors"][5]["componentType"] = json!(5125)), "animations[0]");
+    let mut stuck = mb.clone();
+    stuck[96..104].copy_from_slice(&f32s(&[0.5, 0.5]));
+    add("key_times_not_increasing.glb", glb(&mj, &stuck), "not strictly increasing");
+    add(
+        "missing_extras.glb",
+        edit(&|j| {
+            j["asset"].as_object_mut().unwrap().remove("extras");
+        }),
+        "not a facebake file",
+    );
+    add("glb_length_too_large.glb", patch(8, mini_glb.len() as u32 + 1000), "GLB header");
+    add("glb_length_too_small.glb", patch(8, mini_glb.len() as u32 - 40), "GLB header");
+    add("glb_length_below_header.glb", patch(8, 4), "GLB header");
+    add("json_chunk_past_end.glb", patch(12, 0x7fff_fff0), "JSON chunk length");
+    add("bin_chunk_past_end.glb", patch(12 + 8 + json_len, mb.len() as u32 + 64), "BIN");
+    cases
+}
+
+fn corpus_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/corpus")
+}
+
+/// Writes the corpus into `tests/corpus/`, leaving files with the same bytes alone.
+fn write_corpus() -> Vec<Case> {
+    let dir = corpus_dir();
+    std::fs::create_dir_all(&dir).unwrap();
+    let cases = corpus();
+    for c in &cases {
+        assert!(c.bytes.len() < 300_000, "{}: {} bytes", c.name, c.bytes.len());
+        let path = dir.join(c.name);
+        if std::fs::read(&path).ok().as_deref() != Some(&c.bytes[..]) {
+            std::fs::write(&path, &c.bytes).unwrap();
+        }
+    }
+    cases
+}
+
+struct Run {
+    code: Option<i32>,
+    stdout: String,
+    stderr: String,
+    took: Duration,
+}
+
+/// `facebake validate FILE`, killed after `limit`; the report goes to a scratch
+/// folder so the corpus stays clean.
+fn validate(file: &Path, limit: Duration) -> Run {
+    let dir = scratch("runs");
+    let stem = file.file_name().unwrap().to_string_lossy().to_string();
+    let (out, err) = (dir.join(format!("{stem}.out")), dir.join(format!("{stem}.err")));
+    let start = Instant::now();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_facebake"))
+        .arg("validate")
+        .arg(file)
+        .arg("--json")
+        .arg(dir.join(format!("{stem}.validation.json")))
+        .stdin(Stdio::null())
+        .stdout(std::fs::File::create(&out).unwrap())
+        .stderr(std::fs::File::create(&err).unwrap())
+        .spawn()
+        .unwrap();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if start.elapsed() > limit {
+            child.kill().unwrap();
+            child.wait().unwrap();
+            panic!("{}: still running after {limit:?}", file.display());
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    Run {
+        code: status.code(),
+        stdout: std::fs::read_to_string(&out).unwrap(),
+        stderr: std::fs::read_to_string(&err).unwrap(),
+        took: start.elapsed(),
+    }
+}
+
+#[test]
+fn corpus_files_are_refused_cleanly() {
+    let cases = write_corpus();
+    // Every file in the folder, including any added by hand.
+    let mut files: Vec<PathBuf> =
+        std::fs::read_dir(corpus_dir()).unwrap().map(|e| e.unwrap().path()).filter(|p| p.is_file()).collect();
+    files.sort();
+    let mut failures = Vec::new();
+    for file in &files {
+        let name = file.file_name().unwrap().to_string_lossy().to_string();
+        let r = validate(file, LIMIT);
+        let expect = cases.iter().find(|c| c.name == name).map_or("", |c| c.expect);
+        let error_lines: Vec<&str> = r.stderr.lines().filter(|l| l.starts_with("facebake: error: ")).collect();
+        let ok = r.code == Some(2)
+            && !r.stderr.contains("panicked")
+            && error_lines.len() == 1
+            && error_lines[0].contains(&name)
+            && r.stderr.contains(expect)
+            && r.took < LIMIT;
+        eprintln!("{name}: exit {:?} in {:.0} ms: {}", r.code, r.took.as_secs_f64() * 1e3, r.stderr.trim());
+        if !ok {
+            failures.push(format!(
+                "{name}: exit {:?}, expected `{expect}`, stderr: {}, stdout: {}",
+                r.code,
+                r.stderr.trim(),
+                r.stdout.trim()
+            ));
+        }
+    }
+    assert!(files.len() >= cases.len());
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn the_miniature_itself_reads() {
+    let (j, b) = mini(&split(&valid().bytes).json["asset"]);
+    let path = scratch("mini").join("mini.glb");
+    std::fs::write(&path, glb(&j, &b)).unwrap();
+    let imported = facebake::validate::read::read(&path).expect("the miniature reads");
+    assert_eq!(imported.primitives[0].targets[0].0[1], [0.0, 0.0, 0.001]);
+    assert_eq!(imported.animations.len(), 1);
+}
+
+/// Every prefix of the miniature, and many of the baked file (every length in the
+/// headers and around chunk boundaries, and a spread through the JSON and BIN).
+#[test]
+fn every_truncation_is_refused() {
+    let v = valid();
+    let (j, b) = mini(&split(&v.bytes).json["asset"]);
+    let mini = glb(&j, &b);
+    let dir = scratch("truncations");
+    let full = &v.bytes;
+    let json_end = 20 + u32_at(full, 12);
+    let mut cuts: Vec<(&[u8], usize)> = (0..mini.len()).map(|n| (&mini[..], n)).collect();
+    let mut lengths: Vec<usize> = (0..64).collect();
+    for edge in [json_end, json_end + 8, full.len()] {
+        lengths.extend(edge.saturating_sub(16)..edge.min(full.len()));
+    }
+    lengths.extend((0..200).map(|i| i * full.len() / 200));
+    lengths.sort();
+    lengths.dedup();
+    cuts.extend(lengths.into_iter().map(|n| (&full[..], n)));
+    for (k, (bytes, n)) in cuts.into_iter().enumerate() {
+        let path = dir.join(format!("cut{}.glb", k % 8));
+        std::fs::write(&path, &bytes[..n]).unwrap();
+        match std::panic::catch_unwind(|| facebake::validate::read::read(&path)) {
+            Ok(Ok(_)) => panic!("a {n}-byte prefix of a {}-byte GLB was accepted", bytes.len()),
+            Ok(Err(e)) => assert!(e.to_string().contains("cut"), "{e}"),
+            Err(_) => panic!("reading a {n}-byte prefix of a {}-byte GLB panicked", bytes.len()),
+        }
+    }
+}
+
+#[test]
+fn untampered_file_passes() {
+    let r = validate(&valid().path, FULL_LIMIT);
+    assert_eq!(r.code, Some(0), "stdout: {}\nstderr: {}", r.stdout, r.stderr);
+    assert!(r.stdout.contains("PASSED"), "{}", r.stdout);
+}
+
+fn read_index(bin: &[u8], at: usize, component: u64) -> usize {
+    match component {
+        5121 => bin[at] as usize,
+        5123 => u16::from_le_bytes([bin[at], bin[at + 1]]) as usize,
+        _ => u32_at(bin, at),
+    }
+}
+
+fn at(v: &Value, key: &str) -> usize {
+    v[key].as_u64().unwrap_or(0) as usize
+}
+
+/// One millimetre added to one sparse POSITION delta: the muscle row fails at that
+/// vertex, under that target's name.
+#[test]
+fn tampered_target_delta_names_the_vertex() {
+    let v = valid();
+    let Glb { json, mut bin, bin_at: _ } = split(&v.bytes);
+    let prim = 0;
+    let targets = json["meshes"][0]["primitives"][prim]["targets"].as_array().unwrap();
+    let (t, accessor) = targets
+        .iter()
+        .enumerate()
+        .map(|(t, tg)| (t, &json["accessors"][at(tg, "POSITION")]))
+        .find(|(_, a)| a["sparse"]["count"].as_u64().unwrap_or(0) >= 16)
+        .expect("a sparse POSITION target");
+    let sparse = &accessor["sparse"];
+    let k = at(sparse, "count") / 2;
+    let iv = &json["bufferViews"][at(&sparse["indices"], "bufferView")];
+    let component = sparse["indices"]["componentType"].as_u64().unwrap();
+    let isize = match component {
+        5121 => 1,
+        5123 => 2,
+        _ => 4,
+    };
+    let gltf_vertex =
+        read_index(&bin, at(iv, "byteOffset") + at(&sparse["indices"], "byteOffset") + k * isize, component);
+    let vv = &json["bufferViews"][at(&sparse["values"], "bufferView")];
+    let value_at = at(vv, "byteOffset") + at(&sparse["values"], "byteOffset") + k * 12;
+    let x = f32::from_le_bytes(bin[value_at..value_at + 4].try_into().unwrap()) + 1e-3;
+    bin[value_at..value_at + 4].copy_from_slice(&x.to_le_bytes());
+    let path = scratch("tampered").join("tampered_target.glb");
+    std::fs::write(&path, glb(&json, &bin)).unwrap();
+
+    // Which mesh vertex that glTF vertex is, by its rest position.
+    let imported = facebake::validate::read::read(&v.path).unwrap();
+    let base = imported.primitives[prim].base[gltf_vertex];
+    let mesh_vertex = v
+        .mesh_positions
+        .iter()
+        .position(|p| p.map(f32::to_bits) == base.map(f32::to_bits))
+        .expect("the vertex is on the mesh");
+    let name = json["meshes"][0]["extras"]["targetNames"][t].as_str().unwrap();
+
+    let r = validate(&path, FULL_LIMIT);
+    assert_eq!(r.code, Some(1), "stdout: {}\nstderr: {}", r.stdout, r.stderr);
+    assert!(!r.stderr.contains("panicked"), "{}", r.stderr);
+    let row = r
+        .stdout
+        .lines()
+        .find(|l| l.starts_with("targets: muscles"))
+        .unwrap_or_else(|| panic!("no muscle row in {}", r.stdout));
+    assert!(row.contains(" NO "), "{row}");
+    assert!(
+        row.contains(&format!("vertex {mesh_vertex} ")),
+        "expected vertex {mesh_vertex} (glTF vertex {gltf_vertex} of primitive {prim}): {row}"
+    );
+    assert!(row.contains(name), "expected target {name}: {row}");
+    assert!(r.stderr.contains(&format!("at vertex {mesh_vertex}")), "{}", r.stderr);
+}
+
+/// One weight key of one clip raised by 1: that clip fails, the others pass.
+#[test]
+fn tampered_weight_key_names_the_clip() {
+    let v = valid();
+    let Glb { json, mut bin, bin_at: _ } = split(&v.bytes);
+    let width = json["meshes"][0]["extras"]["targetNames"].as_array().unwrap().len();
+    let anims = json["animations"].as_array().unwrap();
+    let a = anims.len() / 2;
+    let anim = &anims[a];
+    let sampler = &anim["samplers"][0];
+    assert_eq!(sampler["interpolation"], "LINEAR");
+    let output = &json["accessors"][at(sampler, "output")];
+    let view = &json["bufferViews"][at(output, "bufferView")];
+    let start = at(view, "byteOffset") + at(output, "byteOffset");
+    let weight = |bin: &[u8], i: usize| f32::from_le_bytes(bin[start + 4 * i..start + 4 * i + 4].try_into().unwrap());
+    let keys = at(output, "count") / width;
+    // The key and target with the largest weight.
+    let i = (0..keys * width).max_by(|&i, &j| weight(&bin, i).total_cmp(&weight(&bin, j))).unwrap();
+    assert!(weight(&bin, i) > 0.1, "clip {} barely moves", anim["name"]);
+    let w = weight(&bin, i) + 1.0;
+    bin[start + 4 * i..start + 4 * i + 4].copy_from_slice(&w.to_le_bytes());
+    let path = scratch("tampered").join("tampered_clip.glb");
+    std::fs::write(&path, glb(&json, &bin)).unwrap();
+
+    let r = validate(&path, FULL_LIMIT);
+    assert_eq!(r.code, Some(1), "stdout: {}\nstderr: {}", r.stdout, r.stderr);
+    assert!(!r.stderr.contains("panicked"), "{}", r.stderr);
+    let name = anim["name"].as_str().unwrap();
+    let rows: Vec<&str> = r.stdout.lines().filter(|l| l.starts_with("clip: ")).collect();
+    assert_eq!(rows.len(), anims.len(), "{}", r.stdout);
+    for line in rows {
+        assert_eq!(
+            line.contains(" NO "),
+            line.starts_with(&format!("clip: {name} ")),
+            "only clip {name} should fail: {line}"
+        );
+    }
+    assert!(r.stderr.contains(&format!("clip: {name} (")), "{}", r.stderr);
+}
