@@ -94,12 +94,15 @@ pub fn run(jobs: &BakeJobs) -> Result<()> {
     std::fs::create_dir_all(&jobs.out_dir).map_err(|e| Error::io(&jobs.out_dir, e))?;
     let progress = Progress::new();
     let results: Vec<Result<String>> = jobs.inputs.par_iter().map(|inputs| run_one(jobs, inputs, &progress)).collect();
+    let several = jobs.inputs.len() > 1;
     let mut first_error = None;
     for r in results {
         match r {
             Ok(summary) => crate::say!("{summary}"),
             Err(e) => {
-                eprintln!("facebake: error: {e}");
+                if several {
+                    eprintln!("facebake: error: {e}");
+                }
                 first_error.get_or_insert(e);
             }
         }

@@ -205,6 +205,9 @@ struct RenderArgs {
     /// the default when no pose is given.
     #[arg(long)]
     sheet: bool,
+    /// Render the sheet of the 34 emotions of Table 2 (front views).
+    #[arg(long)]
+    emotions: bool,
     /// Tint skin by how far it moved (red = the pose's largest displacement).
     #[arg(long)]
     heatmap: bool,
@@ -508,22 +511,51 @@ fn render(a: &RenderArgs) -> Result<()> {
         let image = preview.pair(&l.model.positions(&pose), a.size, a.heatmap);
         write_png(format!("{}.png", a.pose.label()), &image)?;
     }
-    if a.sheet || !posed {
-        let mut names = vec!["neutral".to_string()];
-        names.extend(l.facs.expressions.iter().map(|e| e.id.clone()));
-        let tiles: Vec<(String, crate::render::Image)> = names
+    let sheet = |tiles: Vec<(String, Pose)>, pair: bool, cols: usize, title: String, file: &str| -> Result<()> {
+        let size = if pair { a.size / 2 + a.size / 4 } else { a.size / 2 };
+        let images: Vec<(String, crate::render::Image)> = tiles
             .par_iter()
-            .map(|name| {
-                let pose = match name.as_str() {
-                    "neutral" => Pose::neutral(&l.model),
-                    e => PoseBuilder::new(&l.model, &l.facs).expression(e, a.pose.intensity)?.build(),
+            .map(|(name, pose)| {
+                let p = l.model.positions(pose);
+                let image = if pair {
+                    preview.pair(&p, size, a.heatmap)
+                } else {
+                    preview.render(&p, crate::render::View::Front, size, a.heatmap)
                 };
-                Ok((name.clone(), preview.pair(&l.model.positions(&pose), a.size / 2 + a.size / 4, a.heatmap)))
+                (name.clone(), image)
             })
-            .collect::<Result<_>>()?;
+            .collect();
+        write_png(file.into(), &contact_sheet(&images, cols, &title))
+    };
+    if a.sheet || (!posed && !a.emotions) {
+        let mut tiles = vec![("neutral".to_string(), Pose::neutral(&l.model))];
+        for e in &l.facs.expressions {
+            tiles
+                .push((e.id.clone(), PoseBuilder::new(&l.model, &l.facs).expression(&e.id, a.pose.intensity)?.build()));
+        }
         let title =
             format!("facebake: six basic expressions (Table 3 rates x {}), rig {}", a.pose.intensity, l.model.name);
-        write_png("expressions.png".into(), &contact_sheet(&tiles, 2, &title))?;
+        sheet(tiles, true, 2, title, "expressions.png")?;
+    }
+    if a.emotions {
+        let tiles = l
+            .facs
+            .emotions
+            .iter()
+            .map(|e| {
+                Ok((
+                    format!("{} {}", e.number, e.id),
+                    PoseBuilder::new(&l.model, &l.facs).emotion(&e.id, a.pose.intensity)?.build(),
+                ))
+            })
+            .collect::<Result<_>>()?;
+        sheet(
+            tiles,
+            false,
+            6,
+            format!("facebake: the 34 emotions of Table 2 (x {})", a.pose.intensity),
+            "emotions.png",
+        )?;
     }
     Ok(())
 }

@@ -165,3 +165,72 @@ fn bad_bake_input_is_refused_without_output() {
     assert!(leftovers.is_empty(), "no output after an error");
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+fn facebake(args: &[&std::ffi::OsStr]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_facebake")).args(args).output().unwrap()
+}
+
+#[test]
+fn unwritable_folder_and_mismatched_rig_are_input_errors() {
+    let dir = std::env::temp_dir().join(format!("facebake-bakeio-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("not-a-folder");
+    std::fs::write(&file, "x").unwrap();
+    let out = facebake(&["bake".as_ref(), "--out-dir".as_ref(), file.join("sub").as_os_str()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not-a-folder"));
+    // A mesh the built-in rig does not fit: a single quad.
+    let quad = dir.join("quad.obj");
+    std::fs::write(&quad, "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n").unwrap();
+    let out = facebake(&["bake".as_ref(), quad.as_os_str(), "--out-dir".as_ref(), dir.as_os_str()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("quad.obj") && !err.contains("panicked"), "{err}");
+    assert_eq!(err.lines().filter(|l| l.starts_with("facebake: error")).count(), 1, "{err}");
+    assert!(!dir.join("quad.glb").exists());
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn validate_refuses_another_rig_and_compares_references() {
+    let (dir, _) = bake(&["--sets", "muscles", "--clips", "onsets", "--no-validate"], "digest");
+    let glb = dir.join("facebake_head.glb");
+    let rig = dir.join("other.rig.toml");
+    let text = include_str!("../assets/hm08.rig.toml").replace("scale = 1.3", "scale = 1.2");
+    std::fs::write(&rig, text).unwrap();
+    let out = facebake(&["validate".as_ref(), glb.as_os_str(), "--rig".as_ref(), rig.as_os_str()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("rig digest mismatch"), "{err}");
+    // --reference: a file against itself matches target by target and clip by clip.
+    let out = facebake(&["validate".as_ref(), glb.as_os_str(), "--reference".as_ref(), glb.as_os_str()]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}");
+    assert!(stdout.contains("target M_zygomaticus_major_L") && stdout.contains("clip onset_anger"), "{stdout}");
+    // Against a bake from another rig, the targets of the changed muscle differ.
+    let other = dir.join("other");
+    let out = facebake(&[
+        "bake".as_ref(),
+        "--rig".as_ref(),
+        rig.as_os_str(),
+        "--sets".as_ref(),
+        "muscles".as_ref(),
+        "--clips".as_ref(),
+        "onsets".as_ref(),
+        "--no-validate".as_ref(),
+        "--out-dir".as_ref(),
+        other.as_os_str(),
+    ]);
+    assert!(out.status.success());
+    let out = facebake(&[
+        "validate".as_ref(),
+        glb.as_os_str(),
+        "--reference".as_ref(),
+        other.join("facebake_head.glb").as_os_str(),
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{stdout}");
+    assert!(stdout.lines().any(|l| l.contains("target M_risorius_L") && l.ends_with("NO")), "{stdout}");
+    assert!(stdout.lines().any(|l| l.contains("target M_zygomaticus_major_L") && l.ends_with("yes")), "{stdout}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
