@@ -22,7 +22,7 @@ fn median_ms(runs: usize, mut f: impl FnMut()) -> f64 {
 }
 
 fn main() {
-    let l = facebake::cli::Inputs::default().load().expect("built-in inputs");
+    let l = facebake::input::Inputs::default().load().expect("built-in inputs");
     let settings = Settings {
         sets: vec![TargetSet::Muscles, TargetSet::Facs, TargetSet::Expressions],
         clips: vec![ClipSet::Onsets, ClipSet::Emotions, ClipSet::Timelines],
@@ -62,11 +62,8 @@ fn main() {
     let (sparse_bytes, dense_bytes) = (build(false).1.len(), build(true).1.len());
     let dir = std::env::temp_dir().join(format!("facebake-bench-{}", std::process::id()));
     let path = dir.join("bench.glb");
-    let provenance = serde_json::json!({
-        "mesh": { "digest": bake::mesh_digest(&l.mesh) },
-        "rig": { "digest": bake::text_digest(&l.rig_text), "text": l.rig_text },
-    });
-    bake::write(&path, bake::Format::Glb, &l.mesh, &baked, Interpolation::Linear, provenance).unwrap();
+    let options = bake::WriteOptions { format: bake::Format::Glb, interpolation: Interpolation::Linear, dense: false };
+    bake::write(&path, options, &l.mesh, &baked, bake::provenance(&l, &baked, &settings)).unwrap();
     let validate_ms = median_ms(3, || assert!(facebake::validate::validate_file(&path, &l).unwrap().passed));
     std::fs::remove_dir_all(&dir).unwrap();
 

@@ -11,6 +11,7 @@ use crate::clips::{self, Clip, Interpolation, Keys, TargetLayout, TimeChoice};
 use crate::error::{Error, Result};
 use crate::facs::Facs;
 use crate::gltf_writer::{self, Asset, SampledClip};
+use crate::input::Loaded;
 use crate::mesh::Mesh;
 use crate::model::FaceModel;
 use crate::targets::{self, jaw_target_name, muscle_target_name, JawSteps, Target, TargetSet};
@@ -173,28 +174,39 @@ pub enum Format {
     Gltf,
 }
 
-/// Writes the baked asset with sparse targets; returns the paths written.
-pub fn write(
-    path: &Path,
-    format: Format,
-    mesh: &Mesh,
-    baked: &Baked,
-    interpolation: Interpolation,
-    provenance: Value,
-) -> Result<Vec<PathBuf>> {
-    write_with(path, format, mesh, baked, interpolation, provenance, false)
+/// How to write a baked asset.
+#[derive(Debug, Clone, Copy)]
+pub struct WriteOptions {
+    /// `.glb` or `.gltf` + `.bin`.
+    pub format: Format,
+    /// Key interpolation of the clips.
+    pub interpolation: Interpolation,
+    /// Every target dense instead of sparse (for size comparisons).
+    pub dense: bool,
 }
 
-/// [`write`], with every target dense when `dense` (for size comparisons).
-pub fn write_with(
+/// What a file was made from, stored as `asset.extras.facebake`: mesh and rig
+/// digests (and the rig itself), the tables' digest, jaw in-betweens, settings.
+pub fn provenance(l: &Loaded, baked: &Baked, s: &Settings) -> Value {
+    json!({
+        "mesh": { "origin": l.mesh.origin, "digest": mesh_digest(&l.mesh), "unit_m": l.mesh.unit_m, "vertices": l.mesh.positions.len() },
+        "rig": { "name": l.model.name, "digest": text_digest(&l.rig_text), "text": l.rig_text },
+        "facs": { "digest": text_digest(&l.facs_text) },
+        "jaw_steps": baked.jaw,
+        "settings": { "pattern": s.pattern.name(), "time": s.time.name(), "intensity": s.intensity, "hold_s": s.hold,
+            "key_tolerance": s.key_tolerance, "jaw_tolerance_of_head_height": s.jaw_tolerance },
+    })
+}
+
+/// Writes the baked asset; returns the paths written.
+pub fn write(
     path: &Path,
-    format: Format,
+    options: WriteOptions,
     mesh: &Mesh,
     baked: &Baked,
-    interpolation: Interpolation,
     provenance: Value,
-    dense: bool,
 ) -> Result<Vec<PathBuf>> {
+    let WriteOptions { format, interpolation, dense } = options;
     let clips = baked.clips.iter().map(|(clip, keys)| SampledClip { clip, keys, interpolation }).collect();
     let asset = Asset { mesh, targets: &baked.targets, clips, provenance, dense };
     let (mut json, bin) = gltf_writer::build(&asset);

@@ -9,8 +9,8 @@ use rayon::prelude::*;
 use serde_json::{json, Value};
 
 use crate::bake::{self, Format, Settings, Timer};
-use crate::cli::Inputs;
 use crate::error::{Error, Result};
+use crate::input::Inputs;
 use crate::targets::TargetSet;
 use crate::validate;
 
@@ -134,15 +134,9 @@ fn run_one(jobs: &BakeJobs, inputs: &Inputs, progress: &Progress) -> Result<Stri
     let baked = bake::bake(&l.model, &l.facs, &l.mesh, s)?;
     let bake_s = timer.seconds();
     step.next("writing glTF");
-    let provenance = json!({
-        "mesh": { "origin": l.mesh.origin, "digest": bake::mesh_digest(&l.mesh), "unit_m": l.mesh.unit_m, "vertices": l.mesh.positions.len() },
-        "rig": { "name": l.model.name, "digest": bake::text_digest(&l.rig_text), "text": l.rig_text },
-        "facs": { "digest": bake::text_digest(&l.facs_text) },
-        "jaw_steps": baked.jaw,
-        "settings": { "pattern": s.pattern.name(), "time": s.time.name(), "intensity": s.intensity, "hold_s": s.hold,
-            "key_tolerance": s.key_tolerance, "jaw_tolerance_of_head_height": s.jaw_tolerance },
-    });
-    let mut written = bake::write_with(&path, jobs.format, &l.mesh, &baked, s.interpolation, provenance, jobs.dense)?;
+    let provenance = bake::provenance(&l, &baked, s);
+    let options = bake::WriteOptions { format: jobs.format, interpolation: s.interpolation, dense: jobs.dense };
+    let mut written = bake::write(&path, options, &l.mesh, &baked, provenance)?;
     let bytes: u64 = written.iter().map(|p| std::fs::metadata(p).map(|m| m.len()).unwrap_or(0)).sum();
     if jobs.exr {
         let exr = jobs.out_dir.join(format!("{stem}.targets.exr"));

@@ -6,10 +6,10 @@ use clap::{Args, Parser, Subcommand};
 
 use crate::error::{Error, Result};
 use crate::facs::{Facs, Region};
-use crate::mesh::Mesh;
+use crate::input::Inputs;
 use crate::model::{FaceModel, Pose};
 use crate::pose::{parse_action_unit, parse_assignment, PoseBuilder};
-use crate::rig::{self, RigFile};
+
 use crate::timing::Pattern;
 
 /// Bake facial muscle simulation into glTF 2.0 blendshapes and animations.
@@ -36,70 +36,6 @@ enum Command {
     Bake(BakeArgs),
     /// Re-import a baked .glb/.gltf and compare it with direct evaluation of the model.
     Validate(ValidateArgs),
-}
-
-/// Where the mesh, rig and tables come from.
-#[derive(Args, Debug, Clone, Default)]
-pub struct Inputs {
-    /// A face mesh (OBJ); default: the built-in MakeHuman hm08 head.
-    #[arg(long, value_name = "OBJ")]
-    pub mesh: Option<PathBuf>,
-    /// Metres per unit of --mesh.
-    #[arg(long, value_name = "M", default_value_t = 1.0)]
-    pub unit: f64,
-    /// A rig file (TOML, docs/RIG.md); default: the built-in hm08 rig.
-    #[arg(long, value_name = "TOML")]
-    pub rig: Option<PathBuf>,
-    /// FACS tables (TOML, like assets/facs.toml); default: the built-in tables.
-    #[arg(long, value_name = "TOML")]
-    pub facs: Option<PathBuf>,
-}
-
-/// The loaded, checked inputs.
-pub struct Loaded {
-    /// The mesh.
-    pub mesh: Mesh,
-    /// The tables.
-    pub facs: Facs,
-    /// The rig text, for digests.
-    pub rig_text: String,
-    /// The FACS tables' text, for digests.
-    pub facs_text: String,
-    /// The resolved model.
-    pub model: FaceModel,
-}
-
-fn read(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|e| Error::io(path, e))
-}
-
-impl Inputs {
-    /// Loads and resolves everything once.
-    pub fn load(&self) -> Result<Loaded> {
-        self.load_with_rig_text(None)
-    }
-
-    /// Like [`Inputs::load`], with the rig given as `(origin, text)` instead of a file.
-    pub fn load_with_rig_text(&self, rig: Option<(String, String)>) -> Result<Loaded> {
-        let facs_text = match &self.facs {
-            Some(p) => read(p)?,
-            None => crate::facs::BUILTIN_TOML.to_string(),
-        };
-        let facs_origin = self.facs.as_ref().map_or("assets/facs.toml".to_string(), |p| p.display().to_string());
-        let facs = Facs::from_toml(&facs_text, &facs_origin)?;
-        let mesh = match &self.mesh {
-            Some(p) => Mesh::from_obj_file(p, self.unit)?,
-            None => Mesh::builtin_head(),
-        };
-        let (rig_text, origin) = match (&self.rig, rig) {
-            (Some(p), _) => (read(p)?, p.display().to_string()),
-            (None, Some((origin, text))) => (text, origin),
-            (None, None) => (rig::BUILTIN_TOML.to_string(), "built-in rig".to_string()),
-        };
-        let file = RigFile::from_toml(&rig_text, &origin)?;
-        let model = rig::resolve(&file, &origin, &mesh, &facs)?;
-        Ok(Loaded { mesh, facs, rig_text, facs_text, model })
-    }
 }
 
 #[derive(Args, Debug)]
@@ -458,7 +394,10 @@ impl BakeArgs {
         let timelines = if self.timelines.is_empty() {
             vec![("assets/story.timeline.toml".to_string(), crate::bake::STORY.to_string())]
         } else {
-            self.timelines.iter().map(|p| Ok((p.display().to_string(), read(p)?))).collect::<Result<_>>()?
+            self.timelines
+                .iter()
+                .map(|p| Ok((p.display().to_string(), crate::input::read_text(p)?)))
+                .collect::<Result<_>>()?
         };
         let settings = crate::bake::Settings {
             sets: self.sets.clone(),

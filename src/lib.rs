@@ -15,6 +15,7 @@
 //!                                                               validate (re-import)
 //! ```
 //!
+//! * [`input`] loads and checks everything a command needs, once.
 //! * [`mesh`] loads the face mesh (the built-in MakeHuman hm08 head or a user OBJ).
 //! * [`facs`] holds the paper's Tables 1–4.
 //! * [`rig`] parses a rig file and resolves it on a mesh into a [`model::FaceModel`].
@@ -54,6 +55,7 @@ pub mod error;
 pub mod exr_writer;
 pub mod facs;
 pub mod gltf_writer;
+pub mod input;
 pub mod mesh;
 pub mod model;
 pub mod obj;

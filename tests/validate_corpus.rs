@@ -10,8 +10,8 @@ use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 use facebake::bake::{self, ClipSet, Format, Settings};
-use facebake::cli::Inputs;
 use facebake::clips::{Interpolation, TimeChoice};
+use facebake::input::Inputs;
 use facebake::targets::TargetSet;
 use facebake::timing::Pattern;
 use serde_json::{json, Value};
@@ -39,10 +39,7 @@ struct Valid {
 fn valid() -> &'static Valid {
     static VALID: OnceLock<Valid> = OnceLock::new();
     VALID.get_or_init(|| {
-        let inputs = Inputs {
-            unit: 1.0,
-            ..Inputs::default()
-        };
+        let inputs = Inputs { unit: 1.0, ..Inputs::default() };
         let l = inputs.load().expect("built-in inputs load");
         let s = Settings {
             sets: vec![TargetSet::Muscles],
@@ -58,35 +55,12 @@ fn valid() -> &'static Valid {
             jaw_tolerance: 2.5e-4,
         };
         let baked = bake::bake(&l.model, &l.facs, &l.mesh, &s).expect("bake");
-        let provenance = json!({
-            "mesh": { "origin": l.mesh.origin, "digest": bake::mesh_digest(&l.mesh), "unit_m": l.mesh.unit_m, "vertices": l.mesh.positions.len() },
-            "rig": { "name": l.model.name, "digest": bake::text_digest(&l.rig_text), "text": l.rig_text },
-            "facs": { "digest": bake::text_digest(&l.facs_text) },
-            "jaw_steps": baked.jaw,
-            "settings": { "pattern": s.pattern.name(), "time": s.time.name(), "intensity": s.intensity, "hold_s": s.hold,
-                "key_tolerance": s.key_tolerance, "jaw_tolerance_of_head_height": s.jaw_tolerance },
-        });
+        let provenance = bake::provenance(&l, &baked, &s);
         let path = scratch("valid").join("valid.glb");
-        bake::write(
-            &path,
-            Format::Glb,
-            &l.mesh,
-            &baked,
-            s.interpolation,
-            provenance,
-        )
-        .expect("write");
-        let mesh_positions = l
-            .mesh
-            .positions
-            .iter()
-            .map(|p| (*p * l.mesh.unit_m).as_vec3().to_array())
-            .collect();
-        Valid {
-            bytes: std::fs::read(&path).unwrap(),
-            path,
-            mesh_positions,
-        }
+        let options = bake::WriteOptions { format: Format::Glb, interpolation: s.interpolation, dense: false };
+        bake::write(&path, options, &l.mesh, &baked, provenance).expect("write");
+        let mesh_positions = l.mesh.positions.iter().map(|p| (*p * l.mesh.unit_m).as_vec3().to_array()).collect();
+        Valid { bytes: std::fs::read(&path).unwrap(), path, mesh_positions }
     })
 }
 

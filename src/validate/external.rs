@@ -17,9 +17,9 @@ use glam::DVec3;
 use serde::Deserialize;
 
 use super::{key, Errors, Row, CLIP_TOLERANCE};
-use crate::cli::Loaded;
 use crate::clips::Clip;
 use crate::error::{Error, Result};
+use crate::input::Loaded;
 
 #[derive(Deserialize)]
 struct External {

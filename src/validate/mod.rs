@@ -16,9 +16,9 @@ use glam::DVec3;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::cli::Loaded;
 use crate::clips::Clip;
 use crate::error::{Error, Result};
+use crate::input::Loaded;
 use crate::targets::{PoseRecord, TargetSet};
 use read::Imported;
 
