@@ -186,3 +186,37 @@ fn emotion_regions_take_only_their_muscles() {
     assert_eq!(rate("depressor_anguli_oris_L"), 0.0, "sadness's mouth is not used");
     assert_eq!(p.jaw_deg, 3.5, "the jaw belongs to the lower region: anger's angle");
 }
+
+#[test]
+fn jaw_height_band_limits_a_plain_obj_to_the_lower_face() {
+    // The built-in head loaded as a plain OBJ: no hm08 table, weight maps or joints.
+    let mesh = Mesh::from_obj_text(facebake::mesh::BUILTIN_OBJ, "head.obj", 0.1).unwrap();
+    let rig = r#"
+format = "facebake-rig-1"
+name = "plain"
+vertex_ids = "mesh"
+[jaw]
+pivot = { xyz = [0.0, 6.885, 0.641] }
+l = 0.5
+L = 0.85
+height_band = [6.50, 6.61]
+"#;
+    let facs = Facs::builtin();
+    let model = rig::resolve(&RigFile::from_toml(rig, "plain.toml").unwrap(), "plain.toml", &mesh, &facs).unwrap();
+    let d = model.displacements(&Pose { jaw_deg: 10.0, ..Pose::neutral(&model) });
+    let skin = mesh.group("skin").unwrap().vertices.clone();
+    for v in skin {
+        let p = mesh.positions[v as usize];
+        if p.y >= 6.61 {
+            assert_eq!(d[v as usize], DVec3::ZERO, "vertex {v} above the band moved");
+        }
+    }
+    let chin =
+        (0..mesh.positions.len()).find(|&v| (mesh.positions[v] - DVec3::new(0.0, 6.2, 1.43)).length() < 0.05).unwrap();
+    let jaw = model.jaw.as_ref().unwrap();
+    let full = jaw.skin_displacement(mesh.positions[chin], 1.0, 10.0);
+    assert!((d[chin] - full).length() < 1e-12, "below the band: full weight");
+    let bad = rig.replace("[6.50, 6.61]", "[6.61, 6.50]");
+    let err = rig::resolve(&RigFile::from_toml(&bad, "bad.toml").unwrap(), "bad.toml", &mesh, &facs).unwrap_err();
+    assert!(err.to_string().contains("height_band"), "{err}");
+}

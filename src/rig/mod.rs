@@ -153,6 +153,11 @@ pub struct JawSpec {
     /// Groups that rotate rigidly by θ. Default value: `[]`.
     #[serde(default)]
     pub rigid_groups: Vec<String>,
+    /// For meshes without a weight map: `[full, none]` heights (mesh-unit y); skin at
+    /// or below `full` follows the jaw fully, at or above `none` not at all, linearly
+    /// between (e.g. `full` just under the lower lip, `none` at the mouth line).
+    /// Multiplies the weight map when both are given. Default value: none.
+    pub height_band: Option<[f64; 2]>,
 }
 
 /// A named vertex mask: the vertices of `groups` whose `weight_map` value lies in

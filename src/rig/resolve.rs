@@ -296,9 +296,15 @@ impl<'a> Context<'a> {
         }
         let sel = self.selection(at, &j.groups)?;
         let weights = j.weight_map.as_deref().map(|w| self.weight_map(at, w)).transpose()?;
+        if let Some([full, none]) = j.height_band {
+            if !(full.is_finite() && none.is_finite() && full < none) {
+                return Err(self.err(at, format!("height_band [{full}, {none}] must be [full, none] with full < none")));
+            }
+        }
+        let band = |y: f64| j.height_band.map_or(1.0, |[full, none]| ((none - y) / (none - full)).clamp(0.0, 1.0));
         let region = (0..self.mesh.positions.len())
             .filter(|&v| sel[v])
-            .map(|v| (v as u32, weights.map_or(1.0, |w| w[v])))
+            .map(|v| (v as u32, weights.map_or(1.0, |w| w[v]) * band(self.mesh.positions[v].y)))
             .filter(|&(v, w)| {
                 w > 0.0 && w >= j.min_weight && (self.mesh.positions[v as usize] - pivot).dot(axis).abs() <= j.big_l
             })
