@@ -109,12 +109,23 @@ pub fn build_clips(model: &FaceModel, facs: &Facs, s: &Settings) -> Result<Vec<C
             s.emotions.clone()
         };
         for id in ids {
-            out.push(clips::emotion_clip(model, facs, &id, s.hold, s.time, s.pattern, s.intensity)?);
+            let clip = clips::emotion_clip(model, facs, &id, s.hold, s.time, s.pattern, s.intensity)?;
+            // `--emotion 33 --emotion determination` name the same clip once.
+            if !out.iter().any(|c: &Clip| c.name == clip.name) {
+                out.push(clip);
+            }
         }
     }
     if s.clips.contains(&ClipSet::Timelines) {
         for (origin, text) in &s.timelines {
-            out.push(Timeline::from_toml(text, origin)?.clip(model, facs, origin)?);
+            let clip = Timeline::from_toml(text, origin)?.clip(model, facs, origin)?;
+            if out.iter().any(|c| c.name == clip.name) {
+                return Err(Error::input(
+                    origin,
+                    format!("another timeline is also called `{}`; clip names must be unique", clip.info.subject),
+                ));
+            }
+            out.push(clip);
         }
     }
     Ok(out)

@@ -84,13 +84,25 @@ impl Step {
 
     fn done(&self) {
         if let Some(b) = &self.bar {
-            b.finish_with_message("done");
+            b.finish_and_clear();
         }
     }
 }
 
 /// Runs all jobs; the first failure is returned after every job has finished.
 pub fn run(jobs: &BakeJobs) -> Result<()> {
+    let mut stems: Vec<String> = jobs.inputs.iter().map(stem).collect();
+    stems.sort();
+    if let Some(w) = stems.windows(2).find(|w| w[0] == w[1]) {
+        return Err(Error::input(
+            "command line",
+            format!(
+                "two inputs would both write `{}` in {}; rename one or bake them separately",
+                w[0],
+                jobs.out_dir.display()
+            ),
+        ));
+    }
     std::fs::create_dir_all(&jobs.out_dir).map_err(|e| Error::io(&jobs.out_dir, e))?;
     let progress = Progress::new();
     let results: Vec<Result<String>> = jobs.inputs.par_iter().map(|inputs| run_one(jobs, inputs, &progress)).collect();
@@ -116,11 +128,7 @@ pub fn run(jobs: &BakeJobs) -> Result<()> {
 
 fn run_one(jobs: &BakeJobs, inputs: &Inputs, progress: &Progress) -> Result<String> {
     let timer = Timer::start();
-    let stem = inputs
-        .mesh
-        .as_ref()
-        .and_then(|m| m.file_stem())
-        .map_or("facebake_head".to_string(), |s| s.to_string_lossy().to_string());
+    let stem = stem(inputs);
     let ext = match jobs.format {
         Format::Glb => "glb",
         Format::Gltf => "gltf",
@@ -197,6 +205,15 @@ fn run_one(jobs: &BakeJobs, inputs: &Inputs, progress: &Progress) -> Result<Stri
         timer.seconds(),
         report_path(&path).display()
     ))
+}
+
+/// The output file stem of an input: its OBJ's stem, or `facebake_head`.
+fn stem(inputs: &Inputs) -> String {
+    inputs
+        .mesh
+        .as_ref()
+        .and_then(|m| m.file_stem())
+        .map_or("facebake_head".to_string(), |s| s.to_string_lossy().to_string())
 }
 
 fn report_path(path: &std::path::Path) -> PathBuf {

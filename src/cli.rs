@@ -88,7 +88,9 @@ impl PoseArgs {
             let (name, k) = parse_assignment(spec)?;
             b = b.muscle(name, k)?;
         }
-        Ok(b.build().scaled(self.intensity))
+        let pose = b.build().scaled(self.intensity);
+        pose.check_range().map_err(|m| Error::input("command line", format!("the pose has {m}")))?;
+        Ok(pose)
     }
 
     /// A short file-name-friendly label.
@@ -386,9 +388,9 @@ fn rig_json(a: &RigArgs) -> Result<()> {
 
 impl BakeArgs {
     fn to_job_args(&self) -> Result<crate::bake_cli::BakeJobs> {
-        for (name, v) in [("--intensity", self.intensity), ("--hold", self.hold)] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(Error::input("command line", format!("{name} must be a number >= 0")));
+        for (name, v, max) in [("--intensity", self.intensity, 10.0), ("--hold", self.hold, 3600.0)] {
+            if !(v.is_finite() && (0.0..=max).contains(&v)) {
+                return Err(Error::input("command line", format!("{name} must be a number from 0 to {max}")));
             }
         }
         let timelines = if self.timelines.is_empty() {

@@ -440,7 +440,8 @@ pub fn sample(clip: &Clip, layout: &TargetLayout, interpolation: Interpolation, 
     }
     times.retain(|t| (0.0..=clip.duration).contains(t));
     times.sort_by(f64::total_cmp);
-    times.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+    // Keys are stored as float32: keep them distinct there (10 µs apart at least).
+    times.dedup_by(|a, b| (*a - *b).abs() < 1e-5 || (*a as f32) == (*b as f32));
     let values = times.iter().map(|&t| layout.weights(clip, t)).collect();
     let tangents = (interpolation == Interpolation::Cubicspline).then(|| {
         times

@@ -37,17 +37,14 @@ pub mod bake;
 pub mod bake_cli;
 pub mod cli;
 pub mod clips;
-/// `println!` that ends the process quietly when standard output is closed (for
-/// example `facebake list | head`), instead of panicking.
+/// `println!` that ignores a closed standard output (for example
+/// `facebake validate FILE | head`) instead of panicking; the command still runs
+/// to the end and exits with its own code.
 #[macro_export]
 macro_rules! say {
     ($($arg:tt)*) => {{
         use std::io::Write as _;
-        if let Err(e) = writeln!(std::io::stdout(), $($arg)*) {
-            if e.kind() == std::io::ErrorKind::BrokenPipe {
-                std::process::exit(0);
-            }
-        }
+        let _ = writeln!(std::io::stdout(), $($arg)*);
     }};
 }
 

@@ -150,7 +150,15 @@ impl Mesh {
             return Err("the OBJ has no faces; expected a polygon mesh".into());
         }
         if let Some(i) = self.positions.iter().position(|p| !p.is_finite()) {
-            return Err(format!("vertex {i} has a non-finite coordinate {:?}", self.positions[i]));
+            let p = self.positions[i];
+            return Err(format!(
+                "vertex {} (OBJ `v` line {}) has a non-finite coordinate ({}, {}, {})",
+                i,
+                i + 1,
+                p.x,
+                p.y,
+                p.z
+            ));
         }
         if !self.corner_uv.is_empty() && self.corner_uv.len() != self.corner_vertex.len() {
             return Err("some faces have UVs and others do not; expected all or none".into());

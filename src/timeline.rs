@@ -66,6 +66,12 @@ impl Timeline {
     /// Parses a timeline; `origin` names the file in errors.
     pub fn from_toml(text: &str, origin: &str) -> Result<Timeline> {
         let t: Timeline = toml::from_str(text).map_err(|e| Error::input(origin, e.to_string()))?;
+        if t.name.is_empty() || !t.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
+            return Err(Error::input(
+                origin,
+                format!("name `{}`: use letters, digits, `_` and `-` only (it names the clip and files)", t.name),
+            ));
+        }
         if t.format != "facebake-timeline-1" {
             return Err(Error::input(origin, format!("format `{}`, expected `facebake-timeline-1`", t.format)));
         }
@@ -105,8 +111,8 @@ impl Timeline {
                     format!("starts at {} s, overlapping the previous change, which ends at {free_at:.3} s", e.at),
                 ));
             }
-            if !(e.intensity.is_finite() && e.intensity >= 0.0) {
-                return Err(bad(i, format!("intensity {} must be 0 or more", e.intensity)));
+            if !(e.intensity.is_finite() && (0.0..=10.0).contains(&e.intensity)) {
+                return Err(bad(i, format!("intensity {} must be from 0 to 10", e.intensity)));
             }
             if e.transition.is_some_and(|d| !(d.is_finite() && d > 0.0)) {
                 return Err(bad(i, "transition must be a positive number of seconds".into()));

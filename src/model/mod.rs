@@ -54,14 +54,6 @@ impl Muscle {
             Shape::Sphincter(s) => s.displacement(p, k),
         }
     }
-
-    /// Whether `p` lies in the muscle's zone of influence.
-    pub fn reaches(&self, p: DVec3) -> bool {
-        match &self.shape {
-            Shape::Linear(m) => m.weight(p) > 0.0,
-            Shape::Sphincter(s) => s.weight(p) > 0.0,
-        }
-    }
 }
 
 /// A resolved rig on a mesh.
@@ -91,6 +83,24 @@ impl Pose {
     /// The rest pose of `model`.
     pub fn neutral(model: &FaceModel) -> Pose {
         Pose { contraction: vec![0.0; model.muscles.len()], jaw_deg: 0.0 }
+    }
+
+    /// Largest |contraction| a pose may use (Table 3's largest is 0.65).
+    pub const MAX_CONTRACTION: f64 = 10.0;
+    /// Largest |jaw angle|, degrees.
+    pub const MAX_JAW_DEG: f64 = 90.0;
+
+    /// `Err` with a reason when a rate or the jaw angle is not finite or beyond
+    /// [`Pose::MAX_CONTRACTION`] / [`Pose::MAX_JAW_DEG`], where the model would fold
+    /// the face inside out.
+    pub fn check_range(&self) -> Result<(), String> {
+        if self.contraction.iter().any(|k| k.is_nan() || k.abs() > Pose::MAX_CONTRACTION) {
+            return Err(format!("a contraction rate beyond ±{} (Table 3's largest is 0.65)", Pose::MAX_CONTRACTION));
+        }
+        if self.jaw_deg.is_nan() || self.jaw_deg.abs() > Pose::MAX_JAW_DEG {
+            return Err(format!("jaw angle {}° beyond ±{}°", self.jaw_deg, Pose::MAX_JAW_DEG));
+        }
+        Ok(())
     }
 
     /// Every rate and the jaw angle times `factor`.

@@ -53,10 +53,7 @@ pub fn compare(path: &Path, l: &Loaded) -> Result<Row> {
             ))
         })
         .collect();
-    let mut by_pos: HashMap<[u32; 3], u32> = HashMap::new();
-    for (i, p) in l.mesh.positions.iter().enumerate() {
-        by_pos.entry(key((*p * l.mesh.unit_m).as_vec3().to_array())).or_insert(i as u32);
-    }
+    let by_pos = super::rest_index(l);
     let vertex: Vec<Vec<u32>> = ext
         .base
         .iter()

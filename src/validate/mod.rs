@@ -137,11 +137,18 @@ fn key(p: [f32; 3]) -> [u32; 3] {
     p.map(f32::to_bits)
 }
 
-fn match_vertices(imported: &Imported, l: &Loaded, origin: &str) -> Result<Matching> {
-    let mut by_pos: HashMap<[u32; 3], u32> = HashMap::new();
+/// Mesh vertices by the float32 bits of their rest position in metres, as a glTF
+/// reader sees them.
+fn rest_index(l: &Loaded) -> HashMap<[u32; 3], u32> {
+    let mut by_pos = HashMap::new();
     for (i, p) in l.mesh.positions.iter().enumerate() {
         by_pos.entry(key((*p * l.mesh.unit_m).as_vec3().to_array())).or_insert(i as u32);
     }
+    by_pos
+}
+
+fn match_vertices(imported: &Imported, l: &Loaded, origin: &str) -> Result<Matching> {
+    let by_pos = rest_index(l);
     let vertex = imported
         .primitives
         .iter()
@@ -157,7 +164,7 @@ fn match_vertices(imported: &Imported, l: &Loaded, origin: &str) -> Result<Match
 }
 
 /// Accumulates errors.
-#[derive(Default)]
+#[derive(Default, Clone)]
 struct Errors {
     max: f64,
     sum_sq: f64,
@@ -260,6 +267,17 @@ fn check_digests(imported: &Imported, l: &Loaded, origin: &str) -> Result<()> {
     let p = imported.provenance.as_ref().ok_or_else(|| {
         Error::input(origin, "asset.extras.facebake is missing: not a facebake file, or its extras were stripped")
     })?;
+    if let Some(unit) = p["mesh"]["unit_m"].as_f64() {
+        if unit != l.mesh.unit_m {
+            return Err(Error::input(
+                origin,
+                format!(
+                    "the file was baked with {unit} m per mesh unit, the given mesh has {}; pass --unit {unit}",
+                    l.mesh.unit_m
+                ),
+            ));
+        }
+    }
     let want_mesh = crate::bake::mesh_digest(&l.mesh);
     let want_rig = crate::bake::text_digest(&l.rig_text);
     for (what, field, want) in [("mesh", &p["mesh"]["digest"], want_mesh), ("rig", &p["rig"]["digest"], want_rig)] {
@@ -304,7 +322,7 @@ fn compare_targets(
         .collect::<Result<_>>()?;
     let mut rows = Vec::new();
     for set in [TargetSet::Muscles, TargetSet::Facs, TargetSet::Expressions] {
-        let of_set: Vec<Errors> = per_target.iter().filter(|(s, _)| *s == set).map(|(_, e)| clone_errors(e)).collect();
+        let of_set: Vec<Errors> = per_target.iter().filter(|(s, _)| *s == set).map(|(_, e)| e.clone()).collect();
         if of_set.is_empty() {
             continue;
         }
@@ -313,10 +331,6 @@ fn compare_targets(
         rows.push(e.row(format!("targets: {}", set.name()), n, l, TARGET_TOLERANCE, true));
     }
     Ok(rows)
-}
-
-fn clone_errors(e: &Errors) -> Errors {
-    Errors { max: e.max, sum_sq: e.sum_sq, n: e.n, worst: e.worst.clone(), max_normal: e.max_normal }
 }
 
 /// Sample times: every key, the middle of every key interval, and a uniform grid of

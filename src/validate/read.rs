@@ -315,8 +315,15 @@ fn load_buffers(gltf: &Gltf, path: &Path) -> std::result::Result<Vec<Vec<u8>>, S
                         ));
                     }
                     let full = dir.join(rel);
-                    let len =
-                        std::fs::metadata(&full).map_err(|e| format!("buffers[{}].uri `{uri}`: {e}", b.index()))?.len();
+                    let meta = std::fs::symlink_metadata(&full)
+                        .map_err(|e| format!("buffers[{}].uri `{uri}`: {e}", b.index()))?;
+                    if !meta.is_file() {
+                        return Err(format!(
+                            "buffers[{}].uri `{uri}` is a link or not a regular file; refused",
+                            b.index()
+                        ));
+                    }
+                    let len = meta.len();
                     if len > MAX_FILE {
                         return Err(format!("buffers[{}] is too large", b.index()));
                     }
