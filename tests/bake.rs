@@ -234,3 +234,47 @@ fn validate_refuses_another_rig_and_compares_references() {
     assert!(stdout.lines().any(|l| l.contains("target M_zygomaticus_major_L") && l.ends_with("yes")), "{stdout}");
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[test]
+fn review_regressions() {
+    // Pattern V at the longest times puts a jaw crossing on V's stop: keys must
+    // stay strictly increasing as float32.
+    let (dir, stdout) =
+        bake(&["--sets", "muscles", "--clips", "onsets", "--pattern", "V", "--time", "longest"], "patv");
+    assert!(stdout.contains("validation passed"), "{stdout}");
+    // A timeline name is part of file names: no paths.
+    let t = dir.join("t.toml");
+    std::fs::write(
+        &t,
+        "format = \"facebake-timeline-1\"\nname = \"x/../../escaped\"\n[[event]]\nat = 0.0\nneutral = true\n",
+    )
+    .unwrap();
+    let out = facebake(&["bake".as_ref(), "--timeline".as_ref(), t.as_os_str(), "--out-dir".as_ref(), dir.as_os_str()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("letters, digits"));
+    // Two inputs with one stem would overwrite each other.
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    for d in [&a, &b] {
+        std::fs::create_dir_all(d).unwrap();
+        std::fs::write(d.join("face.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+    }
+    let out = facebake(&[
+        "bake".as_ref(),
+        a.join("face.obj").as_os_str(),
+        b.join("face.obj").as_os_str(),
+        "--out-dir".as_ref(),
+        dir.as_os_str(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("would both write `face`"));
+    // A .gltf whose buffer is a symbolic link is refused, wherever the link points.
+    let (gdir, _) = bake(&["--format", "gltf", "--sets", "muscles", "--clips", "onsets", "--no-validate"], "link");
+    let bin = gdir.join("facebake_head.bin");
+    std::fs::rename(&bin, gdir.join("real.bin")).unwrap();
+    std::os::unix::fs::symlink(gdir.join("real.bin"), &bin).unwrap();
+    let out = facebake(&["validate".as_ref(), gdir.join("facebake_head.gltf").as_os_str()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("is a link or not a regular file"));
+    std::fs::remove_dir_all(dir).unwrap();
+    std::fs::remove_dir_all(gdir).unwrap();
+}
