@@ -4,8 +4,9 @@
 use std::time::Instant;
 
 use facebake::bake::{self, ClipSet, Settings};
-use facebake::clips::{Interpolation, TimeChoice};
+use facebake::clips::TimeChoice;
 use facebake::gltf_writer::{self, Asset, SampledClip};
+use facebake::keys::Interpolation;
 use facebake::targets::{self, JawSteps, TargetSet};
 use facebake::timing::Pattern;
 

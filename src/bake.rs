@@ -7,11 +7,12 @@ use std::time::Instant;
 use serde_json::{json, Value};
 use sha2::{Digest, Sha256};
 
-use crate::clips::{self, Clip, Interpolation, Keys, TargetLayout, TimeChoice};
+use crate::clips::{self, Clip, TimeChoice};
 use crate::error::{Error, Result};
 use crate::facs::Facs;
 use crate::gltf_writer::{self, Asset, SampledClip};
 use crate::input::Loaded;
+use crate::keys::{self, Interpolation, Keys, TargetLayout};
 use crate::mesh::Mesh;
 use crate::model::FaceModel;
 use crate::targets::{self, jaw_target_name, muscle_target_name, JawSteps, Target, TargetSet};
@@ -152,7 +153,7 @@ pub fn bake(model: &FaceModel, facs: &Facs, mesh: &Mesh, s: &Settings) -> Result
     let clips = clips
         .into_iter()
         .map(|c| {
-            let keys = clips::sample(&c, &layout, s.interpolation, s.key_tolerance);
+            let keys = keys::sample(&c, &layout, s.interpolation, s.key_tolerance);
             (c, keys)
         })
         .collect();

@@ -189,8 +189,8 @@ struct BakeArgs {
     #[arg(long, default_value_t = 1.0)]
     hold: f64,
     /// Animation key interpolation.
-    #[arg(long, value_enum, default_value_t = crate::clips::Interpolation::Linear)]
-    interpolation: crate::clips::Interpolation,
+    #[arg(long, value_enum, default_value_t = crate::keys::Interpolation::Linear)]
+    interpolation: crate::keys::Interpolation,
     /// Output format.
     #[arg(long, value_enum, default_value_t = crate::bake::Format::Glb)]
     format: crate::bake::Format,

@@ -15,7 +15,8 @@ use glam::DVec3;
 use rayon::prelude::*;
 use serde_json::{json, Value};
 
-use crate::clips::{Clip, Interpolation, Keys};
+use crate::clips::Clip;
+use crate::keys::{Interpolation, Keys};
 use crate::mesh::{Group, Mesh};
 use crate::targets::Target;
 

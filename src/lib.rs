@@ -21,6 +21,9 @@
 //! * [`rig`] parses a rig file and resolves it on a mesh into a [`model::FaceModel`].
 //! * [`model`] evaluates eqs. (1)–(5) for a [`model::Pose`].
 //! * [`pose`] turns expressions, emotions, AUs and muscle rates into poses.
+//! * [`targets`], [`clips`], [`timeline`] and [`keys`] make morph targets and
+//!   animation keys; [`gltf_writer`], [`obj`], [`exr_writer`] and [`render`] write
+//!   them; [`validate`] re-imports and compares.
 //!
 //! ```
 //! use facebake::{facs::Facs, mesh::Mesh, pose, rig};
@@ -53,6 +56,7 @@ pub mod exr_writer;
 pub mod facs;
 pub mod gltf_writer;
 pub mod input;
+pub mod keys;
 pub mod mesh;
 pub mod model;
 pub mod obj;

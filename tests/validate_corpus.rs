@@ -10,8 +10,9 @@ use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 use facebake::bake::{self, ClipSet, Format, Settings};
-use facebake::clips::{Interpolation, TimeChoice};
+use facebake::clips::TimeChoice;
 use facebake::input::Inputs;
+use facebake::keys::Interpolation;
 use facebake::targets::TargetSet;
 use facebake::timing::Pattern;
 use serde_json::{json, Value};
