@@ -216,6 +216,14 @@ height_band = [6.50, 6.61]
     let jaw = model.jaw.as_ref().unwrap();
     let full = jaw.skin_displacement(mesh.positions[chin], 1.0, 10.0);
     assert!((d[chin] - full).length() < 1e-12, "below the band: full weight");
+    // d measured from a point: at that point α = θ, so the chin turns fully even
+    // with a small l.
+    let from_chin = rig.replace("l = 0.5\n", "l = 0.05\nd_origin = { xyz = [0.0, 6.2, 1.43] }\n");
+    let m2 = rig::resolve(&RigFile::from_toml(&from_chin, "c.toml").unwrap(), "c.toml", &mesh, &facs).unwrap();
+    let j2 = m2.jaw.as_ref().unwrap();
+    assert!(j2.distance(mesh.positions[chin]) < 0.05);
+    let far = mesh.positions[chin] + DVec3::new(0.3, 0.0, 0.0);
+    assert!((j2.distance(far) - (far - DVec3::new(0.0, 6.2, 1.43)).length()).abs() < 1e-12);
     let bad = rig.replace("[6.50, 6.61]", "[6.61, 6.50]");
     let err = rig::resolve(&RigFile::from_toml(&bad, "bad.toml").unwrap(), "bad.toml", &mesh, &facs).unwrap_err();
     assert!(err.to_string().contains("height_band"), "{err}");

@@ -32,6 +32,9 @@ pub struct Jaw {
     pub region: Vec<(u32, f64)>,
     /// Vertices that rotate rigidly by θ (lower teeth, tongue).
     pub rigid: Vec<u32>,
+    /// When set, d is the distance from this point (e.g. the mouth's centre) instead
+    /// of the lateral distance from the mid-plane.
+    pub d_origin: Option<DVec3>,
 }
 
 /// The rotation angle α(d) of eq. (5) for jaw angle `theta` (any angular unit).
@@ -47,9 +50,13 @@ pub fn angle_at(d: f64, theta: f64, l: f64, big_l: f64) -> f64 {
 }
 
 impl Jaw {
-    /// Lateral distance d of `p` from the mid-plane through the pivot.
-    pub fn lateral_distance(&self, p: DVec3) -> f64 {
-        (p - self.pivot).dot(self.axis).abs()
+    /// The d of eq. (5): the lateral distance of `p` from the mid-plane through the
+    /// pivot, or its distance from `d_origin` when that is set.
+    pub fn distance(&self, p: DVec3) -> f64 {
+        match self.d_origin {
+            Some(o) => p.distance(o),
+            None => (p - self.pivot).dot(self.axis).abs(),
+        }
     }
 
     /// `p` rotated about the jaw axis by `alpha` radians.
@@ -59,7 +66,7 @@ impl Jaw {
 
     /// Displacement of a skin point with region weight `w` at jaw angle `theta_deg`.
     pub fn skin_displacement(&self, p: DVec3, w: f64, theta_deg: f64) -> DVec3 {
-        let alpha = w * angle_at(self.lateral_distance(p), theta_deg.to_radians(), self.l, self.big_l);
+        let alpha = w * angle_at(self.distance(p), theta_deg.to_radians(), self.l, self.big_l);
         self.rotate(p, alpha) - p
     }
 
@@ -89,8 +96,15 @@ mod tests {
 
     #[test]
     fn rigid_points_keep_their_distances_and_open_downwards() {
-        let jaw =
-            Jaw { pivot: DVec3::new(0.0, 7.0, 0.6), axis: DVec3::X, l: 0.3, big_l: 0.8, region: vec![], rigid: vec![] };
+        let jaw = Jaw {
+            pivot: DVec3::new(0.0, 7.0, 0.6),
+            axis: DVec3::X,
+            l: 0.3,
+            big_l: 0.8,
+            region: vec![],
+            rigid: vec![],
+            d_origin: None,
+        };
         let a = DVec3::new(0.0, 6.6, 1.2);
         let b = DVec3::new(-0.2, 6.5, 1.1);
         let (a2, b2) = (a + jaw.rigid_displacement(a, 10.0), b + jaw.rigid_displacement(b, 10.0));

@@ -18,7 +18,7 @@ use serde::Serialize;
 use crate::facs::Region;
 pub use jaw::Jaw;
 pub use linear::LinearMuscle;
-pub use sphincter::{Part, Sphincter};
+pub use sphincter::{Direction, Part, Sphincter};
 
 /// The geometry of one muscle.
 #[derive(Debug, Clone, Serialize)]

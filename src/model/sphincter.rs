@@ -51,6 +51,20 @@ pub struct Sphincter {
     /// plane, the motion is scaled by |OP|/r0 so points cannot pass through O while
     /// the model stays linear in k. 0 = off, the literal eq. (4).
     pub core: f64,
+    /// Direction of the motion: within the plane (the reconstruction, default) or
+    /// straight towards O (OP/|OP| read in 3-D).
+    pub direction: Direction,
+}
+
+/// Which way eq. (4) moves a point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Direction {
+    /// Towards O within the ellipse's plane (OP projected onto it).
+    #[default]
+    Plane,
+    /// Towards O itself, OP/|OP| in three dimensions.
+    Centre,
 }
 
 impl Sphincter {
@@ -85,10 +99,13 @@ impl Sphincter {
     pub fn displacement(&self, p: DVec3, k: f64) -> DVec3 {
         let w = self.weight(p);
         let op = p - self.centre;
-        let in_plane = op - op.dot(self.normal()) * self.normal();
-        let r = in_plane.length();
+        let towards = match self.direction {
+            Direction::Plane => op - op.dot(self.normal()) * self.normal(),
+            Direction::Centre => op,
+        };
+        let r = towards.length();
         let core = if r < self.core { r / self.core } else { 1.0 };
-        match in_plane.try_normalize() {
+        match towards.try_normalize() {
             Some(dir) if w > 0.0 => -(2.0 * k * self.scale * w * core) * dir,
             _ => DVec3::ZERO,
         }
@@ -110,6 +127,7 @@ mod tests {
             depth: [-0.5, 1.0],
             scale: 0.1,
             core: 0.0,
+            direction: Direction::Plane,
         }
     }
 
@@ -159,6 +177,14 @@ mod tests {
         assert_eq!(cored.displacement(outside, 1.0), literal.displacement(outside, 1.0));
         let one = cored.displacement(inside, 1.0);
         assert!((cored.displacement(inside, 0.46) - 0.46 * one).length() < 1e-15);
+    }
+
+    #[test]
+    fn centre_direction_moves_straight_towards_o() {
+        let s = Sphincter { direction: Direction::Centre, ..eye(Part::Whole) };
+        let p = DVec3::new(1.0, 0.5, 0.2);
+        let mag = 2.0 * 0.3 * 0.1 * (1.0 - std::f64::consts::FRAC_1_SQRT_2);
+        assert!((s.displacement(p, 0.3) + mag * p.normalize()).length() < 1e-15);
     }
 
     #[test]

@@ -120,6 +120,10 @@ pub struct SphincterSpec {
     /// linearly to 0, so lips or lids cannot cross. Default value: 0 (literal eq. 4).
     #[serde(default)]
     pub core: f64,
+    /// `plane` (towards O within the ellipse's plane) or `centre` (straight towards
+    /// O, OP/|OP| in 3-D). Default value: `plane`.
+    #[serde(default)]
+    pub direction: crate::model::Direction,
     /// Vertex groups or masks the sphincter may move. Default value: `["skin"]`.
     #[serde(default = "skin")]
     pub groups: Vec<String>,
@@ -158,6 +162,9 @@ pub struct JawSpec {
     /// between (e.g. `full` just under the lower lip, `none` at the mouth line).
     /// Multiplies the weight map when both are given. Default value: none.
     pub height_band: Option<[f64; 2]>,
+    /// Measure eq. (5)'s d from this point instead of laterally from the mid-plane.
+    /// Default value: none (lateral distance).
+    pub d_origin: Option<PointSpec>,
 }
 
 /// A named vertex mask: the vertices of `groups` whose `weight_map` value lies in

@@ -277,6 +277,7 @@ impl<'a> Context<'a> {
             depth: s.depth,
             scale: s.scale * s.ly,
             core: s.core,
+            direction: s.direction,
         };
         let vertices = self.zone(at, &s.groups, |p| sp.weight(p) > 0.0)?;
         Ok(self.muscle(name, &s.muscle, Shape::Sphincter(sp), vertices))
@@ -302,17 +303,17 @@ impl<'a> Context<'a> {
             }
         }
         let band = |y: f64| j.height_band.map_or(1.0, |[full, none]| ((none - y) / (none - full)).clamp(0.0, 1.0));
+        let d_origin = j.d_origin.as_ref().map(|p| self.point("jaw.d_origin", p, false)).transpose()?;
+        let d = |p: DVec3| d_origin.map_or((p - pivot).dot(axis).abs(), |o| p.distance(o));
         let region = (0..self.mesh.positions.len())
             .filter(|&v| sel[v])
             .map(|v| (v as u32, weights.map_or(1.0, |w| w[v]) * band(self.mesh.positions[v].y)))
-            .filter(|&(v, w)| {
-                w > 0.0 && w >= j.min_weight && (self.mesh.positions[v as usize] - pivot).dot(axis).abs() <= j.big_l
-            })
+            .filter(|&(v, w)| w > 0.0 && w >= j.min_weight && d(self.mesh.positions[v as usize]) <= j.big_l)
             .collect();
         let rigid_sel = self.selection(at, &j.rigid_groups)?;
         let rigid =
             (0..self.mesh.positions.len() as u32).filter(|&v| rigid_sel[v as usize] && !sel[v as usize]).collect();
-        Ok(Jaw { pivot, axis, l: j.l, big_l: j.big_l, region, rigid })
+        Ok(Jaw { pivot, axis, l: j.l, big_l: j.big_l, region, rigid, d_origin })
     }
 }
 
