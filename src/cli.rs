@@ -249,13 +249,14 @@ fn validate(a: &ValidateArgs) -> Result<()> {
         write_json(&a.json.clone().unwrap_or_else(|| a.file.with_extension("reference.json")), &report)?;
         return finish(report.passed, &report.summary());
     }
+    let imported = validate::read::read(&a.file)?;
     let rig = match &a.rig {
         Some(_) => None,
-        None => Some(validate::read::stored_rig(&a.file)?),
+        None => Some(validate::read::stored_rig(&imported, &a.file)?),
     };
     let inputs = Inputs { mesh: a.mesh.clone(), unit: a.unit, rig: a.rig.clone(), facs: a.facs.clone() };
     let l = inputs.load_with_rig_text(rig)?;
-    let mut report = validate::validate_file(&a.file, &l)?;
+    let mut report = validate::validate_imported(&imported, &a.file, &l)?;
     for ext in &a.external {
         report.clips.push(validate::external::compare(ext, &l)?);
     }

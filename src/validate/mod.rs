@@ -222,10 +222,14 @@ impl Errors {
 /// Validates `path` against the model in `l`; fails (as input) when the file's
 /// digests do not match it.
 pub fn validate_file(path: &Path, l: &Loaded) -> Result<Report> {
+    validate_imported(&read::read(path)?, path, l)
+}
+
+/// [`validate_file`] for a file already read from `path`.
+pub fn validate_imported(imported: &Imported, path: &Path, l: &Loaded) -> Result<Report> {
     let origin = path.display().to_string();
-    let imported = read::read(path)?;
-    check_digests(&imported, l, &origin)?;
-    let matching = match_vertices(&imported, l, &origin)?;
+    check_digests(imported, l, &origin)?;
+    let matching = match_vertices(imported, l, &origin)?;
     let records: Vec<(String, TargetSet, PoseRecord)> = imported
         .target_records
         .clone()
@@ -250,8 +254,8 @@ pub fn validate_file(path: &Path, l: &Loaded) -> Result<Report> {
             format!("{width} targets but {} records and {} targetNames", records.len(), imported.target_names.len()),
         ));
     }
-    let targets = compare_targets(&imported, &matching, l, &records, &origin)?;
-    let clips = compare_clips(&imported, &matching, l, &origin)?;
+    let targets = compare_targets(imported, &matching, l, &records, &origin)?;
+    let clips = compare_clips(imported, &matching, l, &origin)?;
     let passed = targets.iter().chain(&clips).all(|r| r.passed);
     Ok(Report { file: origin, head_height_mm: l.mesh.head_height() * l.mesh.unit_m * 1e3, targets, clips, passed })
 }

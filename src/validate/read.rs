@@ -62,8 +62,7 @@ fn extras(raw: &gltf::json::Extras) -> Option<Value> {
 
 /// The rig text stored in a baked file's `asset.extras.facebake.rig.text`, as
 /// `(origin, text)`.
-pub fn stored_rig(path: &Path) -> Result<(String, String)> {
-    let imported = read(path)?;
+pub fn stored_rig(imported: &Imported, path: &Path) -> Result<(String, String)> {
     let provenance = imported.provenance.as_ref().ok_or_else(|| {
         Error::input(
             path.display(),
