@@ -614,8 +614,8 @@ The output is deterministic (byte-identical on every run).
 * **skin**: faces of vertex group `body` (hm08 vertices 0..13379) whose *all*
   vertices have y > %(cut)g dm.  The result is one connected manifold quad
   surface with exactly one open boundary loop (the neck cut, %(nloop)d vertices).
-  Note: the underside of the jaw lies at y ~ 6.16, so this cut also removes the
-  under-chin skin.  Below the cut lie:
+  The underside of the jaw lies at y ~ 6.16 dm, above the default cut (6.0 dm),
+  so the chin is kept whole.  Below the cut lie:
 %(cutnote)s
 * **eye_L, eye_R, teeth_upper, teeth_lower, tongue**: the OBJ faces all of whose
   vertices lie in hm08 groups `helper-l-eye`, `helper-r-eye`,
@@ -627,7 +627,11 @@ The output is deterministic (byte-identical on every run).
   appearance in its faces (hm08 face order).  `head.json` gives each vertex's
   hm08 index, mirror twin (from `hm08.mirror`), the weight of bone `jaw`, and
   joint positions (centroids of hm08 joint cubes: `jaw_pivot` = `joint-mouth`,
-  the head of MakeHuman's jaw bone; `chin` = `joint-jaw`; eyes, lids, `head`).
+  the head of MakeHuman's jaw bone; `chin` = `joint-jaw`; eyes, lids, `head`),
+  and `jaw_region`: each skin vertex's rotation about the jaw pivot's X axis in
+  the sculpted `mouth-open` unit divided by the median rotation of the lower teeth
+  in that unit, clamped to [0, 1] (MakeHuman's jaw-bone weights leave the lower lip
+  at 0); the rig uses it as the region weight w of eq. (5).
 * `makehuman_units.json`: the %(nunits)d expression units of
   `targets/expression/units/caucasian/`, remapped to head.obj indices (entries
   outside the head dropped), displacements in decimetres, rounded to 6 decimals.
