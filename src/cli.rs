@@ -16,7 +16,13 @@ use crate::timing::Pattern;
 ///
 /// With no arguments, `facebake bake` bakes the built-in MakeHuman head into out/.
 #[derive(Parser, Debug)]
-#[command(name = "facebake", version, about, long_about = None)]
+#[command(
+    name = "facebake",
+    version,
+    about,
+    long_about = None,
+    after_help = "Examples:\n  facebake bake                                  bake the built-in head into out/facebake_head.glb\n  facebake render                                out/render/expressions.png\n  facebake eval --emotion determination          out/determination.obj\n  facebake validate out/facebake_head.glb        re-import and compare with the model\n\nDocs: README.md, docs/MODEL.md (the model), docs/RIG.md (rig files), docs/TIMELINE.md."
+)]
 pub struct Cli {
     #[command(subcommand)]
     command: Command,
