@@ -21,8 +21,42 @@ pub struct Line {
     pub name: String,
     /// Largest position difference, millimetres.
     pub max_mm: f64,
+    /// RMS position difference, millimetres.
+    pub rms_mm: f64,
+    /// Rest position (metres, in the first file) of the vertex with the largest difference.
+    pub worst_at_m: [f64; 3],
     /// Within tolerance.
     pub passed: bool,
+}
+
+/// Accumulates per-vertex differences.
+#[derive(Default)]
+struct Diff {
+    max: f64,
+    sum_sq: f64,
+    n: usize,
+    worst: usize,
+}
+
+impl Diff {
+    fn add(&mut self, d: f64, vertex: usize) {
+        self.sum_sq += d * d;
+        self.n += 1;
+        if d > self.max {
+            self.max = d;
+            self.worst = vertex;
+        }
+    }
+
+    fn line(&self, name: String, base: &[DVec3], tolerance: f64) -> Line {
+        Line {
+            name,
+            max_mm: self.max * 1e3,
+            rms_mm: (self.sum_sq / self.n.max(1) as f64).sqrt() * 1e3,
+            worst_at_m: base.get(self.worst).map_or([0.0; 3], |p| p.to_array()),
+            passed: self.max <= tolerance,
+        }
+    }
 }
 
 /// The comparison.
@@ -41,21 +75,31 @@ pub struct Comparison {
 impl Comparison {
     /// The table.
     pub fn table(&self) -> String {
-        let mut s =
-            format!("{} vs {}\n{:<40} {:>12} {:>4}\n", self.files[0], self.files[1], "target / clip", "max mm", "ok");
+        let mut s = format!(
+            "{} vs {}\n{:<40} {:>12} {:>12} {:>26} {:>4}\n",
+            self.files[0], self.files[1], "target / clip", "max mm", "rms mm", "worst at (m)", "ok"
+        );
         for l in &self.lines {
-            s += &format!("{:<40} {:>12.6} {:>4}\n", l.name, l.max_mm, if l.passed { "yes" } else { "NO" });
+            let [x, y, z] = l.worst_at_m;
+            let at = format!("({x:.4}, {y:.4}, {z:.4})");
+            s += &format!(
+                "{:<40} {:>12.6} {:>12.6} {at:>26} {:>4}\n",
+                l.name,
+                l.max_mm,
+                l.rms_mm,
+                if l.passed { "yes" } else { "NO" }
+            );
         }
         for m in &self.missing {
-            s += &format!("{m:<40} {:>12} {:>4}\n", "missing", "NO");
+            s += &format!("{m:<40} {:>12} {:>12} {:>26} {:>4}\n", "missing", "", "", "NO");
         }
         s
     }
 
     /// One line.
     pub fn summary(&self) -> String {
-        let bad = self.lines.iter().filter(|l| !l.passed).count() + self.missing.len();
-        format!("{} compared, {bad} differ", self.lines.len())
+        let bad = self.lines.iter().filter(|l| !l.passed).count();
+        format!("{} compared, {bad} differ, {} missing from one file", self.lines.len(), self.missing.len())
     }
 }
 
@@ -98,9 +142,11 @@ pub fn compare(a: &Path, b: &Path) -> Result<Comparison> {
             missing.push(format!("target {name}"));
             continue;
         };
-        let max =
-            map.iter().enumerate().map(|(i, &k)| (xa.targets[ja][i] - xb.targets[jb][k]).length()).fold(0.0, f64::max);
-        lines.push(Line { name: format!("target {name}"), max_mm: max * 1e3, passed: max <= TOLERANCE_M });
+        let mut diff = Diff::default();
+        for (i, &k) in map.iter().enumerate() {
+            diff.add((xa.targets[ja][i] - xb.targets[jb][k]).length(), i);
+        }
+        lines.push(diff.line(format!("target {name}"), &xa.base, TOLERANCE_M));
     }
     // Target j of `a` is target pair[j] of `b`.
     let pair: Vec<Option<usize>> =
@@ -112,7 +158,7 @@ pub fn compare(a: &Path, b: &Path) -> Result<Comparison> {
         };
         let end = *anim.sampler.times.last().unwrap_or(&0.0) as f64;
         let n = (end * 120.0).ceil().max(1.0) as usize;
-        let mut max: f64 = 0.0;
+        let mut diff = Diff::default();
         for s in 0..=n {
             let t = end * s as f64 / n as f64;
             let (wa, wb) = (anim.sampler.sample(t), other.sampler.sample(t));
@@ -124,10 +170,10 @@ pub fn compare(a: &Path, b: &Path) -> Result<Comparison> {
                 .collect();
             for (i, &v) in map.iter().enumerate() {
                 let d: DVec3 = active.iter().map(|&(j, k)| wa[j] * xa.targets[j][i] - wb[k] * xb.targets[k][v]).sum();
-                max = max.max(d.length());
+                diff.add(d.length(), i);
             }
         }
-        lines.push(Line { name: format!("clip {}", anim.name), max_mm: max * 1e3, passed: max <= TOLERANCE_M * 10.0 });
+        lines.push(diff.line(format!("clip {}", anim.name), &xa.base, TOLERANCE_M * 10.0));
     }
     let passed = missing.is_empty() && lines.iter().all(|l| l.passed);
     Ok(Comparison { files: [a.display().to_string(), b.display().to_string()], lines, missing, passed })
