@@ -18,6 +18,7 @@ use serde_json::{json, Value};
 use crate::clips::Clip;
 use crate::keys::{Interpolation, Keys};
 use crate::mesh::{Group, Mesh};
+use crate::palette::Part;
 use crate::targets::Target;
 
 const ARRAY_BUFFER: u32 = 34962;
@@ -193,18 +194,10 @@ fn split(mesh: &Mesh, group: &Group) -> Split {
     s
 }
 
-fn material(name: &str, rgb: [f32; 3], roughness: f32) -> Value {
-    json!({ "name": name, "pbrMetallicRoughness": {
-        "baseColorFactor": [rgb[0], rgb[1], rgb[2], 1.0], "metallicFactor": 0.0, "roughnessFactor": roughness } })
-}
-
-fn material_index(group: &str) -> usize {
-    match group {
-        g if g.starts_with("eye") => 1,
-        g if g.starts_with("teeth") => 2,
-        "tongue" => 3,
-        _ => 0,
-    }
+fn material(part: Part) -> Value {
+    let [r, g, b] = part.albedo();
+    json!({ "name": part.name(), "pbrMetallicRoughness": {
+        "baseColorFactor": [r, g, b, 1.0], "metallicFactor": 0.0, "roughnessFactor": part.roughness() } })
 }
 
 /// The asset as glTF JSON and its binary buffer.
@@ -212,6 +205,7 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
     let mesh = asset.mesh;
     let unit = mesh.unit_m;
     let rest_normals = mesh.vertex_normals(&mesh.positions);
+    let albedo = crate::palette::vertex_albedo(mesh);
     let target_normals: Vec<Vec<DVec3>> = asset
         .targets
         .par_iter()
@@ -241,9 +235,10 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
                     .collect();
             attributes["TEXCOORD_0"] = json!(b.floats(&uv, "VEC2", Some(ARRAY_BUFFER), false));
         }
-        if group.name.starts_with("eye") {
-            attributes["COLOR_0"] =
-                json!(b.floats(&iris_colors(mesh, group, &s.vertex), "VEC3", Some(ARRAY_BUFFER), false));
+        let part = Part::of_group(&group.name);
+        if part == Part::Eye {
+            let colors: Vec<f32> = s.vertex.iter().flat_map(|&v| albedo[v as usize]).collect();
+            attributes["COLOR_0"] = json!(b.floats(&colors, "VEC3", Some(ARRAY_BUFFER), false));
         }
         let (iview, itype) = b.indices(&s.triangles, Some(ELEMENT_ARRAY_BUFFER));
         let indices = b.accessor(
@@ -260,7 +255,7 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
                 json!({ "POSITION": b.vec3_delta(&dp, true), "NORMAL": b.vec3_delta(&dn, false) })
             })
             .collect();
-        let mut prim = json!({ "attributes": attributes, "indices": indices, "material": material_index(&group.name), "mode": 4,
+        let mut prim = json!({ "attributes": attributes, "indices": indices, "material": Part::ALL.iter().position(|p| *p == part).expect("every part has a material"), "mode": 4,
             "extras": { "facebake": { "group": group.name } } });
         if !targets.is_empty() {
             prim["targets"] = json!(targets);
@@ -284,8 +279,7 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
         "scenes": [{ "name": "facebake", "nodes": [0] }],
         "nodes": [{ "name": "head", "mesh": 0 }],
         "meshes": [gltf_mesh],
-        "materials": [material("skin", [0.70, 0.42, 0.31], 0.6), material("eye", [1.0, 1.0, 1.0], 0.2),
-                      material("teeth", [0.86, 0.82, 0.70], 0.4), material("tongue", [0.55, 0.16, 0.16], 0.5)],
+        "materials": Part::ALL.map(material),
     });
     if !animations.is_empty() {
         root["animations"] = json!(animations);
@@ -294,22 +288,6 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
     root["bufferViews"] = json!(b.views);
     root["buffers"] = json!([{ "byteLength": b.bin.len() }]);
     (root, b.bin)
-}
-
-fn iris_colors(mesh: &Mesh, group: &Group, vertices: &[u32]) -> Vec<f32> {
-    let r = group.vertices.start as usize..group.vertices.end as usize;
-    let centre = mesh.positions[r.clone()].iter().sum::<DVec3>() / r.len().max(1) as f64;
-    vertices
-        .iter()
-        .flat_map(|&v| {
-            let facing = (mesh.positions[v as usize] - centre).normalize_or_zero().z;
-            if facing > 0.9 {
-                [0.10, 0.06, 0.035]
-            } else {
-                [0.86, 0.85, 0.82]
-            }
-        })
-        .collect()
 }
 
 fn animation(b: &mut Builder, c: &SampledClip) -> Value {

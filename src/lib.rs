@@ -60,6 +60,7 @@ pub mod keys;
 pub mod mesh;
 pub mod model;
 pub mod obj;
+pub mod palette;
 pub mod pose;
 pub mod render;
 pub mod rig;

@@ -6,11 +6,6 @@ use glam::{DVec3, Vec3};
 use crate::mesh::Mesh;
 use crate::render::{draw, Camera, Image, RenderMesh, View};
 
-const SKIN: [f32; 3] = [0.70, 0.42, 0.31];
-const SCLERA: [f32; 3] = [0.86, 0.85, 0.82];
-const IRIS: [f32; 3] = [0.10, 0.06, 0.035];
-const TEETH: [f32; 3] = [0.86, 0.82, 0.70];
-const TONGUE: [f32; 3] = [0.55, 0.16, 0.16];
 const HEAT: [f32; 3] = [0.95, 0.05, 0.02];
 const BACKGROUND: [u8; 3] = [58, 62, 70];
 
@@ -25,26 +20,7 @@ pub struct FacePreview<'a> {
 impl<'a> FacePreview<'a> {
     /// Prepares colours and framing from the rest pose.
     pub fn new(mesh: &'a Mesh) -> FacePreview<'a> {
-        let mut colors = vec![SKIN; mesh.positions.len()];
-        for g in &mesh.groups {
-            let range = g.vertices.start as usize..g.vertices.end as usize;
-            let centre = mesh.positions[range.clone()].iter().sum::<DVec3>() / range.len().max(1) as f64;
-            for v in range {
-                colors[v] = match g.name.as_str() {
-                    n if n.starts_with("eye") => {
-                        let facing = (mesh.positions[v] - centre).normalize_or_zero().z;
-                        if facing > 0.9 {
-                            IRIS
-                        } else {
-                            SCLERA
-                        }
-                    }
-                    n if n.starts_with("teeth") => TEETH,
-                    "tongue" => TONGUE,
-                    _ => SKIN,
-                };
-            }
-        }
+        let colors = crate::palette::vertex_albedo(mesh);
         let (lo, hi) = mesh.bounds(mesh.group("skin").map(|g| g.vertices.clone()));
         // The face: the front of the head, from the chin to the upper forehead.
         let depth_cut = lo.z + 0.62 * (hi.z - lo.z);
