@@ -3,12 +3,12 @@
 
 use std::time::Instant;
 
+use facebake::bake::clips::TimeChoice;
+use facebake::bake::keys::Interpolation;
+use facebake::bake::targets::{self, JawSteps, TargetSet};
 use facebake::bake::{self, ClipSet, Settings};
-use facebake::clips::TimeChoice;
-use facebake::gltf_writer::{self, Asset, SampledClip};
-use facebake::keys::Interpolation;
-use facebake::targets::{self, JawSteps, TargetSet};
-use facebake::timing::Pattern;
+use facebake::model::timing::Pattern;
+use facebake::write::gltf::{self, Asset, SampledClip};
 
 fn median_ms(runs: usize, mut f: impl FnMut()) -> f64 {
     let mut t: Vec<f64> = (0..runs)
@@ -50,13 +50,7 @@ fn main() {
             .iter()
             .map(|(clip, keys)| SampledClip { clip, keys, interpolation: Interpolation::Linear })
             .collect();
-        gltf_writer::build(&Asset {
-            mesh: &l.mesh,
-            targets: &baked.targets,
-            clips,
-            provenance: serde_json::json!({}),
-            dense,
-        })
+        gltf::build(&Asset { mesh: &l.mesh, targets: &baked.targets, clips, provenance: serde_json::json!({}), dense })
     };
     let sparse_ms = median_ms(5, || drop(build(false)));
     let dense_ms = median_ms(5, || drop(build(true)));

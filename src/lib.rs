@@ -4,29 +4,30 @@
 //! Yoshikawa (Kyoto University) — Waters linear muscles, elliptical sphincters and a
 //! jaw rotation driven by FACS data — into glTF 2.0 morph targets and animations.
 //!
-//! The pipeline runs one way, one module per stage:
+//! The pipeline runs one way, one folder per stage:
 //!
 //! ```text
-//!  mesh (OBJ) ─┐
-//!              ├─ rig::resolve ─► model::FaceModel ─► pose / timing ─► targets, clips
-//!  rig (TOML) ─┘       ▲                 │                                 │
-//!  facs (TOML) ────────┘          displacements          writers: obj, gltf, render (PNG)
-//!                                                                          │
-//!                                                               validate (re-import)
+//!  input ──────────────► model ─────────────► bake ──────────► write ──► validate
+//!  mesh, rig, FACS,      FaceModel: eqs.      targets, clips,   glTF,      re-import,
+//!  timelines (checked)   (1)-(5), poses,      animation keys    EXR, OBJ   compare
+//!                        timing patterns
+//!                              └──────► render (PNG previews, beside the pipeline)
 //! ```
 //!
-//! * [`input`] loads and checks everything a command needs, once.
-//! * [`mesh`] loads the face mesh (the built-in MakeHuman hm08 head or a user OBJ).
-//! * [`facs`] holds the paper's Tables 1–4.
-//! * [`rig`] parses a rig file and resolves it on a mesh into a [`model::FaceModel`].
-//! * [`model`] evaluates eqs. (1)–(5) for a [`model::Pose`].
-//! * [`pose`] turns expressions, emotions, AUs and muscle rates into poses.
-//! * [`targets`], [`clips`], [`timeline`] and [`keys`] make morph targets and
-//!   animation keys; [`gltf_writer`], [`obj`], [`exr_writer`] and [`render`] write
-//!   them; [`validate`] re-imports and compares.
+//! * [`input`] loads and checks everything a command needs, once: the face mesh,
+//!   the paper's Tables 1–4 ([`input::facs`]), rig files ([`input::rig`], resolved
+//!   into a [`model::FaceModel`]) and timelines.
+//! * [`model`] evaluates eqs. (1)–(5) for a [`model::Pose`]; [`model::pose`] turns
+//!   expressions, emotions, AUs and muscle rates into poses; [`model::timing`] holds
+//!   the time-variation patterns I–V.
+//! * [`bake`] makes morph targets, clips and animation keys.
+//! * [`write`](mod@write) writes glTF, EXR and OBJ files (atomically).
+//! * [`validate`] re-imports a written file and compares it with the model.
+//! * [`render`] draws shaded previews; [`cli`] has one file per command.
 //!
 //! ```
-//! use facebake::{facs::Facs, mesh::Mesh, pose, rig};
+//! use facebake::input::{facs::Facs, mesh::Mesh, rig};
+//! use facebake::model::pose;
 //! let mesh = Mesh::builtin_head();
 //! let facs = Facs::builtin();
 //! let model = rig::resolve(&rig::RigFile::builtin(), "built-in rig", &mesh, &facs).unwrap();
@@ -35,11 +36,6 @@
 //! assert!(moved.iter().any(|d| d.length() > 0.05)); // mouth corners move ~1 cm
 //! ```
 
-pub mod atomic;
-pub mod bake;
-pub mod bake_cli;
-pub mod cli;
-pub mod clips;
 /// `println!` that ignores a closed standard output (for example
 /// `facebake validate FILE | head`) instead of panicking; the command still runs
 /// to the end and exits with its own code.
@@ -51,20 +47,11 @@ macro_rules! say {
     }};
 }
 
+pub mod bake;
+pub mod cli;
 pub mod error;
-pub mod exr_writer;
-pub mod facs;
-pub mod gltf_writer;
 pub mod input;
-pub mod keys;
-pub mod mesh;
 pub mod model;
-pub mod obj;
-pub mod palette;
-pub mod pose;
 pub mod render;
-pub mod rig;
-pub mod targets;
-pub mod timeline;
-pub mod timing;
 pub mod validate;
+pub mod write;

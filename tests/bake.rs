@@ -96,7 +96,7 @@ fn emotion_regions_keep_their_own_pace() {
     let gltf = Gltf::from_slice(&bytes).unwrap();
     let anim = gltf.animations().next().unwrap();
     let extras: serde_json::Value = serde_json::from_str(anim.extras().as_ref().unwrap().get()).unwrap();
-    let clip: facebake::clips::Clip = serde_json::from_value(extras["facebake"]["clip"].clone()).unwrap();
+    let clip: facebake::bake::clips::Clip = serde_json::from_value(extras["facebake"]["clip"].clone()).unwrap();
     let brow = &clip.muscles["frontalis_medial_L"].transitions[0];
     let lips = &clip.muscles["orbicularis_oris"].transitions[0];
     assert_eq!((brow.start, brow.duration, brow.to), (0.0, 0.78, 0.29));

@@ -1,11 +1,11 @@
 //! The muscle model on the built-in head: symmetry, linearity, and the six basic
 //! expressions moving the vertices they should.
 
-use facebake::facs::Facs;
-use facebake::mesh::Mesh;
+use facebake::input::facs::Facs;
+use facebake::input::mesh::Mesh;
+use facebake::input::rig::{self, RigFile};
+use facebake::model::pose::{PoseBuilder, Sides};
 use facebake::model::{FaceModel, Pose};
-use facebake::pose::{PoseBuilder, Sides};
-use facebake::rig::{self, RigFile};
 use glam::DVec3;
 
 fn setup() -> (Mesh, Facs, FaceModel) {
@@ -190,7 +190,7 @@ fn emotion_regions_take_only_their_muscles() {
 #[test]
 fn jaw_height_band_limits_a_plain_obj_to_the_lower_face() {
     // The built-in head loaded as a plain OBJ: no hm08 table, weight maps or joints.
-    let mesh = Mesh::from_obj_text(facebake::mesh::BUILTIN_OBJ, "head.obj", 0.1).unwrap();
+    let mesh = Mesh::from_obj_text(facebake::input::mesh::BUILTIN_OBJ, "head.obj", 0.1).unwrap();
     let rig = r#"
 format = "facebake-rig-1"
 name = "plain"

@@ -9,12 +9,12 @@ use std::process::{Command, Stdio};
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
+use facebake::bake::clips::TimeChoice;
+use facebake::bake::keys::Interpolation;
+use facebake::bake::targets::TargetSet;
 use facebake::bake::{self, ClipSet, Format, Settings};
-use facebake::clips::TimeChoice;
 use facebake::input::Inputs;
-use facebake::keys::Interpolation;
-use facebake::targets::TargetSet;
-use facebake::timing::Pattern;
+use facebake::model::timing::Pattern;
 use serde_json::{json, Value};
 
 /// Longest `facebake validate` may take to refuse a hostile file.
@@ -86,7 +86,7 @@ fn split(bytes: &[u8]) -> Glb {
 }
 
 fn glb(json: &Value, bin: &[u8]) -> Vec<u8> {
-    facebake::gltf_writer::glb(json, bin)
+    facebake::write::gltf::glb(json, bin)
 }
 
 fn f32s(v: &[f32]) -> Vec<u8> {

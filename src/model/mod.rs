@@ -10,12 +10,14 @@
 
 pub mod jaw;
 pub mod linear;
+pub mod pose;
 pub mod sphincter;
+pub mod timing;
 
 use glam::DVec3;
 use serde::Serialize;
 
-use crate::facs::Region;
+use crate::input::facs::Region;
 pub use jaw::Jaw;
 pub use linear::LinearMuscle;
 pub use sphincter::{Direction, Part, Sphincter};

@@ -3,7 +3,7 @@
 
 use glam::{DVec3, Vec3};
 
-use crate::mesh::Mesh;
+use crate::input::mesh::Mesh;
 use crate::render::{draw, Camera, Image, RenderMesh, View};
 
 const HEAT: [f32; 3] = [0.95, 0.05, 0.02];
@@ -20,7 +20,7 @@ pub struct FacePreview<'a> {
 impl<'a> FacePreview<'a> {
     /// Prepares colours and framing from the rest pose.
     pub fn new(mesh: &'a Mesh) -> FacePreview<'a> {
-        let colors = crate::palette::vertex_albedo(mesh);
+        let colors = crate::write::palette::vertex_albedo(mesh);
         let (lo, hi) = mesh.bounds(mesh.group("skin").map(|g| g.vertices.clone()));
         // The face: the front of the head, from the chin to the upper forehead.
         let depth_cut = lo.z + 0.62 * (hi.z - lo.z);

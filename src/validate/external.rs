@@ -17,7 +17,7 @@ use glam::DVec3;
 use serde::Deserialize;
 
 use super::{key, Errors, Row, CLIP_TOLERANCE};
-use crate::clips::Clip;
+use crate::bake::clips::Clip;
 use crate::error::{Error, Result};
 use crate::input::Loaded;
 

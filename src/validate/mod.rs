@@ -16,10 +16,10 @@ use glam::DVec3;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::clips::Clip;
+use crate::bake::clips::Clip;
+use crate::bake::targets::{PoseRecord, TargetSet};
 use crate::error::{Error, Result};
 use crate::input::Loaded;
-use crate::targets::{PoseRecord, TargetSet};
 use read::Imported;
 
 /// Tolerance for morph targets, fraction of head height.

@@ -2,7 +2,7 @@
 //!
 //! [`RigFile`] is the file as written (points given relative to mesh vertices, radii
 //! as fractions of the muscle's length, left-side muscles mirrored to the right);
-//! [`resolve`] checks it against a [`Mesh`](crate::mesh::Mesh) once and turns it into
+//! [`resolve`] checks it against a [`Mesh`](crate::input::mesh::Mesh) once and turns it into
 //! a [`FaceModel`](crate::model::FaceModel) with explicit coordinates, which
 //! evaluation never re-checks. The format is documented in `docs/RIG.md`.
 
@@ -15,7 +15,7 @@ use crate::model::Part;
 pub use resolve::resolve;
 
 /// The built-in rig for the hm08 head, `assets/hm08.rig.toml`.
-pub const BUILTIN_TOML: &str = include_str!("../../assets/hm08.rig.toml");
+pub const BUILTIN_TOML: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/hm08.rig.toml"));
 
 /// How a rig names vertices.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]

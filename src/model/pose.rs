@@ -6,7 +6,7 @@
 //! weight-1.0 rates. Contributions add up, like the displacements they cause.
 
 use crate::error::{Error, Result};
-use crate::facs::{Facs, Region};
+use crate::input::facs::{Facs, Region};
 use crate::model::{FaceModel, Pose};
 
 /// Which instances of a paired muscle kind an action applies to.

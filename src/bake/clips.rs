@@ -5,17 +5,17 @@
 //! [`ClipBuilder`], which moves each face region from its current state to a new one
 //! at that region's own pace: an emotion's regions (Table 2) each take the
 //! appearance time (Table 4) of their source expression. [`Clip::pose_at`] is the
-//! exact model input at any time; [`crate::keys`] turns a clip into animation keys.
+//! exact model input at any time; [`crate::bake::keys`] turns a clip into animation keys.
 
 use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
 use crate::error::Result;
-use crate::facs::{Facs, Region};
+use crate::input::facs::{Facs, Region};
+use crate::model::pose::PoseBuilder;
+use crate::model::timing::Pattern;
 use crate::model::{FaceModel, Pose};
-use crate::pose::PoseBuilder;
-use crate::timing::Pattern;
 
 /// One change of a value: from `from` at `start` to `to` at `start + duration`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

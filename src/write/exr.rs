@@ -12,11 +12,11 @@ use std::path::Path;
 use exr::prelude::*;
 use rayon::prelude::*;
 
-use crate::clips::Clip;
+use crate::bake::clips::Clip;
+use crate::bake::targets::Target;
 use crate::error::{Error, Result};
-use crate::mesh::Mesh;
+use crate::input::mesh::Mesh;
 use crate::model::FaceModel;
-use crate::targets::Target;
 
 /// Writes `rows` (each one value per column) as an RGB float32 EXR, atomically.
 pub fn write_rows(path: &Path, rows: &[Vec<[f32; 3]>], name: &str) -> Result<()> {
@@ -38,7 +38,7 @@ pub fn write_rows(path: &Path, rows: &[Vec<[f32; 3]>], name: &str) -> Result<()>
         .write()
         .to_buffered(&mut bytes)
         .map_err(|e| Error::input(path.display(), format!("EXR encoding failed: {e}")))?;
-    crate::atomic::write_bytes(path, &bytes.into_inner())
+    crate::write::atomic::write_bytes(path, &bytes.into_inner())
 }
 
 /// The targets texture of `targets` on `mesh`.

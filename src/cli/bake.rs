@@ -4,15 +4,132 @@
 use std::io::IsTerminal;
 use std::path::PathBuf;
 
+use clap::Args;
+
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde_json::{json, Value};
 
+use crate::bake::targets::TargetSet;
 use crate::bake::{self, Format, Settings, Timer};
 use crate::error::{Error, Result};
 use crate::input::Inputs;
-use crate::targets::TargetSet;
+use crate::model::timing::Pattern;
 use crate::validate;
+
+#[derive(Args, Debug)]
+pub struct BakeArgs {
+    /// Face meshes (OBJ) to bake with --rig; default: the built-in head.
+    #[arg(value_name = "OBJ")]
+    pub meshes: Vec<PathBuf>,
+    #[command(flatten)]
+    pub inputs: Inputs,
+    /// Target sets to write.
+    #[arg(long, value_delimiter = ',', default_value = "muscles,facs,expressions")]
+    pub sets: Vec<crate::bake::targets::TargetSet>,
+    /// Clip sets to write (`none` for no animations).
+    #[arg(long, value_delimiter = ',', default_value = "onsets,emotions,timelines", value_parser = parse_clip_set)]
+    pub clips: Vec<Option<crate::bake::ClipSet>>,
+    /// Only these emotions (names or numbers; repeatable); default: all 34.
+    #[arg(long = "emotion", value_name = "NAME")]
+    pub emotions: Vec<String>,
+    /// Timeline files (TOML, docs/TIMELINE.md; repeatable); default: assets/story.timeline.toml.
+    #[arg(long = "timeline", value_name = "TOML")]
+    pub timelines: Vec<PathBuf>,
+    /// Time-variation pattern I-V (seed Fig. 7).
+    #[arg(long, default_value = "III", value_parser = |s: &str| Pattern::parse(s).map_err(|e| e.message()))]
+    pub pattern: Pattern,
+    /// Which Table 4 appearance time.
+    #[arg(long, value_enum, default_value_t = crate::bake::clips::TimeChoice::Representative)]
+    pub time: crate::bake::clips::TimeChoice,
+    /// Scales contraction rates and jaw angles of all clips.
+    #[arg(long, default_value_t = 1.0)]
+    pub intensity: f64,
+    /// Seconds an emotion clip holds the expression.
+    #[arg(long, default_value_t = 1.0)]
+    pub hold: f64,
+    /// Animation key interpolation.
+    #[arg(long, value_enum, default_value_t = crate::bake::keys::Interpolation::Linear)]
+    pub interpolation: crate::bake::keys::Interpolation,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = crate::bake::Format::Glb)]
+    pub format: crate::bake::Format,
+    /// Output folder.
+    #[arg(short, long, value_name = "DIR", default_value = "out")]
+    pub out_dir: PathBuf,
+    /// Skip re-importing and validating the output.
+    #[arg(long)]
+    pub no_validate: bool,
+    /// Also write the targets as a float32 EXR texture (row = target, column = vertex,
+    /// RGB = displacement in metres).
+    #[arg(long)]
+    pub exr: bool,
+    /// Write every morph target densely instead of sparse (larger; for comparison).
+    #[arg(long)]
+    pub dense: bool,
+    /// Also write a vertex animation texture (EXR, row = frame) per clip at this rate.
+    #[arg(long, value_name = "FPS")]
+    pub vat_fps: Option<f64>,
+}
+
+impl BakeArgs {
+    pub fn to_job_args(&self) -> Result<BakeJobs> {
+        for (name, v, max) in [("--intensity", self.intensity, 10.0), ("--hold", self.hold, 3600.0)] {
+            if !(v.is_finite() && (0.0..=max).contains(&v)) {
+                return Err(Error::input("command line", format!("{name} must be a number from 0 to {max}")));
+            }
+        }
+        let timelines = if self.timelines.is_empty() {
+            vec![("assets/story.timeline.toml".to_string(), crate::bake::STORY.to_string())]
+        } else {
+            self.timelines
+                .iter()
+                .map(|p| Ok((p.display().to_string(), crate::input::read_text(p)?)))
+                .collect::<Result<_>>()?
+        };
+        let settings = crate::bake::Settings {
+            sets: self.sets.clone(),
+            clips: self.clips.iter().flatten().copied().collect(),
+            emotions: self.emotions.clone(),
+            timelines,
+            pattern: self.pattern,
+            time: self.time,
+            intensity: self.intensity,
+            hold: self.hold,
+            interpolation: self.interpolation,
+            key_tolerance: 2e-3,
+            jaw_tolerance: 2.5e-4,
+        };
+        let inputs = if self.meshes.is_empty() {
+            vec![self.inputs.clone()]
+        } else {
+            self.meshes.iter().map(|m| Inputs { mesh: Some(m.clone()), ..self.inputs.clone() }).collect()
+        };
+        if self.vat_fps.is_some_and(|f| !(f.is_finite() && f > 0.0 && f <= 1000.0)) {
+            return Err(Error::input("command line", "--vat-fps must be a rate in (0, 1000]"));
+        }
+        Ok(BakeJobs {
+            inputs,
+            settings,
+            format: self.format,
+            out_dir: self.out_dir.clone(),
+            validate: !self.no_validate,
+            exr: self.exr,
+            vat_fps: self.vat_fps,
+            dense: self.dense,
+        })
+    }
+}
+
+fn parse_clip_set(s: &str) -> std::result::Result<Option<crate::bake::ClipSet>, String> {
+    use clap::ValueEnum;
+    if s == "none" {
+        return Ok(None);
+    }
+    crate::bake::ClipSet::from_str(s, true)
+        .map(Some)
+        .map_err(|_| format!("`{s}`: expected onsets, emotions, timelines or none"))
+}
 
 /// The jobs of one `bake` command.
 pub struct BakeJobs {
@@ -148,9 +265,9 @@ fn run_one(jobs: &BakeJobs, inputs: &Inputs, progress: &Progress) -> Result<Stri
     let bytes: u64 = written.iter().map(|p| std::fs::metadata(p).map(|m| m.len()).unwrap_or(0)).sum();
     if jobs.exr {
         let exr = jobs.out_dir.join(format!("{stem}.targets.exr"));
-        crate::exr_writer::write_rows(
+        crate::write::exr::write_rows(
             &exr,
-            &crate::exr_writer::targets_rows(&l.mesh, &baked.targets),
+            &crate::write::exr::targets_rows(&l.mesh, &baked.targets),
             "facebake targets",
         )?;
         written.push(exr);
@@ -158,9 +275,9 @@ fn run_one(jobs: &BakeJobs, inputs: &Inputs, progress: &Progress) -> Result<Stri
     if let Some(fps) = jobs.vat_fps {
         for (clip, _) in &baked.clips {
             let vat = jobs.out_dir.join(format!("{stem}.{}.vat.exr", clip.name));
-            crate::exr_writer::write_rows(
+            crate::write::exr::write_rows(
                 &vat,
-                &crate::exr_writer::clip_rows(&l.model, &l.mesh, clip, fps),
+                &crate::write::exr::clip_rows(&l.model, &l.mesh, clip, fps),
                 &clip.name,
             )?;
             written.push(vat);
@@ -221,5 +338,8 @@ fn report_path(path: &std::path::Path) -> PathBuf {
 }
 
 fn write_report(path: &std::path::Path, report: &Value) -> Result<()> {
-    crate::atomic::write_bytes(&report_path(path), serde_json::to_string_pretty(report).expect("JSON").as_bytes())
+    crate::write::atomic::write_bytes(
+        &report_path(path),
+        serde_json::to_string_pretty(report).expect("JSON").as_bytes(),
+    )
 }

@@ -1,23 +1,27 @@
 //! Stage orchestration for `facebake bake`: targets and clips from one loaded model,
 //! written as glTF, re-imported and validated, with a JSON report beside it.
 
+pub mod clips;
+pub mod keys;
+pub mod targets;
+
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use serde_json::{json, Value};
 use sha2::{Digest, Sha256};
 
-use crate::clips::{self, Clip, TimeChoice};
 use crate::error::{Error, Result};
-use crate::facs::Facs;
-use crate::gltf_writer::{self, Asset, SampledClip};
+use crate::input::facs::Facs;
+use crate::input::mesh::Mesh;
+use crate::input::timeline::Timeline;
 use crate::input::Loaded;
-use crate::keys::{self, Interpolation, Keys, TargetLayout};
-use crate::mesh::Mesh;
+use crate::model::timing::Pattern;
 use crate::model::FaceModel;
-use crate::targets::{self, jaw_target_name, muscle_target_name, JawSteps, Target, TargetSet};
-use crate::timeline::Timeline;
-use crate::timing::Pattern;
+use crate::write::gltf::{self, Asset, SampledClip};
+use clips::{Clip, TimeChoice};
+use keys::{Interpolation, Keys, TargetLayout};
+use targets::{jaw_target_name, muscle_target_name, JawSteps, Target, TargetSet};
 
 /// Which clips to bake.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -58,7 +62,7 @@ pub struct Settings {
 }
 
 /// The built-in story timeline.
-pub const STORY: &str = include_str!("../assets/story.timeline.toml");
+pub const STORY: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/story.timeline.toml"));
 
 /// Everything baked for one input, before writing.
 pub struct Baked {
@@ -221,18 +225,18 @@ pub fn write(
     let WriteOptions { format, interpolation, dense } = options;
     let clips = baked.clips.iter().map(|(clip, keys)| SampledClip { clip, keys, interpolation }).collect();
     let asset = Asset { mesh, targets: &baked.targets, clips, provenance, dense };
-    let (mut json, bin) = gltf_writer::build(&asset);
+    let (mut json, bin) = gltf::build(&asset);
     match format {
         Format::Glb => {
-            crate::atomic::write_bytes(path, &gltf_writer::glb(&json, &bin))?;
+            crate::write::atomic::write_bytes(path, &gltf::glb(&json, &bin))?;
             Ok(vec![path.to_path_buf()])
         }
         Format::Gltf => {
             let bin_path = path.with_extension("bin");
             let uri = bin_path.file_name().expect("file name").to_string_lossy().to_string();
             json["buffers"][0]["uri"] = json!(uri);
-            crate::atomic::write_bytes(&bin_path, &bin)?;
-            crate::atomic::write_bytes(path, serde_json::to_string_pretty(&json).expect("JSON").as_bytes())?;
+            crate::write::atomic::write_bytes(&bin_path, &bin)?;
+            crate::write::atomic::write_bytes(path, serde_json::to_string_pretty(&json).expect("JSON").as_bytes())?;
             Ok(vec![path.to_path_buf(), bin_path])
         }
     }

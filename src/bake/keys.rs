@@ -5,8 +5,8 @@
 
 use std::collections::BTreeMap;
 
-use crate::clips::{Clip, Side, Track};
-use crate::timing::Pattern;
+use crate::bake::clips::{Clip, Side, Track};
+use crate::model::timing::Pattern;
 
 /// Where a clip's weights go: the muscle basis of the targets.
 #[derive(Debug, Clone)]
@@ -16,7 +16,7 @@ pub struct TargetLayout {
     /// Muscle instance → (unit target, relaxation target).
     pub muscles: BTreeMap<String, (usize, Option<usize>)>,
     /// The jaw in-betweens and the index of the first.
-    pub jaw: Option<(crate::targets::JawSteps, usize)>,
+    pub jaw: Option<(crate::bake::targets::JawSteps, usize)>,
 }
 
 impl TargetLayout {
@@ -119,7 +119,7 @@ pub fn sample(clip: &Clip, layout: &TargetLayout, interpolation: Interpolation, 
 
 /// Times at which the jaw angle passes an in-between angle, where the weights'
 /// piecewise-linear map has a kink (found by bisection; patterns are monotone).
-fn jaw_crossings(jaw: &Track, steps: &crate::targets::JawSteps) -> Vec<f64> {
+fn jaw_crossings(jaw: &Track, steps: &crate::bake::targets::JawSteps) -> Vec<f64> {
     let mut out = Vec::new();
     for x in &jaw.transitions {
         for i in 1..steps.count {
@@ -146,7 +146,7 @@ fn jaw_crossings(jaw: &Track, steps: &crate::targets::JawSteps) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::clips::{ClipInfo, Transition};
+    use crate::bake::clips::{ClipInfo, Transition};
     use crate::validate::interp::{Interpolation as Interp, Sampler};
 
     fn clip(pattern: Pattern) -> (Clip, TargetLayout) {

@@ -1,15 +1,20 @@
 //! Stage 1: the inputs of every command — mesh, rig and FACS tables — loaded and
 //! resolved once into a checked [`Loaded`] (rig file → [`FaceModel`]).
 
+pub mod facs;
+pub mod mesh;
+pub mod rig;
+pub mod timeline;
+
 use std::path::{Path, PathBuf};
 
 use clap::Args;
 
 use crate::error::{Error, Result};
-use crate::facs::Facs;
-use crate::mesh::Mesh;
 use crate::model::FaceModel;
-use crate::rig::{self, RigFile};
+use facs::Facs;
+use mesh::Mesh;
+use rig::RigFile;
 
 /// Where the mesh, rig and tables come from.
 #[derive(Args, Debug, Clone, Default)]
@@ -57,7 +62,7 @@ impl Inputs {
     pub fn load_with_rig_text(&self, rig: Option<(String, String)>) -> Result<Loaded> {
         let facs_text = match &self.facs {
             Some(p) => read_text(p)?,
-            None => crate::facs::BUILTIN_TOML.to_string(),
+            None => crate::input::facs::BUILTIN_TOML.to_string(),
         };
         let facs_origin = self.facs.as_ref().map_or("assets/facs.toml".to_string(), |p| p.display().to_string());
         let facs = Facs::from_toml(&facs_text, &facs_origin)?;

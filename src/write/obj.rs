@@ -6,9 +6,9 @@ use std::path::Path;
 
 use glam::DVec3;
 
-use crate::atomic;
 use crate::error::Result;
-use crate::mesh::Mesh;
+use crate::input::mesh::Mesh;
+use crate::write::atomic;
 
 /// Writes `mesh` with vertices at `positions` (mesh units) to `path`, scaled to metres.
 pub fn write(path: &Path, mesh: &Mesh, positions: &[DVec3], comment: &str) -> Result<()> {

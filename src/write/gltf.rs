@@ -15,11 +15,11 @@ use glam::DVec3;
 use rayon::prelude::*;
 use serde_json::{json, Value};
 
-use crate::clips::Clip;
-use crate::keys::{Interpolation, Keys};
-use crate::mesh::{Group, Mesh};
-use crate::palette::Part;
-use crate::targets::Target;
+use crate::bake::clips::Clip;
+use crate::bake::keys::{Interpolation, Keys};
+use crate::bake::targets::Target;
+use crate::input::mesh::{Group, Mesh};
+use crate::write::palette::Part;
 
 const ARRAY_BUFFER: u32 = 34962;
 const ELEMENT_ARRAY_BUFFER: u32 = 34963;
@@ -205,7 +205,7 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
     let mesh = asset.mesh;
     let unit = mesh.unit_m;
     let rest_normals = mesh.vertex_normals(&mesh.positions);
-    let albedo = crate::palette::vertex_albedo(mesh);
+    let albedo = crate::write::palette::vertex_albedo(mesh);
     let target_normals: Vec<Vec<DVec3>> = asset
         .targets
         .par_iter()

@@ -13,7 +13,7 @@ use serde::Deserialize;
 use crate::error::{Error, Result};
 
 /// The built-in tables, `assets/facs.toml`.
-pub const BUILTIN_TOML: &str = include_str!("../assets/facs.toml");
+pub const BUILTIN_TOML: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/facs.toml"));
 
 /// The muscle model a kind uses (seed section 2.3.3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]

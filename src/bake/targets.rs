@@ -17,9 +17,9 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::facs::Facs;
+use crate::input::facs::Facs;
+use crate::model::pose::{PoseBuilder, Sides};
 use crate::model::{FaceModel, Pose};
-use crate::pose::{PoseBuilder, Sides};
 
 /// A set of targets the user can choose.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize, clap::ValueEnum)]

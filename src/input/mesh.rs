@@ -18,9 +18,9 @@ use serde::Deserialize;
 use crate::error::{Error, Result};
 
 /// The built-in head's geometry (MakeHuman hm08, CC0), `assets/head.obj`.
-pub const BUILTIN_OBJ: &str = include_str!("../assets/head.obj");
+pub const BUILTIN_OBJ: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/head.obj"));
 /// The built-in head's metadata, `assets/head.json`.
-pub const BUILTIN_META: &str = include_str!("../assets/head.json");
+pub const BUILTIN_META: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/head.json"));
 
 /// A named set of vertices and the faces that use them.
 #[derive(Debug, Clone)]

@@ -3,7 +3,7 @@
 
 use glam::DVec3;
 
-use crate::mesh::Mesh;
+use crate::input::mesh::Mesh;
 
 /// A part of the head, told by its group name.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

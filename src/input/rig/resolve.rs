@@ -6,8 +6,8 @@ use glam::DVec3;
 
 use super::{JawSpec, LinearSpec, MaskSpec, PointSpec, RigFile, Side, SphincterSpec, VertexIds};
 use crate::error::{Error, Result};
-use crate::facs::{Facs, MuscleModel};
-use crate::mesh::Mesh;
+use crate::input::facs::{Facs, MuscleModel};
+use crate::input::mesh::Mesh;
 use crate::model::{FaceModel, Jaw, LinearMuscle, Muscle, Shape, Sphincter};
 
 /// Resolves `rig` (read from `origin`) on `mesh`, checking every reference and

@@ -8,11 +8,11 @@
 
 use serde::Deserialize;
 
-use crate::clips::{Clip, ClipBuilder, ClipInfo, TimeChoice};
+use crate::bake::clips::{Clip, ClipBuilder, ClipInfo, TimeChoice};
 use crate::error::{Error, Result};
-use crate::facs::{Facs, Region};
+use crate::input::facs::{Facs, Region};
+use crate::model::timing::Pattern;
 use crate::model::FaceModel;
-use crate::timing::Pattern;
 
 /// One change.
 #[derive(Debug, Clone, Deserialize)]

@@ -1,0 +1,71 @@
+//! `facebake list`: the rig's muscles, the AUs, expressions, emotions and patterns.
+
+use clap::Args;
+
+use crate::error::Result;
+use crate::input::facs::Region;
+use crate::input::Inputs;
+use crate::model::timing::Pattern;
+
+#[derive(Args, Debug)]
+pub struct ListArgs {
+    #[command(flatten)]
+    pub inputs: Inputs,
+}
+
+/// Prints the lists.
+pub fn run(a: &ListArgs) -> Result<()> {
+    let l = a.inputs.load()?;
+    crate::say!("Muscles of the rig `{}` ({} + jaw), seed section 2.3.3:", l.model.name, l.model.muscles.len());
+    for m in &l.model.muscles {
+        let kind = l.facs.muscle(&m.kind).expect("resolved");
+        crate::say!(
+            "  {:<44} {:<9} {:<6} {} vertices  ({})",
+            m.name,
+            format!("{:?}", kind.model).to_lowercase(),
+            m.region.name(),
+            m.vertices.len(),
+            kind.name
+        );
+    }
+    if let Some(j) = &l.model.jaw {
+        crate::say!(
+            "  {:<44} {:<9} {:<6} {} skin + {} rigid vertices",
+            "jaw",
+            "jaw",
+            "lower",
+            j.region.len(),
+            j.rigid.len()
+        );
+    }
+    crate::say!("\nAction Units (Table 1; weight 1.0 = the rates shown):");
+    for a in &l.facs.action_units {
+        let rates: Vec<_> = a.rates.iter().map(|(k, r)| format!("{k} {r}")).collect();
+        crate::say!("  AU{:<3} {:<22} {}", a.au, a.name, rates.join(", "));
+    }
+    crate::say!(
+        "\nBasic expressions (Table 3 rates, Table 4 appearance times in s: shortest / representative / longest):"
+    );
+    for e in &l.facs.expressions {
+        let a = e.appearance_s;
+        let rates: Vec<_> = e.rates.iter().map(|(k, r)| format!("{k} {r}")).collect();
+        crate::say!(
+            "  {:<10} {:>4.2} / {:>4.2} / {:>4.2}   {}",
+            e.id,
+            a.shortest,
+            a.representative,
+            a.longest,
+            rates.join(", ")
+        );
+    }
+    crate::say!("\nEmotions (Table 2: upper / middle / lower region expressions):");
+    for e in &l.facs.emotions {
+        let r: Vec<_> = Region::ALL.iter().map(|&g| e.regions[g as usize].as_str()).collect();
+        crate::say!("  {:>2} {:<17} {:<14} {:<30} [{}]", e.number, e.id, e.ja, r.join(" / "), e.source);
+    }
+    crate::say!("\nTime-variation patterns (Fig. 7; docs/MODEL.md):");
+    for p in Pattern::ALL {
+        crate::say!("  {:<4} {}", p.name(), p.description());
+    }
+    Ok(())
+}

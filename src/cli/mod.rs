@@ -1,0 +1,57 @@
+//! The `facebake` command line: parses flags into checked inputs, then runs a stage.
+
+pub mod bake;
+pub mod eval;
+pub mod list;
+pub mod pose;
+pub mod render;
+pub mod rig;
+pub mod validate;
+
+use clap::{Parser, Subcommand};
+
+use crate::error::Result;
+
+/// Bake facial muscle simulation into glTF 2.0 blendshapes and animations.
+///
+/// With no arguments, `facebake bake` bakes the built-in MakeHuman head into out/.
+#[derive(Parser, Debug)]
+#[command(
+    name = "facebake",
+    version,
+    about,
+    long_about = None,
+    after_help = "Examples:\n  facebake bake                                  bake the built-in head into out/facebake_head.glb\n  facebake render                                out/render/expressions.png\n  facebake eval --emotion determination          out/determination.obj\n  facebake validate out/facebake_head.glb        re-import and compare with the model\n\nDocs: README.md, docs/MODEL.md (the model), docs/RIG.md (rig files), docs/TIMELINE.md."
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// List muscles, Action Units, expressions, emotions and time patterns.
+    List(list::ListArgs),
+    /// Pose the head and write an OBJ (metres).
+    Eval(eval::EvalArgs),
+    /// Print the resolved rig: every muscle with explicit points and vertices.
+    Rig(rig::RigArgs),
+    /// Shaded PNG previews: a pose (front and three-quarter) or the six expressions.
+    Render(render::RenderArgs),
+    /// Bake morph targets and animations to glTF 2.0 (default: the built-in head into out/).
+    Bake(bake::BakeArgs),
+    /// Re-import a baked .glb/.gltf and compare it with direct evaluation of the model.
+    Validate(validate::ValidateArgs),
+}
+
+/// Runs the command line.
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::List(a) => list::run(&a),
+        Command::Eval(a) => eval::run(&a),
+        Command::Rig(a) => rig::run(&a),
+        Command::Render(a) => render::run(&a),
+        Command::Bake(a) => bake::run(&a.to_job_args()?),
+        Command::Validate(a) => validate::run(&a),
+    }
+}
