@@ -41,7 +41,7 @@ pub fn run(a: &ListArgs) -> Result<()> {
     crate::say!("\nAction Units (Table 1; weight 1.0 = the rates shown):");
     for a in &l.facs.action_units {
         let rates: Vec<_> = a.rates.iter().map(|(k, r)| format!("{k} {r}")).collect();
-        crate::say!("  AU{:<3} {:<22} {}", a.au, a.name, rates.join(", "));
+        crate::say!("  AU{:<3} {:<22} {:<60} [{}]", a.au, a.name, rates.join(", "), a.source);
     }
     crate::say!(
         "\nBasic expressions (Table 3 rates, Table 4 appearance times in s: shortest / representative / longest):"

@@ -79,6 +79,14 @@ pub struct ActionUnit {
     pub name: String,
     /// Muscle kind → contraction at weight 1.0 (the jaw: degrees).
     pub rates: BTreeMap<String, f64>,
+    /// `seed` (Table 1) or `reconstruction` (an AU the paper does not list, see
+    /// docs/MODEL.md). Default value: `seed`.
+    #[serde(default = "seed_source")]
+    pub source: String,
+}
+
+fn seed_source() -> String {
+    "seed".to_string()
 }
 
 /// Table 4's appearance times, neutral → expression, in seconds.
@@ -266,7 +274,9 @@ mod tests {
     #[test]
     fn builtin_tables_have_the_seeds_sizes() {
         let f = Facs::builtin();
-        assert_eq!(f.action_units.len(), 14, "Table 1 has 14 AUs");
+        let seed_aus = f.action_units.iter().filter(|a| a.source == "seed").count();
+        assert_eq!(seed_aus, 14, "Table 1 has 14 AUs");
+        assert!(f.action_units.iter().all(|a| a.source == "seed" || a.source == "reconstruction"));
         assert_eq!(f.expressions.len(), 6);
         assert_eq!(f.emotions.len(), 34);
         let linear = f.muscles.iter().filter(|m| m.model == MuscleModel::Linear).count();

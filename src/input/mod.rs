@@ -25,8 +25,10 @@ pub struct Inputs {
     /// Metres per unit of --mesh.
     #[arg(long, value_name = "M", default_value_t = 1.0)]
     pub unit: f64,
-    /// A rig file (TOML, docs/RIG.md); default: the built-in hm08 rig.
-    #[arg(long, value_name = "TOML")]
+    /// A rig file (TOML, docs/RIG.md), or a built-in rig: `default` (the hm08 rig with
+    /// the extensions of docs/MODEL.md §2b) or `seed` (the paper's literal reading);
+    /// default: `default`. A file called `seed` is `./seed`.
+    #[arg(long, value_name = "TOML|seed|default")]
     pub rig: Option<PathBuf>,
     /// FACS tables (TOML, like assets/facs.toml); default: the built-in tables.
     #[arg(long, value_name = "TOML")]
@@ -71,7 +73,10 @@ impl Inputs {
             None => Mesh::builtin_head(),
         };
         let (rig_text, origin) = match (&self.rig, rig) {
-            (Some(p), _) => (read_text(p)?, p.display().to_string()),
+            (Some(p), _) => match p.to_str().and_then(rig::builtin_named) {
+                Some((origin, text)) => (text.to_string(), format!("built-in rig ({origin})")),
+                None => (read_text(p)?, p.display().to_string()),
+            },
             (None, Some((origin, text))) => (text, origin),
             (None, None) => (rig::BUILTIN_TOML.to_string(), "built-in rig".to_string()),
         };

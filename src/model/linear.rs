@@ -20,6 +20,8 @@ use std::f64::consts::FRAC_PI_2;
 use glam::DVec3;
 use serde::Serialize;
 
+use super::Falloff;
+
 /// A resolved linear muscle. All lengths in mesh units.
 #[derive(Debug, Clone, Serialize)]
 pub struct LinearMuscle {
@@ -35,6 +37,8 @@ pub struct LinearMuscle {
     pub rf: f64,
     /// Length scale s: the distance a point at d = rs on the axis moves at k = 1.
     pub scale: f64,
+    /// Profile of the falloffs: eq. (1)–(2)'s cosines, or feathered (their squares).
+    pub falloff: Falloff,
 }
 
 impl LinearMuscle {
@@ -56,7 +60,11 @@ impl LinearMuscle {
         if a >= self.half_angle {
             return 0.0;
         }
-        radial_falloff(d, self.rs, self.rf) * (a / self.half_angle * FRAC_PI_2).cos()
+        let w = radial_falloff(d, self.rs, self.rf) * (a / self.half_angle * FRAC_PI_2).cos();
+        match self.falloff {
+            Falloff::Seed => w,
+            Falloff::Feathered => w * w,
+        }
     }
 
     /// Displacement P' − P of eq. (1) at contraction `k`.
@@ -86,7 +94,15 @@ mod tests {
     use super::*;
 
     fn muscle() -> LinearMuscle {
-        LinearMuscle { v1: DVec3::ZERO, v2: DVec3::new(0.0, 2.0, 0.0), half_angle: 0.5, rs: 1.5, rf: 3.0, scale: 0.25 }
+        LinearMuscle {
+            v1: DVec3::ZERO,
+            v2: DVec3::new(0.0, 2.0, 0.0),
+            half_angle: 0.5,
+            rs: 1.5,
+            rf: 3.0,
+            scale: 0.25,
+            falloff: Falloff::Seed,
+        }
     }
 
     #[test]
@@ -137,5 +153,17 @@ mod tests {
         for k in [-0.48, 0.13, 0.65, 2.0] {
             assert!((m.displacement(p, k) - k * one).length() < 1e-15);
         }
+    }
+
+    #[test]
+    fn feathered_zone_squares_both_cosines_and_keeps_the_peak() {
+        let seed = muscle();
+        let feathered = LinearMuscle { falloff: Falloff::Feathered, ..muscle() };
+        let a: f64 = 0.25;
+        let p = DVec3::new(a.sin(), a.cos(), 0.0) * 2.25; // A = B/2, d = (rs + rf)/2
+        assert!((feathered.weight(p) - 0.25).abs() < 1e-15, "(cos π/4 · cos π/4)² = 1/4");
+        assert!((seed.weight(p) - 0.5).abs() < 1e-15);
+        let peak = DVec3::new(0.0, 1.5, 0.0);
+        assert_eq!(feathered.displacement(peak, 0.4), seed.displacement(peak, 0.4));
     }
 }

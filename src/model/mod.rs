@@ -20,7 +20,7 @@ use serde::Serialize;
 use crate::input::facs::Region;
 pub use jaw::Jaw;
 pub use linear::LinearMuscle;
-pub use sphincter::{Direction, Part, Sphincter};
+pub use sphincter::{Direction, Falloff, Part, Sphincter};
 
 /// The geometry of one muscle.
 #[derive(Debug, Clone, Serialize)]

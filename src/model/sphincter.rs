@@ -12,6 +12,12 @@
 //! plane (OP is projected onto it), points farther from the plane than the depth
 //! limits do not move, a half ellipse keeps only Py ≥ 0 (upper) or Py ≤ 0 (lower),
 //! and s is a per-muscle length scale (s = 1 mesh unit is the literal formula).
+//!
+//! Extensions beside the seed (docs/MODEL.md §2b), each chosen per muscle in the rig
+//! and each still linear in k: [`Direction::Lid`] closes an eyelid towards the lid
+//! line over the eyeball instead of pulling it towards O, and [`Falloff::Feathered`]
+//! replaces the falloff t = 1 − ρ by smoothstep(t) so the zone's edge leaves no
+//! crease.
 
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -49,11 +55,40 @@ pub struct Sphincter {
     pub scale: f64,
     /// Core radius r0 (an option beside the seed): within r0 of the centre, in the
     /// plane, the motion is scaled by |OP|/r0 so points cannot pass through O while
-    /// the model stays linear in k. 0 = off, the literal eq. (4).
+    /// the model stays linear in k; for [`Direction::Lid`], within r0 of the lid
+    /// line, scaled by the distance from it over r0. 0 = off, the literal eq. (4).
     pub core: f64,
-    /// Direction of the motion: within the plane (the reconstruction, default) or
-    /// straight towards O (OP/|OP| read in 3-D).
+    /// Direction of the motion: within the plane (the reconstruction, default),
+    /// straight towards O (OP/|OP| read in 3-D), or over the eyeball towards the lid
+    /// line (an extension for eyelids).
     pub direction: Direction,
+    /// Profile of the falloff: eq. (4)'s 1 − ρ, or feathered (smooth at the edge).
+    pub falloff: Falloff,
+    /// For [`Direction::Lid`]: Py of the line where the lids meet at the eye's
+    /// corners, mesh units (the halves split along the lid line; O stays the
+    /// eyeball's centre, the axis of the slide).
+    /// 0 for the other directions.
+    pub lid_line: f64,
+    /// For [`Direction::Lid`]: how far the lid line sags below `lid_line` in the
+    /// middle of the eye (Px = 0), mesh units; see [`Sphincter::lid_line_at`].
+    pub lid_sag: f64,
+}
+
+/// The profile of a muscle's falloff towards its zone's edge.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Falloff {
+    /// The seed's equations as written: cosines in eqs. (1)–(2), 1 − ρ in eq. (4).
+    /// They reach 0 at the zone's edge with a non-zero slope, so the displaced
+    /// skin has a kink (a crease) along the edge.
+    #[default]
+    Seed,
+    /// Feathered (an extension): each factor f of the seed's falloff becomes a
+    /// profile with zero slope at the edge — f² for the cosines of eqs. (1)–(2),
+    /// smoothstep(f) = f²(3 − 2f) for eq. (4) — so the displacement field is C¹
+    /// across the zone's edge. The peak value (1 at d = rs on the axis, at O) is
+    /// unchanged.
+    Feathered,
 }
 
 /// Which way eq. (4) moves a point.
@@ -65,9 +100,25 @@ pub enum Direction {
     Plane,
     /// Towards O itself, OP/|OP| in three dimensions.
     Centre,
+    /// An eyelid closing (an extension for the orbicularis oculi lid parts, centred
+    /// on the eyeball): a point moves towards the lid line along the chord of its
+    /// circle about the ellipse's x̂ axis through O, to where that circle meets the
+    /// lid line — it closes over the eyeball, keeping its distance from the
+    /// eyeball's centre at the end, rather than sliding sideways into the corner. The falloff is measured
+    /// along that vertical line, t = √(1 − (Px/lx)²) − |Py|/ly, so the lid line moves
+    /// with the elliptical profile √(1 − (Px/lx)²) of the eye opening and the
+    /// corners (Px = ±lx) stay put; Py is taken from the lid line
+    /// ([`Sphincter::lid_line`]). Eq. (4)'s magnitude 2·k·s·t is kept.
+    Lid,
 }
 
 impl Sphincter {
+    /// Py of the lid line at `px`: `lid_line − lid_sag·√(1 − (px/lx)²)`, an arc
+    /// through the eye's corners (Px = ±lx) that sags by `lid_sag` in the middle.
+    pub fn lid_line_at(&self, px: f64) -> f64 {
+        self.lid_line - self.lid_sag * (1.0 - (px / self.lx).powi(2)).max(0.0).sqrt()
+    }
+
     /// The plane normal x̂ × ŷ.
     pub fn normal(&self) -> DVec3 {
         self.x_axis.cross(self.y_axis)
@@ -81,34 +132,62 @@ impl Sphincter {
         if depth < self.depth[0] || depth > self.depth[1] {
             return 0.0;
         }
-        let (px, py) = (op.dot(self.x_axis), op.dot(self.y_axis));
+        // Plane coordinates; for a lid, Py is measured from the lid line.
+        let px = op.dot(self.x_axis);
+        let py = op.dot(self.y_axis) - self.lid_line_at(px);
         let inside_half = match self.part {
             Part::Whole => true,
             Part::Upper => py >= 0.0,
             Part::Lower => py <= 0.0,
         };
-        let rho = ((px / self.lx).powi(2) + (py / self.ly).powi(2)).sqrt();
-        if !inside_half || rho >= 1.0 {
+        if !inside_half {
             return 0.0;
         }
-        1.0 - rho
+        let t = match self.direction {
+            Direction::Lid => (1.0 - (px / self.lx).powi(2)).max(0.0).sqrt() - py.abs() / self.ly,
+            Direction::Plane | Direction::Centre => 1.0 - ((px / self.lx).powi(2) + (py / self.ly).powi(2)).sqrt(),
+        };
+        if t <= 0.0 {
+            return 0.0;
+        }
+        match self.falloff {
+            Falloff::Seed => t,
+            Falloff::Feathered => t * t * (3.0 - 2.0 * t),
+        }
     }
 
-    /// Displacement P' − P of eq. (4) at contraction `k`, within the plane; zero at
-    /// the centre's own axis, where the direction is undefined.
+    /// Displacement P' − P of eq. (4) at contraction `k`; zero where the direction is
+    /// undefined (on the centre's own axis; on the lid line for [`Direction::Lid`]).
     pub fn displacement(&self, p: DVec3, k: f64) -> DVec3 {
         let w = self.weight(p);
-        let op = p - self.centre;
-        let towards = match self.direction {
-            Direction::Plane => op - op.dot(self.normal()) * self.normal(),
-            Direction::Centre => op,
-        };
-        let r = towards.length();
-        let core = if r < self.core { r / self.core } else { 1.0 };
-        match towards.try_normalize() {
-            Some(dir) if w > 0.0 => -(2.0 * k * self.scale * w * core) * dir,
-            _ => DVec3::ZERO,
+        if w == 0.0 {
+            return DVec3::ZERO;
         }
+        let op = p - self.centre;
+        // The unit direction a contraction (k > 0) moves the point, and the core factor.
+        let (towards, core) = match self.direction {
+            Direction::Plane | Direction::Centre => {
+                let to_o = match self.direction {
+                    Direction::Plane => op.dot(self.normal()) * self.normal() - op,
+                    _ => -op,
+                };
+                let r = to_o.length();
+                (to_o, if r < self.core { r / self.core } else { 1.0 })
+            }
+            Direction::Lid => {
+                // The chord of P's circle about x̂ through O (the eyeball's centre) to
+                // the lid line: P's radius r in the (ŷ, n̂) plane is kept at the end.
+                // Within `core` of the lid line the motion shrinks linearly to 0, so the
+                // two halves meet there without a step.
+                let (px, py, pz) = (op.dot(self.x_axis), op.dot(self.y_axis), op.dot(self.normal()));
+                let h = self.lid_line_at(px);
+                let qz = (py * py + pz * pz - h * h).max(0.0).sqrt();
+                let from_line = (py - h).abs();
+                let core = if from_line < self.core { from_line / self.core } else { 1.0 };
+                ((h - py) * self.y_axis + (qz - pz) * self.normal(), core)
+            }
+        };
+        towards.try_normalize().map_or(DVec3::ZERO, |dir| (2.0 * k * self.scale * w * core) * dir)
     }
 }
 
@@ -128,6 +207,9 @@ mod tests {
             scale: 0.1,
             core: 0.0,
             direction: Direction::Plane,
+            falloff: Falloff::Seed,
+            lid_line: 0.0,
+            lid_sag: 0.0,
         }
     }
 
@@ -195,5 +277,54 @@ mod tests {
         for k in [-0.48, 0.26, 0.65] {
             assert!((s.displacement(p, k) - k * one).length() < 1e-15);
         }
+    }
+
+    #[test]
+    fn lid_direction_closes_over_the_eyeball_towards_the_lid_line() {
+        // O at the eyeball's centre, P on the upper lid in front: OP = (0.5, 0.3, 0.4),
+        // radius 0.5 about x̂. t = √(1 − (0.5/2)²) − 0.3/1; the chord to the lid line
+        // Py = 0 ends at (Py, Pz) = (0, 0.5): direction (−0.3, 0.1)/√0.1.
+        let s = Sphincter { direction: Direction::Lid, ..eye(Part::Upper) };
+        let p = DVec3::new(0.5, 0.3, 0.4);
+        let t = 0.9375f64.sqrt() - 0.3;
+        let dir = DVec3::new(0.0, -0.3, 0.1) / 0.1f64.sqrt();
+        assert!((s.displacement(p, 0.2) - 2.0 * 0.2 * 0.1 * t * dir).length() < 1e-15);
+        // Travelling the whole chord lands on the lid line at the same radius.
+        let end = p + 0.1f64.sqrt() * s.displacement(p, 1.0).normalize();
+        assert!(end.y.abs() < 1e-15 && ((end.y.powi(2) + end.z.powi(2)).sqrt() - 0.5).abs() < 1e-15);
+        // The lower lid moves up; the corners (Px = ±lx) do not move.
+        let low = Sphincter { direction: Direction::Lid, ..eye(Part::Lower) };
+        assert!(low.displacement(DVec3::new(0.5, -0.3, 0.4), 1.0).y > 0.0);
+        assert_eq!(s.displacement(DVec3::new(2.0, 0.0, 0.4), 1.0), DVec3::ZERO);
+        assert_eq!(low.displacement(DVec3::new(-2.0, 0.0, 0.4), 1.0), DVec3::ZERO);
+        let one = s.displacement(p, 1.0);
+        assert!((s.displacement(p, -0.48) + 0.48 * one).length() < 1e-15);
+        // A lid line sagging to 0.1 − 0.2·√0.9375 at Px = 0.5, through 0.1 at the corners.
+        let lined = Sphincter { lid_line: 0.1, lid_sag: 0.2, ..s };
+        let h = 0.1 - 0.2 * 0.9375f64.sqrt();
+        assert!((lined.lid_line_at(0.5) - h).abs() < 1e-15 && (lined.lid_line_at(2.0) - 0.1).abs() < 1e-15);
+        let t = 0.9375f64.sqrt() - (0.3 - h);
+        let chord = DVec3::new(0.0, h - 0.3, (0.25 - h * h).sqrt() - 0.4);
+        assert!((lined.displacement(p, 0.2) - 2.0 * 0.2 * 0.1 * t * chord.normalize()).length() < 1e-15);
+        assert_eq!(lined.displacement(DVec3::new(0.5, h - 0.01, 0.4), 1.0).y.signum(), 1.0, "under the line: lower");
+        // A core of 0.2 about the lid line: P at 0.3 − h > 0.2 from it moves as before,
+        // a point 0.05 above the line moves a quarter of the uncored amount.
+        let cored = Sphincter { core: 0.2, ..lined };
+        assert_eq!(cored.displacement(p, 0.2), lined.displacement(p, 0.2));
+        let near = DVec3::new(0.5, h + 0.05, 0.4);
+        assert!((cored.displacement(near, 1.0) - 0.25 * lined.displacement(near, 1.0)).length() < 1e-15);
+    }
+
+    #[test]
+    fn feathered_falloff_is_smoothstep_of_the_seed_falloff() {
+        let seed = eye(Part::Whole);
+        let feathered = Sphincter { falloff: Falloff::Feathered, ..eye(Part::Whole) };
+        let p = DVec3::new(1.0, 0.5, 0.2); // 1 − ρ = 1 − 1/√2
+        let t = 1.0 - std::f64::consts::FRAC_1_SQRT_2;
+        assert!((feathered.weight(p) - t * t * (3.0 - 2.0 * t)).abs() < 1e-15);
+        assert!((seed.weight(p) - t).abs() < 1e-15);
+        // Zero slope at the edge: just inside, the feathered weight is second order.
+        let edge = DVec3::new(2.0 * (1.0 - 1e-4), 0.0, 0.0);
+        assert!(feathered.weight(edge) < 1e-7 && seed.weight(edge) > 0.9e-4);
     }
 }

@@ -9,12 +9,24 @@ use crate::render::{draw, Camera, Image, RenderMesh, View};
 const HEAT: [f32; 3] = [0.95, 0.05, 0.02];
 const BACKGROUND: [u8; 3] = [58, 62, 70];
 
+/// What a camera frames.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Framing {
+    /// The face, chin to upper forehead.
+    Face,
+    /// A close-up of the character's left eye and its lids.
+    Eyes,
+    /// A close-up of the mouth, lips and chin.
+    Mouth,
+}
+
 /// Renders one mesh in several poses with a fixed camera.
 pub struct FacePreview<'a> {
     mesh: &'a Mesh,
     colors: Vec<[f32; 3]>,
     triangles: Vec<[u32; 3]>,
-    frame: Vec<Vec3>,
+    /// Rest points each [`Framing`] fits, in the order Face, Eyes, Mouth.
+    frames: [Vec<Vec3>; 3],
 }
 
 impl<'a> FacePreview<'a> {
@@ -25,25 +37,53 @@ impl<'a> FacePreview<'a> {
         // The face: the front of the head, from the chin to the upper forehead.
         let depth_cut = lo.z + 0.62 * (hi.z - lo.z);
         let (bottom, top) = (lo.y + 0.06 * (hi.y - lo.y), lo.y + 0.74 * (hi.y - lo.y));
-        let frame = mesh
-            .positions
-            .iter()
-            .filter(|p| p.z >= depth_cut && p.y >= bottom && p.y <= top)
-            .map(|p| p.as_vec3())
-            .collect();
-        FacePreview { mesh, colors, triangles: mesh.triangles(), frame }
+        let h = hi.y - lo.y;
+        // Close-ups: around the eye joints and the mouth (between the chin and the
+        // eyes, where hm08's lips are); from the face's proportions without joints.
+        // The character's left eye (on the image's right in a front view).
+        let eye = match mesh.joints.get("eye_L") {
+            Some(e) => (e.x, e.y),
+            None => (lo.x + 0.68 * (hi.x - lo.x), lo.y + 0.70 * h),
+        };
+        let mouth_y = match (mesh.joints.get("chin"), mesh.joints.get("eye_L")) {
+            (Some(c), Some(e)) => c.y + 0.39 * (e.y - c.y),
+            _ => lo.y + 0.32 * h,
+        };
+        let front = |p: &&DVec3| p.z >= depth_cut;
+        let pick = |keep: &dyn Fn(&DVec3) -> bool| -> Vec<Vec3> {
+            mesh.positions.iter().filter(front).filter(|p| keep(p)).map(|p| p.as_vec3()).collect()
+        };
+        let frames = [
+            pick(&|p| p.y >= bottom && p.y <= top),
+            pick(&|p| (p.y - eye.1).abs() <= 0.035 * h && (p.x - eye.0).abs() <= 0.07 * h),
+            pick(&|p| (p.y - mouth_y).abs() <= 0.06 * h && p.x.abs() <= 0.10 * h),
+        ];
+        FacePreview { mesh, colors, triangles: mesh.triangles(), frames }
     }
 
     /// Renders `positions` from `view` into a `size` × `size` image. With `heat`,
     /// skin is tinted by each vertex's distance from its rest position relative to
     /// the largest one.
     pub fn render(&self, positions: &[DVec3], view: View, size: u32, heat: bool) -> Image {
+        self.render_framed(positions, view, Framing::Face, size, size, heat)
+    }
+
+    /// Renders `positions` from `view`, framing `framing` in a `width` × `height` image.
+    pub fn render_framed(
+        &self,
+        positions: &[DVec3],
+        view: View,
+        framing: Framing,
+        width: u32,
+        height: u32,
+        heat: bool,
+    ) -> Image {
         let normals: Vec<Vec3> = self.mesh.vertex_normals(positions).iter().map(|n| n.as_vec3()).collect();
         let points: Vec<Vec3> = positions.iter().map(|p| p.as_vec3()).collect();
         let colors = if heat { self.heat_colors(positions) } else { self.colors.clone() };
         let mesh = RenderMesh { positions: &points, normals: &normals, colors: &colors, triangles: &self.triangles };
-        let camera = Camera::framing_points(view, &self.frame, size, size);
-        let mut image = Image::new(size, size, BACKGROUND);
+        let camera = Camera::framing_points(view, &self.frames[framing as usize], width, height);
+        let mut image = Image::new(width, height, BACKGROUND);
         draw(&mut image, &mesh, &camera);
         image
     }
@@ -63,11 +103,26 @@ impl<'a> FacePreview<'a> {
 
     /// Front and three-quarter views side by side, `size` pixels each.
     pub fn pair(&self, positions: &[DVec3], size: u32, heat: bool) -> Image {
-        let front = self.render(positions, View::Front, size, heat);
-        let side = self.render(positions, View::ThreeQuarter, size, heat);
-        let mut both = Image::new(2 * size, size, BACKGROUND);
-        both.blit(&front, 0, 0);
-        both.blit(&side, size, 0);
-        both
+        self.strip(positions, &[(View::Front, Framing::Face), (View::ThreeQuarter, Framing::Face)], size, size, heat)
+    }
+
+    /// Close-ups side by side: the left eye front and three-quarter, then the mouth
+    /// front and three-quarter, each `width` × `height`.
+    pub fn closeups(&self, positions: &[DVec3], width: u32, height: u32, heat: bool) -> Image {
+        let shots = [
+            (View::Front, Framing::Eyes),
+            (View::ThreeQuarter, Framing::Eyes),
+            (View::Front, Framing::Mouth),
+            (View::ThreeQuarter, Framing::Mouth),
+        ];
+        self.strip(positions, &shots, width, height, heat)
+    }
+
+    fn strip(&self, positions: &[DVec3], shots: &[(View, Framing)], width: u32, height: u32, heat: bool) -> Image {
+        let mut all = Image::new(width * shots.len() as u32, height, BACKGROUND);
+        for (i, &(view, framing)) in shots.iter().enumerate() {
+            all.blit(&self.render_framed(positions, view, framing, width, height, heat), i as u32 * width, 0);
+        }
+        all
     }
 }

@@ -22,7 +22,7 @@ mod image;
 mod raster;
 mod sheet;
 
-pub use crate::render::face::FacePreview;
+pub use crate::render::face::{FacePreview, Framing};
 pub use crate::render::font::{text_width, ADVANCE, GLYPH_HEIGHT, GLYPH_WIDTH, LINE_HEIGHT};
 pub use crate::render::image::Image;
 pub use crate::render::raster::{draw, Camera, RenderMesh, View};

@@ -14,8 +14,22 @@ use crate::error::{Error, Result};
 use crate::model::Part;
 pub use resolve::resolve;
 
-/// The built-in rig for the hm08 head, `assets/hm08.rig.toml`.
+/// The built-in rig for the hm08 head, `assets/hm08.rig.toml`: the default, with the
+/// documented extensions of docs/MODEL.md §2b, passing `facebake inspect`'s gates.
 pub const BUILTIN_TOML: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/hm08.rig.toml"));
+
+/// The seed rig, `assets/seed.rig.toml`: the paper's literal reading on the same head
+/// (eq. 4 towards the centre, the seed's falloffs, three half-ellipses per eye).
+pub const SEED_TOML: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/seed.rig.toml"));
+
+/// The built-in rigs by the name `--rig` takes: `(name, origin, text)`.
+pub const BUILTINS: [(&str, &str, &str); 2] =
+    [("default", "assets/hm08.rig.toml", BUILTIN_TOML), ("seed", "assets/seed.rig.toml", SEED_TOML)];
+
+/// The built-in rig called `name` (`default` or `seed`), as `(origin, text)`.
+pub fn builtin_named(name: &str) -> Option<(&'static str, &'static str)> {
+    BUILTINS.iter().find(|(n, _, _)| *n == name).map(|&(_, origin, text)| (origin, text))
+}
 
 /// How a rig names vertices.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -84,6 +98,10 @@ pub struct LinearSpec {
     /// Length scale s as a multiple of |V1V2|, > 0. Default value: 1.
     #[serde(default = "one")]
     pub scale: f64,
+    /// `seed` (eqs. 1–2 as written) or `feathered` (each cosine squared, so the zone's
+    /// edges leave no crease; docs/MODEL.md §2b). Default value: `seed`.
+    #[serde(default)]
+    pub falloff: crate::model::Falloff,
     /// Vertex groups or masks the muscle may move. Default value: `["skin"]`.
     #[serde(default = "skin")]
     pub groups: Vec<String>,
@@ -116,14 +134,29 @@ pub struct SphincterSpec {
     /// Length scale s as a multiple of ly, > 0. Default value: 1.
     #[serde(default = "one")]
     pub scale: f64,
-    /// Core radius r0, mesh units, ≥ 0: within r0 of the centre the motion shrinks
-    /// linearly to 0, so lips or lids cannot cross. Default value: 0 (literal eq. 4).
+    /// Core radius r0, mesh units, ≥ 0: within r0 of the centre (with `direction =
+    /// "lid"`: of the lid line) the motion shrinks linearly to 0, so lips or lids
+    /// cannot cross. Default value: 0 (literal eq. 4).
     #[serde(default)]
     pub core: f64,
-    /// `plane` (towards O within the ellipse's plane) or `centre` (straight towards
-    /// O, OP/|OP| in 3-D). Default value: `plane`.
+    /// `plane` (towards O within the ellipse's plane), `centre` (straight towards
+    /// O, OP/|OP| in 3-D) or `lid` (an eyelid: over the eyeball towards the lid
+    /// line; docs/MODEL.md §2b). Default value: `plane`.
     #[serde(default)]
     pub direction: crate::model::Direction,
+    /// `seed` (eq. 4's 1 − ρ) or `feathered` (smoothstep, no crease at the edge).
+    /// Default value: `seed`.
+    #[serde(default)]
+    pub falloff: crate::model::Falloff,
+    /// With `direction = "lid"`: the height (along `y_axis`, mesh units, from the
+    /// centre) of the line where the lids meet, at the eye's corners; the halves
+    /// split there. Default value: 0.
+    #[serde(default)]
+    pub lid_line: f64,
+    /// With `direction = "lid"`: how far the lid line sags below `lid_line` in the
+    /// middle of the eye (an arc through the corners), mesh units. Default value: 0.
+    #[serde(default)]
+    pub lid_sag: f64,
     /// Vertex groups or masks the sphincter may move. Default value: `["skin"]`.
     #[serde(default = "skin")]
     pub groups: Vec<String>,
@@ -238,8 +271,13 @@ impl RigFile {
         Ok(rig)
     }
 
-    /// The built-in hm08 rig.
+    /// The built-in default hm08 rig.
     pub fn builtin() -> RigFile {
         RigFile::from_toml(BUILTIN_TOML, "assets/hm08.rig.toml").expect("built-in rig parses")
+    }
+
+    /// The built-in seed rig (the paper's literal reading).
+    pub fn seed() -> RigFile {
+        RigFile::from_toml(SEED_TOML, "assets/seed.rig.toml").expect("seed rig parses")
     }
 }

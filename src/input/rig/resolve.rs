@@ -8,7 +8,7 @@ use super::{JawSpec, LinearSpec, MaskSpec, PointSpec, RigFile, Side, SphincterSp
 use crate::error::{Error, Result};
 use crate::input::facs::{Facs, MuscleModel};
 use crate::input::mesh::Mesh;
-use crate::model::{FaceModel, Jaw, LinearMuscle, Muscle, Shape, Sphincter};
+use crate::model::{Direction, FaceModel, Jaw, LinearMuscle, Muscle, Shape, Sphincter};
 
 /// Resolves `rig` (read from `origin`) on `mesh`, checking every reference and
 /// parameter; muscle kinds come from `facs`.
@@ -238,6 +238,7 @@ impl<'a> Context<'a> {
             rs: s.rs * len,
             rf: s.rf * len,
             scale: s.scale * len,
+            falloff: s.falloff,
         };
         let vertices = self.zone(at, &s.groups, |p| m.weight(p) > 0.0)?;
         Ok(self.muscle(name, &s.muscle, Shape::Linear(m), vertices))
@@ -267,6 +268,11 @@ impl<'a> Context<'a> {
         if !(s.core >= 0.0 && s.core.is_finite()) {
             return Err(self.err(at, format!("core {} must be 0 or positive", s.core)));
         }
+        for (field, v) in [("lid_line", s.lid_line), ("lid_sag", s.lid_sag)] {
+            if !v.is_finite() || (v != 0.0 && s.direction != Direction::Lid) {
+                return Err(self.err(at, format!("{field} {v} needs direction = \"lid\" and a finite value")));
+            }
+        }
         let sp = Sphincter {
             centre,
             x_axis: x,
@@ -278,6 +284,9 @@ impl<'a> Context<'a> {
             scale: s.scale * s.ly,
             core: s.core,
             direction: s.direction,
+            falloff: s.falloff,
+            lid_line: s.lid_line,
+            lid_sag: s.lid_sag,
         };
         let vertices = self.zone(at, &s.groups, |p| sp.weight(p) > 0.0)?;
         Ok(self.muscle(name, &s.muscle, Shape::Sphincter(sp), vertices))
