@@ -195,6 +195,12 @@ pub struct JawSpec {
     /// between (e.g. `full` just under the lower lip, `none` at the mouth line).
     /// Multiplies the weight map when both are given. Default value: none.
     pub height_band: Option<[f64; 2]>,
+    /// Smooth the region weights this many times over the mesh's edges (each pass
+    /// replaces a weight strictly between 0 and 1 by the mean of itself and its
+    /// neighbours; 0 and 1 stay), so the jaw's falloff is monotone and folds no skin
+    /// (docs/MODEL.md §3b). At most 200. Default value: 0.
+    #[serde(default)]
+    pub smooth: u32,
     /// Measure eq. (5)'s d from this point instead of laterally from the mid-plane.
     /// Default value: none (lateral distance).
     pub d_origin: Option<PointSpec>,

@@ -314,15 +314,65 @@ impl<'a> Context<'a> {
         let band = |y: f64| j.height_band.map_or(1.0, |[full, none]| ((none - y) / (none - full)).clamp(0.0, 1.0));
         let d_origin = j.d_origin.as_ref().map(|p| self.point("jaw.d_origin", p, false)).transpose()?;
         let d = |p: DVec3| d_origin.map_or((p - pivot).dot(axis).abs(), |o| p.distance(o));
+        if j.smooth > MAX_SMOOTH {
+            return Err(self.err(at, format!("smooth {} is more than {MAX_SMOOTH} passes", j.smooth)));
+        }
+        let raw: Vec<f64> = (0..self.mesh.positions.len())
+            .map(|v| if sel[v] { weights.map_or(1.0, |w| w[v]) * band(self.mesh.positions[v].y) } else { 0.0 })
+            .collect();
+        let smoothed = self.smoothed(raw, &sel, j.smooth);
         let region = (0..self.mesh.positions.len())
             .filter(|&v| sel[v])
-            .map(|v| (v as u32, weights.map_or(1.0, |w| w[v]) * band(self.mesh.positions[v].y)))
+            .map(|v| (v as u32, smoothed[v]))
             .filter(|&(v, w)| w > 0.0 && w >= j.min_weight && d(self.mesh.positions[v as usize]) <= j.big_l)
             .collect();
         let rigid_sel = self.selection(at, &j.rigid_groups)?;
         let rigid =
             (0..self.mesh.positions.len() as u32).filter(|&v| rigid_sel[v as usize] && !sel[v as usize]).collect();
         Ok(Jaw { pivot, axis, l: j.l, big_l: j.big_l, region, rigid, d_origin })
+    }
+}
+
+/// The most smoothing passes a jaw may ask for.
+const MAX_SMOOTH: u32 = 200;
+
+impl Context<'_> {
+    /// `w` smoothed `passes` times over the edges between selected vertices: each
+    /// pass sets every weight strictly between 0 and 1 to the mean of itself and its
+    /// selected neighbours. Weights 0 and 1 stay, so the region does not grow and
+    /// its core still follows the jaw fully; the band between relaxes towards the
+    /// harmonic, hence monotone, blend of the two.
+    fn smoothed(&self, mut w: Vec<f64>, sel: &[bool], passes: u32) -> Vec<f64> {
+        if passes == 0 {
+            return w;
+        }
+        let mut neighbours: Vec<Vec<u32>> = vec![Vec::new(); w.len()];
+        for t in self.mesh.triangles() {
+            for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+                if sel[a as usize] && sel[b as usize] {
+                    neighbours[a as usize].push(b);
+                    neighbours[b as usize].push(a);
+                }
+            }
+        }
+        for n in &mut neighbours {
+            n.sort_unstable();
+            n.dedup();
+        }
+        let fixed: Vec<bool> = w.iter().map(|&x| x <= 0.0 || x >= 1.0).collect();
+        for _ in 0..passes {
+            w = (0..w.len())
+                .map(|v| {
+                    if !(fixed[v] || neighbours[v].is_empty()) {
+                        let sum: f64 = neighbours[v].iter().map(|&n| w[n as usize]).sum();
+                        (w[v] + sum) / (1 + neighbours[v].len()) as f64
+                    } else {
+                        w[v]
+                    }
+                })
+                .collect();
+        }
+        w
     }
 }
 
