@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-const RIG: &str = include_str!("../assets/hm08.rig.toml");
+const RIG: &str = include_str!("../assets/seed.rig.toml");
 
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("facebake-bad-{}-{name}", std::process::id()));

@@ -196,7 +196,7 @@ fn validate_refuses_another_rig_and_compares_references() {
     let (dir, _) = bake(&["--sets", "muscles", "--clips", "onsets", "--no-validate"], "digest");
     let glb = dir.join("facebake_head.glb");
     let rig = dir.join("other.rig.toml");
-    let text = include_str!("../assets/hm08.rig.toml").replace("scale = 1.3", "scale = 1.2");
+    let text = include_str!("../assets/hm08.rig.toml").replace("scale = 2.5", "scale = 2.4");
     std::fs::write(&rig, text).unwrap();
     let out = facebake(&["validate".as_ref(), glb.as_os_str(), "--rig".as_ref(), rig.as_os_str()]);
     let err = String::from_utf8_lossy(&out.stderr);

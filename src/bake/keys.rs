@@ -1,6 +1,7 @@
 //! Stage 3d: animation keys. Maps a [`Clip`] onto the muscle basis of the morph
-//! targets ([`TargetLayout`]: weight = contraction rate, relaxation targets for
-//! negative rates, jaw in-betweens blended piecewise-linearly) and samples it as
+//! targets ([`TargetLayout`]: weight = k / k_max, the contraction over the rate the
+//! target holds at weight 1; relaxation targets for negative rates; jaw
+//! in-betweens blended piecewise-linearly) and samples it as
 //! LINEAR keys within a tolerance or as CUBICSPLINE keys with exact tangents.
 
 use std::collections::BTreeMap;
@@ -8,13 +9,16 @@ use std::collections::BTreeMap;
 use crate::bake::clips::{Clip, Side, Track};
 use crate::model::timing::Pattern;
 
+/// A muscle-basis target: its index and the contraction it holds at weight 1.
+pub type BasisTarget = (usize, f64);
+
 /// Where a clip's weights go: the muscle basis of the targets.
 #[derive(Debug, Clone)]
 pub struct TargetLayout {
     /// Number of targets in the asset.
     pub target_count: usize,
-    /// Muscle instance → (unit target, relaxation target).
-    pub muscles: BTreeMap<String, (usize, Option<usize>)>,
+    /// Muscle instance → its basis target and the relaxation target, if any.
+    pub muscles: BTreeMap<String, (BasisTarget, Option<BasisTarget>)>,
     /// The jaw in-betweens and the index of the first.
     pub jaw: Option<(crate::bake::targets::JawSteps, usize)>,
 }
@@ -25,10 +29,10 @@ impl TargetLayout {
         let mut w = vec![0.0; self.target_count];
         for (name, track) in &clip.muscles {
             let k = value(track);
-            let (unit, relax) = self.muscles[name];
+            let ((unit, k_unit), relax) = self.muscles[name];
             match relax {
-                Some(r) if k < 0.0 => w[r] = -k,
-                _ => w[unit] = k,
+                Some((r, k_relax)) if k < 0.0 => w[r] = k / k_relax,
+                _ => w[unit] = k / k_unit,
             }
         }
         if let Some((steps, first)) = &self.jaw {
@@ -159,7 +163,7 @@ mod tests {
             info: ClipInfo { kind: "test".into(), subject: "t".into(), intensity: 1.0, time: "test".into() },
         };
         let layout =
-            TargetLayout { target_count: 1, muscles: BTreeMap::from([("m".to_string(), (0, None))]), jaw: None };
+            TargetLayout { target_count: 1, muscles: BTreeMap::from([("m".to_string(), ((0, 1.0), None))]), jaw: None };
         (clip, layout)
     }
 

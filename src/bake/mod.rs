@@ -164,9 +164,13 @@ pub fn bake(model: &FaceModel, facs: &Facs, mesh: &Mesh, s: &Settings) -> Result
     Ok(Baked { targets, clips, jaw })
 }
 
-/// Where the muscle basis sits among `targets`.
+/// Where the muscle basis sits among `targets`, with the contraction each basis
+/// target holds at weight 1 (read from its pose record).
 pub fn layout(model: &FaceModel, targets: &[Target], jaw: JawSteps) -> TargetLayout {
-    let find = |name: &str| targets.iter().position(|t| t.name == name);
+    let find = |name: &str| {
+        let i = targets.iter().position(|t| t.name == name)?;
+        Some((i, targets[i].pose.contraction.values().next().copied().unwrap_or(1.0)))
+    };
     let muscles = model
         .muscles
         .iter()
@@ -177,7 +181,7 @@ pub fn layout(model: &FaceModel, targets: &[Target], jaw: JawSteps) -> TargetLay
             ))
         })
         .collect();
-    let jaw = (jaw.count > 0).then(|| find(&jaw_target_name(1, jaw.count)).map(|i| (jaw, i))).flatten();
+    let jaw = (jaw.count > 0).then(|| find(&jaw_target_name(1, jaw.count)).map(|(i, _)| (jaw, i))).flatten();
     TargetLayout { target_count: targets.len(), muscles, jaw }
 }
 

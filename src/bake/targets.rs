@@ -1,11 +1,13 @@
 //! Stage 3b: morph targets, the model evaluated offline.
 //!
 //! Three sets, each target a [`Pose`] evaluated by the model:
-//! * **muscles** — every muscle at unit contraction (`M_<muscle>`), a relaxation
-//!   target (`M_<muscle>_relax`, contraction −1) for muscles that Table 3 or Table 1
-//!   relax (the upper eyelid), and the jaw as in-betweens `JAW_<i>of<n>` at
-//!   i/n of the largest angle. Clips drive this basis: eqs. (1)–(4) are linear in
-//!   k, so weight k on a unit target is exact; eq. (5) is not, hence in-betweens.
+//! * **muscles** — every muscle at k_max, the largest rate the tables give it
+//!   (`M_<muscle>`; [`rate_ranges`]), a relaxation target (`M_<muscle>_relax`, at
+//!   the most negative rate) for muscles that Table 3 or Table 1 relax (the upper
+//!   eyelid), and the jaw as in-betweens `JAW_<i>of<n>` at i/n of the largest
+//!   angle. Each target's pose record (`extras`) holds its k at weight 1. Clips
+//!   drive this basis with weight k / k_max: eqs. (1)–(4) are linear in k, so that
+//!   is exact; eq. (5) is not, hence in-betweens.
 //! * **facs** — the Action Units of Table 1 at their weight-1.0 rates,
 //!   `AU12_lip_corner_puller_L` / `_R` where the muscles are paired.
 //! * **expressions** — the six basic expressions at Table 3 rates, `EXPR_happiness`.
@@ -166,19 +168,28 @@ pub fn jaw_target_name(i: usize, n: usize) -> String {
     format!("JAW_{i}of{n}")
 }
 
-/// Muscle kinds that some table relaxes (a negative rate).
-pub fn relaxed_kinds(facs: &Facs) -> Vec<String> {
-    let mut kinds: Vec<String> = facs
+/// The contraction range the tables use, per muscle kind: `(k_max, k_min)`, the
+/// largest rate of any basic expression (Table 3) or AU recipe (Table 1), and the
+/// most negative one (0 when no table relaxes the kind). A muscle target at weight
+/// 1 holds k_max (1 for a kind no table uses), its relaxation target k_min, so a
+/// slider's whole range is a face the tables make.
+pub fn rate_ranges(facs: &Facs) -> BTreeMap<String, (f64, f64)> {
+    let mut ranges: BTreeMap<String, (f64, f64)> = BTreeMap::new();
+    let rates = facs
         .expressions
         .iter()
         .flat_map(|e| e.rates.iter())
-        .chain(facs.action_units.iter().flat_map(|a| a.rates.iter()))
-        .filter(|(_, r)| **r < 0.0)
-        .map(|(k, _)| k.clone())
-        .collect();
-    kinds.sort();
-    kinds.dedup();
-    kinds
+        .chain(facs.action_units.iter().flat_map(|a| a.rates.iter()));
+    for (kind, &r) in rates {
+        let range = ranges.entry(kind.clone()).or_insert((0.0, 0.0));
+        *range = (range.0.max(r), range.1.min(r));
+    }
+    for range in ranges.values_mut() {
+        if range.0 <= 0.0 {
+            range.0 = 1.0;
+        }
+    }
+    ranges
 }
 
 /// The poses of the chosen sets, named, in a fixed order.
@@ -189,14 +200,15 @@ pub fn plan(
     jaw: JawSteps,
 ) -> Result<Vec<(String, TargetSet, Pose)>> {
     let mut out = Vec::new();
-    let relaxed = relaxed_kinds(facs);
+    let ranges = rate_ranges(facs);
     if sets.contains(&TargetSet::Muscles) {
         for (i, m) in model.muscles.iter().enumerate() {
+            let (k_max, k_min) = ranges.get(&m.kind).copied().unwrap_or((1.0, 0.0));
             let mut unit = Pose::neutral(model);
             unit.contraction[i] = 1.0;
-            out.push((muscle_target_name(&m.name, false), TargetSet::Muscles, unit.clone()));
-            if relaxed.contains(&m.kind) {
-                out.push((muscle_target_name(&m.name, true), TargetSet::Muscles, unit.scaled(-1.0)));
+            out.push((muscle_target_name(&m.name, false), TargetSet::Muscles, unit.scaled(k_max)));
+            if k_min < 0.0 {
+                out.push((muscle_target_name(&m.name, true), TargetSet::Muscles, unit.scaled(k_min)));
             }
         }
         for i in 1..=jaw.count {
@@ -258,7 +270,14 @@ mod tests {
     }
 
     #[test]
-    fn relaxed_kinds_are_the_upper_eyelid() {
-        assert_eq!(relaxed_kinds(&Facs::builtin()), ["orbicularis_oculi_upper"]);
+    fn rate_ranges_are_the_tables_extremes() {
+        let ranges = rate_ranges(&Facs::builtin());
+        let relaxed: Vec<_> = ranges.iter().filter(|(_, r)| r.1 < 0.0).map(|(k, _)| k.as_str()).collect();
+        assert_eq!(relaxed, ["orbicularis_oculi_upper"]);
+        // Table 3's largest rates: procerus 0.58 (fear), zygomaticus major 0.19; the
+        // upper lid 1.0 (AU43) and −0.48 (surprise, AU5); the jaw 14.4° (surprise).
+        assert_eq!(ranges["procerus"], (0.58, 0.0));
+        assert_eq!(ranges["zygomaticus_major"], (0.19, 0.0));
+        assert_eq!(ranges["orbicularis_oculi_upper"], (1.0, -0.48));
     }
 }

@@ -16,14 +16,22 @@ pub struct ListArgs {
 /// Prints the lists.
 pub fn run(a: &ListArgs) -> Result<()> {
     let l = a.inputs.load()?;
-    crate::say!("Muscles of the rig `{}` ({} + jaw), seed section 2.3.3:", l.model.name, l.model.muscles.len());
+    crate::say!(
+        "Muscles of the rig `{}` ({} + jaw), seed section 2.3.3; k_max (k_min) = the rate the M_ (M_..._relax) target holds at weight 1:",
+        l.model.name,
+        l.model.muscles.len()
+    );
+    let ranges = crate::bake::targets::rate_ranges(&l.facs);
     for m in &l.model.muscles {
         let kind = l.facs.muscle(&m.kind).expect("resolved");
+        let (k_max, k_min) = ranges.get(&m.kind).copied().unwrap_or((1.0, 0.0));
+        let range = if k_min < 0.0 { format!("{k_max} ({k_min})") } else { format!("{k_max}") };
         crate::say!(
-            "  {:<44} {:<9} {:<6} {} vertices  ({})",
+            "  {:<44} {:<9} {:<6} k_max {:<12} {} vertices  ({})",
             m.name,
             format!("{:?}", kind.model).to_lowercase(),
             m.region.name(),
+            range,
             m.vertices.len(),
             kind.name
         );
