@@ -63,6 +63,20 @@ pub struct Mesh {
     pub joints: BTreeMap<String, DVec3>,
 }
 
+/// The faces around each vertex ([`Mesh::vertex_faces`]), compressed rows.
+#[derive(Debug, Clone)]
+pub struct VertexFaces {
+    start: Vec<u32>,
+    face: Vec<u32>,
+}
+
+impl VertexFaces {
+    /// The faces that use vertex `v`, ascending (a face twice if it lists `v` twice).
+    pub fn of(&self, v: u32) -> &[u32] {
+        &self.face[self.start[v as usize] as usize..self.start[v as usize + 1] as usize]
+    }
+}
+
 #[derive(Deserialize)]
 struct HeadMeta {
     format: String,
@@ -242,19 +256,58 @@ impl Mesh {
     pub fn vertex_normals(&self, positions: &[DVec3]) -> Vec<DVec3> {
         let mut n = vec![DVec3::ZERO; positions.len()];
         for f in 0..self.face_count() {
-            let c = self.face(f);
-            // Newell's method: robust for non-planar quads.
-            let mut fnorm = DVec3::ZERO;
-            for i in 0..c.len() {
-                let a = positions[c[i] as usize];
-                let b = positions[c[(i + 1) % c.len()] as usize];
-                fnorm += DVec3::new((a.y - b.y) * (a.z + b.z), (a.z - b.z) * (a.x + b.x), (a.x - b.x) * (a.y + b.y));
-            }
-            for &v in c {
+            let fnorm = self.face_normal(f, |v| positions[v as usize]);
+            for &v in self.face(f) {
                 n[v as usize] += fnorm;
             }
         }
         n.iter().map(|v| v.try_normalize().unwrap_or(DVec3::Y)).collect()
+    }
+
+    /// The area-weighted normal of face `f` (not normalised), Newell's method:
+    /// robust for non-planar quads.
+    fn face_normal(&self, f: usize, position: impl Fn(u32) -> DVec3) -> DVec3 {
+        let c = self.face(f);
+        let mut fnorm = DVec3::ZERO;
+        for i in 0..c.len() {
+            let a = position(c[i]);
+            let b = position(c[(i + 1) % c.len()]);
+            fnorm += DVec3::new((a.y - b.y) * (a.z + b.z), (a.z - b.z) * (a.x + b.x), (a.x - b.x) * (a.y + b.y));
+        }
+        fnorm
+    }
+
+    /// The faces around every vertex, ascending.
+    pub fn vertex_faces(&self) -> VertexFaces {
+        let n = self.positions.len();
+        let mut start = vec![0u32; n + 1];
+        for &v in &self.corner_vertex {
+            start[v as usize + 1] += 1;
+        }
+        for i in 0..n {
+            start[i + 1] += start[i];
+        }
+        let mut fill = start.clone();
+        let mut face = vec![0u32; self.corner_vertex.len()];
+        for f in 0..self.face_count() {
+            for &v in self.face(f) {
+                face[fill[v as usize] as usize] = f as u32;
+                fill[v as usize] += 1;
+            }
+        }
+        VertexFaces { start, face }
+    }
+
+    /// The normal of vertex `v` alone at `position`, exactly as
+    /// [`Mesh::vertex_normals`] computes it for the whole mesh (same faces, same
+    /// order): where a pose moves a few vertices, only the normals of the vertices
+    /// sharing a face with them change.
+    pub fn vertex_normal(&self, faces: &VertexFaces, v: u32, position: impl Fn(u32) -> DVec3) -> DVec3 {
+        let mut n = DVec3::ZERO;
+        for &f in faces.of(v) {
+            n += self.face_normal(f as usize, &position);
+        }
+        n.try_normalize().unwrap_or(DVec3::Y)
     }
 
     /// The mirror twin of each vertex: the built-in table when present, else the

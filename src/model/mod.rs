@@ -72,6 +72,17 @@ pub struct FaceModel {
     pub rest: Vec<DVec3>,
 }
 
+/// One muscle's displacement field at unit contraction k = 1, sparse: the vertices
+/// it moves and how far. Eqs. (1)–(4) are linear in k, so the muscle's displacement
+/// at any k is k times this field ([`FaceModel::unit_fields`]).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct UnitField {
+    /// Mesh vertices with a non-zero displacement, ascending.
+    pub vertices: Vec<u32>,
+    /// Their displacement at k = 1, mesh units.
+    pub displacement: Vec<DVec3>,
+}
+
 /// The model's input: contraction rates and a jaw angle.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Pose {
@@ -134,6 +145,50 @@ impl FaceModel {
             }
         }
         out
+    }
+
+    /// Every muscle's [`UnitField`], in rig order, evaluated once by
+    /// [`Muscle::displacement`] at k = 1 (in parallel over muscles). A pose's muscle
+    /// displacement is then `Σ k · field`; the jaw (eq. 5, not linear in θ) is
+    /// [`FaceModel::jaw_field`].
+    pub fn unit_fields(&self) -> Vec<UnitField> {
+        use rayon::prelude::*;
+        self.muscles
+            .par_iter()
+            .map(|m| {
+                let mut field = UnitField::default();
+                for &v in &m.vertices {
+                    let d = m.displacement(self.rest[v as usize], 1.0);
+                    if d != DVec3::ZERO {
+                        field.vertices.push(v);
+                        field.displacement.push(d);
+                    }
+                }
+                field
+            })
+            .collect()
+    }
+
+    /// The jaw's displacement at `jaw_deg` (skin region and rigid parts), sparse as
+    /// `(vertex, displacement)`, into `out` (cleared first; reused from call to
+    /// call); empty without a jaw or at 0°.
+    pub fn jaw_field(&self, jaw_deg: f64, out: &mut Vec<(u32, DVec3)>) {
+        out.clear();
+        let Some(jaw) = self.jaw.as_ref().filter(|_| jaw_deg != 0.0) else {
+            return;
+        };
+        for &(v, w) in &jaw.region {
+            out.push((v, jaw.skin_displacement(self.rest[v as usize], w, jaw_deg)));
+        }
+        for &v in &jaw.rigid {
+            out.push((v, jaw.rigid_displacement(self.rest[v as usize], jaw_deg)));
+        }
+    }
+
+    /// The vertices the jaw may move at some angle (its skin region and rigid
+    /// parts), in that order.
+    pub fn jaw_vertices(&self) -> impl Iterator<Item = u32> + '_ {
+        self.jaw.iter().flat_map(|j| j.region.iter().map(|&(v, _)| v).chain(j.rigid.iter().copied()))
     }
 
     /// Deformed positions of `pose`.

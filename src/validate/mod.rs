@@ -19,7 +19,9 @@ use serde::Serialize;
 use crate::bake::clips::Clip;
 use crate::bake::targets::{PoseRecord, TargetSet};
 use crate::error::{Error, Result};
+use crate::input::mesh::VertexFaces;
 use crate::input::Loaded;
+use crate::model::{Pose, UnitField};
 use read::Imported;
 
 /// Tolerance for morph targets, fraction of head height.
@@ -254,8 +256,9 @@ pub fn validate_imported(imported: &Imported, path: &Path, l: &Loaded) -> Result
             format!("{width} targets but {} records and {} targetNames", records.len(), imported.target_names.len()),
         ));
     }
-    let targets = compare_targets(imported, &matching, l, &records, &origin)?;
-    let clips = compare_clips(imported, &matching, l, &origin)?;
+    let context = Context::new(imported, &matching, l);
+    let targets = compare_targets(&context, &records, &origin)?;
+    let clips = compare_clips(&context, imported, &origin)?;
     let passed = targets.iter().chain(&clips).all(|r| r.passed);
     Ok(Report { file: origin, head_height_mm: l.mesh.head_height() * l.mesh.unit_m * 1e3, targets, clips, passed })
 }
@@ -292,35 +295,406 @@ fn check_digests(imported: &Imported, l: &Loaded, origin: &str) -> Result<()> {
     Ok(())
 }
 
-fn compare_targets(
-    imported: &Imported,
-    m: &Matching,
-    l: &Loaded,
-    records: &[(String, TargetSet, PoseRecord)],
-    origin: &str,
-) -> Result<Vec<Row>> {
-    let unit = l.mesh.unit_m;
+/// The file's vertices, every primitive's in order (a "file vertex" `g`), with what
+/// holds at every sample: the mesh vertex each re-imports, where it rests against
+/// the model, and the non-zero deltas of every target.
+struct FileVertices {
+    /// Per file vertex, its mesh vertex.
+    mesh_vertex: Vec<u32>,
+    /// Per mesh vertex, its file vertices (compressed rows).
+    copy_start: Vec<u32>,
+    copy: Vec<u32>,
+    /// Per file vertex, base position − rest position of the model, metres.
+    rest_offset: Vec<DVec3>,
+    /// Its length, and the sum of their squares.
+    rest_err: Vec<f64>,
+    /// Active file vertices by `rest_err`, largest first (lowest index first among
+    /// equals), and their sum of squares.
+    by_rest_err: Vec<u32>,
+    active_rest_sum_sq: f64,
+    /// Per file vertex, its base normal (when its primitive has normals).
+    base_normal: Vec<Option<DVec3>>,
+    /// Angle between the base normal and the model's rest normal, degrees.
+    rest_angle: Vec<f64>,
+    /// File vertices with a normal by `rest_angle`, largest first.
+    by_rest_angle: Vec<u32>,
+    /// Per target: (file vertex, position delta, normal delta), either non-zero.
+    deltas: Vec<Vec<(u32, DVec3, DVec3)>>,
+    /// Per target: (file vertex, position delta), non-zero.
+    position_deltas: Vec<Vec<(u32, DVec3)>>,
+    /// Per file vertex: some target of the file or some muscle or the jaw of the
+    /// model moves it ("active").
+    active: Vec<bool>,
+    /// The others stay at rest in every pose and every sample (no delta in the file,
+    /// outside every unit field and the jaw): their largest rest error (the lowest
+    /// file vertex among equals) and sum of squares.
+    still: SampleErrors,
+}
+
+fn largest_first(values: &[f64], keep: impl Fn(usize) -> bool) -> Vec<u32> {
+    let mut order: Vec<u32> = (0..values.len() as u32).filter(|&g| keep(g as usize)).collect();
+    order.sort_by(|&a, &b| values[b as usize].total_cmp(&values[a as usize]).then(a.cmp(&b)));
+    order
+}
+
+impl FileVertices {
+    fn new(imported: &Imported, m: &Matching, l: &Loaded, rest_normals: &[DVec3], fields: &[UnitField]) -> FileVertices {
+        let unit = l.mesh.unit_m;
+        let f64s = |p: &[f32; 3]| DVec3::from(p.map(f64::from));
+        let mesh_vertex: Vec<u32> = m.vertex.iter().flatten().copied().collect();
+        let mut copy_start = vec![0u32; l.mesh.positions.len() + 1];
+        for &v in &mesh_vertex {
+            copy_start[v as usize + 1] += 1;
+        }
+        for i in 0..l.mesh.positions.len() {
+            copy_start[i + 1] += copy_start[i];
+        }
+        let mut fill = copy_start.clone();
+        let mut copy = vec![0u32; mesh_vertex.len()];
+        for (g, &v) in mesh_vertex.iter().enumerate() {
+            copy[fill[v as usize] as usize] = g as u32;
+            fill[v as usize] += 1;
+        }
+        let base: Vec<DVec3> = imported.primitives.iter().flat_map(|p| p.base.iter().map(f64s)).collect();
+        let rest_offset: Vec<DVec3> =
+            base.iter().zip(&mesh_vertex).map(|(b, &v)| *b - l.model.rest[v as usize] * unit).collect();
+        let rest_err: Vec<f64> = rest_offset.iter().map(|o| o.length()).collect();
+        let base_normal: Vec<Option<DVec3>> = imported
+            .primitives
+            .iter()
+            .flat_map(|p| (0..p.base.len()).map(|i| p.normals.get(i).map(f64s)))
+            .collect();
+        let rest_angle: Vec<f64> = base_normal
+            .iter()
+            .zip(&mesh_vertex)
+            .map(|(n, &v)| n.map_or(0.0, |n| angle_deg(n, rest_normals[v as usize])))
+            .collect();
+        let width = imported.primitives.first().map_or(0, |p| p.targets.len());
+        let deltas = (0..width)
+            .into_par_iter()
+            .map(|j| {
+                let mut g = 0u32;
+                let mut out = Vec::new();
+                for p in &imported.primitives {
+                    let (dp, dn) = &p.targets[j];
+                    for i in 0..p.base.len() {
+                        if dp[i] != [0.0; 3] || dn[i] != [0.0; 3] {
+                            out.push((g, f64s(&dp[i]), f64s(&dn[i])));
+                        }
+                        g += 1;
+                    }
+                }
+                out
+            })
+            .collect::<Vec<Vec<(u32, DVec3, DVec3)>>>();
+        let mut moves = vec![false; l.model.rest.len()];
+        for v in fields.iter().flat_map(|f| f.vertices.iter().copied()).chain(l.model.jaw_vertices()) {
+            moves[v as usize] = true;
+        }
+        let mut active_file = vec![false; mesh_vertex.len()];
+        for &(g, dp, _) in deltas.iter().flatten() {
+            if dp != DVec3::ZERO {
+                active_file[g as usize] = true;
+                moves[mesh_vertex[g as usize] as usize] = true;
+            }
+        }
+        for (g, &v) in mesh_vertex.iter().enumerate() {
+            active_file[g] |= moves[v as usize];
+        }
+        let mut still = SampleErrors { max: -1.0, worst: 0, sum_sq: 0.0 };
+        for g in (0..mesh_vertex.len() as u32).filter(|&g| !active_file[g as usize]) {
+            still.sum_sq += rest_err[g as usize] * rest_err[g as usize];
+            still.offer(rest_err[g as usize], g);
+        }
+        let position_deltas =
+            deltas.iter().map(|d| d.iter().filter(|x| x.1 != DVec3::ZERO).map(|&(g, dp, _)| (g, dp)).collect()).collect();
+        FileVertices {
+            position_deltas,
+            by_rest_err: largest_first(&rest_err, |g| active_file[g]),
+            active_rest_sum_sq: (0..rest_err.len()).filter(|&g| active_file[g]).map(|g| rest_err[g] * rest_err[g]).sum(),
+            active: active_file,
+            still,
+            by_rest_angle: largest_first(&rest_angle, |g| base_normal[g].is_some()),
+            mesh_vertex,
+            copy_start,
+            copy,
+            rest_offset,
+            rest_err,
+            base_normal,
+            rest_angle,
+            deltas,
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.mesh_vertex.len()
+    }
+
+    fn copies(&self, v: u32) -> &[u32] {
+        &self.copy[self.copy_start[v as usize] as usize..self.copy_start[v as usize + 1] as usize]
+    }
+}
+
+/// The angle between `n` (normalised here) and the unit normal `want`, degrees.
+fn angle_deg(n: DVec3, want: DVec3) -> f64 {
+    n.normalize_or_zero().dot(want).clamp(-1.0, 1.0).acos().to_degrees()
+}
+
+/// One worker's buffers, reused from sample to sample: the model's displacement
+/// per mesh vertex and the file's per file vertex, non-zero only at the vertices
+/// listed as moved / touched.
+struct Scratch {
+    /// Model displacement per mesh vertex, mesh units.
+    disp: Vec<DVec3>,
+    moved: Vec<u32>,
+    moved_mark: Vec<u32>,
+    /// Mesh vertices sharing a face with a moved one, and their normal.
+    near: Vec<u32>,
+    near_mark: Vec<u32>,
+    normal: Vec<DVec3>,
+    /// File displacement (position, normal) per file vertex, metres.
+    got: Vec<DVec3>,
+    got_normal: Vec<DVec3>,
+    touched: Vec<u32>,
+    touched_mark: Vec<u32>,
+    /// Current epoch of the marks.
+    epoch: u32,
+    /// The jaw field last evaluated, and its angle.
+    jaw: (f64, Vec<(u32, DVec3)>),
+}
+
+impl Scratch {
+    fn new(mesh_vertices: usize, file_vertices: usize) -> Scratch {
+        Scratch {
+            disp: vec![DVec3::ZERO; mesh_vertices],
+            moved: Vec::new(),
+            moved_mark: vec![0; mesh_vertices],
+            near: Vec::new(),
+            near_mark: vec![0; mesh_vertices],
+            normal: vec![DVec3::ZERO; mesh_vertices],
+            got: vec![DVec3::ZERO; file_vertices],
+            got_normal: vec![DVec3::ZERO; file_vertices],
+            touched: Vec::new(),
+            touched_mark: vec![0; file_vertices],
+            epoch: 0,
+            jaw: (0.0, Vec::new()),
+        }
+    }
+
+    /// Clears the previous sample.
+    fn begin(&mut self) {
+        for &v in &self.moved {
+            self.disp[v as usize] = DVec3::ZERO;
+        }
+        for &g in &self.touched {
+            self.got[g as usize] = DVec3::ZERO;
+            self.got_normal[g as usize] = DVec3::ZERO;
+        }
+        self.moved.clear();
+        self.near.clear();
+        self.touched.clear();
+        self.epoch += 1;
+    }
+
+    fn touch(&mut self, g: u32) {
+        if self.touched_mark[g as usize] != self.epoch {
+            self.touched_mark[g as usize] = self.epoch;
+            self.touched.push(g);
+        }
+    }
+
+    fn is_touched(&self, g: u32) -> bool {
+        self.touched_mark[g as usize] == self.epoch
+    }
+
+    fn move_by(&mut self, v: u32, d: DVec3) {
+        if self.moved_mark[v as usize] != self.epoch {
+            self.moved_mark[v as usize] = self.epoch;
+            self.moved.push(v);
+        }
+        self.disp[v as usize] += d;
+    }
+
+    /// The model's displacement of `pose`: Σ k · unit field, plus the jaw field
+    /// (evaluated by the model, again only when the angle changes).
+    fn pose(&mut self, l: &Loaded, fields: &[UnitField], pose: &Pose) {
+        for (f, &k) in fields.iter().zip(&pose.contraction).filter(|(_, k)| **k != 0.0) {
+            for (&v, &u) in f.vertices.iter().zip(&f.displacement) {
+                self.move_by(v, k * u);
+            }
+        }
+        if pose.jaw_deg != 0.0 {
+            let (deg, mut jaw) = std::mem::take(&mut self.jaw);
+            if deg != pose.jaw_deg || jaw.is_empty() {
+                l.model.jaw_field(pose.jaw_deg, &mut jaw);
+            }
+            for &(v, d) in &jaw {
+                self.move_by(v, d);
+            }
+            self.jaw = (pose.jaw_deg, jaw);
+        }
+    }
+
+    /// Touches every file copy of a moved mesh vertex.
+    fn touch_moved(&mut self, f: &FileVertices) {
+        for i in 0..self.moved.len() {
+            for &g in f.copies(self.moved[i]) {
+                self.touch(g);
+            }
+        }
+    }
+
+    /// The normals of the mesh vertices sharing a face with a moved one (the only
+    /// normals a pose changes), and touches their file copies.
+    fn near_normals(&mut self, l: &Loaded, faces: &VertexFaces, f: &FileVertices) {
+        for i in 0..self.moved.len() {
+            for &face in faces.of(self.moved[i]) {
+                for &v in l.mesh.face(face as usize) {
+                    if self.near_mark[v as usize] != self.epoch {
+                        self.near_mark[v as usize] = self.epoch;
+                        self.near.push(v);
+                    }
+                }
+            }
+        }
+        let rest = &l.model.rest;
+        for i in 0..self.near.len() {
+            let v = self.near[i];
+            let disp = &self.disp;
+            self.normal[v as usize] = l.mesh.vertex_normal(faces, v, |u| rest[u as usize] + disp[u as usize]);
+            for &g in f.copies(v) {
+                self.touch(g);
+            }
+        }
+    }
+
+    /// Position errors of this sample: the touched active vertices computed, the
+    /// other active ones at their rest error (neither the model nor the file moves
+    /// them in this sample), the still ones as precomputed.
+    fn position_errors(&self, f: &FileVertices, unit: f64) -> SampleErrors {
+        let mut s = SampleErrors { sum_sq: f.still.sum_sq + f.active_rest_sum_sq, ..f.still };
+        let mut rest_sq = 0.0;
+        for &g in self.touched.iter().filter(|&&g| f.active[g as usize]) {
+            let v = f.mesh_vertex[g as usize];
+            let err = (f.rest_offset[g as usize] + self.got[g as usize] - self.disp[v as usize] * unit).length();
+            rest_sq += f.rest_err[g as usize] * f.rest_err[g as usize];
+            s.sum_sq += err * err;
+            s.offer(err, g);
+        }
+        s.sum_sq = (s.sum_sq - rest_sq).max(0.0);
+        if let Some(&g) = f.by_rest_err.iter().find(|&&g| !self.is_touched(g)) {
+            s.offer(f.rest_err[g as usize], g);
+        }
+        s
+    }
+
+    /// Largest normal error of this sample, degrees.
+    fn normal_error(&self, f: &FileVertices, rest_normals: &[DVec3]) -> f64 {
+        let mut max = f.by_rest_angle.iter().find(|&&g| !self.is_touched(g)).map_or(0.0, |&g| f.rest_angle[g as usize]);
+        for &g in &self.touched {
+            if let Some(n0) = f.base_normal[g as usize] {
+                let v = f.mesh_vertex[g as usize] as usize;
+                let want = if self.near_mark[v] == self.epoch { self.normal[v] } else { rest_normals[v] };
+                max = f64::max(max, angle_deg(n0 + self.got_normal[g as usize], want));
+            }
+        }
+        max
+    }
+}
+
+/// The position errors of one sample.
+#[derive(Clone, Copy)]
+struct SampleErrors {
+    max: f64,
+    /// The file vertex of `max` (the lowest among equals).
+    worst: u32,
+    sum_sq: f64,
+}
+
+impl SampleErrors {
+    fn offer(&mut self, err: f64, g: u32) {
+        if err > self.max || (err == self.max && g < self.worst) {
+            self.max = err;
+            self.worst = g;
+        }
+    }
+}
+
+impl Errors {
+    fn add_sample(&mut self, s: &SampleErrors, f: &FileVertices, at: impl FnOnce() -> String) {
+        self.sum_sq += s.sum_sq;
+        self.n += f.len();
+        if s.max > self.max {
+            self.max = s.max;
+            self.worst = (f.mesh_vertex[s.worst as usize], at());
+        }
+    }
+}
+
+/// Scratch buffers shared by the workers of one validation, each taken by one task
+/// at a time.
+struct Pool {
+    free: std::sync::Mutex<Vec<Scratch>>,
+    mesh_vertices: usize,
+    file_vertices: usize,
+}
+
+impl Pool {
+    fn with<R>(&self, work: impl FnOnce(&mut Scratch) -> R) -> R {
+        let taken = self.free.lock().expect("scratch pool").pop();
+        let mut s = taken.unwrap_or_else(|| Scratch::new(self.mesh_vertices, self.file_vertices));
+        let r = work(&mut s);
+        self.free.lock().expect("scratch pool").push(s);
+        r
+    }
+}
+
+/// What every comparison shares: the file's vertices, the model's unit fields and
+/// rest normals, the mesh's faces around each vertex, the scratch buffers.
+struct Context<'a> {
+    l: &'a Loaded,
+    file: FileVertices,
+    fields: Vec<UnitField>,
+    rest_normals: Vec<DVec3>,
+    faces: VertexFaces,
+    pool: Pool,
+}
+
+impl<'a> Context<'a> {
+    fn new(imported: &Imported, m: &Matching, l: &'a Loaded) -> Context<'a> {
+        let (rest_normals, fields) = rayon::join(|| l.mesh.vertex_normals(&l.model.rest), || l.model.unit_fields());
+        let file = FileVertices::new(imported, m, l, &rest_normals, &fields);
+        let pool = Pool {
+            free: std::sync::Mutex::new(Vec::new()),
+            mesh_vertices: l.model.rest.len(),
+            file_vertices: file.len(),
+        };
+        Context { l, fields, faces: l.mesh.vertex_faces(), rest_normals, file, pool }
+    }
+}
+
+fn compare_targets(c: &Context, records: &[(String, TargetSet, PoseRecord)], origin: &str) -> Result<Vec<Row>> {
+    let (l, f) = (c.l, &c.file);
     let per_target: Vec<(TargetSet, Errors)> = records
         .par_iter()
         .enumerate()
         .map(|(j, (name, set, pose))| {
             let pose = pose.pose(&l.model, origin)?;
-            let posed = l.model.positions(&pose);
-            let normals = l.mesh.vertex_normals(&posed);
-            let mut e = Errors::default();
-            for (pi, prim) in imported.primitives.iter().enumerate() {
-                let (dp, dn) = &prim.targets[j];
-                for (i, &v) in m.vertex[pi].iter().enumerate() {
-                    let got = DVec3::from(prim.base[i].map(f64::from)) + DVec3::from(dp[i].map(f64::from));
-                    e.add((got - posed[v as usize] * unit).length(), v, name);
-                    if let Some(n0) = prim.normals.get(i) {
-                        let n =
-                            (DVec3::from(n0.map(f64::from)) + DVec3::from(dn[i].map(f64::from))).normalize_or_zero();
-                        let angle = n.dot(normals[v as usize]).clamp(-1.0, 1.0).acos().to_degrees();
-                        e.max_normal = e.max_normal.max(angle);
-                    }
+            let e = c.pool.with(|s| {
+                s.begin();
+                for &(g, dp, dn) in &f.deltas[j] {
+                    s.touch(g);
+                    s.got[g as usize] = dp;
+                    s.got_normal[g as usize] = dn;
                 }
-            }
+                s.pose(l, &c.fields, &pose);
+                s.touch_moved(f);
+                s.near_normals(l, &c.faces, f);
+                let mut e = Errors::default();
+                e.add_sample(&s.position_errors(f, l.mesh.unit_m), f, || name.clone());
+                e.max_normal = s.normal_error(f, &c.rest_normals);
+                e
+            });
             Ok((*set, e))
         })
         .collect::<Result<_>>()?;
@@ -349,67 +723,92 @@ fn sample_times(keys: &[f32], duration: f64) -> Vec<f64> {
     t
 }
 
-fn compare_clips(imported: &Imported, m: &Matching, l: &Loaded, origin: &str) -> Result<Vec<Row>> {
-    let unit = l.mesh.unit_m;
-    // Per target, the non-zero deltas: (primitive, glTF vertex, delta).
-    let width = imported.primitives.first().map_or(0, |p| p.targets.len());
-    let deltas: Vec<Vec<(usize, usize, DVec3)>> = (0..width)
-        .map(|j| {
-            imported
-                .primitives
+/// Samples per task when clips are split over threads.
+const SAMPLES_PER_TASK: usize = 64;
+
+fn compare_clips(c: &Context, imported: &Imported, origin: &str) -> Result<Vec<Row>> {
+    let (l, f) = (c.l, &c.file);
+    let clips: Vec<(Clip, Vec<f64>)> = imported
+        .animations
+        .iter()
+        .map(|anim| {
+            let clip: Clip = anim
+                .extras
+                .as_ref()
+                .and_then(|e| e.get("facebake")?.get("clip").cloned())
+                .map(serde_json::from_value)
+                .transpose()
+                .map_err(|e| Error::input(origin, format!("animation `{}`: extras.facebake.clip: {e}", anim.name)))?
+                .ok_or_else(|| {
+                    Error::input(origin, format!("animation `{}` has no extras.facebake.clip to compare with", anim.name))
+                })?;
+            let times = sample_times(&anim.sampler.times, clip.duration);
+            Ok((clip, times))
+        })
+        .collect::<Result<_>>()?;
+    // The model input and the file's weights at every sample; a sample with the same
+    // as the one before (a hold) repeats its errors.
+    let sampled: Vec<Vec<Option<(Vec<f64>, Pose)>>> = clips
+        .par_iter()
+        .zip(&imported.animations)
+        .map(|((clip, times), anim)| {
+            let mut last: Option<(Vec<f64>, Pose)> = None;
+            times
                 .iter()
-                .enumerate()
-                .flat_map(|(pi, p)| {
-                    p.targets[j]
-                        .0
-                        .iter()
-                        .enumerate()
-                        .filter(|(_, d)| **d != [0.0; 3])
-                        .map(move |(i, d)| (pi, i, DVec3::from(d.map(f64::from))))
+                .map(|&t| {
+                    let now = (anim.sampler.sample(t), clip.pose_at(&l.model, t));
+                    if last.as_ref() == Some(&now) {
+                        return None;
+                    }
+                    last = Some(now.clone());
+                    Some(now)
                 })
                 .collect()
         })
         .collect();
-    let mut rows = Vec::new();
-    for anim in &imported.animations {
-        let clip: Clip = anim
-            .extras
-            .as_ref()
-            .and_then(|e| e.get("facebake")?.get("clip").cloned())
-            .map(serde_json::from_value)
-            .transpose()
-            .map_err(|e| Error::input(origin, format!("animation `{}`: extras.facebake.clip: {e}", anim.name)))?
-            .ok_or_else(|| {
-                Error::input(origin, format!("animation `{}` has no extras.facebake.clip to compare with", anim.name))
-            })?;
-        let times = sample_times(&anim.sampler.times, clip.duration);
-        let e = times
-            .par_iter()
-            .map(|&t| {
-                let weights = anim.sampler.sample(t);
-                let mut got: Vec<Vec<DVec3>> = imported
-                    .primitives
-                    .iter()
-                    .map(|p| p.base.iter().map(|b| DVec3::from(b.map(f64::from))).collect())
-                    .collect();
-                for (j, w) in weights.iter().enumerate().filter(|(_, w)| **w != 0.0) {
-                    for &(pi, i, d) in &deltas[j] {
-                        got[pi][i] += *w * d;
-                    }
-                }
-                let want = l.model.positions(&clip.pose_at(&l.model, t));
-                let mut e = Errors::default();
-                let at = format!("t = {t:.4} s");
-                for (pi, g) in got.iter().enumerate() {
-                    for (i, p) in g.iter().enumerate() {
-                        let v = m.vertex[pi][i];
-                        e.add((*p - want[v as usize] * unit).length(), v, &at);
-                    }
-                }
-                e
+    // The other samples of every clip in one parallel loop, in order of jaw angle, so
+    // that the jaw (eq. 5, not linear in θ) is evaluated once per distinct angle.
+    let mut distinct: Vec<(usize, usize, &Vec<f64>, &Pose)> = sampled
+        .iter()
+        .enumerate()
+        .flat_map(|(ci, s)| s.iter().enumerate().filter_map(move |(i, x)| x.as_ref().map(|(w, p)| (ci, i, w, p))))
+        .collect();
+    distinct.sort_by(|a, b| a.3.jaw_deg.total_cmp(&b.3.jaw_deg));
+    let errors: Vec<SampleErrors> = distinct
+        .par_chunks(SAMPLES_PER_TASK)
+        .flat_map_iter(|run| {
+            c.pool.with(|s| {
+                run.iter()
+                    .map(|&(_, _, weights, pose)| {
+                        s.begin();
+                        for (j, &w) in weights.iter().enumerate().filter(|(_, w)| **w != 0.0) {
+                            for &(g, dp) in &f.position_deltas[j] {
+                                s.touch(g);
+                                s.got[g as usize] += w * dp;
+                            }
+                        }
+                        s.pose(l, &c.fields, pose);
+                        s.touch_moved(f);
+                        s.position_errors(f, l.mesh.unit_m)
+                    })
+                    .collect::<Vec<_>>()
             })
-            .reduce(Errors::default, Errors::merge);
-        rows.push(e.row(format!("clip: {}", anim.name), times.len(), l, CLIP_TOLERANCE, false));
+        })
+        .collect();
+    let mut of_sample: Vec<Vec<Option<SampleErrors>>> = sampled.iter().map(|s| vec![None; s.len()]).collect();
+    for (&(ci, i, _, _), e) in distinct.iter().zip(errors) {
+        of_sample[ci][i] = Some(e);
+    }
+    let mut rows = Vec::new();
+    for (ci, (_, times)) in clips.iter().enumerate() {
+        let mut e = Errors::default();
+        let mut last = None;
+        for (&t, errors) in times.iter().zip(&of_sample[ci]) {
+            last = errors.or(last);
+            e.add_sample(last.as_ref().expect("a clip's first sample is distinct"), f, || format!("t = {t:.4} s"));
+        }
+        rows.push(e.row(format!("clip: {}", imported.animations[ci].name), times.len(), l, CLIP_TOLERANCE, false));
     }
     Ok(rows)
 }
+
