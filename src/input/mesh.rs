@@ -311,28 +311,48 @@ impl Mesh {
     }
 
     /// The mirror twin of each vertex: the built-in table when present, else the
-    /// nearest vertex to (−x, y, z), which must lie within `tolerance` mesh units.
+    /// nearest vertex to (−x, y, z), which must lie within `tolerance` mesh units
+    /// (the lowest y, then the lowest index, among equally near ones). Vertices are
+    /// binned in a hash grid of `tolerance`-sized cells, so each look-up reads the
+    /// 27 cells around the mirrored point: linear in the vertex count.
     pub fn mirror_table(&self, tolerance: f64) -> Result<Vec<u32>> {
         if let Some(m) = &self.mirror {
             return Ok(m.clone());
         }
+        let cell_size = tolerance.max(f64::MIN_POSITIVE);
+        let cell = |p: DVec3| (p / cell_size).floor().to_array().map(|c| c as i64);
         let mut order: Vec<u32> = (0..self.positions.len() as u32).collect();
-        order.sort_by(|a, b| self.positions[*a as usize].y.total_cmp(&self.positions[*b as usize].y));
-        let ys: Vec<f64> = order.iter().map(|&i| self.positions[i as usize].y).collect();
-        let mut out = Vec::with_capacity(self.positions.len());
-        for (i, p) in self.positions.iter().enumerate() {
-            let target = DVec3::new(-p.x, p.y, p.z);
-            let lo = ys.partition_point(|&y| y < p.y - tolerance);
-            let hi = ys.partition_point(|&y| y <= p.y + tolerance);
-            let best = order[lo..hi]
-                .iter()
-                .map(|&j| (j, self.positions[j as usize].distance(target)))
-                .min_by(|a, b| a.1.total_cmp(&b.1))
-                .filter(|(_, d)| *d <= tolerance)
-                .ok_or_else(|| Error::input(&self.origin, format!("vertex {i} at {p:?} has no mirror twin within {tolerance} units; the mesh must be symmetric about x = 0 to mirror a rig")))?;
-            out.push(best.0);
+        order.sort_by_key(|&i| cell(self.positions[i as usize]));
+        let mut cells: std::collections::HashMap<[i64; 3], (usize, usize)> = std::collections::HashMap::new();
+        for (k, &i) in order.iter().enumerate() {
+            cells.entry(cell(self.positions[i as usize])).and_modify(|r| r.1 = k + 1).or_insert((k, k + 1));
         }
-        Ok(out)
+        let near = |target: DVec3| {
+            let c = cell(target);
+            let mut best: Option<(f64, f64, u32)> = None;
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dz in -1..=1 {
+                        let Some(&(a, b)) = cells.get(&[c[0] + dx, c[1] + dy, c[2] + dz]) else { continue };
+                        for &j in &order[a..b] {
+                            let q = self.positions[j as usize];
+                            let key = (q.distance(target), q.y, j);
+                            if !best.is_some_and(|b| b <= key) {
+                                best = Some(key);
+                            }
+                        }
+                    }
+                }
+            }
+            best.filter(|b| b.0 <= tolerance).map(|b| b.2)
+        };
+        self.positions
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                near(DVec3::new(-p.x, p.y, p.z)).ok_or_else(|| Error::input(&self.origin, format!("vertex {i} at {p:?} has no mirror twin within {tolerance} units; the mesh must be symmetric about x = 0 to mirror a rig")))
+            })
+            .collect()
     }
 }
 
@@ -388,5 +408,29 @@ mod tests {
         let computed = m.mirror_table(1e-3).unwrap();
         let same = table.iter().zip(&computed).filter(|(a, b)| a == b).count();
         assert!(same as f64 >= 0.99 * table.len() as f64, "{same} of {}", table.len());
+    }
+
+    #[test]
+    fn hash_grid_mirror_is_the_brute_force_nearest_twin() {
+        let mut m = Mesh::builtin_head();
+        m.mirror = None;
+        let tolerance = 1e-3;
+        let grid = m.mirror_table(tolerance).unwrap();
+        for (i, p) in m.positions.iter().enumerate() {
+            let target = DVec3::new(-p.x, p.y, p.z);
+            let (j, d) = m
+                .positions
+                .iter()
+                .enumerate()
+                .map(|(j, q)| (j as u32, q.distance(target)))
+                .min_by(|a, b| a.1.total_cmp(&b.1).then(m.positions[a.0 as usize].y.total_cmp(&m.positions[b.0 as usize].y)))
+                .unwrap();
+            assert!(d <= tolerance);
+            assert_eq!(grid[i], j, "vertex {i}");
+        }
+        let mut lopsided = m.clone();
+        lopsided.positions[0].x += 0.01;
+        let e = lopsided.mirror_table(tolerance).unwrap_err();
+        assert!(e.to_string().contains("no mirror twin"), "{e}");
     }
 }

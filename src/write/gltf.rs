@@ -18,7 +18,7 @@ use serde_json::{json, Value};
 use crate::bake::clips::Clip;
 use crate::bake::keys::{Interpolation, Keys};
 use crate::bake::targets::Target;
-use crate::input::mesh::{Group, Mesh};
+use crate::input::mesh::{Group, Mesh, VertexFaces};
 use crate::write::palette::Part;
 
 const ARRAY_BUFFER: u32 = 34962;
@@ -206,14 +206,9 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
     let unit = mesh.unit_m;
     let rest_normals = mesh.vertex_normals(&mesh.positions);
     let albedo = crate::write::palette::vertex_albedo(mesh);
-    let target_normals: Vec<Vec<DVec3>> = asset
-        .targets
-        .par_iter()
-        .map(|t| {
-            let posed: Vec<DVec3> = mesh.positions.iter().zip(&t.displacement).map(|(p, d)| *p + *d).collect();
-            mesh.vertex_normals(&posed).iter().zip(&rest_normals).map(|(n, r)| *n - *r).collect()
-        })
-        .collect();
+    let faces = mesh.vertex_faces();
+    let target_normals: Vec<Vec<DVec3>> =
+        asset.targets.par_iter().map(|t| normal_deltas(mesh, &faces, &rest_normals, &t.displacement)).collect();
     let mut b = Builder { dense: asset.dense, ..Builder::default() };
     let mut primitives = Vec::new();
     for group in mesh.groups.iter().filter(|g| !g.faces.is_empty()) {
@@ -288,6 +283,24 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
     root["bufferViews"] = json!(b.views);
     root["buffers"] = json!([{ "byteLength": b.bin.len() }]);
     (root, b.bin)
+}
+
+/// Per vertex, the normal at `displacement` minus the rest normal: recomputed only
+/// for the vertices that share a face with a moved one (the others' faces do not
+/// change, so their delta is exactly zero).
+fn normal_deltas(mesh: &Mesh, faces: &VertexFaces, rest_normals: &[DVec3], displacement: &[DVec3]) -> Vec<DVec3> {
+    let mut near = vec![false; mesh.positions.len()];
+    for (v, _) in displacement.iter().enumerate().filter(|(_, d)| **d != DVec3::ZERO) {
+        for &f in faces.of(v as u32) {
+            for &u in mesh.face(f as usize) {
+                near[u as usize] = true;
+            }
+        }
+    }
+    let posed = |u: u32| mesh.positions[u as usize] + displacement[u as usize];
+    (0..mesh.positions.len())
+        .map(|v| if near[v] { mesh.vertex_normal(faces, v as u32, posed) - rest_normals[v] } else { DVec3::ZERO })
+        .collect()
 }
 
 fn animation(b: &mut Builder, c: &SampledClip) -> Value {
