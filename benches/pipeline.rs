@@ -1,14 +1,27 @@
-//! `cargo bench`: times the pipeline's stages on the built-in head in one run and
-//! prints a table with ratios (median of several runs each).
+//! `cargo bench`: times the pipeline's stages on the built-in head in one run, with
+//! one thread and with every thread of the machine, and prints a table (median of
+//! several runs each), beside the NumPy peer (`tools/numpy_peer.py`, run from the
+//! venv `target/venv` when it exists) timed in the same run.
 
+use std::path::Path;
+use std::process::Command;
 use std::time::Instant;
+
+use glam::DVec3;
 
 use facebake::bake::clips::TimeChoice;
 use facebake::bake::keys::Interpolation;
 use facebake::bake::targets::{self, JawSteps, TargetSet};
 use facebake::bake::{self, ClipSet, Settings};
+use facebake::input::Loaded;
 use facebake::model::timing::Pattern;
+use facebake::model::{FaceModel, Pose};
+use facebake::validate::{self, read};
 use facebake::write::gltf::{self, Asset, SampledClip};
+
+/// Contraction of every muscle and jaw angle of the "full pose".
+const FULL_K: f64 = 0.3;
+const FULL_JAW_DEG: f64 = 10.0;
 
 fn median_ms(runs: usize, mut f: impl FnMut()) -> f64 {
     let mut t: Vec<f64> = (0..runs)
@@ -20,6 +33,60 @@ fn median_ms(runs: usize, mut f: impl FnMut()) -> f64 {
         .collect();
     t.sort_by(f64::total_cmp);
     t[runs / 2]
+}
+
+/// Peak resident memory of this process so far, MB (Linux `VmHWM`).
+fn peak_mb() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    Some(line.split_whitespace().nth(1)?.parse::<f64>().ok()? / 1e3)
+}
+
+/// Every muscle at `FULL_K`, the jaw at `FULL_JAW_DEG`.
+fn full_pose(model: &FaceModel) -> Pose {
+    Pose { contraction: vec![FULL_K; model.muscles.len()], jaw_deg: FULL_JAW_DEG }
+}
+
+/// The full pose combined from unit fields (Σ k · field) plus the jaw field.
+fn combined(model: &FaceModel, fields: &[facebake::model::UnitField], jaw: &mut Vec<(u32, DVec3)>) -> Vec<DVec3> {
+    let mut out = vec![DVec3::ZERO; model.rest.len()];
+    for f in fields {
+        for (&v, &u) in f.vertices.iter().zip(&f.displacement) {
+            out[v as usize] += FULL_K * u;
+        }
+    }
+    model.jaw_field(FULL_JAW_DEG, jaw);
+    for &(v, d) in jaw.iter() {
+        out[v as usize] += d;
+    }
+    out
+}
+
+/// The NumPy peer's JSON line, or why it did not run.
+fn numpy_peer(l: &Loaded, dir: &Path) -> Result<serde_json::Value, String> {
+    let python = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/venv/bin/python");
+    if !python.exists() {
+        return Err("no target/venv (python3 -m venv target/venv && target/venv/bin/pip install numpy)".into());
+    }
+    let rig = dir.join("rig.json");
+    std::fs::write(&rig, serde_json::to_string(&l.model).expect("model serialises")).map_err(|e| e.to_string())?;
+    let (rest, posed) = (dir.join("rest.obj"), dir.join("pose.obj"));
+    facebake::write::obj::write(&rest, &l.mesh, &l.model.rest, "rest").map_err(|e| e.to_string())?;
+    facebake::write::obj::write(&posed, &l.mesh, &l.model.positions(&full_pose(&l.model)), "full pose")
+        .map_err(|e| e.to_string())?;
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/numpy_peer.py");
+    let out = Command::new(python)
+        .arg(script)
+        .args([&rig, &rest])
+        .arg(l.mesh.unit_m.to_string())
+        .arg(&posed)
+        .args([FULL_K.to_string(), FULL_JAW_DEG.to_string(), "21".into()])
+        .output()
+        .map_err(|e| e.to_string())?;
+    if !out.status.success() {
+        return Err(String::from_utf8_lossy(&out.stderr).into_owned());
+    }
+    serde_json::from_slice(&out.stdout).map_err(|e| e.to_string())
 }
 
 fn main() {
@@ -37,13 +104,34 @@ fn main() {
         key_tolerance: 2e-3,
         jaw_tolerance: 2.5e-4,
     };
-    let jaw = JawSteps::plan(&l.model, 14.4, 2.5e-4 * l.mesh.head_height());
-    let planned = targets::plan(&l.model, &l.facs, &settings.sets, jaw).unwrap();
+    let threads = rayon::current_num_threads();
     let single = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
-    let eval_par = median_ms(9, || drop(targets::evaluate(&l.model, &planned)));
-    let eval_one = median_ms(9, || single.install(|| drop(targets::evaluate(&l.model, &planned))));
-    let baked = bake::bake(&l.model, &l.facs, &l.mesh, &settings).unwrap();
-    let bake_ms = median_ms(5, || drop(bake::bake(&l.model, &l.facs, &l.mesh, &settings).unwrap()));
+    // (stage, ms with 1 thread, ms with all threads); NaN where a stage is serial.
+    let mut rows: Vec<(String, f64, f64)> = Vec::new();
+    let mut both = |name: &str, runs: usize, f: &(dyn Fn() + Sync)| {
+        let one = median_ms(runs, || single.install(f));
+        let all = median_ms(runs, f);
+        rows.push((name.to_string(), one, all));
+    };
+
+    // The model.
+    let model = &l.model;
+    let pose = full_pose(model);
+    let without_jaw = Pose { jaw_deg: 0.0, ..pose.clone() };
+    let evaluations: usize = model.muscles.iter().map(|m| m.vertices.len()).sum();
+    let muscles_ms = median_ms(51, || drop(model.displacements(&without_jaw)));
+    let pose_ms = median_ms(51, || drop(model.displacements(&pose)));
+    let fields = model.unit_fields();
+    let mut jaw = Vec::new();
+    let combined_ms = median_ms(51, || drop(combined(model, &fields, &mut jaw)));
+    both("unit fields of every muscle (once per validation)", 21, &|| drop(model.unit_fields()));
+
+    // The bake.
+    let jaw_steps = JawSteps::plan(model, 14.4, 2.5e-4 * l.mesh.head_height());
+    let planned = targets::plan(model, &l.facs, &settings.sets, jaw_steps).unwrap();
+    both("bake: evaluate all targets", 9, &|| drop(targets::evaluate(model, &planned)));
+    both("bake: targets + clip keys", 5, &|| drop(bake::bake(model, &l.facs, &l.mesh, &settings).unwrap()));
+    let baked = bake::bake(model, &l.facs, &l.mesh, &settings).unwrap();
     let build = |dense: bool| {
         let clips = baked
             .clips
@@ -52,35 +140,76 @@ fn main() {
             .collect();
         gltf::build(&Asset { mesh: &l.mesh, targets: &baked.targets, clips, provenance: serde_json::json!({}), dense })
     };
-    let sparse_ms = median_ms(5, || drop(build(false)));
-    let dense_ms = median_ms(5, || drop(build(true)));
+    both("bake: glTF build, sparse targets", 5, &|| drop(build(false)));
+    both("bake: glTF build, dense targets", 5, &|| drop(build(true)));
     let (sparse_bytes, dense_bytes) = (build(false).1.len(), build(true).1.len());
     let dir = std::env::temp_dir().join(format!("facebake-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("bench.glb");
     let options = bake::WriteOptions { format: bake::Format::Glb, interpolation: Interpolation::Linear, dense: false };
-    bake::write(&path, options, &l.mesh, &baked, bake::provenance(&l, &baked, &settings)).unwrap();
-    let validate_ms = median_ms(3, || assert!(facebake::validate::validate_file(&path, &l).unwrap().passed));
+    let write = || drop(bake::write(&path, options, &l.mesh, &baked, bake::provenance(&l, &baked, &settings)).unwrap());
+    both("bake: glTF build + write .glb", 5, &write);
+    let file_bytes = std::fs::metadata(&path).unwrap().len();
+
+    // Validation.
+    both("validate: re-import (gltf crate)", 5, &|| drop(read::read(&path).unwrap()));
+    let imported = read::read(&path).unwrap();
+    both("validate: compare with the model", 5, &|| {
+        assert!(validate::validate_imported(&imported, &path, &l).unwrap().passed)
+    });
+    both("validate: whole (re-import + compare)", 5, &|| assert!(validate::validate_file(&path, &l).unwrap().passed));
+    let peak = peak_mb();
+    let peer = numpy_peer(&l, &dir);
     std::fs::remove_dir_all(&dir).unwrap();
 
     println!(
-        "facebake pipeline on the built-in head ({} vertices, {} targets, {} clips), {} threads",
+        "facebake pipeline on the built-in head ({} vertices, {} targets, {} clips), {threads} threads",
         l.mesh.positions.len(),
         baked.targets.len(),
         baked.clips.len(),
-        rayon::current_num_threads()
     );
-    println!("{:<46} {:>10} {:>10}", "stage", "ms", "ratio");
-    println!("{:<46} {:>10.2} {:>10}", "evaluate all targets, 1 thread", eval_one, "1.00");
-    println!("{:<46} {:>10.2} {:>10.2}", "evaluate all targets, rayon", eval_par, eval_one / eval_par);
-    println!("{:<46} {:>10.2} {:>10}", "bake: targets + clip sampling", bake_ms, "");
-    println!("{:<46} {:>10.2} {:>10}", "glTF build, sparse targets", sparse_ms, "1.00");
-    println!("{:<46} {:>10.2} {:>10.2}", "glTF build, dense targets", dense_ms, dense_ms / sparse_ms);
-    println!("{:<46} {:>10.2} {:>10}", "validate (re-import, all targets and clips)", validate_ms, "");
-    println!("{:<46} {:>10.2} {:>10}", "buffer MB, sparse", sparse_bytes as f64 / 1e6, "1.00");
+    println!();
+    println!("| model (1 thread) | ms | rate |");
+    println!("|---|---|---|");
     println!(
-        "{:<46} {:>10.2} {:>10.2}",
-        "buffer MB, dense",
+        "| every muscle at k = {FULL_K} (eqs. 1-4, {evaluations} vertex-muscle evaluations) | {muscles_ms:.3} | {:.1} M evaluations/s |",
+        evaluations as f64 / muscles_ms / 1e3
+    );
+    println!("| full pose: every muscle + jaw {FULL_JAW_DEG}° (eqs. 1-5) | {pose_ms:.3} | {:.0} fps |", 1e3 / pose_ms);
+    println!("| full pose from unit fields (Σ k·field + eq. 5) | {combined_ms:.3} | {:.0} fps |", 1e3 / combined_ms);
+    match &peer {
+        Ok(p) => {
+            let (np_pose, np_fields) = (p["pose_ms"].as_f64().unwrap_or(f64::NAN), p["unit_fields_ms"].as_f64().unwrap_or(f64::NAN));
+            println!(
+                "| NumPy {} peer: full pose (same equations; deviation {:.1e} mm) | {np_pose:.3} | facebake {:.1}× faster |",
+                p["numpy"].as_str().unwrap_or("?"),
+                p["max_deviation_mm"].as_f64().unwrap_or(f64::NAN),
+                np_pose / pose_ms
+            );
+            println!(
+                "| NumPy peer: full pose from unit fields | {np_fields:.3} | facebake {:.1}× faster |",
+                np_fields / combined_ms
+            );
+        }
+        Err(why) => println!("| NumPy peer: not run ({}) | | |", why.trim()),
+    }
+    println!();
+    println!("| stage | ms, 1 thread | ms, {threads} threads | speed-up |");
+    println!("|---|---|---|---|");
+    for (name, one, all) in &rows {
+        println!("| {name} | {one:.2} | {all:.2} | {:.2} |", one / all);
+    }
+    println!();
+    println!("| output | MB |");
+    println!("|---|---|");
+    println!("| buffer, sparse targets | {:.2} |", sparse_bytes as f64 / 1e6);
+    println!(
+        "| buffer, dense targets | {:.2} ({:.2}×) |",
         dense_bytes as f64 / 1e6,
         dense_bytes as f64 / sparse_bytes as f64
     );
+    println!("| .glb file | {:.2} |", file_bytes as f64 / 1e6);
+    if let Some(mb) = peak {
+        println!("| peak resident memory of the benchmark | {mb:.0} |");
+    }
 }

@@ -1,0 +1,146 @@
+#!/usr/bin/env python3
+"""NumPy peer of facebake's model evaluation, for `cargo bench` (benches/pipeline.rs).
+
+Implements the same equations as src/model (Waters linear muscles eqs. 1-3,
+elliptical sphincters eq. 4, the jaw eq. 5) on the resolved rig that
+`facebake rig --json` prints, vectorised per muscle, and times
+
+* a full pose: every muscle at contraction K plus the jaw at THETA degrees,
+  evaluated from the equations;
+* the same pose combined from precomputed unit fields (sum of k * field at k = 1,
+  the jaw still evaluated by eq. 5).
+
+Usage: numpy_peer.py RIG.json REST.obj UNIT_M POSE.obj K THETA RUNS
+REST.obj / POSE.obj: the rest and posed mesh as facebake writes OBJ (metres); the
+script checks its pose against POSE.obj and prints one JSON line.
+"""
+import json
+import sys
+import time
+
+import numpy as np
+
+HALF_PI = np.pi / 2
+
+
+def obj_vertices(path, unit_m):
+    with open(path) as f:
+        rows = [line.split()[1:4] for line in f if line.startswith("v ")]
+    return np.array(rows, dtype=np.float64) / unit_m
+
+
+def linear(m, p, k):
+    """Eqs. (1)-(3): displacement of the points p (n x 3) at contraction k."""
+    v1, v2 = np.array(m["v1"]), np.array(m["v2"])
+    axis = (v2 - v1) / np.linalg.norm(v2 - v1)
+    v1p = p - v1
+    d = np.linalg.norm(v1p, axis=1)
+    safe = np.where(d > 0, d, 1.0)
+    a = np.arccos(np.clip(v1p @ axis / safe, -1.0, 1.0))
+    rs, rf, b = m["rs"], m["rf"], m["half_angle"]
+    r = np.where(d <= rs, np.cos((1 - d / rs) * HALF_PI), np.cos((d - rs) / (rf - rs) * HALF_PI))
+    w = np.where((d > 0) & (d < rf) & (a < b), r * np.cos(a / b * HALF_PI), 0.0)
+    return -(k * m["scale"] * w / safe)[:, None] * v1p
+
+
+def sphincter(m, p, k):
+    """Eq. (4) with facebake's depth limits, half ellipses, core and direction."""
+    c, x, y = np.array(m["centre"]), np.array(m["x_axis"]), np.array(m["y_axis"])
+    n = np.cross(x, y)
+    op = p - c
+    depth = op @ n
+    px, py = op @ x, op @ y
+    half = {"whole": np.ones_like(py, bool), "upper": py >= 0, "lower": py <= 0}[m["part"]]
+    rho = np.sqrt((px / m["lx"]) ** 2 + (py / m["ly"]) ** 2)
+    inside = (depth >= m["depth"][0]) & (depth <= m["depth"][1]) & half & (rho < 1)
+    w = np.where(inside, 1 - rho, 0.0)
+    towards = op - np.outer(depth, n) if m["direction"] == "plane" else op
+    r = np.linalg.norm(towards, axis=1)
+    core = np.where(r < m["core"], r / m["core"] if m["core"] > 0 else 1.0, 1.0)
+    safe = np.where(r > 0, r, 1.0)
+    mag = np.where((r > 0) & (w > 0), 2 * k * m["scale"] * w * core / safe, 0.0)
+    return -mag[:, None] * towards
+
+
+def rotate(jaw, p, alpha):
+    """Rodrigues' rotation of the points p about the jaw axis by alpha (radians)."""
+    axis, pivot = np.array(jaw["axis"]), np.array(jaw["pivot"])
+    q = p - pivot
+    cos, sin = np.cos(alpha)[:, None], np.sin(alpha)[:, None]
+    return pivot + q * cos + np.cross(axis, q) * sin + np.outer(q @ axis, axis) * (1 - cos) - p
+
+
+def jaw_displacement(jaw, rest, theta_deg):
+    """Eq. (5): the skin region rotates by w * alpha(d), the rigid parts by theta."""
+    out = np.zeros_like(rest)
+    theta = np.radians(theta_deg)
+    region = np.array([v for v, _ in jaw["region"]], dtype=np.int64)
+    weight = np.array([w for _, w in jaw["region"]])
+    p = rest[region]
+    if jaw["d_origin"] is None:
+        d = np.abs((p - np.array(jaw["pivot"])) @ np.array(jaw["axis"]))
+    else:
+        d = np.linalg.norm(p - np.array(jaw["d_origin"]), axis=1)
+    l, big_l = jaw["l"], jaw["big_l"]
+    alpha = np.where(
+        d <= l,
+        theta * np.sqrt(np.clip(1 - 8 * d * d / (9 * l * l), 0, None)),
+        np.where(d <= big_l, (d - big_l) * theta / (3 * (l - big_l)), 0.0),
+    )
+    np.add.at(out, region, rotate(jaw, p, weight * alpha))
+    rigid = np.array(jaw["rigid"], dtype=np.int64)
+    np.add.at(out, rigid, rotate(jaw, rest[rigid], np.full(len(rigid), theta)))
+    return out
+
+
+def pose(rig, rest, k, theta):
+    out = np.zeros_like(rest)
+    for m in rig["muscles"]:
+        v = np.array(m["vertices"], dtype=np.int64)
+        f = linear if m["model"] == "linear" else sphincter
+        np.add.at(out, v, f(m, rest[v], k))
+    if rig["jaw"] is not None and theta != 0:
+        out += jaw_displacement(rig["jaw"], rest, theta)
+    return out
+
+
+def median_ms(runs, f):
+    times = []
+    for _ in range(runs):
+        start = time.perf_counter()
+        f()
+        times.append((time.perf_counter() - start) * 1e3)
+    return sorted(times)[runs // 2]
+
+
+def main():
+    rig_path, rest_path, unit, pose_path, k, theta, runs = sys.argv[1:8]
+    unit, k, theta, runs = float(unit), float(k), float(theta), int(runs)
+    with open(rig_path) as f:
+        rig = json.load(f)
+    rest = obj_vertices(rest_path, unit)
+    want = obj_vertices(pose_path, unit)
+    got = rest + pose(rig, rest, k, theta)
+    deviation_mm = float(np.abs(got - want).max() * unit * 1e3)
+    fields = [pose({"muscles": [m], "jaw": None}, rest, 1.0, 0.0) for m in rig["muscles"]]
+
+    def combined():
+        out = sum(k * f for f in fields)
+        if rig["jaw"] is not None:
+            out = out + jaw_displacement(rig["jaw"], rest, theta)
+        return out
+
+    pose_ms = median_ms(runs, lambda: pose(rig, rest, k, theta))
+    fields_ms = median_ms(runs, combined)
+    evaluations = sum(len(m["vertices"]) for m in rig["muscles"])
+    print(json.dumps({
+        "numpy": np.__version__,
+        "pose_ms": pose_ms,
+        "unit_fields_ms": fields_ms,
+        "vertex_muscle_evaluations": evaluations,
+        "max_deviation_mm": deviation_mm,
+    }))
+
+
+if __name__ == "__main__":
+    main()
