@@ -423,7 +423,9 @@ mod tests {
                 .iter()
                 .enumerate()
                 .map(|(j, q)| (j as u32, q.distance(target)))
-                .min_by(|a, b| a.1.total_cmp(&b.1).then(m.positions[a.0 as usize].y.total_cmp(&m.positions[b.0 as usize].y)))
+                .min_by(|a, b| {
+                    a.1.total_cmp(&b.1).then(m.positions[a.0 as usize].y.total_cmp(&m.positions[b.0 as usize].y))
+                })
                 .unwrap();
             assert!(d <= tolerance);
             assert_eq!(grid[i], j, "vertex {i}");

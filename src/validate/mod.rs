@@ -338,7 +338,13 @@ fn largest_first(values: &[f64], keep: impl Fn(usize) -> bool) -> Vec<u32> {
 }
 
 impl FileVertices {
-    fn new(imported: &Imported, m: &Matching, l: &Loaded, rest_normals: &[DVec3], fields: &[UnitField]) -> FileVertices {
+    fn new(
+        imported: &Imported,
+        m: &Matching,
+        l: &Loaded,
+        rest_normals: &[DVec3],
+        fields: &[UnitField],
+    ) -> FileVertices {
         let unit = l.mesh.unit_m;
         let f64s = |p: &[f32; 3]| DVec3::from(p.map(f64::from));
         let mesh_vertex: Vec<u32> = m.vertex.iter().flatten().copied().collect();
@@ -359,11 +365,8 @@ impl FileVertices {
         let rest_offset: Vec<DVec3> =
             base.iter().zip(&mesh_vertex).map(|(b, &v)| *b - l.model.rest[v as usize] * unit).collect();
         let rest_err: Vec<f64> = rest_offset.iter().map(|o| o.length()).collect();
-        let base_normal: Vec<Option<DVec3>> = imported
-            .primitives
-            .iter()
-            .flat_map(|p| (0..p.base.len()).map(|i| p.normals.get(i).map(f64s)))
-            .collect();
+        let base_normal: Vec<Option<DVec3>> =
+            imported.primitives.iter().flat_map(|p| (0..p.base.len()).map(|i| p.normals.get(i).map(f64s))).collect();
         let rest_angle: Vec<f64> = base_normal
             .iter()
             .zip(&mesh_vertex)
@@ -406,12 +409,17 @@ impl FileVertices {
             still.sum_sq += rest_err[g as usize] * rest_err[g as usize];
             still.offer(rest_err[g as usize], g);
         }
-        let position_deltas =
-            deltas.iter().map(|d| d.iter().filter(|x| x.1 != DVec3::ZERO).map(|&(g, dp, _)| (g, dp)).collect()).collect();
+        let position_deltas = deltas
+            .iter()
+            .map(|d| d.iter().filter(|x| x.1 != DVec3::ZERO).map(|&(g, dp, _)| (g, dp)).collect())
+            .collect();
         FileVertices {
             position_deltas,
             by_rest_err: largest_first(&rest_err, |g| active_file[g]),
-            active_rest_sum_sq: (0..rest_err.len()).filter(|&g| active_file[g]).map(|g| rest_err[g] * rest_err[g]).sum(),
+            active_rest_sum_sq: (0..rest_err.len())
+                .filter(|&g| active_file[g])
+                .map(|g| rest_err[g] * rest_err[g])
+                .sum(),
             active: active_file,
             still,
             by_rest_angle: largest_first(&rest_angle, |g| base_normal[g].is_some()),
@@ -723,6 +731,107 @@ fn sample_times(keys: &[f32], duration: f64) -> Vec<f64> {
     t
 }
 
+/// Which targets (file) and muscles (model) a sample drives, and whether the jaw is
+/// open: the targets' weights, the muscles' rates and the jaw angle, non-zero.
+fn active_key(weights: &[f64], pose: &Pose) -> Vec<bool> {
+    weights.iter().chain(&pose.contraction).map(|x| *x != 0.0).chain(std::iter::once(pose.jaw_deg != 0.0)).collect()
+}
+
+/// A run of clip samples: the targets and muscles any of them drives, the file
+/// vertices those touch and, per vertex, its terms (a coefficient of the sample times a vector,
+/// compressed rows). A coefficient is a target weight (the vector: the file's
+/// delta) or a contraction rate (the vector: −unit field, metres).
+struct ClipPlan {
+    targets: Vec<usize>,
+    muscles: Vec<usize>,
+    touched: Vec<u32>,
+    term_start: Vec<u32>,
+    terms: Vec<(u32, DVec3)>,
+    /// Errors of the untouched vertices (at rest in every sample of the plan).
+    untouched: SampleErrors,
+}
+
+impl ClipPlan {
+    fn new<'k>(c: &Context, s: &mut Scratch, keys: impl Iterator<Item = &'k Vec<bool>>) -> ClipPlan {
+        let (l, f) = (c.l, &c.file);
+        let width = f.position_deltas.len();
+        let mut any = vec![false; width + c.fields.len() + 1];
+        for key in keys {
+            for (a, k) in any.iter_mut().zip(key) {
+                *a |= *k;
+            }
+        }
+        let targets: Vec<usize> = (0..width).filter(|&j| any[j]).collect();
+        let muscles: Vec<usize> = (0..c.fields.len()).filter(|&m| any[width + m]).collect();
+        s.begin();
+        let mut entries: Vec<(u32, u32, DVec3)> = Vec::new();
+        for (a, &j) in targets.iter().enumerate() {
+            for &(g, dp) in &f.position_deltas[j] {
+                s.touch(g);
+                entries.push((g, a as u32, dp));
+            }
+        }
+        let unit = l.mesh.unit_m;
+        for (b, &m) in muscles.iter().enumerate() {
+            let field = &c.fields[m];
+            for (&v, &u) in field.vertices.iter().zip(&field.displacement) {
+                for &g in f.copies(v) {
+                    s.touch(g);
+                    entries.push((g, (targets.len() + b) as u32, -u * unit));
+                }
+            }
+        }
+        if any[width + c.fields.len()] {
+            for v in l.model.jaw_vertices() {
+                for &g in f.copies(v) {
+                    s.touch(g);
+                }
+            }
+        }
+        entries.sort_by_key(|e| e.0);
+        let mut touched = s.touched.clone();
+        touched.sort_unstable();
+        let mut term_start = Vec::with_capacity(touched.len() + 1);
+        let mut k = 0;
+        for &g in &touched {
+            term_start.push(k as u32);
+            while k < entries.len() && entries[k].0 == g {
+                k += 1;
+            }
+        }
+        term_start.push(k as u32);
+        let mut untouched = SampleErrors { sum_sq: f.still.sum_sq + f.active_rest_sum_sq, ..f.still };
+        untouched.sum_sq -= touched.iter().map(|&g| f.rest_err[g as usize] * f.rest_err[g as usize]).sum::<f64>();
+        untouched.sum_sq = untouched.sum_sq.max(0.0);
+        if let Some(&g) = f.by_rest_err.iter().find(|&&g| !s.is_touched(g)) {
+            untouched.offer(f.rest_err[g as usize], g);
+        }
+        let terms = entries.into_iter().map(|(_, a, v)| (a, v)).collect();
+        ClipPlan { targets, muscles, touched, term_start, terms, untouched }
+    }
+
+    /// The errors of one sample of the plan.
+    fn errors(&self, c: &Context, s: &mut Scratch, weights: &[f64], pose: &Pose) -> SampleErrors {
+        let (l, f) = (c.l, &c.file);
+        let coefficient: Vec<f64> =
+            self.targets.iter().map(|&j| weights[j]).chain(self.muscles.iter().map(|&m| pose.contraction[m])).collect();
+        s.begin();
+        s.pose(l, &[], &Pose { contraction: Vec::new(), jaw_deg: pose.jaw_deg });
+        let unit = l.mesh.unit_m;
+        let mut e = self.untouched;
+        for (i, &g) in self.touched.iter().enumerate() {
+            let mut d = f.rest_offset[g as usize] - s.disp[f.mesh_vertex[g as usize] as usize] * unit;
+            for &(a, v) in &self.terms[self.term_start[i] as usize..self.term_start[i + 1] as usize] {
+                d += coefficient[a as usize] * v;
+            }
+            let err = d.length();
+            e.sum_sq += err * err;
+            e.offer(err, g);
+        }
+        e
+    }
+}
+
 /// Samples per task when clips are split over threads.
 const SAMPLES_PER_TASK: usize = 64;
 
@@ -740,7 +849,10 @@ fn compare_clips(c: &Context, imported: &Imported, origin: &str) -> Result<Vec<R
                 .transpose()
                 .map_err(|e| Error::input(origin, format!("animation `{}`: extras.facebake.clip: {e}", anim.name)))?
                 .ok_or_else(|| {
-                    Error::input(origin, format!("animation `{}` has no extras.facebake.clip to compare with", anim.name))
+                    Error::input(
+                        origin,
+                        format!("animation `{}` has no extras.facebake.clip to compare with", anim.name),
+                    )
                 })?;
             let times = sample_times(&anim.sampler.times, clip.duration);
             Ok((clip, times))
@@ -768,33 +880,33 @@ fn compare_clips(c: &Context, imported: &Imported, origin: &str) -> Result<Vec<R
         .collect();
     // The other samples of every clip in one parallel loop, in order of jaw angle, so
     // that the jaw (eq. 5, not linear in θ) is evaluated once per distinct angle.
-    let mut distinct: Vec<(usize, usize, &Vec<f64>, &Pose)> = sampled
+    let distinct: Vec<(usize, usize, &Vec<f64>, &Pose)> = sampled
         .iter()
         .enumerate()
         .flat_map(|(ci, s)| s.iter().enumerate().filter_map(move |(i, x)| x.as_ref().map(|(w, p)| (ci, i, w, p))))
         .collect();
-    distinct.sort_by(|a, b| a.3.jaw_deg.total_cmp(&b.3.jaw_deg));
-    let errors: Vec<SampleErrors> = distinct
-        .par_chunks(SAMPLES_PER_TASK)
-        .flat_map_iter(|run| {
+    // In order of jaw angle (eq. 5 is evaluated once per distinct angle), then of
+    // the targets and muscles a sample drives; each run of samples shares one plan.
+    let keys: Vec<Vec<bool>> = distinct.iter().map(|&(_, _, w, p)| active_key(w, p)).collect();
+    let mut order: Vec<usize> = (0..distinct.len()).collect();
+    order.sort_by(|&a, &b| distinct[a].3.jaw_deg.total_cmp(&distinct[b].3.jaw_deg).then(keys[a].cmp(&keys[b])));
+    let tasks: Vec<&[usize]> = order.chunks(SAMPLES_PER_TASK).collect();
+    let per_task: Vec<Vec<SampleErrors>> = tasks
+        .par_iter()
+        .map(|run| {
             c.pool.with(|s| {
-                run.iter()
-                    .map(|&(_, _, weights, pose)| {
-                        s.begin();
-                        for (j, &w) in weights.iter().enumerate().filter(|(_, w)| **w != 0.0) {
-                            for &(g, dp) in &f.position_deltas[j] {
-                                s.touch(g);
-                                s.got[g as usize] += w * dp;
-                            }
-                        }
-                        s.pose(l, &c.fields, pose);
-                        s.touch_moved(f);
-                        s.position_errors(f, l.mesh.unit_m)
-                    })
-                    .collect::<Vec<_>>()
+                let plan = ClipPlan::new(c, s, run.iter().map(|&i| &keys[i]));
+                run.iter().map(|&i| plan.errors(c, s, distinct[i].2, distinct[i].3)).collect()
             })
         })
         .collect();
+    let mut errors = vec![None; distinct.len()];
+    for (run, e) in tasks.iter().zip(per_task) {
+        for (&i, e) in run.iter().zip(e) {
+            errors[i] = Some(e);
+        }
+    }
+    let errors = errors.into_iter().map(|e| e.expect("every distinct sample is in a task"));
     let mut of_sample: Vec<Vec<Option<SampleErrors>>> = sampled.iter().map(|s| vec![None; s.len()]).collect();
     for (&(ci, i, _, _), e) in distinct.iter().zip(errors) {
         of_sample[ci][i] = Some(e);
@@ -811,4 +923,3 @@ fn compare_clips(c: &Context, imported: &Imported, origin: &str) -> Result<Vec<R
     }
     Ok(rows)
 }
-
