@@ -411,6 +411,19 @@ mod tests {
     }
 
     #[test]
+    fn one_vertex_normal_is_the_whole_mesh_normal() {
+        let m = Mesh::builtin_head();
+        let posed: Vec<DVec3> =
+            m.positions.iter().enumerate().map(|(i, p)| *p + DVec3::new(0.0, 0.01 * (i % 7) as f64, 0.0)).collect();
+        let all = m.vertex_normals(&posed);
+        let faces = m.vertex_faces();
+        for (v, n) in all.iter().enumerate() {
+            assert_eq!(m.vertex_normal(&faces, v as u32, |u| posed[u as usize]), *n, "vertex {v}");
+            assert!(faces.of(v as u32).iter().all(|&f| m.face(f as usize).contains(&(v as u32))));
+        }
+    }
+
+    #[test]
     fn hash_grid_mirror_is_the_brute_force_nearest_twin() {
         let mut m = Mesh::builtin_head();
         m.mirror = None;

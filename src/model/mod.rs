@@ -196,3 +196,55 @@ impl FaceModel {
         self.rest.iter().zip(self.displacements(pose)).map(|(p, d)| *p + d).collect()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::input::{facs::Facs, mesh::Mesh, rig};
+
+    fn builtin() -> FaceModel {
+        rig::resolve(&rig::RigFile::builtin(), "built-in rig", &Mesh::builtin_head(), &Facs::builtin()).unwrap()
+    }
+
+    #[test]
+    fn unit_fields_scaled_by_k_are_each_muscles_direct_displacement() {
+        let model = builtin();
+        let fields = model.unit_fields();
+        assert_eq!(fields.len(), model.muscles.len());
+        for (m, (muscle, field)) in model.muscles.iter().zip(&fields).enumerate() {
+            assert!(!field.vertices.is_empty(), "{} moves nothing", muscle.name);
+            assert!(field.vertices.windows(2).all(|w| w[0] < w[1]));
+            for k in [-1.0, 0.37, 0.65] {
+                let mut pose = Pose::neutral(&model);
+                pose.contraction[m] = k;
+                let direct = model.displacements(&pose);
+                let mut combined = vec![DVec3::ZERO; direct.len()];
+                for (&v, &u) in field.vertices.iter().zip(&field.displacement) {
+                    combined[v as usize] = k * u;
+                }
+                for (v, (a, b)) in direct.iter().zip(&combined).enumerate() {
+                    assert!((*a - *b).length() <= 1e-15 * (1.0 + a.length()), "{} k={k} vertex {v}", muscle.name);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn jaw_field_is_the_jaw_part_of_a_pose() {
+        let model = builtin();
+        let mut field = Vec::new();
+        model.jaw_field(0.0, &mut field);
+        assert!(field.is_empty());
+        for deg in [3.5, 14.4, -2.0] {
+            model.jaw_field(deg, &mut field);
+            let mut sum = vec![DVec3::ZERO; model.rest.len()];
+            for &(v, d) in &field {
+                sum[v as usize] += d;
+            }
+            let direct = model.displacements(&Pose { jaw_deg: deg, ..Pose::neutral(&model) });
+            assert_eq!(sum, direct, "{deg}°");
+            let moved: std::collections::BTreeSet<u32> = model.jaw_vertices().collect();
+            assert!(direct.iter().enumerate().all(|(v, d)| *d == DVec3::ZERO || moved.contains(&(v as u32))));
+        }
+    }
+}
