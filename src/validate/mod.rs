@@ -731,6 +731,9 @@ fn sample_times(keys: &[f32], duration: f64) -> Vec<f64> {
     t
 }
 
+/// A clip sample: the file's target weights and the model's input.
+type WeightsAndPose = (Vec<f64>, Pose);
+
 /// Which targets (file) and muscles (model) a sample drives, and whether the jaw is
 /// open: the targets' weights, the muscles' rates and the jaw angle, non-zero.
 fn active_key(weights: &[f64], pose: &Pose) -> Vec<bool> {
@@ -860,11 +863,11 @@ fn compare_clips(c: &Context, imported: &Imported, origin: &str) -> Result<Vec<R
         .collect::<Result<_>>()?;
     // The model input and the file's weights at every sample; a sample with the same
     // as the one before (a hold) repeats its errors.
-    let sampled: Vec<Vec<Option<(Vec<f64>, Pose)>>> = clips
+    let sampled: Vec<Vec<Option<WeightsAndPose>>> = clips
         .par_iter()
         .zip(&imported.animations)
         .map(|((clip, times), anim)| {
-            let mut last: Option<(Vec<f64>, Pose)> = None;
+            let mut last: Option<WeightsAndPose> = None;
             times
                 .iter()
                 .map(|&t| {
