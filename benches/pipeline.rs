@@ -35,6 +35,15 @@ fn median_ms(runs: usize, mut f: impl FnMut()) -> f64 {
     t[runs / 2]
 }
 
+/// CPU time of this process so far (every thread, user + system), ms; Linux
+/// `/proc/self/stat`, in clock ticks of 10 ms.
+fn cpu_ms() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let fields: Vec<&str> = stat.rsplit(')').next().unwrap_or("").split_whitespace().collect();
+    let ticks = |i: usize| fields.get(i).and_then(|f| f.parse::<f64>().ok()).unwrap_or(f64::NAN);
+    (ticks(11) + ticks(12)) * 10.0
+}
+
 /// Peak resident memory of this process so far, MB (Linux `VmHWM`).
 fn peak_mb() -> Option<f64> {
     let status = std::fs::read_to_string("/proc/self/status").ok()?;
@@ -106,12 +115,13 @@ fn main() {
     };
     let threads = rayon::current_num_threads();
     let single = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
-    // (stage, ms with 1 thread, ms with all threads); NaN where a stage is serial.
-    let mut rows: Vec<(String, f64, f64)> = Vec::new();
+    // (stage, wall ms with 1 thread, with all threads, CPU ms per run with all).
+    let mut rows: Vec<(String, f64, f64, f64)> = Vec::new();
     let mut both = |name: &str, runs: usize, f: &(dyn Fn() + Sync)| {
         let one = median_ms(runs, || single.install(f));
+        let cpu = cpu_ms();
         let all = median_ms(runs, f);
-        rows.push((name.to_string(), one, all));
+        rows.push((name.to_string(), one, all, (cpu_ms() - cpu) / runs as f64));
     };
 
     // The model.
@@ -162,11 +172,13 @@ fn main() {
     let peer = numpy_peer(&l, &dir);
     std::fs::remove_dir_all(&dir).unwrap();
 
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
     println!(
-        "facebake pipeline on the built-in head ({} vertices, {} targets, {} clips), {threads} threads",
+        "facebake pipeline on the built-in head ({} vertices, {} targets, {} clips), {threads} threads, load average {}",
         l.mesh.positions.len(),
         baked.targets.len(),
         baked.clips.len(),
+        load.split_whitespace().next().unwrap_or("?")
     );
     println!();
     println!("| model (1 thread) | ms | rate |");
@@ -179,7 +191,8 @@ fn main() {
     println!("| full pose from unit fields (Σ k·field + eq. 5) | {combined_ms:.3} | {:.0} fps |", 1e3 / combined_ms);
     match &peer {
         Ok(p) => {
-            let (np_pose, np_fields) = (p["pose_ms"].as_f64().unwrap_or(f64::NAN), p["unit_fields_ms"].as_f64().unwrap_or(f64::NAN));
+            let (np_pose, np_fields) =
+                (p["pose_ms"].as_f64().unwrap_or(f64::NAN), p["unit_fields_ms"].as_f64().unwrap_or(f64::NAN));
             println!(
                 "| NumPy {} peer: full pose (same equations; deviation {:.1e} mm) | {np_pose:.3} | facebake {:.1}× faster |",
                 p["numpy"].as_str().unwrap_or("?"),
@@ -194,10 +207,10 @@ fn main() {
         Err(why) => println!("| NumPy peer: not run ({}) | | |", why.trim()),
     }
     println!();
-    println!("| stage | ms, 1 thread | ms, {threads} threads | speed-up |");
-    println!("|---|---|---|---|");
-    for (name, one, all) in &rows {
-        println!("| {name} | {one:.2} | {all:.2} | {:.2} |", one / all);
+    println!("| stage | ms, 1 thread | ms, {threads} threads | speed-up | CPU ms, {threads} threads |");
+    println!("|---|---|---|---|---|");
+    for (name, one, all, cpu) in &rows {
+        println!("| {name} | {one:.2} | {all:.2} | {:.2} | {cpu:.0} |", one / all);
     }
     println!();
     println!("| output | MB |");
