@@ -63,6 +63,20 @@ pub struct Mesh {
     pub joints: BTreeMap<String, DVec3>,
 }
 
+/// The faces around each vertex ([`Mesh::vertex_faces`]), compressed rows.
+#[derive(Debug, Clone)]
+pub struct VertexFaces {
+    start: Vec<u32>,
+    face: Vec<u32>,
+}
+
+impl VertexFaces {
+    /// The faces that use vertex `v`, ascending (a face twice if it lists `v` twice).
+    pub fn of(&self, v: u32) -> &[u32] {
+        &self.face[self.start[v as usize] as usize..self.start[v as usize + 1] as usize]
+    }
+}
+
 #[derive(Deserialize)]
 struct HeadMeta {
     format: String,
@@ -242,44 +256,103 @@ impl Mesh {
     pub fn vertex_normals(&self, positions: &[DVec3]) -> Vec<DVec3> {
         let mut n = vec![DVec3::ZERO; positions.len()];
         for f in 0..self.face_count() {
-            let c = self.face(f);
-            // Newell's method: robust for non-planar quads.
-            let mut fnorm = DVec3::ZERO;
-            for i in 0..c.len() {
-                let a = positions[c[i] as usize];
-                let b = positions[c[(i + 1) % c.len()] as usize];
-                fnorm += DVec3::new((a.y - b.y) * (a.z + b.z), (a.z - b.z) * (a.x + b.x), (a.x - b.x) * (a.y + b.y));
-            }
-            for &v in c {
+            let fnorm = self.face_normal(f, |v| positions[v as usize]);
+            for &v in self.face(f) {
                 n[v as usize] += fnorm;
             }
         }
         n.iter().map(|v| v.try_normalize().unwrap_or(DVec3::Y)).collect()
     }
 
+    /// The area-weighted normal of face `f` (not normalised), Newell's method:
+    /// robust for non-planar quads.
+    fn face_normal(&self, f: usize, position: impl Fn(u32) -> DVec3) -> DVec3 {
+        let c = self.face(f);
+        let mut fnorm = DVec3::ZERO;
+        for i in 0..c.len() {
+            let a = position(c[i]);
+            let b = position(c[(i + 1) % c.len()]);
+            fnorm += DVec3::new((a.y - b.y) * (a.z + b.z), (a.z - b.z) * (a.x + b.x), (a.x - b.x) * (a.y + b.y));
+        }
+        fnorm
+    }
+
+    /// The faces around every vertex, ascending.
+    pub fn vertex_faces(&self) -> VertexFaces {
+        let n = self.positions.len();
+        let mut start = vec![0u32; n + 1];
+        for &v in &self.corner_vertex {
+            start[v as usize + 1] += 1;
+        }
+        for i in 0..n {
+            start[i + 1] += start[i];
+        }
+        let mut fill = start.clone();
+        let mut face = vec![0u32; self.corner_vertex.len()];
+        for f in 0..self.face_count() {
+            for &v in self.face(f) {
+                face[fill[v as usize] as usize] = f as u32;
+                fill[v as usize] += 1;
+            }
+        }
+        VertexFaces { start, face }
+    }
+
+    /// The normal of vertex `v` alone at `position`, exactly as
+    /// [`Mesh::vertex_normals`] computes it for the whole mesh (same faces, same
+    /// order): where a pose moves a few vertices, only the normals of the vertices
+    /// sharing a face with them change.
+    pub fn vertex_normal(&self, faces: &VertexFaces, v: u32, position: impl Fn(u32) -> DVec3) -> DVec3 {
+        let mut n = DVec3::ZERO;
+        for &f in faces.of(v) {
+            n += self.face_normal(f as usize, &position);
+        }
+        n.try_normalize().unwrap_or(DVec3::Y)
+    }
+
     /// The mirror twin of each vertex: the built-in table when present, else the
-    /// nearest vertex to (−x, y, z), which must lie within `tolerance` mesh units.
+    /// nearest vertex to (−x, y, z), which must lie within `tolerance` mesh units
+    /// (the lowest y, then the lowest index, among equally near ones). Vertices are
+    /// binned in a hash grid of `tolerance`-sized cells, so each look-up reads the
+    /// 27 cells around the mirrored point: linear in the vertex count.
     pub fn mirror_table(&self, tolerance: f64) -> Result<Vec<u32>> {
         if let Some(m) = &self.mirror {
             return Ok(m.clone());
         }
+        let cell_size = tolerance.max(f64::MIN_POSITIVE);
+        let cell = |p: DVec3| (p / cell_size).floor().to_array().map(|c| c as i64);
         let mut order: Vec<u32> = (0..self.positions.len() as u32).collect();
-        order.sort_by(|a, b| self.positions[*a as usize].y.total_cmp(&self.positions[*b as usize].y));
-        let ys: Vec<f64> = order.iter().map(|&i| self.positions[i as usize].y).collect();
-        let mut out = Vec::with_capacity(self.positions.len());
-        for (i, p) in self.positions.iter().enumerate() {
-            let target = DVec3::new(-p.x, p.y, p.z);
-            let lo = ys.partition_point(|&y| y < p.y - tolerance);
-            let hi = ys.partition_point(|&y| y <= p.y + tolerance);
-            let best = order[lo..hi]
-                .iter()
-                .map(|&j| (j, self.positions[j as usize].distance(target)))
-                .min_by(|a, b| a.1.total_cmp(&b.1))
-                .filter(|(_, d)| *d <= tolerance)
-                .ok_or_else(|| Error::input(&self.origin, format!("vertex {i} at {p:?} has no mirror twin within {tolerance} units; the mesh must be symmetric about x = 0 to mirror a rig")))?;
-            out.push(best.0);
+        order.sort_by_key(|&i| cell(self.positions[i as usize]));
+        let mut cells: std::collections::HashMap<[i64; 3], (usize, usize)> = std::collections::HashMap::new();
+        for (k, &i) in order.iter().enumerate() {
+            cells.entry(cell(self.positions[i as usize])).and_modify(|r| r.1 = k + 1).or_insert((k, k + 1));
         }
-        Ok(out)
+        let near = |target: DVec3| {
+            let c = cell(target);
+            let mut best: Option<(f64, f64, u32)> = None;
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dz in -1..=1 {
+                        let Some(&(a, b)) = cells.get(&[c[0] + dx, c[1] + dy, c[2] + dz]) else { continue };
+                        for &j in &order[a..b] {
+                            let q = self.positions[j as usize];
+                            let key = (q.distance(target), q.y, j);
+                            if !best.is_some_and(|b| b <= key) {
+                                best = Some(key);
+                            }
+                        }
+                    }
+                }
+            }
+            best.filter(|b| b.0 <= tolerance).map(|b| b.2)
+        };
+        self.positions
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                near(DVec3::new(-p.x, p.y, p.z)).ok_or_else(|| Error::input(&self.origin, format!("vertex {i} at {p:?} has no mirror twin within {tolerance} units; the mesh must be symmetric about x = 0 to mirror a rig")))
+            })
+            .collect()
     }
 }
 
@@ -335,5 +408,44 @@ mod tests {
         let computed = m.mirror_table(1e-3).unwrap();
         let same = table.iter().zip(&computed).filter(|(a, b)| a == b).count();
         assert!(same as f64 >= 0.99 * table.len() as f64, "{same} of {}", table.len());
+    }
+
+    #[test]
+    fn one_vertex_normal_is_the_whole_mesh_normal() {
+        let m = Mesh::builtin_head();
+        let posed: Vec<DVec3> =
+            m.positions.iter().enumerate().map(|(i, p)| *p + DVec3::new(0.0, 0.01 * (i % 7) as f64, 0.0)).collect();
+        let all = m.vertex_normals(&posed);
+        let faces = m.vertex_faces();
+        for (v, n) in all.iter().enumerate() {
+            assert_eq!(m.vertex_normal(&faces, v as u32, |u| posed[u as usize]), *n, "vertex {v}");
+            assert!(faces.of(v as u32).iter().all(|&f| m.face(f as usize).contains(&(v as u32))));
+        }
+    }
+
+    #[test]
+    fn hash_grid_mirror_is_the_brute_force_nearest_twin() {
+        let mut m = Mesh::builtin_head();
+        m.mirror = None;
+        let tolerance = 1e-3;
+        let grid = m.mirror_table(tolerance).unwrap();
+        for (i, p) in m.positions.iter().enumerate() {
+            let target = DVec3::new(-p.x, p.y, p.z);
+            let (j, d) = m
+                .positions
+                .iter()
+                .enumerate()
+                .map(|(j, q)| (j as u32, q.distance(target)))
+                .min_by(|a, b| {
+                    a.1.total_cmp(&b.1).then(m.positions[a.0 as usize].y.total_cmp(&m.positions[b.0 as usize].y))
+                })
+                .unwrap();
+            assert!(d <= tolerance);
+            assert_eq!(grid[i], j, "vertex {i}");
+        }
+        let mut lopsided = m.clone();
+        lopsided.positions[0].x += 0.01;
+        let e = lopsided.mirror_table(tolerance).unwrap_err();
+        assert!(e.to_string().contains("no mirror twin"), "{e}");
     }
 }

@@ -72,6 +72,17 @@ pub struct FaceModel {
     pub rest: Vec<DVec3>,
 }
 
+/// One muscle's displacement field at unit contraction k = 1, sparse: the vertices
+/// it moves and how far. Eqs. (1)–(4) are linear in k, so the muscle's displacement
+/// at any k is k times this field ([`FaceModel::unit_fields`]).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct UnitField {
+    /// Mesh vertices with a non-zero displacement, ascending.
+    pub vertices: Vec<u32>,
+    /// Their displacement at k = 1, mesh units.
+    pub displacement: Vec<DVec3>,
+}
+
 /// The model's input: contraction rates and a jaw angle.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Pose {
@@ -136,8 +147,104 @@ impl FaceModel {
         out
     }
 
+    /// Every muscle's [`UnitField`], in rig order, evaluated once by
+    /// [`Muscle::displacement`] at k = 1 (in parallel over muscles). A pose's muscle
+    /// displacement is then `Σ k · field`; the jaw (eq. 5, not linear in θ) is
+    /// [`FaceModel::jaw_field`].
+    pub fn unit_fields(&self) -> Vec<UnitField> {
+        use rayon::prelude::*;
+        self.muscles
+            .par_iter()
+            .map(|m| {
+                let mut field = UnitField::default();
+                for &v in &m.vertices {
+                    let d = m.displacement(self.rest[v as usize], 1.0);
+                    if d != DVec3::ZERO {
+                        field.vertices.push(v);
+                        field.displacement.push(d);
+                    }
+                }
+                field
+            })
+            .collect()
+    }
+
+    /// The jaw's displacement at `jaw_deg` (skin region and rigid parts), sparse as
+    /// `(vertex, displacement)`, into `out` (cleared first; reused from call to
+    /// call); empty without a jaw or at 0°.
+    pub fn jaw_field(&self, jaw_deg: f64, out: &mut Vec<(u32, DVec3)>) {
+        out.clear();
+        let Some(jaw) = self.jaw.as_ref().filter(|_| jaw_deg != 0.0) else {
+            return;
+        };
+        for &(v, w) in &jaw.region {
+            out.push((v, jaw.skin_displacement(self.rest[v as usize], w, jaw_deg)));
+        }
+        for &v in &jaw.rigid {
+            out.push((v, jaw.rigid_displacement(self.rest[v as usize], jaw_deg)));
+        }
+    }
+
+    /// The vertices the jaw may move at some angle (its skin region and rigid
+    /// parts), in that order.
+    pub fn jaw_vertices(&self) -> impl Iterator<Item = u32> + '_ {
+        self.jaw.iter().flat_map(|j| j.region.iter().map(|&(v, _)| v).chain(j.rigid.iter().copied()))
+    }
+
     /// Deformed positions of `pose`.
     pub fn positions(&self, pose: &Pose) -> Vec<DVec3> {
         self.rest.iter().zip(self.displacements(pose)).map(|(p, d)| *p + d).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::input::{facs::Facs, mesh::Mesh, rig};
+
+    fn builtin() -> FaceModel {
+        rig::resolve(&rig::RigFile::builtin(), "built-in rig", &Mesh::builtin_head(), &Facs::builtin()).unwrap()
+    }
+
+    #[test]
+    fn unit_fields_scaled_by_k_are_each_muscles_direct_displacement() {
+        let model = builtin();
+        let fields = model.unit_fields();
+        assert_eq!(fields.len(), model.muscles.len());
+        for (m, (muscle, field)) in model.muscles.iter().zip(&fields).enumerate() {
+            assert!(!field.vertices.is_empty(), "{} moves nothing", muscle.name);
+            assert!(field.vertices.windows(2).all(|w| w[0] < w[1]));
+            for k in [-1.0, 0.37, 0.65] {
+                let mut pose = Pose::neutral(&model);
+                pose.contraction[m] = k;
+                let direct = model.displacements(&pose);
+                let mut combined = vec![DVec3::ZERO; direct.len()];
+                for (&v, &u) in field.vertices.iter().zip(&field.displacement) {
+                    combined[v as usize] = k * u;
+                }
+                for (v, (a, b)) in direct.iter().zip(&combined).enumerate() {
+                    assert!((*a - *b).length() <= 1e-15 * (1.0 + a.length()), "{} k={k} vertex {v}", muscle.name);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn jaw_field_is_the_jaw_part_of_a_pose() {
+        let model = builtin();
+        let mut field = Vec::new();
+        model.jaw_field(0.0, &mut field);
+        assert!(field.is_empty());
+        for deg in [3.5, 14.4, -2.0] {
+            model.jaw_field(deg, &mut field);
+            let mut sum = vec![DVec3::ZERO; model.rest.len()];
+            for &(v, d) in &field {
+                sum[v as usize] += d;
+            }
+            let direct = model.displacements(&Pose { jaw_deg: deg, ..Pose::neutral(&model) });
+            assert_eq!(sum, direct, "{deg}°");
+            let moved: std::collections::BTreeSet<u32> = model.jaw_vertices().collect();
+            assert!(direct.iter().enumerate().all(|(v, d)| *d == DVec3::ZERO || moved.contains(&(v as u32))));
+        }
     }
 }
