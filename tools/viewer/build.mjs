@@ -1,0 +1,37 @@
+// Builds the offline viewer into tools/viewer/dist/: the page, its script and
+// style, and the three.js modules it imports (copied from node_modules, following
+// their relative imports), resolved through an import map. No network at run time.
+//   node viewer/build.mjs            (from tools/, after `npm ci`)
+import { copyFileSync, mkdirSync, readFileSync, rmSync, writeFileSync } from "node:fs";
+import { dirname, join, relative, resolve } from "node:path";
+import { fileURLToPath } from "node:url";
+
+const here = dirname(fileURLToPath(import.meta.url));
+const three = resolve(here, "../node_modules/three");
+const dist = join(here, "dist");
+const entries = ["build/three.module.js", "examples/jsm/loaders/GLTFLoader.js", "examples/jsm/controls/OrbitControls.js"];
+
+rmSync(dist, { recursive: true, force: true });
+const copied = new Set();
+function copyModule(rel) {
+  if (copied.has(rel)) return;
+  copied.add(rel);
+  const src = join(three, rel);
+  const dst = join(dist, "three", rel);
+  mkdirSync(dirname(dst), { recursive: true });
+  copyFileSync(src, dst);
+  // Follow relative imports ('./x.js', '../y.js'); bare 'three' goes through the import map.
+  const text = readFileSync(src, "utf8");
+  for (const m of text.matchAll(/(?:^|[\s;])(?:import|export)\s[^'"]*?from\s*['"](\.{1,2}\/[^'"]+)['"]/gm)) {
+    copyModule(relative(three, resolve(dirname(src), m[1])));
+  }
+}
+entries.forEach(copyModule);
+const version = JSON.parse(readFileSync(join(three, "package.json"), "utf8")).version;
+const importMap = JSON.stringify({ imports: { three: "./three/build/three.module.js", "three/addons/": "./three/examples/jsm/" } });
+const html = readFileSync(join(here, "index.html"), "utf8")
+  .replace("<!-- importmap -->", `<script type="importmap">${importMap}</script>`)
+  .replace("{{THREE_VERSION}}", version);
+writeFileSync(join(dist, "index.html"), html);
+for (const f of ["viewer.js", "viewer.css"]) copyFileSync(join(here, f), join(dist, f));
+console.log(`viewer built: ${relative(process.cwd(), dist)} (three ${version}, ${copied.size} modules)`);
