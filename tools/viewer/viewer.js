@@ -24,6 +24,7 @@ scene.background = new THREE.Color(0x3a3e46);
 const camera = new THREE.PerspectiveCamera(24, 1, 0.01, 20);
 const controls = new OrbitControls(camera, canvas);
 controls.enableDamping = false;
+controls.addEventListener("change", () => { state.redraw = true; });
 
 // Key from above-left-front, a weak cool fill, a rim from behind; "raking" moves
 // the key low and to the side so it grazes the skin and creases cast shading.
@@ -64,7 +65,9 @@ const state = {
   dirty: true,
   frame: { center: new THREE.Vector3(), size: 0.2 },
   root: null,
-  frames: 0,
+  frames: 0, // frames drawn
+  redraw: true, // the view needs drawing (rendering is on demand)
+  clock: [0, 0], // [clip time, page time in ms] at the last playing tick
 };
 
 // What the test reads (tools/viewer_check.mjs) and a console user can drive.
@@ -76,6 +79,7 @@ const api = {
   get clips() { return state.clips.map((c) => c.name); },
   get groups() { return [...document.querySelectorAll("#groups details")].map((d) => ({ title: d.dataset.title, targets: [...d.querySelectorAll(".slider")].map((r) => r.dataset.name) })); },
   get frames() { return state.frames; },
+  get clock() { return state.clock.slice(); },
   get time() { return state.time; },
   get playing() { return state.playing; },
   weights: () => Array.from(state.weights),
@@ -128,7 +132,6 @@ window.facebake = api;
 // ---------- loading ----------
 const loader = new GLTFLoader();
 const params = new URLSearchParams(location.search);
-const started = performance.now();
 
 function showMessage(text) {
   $("message").hidden = !text;
@@ -140,7 +143,7 @@ function load(source, label) {
   const done = (gltf) => {
     try {
       setup(gltf, label);
-      api.loadMs = performance.now() - started;
+      api.loadMs = performance.now(); // since navigation start
       api.ready = true;
     } catch (e) {
       fail(e);
@@ -399,6 +402,7 @@ function showClipAt(t) {
   state.dirty = true;
   syncSliders();
   updateTransport();
+  drawPlayhead();
 }
 
 // A slider moved by hand while a clip is shown: the pose becomes the user's.
@@ -409,6 +413,7 @@ function stopClipDriving() {
 function setPlaying(on) {
   state.playing = on && !!state.clip;
   if (state.playing && state.time >= state.clip.duration) state.time = 0;
+  if (state.playing) state.clock = [state.time, performance.now()];
   $("play").textContent = state.playing ? "❚❚" : "▶";
 }
 
@@ -554,7 +559,7 @@ function plainColors() {
 }
 
 $("heat").addEventListener("change", () => { state.heat = $("heat").checked; if (!state.heat) plainColors(); state.dirty = true; });
-$("raking").addEventListener("change", () => { state.raking = $("raking").checked; placeLights(state.frame.center, state.frame.size, state.raking); });
+$("raking").addEventListener("change", () => { state.raking = $("raking").checked; placeLights(state.frame.center, state.frame.size, state.raking); state.redraw = true; });
 
 // ---------- camera ----------
 function frameFace() {
@@ -573,12 +578,13 @@ function frameFace() {
 const CAMERAS = { front: 0, "three-quarter": 35, profile: 90 };
 function setCamera(name) {
   const az = THREE.MathUtils.degToRad(CAMERAS[name] ?? 0);
-  const dist = (state.frame.size * 0.62) / Math.tan(THREE.MathUtils.degToRad(camera.fov / 2));
+  const dist = (state.frame.size * 0.4) / Math.tan(THREE.MathUtils.degToRad(camera.fov / 2));
   const c = state.frame.center;
   camera.position.set(c.x + dist * Math.sin(az), c.y + dist * 0.04, c.z + dist * Math.cos(az));
   controls.target.copy(c);
   controls.update();
   for (const b of document.querySelectorAll("[data-camera]")) b.classList.toggle("on", b.dataset.camera === name);
+  state.redraw = true;
 }
 for (const b of document.querySelectorAll("[data-camera]")) b.addEventListener("click", () => setCamera(b.dataset.camera));
 
@@ -603,14 +609,18 @@ function resize() {
   const w = Math.max(1, Math.floor(r.width)), h = Math.max(1, Math.floor(r.height));
   if (canvas.width !== w || canvas.height !== h) {
     renderer.setSize(w, h, false);
+    state.redraw = true;
     camera.aspect = w / h;
     camera.updateProjectionMatrix();
   }
 }
 
+window.addEventListener("resize", () => { state.redraw = true; });
+
 function render() {
   resize();
   if (state.dirty) {
+    state.redraw = true;
     for (const m of state.meshes) {
       const inf = m.morphTargetInfluences;
       if (inf) for (let i = 0; i < inf.length; i++) inf[i] = state.weights[i];
@@ -619,6 +629,8 @@ function render() {
     state.dirty = false;
   }
   renderer.render(scene, camera);
+  state.redraw = false;
+  state.frames++;
 }
 
 let last = performance.now();
@@ -632,10 +644,9 @@ function tick(now) {
       else { t = state.clip.duration; setPlaying(false); }
     }
     showClipAt(t);
+    state.clock = [t, now];
   }
-  drawPlayhead();
-  render();
-  state.frames++;
+  if (state.dirty || state.redraw) render();
   requestAnimationFrame(tick);
 }
 requestAnimationFrame(tick);
