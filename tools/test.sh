@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The whole test suite, from a fresh clone: installs the real readers it needs
-# (npm: gltf-validator, three; PyPI: trimesh, pymeshlab, pygltflib, numpy), runs
-# the Rust tests, bakes the built-in head, and checks the result with every reader.
+# (npm: gltf-validator, three, playwright-core; PyPI: trimesh, pymeshlab, pygltflib, numpy), runs
+# the Rust tests, builds the viewer page, bakes the built-in head, and checks the
+# result with every reader and the viewer in headless Chromium.
 #   tools/test.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -15,7 +16,7 @@ step() {
 }
 
 echo "== installing readers"
-(cd tools && npm ci --no-audit --no-fund --loglevel=error)
+(cd tools && npm ci --no-audit --no-fund --loglevel=error && npm run --silent build:viewer)
 python3 -m pip install --quiet --disable-pip-version-check -r tools/requirements.txt
 
 step "cargo fmt --check" cargo fmt --check
@@ -36,6 +37,12 @@ step "pygltflib, trimesh, pymeshlab" python3 tools/python_check.py "$glb" "$work
 step "facebake validate (+ three.js, pygltflib positions)" "$bin" validate "$glb" --external "$work/threejs.json" --external "$work/pygltflib.json"
 step "pygltflib, trimesh, pymeshlab (CUBICSPLINE .gltf)" python3 tools/python_check.py "$work/gltf/facebake_head.gltf" "$work/happiness.obj" --positions "$work/pygltflib_cubic.json"
 step "validate the CUBICSPLINE .gltf (+ pygltflib positions)" "$bin" validate "$work/gltf/facebake_head.gltf" --external "$work/pygltflib_cubic.json"
+if [ -x "${CHROMIUM:-/usr/bin/chromium}" ]; then
+  # Screenshots and figures (page load time, frame rate) stay in target/viewer-test/.
+  step "viewer page in headless Chromium" node tools/viewer_check.mjs "$bin" "$glb" tools/viewer/dist target/viewer-test
+else
+  echo "== Chromium not installed: skipping the viewer browser test (apt-get install chromium)"
+fi
 if command -v blender >/dev/null; then
   step "Blender glTF importer" blender -b --factory-startup --python tools/blender_check.py -- "$glb" "$work/blender.json"
   step "facebake validate (Blender positions)" "$bin" validate "$glb" --external "$work/blender.json"

@@ -143,11 +143,17 @@ pub fn handle(mut stream: TcpStream, site: &Site) -> std::io::Result<()> {
 }
 
 /// Serves `site` on `listener` until the process ends, one thread per connection.
+/// Each connection is closed gracefully (write side first, then whatever the
+/// client still sends is read) so no reset cuts a response short.
 pub fn serve(listener: TcpListener, site: Arc<Site>) {
     for stream in listener.incoming().flatten() {
         let site = Arc::clone(&site);
         std::thread::spawn(move || {
-            let _ = handle(stream, &site);
+            let Ok(closer) = stream.try_clone() else { return };
+            let _ = closer.set_read_timeout(Some(std::time::Duration::from_secs(2)));
+            if handle(stream, &site).is_ok() && closer.shutdown(std::net::Shutdown::Write).is_ok() {
+                let _ = std::io::copy(&mut (&closer).take(1 << 20), &mut std::io::sink());
+            }
         });
     }
 }

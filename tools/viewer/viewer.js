@@ -633,12 +633,10 @@ function render() {
   state.frames++;
 }
 
-let last = performance.now();
 function tick(now) {
-  const dt = (now - last) / 1000;
-  last = now;
   if (state.playing && state.clip) {
-    let t = state.time + dt * state.speed;
+    // Clip time advances by page time since the last playing tick (or the press of play).
+    let t = state.time + (Math.max(0, now - state.clock[1]) / 1000) * state.speed;
     if (t >= state.clip.duration) {
       if (state.loop) t %= state.clip.duration;
       else { t = state.clip.duration; setPlaying(false); }
