@@ -181,6 +181,12 @@ try {
   figures.fps_playing = +real.fps.toFixed(1);
   await page.evaluate(() => window.facebake.pause());
 
+  // The README's picture: the page at 1000 × 640, the surprise clip at its apex.
+  await page.setViewportSize({ width: 1000, height: 640 });
+  await page.evaluate((n) => { window.facebake.select(n); window.facebake.seek(0.45); }, clip);
+  await page.evaluate(() => window.facebake.snapshot("readme"));
+  await page.screenshot({ path: join(outDir, "viewer_readme.jpg"), type: "jpeg", quality: 82 });
+
   check(errors.length === 0, `no console errors${errors.length ? ": " + errors.join(" | ") : ""}`);
 } finally {
   await browser.close();

@@ -5,7 +5,13 @@ use std::path::PathBuf;
 use clap::Args;
 
 use super::pose::PoseArgs;
-use crate::error::Result;
+use crate::bake::clips::{Clip, TimeChoice};
+use crate::bake::targets::TargetSet;
+use crate::error::{Error, Result};
+use crate::model::timing::Pattern;
+use crate::render::from_gltf::BlendFace;
+use crate::render::{Image, View};
+use crate::validate::read::Imported;
 use crate::input::Inputs;
 use crate::model::pose::PoseBuilder;
 use crate::model::Pose;
@@ -32,20 +38,75 @@ pub struct RenderArgs {
     /// Output folder.
     #[arg(short, long, value_name = "DIR", default_value = "out/render")]
     pub output: PathBuf,
+    /// Render what an engine receives: read this baked .glb/.gltf and pose it by
+    /// blending its morph targets. Alone it writes the target sheets.
+    #[arg(long, value_name = "FILE")]
+    pub from: Option<PathBuf>,
+    /// Sheets of every target set, labelled (muscle basis, every AU left, right and
+    /// both, expressions, any other set), blended from the targets.
+    #[arg(long)]
+    pub targets: bool,
+    #[command(flatten)]
+    pub clip: ClipArgs,
+}
+
+/// Clip previews.
+#[derive(Args, Debug)]
+pub struct ClipArgs {
+    /// Preview this clip (as `bake` names them: onset_happiness, emotion_01_surprise,
+    /// timeline_story; with --from, a clip of the file): an animated PNG at real speed
+    /// and a strip of frames with time stamps.
+    #[arg(long, value_name = "NAME")]
+    pub clip: Option<String>,
+    /// Time-variation pattern I-V (seed Fig. 7) of the clip, when not --from.
+    #[arg(long, default_value = "III", value_parser = |s: &str| Pattern::parse(s).map_err(|e| e.message()))]
+    pub pattern: Pattern,
+    /// Which Table 4 appearance time the clip uses, when not --from.
+    #[arg(long, value_enum, default_value_t = TimeChoice::Representative)]
+    pub time: TimeChoice,
+    /// Frames per second of the animated PNG, 1-60.
+    #[arg(long, value_name = "N", default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..=60))]
+    pub fps: u32,
+    /// Frames in the strip, 2-32.
+    #[arg(long, value_name = "N", default_value_t = 8, value_parser = clap::value_parser!(u32).range(2..=32))]
+    pub strip: u32,
+}
+
+fn write_png(a: &RenderArgs, name: String, image: &Image) -> Result<()> {
+    let path = a.output.join(name);
+    crate::write::atomic::write_file(&path, |w| image.write_png(w).map_err(std::io::Error::other))?;
+    crate::say!("wrote {}", path.display());
+    Ok(())
 }
 
 /// Renders the requested pose and sheets.
 pub fn run(a: &RenderArgs) -> Result<()> {
+    if let Some(file) = &a.from {
+        return run_from(a, file);
+    }
     use crate::render::{contact_sheet, FacePreview};
     use rayon::prelude::*;
     let l = a.inputs.load()?;
     let preview = FacePreview::new(&l.mesh);
-    let write_png = |name: String, image: &crate::render::Image| -> Result<()> {
-        let path = a.output.join(name);
-        crate::write::atomic::write_file(&path, |w| image.write_png(w).map_err(std::io::Error::other))?;
-        crate::say!("wrote {}", path.display());
-        Ok(())
-    };
+    let write_png = |name: String, image: &Image| write_png(a, name, image);
+    if a.targets {
+        let settings = bake_settings(a, vec![TargetSet::Muscles, TargetSet::Facs, TargetSet::Expressions]);
+        let baked = crate::bake::bake(&l.model, &l.facs, &l.mesh, &crate::bake::Settings { clips: vec![], ..settings })?;
+        let face = BlendFace::from_targets(&l.mesh, &baked.targets);
+        let sets: Vec<(String, String)> = baked.targets.iter().map(|t| (t.name.clone(), t.set.name().to_string())).collect();
+        target_sheets(a, &face, &sets, &format!("direct evaluation, rig {}", l.model.name))?;
+    }
+    if let Some(name) = &a.clip.clip {
+        let settings = bake_settings(a, vec![]);
+        let clips = crate::bake::build_clips(&l.model, &l.facs, &settings)?;
+        let clip = find_clip(&clips, name, "command line")?;
+        let render = |t: f64| preview.render(&l.model.positions(&clip.pose_at(&l.model, t)), View::Front, clip_size(a), a.heatmap);
+        let title = format!("{} pattern {} ({}), direct evaluation", clip.name, a.clip.pattern.name(), clip.info.time);
+        clip_preview(a, &clip.name, clip.duration, &title, render)?;
+    }
+    if a.targets || a.clip.clip.is_some() {
+        return Ok(());
+    }
     let posed = a.pose.label() != "neutral";
     if posed {
         let pose = a.pose.pose(&l.model, &l.facs)?;
@@ -97,6 +158,138 @@ pub fn run(a: &RenderArgs) -> Result<()> {
             format!("facebake: the 34 emotions of Table 2 (x {})", a.pose.intensity),
             "emotions.png",
         )?;
+    }
+    Ok(())
+}
+
+fn bake_settings(a: &RenderArgs, sets: Vec<TargetSet>) -> crate::bake::Settings {
+    use crate::bake::ClipSet;
+    crate::bake::Settings {
+        sets,
+        clips: vec![ClipSet::Onsets, ClipSet::Emotions, ClipSet::Timelines],
+        emotions: vec![],
+        timelines: vec![("assets/story.timeline.toml".to_string(), crate::bake::STORY.to_string())],
+        pattern: a.clip.pattern,
+        time: a.clip.time,
+        intensity: a.pose.intensity,
+        hold: 1.0,
+        interpolation: crate::bake::keys::Interpolation::Linear,
+        key_tolerance: 2e-3,
+        jaw_tolerance: 2.5e-4,
+    }
+}
+
+fn find_clip<'c>(clips: &'c [Clip], name: &str, origin: &str) -> Result<&'c Clip> {
+    clips.iter().find(|c| c.name == name).ok_or_else(|| {
+        let names: Vec<&str> = clips.iter().map(|c| c.name.as_str()).collect();
+        Error::input(origin, format!("--clip {name}: no such clip; clips are {}", names.join(", ")))
+    })
+}
+
+/// Pixels per clip frame: a quarter of --size (a small README-sized animation).
+fn clip_size(a: &RenderArgs) -> u32 {
+    (a.size / 4).max(32)
+}
+
+/// Writes `<clip>.png` (APNG at real speed) and `<clip>_strip.png`.
+fn clip_preview(a: &RenderArgs, name: &str, duration: f64, title: &str, render: impl Fn(f64) -> Image + Sync) -> Result<()> {
+    use crate::render::clip::{frame_times, strip, strip_times, write_apng};
+    use rayon::prelude::*;
+    if !(duration.is_finite() && duration > 0.0 && duration * a.clip.fps as f64 <= 20_000.0) {
+        return Err(Error::input("--clip", format!("{name} lasts {duration} s: previews need 0 < length x fps <= 20000 frames")));
+    }
+    let times = frame_times(duration, a.clip.fps);
+    let frames: Vec<Image> = times.par_iter().map(|&t| render(t)).collect();
+    let path = a.output.join(format!("{name}.png"));
+    crate::write::atomic::write_file(&path, |w| write_apng(&frames, &times, a.clip.fps, w).map_err(std::io::Error::other))?;
+    crate::say!("wrote {} ({} frames at {} fps, {duration:.2} s)", path.display(), frames.len(), a.clip.fps);
+    let st = strip_times(duration, a.clip.strip as usize);
+    let tiles: Vec<Image> = st.par_iter().map(|&t| render(t)).collect();
+    write_png(a, format!("{name}_strip.png"), &strip(&tiles, &st, title))
+}
+
+/// The sheets of every target set: `sheet_<set>.png`; AUs as left, right, both.
+fn target_sheets(a: &RenderArgs, face: &BlendFace, sets: &[(String, String)], source: &str) -> Result<()> {
+    use rayon::prelude::*;
+    let tile = (a.size / 4).max(32);
+    let mut order: Vec<&str> = Vec::new();
+    for (_, set) in sets {
+        if !order.contains(&set.as_str()) {
+            order.push(set);
+        }
+    }
+    for set in order {
+        let names: Vec<&str> = sets.iter().filter(|(_, s)| s == set).map(|(n, _)| n.as_str()).collect();
+        // (label, weights as (target, weight)).
+        let mut tiles: Vec<(String, Vec<(usize, f64)>)> = Vec::new();
+        let idx = |n: &str| face.index(n).expect("sheet names come from the face");
+        if set == "facs" {
+            for n in &names {
+                // Labels by AU number (`AU12 L`); the title names the set.
+                let au = n.split('_').next().unwrap_or(n);
+                if let Some(base) = n.strip_suffix("_L") {
+                    let right = format!("{base}_R");
+                    tiles.push((format!("{au} L"), vec![(idx(n), 1.0)]));
+                    if names.contains(&right.as_str()) {
+                        tiles.push((format!("{au} R"), vec![(idx(&right), 1.0)]));
+                        tiles.push((format!("{au} both"), vec![(idx(n), 1.0), (idx(&right), 1.0)]));
+                    }
+                } else if n.ends_with("_R") && names.contains(&format!("{}_L", &n[..n.len() - 2]).as_str()) {
+                    continue;
+                } else {
+                    tiles.push((au.to_string(), vec![(idx(n), 1.0)]));
+                }
+            }
+        } else {
+            tiles = names.iter().map(|n| (n.strip_prefix("M_").unwrap_or(n).to_string(), vec![(idx(n), 1.0)])).collect();
+        }
+        let images: Vec<(String, Image)> = tiles
+            .par_iter()
+            .map(|(label, ws)| {
+                let mut w = vec![0.0; face.names.len()];
+                for &(i, x) in ws {
+                    w[i] = x;
+                }
+                (label.clone(), face.render(&w, View::Front, tile))
+            })
+            .collect();
+        let cols = if set == "facs" { 6 } else { 8 };
+        let what = if set == "facs" { "Action Units (left, right, both)".to_string() } else { format!("{set} targets") };
+        let title = format!("facebake: {what} at weight 1, {source}");
+        write_png(a, format!("sheet_{set}.png"), &crate::render::contact_sheet(&images, cols, &title))?;
+    }
+    Ok(())
+}
+
+/// `render --from FILE`: sheets and clip previews of a baked file.
+fn run_from(a: &RenderArgs, file: &std::path::Path) -> Result<()> {
+    let imported: Imported = crate::validate::read::read(file)?;
+    if imported.primitives.iter().all(|p| p.triangles.is_empty()) {
+        return Err(Error::input(file.display(), "meshes[0] has no triangles to render"));
+    }
+    let face = BlendFace::from_imported(&imported);
+    let records = imported.target_records.as_ref().and_then(|r| r.as_array());
+    let sets: Vec<(String, String)> = face
+        .names
+        .iter()
+        .enumerate()
+        .map(|(i, n)| {
+            let set = records.and_then(|r| r.get(i)).and_then(|r| r["set"].as_str()).unwrap_or("targets");
+            (n.clone(), set.to_string())
+        })
+        .collect();
+    let source = format!("from {} (what engines receive)", file.display());
+    if let Some(name) = &a.clip.clip {
+        let anim = imported.animations.iter().find(|x| &x.name == name).ok_or_else(|| {
+            let names: Vec<&str> = imported.animations.iter().map(|x| x.name.as_str()).collect();
+            Error::input(file.display(), format!("--clip {name}: no such animation; the file has {}", names.join(", ")))
+        })?;
+        let duration = anim.sampler.times.last().copied().unwrap_or(0.0) as f64;
+        let render = |t: f64| face.render(&anim.sampler.sample(t), View::Front, clip_size(a));
+        clip_preview(a, name, duration, &format!("{name}, {source}"), render)?;
+    }
+    if a.targets || a.clip.clip.is_none() {
+        target_sheets(a, &face, &sets, &source)?;
     }
     Ok(())
 }

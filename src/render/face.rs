@@ -7,7 +7,16 @@ use crate::input::mesh::Mesh;
 use crate::render::{draw, Camera, Image, RenderMesh, View};
 
 const HEAT: [f32; 3] = [0.95, 0.05, 0.02];
-const BACKGROUND: [u8; 3] = [58, 62, 70];
+/// Background of face previews.
+pub const BACKGROUND: [u8; 3] = [58, 62, 70];
+
+/// The points that frame a face: those at the front of the head, from the chin to
+/// the upper forehead, given the skin's bounds `lo`, `hi`.
+pub fn face_frame(lo: Vec3, hi: Vec3, points: impl Iterator<Item = Vec3>) -> Vec<Vec3> {
+    let depth_cut = lo.z + 0.62 * (hi.z - lo.z);
+    let (bottom, top) = (lo.y + 0.06 * (hi.y - lo.y), lo.y + 0.74 * (hi.y - lo.y));
+    points.filter(|p| p.z >= depth_cut && p.y >= bottom && p.y <= top).collect()
+}
 
 /// Renders one mesh in several poses with a fixed camera.
 pub struct FacePreview<'a> {
@@ -22,15 +31,7 @@ impl<'a> FacePreview<'a> {
     pub fn new(mesh: &'a Mesh) -> FacePreview<'a> {
         let colors = crate::write::palette::vertex_albedo(mesh);
         let (lo, hi) = mesh.bounds(mesh.group("skin").map(|g| g.vertices.clone()));
-        // The face: the front of the head, from the chin to the upper forehead.
-        let depth_cut = lo.z + 0.62 * (hi.z - lo.z);
-        let (bottom, top) = (lo.y + 0.06 * (hi.y - lo.y), lo.y + 0.74 * (hi.y - lo.y));
-        let frame = mesh
-            .positions
-            .iter()
-            .filter(|p| p.z >= depth_cut && p.y >= bottom && p.y <= top)
-            .map(|p| p.as_vec3())
-            .collect();
+        let frame = face_frame(lo.as_vec3(), hi.as_vec3(), mesh.positions.iter().map(|p| p.as_vec3()));
         FacePreview { mesh, colors, triangles: mesh.triangles(), frame }
     }
 

@@ -8,6 +8,8 @@
 //! * [`Image`] is a plain 8-bit RGB buffer with PNG output, blitting and a
 //!   built-in bitmap font ([`Image::draw_text`]).
 //! * [`contact_sheet`] lays out labelled tiles in a grid.
+//! * [`from_gltf::BlendFace`] poses a mesh by blending morph targets (a baked
+//!   file as engines receive it); [`clip`] writes clip previews (APNG, strips).
 //!
 //! Scene conventions: +Y is up, the face looks towards +Z and the character's
 //! left is +X. In [`View::Front`] the camera looks from +Z towards -Z, so +X
@@ -16,7 +18,9 @@
 //! Everything is safe, single-threaded Rust; distinct images can be rendered
 //! in parallel by the caller.
 
+pub mod clip;
 mod face;
+pub mod from_gltf;
 mod font;
 mod image;
 mod raster;

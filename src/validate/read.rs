@@ -30,6 +30,9 @@ pub struct Primitive {
     pub normals: Vec<[f32; 3]>,
     /// Per target: position and normal deltas.
     pub targets: Vec<TargetDeltas>,
+    /// Triangles (vertex indices, each checked against the vertex count); empty
+    /// when the primitive is not a triangle list.
+    pub triangles: Vec<[u32; 3]>,
 }
 
 /// One animation as read back.
@@ -126,7 +129,8 @@ pub fn read(path: &Path) -> Result<Imported> {
         let group = extras(prim.extras())
             .and_then(|e| e["facebake"]["group"].as_str().map(str::to_string))
             .unwrap_or(format!("primitive {pi}"));
-        primitives.push(Primitive { group, base, normals, targets });
+        let triangles = triangles(&prim, &reader, base.len()).map_err(|m| bad(format!("{at}.indices: {m}")))?;
+        primitives.push(Primitive { group, base, normals, targets, triangles });
     }
     let counts: Vec<usize> = primitives.iter().map(|p| p.targets.len()).collect();
     if counts.windows(2).any(|w| w[0] != w[1]) {
@@ -207,6 +211,28 @@ pub fn read(path: &Path) -> Result<Imported> {
 }
 
 /// The first few of a long list of problems.
+/// A triangle list's indices (0, 1, 2, … without an index accessor).
+fn triangles<'a, 's, F>(
+    prim: &gltf::Primitive,
+    reader: &gltf::mesh::Reader<'a, 's, F>,
+    count: usize,
+) -> std::result::Result<Vec<[u32; 3]>, String>
+where
+    F: Clone + Fn(gltf::Buffer<'a>) -> Option<&'s [u8]>,
+{
+    if prim.mode() != gltf::mesh::Mode::Triangles {
+        return Ok(Vec::new());
+    }
+    let indices: Vec<u32> = match reader.read_indices() {
+        Some(i) => i.into_u32().collect(),
+        None => (0..count as u32).collect(),
+    };
+    if let Some(bad) = indices.iter().find(|&&i| i as usize >= count) {
+        return Err(format!("index {bad} is beyond the {count} vertices"));
+    }
+    Ok(indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect())
+}
+
 fn shorten(message: &str) -> String {
     let parts: Vec<&str> = message.split("; ").collect();
     if parts.len() <= 3 {

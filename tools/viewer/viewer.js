@@ -86,6 +86,7 @@ const api = {
   setJaw: (deg) => setJaw(deg),
   select: (name) => selectClip(state.clips.find((c) => c.name === name)),
   play: () => setPlaying(true),
+  seek: (t) => { setPlaying(false); if (state.clip) showClipAt(t); },
   pause: () => setPlaying(false),
   camera: (name) => setCamera(name),
   snapshots: new Map(),
