@@ -7,6 +7,7 @@ pub mod pose;
 pub mod render;
 pub mod rig;
 pub mod validate;
+pub mod vdm;
 pub mod view;
 
 use clap::{Parser, Subcommand};
@@ -43,6 +44,8 @@ enum Command {
     Bake(bake::BakeArgs),
     /// Re-import a baked .glb/.gltf and compare it with direct evaluation of the model.
     Validate(validate::ValidateArgs),
+    /// Vector displacement maps of chosen targets: OpenEXR in UV space, JSON sidecars.
+    Vdm(vdm::VdmArgs),
     /// Serve the viewer page and a baked .glb on 127.0.0.1 and print the URL.
     View(view::ViewArgs),
 }
@@ -56,6 +59,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Render(a) => render::run(&a),
         Command::Bake(a) => bake::run(&a.to_job_args()?),
         Command::Validate(a) => validate::run(&a),
+        Command::Vdm(a) => vdm::run(&a),
         Command::View(a) => view::run(&a),
     }
 }

@@ -6,3 +6,4 @@ pub mod exr;
 pub mod gltf;
 pub mod obj;
 pub mod palette;
+pub mod vdm;
