@@ -37,6 +37,11 @@ step "pygltflib, trimesh, pymeshlab" python3 tools/python_check.py "$glb" "$work
 step "facebake validate (+ three.js, pygltflib positions)" "$bin" validate "$glb" --external "$work/threejs.json" --external "$work/pygltflib.json"
 step "pygltflib, trimesh, pymeshlab (CUBICSPLINE .gltf)" python3 tools/python_check.py "$work/gltf/facebake_head.gltf" "$work/happiness.obj" --positions "$work/pygltflib_cubic.json"
 step "validate the CUBICSPLINE .gltf (+ pygltflib positions)" "$bin" validate "$work/gltf/facebake_head.gltf" --external "$work/pygltflib_cubic.json"
+step "render --from the bake: target sheets and a clip preview" "$bin" render --from "$glb" --targets --clip emotion_01_surprise -o "$work/render"
+step "render --clip from the model, pattern IV" "$bin" render --clip emotion_01_surprise --pattern IV -o "$work/render_iv"
+step "vdm: float32 object space, half tangent space" bash -c "'$bin' vdm --target EXPR_happiness --target AU12_lip_corner_puller_L --resolution 512 -o '$work/vdm' && '$bin' vdm --target EXPR_surprise --resolution 256 --precision half --space tangent -o '$work/vdm_half'"
+# The OpenEXR Python bindings in their own venv (never the system Python).
+step "OpenEXR (PyPI openexr) reads the VDMs" bash -c "{ [ -x target/venv-vdm/bin/python ] || python3 -m venv target/venv-vdm; } && target/venv-vdm/bin/pip install --quiet --disable-pip-version-check openexr numpy && target/venv-vdm/bin/python tools/vdm_check.py '$work/vdm' '$work/vdm_half'"
 if [ -x "${CHROMIUM:-/usr/bin/chromium}" ]; then
   # Screenshots and figures (page load time, frame rate) stay in target/viewer-test/.
   step "viewer page in headless Chromium" node tools/viewer_check.mjs "$bin" "$glb" tools/viewer/dist target/viewer-test

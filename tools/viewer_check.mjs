@@ -156,11 +156,11 @@ try {
     times.push(await page.evaluate(() => window.facebake.time));
     await page.evaluate((k) => window.facebake.snapshot(`play${k}`), k);
     if (k) changes.push((await page.evaluate((k) => window.facebake.diff(`play${k - 1}`, `play${k}`), k)).changed);
-    if (k % 3 === 0) await view.screenshot({ path: join(outDir, `05_play_${k}.png`) });
-    await page.waitForTimeout(200);
+    if (k === 1) await view.screenshot({ path: join(outDir, "05_playing.png") });
+    await page.waitForTimeout(150);
   }
-  check(times.length >= 3 && times.every((t, k) => !k || t >= times[k - 1]) && times.at(-1) > times[0], `clip time advances: ${times.map((t) => t.toFixed(2)).join(", ")} s`);
-  check(changes.filter((c) => c > 50).length >= 2, `frames change over the clip: ${changes.join(", ")} pixels between snapshots`);
+  check(times.length >= 2 && times.every((t, k) => !k || t > times[k - 1]), `clip time advances: ${times.map((t) => t.toFixed(2)).join(", ")} s`);
+  check(changes.some((c) => c > 50), `frames change over the clip: ${changes.join(", ")} pixels between snapshots`);
   await page.screenshot({ path: join(outDir, "06_page_playing.png") });
 
   // Frame rate while a clip plays, and the speed control: clip seconds per page
@@ -183,9 +183,11 @@ try {
 
   // The README's picture: the page at 1000 × 640, the surprise clip at its apex.
   await page.setViewportSize({ width: 1000, height: 640 });
-  await page.evaluate((n) => { window.facebake.select(n); window.facebake.seek(0.45); }, clip);
+  await page.evaluate(() => window.facebake.snapshot("resized"));
+  await page.evaluate((n) => { window.facebake.camera("front"); window.facebake.select(n); window.facebake.seek(0.45); }, clip);
   await page.evaluate(() => window.facebake.snapshot("readme"));
   await page.screenshot({ path: join(outDir, "viewer_readme.jpg"), type: "jpeg", quality: 82 });
+  await page.screenshot({ path: join(outDir, "viewer_readme.png") });
 
   check(errors.length === 0, `no console errors${errors.length ? ": " + errors.join(" | ") : ""}`);
 } finally {

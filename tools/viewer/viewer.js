@@ -156,8 +156,11 @@ function load(source, label) {
     showMessage(`${api.error} — drop a baked .glb on the page, or run \`facebake view FILE\`.`);
     api.ready = true;
   };
-  if (typeof source === "string") loader.load(source, done, undefined, fail);
-  else loader.parse(source, "", done, fail);
+  // The whole file first (one fetch read to its end), then the loader parses it.
+  const bytes = typeof source === "string"
+    ? fetch(source).then((r) => { if (!r.ok) throw new Error(`${source}: HTTP ${r.status}`); return r.arrayBuffer(); })
+    : Promise.resolve(source);
+  bytes.then((b) => loader.parse(b, "", done, fail)).catch(fail);
 }
 
 function setup(gltf, label) {
@@ -188,6 +191,7 @@ function setup(gltf, label) {
   buildSliders(names, records);
   buildClips(gltf.animations, json.animations || []);
   frameFace();
+  resize();
   setCamera("front");
   const prov = json.asset?.extras?.facebake;
   $("file").textContent = `${label} · ${names.length} targets · ${state.clips.length} clips${prov?.mesh?.origin ? " · " + prov.mesh.origin : ""}`;
@@ -475,7 +479,8 @@ function drawPlotBackground(c) {
     const y = H - pad - ((H - 2 * pad) * k) / 4;
     g.beginPath(); g.moveTo(0, y); g.lineTo(W, y); g.stroke();
   }
-  const step = c.duration > 20 ? 5 : c.duration > 4 ? 1 : 0.1;
+  // Time labels at least 48 px apart.
+  const step = [0.1, 0.2, 0.5, 1, 2, 5, 10, 20, 60].find((s) => (W * s) / c.duration >= 48) || 60;
   for (let t = 0; t <= c.duration + 1e-9; t += step) {
     const x = (t / c.duration) * W;
     g.fillText(`${+t.toFixed(1)}s`, Math.min(x + 2, W - 24), H - 6);
@@ -568,8 +573,9 @@ function frameFace() {
   const box = new THREE.Box3().setFromObject(skin);
   const size = box.getSize(new THREE.Vector3());
   // The face: the front of the head, a little above the middle.
-  state.frame.center.set((box.min.x + box.max.x) / 2, box.min.y + 0.45 * size.y, box.min.z + 0.6 * size.z);
+  state.frame.center.set((box.min.x + box.max.x) / 2, box.min.y + 0.5 * size.y, box.min.z + 0.6 * size.z);
   state.frame.size = Math.max(size.x, size.y, size.z);
+  state.frame.height = size.y;
   camera.near = state.frame.size / 100;
   camera.far = state.frame.size * 50;
   camera.updateProjectionMatrix();
@@ -579,7 +585,9 @@ function frameFace() {
 const CAMERAS = { front: 0, "three-quarter": 35, profile: 90 };
 function setCamera(name) {
   const az = THREE.MathUtils.degToRad(CAMERAS[name] ?? 0);
-  const dist = (state.frame.size * 0.4) / Math.tan(THREE.MathUtils.degToRad(camera.fov / 2));
+  // Fit the head's height (and its width at this aspect) with a little margin.
+  const tan = Math.tan(THREE.MathUtils.degToRad(camera.fov / 2));
+  const dist = Math.max((0.42 * state.frame.height) / tan, (0.42 * state.frame.size) / (tan * Math.max(camera.aspect, 0.1)));
   const c = state.frame.center;
   camera.position.set(c.x + dist * Math.sin(az), c.y + dist * 0.04, c.z + dist * Math.cos(az));
   controls.target.copy(c);
