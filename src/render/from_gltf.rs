@@ -29,8 +29,9 @@ pub struct BlendFace {
 }
 
 impl BlendFace {
-    /// A baked file as read back. Colours come from each primitive's part
-    /// (`extras.facebake.group`); the file's iris vertex colours are not read.
+    /// A baked file as read back. Colours: each primitive's part albedo
+    /// (`extras.facebake.group`) times its `COLOR_0` (the irises), as glTF multiplies
+    /// base colour and vertex colour.
     pub fn from_imported(imported: &Imported) -> BlendFace {
         let width = imported.primitives.first().map_or(0, |p| p.targets.len());
         let mut f = BlendFace::empty(imported.target_names.clone(), width);
@@ -41,7 +42,11 @@ impl BlendFace {
             let albedo = Part::of_group(&p.group).albedo();
             f.positions.extend(p.base.iter().map(v3));
             f.normals.extend((0..p.base.len()).map(|i| p.normals.get(i).map_or(Vec3::Z, v3)));
-            f.colors.extend(std::iter::repeat_n(albedo, p.base.len()));
+            if p.colors.len() == p.base.len() {
+                f.colors.extend(p.colors.iter().map(|c| [0, 1, 2].map(|k| c[k] * albedo[k])));
+            } else {
+                f.colors.extend(std::iter::repeat_n(albedo, p.base.len()));
+            }
             f.triangles.extend(p.triangles.iter().map(|t| t.map(|i| i + offset)));
             for (d, (dp, dn)) in f.deltas.iter_mut().zip(&p.targets) {
                 d.0.extend(dp.iter().map(v3));

@@ -33,6 +33,8 @@ pub struct Primitive {
     /// Triangles (vertex indices, each checked against the vertex count); empty
     /// when the primitive is not a triangle list.
     pub triangles: Vec<[u32; 3]>,
+    /// `COLOR_0` as linear RGB (empty without one, or with a count unlike POSITION's).
+    pub colors: Vec<[f32; 3]>,
 }
 
 /// One animation as read back.
@@ -130,7 +132,12 @@ pub fn read(path: &Path) -> Result<Imported> {
             .and_then(|e| e["facebake"]["group"].as_str().map(str::to_string))
             .unwrap_or(format!("primitive {pi}"));
         let triangles = triangles(&prim, &reader, base.len()).map_err(|m| bad(format!("{at}.indices: {m}")))?;
-        primitives.push(Primitive { group, base, normals, targets, triangles });
+        let colors: Vec<[f32; 3]> = reader
+            .read_colors(0)
+            .map(|c| c.into_rgb_f32().collect::<Vec<_>>())
+            .filter(|c| c.len() == base.len())
+            .unwrap_or_default();
+        primitives.push(Primitive { group, base, normals, targets, triangles, colors });
     }
     let counts: Vec<usize> = primitives.iter().map(|p| p.targets.len()).collect();
     if counts.windows(2).any(|w| w[0] != w[1]) {
