@@ -71,7 +71,8 @@ fn check(dir: &Path, target: &str, half: bool, tangent: bool) {
     // Per UV point: the gradient over its edges, then the largest over its
     // neighbours too (texels may lie in triangles smaller than a texel).
     let faces = skin.start as usize..skin.end as usize;
-    let corners_of = |f: usize| -> Vec<usize> { (mesh.face_start[f] as usize..mesh.face_start[f + 1] as usize).collect() };
+    let corners_of =
+        |f: usize| -> Vec<usize> { (mesh.face_start[f] as usize..mesh.face_start[f + 1] as usize).collect() };
     let mut edges: Vec<(usize, usize)> = Vec::new();
     for f in faces.clone() {
         let cs = corners_of(f);
@@ -127,13 +128,20 @@ fn object_space_float_round_trip() {
 
 #[test]
 fn tangent_space_half_round_trip() {
-    let dir = run_vdm(&["--target", "EXPR_happiness", "--resolution", "512", "--precision", "half", "--space", "tangent"], "half");
+    let dir = run_vdm(
+        &["--target", "EXPR_happiness", "--resolution", "512", "--precision", "half", "--space", "tangent"],
+        "half",
+    );
     check(&dir, "EXPR_happiness", true, true);
 }
 
 #[test]
 fn unknown_target_is_an_input_error() {
-    let out = Command::new(env!("CARGO_BIN_EXE_facebake")).args(["vdm", "--target", "AU99_nothing", "-o"]).arg(std::env::temp_dir()).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_facebake"))
+        .args(["vdm", "--target", "AU99_nothing", "-o"])
+        .arg(std::env::temp_dir())
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("AU99_nothing"));
 }

@@ -8,13 +8,13 @@ use super::pose::PoseArgs;
 use crate::bake::clips::{Clip, TimeChoice};
 use crate::bake::targets::TargetSet;
 use crate::error::{Error, Result};
+use crate::input::Inputs;
+use crate::model::pose::PoseBuilder;
 use crate::model::timing::Pattern;
+use crate::model::Pose;
 use crate::render::from_gltf::BlendFace;
 use crate::render::{Image, View};
 use crate::validate::read::Imported;
-use crate::input::Inputs;
-use crate::model::pose::PoseBuilder;
-use crate::model::Pose;
 
 #[derive(Args, Debug)]
 pub struct RenderArgs {
@@ -91,16 +91,20 @@ pub fn run(a: &RenderArgs) -> Result<()> {
     let write_png = |name: String, image: &Image| write_png(a, name, image);
     if a.targets {
         let settings = bake_settings(a, vec![TargetSet::Muscles, TargetSet::Facs, TargetSet::Expressions]);
-        let baked = crate::bake::bake(&l.model, &l.facs, &l.mesh, &crate::bake::Settings { clips: vec![], ..settings })?;
+        let baked =
+            crate::bake::bake(&l.model, &l.facs, &l.mesh, &crate::bake::Settings { clips: vec![], ..settings })?;
         let face = BlendFace::from_targets(&l.mesh, &baked.targets);
-        let sets: Vec<(String, String)> = baked.targets.iter().map(|t| (t.name.clone(), t.set.name().to_string())).collect();
+        let sets: Vec<(String, String)> =
+            baked.targets.iter().map(|t| (t.name.clone(), t.set.name().to_string())).collect();
         target_sheets(a, &face, &sets, &format!("direct evaluation, rig {}", l.model.name))?;
     }
     if let Some(name) = &a.clip.clip {
         let settings = bake_settings(a, vec![]);
         let clips = crate::bake::build_clips(&l.model, &l.facs, &settings)?;
         let clip = find_clip(&clips, name, "command line")?;
-        let render = |t: f64| preview.render(&l.model.positions(&clip.pose_at(&l.model, t)), View::Front, clip_size(a), a.heatmap);
+        let render = |t: f64| {
+            preview.render(&l.model.positions(&clip.pose_at(&l.model, t)), View::Front, clip_size(a), a.heatmap)
+        };
         let title = format!("{} pattern {} ({}), direct evaluation", clip.name, a.clip.pattern.name(), clip.info.time);
         clip_preview(a, &clip.name, clip.duration, &title, render)?;
     }
@@ -192,16 +196,27 @@ fn clip_size(a: &RenderArgs) -> u32 {
 }
 
 /// Writes `<clip>.png` (APNG at real speed) and `<clip>_strip.png`.
-fn clip_preview(a: &RenderArgs, name: &str, duration: f64, title: &str, render: impl Fn(f64) -> Image + Sync) -> Result<()> {
+fn clip_preview(
+    a: &RenderArgs,
+    name: &str,
+    duration: f64,
+    title: &str,
+    render: impl Fn(f64) -> Image + Sync,
+) -> Result<()> {
     use crate::render::clip::{frame_times, strip, strip_times, write_apng};
     use rayon::prelude::*;
     if !(duration.is_finite() && duration > 0.0 && duration * a.clip.fps as f64 <= 20_000.0) {
-        return Err(Error::input("--clip", format!("{name} lasts {duration} s: previews need 0 < length x fps <= 20000 frames")));
+        return Err(Error::input(
+            "--clip",
+            format!("{name} lasts {duration} s: previews need 0 < length x fps <= 20000 frames"),
+        ));
     }
     let times = frame_times(duration, a.clip.fps);
     let frames: Vec<Image> = times.par_iter().map(|&t| render(t)).collect();
     let path = a.output.join(format!("{name}.png"));
-    crate::write::atomic::write_file(&path, |w| write_apng(&frames, &times, a.clip.fps, w).map_err(std::io::Error::other))?;
+    crate::write::atomic::write_file(&path, |w| {
+        write_apng(&frames, &times, a.clip.fps, w).map_err(std::io::Error::other)
+    })?;
     crate::say!("wrote {} ({} frames at {} fps, {duration:.2} s)", path.display(), frames.len(), a.clip.fps);
     let st = strip_times(duration, a.clip.strip as usize);
     let tiles: Vec<Image> = st.par_iter().map(|&t| render(t)).collect();
@@ -241,7 +256,8 @@ fn target_sheets(a: &RenderArgs, face: &BlendFace, sets: &[(String, String)], so
                 }
             }
         } else {
-            tiles = names.iter().map(|n| (n.strip_prefix("M_").unwrap_or(n).to_string(), vec![(idx(n), 1.0)])).collect();
+            tiles =
+                names.iter().map(|n| (n.strip_prefix("M_").unwrap_or(n).to_string(), vec![(idx(n), 1.0)])).collect();
         }
         let images: Vec<(String, Image)> = tiles
             .par_iter()
@@ -254,7 +270,8 @@ fn target_sheets(a: &RenderArgs, face: &BlendFace, sets: &[(String, String)], so
             })
             .collect();
         let cols = if set == "facs" { 6 } else { 8 };
-        let what = if set == "facs" { "Action Units (left, right, both)".to_string() } else { format!("{set} targets") };
+        let what =
+            if set == "facs" { "Action Units (left, right, both)".to_string() } else { format!("{set} targets") };
         let title = format!("facebake: {what} at weight 1, {source}");
         write_png(a, format!("sheet_{set}.png"), &crate::render::contact_sheet(&images, cols, &title))?;
     }

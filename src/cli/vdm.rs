@@ -12,7 +12,9 @@ use crate::input::Inputs;
 use crate::write::vdm::{self, Precision, Space, MAX_RESOLUTION};
 
 #[derive(Args, Debug)]
-#[command(after_help = "Examples:\n  facebake vdm                                   the six EXPR_ targets, 1024 x 1024, float32\n  facebake vdm --target AU12_lip_corner_puller_L --resolution 2048 --precision half\n  facebake vdm --target M_zygomaticus_major_L --space tangent -o out/vdm")]
+#[command(
+    after_help = "Examples:\n  facebake vdm                                   the six EXPR_ targets, 1024 x 1024, float32\n  facebake vdm --target AU12_lip_corner_puller_L --resolution 2048 --precision half\n  facebake vdm --target M_zygomaticus_major_L --space tangent -o out/vdm"
+)]
 pub struct VdmArgs {
     #[command(flatten)]
     pub inputs: Inputs,
@@ -101,7 +103,13 @@ pub fn run(a: &VdmArgs) -> Result<()> {
         let side = a.output.join(format!("{name}.vdm.json"));
         let text = serde_json::to_string_pretty(&sidecar).expect("JSON serialises") + "\n";
         crate::write::atomic::write_bytes(&side, text.as_bytes())?;
-        crate::say!("wrote {} ({resolution} x {resolution}, {:?}, {:?}) and {}", exr.display(), a.space, a.precision, side.display());
+        crate::say!(
+            "wrote {} ({resolution} x {resolution}, {:?}, {:?}) and {}",
+            exr.display(),
+            a.space,
+            a.precision,
+            side.display()
+        );
     }
     Ok(())
 }

@@ -27,7 +27,9 @@ const MAX_DEPTH: usize = 8;
 const MAX_HEAD: usize = 8192;
 
 #[derive(Args, Debug)]
-#[command(after_help = "Examples:\n  facebake view                              the default bake, out/facebake_head.glb\n  facebake view out/other.glb --port 8080\n\nBuild the page once (needs Node.js): cd tools && npm ci && npm run build:viewer")]
+#[command(
+    after_help = "Examples:\n  facebake view                              the default bake, out/facebake_head.glb\n  facebake view out/other.glb --port 8080\n\nBuild the page once (needs Node.js): cd tools && npm ci && npm run build:viewer"
+)]
 pub struct ViewArgs {
     /// The baked .glb to show (default: out/facebake_head.glb, made by `facebake bake`).
     pub file: Option<PathBuf>,

@@ -21,12 +21,7 @@ pub fn strip_times(duration: f64, count: usize) -> Vec<f64> {
 
 /// Writes `frames` (equal sizes) as an APNG that loops forever, each frame shown
 /// for its time up to the next (`times`, seconds; the last frame for 1/fps).
-pub fn write_apng(
-    frames: &[Image],
-    times: &[f64],
-    fps: u32,
-    w: impl std::io::Write,
-) -> Result<(), png::EncodingError> {
+pub fn write_apng(frames: &[Image], times: &[f64], fps: u32, w: impl std::io::Write) -> Result<(), png::EncodingError> {
     let (width, height) = frames.first().map_or((1, 1), |f| (f.width, f.height));
     let mut enc = png::Encoder::new(w, width, height);
     enc.set_color(png::ColorType::Rgb);
@@ -45,8 +40,7 @@ pub fn write_apng(
 
 /// A strip: the frames side by side, each labelled with its time.
 pub fn strip(frames: &[Image], times: &[f64], title: &str) -> Image {
-    let tiles: Vec<(String, Image)> =
-        frames.iter().zip(times).map(|(f, t)| (format!("{t:.2} s"), f.clone())).collect();
+    let tiles: Vec<(String, Image)> = frames.iter().zip(times).map(|(f, t)| (format!("{t:.2} s"), f.clone())).collect();
     contact_sheet(&tiles, tiles.len(), title)
 }
 

@@ -78,7 +78,8 @@ impl BlendFace {
             .iter()
             .map(|t| {
                 let posed: Vec<DVec3> = mesh.positions.iter().zip(&t.displacement).map(|(p, d)| *p + *d).collect();
-                let dn = mesh.vertex_normals(&posed).iter().zip(&rest_normals).map(|(n, r)| (*n - *r).as_vec3()).collect();
+                let dn =
+                    mesh.vertex_normals(&posed).iter().zip(&rest_normals).map(|(n, r)| (*n - *r).as_vec3()).collect();
                 (t.displacement.iter().map(|d| d.as_vec3()).collect(), dn)
             })
             .collect();
@@ -129,7 +130,8 @@ impl BlendFace {
     /// Renders `weights` from `view` into a `size` × `size` image framed on the face at rest.
     pub fn render(&self, weights: &[f64], view: View, size: u32) -> Image {
         let (positions, normals) = self.blend(weights);
-        let mesh = RenderMesh { positions: &positions, normals: &normals, colors: &self.colors, triangles: &self.triangles };
+        let mesh =
+            RenderMesh { positions: &positions, normals: &normals, colors: &self.colors, triangles: &self.triangles };
         let camera = Camera::framing_points(view, &self.frame, size, size);
         let mut image = Image::new(size, size, BACKGROUND);
         draw(&mut image, &mesh, &camera);

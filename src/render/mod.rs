@@ -20,8 +20,8 @@
 
 pub mod clip;
 mod face;
-pub mod from_gltf;
 mod font;
+pub mod from_gltf;
 mod image;
 mod raster;
 mod sheet;

@@ -74,7 +74,11 @@ pub fn check_uvs(mesh: &Mesh) -> Result<()> {
 /// Rasterises `values` (one per mesh vertex) over the faces `faces` at `resolution`.
 pub fn rasterize(mesh: &Mesh, faces: Range<u32>, values: &[[f32; 3]], resolution: usize) -> Map {
     let r = resolution as f64;
-    let mut map = Map { resolution, texels: vec![[0.0; 3]; resolution * resolution], covered: vec![false; resolution * resolution] };
+    let mut map = Map {
+        resolution,
+        texels: vec![[0.0; 3]; resolution * resolution],
+        covered: vec![false; resolution * resolution],
+    };
     for f in faces.start as usize..faces.end as usize {
         let corners: Vec<usize> = (mesh.face_start[f] as usize..mesh.face_start[f + 1] as usize).collect();
         for i in 1..corners.len().saturating_sub(1) {
@@ -90,7 +94,9 @@ pub fn rasterize(mesh: &Mesh, faces: Range<u32>, values: &[[f32; 3]], resolution
                 continue;
             }
             let lo = |k: usize| p.iter().map(|q| q[k]).fold(f64::INFINITY, f64::min).floor().max(0.0) as usize;
-            let hi = |k: usize| (p.iter().map(|q| q[k]).fold(f64::NEG_INFINITY, f64::max).ceil().max(0.0) as usize).min(resolution - 1);
+            let hi = |k: usize| {
+                (p.iter().map(|q| q[k]).fold(f64::NEG_INFINITY, f64::max).ceil().max(0.0) as usize).min(resolution - 1)
+            };
             for y in lo(1)..=hi(1) {
                 for x in lo(0)..=hi(0) {
                     let (px, py) = (x as f64, y as f64);
@@ -101,8 +107,8 @@ pub fn rasterize(mesh: &Mesh, faces: Range<u32>, values: &[[f32; 3]], resolution
                         continue;
                     }
                     let t = y * resolution + x;
-                    map.texels[t] =
-                        [0, 1, 2].map(|k| (w0 * val[0][k] as f64 + w1 * val[1][k] as f64 + w2 * val[2][k] as f64) as f32);
+                    map.texels[t] = [0, 1, 2]
+                        .map(|k| (w0 * val[0][k] as f64 + w1 * val[1][k] as f64 + w2 * val[2][k] as f64) as f32);
                     map.covered[t] = true;
                 }
             }
@@ -173,7 +179,8 @@ pub fn tangent_frames(mesh: &Mesh) -> Vec<[DVec3; 3]> {
             let p = tri.map(|c| mesh.positions[mesh.corner_vertex[c] as usize]);
             let uv = tri.map(|c| corner_uv(mesh, c));
             let (e1, e2) = (p[1] - p[0], p[2] - p[0]);
-            let (du1, dv1, du2, dv2) = (uv[1][0] - uv[0][0], uv[1][1] - uv[0][1], uv[2][0] - uv[0][0], uv[2][1] - uv[0][1]);
+            let (du1, dv1, du2, dv2) =
+                (uv[1][0] - uv[0][0], uv[1][1] - uv[0][1], uv[2][0] - uv[0][0], uv[2][1] - uv[0][1]);
             let det = du1 * dv2 - du2 * dv1;
             if det.abs() < 1e-14 {
                 continue;
