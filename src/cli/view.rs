@@ -174,7 +174,7 @@ fn viewer_dir(given: Option<&Path>) -> Result<PathBuf> {
     candidates.push(Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/viewer/dist"));
     candidates.push(PathBuf::from("tools/viewer/dist"));
     if let Some(found) = candidates.iter().find(|d| d.join("index.html").is_file()) {
-        return Ok(found.clone());
+        return Ok(found.canonicalize().unwrap_or_else(|_| found.clone()));
     }
     let looked: Vec<String> = candidates.iter().map(|d| d.display().to_string()).collect();
     Err(Error::input(
