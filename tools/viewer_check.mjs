@@ -2,7 +2,8 @@
 // Chromium (Debian's `chromium`) through playwright-core, and checks that
 //  - every target name (mesh.extras.targetNames, read here from the GLB itself) has a
 //    slider, every animation a clip entry, grouped as the file's target sets;
-//  - moving a muscle slider changes pixels, and only where the face is;
+//  - moving a muscle slider changes pixels, and only where the face is and the
+//    target moves vertices;
 //  - the jaw slider drives the in-betweens piecewise-linearly between their angles
 //    (pose.jaw_deg of each JAW_ target's record);
 //  - a playing clip changes the picture over time, at the chosen speed;
@@ -106,8 +107,9 @@ try {
   await page.evaluate(() => window.facebake.snapshot("moved"));
   const d = await page.evaluate(() => window.facebake.diff("rest", "moved"));
   const face = await page.evaluate(() => window.facebake.faceRect());
-  const inside = d.box && d.box[0] >= face[0] && d.box[1] >= face[1] && d.box[2] <= face[2] && d.box[3] <= face[3];
-  check(d.changed > 200 && inside, `moving ${muscle}: ${d.changed} pixels changed, box ${JSON.stringify(d.box)} inside the face ${JSON.stringify(face.map(Math.round))}`);
+  const moved = await page.evaluate((n) => window.facebake.movedRect(n), muscle);
+  const within = (b, r) => b && b[0] >= r[0] && b[1] >= r[1] && b[2] <= r[2] && b[3] <= r[3];
+  check(d.changed > 200 && within(d.box, face) && within(d.box, moved), `moving ${muscle}: ${d.changed} pixels changed, box ${JSON.stringify(d.box)} inside the face ${JSON.stringify(face.map(Math.round))} and inside what the target moves ${JSON.stringify(moved.map(Math.round))}`);
   figures.slider_changed_pixels = d.changed;
   await view.screenshot({ path: join(outDir, "02_slider.png") });
 

@@ -114,6 +114,29 @@ const api = {
     }
     return { changed, box: changed ? [x0, y0, x1, y1] : null, total: A.w * A.h };
   },
+  // The screen rectangle (canvas pixels, top-left origin) of the vertices that
+  // target `name` moves, at rest and displaced, `margin` pixels wider.
+  movedRect(name, margin = 4) {
+    const i = state.names.indexOf(name);
+    const w = canvas.width, h = canvas.height;
+    let x0 = Infinity, y0 = Infinity, x1 = -Infinity, y1 = -Infinity;
+    const p = new THREE.Vector3();
+    for (const m of state.meshes) {
+      const delta = m.geometry.morphAttributes.position?.[i];
+      if (!delta) continue;
+      const base = m.geometry.attributes.position;
+      for (let v = 0; v < base.count; v++) {
+        const dx = delta.getX(v), dy = delta.getY(v), dz = delta.getZ(v);
+        if (Math.hypot(dx, dy, dz) < 1e-6) continue;
+        for (const k of [0, 1]) {
+          p.fromBufferAttribute(base, v).add(new THREE.Vector3(dx * k, dy * k, dz * k)).applyMatrix4(m.matrixWorld).project(camera);
+          const x = ((p.x + 1) / 2) * w, y = ((1 - p.y) / 2) * h;
+          x0 = Math.min(x0, x); x1 = Math.max(x1, x); y0 = Math.min(y0, y); y1 = Math.max(y1, y);
+        }
+      }
+    }
+    return [x0 - margin, y0 - margin, x1 + margin, y1 + margin];
+  },
   // The skin's screen rectangle in canvas pixels (top-left origin).
   faceRect() {
     const skin = state.meshes.find((m) => m.userData.group === "skin") || state.meshes[0];
