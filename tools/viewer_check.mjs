@@ -7,7 +7,8 @@
 //  - the jaw slider drives the in-betweens piecewise-linearly between their angles
 //    (pose.jaw_deg of each JAW_ target's record);
 //  - a playing clip changes the picture over time, at the chosen speed;
-//  - heat map and camera presets change the picture; no console errors.
+//  - heat map and camera presets change the picture; a file opened from the page
+//    loads; no console errors.
 // Screenshots and a JSON of the figures (page load time, frame rate) go to OUT_DIR.
 //   node tools/viewer_check.mjs BIN FILE.glb VIEWER_DIR OUT_DIR
 import { spawn } from "node:child_process";
@@ -182,6 +183,13 @@ try {
   check(Math.abs(slow.speed - 0.25) < 1e-3 && Math.abs(fast.speed - 2) < 1e-3, `speed 0.25× plays ${slow.speed.toFixed(3)} s/s, 2× plays ${fast.speed.toFixed(3)} s/s (${longClip})`);
   figures.fps_playing = +real.fps.toFixed(1);
   await page.evaluate(() => window.facebake.pause());
+
+  // Opening a file from the page (as a drop does): the same targets and clips.
+  await page.setInputFiles("#open", glb);
+  const base = glb.split("/").pop();
+  await page.waitForFunction((b) => document.getElementById("file").textContent.startsWith(`${b} ·`), base, { timeout: 60000 });
+  const reopened = await page.evaluate(() => [window.facebake.targets.length, window.facebake.clips.length]);
+  check(reopened[0] === names.length && reopened[1] === clipNames.length, `opened ${base} from the page: ${reopened[0]} targets, ${reopened[1]} clips`);
 
   // The README's picture: the page at 1000 × 640, the surprise clip at its apex.
   await page.setViewportSize({ width: 1000, height: 640 });
