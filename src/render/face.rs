@@ -7,7 +7,16 @@ use crate::input::mesh::Mesh;
 use crate::render::{draw, Camera, Image, RenderMesh, View};
 
 const HEAT: [f32; 3] = [0.95, 0.05, 0.02];
-const BACKGROUND: [u8; 3] = [58, 62, 70];
+/// Background of face previews.
+pub const BACKGROUND: [u8; 3] = [58, 62, 70];
+
+/// The points that frame a face: those at the front of the head, from the chin to
+/// the upper forehead, given the skin's bounds `lo`, `hi`.
+pub fn face_frame(lo: Vec3, hi: Vec3, points: impl Iterator<Item = Vec3>) -> Vec<Vec3> {
+    let depth_cut = lo.z + 0.62 * (hi.z - lo.z);
+    let (bottom, top) = (lo.y + 0.06 * (hi.y - lo.y), lo.y + 0.74 * (hi.y - lo.y));
+    points.filter(|p| p.z >= depth_cut && p.y >= bottom && p.y <= top).collect()
+}
 
 /// What a camera frames.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -34,13 +43,11 @@ impl<'a> FacePreview<'a> {
     pub fn new(mesh: &'a Mesh) -> FacePreview<'a> {
         let colors = crate::write::palette::vertex_albedo(mesh);
         let (lo, hi) = mesh.bounds(mesh.group("skin").map(|g| g.vertices.clone()));
-        // The face: the front of the head, from the chin to the upper forehead.
-        let depth_cut = lo.z + 0.62 * (hi.z - lo.z);
-        let (bottom, top) = (lo.y + 0.06 * (hi.y - lo.y), lo.y + 0.74 * (hi.y - lo.y));
         let h = hi.y - lo.y;
-        // Close-ups: around the eye joints and the mouth (between the chin and the
-        // eyes, where hm08's lips are); from the face's proportions without joints.
-        // The character's left eye (on the image's right in a front view).
+        let depth_cut = lo.z + 0.62 * (hi.z - lo.z);
+        // Close-ups: the character's left eye (on the image's right in a front view)
+        // around its joint, and the mouth between the chin and the eyes, where hm08's
+        // lips are; from the face's proportions without joints.
         let eye = match mesh.joints.get("eye_L") {
             Some(e) => (e.x, e.y),
             None => (lo.x + 0.68 * (hi.x - lo.x), lo.y + 0.70 * h),
@@ -49,12 +56,11 @@ impl<'a> FacePreview<'a> {
             (Some(c), Some(e)) => c.y + 0.39 * (e.y - c.y),
             _ => lo.y + 0.32 * h,
         };
-        let front = |p: &&DVec3| p.z >= depth_cut;
         let pick = |keep: &dyn Fn(&DVec3) -> bool| -> Vec<Vec3> {
-            mesh.positions.iter().filter(front).filter(|p| keep(p)).map(|p| p.as_vec3()).collect()
+            mesh.positions.iter().filter(|p| p.z >= depth_cut && keep(p)).map(|p| p.as_vec3()).collect()
         };
         let frames = [
-            pick(&|p| p.y >= bottom && p.y <= top),
+            face_frame(lo.as_vec3(), hi.as_vec3(), mesh.positions.iter().map(|p| p.as_vec3())),
             pick(&|p| (p.y - eye.1).abs() <= 0.035 * h && (p.x - eye.0).abs() <= 0.07 * h),
             pick(&|p| (p.y - mouth_y).abs() <= 0.06 * h && p.x.abs() <= 0.10 * h),
         ];
