@@ -40,7 +40,7 @@ struct Valid {
 fn valid() -> &'static Valid {
     static VALID: OnceLock<Valid> = OnceLock::new();
     VALID.get_or_init(|| {
-        let inputs = Inputs { unit: 1.0, ..Inputs::default() };
+        let inputs = Inputs { unit: Some(1.0), ..Inputs::default() };
         let l = inputs.load().expect("built-in inputs load");
         let s = Settings {
             sets: vec![TargetSet::Muscles],

@@ -11,12 +11,15 @@ use crate::input::Inputs;
 pub struct ValidateArgs {
     /// The baked file (.glb or .gltf).
     pub file: PathBuf,
-    /// The mesh it was baked from (default: the built-in head).
-    #[arg(long, value_name = "OBJ")]
+    /// The mesh it was baked from (OBJ, .glb or .gltf; default: the built-in head).
+    #[arg(long, value_name = "FILE")]
     pub mesh: Option<PathBuf>,
-    /// Metres per unit of --mesh.
-    #[arg(long, value_name = "M", default_value_t = 1.0)]
-    pub unit: f64,
+    /// Metres per unit of --mesh, from 1e-6 to 1e3 (default: as `bake`).
+    #[arg(long, value_name = "M")]
+    pub unit: Option<f64>,
+    /// The file was baked with --whole-mesh.
+    #[arg(long)]
+    pub whole_mesh: bool,
     /// The rig it was baked from (default: the rig stored in the file).
     #[arg(long, value_name = "TOML")]
     pub rig: Option<PathBuf>,
@@ -50,7 +53,13 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
         Some(_) => None,
         None => Some(validate::read::stored_rig(&imported, &a.file)?),
     };
-    let inputs = Inputs { mesh: a.mesh.clone(), unit: a.unit, rig: a.rig.clone(), facs: a.facs.clone() };
+    let inputs = Inputs {
+        mesh: a.mesh.clone(),
+        unit: a.unit,
+        whole_mesh: a.whole_mesh,
+        rig: a.rig.clone(),
+        facs: a.facs.clone(),
+    };
     let l = inputs.load_with_rig_text(rig)?;
     let mut report = validate::validate_imported(&imported, &a.file, &l)?;
     for ext in &a.external {

@@ -145,7 +145,7 @@ impl Mesh {
         });
     }
 
-    fn check(&self) -> std::result::Result<(), String> {
+    pub(crate) fn check(&self) -> std::result::Result<(), String> {
         if self.positions.is_empty() || self.face_count() == 0 {
             return Err("the OBJ has no faces; expected a polygon mesh".into());
         }

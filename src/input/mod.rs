@@ -2,6 +2,8 @@
 //! resolved once into a checked [`Loaded`] (rig file → [`FaceModel`]).
 
 pub mod facs;
+pub mod gltf_mesh;
+pub mod hm08;
 pub mod mesh;
 pub mod rig;
 pub mod timeline;
@@ -19,12 +21,19 @@ use rig::RigFile;
 /// Where the mesh, rig and tables come from.
 #[derive(Args, Debug, Clone, Default)]
 pub struct Inputs {
-    /// A face mesh (OBJ); default: the built-in MakeHuman hm08 head.
-    #[arg(long, value_name = "OBJ")]
+    /// A face mesh (OBJ, .glb or .gltf); default: the built-in MakeHuman hm08 head.
+    /// With an hm08 rig (the built-in one) a MakeHuman character is recognised by its
+    /// topology: the whole base mesh, a body without helpers, or a head cut.
+    #[arg(long, value_name = "FILE")]
     pub mesh: Option<PathBuf>,
-    /// Metres per unit of --mesh.
-    #[arg(long, value_name = "M", default_value_t = 1.0)]
-    pub unit: f64,
+    /// Metres per unit of --mesh, from 1e-6 to 1e3 (default: detected from the
+    /// head's size for an hm08 character, else 1).
+    #[arg(long, value_name = "M")]
+    pub unit: Option<f64>,
+    /// Keep the whole character (every vertex; targets move the head only) instead
+    /// of the head region.
+    #[arg(long)]
+    pub whole_mesh: bool,
     /// A rig file (TOML, docs/RIG.md); default: the built-in hm08 rig.
     #[arg(long, value_name = "TOML")]
     pub rig: Option<PathBuf>,
@@ -45,11 +54,22 @@ pub struct Loaded {
     pub facs_text: String,
     /// The resolved model.
     pub model: FaceModel,
+    /// How an hm08 character was recognised in --mesh, when it was.
+    pub recognition: Option<hm08::Recognition>,
 }
 
 /// Reads a text file; errors name it.
 pub fn read_text(path: &Path) -> Result<String> {
     std::fs::read_to_string(path).map_err(|e| Error::io(path, e))
+}
+
+/// Loads an OBJ, .glb or .gltf file by its extension; `unit_m` is metres per unit.
+pub fn load_mesh(path: &Path, unit_m: f64) -> Result<Mesh> {
+    let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
+    match ext.as_deref() {
+        Some("glb" | "gltf") => gltf_mesh::from_gltf_file(path, unit_m),
+        _ => Mesh::from_obj_file(path, unit_m),
+    }
 }
 
 impl Inputs {
@@ -66,17 +86,29 @@ impl Inputs {
         };
         let facs_origin = self.facs.as_ref().map_or("assets/facs.toml".to_string(), |p| p.display().to_string());
         let facs = Facs::from_toml(&facs_text, &facs_origin)?;
-        let mesh = match &self.mesh {
-            Some(p) => Mesh::from_obj_file(p, self.unit)?,
-            None => Mesh::builtin_head(),
-        };
         let (rig_text, origin) = match (&self.rig, rig) {
             (Some(p), _) => (read_text(p)?, p.display().to_string()),
             (None, Some((origin, text))) => (text, origin),
             (None, None) => (rig::BUILTIN_TOML.to_string(), "built-in rig".to_string()),
         };
         let file = RigFile::from_toml(&rig_text, &origin)?;
+        if let Some(u) = self.unit.filter(|u| !(u.is_finite() && (1e-6..=1e3).contains(u))) {
+            return Err(Error::input("command line", format!("--unit {u}: expected metres per unit from 1e-6 to 1e3")));
+        }
+        let (mesh, recognition) = match &self.mesh {
+            None => (Mesh::builtin_head(), None),
+            Some(p) => {
+                let raw = load_mesh(p, self.unit.unwrap_or(1.0))?;
+                if file.vertex_ids == rig::VertexIds::Hm08 {
+                    let (mesh, r) = hm08::recognise(&raw, self.unit, self.whole_mesh)?;
+                    eprintln!("{}", r.summary(&raw.origin));
+                    (mesh, Some(r))
+                } else {
+                    (raw, None)
+                }
+            }
+        };
         let model = rig::resolve(&file, &origin, &mesh, &facs)?;
-        Ok(Loaded { mesh, facs, rig_text, facs_text, model })
+        Ok(Loaded { mesh, facs, rig_text, facs_text, model, recognition })
     }
 }

@@ -75,8 +75,9 @@ pub fn stored_rig(imported: &Imported, path: &Path) -> Result<(String, String)> 
     Ok((format!("{} (stored rig)", path.display()), text.to_string()))
 }
 
-/// Reads `path`; any problem is an input error naming the file.
-pub fn read(path: &Path) -> Result<Imported> {
+/// Reads and checks a .glb/.gltf file and its buffers (size limits, GLB header,
+/// accessors inside their buffers, buffer URIs beside the file); errors name it.
+pub fn open(path: &Path) -> Result<(Gltf, Vec<Vec<u8>>)> {
     let origin = path.display().to_string();
     let bad = |m: String| Error::input(&origin, m);
     let size = std::fs::metadata(path).map_err(|e| Error::io(path, e))?.len();
@@ -94,6 +95,14 @@ pub fn read(path: &Path) -> Result<Imported> {
         Gltf { document: gltf::Document::from_json(raw.document.into_json()).map_err(not_gltf)?, blob: raw.blob };
     let buffers = load_buffers(&gltf, path).map_err(bad)?;
     check_accessors(&gltf, &buffers).map_err(bad)?;
+    Ok((gltf, buffers))
+}
+
+/// Reads `path`; any problem is an input error naming the file.
+pub fn read(path: &Path) -> Result<Imported> {
+    let origin = path.display().to_string();
+    let bad = |m: String| Error::input(&origin, m);
+    let (gltf, buffers) = open(path)?;
     let get = |b: gltf::Buffer| buffers.get(b.index()).map(|v| v.as_slice());
     let mesh = gltf.meshes().next().ok_or_else(|| bad("has no mesh".into()))?;
     let mesh_extras = extras(mesh.extras());

@@ -1,0 +1,98 @@
+//! Stage 1a: a face mesh from a glTF 2.0 file (.glb or .gltf with its buffers beside
+//! it), read with the `gltf` crate through the same checks as `validate`.
+//!
+//! Every triangle primitive of every mesh in the default scene becomes a group
+//! (named after the mesh, or `mesh N.primitive M`), placed by its node's world
+//! transform. glTF vertices stay split at UV seams here; [`crate::input::hm08`]
+//! welds them by position when it recognises the character.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use glam::{DMat4, DVec3};
+
+use crate::error::{Error, Result};
+use crate::input::mesh::{Group, Mesh};
+
+/// Loads `path`; `unit_m` is metres per file unit (glTF: 1.0).
+pub fn from_gltf_file(path: &Path, unit_m: f64) -> Result<Mesh> {
+    let origin = path.display().to_string();
+    let (gltf, buffers) = crate::validate::read::open(path)?;
+    let get = |b: gltf::Buffer| buffers.get(b.index()).map(|v| v.as_slice());
+    let mut mesh = Mesh {
+        origin: origin.clone(),
+        positions: Vec::new(),
+        uvs: Vec::new(),
+        face_start: vec![0],
+        corner_vertex: Vec::new(),
+        corner_uv: Vec::new(),
+        groups: Vec::new(),
+        unit_m,
+        hm08_index: None,
+        mirror: None,
+        weight_maps: BTreeMap::new(),
+        joints: BTreeMap::new(),
+    };
+    let mut stack: Vec<(gltf::Node, DMat4)> = match gltf.default_scene().or_else(|| gltf.scenes().next()) {
+        Some(scene) => scene.nodes().map(|n| (n, DMat4::IDENTITY)).collect(),
+        None => Vec::new(),
+    };
+    let mut all_uv = true;
+    let mut depth = 0usize;
+    while let Some((node, parent)) = stack.pop() {
+        depth += 1;
+        if depth > gltf.nodes().len() {
+            return Err(Error::input(&origin, "the node hierarchy has a cycle"));
+        }
+        let m = node.transform().matrix();
+        let world = parent * DMat4::from_cols_array_2d(&m.map(|c| c.map(f64::from)));
+        stack.extend(node.children().map(|c| (c, world)));
+        let Some(gm) = node.mesh() else { continue };
+        for prim in gm.primitives() {
+            if prim.mode() != gltf::mesh::Mode::Triangles {
+                continue;
+            }
+            let at = format!("meshes[{}].primitives[{}]", gm.index(), prim.index());
+            let reader = prim.reader(get);
+            let positions: Vec<[f32; 3]> = reader
+                .read_positions()
+                .ok_or_else(|| Error::input(&origin, format!("{at}: POSITION missing")))?
+                .collect();
+            let indices: Vec<u32> = match reader.read_indices() {
+                Some(i) => i.into_u32().collect(),
+                None => (0..positions.len() as u32).collect(),
+            };
+            if let Some(&bad) = indices.iter().find(|&&i| i as usize >= positions.len()) {
+                return Err(Error::input(
+                    &origin,
+                    format!("{at}: index {bad} out of range ({} vertices)", positions.len()),
+                ));
+            }
+            let uvs: Option<Vec<[f32; 2]>> =
+                reader.read_tex_coords(0).map(|t| t.into_f32().map(|[u, v]| [u, 1.0 - v]).collect());
+            all_uv &= uvs.as_ref().is_some_and(|u| u.len() == positions.len());
+            let (vbase, fbase) = (mesh.positions.len() as u32, mesh.face_count() as u32);
+            mesh.positions.extend(positions.iter().map(|p| world.transform_point3(DVec3::from(p.map(f64::from)))));
+            if let Some(uvs) = uvs {
+                mesh.uvs.extend(uvs);
+            }
+            for tri in indices.chunks_exact(3) {
+                mesh.corner_vertex.extend(tri.iter().map(|&i| vbase + i));
+                mesh.corner_uv.extend(tri.iter().map(|&i| vbase + i));
+                mesh.face_start.push(mesh.corner_vertex.len() as u32);
+            }
+            let name = gm.name().map_or(format!("mesh {}.primitive {}", gm.index(), prim.index()), str::to_string);
+            mesh.groups.push(Group {
+                name,
+                vertices: vbase..mesh.positions.len() as u32,
+                faces: fbase..mesh.face_count() as u32,
+            });
+        }
+    }
+    if !all_uv {
+        mesh.uvs.clear();
+        mesh.corner_uv.clear();
+    }
+    mesh.check().map_err(|m| Error::input(&origin, m))?;
+    Ok(mesh)
+}
