@@ -205,7 +205,8 @@ pub struct WriteOptions {
 /// digests (and the rig itself), the tables' digest, jaw in-betweens, settings.
 pub fn provenance(l: &Loaded, baked: &Baked, s: &Settings) -> Value {
     json!({
-        "mesh": { "origin": l.mesh.origin, "digest": mesh_digest(&l.mesh), "unit_m": l.mesh.unit_m, "vertices": l.mesh.positions.len() },
+        "mesh": { "origin": l.mesh.origin, "digest": mesh_digest(&l.mesh), "unit_m": l.mesh.unit_m, "vertices": l.mesh.positions.len(),
+            "hm08": l.recognition },
         "rig": { "name": l.model.name, "digest": text_digest(&l.rig_text), "text": l.rig_text },
         "facs": { "digest": text_digest(&l.facs_text) },
         "jaw_steps": baked.jaw,

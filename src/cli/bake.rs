@@ -19,8 +19,10 @@ use crate::validate;
 
 #[derive(Args, Debug)]
 pub struct BakeArgs {
-    /// Face meshes (OBJ) to bake with --rig; default: the built-in head.
-    #[arg(value_name = "OBJ")]
+    /// Face meshes (OBJ, .glb, .gltf) to bake in one batch, e.g. a crowd of MakeHuman
+    /// characters (recognised by topology); default: --mesh, else the built-in head.
+    /// Several inputs also write DIR/batch.report.json.
+    #[arg(value_name = "FILE")]
     pub meshes: Vec<PathBuf>,
     #[command(flatten)]
     pub inputs: Inputs,
@@ -222,28 +224,108 @@ pub fn run(jobs: &BakeJobs) -> Result<()> {
     }
     std::fs::create_dir_all(&jobs.out_dir).map_err(|e| Error::io(&jobs.out_dir, e))?;
     let progress = Progress::new();
-    let results: Vec<Result<String>> = jobs.inputs.par_iter().map(|inputs| run_one(jobs, inputs, &progress)).collect();
-    let several = jobs.inputs.len() > 1;
-    let mut first_error = None;
-    for r in results {
+    let timer = Timer::start();
+    let results: Vec<Result<Baked>> = jobs.inputs.par_iter().map(|inputs| run_one(jobs, inputs, &progress)).collect();
+    let wall = timer.seconds();
+    let mut failed = Vec::new();
+    let mut entries = Vec::new();
+    for (inputs, r) in jobs.inputs.iter().zip(results) {
         match r {
-            Ok(summary) => crate::say!("{summary}"),
+            Ok(done) => {
+                crate::say!("{}", done.line);
+                entries.push(done.entry);
+            }
+            Err(e) if jobs.inputs.len() == 1 => return Err(e),
             Err(e) => {
-                if several {
-                    eprintln!("facebake: error: {e}");
-                }
-                first_error.get_or_insert(e);
+                eprintln!("facebake: error: {e}");
+                entries.push(
+                    json!({ "mesh": stem(inputs), "error": e.to_string(), "checks": { "bake": { "passed": false } } }),
+                );
+                failed.push(e);
             }
         }
     }
-    match first_error {
-        None => Ok(()),
-        Some(e) if jobs.inputs.len() == 1 => Err(e),
-        Some(e) => Err(Error::input("bake", format!("some inputs failed (first: {})", e.message()))),
+    if jobs.inputs.len() > 1 {
+        let batch = batch_report(&entries, wall);
+        crate::say!("{}", batch_table(&entries, wall));
+        let path = jobs.out_dir.join("batch.report.json");
+        crate::write::atomic::write_bytes(&path, serde_json::to_string_pretty(&batch).expect("JSON").as_bytes())?;
+        crate::say!("batch report {}", path.display());
+    }
+    match failed.len() {
+        0 => Ok(()),
+        n => Err(match &failed[0] {
+            Error::ValidationFailed(_) => {
+                Error::ValidationFailed(format!("{n} of {} inputs failed (listed above)", jobs.inputs.len()))
+            }
+            _ => Error::input("bake", format!("{n} of {} inputs failed (listed above)", jobs.inputs.len())),
+        }),
     }
 }
 
-fn run_one(jobs: &BakeJobs, inputs: &Inputs, progress: &Progress) -> Result<String> {
+/// One input's result: the summary line and its entry in the batch report.
+struct Baked {
+    line: String,
+    entry: Value,
+}
+
+/// The batch report: one entry per input, each with `checks` (name → `passed` and
+/// figures; further gates add their own), the worst figures and the throughput.
+fn batch_report(entries: &[Value], wall_s: f64) -> Value {
+    let worst = |key: &str| {
+        entries
+            .iter()
+            .filter_map(|e| {
+                Some((e["mesh"].as_str()?, e["worst"][key]["mm"].as_f64()?, e["worst"][key]["name"].as_str()?))
+            })
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(mesh, mm, name)| json!({ "mesh": mesh, "mm": mm, "name": name }))
+    };
+    let passed = entries
+        .iter()
+        .filter(|e| e["checks"].as_object().is_some_and(|c| c.values().all(|c| c["passed"] == true)))
+        .count();
+    json!({
+        "inputs": entries.len(),
+        "passed": passed,
+        "wall_s": wall_s,
+        "characters_per_s": entries.len() as f64 / wall_s.max(1e-9),
+        "worst": { "validation": worst("validation"), "displacement": worst("displacement") },
+        "characters": entries,
+    })
+}
+
+/// The batch as a table: per character the layout, head height, largest
+/// displacement and worst validation error; then the throughput.
+fn batch_table(entries: &[Value], wall_s: f64) -> String {
+    let mut out = format!(
+        "{:<36} {:<9} {:>8} {:>26} {:>26} {:>7}\n",
+        "character", "layout", "head cm", "largest displacement mm", "worst validation mm", "checks"
+    );
+    for e in entries {
+        let fig = |key: &str| match (e["worst"][key]["mm"].as_f64(), e["worst"][key]["name"].as_str()) {
+            (Some(mm), Some(name)) => format!("{mm:.3} {name}"),
+            _ => "-".into(),
+        };
+        let ok = e["checks"].as_object().is_some_and(|c| c.values().all(|c| c["passed"] == true));
+        out += &format!(
+            "{:<36} {:<9} {:>8} {:>26} {:>26} {:>7}\n",
+            e["mesh"].as_str().unwrap_or("?"),
+            e["hm08"]["layout"].as_str().unwrap_or("-"),
+            e["head_height_mm"].as_f64().map_or("-".into(), |h| format!("{:.1}", h / 10.0)),
+            fig("displacement"),
+            fig("validation"),
+            if ok { "passed" } else { "FAILED" }
+        );
+    }
+    out + &format!(
+        "{} characters in {wall_s:.1} s: {:.2} characters per second",
+        entries.len(),
+        entries.len() as f64 / wall_s.max(1e-9)
+    )
+}
+
+fn run_one(jobs: &BakeJobs, inputs: &Inputs, progress: &Progress) -> Result<Baked> {
     let timer = Timer::start();
     let stem = stem(inputs);
     let ext = match jobs.format {
@@ -297,6 +379,20 @@ fn run_one(jobs: &BakeJobs, inputs: &Inputs, progress: &Progress) -> Result<Stri
         "clips": baked.clips.iter().map(|(c, k)| json!({ "name": c.name, "duration_s": c.duration, "keys": k.times.len() })).collect::<Vec<_>>(),
         "seconds": { "bake": bake_s },
     });
+    let unit_mm = l.mesh.unit_m * 1e3;
+    let largest = baked
+        .targets
+        .iter()
+        .map(|t| (t.name.as_str(), t.displacement.iter().map(|d| d.length()).fold(0.0, f64::max) * unit_mm))
+        .max_by(|a, b| a.1.total_cmp(&b.1));
+    let mut entry = json!({
+        "mesh": stem,
+        "output": path.display().to_string(),
+        "hm08": l.recognition,
+        "head_height_mm": l.mesh.head_height() * unit_mm,
+        "worst": { "displacement": largest.map(|(name, mm)| json!({ "name": name, "mm": mm })) },
+        "checks": { "bake": { "passed": true } },
+    });
     let mut verdict = String::new();
     if jobs.validate {
         step.next("re-importing and validating");
@@ -304,6 +400,9 @@ fn run_one(jobs: &BakeJobs, inputs: &Inputs, progress: &Progress) -> Result<Stri
         verdict = format!(", validation {}", if v.passed { "passed" } else { "FAILED" });
         report["validation"] = serde_json::to_value(&v).expect("report serialises");
         report["seconds"]["validate"] = json!(timer.seconds() - bake_s);
+        let worst = v.targets.iter().chain(&v.clips).max_by(|a, b| a.max_mm.total_cmp(&b.max_mm));
+        entry["worst"]["validation"] = json!(worst.map(|r| json!({ "name": r.name, "mm": r.max_mm })));
+        entry["checks"]["validation"] = json!({ "passed": v.passed });
         if !v.passed {
             write_report(&path, &report)?;
             step.done();
@@ -311,9 +410,10 @@ fn run_one(jobs: &BakeJobs, inputs: &Inputs, progress: &Progress) -> Result<Stri
         }
     }
     report["seconds"]["total"] = json!(timer.seconds());
+    entry["seconds"] = report["seconds"].clone();
     write_report(&path, &report)?;
     step.done();
-    Ok(format!(
+    let line = format!(
         "{}: {} targets, {} clips, {:.2} MB, {:.1} s{verdict}; report {}",
         path.display(),
         baked.targets.len(),
@@ -321,7 +421,8 @@ fn run_one(jobs: &BakeJobs, inputs: &Inputs, progress: &Progress) -> Result<Stri
         bytes as f64 / 1e6,
         timer.seconds(),
         report_path(&path).display()
-    ))
+    );
+    Ok(Baked { line, entry })
 }
 
 /// The output file stem of an input: its OBJ's stem, or `facebake_head`.

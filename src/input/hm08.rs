@@ -36,6 +36,9 @@ pub const NOT_HM08: u32 = u32::MAX;
 const NONE: u32 = u32::MAX;
 /// Vertices whose affine map carries a joint or a missing part.
 const NEIGHBOURS: usize = 256;
+/// How far (decimetres of the built-in head, scaled to the character) a part may lie
+/// from where the skin's affine map puts it: a fifth of the head's height.
+const NEAR: f64 = 0.5;
 /// Seed faces tried per part, rarest signature first.
 const SEEDS: usize = 4;
 /// Accepted matches compared per part (symmetric parts match themselves many ways).
@@ -281,6 +284,7 @@ struct Matcher<'a> {
     umap: Vec<u32>,
     face_of: Vec<(u32, u32)>,
     claimed: Vec<bool>,
+    taken: Vec<bool>,
     touched_r: Vec<u32>,
     touched_u: Vec<u32>,
     touched_f: Vec<u32>,
@@ -295,6 +299,7 @@ impl<'a> Matcher<'a> {
             umap: vec![NONE; user_vertices],
             face_of: vec![(NONE, 0); r.faces()],
             claimed: vec![false; u.faces()],
+            taken: vec![false; user_vertices],
             touched_r: Vec::new(),
             touched_u: Vec::new(),
             touched_f: Vec::new(),
@@ -324,6 +329,9 @@ impl<'a> Matcher<'a> {
         let n = cr.len();
         for (i, &vr) in cr.iter().enumerate() {
             let vu = cu[(i + k as usize) % n];
+            if self.taken[vu as usize] {
+                return false;
+            }
             let (m, back) = (self.vmap[vr as usize], self.umap[vu as usize]);
             if m == NONE && back == NONE {
                 self.vmap[vr as usize] = vu;
@@ -429,11 +437,15 @@ pub fn recognise(user: &Mesh, unit: Option<f64>, whole_mesh: bool) -> Result<(Me
     let mut parts: Vec<(&Group, Option<FaceMatch>)> = Vec::new();
     let mut best_skin = 0usize;
     for group in &head.groups {
-        let matches = part_matches(&mut matcher, rt, &ut.topo, group, &by_signature, &mut best_skin);
-        let chosen = choose(&matches, group, head, &ut, rt, skin_map.as_ref());
+        let near = skin_map.map(|map| Near { map, radius: NEAR * map.a.determinant().abs().cbrt() });
+        let matches = part_matches(&mut matcher, rt, &ut, group, &by_signature, near, &mut best_skin);
+        let chosen = choose(&matches, group, head, &ut, rt, near);
         if let Some(m) = &chosen {
             for &(fu, _) in m {
                 matcher.claimed[fu as usize] = true;
+                for &v in ut.topo.face(fu) {
+                    matcher.taken[v as usize] = true;
+                }
             }
             if group.name == "skin" {
                 skin_map = Affine::fit(&vertex_pairs(m, group, head, &ut, rt));
@@ -522,15 +534,32 @@ fn not_hm08(user: &Mesh, best: usize, total: usize) -> Error {
     )
 }
 
-/// All accepted matches of one part, from its rarest seeds.
+/// Where a part should be: the skin's affine map, and how far from it a match may lie
+/// (file units).
+#[derive(Clone, Copy)]
+struct Near {
+    map: Affine,
+    radius: f64,
+}
+
+fn centroid(points: impl Iterator<Item = DVec3>) -> DVec3 {
+    let (sum, n) = points.fold((DVec3::ZERO, 0usize), |(s, n), p| (s + p, n + 1));
+    sum / n.max(1) as f64
+}
+
+/// All accepted matches of one part, from its rarest seeds; after the skin, only
+/// candidates near where the skin puts the seed.
 fn part_matches(
     matcher: &mut Matcher,
     rt: &Topo,
-    ut: &Topo,
+    user: &UserTopo,
     group: &Group,
     by_signature: &HashMap<Vec<u32>, Vec<u32>>,
+    near: Option<Near>,
     best: &mut usize,
 ) -> Vec<FaceMatch> {
+    let ut = &user.topo;
+    let head = &reference().head;
     let mut count: HashMap<Vec<u32>, usize> = HashMap::new();
     let interior = |f: u32| rt.face(f).iter().all(|&v| !rt.boundary[v as usize]);
     for f in group.faces.clone().filter(|&f| interior(f)) {
@@ -545,7 +574,13 @@ fn part_matches(
     for &seed in seeds.iter().take(SEEDS) {
         let sig = rt.signature(seed);
         let Some(candidates) = by_signature.get(&canonical(&sig)) else { continue };
+        let expected = near.map(|n| n.map.apply(centroid(rt.face(seed).iter().map(|&v| head.positions[v as usize]))));
         for &fu in candidates {
+            if let (Some(n), Some(e)) = (near, expected) {
+                if centroid(ut.face(fu).iter().map(|&v| user.position[v as usize])).distance(e) > n.radius {
+                    continue;
+                }
+            }
             let us = ut.signature(fu);
             for k in 0..us.len() as u32 {
                 if (0..sig.len()).any(|i| us[(i + k as usize) % us.len()] != sig[i]) {
@@ -583,17 +618,17 @@ fn vertex_pairs(m: &FaceMatch, group: &Group, head: &Mesh, ut: &UserTopo, rt: &T
     pairs
 }
 
-/// The match nearest the part's place (carried by the skin's affine map); the skin
-/// itself takes the first match.
+/// The match nearest the part's place (carried by the skin's affine map), when it
+/// lies within the radius on average; the skin itself takes the first match.
 fn choose(
     matches: &[FaceMatch],
     group: &Group,
     head: &Mesh,
     ut: &UserTopo,
     rt: &Topo,
-    skin: Option<&Affine>,
+    near: Option<Near>,
 ) -> Option<FaceMatch> {
-    let Some(skin) = skin else { return matches.first().cloned() };
+    let Some(Near { map: skin, radius }) = near else { return matches.first().cloned() };
     matches
         .iter()
         .map(|m| {
@@ -601,6 +636,7 @@ fn choose(
             let err = pairs.iter().map(|(r, u)| skin.apply(*r).distance(*u)).sum::<f64>() / pairs.len() as f64;
             (m, err)
         })
+        .filter(|(_, err)| *err <= radius)
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .map(|(m, _)| m.clone())
 }
