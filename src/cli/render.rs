@@ -12,6 +12,10 @@ use crate::model::Pose;
 
 #[derive(Args, Debug)]
 pub struct RenderArgs {
+    /// Several meshes (OBJ, .glb, .gltf): one contact sheet, crowd.png, a row per
+    /// character (neutral, the six expressions and three emotions, front views).
+    #[arg(value_name = "FILE")]
+    pub meshes: Vec<PathBuf>,
     #[command(flatten)]
     pub inputs: Inputs,
     #[command(flatten)]
@@ -38,6 +42,9 @@ pub struct RenderArgs {
 pub fn run(a: &RenderArgs) -> Result<()> {
     use crate::render::{contact_sheet, FacePreview};
     use rayon::prelude::*;
+    if !a.meshes.is_empty() {
+        return crowd(a);
+    }
     let l = a.inputs.load()?;
     let preview = FacePreview::new(&l.mesh);
     let write_png = |name: String, image: &crate::render::Image| -> Result<()> {
@@ -98,5 +105,59 @@ pub fn run(a: &RenderArgs) -> Result<()> {
             "emotions.png",
         )?;
     }
+    Ok(())
+}
+
+/// The emotions of the crowd sheet, after neutral and the six expressions.
+const CROWD_EMOTIONS: [&str; 3] = ["polite_smile", "contempt", "determination"];
+
+/// One row per mesh: neutral, the six expressions, [`CROWD_EMOTIONS`].
+fn crowd(a: &RenderArgs) -> Result<()> {
+    use crate::render::{contact_sheet, FacePreview, View};
+    use rayon::prelude::*;
+    let size = a.size / 2;
+    let rows: Vec<Vec<(String, crate::render::Image)>> = a
+        .meshes
+        .par_iter()
+        .map(|m| {
+            let l = Inputs { mesh: Some(m.clone()), ..a.inputs.clone() }.load()?;
+            let stem = m.file_stem().map_or(String::new(), |s| s.to_string_lossy().to_string());
+            let build = || PoseBuilder::new(&l.model, &l.facs);
+            let mut poses = vec![("neutral".to_string(), Pose::neutral(&l.model))];
+            for e in &l.facs.expressions {
+                poses.push((e.id.clone(), build().expression(&e.id, a.pose.intensity)?.build()));
+            }
+            for e in CROWD_EMOTIONS {
+                poses.push((e.to_string(), build().emotion(e, a.pose.intensity)?.build()));
+            }
+            let preview = FacePreview::new(&l.mesh);
+            Ok(poses
+                .into_iter()
+                .enumerate()
+                .map(|(i, (name, pose))| {
+                    let image = preview.render(&l.model.positions(&pose), View::Front, size, a.heatmap);
+                    (if i == 0 { stem.clone() } else { name }, image)
+                })
+                .collect())
+        })
+        .collect::<Result<_>>()?;
+    let cols = rows[0].len();
+    let mut tiles: Vec<(String, crate::render::Image)> = Vec::new();
+    for (r, row) in rows.into_iter().enumerate() {
+        // Expression names on the first row; each row starts with the character.
+        tiles.extend(row.into_iter().enumerate().map(|(c, (label, image))| {
+            (if r == 0 || c == 0 { label } else { String::new() }, image)
+        }));
+    }
+    let title = format!(
+        "facebake: {} characters x neutral, six expressions, {} (x {})",
+        a.meshes.len(),
+        CROWD_EMOTIONS.join(", "),
+        a.pose.intensity
+    );
+    let path = a.output.join("crowd.png");
+    let image = contact_sheet(&tiles, cols, &title);
+    crate::write::atomic::write_file(&path, |w| image.write_png(w).map_err(std::io::Error::other))?;
+    crate::say!("wrote {}", path.display());
     Ok(())
 }
