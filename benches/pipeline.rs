@@ -61,6 +61,7 @@ fn main() {
     bake::write(&path, options, &l.mesh, &baked, bake::provenance(&l, &baked, &settings)).unwrap();
     let validate_ms = median_ms(3, || assert!(facebake::validate::validate_file(&path, &l).unwrap().passed));
     std::fs::remove_dir_all(&dir).unwrap();
+    let recognise_ms = median_ms(5, || drop(facebake::input::hm08::recognise(&l.mesh, None, false).unwrap()));
 
     println!(
         "facebake pipeline on the built-in head ({} vertices, {} targets, {} clips), {} threads",
@@ -76,6 +77,7 @@ fn main() {
     println!("{:<46} {:>10.2} {:>10}", "glTF build, sparse targets", sparse_ms, "1.00");
     println!("{:<46} {:>10.2} {:>10.2}", "glTF build, dense targets", dense_ms, dense_ms / sparse_ms);
     println!("{:<46} {:>10.2} {:>10}", "validate (re-import, all targets and clips)", validate_ms, "");
+    println!("{:<46} {:>10.2} {:>10}", "recognise hm08 by topology (the head as --mesh)", recognise_ms, "");
     println!("{:<46} {:>10.2} {:>10}", "buffer MB, sparse", sparse_bytes as f64 / 1e6, "1.00");
     println!(
         "{:<46} {:>10.2} {:>10.2}",

@@ -145,9 +145,11 @@ fn crowd(a: &RenderArgs) -> Result<()> {
     let mut tiles: Vec<(String, crate::render::Image)> = Vec::new();
     for (r, row) in rows.into_iter().enumerate() {
         // Expression names on the first row; each row starts with the character.
-        tiles.extend(row.into_iter().enumerate().map(|(c, (label, image))| {
-            (if r == 0 || c == 0 { label } else { String::new() }, image)
-        }));
+        tiles.extend(
+            row.into_iter()
+                .enumerate()
+                .map(|(c, (label, image))| (if r == 0 || c == 0 { label } else { String::new() }, image)),
+        );
     }
     let title = format!(
         "facebake: {} characters x neutral, six expressions, {} (x {})",
