@@ -791,3 +791,29 @@ fn append_rest(out: &mut Mesh, user: &Mesh, ut: &UserTopo, vmap: &[u32], head_fa
         w.resize(n, 0.0);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn canonical_is_the_smallest_rotation() {
+        assert_eq!(canonical(&[5, 4, 3, 4]), [3, 4, 5, 4]);
+        assert_eq!(canonical(&[4, 4, 4, 4]), [4, 4, 4, 4]);
+    }
+
+    #[test]
+    fn consecutive_triangles_of_a_quad_are_rejoined_in_order() {
+        // The fan of quad (0 1 2 3): (0 1 2), (0 2 3).
+        let text = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3\nf 1 3 4\n";
+        let mesh = Mesh::from_obj_text(text, "fan.obj", 1.0).unwrap();
+        let ut = user_topo(&mesh);
+        assert_eq!(ut.topo.faces(), 1);
+        let quad = canonical(ut.topo.face(0));
+        assert_eq!(quad, [0, 1, 2, 3]);
+        // Two triangles that share only a vertex stay triangles.
+        let text = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 2 0 0\nv 2 1 0\nf 1 2 3\nf 2 4 5\n";
+        let ut = user_topo(&Mesh::from_obj_text(text, "two.obj", 1.0).unwrap());
+        assert_eq!(ut.topo.faces(), 2);
+    }
+}

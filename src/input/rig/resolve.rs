@@ -152,8 +152,8 @@ impl<'a> Context<'a> {
                 self.err(
                     at,
                     format!(
-                        "the mesh has no joint `{name}`; it has: {:?}",
-                        self.mesh.joints.keys().collect::<Vec<_>>()
+                        "the mesh has no joint `{name}`; it has: {}. Give the point with vertex, vertices or xyz instead",
+                        few(&self.mesh.joints.keys().map(String::as_str).collect::<Vec<_>>())
                     ),
                 )
             })?
@@ -198,9 +198,13 @@ impl<'a> Context<'a> {
                     .map(|g| g.name.as_str())
                     .chain(self.masks.iter().map(|m| m.name.as_str()))
                     .collect();
-                return Err(
-                    self.err(at, format!("unknown group `{name}`; the mesh and rig have: {}", groups.join(", ")))
-                );
+                return Err(self.err(
+                    at,
+                    format!(
+                        "unknown group `{name}`; the mesh and rig have: {}. An hm08 rig needs a MakeHuman character (recognised by topology); for another mesh use the group names it has",
+                        few(&groups)
+                    ),
+                ));
             }
         }
         Ok(sel)
@@ -333,5 +337,30 @@ fn mirror_name(name: &str) -> String {
         format!("{stem}_L")
     } else {
         name.to_string()
+    }
+}
+
+/// At most eight names (distinct, in order), then how many more.
+fn few(names: &[&str]) -> String {
+    let mut seen = std::collections::HashSet::new();
+    let distinct: Vec<&str> = names.iter().copied().filter(|n| seen.insert(*n)).collect();
+    match distinct.len() {
+        0 => "none".into(),
+        n if n <= 8 => distinct.join(", "),
+        n => format!("{}, … ({} more)", distinct[..8].join(", "), n - 8),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::few;
+
+    #[test]
+    fn few_lists_at_most_eight_distinct_names() {
+        let names: Vec<String> = (0..230).map(|i| format!("g{}", i % 20)).collect();
+        let refs: Vec<&str> = names.iter().map(String::as_str).collect();
+        assert_eq!(few(&refs), "g0, g1, g2, g3, g4, g5, g6, g7, … (12 more)");
+        assert_eq!(few(&["a", "b", "a"]), "a, b");
+        assert_eq!(few(&[]), "none");
     }
 }
