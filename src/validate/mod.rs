@@ -286,7 +286,14 @@ fn check_digests(imported: &Imported, l: &Loaded, origin: &str) -> Result<()> {
     let want_rig = crate::bake::text_digest(&l.rig_text);
     for (what, field, want) in [("mesh", &p["mesh"]["digest"], want_mesh), ("rig", &p["rig"]["digest"], want_rig)] {
         if field.as_str() != Some(want.as_str()) {
-            return Err(Error::input(origin, format!("{what} digest mismatch: the file was baked from {what} {}, the given {what} is {want}; pass the {what} it was baked from", field)));
+            let hint = match (what, p["mesh"]["origin"].as_str()) {
+                ("mesh", Some(from)) => {
+                    let whole = if p["mesh"]["hm08"]["whole_mesh"] == true { " --whole-mesh" } else { "" };
+                    format!(" (`{from}`): --mesh {from}{whole}")
+                }
+                _ => String::new(),
+            };
+            return Err(Error::input(origin, format!("{what} digest mismatch: the file was baked from {what} {}, the given {what} is {want}; pass the {what} it was baked from{hint}", field)));
         }
     }
     Ok(())
