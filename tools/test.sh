@@ -30,6 +30,7 @@ glb="$work/facebake_head.glb"
 step "bake .gltf + .bin, CUBICSPLINE" "$bin" bake --out-dir "$work/gltf" --format gltf --interpolation cubicspline --clips onsets,emotions --emotion 33 --emotion hidden_sadness
 step "bake pattern V, longest times" "$bin" bake --out-dir "$work/v" --pattern V --time longest --clips onsets,emotions --sets muscles
 step "crowd: 6 MakeHuman characters (base mesh, body, head .glb) baked and validated in one batch" tools/crowd.sh 6
+step "Khronos glTF Validator on the crowd" bash -c 'node tools/gltf_validate.mjs target/crowd-6/out/*.glb'
 step "eval OBJs" "$bin" eval --expression happiness -o "$work/happiness.obj"
 step "Khronos glTF Validator" node tools/gltf_validate.mjs "$glb" "$work/gltf/facebake_head.gltf" "$work/v/facebake_head.glb"
 step "three.js GLTFLoader + AnimationMixer" node tools/threejs_check.mjs "$glb" "$work/threejs.json"
