@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # The whole test suite, from a fresh clone: installs the real readers it needs
 # (npm: gltf-validator, three; PyPI: trimesh, pymeshlab, pygltflib, numpy), runs
-# the Rust tests, bakes the built-in head, and checks the result with every reader.
+# the Rust tests, bakes the built-in head and a crowd of 6 MakeHuman characters
+# (tools/crowd.sh: PyPI anny==0.6.2, numpy in target/venv), and checks the results
+# with every reader.
 #   tools/test.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
