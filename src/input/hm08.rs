@@ -35,7 +35,7 @@ use crate::input::mesh::{Group, Mesh};
 pub const NOT_HM08: u32 = u32::MAX;
 const NONE: u32 = u32::MAX;
 /// Vertices whose affine map carries a joint or a missing part.
-const NEIGHBOURS: usize = 256;
+const NEIGHBOURS: usize = 512;
 /// How far (decimetres of the built-in head, scaled to the character) a part may lie
 /// from where the skin's affine map puts it: a fifth of the head's height.
 const NEAR: f64 = 0.5;
@@ -420,7 +420,7 @@ impl Affine {
 ///   brings the head (the affine map's scale) nearest the built-in head's size.
 /// * Joints: the centroids of MakeHuman's joint cubes when the file has them (groups
 ///   `joint-mouth`, `joint-l-eye`, …, 8 vertices each), else each default joint
-///   carried by the least-squares affine map of the 256 nearest matched vertices
+///   carried by the least-squares affine map of the 512 nearest matched vertices
 ///   (so the eye joints follow the eyeballs when they are in the file).
 /// * Missing parts (eyes, teeth, tongue not in the file) are fitted in from the
 ///   built-in head the same way, so the rig has everything it moves.
