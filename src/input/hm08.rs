@@ -101,7 +101,7 @@ pub struct Recognition {
     pub scale_to_m: f64,
     /// Whether the whole file is kept (`--whole-mesh`) or only the head region.
     pub whole_mesh: bool,
-    /// Vertices and faces of the output mesh.
+    /// Vertices of the output mesh.
     pub vertices: usize,
     /// Faces of the output mesh.
     pub faces: usize,
