@@ -200,8 +200,11 @@ impl Step {
             None => eprintln!("{}: {what}", self.name),
         }
     }
+}
 
-    fn done(&self) {
+/// A finished or failed input clears its bar, so an error is not drawn over.
+impl Drop for Step {
+    fn drop(&mut self) {
         if let Some(b) = &self.bar {
             b.finish_and_clear();
         }
@@ -405,14 +408,12 @@ fn run_one(jobs: &BakeJobs, inputs: &Inputs, progress: &Progress) -> Result<Bake
         entry["checks"]["validation"] = json!({ "passed": v.passed });
         if !v.passed {
             write_report(&path, &report)?;
-            step.done();
             return Err(Error::ValidationFailed(format!("{}: {}", path.display(), v.summary())));
         }
     }
     report["seconds"]["total"] = json!(timer.seconds());
     entry["seconds"] = report["seconds"].clone();
     write_report(&path, &report)?;
-    step.done();
     let line = format!(
         "{}: {} targets, {} clips, {:.2} MB, {:.1} s{verdict}; report {}",
         path.display(),
