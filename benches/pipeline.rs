@@ -171,6 +171,7 @@ fn main() {
     let peak = peak_mb();
     let peer = numpy_peer(&l, &dir);
     std::fs::remove_dir_all(&dir).unwrap();
+    let recognise_ms = median_ms(5, || drop(facebake::input::hm08::recognise(&l.mesh, None, false).unwrap()));
 
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
     println!(
@@ -212,6 +213,7 @@ fn main() {
     for (name, one, all, cpu) in &rows {
         println!("| {name} | {one:.2} | {all:.2} | {:.2} | {cpu:.0} |", one / all);
     }
+    println!("| input: recognise hm08 by topology (the head as --mesh) | {recognise_ms:.2} | | | |");
     println!();
     println!("| output | MB |");
     println!("|---|---|");

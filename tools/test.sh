@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The whole test suite, from a fresh clone: installs the real readers it needs
 # (npm: gltf-validator, three, playwright-core; PyPI: trimesh, pymeshlab, pygltflib, numpy), runs
-# the Rust tests, builds the viewer page, bakes the built-in head, and checks the
-# result with every reader and the viewer in headless Chromium.
+# the Rust tests, builds the viewer page, bakes the built-in head and a crowd of 6
+# MakeHuman characters (tools/crowd.sh: PyPI anny==0.6.2, numpy in target/venv), and
+# checks the results with every reader and the viewer in headless Chromium.
 #   tools/test.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -30,6 +31,8 @@ step "bake the built-in head" "$bin" bake --out-dir "$work"
 glb="$work/facebake_head.glb"
 step "bake .gltf + .bin, CUBICSPLINE" "$bin" bake --out-dir "$work/gltf" --format gltf --interpolation cubicspline --clips onsets,emotions --emotion 33 --emotion hidden_sadness
 step "bake pattern V, longest times" "$bin" bake --out-dir "$work/v" --pattern V --time longest --clips onsets,emotions --sets muscles
+step "crowd: 6 MakeHuman characters (base mesh, body, head .glb) baked and validated in one batch" tools/crowd.sh 6
+step "Khronos glTF Validator on the crowd" bash -c 'node tools/gltf_validate.mjs target/crowd-6/out/*.glb'
 step "eval OBJs" "$bin" eval --expression happiness -o "$work/happiness.obj"
 step "Khronos glTF Validator" node tools/gltf_validate.mjs "$glb" "$work/gltf/facebake_head.gltf" "$work/v/facebake_head.glb"
 step "three.js GLTFLoader + AnimationMixer" node tools/threejs_check.mjs "$glb" "$work/threejs.json"
