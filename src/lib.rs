@@ -51,6 +51,7 @@ pub mod bake;
 pub mod cli;
 pub mod error;
 pub mod input;
+pub mod inspect;
 pub mod model;
 pub mod render;
 pub mod validate;

@@ -2,6 +2,7 @@
 
 pub mod bake;
 pub mod eval;
+pub mod inspect;
 pub mod list;
 pub mod pose;
 pub mod render;
@@ -42,6 +43,8 @@ enum Command {
     Bake(bake::BakeArgs),
     /// Re-import a baked .glb/.gltf and compare it with direct evaluation of the model.
     Validate(validate::ValidateArgs),
+    /// Quality report of every shape (inversions, creases, eyes, mouth, sculpt comparison) with gates.
+    Inspect(inspect::InspectArgs),
 }
 
 /// Runs the command line.
@@ -53,5 +56,6 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Render(a) => render::run(&a),
         Command::Bake(a) => bake::run(&a.to_job_args()?),
         Command::Validate(a) => validate::run(&a),
+        Command::Inspect(a) => inspect::run(&a),
     }
 }

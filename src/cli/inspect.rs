@@ -1,0 +1,277 @@
+//! `facebake inspect`: the quality report on the terminal, as JSON with `--json`,
+//! exit 1 when a chosen gate fails.
+
+use std::path::PathBuf;
+
+use clap::Args;
+
+use crate::bake::targets::TargetSet;
+use crate::bake::{ClipSet, Settings};
+use crate::error::{Error, Result};
+use crate::input::Inputs;
+use crate::inspect::sculpt::PairsFile;
+use crate::inspect::{self, Gate, InspectOptions, Report, ShapeReport};
+use crate::model::timing::Pattern;
+
+#[derive(Args, Debug)]
+pub struct InspectArgs {
+    #[command(flatten)]
+    pub inputs: Inputs,
+    /// Target sets to inspect, as for bake (basic expressions and emotions are always inspected).
+    #[arg(long, value_delimiter = ',', default_value = "muscles,facs,expressions")]
+    pub sets: Vec<TargetSet>,
+    /// Clip sets whose samples to inspect (`none`: no clips; clips need the muscles set).
+    #[arg(long, value_delimiter = ',', default_value = "onsets,emotions,timelines", value_parser = parse_clip_set)]
+    pub clips: Vec<Option<ClipSet>>,
+    /// Only these emotion clips (names or numbers; repeatable); default: all 34.
+    #[arg(long = "emotion", value_name = "NAME")]
+    pub emotions: Vec<String>,
+    /// Timeline files (TOML, docs/TIMELINE.md; repeatable); default: assets/story.timeline.toml.
+    #[arg(long = "timeline", value_name = "TOML")]
+    pub timelines: Vec<PathBuf>,
+    /// Time-variation pattern I-V of the clips (seed Fig. 7).
+    #[arg(long, default_value = "III", value_parser = |s: &str| Pattern::parse(s).map_err(|e| e.message()))]
+    pub pattern: Pattern,
+    /// Which Table 4 appearance time the clips use.
+    #[arg(long, value_enum, default_value_t = crate::bake::clips::TimeChoice::Representative)]
+    pub time: crate::bake::clips::TimeChoice,
+    /// Scales contraction rates and jaw angles of all clips (0 to 10).
+    #[arg(long, default_value_t = 1.0)]
+    pub intensity: f64,
+    /// Seconds an emotion clip holds the expression (0 to 3600).
+    #[arg(long, default_value_t = 1.0)]
+    pub hold: f64,
+    /// AU ↔ sculpted unit pairs and regions (TOML like assets/sculpt_pairs.toml).
+    #[arg(long, value_name = "TOML")]
+    pub pairs: Option<PathBuf>,
+    /// Gates to check: `all`, `none` or a list of visible, inner, crease, sculpt,
+    /// blink, corners, neck. Exit 1 when one fails.
+    #[arg(long, default_value = "all", value_delimiter = ',', value_parser = parse_gate)]
+    pub gates: Vec<GateChoice>,
+    /// Also write the whole report as JSON to this file.
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
+    /// Print every shape (default: the 40 worst and every shape failing a gate).
+    #[arg(long)]
+    pub all: bool,
+}
+
+/// A `--gates` word.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum GateChoice {
+    /// Every gate.
+    All,
+    /// No gate.
+    None,
+    /// One gate.
+    One(Gate),
+}
+
+fn parse_gate(s: &str) -> std::result::Result<GateChoice, String> {
+    use clap::ValueEnum;
+    match s {
+        "all" => Ok(GateChoice::All),
+        "none" => Ok(GateChoice::None),
+        _ => Gate::from_str(s, true)
+            .map(GateChoice::One)
+            .map_err(|_| format!("`{s}`: expected all, none or visible, inner, crease, sculpt, blink, corners, neck")),
+    }
+}
+
+fn parse_clip_set(s: &str) -> std::result::Result<Option<ClipSet>, String> {
+    use clap::ValueEnum;
+    if s == "none" {
+        return Ok(None);
+    }
+    ClipSet::from_str(s, true).map(Some).map_err(|_| format!("`{s}`: expected onsets, emotions, timelines or none"))
+}
+
+impl InspectArgs {
+    /// The options of the report.
+    pub fn options(&self) -> Result<InspectOptions> {
+        for (name, v, max) in [("--intensity", self.intensity, 10.0), ("--hold", self.hold, 3600.0)] {
+            if !(v.is_finite() && (0.0..=max).contains(&v)) {
+                return Err(Error::input("command line", format!("{name} must be a number from 0 to {max}")));
+            }
+        }
+        let timelines = if self.timelines.is_empty() {
+            vec![("assets/story.timeline.toml".to_string(), crate::bake::STORY.to_string())]
+        } else {
+            self.timelines.iter().map(|p| Ok((p.display().to_string(), crate::input::read_text(p)?))).collect::<Result<_>>()?
+        };
+        let pairs = match &self.pairs {
+            Some(p) => PairsFile::from_toml(&crate::input::read_text(p)?, &p.display().to_string())?,
+            None => PairsFile::builtin(),
+        };
+        let gates = if self.gates.contains(&GateChoice::None) {
+            if self.gates.len() > 1 {
+                return Err(Error::input("command line", "--gates none cannot be combined with other gates"));
+            }
+            Vec::new()
+        } else if self.gates.contains(&GateChoice::All) {
+            Gate::ALL.to_vec()
+        } else {
+            let mut g: Vec<Gate> =
+                self.gates.iter().filter_map(|c| if let GateChoice::One(g) = c { Some(*g) } else { None }).collect();
+            g.sort();
+            g.dedup();
+            g
+        };
+        let settings = Settings {
+            sets: self.sets.clone(),
+            clips: self.clips.iter().flatten().copied().collect(),
+            emotions: self.emotions.clone(),
+            timelines,
+            pattern: self.pattern,
+            time: self.time,
+            intensity: self.intensity,
+            hold: self.hold,
+            interpolation: crate::bake::keys::Interpolation::Linear,
+            key_tolerance: 2e-3,
+            jaw_tolerance: 2.5e-4,
+        };
+        Ok(InspectOptions { settings, pairs, gates })
+    }
+}
+
+/// Runs the report.
+pub fn run(a: &InspectArgs) -> Result<()> {
+    let options = a.options()?;
+    let l = a.inputs.load()?;
+    let report = inspect::inspect(&l, &options)?;
+    if let Some(path) = &a.json {
+        let text = serde_json::to_string_pretty(&report).expect("report serializes");
+        crate::write::atomic::write_bytes(path, text.as_bytes())?;
+    }
+    print(&report, a.all);
+    if let Some(path) = &a.json {
+        crate::say!("wrote {}", path.display());
+    }
+    let failed = report.failed();
+    if failed.is_empty() {
+        Ok(())
+    } else {
+        let names: Vec<&str> = failed.iter().map(|g| g.name()).collect();
+        Err(Error::ValidationFailed(format!("inspect: {} gate(s) failed: {}", failed.len(), names.join(", "))))
+    }
+}
+
+fn opt(v: Option<f64>) -> String {
+    v.map_or("-".into(), |x| format!("{x:.1}"))
+}
+
+fn line(s: &ShapeReport) -> String {
+    let f = &s.figures;
+    let eye = |side: &str| f.eyes.get(side);
+    let gap = |side: &str| opt(eye(side).and_then(|e| e.gap_max_mm));
+    let inside = f.eyes.values().map(|e| e.inside).sum::<usize>();
+    let corner = f.eyes.values().filter_map(|e| e.corner_motion_mm).fold(None, |a: Option<f64>, b| Some(a.map_or(b, |a| a.max(b))));
+    let (cross, teeth) = f.mouth.map_or(("-".into(), "-".into()), |m| (format!("{:.1}", m.lip_overlap_mm), m.teeth_in_front.to_string()));
+    format!(
+        "{:<44} {:<7} {:>4} {:>5} {:>6.1} {:>6.1} {:>6.1} {:>6} {:>5}/{:<5} {:>4} {:>5} {:>5} {:>5}",
+        truncate(&s.name, 44),
+        s.region.as_deref().unwrap_or("-"),
+        f.surface.inverted_visible,
+        f.surface.inverted_inner,
+        f.surface.crease_max_deg,
+        f.surface.crease_p999_deg,
+        f.max_displacement_mm,
+        f.max_vertex_hm08.unwrap_or(f.surface.max_vertex),
+        gap("L"),
+        gap("R"),
+        inside,
+        opt(corner),
+        cross,
+        teeth
+    )
+}
+
+fn truncate(s: &str, n: usize) -> String {
+    if s.chars().count() <= n {
+        s.to_string()
+    } else {
+        format!("{}…", s.chars().take(n - 1).collect::<String>())
+    }
+}
+
+/// Badness used to order the table: inversions first, then creases.
+fn badness(s: &ShapeReport) -> f64 {
+    let f = &s.figures.surface;
+    f.inverted_visible as f64 * 1e6 + f.inverted_inner as f64 * 1e3 + f.crease_max_deg
+}
+
+/// Prints the report as tables.
+pub fn print(r: &Report, all: bool) {
+    let a = &r.anatomy;
+    crate::say!("facebake inspect: rig `{}` on {}", r.rig, r.mesh);
+    crate::say!(
+        "  skin: {} triangles ({} on inner surfaces), {} interior edges; eyes: {}; mouth: {}; sculpted units: {}",
+        a.triangles,
+        a.inner_triangles,
+        a.edges,
+        if a.eyes.is_empty() {
+            "none (no eye_L/eye_R part)".to_string()
+        } else {
+            a.eyes.iter().map(|(s, _, r, m)| format!("{s} r={r:.1} mm{}", if *m { "" } else { " (no lid margin)" })).collect::<Vec<_>>().join(", ")
+        },
+        if a.mouth { "lip margin found" } else { "none" },
+        if a.sculpt { "yes" } else { "n/a (not the built-in head's vertices)" }
+    );
+    let header = format!(
+        "{:<44} {:<7} {:>4} {:>5} {:>6} {:>6} {:>6} {:>6} {:>11} {:>4} {:>5} {:>5} {:>5}",
+        "shape", "region", "inv", "inner", "crease", "p99.9", "disp", "at", "lid gap L/R", "eyeb", "cornr", "lipX", "teeth"
+    );
+    let units = "  (inv/inner: inverted visible/inner-surface triangles; crease, p99.9: degrees; disp: largest displacement mm at hm08 vertex; lid gap: largest mm; eyeb: lid vertices inside the eyeball; cornr: eye-corner motion mm; lipX: lips overlap mm; teeth: teeth/tongue vertices in front of the lips)";
+    let failing: Vec<&str> = r.gates.iter().flat_map(|g| g.failures.iter()).filter_map(|f| f.split(':').next()).collect();
+    let mut shapes: Vec<&ShapeReport> = r.shapes.iter().collect();
+    shapes.sort_by(|a, b| badness(b).total_cmp(&badness(a)));
+    crate::say!("\nOur shapes, worst first ({} shapes):", shapes.len());
+    crate::say!("{header}");
+    let mut hidden = 0;
+    for (i, s) in shapes.iter().enumerate() {
+        if all || i < 40 || failing.iter().any(|f| f.starts_with(&s.name)) {
+            crate::say!("{}", line(s));
+        } else {
+            hidden += 1;
+        }
+    }
+    if hidden > 0 {
+        crate::say!("  … {hidden} more shapes (--all prints them)");
+    }
+    crate::say!("{units}");
+    if !r.references.is_empty() {
+        crate::say!("\nReference: MakeHuman's sculpted units, measured the same way:");
+        crate::say!("{header}");
+        for s in &r.references {
+            crate::say!("{}", line(s));
+        }
+    }
+    if !r.pairs.is_empty() {
+        crate::say!("\nAgainst the sculpted units (cosine = overlap × direction; ratio = RMS ours / sculpt):");
+        crate::say!("{:<44} {:<30} {:>7} {:>7} {:>9} {:>6}", "shape", "unit", "cosine", "overlap", "direction", "ratio");
+        for p in &r.pairs {
+            let s = &p.similarity;
+            crate::say!("{:<44} {:<30} {:>7.2} {:>7.2} {:>9.2} {:>6.2}", p.shape, p.unit, s.cosine, s.overlap, s.direction, s.ratio);
+        }
+    }
+    let n = &r.neck;
+    crate::say!(
+        "\nNeck boundary: {} loop(s), {} vertices, largest turn {:.1}°, largest height step {:.2} mm",
+        n.loops,
+        n.vertices,
+        n.max_turn_deg,
+        n.max_step_mm
+    );
+    if !r.gates.is_empty() {
+        crate::say!("\nGates:");
+        for g in &r.gates {
+            crate::say!("  {:<8} {:<4} {} checks, {} failing — {}", g.gate.name(), g.status, g.checked, g.failures.len(), g.note);
+            for f in g.failures.iter().take(5) {
+                crate::say!("             {f}");
+            }
+            if g.failures.len() > 5 {
+                crate::say!("             … {} more", g.failures.len() - 5);
+            }
+        }
+    }
+}

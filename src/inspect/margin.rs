@@ -1,0 +1,174 @@
+//! Lid and lip margins: the lines where the visible skin turns into an inner
+//! surface ([`super::surface::Surface::margin_edges`]), split at their two corners
+//! (the vertices of least and greatest x) into an upper and a lower path, and
+//! sampled at stations along x.
+
+use std::collections::{BTreeMap, BTreeSet, BinaryHeap};
+
+use glam::DVec3;
+
+/// A margin split into two paths between its corners.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Margin {
+    /// The corners: least x, greatest x.
+    pub corners: [u32; 2],
+    /// The upper path (higher mean rest y), corner 0 to corner 1.
+    pub upper: Vec<u32>,
+    /// The lower path, corner 0 to corner 1.
+    pub lower: Vec<u32>,
+}
+
+/// Number of stations a margin is sampled at, evenly spaced in rest x strictly
+/// between the corners.
+pub const STATIONS: usize = 21;
+
+/// Connected groups of edges.
+pub fn components(edges: &[(u32, u32)]) -> Vec<Vec<(u32, u32)>> {
+    let mut parent: BTreeMap<u32, u32> = BTreeMap::new();
+    fn find(parent: &mut BTreeMap<u32, u32>, v: u32) -> u32 {
+        let p = *parent.entry(v).or_insert(v);
+        if p == v {
+            return v;
+        }
+        let root = find(parent, p);
+        parent.insert(v, root);
+        root
+    }
+    for &(a, b) in edges {
+        let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
+        if ra != rb {
+            parent.insert(ra, rb);
+        }
+    }
+    let mut groups: BTreeMap<u32, Vec<(u32, u32)>> = BTreeMap::new();
+    for &(a, b) in edges {
+        let r = find(&mut parent, a);
+        groups.entry(r).or_default().push((a, b));
+    }
+    groups.into_values().collect()
+}
+
+/// Mean rest position of the vertices of `edges`.
+pub fn centroid(rest: &[DVec3], edges: &[(u32, u32)]) -> DVec3 {
+    let vs: BTreeSet<u32> = edges.iter().flat_map(|&(a, b)| [a, b]).collect();
+    vs.iter().map(|&v| rest[v as usize]).sum::<DVec3>() / vs.len().max(1) as f64
+}
+
+/// Shortest path (rest lengths) from `from` to `to` avoiding `banned`.
+fn shortest(rest: &[DVec3], adj: &BTreeMap<u32, Vec<u32>>, from: u32, to: u32, banned: &BTreeSet<u32>) -> Option<Vec<u32>> {
+    #[derive(PartialEq)]
+    struct Item(f64, u32);
+    impl Eq for Item {}
+    impl PartialOrd for Item {
+        fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+            Some(self.cmp(o))
+        }
+    }
+    impl Ord for Item {
+        fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+            o.0.total_cmp(&self.0).then(o.1.cmp(&self.1))
+        }
+    }
+    let mut dist: BTreeMap<u32, f64> = BTreeMap::from([(from, 0.0)]);
+    let mut prev: BTreeMap<u32, u32> = BTreeMap::new();
+    let mut heap = BinaryHeap::from([Item(0.0, from)]);
+    while let Some(Item(d, v)) = heap.pop() {
+        if v == to {
+            let mut path = vec![to];
+            while let Some(&p) = prev.get(path.last().expect("non-empty")) {
+                path.push(p);
+            }
+            path.reverse();
+            return Some(path);
+        }
+        if d > dist[&v] {
+            continue;
+        }
+        for &w in adj.get(&v).into_iter().flatten() {
+            if banned.contains(&w) {
+                continue;
+            }
+            let nd = d + rest[v as usize].distance(rest[w as usize]);
+            if dist.get(&w).is_none_or(|&old| nd < old) {
+                dist.insert(w, nd);
+                prev.insert(w, v);
+                heap.push(Item(nd, w));
+            }
+        }
+    }
+    None
+}
+
+/// Splits a margin at its corners; `None` when it is not a loop through both corners.
+pub fn split(rest: &[DVec3], edges: &[(u32, u32)]) -> Option<Margin> {
+    let mut adj: BTreeMap<u32, Vec<u32>> = BTreeMap::new();
+    for &(a, b) in edges {
+        adj.entry(a).or_default().push(b);
+        adj.entry(b).or_default().push(a);
+    }
+    let x = |v: &&u32| rest[**v as usize].x;
+    let c0 = *adj.keys().min_by(|a, b| x(a).total_cmp(&x(b)))?;
+    let c1 = *adj.keys().max_by(|a, b| x(a).total_cmp(&x(b)))?;
+    if c0 == c1 {
+        return None;
+    }
+    let first = shortest(rest, &adj, c0, c1, &BTreeSet::new())?;
+    let interior: BTreeSet<u32> = first[1..first.len() - 1].iter().copied().collect();
+    // The second path may not reuse the first one's vertices nor its edge c0–c1.
+    let mut adj2 = adj.clone();
+    if first.len() == 2 {
+        adj2.entry(c0).or_default().retain(|&w| w != c1);
+    }
+    let second = shortest(rest, &adj2, c0, c1, &interior)?;
+    let mean_y = |p: &[u32]| p.iter().map(|&v| rest[v as usize].y).sum::<f64>() / p.len() as f64;
+    let (upper, lower) = if mean_y(&first) >= mean_y(&second) { (first, second) } else { (second, first) };
+    Some(Margin { corners: [c0, c1], upper, lower })
+}
+
+/// The points of `path` at the rest-x stations, moved to `positions`: each station
+/// is found on the first rest segment spanning its x and keeps its parameter there.
+pub fn stations(rest: &[DVec3], positions: &[DVec3], path: &[u32], x0: f64, x1: f64) -> Vec<Option<DVec3>> {
+    (1..=STATIONS)
+        .map(|i| {
+            let xs = x0 + (x1 - x0) * i as f64 / (STATIONS + 1) as f64;
+            path.windows(2).find_map(|w| {
+                let (a, b) = (rest[w[0] as usize].x, rest[w[1] as usize].x);
+                if (a - xs) * (b - xs) > 0.0 || a == b {
+                    return None;
+                }
+                let s = (xs - a) / (b - a);
+                Some(positions[w[0] as usize].lerp(positions[w[1] as usize], s))
+            })
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_hexagon_splits_at_its_corners() {
+        // Loop 0-1-2-3-4-5: corners 0 (x = -2) and 3 (x = 2); 1, 2 above, 4, 5 below.
+        let rest = vec![
+            DVec3::new(-2.0, 0.0, 0.0),
+            DVec3::new(-1.0, 1.0, 0.0),
+            DVec3::new(1.0, 1.0, 0.0),
+            DVec3::new(2.0, 0.0, 0.0),
+            DVec3::new(1.0, -1.0, 0.0),
+            DVec3::new(-1.0, -1.0, 0.0),
+        ];
+        let edges = [(0, 1), (1, 2), (2, 3), (3, 4), (4, 5), (5, 0)];
+        assert_eq!(components(&edges).len(), 1);
+        let m = split(&rest, &edges).unwrap();
+        assert_eq!(m.corners, [0, 3]);
+        assert_eq!(m.upper, [0, 1, 2, 3]);
+        assert_eq!(m.lower, [0, 5, 4, 3]);
+        let up = stations(&rest, &rest, &m.upper, -2.0, 2.0);
+        let lo = stations(&rest, &rest, &m.lower, -2.0, 2.0);
+        // The middle station is at x = 0 on the segments y = ±1.
+        let mid = STATIONS / 2;
+        assert!((up[mid].unwrap() - DVec3::new(0.0, 1.0, 0.0)).length() < 1e-12);
+        assert!((lo[mid].unwrap() - DVec3::new(0.0, -1.0, 0.0)).length() < 1e-12);
+    }
+}

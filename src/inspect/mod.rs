@@ -1,0 +1,684 @@
+//! `facebake inspect`: a quality report for a rig on a mesh (issue 7, part 1).
+//!
+//! Every shape a user can get — the targets `bake` writes, the basic expressions,
+//! the Table 2 emotions, the worst sample of every clip — is measured on the skin
+//! ([`surface`]: inverted triangles on the visible skin and on inner surfaces,
+//! creases, largest displacement; [`eyes`]: lid gap, lids inside the eyeball, eye
+//! corners; [`mouth`]: lips crossing, teeth in front of the lips) and, where an AU
+//! has a sculpted counterpart, compared with MakeHuman's units ([`sculpt`]). The
+//! sculpted units are measured the same way as the reference, and [`Gate`]s turn
+//! the figures into pass/fail. README.md, "Quality report: facebake inspect",
+//! documents every figure and gate.
+
+pub mod eyes;
+pub mod margin;
+pub mod mouth;
+pub mod sculpt;
+pub mod surface;
+
+use std::collections::BTreeMap;
+
+use glam::DVec3;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::bake::{self, targets, Settings};
+use crate::error::Result;
+use crate::input::mesh::Mesh;
+use crate::input::Loaded;
+use crate::model::pose::PoseBuilder;
+use crate::model::Pose;
+use eyes::{Eye, EyeFigures};
+use mouth::{Mouth, MouthFigures};
+use sculpt::{PairsFile, Similarity, Unit};
+use surface::{Surface, SurfaceFigures};
+
+/// A check that turns figures into pass/fail.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Gate {
+    /// No inverted visible-skin triangle in any shape.
+    Visible,
+    /// Inner-surface inversions no more than the matching sculpted unit.
+    Inner,
+    /// Crease max and p99.9 no more than the sculpted units of the same region.
+    Crease,
+    /// Cosine ≥ 0.7 and magnitude ratio 0.67–1.5 for every AU–unit pair.
+    Sculpt,
+    /// The blink target closes the lids (gap ≤ 0.5 mm) without entering the eyeball.
+    Blink,
+    /// Eye corners move ≤ 1 mm in every shape.
+    Corners,
+    /// The neck boundary is smooth (turns ≤ 30°, height steps ≤ 1 mm).
+    Neck,
+}
+
+impl Gate {
+    /// Every gate.
+    pub const ALL: [Gate; 7] =
+        [Gate::Visible, Gate::Inner, Gate::Crease, Gate::Sculpt, Gate::Blink, Gate::Corners, Gate::Neck];
+
+    /// Lower-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Gate::Visible => "visible",
+            Gate::Inner => "inner",
+            Gate::Crease => "crease",
+            Gate::Sculpt => "sculpt",
+            Gate::Blink => "blink",
+            Gate::Corners => "corners",
+            Gate::Neck => "neck",
+        }
+    }
+}
+
+/// Gate limits.
+pub mod limits {
+    /// Smallest cosine similarity with the sculpted unit.
+    pub const COSINE: f64 = 0.7;
+    /// Magnitude ratio range.
+    pub const RATIO: (f64, f64) = (0.67, 1.5);
+    /// Largest lid gap of a blink, mm.
+    pub const BLINK_GAP_MM: f64 = 0.5;
+    /// Largest eye-corner motion, mm.
+    pub const CORNER_MM: f64 = 1.0;
+    /// Largest turning angle of the neck boundary, degrees.
+    pub const NECK_TURN_DEG: f64 = 30.0;
+    /// Largest height step (second difference) of the neck boundary, mm.
+    pub const NECK_STEP_MM: f64 = 1.0;
+}
+
+/// What to inspect.
+#[derive(Debug, Clone)]
+pub struct InspectOptions {
+    /// Target sets, clips and their timing, as for `bake`.
+    pub settings: Settings,
+    /// AU ↔ sculpted unit pairs and regions.
+    pub pairs: PairsFile,
+    /// Gates to evaluate.
+    pub gates: Vec<Gate>,
+}
+
+/// Everything measured on one displacement field.
+#[derive(Debug, Clone, Default, Serialize, PartialEq)]
+pub struct Figures {
+    /// Inversions, creases, largest displacement.
+    #[serde(flatten)]
+    pub surface: SurfaceFigures,
+    /// Largest displacement, mm.
+    pub max_displacement_mm: f64,
+    /// The hm08 index of the most displaced vertex, when known.
+    pub max_vertex_hm08: Option<u32>,
+    /// Per eye (`L`, `R`).
+    pub eyes: BTreeMap<String, EyeFigures>,
+    /// The mouth, when found.
+    pub mouth: Option<MouthFigures>,
+}
+
+fn max_opt(a: Option<f64>, b: Option<f64>) -> Option<f64> {
+    match (a, b) {
+        (Some(x), Some(y)) => Some(x.max(y)),
+        (x, y) => x.or(y),
+    }
+}
+
+impl Figures {
+    /// Keeps, figure by figure, the worse of `self` and `other` (for clip samples).
+    fn keep_worst(&mut self, other: &Figures, t: f64, at: &mut BTreeMap<String, f64>) {
+        let mut pick = |name: &str, worse: bool| {
+            if worse {
+                at.insert(name.to_string(), t);
+            }
+            worse
+        };
+        let (s, o) = (&mut self.surface, &other.surface);
+        if pick("inverted_visible", o.inverted_visible > s.inverted_visible) {
+            s.inverted_visible = o.inverted_visible;
+        }
+        if pick("inverted_inner", o.inverted_inner > s.inverted_inner) {
+            s.inverted_inner = o.inverted_inner;
+        }
+        if pick("crease_max_deg", o.crease_max_deg > s.crease_max_deg) {
+            s.crease_max_deg = o.crease_max_deg;
+            s.crease_vertex = o.crease_vertex;
+        }
+        if pick("crease_p999_deg", o.crease_p999_deg > s.crease_p999_deg) {
+            s.crease_p999_deg = o.crease_p999_deg;
+        }
+        if pick("max_displacement_mm", o.max_displacement > s.max_displacement) {
+            s.max_displacement = o.max_displacement;
+            s.max_vertex = o.max_vertex;
+            self.max_displacement_mm = other.max_displacement_mm;
+            self.max_vertex_hm08 = other.max_vertex_hm08;
+        }
+        for (side, e) in &other.eyes {
+            let mine = self.eyes.entry(side.clone()).or_insert(*e);
+            mine.gap_max_mm = max_opt(mine.gap_max_mm, e.gap_max_mm);
+            mine.gap_min_mm = max_opt(mine.gap_min_mm, e.gap_min_mm);
+            mine.inside = mine.inside.max(e.inside);
+            mine.inside_depth_mm = mine.inside_depth_mm.max(e.inside_depth_mm);
+            mine.corner_motion_mm = max_opt(mine.corner_motion_mm, e.corner_motion_mm);
+        }
+        if let (Some(m), Some(o)) = (&mut self.mouth, &other.mouth) {
+            m.lip_overlap_mm = m.lip_overlap_mm.max(o.lip_overlap_mm);
+            m.lip_crossings = m.lip_crossings.max(o.lip_crossings);
+            m.teeth_in_front = m.teeth_in_front.max(o.teeth_in_front);
+        }
+    }
+}
+
+/// One measured shape.
+#[derive(Debug, Clone, Serialize)]
+pub struct ShapeReport {
+    /// Target name (`AU12_lip_corner_puller_L`), `EMO_<emotion>`, the clip name, or
+    /// the sculpted unit's name.
+    pub name: String,
+    /// `muscles`, `facs`, `expressions` (bake's sets), `pair` (made only for a
+    /// sculpt pair), `emotion`, `clip` or `sculpt`.
+    pub kind: String,
+    /// The face region the shape is judged in (see [`sculpt::vertex_regions`]).
+    pub region: Option<String>,
+    /// The figures (for a clip: the worst sample per figure).
+    pub figures: Figures,
+    /// Clips: how many samples, and the time of the worst sample per figure.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub samples: Option<usize>,
+    /// Clips: figure → time (s) of its worst sample.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub worst_at: BTreeMap<String, f64>,
+}
+
+/// One AU ↔ unit comparison.
+#[derive(Debug, Clone, Serialize)]
+pub struct PairReport {
+    /// Our shape.
+    pub shape: String,
+    /// The sculpted unit.
+    pub unit: String,
+    /// The region.
+    pub region: String,
+    /// The figures.
+    #[serde(flatten)]
+    pub similarity: Similarity,
+}
+
+/// The neck boundary (the skin's open edges) on the rest mesh.
+#[derive(Debug, Clone, Copy, Default, Serialize, PartialEq)]
+pub struct NeckFigures {
+    /// Number of boundary loops.
+    pub loops: usize,
+    /// Boundary vertices.
+    pub vertices: usize,
+    /// Largest turning angle between consecutive boundary edges, degrees.
+    pub max_turn_deg: f64,
+    /// Largest height step: |y_i − (y_{i−1} + y_{i+1})/2|, mm.
+    pub max_step_mm: f64,
+}
+
+/// The outcome of one gate.
+#[derive(Debug, Clone, Serialize)]
+pub struct GateReport {
+    /// The gate.
+    pub gate: Gate,
+    /// `pass`, `fail` or `n/a`.
+    pub status: String,
+    /// Checks made.
+    pub checked: usize,
+    /// The failing checks, worst first: `shape: figure vs limit`.
+    pub failures: Vec<String>,
+    /// Why n/a, or what was checked.
+    pub note: String,
+}
+
+/// What the surface classification found.
+#[derive(Debug, Clone, Serialize)]
+pub struct Anatomy {
+    /// Skin triangles.
+    pub triangles: usize,
+    /// Of which on inner surfaces.
+    pub inner_triangles: usize,
+    /// Interior edges.
+    pub edges: usize,
+    /// Eyes found (`L`, `R`) with their sphere (centre, radius in mm) and whether a
+    /// lid margin was found.
+    pub eyes: Vec<(String, [f64; 3], f64, bool)>,
+    /// Whether a lip margin was found.
+    pub mouth: bool,
+    /// Whether the sculpted units apply (the built-in head's layout).
+    pub sculpt: bool,
+}
+
+/// The whole report.
+#[derive(Debug, Clone, Serialize)]
+pub struct Report {
+    /// The mesh.
+    pub mesh: String,
+    /// The rig.
+    pub rig: String,
+    /// What was found on the mesh.
+    pub anatomy: Anatomy,
+    /// Our shapes.
+    pub shapes: Vec<ShapeReport>,
+    /// MakeHuman's sculpted units, measured the same way.
+    pub references: Vec<ShapeReport>,
+    /// AU ↔ unit comparisons.
+    pub pairs: Vec<PairReport>,
+    /// The neck boundary.
+    pub neck: NeckFigures,
+    /// The chosen gates.
+    pub gates: Vec<GateReport>,
+}
+
+impl Report {
+    /// The gates that failed.
+    pub fn failed(&self) -> Vec<Gate> {
+        self.gates.iter().filter(|g| g.status == "fail").map(|g| g.gate).collect()
+    }
+}
+
+/// The fixed geometry of a mesh: computed once, used for every shape.
+pub struct Geometry {
+    /// The skin surface.
+    pub surface: Surface,
+    /// Skin vertices.
+    pub skin: Vec<u32>,
+    /// The eyes.
+    pub eyes: Vec<Eye>,
+    /// The mouth.
+    pub mouth: Option<Mouth>,
+    unit_m: f64,
+    hm08: Option<Vec<u32>>,
+}
+
+impl Geometry {
+    /// Analyses the rest mesh.
+    pub fn of(mesh: &Mesh) -> Geometry {
+        let surface = Surface::of_skin(mesh);
+        let skin: Vec<u32> = mesh.group("skin").map_or((0..mesh.positions.len() as u32).collect(), |g| g.vertices.clone().collect());
+        let margins = margin::components(&surface.margin_edges());
+        let eyes = eyes::find(mesh, &margins, &skin);
+        let eye_margins: Vec<&Vec<(u32, u32)>> = margins
+            .iter()
+            .filter(|m| eyes.iter().any(|e| e.margin.as_ref().is_some_and(|em| m.iter().any(|&(a, _)| a == em.corners[0]))))
+            .collect();
+        let rest_margins: Vec<Vec<(u32, u32)>> = margins.iter().filter(|m| !eye_margins.contains(m)).cloned().collect();
+        let mouth = mouth::find(mesh, &surface, &rest_margins);
+        Geometry { surface, skin, eyes, mouth, unit_m: mesh.unit_m, hm08: mesh.hm08_index.clone() }
+    }
+
+    /// Measures the displacement field `d` on rest positions `rest`.
+    pub fn measure(&self, rest: &[DVec3], d: &[DVec3]) -> Figures {
+        let p: Vec<DVec3> = rest.iter().zip(d).map(|(a, b)| *a + *b).collect();
+        let surface = self.surface.figures(rest, &p, &self.skin);
+        Figures {
+            max_displacement_mm: surface.max_displacement * self.unit_m * 1000.0,
+            max_vertex_hm08: self.hm08.as_ref().map(|h| h[surface.max_vertex as usize]),
+            surface,
+            eyes: self.eyes.iter().map(|e| (e.side.to_string(), e.figures(rest, &p, self.unit_m))).collect(),
+            mouth: self.mouth.as_ref().map(|m| m.figures(rest, &p, self.unit_m)),
+        }
+    }
+
+    /// The neck boundary figures of the rest mesh.
+    pub fn neck(&self, rest: &[DVec3]) -> NeckFigures {
+        let edges = self.surface.boundary_edges();
+        let mut f = NeckFigures::default();
+        for comp in margin::components(&edges) {
+            f.loops += 1;
+            let Some(cycle) = walk_cycle(&comp) else { continue };
+            f.vertices += cycle.len();
+            let n = cycle.len();
+            for i in 0..n {
+                let (a, b, c) = (rest[cycle[(i + n - 1) % n] as usize], rest[cycle[i] as usize], rest[cycle[(i + 1) % n] as usize]);
+                let turn = (b - a).angle_between(c - b).to_degrees();
+                if turn.is_finite() {
+                    f.max_turn_deg = f.max_turn_deg.max(turn);
+                }
+                f.max_step_mm = f.max_step_mm.max((b.y - 0.5 * (a.y + c.y)).abs() * self.unit_m * 1000.0);
+            }
+        }
+        f
+    }
+}
+
+/// The vertices of a loop of edges in order; `None` when it is not a single cycle.
+fn walk_cycle(edges: &[(u32, u32)]) -> Option<Vec<u32>> {
+    let mut adj: BTreeMap<u32, Vec<u32>> = BTreeMap::new();
+    for &(a, b) in edges {
+        adj.entry(a).or_default().push(b);
+        adj.entry(b).or_default().push(a);
+    }
+    if adj.values().any(|n| n.len() != 2) {
+        return None;
+    }
+    let start = *adj.keys().next()?;
+    let mut cycle = vec![start];
+    let mut prev = start;
+    let mut cur = adj[&start][0];
+    while cur != start {
+        cycle.push(cur);
+        let next = if adj[&cur][0] == prev { adj[&cur][1] } else { adj[&cur][0] };
+        prev = cur;
+        cur = next;
+        if cycle.len() > adj.len() {
+            return None;
+        }
+    }
+    (cycle.len() == adj.len()).then_some(cycle)
+}
+
+/// A shape to measure: name, kind, displacement.
+struct Planned {
+    name: String,
+    kind: String,
+    pose: Pose,
+}
+
+/// The AU–unit pairs resolved against the tables and the rig: (shape name, pose,
+/// unit name, region).
+fn resolve_pairs(l: &Loaded, all: &[(String, targets::TargetSet, Pose)], pairs: &PairsFile) -> Vec<(String, Pose, String, String, bool)> {
+    let mut out = Vec::new();
+    for spec in &pairs.pair {
+        let au = spec.aus.iter().find(|a| l.facs.action_unit(**a).is_ok());
+        // Names of the candidate targets: the AU's (`AU12_…`, `_L`, `_R`) or the muscle's.
+        let prefix = match (au, &spec.muscle) {
+            (Some(a), _) => format!("AU{a:02}_"),
+            (None, Some(m)) => format!("M_{m}"),
+            (None, None) => continue,
+        };
+        let is_au = au.is_some();
+        let base: Vec<&(String, targets::TargetSet, Pose)> = all
+            .iter()
+            .filter(|(n, _, _)| n.starts_with(&prefix) && !n.ends_with("_relax"))
+            .collect();
+        let left = base.iter().find(|(n, _, _)| n.ends_with("_L"));
+        let right = base.iter().find(|(n, _, _)| n.ends_with("_R"));
+        let both = base.iter().find(|(n, _, _)| !n.ends_with("_L") && !n.ends_with("_R"));
+        if spec.unit.contains("{side}") {
+            for (t, side) in [(left, "left"), (right, "right")] {
+                if let Some((n, _, p)) = t.or(both) {
+                    out.push((n.clone(), p.clone(), spec.unit.replace("{side}", side), spec.region.clone(), is_au));
+                }
+            }
+        } else if let Some((n, _, p)) = both {
+            out.push((n.clone(), p.clone(), spec.unit.clone(), spec.region.clone(), is_au));
+        } else if let (Some((ln, _, lp)), Some((_, _, rp))) = (left, right) {
+            let sum = Pose {
+                contraction: lp.contraction.iter().zip(&rp.contraction).map(|(a, b)| a + b).collect(),
+                jaw_deg: lp.jaw_deg + rp.jaw_deg,
+            };
+            let name = format!("{}_LR", ln.trim_end_matches("_L"));
+            out.push((name, sum, spec.unit.clone(), spec.region.clone(), is_au));
+        }
+    }
+    out
+}
+
+/// Inspects the rig of `l` on its mesh.
+pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
+    let (model, facs, mesh) = (&l.model, &l.facs, &l.mesh);
+    let rest = &model.rest;
+    let geo = Geometry::of(mesh);
+    let baked = bake::bake(model, facs, mesh, &o.settings)?;
+    let all = targets::plan(model, facs, &[targets::TargetSet::Muscles, targets::TargetSet::Facs, targets::TargetSet::Expressions], baked.jaw)?;
+    let pairs = resolve_pairs(l, &all, &o.pairs);
+
+    let mut planned: Vec<Planned> = Vec::new();
+    let mut push = |name: &str, kind: &str, pose: &Pose| {
+        if !planned.iter().any(|p| p.name == name) {
+            planned.push(Planned { name: name.to_string(), kind: kind.to_string(), pose: pose.clone() });
+        }
+    };
+    let selected = targets::plan(model, facs, &o.settings.sets, baked.jaw)?;
+    for (name, set, pose) in &selected {
+        push(name, set.name(), pose);
+    }
+    for (name, set, pose) in all.iter().filter(|(_, s, _)| *s == targets::TargetSet::Expressions) {
+        push(name, set.name(), pose);
+    }
+    for (name, pose, ..) in &pairs {
+        push(name, "pair", pose);
+    }
+    for e in &facs.emotions {
+        push(&format!("EMO_{}", e.id), "emotion", &PoseBuilder::new(model, facs).emotion(&e.id, 1.0)?.build());
+    }
+
+    let measured: Vec<Figures> = planned.par_iter().map(|p| geo.measure(rest, &model.displacements(&p.pose))).collect();
+    let samples: Vec<(usize, f64)> =
+        baked.clips.iter().enumerate().flat_map(|(i, (_, keys))| keys.times.iter().map(move |&t| (i, t))).collect();
+    let sampled: Vec<Figures> =
+        samples.par_iter().map(|&(i, t)| geo.measure(rest, &model.displacements(&baked.clips[i].0.pose_at(model, t)))).collect();
+
+    let units = sculpt::units_on(mesh, &o.pairs);
+    let regions = units.as_ref().map(|u| sculpt::vertex_regions(u, mesh.unit_m));
+    let region_at = |v: u32| regions.as_ref().and_then(|r| r[v as usize].clone());
+    let pair_region = |name: &str| pairs.iter().find(|p| p.0 == name).map(|p| p.3.clone());
+
+    let mut shapes: Vec<ShapeReport> = planned
+        .iter()
+        .zip(measured)
+        .map(|(p, f)| ShapeReport {
+            region: pair_region(&p.name).or_else(|| region_at(f.surface.max_vertex)),
+            name: p.name.clone(),
+            kind: p.kind.clone(),
+            figures: f,
+            samples: None,
+            worst_at: BTreeMap::new(),
+        })
+        .collect();
+    for (i, (clip, keys)) in baked.clips.iter().enumerate() {
+        let mut worst = geo.measure(rest, &vec![DVec3::ZERO; rest.len()]);
+        let mut at = BTreeMap::new();
+        for ((_, t), f) in samples.iter().zip(&sampled).filter(|((c, _), _)| *c == i) {
+            worst.keep_worst(f, *t, &mut at);
+        }
+        shapes.push(ShapeReport {
+            name: clip.name.clone(),
+            kind: "clip".into(),
+            region: region_at(worst.surface.max_vertex),
+            figures: worst,
+            samples: Some(keys.times.len()),
+            worst_at: at,
+        });
+    }
+
+    let references: Vec<ShapeReport> = units
+        .iter()
+        .flatten()
+        .collect::<Vec<&Unit>>()
+        .par_iter()
+        .map(|u| ShapeReport {
+            name: u.name.clone(),
+            kind: "sculpt".into(),
+            region: u.region.clone(),
+            figures: geo.measure(rest, &u.displacement),
+            samples: None,
+            worst_at: BTreeMap::new(),
+        })
+        .collect();
+
+    let pair_reports: Vec<PairReport> = match &units {
+        Some(us) => pairs
+            .iter()
+            .filter_map(|(shape, pose, unit, region, _)| {
+                let u = us.iter().find(|u| &u.name == unit)?;
+                Some(PairReport {
+                    shape: shape.clone(),
+                    unit: unit.clone(),
+                    region: region.clone(),
+                    similarity: sculpt::compare(&model.displacements(pose), &u.displacement),
+                })
+            })
+            .collect(),
+        None => Vec::new(),
+    };
+
+    let neck = geo.neck(rest);
+    let anatomy = Anatomy {
+        triangles: geo.surface.triangles.len(),
+        inner_triangles: geo.surface.inner.iter().filter(|i| **i).count(),
+        edges: geo.surface.edges.len(),
+        eyes: geo
+            .eyes
+            .iter()
+            .map(|e| {
+                let mm = mesh.unit_m * 1000.0;
+                (e.side.to_string(), (e.centre * mm).to_array(), e.radius * mm, e.margin.is_some())
+            })
+            .collect(),
+        mouth: geo.mouth.is_some(),
+        sculpt: units.is_some(),
+    };
+    let mut report = Report {
+        mesh: mesh.origin.clone(),
+        rig: model.name.clone(),
+        anatomy,
+        shapes,
+        references,
+        pairs: pair_reports,
+        neck,
+        gates: Vec::new(),
+    };
+    let blink: Vec<String> = pairs.iter().filter(|p| p.4 && p.2.contains("closure")).map(|p| p.0.clone()).collect();
+    report.gates = o.gates.iter().map(|&g| evaluate_gate(g, &report, &blink)).collect();
+    Ok(report)
+}
+
+fn gate_report(gate: Gate, checked: usize, mut failures: Vec<(f64, String)>, note: String) -> GateReport {
+    failures.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let status = if checked == 0 {
+        "n/a"
+    } else if failures.is_empty() {
+        "pass"
+    } else {
+        "fail"
+    };
+    GateReport { gate, status: status.into(), checked, failures: failures.into_iter().map(|f| f.1).collect(), note }
+}
+
+/// Evaluates one gate on the report; `blink` names the blink shapes.
+fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
+    let mut failures: Vec<(f64, String)> = Vec::new();
+    let mut checked = 0;
+    let refs_in = |region: &Option<String>| -> Vec<&ShapeReport> {
+        r.references.iter().filter(|u| region.is_none() || u.region == *region).collect()
+    };
+    let paired_unit = |name: &str| {
+        r.pairs.iter().find(|p| p.shape == name).and_then(|p| r.references.iter().find(|u| u.name == p.unit))
+    };
+    let note = match gate {
+        Gate::Visible => {
+            for s in &r.shapes {
+                checked += 1;
+                let n = s.figures.surface.inverted_visible;
+                if n > 0 {
+                    failures.push((n as f64, format!("{}: {n} inverted visible triangles (limit 0)", s.name)));
+                }
+            }
+            "every shape: inverted visible-skin triangles = 0".to_string()
+        }
+        Gate::Inner => {
+            if r.anatomy.sculpt {
+                for s in &r.shapes {
+                    let limit = match paired_unit(&s.name) {
+                        Some(u) => u.figures.surface.inverted_inner,
+                        None => refs_in(&s.region).iter().map(|u| u.figures.surface.inverted_inner).max().unwrap_or(0),
+                    };
+                    checked += 1;
+                    let n = s.figures.surface.inverted_inner;
+                    if n > limit {
+                        failures.push(((n - limit) as f64, format!("{}: {n} inverted inner triangles (sculpt limit {limit})", s.name)));
+                    }
+                }
+            }
+            "inner-surface inversions ≤ the paired unit's, else the most of the region's units".to_string()
+        }
+        Gate::Crease => {
+            if r.anatomy.sculpt {
+                for s in &r.shapes {
+                    let region = match paired_unit(&s.name) {
+                        Some(u) => u.region.clone(),
+                        None => s.region.clone(),
+                    };
+                    let refs = refs_in(&region);
+                    let max = refs.iter().map(|u| u.figures.surface.crease_max_deg).fold(0.0, f64::max);
+                    let p999 = refs.iter().map(|u| u.figures.surface.crease_p999_deg).fold(0.0, f64::max);
+                    let f = &s.figures.surface;
+                    let where_ = region.as_deref().unwrap_or("any region");
+                    checked += 1;
+                    if f.crease_max_deg > max || f.crease_p999_deg > p999 {
+                        failures.push((
+                            f.crease_max_deg - max,
+                            format!(
+                                "{}: crease max {:.1}° p99.9 {:.1}° (sculpted {where_}: {max:.1}°, {p999:.1}°)",
+                                s.name, f.crease_max_deg, f.crease_p999_deg
+                            ),
+                        ));
+                    }
+                }
+            }
+            "crease max and p99.9 ≤ the largest of the sculpted units of the shape's region".to_string()
+        }
+        Gate::Sculpt => {
+            for p in &r.pairs {
+                checked += 1;
+                let s = &p.similarity;
+                if s.cosine < limits::COSINE || !(limits::RATIO.0..=limits::RATIO.1).contains(&s.ratio) {
+                    failures.push((
+                        limits::COSINE - s.cosine,
+                        format!("{} ~ {}: cosine {:.2}, ratio {:.2} (limits ≥ {}, {}–{})", p.shape, p.unit, s.cosine, s.ratio, limits::COSINE, limits::RATIO.0, limits::RATIO.1),
+                    ));
+                }
+            }
+            "every AU–unit pair: cosine ≥ 0.7, magnitude ratio 0.67–1.5".to_string()
+        }
+        Gate::Blink => {
+            for s in r.shapes.iter().filter(|s| blink.contains(&s.name)) {
+                let sides: Vec<&str> = if s.name.ends_with("_L") {
+                    vec!["L"]
+                } else if s.name.ends_with("_R") {
+                    vec!["R"]
+                } else {
+                    vec!["L", "R"]
+                };
+                for side in sides {
+                    let Some(e) = s.figures.eyes.get(side) else { continue };
+                    let Some(gap) = e.gap_max_mm else { continue };
+                    checked += 1;
+                    if gap > limits::BLINK_GAP_MM || e.inside > 0 {
+                        failures.push((gap, format!("{} eye {side}: lid gap up to {gap:.2} mm (limit {}), {} lid vertices inside the eyeball ({:.2} mm)", s.name, limits::BLINK_GAP_MM, e.inside, e.inside_depth_mm)));
+                    }
+                }
+            }
+            if blink.is_empty() {
+                "n/a: the tables have no blink (AU45) or eyes-closed (AU43) Action Unit".to_string()
+            } else {
+                "the blink closes every lid station to ≤ 0.5 mm without lid vertices entering the eyeball".to_string()
+            }
+        }
+        Gate::Corners => {
+            for s in &r.shapes {
+                for (side, e) in &s.figures.eyes {
+                    let Some(m) = e.corner_motion_mm else { continue };
+                    checked += 1;
+                    if m > limits::CORNER_MM {
+                        failures.push((m, format!("{} eye {side}: corner moves {m:.2} mm (limit {})", s.name, limits::CORNER_MM)));
+                    }
+                }
+            }
+            "every shape: both eye corners move ≤ 1 mm".to_string()
+        }
+        Gate::Neck => {
+            if r.neck.vertices > 0 {
+                checked = 1;
+                let n = &r.neck;
+                if n.max_turn_deg > limits::NECK_TURN_DEG || n.max_step_mm > limits::NECK_STEP_MM {
+                    failures.push((n.max_turn_deg, format!("neck boundary: turns up to {:.1}° (limit {}), height steps up to {:.2} mm (limit {})", n.max_turn_deg, limits::NECK_TURN_DEG, n.max_step_mm, limits::NECK_STEP_MM)));
+                }
+            }
+            "rest mesh: the boundary loop turns ≤ 30° at every vertex, height steps ≤ 1 mm".to_string()
+        }
+    };
+    let note = if checked == 0 && gate != Gate::Blink { format!("n/a: {note} (nothing to check on this mesh)") } else { note };
+    gate_report(gate, checked, failures, note)
+}

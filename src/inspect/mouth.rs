@@ -1,0 +1,110 @@
+//! Mouth figures: the lip margin (the visible/inner margin nearest to the teeth and
+//! tongue), lips crossing each other along it, and teeth or tongue vertices that
+//! come out in front of the lip surface.
+
+use glam::DVec3;
+use serde::Serialize;
+
+use super::margin::{self, Margin};
+use super::surface::Surface;
+use crate::input::mesh::Mesh;
+
+/// Lips overlapping by more than this (metres) cross.
+const CROSSING_M: f64 = 1e-4;
+/// A tooth this far (metres) in front of the lip surface has come through it.
+const IN_FRONT_M: f64 = 5e-5;
+
+/// The mouth, found on the rest mesh.
+#[derive(Debug, Clone)]
+pub struct Mouth {
+    /// The lip margin.
+    pub margin: Margin,
+    /// Visible skin triangles around the mouth (within one mouth width of the
+    /// margin's centre).
+    lips: Vec<[u32; 3]>,
+    /// Teeth and tongue vertices, and whether each is in front of the lips at rest.
+    inside: Vec<(u32, bool)>,
+}
+
+/// Figures of the mouth in one shape.
+#[derive(Debug, Clone, Copy, Default, Serialize, PartialEq)]
+pub struct MouthFigures {
+    /// Largest overlap of the lower lip margin above the upper one, mm (0 = none).
+    pub lip_overlap_mm: f64,
+    /// Stations where the lips cross (overlap > 0.1 mm).
+    pub lip_crossings: usize,
+    /// Teeth or tongue vertices in front of the lip surface (not so at rest).
+    pub teeth_in_front: usize,
+}
+
+/// The mouth of `mesh`: needs a `teeth_upper`, `teeth_lower` or `tongue` group.
+pub fn find(mesh: &Mesh, surface: &Surface, margins: &[Vec<(u32, u32)>]) -> Option<Mouth> {
+    let rest = &mesh.positions;
+    let inner_parts: Vec<u32> = ["teeth_upper", "teeth_lower", "tongue"]
+        .iter()
+        .filter_map(|g| mesh.group(g))
+        .flat_map(|g| g.vertices.clone())
+        .collect();
+    if inner_parts.is_empty() {
+        return None;
+    }
+    let mid = inner_parts.iter().map(|&v| rest[v as usize]).sum::<DVec3>() / inner_parts.len() as f64;
+    let comp = margins.iter().min_by(|a, b| {
+        margin::centroid(rest, a).distance(mid).total_cmp(&margin::centroid(rest, b).distance(mid))
+    })?;
+    let margin = margin::split(rest, comp)?;
+    let centre = margin::centroid(rest, comp);
+    let width = rest[margin.corners[0] as usize].distance(rest[margin.corners[1] as usize]);
+    let lips: Vec<[u32; 3]> = surface
+        .triangles
+        .iter()
+        .zip(&surface.inner)
+        .filter(|(t, inner)| !**inner && t.iter().all(|&v| rest[v as usize].distance(centre) < width))
+        .map(|(t, _)| *t)
+        .collect();
+    let mut mouth = Mouth { margin, lips, inside: Vec::new() };
+    mouth.inside = inner_parts.iter().map(|&v| (v, mouth.in_front(rest, v, IN_FRONT_M / mesh.unit_m))).collect();
+    Some(mouth)
+}
+
+impl Mouth {
+    /// Whether vertex `v` lies more than `eps` in front (+z) of a front-facing lip
+    /// triangle covering it in the view from the front.
+    fn in_front(&self, p: &[DVec3], v: u32, eps: f64) -> bool {
+        let q = p[v as usize];
+        self.lips.iter().any(|t| {
+            let [a, b, c] = t.map(|i| p[i as usize]);
+            let area = (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
+            if area <= 0.0 {
+                return false; // faces away from the front view (or edge-on)
+            }
+            let w0 = ((b.x - q.x) * (c.y - q.y) - (b.y - q.y) * (c.x - q.x)) / area;
+            let w1 = ((c.x - q.x) * (a.y - q.y) - (c.y - q.y) * (a.x - q.x)) / area;
+            let w2 = 1.0 - w0 - w1;
+            w0 >= 0.0 && w1 >= 0.0 && w2 >= 0.0 && q.z > w0 * a.z + w1 * b.z + w2 * c.z + eps
+        })
+    }
+
+    /// The figures of `positions`.
+    pub fn figures(&self, rest: &[DVec3], positions: &[DVec3], unit_m: f64) -> MouthFigures {
+        let m = &self.margin;
+        let (x0, x1) = (rest[m.corners[0] as usize].x, rest[m.corners[1] as usize].x);
+        let up = margin::stations(rest, positions, &m.upper, x0, x1);
+        let lo = margin::stations(rest, positions, &m.lower, x0, x1);
+        let mut f = MouthFigures::default();
+        for (a, b) in up.iter().zip(&lo) {
+            if let (Some(a), Some(b)) = (a, b) {
+                let overlap = (b.y - a.y) * unit_m;
+                if overlap > 0.0 {
+                    f.lip_overlap_mm = f.lip_overlap_mm.max(overlap * 1000.0);
+                }
+                if overlap > CROSSING_M {
+                    f.lip_crossings += 1;
+                }
+            }
+        }
+        f.teeth_in_front =
+            self.inside.iter().filter(|(v, at_rest)| !at_rest && self.in_front(positions, *v, IN_FRONT_M / unit_m)).count();
+        f
+    }
+}
