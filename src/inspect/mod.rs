@@ -239,8 +239,8 @@ pub struct Anatomy {
     pub inner_triangles: usize,
     /// Interior edges.
     pub edges: usize,
-    /// Eyes found (`L`, `R`) with their sphere (centre, radius in mm) and whether a
-    /// lid margin was found.
+    /// Eyes found (`L`, `R`) with their sphere (centre, radius in mm) and whether the
+    /// lid opening was found.
     pub eyes: Vec<(String, [f64; 3], f64, bool)>,
     /// Whether a lip margin was found.
     pub mouth: bool,
@@ -296,13 +296,8 @@ impl Geometry {
         let surface = Surface::of_skin(mesh);
         let skin: Vec<u32> = mesh.group("skin").map_or((0..mesh.positions.len() as u32).collect(), |g| g.vertices.clone().collect());
         let margins = margin::components(&surface.margin_edges());
-        let eyes = eyes::find(mesh, &margins, &skin);
-        let eye_margins: Vec<&Vec<(u32, u32)>> = margins
-            .iter()
-            .filter(|m| eyes.iter().any(|e| e.margin.as_ref().is_some_and(|em| m.iter().any(|&(a, _)| a == em.corners[0]))))
-            .collect();
-        let rest_margins: Vec<Vec<(u32, u32)>> = margins.iter().filter(|m| !eye_margins.contains(m)).cloned().collect();
-        let mouth = mouth::find(mesh, &surface, &rest_margins);
+        let eyes = eyes::find(mesh, &surface.triangles, &skin);
+        let mouth = mouth::find(mesh, &surface, &margins);
         Geometry { surface, skin, eyes, mouth, unit_m: mesh.unit_m, hm08: mesh.hm08_index.clone() }
     }
 
@@ -523,7 +518,7 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
             .iter()
             .map(|e| {
                 let mm = mesh.unit_m * 1000.0;
-                (e.side.to_string(), (e.centre * mm).to_array(), e.radius * mm, e.margin.is_some())
+                (e.side.to_string(), (e.centre * mm).to_array(), e.radius * mm, e.corners.is_some())
             })
             .collect(),
         mouth: geo.mouth.is_some(),

@@ -58,8 +58,8 @@ pub fn find(mesh: &Mesh, surface: &Surface, margins: &[Vec<(u32, u32)>]) -> Opti
     let lips: Vec<[u32; 3]> = surface
         .triangles
         .iter()
-        .zip(&surface.inner)
-        .filter(|(t, inner)| !**inner && t.iter().all(|&v| rest[v as usize].distance(centre) < width))
+        .zip(&surface.hidden)
+        .filter(|(t, hidden)| !**hidden && t.iter().all(|&v| rest[v as usize].distance(centre) < width))
         .map(|(t, _)| *t)
         .collect();
     let mut mouth = Mouth { margin, lips, inside: Vec::new() };

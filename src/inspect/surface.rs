@@ -14,7 +14,10 @@ use crate::input::mesh::Mesh;
 pub struct Surface {
     /// Triangles of the skin faces (fans).
     pub triangles: Vec<[u32; 3]>,
-    /// Per triangle: `true` when it lies on an inner surface (see [`classify_inner`]).
+    /// Per triangle: `true` when it is not seen from outside at rest (see [`classify_hidden`]).
+    pub hidden: Vec<bool>,
+    /// Per triangle: `true` on an inner surface: hidden, or on the rim (sharing a
+    /// vertex with a hidden triangle), where the surface turns inwards.
     pub inner: Vec<bool>,
     /// Interior edges: (vertex a, vertex b, triangle left, triangle right).
     pub edges: Vec<Edge>,
@@ -73,12 +76,21 @@ impl Surface {
     /// inner surfaces classified on `rest`.
     pub fn of_skin(mesh: &Mesh) -> Surface {
         let triangles: Vec<[u32; 3]> = mesh.triangles().into_iter().filter(|t| is_skin(mesh, t[0])).collect();
-        let inner = classify_inner(mesh, &triangles);
-        Surface::new(&mesh.positions, triangles, inner)
+        let hidden = classify_hidden(mesh, &triangles);
+        Surface::new(&mesh.positions, triangles, hidden)
     }
 
-    /// A surface from triangles with a given inner/visible split.
-    pub fn new(rest: &[DVec3], triangles: Vec<[u32; 3]>, inner: Vec<bool>) -> Surface {
+    /// A surface from triangles with a given hidden/visible split.
+    pub fn new(rest: &[DVec3], triangles: Vec<[u32; 3]>, hidden: Vec<bool>) -> Surface {
+        let mut touches_hidden = vec![false; rest.len()];
+        for (t, h) in triangles.iter().zip(&hidden) {
+            if *h {
+                for &v in t {
+                    touches_hidden[v as usize] = true;
+                }
+            }
+        }
+        let inner = triangles.iter().map(|t| t.iter().any(|&v| touches_hidden[v as usize])).collect();
         let mut by_edge: HashMap<(u32, u32), Vec<u32>> = HashMap::new();
         for (i, t) in triangles.iter().enumerate() {
             for k in 0..3 {
@@ -94,7 +106,7 @@ impl Surface {
         edges.sort_by_key(|e| (e.a, e.b));
         let rest_normals = triangles.iter().map(|t| normal(rest, *t)).collect();
         let rest_dihedral = edges.iter().map(|e| dihedral(rest, &triangles, e)).collect();
-        Surface { triangles, inner, edges, rest_normals, rest_dihedral }
+        Surface { triangles, hidden, inner, edges, rest_normals, rest_dihedral }
     }
 
     /// Edges that lie on only one triangle (the open boundary, e.g. the neck cut).
@@ -111,9 +123,9 @@ impl Surface {
         out
     }
 
-    /// Edges between a visible and an inner triangle: the lid and lip margins.
+    /// Edges between a visible and a hidden triangle: the lid and lip margins.
     pub fn margin_edges(&self) -> Vec<(u32, u32)> {
-        self.edges.iter().filter(|e| self.inner[e.t[0] as usize] != self.inner[e.t[1] as usize]).map(|e| (e.a, e.b)).collect()
+        self.edges.iter().filter(|e| self.hidden[e.t[0] as usize] != self.hidden[e.t[1] as usize]).map(|e| (e.a, e.b)).collect()
     }
 
     /// The figures of `positions` (rest + displacement) against rest `rest`.
@@ -188,14 +200,14 @@ const VIEW_PIXELS: usize = 512;
 /// A triangle is visible when it wins at least this many pixels of some view.
 const VISIBLE_PIXELS: usize = 2;
 
-/// Which skin triangles lie on inner surfaces: those not seen, at rest, from any of
+/// Which skin triangles are hidden: those not seen, at rest, from any of
 /// 26 directions around the head (orthographic id buffers of 512² pixels with every
 /// part — eyeballs, teeth, tongue — as an occluder; seen = owns at least two
 /// pixels). The mouth cavity behind closed lips, the lid rims tucked behind the lid
 /// margins against the eyeball and the insides of the nostrils are not seen; the
 /// rest of the skin is. Works on any closed-enough mesh; on a mesh without the
 /// occluding parts, rims that touch nothing count as visible.
-pub fn classify_inner(mesh: &Mesh, skin: &[[u32; 3]]) -> Vec<bool> {
+pub fn classify_hidden(mesh: &Mesh, skin: &[[u32; 3]]) -> Vec<bool> {
     use rayon::prelude::*;
     let p = &mesh.positions;
     // Skin triangles first so ids < skin.len() are skin.
