@@ -93,12 +93,12 @@ pub fn find(mesh: &Mesh, skin_triangles: &[[u32; 3]], skin: &[u32]) -> Vec<Eye> 
                 .map(|&v| (v, (radius - rest[v as usize].distance(centre)).max(0.0)))
                 .collect();
             let mut eye = Eye { side, centre, radius, corners: None, stations: Vec::new(), window, lid };
-            let open = eye.view(rest);
-            let columns: Vec<usize> = (0..WINDOW_PIXELS).filter(|&x| open.iter().any(|col| col[x])).collect();
+            let open = eye.view(rest, &(0..WINDOW_PIXELS).collect::<Vec<_>>());
+            let columns: Vec<usize> = (0..WINDOW_PIXELS).filter(|&x| open[x].iter().any(|e| *e)).collect();
             if let (Some(&x0), Some(&x1)) = (columns.first(), columns.last()) {
                 let pixel = eye.pixel();
                 let corner_at = |x: usize| {
-                    let rows: Vec<usize> = (0..WINDOW_PIXELS).filter(|&y| open[y][x]).collect();
+                    let rows: Vec<usize> = (0..WINDOW_PIXELS).filter(|&y| open[x][y]).collect();
                     let y = rows[rows.len() / 2];
                     let p = centre.truncate() + (DVec2::new(x as f64, y as f64) + 0.5 - WINDOW_PIXELS as f64 / 2.0) * pixel;
                     // The skin vertex nearest to the end of the opening in the front view.
@@ -122,14 +122,14 @@ impl Eye {
         2.0 * WINDOW_HALF * self.radius / WINDOW_PIXELS as f64
     }
 
-    /// The front view (from +z) of the window at `positions`: per row (y up), per
-    /// column, whether the eyeball is the front-most surface.
-    fn view(&self, p: &[DVec3]) -> Vec<Vec<bool>> {
+    /// The front view (from +z) of the window at `positions`, only pixel `columns`:
+    /// per column, per row (y up), whether the eyeball is the front-most surface.
+    fn view(&self, p: &[DVec3], columns: &[usize]) -> Vec<Vec<bool>> {
         let n = WINDOW_PIXELS;
         let pixel = self.pixel();
         let origin = self.centre.truncate() - WINDOW_HALF * self.radius;
-        let mut depth = vec![f64::NEG_INFINITY; n * n];
-        let mut eyeball = vec![false; n * n];
+        let mut depth = vec![f64::NEG_INFINITY; columns.len() * n];
+        let mut eyeball = vec![false; columns.len() * n];
         for (t, is_eye) in &self.window {
             let [a, b, c] = t.map(|i| {
                 let q = p[i as usize];
@@ -139,13 +139,16 @@ impl Eye {
             if area.abs() < 1e-12 {
                 continue;
             }
-            let x0 = a.0.min(b.0).min(c.0).floor().max(0.0) as usize;
-            let x1 = (a.0.max(b.0).max(c.0).ceil().max(0.0) as usize).min(n - 1);
+            let (xmin, xmax) = (a.0.min(b.0).min(c.0), a.0.max(b.0).max(c.0));
             let y0 = a.1.min(b.1).min(c.1).floor().max(0.0) as usize;
             let y1 = (a.1.max(b.1).max(c.1).ceil().max(0.0) as usize).min(n - 1);
-            for y in y0..=y1 {
-                for x in x0..=x1 {
-                    let (px, py) = (x as f64 + 0.5, y as f64 + 0.5);
+            for (i, &x) in columns.iter().enumerate() {
+                let px = x as f64 + 0.5;
+                if px < xmin || px > xmax {
+                    continue;
+                }
+                for y in y0..=y1 {
+                    let py = y as f64 + 0.5;
                     let w0 = ((b.0 - px) * (c.1 - py) - (b.1 - py) * (c.0 - px)) / area;
                     let w1 = ((c.0 - px) * (a.1 - py) - (c.1 - py) * (a.0 - px)) / area;
                     let w2 = 1.0 - w0 - w1;
@@ -153,7 +156,7 @@ impl Eye {
                         continue;
                     }
                     let z = w0 * a.2 + w1 * b.2 + w2 * c.2;
-                    let k = y * n + x;
+                    let k = i * n + y;
                     if z > depth[k] {
                         depth[k] = z;
                         eyeball[k] = *is_eye;
@@ -169,9 +172,9 @@ impl Eye {
         let mm = unit_m * 1000.0;
         let mut f = EyeFigures::default();
         if !self.stations.is_empty() {
-            let open = self.view(positions);
+            let open = self.view(positions, &self.stations);
             let gaps: Vec<f64> =
-                self.stations.iter().map(|&x| open.iter().filter(|row| row[x]).count() as f64 * self.pixel() * mm).collect();
+                open.iter().map(|column| column.iter().filter(|e| **e).count() as f64 * self.pixel() * mm).collect();
             f.gap_max_mm = gaps.iter().copied().reduce(f64::max);
             f.gap_min_mm = gaps.iter().copied().reduce(f64::min);
         }

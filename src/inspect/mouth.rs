@@ -55,34 +55,60 @@ pub fn find(mesh: &Mesh, surface: &Surface, margins: &[Vec<(u32, u32)>]) -> Opti
     let margin = margin::split(rest, comp)?;
     let centre = margin::centroid(rest, comp);
     let width = rest[margin.corners[0] as usize].distance(rest[margin.corners[1] as usize]);
+    // Lip triangles that can cover a tooth: visible, within one mouth width of the
+    // margin's centre, overlapping (in x, y) the teeth and tongue grown by half a width.
+    let (lo, hi) = inner_parts.iter().fold((DVec3::MAX, DVec3::MIN), |(lo, hi), &v| (lo.min(rest[v as usize]), hi.max(rest[v as usize])));
+    let (lo, hi) = (lo - 0.5 * width, hi + 0.5 * width);
     let lips: Vec<[u32; 3]> = surface
         .triangles
         .iter()
         .zip(&surface.hidden)
-        .filter(|(t, hidden)| !**hidden && t.iter().all(|&v| rest[v as usize].distance(centre) < width))
+        .filter(|(t, hidden)| {
+            !**hidden
+                && t.iter().all(|&v| rest[v as usize].distance(centre) < width)
+                && t.iter().any(|&v| {
+                    let p = rest[v as usize];
+                    (lo.x..=hi.x).contains(&p.x) && (lo.y..=hi.y).contains(&p.y)
+                })
+        })
         .map(|(t, _)| *t)
         .collect();
-    let mut mouth = Mouth { margin, lips, inside: Vec::new() };
-    mouth.inside = inner_parts.iter().map(|&v| (v, mouth.in_front(rest, v, IN_FRONT_M / mesh.unit_m))).collect();
+    let mut mouth = Mouth { margin, lips, inside: inner_parts.iter().map(|&v| (v, false)).collect() };
+    let at_rest = mouth.in_front(rest, IN_FRONT_M / mesh.unit_m);
+    mouth.inside.iter_mut().zip(at_rest).for_each(|(entry, r)| entry.1 = r);
     Some(mouth)
 }
 
 impl Mouth {
-    /// Whether vertex `v` lies more than `eps` in front (+z) of a front-facing lip
-    /// triangle covering it in the view from the front.
-    fn in_front(&self, p: &[DVec3], v: u32, eps: f64) -> bool {
-        let q = p[v as usize];
-        self.lips.iter().any(|t| {
-            let [a, b, c] = t.map(|i| p[i as usize]);
-            let area = (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
-            if area <= 0.0 {
-                return false; // faces away from the front view (or edge-on)
-            }
-            let w0 = ((b.x - q.x) * (c.y - q.y) - (b.y - q.y) * (c.x - q.x)) / area;
-            let w1 = ((c.x - q.x) * (a.y - q.y) - (c.y - q.y) * (a.x - q.x)) / area;
-            let w2 = 1.0 - w0 - w1;
-            w0 >= 0.0 && w1 >= 0.0 && w2 >= 0.0 && q.z > w0 * a.z + w1 * b.z + w2 * c.z + eps
-        })
+    /// Which of the teeth and tongue vertices lie more than `eps` in front (+z) of a
+    /// front-facing lip triangle covering them in the view from the front.
+    fn in_front(&self, p: &[DVec3], eps: f64) -> Vec<bool> {
+        // Front-facing lip triangles with their (x, y) bounds, once per shape.
+        let lips: Vec<([DVec3; 3], f64, DVec3, DVec3)> = self
+            .lips
+            .iter()
+            .filter_map(|t| {
+                let [a, b, c] = t.map(|i| p[i as usize]);
+                let area = (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
+                // Triangles facing away from the front view (or edge-on) cannot hide a tooth.
+                (area > 0.0).then(|| ([a, b, c], area, a.min(b).min(c), a.max(b).max(c)))
+            })
+            .collect();
+        self.inside
+            .iter()
+            .map(|&(v, _)| {
+                let q = p[v as usize];
+                lips.iter().any(|([a, b, c], area, lo, hi)| {
+                    if q.x < lo.x || q.x > hi.x || q.y < lo.y || q.y > hi.y || q.z < lo.z + eps {
+                        return false;
+                    }
+                    let w0 = ((b.x - q.x) * (c.y - q.y) - (b.y - q.y) * (c.x - q.x)) / area;
+                    let w1 = ((c.x - q.x) * (a.y - q.y) - (c.y - q.y) * (a.x - q.x)) / area;
+                    let w2 = 1.0 - w0 - w1;
+                    w0 >= 0.0 && w1 >= 0.0 && w2 >= 0.0 && q.z > w0 * a.z + w1 * b.z + w2 * c.z + eps
+                })
+            })
+            .collect()
     }
 
     /// The figures of `positions`.
@@ -103,8 +129,12 @@ impl Mouth {
                 }
             }
         }
-        f.teeth_in_front =
-            self.inside.iter().filter(|(v, at_rest)| !at_rest && self.in_front(positions, *v, IN_FRONT_M / unit_m)).count();
+        f.teeth_in_front = self
+            .in_front(positions, IN_FRONT_M / unit_m)
+            .iter()
+            .zip(&self.inside)
+            .filter(|(now, (_, at_rest))| **now && !at_rest)
+            .count();
         f
     }
 }

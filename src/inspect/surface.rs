@@ -156,11 +156,11 @@ impl Surface {
             })
             .collect();
         if !change.is_empty() {
-            change.sort_by(|a, b| a.0.total_cmp(&b.0));
-            let last = change[change.len() - 1];
-            f.crease_max_deg = last.0;
-            f.crease_vertex = last.1;
-            f.crease_p999_deg = change[percentile_rank(change.len(), 0.999)].0;
+            let last = change.len() - 1;
+            let (_, max, _) = change.select_nth_unstable_by(last, |a, b| a.0.total_cmp(&b.0));
+            (f.crease_max_deg, f.crease_vertex) = *max;
+            let k = percentile_rank(change.len(), 0.999);
+            f.crease_p999_deg = change.select_nth_unstable_by(k, |a, b| a.0.total_cmp(&b.0)).1 .0;
         }
         for &v in skin {
             let d = positions[v as usize].distance(rest[v as usize]);
