@@ -97,7 +97,10 @@ impl InspectArgs {
         let timelines = if self.timelines.is_empty() {
             vec![("assets/story.timeline.toml".to_string(), crate::bake::STORY.to_string())]
         } else {
-            self.timelines.iter().map(|p| Ok((p.display().to_string(), crate::input::read_text(p)?))).collect::<Result<_>>()?
+            self.timelines
+                .iter()
+                .map(|p| Ok((p.display().to_string(), crate::input::read_text(p)?)))
+                .collect::<Result<_>>()?
         };
         let pairs = match &self.pairs {
             Some(p) => PairsFile::from_toml(&crate::input::read_text(p)?, &p.display().to_string())?,
@@ -165,8 +168,14 @@ fn line(s: &ShapeReport) -> String {
     let eye = |side: &str| f.eyes.get(side);
     let gap = |side: &str| opt(eye(side).and_then(|e| e.gap_max_mm));
     let inside = f.eyes.values().map(|e| e.inside).sum::<usize>();
-    let corner = f.eyes.values().filter_map(|e| e.corner_motion_mm).fold(None, |a: Option<f64>, b| Some(a.map_or(b, |a| a.max(b))));
-    let (cross, teeth) = f.mouth.map_or(("-".into(), "-".into()), |m| (format!("{:.1}", m.lip_overlap_mm), m.teeth_in_front.to_string()));
+    let corner = f
+        .eyes
+        .values()
+        .filter_map(|e| e.corner_motion_mm)
+        .fold(None, |a: Option<f64>, b| Some(a.map_or(b, |a| a.max(b))));
+    let (cross, teeth) = f
+        .mouth
+        .map_or(("-".into(), "-".into()), |m| (format!("{:.1}", m.lip_overlap_mm), m.teeth_in_front.to_string()));
     format!(
         "{:<44} {:<7} {:>4} {:>5} {:>6.1} {:>6.1} {:>6.1} {:>6} {:>5}/{:<5} {:>4} {:>5} {:>5} {:>5}",
         truncate(&s.name, 44),
@@ -212,17 +221,34 @@ pub fn print(r: &Report, all: bool) {
         if a.eyes.is_empty() {
             "none (no eye_L/eye_R part)".to_string()
         } else {
-            a.eyes.iter().map(|(s, _, r, m)| format!("{s} r={r:.1} mm{}", if *m { "" } else { " (no lid margin)" })).collect::<Vec<_>>().join(", ")
+            a.eyes
+                .iter()
+                .map(|(s, _, r, m)| format!("{s} r={r:.1} mm{}", if *m { "" } else { " (no lid margin)" }))
+                .collect::<Vec<_>>()
+                .join(", ")
         },
         if a.mouth { "lip margin found" } else { "none" },
         if a.sculpt { "yes" } else { "n/a (not the built-in head's vertices)" }
     );
     let header = format!(
         "{:<44} {:<7} {:>4} {:>5} {:>6} {:>6} {:>6} {:>6} {:>11} {:>4} {:>5} {:>5} {:>5}",
-        "shape", "region", "inv", "inner", "crease", "p99.9", "disp", "at", "lid gap L/R", "eyeb", "cornr", "lipX", "teeth"
+        "shape",
+        "region",
+        "inv",
+        "inner",
+        "crease",
+        "p99.9",
+        "disp",
+        "at",
+        "lid gap L/R",
+        "eyeb",
+        "cornr",
+        "lipX",
+        "teeth"
     );
     let units = "  (inv/inner: inverted visible/inner-surface triangles; crease, p99.9: degrees; disp: largest displacement mm at hm08 vertex; lid gap: largest mm; eyeb: lid vertices inside the eyeball; cornr: eye-corner motion mm; lipX: lips overlap mm; teeth: teeth/tongue vertices in front of the lips)";
-    let failing: Vec<&str> = r.gates.iter().flat_map(|g| g.failures.iter()).filter_map(|f| f.split(':').next()).collect();
+    let failing: Vec<&str> =
+        r.gates.iter().flat_map(|g| g.failures.iter()).filter_map(|f| f.split(':').next()).collect();
     let mut shapes: Vec<&ShapeReport> = r.shapes.iter().collect();
     shapes.sort_by(|a, b| badness(b).total_cmp(&badness(a)));
     crate::say!("\nOur shapes, worst first ({} shapes):", shapes.len());
@@ -248,10 +274,26 @@ pub fn print(r: &Report, all: bool) {
     }
     if !r.pairs.is_empty() {
         crate::say!("\nAgainst the sculpted units (cosine = overlap × direction; ratio = RMS ours / sculpt):");
-        crate::say!("{:<44} {:<30} {:>7} {:>7} {:>9} {:>6}", "shape", "unit", "cosine", "overlap", "direction", "ratio");
+        crate::say!(
+            "{:<44} {:<30} {:>7} {:>7} {:>9} {:>6}",
+            "shape",
+            "unit",
+            "cosine",
+            "overlap",
+            "direction",
+            "ratio"
+        );
         for p in &r.pairs {
             let s = &p.similarity;
-            crate::say!("{:<44} {:<30} {:>7.2} {:>7.2} {:>9.2} {:>6.2}", p.shape, p.unit, s.cosine, s.overlap, s.direction, s.ratio);
+            crate::say!(
+                "{:<44} {:<30} {:>7.2} {:>7.2} {:>9.2} {:>6.2}",
+                p.shape,
+                p.unit,
+                s.cosine,
+                s.overlap,
+                s.direction,
+                s.ratio
+            );
         }
     }
     let n = &r.neck;
@@ -265,7 +307,14 @@ pub fn print(r: &Report, all: bool) {
     if !r.gates.is_empty() {
         crate::say!("\nGates:");
         for g in &r.gates {
-            crate::say!("  {:<8} {:<4} {} checks, {} failing — {}", g.gate.name(), g.status, g.checked, g.failures.len(), g.note);
+            crate::say!(
+                "  {:<8} {:<4} {} checks, {} failing — {}",
+                g.gate.name(),
+                g.status,
+                g.checked,
+                g.failures.len(),
+                g.note
+            );
             for f in g.failures.iter().take(5) {
                 crate::say!("             {f}");
             }

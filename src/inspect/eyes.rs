@@ -100,7 +100,8 @@ pub fn find(mesh: &Mesh, skin_triangles: &[[u32; 3]], skin: &[u32]) -> Vec<Eye> 
                 let corner_at = |x: usize| {
                     let rows: Vec<usize> = (0..WINDOW_PIXELS).filter(|&y| open[x][y]).collect();
                     let y = rows[rows.len() / 2];
-                    let p = centre.truncate() + (DVec2::new(x as f64, y as f64) + 0.5 - WINDOW_PIXELS as f64 / 2.0) * pixel;
+                    let p =
+                        centre.truncate() + (DVec2::new(x as f64, y as f64) + 0.5 - WINDOW_PIXELS as f64 / 2.0) * pixel;
                     // The skin vertex nearest to the end of the opening in the front view.
                     skin.iter().copied().filter(|&v| near(v) && rest[v as usize].z > centre.z).min_by(|a, b| {
                         rest[*a as usize].truncate().distance(p).total_cmp(&rest[*b as usize].truncate().distance(p))

@@ -55,7 +55,13 @@ pub fn centroid(rest: &[DVec3], edges: &[(u32, u32)]) -> DVec3 {
 }
 
 /// Shortest path (rest lengths) from `from` to `to` avoiding `banned`.
-fn shortest(rest: &[DVec3], adj: &BTreeMap<u32, Vec<u32>>, from: u32, to: u32, banned: &BTreeSet<u32>) -> Option<Vec<u32>> {
+fn shortest(
+    rest: &[DVec3],
+    adj: &BTreeMap<u32, Vec<u32>>,
+    from: u32,
+    to: u32,
+    banned: &BTreeSet<u32>,
+) -> Option<Vec<u32>> {
     #[derive(PartialEq)]
     struct Item(f64, u32);
     impl Eq for Item {}

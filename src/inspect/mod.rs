@@ -294,7 +294,8 @@ impl Geometry {
     /// Analyses the rest mesh.
     pub fn of(mesh: &Mesh) -> Geometry {
         let surface = Surface::of_skin(mesh);
-        let skin: Vec<u32> = mesh.group("skin").map_or((0..mesh.positions.len() as u32).collect(), |g| g.vertices.clone().collect());
+        let skin: Vec<u32> =
+            mesh.group("skin").map_or((0..mesh.positions.len() as u32).collect(), |g| g.vertices.clone().collect());
         let margins = margin::components(&surface.margin_edges());
         let eyes = eyes::find(mesh, &surface.triangles, &skin);
         let mouth = mouth::find(mesh, &surface, &margins);
@@ -324,7 +325,8 @@ impl Geometry {
             f.vertices += cycle.len();
             let n = cycle.len();
             for i in 0..n {
-                let (a, b, c) = (rest[cycle[(i + n - 1) % n] as usize], rest[cycle[i] as usize], rest[cycle[(i + 1) % n] as usize]);
+                let (a, b, c) =
+                    (rest[cycle[(i + n - 1) % n] as usize], rest[cycle[i] as usize], rest[cycle[(i + 1) % n] as usize]);
                 let turn = (b - a).angle_between(c - b).to_degrees();
                 if turn.is_finite() {
                     f.max_turn_deg = f.max_turn_deg.max(turn);
@@ -371,7 +373,11 @@ struct Planned {
 
 /// The AU–unit pairs resolved against the tables and the rig: (shape name, pose,
 /// unit name, region).
-fn resolve_pairs(l: &Loaded, all: &[(String, targets::TargetSet, Pose)], pairs: &PairsFile) -> Vec<(String, Pose, String, String, bool)> {
+fn resolve_pairs(
+    l: &Loaded,
+    all: &[(String, targets::TargetSet, Pose)],
+    pairs: &PairsFile,
+) -> Vec<(String, Pose, String, String, bool)> {
     let mut out = Vec::new();
     for spec in &pairs.pair {
         let au = spec.aus.iter().find(|a| l.facs.action_unit(**a).is_ok());
@@ -382,10 +388,8 @@ fn resolve_pairs(l: &Loaded, all: &[(String, targets::TargetSet, Pose)], pairs: 
             (None, None) => continue,
         };
         let is_au = au.is_some();
-        let base: Vec<&(String, targets::TargetSet, Pose)> = all
-            .iter()
-            .filter(|(n, _, _)| n.starts_with(&prefix) && !n.ends_with("_relax"))
-            .collect();
+        let base: Vec<&(String, targets::TargetSet, Pose)> =
+            all.iter().filter(|(n, _, _)| n.starts_with(&prefix) && !n.ends_with("_relax")).collect();
         let left = base.iter().find(|(n, _, _)| n.ends_with("_L"));
         let right = base.iter().find(|(n, _, _)| n.ends_with("_R"));
         let both = base.iter().find(|(n, _, _)| !n.ends_with("_L") && !n.ends_with("_R"));
@@ -415,7 +419,12 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
     let rest = &model.rest;
     let geo = Geometry::of(mesh);
     let baked = bake::bake(model, facs, mesh, &o.settings)?;
-    let all = targets::plan(model, facs, &[targets::TargetSet::Muscles, targets::TargetSet::Facs, targets::TargetSet::Expressions], baked.jaw)?;
+    let all = targets::plan(
+        model,
+        facs,
+        &[targets::TargetSet::Muscles, targets::TargetSet::Facs, targets::TargetSet::Expressions],
+        baked.jaw,
+    )?;
     let pairs = resolve_pairs(l, &all, &o.pairs);
 
     let mut planned: Vec<Planned> = Vec::new();
@@ -441,8 +450,10 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
     let measured: Vec<Figures> = planned.par_iter().map(|p| geo.measure(rest, &model.displacements(&p.pose))).collect();
     let samples: Vec<(usize, f64)> =
         baked.clips.iter().enumerate().flat_map(|(i, (_, keys))| keys.times.iter().map(move |&t| (i, t))).collect();
-    let sampled: Vec<Figures> =
-        samples.par_iter().map(|&(i, t)| geo.measure(rest, &model.displacements(&baked.clips[i].0.pose_at(model, t)))).collect();
+    let sampled: Vec<Figures> = samples
+        .par_iter()
+        .map(|&(i, t)| geo.measure(rest, &model.displacements(&baked.clips[i].0.pose_at(model, t))))
+        .collect();
 
     let units = sculpt::units_on(mesh, &o.pairs);
     let regions = units.as_ref().map(|u| sculpt::vertex_regions(u, mesh.unit_m));
@@ -582,7 +593,10 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
                     checked += 1;
                     let n = s.figures.surface.inverted_inner;
                     if n > limit {
-                        failures.push(((n - limit) as f64, format!("{}: {n} inverted inner triangles (sculpt limit {limit})", s.name)));
+                        failures.push((
+                            (n - limit) as f64,
+                            format!("{}: {n} inverted inner triangles (sculpt limit {limit})", s.name),
+                        ));
                     }
                 }
             }
@@ -621,7 +635,16 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
                 if s.cosine < limits::COSINE || !(limits::RATIO.0..=limits::RATIO.1).contains(&s.ratio) {
                     failures.push((
                         limits::COSINE - s.cosine,
-                        format!("{} ~ {}: cosine {:.2}, ratio {:.2} (limits ≥ {}, {}–{})", p.shape, p.unit, s.cosine, s.ratio, limits::COSINE, limits::RATIO.0, limits::RATIO.1),
+                        format!(
+                            "{} ~ {}: cosine {:.2}, ratio {:.2} (limits ≥ {}, {}–{})",
+                            p.shape,
+                            p.unit,
+                            s.cosine,
+                            s.ratio,
+                            limits::COSINE,
+                            limits::RATIO.0,
+                            limits::RATIO.1
+                        ),
                     ));
                 }
             }
@@ -657,7 +680,10 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
                     let Some(m) = e.corner_motion_mm else { continue };
                     checked += 1;
                     if m > limits::CORNER_MM {
-                        failures.push((m, format!("{} eye {side}: corner moves {m:.2} mm (limit {})", s.name, limits::CORNER_MM)));
+                        failures.push((
+                            m,
+                            format!("{} eye {side}: corner moves {m:.2} mm (limit {})", s.name, limits::CORNER_MM),
+                        ));
                     }
                 }
             }
@@ -668,12 +694,22 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
                 checked = 1;
                 let n = &r.neck;
                 if n.max_turn_deg > limits::NECK_TURN_DEG || n.max_step_mm > limits::NECK_STEP_MM {
-                    failures.push((n.max_turn_deg, format!("neck boundary: turns up to {:.1}° (limit {}), height steps up to {:.2} mm (limit {})", n.max_turn_deg, limits::NECK_TURN_DEG, n.max_step_mm, limits::NECK_STEP_MM)));
+                    failures.push((
+                        n.max_turn_deg,
+                        format!(
+                            "neck boundary: turns up to {:.1}° (limit {}), height steps up to {:.2} mm (limit {})",
+                            n.max_turn_deg,
+                            limits::NECK_TURN_DEG,
+                            n.max_step_mm,
+                            limits::NECK_STEP_MM
+                        ),
+                    ));
                 }
             }
             "rest mesh: the boundary loop turns ≤ 30° at every vertex, height steps ≤ 1 mm".to_string()
         }
     };
-    let note = if checked == 0 && gate != Gate::Blink { format!("n/a: {note} (nothing to check on this mesh)") } else { note };
+    let note =
+        if checked == 0 && gate != Gate::Blink { format!("n/a: {note} (nothing to check on this mesh)") } else { note };
     gate_report(gate, checked, failures, note)
 }

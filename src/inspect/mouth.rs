@@ -49,15 +49,17 @@ pub fn find(mesh: &Mesh, surface: &Surface, margins: &[Vec<(u32, u32)>]) -> Opti
         return None;
     }
     let mid = inner_parts.iter().map(|&v| rest[v as usize]).sum::<DVec3>() / inner_parts.len() as f64;
-    let comp = margins.iter().min_by(|a, b| {
-        margin::centroid(rest, a).distance(mid).total_cmp(&margin::centroid(rest, b).distance(mid))
-    })?;
+    let comp = margins
+        .iter()
+        .min_by(|a, b| margin::centroid(rest, a).distance(mid).total_cmp(&margin::centroid(rest, b).distance(mid)))?;
     let margin = margin::split(rest, comp)?;
     let centre = margin::centroid(rest, comp);
     let width = rest[margin.corners[0] as usize].distance(rest[margin.corners[1] as usize]);
     // Lip triangles that can cover a tooth: visible, within one mouth width of the
     // margin's centre, overlapping (in x, y) the teeth and tongue grown by half a width.
-    let (lo, hi) = inner_parts.iter().fold((DVec3::MAX, DVec3::MIN), |(lo, hi), &v| (lo.min(rest[v as usize]), hi.max(rest[v as usize])));
+    let (lo, hi) = inner_parts
+        .iter()
+        .fold((DVec3::MAX, DVec3::MIN), |(lo, hi), &v| (lo.min(rest[v as usize]), hi.max(rest[v as usize])));
     let (lo, hi) = (lo - 0.5 * width, hi + 0.5 * width);
     let lips: Vec<[u32; 3]> = surface
         .triangles

@@ -94,11 +94,7 @@ pub struct Unit {
 pub fn units_on(mesh: &Mesh, pairs: &PairsFile) -> Option<Vec<Unit>> {
     let head = Mesh::builtin_head();
     if head.positions.len() != mesh.positions.len()
-        || head
-            .positions
-            .iter()
-            .zip(&mesh.positions)
-            .any(|(a, b)| (*a * head.unit_m).distance(*b * mesh.unit_m) > 1e-5)
+        || head.positions.iter().zip(&mesh.positions).any(|(a, b)| (*a * head.unit_m).distance(*b * mesh.unit_m) > 1e-5)
     {
         return None;
     }
@@ -162,7 +158,12 @@ pub fn compare(ours: &[DVec3], sculpt: &[DVec3]) -> Similarity {
     }
     let norms = (aa * bb).sqrt();
     let div = |x: f64, y: f64| if y > 0.0 { x / y } else { 0.0 };
-    Similarity { cosine: div(dot, norms), overlap: div(mag, norms), direction: div(dot, mag), ratio: div(aa.sqrt(), bb.sqrt()) }
+    Similarity {
+        cosine: div(dot, norms),
+        overlap: div(mag, norms),
+        direction: div(dot, mag),
+        ratio: div(aa.sqrt(), bb.sqrt()),
+    }
 }
 
 #[cfg(test)]

@@ -64,9 +64,8 @@ fn normal(p: &[DVec3], t: [u32; 3]) -> DVec3 {
 
 /// Signed dihedral angle at edge `e`: the angle between the two triangle normals,
 /// positive when the surface folds towards its normals.
-fn dihedral(p: &[DVec3], tris: &[[u32; 3]], e: &Edge) -> f64 {
-    let n1 = normal(p, tris[e.t[0] as usize]);
-    let n2 = normal(p, tris[e.t[1] as usize]);
+fn dihedral(p: &[DVec3], normals: &[DVec3], e: &Edge) -> f64 {
+    let (n1, n2) = (normals[e.t[0] as usize], normals[e.t[1] as usize]);
     let axis = (p[e.b as usize] - p[e.a as usize]).normalize_or_zero();
     n1.cross(n2).dot(axis).atan2(n1.dot(n2))
 }
@@ -104,8 +103,8 @@ impl Surface {
             .map(|((a, b), ts)| Edge { a, b, t: [ts[0], ts[1]] })
             .collect();
         edges.sort_by_key(|e| (e.a, e.b));
-        let rest_normals = triangles.iter().map(|t| normal(rest, *t)).collect();
-        let rest_dihedral = edges.iter().map(|e| dihedral(rest, &triangles, e)).collect();
+        let rest_normals: Vec<DVec3> = triangles.iter().map(|t| normal(rest, *t)).collect();
+        let rest_dihedral = edges.iter().map(|e| dihedral(rest, &rest_normals, e)).collect();
         Surface { triangles, hidden, inner, edges, rest_normals, rest_dihedral }
     }
 
@@ -125,18 +124,44 @@ impl Surface {
 
     /// Edges between a visible and a hidden triangle: the lid and lip margins.
     pub fn margin_edges(&self) -> Vec<(u32, u32)> {
-        self.edges.iter().filter(|e| self.hidden[e.t[0] as usize] != self.hidden[e.t[1] as usize]).map(|e| (e.a, e.b)).collect()
+        self.edges
+            .iter()
+            .filter(|e| self.hidden[e.t[0] as usize] != self.hidden[e.t[1] as usize])
+            .map(|e| (e.a, e.b))
+            .collect()
+    }
+
+    /// Per interior edge, the change of its dihedral angle from rest (degrees, in
+    /// [0°, 180°]) and its first vertex, given the triangle normals of a shape.
+    fn crease_changes(&self, positions: &[DVec3], normals: &[DVec3]) -> Vec<(f64, u32)> {
+        self.edges
+            .iter()
+            .zip(&self.rest_dihedral)
+            .map(|(e, r)| {
+                let d = dihedral(positions, normals, e) - r;
+                // Wrap into [-π, π]: a fold from +170° to −170° is a 20° change.
+                let d = (d + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+                (d.abs().to_degrees(), e.a)
+            })
+            .collect()
+    }
+
+    /// The dihedral-angle change of every interior edge (degrees, edge order) at `positions`.
+    pub fn creases(&self, positions: &[DVec3]) -> Vec<f64> {
+        let normals: Vec<DVec3> = self.triangles.iter().map(|t| normal(positions, *t)).collect();
+        self.crease_changes(positions, &normals).into_iter().map(|c| c.0).collect()
     }
 
     /// The figures of `positions` (rest + displacement) against rest `rest`.
     pub fn figures(&self, rest: &[DVec3], positions: &[DVec3], skin: &[u32]) -> SurfaceFigures {
         let mut f = SurfaceFigures::default();
-        for (i, t) in self.triangles.iter().enumerate() {
+        let normals: Vec<DVec3> = self.triangles.iter().map(|t| normal(positions, *t)).collect();
+        for (i, n) in normals.iter().enumerate() {
             let n0 = self.rest_normals[i];
             if n0 == DVec3::ZERO {
                 continue;
             }
-            if normal(positions, *t).dot(n0) < 0.0 {
+            if n.dot(n0) < 0.0 {
                 if self.inner[i] {
                     f.inverted_inner += 1;
                 } else {
@@ -144,17 +169,7 @@ impl Surface {
                 }
             }
         }
-        let mut change: Vec<(f64, u32)> = self
-            .edges
-            .iter()
-            .zip(&self.rest_dihedral)
-            .map(|(e, r)| {
-                let d = dihedral(positions, &self.triangles, e) - r;
-                // Wrap into [-π, π]: a fold from +170° to −170° is a 20° change.
-                let d = (d + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
-                (d.abs().to_degrees(), e.a)
-            })
-            .collect();
+        let mut change = self.crease_changes(positions, &normals);
         if !change.is_empty() {
             let last = change.len() - 1;
             let (_, max, _) = change.select_nth_unstable_by(last, |a, b| a.0.total_cmp(&b.0));

@@ -1,0 +1,286 @@
+//! `facebake inspect`: analytic cases for every surface figure, the sculpt
+//! comparison against itself and scaled, gates that pass and fail as set, and the
+//! command's exit codes.
+
+use std::process::Command;
+
+use facebake::bake::targets::TargetSet;
+use facebake::bake::Settings;
+use facebake::input::facs::Facs;
+use facebake::input::mesh::Mesh;
+use facebake::input::Inputs;
+use facebake::inspect::sculpt::{self, PairsFile};
+use facebake::inspect::surface::Surface;
+use facebake::inspect::{self, Gate, Geometry, InspectOptions};
+use facebake::model::pose::{PoseBuilder, Sides};
+use glam::{DQuat, DVec3};
+
+/// A 3×3-vertex grid in the plane z = 0 (unit spacing), four quads facing +z.
+fn grid() -> Mesh {
+    let mut obj = String::new();
+    for j in 0..3 {
+        for i in 0..3 {
+            obj += &format!("v {i} {j} 0\n");
+        }
+    }
+    obj += "o skin\n";
+    let v = |i: usize, j: usize| j * 3 + i + 1;
+    for j in 0..2 {
+        for i in 0..2 {
+            obj += &format!("f {} {} {} {}\n", v(i, j), v(i + 1, j), v(i + 1, j + 1), v(i, j + 1));
+        }
+    }
+    Mesh::from_obj_text(&obj, "grid.obj", 1.0).unwrap()
+}
+
+#[test]
+fn a_vertex_pushed_through_a_flat_grid_inverts_two_triangles() {
+    let mesh = grid();
+    let surface = Surface::of_skin(&mesh);
+    assert_eq!(surface.triangles.len(), 8);
+    assert!(surface.inner.iter().all(|i| !i), "a flat sheet is seen from both sides");
+    // 16 edges, 8 on the border: 4 grid edges at the centre + 4 quad diagonals.
+    assert_eq!(surface.edges.len(), 8);
+    let mut moved = mesh.positions.clone();
+    // The centre (1, 1) pushed across the lines x = 2 and y = x − 1: of the six
+    // triangles around it, [v11 v21 v22] and [v10 v21 v11] turn over (hand-derived).
+    let centre = mesh.positions.iter().position(|p| *p == DVec3::new(1.0, 1.0, 0.0)).unwrap();
+    moved[centre] = DVec3::new(2.5, 1.0, 0.0);
+    let skin: Vec<u32> = (0..9).collect();
+    let f = surface.figures(&mesh.positions, &moved, &skin);
+    assert_eq!((f.inverted_visible, f.inverted_inner), (2, 0));
+    // Flipped next to unflipped folds by 180°: edges v10–v21, v10–v11, v11–v22.
+    // Between the two flipped triangles (v11–v21) and elsewhere: 0°.
+    let creases = surface.creases(&moved);
+    assert_eq!(creases.iter().filter(|c| (**c - 180.0).abs() < 1e-9).count(), 3, "{creases:?}");
+    assert_eq!(creases.iter().filter(|c| c.abs() < 1e-9).count(), 5, "{creases:?}");
+    assert!((f.crease_max_deg - 180.0).abs() < 1e-9);
+    // 8 edges: the nearest-rank 99.9th percentile is the largest.
+    assert!((f.crease_p999_deg - 180.0).abs() < 1e-9);
+    assert!((f.max_displacement - 1.5).abs() < 1e-12 && f.max_vertex as usize == centre);
+}
+
+#[test]
+fn lifting_a_quad_corner_creases_its_diagonal_by_the_normals_angle() {
+    let mesh = Mesh::from_obj_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\no skin\nf 1 2 3 4\n", "quad.obj", 1.0).unwrap();
+    let surface = Surface::of_skin(&mesh);
+    let h = 0.3;
+    let mut moved = mesh.positions.clone();
+    moved[3].z = h;
+    // Fan [0 1 2], [0 2 3]: normals +z and (h, −h, 1)/√(1 + 2h²).
+    let expected = (1.0 / (1.0 + 2.0 * h * h).sqrt()).acos().to_degrees();
+    let f = surface.figures(&mesh.positions, &moved, &[0, 1, 2, 3]);
+    assert!((f.crease_max_deg - expected).abs() < 1e-9, "{} vs {expected}", f.crease_max_deg);
+    assert_eq!(f.inverted_visible + f.inverted_inner, 0);
+}
+
+#[test]
+fn a_rigid_motion_of_the_head_has_no_creases_and_no_inversions() {
+    let mesh = Mesh::builtin_head();
+    let geo = Geometry::of(&mesh);
+    let q = DQuat::from_axis_angle(DVec3::new(1.0, 2.0, -0.5).normalize(), 0.6);
+    let t = DVec3::new(0.3, -1.0, 2.0);
+    let d: Vec<DVec3> = mesh.positions.iter().map(|p| q * *p + t - *p).collect();
+    let f = geo.measure(&mesh.positions, &d);
+    assert_eq!((f.surface.inverted_visible, f.surface.inverted_inner), (0, 0));
+    assert!(f.surface.crease_max_deg < 1e-6, "{}", f.surface.crease_max_deg);
+    // Pure translation: every vertex moves |t|.
+    let shift = vec![t; mesh.positions.len()];
+    let f = geo.measure(&mesh.positions, &shift);
+    assert!(f.surface.crease_max_deg < 1e-9);
+    assert!((f.max_displacement_mm - t.length() * mesh.unit_m * 1000.0).abs() < 1e-6);
+}
+
+#[test]
+fn the_rest_pose_shows_open_eyes_and_no_figures() {
+    let mesh = Mesh::builtin_head();
+    let geo = Geometry::of(&mesh);
+    assert_eq!(geo.eyes.len(), 2);
+    let f = geo.measure(&mesh.positions, &vec![DVec3::ZERO; mesh.positions.len()]);
+    assert_eq!(f.surface.inverted_visible + f.surface.inverted_inner, 0);
+    assert_eq!(f.surface.crease_max_deg, 0.0);
+    for (side, e) in &f.eyes {
+        assert!(e.gap_max_mm.unwrap() > 3.0, "eye {side} open at rest: {e:?}");
+        assert_eq!((e.inside, e.corner_motion_mm), (0, Some(0.0)));
+    }
+    let m = f.mouth.expect("the built-in head's mouth is found");
+    assert_eq!((m.lip_crossings, m.teeth_in_front), (0, 0));
+    // The eyes mirror each other: same opening on both sides.
+    let (l, r) = (f.eyes["L"].gap_max_mm.unwrap(), f.eyes["R"].gap_max_mm.unwrap());
+    assert!((l - r).abs() < 0.5, "{l} vs {r}");
+}
+
+#[test]
+fn a_sculpted_unit_compared_with_itself_and_scaled() {
+    let mesh = Mesh::builtin_head();
+    let units = sculpt::units_on(&mesh, &PairsFile::builtin()).expect("the built-in head takes the units");
+    assert_eq!(units.len(), 34);
+    for u in &units {
+        let s = sculpt::compare(&u.displacement, &u.displacement);
+        assert!((s.cosine - 1.0).abs() < 1e-12 && (s.ratio - 1.0).abs() < 1e-12, "{}: {s:?}", u.name);
+        assert!((s.overlap - 1.0).abs() < 1e-12 && (s.direction - 1.0).abs() < 1e-12);
+        let scaled: Vec<DVec3> = u.displacement.iter().map(|d| *d * 0.6).collect();
+        let s = sculpt::compare(&scaled, &u.displacement);
+        assert!((s.ratio - 0.6).abs() < 1e-12 && (s.cosine - 1.0).abs() < 1e-12, "{}: {s:?}", u.name);
+        let reversed: Vec<DVec3> = u.displacement.iter().map(|d| -*d).collect();
+        assert!((sculpt::compare(&reversed, &u.displacement).cosine + 1.0).abs() < 1e-12);
+    }
+    // Another mesh (the grid) does not take them.
+    assert!(sculpt::units_on(&grid(), &PairsFile::builtin()).is_none());
+}
+
+#[test]
+fn a_smooth_tube_passes_the_neck_gate_and_a_zigzag_fails_it() {
+    let n = 16;
+    let tube = |zigzag: f64| {
+        let mut obj = String::new();
+        for ring in 0..2 {
+            for i in 0..n {
+                let a = std::f64::consts::TAU * i as f64 / n as f64;
+                let y = ring as f64 + if ring == 0 && i % 2 == 1 { zigzag } else { 0.0 };
+                obj += &format!("v {} {y} {}\n", a.cos(), a.sin());
+            }
+        }
+        obj += "o skin\n";
+        for i in 0..n {
+            let j = (i + 1) % n;
+            obj += &format!("f {} {} {} {}\n", i + 1, n + i + 1, n + j + 1, j + 1);
+        }
+        Mesh::from_obj_text(&obj, "tube.obj", 1.0).unwrap()
+    };
+    let smooth = tube(0.0);
+    let neck = Geometry::of(&smooth).neck(&smooth.positions);
+    assert_eq!((neck.loops, neck.vertices), (2, 2 * n));
+    // A regular n-gon turns 360°/n at every vertex (OBJ coordinates are read as f32).
+    assert!((neck.max_turn_deg - 360.0 / n as f64).abs() < 1e-4, "{neck:?}");
+    assert!(neck.max_step_mm < 1e-4);
+    let zig = tube(0.002);
+    let neck = Geometry::of(&zig).neck(&zig.positions);
+    // |y_i − (y_{i−1} + y_{i+1})/2| = 2 mm at every vertex of the bottom ring.
+    assert!((neck.max_step_mm - 2.0).abs() < 1e-4, "{neck:?}");
+    assert!(neck.max_step_mm > inspect::limits::NECK_STEP_MM);
+}
+
+fn options(pairs: PairsFile, gates: Vec<Gate>) -> InspectOptions {
+    InspectOptions {
+        settings: Settings {
+            sets: vec![TargetSet::Facs],
+            clips: vec![],
+            emotions: vec![],
+            timelines: vec![],
+            pattern: facebake::model::timing::Pattern::III,
+            time: Default::default(),
+            intensity: 1.0,
+            hold: 1.0,
+            interpolation: Default::default(),
+            key_tolerance: 2e-3,
+            jaw_tolerance: 2.5e-4,
+        },
+        pairs,
+        gates,
+    }
+}
+
+fn only_pair(au: u32, unit: &str) -> PairsFile {
+    let text = format!(
+        "format = \"facebake-sculpt-pairs-1\"\n[regions]\nmouth = [\"mouth-\"]\nbrows = [\"eyebrows-\"]\n[[pair]]\naus = [{au}]\nunit = \"{unit}\"\nregion = \"mouth\"\n"
+    );
+    PairsFile::from_toml(&text, "pairs.toml").unwrap()
+}
+
+/// Cosine and ratio of AU `au` on both sides against `unit`, computed here from the
+/// model and the JSON directly.
+fn direct_similarity(au: u32, unit: &str) -> (f64, f64) {
+    let l = Inputs::default().load().unwrap();
+    let pose = PoseBuilder::new(&l.model, &l.facs).action_unit(au, Sides::Both, 1.0).unwrap().build();
+    let ours = l.model.displacements(&pose);
+    let raw: std::collections::BTreeMap<String, Vec<(usize, f64, f64, f64)>> =
+        serde_json::from_str(include_str!("../assets/makehuman_units.json")).unwrap();
+    let mut theirs = vec![DVec3::ZERO; ours.len()];
+    for &(i, x, y, z) in &raw[unit] {
+        theirs[i] = DVec3::new(x, y, z); // decimetres, like the built-in head
+    }
+    let dot: f64 = ours.iter().zip(&theirs).map(|(a, b)| a.dot(*b)).sum();
+    let (na, nb) = (
+        ours.iter().map(|a| a.length_squared()).sum::<f64>().sqrt(),
+        theirs.iter().map(|b| b.length_squared()).sum::<f64>().sqrt(),
+    );
+    (dot / (na * nb), na / nb)
+}
+
+#[test]
+fn the_sculpt_gate_passes_and_fails_as_the_figures_say() {
+    let l = Inputs::default().load().unwrap();
+    for (au, unit) in [(12, "mouth-corner-puller"), (12, "mouth-compression"), (23, "mouth-compression")] {
+        let report = inspect::inspect(&l, &options(only_pair(au, unit), vec![Gate::Sculpt])).unwrap();
+        let (cos, ratio) = direct_similarity(au, unit);
+        assert_eq!(report.pairs.len(), 1);
+        assert!((report.pairs[0].similarity.cosine - cos).abs() < 1e-9);
+        assert!((report.pairs[0].similarity.ratio - ratio).abs() < 1e-9);
+        let pass = cos >= 0.7 && (0.67..=1.5).contains(&ratio);
+        assert_eq!(report.gates[0].status, if pass { "pass" } else { "fail" }, "AU{au} ~ {unit}: {cos} {ratio}");
+        assert_eq!(report.failed().is_empty(), pass);
+    }
+}
+
+#[test]
+fn gates_none_checks_nothing_and_blink_is_na_without_a_blink_au() {
+    let l = Inputs::default().load().unwrap();
+    let report = inspect::inspect(&l, &options(PairsFile::builtin(), vec![])).unwrap();
+    assert!(report.gates.is_empty() && report.failed().is_empty());
+    assert!(!report.shapes.is_empty() && report.references.len() == 34);
+    // Every emotion and basic expression is measured whatever the sets.
+    let facs = Facs::builtin();
+    for e in &facs.emotions {
+        assert!(report.shapes.iter().any(|s| s.name == format!("EMO_{}", e.id)), "{}", e.id);
+    }
+    for e in &facs.expressions {
+        assert!(report.shapes.iter().any(|s| s.name == format!("EXPR_{}", e.id)), "{}", e.id);
+    }
+    let report = inspect::inspect(&l, &options(PairsFile::builtin(), vec![Gate::Blink])).unwrap();
+    let has_blink = [43, 45].iter().any(|au| l.facs.action_unit(*au).is_ok());
+    assert_eq!(report.gates[0].status == "n/a", !has_blink, "{:?}", report.gates[0]);
+}
+
+fn run(args: &[&str]) -> (Option<i32>, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_facebake")).args(args).output().unwrap();
+    (out.status.code(), String::from_utf8_lossy(&out.stdout).into(), String::from_utf8_lossy(&out.stderr).into())
+}
+
+#[test]
+fn the_command_exits_0_1_2() {
+    let dir = std::env::temp_dir().join(format!("facebake-inspect-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let json = dir.join("report.json");
+    let quick = ["inspect", "--clips", "none", "--sets", "facs"];
+    let (code, out, err) = run(&[&quick[..], &["--gates", "none", "--json", json.to_str().unwrap()]].concat());
+    assert_eq!(code, Some(0), "{err}");
+    assert!(out.contains("Against the sculpted units") && out.contains("AU12"), "{out}");
+    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert!(report["shapes"].as_array().unwrap().len() > 40);
+    assert_eq!(report["references"].as_array().unwrap().len(), 34);
+
+    // A pair that cannot match (lip corners against the brows) fails the sculpt gate.
+    let pairs = dir.join("pairs.toml");
+    std::fs::write(
+        &pairs,
+        "format = \"facebake-sculpt-pairs-1\"\n[regions]\nbrows = [\"eyebrows-\"]\n[[pair]]\naus = [12]\nunit = \"eyebrows-{side}-down\"\nregion = \"brows\"\n",
+    )
+    .unwrap();
+    let (code, _, err) = run(&[&quick[..], &["--gates", "sculpt", "--pairs", pairs.to_str().unwrap()]].concat());
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("sculpt"), "{err}");
+
+    // A --json path under a regular file cannot be written: exit 2.
+    let file = dir.join("plain");
+    std::fs::write(&file, "x").unwrap();
+    let bad = file.join("report.json");
+    let (code, _, err) = run(&[&quick[..], &["--gates", "none", "--json", bad.to_str().unwrap()]].concat());
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("plain") && !err.contains("panicked"), "{err}");
+    let (code, _, err) = run(&[&quick[..], &["--gates", "wobble"]].concat());
+    assert_eq!(code, Some(2), "{err}");
+    let (code, _, err) = run(&[&quick[..], &["--gates", "none,sculpt"]].concat());
+    assert_eq!(code, Some(2), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
