@@ -8,7 +8,8 @@ use serde::Serialize;
 
 use crate::input::mesh::Mesh;
 
-/// Skin vertices within this many eyeball radii of the centre are lid vertices.
+/// Skin vertices in front of the eyeball centre (+z) and within this many radii of
+/// it are lid vertices.
 const LID_REACH: f64 = 1.6;
 /// Penetration deeper than at rest by more than this (metres) counts.
 const PENETRATION_M: f64 = 5e-5;
@@ -89,7 +90,7 @@ pub fn find(mesh: &Mesh, skin_triangles: &[[u32; 3]], skin: &[u32]) -> Vec<Eye> 
                 .collect();
             let lid = skin
                 .iter()
-                .filter(|&&v| rest[v as usize].distance(centre) < LID_REACH * radius)
+                .filter(|&&v| rest[v as usize].z > centre.z && rest[v as usize].distance(centre) < LID_REACH * radius)
                 .map(|&v| (v, (radius - rest[v as usize].distance(centre)).max(0.0)))
                 .collect();
             let mut eye = Eye { side, centre, radius, corners: None, stations: Vec::new(), window, lid };
