@@ -29,6 +29,7 @@ step "bake the built-in head" "$bin" bake --out-dir "$work"
 glb="$work/facebake_head.glb"
 step "bake .gltf + .bin, CUBICSPLINE" "$bin" bake --out-dir "$work/gltf" --format gltf --interpolation cubicspline --clips onsets,emotions --emotion 33 --emotion hidden_sadness
 step "bake pattern V, longest times" "$bin" bake --out-dir "$work/v" --pattern V --time longest --clips onsets,emotions --sets muscles
+step "inspect the built-in head (figures only, gates off)" "$bin" inspect --gates none --json "$work/inspect.json"
 step "eval OBJs" "$bin" eval --expression happiness -o "$work/happiness.obj"
 step "Khronos glTF Validator" node tools/gltf_validate.mjs "$glb" "$work/gltf/facebake_head.gltf" "$work/v/facebake_head.glb"
 step "three.js GLTFLoader + AnimationMixer" node tools/threejs_check.mjs "$glb" "$work/threejs.json"

@@ -605,11 +605,11 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
         Gate::Crease => {
             if r.anatomy.sculpt {
                 for s in &r.shapes {
-                    let region = match paired_unit(&s.name) {
-                        Some(u) => u.region.clone(),
-                        None => s.region.clone(),
+                    // The paired unit, else every unit of the shape's region.
+                    let (refs, region) = match paired_unit(&s.name) {
+                        Some(u) => (vec![u], Some(u.name.clone())),
+                        None => (refs_in(&s.region), s.region.clone()),
                     };
-                    let refs = refs_in(&region);
                     let max = refs.iter().map(|u| u.figures.surface.crease_max_deg).fold(0.0, f64::max);
                     let p999 = refs.iter().map(|u| u.figures.surface.crease_p999_deg).fold(0.0, f64::max);
                     let f = &s.figures.surface;
@@ -626,7 +626,7 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
                     }
                 }
             }
-            "crease max and p99.9 ≤ the largest of the sculpted units of the shape's region".to_string()
+            "crease max and p99.9 ≤ the paired unit's, else the largest of the region's units".to_string()
         }
         Gate::Sculpt => {
             for p in &r.pairs {
