@@ -61,6 +61,14 @@ fn main() {
     bake::write(&path, options, &l.mesh, &baked, bake::provenance(&l, &baked, &settings)).unwrap();
     let validate_ms = median_ms(3, || assert!(facebake::validate::validate_file(&path, &l).unwrap().passed));
     std::fs::remove_dir_all(&dir).unwrap();
+    let inspect_options = |clips: Vec<ClipSet>| facebake::inspect::InspectOptions {
+        settings: Settings { clips, ..settings.clone() },
+        pairs: facebake::inspect::sculpt::PairsFile::builtin(),
+        gates: facebake::inspect::Gate::ALL.to_vec(),
+    };
+    let (no_clips, with_clips) = (inspect_options(vec![]), inspect_options(settings.clips.clone()));
+    let inspect_shapes_ms = median_ms(3, || drop(facebake::inspect::inspect(&l, &no_clips).unwrap()));
+    let inspect_all_ms = median_ms(3, || drop(facebake::inspect::inspect(&l, &with_clips).unwrap()));
 
     println!(
         "facebake pipeline on the built-in head ({} vertices, {} targets, {} clips), {} threads",
@@ -76,6 +84,8 @@ fn main() {
     println!("{:<46} {:>10.2} {:>10}", "glTF build, sparse targets", sparse_ms, "1.00");
     println!("{:<46} {:>10.2} {:>10.2}", "glTF build, dense targets", dense_ms, dense_ms / sparse_ms);
     println!("{:<46} {:>10.2} {:>10}", "validate (re-import, all targets and clips)", validate_ms, "");
+    println!("{:<46} {:>10.2} {:>10}", "inspect: targets, expressions, emotions", inspect_shapes_ms, "");
+    println!("{:<46} {:>10.2} {:>10}", "inspect: + every clip sample", inspect_all_ms, "");
     println!("{:<46} {:>10.2} {:>10}", "buffer MB, sparse", sparse_bytes as f64 / 1e6, "1.00");
     println!(
         "{:<46} {:>10.2} {:>10.2}",

@@ -53,11 +53,13 @@ pub struct EyeFigures {
     pub corner_motion_mm: Option<f64>,
 }
 
-/// Least-squares sphere through `points` (algebraic fit: |p|² = 2c·p + d).
+/// Least-squares sphere through `points` (algebraic fit: |p|² = 2c·p + d, about
+/// the points' mean for conditioning).
 pub fn fit_sphere(points: &[DVec3]) -> Option<(DVec3, f64)> {
+    let mean = points.iter().sum::<DVec3>() / points.len().max(1) as f64;
     let mut ata = DMat4::ZERO;
     let mut atb = DVec4::ZERO;
-    for p in points {
+    for p in points.iter().map(|p| *p - mean) {
         let row = DVec4::new(2.0 * p.x, 2.0 * p.y, 2.0 * p.z, 1.0);
         ata += DMat4::from_cols(row * row.x, row * row.y, row * row.z, row * row.w);
         atb += row * p.length_squared();
@@ -68,7 +70,7 @@ pub fn fit_sphere(points: &[DVec3]) -> Option<(DVec3, f64)> {
     let s = ata.inverse() * atb;
     let c = s.truncate();
     let r2 = s.w + c.length_squared();
-    (r2 > 0.0 && r2.is_finite()).then(|| (c, r2.sqrt()))
+    (r2 > 0.0 && r2.is_finite()).then(|| (c + mean, r2.sqrt()))
 }
 
 /// The eyes of `mesh` (groups `eye_L`, `eye_R`).

@@ -364,20 +364,26 @@ fn walk_cycle(edges: &[(u32, u32)]) -> Option<Vec<u32>> {
     (cycle.len() == adj.len()).then_some(cycle)
 }
 
-/// A shape to measure: name, kind, displacement.
+/// A shape to measure: name, kind, pose.
 struct Planned {
     name: String,
     kind: String,
     pose: Pose,
 }
 
-/// The AU–unit pairs resolved against the tables and the rig: (shape name, pose,
-/// unit name, region).
-fn resolve_pairs(
-    l: &Loaded,
-    all: &[(String, targets::TargetSet, Pose)],
-    pairs: &PairsFile,
-) -> Vec<(String, Pose, String, String, bool)> {
+/// An AU–unit pair resolved against the tables and the rig.
+struct ResolvedPair {
+    /// Our shape: a target name, or `<AU target>_LR` for both sides.
+    shape: String,
+    pose: Pose,
+    unit: String,
+    region: String,
+    /// Whether the shape is an Action Unit (not the fallback muscle).
+    is_au: bool,
+}
+
+/// The pairs of `pairs` resolved against the tables and the targets `all`.
+fn resolve_pairs(l: &Loaded, all: &[(String, targets::TargetSet, Pose)], pairs: &PairsFile) -> Vec<ResolvedPair> {
     let mut out = Vec::new();
     for spec in &pairs.pair {
         let au = spec.aus.iter().find(|a| l.facs.action_unit(**a).is_ok());
@@ -396,18 +402,32 @@ fn resolve_pairs(
         if spec.unit.contains("{side}") {
             for (t, side) in [(left, "left"), (right, "right")] {
                 if let Some((n, _, p)) = t.or(both) {
-                    out.push((n.clone(), p.clone(), spec.unit.replace("{side}", side), spec.region.clone(), is_au));
+                    let unit = spec.unit.replace("{side}", side);
+                    out.push(ResolvedPair {
+                        shape: n.clone(),
+                        pose: p.clone(),
+                        unit,
+                        region: spec.region.clone(),
+                        is_au,
+                    });
                 }
             }
         } else if let Some((n, _, p)) = both {
-            out.push((n.clone(), p.clone(), spec.unit.clone(), spec.region.clone(), is_au));
+            let (shape, pose, unit, region) = (n.clone(), p.clone(), spec.unit.clone(), spec.region.clone());
+            out.push(ResolvedPair { shape, pose, unit, region, is_au });
         } else if let (Some((ln, _, lp)), Some((_, _, rp))) = (left, right) {
             let sum = Pose {
                 contraction: lp.contraction.iter().zip(&rp.contraction).map(|(a, b)| a + b).collect(),
                 jaw_deg: lp.jaw_deg + rp.jaw_deg,
             };
             let name = format!("{}_LR", ln.trim_end_matches("_L"));
-            out.push((name, sum, spec.unit.clone(), spec.region.clone(), is_au));
+            out.push(ResolvedPair {
+                shape: name,
+                pose: sum,
+                unit: spec.unit.clone(),
+                region: spec.region.clone(),
+                is_au,
+            });
         }
     }
     out
@@ -440,8 +460,8 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
     for (name, set, pose) in all.iter().filter(|(_, s, _)| *s == targets::TargetSet::Expressions) {
         push(name, set.name(), pose);
     }
-    for (name, pose, ..) in &pairs {
-        push(name, "pair", pose);
+    for p in &pairs {
+        push(&p.shape, "pair", &p.pose);
     }
     for e in &facs.emotions {
         push(&format!("EMO_{}", e.id), "emotion", &PoseBuilder::new(model, facs).emotion(&e.id, 1.0)?.build());
@@ -458,7 +478,7 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
     let units = sculpt::units_on(mesh, &o.pairs);
     let regions = units.as_ref().map(|u| sculpt::vertex_regions(u, mesh.unit_m));
     let region_at = |v: u32| regions.as_ref().and_then(|r| r[v as usize].clone());
-    let pair_region = |name: &str| pairs.iter().find(|p| p.0 == name).map(|p| p.3.clone());
+    let pair_region = |name: &str| pairs.iter().find(|p| p.shape == name).map(|p| p.region.clone());
 
     let mut shapes: Vec<ShapeReport> = planned
         .iter()
@@ -506,13 +526,13 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
     let pair_reports: Vec<PairReport> = match &units {
         Some(us) => pairs
             .iter()
-            .filter_map(|(shape, pose, unit, region, _)| {
-                let u = us.iter().find(|u| &u.name == unit)?;
+            .filter_map(|p| {
+                let u = us.iter().find(|u| u.name == p.unit)?;
                 Some(PairReport {
-                    shape: shape.clone(),
-                    unit: unit.clone(),
-                    region: region.clone(),
-                    similarity: sculpt::compare(&model.displacements(pose), &u.displacement),
+                    shape: p.shape.clone(),
+                    unit: p.unit.clone(),
+                    region: p.region.clone(),
+                    similarity: sculpt::compare(&model.displacements(&p.pose), &u.displacement),
                 })
             })
             .collect(),
@@ -545,7 +565,8 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
         neck,
         gates: Vec::new(),
     };
-    let blink: Vec<String> = pairs.iter().filter(|p| p.4 && p.2.contains("closure")).map(|p| p.0.clone()).collect();
+    let blink: Vec<String> =
+        pairs.iter().filter(|p| p.is_au && p.unit.contains("closure")).map(|p| p.shape.clone()).collect();
     report.gates = o.gates.iter().map(|&g| evaluate_gate(g, &report, &blink)).collect();
     Ok(report)
 }
