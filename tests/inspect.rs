@@ -284,3 +284,37 @@ fn the_command_exits_0_1_2() {
     assert_eq!(code, Some(2), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn on_a_mesh_without_eyes_teeth_or_hm08_order_those_figures_are_na() {
+    // The built-in head's skin alone, as a plain OBJ, with a jaw-only rig.
+    let mut obj = String::new();
+    let mut keep = true;
+    for line in facebake::input::mesh::BUILTIN_OBJ.lines() {
+        if let Some(name) = line.strip_prefix("o ") {
+            keep = name == "skin";
+        }
+        if keep || !line.starts_with("f ") {
+            obj += line;
+            obj += "\n";
+        }
+    }
+    let dir = std::env::temp_dir().join(format!("facebake-inspect-plain-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mesh = dir.join("skin.obj");
+    std::fs::write(&mesh, obj).unwrap();
+    let rig = "format = \"facebake-rig-1\"\nname = \"plain\"\nvertex_ids = \"mesh\"\n[jaw]\npivot = { xyz = [0.0, 6.885, 0.641] }\nl = 0.5\nL = 0.85\nheight_band = [6.50, 6.61]\n";
+    let inputs = Inputs { mesh: Some(mesh), unit: 0.1, ..Inputs::default() };
+    let l = inputs.load_with_rig_text(Some(("plain.toml".into(), rig.into()))).unwrap();
+    let report = inspect::inspect(&l, &options(PairsFile::builtin(), Gate::ALL.to_vec())).unwrap();
+    assert!(report.anatomy.eyes.is_empty() && !report.anatomy.mouth && !report.anatomy.sculpt);
+    assert!(report.pairs.is_empty() && report.references.is_empty());
+    for g in &report.gates {
+        let na = matches!(g.gate, Gate::Inner | Gate::Crease | Gate::Sculpt | Gate::Blink | Gate::Corners);
+        assert_eq!(g.status == "n/a", na, "{g:?}");
+    }
+    let jaw = report.shapes.iter().find(|s| s.name == "AU26_jaw_drop").unwrap();
+    assert!(jaw.figures.eyes.is_empty() && jaw.figures.mouth.is_none() && jaw.figures.max_vertex_hm08.is_none());
+    assert!(jaw.figures.max_displacement_mm > 1.0);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -730,7 +730,14 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
             "rest mesh: the boundary loop turns ≤ 30° at every vertex, height steps ≤ 1 mm".to_string()
         }
     };
-    let note =
-        if checked == 0 && gate != Gate::Blink { format!("n/a: {note} (nothing to check on this mesh)") } else { note };
+    let why = match gate {
+        Gate::Inner | Gate::Crease | Gate::Sculpt if !r.anatomy.sculpt => {
+            "the sculpted units apply only to the built-in head's vertices"
+        }
+        Gate::Corners if r.anatomy.eyes.is_empty() => "the mesh has no eye_L/eye_R part",
+        Gate::Neck => "the skin has no open boundary",
+        _ => "nothing to check",
+    };
+    let note = if checked == 0 && gate != Gate::Blink { format!("n/a: {why} ({note})") } else { note };
     gate_report(gate, checked, failures, note)
 }
