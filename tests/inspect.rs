@@ -318,3 +318,30 @@ fn on_a_mesh_without_eyes_teeth_or_hm08_order_those_figures_are_na() {
     assert!(jaw.figures.max_displacement_mm > 1.0);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_surface_enclosed_by_the_skin_is_hidden_and_the_outside_is_seen() {
+    // Two cubes in the skin group: the inner one (a cavity) cannot be seen from outside.
+    let mut obj = String::new();
+    for s in [1.0, 0.3] {
+        for k in 0..8 {
+            let c = |bit: usize| if k & bit != 0 { s } else { -s };
+            obj += &format!("v {} {} {}\n", c(1), c(2), c(4));
+        }
+    }
+    obj += "o skin\n";
+    // Faces of a cube on vertices 1..8 (x = bit 1, y = bit 2, z = bit 4), outward.
+    let faces = [[1, 3, 4, 2], [5, 6, 8, 7], [1, 2, 6, 5], [3, 7, 8, 4], [1, 5, 7, 3], [2, 4, 8, 6]];
+    for base in [0, 8] {
+        for f in faces {
+            obj += &format!("f {} {} {} {}\n", f[0] + base, f[1] + base, f[2] + base, f[3] + base);
+        }
+    }
+    let mesh = Mesh::from_obj_text(&obj, "cubes.obj", 1.0).unwrap();
+    let surface = Surface::of_skin(&mesh);
+    assert_eq!(surface.triangles.len(), 24);
+    for (t, inner) in surface.triangles.iter().zip(&surface.inner) {
+        let outer = t.iter().all(|&v| mesh.positions[v as usize].abs().max_element() > 0.5);
+        assert_eq!(*inner, !outer, "triangle {t:?}");
+    }
+}
