@@ -160,6 +160,14 @@ fn main() {
     let write = || drop(bake::write(&path, options, &l.mesh, &baked, bake::provenance(&l, &baked, &settings)).unwrap());
     both("bake: glTF build + write .glb", 5, &write);
     let file_bytes = std::fs::metadata(&path).unwrap().len();
+    let inspect_options = |clips: Vec<ClipSet>| facebake::inspect::InspectOptions {
+        settings: Settings { clips, ..settings.clone() },
+        pairs: facebake::inspect::sculpt::PairsFile::builtin(),
+        gates: facebake::inspect::Gate::ALL.to_vec(),
+    };
+    let (no_clips, with_clips) = (inspect_options(vec![]), inspect_options(settings.clips.clone()));
+    let inspect_shapes_ms = median_ms(3, || drop(facebake::inspect::inspect(&l, &no_clips).unwrap()));
+    let inspect_all_ms = median_ms(3, || drop(facebake::inspect::inspect(&l, &with_clips).unwrap()));
 
     // Validation.
     both("validate: re-import (gltf crate)", 5, &|| drop(read::read(&path).unwrap()));
@@ -214,6 +222,8 @@ fn main() {
         println!("| {name} | {one:.2} | {all:.2} | {:.2} | {cpu:.0} |", one / all);
     }
     println!("| input: recognise hm08 by topology (the head as --mesh) | {recognise_ms:.2} | | | |");
+    println!("| inspect: targets, expressions, emotions | | {inspect_shapes_ms:.2} | | |");
+    println!("| inspect: + every clip sample | | {inspect_all_ms:.2} | | |");
     println!();
     println!("| output | MB |");
     println!("|---|---|");

@@ -2,6 +2,7 @@
 
 pub mod bake;
 pub mod eval;
+pub mod inspect;
 pub mod list;
 pub mod pose;
 pub mod render;
@@ -23,7 +24,7 @@ use crate::error::Result;
     version,
     about,
     long_about = None,
-    after_help = "Examples:\n  facebake bake                                  bake the built-in head into out/facebake_head.glb\n  facebake render                                out/render/expressions.png\n  facebake eval --emotion determination          out/determination.obj\n  facebake validate out/facebake_head.glb        re-import and compare with the model\n\nDocs: README.md, docs/MODEL.md (the model), docs/RIG.md (rig files), docs/TIMELINE.md."
+    after_help = "Examples:\n  facebake bake                                  bake the built-in head into out/facebake_head.glb\n  facebake render                                out/render/expressions.png\n  facebake eval --emotion determination          out/determination.obj\n  facebake validate out/facebake_head.glb        re-import and compare with the model\n  facebake inspect --gates none                  quality report of every shape\n\nDocs: README.md, docs/MODEL.md (the model), docs/RIG.md (rig files), docs/TIMELINE.md."
 )]
 pub struct Cli {
     #[command(subcommand)]
@@ -48,6 +49,8 @@ enum Command {
     Vdm(vdm::VdmArgs),
     /// Serve the viewer page and a baked .glb on 127.0.0.1 and print the URL.
     View(view::ViewArgs),
+    /// Quality report of every shape (inversions, creases, eyes, mouth, sculpt comparison) with gates.
+    Inspect(inspect::InspectArgs),
 }
 
 /// Runs the command line.
@@ -61,5 +64,6 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Validate(a) => validate::run(&a),
         Command::Vdm(a) => vdm::run(&a),
         Command::View(a) => view::run(&a),
+        Command::Inspect(a) => inspect::run(&a),
     }
 }
