@@ -36,6 +36,7 @@ fn main() {
         interpolation: Interpolation::Linear,
         key_tolerance: 2e-3,
         jaw_tolerance: 2.5e-4,
+        check_rate: facebake::validate::SAMPLE_RATE,
     };
     let jaw = JawSteps::plan(&l.model, 14.4, 2.5e-4 * l.mesh.head_height());
     let planned = targets::plan(&l.model, &l.facs, &settings.sets, jaw).unwrap();

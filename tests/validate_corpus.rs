@@ -54,6 +54,7 @@ fn valid() -> &'static Valid {
             interpolation: Interpolation::Linear,
             key_tolerance: 2e-3,
             jaw_tolerance: 2.5e-4,
+            check_rate: facebake::validate::SAMPLE_RATE,
         };
         let baked = bake::bake(&l.model, &l.facs, &l.mesh, &s).expect("bake");
         let provenance = bake::provenance(&l, &baked, &s);

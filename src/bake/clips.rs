@@ -56,27 +56,32 @@ pub enum Side {
 }
 
 impl Track {
-    /// The value at time `t`.
+    /// The value at time `t` (binary search: long timelines stay linear in their
+    /// length).
     pub fn value(&self, t: f64) -> f64 {
-        let mut v = self.transitions.first().map_or(0.0, |x| x.from);
-        for x in &self.transitions {
-            if t <= x.start {
-                break;
+        let Some(first) = self.transitions.first() else { return 0.0 };
+        match self.transitions.partition_point(|x| x.start < t).checked_sub(1) {
+            None => first.from,
+            Some(i) => {
+                let x = &self.transitions[i];
+                if t >= x.end() {
+                    x.to
+                } else {
+                    x.from + (x.to - x.from) * x.pattern.value((t - x.start) / x.duration)
+                }
             }
-            v = if t >= x.end() {
-                x.to
-            } else {
-                x.from + (x.to - x.from) * x.pattern.value((t - x.start) / x.duration)
-            };
         }
-        v
     }
 
     /// The one-sided derivative at `t`, per second.
     pub fn slope(&self, t: f64, side: Side) -> f64 {
-        let active = self.transitions.iter().find(|x| match side {
-            Side::Before => x.start < t && t <= x.end(),
-            Side::After => x.start <= t && t < x.end(),
+        let started = match side {
+            Side::Before => self.transitions.partition_point(|x| x.start < t),
+            Side::After => self.transitions.partition_point(|x| x.start <= t),
+        };
+        let active = started.checked_sub(1).map(|i| &self.transitions[i]).filter(|x| match side {
+            Side::Before => t <= x.end(),
+            Side::After => t < x.end(),
         });
         active.map_or(0.0, |x| (x.to - x.from) * x.pattern.slope((t - x.start) / x.duration) / x.duration)
     }

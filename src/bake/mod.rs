@@ -13,11 +13,12 @@ use sha2::{Digest, Sha256};
 
 use crate::error::{Error, Result};
 use crate::input::facs::Facs;
+use crate::input::limits;
 use crate::input::mesh::Mesh;
 use crate::input::timeline::Timeline;
 use crate::input::Loaded;
 use crate::model::timing::Pattern;
-use crate::model::FaceModel;
+use crate::model::{FaceModel, Pose};
 use crate::write::gltf::{self, Asset, SampledClip};
 use clips::{Clip, TimeChoice};
 use keys::{Interpolation, Keys, TargetLayout};
@@ -59,6 +60,9 @@ pub struct Settings {
     pub key_tolerance: f64,
     /// Jaw in-between tolerance, fraction of head height.
     pub jaw_tolerance: f64,
+    /// Times per clip second every vertex is evaluated after the bake (the
+    /// validation grid plus vertex animation texture frames), for the work budget.
+    pub check_rate: f64,
 }
 
 /// The built-in story timeline.
@@ -139,6 +143,7 @@ pub fn build_clips(model: &FaceModel, facs: &Facs, s: &Settings) -> Result<Vec<C
 /// Evaluates targets and samples clips.
 pub fn bake(model: &FaceModel, facs: &Facs, mesh: &Mesh, s: &Settings) -> Result<Baked> {
     let clips = build_clips(model, facs, s)?;
+    check_clips(&clips, mesh, s)?;
     if !clips.is_empty() && !s.sets.contains(&TargetSet::Muscles) {
         return Err(Error::input(
             "command line",
@@ -150,8 +155,29 @@ pub fn bake(model: &FaceModel, facs: &Facs, mesh: &Mesh, s: &Settings) -> Result
             * s.intensity.max(1.0),
         f64::max,
     );
+    if largest_jaw > Pose::MAX_JAW_DEG {
+        return Err(Error::input(
+            "command line",
+            format!(
+                "--intensity {} opens the jaw to {largest_jaw:.1}°, beyond the model's {}°; lower --intensity",
+                s.intensity,
+                Pose::MAX_JAW_DEG
+            ),
+        ));
+    }
     let jaw = JawSteps::plan(model, largest_jaw, s.jaw_tolerance * mesh.head_height());
     let planned = targets::plan(model, facs, &s.sets, jaw)?;
+    if planned.len() > limits::MAX_TARGETS {
+        return Err(Error::input(
+            "command line",
+            format!(
+                "{} morph targets ({} jaw in-betweens for {largest_jaw:.1}°), over the limit of {}; bake fewer --sets or lower --intensity",
+                planned.len(),
+                jaw.count,
+                limits::MAX_TARGETS
+            ),
+        ));
+    }
     let targets = targets::evaluate(model, &planned);
     let layout = layout(model, &targets, jaw);
     let clips = clips
@@ -162,6 +188,42 @@ pub fn bake(model: &FaceModel, facs: &Facs, mesh: &Mesh, s: &Settings) -> Result
         })
         .collect();
     Ok(Baked { targets, clips, jaw })
+}
+
+/// Every clip's values within the model's range (contraction rates within
+/// ±[`Pose::MAX_CONTRACTION`], the jaw within ±[`Pose::MAX_JAW_DEG`]), and the
+/// work of validating and texturing them within [`limits::WORK_BUDGET`], before
+/// anything is evaluated.
+fn check_clips(clips: &[Clip], mesh: &Mesh, s: &Settings) -> Result<()> {
+    let mut budget = limits::Budget::default();
+    for c in clips {
+        let tracks = c.muscles.iter().map(|(m, t)| (m.as_str(), t, Pose::MAX_CONTRACTION));
+        for (name, track, max) in tracks.chain(std::iter::once(("jaw", &c.jaw, Pose::MAX_JAW_DEG))) {
+            if let Some(x) = track.transitions.iter().find(|x| !(x.to.abs() <= max && x.from.abs() <= max)) {
+                return Err(Error::input(
+                    "command line",
+                    format!(
+                        "clip `{}`: {name} reaches {} at {:.3} s, beyond the model's ±{max}; lower --intensity",
+                        c.name,
+                        if x.to.abs() > x.from.abs() { x.to } else { x.from },
+                        x.start
+                    ),
+                ));
+            }
+        }
+        let keys: usize = c.tracks().map(|t| t.transitions.len()).sum();
+        budget.add(
+            format!("clip `{}`, {:.1} s", c.name, c.duration),
+            c.duration,
+            s.check_rate,
+            keys,
+            mesh.positions.len(),
+        );
+    }
+    budget.check(
+        "command line",
+        "shorten the clips (--hold, a timeline's `end`), bake fewer (--emotion, --clips), lower --vat-fps, or add --no-validate",
+    )
 }
 
 /// Where the muscle basis sits among `targets`.
@@ -201,11 +263,18 @@ pub struct WriteOptions {
     pub dense: bool,
 }
 
-/// What a file was made from, stored as `asset.extras.facebake`: mesh and rig
-/// digests (and the rig itself), the tables' digest, jaw in-betweens, settings.
+/// The file name of a mesh origin, without its folder: a baked file never holds a
+/// local path, and the same mesh given two ways gives the same bytes.
+fn mesh_file_name(origin: &str) -> String {
+    Path::new(origin).file_name().map_or(origin.to_string(), |n| n.to_string_lossy().to_string())
+}
+
+/// What a file was made from, stored as `asset.extras.facebake`: the mesh's file
+/// name (never its folder) and digest, the rig's digest (and the rig itself), the
+/// tables' digest, jaw in-betweens, settings.
 pub fn provenance(l: &Loaded, baked: &Baked, s: &Settings) -> Value {
     json!({
-        "mesh": { "origin": l.mesh.origin, "digest": mesh_digest(&l.mesh), "unit_m": l.mesh.unit_m, "vertices": l.mesh.positions.len() },
+        "mesh": { "file": mesh_file_name(&l.mesh.origin), "digest": mesh_digest(&l.mesh), "unit_m": l.mesh.unit_m, "vertices": l.mesh.positions.len() },
         "rig": { "name": l.model.name, "digest": text_digest(&l.rig_text), "text": l.rig_text },
         "facs": { "digest": text_digest(&l.facs_text) },
         "jaw_steps": baked.jaw,

@@ -8,7 +8,7 @@ use clap::Args;
 
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use rayon::prelude::*;
-use serde_json::{json, Value};
+use serde_json::json;
 
 use crate::bake::targets::TargetSet;
 use crate::bake::{self, Format, Settings, Timer};
@@ -42,11 +42,12 @@ pub struct BakeArgs {
     /// Which Table 4 appearance time.
     #[arg(long, value_enum, default_value_t = crate::bake::clips::TimeChoice::Representative)]
     pub time: crate::bake::clips::TimeChoice,
-    /// Scales contraction rates and jaw angles of all clips.
-    #[arg(long, default_value_t = 1.0)]
+    /// Scales contraction rates and jaw angles of all clips, from 0 to 10 (a clip
+    /// must stay within the model's range: every rate within ±10, the jaw within ±90°).
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     pub intensity: f64,
-    /// Seconds an emotion clip holds the expression.
-    #[arg(long, default_value_t = 1.0)]
+    /// Seconds an emotion clip holds the expression, from 0 to 3600.
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     pub hold: f64,
     /// Animation key interpolation.
     #[arg(long, value_enum, default_value_t = crate::bake::keys::Interpolation::Linear)]
@@ -67,17 +68,25 @@ pub struct BakeArgs {
     /// Write every morph target densely instead of sparse (larger; for comparison).
     #[arg(long)]
     pub dense: bool,
-    /// Also write a vertex animation texture (EXR, row = frame) per clip at this rate.
-    #[arg(long, value_name = "FPS")]
+    /// Also write a vertex animation texture (EXR, row = frame) per clip at this rate,
+    /// above 0 and at most 1000 frames per second.
+    #[arg(long, value_name = "FPS", allow_negative_numbers = true)]
     pub vat_fps: Option<f64>,
 }
 
 impl BakeArgs {
     pub fn to_job_args(&self) -> Result<BakeJobs> {
-        for (name, v, max) in [("--intensity", self.intensity, 10.0), ("--hold", self.hold, 3600.0)] {
-            if !(v.is_finite() && (0.0..=max).contains(&v)) {
-                return Err(Error::input("command line", format!("{name} must be a number from 0 to {max}")));
-            }
+        use crate::input::limits::{self, MAX_FPS, MAX_INTENSITY, MAX_SECONDS};
+        limits::number("command line", "--intensity", self.intensity, 0.0..=MAX_INTENSITY)?;
+        limits::number("command line", "--hold", self.hold, 0.0..=MAX_SECONDS)?;
+        if let Some(fps) = self.vat_fps {
+            limits::positive("command line", "--vat-fps", fps, MAX_FPS)?;
+        }
+        if !self.meshes.is_empty() && self.inputs.mesh.is_some() {
+            return Err(Error::input(
+                "command line",
+                "--mesh and OBJ arguments both name meshes; give the meshes either way, not both",
+            ));
         }
         let timelines = if self.timelines.is_empty() {
             vec![("assets/story.timeline.toml".to_string(), crate::bake::STORY.to_string())]
@@ -99,15 +108,13 @@ impl BakeArgs {
             interpolation: self.interpolation,
             key_tolerance: 2e-3,
             jaw_tolerance: 2.5e-4,
+            check_rate: if self.no_validate { 0.0 } else { validate::SAMPLE_RATE } + self.vat_fps.unwrap_or(0.0),
         };
         let inputs = if self.meshes.is_empty() {
             vec![self.inputs.clone()]
         } else {
             self.meshes.iter().map(|m| Inputs { mesh: Some(m.clone()), ..self.inputs.clone() }).collect()
         };
-        if self.vat_fps.is_some_and(|f| !(f.is_finite() && f > 0.0 && f <= 1000.0)) {
-            return Err(Error::input("command line", "--vat-fps must be a rate in (0, 1000]"));
-        }
         Ok(BakeJobs {
             inputs,
             settings,
@@ -250,41 +257,58 @@ fn run_one(jobs: &BakeJobs, inputs: &Inputs, progress: &Progress) -> Result<Stri
         Format::Glb => "glb",
         Format::Gltf => "gltf",
     };
-    let path = jobs.out_dir.join(format!("{stem}.{ext}"));
     let step = progress.job(&stem, 4 + jobs.validate as u64);
     step.next("loading mesh and rig");
     let l = inputs.load()?;
     step.next("evaluating targets and clips");
     let s = &jobs.settings;
     let baked = bake::bake(&l.model, &l.facs, &l.mesh, s)?;
+    if let Some(fps) = jobs.vat_fps {
+        for (clip, _) in &baked.clips {
+            let bytes = ((clip.duration * fps).ceil() + 1.0) * l.mesh.positions.len() as f64 * 12.0;
+            crate::input::limits::Budget::memory(
+                "command line",
+                &format!("the vertex animation texture of clip `{}` at --vat-fps {fps}", clip.name),
+                bytes,
+                "lower --vat-fps or shorten the clip",
+            )?;
+        }
+    }
     let bake_s = timer.seconds();
     step.next("writing glTF");
+    // Every file goes to a staging folder first and is renamed into place only
+    // when the whole set (and its validation) succeeded.
+    let mut set = crate::write::atomic::OutputSet::new(&jobs.out_dir, &stem)?;
+    if jobs.format == Format::Gltf {
+        set.stage(&format!("{stem}.bin"))?;
+    }
+    let name = format!("{stem}.{ext}");
+    let path = set.stage(&name)?;
+    let final_path = set.final_path(&name);
     let provenance = bake::provenance(&l, &baked, s);
     let options = bake::WriteOptions { format: jobs.format, interpolation: s.interpolation, dense: jobs.dense };
-    let mut written = bake::write(&path, options, &l.mesh, &baked, provenance)?;
-    let bytes: u64 = written.iter().map(|p| std::fs::metadata(p).map(|m| m.len()).unwrap_or(0)).sum();
+    let gltf_files = bake::write(&path, options, &l.mesh, &baked, provenance)?;
+    let bytes: u64 = gltf_files.iter().map(|p| std::fs::metadata(p).map(|m| m.len()).unwrap_or(0)).sum();
     if jobs.exr {
-        let exr = jobs.out_dir.join(format!("{stem}.targets.exr"));
         crate::write::exr::write_rows(
-            &exr,
+            &set.stage(&format!("{stem}.targets.exr"))?,
             &crate::write::exr::targets_rows(&l.mesh, &baked.targets),
             "facebake targets",
         )?;
-        written.push(exr);
     }
     if let Some(fps) = jobs.vat_fps {
         for (clip, _) in &baked.clips {
-            let vat = jobs.out_dir.join(format!("{stem}.{}.vat.exr", clip.name));
             crate::write::exr::write_rows(
-                &vat,
+                &set.stage(&format!("{stem}.{}.vat.exr", clip.name))?,
                 &crate::write::exr::clip_rows(&l.model, &l.mesh, clip, fps),
                 &clip.name,
             )?;
-            written.push(vat);
         }
     }
+    let report_name = format!("{stem}.report.json");
+    let report_path = set.stage(&report_name)?;
     let mut report = json!({
-        "output": written.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+        "output": set_names(&set, &report_name),
         "bytes": bytes,
         "mesh": l.mesh.origin,
         "targets": {
@@ -300,28 +324,48 @@ fn run_one(jobs: &BakeJobs, inputs: &Inputs, progress: &Progress) -> Result<Stri
     let mut verdict = String::new();
     if jobs.validate {
         step.next("re-importing and validating");
-        let v = validate::validate_file(&path, &l)?;
-        verdict = format!(", validation {}", if v.passed { "passed" } else { "FAILED" });
+        let mut v = validate::validate_file(&path, &l).map_err(|e| renamed(e, &path, &final_path))?;
+        v.file = final_path.display().to_string();
+        if !v.passed {
+            step.done();
+            return Err(Error::ValidationFailed(format!(
+                "{}: {}; nothing was written (bake with --no-validate to keep the file for inspection)",
+                final_path.display(),
+                v.summary()
+            )));
+        }
+        verdict = ", validation passed".to_string();
         report["validation"] = serde_json::to_value(&v).expect("report serialises");
         report["seconds"]["validate"] = json!(timer.seconds() - bake_s);
-        if !v.passed {
-            write_report(&path, &report)?;
-            step.done();
-            return Err(Error::ValidationFailed(format!("{}: {}", path.display(), v.summary())));
-        }
     }
     report["seconds"]["total"] = json!(timer.seconds());
-    write_report(&path, &report)?;
+    crate::write::atomic::write_bytes(&report_path, serde_json::to_string_pretty(&report).expect("JSON").as_bytes())?;
+    let report_final = set.final_path(&report_name);
+    set.commit()?;
     step.done();
     Ok(format!(
         "{}: {} targets, {} clips, {:.2} MB, {:.1} s{verdict}; report {}",
-        path.display(),
+        final_path.display(),
         baked.targets.len(),
         baked.clips.len(),
         bytes as f64 / 1e6,
         timer.seconds(),
-        report_path(&path).display()
+        report_final.display()
     ))
+}
+
+/// The final paths of the files staged so far, without the report itself.
+fn set_names(set: &crate::write::atomic::OutputSet, report: &str) -> Vec<String> {
+    set.names().iter().filter(|n| *n != report).map(|n| set.final_path(n).display().to_string()).collect()
+}
+
+/// An error about the staged file, told under its final name.
+fn renamed(e: Error, staged: &std::path::Path, final_path: &std::path::Path) -> Error {
+    let (staged, to) = (staged.display().to_string(), final_path.display().to_string());
+    match e {
+        Error::Input { origin, message } => Error::Input { origin: origin.replace(&staged, &to), message },
+        other => other,
+    }
 }
 
 /// The output file stem of an input: its OBJ's stem, or `facebake_head`.
@@ -331,15 +375,4 @@ fn stem(inputs: &Inputs) -> String {
         .as_ref()
         .and_then(|m| m.file_stem())
         .map_or("facebake_head".to_string(), |s| s.to_string_lossy().to_string())
-}
-
-fn report_path(path: &std::path::Path) -> PathBuf {
-    path.with_extension("report.json")
-}
-
-fn write_report(path: &std::path::Path, report: &Value) -> Result<()> {
-    crate::write::atomic::write_bytes(
-        &report_path(path),
-        serde_json::to_string_pretty(report).expect("JSON").as_bytes(),
-    )
 }

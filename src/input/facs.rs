@@ -11,6 +11,8 @@ use std::collections::BTreeMap;
 use serde::Deserialize;
 
 use crate::error::{Error, Result};
+use crate::input::limits::MAX_SECONDS;
+use crate::model::Pose;
 
 /// The built-in tables, `assets/facs.toml`.
 pub const BUILTIN_TOML: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/facs.toml"));
@@ -131,6 +133,17 @@ impl Emotion {
     }
 }
 
+/// A contraction rate within ±[`Pose::MAX_CONTRACTION`], or a jaw angle within
+/// ±[`Pose::MAX_JAW_DEG`] degrees.
+fn rate_in_range(kind: &str, rate: f64) -> std::result::Result<(), String> {
+    let max = if kind == "jaw" { Pose::MAX_JAW_DEG } else { Pose::MAX_CONTRACTION };
+    if rate.is_finite() && rate.abs() <= max {
+        Ok(())
+    } else {
+        Err(format!("rate of `{kind}` = {rate}: expected a number from -{max} to {max}"))
+    }
+}
+
 /// The name of the neutral region expression in Table 2.
 pub const NEUTRAL: &str = "neutral";
 
@@ -172,24 +185,38 @@ impl Facs {
             return Err(format!("format `{}`, expected `facebake-facs-1`", self.format));
         }
         let known_kind = |id: &str| self.muscles.iter().any(|m| m.id == id);
+        let twice = |ids: Vec<String>, what: &str| match ids.iter().enumerate().find(|(i, id)| ids[..*i].contains(id)) {
+            Some((_, id)) => Err(format!("{what} `{id}` is listed twice; names must be unique")),
+            None => Ok(()),
+        };
+        twice(self.muscles.iter().map(|m| m.id.clone()).collect(), "muscle")?;
+        twice(self.expressions.iter().map(|e| e.id.clone()).collect(), "expression")?;
+        twice(self.action_units.iter().map(|a| format!("AU{}", a.au)).collect(), "action_unit")?;
         for au in &self.action_units {
             for (kind, rate) in &au.rates {
                 if !known_kind(kind) {
                     return Err(format!("action_unit AU{}: unknown muscle `{kind}`", au.au));
                 }
-                if !rate.is_finite() {
-                    return Err(format!("action_unit AU{}: rate of `{kind}` is not finite", au.au));
-                }
+                rate_in_range(kind, *rate).map_err(|m| format!("action_unit AU{}: {m}", au.au))?;
             }
         }
         for e in &self.expressions {
             for (kind, rate) in &e.rates {
-                if !known_kind(kind) || !rate.is_finite() {
-                    return Err(format!("expression `{}`: bad rate for `{kind}`", e.id));
+                if !known_kind(kind) {
+                    return Err(format!("expression `{}`: unknown muscle `{kind}`", e.id));
                 }
+                rate_in_range(kind, *rate).map_err(|m| format!("expression `{}`: {m}", e.id))?;
             }
             let a = e.appearance_s;
-            if !(a.shortest > 0.0 && a.shortest <= a.representative && a.representative <= a.longest) {
+            for (field, t) in [("shortest", a.shortest), ("representative", a.representative), ("longest", a.longest)] {
+                if !(t.is_finite() && t > 0.0 && t <= MAX_SECONDS) {
+                    return Err(format!(
+                        "expression `{}`: appearance_s.{field} = {t}: expected a number above 0 and at most {MAX_SECONDS}",
+                        e.id
+                    ));
+                }
+            }
+            if !(a.shortest <= a.representative && a.representative <= a.longest) {
                 return Err(format!(
                     "expression `{}`: appearance times must satisfy 0 < shortest <= representative <= longest",
                     e.id
@@ -204,6 +231,9 @@ impl Facs {
             }
             if self.emotions.iter().filter(|o| o.id == em.id).count() > 1 {
                 return Err(format!("emotion `{}` is listed twice", em.id));
+            }
+            if self.emotions.iter().filter(|o| o.number == em.number).count() > 1 {
+                return Err(format!("emotion number {} is used twice (`{}` and another)", em.number, em.id));
             }
         }
         Ok(())

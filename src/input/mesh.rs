@@ -85,7 +85,7 @@ impl Mesh {
 
     /// Loads an OBJ file; `unit_m` is metres per file unit.
     pub fn from_obj_file(path: &Path, unit_m: f64) -> Result<Mesh> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = crate::input::limits::read_text(path, crate::input::limits::MAX_OBJ_BYTES)?;
         Mesh::from_obj_text(&text, &path.display().to_string(), unit_m)
     }
 
@@ -158,6 +158,22 @@ impl Mesh {
                 p.x,
                 p.y,
                 p.z
+            ));
+        }
+        use crate::input::limits::{MAX_COORDINATE, MAX_VERTICES};
+        if self.positions.len() > MAX_VERTICES {
+            return Err(format!("{} vertices: at most {MAX_VERTICES} are accepted", self.positions.len()));
+        }
+        if let Some(i) = self.positions.iter().position(|p| p.abs().max_element() > MAX_COORDINATE) {
+            return Err(format!("vertex {i} (OBJ `v` line {}) lies beyond ±{MAX_COORDINATE} units", i + 1));
+        }
+        let (lo, hi) = self.bounds(None);
+        let extent = hi - lo;
+        if extent.to_array().iter().filter(|e| **e > 0.0).count() < 2 || self.head_height() <= 0.0 {
+            return Err(format!(
+                "the mesh is a point or a line, or has no height (extent {:?} units, height of the skin {}); expected a head",
+                extent.to_array(),
+                self.head_height()
             ));
         }
         if !self.corner_uv.is_empty() && self.corner_uv.len() != self.corner_vertex.len() {

@@ -2,6 +2,7 @@
 //! resolved once into a checked [`Loaded`] (rig file → [`FaceModel`]).
 
 pub mod facs;
+pub mod limits;
 pub mod mesh;
 pub mod rig;
 pub mod timeline;
@@ -10,7 +11,7 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::model::FaceModel;
 use facs::Facs;
 use mesh::Mesh;
@@ -22,7 +23,7 @@ pub struct Inputs {
     /// A face mesh (OBJ); default: the built-in MakeHuman hm08 head.
     #[arg(long, value_name = "OBJ")]
     pub mesh: Option<PathBuf>,
-    /// Metres per unit of --mesh.
+    /// Metres per unit of --mesh, from 1e-6 to 1000 (0.1 for MakeHuman's decimetres).
     #[arg(long, value_name = "M", default_value_t = 1.0)]
     pub unit: f64,
     /// A rig file (TOML, docs/RIG.md); default: the built-in hm08 rig.
@@ -47,9 +48,10 @@ pub struct Loaded {
     pub model: FaceModel,
 }
 
-/// Reads a text file; errors name it.
+/// Reads a rig, FACS or timeline file (a regular file of at most
+/// [`limits::MAX_TEXT_BYTES`]); errors name it.
 pub fn read_text(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|e| Error::io(path, e))
+    limits::read_text(path, limits::MAX_TEXT_BYTES)
 }
 
 impl Inputs {
@@ -66,6 +68,7 @@ impl Inputs {
         };
         let facs_origin = self.facs.as_ref().map_or("assets/facs.toml".to_string(), |p| p.display().to_string());
         let facs = Facs::from_toml(&facs_text, &facs_origin)?;
+        limits::number("command line", "--unit", self.unit, limits::UNIT_M)?;
         let mesh = match &self.mesh {
             Some(p) => Mesh::from_obj_file(p, self.unit)?,
             None => Mesh::builtin_head(),

@@ -11,6 +11,7 @@ use serde::Deserialize;
 use crate::bake::clips::{Clip, ClipBuilder, ClipInfo, TimeChoice};
 use crate::error::{Error, Result};
 use crate::input::facs::{Facs, Region};
+use crate::input::limits::{self, MAX_EVENTS, MAX_INTENSITY, MAX_SECONDS};
 use crate::model::timing::Pattern;
 use crate::model::FaceModel;
 
@@ -75,6 +76,17 @@ impl Timeline {
         if t.format != "facebake-timeline-1" {
             return Err(Error::input(origin, format!("format `{}`, expected `facebake-timeline-1`", t.format)));
         }
+        limits::count(origin, "events", t.events.len(), MAX_EVENTS)?;
+        if let Some(end) = t.end {
+            limits::number(origin, "end", end, 0.0..=MAX_SECONDS)?;
+        }
+        for (i, e) in t.events.iter().enumerate() {
+            limits::number(origin, &format!("event[{i}].at"), e.at, 0.0..=MAX_SECONDS)?;
+            limits::number(origin, &format!("event[{i}].intensity"), e.intensity, 0.0..=MAX_INTENSITY)?;
+            if let Some(d) = e.transition {
+                limits::positive(origin, &format!("event[{i}].transition"), d, MAX_SECONDS)?;
+            }
+        }
         Ok(t)
     }
 
@@ -102,20 +114,11 @@ impl Timeline {
         let mut b = ClipBuilder::new(model, facs, time, pattern);
         let mut free_at = 0.0;
         for (i, e) in self.events.iter().enumerate() {
-            if !(e.at.is_finite() && e.at >= 0.0) {
-                return Err(bad(i, format!("time at = {} is negative or not a number", e.at)));
-            }
             if e.at < free_at {
                 return Err(bad(
                     i,
                     format!("starts at {} s, overlapping the previous change, which ends at {free_at:.3} s", e.at),
                 ));
-            }
-            if !(e.intensity.is_finite() && (0.0..=10.0).contains(&e.intensity)) {
-                return Err(bad(i, format!("intensity {} must be from 0 to 10", e.intensity)));
-            }
-            if e.transition.is_some_and(|d| !(d.is_finite() && d > 0.0)) {
-                return Err(bad(i, "transition must be a positive number of seconds".into()));
             }
             let targets = self.targets(facs, e).map_err(|m| bad(i, m))?;
             let mut start = e.at;
@@ -125,8 +128,14 @@ impl Timeline {
             let refs = [0, 1, 2].map(|r| targets[r].as_deref());
             free_at = b.go_to(start, refs, e.intensity, e.transition).map_err(|m| bad(i, m.message()))?;
         }
+        if free_at > MAX_SECONDS {
+            return Err(Error::input(
+                origin,
+                format!("the last change ends at {free_at:.3} s, after the {MAX_SECONDS} s limit of a clip"),
+            ));
+        }
         if let Some(end) = self.end {
-            if !(end.is_finite() && end >= free_at) {
+            if end < free_at {
                 return Err(Error::input(
                     origin,
                     format!("end = {end} s comes before the last change ends ({free_at:.3} s)"),

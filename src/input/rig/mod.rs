@@ -11,6 +11,7 @@ mod resolve;
 use serde::Deserialize;
 
 use crate::error::{Error, Result};
+use crate::input::limits;
 use crate::model::Part;
 pub use resolve::resolve;
 
@@ -235,7 +236,64 @@ impl RigFile {
         if rig.format != "facebake-rig-1" {
             return Err(Error::input(origin, format!("format `{}`, expected `facebake-rig-1`", rig.format)));
         }
+        rig.check_numbers(origin)?;
         Ok(rig)
+    }
+
+    /// Every number finite and within [`limits`]: lengths and coordinates within
+    /// ±[`MAX_COORDINATE`](limits::MAX_COORDINATE) mesh units, multiples of a
+    /// muscle's length up to [`MAX_RELATIVE`](limits::MAX_RELATIVE), angles in
+    /// (0°, 180°). Relations between them (rs < rf, l < L) are checked on resolve.
+    fn check_numbers(&self, origin: &str) -> Result<()> {
+        use limits::{MAX_COORDINATE as C, MAX_RELATIVE as R};
+        let n = |field: String, v: f64, range: std::ops::RangeInclusive<f64>| limits::number(origin, &field, v, range);
+        let coords = |field: String, v: &[f64]| v.iter().try_for_each(|&x| n(field.clone(), x, -C..=C).map(|_| ()));
+        let point = |at: String, p: &PointSpec| -> Result<()> {
+            for (i, (_, w)) in p.vertices.iter().flatten().enumerate() {
+                n(format!("{at}.vertices[{i}] weight"), *w, 0.0..=C)?;
+            }
+            coords(format!("{at}.xyz"), p.xyz.as_ref().map_or(&[][..], |x| &x[..]))?;
+            n(format!("{at}.normal_offset"), p.normal_offset, -C..=C)?;
+            coords(format!("{at}.offset"), &p.offset)
+        };
+        for (i, m) in self.linear.iter().enumerate() {
+            let at = format!("linear[{i}]");
+            point(format!("{at}.v1"), &m.v1)?;
+            point(format!("{at}.v2"), &m.v2)?;
+            limits::positive(origin, &format!("{at}.half_angle_deg"), m.half_angle_deg, 180.0)?;
+            for (f, v) in [("rs", m.rs), ("rf", m.rf), ("scale", m.scale)] {
+                limits::positive(origin, &format!("{at}.{f}"), v, R)?;
+            }
+        }
+        for (i, m) in self.sphincters.iter().enumerate() {
+            let at = format!("sphincter[{i}]");
+            point(format!("{at}.centre"), &m.centre)?;
+            coords(format!("{at}.x_axis"), &m.x_axis)?;
+            coords(format!("{at}.y_axis"), &m.y_axis)?;
+            coords(format!("{at}.depth"), &m.depth)?;
+            for (f, v) in [("lx", m.lx), ("ly", m.ly)] {
+                limits::positive(origin, &format!("{at}.{f}"), v, C)?;
+            }
+            limits::positive(origin, &format!("{at}.scale"), m.scale, R)?;
+            n(format!("{at}.core"), m.core, 0.0..=C)?;
+        }
+        if let Some(j) = &self.jaw {
+            point("jaw.pivot".into(), &j.pivot)?;
+            if let Some(d) = &j.d_origin {
+                point("jaw.d_origin".into(), d)?;
+            }
+            coords("jaw.axis".into(), &j.axis)?;
+            limits::positive(origin, "jaw.l", j.l, C)?;
+            limits::positive(origin, "jaw.L", j.big_l, C)?;
+            n("jaw.min_weight".into(), j.min_weight, -C..=C)?;
+            coords("jaw.height_band".into(), j.height_band.as_ref().map_or(&[][..], |b| &b[..]))?;
+        }
+        for (i, m) in self.masks.iter().enumerate() {
+            if m.min.is_nan() || m.max.is_nan() {
+                return Err(Error::input(origin, format!("mask[{i}] `{}`: min and max must be numbers", m.name)));
+            }
+        }
+        Ok(())
     }
 
     /// The built-in hm08 rig.

@@ -47,6 +47,7 @@ struct Context<'a> {
     normals: Vec<DVec3>,
     mirror: Option<Vec<u32>>,
     masks: &'a [MaskSpec],
+    mask_cache: std::cell::RefCell<HashMap<String, Vec<bool>>>,
 }
 
 impl<'a> Context<'a> {
@@ -67,6 +68,7 @@ impl<'a> Context<'a> {
             normals: mesh.vertex_normals(&mesh.positions),
             mirror,
             masks: &rig.masks,
+            mask_cache: Default::default(),
         })
     }
 
@@ -185,10 +187,23 @@ impl<'a> Context<'a> {
                 if at.matches("mask `").count() > self.masks.len() {
                     return Err(self.err(at, format!("mask `{name}` refers to itself through its groups")));
                 }
-                let inner = self.selection(&format!("{at}: mask `{name}`"), &mask.groups)?;
-                let weights = self.weight_map(at, &mask.weight_map)?;
-                for (i, s) in sel.iter_mut().enumerate() {
-                    *s |= inner[i] && weights[i] >= mask.min && weights[i] < mask.max;
+                // Each mask is resolved once: masks naming masks (many times each)
+                // would otherwise take exponential time.
+                let cached = self.mask_cache.borrow().get(name).cloned();
+                let inner = match cached {
+                    Some(inner) => inner,
+                    None => {
+                        let weights = self.weight_map(at, &mask.weight_map)?;
+                        let groups = self.selection(&format!("{at}: mask `{name}`"), &mask.groups)?;
+                        let inner: Vec<bool> = (0..groups.len())
+                            .map(|i| groups[i] && weights[i] >= mask.min && weights[i] < mask.max)
+                            .collect();
+                        self.mask_cache.borrow_mut().insert(name.clone(), inner.clone());
+                        inner
+                    }
+                };
+                for (s, m) in sel.iter_mut().zip(&inner) {
+                    *s |= *m;
                 }
             } else {
                 let groups: Vec<_> = self
