@@ -65,6 +65,27 @@ pub struct Settings {
     pub check_rate: f64,
 }
 
+impl Default for Settings {
+    /// The settings of a plain `facebake bake` (every set and clip, pattern III,
+    /// representative times, intensity 1, 1 s hold, linear keys).
+    fn default() -> Settings {
+        Settings {
+            sets: vec![TargetSet::Muscles, TargetSet::Facs, TargetSet::Expressions],
+            clips: vec![ClipSet::Onsets, ClipSet::Emotions, ClipSet::Timelines],
+            emotions: vec![],
+            timelines: vec![("assets/story.timeline.toml".into(), STORY.into())],
+            pattern: Pattern::III,
+            time: TimeChoice::Representative,
+            intensity: 1.0,
+            hold: 1.0,
+            interpolation: Interpolation::Linear,
+            key_tolerance: 2e-3,
+            jaw_tolerance: 2.5e-4,
+            check_rate: crate::validate::SAMPLE_RATE,
+        }
+    }
+}
+
 /// The built-in story timeline.
 pub const STORY: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/story.timeline.toml"));
 
@@ -150,22 +171,8 @@ pub fn bake(model: &FaceModel, facs: &Facs, mesh: &Mesh, s: &Settings) -> Result
             "clips drive the muscle basis: add `muscles` to --sets, or bake with --clips none",
         ));
     }
-    let largest_jaw = clips.iter().flat_map(|c| c.jaw.transitions.iter().flat_map(|x| [x.from, x.to])).fold(
-        facs.expressions.iter().filter_map(|e| e.rates.get("jaw")).fold(0.0, |a: f64, b| a.max(*b))
-            * s.intensity.max(1.0),
-        f64::max,
-    );
-    if largest_jaw > Pose::MAX_JAW_DEG {
-        return Err(Error::input(
-            "command line",
-            format!(
-                "--intensity {} opens the jaw to {largest_jaw:.1}°, beyond the model's {}°; lower --intensity",
-                s.intensity,
-                Pose::MAX_JAW_DEG
-            ),
-        ));
-    }
-    let jaw = JawSteps::plan(model, largest_jaw, s.jaw_tolerance * mesh.head_height());
+    let jaw = jaw_steps(model, facs, mesh, &clips, s)?;
+    let largest_jaw = jaw.max_deg;
     let planned = targets::plan(model, facs, &s.sets, jaw)?;
     if planned.len() > limits::MAX_TARGETS {
         return Err(Error::input(
@@ -188,6 +195,27 @@ pub fn bake(model: &FaceModel, facs: &Facs, mesh: &Mesh, s: &Settings) -> Result
         })
         .collect();
     Ok(Baked { targets, clips, jaw })
+}
+
+/// The jaw in-betweens for `clips` and the tables' largest jaw angle (times
+/// `--intensity` when above 1), refused beyond [`Pose::MAX_JAW_DEG`].
+pub fn jaw_steps(model: &FaceModel, facs: &Facs, mesh: &Mesh, clips: &[Clip], s: &Settings) -> Result<JawSteps> {
+    let largest_jaw = clips.iter().flat_map(|c| c.jaw.transitions.iter().flat_map(|x| [x.from, x.to])).fold(
+        facs.expressions.iter().filter_map(|e| e.rates.get("jaw")).fold(0.0, |a: f64, b| a.max(*b))
+            * s.intensity.max(1.0),
+        f64::max,
+    );
+    if largest_jaw > Pose::MAX_JAW_DEG {
+        return Err(Error::input(
+            "command line",
+            format!(
+                "--intensity {} opens the jaw to {largest_jaw:.1}°, beyond the model's {}°; lower --intensity",
+                s.intensity,
+                Pose::MAX_JAW_DEG
+            ),
+        ));
+    }
+    Ok(JawSteps::plan(model, largest_jaw, s.jaw_tolerance * mesh.head_height()))
 }
 
 /// Every clip's values within the model's range (contraction rates within

@@ -14,16 +14,20 @@ pub struct ValidateArgs {
     /// The mesh it was baked from (default: the built-in head).
     #[arg(long, value_name = "OBJ")]
     pub mesh: Option<PathBuf>,
-    /// Metres per unit of --mesh.
+    /// Metres per unit of --mesh, from 1e-6 to 1000.
     #[arg(long, value_name = "M", default_value_t = 1.0)]
     pub unit: f64,
-    /// The rig it was baked from (default: the rig stored in the file).
+    /// The rig it was baked from (default: the rig stored in the file). Needed for
+    /// files whose extras were dropped (Blender re-saves): they are then compared
+    /// with a default bake of --rig/--facs, matched by target and clip name.
     #[arg(long, value_name = "TOML")]
     pub rig: Option<PathBuf>,
     /// FACS tables (default: built-in).
     #[arg(long, value_name = "TOML")]
     pub facs: Option<PathBuf>,
-    /// Where to write the report as JSON (default: FILE with .validation.json).
+    /// Where to write the report as JSON (default: FILE with .validation.json beside
+    /// FILE, or in the current folder when FILE's folder cannot be written). Never
+    /// the input file itself.
     #[arg(long, value_name = "JSON")]
     pub json: Option<PathBuf>,
     /// Also compare vertex positions computed by another reader (three.js,
@@ -39,32 +43,88 @@ pub struct ValidateArgs {
 /// Validates and reports.
 pub fn run(a: &ValidateArgs) -> Result<()> {
     use crate::validate;
+    let inputs_given = [Some(&a.file), a.reference.as_ref(), a.rig.as_ref(), a.facs.as_ref(), a.mesh.as_ref()];
+    let json_path = |ext: &str| -> Result<(PathBuf, bool)> {
+        match &a.json {
+            Some(p) => {
+                if let Some(input) = inputs_given.iter().flatten().find(|i| same_file(p, i)) {
+                    return Err(Error::input(
+                        "command line",
+                        format!(
+                            "--json {} is an input of this run ({}); give another path",
+                            p.display(),
+                            input.display()
+                        ),
+                    ));
+                }
+                Ok((p.clone(), true))
+            }
+            None => Ok((a.file.with_extension(ext), false)),
+        }
+    };
     if let Some(other) = &a.reference {
+        let json = json_path("reference.json")?;
         let report = validate::reference::compare(&a.file, other)?;
         crate::say!("{}", report.table().trim_end());
-        write_json(&a.json.clone().unwrap_or_else(|| a.file.with_extension("reference.json")), &report)?;
+        write_json(json, &report)?;
         return finish(report.passed, &report.summary());
     }
-    let imported = validate::read::read(&a.file)?;
-    let rig = match &a.rig {
-        Some(_) => None,
-        None => Some(validate::read::stored_rig(&imported, &a.file)?),
+    let json = json_path("validation.json")?;
+    let mut imported = validate::read::read(&a.file)?;
+    let stripped = imported.provenance.is_none();
+    let rig = match (&a.rig, stripped) {
+        (Some(_), _) => None,
+        (None, false) => Some(validate::read::stored_rig(&imported, &a.file)?),
+        (None, true) => {
+            return Err(Error::input(
+                a.file.display(),
+                "asset.extras.facebake is missing: not a facebake file, or its extras were dropped (a Blender \
+                 re-save drops them); give the rig and tables it was baked with: --rig FILE [--facs FILE]",
+            ))
+        }
     };
     let inputs = Inputs { mesh: a.mesh.clone(), unit: a.unit, rig: a.rig.clone(), facs: a.facs.clone() };
     let l = inputs.load_with_rig_text(rig)?;
+    let origin = a.file.display().to_string();
+    if stripped {
+        let notes = validate::stripped::restore(&mut imported, &l, &origin)?;
+        imported.notes.extend(notes);
+    }
+    for note in &imported.notes {
+        crate::say!("note: {note}");
+    }
     let mut report = validate::validate_imported(&imported, &a.file, &l)?;
     for ext in &a.external {
         report.clips.push(validate::external::compare(ext, &l)?);
     }
     report.passed = report.targets.iter().chain(&report.clips).all(|r| r.passed);
     crate::say!("{}", report.table().trim_end());
-    write_json(&a.json.clone().unwrap_or_else(|| a.file.with_extension("validation.json")), &report)?;
+    write_json(json, &report)?;
     finish(report.passed, &report.summary())
 }
 
-fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
-    crate::write::atomic::write_bytes(path, serde_json::to_string_pretty(value).expect("JSON").as_bytes())?;
-    crate::say!("report: {}", path.display());
+/// Whether `a` and `b` name the same existing file.
+fn same_file(a: &Path, b: &Path) -> bool {
+    matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
+}
+
+/// Writes the JSON report to `path`; a default path whose folder cannot be written
+/// falls back to the current folder, and failing that the report stays on
+/// standard output only (the verdict and exit code do not depend on it).
+fn write_json((path, explicit): (PathBuf, bool), value: &impl serde::Serialize) -> Result<()> {
+    let text = serde_json::to_string_pretty(value).expect("JSON");
+    let write = |p: &Path| crate::write::atomic::write_bytes(p, text.as_bytes());
+    match write(&path) {
+        Ok(()) => crate::say!("report: {}", path.display()),
+        Err(e) if explicit => return Err(e),
+        Err(e) => {
+            let here = PathBuf::from(path.file_name().expect("a file name"));
+            match write(&here) {
+                Ok(()) => crate::say!("report: {} (could not write beside the input: {e})", here.display()),
+                Err(_) => crate::say!("report not written ({e}); give --json PATH to keep it"),
+            }
+        }
+    }
     Ok(())
 }
 

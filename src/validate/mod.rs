@@ -8,6 +8,7 @@ pub mod external;
 pub mod interp;
 pub mod read;
 pub mod reference;
+pub mod stripped;
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -254,10 +255,29 @@ pub fn validate_imported(imported: &Imported, path: &Path, l: &Loaded) -> Result
             format!("{width} targets but {} records and {} targetNames", records.len(), imported.target_names.len()),
         ));
     }
+    check_target_names(&imported.target_names, &records, &origin)?;
     let targets = compare_targets(imported, &matching, l, &records, &origin)?;
     let clips = compare_clips(imported, &matching, l, &origin)?;
     let passed = targets.iter().chain(&clips).all(|r| r.passed);
     Ok(Report { file: origin, head_height_mm: l.mesh.head_height() * l.mesh.unit_m * 1e3, targets, clips, passed })
+}
+
+/// The names readers show (`targetNames`: Blender's shape keys, three.js's
+/// dictionary) must be the stored targets', in order and each once.
+fn check_target_names(names: &[String], records: &[(String, TargetSet, PoseRecord)], origin: &str) -> Result<()> {
+    for (i, (name, (record, _, _))) in names.iter().zip(records).enumerate() {
+        if name != record {
+            return Err(Error::ValidationFailed(format!(
+                "{origin}: mesh.extras.targetNames[{i}] is `{name}` but target {i} is `{record}`: readers would show the wrong label"
+            )));
+        }
+        if names[..i].contains(name) {
+            return Err(Error::ValidationFailed(format!(
+                "{origin}: mesh.extras.targetNames[{i}] `{name}` names two targets"
+            )));
+        }
+    }
+    Ok(())
 }
 
 #[derive(serde::Deserialize)]

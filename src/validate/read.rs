@@ -11,11 +11,20 @@ use serde_json::Value;
 
 use super::interp::{Interpolation, Sampler};
 use crate::error::{Error, Result};
+use crate::input::limits;
 
 /// Largest accessor element count accepted (far above any face mesh).
 const MAX_COUNT: usize = 1 << 26;
 /// Largest file accepted, bytes.
-const MAX_FILE: u64 = 1 << 31;
+const MAX_FILE: u64 = limits::MAX_GLTF_BYTES;
+/// Largest zero-filled buffer made for accessors without data, bytes.
+const MAX_ZEROS: u64 = 1 << 28;
+/// Animation channel paths of glTF 2.0 itself.
+const CHANNEL_PATHS: [&str; 4] = ["translation", "rotation", "scale", "weights"];
+/// Required extensions that change how geometry is stored: files using them
+/// cannot be compared.
+const UNREADABLE_EXTENSIONS: [&str; 3] =
+    ["KHR_draco_mesh_compression", "EXT_meshopt_compression", "KHR_mesh_quantization"];
 
 /// One target's position and normal deltas, per vertex.
 pub type TargetDeltas = (Vec<[f32; 3]>, Vec<[f32; 3]>);
@@ -54,6 +63,8 @@ pub struct Imported {
     pub primitives: Vec<Primitive>,
     /// Animations targeting mesh 0's weights.
     pub animations: Vec<Animation>,
+    /// What was read differently from the file or skipped (one line each).
+    pub notes: Vec<String>,
 }
 
 fn extras(raw: &gltf::json::Extras) -> Option<Value> {
@@ -75,24 +86,29 @@ pub fn stored_rig(imported: &Imported, path: &Path) -> Result<(String, String)> 
     Ok((format!("{} (stored rig)", path.display()), text.to_string()))
 }
 
-/// Reads `path`; any problem is an input error naming the file.
+/// Reads `path`; any problem is an input error naming the file. Any glTF 2.0
+/// file is read as the specification says, also where the `gltf` crate would
+/// refuse or panic: see [`patch`].
 pub fn read(path: &Path) -> Result<Imported> {
     let origin = path.display().to_string();
     let bad = |m: String| Error::input(&origin, m);
-    let size = std::fs::metadata(path).map_err(|e| Error::io(path, e))?.len();
-    if size > MAX_FILE {
-        return Err(bad(format!("{size} bytes is larger than the {MAX_FILE}-byte limit")));
-    }
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let bytes = limits::read_bytes(path, MAX_FILE)?;
     check_glb_header(&bytes).map_err(bad)?;
-    let not_gltf = |e: gltf::Error| bad(format!("not a valid glTF 2.0 file: {}", shorten(&e.to_string())));
+    let not_gltf = |e: String| bad(format!("not a valid glTF 2.0 file: {}", shorten(&e)));
+    let (json, blob) = if bytes.starts_with(b"glTF") {
+        let glb = gltf::Glb::from_slice(&bytes).map_err(|e| not_gltf(e.to_string()))?;
+        (glb.json.into_owned(), glb.bin.map(|b| b.into_owned()))
+    } else {
+        (bytes, None)
+    };
+    let mut json: Value = serde_json::from_slice(&json).map_err(|e| not_gltf(e.to_string()))?;
+    let patched = patch(&mut json).map_err(bad)?;
+    let root: gltf::json::Root = serde_json::from_value(json).map_err(|e| not_gltf(e.to_string()))?;
     // gltf-json's validation indexes `accessors` by each primitive's POSITION before
     // checking that index, so it is checked first here.
-    let raw = Gltf::from_slice_without_validation(&bytes).map_err(not_gltf)?;
-    check_position_indices(raw.document.as_json()).map_err(bad)?;
-    let gltf =
-        Gltf { document: gltf::Document::from_json(raw.document.into_json()).map_err(not_gltf)?, blob: raw.blob };
-    let buffers = load_buffers(&gltf, path).map_err(bad)?;
+    check_position_indices(&root).map_err(bad)?;
+    let gltf = Gltf { document: gltf::Document::from_json(root).map_err(|e| not_gltf(e.to_string()))?, blob };
+    let buffers = load_buffers(&gltf, path, patched.zeros).map_err(bad)?;
     check_accessors(&gltf, &buffers).map_err(bad)?;
     let get = |b: gltf::Buffer| buffers.get(b.index()).map(|v| v.as_slice());
     let mesh = gltf.meshes().next().ok_or_else(|| bad("has no mesh".into()))?;
@@ -197,13 +213,154 @@ pub fn read(path: &Path) -> Result<Imported> {
             });
         }
     }
+    check_work(&animations, primitives.iter().map(|p| p.base.len()).sum()).map_err(bad)?;
     Ok(Imported {
+        notes: patched.notes,
         provenance: extras(&gltf.document.as_json().asset.extras).and_then(|e| e.get("facebake").cloned()),
         target_names,
         target_records: mesh_extras.and_then(|e| e.get("facebake").and_then(|f| f.get("targets")).cloned()),
         primitives,
         animations,
     })
+}
+
+/// What [`patch`] changed.
+struct Patched {
+    /// `(buffer index, byte length)` of a zero-filled buffer added for accessors
+    /// without data.
+    zeros: Option<(usize, usize)>,
+    /// One line per change, for the report.
+    notes: Vec<String>,
+}
+
+/// Rewrites the parts of a spec-valid glTF that the `gltf` crate refuses or
+/// panics on, before handing the JSON to it:
+/// * animation channels whose `target.path` is not one of glTF 2.0's own (e.g.
+///   `pointer` from KHR_animation_pointer) are removed, with a note: the crate
+///   panics on them, and only `weights` is compared;
+/// * required extensions the crate does not know are dropped (none of them changes
+///   the positions and weights compared), except those that compress geometry,
+///   which are refused by name;
+/// * accessors with neither a bufferView nor sparse data are all zeros (glTF 2.0
+///   section 3.6.2.3): they get a view of one shared zero-filled buffer.
+fn patch(json: &mut Value) -> std::result::Result<Patched, String> {
+    let mut notes = Vec::new();
+    if let Some(required) = json.get_mut("extensionsRequired").and_then(Value::as_array_mut) {
+        if let Some(x) = required.iter().filter_map(Value::as_str).find(|x| UNREADABLE_EXTENSIONS.contains(x)) {
+            return Err(format!(
+                "extensionsRequired names `{x}`, which stores geometry in a form facebake cannot compare; re-save the file without it"
+            ));
+        }
+        let supported = gltf::json::extensions::ENABLED_EXTENSIONS;
+        let before = required.len();
+        required.retain(|x| x.as_str().is_some_and(|x| supported.contains(&x)));
+        if required.len() < before {
+            notes.push(format!(
+                "{} required extension(s) not needed for the comparison were ignored",
+                before - required.len()
+            ));
+        }
+    }
+    if let Some(animations) = json.get_mut("animations").and_then(Value::as_array_mut) {
+        for (ai, anim) in animations.iter_mut().enumerate() {
+            let Some(channels) = anim.get_mut("channels").and_then(Value::as_array_mut) else { continue };
+            let mut ci = 0;
+            channels.retain(|c| {
+                let path = c["target"]["path"].as_str().unwrap_or("");
+                let keep = CHANNEL_PATHS.contains(&path);
+                if !keep {
+                    notes.push(format!(
+                        "animations[{ai}].channels[{ci}]: target.path `{path}` is not compared; skipped"
+                    ));
+                }
+                ci += 1;
+                keep
+            });
+        }
+    }
+    let zeros = zero_views(json)?;
+    Ok(Patched { zeros, notes })
+}
+
+/// Gives every accessor without bufferView and sparse a view of a new zero-filled
+/// buffer; returns that buffer's index and length.
+fn zero_views(json: &mut Value) -> std::result::Result<Option<(usize, usize)>, String> {
+    let Some(accessors) = json.get("accessors").and_then(Value::as_array) else { return Ok(None) };
+    let mut need = Vec::new();
+    for (i, a) in accessors.iter().enumerate() {
+        if a.get("bufferView").is_some() || a.get("sparse").is_some() {
+            continue;
+        }
+        let count = a["count"].as_u64().filter(|&c| c <= MAX_COUNT as u64);
+        let size = gltf_element_size(&a["type"]);
+        let bytes = count.zip(size).map(|(c, s)| c * s).filter(|&b| b <= MAX_ZEROS);
+        match bytes {
+            Some(b) => need.push((i, b.max(1))),
+            None => {
+                return Err(format!(
+                    "accessors[{i}]: no bufferView, and its count or type is invalid or needs more than {MAX_ZEROS} bytes of zeros"
+                ))
+            }
+        }
+    }
+    let Some(length) = need.iter().map(|n| n.1).max() else { return Ok(None) };
+    let buffers =
+        json.as_object_mut().ok_or("the JSON is not an object")?.entry("buffers").or_insert(Value::Array(vec![]));
+    let buffers = buffers.as_array_mut().ok_or("buffers is not an array")?;
+    let buffer = buffers.len();
+    buffers.push(serde_json::json!({ "byteLength": length }));
+    let views = json.as_object_mut().expect("object").entry("bufferViews").or_insert(Value::Array(vec![]));
+    let views = views.as_array_mut().ok_or("bufferViews is not an array")?;
+    let first = views.len();
+    views.extend(need.iter().map(|(_, bytes)| serde_json::json!({ "buffer": buffer, "byteLength": bytes })));
+    for (k, (i, _)) in need.iter().enumerate() {
+        json["accessors"][*i]["bufferView"] = Value::from(first + k);
+    }
+    Ok(Some((buffer, length as usize)))
+}
+
+/// An upper bound on the bytes of one element of an accessor's `type` (4 bytes
+/// per component covers every componentType and the padding of matrix columns).
+fn gltf_element_size(kind: &Value) -> Option<u64> {
+    let n = match kind.as_str()? {
+        "SCALAR" => 1,
+        "VEC2" => 2,
+        "VEC3" => 3,
+        "VEC4" | "MAT2" => 4,
+        "MAT3" => 12,
+        "MAT4" => 16,
+        _ => return None,
+    };
+    Some(n * 4)
+}
+
+/// Refuses files whose clips would take too long to compare: every stored clip
+/// `duration` must be a positive number of seconds up to [`limits::MAX_SECONDS`],
+/// and the samples of all clips (keys, their midpoints, and the validation grid)
+/// times the vertices within [`limits::WORK_BUDGET`].
+fn check_work(animations: &[Animation], vertices: usize) -> std::result::Result<(), String> {
+    let mut budget = limits::Budget::default();
+    for (i, a) in animations.iter().enumerate() {
+        let at = format!("animation `{}` (animations[{i}])", a.name);
+        if let Some(last) = a.sampler.times.last() {
+            if f64::from(*last) > limits::MAX_SECONDS {
+                return Err(format!("{at}: its last key is at {last} s, after the {} s limit", limits::MAX_SECONDS));
+            }
+        }
+        let mut seconds = a.sampler.times.last().map_or(0.0, |t| f64::from(*t));
+        if let Some(d) = a.extras.as_ref().and_then(|e| e.get("facebake")?.get("clip")?.get("duration")) {
+            let d = d.as_f64().unwrap_or(f64::NAN);
+            if !(d.is_finite() && d > 0.0 && d <= limits::MAX_SECONDS) {
+                return Err(format!(
+                    "{at}: extras.facebake.clip.duration = {d}: a clip lasts more than 0 and at most {} s",
+                    limits::MAX_SECONDS
+                ));
+            }
+            seconds = seconds.max(d);
+        }
+        budget.add(at, seconds, super::SAMPLE_RATE, 2 * a.sampler.times.len(), vertices);
+    }
+    budget.check("", "the file's clips are too long to compare").map_err(|e| e.message())
 }
 
 /// The first few of a long list of problems.
@@ -215,8 +372,7 @@ fn shorten(message: &str) -> String {
     format!("{}; and {} more", parts[..3].join("; "), parts.len() - 3)
 }
 
-/// A VEC3 accessor's values: `None` from the reader is all zeros only when the
-/// accessor has neither a bufferView nor sparse data. Type and count are checked
+/// A VEC3 accessor's values (zeros where the target has none). Type and count are checked
 /// before anything is read (a sparse accessor can claim millions of elements in a
 /// few bytes).
 fn read_vec3(
@@ -233,7 +389,6 @@ fn read_vec3(
     let out = match (accessor, values) {
         (None, _) => vec![[0.0; 3]; count],
         (Some(_), Some(v)) => v.collect(),
-        (Some(a), None) if a.view().is_none() && a.sparse().is_none() => vec![[0.0; 3]; a.count()],
         (Some(_), None) => return Err("data out of its buffer".into()),
     };
     if out.len() != count {
@@ -294,11 +449,15 @@ fn check_position_indices(root: &gltf::json::Root) -> std::result::Result<(), St
 
 /// Buffer contents: the GLB blob, or files beside the glTF (no absolute paths, no
 /// `..`, no URI schemes).
-fn load_buffers(gltf: &Gltf, path: &Path) -> std::result::Result<Vec<Vec<u8>>, String> {
+fn load_buffers(gltf: &Gltf, path: &Path, zeros: Option<(usize, usize)>) -> std::result::Result<Vec<Vec<u8>>, String> {
     let dir = path.parent().unwrap_or(Path::new("."));
     gltf.buffers()
         .map(|b| {
             let data = match b.source() {
+                _ if zeros.is_some_and(|z| z.0 == b.index()) => vec![0; zeros.map_or(0, |z| z.1)],
+                gltf::buffer::Source::Uri(uri) if uri.starts_with("data:") => {
+                    data_uri(uri).map_err(|m| format!("buffers[{}].uri: {m}", b.index()))?
+                }
                 gltf::buffer::Source::Bin => {
                     gltf.blob.clone().ok_or("buffers[0] refers to a GLB BIN chunk the file does not have")?
                 }
@@ -340,6 +499,21 @@ fn load_buffers(gltf: &Gltf, path: &Path) -> std::result::Result<Vec<Vec<u8>>, S
             Ok(data)
         })
         .collect()
+}
+
+/// The bytes of a `data:` URI (RFC 2397), which glTF writers use with base64.
+fn data_uri(uri: &str) -> std::result::Result<Vec<u8>, String> {
+    use base64::Engine as _;
+    let (head, data) = uri.split_once(',').ok_or("a data: URI without a comma")?;
+    if !head.ends_with(";base64") {
+        return Err("a data: URI that is not base64; glTF embeds buffers as base64".into());
+    }
+    if data.len() as u64 > MAX_FILE / 3 * 4 {
+        return Err("an embedded buffer larger than the file size limit".into());
+    }
+    base64::engine::general_purpose::STANDARD
+        .decode(data.trim_end())
+        .map_err(|e| format!("bad base64 in a data: URI: {e}"))
 }
 
 /// Every accessor and bufferView lies inside its buffer, with sane counts.

@@ -68,6 +68,8 @@ pub struct Comparison {
     pub lines: Vec<Line>,
     /// Names present in only one of the files.
     pub missing: Vec<String>,
+    /// What the readers skipped or read differently, per file.
+    pub notes: Vec<String>,
     /// Everything matched within tolerance.
     pub passed: bool,
 }
@@ -92,6 +94,9 @@ impl Comparison {
         }
         for m in &self.missing {
             s += &format!("{m:<40} {:>12} {:>12} {:>26} {:>4}\n", "missing", "", "", "NO");
+        }
+        for n in &self.notes {
+            s += &format!("note: {n}\n");
         }
         s
     }
@@ -131,7 +136,10 @@ pub fn compare(a: &Path, b: &Path) -> Result<Comparison> {
         .iter()
         .map(|p| {
             index.get(&cell(*p)).copied().ok_or_else(|| {
-                Error::input(b.display(), format!("has no vertex at {p:?} m, where {} has one", a.display()))
+                Error::input(
+                    b.display(),
+                    format!("has no vertex at ({:.6}, {:.6}, {:.6}) m, where {} has one", p.x, p.y, p.z, a.display()),
+                )
             })
         })
         .collect::<Result<_>>()?;
@@ -176,5 +184,9 @@ pub fn compare(a: &Path, b: &Path) -> Result<Comparison> {
         lines.push(diff.line(format!("clip {}", anim.name), &xa.base, TOLERANCE_M * 10.0));
     }
     let passed = missing.is_empty() && lines.iter().all(|l| l.passed);
-    Ok(Comparison { files: [a.display().to_string(), b.display().to_string()], lines, missing, passed })
+    let notes = [(a, &fa), (b, &fb)]
+        .iter()
+        .flat_map(|(p, f)| f.notes.iter().map(move |n| format!("{}: {n}", p.display())))
+        .collect();
+    Ok(Comparison { files: [a.display().to_string(), b.display().to_string()], lines, missing, notes, passed })
 }
