@@ -63,7 +63,7 @@ fn rs_not_below_rf() {
 
 #[test]
 fn zero_semi_axis() {
-    bad_rig("axis", "lx = 0.42", "lx = 0.0", &["semi-axis", "orbicularis_oris"]);
+    bad_rig("axis", "lx = 0.42", "lx = 0.0", &["lx = 0", "above 0", "orbicularis_oris"]);
 }
 
 #[test]

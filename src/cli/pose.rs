@@ -22,20 +22,19 @@ pub struct PoseArgs {
     /// A muscle instance or kind with a contraction rate: zygomaticus_major_L=0.3 (repeatable).
     #[arg(long = "muscle", value_name = "NAME=K")]
     pub muscles: Vec<String>,
-    /// Extra jaw rotation, degrees.
-    #[arg(long, value_name = "DEG", default_value_t = 0.0)]
+    /// Extra jaw rotation, degrees, from -90 to 90.
+    #[arg(long, value_name = "DEG", default_value_t = 0.0, allow_negative_numbers = true)]
     pub jaw: f64,
-    /// Scales every contraction rate and the jaw angle.
-    #[arg(long, value_name = "F", default_value_t = 1.0)]
+    /// Scales every contraction rate and the jaw angle, from -10 to 10 (the pose must
+    /// stay within the model's range: every rate within ±10, the jaw within ±90°).
+    #[arg(long, value_name = "F", default_value_t = 1.0, allow_negative_numbers = true)]
     pub intensity: f64,
 }
 
 impl PoseArgs {
     /// The pose these flags describe.
     pub fn pose(&self, model: &FaceModel, facs: &Facs) -> Result<Pose> {
-        if !self.intensity.is_finite() || !self.jaw.is_finite() {
-            return Err(Error::input("command line", "--intensity and --jaw must be finite numbers"));
-        }
+        self.check()?;
         let mut b = PoseBuilder::new(model, facs).jaw(self.jaw);
         if let Some(e) = &self.expression {
             b = b.expression(e, 1.0)?;
@@ -56,7 +55,25 @@ impl PoseArgs {
         Ok(pose)
     }
 
-    /// A short file-name-friendly label.
+    /// No expression, emotion, AU, muscle or jaw angle is given.
+    pub fn is_rest(&self) -> bool {
+        self.expression.is_none()
+            && self.emotion.is_none()
+            && self.action_units.is_empty()
+            && self.muscles.is_empty()
+            && self.jaw == 0.0
+    }
+
+    /// `--intensity` and `--jaw` finite and within their ranges.
+    pub fn check(&self) -> Result<()> {
+        use crate::input::limits::{number, MAX_INTENSITY};
+        number("command line", "--intensity", self.intensity, -MAX_INTENSITY..=MAX_INTENSITY)?;
+        number("command line", "--jaw", self.jaw, -Pose::MAX_JAW_DEG..=Pose::MAX_JAW_DEG)?;
+        Ok(())
+    }
+
+    /// A short file-name-friendly label (with the intensity when it is not 1, so
+    /// `--intensity 0.7` does not overwrite the full-strength file).
     pub fn label(&self) -> String {
         let mut parts: Vec<String> = Vec::new();
         parts.extend(self.expression.iter().cloned());
@@ -69,6 +86,11 @@ impl PoseArgs {
         if parts.is_empty() {
             parts.push("neutral".into());
         }
-        parts.join("+")
+        let label = parts.join("+");
+        if self.intensity == 1.0 {
+            label
+        } else {
+            format!("{label}@{}", self.intensity)
+        }
     }
 }

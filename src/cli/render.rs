@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use clap::Args;
 
 use super::pose::PoseArgs;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::input::Inputs;
 use crate::model::pose::PoseBuilder;
 use crate::model::Pose;
@@ -38,6 +38,7 @@ pub struct RenderArgs {
 pub fn run(a: &RenderArgs) -> Result<()> {
     use crate::render::{contact_sheet, FacePreview};
     use rayon::prelude::*;
+    a.pose.check()?;
     let l = a.inputs.load()?;
     let preview = FacePreview::new(&l.mesh);
     let write_png = |name: String, image: &crate::render::Image| -> Result<()> {
@@ -46,13 +47,18 @@ pub fn run(a: &RenderArgs) -> Result<()> {
         crate::say!("wrote {}", path.display());
         Ok(())
     };
-    let posed = a.pose.label() != "neutral";
+    let posed = !a.pose.is_rest();
     if posed {
         let pose = a.pose.pose(&l.model, &l.facs)?;
         let image = preview.pair(&l.model.positions(&pose), a.size, a.heatmap);
         write_png(format!("{}.png", a.pose.label()), &image)?;
     }
     let sheet = |tiles: Vec<(String, Pose)>, pair: bool, cols: usize, title: String, file: &str| -> Result<()> {
+        for (name, pose) in &tiles {
+            pose.check_range().map_err(|m| {
+                Error::input("command line", format!("{name} at --intensity {}: {m}", a.pose.intensity))
+            })?;
+        }
         let size = if pair { a.size / 2 + a.size / 4 } else { a.size / 2 };
         let images: Vec<(String, crate::render::Image)> = tiles
             .par_iter()

@@ -257,7 +257,7 @@ impl RigFile {
             coords(format!("{at}.offset"), &p.offset)
         };
         for (i, m) in self.linear.iter().enumerate() {
-            let at = format!("linear[{i}]");
+            let at = format!("linear[{i}] ({})", m.muscle);
             point(format!("{at}.v1"), &m.v1)?;
             point(format!("{at}.v2"), &m.v2)?;
             limits::positive(origin, &format!("{at}.half_angle_deg"), m.half_angle_deg, 180.0)?;
@@ -266,7 +266,7 @@ impl RigFile {
             }
         }
         for (i, m) in self.sphincters.iter().enumerate() {
-            let at = format!("sphincter[{i}]");
+            let at = format!("sphincter[{i}] ({})", m.muscle);
             point(format!("{at}.centre"), &m.centre)?;
             coords(format!("{at}.x_axis"), &m.x_axis)?;
             coords(format!("{at}.y_axis"), &m.y_axis)?;
