@@ -105,3 +105,226 @@ fn unwritable_output_folder() {
     let target = format!("{file}/pose.obj");
     fails_with(&["eval", "-o", &target], &["not-a-dir"]);
 }
+
+// ---- issue 8: every input, hostile or huge ---------------------------------------
+
+const FACS: &str = include_str!("../assets/facs.toml");
+const STORY: &str = include_str!("../assets/story.timeline.toml");
+
+/// The files in `dir`, sorted (hidden ones included).
+fn listing(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .map(|r| r.map(|e| e.unwrap().file_name().to_string_lossy().to_string()).collect())
+        .unwrap_or_default();
+    names.sort();
+    names
+}
+
+/// `facebake bake ARGS --out-dir DIR/out` fails with exit 2 naming `expect`, within
+/// `secs` seconds, and leaves the output folder as it was.
+fn bake_fails(dir: &Path, args: &[&str], expect: &[&str], secs: u64) {
+    let out_dir = dir.join("out");
+    std::fs::create_dir_all(&out_dir).unwrap();
+    let before = listing(&out_dir);
+    let start = std::time::Instant::now();
+    let mut all = vec!["bake", "--out-dir", out_dir.to_str().unwrap()];
+    all.extend_from_slice(args);
+    fails_with(&all, expect);
+    assert!(start.elapsed().as_secs() < secs, "{args:?} took {:?}", start.elapsed());
+    assert_eq!(listing(&out_dir), before, "{args:?}: the output folder holds nothing new");
+}
+
+#[test]
+fn huge_timeline_numbers_are_refused_before_any_work() {
+    let dir = scratch("timeline-huge");
+    let cases = [
+        ("end", STORY.replace("end = 63.0", "end = 1e12"), "end = 1e12"),
+        ("end300", STORY.replace("end = 63.0", "end = 1e300"), "end = 1e300"),
+        ("at", STORY.replace("at = 3.0", "at = 1e7"), "event[0].at = 1e7"),
+        ("at300", STORY.replace("at = 3.0", "at = 1e300"), "event[0].at"),
+        ("transition", STORY.replace("at = 3.0", "at = 3.0\ntransition = 1e9"), "event[0].transition"),
+        ("intensity", STORY.replace("intensity = 0.8", "intensity = inf"), "event[1].intensity"),
+    ];
+    for (name, text, field) in cases {
+        let t = write(&dir, &format!("{name}.toml"), &text);
+        bake_fails(&dir, &["--timeline", &t], &[&format!("{name}.toml"), field], 20);
+    }
+    // The last change ending past one hour, from allowed parts.
+    let late = "format = \"facebake-timeline-1\"\nname = \"late\"\n[[event]]\nat = 3599.0\ntransition = 100.0\nemotion = \"happiness\"\n";
+    let t = write(&dir, "late.toml", late);
+    bake_fails(&dir, &["--timeline", &t], &["late.toml", "3600 s limit"], 20);
+}
+
+#[test]
+fn too_many_events_are_refused_and_many_are_fast() {
+    let dir = scratch("events");
+    let events = |n: usize| {
+        let mut t = "format = \"facebake-timeline-1\"\nname = \"many\"\n".to_string();
+        for i in 0..n {
+            let e = if i % 2 == 0 { "happiness" } else { "sadness" };
+            t += &format!("[[event]]\nat = {}\nexpression = \"{e}\"\ntransition = 0.1\n", i as f64 * 0.2);
+        }
+        t
+    };
+    let t = write(&dir, "too_many.toml", &events(10_001));
+    bake_fails(&dir, &["--timeline", &t], &["too_many.toml", "10001 events", "10000"], 20);
+    // 4,000 events (800 s) bake in linear time: keys by binary search.
+    let t = write(&dir, "many.toml", &events(4_000));
+    let out = dir.join("many");
+    let start = std::time::Instant::now();
+    let run = Command::new(env!("CARGO_BIN_EXE_facebake"))
+        .args(["bake", "--clips", "timelines", "--sets", "muscles", "--no-validate", "--timeline", &t, "--out-dir"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    assert!(start.elapsed().as_secs() < 30, "4000 events took {:?}", start.elapsed());
+}
+
+#[test]
+fn huge_facs_numbers_and_duplicates_are_refused() {
+    let dir = scratch("facs-huge");
+    let cases = [
+        ("jaw", FACS.replace("jaw = 14.4", "jaw = 1e6"), "rate of `jaw` = 1000000"),
+        ("rate", FACS.replace("zygomaticus_major = 0.19", "zygomaticus_major = 1e300"), "zygomaticus_major"),
+        ("longest", FACS.replacen("longest = 1.00", "longest = inf", 1), "appearance_s.longest = inf"),
+        (
+            "dup_expression",
+            FACS.replace("id = \"surprise\"", "id = \"happiness\""),
+            "expression `happiness` is listed twice",
+        ),
+        ("dup_number", FACS.replace("number = 2\n", "number = 1\n"), "emotion number 1 is used twice"),
+    ];
+    for (name, text, field) in cases {
+        assert_ne!(text, FACS, "fixture {name} changed nothing");
+        let f = write(&dir, &format!("{name}.toml"), &text);
+        bake_fails(&dir, &["--facs", &f], &[&format!("{name}.toml"), field], 20);
+    }
+}
+
+#[test]
+fn huge_rig_numbers_are_refused() {
+    bad_rig("scale", "scale = 1.3", "scale = 1e308", &["scale = 1e308", "at most 1000"]);
+    bad_rig(
+        "offset",
+        "vertex = 11853, normal_offset = -0.05",
+        "vertex = 11853, normal_offset = -1e300",
+        &["normal_offset = -1e300"],
+    );
+}
+
+#[test]
+fn masks_naming_masks_resolve_once() {
+    // Eight masks, each naming the next eight times: 8^8 resolutions if each were
+    // resolved every time it is named.
+    let dir = scratch("masks");
+    let mut rig = RIG.to_string();
+    for i in 0..8 {
+        let next = if i == 7 { "skin".to_string() } else { format!("m{}", i + 1) };
+        let groups = vec![format!("\"{next}\""); 8].join(", ");
+        rig += &format!("\n[[mask]]\nname = \"m{i}\"\ngroups = [{groups}]\nweight_map = \"jaw_region\"\n");
+    }
+    rig = rig.replacen("groups = [\"lower_face\"]", "groups = [\"m0\"]", 1);
+    let path = write(&dir, "masks.rig.toml", &rig);
+    let start = std::time::Instant::now();
+    let out = Command::new(env!("CARGO_BIN_EXE_facebake")).args(["rig", "--rig", &path]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(start.elapsed().as_secs() < 10, "took {:?}", start.elapsed());
+}
+
+#[test]
+fn budget_over_clips_rates_and_vertices_is_checked_first() {
+    let dir = scratch("budget");
+    bake_fails(&dir, &["--vat-fps", "1000", "--hold", "3600"], &["command line", "vertex poses", "--vat-fps"], 20);
+    bake_fails(&dir, &["--intensity", "10"], &["command line", "beyond the model", "--intensity"], 20);
+    bake_fails(&dir, &["--intensity", "-1"], &["--intensity = -1", "from 0 to 10"], 20);
+    bake_fails(&dir, &["--vat-fps", "0"], &["--vat-fps = 0"], 20);
+    bake_fails(&dir, &["--hold", "nan"], &["--hold = NaN"], 20);
+    // A jaw beyond what LINEAR keys can follow within the clip tolerance.
+    let f = write(&dir, "jaw89.toml", &FACS.replace("jaw = 14.4", "jaw = 89"));
+    bake_fails(&dir, &["--facs", &f], &["clip `onset_surprise`", "jaw reaches 89"], 20);
+    // Tables with more Action Units than the 200 targets allowed.
+    let many: String = (100..220)
+        .map(|n| format!("\n[[action_unit]]\nau = {n}\nname = \"extra {n}\"\nrates = {{ risorius = 0.1 }}\n"))
+        .collect();
+    let f = write(&dir, "many_aus.toml", &(FACS.to_string() + &many));
+    bake_fails(&dir, &["--facs", &f, "--clips", "none"], &["morph targets", "over the limit of 200"], 20);
+}
+
+#[test]
+fn devices_fifos_and_degenerate_meshes_are_refused() {
+    let dir = scratch("devices");
+    let fifo = dir.join("fifo");
+    let made = Command::new("mkfifo").arg(&fifo).status().map(|s| s.success()).unwrap_or(false);
+    let mut specials = vec!["/dev/zero".to_string()];
+    if made {
+        specials.push(fifo.display().to_string());
+    }
+    for s in &specials {
+        for flag in ["--mesh", "--rig", "--facs", "--timeline"] {
+            bake_fails(&dir, &[flag, s], &[s, "not a regular file"], 10);
+        }
+        fails_with(&["validate", s], &[s, "not a regular file"]);
+    }
+    let point = write(&dir, "point.obj", "v 0 0 0\nv 0 0 0\nv 0 0 0\nf 1 2 3\n");
+    bake_fails(&dir, &["--mesh", &point], &["point.obj", "a point or a line"], 10);
+    let flat = write(&dir, "flat.obj", "v 0 0 0\nv 1 0 0\nv 0 0 1\nf 1 2 3\n");
+    bake_fails(&dir, &["--mesh", &flat], &["flat.obj", "no height"], 10);
+    bake_fails(&dir, &[&point, "--mesh", &flat], &["--mesh and OBJ arguments"], 10);
+}
+
+#[test]
+fn command_line_numbers_name_their_range() {
+    fails_with(&["render", "--intensity", "nan", "-o", "/nonexistent-render"], &["--intensity = NaN", "-10 to 10"]);
+    fails_with(&["eval", "--jaw", "-200"], &["--jaw = -200", "-90 to 90"]);
+    fails_with(&["eval", "--unit", "0"], &["--unit = 0"]);
+    let help = Command::new(env!("CARGO_BIN_EXE_facebake")).args(["bake", "--help"]).output().unwrap();
+    let help = String::from_utf8_lossy(&help.stdout);
+    for range in ["from 0 to 10", "from 0 to 3600", "at most 1000 frames per second", "from 1e-6 to 1000"] {
+        assert!(help.contains(range), "bake --help states `{range}`: {help}");
+    }
+}
+
+#[test]
+fn eval_names_the_intensity_and_keeps_links() {
+    let dir = scratch("eval-names");
+    let run =
+        |args: &[&str]| Command::new(env!("CARGO_BIN_EXE_facebake")).current_dir(&dir).args(args).output().unwrap();
+    assert!(run(&["eval", "--expression", "happiness"]).status.success());
+    assert!(run(&["eval", "--expression", "happiness", "--intensity", "0.7"]).status.success());
+    assert_eq!(listing(&dir.join("out")), ["happiness.obj", "happiness@0.7.obj"]);
+    let full = std::fs::read(dir.join("out/happiness.obj")).unwrap();
+    assert_ne!(full, std::fs::read(dir.join("out/happiness@0.7.obj")).unwrap());
+    #[cfg(unix)]
+    {
+        std::os::unix::fs::symlink("out/happiness.obj", dir.join("link.obj")).unwrap();
+        fails_with(
+            &["eval", "-o", dir.join("link.obj").to_str().unwrap(), "--expression", "anger"],
+            &["link.obj", "symbolic link"],
+        );
+        assert_eq!(std::fs::read(dir.join("out/happiness.obj")).unwrap(), full, "the link's target is untouched");
+        assert!(std::fs::symlink_metadata(dir.join("link.obj")).unwrap().file_type().is_symlink());
+    }
+}
+
+#[test]
+fn failed_output_sets_leave_nothing_and_stale_temporaries_are_cleaned() {
+    let dir = scratch("sets");
+    // A clip name too long for a file name: the VAT fails after the .glb was staged.
+    let long = "x".repeat(240);
+    let t = write(&dir, "long.toml", &STORY.replace("name = \"story\"", &format!("name = \"{long}\"")));
+    bake_fails(&dir, &["--timeline", &t, "--clips", "timelines", "--vat-fps", "1", "--no-validate"], &["long"], 60);
+    // A killed run's temporaries (a process id that cannot be running) are removed by
+    // the next run in that folder; others' files are kept.
+    let out = dir.join("out");
+    std::fs::create_dir_all(out.join(".facebake_head.tmp-4000000000")).unwrap();
+    std::fs::write(out.join(".facebake_head.glb.tmp-4000000001"), b"partial").unwrap();
+    std::fs::write(out.join("notes.txt"), b"mine").unwrap();
+    let run = Command::new(env!("CARGO_BIN_EXE_facebake"))
+        .args(["bake", "--sets", "muscles", "--clips", "none", "--out-dir"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    assert_eq!(listing(&out), ["facebake_head.glb", "facebake_head.report.json", "notes.txt"]);
+}

@@ -219,14 +219,14 @@ pub fn jaw_steps(model: &FaceModel, facs: &Facs, mesh: &Mesh, clips: &[Clip], s:
 }
 
 /// Every clip's values within the model's range (contraction rates within
-/// ±[`Pose::MAX_CONTRACTION`], the jaw within ±[`Pose::MAX_JAW_DEG`]), and the
+/// ±[`Pose::MAX_CONTRACTION`], the jaw within ±[`limits::MAX_CLIP_JAW_DEG`]), and the
 /// work of validating and texturing them within [`limits::WORK_BUDGET`], before
 /// anything is evaluated.
 fn check_clips(clips: &[Clip], mesh: &Mesh, s: &Settings) -> Result<()> {
     let mut budget = limits::Budget::default();
     for c in clips {
         let tracks = c.muscles.iter().map(|(m, t)| (m.as_str(), t, Pose::MAX_CONTRACTION));
-        for (name, track, max) in tracks.chain(std::iter::once(("jaw", &c.jaw, Pose::MAX_JAW_DEG))) {
+        for (name, track, max) in tracks.chain(std::iter::once(("jaw", &c.jaw, limits::MAX_CLIP_JAW_DEG))) {
             if let Some(x) = track.transitions.iter().find(|x| !(x.to.abs() <= max && x.from.abs() <= max)) {
                 return Err(Error::input(
                     "command line",

@@ -19,6 +19,11 @@ pub const MAX_SECONDS: f64 = 3600.0;
 pub const MAX_INTENSITY: f64 = 10.0;
 /// Largest vertex animation texture rate, frames per second.
 pub const MAX_FPS: f64 = 1000.0;
+/// Largest jaw angle in a clip, degrees. The model allows ±90° in a pose, but
+/// LINEAR keys of a jaw transition beyond about 75° exceed the clip tolerance
+/// (the key error grows with the angle), so a bake that could not pass its own
+/// validation is refused up front.
+pub const MAX_CLIP_JAW_DEG: f64 = 72.0;
 /// Most events in one timeline.
 pub const MAX_EVENTS: usize = 10_000;
 /// Metres per mesh unit: from a micrometre to a kilometre.
@@ -44,6 +49,15 @@ pub const WORK_BUDGET: f64 = 2e9;
 /// Largest memory one output may take while it is built, bytes.
 pub const MEMORY_BUDGET: f64 = 2.0 * (1u64 << 30) as f64;
 
+/// A number as a person would write it: `1e300`, not three hundred digits.
+pub fn show(v: f64) -> String {
+    if v.is_finite() && v != 0.0 && !(1e-4..1e7).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        v.to_string()
+    }
+}
+
 /// `value` of `field` from `origin`, finite and within `range`.
 pub fn number(origin: &str, field: &str, value: f64, range: RangeInclusive<f64>) -> Result<f64> {
     if value.is_finite() && range.contains(&value) {
@@ -51,7 +65,12 @@ pub fn number(origin: &str, field: &str, value: f64, range: RangeInclusive<f64>)
     } else {
         Err(Error::input(
             origin,
-            format!("{field} = {value}: expected a number from {} to {}", range.start(), range.end()),
+            format!(
+                "{field} = {}: expected a number from {} to {}",
+                show(value),
+                show(*range.start()),
+                show(*range.end())
+            ),
         ))
     }
 }
@@ -61,7 +80,10 @@ pub fn positive(origin: &str, field: &str, value: f64, max: f64) -> Result<f64> 
     if value.is_finite() && value > 0.0 && value <= max {
         Ok(value)
     } else {
-        Err(Error::input(origin, format!("{field} = {value}: expected a number above 0 and at most {max}")))
+        Err(Error::input(
+            origin,
+            format!("{field} = {}: expected a number above 0 and at most {}", show(value), show(max)),
+        ))
     }
 }
 
