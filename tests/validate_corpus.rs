@@ -305,6 +305,12 @@ struct Run {
 /// `facebake validate FILE`, killed after `limit`; the report goes to a scratch
 /// folder so the corpus stays clean.
 fn validate(file: &Path, limit: Duration) -> Run {
+    let json = scratch("runs").join(format!("{}.validation.json", file.file_name().unwrap().to_string_lossy()));
+    validate_with(file, &["--json".as_ref(), json.as_os_str()], limit)
+}
+
+/// `facebake validate FILE ARGS`, killed after `limit`.
+fn validate_with(file: &Path, args: &[&std::ffi::OsStr], limit: Duration) -> Run {
     let dir = scratch("runs");
     let stem = file.file_name().unwrap().to_string_lossy().to_string();
     let (out, err) = (dir.join(format!("{stem}.out")), dir.join(format!("{stem}.err")));
@@ -312,8 +318,8 @@ fn validate(file: &Path, limit: Duration) -> Run {
     let mut child = Command::new(env!("CARGO_BIN_EXE_facebake"))
         .arg("validate")
         .arg(file)
-        .arg("--json")
-        .arg(dir.join(format!("{stem}.validation.json")))
+        .args(args)
+        .current_dir(&dir)
         .stdin(Stdio::null())
         .stdout(std::fs::File::create(&out).unwrap())
         .stderr(std::fs::File::create(&err).unwrap())
@@ -527,4 +533,208 @@ fn tampered_weight_key_names_the_clip() {
         );
     }
     assert!(r.stderr.contains(&format!("clip: {name} (")), "{}", r.stderr);
+}
+
+// ---- issue 8: files from other tools, read per the spec -------------------------
+
+/// The valid baked file with one change to its JSON, written as `name`.
+fn variant(name: &str, f: &dyn Fn(&mut Value, &mut Vec<u8>)) -> PathBuf {
+    let Glb { mut json, mut bin, .. } = split(&valid().bytes);
+    f(&mut json, &mut bin);
+    let path = scratch("variants").join(name);
+    std::fs::write(&path, glb(&json, &bin)).unwrap();
+    path
+}
+
+fn passes(r: &Run) {
+    assert_eq!(r.code, Some(0), "stdout: {}\nstderr: {}", r.stdout, r.stderr);
+    assert!(r.stdout.contains("PASSED"), "{}", r.stdout);
+}
+
+/// Exit 2 (or `code`), one error line naming the file and containing `expect`.
+fn refused(r: &Run, code: i32, file: &str, expect: &[&str]) {
+    assert_eq!(r.code, Some(code), "stdout: {}\nstderr: {}", r.stdout, r.stderr);
+    assert!(!r.stderr.contains("panicked"), "{}", r.stderr);
+    let line = r.stderr.lines().find(|l| l.starts_with("facebake: error")).unwrap_or("");
+    assert!(line.contains(file), "names {file}: {line}");
+    for e in expect {
+        assert!(line.contains(e), "expected `{e}` in: {line}");
+    }
+}
+
+#[test]
+fn unknown_channel_paths_and_extensions_are_skipped_with_a_note() {
+    let pointer = variant("pointer.glb", &|j, _| {
+        let sampler = j["animations"][0]["channels"][0]["sampler"].clone();
+        j["animations"][0]["channels"].as_array_mut().unwrap().push(json!({ "sampler": sampler,
+            "target": { "path": "pointer", "extensions": { "KHR_animation_pointer": { "pointer": "/nodes/0/weights" } } } }));
+        j["animations"][1]["channels"].as_array_mut().unwrap().push(json!({ "sampler": 0,
+            "target": { "node": 0, "path": "anything" } }));
+        j["extensionsUsed"] = json!(["KHR_animation_pointer", "KHR_materials_variants"]);
+        j["extensionsRequired"] = json!(["KHR_materials_variants"]);
+    });
+    let r = validate(&pointer, FULL_LIMIT);
+    passes(&r);
+    for note in
+        ["animations[0].channels[1]: target.path `pointer`", "animations[1].channels[1]: target.path `anything`"]
+    {
+        assert!(r.stdout.contains(&format!("note: {note}")), "{note}: {}", r.stdout);
+    }
+    assert!(r.stdout.contains("required extension(s) not needed"), "{}", r.stdout);
+    let draco = variant("draco.glb", &|j, _| j["extensionsRequired"] = json!(["KHR_draco_mesh_compression"]));
+    refused(&validate(&draco, LIMIT), 2, "draco.glb", &["KHR_draco_mesh_compression"]);
+}
+
+#[test]
+fn data_uris_are_read() {
+    use base64::Engine as _;
+    let Glb { mut json, bin, .. } = split(&valid().bytes);
+    json["buffers"][0]["uri"] = json!(format!(
+        "data:application/octet-stream;base64,{}",
+        base64::engine::general_purpose::STANDARD.encode(&bin)
+    ));
+    let path = scratch("data-uri").join("embedded.gltf");
+    std::fs::write(&path, serde_json::to_vec(&json).unwrap()).unwrap();
+    passes(&validate(&path, FULL_LIMIT));
+    json["buffers"][0]["uri"] = json!("data:application/octet-stream;base64,@@@");
+    std::fs::write(&path, serde_json::to_vec(&json).unwrap()).unwrap();
+    refused(&validate(&path, LIMIT), 2, "embedded.gltf", &["buffers[0].uri", "base64"]);
+}
+
+#[test]
+fn accessors_without_data_are_zeros() {
+    let (mut j, b) = mini(&split(&valid().bytes).json["asset"]);
+    j["accessors"][1].as_object_mut().unwrap().remove("bufferView");
+    // A whole extra accessor without data, used by nothing.
+    j["accessors"].as_array_mut().unwrap().push(json!({ "componentType": 5126, "count": 1000, "type": "MAT4" }));
+    let path = scratch("zeros").join("zeros.glb");
+    std::fs::write(&path, glb(&j, &b)).unwrap();
+    let imported = facebake::validate::read::read(&path).expect("a spec-valid file reads");
+    assert_eq!(imported.primitives[0].normals, vec![[0.0; 3]; 3]);
+    assert_eq!(imported.primitives[0].base[1], [0.01, 0.0, 0.0], "other accessors keep their data");
+}
+
+#[test]
+fn target_names_must_match_the_records() {
+    let names = |j: &Value| j["meshes"][0]["extras"]["targetNames"].as_array().unwrap().clone();
+    let swapped = variant("swapped.glb", &|j, _| {
+        let mut n = names(j);
+        let (l, r) = (
+            n.iter().position(|x| x == "M_zygomaticus_major_L").unwrap(),
+            n.iter().position(|x| x == "M_zygomaticus_major_R").unwrap(),
+        );
+        n.swap(l, r);
+        j["meshes"][0]["extras"]["targetNames"] = json!(n);
+    });
+    refused(
+        &validate(&swapped, FULL_LIMIT),
+        1,
+        "swapped.glb",
+        &["targetNames[", "M_zygomaticus_major_R", "wrong label"],
+    );
+    let twice = variant("twice.glb", &|j, _| {
+        let mut n = names(j);
+        n[1] = json!("foo");
+        n[2] = json!("foo");
+        j["meshes"][0]["extras"]["targetNames"] = json!(n);
+        j["meshes"][0]["extras"]["facebake"]["targets"][1]["name"] = json!("foo");
+        j["meshes"][0]["extras"]["facebake"]["targets"][2]["name"] = json!("foo");
+    });
+    refused(&validate(&twice, FULL_LIMIT), 1, "twice.glb", &["targetNames[2] `foo` names two targets"]);
+}
+
+#[test]
+fn stored_clip_durations_are_bounded() {
+    for (name, d, expect) in [
+        ("d0.glb", json!(0.0), "duration = 0"),
+        ("dneg.glb", json!(-1.0), "duration = -1"),
+        ("d1e4.glb", json!(1e4), "duration = 10000"),
+        ("d1e9.glb", json!(1e9), "duration = 1e9"),
+        ("d1e300.glb", json!(1e300), "duration = 1e300"),
+        ("dnull.glb", Value::Null, "duration = NaN"),
+    ] {
+        let path = variant(name, &|j, _| j["animations"][0]["extras"]["facebake"]["clip"]["duration"] = d.clone());
+        refused(&validate(&path, LIMIT), 2, name, &["extras.facebake.clip.duration", expect]);
+    }
+    // A key far in time makes `--reference` sample for hours: refused quickly.
+    let late = variant("late_key.glb", &|j, bin| {
+        let index = at(&j["animations"][0]["samplers"][0], "input");
+        let input = &j["accessors"][index];
+        let view = &j["bufferViews"][at(input, "bufferView")];
+        let last = at(view, "byteOffset") + at(input, "byteOffset") + 4 * (at(input, "count") - 1);
+        bin[last..last + 4].copy_from_slice(&1e4f32.to_le_bytes());
+        j["accessors"][index]["max"] = json!([1e4]);
+    });
+    let r = validate_with(&valid().path, &["--reference".as_ref(), late.as_os_str()], LIMIT);
+    refused(&r, 2, "late_key.glb", &["last key is at 10000 s"]);
+}
+
+#[test]
+fn files_without_extras_are_compared_with_the_given_rig() {
+    let stripped = variant("stripped.glb", &|j, _| {
+        j["asset"].as_object_mut().unwrap().remove("extras");
+        j["meshes"][0]["extras"].as_object_mut().unwrap().remove("facebake");
+        for a in j["animations"].as_array_mut().unwrap() {
+            a.as_object_mut().unwrap().remove("extras");
+        }
+    });
+    refused(&validate(&stripped, LIMIT), 2, "stripped.glb", &["asset.extras.facebake is missing", "--rig"]);
+    let rig = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/hm08.rig.toml");
+    let r = validate_with(&stripped, &["--rig".as_ref(), rig.as_os_str()], FULL_LIMIT);
+    passes(&r);
+    assert!(r.stdout.contains("note: asset.extras.facebake is missing"), "{}", r.stdout);
+}
+
+#[test]
+fn the_json_report_never_overwrites_an_input() {
+    let dir = scratch("json-input");
+    let file = dir.join("in.glb");
+    std::fs::copy(&valid().path, &file).unwrap();
+    let r = validate_with(&file, &["--json".as_ref(), file.as_os_str()], LIMIT);
+    refused(&r, 2, "command line", &["--json", "is an input"]);
+    assert_eq!(std::fs::read(&file).unwrap(), valid().bytes, "the input is untouched");
+    // The default place cannot be written (a folder is in the way): the report goes
+    // to the current folder instead.
+    std::fs::create_dir_all(dir.join("in.validation.json")).unwrap();
+    let r = validate_with(&file, &[], FULL_LIMIT);
+    passes(&r);
+    assert!(r.stdout.contains("could not write beside the input"), "{}", r.stdout);
+    assert!(scratch("runs").join("in.validation.json").is_file());
+}
+
+/// Files that once crashed a reader (kept as regression files): they must be read
+/// (accepted or refused) without a panic, an abort or a hang.
+#[test]
+fn regression_files_never_crash() {
+    let dir = corpus_dir().join("regressions");
+    let (mj, mb) = mini(&split(&valid().bytes).json["asset"]);
+    let with_channel = |path: &str, node: bool| {
+        let mut j = mj.clone();
+        let target = if node { json!({ "node": 0, "path": path }) } else { json!({ "path": path }) };
+        j["animations"][0]["channels"].as_array_mut().unwrap().push(json!({ "sampler": 0, "target": target }));
+        glb(&j, &mb)
+    };
+    std::fs::create_dir_all(&dir).unwrap();
+    for (name, bytes) in [
+        ("channel_path_pointer.glb", with_channel("pointer", false)),
+        ("channel_path_unknown.glb", with_channel("fizz", true)),
+        ("channel_path_number.glb", with_channel("", true)),
+    ] {
+        if std::fs::read(dir.join(name)).ok().as_deref() != Some(&bytes[..]) {
+            std::fs::write(dir.join(name), bytes).unwrap();
+        }
+    }
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
+    files.sort();
+    assert!(files.len() >= 3);
+    for f in files {
+        let r = validate(&f, LIMIT);
+        assert!(
+            matches!(r.code, Some(0..=2)) && !r.stderr.contains("panicked"),
+            "{}: {:?} {}",
+            f.display(),
+            r.code,
+            r.stderr
+        );
+    }
 }

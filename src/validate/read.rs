@@ -352,7 +352,8 @@ fn check_work(animations: &[Animation], vertices: usize) -> std::result::Result<
             let d = d.as_f64().unwrap_or(f64::NAN);
             if !(d.is_finite() && d > 0.0 && d <= limits::MAX_SECONDS) {
                 return Err(format!(
-                    "{at}: extras.facebake.clip.duration = {d}: a clip lasts more than 0 and at most {} s",
+                    "{at}: extras.facebake.clip.duration = {}: a clip lasts more than 0 and at most {} s",
+                    limits::show(d),
                     limits::MAX_SECONDS
                 ));
             }
