@@ -738,3 +738,123 @@ fn regression_files_never_crash() {
         );
     }
 }
+
+/// A deterministic pseudo-random stream (fixed seed: the same cases every run).
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 >> 33
+    }
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n.max(1) as u64) as usize
+    }
+}
+
+/// Values that break readers: huge, negative, wrong types, unknown names.
+fn hostile_value(rng: &mut Rng) -> Value {
+    let pool = [
+        json!(-1),
+        json!(0),
+        json!(1),
+        json!(4_294_967_296u64),
+        json!(u64::MAX),
+        json!(1e300),
+        json!(-1e300),
+        json!(0.5),
+        json!(null),
+        json!("pointer"),
+        json!("VEC3"),
+        json!("MAT4"),
+        json!("CUBICSPLINE"),
+        json!(""),
+        json!([]),
+        json!([0]),
+        json!({}),
+        json!(true),
+        json!(5125),
+        json!(5120),
+        json!("data:application/octet-stream;base64,AAAA"),
+    ];
+    pool[rng.below(pool.len())].clone()
+}
+
+/// One random change somewhere in `v`: a value replaced, a key removed, or an
+/// array element duplicated.
+fn mutate(v: &mut Value, rng: &mut Rng) {
+    let len = match v {
+        Value::Object(o) => o.len(),
+        Value::Array(a) => a.len(),
+        _ => 0,
+    };
+    if len == 0 || rng.below(6) == 0 {
+        *v = hostile_value(rng);
+        return;
+    }
+    let i = rng.below(len);
+    match v {
+        Value::Object(o) => {
+            let key = o.keys().nth(i).unwrap().clone();
+            if rng.below(8) == 0 {
+                o.remove(&key);
+            } else {
+                mutate(o.get_mut(&key).unwrap(), rng);
+            }
+        }
+        Value::Array(a) => {
+            if rng.below(8) == 0 {
+                let copy = a[i].clone();
+                a.push(copy);
+            } else {
+                mutate(&mut a[i], rng);
+            }
+        }
+        _ => unreachable!("containers only"),
+    }
+}
+
+/// Fuzzing the glTF reader: mutated JSON and flipped bytes of the miniature (fixed
+/// seed), each read in-process and then compared with the model. None may panic;
+/// an input that does is kept in tests/corpus/regressions/ (then replayed by
+/// `regression_files_never_crash`).
+#[test]
+fn fuzzed_gltf_never_crashes_the_reader() {
+    let (mj, mb) = mini(&split(&valid().bytes).json["asset"]);
+    let l = Inputs { unit: 1.0, ..Inputs::default() }.load().unwrap();
+    let dir = scratch("fuzz");
+    let mut rng = Rng(8);
+    let start = Instant::now();
+    let mut crashed = Vec::new();
+    for case in 0..3000 {
+        let bytes = if case % 4 == 3 {
+            let mut b = glb(&mj, &mb);
+            for _ in 0..1 + rng.below(4) {
+                let i = rng.below(b.len());
+                b[i] ^= 1 << rng.below(8);
+            }
+            b
+        } else {
+            let mut j = mj.clone();
+            for _ in 0..1 + rng.below(3) {
+                mutate(&mut j, &mut rng);
+            }
+            glb(&j, &mb)
+        };
+        let path = dir.join("case.glb");
+        std::fs::write(&path, &bytes).unwrap();
+        let outcome = std::panic::catch_unwind(|| {
+            if let Ok(imported) = facebake::validate::read::read(&path) {
+                let _ = facebake::validate::validate_imported(&imported, &path, &l);
+            }
+        });
+        if outcome.is_err() {
+            let keep = corpus_dir().join("regressions").join(format!("fuzz_{case}.glb"));
+            std::fs::create_dir_all(keep.parent().unwrap()).unwrap();
+            std::fs::write(&keep, &bytes).unwrap();
+            crashed.push(keep.display().to_string());
+        }
+    }
+    assert!(crashed.is_empty(), "inputs that crashed the reader (kept): {crashed:?}");
+    assert!(start.elapsed() < Duration::from_secs(120), "took {:?}", start.elapsed());
+}
