@@ -20,10 +20,10 @@ pub const MAX_INTENSITY: f64 = 10.0;
 /// Largest vertex animation texture rate, frames per second.
 pub const MAX_FPS: f64 = 1000.0;
 /// Largest jaw angle in a clip, degrees. The model allows ±90° in a pose, but
-/// LINEAR keys of a jaw transition beyond about 75° exceed the clip tolerance
+/// LINEAR keys of a jaw transition beyond about 70° exceed the clip tolerance
 /// (the key error grows with the angle), so a bake that could not pass its own
 /// validation is refused up front.
-pub const MAX_CLIP_JAW_DEG: f64 = 72.0;
+pub const MAX_CLIP_JAW_DEG: f64 = 60.0;
 /// Most events in one timeline.
 pub const MAX_EVENTS: usize = 10_000;
 /// Metres per mesh unit: from a micrometre to a kilometre.

@@ -40,7 +40,7 @@ struct Sample {
 /// the baked file the JSON names (relative to the current folder).
 pub fn compare(path: &Path, l: &Loaded) -> Result<Row> {
     let origin = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let text = crate::input::limits::read_text(path, crate::input::limits::MAX_GLTF_BYTES)?;
     let ext: External = serde_json::from_str(&text).map_err(|e| Error::input(&origin, e.to_string()))?;
     let imported = super::read::read(Path::new(&ext.file))?;
     let clips: HashMap<String, Clip> = imported
