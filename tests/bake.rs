@@ -278,3 +278,43 @@ fn review_regressions() {
     std::fs::remove_dir_all(dir).unwrap();
     std::fs::remove_dir_all(gdir).unwrap();
 }
+
+/// The README's multi-OBJ example with the head-only rig of docs/RIG.md §10, and
+/// the provenance: the same mesh named two ways gives the same bytes, and the file
+/// holds the mesh's name and digest, never its folder.
+#[test]
+fn readme_multi_obj_example_and_mesh_names_without_folders() {
+    let doc = include_str!("../docs/RIG.md");
+    let section = &doc[doc.find("## 10. A minimal rig").expect("RIG.md §10")..];
+    let start = section.find("```toml\n").unwrap() + "```toml\n".len();
+    let rig = &section[start..start + section[start..].find("```").unwrap()];
+    let dir = std::env::temp_dir().join(format!("facebake-bake-{}-multi", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("my.rig.toml"), rig).unwrap();
+    let head = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/head.obj");
+    for name in ["a.obj", "b.obj"] {
+        std::fs::copy(&head, dir.join(name)).unwrap();
+    }
+    let run = |args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_facebake")).current_dir(&dir).args(args).output().unwrap();
+        assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    };
+    run(&["bake", "a.obj", "b.obj", "--rig", "my.rig.toml", "--unit", "0.1", "--clips", "onsets"]);
+    for stem in ["a", "b"] {
+        assert!(dir.join(format!("out/{stem}.glb")).is_file() && dir.join(format!("out/{stem}.report.json")).is_file());
+    }
+    let absolute = dir.join("a.obj").display().to_string();
+    run(&["bake", "--mesh", &absolute, "--rig", "my.rig.toml", "--unit", "0.1", "--clips", "none", "-o", "abs"]);
+    run(&["bake", "--mesh", "./a.obj", "--rig", "my.rig.toml", "--unit", "0.1", "--clips", "none", "-o", "rel"]);
+    let (abs, rel) = (std::fs::read(dir.join("abs/a.glb")).unwrap(), std::fs::read(dir.join("rel/a.glb")).unwrap());
+    assert_eq!(abs, rel, "the same mesh named two ways gives the same file");
+    let gltf = Gltf::from_slice(&abs).unwrap();
+    let extras: serde_json::Value =
+        serde_json::from_str(gltf.document.as_json().asset.extras.as_ref().unwrap().get()).unwrap();
+    assert_eq!(extras["facebake"]["mesh"]["file"], "a.obj");
+    let digest = extras["facebake"]["mesh"]["digest"].as_str().unwrap();
+    assert_eq!(digest.len(), 64);
+    let text = String::from_utf8_lossy(&abs);
+    assert!(!text.contains(&dir.display().to_string()), "no local folder in the file");
+    std::fs::remove_dir_all(dir).unwrap();
+}
