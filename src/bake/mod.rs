@@ -186,6 +186,20 @@ pub fn bake(model: &FaceModel, facs: &Facs, mesh: &Mesh, s: &Settings) -> Result
         ));
     }
     let targets = targets::evaluate(model, &planned);
+    // Bounded inputs make bounded targets; this keeps a non-finite float (which a
+    // glTF reader cannot take) from ever reaching a file.
+    if let Some(t) = targets
+        .iter()
+        .find(|t| t.displacement.iter().any(|d| !d.is_finite() || d.abs().max_element() > limits::MAX_COORDINATE))
+    {
+        return Err(Error::input(
+            format!("rig `{}`", model.name),
+            format!(
+                "target `{}` moves a vertex by a non-finite or huge amount; check the rig's lengths and scales",
+                t.name
+            ),
+        ));
+    }
     let layout = layout(model, &targets, jaw);
     let clips = clips
         .into_iter()
