@@ -112,6 +112,7 @@ fn main() {
         interpolation: Interpolation::Linear,
         key_tolerance: 2e-3,
         jaw_tolerance: 2.5e-4,
+        check_rate: facebake::validate::SAMPLE_RATE,
     };
     let threads = rayon::current_num_threads();
     let single = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();

@@ -163,19 +163,7 @@ fn a_smooth_tube_passes_the_neck_gate_and_a_zigzag_fails_it() {
 
 fn options(pairs: PairsFile, gates: Vec<Gate>) -> InspectOptions {
     InspectOptions {
-        settings: Settings {
-            sets: vec![TargetSet::Facs],
-            clips: vec![],
-            emotions: vec![],
-            timelines: vec![],
-            pattern: facebake::model::timing::Pattern::III,
-            time: Default::default(),
-            intensity: 1.0,
-            hold: 1.0,
-            interpolation: Default::default(),
-            key_tolerance: 2e-3,
-            jaw_tolerance: 2.5e-4,
-        },
+        settings: Settings { sets: vec![TargetSet::Facs], clips: vec![], timelines: vec![], ..Settings::default() },
         pairs,
         gates,
     }

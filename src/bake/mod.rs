@@ -13,11 +13,12 @@ use sha2::{Digest, Sha256};
 
 use crate::error::{Error, Result};
 use crate::input::facs::Facs;
+use crate::input::limits;
 use crate::input::mesh::Mesh;
 use crate::input::timeline::Timeline;
 use crate::input::Loaded;
 use crate::model::timing::Pattern;
-use crate::model::FaceModel;
+use crate::model::{FaceModel, Pose};
 use crate::write::gltf::{self, Asset, SampledClip};
 use clips::{Clip, TimeChoice};
 use keys::{Interpolation, Keys, TargetLayout};
@@ -59,6 +60,30 @@ pub struct Settings {
     pub key_tolerance: f64,
     /// Jaw in-between tolerance, fraction of head height.
     pub jaw_tolerance: f64,
+    /// Times per clip second every vertex is evaluated after the bake (the
+    /// validation grid plus vertex animation texture frames), for the work budget.
+    pub check_rate: f64,
+}
+
+impl Default for Settings {
+    /// The settings of a plain `facebake bake` (every set and clip, pattern III,
+    /// representative times, intensity 1, 1 s hold, linear keys).
+    fn default() -> Settings {
+        Settings {
+            sets: vec![TargetSet::Muscles, TargetSet::Facs, TargetSet::Expressions],
+            clips: vec![ClipSet::Onsets, ClipSet::Emotions, ClipSet::Timelines],
+            emotions: vec![],
+            timelines: vec![("assets/story.timeline.toml".into(), STORY.into())],
+            pattern: Pattern::III,
+            time: TimeChoice::Representative,
+            intensity: 1.0,
+            hold: 1.0,
+            interpolation: Interpolation::Linear,
+            key_tolerance: 2e-3,
+            jaw_tolerance: 2.5e-4,
+            check_rate: crate::validate::SAMPLE_RATE,
+        }
+    }
 }
 
 /// The built-in story timeline.
@@ -139,20 +164,42 @@ pub fn build_clips(model: &FaceModel, facs: &Facs, s: &Settings) -> Result<Vec<C
 /// Evaluates targets and samples clips.
 pub fn bake(model: &FaceModel, facs: &Facs, mesh: &Mesh, s: &Settings) -> Result<Baked> {
     let clips = build_clips(model, facs, s)?;
+    check_clips(&clips, mesh, s)?;
     if !clips.is_empty() && !s.sets.contains(&TargetSet::Muscles) {
         return Err(Error::input(
             "command line",
             "clips drive the muscle basis: add `muscles` to --sets, or bake with --clips none",
         ));
     }
-    let largest_jaw = clips.iter().flat_map(|c| c.jaw.transitions.iter().flat_map(|x| [x.from, x.to])).fold(
-        facs.expressions.iter().filter_map(|e| e.rates.get("jaw")).fold(0.0, |a: f64, b| a.max(*b))
-            * s.intensity.max(1.0),
-        f64::max,
-    );
-    let jaw = JawSteps::plan(model, largest_jaw, s.jaw_tolerance * mesh.head_height());
+    let jaw = jaw_steps(model, facs, mesh, &clips, s)?;
+    let largest_jaw = jaw.max_deg;
     let planned = targets::plan(model, facs, &s.sets, jaw)?;
+    if planned.len() > limits::MAX_TARGETS {
+        return Err(Error::input(
+            "command line",
+            format!(
+                "{} morph targets ({} jaw in-betweens for {largest_jaw:.1}°), over the limit of {}; bake fewer --sets or lower --intensity",
+                planned.len(),
+                jaw.count,
+                limits::MAX_TARGETS
+            ),
+        ));
+    }
     let targets = targets::evaluate(model, &planned);
+    // Bounded inputs make bounded targets; this keeps a non-finite float (which a
+    // glTF reader cannot take) from ever reaching a file.
+    if let Some(t) = targets
+        .iter()
+        .find(|t| t.displacement.iter().any(|d| !d.is_finite() || d.abs().max_element() > limits::MAX_COORDINATE))
+    {
+        return Err(Error::input(
+            format!("rig `{}`", model.name),
+            format!(
+                "target `{}` moves a vertex by a non-finite or huge amount; check the rig's lengths and scales",
+                t.name
+            ),
+        ));
+    }
     let layout = layout(model, &targets, jaw);
     let clips = clips
         .into_iter()
@@ -162,6 +209,63 @@ pub fn bake(model: &FaceModel, facs: &Facs, mesh: &Mesh, s: &Settings) -> Result
         })
         .collect();
     Ok(Baked { targets, clips, jaw })
+}
+
+/// The jaw in-betweens for `clips` and the tables' largest jaw angle (times
+/// `--intensity` when above 1), refused beyond [`Pose::MAX_JAW_DEG`].
+pub fn jaw_steps(model: &FaceModel, facs: &Facs, mesh: &Mesh, clips: &[Clip], s: &Settings) -> Result<JawSteps> {
+    let largest_jaw = clips.iter().flat_map(|c| c.jaw.transitions.iter().flat_map(|x| [x.from, x.to])).fold(
+        facs.expressions.iter().filter_map(|e| e.rates.get("jaw")).fold(0.0, |a: f64, b| a.max(*b))
+            * s.intensity.max(1.0),
+        f64::max,
+    );
+    if largest_jaw > Pose::MAX_JAW_DEG {
+        return Err(Error::input(
+            "command line",
+            format!(
+                "--intensity {} opens the jaw to {largest_jaw:.1}°, beyond the model's {}°; lower --intensity",
+                s.intensity,
+                Pose::MAX_JAW_DEG
+            ),
+        ));
+    }
+    Ok(JawSteps::plan(model, largest_jaw, s.jaw_tolerance * mesh.head_height()))
+}
+
+/// Every clip's values within the model's range (contraction rates within
+/// ±[`Pose::MAX_CONTRACTION`], the jaw within ±[`limits::MAX_CLIP_JAW_DEG`]), and the
+/// work of validating and texturing them within [`limits::WORK_BUDGET`], before
+/// anything is evaluated.
+fn check_clips(clips: &[Clip], mesh: &Mesh, s: &Settings) -> Result<()> {
+    let mut budget = limits::Budget::default();
+    for c in clips {
+        let tracks = c.muscles.iter().map(|(m, t)| (m.as_str(), t, Pose::MAX_CONTRACTION));
+        for (name, track, max) in tracks.chain(std::iter::once(("jaw", &c.jaw, limits::MAX_CLIP_JAW_DEG))) {
+            if let Some(x) = track.transitions.iter().find(|x| !(x.to.abs() <= max && x.from.abs() <= max)) {
+                return Err(Error::input(
+                    "command line",
+                    format!(
+                        "clip `{}`: {name} reaches {} at {:.3} s, beyond the model's ±{max}; lower --intensity",
+                        c.name,
+                        if x.to.abs() > x.from.abs() { x.to } else { x.from },
+                        x.start
+                    ),
+                ));
+            }
+        }
+        let keys: usize = c.tracks().map(|t| t.transitions.len()).sum();
+        budget.add(
+            format!("clip `{}`, {:.1} s", c.name, c.duration),
+            c.duration,
+            s.check_rate,
+            keys,
+            mesh.positions.len(),
+        );
+    }
+    budget.check(
+        "command line",
+        "shorten the clips (--hold, a timeline's `end`), bake fewer (--emotion, --clips), lower --vat-fps, or add --no-validate",
+    )
 }
 
 /// Where the muscle basis sits among `targets`, with the contraction each basis
@@ -205,11 +309,18 @@ pub struct WriteOptions {
     pub dense: bool,
 }
 
-/// What a file was made from, stored as `asset.extras.facebake`: mesh and rig
-/// digests (and the rig itself), the tables' digest, jaw in-betweens, settings.
+/// The file name of a mesh origin, without its folder: a baked file never holds a
+/// local path, and the same mesh given two ways gives the same bytes.
+fn mesh_file_name(origin: &str) -> String {
+    Path::new(origin).file_name().map_or(origin.to_string(), |n| n.to_string_lossy().to_string())
+}
+
+/// What a file was made from, stored as `asset.extras.facebake`: the mesh's file
+/// name (never its folder) and digest, the rig's digest (and the rig itself), the
+/// tables' digest, jaw in-betweens, settings.
 pub fn provenance(l: &Loaded, baked: &Baked, s: &Settings) -> Value {
     json!({
-        "mesh": { "origin": l.mesh.origin, "digest": mesh_digest(&l.mesh), "unit_m": l.mesh.unit_m, "vertices": l.mesh.positions.len(),
+        "mesh": { "file": mesh_file_name(&l.mesh.origin), "digest": mesh_digest(&l.mesh), "unit_m": l.mesh.unit_m, "vertices": l.mesh.positions.len(),
             "hm08": l.recognition },
         "rig": { "name": l.model.name, "digest": text_digest(&l.rig_text), "text": l.rig_text },
         "facs": { "digest": text_digest(&l.facs_text) },

@@ -132,6 +132,7 @@ impl InspectArgs {
             interpolation: crate::bake::keys::Interpolation::Linear,
             key_tolerance: 2e-3,
             jaw_tolerance: 2.5e-4,
+            check_rate: crate::validate::SAMPLE_RATE,
         };
         Ok(InspectOptions { settings, pairs, gates })
     }

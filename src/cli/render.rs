@@ -109,6 +109,7 @@ pub fn run(a: &RenderArgs) -> Result<()> {
     }
     use crate::render::{contact_sheet, FacePreview};
     use rayon::prelude::*;
+    a.pose.check()?;
     if !a.meshes.is_empty() {
         return crowd(a);
     }
@@ -137,7 +138,7 @@ pub fn run(a: &RenderArgs) -> Result<()> {
     if a.targets || a.clip.clip.is_some() {
         return Ok(());
     }
-    let posed = a.pose.label() != "neutral";
+    let posed = !a.pose.is_rest();
     if posed {
         let pose = a.pose.pose(&l.model, &l.facs)?;
         let positions = l.model.positions(&pose);
@@ -148,6 +149,11 @@ pub fn run(a: &RenderArgs) -> Result<()> {
         }
     }
     let sheet = |tiles: Vec<(String, Pose)>, tile: Tile, cols: usize, title: String, file: &str| -> Result<()> {
+        for (name, pose) in &tiles {
+            pose.check_range().map_err(|m| {
+                Error::input("command line", format!("{name} at --intensity {}: {m}", a.pose.intensity))
+            })?;
+        }
         let images: Vec<(String, crate::render::Image)> = tiles
             .par_iter()
             .map(|(name, pose)| {
@@ -222,6 +228,7 @@ fn bake_settings(a: &RenderArgs, sets: Vec<TargetSet>) -> crate::bake::Settings 
         interpolation: crate::bake::keys::Interpolation::Linear,
         key_tolerance: 2e-3,
         jaw_tolerance: 2.5e-4,
+        check_rate: crate::validate::SAMPLE_RATE,
     }
 }
 

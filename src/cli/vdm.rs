@@ -62,6 +62,7 @@ pub fn run(a: &VdmArgs) -> Result<()> {
         interpolation: crate::bake::keys::Interpolation::Linear,
         key_tolerance: 2e-3,
         jaw_tolerance: 2.5e-4,
+        check_rate: crate::validate::SAMPLE_RATE,
     };
     let baked = crate::bake::bake(&l.model, &l.facs, &l.mesh, &settings)?;
     let wanted: Vec<String> = if a.targets.is_empty() {

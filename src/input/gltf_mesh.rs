@@ -17,7 +17,7 @@ use crate::input::mesh::{Group, Mesh};
 /// Loads `path`; `unit_m` is metres per file unit (glTF: 1.0).
 pub fn from_gltf_file(path: &Path, unit_m: f64) -> Result<Mesh> {
     let origin = path.display().to_string();
-    let (gltf, buffers) = crate::validate::read::open(path)?;
+    let (gltf, buffers, _) = crate::validate::read::open(path)?;
     let get = |b: gltf::Buffer| buffers.get(b.index()).map(|v| v.as_slice());
     let mut mesh = Mesh {
         origin: origin.clone(),

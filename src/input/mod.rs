@@ -4,6 +4,7 @@
 pub mod facs;
 pub mod gltf_mesh;
 pub mod hm08;
+pub mod limits;
 pub mod mesh;
 pub mod rig;
 pub mod timeline;
@@ -12,7 +13,7 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::model::FaceModel;
 use facs::Facs;
 use mesh::Mesh;
@@ -26,7 +27,7 @@ pub struct Inputs {
     /// topology: the whole base mesh, a body without helpers, or a head cut.
     #[arg(long, value_name = "FILE")]
     pub mesh: Option<PathBuf>,
-    /// Metres per unit of --mesh, from 1e-6 to 1e3 (default: detected from the
+    /// Metres per unit of --mesh, from 1e-6 to 1000 (default: detected from the
     /// head's size for an hm08 character, else 1).
     #[arg(long, value_name = "M")]
     pub unit: Option<f64>,
@@ -60,9 +61,10 @@ pub struct Loaded {
     pub recognition: Option<hm08::Recognition>,
 }
 
-/// Reads a text file; errors name it.
+/// Reads a rig, FACS or timeline file (a regular file of at most
+/// [`limits::MAX_TEXT_BYTES`]); errors name it.
 pub fn read_text(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|e| Error::io(path, e))
+    limits::read_text(path, limits::MAX_TEXT_BYTES)
 }
 
 /// Loads an OBJ, .glb or .gltf file by its extension; `unit_m` is metres per unit.
@@ -88,6 +90,9 @@ impl Inputs {
         };
         let facs_origin = self.facs.as_ref().map_or("assets/facs.toml".to_string(), |p| p.display().to_string());
         let facs = Facs::from_toml(&facs_text, &facs_origin)?;
+        if let Some(unit) = self.unit {
+            limits::number("command line", "--unit", unit, limits::UNIT_M)?;
+        }
         let (rig_text, origin) = match (&self.rig, rig) {
             (Some(p), _) => match p.to_str().and_then(rig::builtin_named) {
                 Some((origin, text)) => (text.to_string(), format!("built-in rig ({origin})")),
@@ -97,9 +102,6 @@ impl Inputs {
             (None, None) => (rig::BUILTIN_TOML.to_string(), "built-in rig".to_string()),
         };
         let file = RigFile::from_toml(&rig_text, &origin)?;
-        if let Some(u) = self.unit.filter(|u| !(u.is_finite() && (1e-6..=1e3).contains(u))) {
-            return Err(Error::input("command line", format!("--unit {u}: expected metres per unit from 1e-6 to 1e3")));
-        }
         let (mesh, recognition) = match &self.mesh {
             None => (Mesh::builtin_head(), None),
             Some(p) => {
