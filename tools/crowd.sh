@@ -27,3 +27,37 @@ target/venv/bin/python tools/characters.py -n "$n" --seed "$seed" --anny "$anny"
 cargo build --release --quiet
 mapfile -t files < <(grep -E "\.(obj|glb)$" "$dir.list")
 target/release/facebake bake "${files[@]}" --out-dir "$dir/out"
+# The quality report per character: every character must pass the gates the built-in
+# head passes (visible skin: no inverted triangle in any target, expression or
+# emotion); the worst figures of every character go to $dir/out/inspect.tsv.
+gates=${GATES:-visible}
+failed=0
+printf 'character\tgates\tinverted_visible\tinverted_inner\tcrease_max_deg\tlid_inside_mm\tcorner_max_mm\tdisplacement_mm\n' >"$dir/out/inspect.tsv"
+for f in "${files[@]}"; do
+  name=$(basename "${f%.*}")
+  if target/release/facebake inspect --mesh "$f" --clips none --gates "$gates" --json "$dir/out/$name.inspect.json" >/dev/null; then
+    verdict=pass
+  else
+    verdict=fail
+    failed=$((failed + 1))
+  fi
+  target/venv/bin/python - "$dir/out/$name.inspect.json" "$name" "$verdict" >>"$dir/out/inspect.tsv" <<'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))
+figures = [s["figures"] for s in r.get("shapes", [])]
+eyes = [e for f in figures for e in (f.get("eyes") or {}).values() if e]
+def worst(values):
+    values = [v for v in values if isinstance(v, (int, float))]
+    return "%.2f" % max(values) if values else "n/a"
+print("\t".join([sys.argv[2], sys.argv[3],
+    worst(f.get("inverted_visible") for f in figures),
+    worst(f.get("inverted_inner") for f in figures),
+    worst(f.get("crease_max_deg") for f in figures),
+    worst(e.get("inside_depth_mm") for e in eyes),
+    worst(e.get("corner_motion_mm") for e in eyes),
+    worst(f.get("max_displacement_mm") for f in figures)]))
+PY
+done
+column -t -s $'\t' "$dir/out/inspect.tsv"
+echo "inspect ($gates) on ${#files[@]} characters: $((${#files[@]} - failed)) passed, $failed failed"
+[ "$failed" -eq 0 ]

@@ -397,6 +397,20 @@ where
     if prim.mode() != gltf::mesh::Mode::Triangles {
         return Ok(Vec::new());
     }
+    // The spec allows only unsigned byte, short and int scalars; the gltf crate
+    // panics on any other type, so it is checked first.
+    if let Some(a) = prim.indices() {
+        use gltf::accessor::{DataType, Dimensions};
+        let integer = matches!(a.data_type(), DataType::U8 | DataType::U16 | DataType::U32);
+        if !integer || a.dimensions() != Dimensions::Scalar || a.normalized() {
+            return Err(format!(
+                "accessor {} is {:?} {:?}; indices must be unsigned integer scalars",
+                a.index(),
+                a.data_type(),
+                a.dimensions()
+            ));
+        }
+    }
     let indices: Vec<u32> = match reader.read_indices() {
         Some(i) => i.into_u32().collect(),
         None => (0..count as u32).collect(),

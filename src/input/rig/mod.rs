@@ -226,6 +226,16 @@ pub struct MaskSpec {
     pub max: f64,
 }
 
+/// Two joints whose distance sizes a rig ([`RigFile::size_by`]).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SizeBy {
+    /// The two joints, e.g. `["eye_L", "eye_R"]`.
+    pub joints: [String; 2],
+    /// Their distance on the head the rig was written for, mesh units, > 0.
+    pub reference: f64,
+}
+
 /// A rig file.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -236,6 +246,14 @@ pub struct RigFile {
     pub name: String,
     /// How vertex indices are meant.
     pub vertex_ids: VertexIds,
+    /// Sizes the rig's absolute lengths to the face: every sphincter length (lx, ly,
+    /// depth, core, lid_line, lid_sag), every point offset (normal_offset, offset)
+    /// and the jaw's l and L are multiplied by the distance between two joints over
+    /// `reference` (the built-in rig: the eye joints, 0.6155 dm apart on the built-in
+    /// head), so the eyelids of a child or a broad face fit its eyes. Default value:
+    /// none (lengths as written).
+    #[serde(default)]
+    pub size_by: Option<SizeBy>,
     /// Vertex masks.
     #[serde(default, rename = "mask")]
     pub masks: Vec<MaskSpec>,
@@ -328,6 +346,9 @@ impl RigFile {
             limits::positive(origin, "jaw.L", j.big_l, C)?;
             n("jaw.min_weight".into(), j.min_weight, -C..=C)?;
             coords("jaw.height_band".into(), j.height_band.as_ref().map_or(&[][..], |b| &b[..]))?;
+        }
+        if let Some(by) = &self.size_by {
+            limits::positive(origin, "size_by.reference", by.reference, C)?;
         }
         for (i, m) in self.masks.iter().enumerate() {
             if m.min.is_nan() || m.max.is_nan() {

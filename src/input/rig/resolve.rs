@@ -48,6 +48,8 @@ struct Context<'a> {
     mirror: Option<Vec<u32>>,
     masks: &'a [MaskSpec],
     mask_cache: std::cell::RefCell<HashMap<String, Vec<bool>>>,
+    /// The factor on the rig's absolute lengths ([`RigFile::size_by`]; 1 without).
+    size: f64,
 }
 
 impl<'a> Context<'a> {
@@ -59,6 +61,31 @@ impl<'a> Context<'a> {
         let needs_mirror =
             rig.linear.iter().map(|s| s.side).chain(rig.sphincters.iter().map(|s| s.side)).any(|s| s != Side::Mid);
         let mirror = if needs_mirror { Some(mesh.mirror_table(1e-4 * mesh.head_height())?) } else { None };
+        let size = match &rig.size_by {
+            None => 1.0,
+            Some(by) => {
+                let joint = |name: &str| {
+                    mesh.joints.get(name).copied().ok_or_else(|| {
+                        Error::input(
+                            origin,
+                            format!("size_by: the mesh has no joint `{name}`; remove size_by or add the joint"),
+                        )
+                    })
+                };
+                let d = joint(&by.joints[0])?.distance(joint(&by.joints[1])?);
+                let size = d / by.reference;
+                if !(size.is_finite() && (0.25..=4.0).contains(&size)) {
+                    return Err(Error::input(
+                        origin,
+                        format!(
+                            "size_by: joints {} and {} are {d} apart, {size:.3} × the reference {}; expected 0.25-4 ×",
+                            by.joints[0], by.joints[1], by.reference
+                        ),
+                    ));
+                }
+                size
+            }
+        };
         Ok(Context {
             origin,
             mesh,
@@ -69,6 +96,7 @@ impl<'a> Context<'a> {
             mirror,
             masks: &rig.masks,
             mask_cache: Default::default(),
+            size,
         })
     }
 
@@ -168,9 +196,9 @@ impl<'a> Context<'a> {
             }
             let pos = blend.iter().map(|&(v, w)| self.mesh.positions[v as usize] * w).sum::<DVec3>() / total;
             let normal = blend.iter().map(|&(v, w)| self.normals[v as usize] * w).sum::<DVec3>().normalize_or_zero();
-            pos + normal * p.normal_offset
+            pos + normal * (p.normal_offset * self.size)
         };
-        let out = base + flip(DVec3::from(p.offset));
+        let out = base + flip(DVec3::from(p.offset) * self.size);
         if !out.is_finite() {
             return Err(self.err(at, "point is not finite"));
         }
@@ -296,16 +324,16 @@ impl<'a> Context<'a> {
             centre,
             x_axis: x,
             y_axis: y,
-            lx: s.lx,
-            ly: s.ly,
+            lx: s.lx * self.size,
+            ly: s.ly * self.size,
             part: s.part,
-            depth: s.depth,
-            scale: s.scale * s.ly,
-            core: s.core,
+            depth: s.depth.map(|d| d * self.size),
+            scale: s.scale * s.ly * self.size,
+            core: s.core * self.size,
             direction: s.direction,
             falloff: s.falloff,
-            lid_line: s.lid_line,
-            lid_sag: s.lid_sag,
+            lid_line: s.lid_line * self.size,
+            lid_sag: s.lid_sag * self.size,
         };
         let vertices = self.zone(at, &s.groups, |p| sp.weight(p) > 0.0)?;
         Ok(self.muscle(name, &s.muscle, Shape::Sphincter(sp), vertices))
@@ -343,12 +371,12 @@ impl<'a> Context<'a> {
         let region = (0..self.mesh.positions.len())
             .filter(|&v| sel[v])
             .map(|v| (v as u32, smoothed[v]))
-            .filter(|&(v, w)| w > 0.0 && w >= j.min_weight && d(self.mesh.positions[v as usize]) <= j.big_l)
+            .filter(|&(v, w)| w > 0.0 && w >= j.min_weight && d(self.mesh.positions[v as usize]) <= j.big_l * self.size)
             .collect();
         let rigid_sel = self.selection(at, &j.rigid_groups)?;
         let rigid =
             (0..self.mesh.positions.len() as u32).filter(|&v| rigid_sel[v as usize] && !sel[v as usize]).collect();
-        Ok(Jaw { pivot, axis, l: j.l, big_l: j.big_l, region, rigid, d_origin })
+        Ok(Jaw { pivot, axis, l: j.l * self.size, big_l: j.big_l * self.size, region, rigid, d_origin })
     }
 }
 
