@@ -10,6 +10,7 @@ use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde_json::{json, Value};
 
+use super::manifest::{self, Shard};
 use crate::bake::targets::TargetSet;
 use crate::bake::{self, Format, Settings, Timer};
 use crate::error::{Error, Result};
@@ -74,6 +75,16 @@ pub struct BakeArgs {
     /// above 0 and at most 1000 frames per second.
     #[arg(long, value_name = "FPS", allow_negative_numbers = true)]
     pub vat_fps: Option<f64>,
+    /// A manifest of heads to bake (TOML: `[[entry]]` with mesh, rig, unit, stem,
+    /// intensity, hold, pattern; README "Batch at scale"). Entries whose outputs and
+    /// report already exist with the same input digests are skipped. Writes
+    /// DIR/shard-K-of-N.summary.json.
+    #[arg(long, value_name = "TOML", conflicts_with_all = ["meshes", "mesh"])]
+    pub manifest: Option<PathBuf>,
+    /// Bake only shard K of N of the manifest (1 ≤ K ≤ N ≤ 10000): entry i, counted
+    /// from 0, belongs to shard i mod N + 1. Default: 1/1.
+    #[arg(long, value_name = "K/N", requires = "manifest")]
+    pub shard: Option<String>,
 }
 
 impl BakeArgs {
@@ -98,7 +109,7 @@ impl BakeArgs {
                 .map(|p| Ok((p.display().to_string(), crate::input::read_text(p)?)))
                 .collect::<Result<_>>()?
         };
-        let settings = crate::bake::Settings {
+        let settings = Settings {
             sets: self.sets.clone(),
             clips: self.clips.iter().flatten().copied().collect(),
             emotions: self.emotions.clone(),
@@ -112,14 +123,35 @@ impl BakeArgs {
             jaw_tolerance: 2.5e-4,
             check_rate: if self.no_validate { 0.0 } else { validate::SAMPLE_RATE } + self.vat_fps.unwrap_or(0.0),
         };
-        let inputs = if self.meshes.is_empty() {
-            vec![self.inputs.clone()]
-        } else {
-            self.meshes.iter().map(|m| Inputs { mesh: Some(m.clone()), ..self.inputs.clone() }).collect()
+        let manifest_origin = self.manifest.as_ref().map_or("command line".into(), |p| p.display().to_string());
+        let shard = match &self.shard {
+            Some(s) => Shard::parse(s, &manifest_origin)?,
+            None => Shard { k: 1, n: 1 },
+        };
+        let (entries, manifest) = match &self.manifest {
+            Some(path) => {
+                let (all, digest) = manifest::read(path, &self.inputs, &settings)?;
+                let total = all.len();
+                let mine = all.into_iter().filter(|e| shard.holds(e.index)).collect();
+                (mine, Some(ManifestRun { path: path.clone(), digest, shard, total }))
+            }
+            None => {
+                let inputs = if self.meshes.is_empty() {
+                    vec![self.inputs.clone()]
+                } else {
+                    self.meshes.iter().map(|m| Inputs { mesh: Some(m.clone()), ..self.inputs.clone() }).collect()
+                };
+                let entries = inputs
+                    .into_iter()
+                    .enumerate()
+                    .map(|(index, inputs)| Entry { index, stem: stem(&inputs), inputs, settings: settings.clone() })
+                    .collect();
+                (entries, None)
+            }
         };
         Ok(BakeJobs {
-            inputs,
-            settings,
+            entries,
+            manifest,
             format: self.format,
             out_dir: self.out_dir.clone(),
             validate: !self.no_validate,
@@ -140,12 +172,37 @@ fn parse_clip_set(s: &str) -> std::result::Result<Option<crate::bake::ClipSet>, 
         .map_err(|_| format!("`{s}`: expected onsets, emotions, timelines or none"))
 }
 
+/// One head to bake: its index in the batch or manifest, inputs, output stem and
+/// settings.
+pub struct Entry {
+    /// Index in the batch or manifest, from 0.
+    pub index: usize,
+    /// Mesh, rig and tables.
+    pub inputs: Inputs,
+    /// Output file stem.
+    pub stem: String,
+    /// Bake settings (a manifest entry's options applied).
+    pub settings: Settings,
+}
+
+/// A manifest run: which manifest, which shard, how many entries in all.
+pub struct ManifestRun {
+    /// The manifest.
+    pub path: PathBuf,
+    /// Its text's digest (every shard of one run reads the same manifest).
+    pub digest: String,
+    /// This shard.
+    pub shard: Shard,
+    /// Entries in the whole manifest.
+    pub total: usize,
+}
+
 /// The jobs of one `bake` command.
 pub struct BakeJobs {
-    /// One entry per input mesh.
-    pub inputs: Vec<Inputs>,
-    /// Shared settings.
-    pub settings: Settings,
+    /// One entry per input mesh (of this shard, for a manifest).
+    pub entries: Vec<Entry>,
+    /// The manifest and shard, when the entries come from one.
+    pub manifest: Option<ManifestRun>,
     /// Output format.
     pub format: Format,
     /// Output folder.
@@ -220,7 +277,7 @@ impl Drop for Step {
 
 /// Runs all jobs; the first failure is returned after every job has finished.
 pub fn run(jobs: &BakeJobs) -> Result<()> {
-    let mut stems: Vec<String> = jobs.inputs.iter().map(stem).collect();
+    let mut stems: Vec<&String> = jobs.entries.iter().map(|e| &e.stem).collect();
     stems.sort();
     if let Some(w) = stems.windows(2).find(|w| w[0] == w[1]) {
         return Err(Error::input(
@@ -235,27 +292,52 @@ pub fn run(jobs: &BakeJobs) -> Result<()> {
     std::fs::create_dir_all(&jobs.out_dir).map_err(|e| Error::io(&jobs.out_dir, e))?;
     let progress = Progress::new();
     let timer = Timer::start();
-    let results: Vec<Result<Baked>> = jobs.inputs.par_iter().map(|inputs| run_one(jobs, inputs, &progress)).collect();
+    let results: Vec<Result<Outcome>> = jobs.entries.par_iter().map(|e| run_one(jobs, e, &progress)).collect();
     let wall = timer.seconds();
     let mut failed = Vec::new();
     let mut entries = Vec::new();
-    for (inputs, r) in jobs.inputs.iter().zip(results) {
+    let mut skipped = Vec::new();
+    let mut failures = Vec::new();
+    for (job, r) in jobs.entries.iter().zip(results) {
         match r {
-            Ok(done) => {
+            Ok(Outcome::Baked(done)) => {
                 crate::say!("{}", done.line);
-                entries.push(done.entry);
+                entries.push(json!({ "index": job.index, "report": done.report, "entry": done.entry }));
             }
-            Err(e) if jobs.inputs.len() == 1 => return Err(e),
+            Ok(Outcome::Skipped(report)) => {
+                crate::say!("{}: skipped, already baked from the same inputs ({})", job.stem, report.display());
+                skipped.push(json!({ "index": job.index, "mesh": job.stem, "report": report.display().to_string() }));
+            }
+            Err(e) if jobs.entries.len() == 1 && jobs.manifest.is_none() => return Err(e),
             Err(e) => {
                 eprintln!("facebake: error: {e}");
-                entries.push(
-                    json!({ "mesh": stem(inputs), "error": e.to_string(), "checks": { "bake": { "passed": false } } }),
-                );
+                failures.push(json!({ "index": job.index, "mesh": job.stem, "error": e.to_string() }));
+                entries.push(json!({ "index": job.index, "entry":
+                    json!({ "mesh": job.stem, "error": e.to_string(), "checks": { "bake": { "passed": false } } }) }));
                 failed.push(e);
             }
         }
     }
-    if jobs.inputs.len() > 1 {
+    let characters: Vec<Value> = entries.iter().map(|e| e["entry"].clone()).collect();
+    if let Some(m) = &jobs.manifest {
+        let summary = json!({
+            "manifest": m.path.display().to_string(),
+            "manifest_digest": m.digest,
+            "shard": { "k": m.shard.k, "n": m.shard.n },
+            "manifest_entries": m.total,
+            "wall_s": wall,
+            "baked": entries.iter().filter(|e| e["entry"]["error"].is_null()).cloned().collect::<Vec<_>>(),
+            "skipped": skipped,
+            "failed": failures,
+        });
+        let path = jobs.out_dir.join(m.shard.summary_name());
+        crate::write::atomic::write_bytes(&path, serde_json::to_string_pretty(&summary).expect("JSON").as_bytes())?;
+        if !characters.is_empty() {
+            crate::say!("{}", batch_table(&characters, wall));
+        }
+        crate::say!("shard summary {}", path.display());
+    } else if jobs.entries.len() > 1 {
+        let entries = characters;
         let batch = batch_report(&entries, wall);
         crate::say!("{}", batch_table(&entries, wall));
         let path = jobs.out_dir.join("batch.report.json");
@@ -266,17 +348,25 @@ pub fn run(jobs: &BakeJobs) -> Result<()> {
         0 => Ok(()),
         n => Err(match &failed[0] {
             Error::ValidationFailed(_) => {
-                Error::ValidationFailed(format!("{n} of {} inputs failed (listed above)", jobs.inputs.len()))
+                Error::ValidationFailed(format!("{n} of {} inputs failed (listed above)", jobs.entries.len()))
             }
-            _ => Error::input("bake", format!("{n} of {} inputs failed (listed above)", jobs.inputs.len())),
+            _ => Error::input("bake", format!("{n} of {} inputs failed (listed above)", jobs.entries.len())),
         }),
     }
 }
 
-/// One input's result: the summary line and its entry in the batch report.
+/// One input's result: the summary line, its report and its entry in the batch report.
 struct Baked {
     line: String,
+    report: String,
     entry: Value,
+}
+
+/// What became of one input: baked, or skipped as already baked from the same inputs
+/// (its report).
+enum Outcome {
+    Baked(Baked),
+    Skipped(PathBuf),
 }
 
 /// The batch report: one entry per input, each with `checks` (name → `passed` and
@@ -335,18 +425,28 @@ fn batch_table(entries: &[Value], wall_s: f64) -> String {
     )
 }
 
-fn run_one(jobs: &BakeJobs, inputs: &Inputs, progress: &Progress) -> Result<Baked> {
+fn run_one(jobs: &BakeJobs, job: &Entry, progress: &Progress) -> Result<Outcome> {
     let timer = Timer::start();
-    let stem = stem(inputs);
+    let stem = job.stem.clone();
     let ext = match jobs.format {
         Format::Glb => "glb",
         Format::Gltf => "gltf",
     };
     let step = progress.job(&stem, 4 + jobs.validate as u64);
     step.next("loading mesh and rig");
-    let l = inputs.load()?;
+    let l = job.inputs.load()?;
+    let s = &job.settings;
+    let settings_key = format!(
+        "{s:?} {:?} dense={} exr={} vat={:?} validate={}",
+        jobs.format, jobs.dense, jobs.exr, jobs.vat_fps, jobs.validate
+    );
+    let digests = manifest::input_digests(&l, &settings_key);
+    if jobs.manifest.is_some() {
+        if let Some(report) = manifest::already_baked(&jobs.out_dir, &stem, &digests) {
+            return Ok(Outcome::Skipped(report));
+        }
+    }
     step.next("evaluating targets and clips");
-    let s = &jobs.settings;
     let baked = bake::bake(&l.model, &l.facs, &l.mesh, s)?;
     if let Some(fps) = jobs.vat_fps {
         for (clip, _) in &baked.clips {
@@ -405,6 +505,7 @@ fn run_one(jobs: &BakeJobs, inputs: &Inputs, progress: &Progress) -> Result<Bake
         },
         "clips": baked.clips.iter().map(|(c, k)| json!({ "name": c.name, "duration_s": c.duration, "keys": k.times.len() })).collect::<Vec<_>>(),
         "seconds": { "bake": bake_s },
+        "inputs": digests,
     });
     let unit_mm = l.mesh.unit_m * 1e3;
     let largest = baked
@@ -453,7 +554,7 @@ fn run_one(jobs: &BakeJobs, inputs: &Inputs, progress: &Progress) -> Result<Bake
         timer.seconds(),
         report_final.display()
     );
-    Ok(Baked { line, entry })
+    Ok(Outcome::Baked(Baked { line, report: report_final.display().to_string(), entry }))
 }
 
 /// The final paths of the files staged so far, without the report itself.

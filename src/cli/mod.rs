@@ -4,6 +4,8 @@ pub mod bake;
 pub mod eval;
 pub mod inspect;
 pub mod list;
+pub mod manifest;
+pub mod merge_reports;
 pub mod pose;
 pub mod render;
 pub mod rig;
@@ -51,6 +53,8 @@ enum Command {
     View(view::ViewArgs),
     /// Quality report of every shape (inversions, creases, eyes, mouth, sculpt comparison) with gates.
     Inspect(inspect::InspectArgs),
+    /// Merge the shard summaries of a `bake --manifest --shard K/N` run into one run summary.
+    MergeReports(merge_reports::MergeReportsArgs),
 }
 
 /// Runs the command line.
@@ -65,5 +69,6 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Vdm(a) => vdm::run(&a),
         Command::View(a) => view::run(&a),
         Command::Inspect(a) => inspect::run(&a),
+        Command::MergeReports(a) => merge_reports::run(&a),
     }
 }
