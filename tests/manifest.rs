@@ -169,6 +169,16 @@ fn merge_reports_refuses_missing_and_duplicated_shards() {
     let twice = facebake(&["merge-reports", x.to_str().unwrap(), y.to_str().unwrap(), x.to_str().unwrap()]);
     assert_eq!(twice.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&twice.stderr).contains("given twice"));
+    let odd = root.join("odd");
+    std::fs::create_dir_all(&odd).unwrap();
+    for name in ["shard-0-of-3", "shard-5-of-2", "shard-1-of-99999"] {
+        let path = odd.join(format!("{name}.summary.json"));
+        std::fs::write(&path, "{}").unwrap();
+        let out = facebake(&["merge-reports", odd.to_str().unwrap()]);
+        assert_eq!(out.status.code(), Some(2), "{name}");
+        assert!(String::from_utf8_lossy(&out.stderr).contains(name), "{name}");
+        std::fs::remove_file(&path).unwrap();
+    }
     std::fs::remove_dir_all(&root).unwrap();
 }
 

@@ -52,6 +52,7 @@ fn read_summaries(dirs: &[PathBuf]) -> Result<Vec<ShardSummary>> {
         names.sort();
         for (path, k, n) in names {
             let origin = path.display().to_string();
+            super::manifest::Shard::parse(&format!("{k}/{n}"), &origin)?;
             let bytes = limits::read_bytes(&path, MAX_SUMMARY_BYTES)?;
             let body: Value = serde_json::from_slice(&bytes).map_err(|e| Error::input(&origin, e.to_string()))?;
             if body["shard"]["k"] != json!(k) || body["shard"]["n"] != json!(n) {
@@ -78,8 +79,8 @@ fn check_complete(shards: &[ShardSummary], dirs: &[PathBuf]) -> Result<usize> {
             ));
         }
     }
+    // Every K/N was checked by `Shard::parse` when it was read.
     let n = first.n;
-    limits::count(&first.path.display().to_string(), "shards", n, super::manifest::MAX_SHARDS)?;
     let mut seen: Vec<Option<&Path>> = vec![None; n];
     for s in shards {
         match seen[s.k - 1] {
