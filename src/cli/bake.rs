@@ -15,7 +15,6 @@ use crate::bake::targets::TargetSet;
 use crate::bake::{self, Format, Settings, Timer};
 use crate::error::{Error, Result};
 use crate::input::Inputs;
-use crate::model::timing::Pattern;
 use crate::validate;
 
 #[derive(Args, Debug)]
@@ -27,31 +26,8 @@ pub struct BakeArgs {
     pub meshes: Vec<PathBuf>,
     #[command(flatten)]
     pub inputs: Inputs,
-    /// Target sets to write.
-    #[arg(long, value_delimiter = ',', default_value = "muscles,facs,expressions")]
-    pub sets: Vec<crate::bake::targets::TargetSet>,
-    /// Clip sets to write (`none` for no animations).
-    #[arg(long, value_delimiter = ',', default_value = "onsets,emotions,timelines", value_parser = parse_clip_set)]
-    pub clips: Vec<Option<crate::bake::ClipSet>>,
-    /// Only these emotions (names or numbers; repeatable); default: all 34.
-    #[arg(long = "emotion", value_name = "NAME")]
-    pub emotions: Vec<String>,
-    /// Timeline files (TOML, docs/TIMELINE.md; repeatable); default: assets/story.timeline.toml.
-    #[arg(long = "timeline", value_name = "TOML")]
-    pub timelines: Vec<PathBuf>,
-    /// Time-variation pattern I-V (seed Fig. 7).
-    #[arg(long, default_value = "III", value_parser = |s: &str| Pattern::parse(s).map_err(|e| e.message()))]
-    pub pattern: Pattern,
-    /// Which Table 4 appearance time.
-    #[arg(long, value_enum, default_value_t = crate::bake::clips::TimeChoice::Representative)]
-    pub time: crate::bake::clips::TimeChoice,
-    /// Scales contraction rates and jaw angles of all clips, from 0 to 10 (a clip
-    /// must stay within the model's range: every rate within ±10, the jaw within ±90°).
-    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
-    pub intensity: f64,
-    /// Seconds an emotion clip holds the expression, from 0 to 3600.
-    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
-    pub hold: f64,
+    #[command(flatten)]
+    pub selection: super::selection::Selection,
     /// Animation key interpolation.
     #[arg(long, value_enum, default_value_t = crate::bake::keys::Interpolation::Linear)]
     pub interpolation: crate::bake::keys::Interpolation,
@@ -89,9 +65,7 @@ pub struct BakeArgs {
 
 impl BakeArgs {
     pub fn to_job_args(&self) -> Result<BakeJobs> {
-        use crate::input::limits::{self, MAX_FPS, MAX_INTENSITY, MAX_SECONDS};
-        limits::number("command line", "--intensity", self.intensity, 0.0..=MAX_INTENSITY)?;
-        limits::number("command line", "--hold", self.hold, 0.0..=MAX_SECONDS)?;
+        use crate::input::limits::{self, MAX_FPS};
         if let Some(fps) = self.vat_fps {
             limits::positive("command line", "--vat-fps", fps, MAX_FPS)?;
         }
@@ -101,28 +75,8 @@ impl BakeArgs {
                 "--mesh and OBJ arguments both name meshes; give the meshes either way, not both",
             ));
         }
-        let timelines = if self.timelines.is_empty() {
-            vec![("assets/story.timeline.toml".to_string(), crate::bake::STORY.to_string())]
-        } else {
-            self.timelines
-                .iter()
-                .map(|p| Ok((p.display().to_string(), crate::input::read_text(p)?)))
-                .collect::<Result<_>>()?
-        };
-        let settings = Settings {
-            sets: self.sets.clone(),
-            clips: self.clips.iter().flatten().copied().collect(),
-            emotions: self.emotions.clone(),
-            timelines,
-            pattern: self.pattern,
-            time: self.time,
-            intensity: self.intensity,
-            hold: self.hold,
-            interpolation: self.interpolation,
-            key_tolerance: 2e-3,
-            jaw_tolerance: 2.5e-4,
-            check_rate: if self.no_validate { 0.0 } else { validate::SAMPLE_RATE } + self.vat_fps.unwrap_or(0.0),
-        };
+        let check_rate = if self.no_validate { 0.0 } else { validate::SAMPLE_RATE } + self.vat_fps.unwrap_or(0.0);
+        let settings = self.selection.settings(self.interpolation, check_rate)?;
         let manifest_origin = self.manifest.as_ref().map_or("command line".into(), |p| p.display().to_string());
         let shard = match &self.shard {
             Some(s) => Shard::parse(s, &manifest_origin)?,
@@ -160,16 +114,6 @@ impl BakeArgs {
             dense: self.dense,
         })
     }
-}
-
-fn parse_clip_set(s: &str) -> std::result::Result<Option<crate::bake::ClipSet>, String> {
-    use clap::ValueEnum;
-    if s == "none" {
-        return Ok(None);
-    }
-    crate::bake::ClipSet::from_str(s, true)
-        .map(Some)
-        .map_err(|_| format!("`{s}`: expected onsets, emotions, timelines or none"))
 }
 
 /// One head to bake: its index in the batch or manifest, inputs, output stem and

@@ -5,42 +5,20 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use crate::bake::targets::TargetSet;
-use crate::bake::{ClipSet, Settings};
+use crate::bake::keys::Interpolation;
 use crate::error::{Error, Result};
 use crate::input::Inputs;
 use crate::inspect::sculpt::PairsFile;
 use crate::inspect::{self, Gate, InspectOptions, Report, ShapeReport};
-use crate::model::timing::Pattern;
 
 #[derive(Args, Debug)]
 pub struct InspectArgs {
     #[command(flatten)]
     pub inputs: Inputs,
-    /// Target sets to inspect, as for bake (basic expressions and emotions are always inspected).
-    #[arg(long, value_delimiter = ',', default_value = "muscles,facs,expressions")]
-    pub sets: Vec<TargetSet>,
-    /// Clip sets whose samples to inspect (`none`: no clips; clips need the muscles set).
-    #[arg(long, value_delimiter = ',', default_value = "onsets,emotions,timelines", value_parser = parse_clip_set)]
-    pub clips: Vec<Option<ClipSet>>,
-    /// Only these emotion clips (names or numbers; repeatable); default: all 34.
-    #[arg(long = "emotion", value_name = "NAME")]
-    pub emotions: Vec<String>,
-    /// Timeline files (TOML, docs/TIMELINE.md; repeatable); default: assets/story.timeline.toml.
-    #[arg(long = "timeline", value_name = "TOML")]
-    pub timelines: Vec<PathBuf>,
-    /// Time-variation pattern I-V of the clips (seed Fig. 7).
-    #[arg(long, default_value = "III", value_parser = |s: &str| Pattern::parse(s).map_err(|e| e.message()))]
-    pub pattern: Pattern,
-    /// Which Table 4 appearance time the clips use.
-    #[arg(long, value_enum, default_value_t = crate::bake::clips::TimeChoice::Representative)]
-    pub time: crate::bake::clips::TimeChoice,
-    /// Scales contraction rates and jaw angles of all clips (0 to 10).
-    #[arg(long, default_value_t = 1.0)]
-    pub intensity: f64,
-    /// Seconds an emotion clip holds the expression (0 to 3600).
-    #[arg(long, default_value_t = 1.0)]
-    pub hold: f64,
+    /// Target sets, clips and timing, as for bake (basic expressions and emotions
+    /// are always inspected; clips need the muscles set).
+    #[command(flatten)]
+    pub selection: super::selection::Selection,
     /// AU ↔ sculpted unit pairs and regions (TOML like assets/sculpt_pairs.toml).
     #[arg(long, value_name = "TOML")]
     pub pairs: Option<PathBuf>,
@@ -78,30 +56,9 @@ fn parse_gate(s: &str) -> std::result::Result<GateChoice, String> {
     }
 }
 
-fn parse_clip_set(s: &str) -> std::result::Result<Option<ClipSet>, String> {
-    use clap::ValueEnum;
-    if s == "none" {
-        return Ok(None);
-    }
-    ClipSet::from_str(s, true).map(Some).map_err(|_| format!("`{s}`: expected onsets, emotions, timelines or none"))
-}
-
 impl InspectArgs {
     /// The options of the report.
     pub fn options(&self) -> Result<InspectOptions> {
-        for (name, v, max) in [("--intensity", self.intensity, 10.0), ("--hold", self.hold, 3600.0)] {
-            if !(v.is_finite() && (0.0..=max).contains(&v)) {
-                return Err(Error::input("command line", format!("{name} must be a number from 0 to {max}")));
-            }
-        }
-        let timelines = if self.timelines.is_empty() {
-            vec![("assets/story.timeline.toml".to_string(), crate::bake::STORY.to_string())]
-        } else {
-            self.timelines
-                .iter()
-                .map(|p| Ok((p.display().to_string(), crate::input::read_text(p)?)))
-                .collect::<Result<_>>()?
-        };
         let pairs = match &self.pairs {
             Some(p) => PairsFile::from_toml(&crate::input::read_text(p)?, &p.display().to_string())?,
             None => PairsFile::builtin(),
@@ -120,20 +77,7 @@ impl InspectArgs {
             g.dedup();
             g
         };
-        let settings = Settings {
-            sets: self.sets.clone(),
-            clips: self.clips.iter().flatten().copied().collect(),
-            emotions: self.emotions.clone(),
-            timelines,
-            pattern: self.pattern,
-            time: self.time,
-            intensity: self.intensity,
-            hold: self.hold,
-            interpolation: crate::bake::keys::Interpolation::Linear,
-            key_tolerance: 2e-3,
-            jaw_tolerance: 2.5e-4,
-            check_rate: crate::validate::SAMPLE_RATE,
-        };
+        let settings = self.selection.settings(Interpolation::Linear, crate::validate::SAMPLE_RATE)?;
         Ok(InspectOptions { settings, pairs, gates })
     }
 }

@@ -9,6 +9,7 @@ pub mod merge_reports;
 pub mod pose;
 pub mod render;
 pub mod rig;
+pub mod selection;
 pub mod validate;
 pub mod vdm;
 pub mod view;
