@@ -28,6 +28,10 @@ pub struct ValidateArgs {
     /// FACS tables (default: built-in).
     #[arg(long, value_name = "TOML")]
     pub facs: Option<PathBuf>,
+    /// The Catmull–Clark levels the file was baked with (`bake --subdivide`), 0 to 4.
+    #[arg(long, value_name = "N", default_value_t = 0,
+          value_parser = clap::value_parser!(u8).range(0..=crate::input::subdivide::MAX_LEVELS as i64))]
+    pub subdivide: u8,
     /// Where to write the report as JSON (default: FILE with .validation.json beside
     /// FILE, or in the current folder when FILE's folder cannot be written). Never
     /// the input file itself.
@@ -92,6 +96,7 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
         whole_mesh: a.whole_mesh,
         rig: a.rig.clone(),
         facs: a.facs.clone(),
+        subdivide: a.subdivide,
     };
     let l = inputs.load_with_rig_text(rig)?;
     let origin = a.file.display().to_string();

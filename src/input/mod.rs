@@ -7,6 +7,7 @@ pub mod hm08;
 pub mod limits;
 pub mod mesh;
 pub mod rig;
+pub mod subdivide;
 pub mod timeline;
 
 use std::path::{Path, PathBuf};
@@ -43,6 +44,13 @@ pub struct Inputs {
     /// FACS tables (TOML, like assets/facs.toml); default: the built-in tables.
     #[arg(long, value_name = "TOML")]
     pub facs: Option<PathBuf>,
+    /// Catmull–Clark levels applied to the mesh before the rig, from 0 to 4 (each
+    /// about 4× the vertices: the built-in head's 4,750 become ~19 k, 75 k, 300 k,
+    /// 1.2 M); hm08 ids, mirror table, joints and weight maps are carried, so the
+    /// built-in rigs apply unchanged. Default 0.
+    #[arg(long, value_name = "N", default_value_t = 0,
+          value_parser = clap::value_parser!(u8).range(0..=subdivide::MAX_LEVELS as i64))]
+    pub subdivide: u8,
 }
 
 /// The loaded, checked inputs.
@@ -115,6 +123,7 @@ impl Inputs {
                 }
             }
         };
+        let mesh = if self.subdivide > 0 { subdivide::subdivide(&mesh, self.subdivide)? } else { mesh };
         let model = rig::resolve(&file, &origin, &mesh, &facs)?;
         Ok(Loaded { mesh, facs, rig_text, facs_text, model, recognition })
     }
