@@ -202,7 +202,7 @@ impl Errors {
         let v = self.worst.0;
         let worst = Worst {
             vertex: v,
-            hm08: l.mesh.hm08_index.as_ref().map(|h| h[v as usize]),
+            hm08: l.mesh.hm08_index.as_ref().map(|h| h[v as usize]).filter(|&h| h != crate::input::hm08::NOT_HM08),
             group: l.mesh.group_of(v).map_or(String::new(), |g| g.name.clone()),
             at: self.worst.1.clone(),
         };
