@@ -238,4 +238,33 @@ fn main() {
     if let Some(mb) = peak {
         println!("| peak resident memory of the benchmark | {mb:.0} |");
     }
+    subdivided_heads(&settings);
+}
+
+/// `--subdivide N` for N = 1..=3 (N = 4, 1.2 M vertices, takes longer than the whole
+/// benchmark; README "Subdivided heads" has it timed by hand): load + subdivide +
+/// resolve the rig, and evaluating every target, with the growth exponent per level
+/// (log time ratio / log vertex ratio) against the level before.
+fn subdivided_heads(settings: &Settings) {
+    println!();
+    println!("| --subdivide | vertices | load + subdivide + rig ms | exponent | evaluate all targets ms | exponent |");
+    println!("|---|---|---|---|---|---|");
+    let mut before: Option<(f64, f64, f64)> = None;
+    for level in 0..=3u8 {
+        let runs = if level == 3 { 3 } else { 5 };
+        let inputs = facebake::input::Inputs { subdivide: level, ..Default::default() };
+        let load_ms = median_ms(runs, || drop(inputs.load().unwrap()));
+        let l = inputs.load().unwrap();
+        let jaw_steps = JawSteps::plan(&l.model, 14.4, 2.5e-4 * l.mesh.head_height());
+        let planned = targets::plan(&l.model, &l.facs, &settings.sets, jaw_steps).unwrap();
+        let eval_ms = median_ms(runs, || drop(targets::evaluate(&l.model, &planned)));
+        let n = l.mesh.positions.len() as f64;
+        let exponent = |t: f64, t0: f64, n0: f64| format!("{:.2}", (t / t0).ln() / (n / n0).ln());
+        let (le, ee) = match before {
+            Some((n0, l0, e0)) => (exponent(load_ms, l0, n0), exponent(eval_ms, e0, n0)),
+            None => (String::new(), String::new()),
+        };
+        println!("| {level} | {n} | {load_ms:.1} | {le} | {eval_ms:.1} | {ee} |");
+        before = Some((n, load_ms, eval_ms));
+    }
 }
