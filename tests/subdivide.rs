@@ -152,6 +152,14 @@ fn a_subdivided_head_bakes_and_validates() {
         .sum();
     let head = Mesh::builtin_head();
     assert!(positions >= head.positions.len() + edge_count(&head) + head.face_count(), "{positions}");
+    let validated = Command::new(env!("CARGO_BIN_EXE_facebake"))
+        .arg("validate")
+        .arg(dir.join("facebake_head.glb"))
+        .args(["--subdivide", "1", "--json"])
+        .arg(dir.join("validation.json"))
+        .output()
+        .unwrap();
+    assert!(validated.status.success(), "{}", String::from_utf8_lossy(&validated.stdout));
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
