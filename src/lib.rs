@@ -11,6 +11,7 @@
 //!  mesh, rig, FACS,      FaceModel: eqs.      targets, clips,   glTF,      re-import,
 //!  timelines (checked)   (1)-(5), poses,      animation keys    EXR, OBJ   compare
 //!                        timing patterns
+//!                              ├──────► inspect (quality report, beside the pipeline)
 //!                              └──────► render (PNG previews, beside the pipeline)
 //! ```
 //!
@@ -23,6 +24,8 @@
 //! * [`bake`] makes morph targets, clips and animation keys.
 //! * [`write`](mod@write) writes glTF, EXR and OBJ files (atomically).
 //! * [`validate`] re-imports a written file and compares it with the model.
+//! * [`inspect`] measures every shape a rig gives (inversions, creases, lids, lips,
+//!   MakeHuman's sculpted units) against quality gates.
 //! * [`render`] draws shaded previews; [`cli`] has one file per command.
 //!
 //! ```
