@@ -18,7 +18,7 @@ use crate::write::vdm::{self, Precision, Space, MAX_RESOLUTION};
 pub struct VdmArgs {
     #[command(flatten)]
     pub inputs: Inputs,
-    /// Targets, as `bake` names them (M_…, JAW_<i>of<n>, AU…, EXPR_…; repeatable);
+    /// Targets, as `bake` names them (M_…, JAW_iofn, AU…, EXPR_…; repeatable);
     /// default: the six basic expressions.
     #[arg(long = "target", value_name = "NAME")]
     pub targets: Vec<String>,

@@ -94,7 +94,7 @@ pub fn stored_rig(imported: &Imported, path: &Path) -> Result<(String, String)> 
 /// Reads and checks a .glb/.gltf file and its buffers (size limits, GLB header,
 /// accessors inside their buffers, buffer URIs beside the file); errors name it.
 /// Any glTF 2.0 file is read as the specification says, also where the `gltf`
-/// crate would refuse or panic: see [`patch`]; the notes say what was read so.
+/// crate would refuse or panic: see `patch`; the notes say what was read so.
 pub fn open(path: &Path) -> Result<(Gltf, Vec<Vec<u8>>, Vec<String>)> {
     let origin = path.display().to_string();
     let bad = |m: String| Error::input(&origin, m);

@@ -247,7 +247,7 @@ pub fn write(path: &Path, map: &Map, precision: Precision, name: &str) -> Result
     crate::write::atomic::write_bytes(path, &bytes.into_inner())
 }
 
-/// Reads an RGB(A) EXR written by [`write`] back into a map (any sample type).
+/// Reads an RGB(A) EXR written by [`write()`] back into a map (any sample type).
 pub fn read(path: &Path) -> Result<Map> {
     let image = read_first_rgba_layer_from_file(
         path,
