@@ -45,7 +45,7 @@ step "bake .gltf + .bin, CUBICSPLINE" "$bin" bake --out-dir "$work/gltf" --forma
 step "bake pattern V, longest times" "$bin" bake --out-dir "$work/v" --pattern V --time longest --clips onsets,emotions --sets muscles
 step "crowd: 6 MakeHuman characters (base mesh, body, head .glb) baked and validated in one batch" tools/crowd.sh 6
 step "Khronos glTF Validator on the crowd" bash -c 'node tools/gltf_validate.mjs target/crowd-6/out/*.glb'
-step "inspect: the default rig passes the visible-skin gate (full report as JSON)" "$bin" inspect --gates visible --json "$work/inspect.json"
+step "inspect: the default rig passes the visible-skin and blink gates (full report as JSON)" "$bin" inspect --gates visible,blink --json "$work/inspect.json"
 step "inspect: the seed rig's figures (gates off)" "$bin" inspect --rig seed --gates none --clips none --json "$work/inspect_seed.json"
 step "eval OBJs" "$bin" eval --expression happiness -o "$work/happiness.obj"
 step "Khronos glTF Validator" node tools/gltf_validate.mjs "$glb" "$work/gltf/facebake_head.gltf" "$work/v/facebake_head.glb"

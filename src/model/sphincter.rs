@@ -101,10 +101,12 @@ pub enum Direction {
     /// Towards O itself, OP/|OP| in three dimensions.
     Centre,
     /// An eyelid closing (an extension for the orbicularis oculi lid parts, centred
-    /// on the eyeball): a point moves towards the lid line along the chord of its
-    /// circle about the ellipse's x̂ axis through O, to where that circle meets the
-    /// lid line — it closes over the eyeball, keeping its distance from the
-    /// eyeball's centre at the end, rather than sliding sideways into the corner. The falloff is measured
+    /// on the eyeball): a point turns towards the lid line about the ellipse's x̂
+    /// axis through O, along the chord of its own circle whose length is its travel
+    /// at k = 1 (or, if shorter, the chord to where the circle meets the lid line):
+    /// at full contraction it lands on its circle — it closes over the eyeball,
+    /// keeping its distance from the eyeball's centre — rather than sliding
+    /// sideways into the corner. The falloff is measured
     /// along that vertical line, t = √(1 − (Px/lx)²) − |Py|/ly, so the lid line moves
     /// with the elliptical profile √(1 − (Px/lx)²) of the eye opening and the
     /// corners (Px = ±lx) stay put; Py is taken from the lid line
@@ -175,16 +177,26 @@ impl Sphincter {
                 (to_o, if r < self.core { r / self.core } else { 1.0 })
             }
             Direction::Lid => {
-                // The chord of P's circle about x̂ through O (the eyeball's centre) to
-                // the lid line: P's radius r in the (ŷ, n̂) plane is kept at the end.
+                // P turns about x̂ through O (the eyeball's centre) towards the lid line,
+                // along the chord of its own circle (radius r in the (ŷ, n̂) plane) whose
+                // length is P's travel at k = 1 — so at full contraction it lands on its
+                // circle, over the eyeball, never inside it — stopping at the lid line.
                 // Within `core` of the lid line the motion shrinks linearly to 0, so the
                 // two halves meet there without a step.
                 let (px, py, pz) = (op.dot(self.x_axis), op.dot(self.y_axis), op.dot(self.normal()));
                 let h = self.lid_line_at(px);
-                let qz = (py * py + pz * pz - h * h).max(0.0).sqrt();
                 let from_line = (py - h).abs();
                 let core = if from_line < self.core { from_line / self.core } else { 1.0 };
-                ((h - py) * self.y_axis + (qz - pz) * self.normal(), core)
+                let r = (py * py + pz * pz).sqrt();
+                if r == 0.0 {
+                    return DVec3::ZERO;
+                }
+                let angle = py.atan2(pz);
+                let to_line = angle - (h / r).clamp(-1.0, 1.0).asin();
+                let travel = 2.0 * self.scale * w * core;
+                let chord_angle = 2.0 * (travel / (2.0 * r)).min(1.0).asin();
+                let end = angle - to_line.signum() * to_line.abs().min(chord_angle);
+                ((r * end.sin() - py) * self.y_axis + (r * end.cos() - pz) * self.normal(), core)
             }
         };
         towards.try_normalize().map_or(DVec3::ZERO, |dir| (2.0 * k * self.scale * w * core) * dir)
@@ -282,16 +294,21 @@ mod tests {
     #[test]
     fn lid_direction_closes_over_the_eyeball_towards_the_lid_line() {
         // O at the eyeball's centre, P on the upper lid in front: OP = (0.5, 0.3, 0.4),
-        // radius 0.5 about x̂. t = √(1 − (0.5/2)²) − 0.3/1; the chord to the lid line
-        // Py = 0 ends at (Py, Pz) = (0, 0.5): direction (−0.3, 0.1)/√0.1.
+        // radius r = 0.5 about x̂ at angle atan2(0.3, 0.4) from n̂. t = √(1 − (0.5/2)²) −
+        // 0.3/1; travel at k = 1: m = 2·s·t. The chord of length m turns P by
+        // 2·asin(m / 2r), less than the turn to the lid line Py = 0.
         let s = Sphincter { direction: Direction::Lid, ..eye(Part::Upper) };
         let p = DVec3::new(0.5, 0.3, 0.4);
         let t = 0.9375f64.sqrt() - 0.3;
-        let dir = DVec3::new(0.0, -0.3, 0.1) / 0.1f64.sqrt();
-        assert!((s.displacement(p, 0.2) - 2.0 * 0.2 * 0.1 * t * dir).length() < 1e-15);
-        // Travelling the whole chord lands on the lid line at the same radius.
-        let end = p + 0.1f64.sqrt() * s.displacement(p, 1.0).normalize();
-        assert!(end.y.abs() < 1e-15 && ((end.y.powi(2) + end.z.powi(2)).sqrt() - 0.5).abs() < 1e-15);
+        let m = 2.0 * 0.1 * t;
+        let end = 0.3f64.atan2(0.4) - 2.0 * (m / 1.0).asin();
+        assert!(end > 0.0, "not yet at the lid line");
+        let chord = DVec3::new(0.0, 0.5 * end.sin() - 0.3, 0.5 * end.cos() - 0.4);
+        assert!((chord.length() - m).abs() < 1e-15);
+        assert!((s.displacement(p, 0.2) - 0.2 * chord).length() < 1e-15);
+        // At k = 1 P lands on its circle: same distance from the axis.
+        let landed = p + s.displacement(p, 1.0);
+        assert!(((landed.y.powi(2) + landed.z.powi(2)).sqrt() - 0.5).abs() < 1e-15);
         // The lower lid moves up; the corners (Px = ±lx) do not move.
         let low = Sphincter { direction: Direction::Lid, ..eye(Part::Lower) };
         assert!(low.displacement(DVec3::new(0.5, -0.3, 0.4), 1.0).y > 0.0);
@@ -299,20 +316,24 @@ mod tests {
         assert_eq!(low.displacement(DVec3::new(-2.0, 0.0, 0.4), 1.0), DVec3::ZERO);
         let one = s.displacement(p, 1.0);
         assert!((s.displacement(p, -0.48) + 0.48 * one).length() < 1e-15);
+        // A travel longer than the chord to the lid line heads for where P's circle
+        // meets the line, (Py, Pz) = (0, 0.5).
+        let strong = Sphincter { scale: 10.0, ..s };
+        let to_line = DVec3::new(0.0, -0.3, 0.1).normalize();
+        assert!((strong.displacement(p, 1.0).normalize() - to_line).length() < 1e-15);
         // A lid line sagging to 0.1 − 0.2·√0.9375 at Px = 0.5, through 0.1 at the corners.
-        let lined = Sphincter { lid_line: 0.1, lid_sag: 0.2, ..s };
+        let lined = Sphincter { lid_line: 0.1, lid_sag: 0.2, ..strong };
         let h = 0.1 - 0.2 * 0.9375f64.sqrt();
         assert!((lined.lid_line_at(0.5) - h).abs() < 1e-15 && (lined.lid_line_at(2.0) - 0.1).abs() < 1e-15);
-        let t = 0.9375f64.sqrt() - (0.3 - h);
-        let chord = DVec3::new(0.0, h - 0.3, (0.25 - h * h).sqrt() - 0.4);
-        assert!((lined.displacement(p, 0.2) - 2.0 * 0.2 * 0.1 * t * chord.normalize()).length() < 1e-15);
+        let to_line = DVec3::new(0.0, h - 0.3, (0.25 - h * h).sqrt() - 0.4).normalize();
+        assert!((lined.displacement(p, 1.0).normalize() - to_line).length() < 1e-15);
         assert_eq!(lined.displacement(DVec3::new(0.5, h - 0.01, 0.4), 1.0).y.signum(), 1.0, "under the line: lower");
         // A core of 0.2 about the lid line: P at 0.3 − h > 0.2 from it moves as before,
         // a point 0.05 above the line moves a quarter of the uncored amount.
         let cored = Sphincter { core: 0.2, ..lined };
-        assert_eq!(cored.displacement(p, 0.2), lined.displacement(p, 0.2));
+        assert_eq!(cored.displacement(p, 1.0), lined.displacement(p, 1.0));
         let near = DVec3::new(0.5, h + 0.05, 0.4);
-        assert!((cored.displacement(near, 1.0) - 0.25 * lined.displacement(near, 1.0)).length() < 1e-15);
+        assert!(cored.displacement(near, 1.0).length() < 0.25 * lined.displacement(near, 1.0).length() + 1e-15);
     }
 
     #[test]
