@@ -6,7 +6,6 @@
 //! transform. glTF vertices stay split at UV seams here; [`crate::input::hm08`]
 //! welds them by position when it recognises the character.
 
-use std::collections::BTreeMap;
 use std::path::Path;
 
 use glam::{DMat4, DVec3};
@@ -19,20 +18,7 @@ pub fn from_gltf_file(path: &Path, unit_m: f64) -> Result<Mesh> {
     let origin = path.display().to_string();
     let (gltf, buffers, _) = crate::validate::read::open(path)?;
     let get = |b: gltf::Buffer| buffers.get(b.index()).map(|v| v.as_slice());
-    let mut mesh = Mesh {
-        origin: origin.clone(),
-        positions: Vec::new(),
-        uvs: Vec::new(),
-        face_start: vec![0],
-        corner_vertex: Vec::new(),
-        corner_uv: Vec::new(),
-        groups: Vec::new(),
-        unit_m,
-        hm08_index: None,
-        mirror: None,
-        weight_maps: BTreeMap::new(),
-        joints: BTreeMap::new(),
-    };
+    let mut mesh = Mesh::empty(&origin, unit_m);
     let mut stack: Vec<(gltf::Node, DMat4)> = match gltf.default_scene().or_else(|| gltf.scenes().next()) {
         Some(scene) => scene.nodes().map(|n| (n, DMat4::IDENTITY)).collect(),
         None => Vec::new(),

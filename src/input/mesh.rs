@@ -103,15 +103,9 @@ impl Mesh {
         Mesh::from_obj_text(&text, &path.display().to_string(), unit_m)
     }
 
-    /// Parses OBJ text; `origin` names it in errors.
-    pub fn from_obj_text(text: &str, origin: &str, unit_m: f64) -> Result<Mesh> {
-        let options =
-            tobj::LoadOptions { single_index: false, triangulate: false, ignore_points: true, ignore_lines: true };
-        let (models, _) = tobj::load_obj_buf(&mut BufReader::new(text.as_bytes()), &options, |_| {
-            Err(tobj::LoadError::MaterialParseError)
-        })
-        .map_err(|e| Error::input(origin, format!("not a readable OBJ file: {e}")))?;
-        let mut mesh = Mesh {
+    /// A mesh with no vertices or faces yet, for the readers to fill.
+    pub(crate) fn empty(origin: &str, unit_m: f64) -> Mesh {
+        Mesh {
             origin: origin.to_string(),
             positions: Vec::new(),
             uvs: Vec::new(),
@@ -124,7 +118,18 @@ impl Mesh {
             mirror: None,
             weight_maps: BTreeMap::new(),
             joints: BTreeMap::new(),
-        };
+        }
+    }
+
+    /// Parses OBJ text; `origin` names it in errors.
+    pub fn from_obj_text(text: &str, origin: &str, unit_m: f64) -> Result<Mesh> {
+        let options =
+            tobj::LoadOptions { single_index: false, triangulate: false, ignore_points: true, ignore_lines: true };
+        let (models, _) = tobj::load_obj_buf(&mut BufReader::new(text.as_bytes()), &options, |_| {
+            Err(tobj::LoadError::MaterialParseError)
+        })
+        .map_err(|e| Error::input(origin, format!("not a readable OBJ file: {e}")))?;
+        let mut mesh = Mesh::empty(origin, unit_m);
         for model in &models {
             mesh.append_model(model);
         }

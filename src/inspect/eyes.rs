@@ -152,14 +152,9 @@ impl Eye {
                     continue;
                 }
                 for y in y0..=y1 {
-                    let py = y as f64 + 0.5;
-                    let w0 = ((b.0 - px) * (c.1 - py) - (b.1 - py) * (c.0 - px)) / area;
-                    let w1 = ((c.0 - px) * (a.1 - py) - (c.1 - py) * (a.0 - px)) / area;
-                    let w2 = 1.0 - w0 - w1;
-                    if w0 < 0.0 || w1 < 0.0 || w2 < 0.0 {
+                    let Some(z) = super::surface::depth_at(a, b, c, area, px, y as f64 + 0.5) else {
                         continue;
-                    }
-                    let z = w0 * a.2 + w1 * b.2 + w2 * c.2;
+                    };
                     let k = i * n + y;
                     if z > depth[k] {
                         depth[k] = z;

@@ -257,14 +257,9 @@ pub fn classify_hidden(mesh: &Mesh, skin: &[[u32; 3]]) -> Vec<bool> {
                 let y1 = (a.1.max(b.1).max(c.1).ceil() as usize).min(n - 1);
                 for y in y0..=y1 {
                     for x in x0..=x1 {
-                        let (px, py) = (x as f64 + 0.5, y as f64 + 0.5);
-                        let w0 = ((b.0 - px) * (c.1 - py) - (b.1 - py) * (c.0 - px)) / area;
-                        let w1 = ((c.0 - px) * (a.1 - py) - (c.1 - py) * (a.0 - px)) / area;
-                        let w2 = 1.0 - w0 - w1;
-                        if w0 < 0.0 || w1 < 0.0 || w2 < 0.0 {
+                        let Some(z) = depth_at(a, b, c, area, x as f64 + 0.5, y as f64 + 0.5) else {
                             continue;
-                        }
-                        let z = w0 * a.2 + w1 * b.2 + w2 * c.2;
+                        };
                         let k = y * n + x;
                         if z > depth[k] {
                             depth[k] = z;
@@ -287,6 +282,22 @@ pub fn classify_hidden(mesh: &Mesh, skin: &[[u32; 3]]) -> Vec<bool> {
 
 fn is_skin(mesh: &Mesh, v: u32) -> bool {
     mesh.group("skin").is_none_or(|g| g.vertices.contains(&v))
+}
+
+/// The depth at pixel centre (px, py) of the screen triangle a, b, c (x, y, z; twice
+/// its signed area `area`), or `None` outside it.
+pub(crate) fn depth_at(
+    a: (f64, f64, f64),
+    b: (f64, f64, f64),
+    c: (f64, f64, f64),
+    area: f64,
+    px: f64,
+    py: f64,
+) -> Option<f64> {
+    let w0 = ((b.0 - px) * (c.1 - py) - (b.1 - py) * (c.0 - px)) / area;
+    let w1 = ((c.0 - px) * (a.1 - py) - (c.1 - py) * (a.0 - px)) / area;
+    let w2 = 1.0 - w0 - w1;
+    (w0 >= 0.0 && w1 >= 0.0 && w2 >= 0.0).then_some(w0 * a.2 + w1 * b.2 + w2 * c.2)
 }
 
 #[cfg(test)]
