@@ -19,9 +19,10 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::input::face_sets::FaceSet;
 use crate::input::facs::Facs;
 use crate::model::pose::{PoseBuilder, Sides};
-use crate::model::{FaceModel, Pose};
+use crate::model::{FaceModel, Motion, Pose};
 
 /// A set of targets the user can choose.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize, clap::ValueEnum)]
@@ -33,6 +34,11 @@ pub enum TargetSet {
     Facs,
     /// Table 3 basic expressions.
     Expressions,
+    /// Apple ARKit's 52 blendshapes (`assets/sets/arkit.toml`).
+    Arkit,
+    /// The 15 Oculus/Meta visemes and VRM 1.0's expression presets
+    /// (`assets/sets/visemes.toml`).
+    Visemes,
 }
 
 impl TargetSet {
@@ -42,7 +48,18 @@ impl TargetSet {
             TargetSet::Muscles => "muscles",
             TargetSet::Facs => "facs",
             TargetSet::Expressions => "expressions",
+            TargetSet::Arkit => "arkit",
+            TargetSet::Visemes => "visemes",
         }
+    }
+
+    /// Every set, in target order.
+    pub const ALL: [TargetSet; 5] =
+        [TargetSet::Muscles, TargetSet::Facs, TargetSet::Expressions, TargetSet::Arkit, TargetSet::Visemes];
+
+    /// The recipe table of a face set (ARKit, visemes); `None` for the others.
+    pub fn recipes(self) -> Option<FaceSet> {
+        matches!(self, TargetSet::Arkit | TargetSet::Visemes).then(|| FaceSet::builtin(self.name()))
     }
 }
 
@@ -54,6 +71,9 @@ pub struct PoseRecord {
     pub contraction: BTreeMap<String, f64>,
     /// Jaw angle θ, degrees.
     pub jaw_deg: f64,
+    /// The jaw's other motions and gaze (absent = none).
+    #[serde(default, skip_serializing_if = "Motion::is_rest")]
+    pub motion: Motion,
 }
 
 impl PoseRecord {
@@ -66,19 +86,22 @@ impl PoseRecord {
             .filter(|(_, k)| **k != 0.0)
             .map(|(m, k)| (m.name.clone(), *k))
             .collect();
-        PoseRecord { contraction, jaw_deg: pose.jaw_deg }
+        PoseRecord { contraction, jaw_deg: pose.jaw_deg, motion: pose.motion }
     }
 
-    /// The pose again, for `model`; unknown muscle names are an error.
+    /// The pose again, for `model`; unknown muscle names and rates out of
+    /// [`Pose::check_range`] are errors.
     pub fn pose(&self, model: &FaceModel, origin: &str) -> Result<Pose> {
         let mut pose = Pose::neutral(model);
         pose.jaw_deg = self.jaw_deg;
+        pose.motion = self.motion;
         for (name, k) in &self.contraction {
             let i = model
                 .muscle_index(name)
                 .ok_or_else(|| Error::input(origin, format!("names muscle `{name}`, which the rig does not have")))?;
             pose.contraction[i] = *k;
         }
+        pose.check_range().map_err(|m| Error::input(origin, format!("a target's pose record has {m}")))?;
         Ok(pose)
     }
 }
@@ -220,14 +243,20 @@ pub fn plan(
         }
     }
     if sets.contains(&TargetSet::Facs) {
-        for au in &facs.action_units {
+        let mut aus: Vec<_> = facs.action_units.iter().collect();
+        aus.sort_by_key(|a| a.au);
+        for au in aus {
             let paired = au.rates.keys().all(|k| facs.muscle(k).is_some_and(|m| m.paired));
             let base = format!("AU{:02}_{}", au.au, au.name.replace(' ', "_"));
             let sides: &[(Sides, &str)] =
                 if paired { &[(Sides::Left, "_L"), (Sides::Right, "_R")] } else { &[(Sides::Both, "")] };
             for (sides, suffix) in sides {
                 let pose = PoseBuilder::new(model, facs).action_unit(au.au, *sides, 1.0)?.build();
-                out.push((format!("{base}{suffix}"), TargetSet::Facs, pose));
+                // An AU none of whose muscles the rig has (the seed rig has only the
+                // paper's) would be an empty target: left out.
+                if pose != Pose::neutral(model) {
+                    out.push((format!("{base}{suffix}"), TargetSet::Facs, pose));
+                }
             }
         }
     }
@@ -235,6 +264,23 @@ pub fn plan(
         for e in &facs.expressions {
             let pose = PoseBuilder::new(model, facs).expression(&e.id, 1.0)?.build();
             out.push((format!("EXPR_{}", e.id), TargetSet::Expressions, pose));
+        }
+    }
+    for set in TargetSet::ALL.into_iter().filter(|s| sets.contains(s)) {
+        let Some(table) = set.recipes() else { continue };
+        for shape in &table.shapes {
+            let pose = shape
+                .recipe
+                .iter()
+                .try_fold(PoseBuilder::new(model, facs), |b, (term, &w)| b.term(term, w))
+                .map_err(|e| {
+                    Error::input(
+                        format!("assets/sets/{}.toml", table.name),
+                        format!("shape `{}`: {}", shape.name, e.message()),
+                    )
+                })?
+                .build();
+            out.push((shape.name.clone(), set, pose));
         }
     }
     Ok(out)
@@ -273,7 +319,19 @@ mod tests {
     fn rate_ranges_are_the_tables_extremes() {
         let ranges = rate_ranges(&Facs::builtin());
         let relaxed: Vec<_> = ranges.iter().filter(|(_, r)| r.1 < 0.0).map(|(k, _)| k.as_str()).collect();
-        assert_eq!(relaxed, ["orbicularis_oculi_upper"]);
+        // The seed relaxes the upper lid only; the reconstructed AUs relax the lips
+        // (AU22, AU25), the cheeks (AU35) and turn the eyes and jaw both ways.
+        assert_eq!(
+            relaxed,
+            [
+                "cheek_puff",
+                "eye_pitch",
+                "eye_yaw",
+                "orbicularis_oculi_upper",
+                "orbicularis_oris_marginal_lower",
+                "orbicularis_oris_marginal_upper"
+            ]
+        );
         // Table 3's largest rates: procerus 0.58 (fear), zygomaticus major 0.19; the
         // upper lid 1.0 (AU43) and −0.48 (surprise, AU5); the jaw 14.4° (surprise).
         assert_eq!(ranges["procerus"], (0.58, 0.0));

@@ -15,9 +15,11 @@ use crate::model::timing::Pattern;
 /// Target sets, clip sets and their timing.
 #[derive(Args, Debug, Clone)]
 pub struct Selection {
-    /// Target sets.
-    #[arg(long, value_delimiter = ',', default_value = "muscles,facs,expressions")]
-    pub sets: Vec<TargetSet>,
+    /// Target sets, comma-separated: muscles, facs, expressions, arkit (Apple's 52),
+    /// visemes (Oculus's 15 and VRM's 18 presets), or all (every set; over the
+    /// 200-target limit with the default muscle basis, so name the ones you need).
+    #[arg(long, value_delimiter = ',', default_value = "muscles,facs,expressions", value_parser = parse_target_set)]
+    pub sets: Vec<Vec<TargetSet>>,
     /// Clip sets (`none` for no animations; clips need the muscles set).
     #[arg(long, value_delimiter = ',', default_value = "onsets,emotions,timelines", value_parser = parse_clip_set)]
     pub clips: Vec<Option<ClipSet>>,
@@ -57,7 +59,7 @@ impl Selection {
                 .collect::<Result<_>>()?
         };
         Ok(Settings {
-            sets: self.sets.clone(),
+            sets: TargetSet::ALL.into_iter().filter(|s| self.sets.iter().flatten().any(|t| t == s)).collect(),
             clips: self.clips.iter().flatten().copied().collect(),
             emotions: self.emotions.clone(),
             timelines,
@@ -70,6 +72,16 @@ impl Selection {
             ..Settings::default()
         })
     }
+}
+
+fn parse_target_set(s: &str) -> std::result::Result<Vec<TargetSet>, String> {
+    use clap::ValueEnum;
+    if s == "all" {
+        return Ok(TargetSet::ALL.to_vec());
+    }
+    TargetSet::from_str(s, true)
+        .map(|t| vec![t])
+        .map_err(|_| format!("`{s}`: expected muscles, facs, expressions, arkit, visemes or all"))
 }
 
 fn parse_clip_set(s: &str) -> std::result::Result<Option<ClipSet>, String> {

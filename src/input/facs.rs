@@ -25,8 +25,13 @@ pub enum MuscleModel {
     Linear,
     /// Elliptical sphincter, eq. (4).
     Sphincter,
-    /// Jaw rotation, eq. (5).
+    /// Jaw rotation, eq. (5), and the jaw's other motions (`jaw_sideways`,
+    /// `jaw_thrust`; extensions).
     Jaw,
+    /// The eyeball turning (`eye_yaw`, `eye_pitch`; gaze, an extension).
+    Eye,
+    /// A geometric shape that is not a muscle (cheek puff, tongue out).
+    Bulge,
 }
 
 /// The three face regions of Table 2.
@@ -141,10 +146,14 @@ impl Emotion {
     }
 }
 
-/// A contraction rate within ±[`Pose::MAX_CONTRACTION`], or a jaw angle within
-/// ±[`Pose::MAX_JAW_DEG`] degrees.
+/// A contraction rate within ±[`Pose::MAX_CONTRACTION`], a jaw angle within
+/// ±[`Pose::MAX_JAW_DEG`] degrees, a motion within ±[`Pose::MAX_MOTION_DEG`].
 fn rate_in_range(kind: &str, rate: f64) -> std::result::Result<(), String> {
-    let max = if kind == "jaw" { Pose::MAX_JAW_DEG } else { Pose::MAX_CONTRACTION };
+    let max = match kind {
+        "jaw" => Pose::MAX_JAW_DEG,
+        k if crate::model::pose::MOTION_KINDS.contains(&k) => Pose::MAX_MOTION_DEG,
+        _ => Pose::MAX_CONTRACTION,
+    };
     if rate.is_finite() && rate.abs() <= max {
         Ok(())
     } else {
@@ -304,12 +313,13 @@ mod tests {
     #[test]
     fn builtin_tables_have_the_seeds_sizes() {
         let f = Facs::builtin();
-        let seed_aus = f.action_units.iter().filter(|a| a.source == "seed").count();
+        let seed_aus = f.action_units.iter().filter(|a| a.source.starts_with("seed")).count();
         assert_eq!(seed_aus, 14, "Table 1 has 14 AUs");
-        assert!(f.action_units.iter().all(|a| a.source == "seed" || a.source == "reconstruction"));
+        assert!(f.action_units.iter().all(|a| a.source.starts_with("seed") || a.source.starts_with("reconstruction")));
         assert_eq!(f.expressions.len(), 6);
         assert_eq!(f.emotions.len(), 34);
-        let linear = f.muscles.iter().filter(|m| m.model == MuscleModel::Linear).count();
+        let in_table_3 = |m: &&MuscleKind| f.expressions.iter().any(|e| e.rates.contains_key(&m.id));
+        let linear = f.muscles.iter().filter(in_table_3).filter(|m| m.model == MuscleModel::Linear).count();
         assert_eq!(linear, 11, "Table 3 has eleven linear muscle kinds");
         for (i, e) in f.emotions.iter().enumerate() {
             assert_eq!(e.number as usize, i + 1);

@@ -1,6 +1,7 @@
 //! Stage 1: the inputs of every command — mesh, rig and FACS tables — loaded and
 //! resolved once into a checked [`Loaded`] (rig file → [`FaceModel`]).
 
+pub mod face_sets;
 pub mod facs;
 pub mod gltf_mesh;
 pub mod hm08;

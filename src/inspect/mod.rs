@@ -425,6 +425,11 @@ fn resolve_pairs(l: &Loaded, all: &[(String, targets::TargetSet, Pose)], pairs: 
             let sum = Pose {
                 contraction: lp.contraction.iter().zip(&rp.contraction).map(|(a, b)| a + b).collect(),
                 jaw_deg: lp.jaw_deg + rp.jaw_deg,
+                motion: crate::model::Motion {
+                    eye_yaw_deg: [lp.motion.eye_yaw_deg[0], rp.motion.eye_yaw_deg[1]],
+                    eye_pitch_deg: [lp.motion.eye_pitch_deg[0], rp.motion.eye_pitch_deg[1]],
+                    ..lp.motion
+                },
             };
             let name = format!("{}_LR", ln.trim_end_matches("_L"));
             out.push(ResolvedPair {

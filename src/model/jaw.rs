@@ -35,6 +35,33 @@ pub struct Jaw {
     /// When set, d is the distance from this point (e.g. the mouth's centre) instead
     /// of the lateral distance from the mid-plane.
     pub d_origin: Option<DVec3>,
+    /// Where the lips can hold together while the jaw opens (`mouthClose`).
+    pub seal: Option<Seal>,
+}
+
+/// The lips' seal: weight smoothstep(1 − ρ) in the frontal ellipse about `centre`
+/// (ρ² = (Δx/lx)² + (Δy/ly)²), 0 outside. Lengths in mesh units.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Seal {
+    /// The lips' meeting point.
+    pub centre: DVec3,
+    /// Half-width.
+    pub lx: f64,
+    /// Half-height.
+    pub ly: f64,
+}
+
+impl Seal {
+    /// The weight at `p`.
+    pub fn weight(&self, p: DVec3) -> f64 {
+        let d = p - self.centre;
+        let t = 1.0 - ((d.x / self.lx).powi(2) + (d.y / self.ly).powi(2)).sqrt();
+        if t <= 0.0 {
+            0.0
+        } else {
+            t * t * (3.0 - 2.0 * t)
+        }
+    }
 }
 
 /// The rotation angle α(d) of eq. (5) for jaw angle `theta` (any angular unit).
@@ -68,6 +95,38 @@ impl Jaw {
     pub fn skin_displacement(&self, p: DVec3, w: f64, theta_deg: f64) -> DVec3 {
         let alpha = w * angle_at(self.distance(p), theta_deg.to_radians(), self.l, self.big_l);
         self.rotate(p, alpha) - p
+    }
+
+    /// The vertical axis through the pivot: the mesh's +Y made orthogonal to the
+    /// rotation axis (a sideways turn, AU30).
+    pub fn up(&self) -> DVec3 {
+        (DVec3::Y - DVec3::Y.dot(self.axis) * self.axis).normalize()
+    }
+
+    /// Displacement of a point that takes `share` of the jaw's motion (eq. (5)'s
+    /// α/θ times the region weight; 1 for the rigid parts): the opening by
+    /// `share · theta_deg`, then the sideways turn by `share · sideways` about
+    /// [`Jaw::up`] through the pivot, then the thrust by `share · thrust · L`
+    /// forward (axis × up). With no sideways turn or thrust it is
+    /// [`Jaw::skin_displacement`].
+    pub fn moved(&self, p: DVec3, share: f64, theta_deg: f64, m: &super::Motion) -> DVec3 {
+        let up = self.up();
+        let opened = self.rotate(p, share * theta_deg.to_radians());
+        let turned =
+            self.pivot + DQuat::from_axis_angle(up, share * m.jaw_sideways_deg.to_radians()) * (opened - self.pivot);
+        turned + share * m.jaw_thrust * self.big_l * self.axis.cross(up) - p
+    }
+
+    /// The lips' seal of a skin point with region weight `w` (`mouthClose`): the
+    /// jaw's motion at `seal_deg` with the point's share reduced by its seal
+    /// weight, minus the motion without: added to the jaw opened by `seal_deg`, the
+    /// sealed lips stay where they rest.
+    pub fn sealed_displacement(&self, p: DVec3, w: f64, seal_deg: f64) -> DVec3 {
+        let s = self.seal.map_or(0.0, |s| s.weight(p));
+        if s == 0.0 {
+            return DVec3::ZERO;
+        }
+        self.skin_displacement(p, w * (1.0 - s), seal_deg) - self.skin_displacement(p, w, seal_deg)
     }
 
     /// Displacement of a rigid point (teeth, tongue) at jaw angle `theta_deg`.
@@ -104,6 +163,7 @@ mod tests {
             region: vec![],
             rigid: vec![],
             d_origin: None,
+            seal: None,
         };
         let a = DVec3::new(0.0, 6.6, 1.2);
         let b = DVec3::new(-0.2, 6.5, 1.1);
@@ -113,5 +173,30 @@ mod tests {
         assert!(a2.y < a.y, "the chin goes down when the jaw opens");
         let angle = (a - jaw.pivot).angle_between(a2 - jaw.pivot);
         assert!((angle - 10f64.to_radians()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn sideways_and_thrust_move_the_chin_left_and_forward() {
+        let jaw = Jaw {
+            pivot: DVec3::new(0.0, 7.0, 0.6),
+            axis: DVec3::X,
+            l: 0.3,
+            big_l: 0.8,
+            region: vec![],
+            rigid: vec![],
+            d_origin: None,
+            seal: None,
+        };
+        let chin = DVec3::new(0.0, 6.2, 1.4);
+        let side = super::super::Motion { jaw_sideways_deg: 10.0, ..Default::default() };
+        let d = jaw.moved(chin, 1.0, 0.0, &side);
+        // Hand-computed: the chin 0.8 in front of the pivot turned 10° about +Y.
+        let (s, c) = 10f64.to_radians().sin_cos();
+        assert!((d - DVec3::new(0.8 * s, 0.0, 0.8 * c - 0.8)).length() < 1e-12, "{d}");
+        let thrust = super::super::Motion { jaw_thrust: 0.1, ..Default::default() };
+        assert!((jaw.moved(chin, 0.5, 0.0, &thrust) - DVec3::new(0.0, 0.0, 0.04)).length() < 1e-12);
+        // Opening alone agrees with eq. (5)'s rigid rotation.
+        let open = jaw.moved(chin, 1.0, 12.0, &Default::default());
+        assert!((open - jaw.rigid_displacement(chin, 12.0)).length() < 1e-12);
     }
 }

@@ -8,6 +8,8 @@
 //! serially (about 50 µs on the built-in head); callers evaluate many poses in
 //! parallel (targets, clip samples).
 
+pub mod bulge;
+pub mod eye;
 pub mod jaw;
 pub mod linear;
 pub mod pose;
@@ -15,9 +17,11 @@ pub mod sphincter;
 pub mod timing;
 
 use glam::DVec3;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::input::facs::Region;
+pub use bulge::Bulge;
+pub use eye::Eye;
 pub use jaw::Jaw;
 pub use linear::LinearMuscle;
 pub use sphincter::{Direction, Falloff, Part, Sphincter};
@@ -30,6 +34,8 @@ pub enum Shape {
     Linear(LinearMuscle),
     /// Eq. (4).
     Sphincter(Sphincter),
+    /// A geometric shape, not a muscle (cheek puff, tongue out).
+    Bulge(Bulge),
 }
 
 /// One muscle instance, e.g. `zygomaticus_major_L`.
@@ -54,6 +60,7 @@ impl Muscle {
         match &self.shape {
             Shape::Linear(m) => m.displacement(p, k),
             Shape::Sphincter(s) => s.displacement(p, k),
+            Shape::Bulge(b) => b.displacement(p, k),
         }
     }
 }
@@ -67,6 +74,9 @@ pub struct FaceModel {
     pub muscles: Vec<Muscle>,
     /// The jaw, when the rig has one.
     pub jaw: Option<Jaw>,
+    /// The eyeballs that turn with gaze (index 0 the character's left, 1 the right),
+    /// when the rig has them.
+    pub eyes: [Option<Eye>; 2],
     /// Rest positions of the mesh the rig was resolved on, mesh units.
     #[serde(skip)]
     pub rest: Vec<DVec3>,
@@ -90,12 +100,72 @@ pub struct Pose {
     pub contraction: Vec<f64>,
     /// Jaw rotation θ, degrees.
     pub jaw_deg: f64,
+    /// Rigid motions beside eq. (5)'s opening: the jaw sideways and forward, gaze.
+    pub motion: Motion,
+}
+
+/// Rigid motions the paper does not model (extensions, docs/MODEL.md §11b): the jaw
+/// sideways (AU30) and forward (AU29), spread over the skin by eq. (5)'s profile
+/// like its opening, and the eyeballs turning (AU61–64, gaze). Rotations, so not
+/// linear in their angles: targets hold one angle each (in-betweens where clips
+/// need others).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Motion {
+    /// Jaw sideways: rotation about the vertical axis through the pivot, degrees;
+    /// positive moves the chin to the character's left (+X).
+    pub jaw_sideways_deg: f64,
+    /// Jaw thrust: forward translation of the lower jaw, as a fraction of the
+    /// jaw's half-width L.
+    pub jaw_thrust: f64,
+    /// Eye yaw per eye (left, right), degrees; positive turns the eye towards the
+    /// character's left.
+    pub eye_yaw_deg: [f64; 2],
+    /// Eye pitch per eye (left, right), degrees; positive turns the eye up.
+    pub eye_pitch_deg: [f64; 2],
+    /// The lips held together against a jaw opened by this many degrees (ARKit's
+    /// `mouthClose` corrective): the jaw's motion at that angle with the lips sealed
+    /// minus without ([`Jaw::sealed_displacement`]); 0 = none.
+    pub lips_sealed_deg: f64,
+}
+
+impl Motion {
+    /// No motion.
+    pub fn is_rest(&self) -> bool {
+        *self == Motion::default()
+    }
+
+    /// Whether the jaw moves other than by eq. (5)'s opening.
+    pub fn moves_jaw(&self) -> bool {
+        self.jaw_sideways_deg != 0.0 || self.jaw_thrust != 0.0 || self.lips_sealed_deg != 0.0
+    }
+
+    /// Every angle and the thrust times `factor`.
+    pub fn scaled(&self, factor: f64) -> Motion {
+        Motion {
+            jaw_sideways_deg: self.jaw_sideways_deg * factor,
+            jaw_thrust: self.jaw_thrust * factor,
+            eye_yaw_deg: self.eye_yaw_deg.map(|a| a * factor),
+            eye_pitch_deg: self.eye_pitch_deg.map(|a| a * factor),
+            lips_sealed_deg: self.lips_sealed_deg * factor,
+        }
+    }
+
+    fn values(&self) -> [f64; 7] {
+        let (y, p) = (self.eye_yaw_deg, self.eye_pitch_deg);
+        [self.jaw_sideways_deg, self.jaw_thrust, y[0], y[1], p[0], p[1], self.lips_sealed_deg]
+    }
 }
 
 impl Pose {
     /// The rest pose of `model`.
     pub fn neutral(model: &FaceModel) -> Pose {
-        Pose { contraction: vec![0.0; model.muscles.len()], jaw_deg: 0.0 }
+        Pose { contraction: vec![0.0; model.muscles.len()], jaw_deg: 0.0, motion: Motion::default() }
+    }
+
+    /// A pose of the jaw alone (no muscle), opened by `jaw_deg`.
+    pub fn jaw_only(jaw_deg: f64) -> Pose {
+        Pose { contraction: Vec::new(), jaw_deg, motion: Motion::default() }
     }
 
     /// Largest |contraction| a pose may use (Table 3's largest is 0.65).
@@ -113,12 +183,22 @@ impl Pose {
         if self.jaw_deg.is_nan() || self.jaw_deg.abs() > Pose::MAX_JAW_DEG {
             return Err(format!("jaw angle {}° beyond ±{}°", self.jaw_deg, Pose::MAX_JAW_DEG));
         }
+        if self.motion.values().iter().any(|a| a.is_nan() || a.abs() > Pose::MAX_MOTION_DEG) {
+            return Err(format!("a jaw sideways, jaw thrust or eye angle beyond ±{}", Pose::MAX_MOTION_DEG));
+        }
         Ok(())
     }
 
-    /// Every rate and the jaw angle times `factor`.
+    /// Largest |angle| of a [`Motion`], degrees (and its largest |thrust|).
+    pub const MAX_MOTION_DEG: f64 = 60.0;
+
+    /// Every rate, the jaw angle and the motions times `factor`.
     pub fn scaled(&self, factor: f64) -> Pose {
-        Pose { contraction: self.contraction.iter().map(|k| k * factor).collect(), jaw_deg: self.jaw_deg * factor }
+        Pose {
+            contraction: self.contraction.iter().map(|k| k * factor).collect(),
+            jaw_deg: self.jaw_deg * factor,
+            motion: self.motion.scaled(factor),
+        }
     }
 }
 
@@ -136,13 +216,10 @@ impl FaceModel {
                 out[v as usize] += m.displacement(self.rest[v as usize], k);
             }
         }
-        if let (Some(jaw), true) = (&self.jaw, pose.jaw_deg != 0.0) {
-            for &(v, w) in &jaw.region {
-                out[v as usize] += jaw.skin_displacement(self.rest[v as usize], w, pose.jaw_deg);
-            }
-            for &v in &jaw.rigid {
-                out[v as usize] += jaw.rigid_displacement(self.rest[v as usize], pose.jaw_deg);
-            }
+        let mut rigid = Vec::new();
+        self.rigid_field(pose, &mut rigid);
+        for (v, d) in rigid {
+            out[v as usize] += d;
         }
         out
     }
@@ -173,15 +250,43 @@ impl FaceModel {
     /// `(vertex, displacement)`, into `out` (cleared first; reused from call to
     /// call); empty without a jaw or at 0°.
     pub fn jaw_field(&self, jaw_deg: f64, out: &mut Vec<(u32, DVec3)>) {
+        self.rigid_field(&Pose::jaw_only(jaw_deg), out);
+    }
+
+    /// The displacement of the parts of `pose` that are not linear in their inputs:
+    /// the jaw (eq. 5 and the [`Motion`]s of the jaw) and the eyeballs, sparse as
+    /// `(vertex, displacement)`, into `out` (cleared first); the muscles are not
+    /// included. A vertex appears at most once (the jaw's and the eyes' vertices
+    /// are disjoint).
+    pub fn rigid_field(&self, pose: &Pose, out: &mut Vec<(u32, DVec3)>) {
         out.clear();
-        let Some(jaw) = self.jaw.as_ref().filter(|_| jaw_deg != 0.0) else {
-            return;
-        };
-        for &(v, w) in &jaw.region {
-            out.push((v, jaw.skin_displacement(self.rest[v as usize], w, jaw_deg)));
+        let m = &pose.motion;
+        if let Some(jaw) = self.jaw.as_ref().filter(|_| pose.jaw_deg != 0.0 || m.moves_jaw()) {
+            let rest = |v: u32| self.rest[v as usize];
+            if m.moves_jaw() {
+                for &(v, w) in &jaw.region {
+                    let share = w * jaw::angle_at(jaw.distance(rest(v)), 1.0, jaw.l, jaw.big_l);
+                    let sealed = if m.lips_sealed_deg != 0.0 {
+                        jaw.sealed_displacement(rest(v), w, m.lips_sealed_deg)
+                    } else {
+                        DVec3::ZERO
+                    };
+                    out.push((v, jaw.moved(rest(v), share, pose.jaw_deg, m) + sealed));
+                }
+                out.extend(jaw.rigid.iter().map(|&v| (v, jaw.moved(rest(v), 1.0, pose.jaw_deg, m))));
+            } else {
+                for &(v, w) in &jaw.region {
+                    out.push((v, jaw.skin_displacement(rest(v), w, pose.jaw_deg)));
+                }
+                out.extend(jaw.rigid.iter().map(|&v| (v, jaw.rigid_displacement(rest(v), pose.jaw_deg))));
+            }
         }
-        for &v in &jaw.rigid {
-            out.push((v, jaw.rigid_displacement(self.rest[v as usize], jaw_deg)));
+        for (i, eye) in self.eyes.iter().enumerate() {
+            let (yaw, pitch) = (m.eye_yaw_deg[i], m.eye_pitch_deg[i]);
+            if let Some(eye) = eye.as_ref().filter(|_| yaw != 0.0 || pitch != 0.0) {
+                let turn = eye.rotation(yaw, pitch);
+                out.extend(eye.vertices.iter().map(|&v| (v, eye.turned(self.rest[v as usize], turn))));
+            }
         }
     }
 
@@ -189,6 +294,11 @@ impl FaceModel {
     /// parts), in that order.
     pub fn jaw_vertices(&self) -> impl Iterator<Item = u32> + '_ {
         self.jaw.iter().flat_map(|j| j.region.iter().map(|&(v, _)| v).chain(j.rigid.iter().copied()))
+    }
+
+    /// Every vertex [`FaceModel::rigid_field`] may move: the jaw's, then the eyes'.
+    pub fn rigid_vertices(&self) -> impl Iterator<Item = u32> + '_ {
+        self.jaw_vertices().chain(self.eyes.iter().flatten().flat_map(|e| e.vertices.iter().copied()))
     }
 
     /// Deformed positions of `pose`.

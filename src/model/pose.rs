@@ -30,6 +30,10 @@ impl Sides {
     }
 }
 
+/// The kinds that are motions of the jaw and the eyes ([`crate::model::Motion`]),
+/// not muscles: degrees, except `jaw_thrust` (a fraction of the jaw's L).
+pub const MOTION_KINDS: [&str; 5] = ["jaw_sideways", "jaw_thrust", "lips_sealed", "eye_yaw", "eye_pitch"];
+
 /// Accumulates contributions into a [`Pose`].
 pub struct PoseBuilder<'a> {
     model: &'a FaceModel,
@@ -45,8 +49,21 @@ impl<'a> PoseBuilder<'a> {
 
     /// Adds `rate` to every instance of muscle kind `kind` on `sides` (`jaw`: degrees).
     pub fn kind(mut self, kind: &str, rate: f64, sides: Sides) -> PoseBuilder<'a> {
-        if kind == "jaw" {
-            self.pose.jaw_deg += rate;
+        let m = &mut self.pose.motion;
+        match kind {
+            "jaw" => self.pose.jaw_deg += rate,
+            "jaw_sideways" => m.jaw_sideways_deg += rate,
+            "jaw_thrust" => m.jaw_thrust += rate,
+            "lips_sealed" => m.lips_sealed_deg += rate,
+            "eye_yaw" | "eye_pitch" => {
+                let angles = if kind == "eye_yaw" { &mut m.eye_yaw_deg } else { &mut m.eye_pitch_deg };
+                for (angle, suffix) in angles.iter_mut().zip(["_L", "_R"]) {
+                    if sides.admits(suffix) {
+                        *angle += rate;
+                    }
+                }
+            }
+            _ => {}
         }
         for (m, k) in self.model.muscles.iter().zip(&mut self.pose.contraction) {
             if m.kind == kind && sides.admits(&m.name) {
@@ -85,18 +102,54 @@ impl<'a> PoseBuilder<'a> {
     }
 
     /// Adds contraction `k` to a muscle instance (`zygomaticus_major_L`) or to every
-    /// instance of a kind (`zygomaticus_major`).
+    /// instance of a kind (`zygomaticus_major`); for the jaw (`jaw`,
+    /// `jaw_sideways`, `jaw_thrust`, `lips_sealed`) and the eyes (`eye_yaw`, `eye_pitch`, or one
+    /// eye: `eye_yaw_L`), degrees (the thrust: a fraction of L).
     pub fn muscle(self, name: &str, k: f64) -> Result<PoseBuilder<'a>> {
         if let Some(i) = self.model.muscle_index(name) {
             let mut b = self;
             b.pose.contraction[i] += k;
             return Ok(b);
         }
-        if self.model.muscles.iter().any(|m| m.kind == name) || (name == "jaw" && self.model.jaw.is_some()) {
+        if self.model.muscles.iter().any(|m| m.kind == name) {
             return Ok(self.kind(name, k, Sides::Both));
         }
+        let (stem, sides) = match (name.strip_suffix("_L"), name.strip_suffix("_R")) {
+            (Some(stem), _) => (stem, Sides::Left),
+            (_, Some(stem)) => (stem, Sides::Right),
+            _ => (name, Sides::Both),
+        };
+        let has_eyes = self.model.eyes.iter().all(Option::is_some);
+        let moves = match stem {
+            "jaw" | "jaw_sideways" | "jaw_thrust" | "lips_sealed" => sides == Sides::Both && self.model.jaw.is_some(),
+            "eye_yaw" | "eye_pitch" => has_eyes,
+            _ => false,
+        };
+        if moves {
+            return Ok(self.kind(stem, k, sides));
+        }
         let known: Vec<_> = self.model.muscles.iter().map(|m| m.name.as_str()).collect();
-        Err(Error::input("command line", format!("unknown muscle `{name}`; the rig has: {}", known.join(", "))))
+        Err(Error::input(
+            "command line",
+            format!(
+                "unknown muscle `{name}` (or the rig has no jaw or eyes for it); the rig has: {}",
+                known.join(", ")
+            ),
+        ))
+    }
+
+    /// Adds one term of a recipe: an Action Unit (`AU12`, `AU12L`, `AU45_R`) or a
+    /// basic expression (`happiness`) at `value`, or a muscle, jaw or eye motion as
+    /// in [`PoseBuilder::muscle`].
+    pub fn term(self, name: &str, value: f64) -> Result<PoseBuilder<'a>> {
+        if name.starts_with("AU") {
+            let (au, sides, _) = parse_action_unit(name)?;
+            return self.action_unit(au, sides, value);
+        }
+        if self.facs.expressions.iter().any(|e| e.id == name) {
+            return self.expression(name, value);
+        }
+        self.muscle(name, value)
     }
 
     /// Adds `degrees` of jaw rotation.

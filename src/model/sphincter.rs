@@ -72,6 +72,11 @@ pub struct Sphincter {
     /// For [`Direction::Lid`]: how far the lid line sags below `lid_line` in the
     /// middle of the eye (Px = 0), mesh units; see [`Sphincter::lid_line_at`].
     pub lid_sag: f64,
+    /// Forward component (an extension for the lips, docs/MODEL.md §11a): the motion
+    /// gains `protrude` times its own length along the plane normal x̂ × ŷ (out of
+    /// the face), so the lips push out as they gather (pucker, funnel) or roll in
+    /// with a negative value (suck). 0 = off.
+    pub protrude: f64,
 }
 
 /// The profile of a muscle's falloff towards its zone's edge.
@@ -112,6 +117,10 @@ pub enum Direction {
     /// corners (Px = ±lx) stay put; Py is taken from the lid line
     /// ([`Sphincter::lid_line`]). Eq. (4)'s magnitude 2·k·s·t is kept.
     Lid,
+    /// Towards the line through O along x̂ (an extension for the lips: they close
+    /// vertically, pressing together, without narrowing the mouth); the core is
+    /// measured from that line.
+    Vertical,
 }
 
 impl Sphincter {
@@ -147,7 +156,9 @@ impl Sphincter {
         }
         let t = match self.direction {
             Direction::Lid => (1.0 - (px / self.lx).powi(2)).max(0.0).sqrt() - py.abs() / self.ly,
-            Direction::Plane | Direction::Centre => 1.0 - ((px / self.lx).powi(2) + (py / self.ly).powi(2)).sqrt(),
+            Direction::Plane | Direction::Centre | Direction::Vertical => {
+                1.0 - ((px / self.lx).powi(2) + (py / self.ly).powi(2)).sqrt()
+            }
         };
         if t <= 0.0 {
             return 0.0;
@@ -176,6 +187,10 @@ impl Sphincter {
                 let r = to_o.length();
                 (to_o, if r < self.core { r / self.core } else { 1.0 })
             }
+            Direction::Vertical => {
+                let py = op.dot(self.y_axis);
+                (-py * self.y_axis, if py.abs() < self.core { py.abs() / self.core } else { 1.0 })
+            }
             Direction::Lid => {
                 // P turns about x̂ through O (the eyeball's centre) towards the lid line,
                 // along the chord of its own circle (radius r in the (ŷ, n̂) plane) whose
@@ -199,7 +214,9 @@ impl Sphincter {
                 ((r * end.sin() - py) * self.y_axis + (r * end.cos() - pz) * self.normal(), core)
             }
         };
-        towards.try_normalize().map_or(DVec3::ZERO, |dir| (2.0 * k * self.scale * w * core) * dir)
+        towards
+            .try_normalize()
+            .map_or(DVec3::ZERO, |dir| (2.0 * k * self.scale * w * core) * (dir + self.protrude * self.normal()))
     }
 }
 
@@ -222,6 +239,7 @@ mod tests {
             falloff: Falloff::Seed,
             lid_line: 0.0,
             lid_sag: 0.0,
+            protrude: 0.0,
         }
     }
 

@@ -558,7 +558,14 @@ impl Scratch {
                 self.move_by(v, k * u);
             }
         }
-        if pose.jaw_deg != 0.0 {
+        if !pose.motion.is_rest() {
+            // Gaze and the jaw's other motions: the targets that hold them are few.
+            let mut rigid = Vec::new();
+            l.model.rigid_field(pose, &mut rigid);
+            for (v, d) in rigid {
+                self.move_by(v, d);
+            }
+        } else if pose.jaw_deg != 0.0 {
             let (deg, mut jaw) = std::mem::take(&mut self.jaw);
             if deg != pose.jaw_deg || jaw.is_empty() {
                 l.model.jaw_field(pose.jaw_deg, &mut jaw);
@@ -846,7 +853,7 @@ impl ClipPlan {
         let coefficient: Vec<f64> =
             self.targets.iter().map(|&j| weights[j]).chain(self.muscles.iter().map(|&m| pose.contraction[m])).collect();
         s.begin();
-        s.pose(l, &[], &Pose { contraction: Vec::new(), jaw_deg: pose.jaw_deg });
+        s.pose(l, &[], &Pose::jaw_only(pose.jaw_deg));
         let unit = l.mesh.unit_m;
         let mut e = self.untouched;
         for (i, &g) in self.touched.iter().enumerate() {

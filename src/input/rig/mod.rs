@@ -158,6 +158,11 @@ pub struct SphincterSpec {
     /// middle of the eye (an arc through the corners), mesh units. Default value: 0.
     #[serde(default)]
     pub lid_sag: f64,
+    /// Forward component: the motion gains `protrude` times its length out of the
+    /// face (x̂ × ŷ), within ±4; negative rolls inwards (docs/MODEL.md §11a).
+    /// Default value: 0.
+    #[serde(default)]
+    pub protrude: f64,
     /// Vertex groups or masks the sphincter may move. Default value: `["skin"]`.
     #[serde(default = "skin")]
     pub groups: Vec<String>,
@@ -205,6 +210,60 @@ pub struct JawSpec {
     /// Measure eq. (5)'s d from this point instead of laterally from the mid-plane.
     /// Default value: none (lateral distance).
     pub d_origin: Option<PointSpec>,
+    /// The lips' seal (ARKit's `mouthClose`, docs/MODEL.md §11b): an ellipse about
+    /// the mouth in the frontal plane within which the lips can stay together while
+    /// the jaw opens. Default value: none.
+    pub seal: Option<SealSpec>,
+}
+
+/// Where the lips hold together against the jaw ([`JawSpec::seal`]): weight 1 at
+/// `centre`, falling smoothly to 0 at the ellipse (semi-axes `lx` across, `ly`
+/// up and down, mesh units, sized like the other lengths).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SealSpec {
+    /// The lips' meeting point on the mid-plane.
+    pub centre: PointSpec,
+    /// Half-width, > 0.
+    pub lx: f64,
+    /// Half-height, > 0.
+    pub ly: f64,
+}
+
+/// A geometric shape that is not a muscle (cheek puff, tongue out; docs/MODEL.md
+/// §11c), as written in the rig.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BulgeSpec {
+    /// Kind id (facs.toml, `model = "bulge"`).
+    pub muscle: String,
+    /// Side the entry describes.
+    pub side: Side,
+    /// Centre C, where the motion is largest.
+    pub centre: PointSpec,
+    /// Radius of the zone, mesh units, > 0.
+    pub radius: f64,
+    /// Motion at C for k = 1, mesh units, > 0.
+    pub scale: f64,
+    /// Direction of the motion (normalised): absent = away from C (a puff).
+    pub axis: Option<[f64; 3]>,
+    /// Vertex groups or masks it may move. Default value: `["skin"]`.
+    #[serde(default = "skin")]
+    pub groups: Vec<String>,
+}
+
+/// An eyeball that turns with gaze, as written in the rig (mirrored like the
+/// muscles: `side = "L"` also makes the right eye, with `_L` names in `centre`'s
+/// joint and in `groups` read as `_R`).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EyeSpec {
+    /// `L` or `R`: the eye the entry describes.
+    pub side: Side,
+    /// Centre of rotation (the eye joint).
+    pub centre: PointSpec,
+    /// The groups that turn with it (eyeball, cornea).
+    pub groups: Vec<String>,
 }
 
 /// A named vertex mask: the vertices of `groups` whose `weight_map` value lies in
@@ -263,8 +322,14 @@ pub struct RigFile {
     /// Sphincters.
     #[serde(default, rename = "sphincter")]
     pub sphincters: Vec<SphincterSpec>,
+    /// Geometric shapes.
+    #[serde(default, rename = "bulge")]
+    pub bulges: Vec<BulgeSpec>,
     /// The jaw.
     pub jaw: Option<JawSpec>,
+    /// Eyeballs that turn with gaze. Default value: none.
+    #[serde(default, rename = "eye")]
+    pub eyes: Vec<EyeSpec>,
 }
 
 fn one() -> f64 {
@@ -335,11 +400,27 @@ impl RigFile {
             n(format!("{at}.core"), m.core, 0.0..=C)?;
             n(format!("{at}.lid_line"), m.lid_line, -C..=C)?;
             n(format!("{at}.lid_sag"), m.lid_sag, -C..=C)?;
+            n(format!("{at}.protrude"), m.protrude, -4.0..=4.0)?;
+        }
+        for (i, b) in self.bulges.iter().enumerate() {
+            let at = format!("bulge[{i}] ({})", b.muscle);
+            point(format!("{at}.centre"), &b.centre)?;
+            limits::positive(origin, &format!("{at}.radius"), b.radius, C)?;
+            limits::positive(origin, &format!("{at}.scale"), b.scale, C)?;
+            coords(format!("{at}.axis"), b.axis.as_ref().map_or(&[][..], |a| &a[..]))?;
+        }
+        for (i, e) in self.eyes.iter().enumerate() {
+            point(format!("eye[{i}].centre"), &e.centre)?;
         }
         if let Some(j) = &self.jaw {
             point("jaw.pivot".into(), &j.pivot)?;
             if let Some(d) = &j.d_origin {
                 point("jaw.d_origin".into(), d)?;
+            }
+            if let Some(seal) = &j.seal {
+                point("jaw.seal.centre".into(), &seal.centre)?;
+                limits::positive(origin, "jaw.seal.lx", seal.lx, C)?;
+                limits::positive(origin, "jaw.seal.ly", seal.ly, C)?;
             }
             coords("jaw.axis".into(), &j.axis)?;
             limits::positive(origin, "jaw.l", j.l, C)?;

@@ -4,11 +4,12 @@ use std::collections::HashMap;
 
 use glam::DVec3;
 
-use super::{JawSpec, LinearSpec, MaskSpec, PointSpec, RigFile, Side, SphincterSpec, VertexIds};
+use super::{BulgeSpec, EyeSpec, JawSpec, LinearSpec, MaskSpec, PointSpec, RigFile, Side, SphincterSpec, VertexIds};
 use crate::error::{Error, Result};
 use crate::input::facs::{Facs, MuscleModel};
 use crate::input::mesh::Mesh;
-use crate::model::{Direction, FaceModel, Jaw, LinearMuscle, Muscle, Shape, Sphincter};
+use crate::model::jaw::Seal;
+use crate::model::{Bulge, Direction, Eye, FaceModel, Jaw, LinearMuscle, Muscle, Shape, Sphincter};
 
 /// Resolves `rig` (read from `origin`) on `mesh`, checking every reference and
 /// parameter; muscle kinds come from `facs`.
@@ -29,13 +30,28 @@ pub fn resolve(rig: &RigFile, origin: &str, mesh: &Mesh, facs: &Facs) -> Result<
             muscles.push(ctx.sphincter(&at, name, spec, mirrored)?);
         }
     }
+    for (i, spec) in rig.bulges.iter().enumerate() {
+        let at = format!("bulge[{i}]");
+        for (name, mirrored) in ctx.instances(&at, &spec.muscle, spec.side, MuscleModel::Bulge)? {
+            let at = format!("{at} ({name})");
+            muscles.push(ctx.bulge(&at, name, spec, mirrored)?);
+        }
+    }
     let kind_order = |m: &Muscle| facs.muscles.iter().position(|k| k.id == m.kind);
     muscles.sort_by_key(|m| (kind_order(m), m.name.clone()));
     if let Some(w) = muscles.windows(2).find(|w| w[0].name == w[1].name) {
         return Err(ctx.err("", format!("muscle `{}` is defined twice", w[0].name)));
     }
     let jaw = rig.jaw.as_ref().map(|j| ctx.jaw(j)).transpose()?;
-    Ok(FaceModel { name: rig.name.clone(), muscles, jaw, rest: mesh.positions.clone() })
+    let mut eyes = [None, None];
+    for (i, spec) in rig.eyes.iter().enumerate() {
+        for (side, eye) in ctx.eyes(&format!("eye[{i}]"), spec)? {
+            if eyes[side].replace(eye).is_some() {
+                return Err(ctx.err(&format!("eye[{i}]"), "the eye on this side is defined twice"));
+            }
+        }
+    }
+    Ok(FaceModel { name: rig.name.clone(), muscles, jaw, eyes, rest: mesh.positions.clone() })
 }
 
 struct Context<'a> {
@@ -58,8 +74,14 @@ impl<'a> Context<'a> {
             (Some(table), VertexIds::Hm08) => table.iter().enumerate().map(|(i, &h)| (h, i as u32)).collect(),
             _ => HashMap::new(),
         };
-        let needs_mirror =
-            rig.linear.iter().map(|s| s.side).chain(rig.sphincters.iter().map(|s| s.side)).any(|s| s != Side::Mid);
+        let needs_mirror = rig
+            .linear
+            .iter()
+            .map(|s| s.side)
+            .chain(rig.sphincters.iter().map(|s| s.side))
+            .chain(rig.bulges.iter().map(|s| s.side))
+            .chain(rig.eyes.iter().map(|s| s.side))
+            .any(|s| s != Side::Mid);
         let mirror = if needs_mirror { Some(mesh.mirror_table(1e-4 * mesh.head_height())?) } else { None };
         let size = match &rig.size_by {
             None => 1.0,
@@ -334,14 +356,52 @@ impl<'a> Context<'a> {
             falloff: s.falloff,
             lid_line: s.lid_line * self.size,
             lid_sag: s.lid_sag * self.size,
+            protrude: s.protrude,
         };
         let vertices = self.zone(at, &s.groups, |p| sp.weight(p) > 0.0)?;
         Ok(self.muscle(name, &s.muscle, Shape::Sphincter(sp), vertices))
     }
 
+    fn bulge(&self, at: &str, name: String, s: &BulgeSpec, mirrored: bool) -> Result<Muscle> {
+        let centre = self.point(&format!("{at}.centre"), &s.centre, mirrored)?;
+        let axis = s
+            .axis
+            .map(|a| {
+                let a = DVec3::from(a).try_normalize().ok_or_else(|| self.err(at, "axis is a zero vector"))?;
+                Ok(if mirrored { DVec3::new(-a.x, a.y, a.z) } else { a })
+            })
+            .transpose()?;
+        let b = Bulge { centre, radius: s.radius * self.size, scale: s.scale * self.size, axis };
+        let vertices = self.zone(at, &s.groups, |p| b.weight(p) > 0.0)?;
+        Ok(self.muscle(name, &s.muscle, Shape::Bulge(b), vertices))
+    }
+
     fn muscle(&self, name: String, kind: &str, shape: Shape, vertices: Vec<u32>) -> Muscle {
         let region = self.facs.muscle(kind).expect("kind checked").region;
         Muscle { name, kind: kind.to_string(), region, shape, vertices }
+    }
+
+    /// The eye an entry describes and its mirror image, each with its side (0 = L).
+    fn eyes(&self, at: &str, e: &EyeSpec) -> Result<Vec<(usize, Eye)>> {
+        let side = match e.side {
+            Side::L => 0,
+            Side::R => 1,
+            Side::Mid => return Err(self.err(at, "give side = \"L\" or \"R\"; the other eye is mirrored")),
+        };
+        [(side, false), (1 - side, true)]
+            .into_iter()
+            .map(|(side, mirrored)| {
+                let centre = self.point(&format!("{at}.centre"), &e.centre, mirrored)?;
+                let groups: Vec<String> =
+                    e.groups.iter().map(|g| if mirrored { mirror_name(g) } else { g.clone() }).collect();
+                let sel = self.selection(at, &groups)?;
+                let vertices: Vec<u32> = (0..sel.len() as u32).filter(|&v| sel[v as usize]).collect();
+                if vertices.is_empty() {
+                    return Err(self.err(at, format!("groups {groups:?} hold no vertex")));
+                }
+                Ok((side, Eye { centre, vertices }))
+            })
+            .collect()
     }
 
     fn jaw(&self, j: &JawSpec) -> Result<Jaw> {
@@ -376,7 +436,15 @@ impl<'a> Context<'a> {
         let rigid_sel = self.selection(at, &j.rigid_groups)?;
         let rigid =
             (0..self.mesh.positions.len() as u32).filter(|&v| rigid_sel[v as usize] && !sel[v as usize]).collect();
-        Ok(Jaw { pivot, axis, l: j.l * self.size, big_l: j.big_l * self.size, region, rigid, d_origin })
+        let seal = j
+            .seal
+            .as_ref()
+            .map(|s| {
+                let centre = self.point("jaw.seal.centre", &s.centre, false)?;
+                Ok(Seal { centre, lx: s.lx * self.size, ly: s.ly * self.size })
+            })
+            .transpose()?;
+        Ok(Jaw { pivot, axis, l: j.l * self.size, big_l: j.big_l * self.size, region, rigid, d_origin, seal })
     }
 }
 
