@@ -53,7 +53,7 @@ fn peak_mb() -> Option<f64> {
 
 /// Every muscle at `FULL_K`, the jaw at `FULL_JAW_DEG`.
 fn full_pose(model: &FaceModel) -> Pose {
-    Pose { contraction: vec![FULL_K; model.muscles.len()], jaw_deg: FULL_JAW_DEG }
+    Pose { contraction: vec![FULL_K; model.muscles.len()], jaw_deg: FULL_JAW_DEG, motion: Default::default() }
 }
 
 /// The full pose combined from unit fields (Σ k · field) plus the jaw field.
