@@ -1,0 +1,148 @@
+// What an engine must show for a baked .glb, read straight from its glTF JSON and
+// binary chunk (no glTF library): for every node whose mesh has morph targets, the
+// target names (mesh.extras.targetNames) and primitive count; every animation's
+// name; and one sampled weight vector: the LINEAR weights channel and key interval
+// where some target's weight changes most, at 37 % of that interval (between keys,
+// away from the midpoint), interpolated as glTF 2.0 §3.11 defines LINEAR.
+// tools/babylon_check.mjs imports it; tools/godot_check.sh runs it as
+//   node tools/gltf_expect.mjs FILE.glb OUT.json
+import fs from 'fs';
+import { fileURLToPath } from 'url';
+
+// Position of the sample inside its key interval (0 = left key, 1 = right key).
+export const SAMPLE_FRACTION = 0.37;
+
+export class ExpectError extends Error {}
+
+function glbChunks(file, bytes) {
+  const view = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
+  if (bytes.byteLength < 20 || view.getUint32(0, true) !== 0x46546c67) {
+    throw new ExpectError(`${file}: not a binary glTF (.glb): no 'glTF' magic`);
+  }
+  const total = Math.min(view.getUint32(8, true), bytes.byteLength);
+  let json;
+  let bin;
+  for (let at = 12; at + 8 <= total;) {
+    const length = view.getUint32(at, true);
+    const type = view.getUint32(at + 4, true);
+    if (at + 8 + length > total) throw new ExpectError(`${file}: chunk at byte ${at} runs past the end`);
+    const body = bytes.subarray(at + 8, at + 8 + length);
+    if (type === 0x4e4f534a) json = JSON.parse(new TextDecoder().decode(body));
+    else if (type === 0x004e4942) bin = body;
+    at += 8 + length;
+  }
+  if (!json) throw new ExpectError(`${file}: no JSON chunk`);
+  return { json, bin };
+}
+
+// Component readers and the glTF normalization of integer components (§3.11).
+const COMPONENTS = {
+  5120: { size: 1, get: (v, o) => v.getInt8(o), norm: (x) => Math.max(x / 127, -1) },
+  5121: { size: 1, get: (v, o) => v.getUint8(o), norm: (x) => x / 255 },
+  5122: { size: 2, get: (v, o) => v.getInt16(o, true), norm: (x) => Math.max(x / 32767, -1) },
+  5123: { size: 2, get: (v, o) => v.getUint16(o, true), norm: (x) => x / 65535 },
+  5126: { size: 4, get: (v, o) => v.getFloat32(o, true), norm: (x) => x },
+};
+
+function readScalars(file, json, bin, index) {
+  const where = `${file}: accessors[${index}]`;
+  const a = json.accessors?.[index];
+  if (!a) throw new ExpectError(`${where}: missing`);
+  if (a.type !== 'SCALAR') throw new ExpectError(`${where}.type: ${a.type}, expected SCALAR`);
+  if (a.sparse) throw new ExpectError(`${where}.sparse: sparse accessors are not read by this check`);
+  const c = COMPONENTS[a.componentType];
+  if (!c || (a.componentType !== 5126 && !a.normalized)) {
+    throw new ExpectError(`${where}.componentType: ${a.componentType}, expected FLOAT or a normalized integer`);
+  }
+  const bv = json.bufferViews?.[a.bufferView];
+  if (!bv || bv.buffer !== 0 || !bin) throw new ExpectError(`${where}.bufferView: not in the GLB binary chunk`);
+  const stride = bv.byteStride || c.size;
+  const start = (bv.byteOffset || 0) + (a.byteOffset || 0);
+  if (a.count < 1 || start + stride * (a.count - 1) + c.size > Math.min(bin.byteLength, (bv.byteOffset || 0) + bv.byteLength)) {
+    throw new ExpectError(`${where}.count: ${a.count} values do not fit bufferViews[${a.bufferView}]`);
+  }
+  const view = new DataView(bin.buffer, bin.byteOffset, bin.byteLength);
+  const out = new Float64Array(a.count);
+  for (let i = 0; i < a.count; i++) out[i] = c.norm(c.get(view, start + i * stride));
+  return out;
+}
+
+// The weight vector of a LINEAR sampler at time t, for n targets (keys clamp at the ends).
+function linearWeights(times, values, n, t) {
+  let k = 0;
+  while (k + 2 < times.length && times[k + 1] <= t) k++;
+  if (times.length === 1 || t <= times[0]) return Array.from(values.subarray(0, n));
+  const u = Math.min(1, (t - times[k]) / (times[k + 1] - times[k]));
+  const w = [];
+  for (let j = 0; j < n; j++) w.push(values[k * n + j] + (values[(k + 1) * n + j] - values[k * n + j]) * u);
+  return w;
+}
+
+export function expectations(file) {
+  const { json, bin } = glbChunks(file, new Uint8Array(fs.readFileSync(file)));
+  const meshes = [];
+  (json.nodes || []).forEach((node, i) => {
+    const mesh = json.meshes?.[node.mesh];
+    const targets = mesh?.primitives?.[0]?.targets?.length || 0;
+    if (!targets) return;
+    const names = mesh.extras?.targetNames;
+    if (!Array.isArray(names) || names.length !== targets) {
+      throw new ExpectError(`${file}: meshes[${node.mesh}].extras.targetNames: ${names?.length ?? 'none'} names for ${targets} targets`);
+    }
+    const seen = new Set();
+    for (const n of names) {
+      if (seen.has(n)) throw new ExpectError(`${file}: meshes[${node.mesh}].extras.targetNames: '${n}' twice`);
+      seen.add(n);
+    }
+    meshes.push({ node: i, nodeName: node.name ?? `node${i}`, primitives: mesh.primitives.length, targetNames: names });
+  });
+  if (!meshes.length) throw new ExpectError(`${file}: no node has a mesh with morph targets`);
+  const animations = (json.animations || []).map((a, i) => a.name ?? `animation_${i}`);
+  let best;
+  (json.animations || []).forEach((anim, ai) => {
+    for (const ch of anim.channels || []) {
+      const owner = meshes.find((m) => m.node === ch.target?.node);
+      const sampler = anim.samplers?.[ch.sampler];
+      if (ch.target?.path !== 'weights' || !owner || (sampler?.interpolation ?? 'LINEAR') !== 'LINEAR') continue;
+      const times = readScalars(file, json, bin, sampler.input);
+      const values = readScalars(file, json, bin, sampler.output);
+      const n = owner.targetNames.length;
+      if (values.length !== times.length * n) {
+        throw new ExpectError(`${file}: animations[${ai}] (${animations[ai]}): ${values.length} weights for ${times.length} keys × ${n} targets`);
+      }
+      for (let k = 0; k + 1 < times.length; k++) {
+        if (!(times[k + 1] > times[k])) continue;
+        for (let j = 0; j < n; j++) {
+          const change = Math.abs(values[(k + 1) * n + j] - values[k * n + j]);
+          if (!best || change > best.change) best = { change, ai, owner, times, values, k, j };
+        }
+      }
+    }
+  });
+  if (!best || best.change === 0) throw new ExpectError(`${file}: no LINEAR weights channel whose weights change between keys`);
+  const { ai, owner, times, values, k, j } = best;
+  const t = times[k] + SAMPLE_FRACTION * (times[k + 1] - times[k]);
+  const sample = {
+    clip: animations[ai],
+    nodeName: owner.nodeName,
+    t,
+    keys: [times[k], times[k + 1]],
+    target: owner.targetNames[j],
+    weights: linearWeights(times, values, owner.targetNames.length, t),
+  };
+  return { file, meshes, animations, sample };
+}
+
+if (process.argv[1] === fileURLToPath(import.meta.url)) {
+  const [file, out] = process.argv.slice(2);
+  if (!file || !out) {
+    console.error('usage: node tools/gltf_expect.mjs FILE.glb OUT.json');
+    process.exit(2);
+  }
+  try {
+    fs.writeFileSync(out, JSON.stringify(expectations(file)));
+  } catch (e) {
+    console.error(`gltf_expect: ${e instanceof ExpectError ? e.message : `${file}: ${e.message}`}`);
+    process.exit(2);
+  }
+}
