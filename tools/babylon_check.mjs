@@ -1,7 +1,8 @@
 // Loads a baked .glb with Babylon.js's glTF loader in Node (NullEngine, no GPU) and
 // checks it against the file's own glTF JSON (tools/gltf_expect.mjs): every node's
 // Babylon meshes (one per glTF primitive) carry a MorphTargetManager with every
-// target name exactly once, in file order; every animation is an AnimationGroup;
+// target name exactly once, in file order; every animation is one AnimationGroup of
+// the same length;
 // and after seeking one group between two keys, every target's influence on every
 // manager equals the glTF LINEAR weight.
 //   node tools/babylon_check.mjs out/facebake_head.glb
@@ -57,12 +58,14 @@ for (const m of expect.meshes) {
 }
 
 const groups = scene.animationGroups;
-for (const name of expect.animations) {
-  const count = groups.filter((g) => g.name === name).length;
-  if (count !== 1) fail(`animation ${name}: ${count} AnimationGroups of that name, expected 1`);
+for (const { name, duration } of expect.animations) {
+  const same = groups.filter((g) => g.name === name);
+  if (same.length !== 1) fail(`animation ${name}: ${same.length} AnimationGroups of that name, expected 1`);
+  const seconds = same[0].to / same[0].targetedAnimations[0].animation.framePerSecond;
+  if (!(Math.abs(seconds - duration) <= TOLERANCE)) fail(`animation ${name}: AnimationGroup ends at ${seconds} s, the file's last key is at ${duration} s`);
 }
 if (groups.length !== expect.animations.length) fail(`${groups.length} AnimationGroups for ${expect.animations.length} animations`);
-const fileOrder = groups.every((g, i) => g.name === expect.animations[i]);
+const fileOrder = groups.every((g, i) => g.name === expect.animations[i].name);
 
 // The loader starts the first group; seek the sampled one alone, paused.
 const { sample } = expect;

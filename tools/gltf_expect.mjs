@@ -1,7 +1,7 @@
 // What an engine must show for a baked .glb, read straight from its glTF JSON and
 // binary chunk (no glTF library): for every node whose mesh has morph targets, the
 // target names (mesh.extras.targetNames) and primitive count; every animation's
-// name; and one sampled weight vector: the LINEAR weights channel and key interval
+// name and duration (its last key time over all channels); and one sampled weight vector: the LINEAR weights channel and key interval
 // where some target's weight changes most, at 37 % of that interval (between keys,
 // away from the midpoint), interpolated as glTF 2.0 §3.11 defines LINEAR.
 // tools/babylon_check.mjs imports it; tools/godot_check.sh runs it as
@@ -97,18 +97,20 @@ export function expectations(file) {
     meshes.push({ node: i, nodeName: node.name ?? `node${i}`, primitives: mesh.primitives.length, targetNames: names });
   });
   if (!meshes.length) throw new ExpectError(`${file}: no node has a mesh with morph targets`);
-  const animations = (json.animations || []).map((a, i) => a.name ?? `animation_${i}`);
+  const animations = (json.animations || []).map((a, i) => ({ name: a.name ?? `animation_${i}`, duration: 0 }));
   let best;
   (json.animations || []).forEach((anim, ai) => {
     for (const ch of anim.channels || []) {
-      const owner = meshes.find((m) => m.node === ch.target?.node);
       const sampler = anim.samplers?.[ch.sampler];
-      if (ch.target?.path !== 'weights' || !owner || (sampler?.interpolation ?? 'LINEAR') !== 'LINEAR') continue;
+      if (!sampler) throw new ExpectError(`${file}: animations[${ai}] (${animations[ai].name}): channel sampler ${ch.sampler} missing`);
       const times = readScalars(file, json, bin, sampler.input);
+      animations[ai].duration = Math.max(animations[ai].duration, times[times.length - 1]);
+      const owner = meshes.find((m) => m.node === ch.target?.node);
+      if (ch.target?.path !== 'weights' || !owner || (sampler.interpolation ?? 'LINEAR') !== 'LINEAR') continue;
       const values = readScalars(file, json, bin, sampler.output);
       const n = owner.targetNames.length;
       if (values.length !== times.length * n) {
-        throw new ExpectError(`${file}: animations[${ai}] (${animations[ai]}): ${values.length} weights for ${times.length} keys × ${n} targets`);
+        throw new ExpectError(`${file}: animations[${ai}] (${animations[ai].name}): ${values.length} weights for ${times.length} keys × ${n} targets`);
       }
       for (let k = 0; k + 1 < times.length; k++) {
         if (!(times[k + 1] > times[k])) continue;
@@ -123,7 +125,7 @@ export function expectations(file) {
   const { ai, owner, times, values, k, j } = best;
   const t = times[k] + SAMPLE_FRACTION * (times[k + 1] - times[k]);
   const sample = {
-    clip: animations[ai],
+    clip: animations[ai].name,
     nodeName: owner.nodeName,
     t,
     keys: [times[k], times[k + 1]],

@@ -1,0 +1,110 @@
+# Run by tools/godot_check.sh inside a throwaway Godot 3 project that holds the
+# imported .glb and expect.json (tools/gltf_expect.mjs: what the file's glTF JSON
+# says). Instances the imported scene and checks: each node's MeshInstance has
+# every blend shape name exactly once, in file order; the AnimationPlayer has every
+# animation by name, one value track per target, ending at the file's last key; and
+# after AnimationPlayer.seek(t, true) between two keys, every
+# get("blend_shapes/NAME") equals the glTF LINEAR weight. Exit 0 pass, 1 mismatch,
+# 2 unreadable input.
+extends SceneTree
+
+# float32 key times and weights (Godot 3 stores animation times as float).
+const TOLERANCE = 1e-5
+
+var expect_file = "res://expect.json"
+var finished = false
+
+
+func _fail(code, message):
+	printerr("godot_check: %s: %s" % [expect_file, message])
+	finished = true
+	quit(code)
+
+
+# A script error stops _initialize without quitting: the first frame ends the run.
+func _idle(_delta):
+	if not finished:
+		_fail(1, "stopped on a script error (above)")
+
+
+func _initialize():
+	var f = File.new()
+	if f.open(expect_file, File.READ) != OK:
+		return _fail(2, "cannot be read")
+	var parsed = JSON.parse(f.get_as_text())
+	f.close()
+	if parsed.error != OK:
+		return _fail(2, "not JSON: %s" % parsed.error_string)
+	var expect = parsed.result
+	expect_file = expect["file"]
+	var res = "res://" + expect_file.get_file()
+	var packed = load(res)
+	if packed == null:
+		return _fail(1, "Godot did not import %s" % res)
+	var scene = packed.instance()
+	get_root().add_child(scene)
+	var instances = {}
+	for m in expect["meshes"]:
+		var mi = scene.find_node(m["nodeName"], true, false)
+		if not mi is MeshInstance:
+			return _fail(1, "node %s: no MeshInstance of that name" % m["nodeName"])
+		var names = m["targetNames"]
+		var count = mi.mesh.get_blend_shape_count()
+		if count != names.size():
+			return _fail(1, "%s: %d blend shapes, the file has %d targets" % [mi.name, count, names.size()])
+		for i in range(count):
+			if mi.mesh.get_blend_shape_name(i) != names[i]:
+				return _fail(1, "%s: blend shape %d is '%s', the file's targetNames[%d] is '%s'"
+						% [mi.name, i, mi.mesh.get_blend_shape_name(i), i, names[i]])
+		if mi.mesh.get_surface_count() != int(m["primitives"]):
+			return _fail(1, "%s: %d surfaces for %d glTF primitives" % [mi.name, mi.mesh.get_surface_count(), m["primitives"]])
+		instances[m["nodeName"]] = mi
+	var player = scene.find_node("AnimationPlayer", true, false)
+	if not player is AnimationPlayer:
+		return _fail(1, "no AnimationPlayer in the imported scene")
+	var listed = Array(player.get_animation_list())
+	if listed.size() != expect["animations"].size():
+		return _fail(1, "%d animations in the AnimationPlayer for %d in the file" % [listed.size(), expect["animations"].size()])
+	var file_order = true
+	for i in range(listed.size()):
+		var a = expect["animations"][i]
+		if listed.count(a["name"]) != 1:
+			return _fail(1, "animation %s: listed %d times, expected once" % [a["name"], listed.count(a["name"])])
+		file_order = file_order and listed[i] == a["name"]
+		var length = player.get_animation(a["name"]).length
+		if abs(length - a["duration"]) > TOLERANCE:
+			return _fail(1, "animation %s: length %f s, the file's last key is at %f s" % [a["name"], length, a["duration"]])
+	var sample = expect["sample"]
+	var mi = instances[sample["nodeName"]]
+	var anim = player.get_animation(sample["clip"])
+	var shape_count = mi.mesh.get_blend_shape_count()
+	var tracks = 0
+	for k in range(anim.get_track_count()):
+		if str(anim.track_get_path(k)).begins_with(str(scene.get_path_to(mi)) + ":blend_shapes/"):
+			tracks += 1
+	if tracks != shape_count:
+		return _fail(1, "%s: %d blend shape tracks on %s for %d targets" % [sample["clip"], tracks, mi.name, shape_count])
+	player.play(sample["clip"])
+	player.seek(sample["t"], true)
+	var worst = 0.0
+	for i in range(shape_count):
+		var name = mi.mesh.get_blend_shape_name(i)
+		var got = mi.get("blend_shapes/" + name)
+		if typeof(got) != TYPE_REAL:
+			return _fail(1, "%s: no blend_shapes/%s property" % [mi.name, name])
+		var error = abs(got - sample["weights"][i])
+		if not error <= TOLERANCE:
+			return _fail(1, "%s at t = %f s: blend_shapes/%s = %f, glTF LINEAR weight %f" % [sample["clip"], sample["t"], name, got, sample["weights"][i]])
+		worst = max(worst, error)
+	print("godot_check: %s: MeshInstance %s with %d blend shapes in order (%d surfaces), %d animations (%s, tracks %s:blend_shapes/NAME); %s at %.4f s: %d weights match the LINEAR weights (max error %.9f)"
+			% [expect_file, mi.name, shape_count, mi.mesh.get_surface_count(), listed.size(),
+			"file order" if file_order else "not in file order: sorted by name" if _sorted(listed) else "not in file order",
+			scene.get_path_to(mi), sample["clip"], sample["t"], shape_count, worst])
+	finished = true
+	quit(0)
+
+
+func _sorted(names):
+	var copy = names.duplicate()
+	copy.sort()
+	return copy == names
