@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # The whole test suite, from a fresh clone: installs the real readers it needs
-# (npm: gltf-validator, three, playwright-core; PyPI: trimesh, pymeshlab, pygltflib, numpy), runs
-# the Rust tests, builds the viewer page, bakes the built-in head and a crowd of 6
+# (npm: gltf-validator, three, @babylonjs/core + loaders, playwright-core; PyPI: trimesh,
+# pymeshlab, pygltflib, numpy), runs the Rust tests, builds the viewer page, bakes the built-in head and a crowd of 6
 # MakeHuman characters (tools/crowd.sh: PyPI anny==0.6.2, numpy in target/venv), and
-# checks the results with every reader and the viewer in headless Chromium.
+# checks the results with every reader (Blender and Godot 3 where installed) and the
+# viewer in headless Chromium.
 #   tools/test.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -50,6 +51,7 @@ step "inspect: the seed rig's figures (gates off)" "$bin" inspect --rig seed --g
 step "eval OBJs" "$bin" eval --expression happiness -o "$work/happiness.obj"
 step "Khronos glTF Validator" node tools/gltf_validate.mjs "$glb" "$work/gltf/facebake_head.gltf" "$work/v/facebake_head.glb"
 step "three.js GLTFLoader + AnimationMixer" node tools/threejs_check.mjs "$glb" "$work/threejs.json"
+step "Babylon.js glTF loader (NullEngine): morph targets, animation groups, a sampled influence" node tools/babylon_check.mjs "$glb"
 step "pygltflib, trimesh, pymeshlab" "$py" tools/python_check.py "$glb" "$work/happiness.obj" --positions "$work/pygltflib.json"
 step "facebake validate (+ three.js, pygltflib positions)" "$bin" validate "$glb" --external "$work/threejs.json" --external "$work/pygltflib.json"
 step "pygltflib, trimesh, pymeshlab (CUBICSPLINE .gltf)" "$py" tools/python_check.py "$work/gltf/facebake_head.gltf" "$work/happiness.obj" --positions "$work/pygltflib_cubic.json"
@@ -70,6 +72,11 @@ if command -v blender >/dev/null; then
   step "facebake validate (Blender positions)" "$bin" validate "$glb" --external "$work/blender.json"
 else
   echo "== Blender not installed: skipping the Blender importer check (apt-get install blender python3-numpy)"
+fi
+if command -v godot3-server >/dev/null; then
+  step "Godot 3 glTF importer: blend shapes, AnimationPlayer, a sampled weight" tools/godot_check.sh "$glb"
+else
+  echo "== Godot not installed: skipping the Godot importer check (apt-get install godot3-server)"
 fi
 echo "checks: $passed passed, $failed failed"
 [ "$failed" -eq 0 ]
