@@ -68,31 +68,35 @@ if (groups.length !== expect.animations.length) fail(`${groups.length} Animation
 const fileOrder = groups.every((g, i) => g.name === expect.animations[i].name);
 
 // The loader starts the first group; seek the sampled one alone, paused.
-const { sample } = expect;
-for (const g of groups) g.stop();
-const group = groups.find((g) => g.name === sample.clip);
-const fps = group.targetedAnimations[0].animation.framePerSecond;
-group.start(false);
-group.pause();
-group.goToFrame(sample.t * fps);
-let worst = 0;
-const managers = managersByNode.get(sample.nodeName);
-for (const mtm of managers) {
-  sample.weights.forEach((w, i) => {
-    const got = mtm.getTarget(i).influence;
-    const error = Math.abs(got - w);
-    if (!(error <= TOLERANCE)) {
-      fail(`${sample.clip} at t = ${sample.t} s (frame ${sample.t * fps}): ${mtm.getTarget(i).name} influence ${got}, glTF LINEAR weight ${w}`);
-    }
-    worst = Math.max(worst, error);
-  });
+function sampledInfluences(sample) {
+  for (const g of groups) g.stop();
+  const group = groups.find((g) => g.name === sample.clip);
+  const fps = group.targetedAnimations[0].animation.framePerSecond;
+  group.start(false);
+  group.pause();
+  group.goToFrame(sample.t * fps);
+  let worst = 0;
+  const managers = managersByNode.get(sample.nodeName);
+  for (const mtm of managers) {
+    sample.weights.forEach((w, i) => {
+      const got = mtm.getTarget(i).influence;
+      const error = Math.abs(got - w);
+      if (!(error <= TOLERANCE)) {
+        fail(`${sample.clip} at t = ${sample.t} s (frame ${sample.t * fps}): ${mtm.getTarget(i).name} influence ${got}, glTF LINEAR weight ${w}`);
+      }
+      worst = Math.max(worst, error);
+    });
+  }
+  return (
+    `${groups.length} AnimationGroups (${fileOrder ? 'file order' : 'not in file order'}, ${fps} frames/s); ` +
+    `${sample.clip} at ${sample.t.toFixed(4)} s (keys ${sample.keys.map((k) => k.toFixed(4)).join('-')}): ` +
+    `${sample.weights.length} influences × ${managers.length} managers match the LINEAR weights (max error ${worst.toExponential(1)})`
+  );
 }
+const animationReport = expect.sample ? sampledInfluences(expect.sample) : 'no animations: no influence sampled';
 const meshCount = expect.meshes.reduce((s, m) => s + m.primitives, 0);
 const targetCount = expect.meshes.map((m) => m.targetNames.length).join('+');
 console.log(
-  `babylon_check: ${file}: ${meshCount} meshes (one per primitive), ${targetCount} targets in order in every MorphTargetManager, ` +
-    `${groups.length} AnimationGroups (${fileOrder ? 'file order' : 'not in file order'}, ${fps} frames/s); ` +
-    `${sample.clip} at ${sample.t.toFixed(4)} s (keys ${sample.keys.map((k) => k.toFixed(4)).join('-')}): ` +
-    `${sample.weights.length} influences × ${managers.length} managers match the LINEAR weights (max error ${worst.toExponential(1)})`,
+  `babylon_check: ${file}: ${meshCount} meshes (one per primitive), ${targetCount} targets in order in every MorphTargetManager, ${animationReport}`,
 );
 engine.dispose();

@@ -1,7 +1,8 @@
 // What an engine must show for a baked .glb, read straight from its glTF JSON and
 // binary chunk (no glTF library): for every node whose mesh has morph targets, the
 // target names (mesh.extras.targetNames) and primitive count; every animation's
-// name and duration (its last key time over all channels); and one sampled weight vector: the LINEAR weights channel and key interval
+// name and duration (its last key time over all channels); and, unless the file has
+// no animations, one sampled weight vector: the LINEAR weights channel and key interval
 // where some target's weight changes most, at 37 % of that interval (between keys,
 // away from the midpoint), interpolated as glTF 2.0 §3.11 defines LINEAR.
 // tools/babylon_check.mjs imports it; tools/godot_check.sh runs it as
@@ -27,7 +28,13 @@ function glbChunks(file, bytes) {
     const type = view.getUint32(at + 4, true);
     if (at + 8 + length > total) throw new ExpectError(`${file}: chunk at byte ${at} runs past the end`);
     const body = bytes.subarray(at + 8, at + 8 + length);
-    if (type === 0x4e4f534a) json = JSON.parse(new TextDecoder().decode(body));
+    if (type === 0x4e4f534a) {
+      try {
+        json = JSON.parse(new TextDecoder().decode(body));
+      } catch (e) {
+        throw new ExpectError(`${file}: JSON chunk: ${e.message}`);
+      }
+    }
     else if (type === 0x004e4942) bin = body;
     at += 8 + length;
   }
@@ -79,7 +86,13 @@ function linearWeights(times, values, n, t) {
 }
 
 export function expectations(file) {
-  const { json, bin } = glbChunks(file, new Uint8Array(fs.readFileSync(file)));
+  let bytes;
+  try {
+    bytes = new Uint8Array(fs.readFileSync(file));
+  } catch (e) {
+    throw new ExpectError(`${file}: cannot be read (${e.code || e.message})`);
+  }
+  const { json, bin } = glbChunks(file, bytes);
   const meshes = [];
   (json.nodes || []).forEach((node, i) => {
     const mesh = json.meshes?.[node.mesh];
@@ -121,7 +134,8 @@ export function expectations(file) {
       }
     }
   });
-  if (!best || best.change === 0) throw new ExpectError(`${file}: no LINEAR weights channel whose weights change between keys`);
+  if (!animations.length) return { file, meshes, animations, sample: null };
+  if (!best || best.change === 0) throw new ExpectError(`${file}: no LINEAR weights channel whose weights change between keys (the sampled influence is checked on LINEAR channels only)`);
   const { ai, owner, times, values, k, j } = best;
   const t = times[k] + SAMPLE_FRACTION * (times[k + 1] - times[k]);
   const sample = {
@@ -144,7 +158,8 @@ if (process.argv[1] === fileURLToPath(import.meta.url)) {
   try {
     fs.writeFileSync(out, JSON.stringify(expectations(file)));
   } catch (e) {
-    console.error(`gltf_expect: ${e instanceof ExpectError ? e.message : `${file}: ${e.message}`}`);
+    if (!(e instanceof ExpectError)) throw e;
+    console.error(`gltf_expect: ${e.message}`);
     process.exit(2);
   }
 }

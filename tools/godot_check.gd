@@ -59,6 +59,22 @@ func _initialize():
 		if mi.mesh.get_surface_count() != int(m["primitives"]):
 			return _fail(1, "%s: %d surfaces for %d glTF primitives" % [mi.name, mi.mesh.get_surface_count(), m["primitives"]])
 		instances[m["nodeName"]] = mi
+	var meshes = PoolStringArray()
+	for m in expect["meshes"]:
+		meshes.append("%s (%d blend shapes in order, %d surfaces)" % [m["nodeName"], m["targetNames"].size(), m["primitives"]])
+	var report = "no animations: no weight sampled"
+	if expect["animations"].size() > 0:
+		report = _animations(scene, instances, expect)
+		if finished:
+			return
+	print("godot_check: %s: MeshInstance %s; %s" % [expect_file, meshes.join(", "), report])
+	finished = true
+	quit(0)
+
+
+# Checks the AnimationPlayer against the file's animations and one sampled weight
+# vector; returns the report, or calls _fail.
+func _animations(scene, instances, expect):
 	var player = scene.find_node("AnimationPlayer", true, false)
 	if not player is AnimationPlayer:
 		return _fail(1, "no AnimationPlayer in the imported scene")
@@ -96,12 +112,11 @@ func _initialize():
 		if not error <= TOLERANCE:
 			return _fail(1, "%s at t = %f s: blend_shapes/%s = %f, glTF LINEAR weight %f" % [sample["clip"], sample["t"], name, got, sample["weights"][i]])
 		worst = max(worst, error)
-	print("godot_check: %s: MeshInstance %s with %d blend shapes in order (%d surfaces), %d animations (%s, tracks %s:blend_shapes/NAME); %s at %.4f s: %d weights match the LINEAR weights (max error %.9f)"
-			% [expect_file, mi.name, shape_count, mi.mesh.get_surface_count(), listed.size(),
-			"file order" if file_order else "not in file order: sorted by name" if _sorted(listed) else "not in file order",
-			scene.get_path_to(mi), sample["clip"], sample["t"], shape_count, worst])
-	finished = true
-	quit(0)
+	var order = "file order"
+	if not file_order:
+		order = "sorted by name, not in file order" if _sorted(listed) else "not in file order"
+	return ("%d animations (%s, tracks %s:blend_shapes/NAME); %s at %.4f s: %d weights match the LINEAR weights (max error %.9f)"
+			% [listed.size(), order, scene.get_path_to(mi), sample["clip"], sample["t"], shape_count, worst])
 
 
 func _sorted(names):

@@ -23,6 +23,10 @@ case $file in
   *.glb) ;;
   *) echo "godot_check: $file: expected a .glb" >&2; exit 2 ;;
 esac
+if [ ! -r "$file" ]; then
+  echo "godot_check: $file: cannot be read" >&2
+  exit 2
+fi
 project=$(mktemp -d)
 trap 'rm -rf "$project"' EXIT
 cp "$file" "$project/"
@@ -40,4 +44,4 @@ status=0
 timeout 120 "$godot" --path "$project" -s res://godot_check.gd >"$project/check.log" 2>&1 || status=$?
 grep -E '^godot_check|SCRIPT ERROR|Parse Error|At: res://' "$project/check.log" || true
 if [ "$status" -ne 0 ]; then exit "$status"; fi
-grep -q '^godot_check: .*match' "$project/check.log" || { echo "godot_check: $file: the Godot script printed no result" >&2; tail -20 "$project/check.log" >&2; exit 1; }
+grep -q '^godot_check: .*: MeshInstance ' "$project/check.log" || { echo "godot_check: $file: the Godot script printed no result" >&2; tail -20 "$project/check.log" >&2; exit 1; }
