@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # The whole test suite, from a fresh clone: installs the real readers it needs
 # (npm: gltf-validator, three, @babylonjs/core + loaders, playwright-core; PyPI: trimesh,
-# pymeshlab, pygltflib, numpy), runs the Rust tests, builds the viewer page, bakes the built-in head and a crowd of 6
-# MakeHuman characters (tools/crowd.sh: PyPI anny==0.6.2, numpy in target/venv), and
-# checks the results with every reader (Blender and Godot 3 where installed) and the
-# viewer in headless Chromium.
+# pymeshlab, pygltflib, numpy), runs the Rust tests, builds the viewer page, bakes the
+# built-in head and a crowd of 6 MakeHuman characters (tools/crowd.sh: PyPI anny==0.6.2,
+# numpy in target/venv), and checks the results with every reader (Blender and Godot 3
+# where installed) and the viewer in headless Chromium.
 #   tools/test.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
