@@ -39,8 +39,10 @@ pub struct Jaw {
     pub seal: Option<Seal>,
 }
 
-/// The lips' seal: weight smoothstep(1 − ρ) in the frontal ellipse about `centre`
-/// (ρ² = (Δx/lx)² + (Δy/ly)²), 0 outside. Lengths in mesh units.
+/// The lips' seal: weight `h(|Δx|/lx) · h(|Δy|/ly)` about `centre` in the frontal
+/// plane, where `h(u)` is 1 up to u = 1/2 (the whole width of the lips, the whole
+/// height of the lower lip) and falls smoothly (smoothstep) to 0 at u = 1. Lengths
+/// in mesh units.
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct Seal {
     /// The lips' meeting point.
@@ -54,13 +56,12 @@ pub struct Seal {
 impl Seal {
     /// The weight at `p`.
     pub fn weight(&self, p: DVec3) -> f64 {
-        let d = p - self.centre;
-        let t = 1.0 - ((d.x / self.lx).powi(2) + (d.y / self.ly).powi(2)).sqrt();
-        if t <= 0.0 {
-            0.0
-        } else {
+        let h = |u: f64| {
+            let t = (2.0 * (1.0 - u.abs())).clamp(0.0, 1.0);
             t * t * (3.0 - 2.0 * t)
-        }
+        };
+        let d = p - self.centre;
+        h(d.x / self.lx) * h(d.y / self.ly)
     }
 }
 

@@ -151,7 +151,8 @@ impl Motion {
         }
     }
 
-    fn values(&self) -> [f64; 7] {
+    /// Every angle and the thrust, in field order.
+    pub fn values(&self) -> [f64; 7] {
         let (y, p) = (self.eye_yaw_deg, self.eye_pitch_deg);
         [self.jaw_sideways_deg, self.jaw_thrust, y[0], y[1], p[0], p[1], self.lips_sealed_deg]
     }

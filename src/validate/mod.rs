@@ -258,6 +258,7 @@ pub fn validate_imported(imported: &Imported, path: &Path, l: &Loaded) -> Result
         ));
     }
     check_target_names(&imported.target_names, &records, &origin)?;
+    check_recipes(&records, l, &origin)?;
     let context = Context::new(imported, &matching, l);
     let targets = compare_targets(&context, &records, &origin)?;
     let clips = compare_clips(&context, imported, &origin)?;
@@ -277,6 +278,39 @@ fn check_target_names(names: &[String], records: &[(String, TargetSet, PoseRecor
         if names[..i].contains(name) {
             return Err(Error::ValidationFailed(format!(
                 "{origin}: mesh.extras.targetNames[{i}] `{name}` names two targets"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Every target of a recipe set (the AUs, expressions, ARKit, visemes) must hold
+/// the pose its recipe gives, planned again from the given rig and tables: a record
+/// edited to match edited vertices still fails.
+fn check_recipes(records: &[(String, TargetSet, PoseRecord)], l: &Loaded, origin: &str) -> Result<()> {
+    let sets: Vec<TargetSet> = TargetSet::ALL
+        .into_iter()
+        .filter(|s| *s != TargetSet::Muscles && records.iter().any(|(_, r, _)| r == s))
+        .collect();
+    let jaw = crate::bake::targets::JawSteps { max_deg: 0.0, count: 0 };
+    let planned = crate::bake::targets::plan(&l.model, &l.facs, &sets, jaw)?;
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * (1.0 + a.abs());
+    for (name, set, record) in records.iter().filter(|(_, s, _)| *s != TargetSet::Muscles) {
+        let want = planned.iter().find(|(n, _, _)| n == name).map(|(_, _, p)| PoseRecord::of(&l.model, p));
+        let same = want.as_ref().is_some_and(|w| {
+            w.contraction.len() == record.contraction.len()
+                && w.contraction.iter().all(|(m, k)| record.contraction.get(m).is_some_and(|r| close(*k, *r)))
+                && close(w.jaw_deg, record.jaw_deg)
+                && w.motion.values().iter().zip(record.motion.values()).all(|(a, b)| close(*a, b))
+        });
+        if !same {
+            return Err(Error::ValidationFailed(format!(
+                "{origin}: target `{name}` ({} set) does not hold the pose its recipe gives with this rig and these tables ({}); pass the --rig and --facs it was baked with",
+                set.name(),
+                match want {
+                    Some(w) => format!("recipe: {}", serde_json::to_string(&w).unwrap_or_default()),
+                    None => "no such recipe".to_string(),
+                }
             )));
         }
     }

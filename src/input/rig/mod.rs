@@ -210,15 +210,15 @@ pub struct JawSpec {
     /// Measure eq. (5)'s d from this point instead of laterally from the mid-plane.
     /// Default value: none (lateral distance).
     pub d_origin: Option<PointSpec>,
-    /// The lips' seal (ARKit's `mouthClose`, docs/MODEL.md §11b): an ellipse about
-    /// the mouth in the frontal plane within which the lips can stay together while
-    /// the jaw opens. Default value: none.
+    /// The lips' seal (ARKit's `mouthClose`, docs/MODEL.md §11b): the box about the
+    /// mouth in the frontal plane within which the lips can stay together while the
+    /// jaw opens. Default value: none.
     pub seal: Option<SealSpec>,
 }
 
-/// Where the lips hold together against the jaw ([`JawSpec::seal`]): weight 1 at
-/// `centre`, falling smoothly to 0 at the ellipse (semi-axes `lx` across, `ly`
-/// up and down, mesh units, sized like the other lengths).
+/// Where the lips hold together against the jaw ([`JawSpec::seal`]): weight 1
+/// within `lx/2` across and `ly/2` up and down of `centre`, falling smoothly to 0
+/// at `lx` and `ly` (mesh units, sized like the other lengths).
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SealSpec {
