@@ -42,6 +42,10 @@ pub struct SetShape {
     /// Why the recipe is what it is.
     #[serde(default)]
     pub note: String,
+    /// A corrective's base: the shape of the same set it is made to be added to
+    /// (`mouthClose` with `jawOpen`); `inspect` judges the two together.
+    #[serde(default)]
+    pub with: Option<String>,
 }
 
 /// The built-in sets: ARKit and the visemes (Oculus and VRM).
@@ -62,6 +66,17 @@ impl FaceSet {
         for (i, shape) in set.shapes.iter().enumerate() {
             if shape.name.is_empty() || set.shapes[..i].iter().any(|s| s.name == shape.name) {
                 return Err(Error::input(origin, format!("shape[{i}]: name `{}` is empty or used twice", shape.name)));
+            }
+            if let Some(base) = &shape.with {
+                if !set.shapes.iter().any(|s| &s.name == base && s.with.is_none()) {
+                    return Err(Error::input(
+                        origin,
+                        format!(
+                            "shape[{i}] ({}): with = `{base}` is not a shape of the set (or is itself a corrective)",
+                            shape.name
+                        ),
+                    ));
+                }
             }
             for (term, &w) in &shape.recipe {
                 crate::input::limits::number(

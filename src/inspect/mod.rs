@@ -422,15 +422,7 @@ fn resolve_pairs(l: &Loaded, all: &[(String, targets::TargetSet, Pose)], pairs: 
             let (shape, pose, unit, region) = (n.clone(), p.clone(), spec.unit.clone(), spec.region.clone());
             out.push(ResolvedPair { shape, pose, unit, region, is_au });
         } else if let (Some((ln, _, lp)), Some((_, _, rp))) = (left, right) {
-            let sum = Pose {
-                contraction: lp.contraction.iter().zip(&rp.contraction).map(|(a, b)| a + b).collect(),
-                jaw_deg: lp.jaw_deg + rp.jaw_deg,
-                motion: crate::model::Motion {
-                    eye_yaw_deg: [lp.motion.eye_yaw_deg[0], rp.motion.eye_yaw_deg[1]],
-                    eye_pitch_deg: [lp.motion.eye_pitch_deg[0], rp.motion.eye_pitch_deg[1]],
-                    ..lp.motion
-                },
-            };
+            let sum = lp.plus(rp);
             let name = format!("{}_LR", ln.trim_end_matches("_L"));
             out.push(ResolvedPair {
                 shape: name,
@@ -466,7 +458,12 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
     };
     let selected = targets::plan(model, facs, &o.settings.sets, baked.jaw)?;
     for (name, set, pose) in &selected {
-        push(name, set.name(), pose);
+        // A corrective is judged where it is used: on top of its base.
+        let base = set.recipes().and_then(|t| t.shapes.into_iter().find(|s| &s.name == name)).and_then(|s| s.with);
+        match base.and_then(|b| selected.iter().find(|(n, _, _)| *n == b)) {
+            Some((_, _, base)) => push(name, set.name(), &pose.plus(base)),
+            None => push(name, set.name(), pose),
+        }
     }
     for (name, set, pose) in all.iter().filter(|(_, s, _)| *s == targets::TargetSet::Expressions) {
         push(name, set.name(), pose);

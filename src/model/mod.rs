@@ -193,6 +193,24 @@ impl Pose {
     /// Largest |angle| of a [`Motion`], degrees (and its largest |thrust|).
     pub const MAX_MOTION_DEG: f64 = 60.0;
 
+    /// The sum of two poses of the same model (displacements sum, seed section 2.3,
+    /// except the jaw's and the eyes', which combine their angles).
+    pub fn plus(&self, other: &Pose) -> Pose {
+        let (a, b) = (self.motion.values(), other.motion.values());
+        let m: Vec<f64> = a.iter().zip(b).map(|(x, y)| x + y).collect();
+        Pose {
+            contraction: self.contraction.iter().zip(&other.contraction).map(|(x, y)| x + y).collect(),
+            jaw_deg: self.jaw_deg + other.jaw_deg,
+            motion: Motion {
+                jaw_sideways_deg: m[0],
+                jaw_thrust: m[1],
+                eye_yaw_deg: [m[2], m[3]],
+                eye_pitch_deg: [m[4], m[5]],
+                lips_sealed_deg: m[6],
+            },
+        }
+    }
+
     /// Every rate, the jaw angle and the motions times `factor`.
     pub fn scaled(&self, factor: f64) -> Pose {
         Pose {
