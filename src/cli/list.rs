@@ -38,16 +38,32 @@ pub fn run(a: &ListArgs) -> Result<()> {
     }
     if let Some(j) = &l.model.jaw {
         crate::say!(
-            "  {:<44} {:<9} {:<6} {} skin + {} rigid vertices",
+            "  {:<44} {:<9} {:<6} {} skin + {} rigid vertices; also sideways and thrust{}",
             "jaw",
             "jaw",
             "lower",
             j.region.len(),
-            j.rigid.len()
+            j.rigid.len(),
+            if j.seal.is_some() { ", the lips' seal" } else { "" }
         );
     }
-    crate::say!("\nAction Units (Table 1; weight 1.0 = the rates shown):");
-    for a in &l.facs.action_units {
+    for (eye, side) in l.model.eyes.iter().zip(["L", "R"]) {
+        if let Some(eye) = eye {
+            crate::say!(
+                "  {:<44} {:<9} {:<6} {} vertices turn (gaze)",
+                format!("eye_{side}"),
+                "eye",
+                "middle",
+                eye.vertices.len()
+            );
+        }
+    }
+    crate::say!(
+        "\nAction Units (Table 1 and reconstructions; weight 1.0 = the rates shown, the jaw and eyes in degrees):"
+    );
+    let mut aus: Vec<_> = l.facs.action_units.iter().collect();
+    aus.sort_by_key(|a| a.au);
+    for a in aus {
         let rates: Vec<_> = a.rates.iter().map(|(k, r)| format!("{k} {r}")).collect();
         crate::say!("  AU{:<3} {:<22} {:<60} [{}]", a.au, a.name, rates.join(", "), a.source);
     }
@@ -70,6 +86,19 @@ pub fn run(a: &ListArgs) -> Result<()> {
     for e in &l.facs.emotions {
         let r: Vec<_> = Region::ALL.iter().map(|&g| e.regions[g as usize].as_str()).collect();
         crate::say!("  {:>2} {:<17} {:<14} {:<30} [{}]", e.number, e.id, e.ja, r.join(" / "), e.source);
+    }
+    for set in crate::bake::targets::TargetSet::ALL {
+        let Some(table) = set.recipes() else { continue };
+        crate::say!("\nFace set `{}` (--sets {}): {}; sources:", table.name, table.name, table.title);
+        for source in &table.sources {
+            crate::say!("  - {source}");
+        }
+        for shape in &table.shapes {
+            let terms: Vec<_> = shape.recipe.iter().map(|(k, w)| format!("{k} {w}")).collect();
+            let with = shape.with.as_ref().map(|b| format!(" (corrective, with {b})")).unwrap_or_default();
+            let recipe = if terms.is_empty() { "rest".to_string() } else { terms.join(", ") };
+            crate::say!("  {:<20} {recipe}{with}", shape.name);
+        }
     }
     crate::say!("\nTime-variation patterns (Fig. 7; docs/MODEL.md):");
     for p in Pattern::ALL {
