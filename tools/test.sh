@@ -44,19 +44,27 @@ step "bake the built-in head" "$bin" bake --out-dir "$work"
 glb="$work/facebake_head.glb"
 step "bake .gltf + .bin, CUBICSPLINE" "$bin" bake --out-dir "$work/gltf" --format gltf --interpolation cubicspline --clips onsets,emotions --emotion 33 --emotion hidden_sadness
 step "bake pattern V, longest times" "$bin" bake --out-dir "$work/v" --pattern V --time longest --clips onsets,emotions --sets muscles
+# The face sets with the muscle basis and its onset clips, so engines also sample
+# an animation of a file that holds ARKit's and the visemes' names.
+step "bake the face sets: ARKit 52, visemes + VRM presets, with the muscle basis" "$bin" bake --sets muscles,arkit,visemes --clips onsets --out-dir "$work/sets"
+sets="$work/sets/facebake_head.glb"
+step "face sets: the default rig passes the visible-skin and blink gates" "$bin" inspect --sets arkit,visemes --clips none --gates visible,blink
 step "crowd: 6 MakeHuman characters (base mesh, body, head .glb) baked and validated in one batch" tools/crowd.sh 6
 step "Khronos glTF Validator on the crowd" bash -c 'node tools/gltf_validate.mjs target/crowd-6/out/*.glb'
 step "inspect: the default rig passes the visible-skin and blink gates (full report as JSON)" "$bin" inspect --gates visible,blink --json "$work/inspect.json"
 step "inspect: the seed rig's figures (gates off)" "$bin" inspect --rig seed --gates none --clips none --json "$work/inspect_seed.json"
 step "eval OBJs" "$bin" eval --expression happiness -o "$work/happiness.obj"
-step "Khronos glTF Validator" node tools/gltf_validate.mjs "$glb" "$work/gltf/facebake_head.gltf" "$work/v/facebake_head.glb"
+step "Khronos glTF Validator" node tools/gltf_validate.mjs "$glb" "$work/gltf/facebake_head.gltf" "$work/v/facebake_head.glb" "$sets"
 step "three.js GLTFLoader + AnimationMixer" node tools/threejs_check.mjs "$glb" "$work/threejs.json"
 step "Babylon.js glTF loader (NullEngine): morph targets, animation groups, a sampled influence" node tools/babylon_check.mjs "$glb"
+step "three.js and Babylon.js on the face sets" bash -c "node tools/threejs_check.mjs '$sets' '$work/threejs_sets.json' && node tools/babylon_check.mjs '$sets'"
+step "facebake validate the face sets (+ three.js positions)" "$bin" validate "$sets" --external "$work/threejs_sets.json"
 step "pygltflib, trimesh, pymeshlab" "$py" tools/python_check.py "$glb" "$work/happiness.obj" --positions "$work/pygltflib.json"
 step "facebake validate (+ three.js, pygltflib positions)" "$bin" validate "$glb" --external "$work/threejs.json" --external "$work/pygltflib.json"
 step "pygltflib, trimesh, pymeshlab (CUBICSPLINE .gltf)" "$py" tools/python_check.py "$work/gltf/facebake_head.gltf" "$work/happiness.obj" --positions "$work/pygltflib_cubic.json"
 step "validate the CUBICSPLINE .gltf (+ pygltflib positions)" "$bin" validate "$work/gltf/facebake_head.gltf" --external "$work/pygltflib_cubic.json"
 step "render --from the bake: target sheets and a clip preview" "$bin" render --from "$glb" --targets --clip emotion_01_surprise -o "$work/render"
+step "render --from the face sets: the ARKit and viseme sheets" "$bin" render --from "$sets" --targets -o "$work/render_sets"
 step "render --clip from the model, pattern IV" "$bin" render --clip emotion_01_surprise --pattern IV -o "$work/render_iv"
 step "vdm: float32 object space, half tangent space" bash -c "'$bin' vdm --target EXPR_happiness --target AU12_lip_corner_puller_L --resolution 512 -o '$work/vdm' && '$bin' vdm --target EXPR_surprise --resolution 256 --precision half --space tangent -o '$work/vdm_half'"
 # The OpenEXR Python bindings in their own venv (never the system Python).
@@ -70,11 +78,13 @@ fi
 if command -v blender >/dev/null; then
   step "Blender glTF importer" blender -b --factory-startup --python tools/blender_check.py -- "$glb" "$work/blender.json"
   step "facebake validate (Blender positions)" "$bin" validate "$glb" --external "$work/blender.json"
+  step "Blender on the face sets (+ facebake validate of its positions)" bash -c "blender -b --factory-startup --python tools/blender_check.py -- '$sets' '$work/blender_sets.json' >/dev/null && '$bin' validate '$sets' --external '$work/blender_sets.json'"
 else
   echo "== Blender not installed: skipping the Blender importer check (apt-get install blender python3-numpy)"
 fi
 if command -v godot3-server >/dev/null; then
   step "Godot 3 glTF importer: blend shapes, AnimationPlayer, a sampled weight" tools/godot_check.sh "$glb"
+  step "Godot 3 on the face sets" tools/godot_check.sh "$sets"
 else
   echo "== Godot not installed: skipping the Godot importer check (apt-get install godot3-server)"
 fi

@@ -305,8 +305,19 @@ fn target_sheets(a: &RenderArgs, face: &BlendFace, sets: &[(String, String)], so
                 }
             }
         } else {
-            tiles =
-                names.iter().map(|n| (n.strip_prefix("M_").unwrap_or(n).to_string(), vec![(idx(n), 1.0)])).collect();
+            // A face set's corrective is shown on its base (`mouthClose` on `jawOpen`).
+            let table = <TargetSet as clap::ValueEnum>::from_str(set, false).ok().and_then(TargetSet::recipes);
+            let base_of = |n: &str| {
+                let shape = table.as_ref()?.shapes.iter().find(|s| s.name == n)?;
+                shape.with.clone().filter(|b| names.contains(&b.as_str()))
+            };
+            tiles = names
+                .iter()
+                .map(|n| match base_of(n) {
+                    Some(b) => (format!("{n} + {b}"), vec![(idx(n), 1.0), (idx(&b), 1.0)]),
+                    None => (n.strip_prefix("M_").unwrap_or(n).to_string(), vec![(idx(n), 1.0)]),
+                })
+                .collect();
         }
         let images: Vec<(String, Image)> = tiles
             .par_iter()
