@@ -27,13 +27,14 @@ pub fn run(a: &ListArgs) -> Result<()> {
         let (k_max, k_min) = ranges.get(&m.kind).copied().unwrap_or((1.0, 0.0));
         let range = if k_min < 0.0 { format!("{k_max} ({k_min})") } else { format!("{k_max}") };
         crate::say!(
-            "  {:<44} {:<9} {:<6} k_max {:<12} {} vertices  ({})",
+            "  {:<44} {:<9} {:<6} k_max {:<12} {} vertices  ({}) [{}]",
             m.name,
             format!("{:?}", kind.model).to_lowercase(),
             m.region.name(),
             range,
             m.vertices.len(),
-            kind.name
+            kind.name,
+            kind.source
         );
     }
     if let Some(j) = &l.model.jaw {

@@ -74,6 +74,11 @@ pub struct MuscleKind {
     pub region: Region,
     /// Whether it has a left and a right instance.
     pub paired: bool,
+    /// `seed` (the paper's muscles and jaw), `reconstruction` (a muscle or motion
+    /// facebake adds, docs/MODEL.md §11) or `geometric` (a shape that is not a
+    /// muscle). Default value: `seed`.
+    #[serde(default = "seed_source")]
+    pub source: String,
 }
 
 /// One Action Unit of Table 1 and what its weight 1.0 means.
