@@ -767,7 +767,7 @@ fn active_key(weights: &[f64], pose: &Pose) -> Vec<bool> {
     weights.iter().chain(&pose.contraction).map(|x| *x != 0.0).chain(std::iter::once(pose.jaw_deg != 0.0)).collect()
 }
 
-/// A run of clip samples: the targets and muscles any of them drives, the file
+/// A clip's samples: the targets and muscles any of them drives, the file
 /// vertices those touch and, per vertex, its terms (a coefficient of the sample times a vector,
 /// compressed rows). A coefficient is a target weight (the vector: the file's
 /// delta) or a contraction rate (the vector: −unit field, metres).
@@ -908,25 +908,37 @@ fn compare_clips(c: &Context, imported: &Imported, origin: &str) -> Result<Vec<R
                 .collect()
         })
         .collect();
-    // The other samples of every clip in one parallel loop, in order of jaw angle, so
-    // that the jaw (eq. 5, not linear in θ) is evaluated once per distinct angle.
+    // The other samples of every clip in one parallel loop.
     let distinct: Vec<(usize, usize, &Vec<f64>, &Pose)> = sampled
         .iter()
         .enumerate()
         .flat_map(|(ci, s)| s.iter().enumerate().filter_map(move |(i, x)| x.as_ref().map(|(w, p)| (ci, i, w, p))))
         .collect();
-    // In order of jaw angle (eq. 5 is evaluated once per distinct angle), then of
-    // the targets and muscles a sample drives; each run of samples shares one plan.
-    let keys: Vec<Vec<bool>> = distinct.iter().map(|&(_, _, w, p)| active_key(w, p)).collect();
+    // One plan per clip: the targets and muscles any of its samples drives.
+    let plans: Vec<ClipPlan> = sampled
+        .par_iter()
+        .map(|samples| {
+            let keys: Vec<Vec<bool>> = samples.iter().flatten().map(|(w, p)| active_key(w, p)).collect();
+            c.pool.with(|s| ClipPlan::new(c, s, keys.iter()))
+        })
+        .collect();
+    // In order of jaw angle, so that the jaw (eq. 5, not linear in θ) is evaluated
+    // once per distinct angle (clips often share angles), then of clip.
     let mut order: Vec<usize> = (0..distinct.len()).collect();
-    order.sort_by(|&a, &b| distinct[a].3.jaw_deg.total_cmp(&distinct[b].3.jaw_deg).then(keys[a].cmp(&keys[b])));
+    order.sort_by(|&a, &b| {
+        distinct[a].3.jaw_deg.total_cmp(&distinct[b].3.jaw_deg).then(distinct[a].0.cmp(&distinct[b].0))
+    });
     let tasks: Vec<&[usize]> = order.chunks(SAMPLES_PER_TASK).collect();
     let per_task: Vec<Vec<SampleErrors>> = tasks
         .par_iter()
         .map(|run| {
             c.pool.with(|s| {
-                let plan = ClipPlan::new(c, s, run.iter().map(|&i| &keys[i]));
-                run.iter().map(|&i| plan.errors(c, s, distinct[i].2, distinct[i].3)).collect()
+                run.iter()
+                    .map(|&i| {
+                        let (ci, _, w, p) = distinct[i];
+                        plans[ci].errors(c, s, w, p)
+                    })
+                    .collect()
             })
         })
         .collect();
