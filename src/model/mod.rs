@@ -83,6 +83,37 @@ pub struct UnitField {
     pub displacement: Vec<DVec3>,
 }
 
+/// The jaw of eq. (5) prepared for evaluation at many angles (validation evaluates
+/// it at every distinct angle of every clip). Each vertex turns about the jaw axis
+/// by α = θ · ratio, eq. (5) being linear in θ (ratio = w · α(d)/θ for the skin,
+/// 1 for the rigid parts), and a point at offset r⊥ from the axis turned by α
+/// moves by (cos α − 1) r⊥ + sin α (axis × r⊥): one `sin_cos` per skin vertex and
+/// one for all rigid ones. Equal to [`FaceModel::jaw_field`] to rounding.
+#[derive(Debug, Clone)]
+pub struct JawLevers {
+    /// Per vertex (skin region, then rigid parts): the vertex, its ratio α/θ, r⊥
+    /// (mesh units) and axis × r⊥.
+    levers: Vec<(u32, f64, DVec3, DVec3)>,
+    /// The first rigid vertex.
+    rigid_from: usize,
+}
+
+impl JawLevers {
+    /// [`FaceModel::jaw_field`] at `jaw_deg`, in the same order.
+    pub fn field(&self, jaw_deg: f64, out: &mut Vec<(u32, DVec3)>) {
+        out.clear();
+        if jaw_deg == 0.0 {
+            return;
+        }
+        let theta = jaw_deg.to_radians();
+        let (skin, rigid) = self.levers.split_at(self.rigid_from);
+        let turn = |(sin, cos): (f64, f64), radial: DVec3, tangent: DVec3| (cos - 1.0) * radial + sin * tangent;
+        out.extend(skin.iter().map(|&(v, ratio, r, t)| (v, turn((theta * ratio).sin_cos(), r, t))));
+        let whole = theta.sin_cos();
+        out.extend(rigid.iter().map(|&(v, _, r, t)| (v, turn(whole, r, t))));
+    }
+}
+
 /// The model's input: contraction rates and a jaw angle.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Pose {
@@ -185,6 +216,23 @@ impl FaceModel {
         }
     }
 
+    /// The jaw prepared for evaluation at many angles ([`JawLevers`]); `None`
+    /// without a jaw.
+    pub fn jaw_levers(&self) -> Option<JawLevers> {
+        let jaw = self.jaw.as_ref()?;
+        let lever = |v: u32, ratio: f64| {
+            let p = self.rest[v as usize] - jaw.pivot;
+            let radial = p - p.dot(jaw.axis) * jaw.axis;
+            (v, ratio, radial, jaw.axis.cross(radial))
+        };
+        let skin = jaw
+            .region
+            .iter()
+            .map(|&(v, w)| lever(v, w * jaw::angle_at(jaw.distance(self.rest[v as usize]), 1.0, jaw.l, jaw.big_l)));
+        let levers: Vec<_> = skin.chain(jaw.rigid.iter().map(|&v| lever(v, 1.0))).collect();
+        Some(JawLevers { levers, rigid_from: jaw.region.len() })
+    }
+
     /// The vertices the jaw may move at some angle (its skin region and rigid
     /// parts), in that order.
     pub fn jaw_vertices(&self) -> impl Iterator<Item = u32> + '_ {
@@ -246,5 +294,27 @@ mod tests {
             let moved: std::collections::BTreeSet<u32> = model.jaw_vertices().collect();
             assert!(direct.iter().enumerate().all(|(v, d)| *d == DVec3::ZERO || moved.contains(&(v as u32))));
         }
+    }
+
+    #[test]
+    fn jaw_levers_give_the_jaw_field_to_rounding() {
+        let model = builtin();
+        let levers = model.jaw_levers().unwrap();
+        let (mut field, mut levered) = (Vec::new(), Vec::new());
+        levers.field(0.0, &mut levered);
+        assert!(levered.is_empty());
+        let mut worst: f64 = 0.0;
+        for deg in [0.01, 3.5, 14.4, -2.0, 45.0] {
+            model.jaw_field(deg, &mut field);
+            levers.field(deg, &mut levered);
+            assert_eq!(levered.len(), field.len());
+            for (&(v, d), &(u, e)) in levered.iter().zip(&field) {
+                assert_eq!(v, u);
+                worst = worst.max((d - e).length() / (1.0 + e.length()));
+            }
+        }
+        // Rounding: a few units in the last place of the displacement (mesh units
+        // of about 1); a wrong angle or axis is off by 1e-3 or more.
+        assert!(worst <= 1e-14, "{worst}");
     }
 }

@@ -22,7 +22,7 @@ use crate::bake::targets::{PoseRecord, TargetSet};
 use crate::error::{Error, Result};
 use crate::input::mesh::VertexFaces;
 use crate::input::Loaded;
-use crate::model::{Pose, UnitField};
+use crate::model::{JawLevers, Pose, UnitField};
 use read::Imported;
 
 /// Tolerance for morph targets, fraction of head height.
@@ -371,6 +371,7 @@ impl FileVertices {
         l: &Loaded,
         rest_normals: &[DVec3],
         fields: &[UnitField],
+        nonlinear: &NonLinear,
     ) -> FileVertices {
         let unit = l.mesh.unit_m;
         let f64s = |p: &[f32; 3]| DVec3::from(p.map(f64::from));
@@ -418,7 +419,7 @@ impl FileVertices {
             })
             .collect::<Vec<Vec<(u32, DVec3, DVec3)>>>();
         let mut moves = vec![false; l.model.rest.len()];
-        for v in fields.iter().flat_map(|f| f.vertices.iter().copied()).chain(l.model.jaw_vertices()) {
+        for &v in fields.iter().flat_map(|f| &f.vertices).chain(&nonlinear.vertices) {
             moves[v as usize] = true;
         }
         let mut active_file = vec![false; mesh_vertex.len()];
@@ -475,6 +476,58 @@ fn angle_deg(n: DVec3, want: DVec3) -> f64 {
     n.normalize_or_zero().dot(want).clamp(-1.0, 1.0).acos().to_degrees()
 }
 
+/// The model's terms that are not linear in the pose's inputs, today the jaw
+/// (eq. 5, evaluated by [`JawLevers`]); the muscles (eqs. 1–4) are linear and come
+/// from the unit fields. Every evaluation of them in validation goes through here.
+struct NonLinear {
+    jaw: Option<JawLevers>,
+    /// The mesh vertices they may move in some pose.
+    vertices: Vec<u32>,
+}
+
+impl NonLinear {
+    fn new(l: &Loaded) -> NonLinear {
+        NonLinear { jaw: l.model.jaw_levers(), vertices: l.model.jaw_vertices().collect() }
+    }
+
+    /// Whether they move anything in `pose`.
+    fn active(pose: &Pose) -> bool {
+        pose.jaw_deg != 0.0
+    }
+
+    /// Orders poses by these terms' inputs: equal poses have the same displacement.
+    fn order(a: &Pose, b: &Pose) -> std::cmp::Ordering {
+        a.jaw_deg.total_cmp(&b.jaw_deg)
+    }
+
+    /// Their displacement in `pose` into `at`, again only when [`NonLinear::order`]
+    /// says `pose` differs from the one `at` holds.
+    fn evaluate(&self, pose: &Pose, at: &mut NonLinearField) {
+        if at.jaw_deg.total_cmp(&pose.jaw_deg).is_eq() {
+            return;
+        }
+        for &(v, _) in &at.sparse {
+            at.dense[v as usize] = DVec3::ZERO;
+        }
+        match &self.jaw {
+            Some(jaw) => jaw.field(pose.jaw_deg, &mut at.sparse),
+            None => at.sparse.clear(),
+        }
+        for &(v, d) in &at.sparse {
+            at.dense[v as usize] += d;
+        }
+        at.jaw_deg = pose.jaw_deg;
+    }
+}
+
+/// One worker's last evaluation of the [`NonLinear`] terms: at `jaw_deg` (0 holds
+/// nothing), as `(mesh vertex, displacement)` and per mesh vertex, mesh units.
+struct NonLinearField {
+    jaw_deg: f64,
+    sparse: Vec<(u32, DVec3)>,
+    dense: Vec<DVec3>,
+}
+
 /// One worker's buffers, reused from sample to sample: the model's displacement
 /// per mesh vertex and the file's per file vertex, non-zero only at the vertices
 /// listed as moved / touched.
@@ -494,8 +547,10 @@ struct Scratch {
     touched_mark: Vec<u32>,
     /// Current epoch of the marks.
     epoch: u32,
-    /// The jaw field last evaluated, and its angle.
-    jaw: (f64, Vec<(u32, DVec3)>),
+    /// The non-linear terms last evaluated.
+    nonlinear: NonLinearField,
+    /// A clip sample's coefficients ([`ClipPlan`]).
+    coefficient: Vec<f64>,
 }
 
 impl Scratch {
@@ -512,7 +567,8 @@ impl Scratch {
             touched: Vec::new(),
             touched_mark: vec![0; file_vertices],
             epoch: 0,
-            jaw: (0.0, Vec::new()),
+            nonlinear: NonLinearField { jaw_deg: 0.0, sparse: Vec::new(), dense: vec![DVec3::ZERO; mesh_vertices] },
+            coefficient: Vec::new(),
         }
     }
 
@@ -550,23 +606,18 @@ impl Scratch {
         self.disp[v as usize] += d;
     }
 
-    /// The model's displacement of `pose`: Σ k · unit field, plus the jaw field
-    /// (evaluated by the model, again only when the angle changes).
-    fn pose(&mut self, l: &Loaded, fields: &[UnitField], pose: &Pose) {
-        for (f, &k) in fields.iter().zip(&pose.contraction).filter(|(_, k)| **k != 0.0) {
+    /// The model's displacement of `pose`: Σ k · unit field, plus the non-linear
+    /// terms.
+    fn pose(&mut self, c: &Context, pose: &Pose) {
+        for (f, &k) in c.fields.iter().zip(&pose.contraction).filter(|(_, k)| **k != 0.0) {
             for (&v, &u) in f.vertices.iter().zip(&f.displacement) {
                 self.move_by(v, k * u);
             }
         }
-        if pose.jaw_deg != 0.0 {
-            let (deg, mut jaw) = std::mem::take(&mut self.jaw);
-            if deg != pose.jaw_deg || jaw.is_empty() {
-                l.model.jaw_field(pose.jaw_deg, &mut jaw);
-            }
-            for &(v, d) in &jaw {
-                self.move_by(v, d);
-            }
-            self.jaw = (pose.jaw_deg, jaw);
+        c.nonlinear.evaluate(pose, &mut self.nonlinear);
+        for i in 0..self.nonlinear.sparse.len() {
+            let (v, d) = self.nonlinear.sparse[i];
+            self.move_by(v, d);
         }
     }
 
@@ -690,6 +741,7 @@ struct Context<'a> {
     l: &'a Loaded,
     file: FileVertices,
     fields: Vec<UnitField>,
+    nonlinear: NonLinear,
     rest_normals: Vec<DVec3>,
     faces: VertexFaces,
     pool: Pool,
@@ -698,13 +750,14 @@ struct Context<'a> {
 impl<'a> Context<'a> {
     fn new(imported: &Imported, m: &Matching, l: &'a Loaded) -> Context<'a> {
         let (rest_normals, fields) = rayon::join(|| l.mesh.vertex_normals(&l.model.rest), || l.model.unit_fields());
-        let file = FileVertices::new(imported, m, l, &rest_normals, &fields);
+        let nonlinear = NonLinear::new(l);
+        let file = FileVertices::new(imported, m, l, &rest_normals, &fields, &nonlinear);
         let pool = Pool {
             free: std::sync::Mutex::new(Vec::new()),
             mesh_vertices: l.model.rest.len(),
             file_vertices: file.len(),
         };
-        Context { l, fields, faces: l.mesh.vertex_faces(), rest_normals, file, pool }
+        Context { l, fields, nonlinear, faces: l.mesh.vertex_faces(), rest_normals, file, pool }
     }
 }
 
@@ -722,7 +775,7 @@ fn compare_targets(c: &Context, records: &[(String, TargetSet, PoseRecord)], ori
                     s.got[g as usize] = dp;
                     s.got_normal[g as usize] = dn;
                 }
-                s.pose(l, &c.fields, &pose);
+                s.pose(c, &pose);
                 s.touch_moved(f);
                 s.near_normals(l, &c.faces, f);
                 let mut e = Errors::default();
@@ -764,7 +817,7 @@ type WeightsAndPose = (Vec<f64>, Pose);
 /// Which targets (file) and muscles (model) a sample drives, and whether the jaw is
 /// open: the targets' weights, the muscles' rates and the jaw angle, non-zero.
 fn active_key(weights: &[f64], pose: &Pose) -> Vec<bool> {
-    weights.iter().chain(&pose.contraction).map(|x| *x != 0.0).chain(std::iter::once(pose.jaw_deg != 0.0)).collect()
+    weights.iter().chain(&pose.contraction).map(|x| *x != 0.0).chain(std::iter::once(NonLinear::active(pose))).collect()
 }
 
 /// A clip's samples: the targets and muscles any of them drives, the file
@@ -774,7 +827,11 @@ fn active_key(weights: &[f64], pose: &Pose) -> Vec<bool> {
 struct ClipPlan {
     targets: Vec<usize>,
     muscles: Vec<usize>,
+    /// The touched file vertices, ascending; their mesh vertices and their
+    /// [`FileVertices::rest_offset`].
     touched: Vec<u32>,
+    vertex: Vec<u32>,
+    offset: Vec<DVec3>,
     term_start: Vec<u32>,
     terms: Vec<(u32, DVec3)>,
     /// Errors of the untouched vertices (at rest in every sample of the plan).
@@ -812,7 +869,7 @@ impl ClipPlan {
             }
         }
         if any[width + c.fields.len()] {
-            for v in l.model.jaw_vertices() {
+            for &v in &c.nonlinear.vertices {
                 for &g in f.copies(v) {
                     s.touch(g);
                 }
@@ -837,26 +894,38 @@ impl ClipPlan {
             untouched.offer(f.rest_err[g as usize], g);
         }
         let terms = entries.into_iter().map(|(_, a, v)| (a, v)).collect();
-        ClipPlan { targets, muscles, touched, term_start, terms, untouched }
+        let vertex = touched.iter().map(|&g| f.mesh_vertex[g as usize]).collect();
+        let offset = touched.iter().map(|&g| f.rest_offset[g as usize]).collect();
+        ClipPlan { targets, muscles, touched, vertex, offset, term_start, terms, untouched }
     }
 
     /// The errors of one sample of the plan.
+    /// The errors of one sample of the plan: per touched vertex, rest offset − the
+    /// model's non-linear terms + Σ coefficient · vector.
     fn errors(&self, c: &Context, s: &mut Scratch, weights: &[f64], pose: &Pose) -> SampleErrors {
-        let (l, f) = (c.l, &c.file);
-        let coefficient: Vec<f64> =
-            self.targets.iter().map(|&j| weights[j]).chain(self.muscles.iter().map(|&m| pose.contraction[m])).collect();
-        s.begin();
-        s.pose(l, &[], &Pose { contraction: Vec::new(), jaw_deg: pose.jaw_deg });
-        let unit = l.mesh.unit_m;
-        let mut e = self.untouched;
-        for (i, &g) in self.touched.iter().enumerate() {
-            let mut d = f.rest_offset[g as usize] - s.disp[f.mesh_vertex[g as usize] as usize] * unit;
-            for &(a, v) in &self.terms[self.term_start[i] as usize..self.term_start[i + 1] as usize] {
-                d += coefficient[a as usize] * v;
+        s.coefficient.clear();
+        s.coefficient.extend(self.targets.iter().map(|&j| weights[j]));
+        s.coefficient.extend(self.muscles.iter().map(|&m| pose.contraction[m]));
+        c.nonlinear.evaluate(pose, &mut s.nonlinear);
+        let (coefficient, nonlinear) = (&s.coefficient, &s.nonlinear.dense);
+        let unit = c.l.mesh.unit_m;
+        // The largest squared error, at the lowest vertex among equals (ascending).
+        let (mut sum_sq, mut max_sq, mut worst) = (0.0, -1.0, 0);
+        for (i, (&v, &offset)) in self.vertex.iter().zip(&self.offset).enumerate() {
+            let mut d = offset - nonlinear[v as usize] * unit;
+            for &(a, x) in &self.terms[self.term_start[i] as usize..self.term_start[i + 1] as usize] {
+                d += coefficient[a as usize] * x;
             }
-            let err = d.length();
-            e.sum_sq += err * err;
-            e.offer(err, g);
+            let sq = d.length_squared();
+            sum_sq += sq;
+            if sq > max_sq {
+                (max_sq, worst) = (sq, i);
+            }
+        }
+        let mut e = self.untouched;
+        e.sum_sq += sum_sq;
+        if max_sq >= 0.0 {
+            e.offer(max_sq.sqrt(), self.touched[worst]);
         }
         e
     }
@@ -914,20 +983,24 @@ fn compare_clips(c: &Context, imported: &Imported, origin: &str) -> Result<Vec<R
         .enumerate()
         .flat_map(|(ci, s)| s.iter().enumerate().filter_map(move |(i, x)| x.as_ref().map(|(w, p)| (ci, i, w, p))))
         .collect();
-    // One plan per clip: the targets and muscles any of its samples drives.
-    let plans: Vec<ClipPlan> = sampled
-        .par_iter()
-        .map(|samples| {
-            let keys: Vec<Vec<bool>> = samples.iter().flatten().map(|(w, p)| active_key(w, p)).collect();
-            c.pool.with(|s| ClipPlan::new(c, s, keys.iter()))
+    // One plan per set of targets and muscles driven (and jaw open or not), shared
+    // by every sample that drives that set.
+    let mut plan_of_key: HashMap<Vec<bool>, usize> = HashMap::new();
+    let plan_of: Vec<usize> = distinct
+        .iter()
+        .map(|&(_, _, w, p)| {
+            let n = plan_of_key.len();
+            *plan_of_key.entry(active_key(w, p)).or_insert(n)
         })
         .collect();
+    let mut keys: Vec<(Vec<bool>, usize)> = plan_of_key.into_iter().collect();
+    keys.sort_by_key(|k| k.1);
+    let plans: Vec<ClipPlan> =
+        keys.par_iter().map(|(key, _)| c.pool.with(|s| ClipPlan::new(c, s, std::iter::once(key)))).collect();
     // In order of jaw angle, so that the jaw (eq. 5, not linear in θ) is evaluated
-    // once per distinct angle (clips often share angles), then of clip.
+    // once per distinct angle (clips often share angles), then of plan.
     let mut order: Vec<usize> = (0..distinct.len()).collect();
-    order.sort_by(|&a, &b| {
-        distinct[a].3.jaw_deg.total_cmp(&distinct[b].3.jaw_deg).then(distinct[a].0.cmp(&distinct[b].0))
-    });
+    order.sort_by(|&a, &b| NonLinear::order(distinct[a].3, distinct[b].3).then(plan_of[a].cmp(&plan_of[b])));
     let tasks: Vec<&[usize]> = order.chunks(SAMPLES_PER_TASK).collect();
     let per_task: Vec<Vec<SampleErrors>> = tasks
         .par_iter()
@@ -935,8 +1008,8 @@ fn compare_clips(c: &Context, imported: &Imported, origin: &str) -> Result<Vec<R
             c.pool.with(|s| {
                 run.iter()
                     .map(|&i| {
-                        let (ci, _, w, p) = distinct[i];
-                        plans[ci].errors(c, s, w, p)
+                        let (_, _, w, p) = distinct[i];
+                        plans[plan_of[i]].errors(c, s, w, p)
                     })
                     .collect()
             })
