@@ -545,6 +545,8 @@ struct Scratch {
     got_normal: Vec<DVec3>,
     touched: Vec<u32>,
     touched_mark: Vec<u32>,
+    /// Per touched file vertex, its row in a [`ClipPlan`].
+    row: Vec<u32>,
     /// Current epoch of the marks.
     epoch: u32,
     /// The non-linear terms last evaluated.
@@ -566,6 +568,7 @@ impl Scratch {
             got_normal: vec![DVec3::ZERO; file_vertices],
             touched: Vec::new(),
             touched_mark: vec![0; file_vertices],
+            row: vec![0; file_vertices],
             epoch: 0,
             nonlinear: NonLinearField { jaw_deg: 0.0, sparse: Vec::new(), dense: vec![DVec3::ZERO; mesh_vertices] },
             coefficient: Vec::new(),
@@ -850,24 +853,26 @@ impl ClipPlan {
         }
         let targets: Vec<usize> = (0..width).filter(|&j| any[j]).collect();
         let muscles: Vec<usize> = (0..c.fields.len()).filter(|&m| any[width + m]).collect();
-        s.begin();
-        let mut entries: Vec<(u32, u32, DVec3)> = Vec::new();
-        for (a, &j) in targets.iter().enumerate() {
-            for &(g, dp) in &f.position_deltas[j] {
-                s.touch(g);
-                entries.push((g, a as u32, dp));
-            }
-        }
         let unit = l.mesh.unit_m;
-        for (b, &m) in muscles.iter().enumerate() {
-            let field = &c.fields[m];
-            for (&v, &u) in field.vertices.iter().zip(&field.displacement) {
-                for &g in f.copies(v) {
-                    s.touch(g);
-                    entries.push((g, (targets.len() + b) as u32, -u * unit));
+        // Every term as (file vertex, coefficient, vector): the targets', then the
+        // muscles'.
+        let each_term = |add: &mut dyn FnMut(u32, u32, DVec3)| {
+            for (a, &j) in targets.iter().enumerate() {
+                for &(g, dp) in &f.position_deltas[j] {
+                    add(g, a as u32, dp);
                 }
             }
-        }
+            for (b, &m) in muscles.iter().enumerate() {
+                let field = &c.fields[m];
+                for (&v, &u) in field.vertices.iter().zip(&field.displacement) {
+                    for &g in f.copies(v) {
+                        add(g, (targets.len() + b) as u32, -u * unit);
+                    }
+                }
+            }
+        };
+        s.begin();
+        each_term(&mut |g, _, _| s.touch(g));
         if any[width + c.fields.len()] {
             for &v in &c.nonlinear.vertices {
                 for &g in f.copies(v) {
@@ -875,25 +880,30 @@ impl ClipPlan {
                 }
             }
         }
-        entries.sort_by_key(|e| e.0);
         let mut touched = s.touched.clone();
         touched.sort_unstable();
-        let mut term_start = Vec::with_capacity(touched.len() + 1);
-        let mut k = 0;
-        for &g in &touched {
-            term_start.push(k as u32);
-            while k < entries.len() && entries[k].0 == g {
-                k += 1;
-            }
+        // Rows by counting (each row's terms in the order above).
+        for (i, &g) in touched.iter().enumerate() {
+            s.row[g as usize] = i as u32;
         }
-        term_start.push(k as u32);
+        let mut term_start = vec![0u32; touched.len() + 1];
+        each_term(&mut |g, _, _| term_start[s.row[g as usize] as usize + 1] += 1);
+        for i in 0..touched.len() {
+            term_start[i + 1] += term_start[i];
+        }
+        let mut fill = term_start.clone();
+        let mut terms = vec![(0u32, DVec3::ZERO); term_start[touched.len()] as usize];
+        each_term(&mut |g, a, x| {
+            let r = s.row[g as usize] as usize;
+            terms[fill[r] as usize] = (a, x);
+            fill[r] += 1;
+        });
         let mut untouched = SampleErrors { sum_sq: f.still.sum_sq + f.active_rest_sum_sq, ..f.still };
         untouched.sum_sq -= touched.iter().map(|&g| f.rest_err[g as usize] * f.rest_err[g as usize]).sum::<f64>();
         untouched.sum_sq = untouched.sum_sq.max(0.0);
         if let Some(&g) = f.by_rest_err.iter().find(|&&g| !s.is_touched(g)) {
             untouched.offer(f.rest_err[g as usize], g);
         }
-        let terms = entries.into_iter().map(|(_, a, v)| (a, v)).collect();
         let vertex = touched.iter().map(|&g| f.mesh_vertex[g as usize]).collect();
         let offset = touched.iter().map(|&g| f.rest_offset[g as usize]).collect();
         ClipPlan { targets, muscles, touched, vertex, offset, term_start, terms, untouched }
@@ -957,82 +967,68 @@ fn compare_clips(c: &Context, imported: &Imported, origin: &str) -> Result<Vec<R
             Ok((clip, times))
         })
         .collect::<Result<_>>()?;
-    // The model input and the file's weights at every sample; a sample with the same
-    // as the one before (a hold) repeats its errors.
-    let sampled: Vec<Vec<Option<WeightsAndPose>>> = clips
+    // Every sample of every clip, clip by clip in time order: the file's weights,
+    // the model's input, and which targets and muscles they drive.
+    let at: Vec<(usize, f64)> =
+        clips.iter().enumerate().flat_map(|(ci, (_, times))| times.iter().map(move |&t| (ci, t))).collect();
+    let samples: Vec<WeightsAndPose> = at
         .par_iter()
-        .zip(&imported.animations)
-        .map(|((clip, times), anim)| {
-            let mut last: Option<WeightsAndPose> = None;
-            times
-                .iter()
-                .map(|&t| {
-                    let now = (anim.sampler.sample(t), clip.pose_at(&l.model, t));
-                    if last.as_ref() == Some(&now) {
-                        return None;
-                    }
-                    last = Some(now.clone());
-                    Some(now)
-                })
-                .collect()
-        })
+        .map(|&(ci, t)| (imported.animations[ci].sampler.sample(t), clips[ci].0.pose_at(&l.model, t)))
         .collect();
-    // The other samples of every clip in one parallel loop.
-    let distinct: Vec<(usize, usize, &Vec<f64>, &Pose)> = sampled
-        .iter()
-        .enumerate()
-        .flat_map(|(ci, s)| s.iter().enumerate().filter_map(move |(i, x)| x.as_ref().map(|(w, p)| (ci, i, w, p))))
-        .collect();
-    // One plan per set of targets and muscles driven (and jaw open or not), shared
-    // by every sample that drives that set.
-    let mut plan_of_key: HashMap<Vec<bool>, usize> = HashMap::new();
-    let plan_of: Vec<usize> = distinct
-        .iter()
-        .map(|&(_, _, w, p)| {
-            let n = plan_of_key.len();
-            *plan_of_key.entry(active_key(w, p)).or_insert(n)
-        })
-        .collect();
-    let mut keys: Vec<(Vec<bool>, usize)> = plan_of_key.into_iter().collect();
-    keys.sort_by_key(|k| k.1);
+    let keys: Vec<Vec<bool>> = samples.par_iter().map(|(w, p)| active_key(w, p)).collect();
+    // One plan per set of targets and muscles driven (and non-linear terms active
+    // or not), shared by every sample that drives that set.
+    let mut by_key: Vec<usize> = (0..samples.len()).collect();
+    by_key.par_sort_by(|&a, &b| keys[a].cmp(&keys[b]));
+    let mut plan_of = vec![0; samples.len()];
+    let mut plan_keys: Vec<&Vec<bool>> = Vec::new();
+    for (i, &k) in by_key.iter().enumerate() {
+        if i == 0 || keys[k] != keys[by_key[i - 1]] {
+            plan_keys.push(&keys[k]);
+        }
+        plan_of[k] = plan_keys.len() - 1;
+    }
     let plans: Vec<ClipPlan> =
-        keys.par_iter().map(|(key, _)| c.pool.with(|s| ClipPlan::new(c, s, std::iter::once(key)))).collect();
-    // In order of jaw angle, so that the jaw (eq. 5, not linear in θ) is evaluated
-    // once per distinct angle (clips often share angles), then of plan.
-    let mut order: Vec<usize> = (0..distinct.len()).collect();
-    order.sort_by(|&a, &b| NonLinear::order(distinct[a].3, distinct[b].3).then(plan_of[a].cmp(&plan_of[b])));
-    let tasks: Vec<&[usize]> = order.chunks(SAMPLES_PER_TASK).collect();
-    let per_task: Vec<Vec<SampleErrors>> = tasks
+        plan_keys.par_iter().map(|&key| c.pool.with(|s| ClipPlan::new(c, s, std::iter::once(key)))).collect();
+    // In order of the non-linear terms' inputs (the jaw angle: eq. 5 is evaluated
+    // once per distinct angle), then of plan, weights and rates: equal samples (a
+    // hold, clips sharing a pose) are neighbours, and their errors are computed once.
+    let weights_and_rates = |i: usize| samples[i].0.iter().chain(&samples[i].1.contraction);
+    let by = |&a: &usize, &b: &usize| {
+        NonLinear::order(&samples[a].1, &samples[b].1).then(plan_of[a].cmp(&plan_of[b])).then_with(|| {
+            weights_and_rates(a)
+                .zip(weights_and_rates(b))
+                .map(|(x, y)| x.total_cmp(y))
+                .find(|o| o.is_ne())
+                .unwrap_or(std::cmp::Ordering::Equal)
+        })
+    };
+    let mut order: Vec<usize> = (0..samples.len()).collect();
+    order.par_sort_by(by);
+    let mut distinct: Vec<usize> = Vec::new();
+    let mut distinct_of = vec![0; samples.len()];
+    for (i, &k) in order.iter().enumerate() {
+        if i == 0 || by(&order[i - 1], &k).is_ne() {
+            distinct.push(k);
+        }
+        distinct_of[k] = distinct.len() - 1;
+    }
+    let tasks: Vec<&[usize]> = distinct.chunks(SAMPLES_PER_TASK).collect();
+    let errors: Vec<SampleErrors> = tasks
         .par_iter()
-        .map(|run| {
+        .flat_map_iter(|run| {
             c.pool.with(|s| {
-                run.iter()
-                    .map(|&i| {
-                        let (_, _, w, p) = distinct[i];
-                        plans[plan_of[i]].errors(c, s, w, p)
-                    })
-                    .collect()
+                run.iter().map(|&i| plans[plan_of[i]].errors(c, s, &samples[i].0, &samples[i].1)).collect::<Vec<_>>()
             })
         })
         .collect();
-    let mut errors = vec![None; distinct.len()];
-    for (run, e) in tasks.iter().zip(per_task) {
-        for (&i, e) in run.iter().zip(e) {
-            errors[i] = Some(e);
-        }
-    }
-    let errors = errors.into_iter().map(|e| e.expect("every distinct sample is in a task"));
-    let mut of_sample: Vec<Vec<Option<SampleErrors>>> = sampled.iter().map(|s| vec![None; s.len()]).collect();
-    for (&(ci, i, _, _), e) in distinct.iter().zip(errors) {
-        of_sample[ci][i] = Some(e);
-    }
     let mut rows = Vec::new();
+    let mut next = 0;
     for (ci, (_, times)) in clips.iter().enumerate() {
         let mut e = Errors::default();
-        let mut last = None;
-        for (&t, errors) in times.iter().zip(&of_sample[ci]) {
-            last = errors.or(last);
-            e.add_sample(last.as_ref().expect("a clip's first sample is distinct"), f, || format!("t = {t:.4} s"));
+        for &t in times {
+            e.add_sample(&errors[distinct_of[next]], f, || format!("t = {t:.4} s"));
+            next += 1;
         }
         rows.push(e.row(format!("clip: {}", imported.animations[ci].name), times.len(), l, CLIP_TOLERANCE, false));
     }
