@@ -7,6 +7,7 @@ use std::path::Path;
 
 use gltf::accessor::{DataType, Dimensions};
 use gltf::Gltf;
+use rayon::prelude::*;
 use serde_json::Value;
 
 use super::interp::{Interpolation, Sampler};
@@ -107,9 +108,16 @@ pub fn open(path: &Path) -> Result<(Gltf, Vec<Vec<u8>>, Vec<String>)> {
     } else {
         (bytes, None)
     };
-    let mut json: Value = serde_json::from_slice(&json).map_err(|e| not_gltf(e.to_string()))?;
-    let patched = patch(&mut json).map_err(bad)?;
-    let root: gltf::json::Root = serde_json::from_value(json).map_err(|e| not_gltf(e.to_string()))?;
+    // Straight to gltf-json's types when nothing needs patching (the usual case:
+    // one parse instead of two); otherwise through `patch`.
+    let (root, patched) = match serde_json::from_slice::<gltf::json::Root>(&json) {
+        Ok(root) if !needs_patch(&root) => (root, Patched { zeros: None, notes: Vec::new() }),
+        _ => {
+            let mut json: Value = serde_json::from_slice(&json).map_err(|e| not_gltf(e.to_string()))?;
+            let patched = patch(&mut json).map_err(bad)?;
+            (serde_json::from_value(json).map_err(|e| not_gltf(e.to_string()))?, patched)
+        }
+    };
     // gltf-json's validation indexes `accessors` by each primitive's POSITION before
     // checking that index, so it is checked first here.
     check_position_indices(&root).map_err(bad)?;
@@ -146,13 +154,20 @@ pub fn read(path: &Path) -> Result<Imported> {
             .ok_or_else(|| bad(format!("meshes[0].primitives[{pi}]: POSITION missing or out of its buffer")))?
             .collect();
         let normals: Vec<[f32; 3]> = reader.read_normals().map(|n| n.collect()).unwrap_or_default();
-        let mut targets = Vec::new();
-        for (ti, (mt, (pos, nrm, _))) in prim.morph_targets().zip(reader.read_morph_targets()).enumerate() {
-            let at = format!("meshes[0].primitives[{pi}].targets[{ti}]");
-            let p = read_vec3(mt.positions(), pos, base.len()).map_err(|m| bad(format!("{at}.POSITION: {m}")))?;
-            let n = read_vec3(mt.normals(), nrm, base.len()).map_err(|m| bad(format!("{at}.NORMAL: {m}")))?;
-            targets.push((p, n));
-        }
+        // Targets decoded in parallel; the first bad one (in order) is reported.
+        let morphs: Vec<_> = prim.morph_targets().zip(reader.read_morph_targets()).collect();
+        let targets = morphs
+            .into_par_iter()
+            .enumerate()
+            .map(|(ti, (mt, (pos, nrm, _)))| {
+                let at = format!("meshes[0].primitives[{pi}].targets[{ti}]");
+                let p = read_vec3(mt.positions(), pos, base.len()).map_err(|m| bad(format!("{at}.POSITION: {m}")))?;
+                let n = read_vec3(mt.normals(), nrm, base.len()).map_err(|m| bad(format!("{at}.NORMAL: {m}")))?;
+                Ok((p, n))
+            })
+            .collect::<Vec<Result<TargetDeltas>>>()
+            .into_iter()
+            .collect::<Result<Vec<_>>>()?;
         let group = extras(prim.extras())
             .and_then(|e| e["facebake"]["group"].as_str().map(str::to_string))
             .unwrap_or(format!("primitive {pi}"));
@@ -300,6 +315,19 @@ fn patch(json: &mut Value) -> std::result::Result<Patched, String> {
     }
     let zeros = zero_views(json)?;
     Ok(Patched { zeros, notes })
+}
+
+/// Whether [`patch`] would change `root`: a required extension the crate does not
+/// know or that compresses geometry, a channel path that is not glTF 2.0's own, an
+/// accessor with neither bufferView nor sparse data.
+fn needs_patch(root: &gltf::json::Root) -> bool {
+    use gltf::json::validation::Checked;
+    let supported = gltf::json::extensions::ENABLED_EXTENSIONS;
+    root.extensions_required
+        .iter()
+        .any(|x| !supported.contains(&x.as_str()) || UNREADABLE_EXTENSIONS.contains(&x.as_str()))
+        || root.animations.iter().flat_map(|a| &a.channels).any(|c| matches!(c.target.path, Checked::Invalid))
+        || root.accessors.iter().any(|a| a.buffer_view.is_none() && a.sparse.is_none())
 }
 
 /// Gives every accessor without bufferView and sparse a view of a new zero-filled
