@@ -10,6 +10,7 @@ pub mod read;
 pub mod reference;
 pub mod stripped;
 
+use std::cmp::Ordering;
 use std::collections::HashMap;
 use std::path::Path;
 
@@ -496,7 +497,7 @@ impl NonLinear {
     }
 
     /// Orders poses by these terms' inputs: equal poses have the same displacement.
-    fn order(a: &Pose, b: &Pose) -> std::cmp::Ordering {
+    fn order(a: &Pose, b: &Pose) -> Ordering {
         a.jaw_deg.total_cmp(&b.jaw_deg)
     }
 
@@ -551,8 +552,6 @@ struct Scratch {
     epoch: u32,
     /// The non-linear terms last evaluated.
     nonlinear: NonLinearField,
-    /// A clip sample's coefficients ([`ClipPlan`]).
-    coefficient: Vec<f64>,
 }
 
 impl Scratch {
@@ -571,7 +570,6 @@ impl Scratch {
             row: vec![0; file_vertices],
             epoch: 0,
             nonlinear: NonLinearField { jaw_deg: 0.0, sparse: Vec::new(), dense: vec![DVec3::ZERO; mesh_vertices] },
-            coefficient: Vec::new(),
         }
     }
 
@@ -814,22 +812,40 @@ fn sample_times(keys: &[f32], duration: f64) -> Vec<f64> {
     t
 }
 
-/// A clip sample: the file's target weights and the model's input.
-type WeightsAndPose = (Vec<f64>, Pose);
-
-/// Which targets (file) and muscles (model) a sample drives, and whether the jaw is
-/// open: the targets' weights, the muscles' rates and the jaw angle, non-zero.
-fn active_key(weights: &[f64], pose: &Pose) -> Vec<bool> {
-    weights.iter().chain(&pose.contraction).map(|x| *x != 0.0).chain(std::iter::once(NonLinear::active(pose))).collect()
+/// A clip sample, sparse: the file's target weights and the model's contraction
+/// rates that are not zero, and the rest of the model's input.
+struct Sample {
+    /// Target j is `j`, muscle m is `targets + m`, ascending.
+    driven: Vec<u32>,
+    /// Their weights and rates.
+    values: Vec<f64>,
+    /// The model's input without the rates (the jaw angle).
+    nonlinear: Pose,
 }
 
-/// A clip's samples: the targets and muscles any of them drives, the file
-/// vertices those touch and, per vertex, its terms (a coefficient of the sample times a vector,
+impl Sample {
+    fn new(weights: Vec<f64>, pose: Pose) -> Sample {
+        let (mut driven, mut values) = (Vec::new(), Vec::new());
+        for (i, &x) in weights.iter().chain(&pose.contraction).enumerate().filter(|(_, x)| **x != 0.0) {
+            driven.push(i as u32);
+            values.push(x);
+        }
+        Sample { driven, values, nonlinear: Pose { contraction: Vec::new(), ..pose } }
+    }
+
+    /// What its plan depends on: the targets and muscles it drives and whether the
+    /// non-linear terms move anything.
+    fn key(&self) -> (&[u32], bool) {
+        (&self.driven, NonLinear::active(&self.nonlinear))
+    }
+}
+
+/// The samples that drive one set of targets and muscles: the file vertices those
+/// touch and, per vertex, its terms (a coefficient of the sample times a vector,
 /// compressed rows). A coefficient is a target weight (the vector: the file's
-/// delta) or a contraction rate (the vector: −unit field, metres).
+/// delta) or a contraction rate (the vector: −unit field, metres), in the order of
+/// [`Sample::values`].
 struct ClipPlan {
-    targets: Vec<usize>,
-    muscles: Vec<usize>,
     /// The touched file vertices, ascending; their mesh vertices and their
     /// [`FileVertices::rest_offset`].
     touched: Vec<u32>,
@@ -842,17 +858,11 @@ struct ClipPlan {
 }
 
 impl ClipPlan {
-    fn new<'k>(c: &Context, s: &mut Scratch, keys: impl Iterator<Item = &'k Vec<bool>>) -> ClipPlan {
+    fn new(c: &Context, s: &mut Scratch, (driven, nonlinear): (&[u32], bool)) -> ClipPlan {
         let (l, f) = (c.l, &c.file);
         let width = f.position_deltas.len();
-        let mut any = vec![false; width + c.fields.len() + 1];
-        for key in keys {
-            for (a, k) in any.iter_mut().zip(key) {
-                *a |= *k;
-            }
-        }
-        let targets: Vec<usize> = (0..width).filter(|&j| any[j]).collect();
-        let muscles: Vec<usize> = (0..c.fields.len()).filter(|&m| any[width + m]).collect();
+        let targets: Vec<usize> = driven.iter().map(|&i| i as usize).filter(|&j| j < width).collect();
+        let muscles: Vec<usize> = driven.iter().map(|&i| i as usize).filter_map(|i| i.checked_sub(width)).collect();
         let unit = l.mesh.unit_m;
         // Every term as (file vertex, coefficient, vector): the targets', then the
         // muscles'.
@@ -873,7 +883,7 @@ impl ClipPlan {
         };
         s.begin();
         each_term(&mut |g, _, _| s.touch(g));
-        if any[width + c.fields.len()] {
+        if nonlinear {
             for &v in &c.nonlinear.vertices {
                 for &g in f.copies(v) {
                     s.touch(g);
@@ -906,18 +916,15 @@ impl ClipPlan {
         }
         let vertex = touched.iter().map(|&g| f.mesh_vertex[g as usize]).collect();
         let offset = touched.iter().map(|&g| f.rest_offset[g as usize]).collect();
-        ClipPlan { targets, muscles, touched, vertex, offset, term_start, terms, untouched }
+        ClipPlan { touched, vertex, offset, term_start, terms, untouched }
     }
 
     /// The errors of one sample of the plan.
     /// The errors of one sample of the plan: per touched vertex, rest offset − the
     /// model's non-linear terms + Σ coefficient · vector.
-    fn errors(&self, c: &Context, s: &mut Scratch, weights: &[f64], pose: &Pose) -> SampleErrors {
-        s.coefficient.clear();
-        s.coefficient.extend(self.targets.iter().map(|&j| weights[j]));
-        s.coefficient.extend(self.muscles.iter().map(|&m| pose.contraction[m]));
-        c.nonlinear.evaluate(pose, &mut s.nonlinear);
-        let (coefficient, nonlinear) = (&s.coefficient, &s.nonlinear.dense);
+    fn errors(&self, c: &Context, s: &mut Scratch, sample: &Sample) -> SampleErrors {
+        c.nonlinear.evaluate(&sample.nonlinear, &mut s.nonlinear);
+        let (coefficient, nonlinear) = (&sample.values, &s.nonlinear.dense);
         let unit = c.l.mesh.unit_m;
         // The largest squared error, at the lowest vertex among equals (ascending).
         let (mut sum_sq, mut max_sq, mut worst) = (0.0, -1.0, 0);
@@ -971,36 +978,30 @@ fn compare_clips(c: &Context, imported: &Imported, origin: &str) -> Result<Vec<R
     // the model's input, and which targets and muscles they drive.
     let at: Vec<(usize, f64)> =
         clips.iter().enumerate().flat_map(|(ci, (_, times))| times.iter().map(move |&t| (ci, t))).collect();
-    let samples: Vec<WeightsAndPose> = at
+    let samples: Vec<Sample> = at
         .par_iter()
-        .map(|&(ci, t)| (imported.animations[ci].sampler.sample(t), clips[ci].0.pose_at(&l.model, t)))
+        .map(|&(ci, t)| Sample::new(imported.animations[ci].sampler.sample(t), clips[ci].0.pose_at(&l.model, t)))
         .collect();
-    let keys: Vec<Vec<bool>> = samples.par_iter().map(|(w, p)| active_key(w, p)).collect();
     // One plan per set of targets and muscles driven (and non-linear terms active
     // or not), shared by every sample that drives that set.
     let mut by_key: Vec<usize> = (0..samples.len()).collect();
-    by_key.par_sort_by(|&a, &b| keys[a].cmp(&keys[b]));
+    by_key.par_sort_by(|&a, &b| samples[a].key().cmp(&samples[b].key()));
     let mut plan_of = vec![0; samples.len()];
-    let mut plan_keys: Vec<&Vec<bool>> = Vec::new();
+    let mut plan_keys = Vec::new();
     for (i, &k) in by_key.iter().enumerate() {
-        if i == 0 || keys[k] != keys[by_key[i - 1]] {
-            plan_keys.push(&keys[k]);
+        if i == 0 || samples[k].key() != samples[by_key[i - 1]].key() {
+            plan_keys.push(samples[k].key());
         }
         plan_of[k] = plan_keys.len() - 1;
     }
-    let plans: Vec<ClipPlan> =
-        plan_keys.par_iter().map(|&key| c.pool.with(|s| ClipPlan::new(c, s, std::iter::once(key)))).collect();
+    let plans: Vec<ClipPlan> = plan_keys.par_iter().map(|&key| c.pool.with(|s| ClipPlan::new(c, s, key))).collect();
     // In order of the non-linear terms' inputs (the jaw angle: eq. 5 is evaluated
-    // once per distinct angle), then of plan, weights and rates: equal samples (a
-    // hold, clips sharing a pose) are neighbours, and their errors are computed once.
-    let weights_and_rates = |i: usize| samples[i].0.iter().chain(&samples[i].1.contraction);
+    // once per distinct angle), then of plan and values: equal samples (a hold,
+    // clips sharing a pose) are neighbours, and their errors are computed once.
     let by = |&a: &usize, &b: &usize| {
-        NonLinear::order(&samples[a].1, &samples[b].1).then(plan_of[a].cmp(&plan_of[b])).then_with(|| {
-            weights_and_rates(a)
-                .zip(weights_and_rates(b))
-                .map(|(x, y)| x.total_cmp(y))
-                .find(|o| o.is_ne())
-                .unwrap_or(std::cmp::Ordering::Equal)
+        let (x, y) = (&samples[a], &samples[b]);
+        NonLinear::order(&x.nonlinear, &y.nonlinear).then(plan_of[a].cmp(&plan_of[b])).then_with(|| {
+            x.values.iter().zip(&y.values).map(|(p, q)| p.total_cmp(q)).find(|o| o.is_ne()).unwrap_or(Ordering::Equal)
         })
     };
     let mut order: Vec<usize> = (0..samples.len()).collect();
@@ -1017,9 +1018,7 @@ fn compare_clips(c: &Context, imported: &Imported, origin: &str) -> Result<Vec<R
     let errors: Vec<SampleErrors> = tasks
         .par_iter()
         .flat_map_iter(|run| {
-            c.pool.with(|s| {
-                run.iter().map(|&i| plans[plan_of[i]].errors(c, s, &samples[i].0, &samples[i].1)).collect::<Vec<_>>()
-            })
+            c.pool.with(|s| run.iter().map(|&i| plans[plan_of[i]].errors(c, s, &samples[i])).collect::<Vec<_>>())
         })
         .collect();
     let mut rows = Vec::new();
