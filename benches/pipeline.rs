@@ -135,6 +135,9 @@ fn main() {
     let fields = model.unit_fields();
     let mut jaw = Vec::new();
     let combined_ms = median_ms(51, || drop(combined(model, &fields, &mut jaw)));
+    let levers = model.jaw_levers().expect("the built-in rig has a jaw");
+    let jaw_field_ms = median_ms(51, || model.jaw_field(FULL_JAW_DEG, &mut jaw));
+    let jaw_levers_ms = median_ms(51, || levers.field(FULL_JAW_DEG, &mut jaw));
     both("unit fields of every muscle (once per validation)", 21, &|| drop(model.unit_fields()));
 
     // The bake.
@@ -199,6 +202,15 @@ fn main() {
     );
     println!("| full pose: every muscle + jaw {FULL_JAW_DEG}° (eqs. 1-5) | {pose_ms:.3} | {:.0} fps |", 1e3 / pose_ms);
     println!("| full pose from unit fields (Σ k·field + eq. 5) | {combined_ms:.3} | {:.0} fps |", 1e3 / combined_ms);
+    let jaw_vertices = model.jaw_vertices().count();
+    println!(
+        "| jaw at {FULL_JAW_DEG}° (eq. 5, {jaw_vertices} vertices), `jaw_field` | {jaw_field_ms:.4} | {:.0} M vertices/s |",
+        jaw_vertices as f64 / jaw_field_ms / 1e3
+    );
+    println!(
+        "| the same by `JawLevers` (as validation evaluates it per distinct angle) | {jaw_levers_ms:.4} | {:.0} M vertices/s |",
+        jaw_vertices as f64 / jaw_levers_ms / 1e3
+    );
     match &peer {
         Ok(p) => {
             let (np_pose, np_fields) =
