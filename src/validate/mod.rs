@@ -504,7 +504,7 @@ impl NonLinear {
     /// Their displacement in `pose` into `at`, again only when [`NonLinear::order`]
     /// says `pose` differs from the one `at` holds.
     fn evaluate(&self, pose: &Pose, at: &mut NonLinearField) {
-        if at.jaw_deg.total_cmp(&pose.jaw_deg).is_eq() {
+        if at.pose.as_ref().is_some_and(|p| NonLinear::order(p, pose).is_eq()) {
             return;
         }
         for &(v, _) in &at.sparse {
@@ -517,14 +517,14 @@ impl NonLinear {
         for &(v, d) in &at.sparse {
             at.dense[v as usize] += d;
         }
-        at.jaw_deg = pose.jaw_deg;
+        at.pose = Some(Pose { contraction: Vec::new(), ..pose.clone() });
     }
 }
 
-/// One worker's last evaluation of the [`NonLinear`] terms: at `jaw_deg` (0 holds
+/// One worker's last evaluation of the [`NonLinear`] terms: for `pose` (none yet:
 /// nothing), as `(mesh vertex, displacement)` and per mesh vertex, mesh units.
 struct NonLinearField {
-    jaw_deg: f64,
+    pose: Option<Pose>,
     sparse: Vec<(u32, DVec3)>,
     dense: Vec<DVec3>,
 }
@@ -569,7 +569,7 @@ impl Scratch {
             touched_mark: vec![0; file_vertices],
             row: vec![0; file_vertices],
             epoch: 0,
-            nonlinear: NonLinearField { jaw_deg: 0.0, sparse: Vec::new(), dense: vec![DVec3::ZERO; mesh_vertices] },
+            nonlinear: NonLinearField { pose: None, sparse: Vec::new(), dense: vec![DVec3::ZERO; mesh_vertices] },
         }
     }
 
