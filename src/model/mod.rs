@@ -87,15 +87,16 @@ pub struct UnitField {
 /// it at every distinct angle of every clip). Each vertex turns about the jaw axis
 /// by α = θ · ratio, eq. (5) being linear in θ (ratio = w · α(d)/θ for the skin,
 /// 1 for the rigid parts), and a point at offset r⊥ from the axis turned by α
-/// moves by (cos α − 1) r⊥ + sin α (axis × r⊥): one `sin_cos` per skin vertex and
-/// one for all rigid ones. Equal to [`FaceModel::jaw_field`] to rounding.
+/// moves by (cos α − 1) r⊥ + sin α (axis × r⊥): one `sin_cos` per distinct ratio of
+/// the skin and one for all rigid vertices. Equal to [`FaceModel::jaw_field`] to
+/// rounding.
 #[derive(Debug, Clone)]
 pub struct JawLevers {
-    /// Per vertex (skin region, then rigid parts): the vertex, its ratio α/θ, r⊥
-    /// (mesh units) and axis × r⊥.
-    levers: Vec<(u32, f64, DVec3, DVec3)>,
-    /// The first rigid vertex.
-    rigid_from: usize,
+    /// Per vertex (skin region, then rigid parts): the vertex, its ratio α/θ (an
+    /// index of `ratios`; `u32::MAX` for rigid: 1), r⊥ (mesh units) and axis × r⊥.
+    levers: Vec<(u32, u32, DVec3, DVec3)>,
+    /// The skin's distinct ratios.
+    ratios: Vec<f64>,
 }
 
 impl JawLevers {
@@ -106,11 +107,12 @@ impl JawLevers {
             return;
         }
         let theta = jaw_deg.to_radians();
-        let (skin, rigid) = self.levers.split_at(self.rigid_from);
-        let turn = |(sin, cos): (f64, f64), radial: DVec3, tangent: DVec3| (cos - 1.0) * radial + sin * tangent;
-        out.extend(skin.iter().map(|&(v, ratio, r, t)| (v, turn((theta * ratio).sin_cos(), r, t))));
+        let turns: Vec<(f64, f64)> = self.ratios.iter().map(|r| (theta * r).sin_cos()).collect();
         let whole = theta.sin_cos();
-        out.extend(rigid.iter().map(|&(v, _, r, t)| (v, turn(whole, r, t))));
+        out.extend(self.levers.iter().map(|&(v, ratio, radial, tangent)| {
+            let (sin, cos) = turns.get(ratio as usize).copied().unwrap_or(whole);
+            (v, (cos - 1.0) * radial + sin * tangent)
+        }));
     }
 }
 
@@ -225,12 +227,25 @@ impl FaceModel {
             let radial = p - p.dot(jaw.axis) * jaw.axis;
             (v, ratio, radial, jaw.axis.cross(radial))
         };
-        let skin = jaw
+        let skin: Vec<_> = jaw
             .region
             .iter()
-            .map(|&(v, w)| lever(v, w * jaw::angle_at(jaw.distance(self.rest[v as usize]), 1.0, jaw.l, jaw.big_l)));
-        let levers: Vec<_> = skin.chain(jaw.rigid.iter().map(|&v| lever(v, 1.0))).collect();
-        Some(JawLevers { levers, rigid_from: jaw.region.len() })
+            .map(|&(v, w)| lever(v, w * jaw::angle_at(jaw.distance(self.rest[v as usize]), 1.0, jaw.l, jaw.big_l)))
+            .collect();
+        // Mirrored vertices share their ratio: one `sin_cos` for each distinct one.
+        let mut ratios: Vec<f64> = skin.iter().map(|l| l.1).collect();
+        ratios.sort_by(f64::total_cmp);
+        ratios.dedup_by(|a, b| a.total_cmp(b).is_eq());
+        let index = |r: f64| ratios.binary_search_by(|x| x.total_cmp(&r)).expect("a ratio of the list") as u32;
+        let levers = skin
+            .iter()
+            .map(|&(v, r, radial, tangent)| (v, index(r), radial, tangent))
+            .chain(jaw.rigid.iter().map(|&v| {
+                let (v, _, radial, tangent) = lever(v, 1.0);
+                (v, u32::MAX, radial, tangent)
+            }))
+            .collect();
+        Some(JawLevers { levers, ratios })
     }
 
     /// The vertices the jaw may move at some angle (its skin region and rigid
