@@ -10,6 +10,7 @@ pub mod read;
 pub mod reference;
 pub mod stripped;
 
+use std::cmp::Ordering;
 use std::collections::HashMap;
 use std::path::Path;
 
@@ -22,7 +23,7 @@ use crate::bake::targets::{PoseRecord, TargetSet};
 use crate::error::{Error, Result};
 use crate::input::mesh::VertexFaces;
 use crate::input::Loaded;
-use crate::model::{Pose, UnitField};
+use crate::model::{JawLevers, Pose, UnitField};
 use read::Imported;
 
 /// Tolerance for morph targets, fraction of head height.
@@ -405,6 +406,7 @@ impl FileVertices {
         l: &Loaded,
         rest_normals: &[DVec3],
         fields: &[UnitField],
+        nonlinear: &NonLinear,
     ) -> FileVertices {
         let unit = l.mesh.unit_m;
         let f64s = |p: &[f32; 3]| DVec3::from(p.map(f64::from));
@@ -452,7 +454,7 @@ impl FileVertices {
             })
             .collect::<Vec<Vec<(u32, DVec3, DVec3)>>>();
         let mut moves = vec![false; l.model.rest.len()];
-        for v in fields.iter().flat_map(|f| f.vertices.iter().copied()).chain(l.model.jaw_vertices()) {
+        for &v in fields.iter().flat_map(|f| &f.vertices).chain(&nonlinear.vertices) {
             moves[v as usize] = true;
         }
         let mut active_file = vec![false; mesh_vertex.len()];
@@ -509,6 +511,62 @@ fn angle_deg(n: DVec3, want: DVec3) -> f64 {
     n.normalize_or_zero().dot(want).clamp(-1.0, 1.0).acos().to_degrees()
 }
 
+/// The model's terms that are not linear in the pose's inputs, today the jaw
+/// (eq. 5, evaluated by [`JawLevers`]); the muscles (eqs. 1–4) are linear and come
+/// from the unit fields. Every evaluation of them in validation goes through here.
+struct NonLinear {
+    jaw: Option<JawLevers>,
+    /// The mesh vertices they may move in some pose.
+    vertices: Vec<u32>,
+}
+
+impl NonLinear {
+    fn new(l: &Loaded) -> NonLinear {
+        NonLinear { jaw: l.model.jaw_levers(), vertices: l.model.rigid_vertices().collect() }
+    }
+
+    /// Whether they move anything in `pose`.
+    fn active(pose: &Pose) -> bool {
+        pose.jaw_deg != 0.0 || !pose.motion.is_rest()
+    }
+
+    /// Orders poses by these terms' inputs: equal poses have the same displacement.
+    fn order(a: &Pose, b: &Pose) -> Ordering {
+        let motions = a.motion.values().into_iter().zip(b.motion.values());
+        motions.fold(a.jaw_deg.total_cmp(&b.jaw_deg), |o, (x, y)| o.then(x.total_cmp(&y)))
+    }
+
+    /// Their displacement in `pose` into `at`, again only when [`NonLinear::order`]
+    /// says `pose` differs from the one `at` holds.
+    fn evaluate(&self, model: &crate::model::FaceModel, pose: &Pose, at: &mut NonLinearField) {
+        if at.pose.as_ref().is_some_and(|p| NonLinear::order(p, pose).is_eq()) {
+            return;
+        }
+        for &(v, _) in &at.sparse {
+            at.dense[v as usize] = DVec3::ZERO;
+        }
+        match &self.jaw {
+            // Gaze and the jaw's other motions (a few face-set targets, no clip)
+            // go through the model's own rigid field.
+            _ if !pose.motion.is_rest() => model.rigid_field(pose, &mut at.sparse),
+            Some(jaw) => jaw.field(pose.jaw_deg, &mut at.sparse),
+            None => at.sparse.clear(),
+        }
+        for &(v, d) in &at.sparse {
+            at.dense[v as usize] += d;
+        }
+        at.pose = Some(Pose { contraction: Vec::new(), ..pose.clone() });
+    }
+}
+
+/// One worker's last evaluation of the [`NonLinear`] terms: for `pose` (none yet:
+/// nothing), as `(mesh vertex, displacement)` and per mesh vertex, mesh units.
+struct NonLinearField {
+    pose: Option<Pose>,
+    sparse: Vec<(u32, DVec3)>,
+    dense: Vec<DVec3>,
+}
+
 /// One worker's buffers, reused from sample to sample: the model's displacement
 /// per mesh vertex and the file's per file vertex, non-zero only at the vertices
 /// listed as moved / touched.
@@ -526,10 +584,12 @@ struct Scratch {
     got_normal: Vec<DVec3>,
     touched: Vec<u32>,
     touched_mark: Vec<u32>,
+    /// Per touched file vertex, its row in a [`ClipPlan`].
+    row: Vec<u32>,
     /// Current epoch of the marks.
     epoch: u32,
-    /// The jaw field last evaluated, and its angle.
-    jaw: (f64, Vec<(u32, DVec3)>),
+    /// The non-linear terms last evaluated.
+    nonlinear: NonLinearField,
 }
 
 impl Scratch {
@@ -545,8 +605,9 @@ impl Scratch {
             got_normal: vec![DVec3::ZERO; file_vertices],
             touched: Vec::new(),
             touched_mark: vec![0; file_vertices],
+            row: vec![0; file_vertices],
             epoch: 0,
-            jaw: (0.0, Vec::new()),
+            nonlinear: NonLinearField { pose: None, sparse: Vec::new(), dense: vec![DVec3::ZERO; mesh_vertices] },
         }
     }
 
@@ -584,30 +645,18 @@ impl Scratch {
         self.disp[v as usize] += d;
     }
 
-    /// The model's displacement of `pose`: Σ k · unit field, plus the jaw field
-    /// (evaluated by the model, again only when the angle changes).
-    fn pose(&mut self, l: &Loaded, fields: &[UnitField], pose: &Pose) {
-        for (f, &k) in fields.iter().zip(&pose.contraction).filter(|(_, k)| **k != 0.0) {
+    /// The model's displacement of `pose`: Σ k · unit field, plus the non-linear
+    /// terms.
+    fn pose(&mut self, c: &Context, pose: &Pose) {
+        for (f, &k) in c.fields.iter().zip(&pose.contraction).filter(|(_, k)| **k != 0.0) {
             for (&v, &u) in f.vertices.iter().zip(&f.displacement) {
                 self.move_by(v, k * u);
             }
         }
-        if !pose.motion.is_rest() {
-            // Gaze and the jaw's other motions: the targets that hold them are few.
-            let mut rigid = Vec::new();
-            l.model.rigid_field(pose, &mut rigid);
-            for (v, d) in rigid {
-                self.move_by(v, d);
-            }
-        } else if pose.jaw_deg != 0.0 {
-            let (deg, mut jaw) = std::mem::take(&mut self.jaw);
-            if deg != pose.jaw_deg || jaw.is_empty() {
-                l.model.jaw_field(pose.jaw_deg, &mut jaw);
-            }
-            for &(v, d) in &jaw {
-                self.move_by(v, d);
-            }
-            self.jaw = (pose.jaw_deg, jaw);
+        c.nonlinear.evaluate(&c.l.model, pose, &mut self.nonlinear);
+        for i in 0..self.nonlinear.sparse.len() {
+            let (v, d) = self.nonlinear.sparse[i];
+            self.move_by(v, d);
         }
     }
 
@@ -731,6 +780,7 @@ struct Context<'a> {
     l: &'a Loaded,
     file: FileVertices,
     fields: Vec<UnitField>,
+    nonlinear: NonLinear,
     rest_normals: Vec<DVec3>,
     faces: VertexFaces,
     pool: Pool,
@@ -739,13 +789,14 @@ struct Context<'a> {
 impl<'a> Context<'a> {
     fn new(imported: &Imported, m: &Matching, l: &'a Loaded) -> Context<'a> {
         let (rest_normals, fields) = rayon::join(|| l.mesh.vertex_normals(&l.model.rest), || l.model.unit_fields());
-        let file = FileVertices::new(imported, m, l, &rest_normals, &fields);
+        let nonlinear = NonLinear::new(l);
+        let file = FileVertices::new(imported, m, l, &rest_normals, &fields, &nonlinear);
         let pool = Pool {
             free: std::sync::Mutex::new(Vec::new()),
             mesh_vertices: l.model.rest.len(),
             file_vertices: file.len(),
         };
-        Context { l, fields, faces: l.mesh.vertex_faces(), rest_normals, file, pool }
+        Context { l, fields, nonlinear, faces: l.mesh.vertex_faces(), rest_normals, file, pool }
     }
 }
 
@@ -763,7 +814,7 @@ fn compare_targets(c: &Context, records: &[(String, TargetSet, PoseRecord)], ori
                     s.got[g as usize] = dp;
                     s.got_normal[g as usize] = dn;
                 }
-                s.pose(l, &c.fields, &pose);
+                s.pose(c, &pose);
                 s.touch_moved(f);
                 s.near_normals(l, &c.faces, f);
                 let mut e = Errors::default();
@@ -799,23 +850,45 @@ fn sample_times(keys: &[f32], duration: f64) -> Vec<f64> {
     t
 }
 
-/// A clip sample: the file's target weights and the model's input.
-type WeightsAndPose = (Vec<f64>, Pose);
-
-/// Which targets (file) and muscles (model) a sample drives, and whether the jaw is
-/// open: the targets' weights, the muscles' rates and the jaw angle, non-zero.
-fn active_key(weights: &[f64], pose: &Pose) -> Vec<bool> {
-    weights.iter().chain(&pose.contraction).map(|x| *x != 0.0).chain(std::iter::once(pose.jaw_deg != 0.0)).collect()
+/// A clip sample, sparse: the file's target weights and the model's contraction
+/// rates that are not zero, and the rest of the model's input.
+struct Sample {
+    /// Target j is `j`, muscle m is `targets + m`, ascending.
+    driven: Vec<u32>,
+    /// Their weights and rates.
+    values: Vec<f64>,
+    /// The model's input without the rates (the jaw angle).
+    nonlinear: Pose,
 }
 
-/// A run of clip samples: the targets and muscles any of them drives, the file
-/// vertices those touch and, per vertex, its terms (a coefficient of the sample times a vector,
+impl Sample {
+    fn new(weights: Vec<f64>, pose: Pose) -> Sample {
+        let (mut driven, mut values) = (Vec::new(), Vec::new());
+        for (i, &x) in weights.iter().chain(&pose.contraction).enumerate().filter(|(_, x)| **x != 0.0) {
+            driven.push(i as u32);
+            values.push(x);
+        }
+        Sample { driven, values, nonlinear: Pose { contraction: Vec::new(), ..pose } }
+    }
+
+    /// What its plan depends on: the targets and muscles it drives and whether the
+    /// non-linear terms move anything.
+    fn key(&self) -> (&[u32], bool) {
+        (&self.driven, NonLinear::active(&self.nonlinear))
+    }
+}
+
+/// The samples that drive one set of targets and muscles: the file vertices those
+/// touch and, per vertex, its terms (a coefficient of the sample times a vector,
 /// compressed rows). A coefficient is a target weight (the vector: the file's
-/// delta) or a contraction rate (the vector: −unit field, metres).
+/// delta) or a contraction rate (the vector: −unit field, metres), in the order of
+/// [`Sample::values`].
 struct ClipPlan {
-    targets: Vec<usize>,
-    muscles: Vec<usize>,
+    /// The touched file vertices, ascending; their mesh vertices and their
+    /// [`FileVertices::rest_offset`].
     touched: Vec<u32>,
+    vertex: Vec<u32>,
+    offset: Vec<DVec3>,
     term_start: Vec<u32>,
     terms: Vec<(u32, DVec3)>,
     /// Errors of the untouched vertices (at rest in every sample of the plan).
@@ -823,81 +896,91 @@ struct ClipPlan {
 }
 
 impl ClipPlan {
-    fn new<'k>(c: &Context, s: &mut Scratch, keys: impl Iterator<Item = &'k Vec<bool>>) -> ClipPlan {
+    fn new(c: &Context, s: &mut Scratch, (driven, nonlinear): (&[u32], bool)) -> ClipPlan {
         let (l, f) = (c.l, &c.file);
         let width = f.position_deltas.len();
-        let mut any = vec![false; width + c.fields.len() + 1];
-        for key in keys {
-            for (a, k) in any.iter_mut().zip(key) {
-                *a |= *k;
-            }
-        }
-        let targets: Vec<usize> = (0..width).filter(|&j| any[j]).collect();
-        let muscles: Vec<usize> = (0..c.fields.len()).filter(|&m| any[width + m]).collect();
-        s.begin();
-        let mut entries: Vec<(u32, u32, DVec3)> = Vec::new();
-        for (a, &j) in targets.iter().enumerate() {
-            for &(g, dp) in &f.position_deltas[j] {
-                s.touch(g);
-                entries.push((g, a as u32, dp));
-            }
-        }
+        let targets: Vec<usize> = driven.iter().map(|&i| i as usize).filter(|&j| j < width).collect();
+        let muscles: Vec<usize> = driven.iter().map(|&i| i as usize).filter_map(|i| i.checked_sub(width)).collect();
         let unit = l.mesh.unit_m;
-        for (b, &m) in muscles.iter().enumerate() {
-            let field = &c.fields[m];
-            for (&v, &u) in field.vertices.iter().zip(&field.displacement) {
+        // Every term as (file vertex, coefficient, vector): the targets', then the
+        // muscles'.
+        let each_term = |add: &mut dyn FnMut(u32, u32, DVec3)| {
+            for (a, &j) in targets.iter().enumerate() {
+                for &(g, dp) in &f.position_deltas[j] {
+                    add(g, a as u32, dp);
+                }
+            }
+            for (b, &m) in muscles.iter().enumerate() {
+                let field = &c.fields[m];
+                for (&v, &u) in field.vertices.iter().zip(&field.displacement) {
+                    for &g in f.copies(v) {
+                        add(g, (targets.len() + b) as u32, -u * unit);
+                    }
+                }
+            }
+        };
+        s.begin();
+        each_term(&mut |g, _, _| s.touch(g));
+        if nonlinear {
+            for &v in &c.nonlinear.vertices {
                 for &g in f.copies(v) {
                     s.touch(g);
-                    entries.push((g, (targets.len() + b) as u32, -u * unit));
                 }
             }
         }
-        if any[width + c.fields.len()] {
-            for v in l.model.jaw_vertices() {
-                for &g in f.copies(v) {
-                    s.touch(g);
-                }
-            }
-        }
-        entries.sort_by_key(|e| e.0);
         let mut touched = s.touched.clone();
         touched.sort_unstable();
-        let mut term_start = Vec::with_capacity(touched.len() + 1);
-        let mut k = 0;
-        for &g in &touched {
-            term_start.push(k as u32);
-            while k < entries.len() && entries[k].0 == g {
-                k += 1;
-            }
+        // Rows by counting (each row's terms in the order above).
+        for (i, &g) in touched.iter().enumerate() {
+            s.row[g as usize] = i as u32;
         }
-        term_start.push(k as u32);
+        let mut term_start = vec![0u32; touched.len() + 1];
+        each_term(&mut |g, _, _| term_start[s.row[g as usize] as usize + 1] += 1);
+        for i in 0..touched.len() {
+            term_start[i + 1] += term_start[i];
+        }
+        let mut fill = term_start.clone();
+        let mut terms = vec![(0u32, DVec3::ZERO); term_start[touched.len()] as usize];
+        each_term(&mut |g, a, x| {
+            let r = s.row[g as usize] as usize;
+            terms[fill[r] as usize] = (a, x);
+            fill[r] += 1;
+        });
         let mut untouched = SampleErrors { sum_sq: f.still.sum_sq + f.active_rest_sum_sq, ..f.still };
         untouched.sum_sq -= touched.iter().map(|&g| f.rest_err[g as usize] * f.rest_err[g as usize]).sum::<f64>();
         untouched.sum_sq = untouched.sum_sq.max(0.0);
         if let Some(&g) = f.by_rest_err.iter().find(|&&g| !s.is_touched(g)) {
             untouched.offer(f.rest_err[g as usize], g);
         }
-        let terms = entries.into_iter().map(|(_, a, v)| (a, v)).collect();
-        ClipPlan { targets, muscles, touched, term_start, terms, untouched }
+        let vertex = touched.iter().map(|&g| f.mesh_vertex[g as usize]).collect();
+        let offset = touched.iter().map(|&g| f.rest_offset[g as usize]).collect();
+        ClipPlan { touched, vertex, offset, term_start, terms, untouched }
     }
 
     /// The errors of one sample of the plan.
-    fn errors(&self, c: &Context, s: &mut Scratch, weights: &[f64], pose: &Pose) -> SampleErrors {
-        let (l, f) = (c.l, &c.file);
-        let coefficient: Vec<f64> =
-            self.targets.iter().map(|&j| weights[j]).chain(self.muscles.iter().map(|&m| pose.contraction[m])).collect();
-        s.begin();
-        s.pose(l, &[], &Pose::jaw_only(pose.jaw_deg));
-        let unit = l.mesh.unit_m;
-        let mut e = self.untouched;
-        for (i, &g) in self.touched.iter().enumerate() {
-            let mut d = f.rest_offset[g as usize] - s.disp[f.mesh_vertex[g as usize] as usize] * unit;
-            for &(a, v) in &self.terms[self.term_start[i] as usize..self.term_start[i + 1] as usize] {
-                d += coefficient[a as usize] * v;
+    /// The errors of one sample of the plan: per touched vertex, rest offset − the
+    /// model's non-linear terms + Σ coefficient · vector.
+    fn errors(&self, c: &Context, s: &mut Scratch, sample: &Sample) -> SampleErrors {
+        c.nonlinear.evaluate(&c.l.model, &sample.nonlinear, &mut s.nonlinear);
+        let (coefficient, nonlinear) = (&sample.values, &s.nonlinear.dense);
+        let unit = c.l.mesh.unit_m;
+        // The largest squared error, at the lowest vertex among equals (ascending).
+        let (mut sum_sq, mut max_sq, mut worst) = (0.0, -1.0, 0);
+        for (i, (&v, &offset)) in self.vertex.iter().zip(&self.offset).enumerate() {
+            let mut d = offset - nonlinear[v as usize] * unit;
+            for &(a, x) in &self.terms[self.term_start[i] as usize..self.term_start[i + 1] as usize] {
+                d += coefficient[a as usize] * x;
             }
-            let err = d.length();
-            e.sum_sq += err * err;
-            e.offer(err, g);
+            let sq = d.length_squared();
+            sum_sq += sq;
+            if sq > max_sq {
+                (max_sq, worst) = (sq, i);
+            }
+        }
+        let mut e = self.untouched;
+        e.sum_sq += sum_sq;
+        if max_sq >= 0.0 {
+            e.offer(max_sq.sqrt(), self.touched[worst]);
         }
         e
     }
@@ -929,66 +1012,60 @@ fn compare_clips(c: &Context, imported: &Imported, origin: &str) -> Result<Vec<R
             Ok((clip, times))
         })
         .collect::<Result<_>>()?;
-    // The model input and the file's weights at every sample; a sample with the same
-    // as the one before (a hold) repeats its errors.
-    let sampled: Vec<Vec<Option<WeightsAndPose>>> = clips
+    // Every sample of every clip, clip by clip in time order: the file's weights,
+    // the model's input, and which targets and muscles they drive.
+    let at: Vec<(usize, f64)> =
+        clips.iter().enumerate().flat_map(|(ci, (_, times))| times.iter().map(move |&t| (ci, t))).collect();
+    let samples: Vec<Sample> = at
         .par_iter()
-        .zip(&imported.animations)
-        .map(|((clip, times), anim)| {
-            let mut last: Option<WeightsAndPose> = None;
-            times
-                .iter()
-                .map(|&t| {
-                    let now = (anim.sampler.sample(t), clip.pose_at(&l.model, t));
-                    if last.as_ref() == Some(&now) {
-                        return None;
-                    }
-                    last = Some(now.clone());
-                    Some(now)
-                })
-                .collect()
-        })
+        .map(|&(ci, t)| Sample::new(imported.animations[ci].sampler.sample(t), clips[ci].0.pose_at(&l.model, t)))
         .collect();
-    // The other samples of every clip in one parallel loop, in order of jaw angle, so
-    // that the jaw (eq. 5, not linear in θ) is evaluated once per distinct angle.
-    let distinct: Vec<(usize, usize, &Vec<f64>, &Pose)> = sampled
-        .iter()
-        .enumerate()
-        .flat_map(|(ci, s)| s.iter().enumerate().filter_map(move |(i, x)| x.as_ref().map(|(w, p)| (ci, i, w, p))))
-        .collect();
-    // In order of jaw angle (eq. 5 is evaluated once per distinct angle), then of
-    // the targets and muscles a sample drives; each run of samples shares one plan.
-    let keys: Vec<Vec<bool>> = distinct.iter().map(|&(_, _, w, p)| active_key(w, p)).collect();
-    let mut order: Vec<usize> = (0..distinct.len()).collect();
-    order.sort_by(|&a, &b| distinct[a].3.jaw_deg.total_cmp(&distinct[b].3.jaw_deg).then(keys[a].cmp(&keys[b])));
-    let tasks: Vec<&[usize]> = order.chunks(SAMPLES_PER_TASK).collect();
-    let per_task: Vec<Vec<SampleErrors>> = tasks
-        .par_iter()
-        .map(|run| {
-            c.pool.with(|s| {
-                let plan = ClipPlan::new(c, s, run.iter().map(|&i| &keys[i]));
-                run.iter().map(|&i| plan.errors(c, s, distinct[i].2, distinct[i].3)).collect()
-            })
-        })
-        .collect();
-    let mut errors = vec![None; distinct.len()];
-    for (run, e) in tasks.iter().zip(per_task) {
-        for (&i, e) in run.iter().zip(e) {
-            errors[i] = Some(e);
+    // One plan per set of targets and muscles driven (and non-linear terms active
+    // or not), shared by every sample that drives that set.
+    let mut by_key: Vec<usize> = (0..samples.len()).collect();
+    by_key.par_sort_by(|&a, &b| samples[a].key().cmp(&samples[b].key()));
+    let mut plan_of = vec![0; samples.len()];
+    let mut plan_keys = Vec::new();
+    for (i, &k) in by_key.iter().enumerate() {
+        if i == 0 || samples[k].key() != samples[by_key[i - 1]].key() {
+            plan_keys.push(samples[k].key());
         }
+        plan_of[k] = plan_keys.len() - 1;
     }
-    let errors = errors.into_iter().map(|e| e.expect("every distinct sample is in a task"));
-    let mut of_sample: Vec<Vec<Option<SampleErrors>>> = sampled.iter().map(|s| vec![None; s.len()]).collect();
-    for (&(ci, i, _, _), e) in distinct.iter().zip(errors) {
-        of_sample[ci][i] = Some(e);
+    let plans: Vec<ClipPlan> = plan_keys.par_iter().map(|&key| c.pool.with(|s| ClipPlan::new(c, s, key))).collect();
+    // In order of the non-linear terms' inputs (the jaw angle: eq. 5 is evaluated
+    // once per distinct angle), then of plan and values: equal samples (a hold,
+    // clips sharing a pose) are neighbours, and their errors are computed once.
+    let by = |&a: &usize, &b: &usize| {
+        let (x, y) = (&samples[a], &samples[b]);
+        NonLinear::order(&x.nonlinear, &y.nonlinear).then(plan_of[a].cmp(&plan_of[b])).then_with(|| {
+            x.values.iter().zip(&y.values).map(|(p, q)| p.total_cmp(q)).find(|o| o.is_ne()).unwrap_or(Ordering::Equal)
+        })
+    };
+    let mut order: Vec<usize> = (0..samples.len()).collect();
+    order.par_sort_by(by);
+    let mut distinct: Vec<usize> = Vec::new();
+    let mut distinct_of = vec![0; samples.len()];
+    for (i, &k) in order.iter().enumerate() {
+        if i == 0 || by(&order[i - 1], &k).is_ne() {
+            distinct.push(k);
+        }
+        distinct_of[k] = distinct.len() - 1;
     }
+    let tasks: Vec<&[usize]> = distinct.chunks(SAMPLES_PER_TASK).collect();
+    let errors: Vec<SampleErrors> = tasks
+        .par_iter()
+        .flat_map_iter(|run| {
+            c.pool.with(|s| run.iter().map(|&i| plans[plan_of[i]].errors(c, s, &samples[i])).collect::<Vec<_>>())
+        })
+        .collect();
     let mut rows = Vec::new();
+    let mut next = 0;
     for (ci, (_, times)) in clips.iter().enumerate() {
         let mut e = Errors::default();
-        let mut last = None;
-        for (&t, errors) in times.iter().zip(&of_sample[ci]) {
-            last = errors.or(last);
-            e.add_sample(last.as_ref().expect("a clip's first sample is distinct"), f, || format!("t = {t:.4} s"));
+        for &t in times {
+            e.add_sample(&errors[distinct_of[next]], f, || format!("t = {t:.4} s"));
+            next += 1;
         }
         rows.push(e.row(format!("clip: {}", imported.animations[ci].name), times.len(), l, CLIP_TOLERANCE, false));
     }
