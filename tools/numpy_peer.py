@@ -2,7 +2,9 @@
 """NumPy peer of facebake's model evaluation, for `cargo bench` (benches/pipeline.rs).
 
 Implements the same equations as src/model (Waters linear muscles eqs. 1-3,
-elliptical sphincters eq. 4, the jaw eq. 5) on the resolved rig that
+elliptical sphincters eq. 4, the jaw eq. 5, and the default rig's extensions:
+feathered falloffs, the lid, vertical and protrude options of the sphincter, the
+geometric bulges; docs/MODEL.md §2b and §11) on the resolved rig that
 `facebake rig --json` prints, vectorised per muscle, and times
 
 * a full pose: every muscle at contraction K plus the jaw at THETA degrees,
@@ -40,26 +42,74 @@ def linear(m, p, k):
     rs, rf, b = m["rs"], m["rf"], m["half_angle"]
     r = np.where(d <= rs, np.cos((1 - d / rs) * HALF_PI), np.cos((d - rs) / (rf - rs) * HALF_PI))
     w = np.where((d > 0) & (d < rf) & (a < b), r * np.cos(a / b * HALF_PI), 0.0)
+    if m["falloff"] == "feathered":
+        w = w * w
     return -(k * m["scale"] * w / safe)[:, None] * v1p
 
 
+def smoothstep(t):
+    return t * t * (3 - 2 * t)
+
+
 def sphincter(m, p, k):
-    """Eq. (4) with facebake's depth limits, half ellipses, core and direction."""
+    """Eq. (4) with facebake's depth limits, half ellipses, core, directions (plane,
+    centre, lid, vertical), falloffs and protrude."""
     c, x, y = np.array(m["centre"]), np.array(m["x_axis"]), np.array(m["y_axis"])
     n = np.cross(x, y)
     op = p - c
     depth = op @ n
-    px, py = op @ x, op @ y
+    px, py0, pz = op @ x, op @ y, depth
+    lid = m["direction"] == "lid"
+    arc = np.sqrt(np.clip(1 - (px / m["lx"]) ** 2, 0, None))
+    line = m["lid_line"] - m["lid_sag"] * arc
+    py = py0 - line
     half = {"whole": np.ones_like(py, bool), "upper": py >= 0, "lower": py <= 0}[m["part"]]
-    rho = np.sqrt((px / m["lx"]) ** 2 + (py / m["ly"]) ** 2)
-    inside = (depth >= m["depth"][0]) & (depth <= m["depth"][1]) & half & (rho < 1)
-    w = np.where(inside, 1 - rho, 0.0)
-    towards = op - np.outer(depth, n) if m["direction"] == "plane" else op
-    r = np.linalg.norm(towards, axis=1)
-    core = np.where(r < m["core"], r / m["core"] if m["core"] > 0 else 1.0, 1.0)
-    safe = np.where(r > 0, r, 1.0)
-    mag = np.where((r > 0) & (w > 0), 2 * k * m["scale"] * w * core / safe, 0.0)
-    return -mag[:, None] * towards
+    if lid:
+        t = arc - np.abs(py) / m["ly"]
+    else:
+        t = 1 - np.sqrt((px / m["lx"]) ** 2 + (py / m["ly"]) ** 2)
+    inside = (depth >= m["depth"][0]) & (depth <= m["depth"][1]) & half & (t > 0)
+    t = np.where(inside, t, 0.0)
+    w = smoothstep(t) if m["falloff"] == "feathered" else t
+    core_r = m["core"]
+
+    def core_of(r):
+        return np.where(r < core_r, r / core_r if core_r > 0 else 1.0, 1.0)
+
+    if lid:
+        core = core_of(np.abs(py0 - line))
+        r = np.sqrt(py0 ** 2 + pz ** 2)
+        safe_r = np.where(r > 0, r, 1.0)
+        angle = np.arctan2(py0, pz)
+        to_line = angle - np.arcsin(np.clip(line / safe_r, -1, 1))
+        travel = 2 * m["scale"] * w * core
+        chord = 2 * np.arcsin(np.minimum(travel / (2 * safe_r), 1))
+        end = angle - np.where(to_line >= 0, 1.0, -1.0) * np.minimum(np.abs(to_line), chord)
+        towards = np.outer(safe_r * np.sin(end) - py0, y) + np.outer(safe_r * np.cos(end) - pz, n)
+        towards[r == 0] = 0
+    elif m["direction"] == "vertical":
+        core = core_of(np.abs(py0))
+        towards = -np.outer(py0, y)
+    else:
+        towards = -(op - np.outer(depth, n)) if m["direction"] == "plane" else -op
+        core = core_of(np.linalg.norm(towards, axis=1))
+    length = np.linalg.norm(towards, axis=1)
+    unit = towards / np.where(length > 0, length, 1.0)[:, None]
+    mag = np.where((length > 0) & (w > 0), 2 * k * m["scale"] * w * core, 0.0)
+    return mag[:, None] * (unit + m["protrude"] * n)
+
+
+def bulge(m, p, k):
+    """A geometric shape (docs/MODEL.md §11c): k * s * smoothstep(1 - |CP|/radius) along CP or the axis."""
+    cp = p - np.array(m["centre"])
+    dist = np.linalg.norm(cp, axis=1)
+    t = np.clip(1 - dist / m["radius"], 0, None)
+    w = smoothstep(t)
+    if m["axis"] is None:
+        direction = cp / np.where(dist > 0, dist, 1.0)[:, None]
+    else:
+        direction = np.broadcast_to(np.array(m["axis"]), cp.shape)
+    return (k * m["scale"] * w)[:, None] * direction
 
 
 def rotate(jaw, p, alpha):
@@ -97,7 +147,7 @@ def pose(rig, rest, k, theta):
     out = np.zeros_like(rest)
     for m in rig["muscles"]:
         v = np.array(m["vertices"], dtype=np.int64)
-        f = linear if m["model"] == "linear" else sphincter
+        f = {"linear": linear, "sphincter": sphincter, "bulge": bulge}[m["model"]]
         np.add.at(out, v, f(m, rest[v], k))
     if rig["jaw"] is not None and theta != 0:
         out += jaw_displacement(rig["jaw"], rest, theta)
