@@ -94,7 +94,7 @@ fn unknown_names_on_the_command_line() {
     fails_with(&["eval", "--emotion", "glee"], &["unknown emotion `glee`"]);
     fails_with(&["eval", "--emotion", "35"], &["unknown emotion `35`"]);
     fails_with(&["eval", "--au", "3"], &["unknown Action Unit 3"]);
-    fails_with(&["eval", "--muscle", "masseter=0.2"], &["unknown muscle `masseter`"]);
+    fails_with(&["eval", "--muscle", "temporalis=0.2"], &["unknown muscle `temporalis`"]);
     fails_with(&["eval", "--muscle", "risorius_L=abc"], &["not a number"]);
 }
 
