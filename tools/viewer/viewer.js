@@ -259,7 +259,7 @@ function jawAngle(jaw, weights) {
 }
 
 // ---------- sliders ----------
-const SET_TITLES = { muscles: "Muscles and jaw", facs: "Action Units", expressions: "Expressions" };
+const SET_TITLES = { muscles: "Muscles and jaw", facs: "Action Units", expressions: "Expressions", arkit: "ARKit 52", visemes: "Visemes and VRM presets" };
 
 function groupOf(name, record) {
   const set = record?.set;
