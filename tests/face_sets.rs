@@ -248,3 +248,29 @@ fn validate_replans_every_recipe() {
     assert!(run(&["validate".as_ref(), dir.join("facebake_head.glb").as_os_str()]).status.success());
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+/// AU5 through the levator palpebrae superioris is exactly the seed's reading, the
+/// upper-lid part relaxed to −0.48 (Table 3's surprise), on both built-in rigs.
+#[test]
+fn au5_by_the_levator_is_the_seeds_relaxed_upper_lid() {
+    for rig in ["default", "seed"] {
+        let eval = |args: &[&str], name: &str| {
+            let path = std::env::temp_dir().join(format!("facebake-au5-{}-{rig}-{name}.obj", std::process::id()));
+            let out = Command::new(env!("CARGO_BIN_EXE_facebake"))
+                .args(["eval", "--rig", rig, "-o"])
+                .arg(&path)
+                .args(args)
+                .output()
+                .unwrap();
+            assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+            let text = std::fs::read_to_string(&path).unwrap();
+            std::fs::remove_file(&path).unwrap();
+            text.lines().filter(|l| l.starts_with("v ")).map(String::from).collect::<Vec<_>>()
+        };
+        let au5 = eval(&["--au", "5"], "au5");
+        let relaxed = eval(&["--muscle", "orbicularis_oculi_upper=-0.48"], "relaxed");
+        let rest = eval(&[], "rest");
+        assert_eq!(au5, relaxed, "{rig}: AU5 differs from the upper-lid part at -0.48");
+        assert_ne!(au5, rest, "{rig}: AU5 moves nothing");
+    }
+}

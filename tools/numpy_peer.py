@@ -53,8 +53,9 @@ def smoothstep(t):
 
 def sphincter(m, p, k):
     """Eq. (4) with facebake's depth limits, half ellipses, core, directions (plane,
-    centre, lid, vertical), falloffs and protrude."""
+    centre, lid, vertical), falloffs, protrude and opens."""
     c, x, y = np.array(m["centre"]), np.array(m["x_axis"]), np.array(m["y_axis"])
+    k = -k if m["opens"] else k
     n = np.cross(x, y)
     op = p - c
     depth = op @ n

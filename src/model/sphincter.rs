@@ -77,6 +77,11 @@ pub struct Sphincter {
     /// the face), so the lips push out as they gather (pucker, funnel) or roll in
     /// with a negative value (suck). 0 = off.
     pub protrude: f64,
+    /// The motion reversed (an extension, docs/MODEL.md §11a): contraction k moves
+    /// a point as −k would, away from O or the lid line — the levator palpebrae
+    /// superioris lifting the upper lid back over the eyeball, on the lid part's
+    /// own surface.
+    pub opens: bool,
 }
 
 /// The profile of a muscle's falloff towards its zone's edge.
@@ -172,6 +177,7 @@ impl Sphincter {
     /// Displacement P' − P of eq. (4) at contraction `k`; zero where the direction is
     /// undefined (on the centre's own axis; on the lid line for [`Direction::Lid`]).
     pub fn displacement(&self, p: DVec3, k: f64) -> DVec3 {
+        let k = if self.opens { -k } else { k };
         let w = self.weight(p);
         if w == 0.0 {
             return DVec3::ZERO;
@@ -240,6 +246,7 @@ mod tests {
             lid_line: 0.0,
             lid_sag: 0.0,
             protrude: 0.0,
+            opens: false,
         }
     }
 
@@ -334,6 +341,9 @@ mod tests {
         assert_eq!(low.displacement(DVec3::new(-2.0, 0.0, 0.4), 1.0), DVec3::ZERO);
         let one = s.displacement(p, 1.0);
         assert!((s.displacement(p, -0.48) + 0.48 * one).length() < 1e-15);
+        // `opens` is the same motion with the sign of k reversed.
+        let levator = Sphincter { opens: true, ..s.clone() };
+        assert_eq!(levator.displacement(p, 0.48), s.displacement(p, -0.48));
         // A travel longer than the chord to the lid line heads for where P's circle
         // meets the line, (Py, Pz) = (0, 0.5).
         let strong = Sphincter { scale: 10.0, ..s };

@@ -163,6 +163,11 @@ pub struct SphincterSpec {
     /// Default value: 0.
     #[serde(default)]
     pub protrude: f64,
+    /// The motion reversed: contraction moves points away from the centre (or the
+    /// lid line), e.g. the levator palpebrae superioris on the upper lid's surface
+    /// (docs/MODEL.md §11a). Default value: false.
+    #[serde(default)]
+    pub opens: bool,
     /// Vertex groups or masks the sphincter may move. Default value: `["skin"]`.
     #[serde(default = "skin")]
     pub groups: Vec<String>,

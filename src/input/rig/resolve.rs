@@ -357,6 +357,7 @@ impl<'a> Context<'a> {
             lid_line: s.lid_line * self.size,
             lid_sag: s.lid_sag * self.size,
             protrude: s.protrude,
+            opens: s.opens,
         };
         let vertices = self.zone(at, &s.groups, |p| sp.weight(p) > 0.0)?;
         Ok(self.muscle(name, &s.muscle, Shape::Sphincter(sp), vertices))
