@@ -57,7 +57,7 @@ fn full_pose(model: &FaceModel) -> Pose {
 }
 
 /// The full pose combined from unit fields (Σ k · field) plus the jaw field.
-fn combined(model: &FaceModel, fields: &[facebake::model::UnitField], jaw: &mut Vec<(u32, DVec3)>) -> Vec<DVec3> {
+fn combined(model: &FaceModel, fields: &[facebake::model::SparseField], jaw: &mut Vec<(u32, DVec3)>) -> Vec<DVec3> {
     let mut out = vec![DVec3::ZERO; model.rest.len()];
     for f in fields {
         for (&v, &u) in f.vertices.iter().zip(&f.displacement) {

@@ -190,7 +190,7 @@ pub fn bake(model: &FaceModel, facs: &Facs, mesh: &Mesh, s: &Settings) -> Result
     // glTF reader cannot take) from ever reaching a file.
     if let Some(t) = targets
         .iter()
-        .find(|t| t.displacement.iter().any(|d| !d.is_finite() || d.abs().max_element() > limits::MAX_COORDINATE))
+        .find(|t| t.field.displacement.iter().any(|d| !d.is_finite() || d.abs().max_element() > limits::MAX_COORDINATE))
     {
         return Err(Error::input(
             format!("rig `{}`", model.name),

@@ -14,7 +14,6 @@
 
 use std::collections::BTreeMap;
 
-use glam::DVec3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -22,7 +21,7 @@ use crate::error::{Error, Result};
 use crate::input::face_sets::FaceSet;
 use crate::input::facs::Facs;
 use crate::model::pose::{PoseBuilder, Sides};
-use crate::model::{FaceModel, Motion, Pose};
+use crate::model::{FaceModel, Motion, Pose, SparseField};
 
 /// A set of targets the user can choose.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize, clap::ValueEnum)]
@@ -115,8 +114,8 @@ pub struct Target {
     pub set: TargetSet,
     /// What it was made from.
     pub pose: PoseRecord,
-    /// Per mesh vertex, the displacement from rest, mesh units.
-    pub displacement: Vec<DVec3>,
+    /// The displacement from rest of the vertices it moves, mesh units.
+    pub field: SparseField,
 }
 
 /// The jaw in-betweens: `count` targets at `i / count · max_deg`, i = 1..=count.
@@ -294,7 +293,7 @@ pub fn evaluate(model: &FaceModel, planned: &[(String, TargetSet, Pose)]) -> Vec
             name: name.clone(),
             set: *set,
             pose: PoseRecord::of(model, pose),
-            displacement: model.displacements(pose),
+            field: model.field(pose),
         })
         .collect()
 }

@@ -452,11 +452,8 @@ fn run_one(jobs: &BakeJobs, job: &Entry, progress: &Progress) -> Result<Outcome>
         "inputs": digests,
     });
     let unit_mm = l.mesh.unit_m * 1e3;
-    let largest = baked
-        .targets
-        .iter()
-        .map(|t| (t.name.as_str(), t.displacement.iter().map(|d| d.length()).fold(0.0, f64::max) * unit_mm))
-        .max_by(|a, b| a.1.total_cmp(&b.1));
+    let largest =
+        baked.targets.iter().map(|t| (t.name.as_str(), t.field.largest() * unit_mm)).max_by(|a, b| a.1.total_cmp(&b.1));
     let mut entry = json!({
         "mesh": stem,
         "output": final_path.display().to_string(),

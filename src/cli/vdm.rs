@@ -76,13 +76,13 @@ pub fn run(a: &VdmArgs) -> Result<()> {
             let names: Vec<&str> = baked.targets.iter().map(|t| t.name.as_str()).collect();
             Error::input("--target", format!("{name}: no such target; targets are {}", names.join(", ")))
         })?;
-        let values = vdm::stored_values(&l.mesh, &target.displacement, a.space);
+        let values = vdm::stored_values(&l.mesh, &target.field.dense(l.mesh.positions.len()), a.space);
         let mut map = vdm::rasterize(&l.mesh, group.faces.clone(), &values, resolution);
         let islands = map.covered.iter().filter(|&&c| c).count();
         vdm::dilate(&mut map, a.dilate as usize);
         let exr = a.output.join(format!("{name}.vdm.exr"));
         vdm::write(&exr, &map, a.precision, name)?;
-        let largest = target.displacement.iter().map(|d| d.length() * l.mesh.unit_m).fold(0.0, f64::max);
+        let largest = target.field.largest() * l.mesh.unit_m;
         let sidecar = json!({
             "format": "facebake-vdm-1",
             "image": exr.file_name().and_then(|n| n.to_str()),

@@ -82,15 +82,38 @@ pub struct FaceModel {
     pub rest: Vec<DVec3>,
 }
 
-/// One muscle's displacement field at unit contraction k = 1, sparse: the vertices
-/// it moves and how far. Eqs. (1)–(4) are linear in k, so the muscle's displacement
-/// at any k is k times this field ([`FaceModel::unit_fields`]).
+/// A displacement field, sparse: the vertices it moves and how far (28 bytes per
+/// moved vertex, none for the others). A pose's ([`FaceModel::field`], a morph
+/// target's) or one muscle's at unit contraction k = 1: eqs. (1)–(4) are linear in
+/// k, so the muscle's displacement at any k is k times that field
+/// ([`FaceModel::unit_fields`]).
 #[derive(Debug, Clone, Default, PartialEq)]
-pub struct UnitField {
+pub struct SparseField {
     /// Mesh vertices with a non-zero displacement, ascending.
     pub vertices: Vec<u32>,
-    /// Their displacement at k = 1, mesh units.
+    /// Their displacement, mesh units.
     pub displacement: Vec<DVec3>,
+}
+
+impl SparseField {
+    /// `(vertex, displacement)` pairs, vertices ascending.
+    pub fn iter(&self) -> impl Iterator<Item = (u32, DVec3)> + '_ {
+        self.vertices.iter().copied().zip(self.displacement.iter().copied())
+    }
+
+    /// The field on all `count` vertices (zero where it moves nothing).
+    pub fn dense(&self, count: usize) -> Vec<DVec3> {
+        let mut out = vec![DVec3::ZERO; count];
+        for (v, d) in self.iter() {
+            out[v as usize] = d;
+        }
+        out
+    }
+
+    /// The largest displacement, mesh units (0 for an empty field).
+    pub fn largest(&self) -> f64 {
+        self.displacement.iter().map(|d| d.length()).fold(0.0, f64::max)
+    }
 }
 
 /// The jaw of eq. (5) prepared for evaluation at many angles (validation evaluates
@@ -262,30 +285,43 @@ impl FaceModel {
 
     /// Per-vertex displacement of `pose` from the rest positions.
     pub fn displacements(&self, pose: &Pose) -> Vec<DVec3> {
-        let mut out = vec![DVec3::ZERO; self.rest.len()];
+        self.field(pose).dense(self.rest.len())
+    }
+
+    /// The displacement of `pose` from the rest positions, sparse: each moved
+    /// vertex's terms summed in rig order (the muscles', then the jaw's and eyes'),
+    /// vertices whose sum is zero left out.
+    pub fn field(&self, pose: &Pose) -> SparseField {
+        let mut terms: Vec<(u32, DVec3)> = Vec::new();
         for (m, &k) in self.muscles.iter().zip(&pose.contraction).filter(|(_, k)| **k != 0.0) {
-            for &v in &m.vertices {
-                out[v as usize] += m.displacement(self.rest[v as usize], k);
-            }
+            terms.extend(m.vertices.iter().map(|&v| (v, m.displacement(self.rest[v as usize], k))));
         }
         let mut rigid = Vec::new();
         self.rigid_field(pose, &mut rigid);
-        for (v, d) in rigid {
-            out[v as usize] += d;
+        terms.extend(rigid);
+        // Stable: each vertex's terms stay in the order they are summed in.
+        terms.sort_by_key(|t| t.0);
+        let mut field = SparseField::default();
+        for run in terms.chunk_by(|a, b| a.0 == b.0) {
+            let d = run.iter().fold(DVec3::ZERO, |sum, t| sum + t.1);
+            if d != DVec3::ZERO {
+                field.vertices.push(run[0].0);
+                field.displacement.push(d);
+            }
         }
-        out
+        field
     }
 
-    /// Every muscle's [`UnitField`], in rig order, evaluated once by
+    /// Every muscle's unit field ([`SparseField`] at k = 1), in rig order, evaluated once by
     /// [`Muscle::displacement`] at k = 1 (in parallel over muscles). A pose's muscle
     /// displacement is then `Σ k · field`; the jaw (eq. 5, not linear in θ) is
     /// [`FaceModel::jaw_field`].
-    pub fn unit_fields(&self) -> Vec<UnitField> {
+    pub fn unit_fields(&self) -> Vec<SparseField> {
         use rayon::prelude::*;
         self.muscles
             .par_iter()
             .map(|m| {
-                let mut field = UnitField::default();
+                let mut field = SparseField::default();
                 for &v in &m.vertices {
                     let d = m.displacement(self.rest[v as usize], 1.0);
                     if d != DVec3::ZERO {

@@ -77,10 +77,11 @@ impl BlendFace {
         f.deltas = targets
             .iter()
             .map(|t| {
-                let posed: Vec<DVec3> = mesh.positions.iter().zip(&t.displacement).map(|(p, d)| *p + *d).collect();
+                let displacement = t.field.dense(mesh.positions.len());
+                let posed: Vec<DVec3> = mesh.positions.iter().zip(&displacement).map(|(p, d)| *p + *d).collect();
                 let dn =
                     mesh.vertex_normals(&posed).iter().zip(&rest_normals).map(|(n, r)| (*n - *r).as_vec3()).collect();
-                (t.displacement.iter().map(|d| d.as_vec3()).collect(), dn)
+                (displacement.iter().map(|d| d.as_vec3()).collect(), dn)
             })
             .collect();
         let (lo, hi) = mesh.bounds(mesh.group("skin").map(|g| g.vertices.clone()));

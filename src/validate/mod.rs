@@ -23,7 +23,7 @@ use crate::bake::targets::{PoseRecord, TargetSet};
 use crate::error::{Error, Result};
 use crate::input::mesh::VertexFaces;
 use crate::input::Loaded;
-use crate::model::{JawLevers, Pose, UnitField};
+use crate::model::{JawLevers, Pose, SparseField};
 use read::Imported;
 
 /// Tolerance for morph targets, fraction of head height.
@@ -405,7 +405,7 @@ impl FileVertices {
         m: &Matching,
         l: &Loaded,
         rest_normals: &[DVec3],
-        fields: &[UnitField],
+        fields: &[SparseField],
         nonlinear: &NonLinear,
     ) -> FileVertices {
         let unit = l.mesh.unit_m;
@@ -779,7 +779,7 @@ impl Pool {
 struct Context<'a> {
     l: &'a Loaded,
     file: FileVertices,
-    fields: Vec<UnitField>,
+    fields: Vec<SparseField>,
     nonlinear: NonLinear,
     rest_normals: Vec<DVec3>,
     faces: VertexFaces,

@@ -43,7 +43,8 @@ pub fn write_rows(path: &Path, rows: &[Vec<[f32; 3]>], name: &str) -> Result<()>
 
 /// The targets texture of `targets` on `mesh`.
 pub fn targets_rows(mesh: &Mesh, targets: &[Target]) -> Vec<Vec<[f32; 3]>> {
-    targets.iter().map(|t| t.displacement.iter().map(|d| (*d * mesh.unit_m).as_vec3().to_array()).collect()).collect()
+    let n = mesh.positions.len();
+    targets.iter().map(|t| t.field.dense(n).iter().map(|d| (*d * mesh.unit_m).as_vec3().to_array()).collect()).collect()
 }
 
 /// The vertex animation texture of `clip` at `fps` frames per second (first and

@@ -19,6 +19,7 @@ use crate::bake::clips::Clip;
 use crate::bake::keys::{Interpolation, Keys};
 use crate::bake::targets::Target;
 use crate::input::mesh::{Group, Mesh, VertexFaces};
+use crate::model::SparseField;
 use crate::write::palette::Part;
 
 const ARRAY_BUFFER: u32 = 34962;
@@ -84,7 +85,7 @@ impl Builder {
         let view = self.view(&f32_bytes(data), target);
         let mut a = json!({ "bufferView": view, "componentType": FLOAT, "count": data.len() / width, "type": kind });
         if min_max {
-            let (lo, hi) = bounds(data, width);
+            let (lo, hi) = bounds(data.chunks_exact(width), width);
             a["min"] = json!(lo);
             a["max"] = json!(hi);
         }
@@ -101,13 +102,16 @@ impl Builder {
         }
     }
 
-    /// A VEC3 target attribute of `count` elements: sparse when that is smaller
-    /// than dense (one zero entry when nothing moves).
-    fn vec3_delta(&mut self, values: &[[f32; 3]], with_bounds: bool) -> usize {
-        let count = values.len();
-        let moved: Vec<u32> = (0..count as u32).filter(|&i| values[i as usize] != [0.0; 3]).collect();
-        let flat: Vec<f32> = values.iter().flatten().copied().collect();
-        let mut a = if self.dense {
+    /// A VEC3 target attribute of `count` elements given as `(element, value)`
+    /// pairs, elements ascending (zero elsewhere): sparse when that is smaller than
+    /// dense (one zero entry when nothing moves).
+    fn vec3_delta(&mut self, count: usize, values: &[(u32, [f32; 3])], with_bounds: bool) -> usize {
+        let moved: Vec<&(u32, [f32; 3])> = values.iter().filter(|(_, d)| *d != [0.0; 3]).collect();
+        let mut a = if self.dense || (!moved.is_empty() && moved.len() * 16 >= count * 12) {
+            let mut flat = vec![0.0; count * 3];
+            for &(i, d) in values {
+                flat[i as usize * 3..i as usize * 3 + 3].copy_from_slice(&d);
+            }
             let view = self.view(&f32_bytes(&flat), Some(ARRAY_BUFFER));
             json!({ "bufferView": view, "componentType": FLOAT, "count": count, "type": "VEC3" })
         } else if moved.is_empty() {
@@ -119,25 +123,39 @@ impl Builder {
                 "count": 1,
                 "indices": { "bufferView": iv, "componentType": ity },
                 "values": { "bufferView": vv } } })
-        } else if moved.len() * 16 < count * 12 {
-            let (iv, ity) = self.indices(&moved, None);
-            let sub: Vec<f32> = moved.iter().flat_map(|&i| values[i as usize]).collect();
+        } else {
+            let indices: Vec<u32> = moved.iter().map(|m| m.0).collect();
+            let (iv, ity) = self.indices(&indices, None);
+            let sub: Vec<f32> = moved.iter().flat_map(|m| m.1).collect();
             let vv = self.view(&f32_bytes(&sub), None);
             json!({ "componentType": FLOAT, "count": count, "type": "VEC3", "sparse": {
                 "count": moved.len(),
                 "indices": { "bufferView": iv, "componentType": ity },
                 "values": { "bufferView": vv } } })
-        } else {
-            let view = self.view(&f32_bytes(&flat), Some(ARRAY_BUFFER));
-            json!({ "bufferView": view, "componentType": FLOAT, "count": count, "type": "VEC3" })
         };
         if with_bounds {
-            let (lo, hi) = bounds(&flat, 3);
+            let (lo, hi) = bounds(with_zeros(count, values), 3);
             a["min"] = json!(lo);
             a["max"] = json!(hi);
         }
         self.accessor(a)
     }
+}
+
+/// A sparse VEC3 attribute's values in element order, each run of the zeros
+/// between them as one zero: all [`bounds`] needs, as min and max ignore repeats.
+fn with_zeros(count: usize, values: &[(u32, [f32; 3])]) -> impl Iterator<Item = &[f32]> {
+    static ZERO: [f32; 3] = [0.0; 3];
+    let mut next = 0;
+    let tail = values.last().map_or(0, |v| v.0 as usize + 1) < count;
+    values
+        .iter()
+        .flat_map(move |(i, d)| {
+            let gap = *i > next;
+            next = i + 1;
+            gap.then_some(&ZERO[..]).into_iter().chain(std::iter::once(&d[..]))
+        })
+        .chain(tail.then_some(&ZERO[..]))
 }
 
 fn components(kind: &str) -> usize {
@@ -153,11 +171,11 @@ fn f32_bytes(data: &[f32]) -> Vec<u8> {
     data.iter().flat_map(|f| f.to_le_bytes()).collect()
 }
 
-/// Per-component min and max of the stored float32 values.
-fn bounds(data: &[f32], width: usize) -> (Vec<f32>, Vec<f32>) {
+/// Per-component min and max of the stored float32 values, element by element.
+fn bounds<'a>(elements: impl Iterator<Item = &'a [f32]>, width: usize) -> (Vec<f32>, Vec<f32>) {
     let mut lo = vec![f32::INFINITY; width];
     let mut hi = vec![f32::NEG_INFINITY; width];
-    for chunk in data.chunks_exact(width) {
+    for chunk in elements {
         for (i, &x) in chunk.iter().enumerate() {
             lo[i] = lo[i].min(x);
             hi[i] = hi[i].max(x);
@@ -171,6 +189,49 @@ struct Split {
     vertex: Vec<u32>,
     uv: Vec<Option<u32>>,
     triangles: Vec<u32>,
+}
+
+impl Split {
+    /// `field` on this primitive's vertices, as `(glTF vertex, value)` pairs
+    /// ascending: each moved mesh vertex's copies, `value` of its displacement.
+    fn values(&self, copies: &Copies, field: &SparseField, value: impl Fn(DVec3) -> [f32; 3]) -> Vec<(u32, [f32; 3])> {
+        let mut out: Vec<(u32, [f32; 3])> = field
+            .iter()
+            .flat_map(|(v, d)| copies.of(v).iter().map(move |&g| (g, d)))
+            .map(|(g, d)| (g, value(d)))
+            .collect();
+        out.sort_unstable_by_key(|x| x.0);
+        out
+    }
+}
+
+/// A primitive's glTF vertices of each mesh vertex, compressed rows.
+struct Copies {
+    start: Vec<u32>,
+    copy: Vec<u32>,
+}
+
+impl Copies {
+    fn new(vertex_count: usize, split: &Split) -> Copies {
+        let mut start = vec![0u32; vertex_count + 1];
+        for &v in &split.vertex {
+            start[v as usize + 1] += 1;
+        }
+        for i in 0..vertex_count {
+            start[i + 1] += start[i];
+        }
+        let mut fill = start.clone();
+        let mut copy = vec![0u32; split.vertex.len()];
+        for (g, &v) in split.vertex.iter().enumerate() {
+            copy[fill[v as usize] as usize] = g as u32;
+            fill[v as usize] += 1;
+        }
+        Copies { start, copy }
+    }
+
+    fn of(&self, v: u32) -> &[u32] {
+        &self.copy[self.start[v as usize] as usize..self.start[v as usize + 1] as usize]
+    }
 }
 
 fn split(mesh: &Mesh, group: &Group) -> Split {
@@ -207,8 +268,14 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
     let rest_normals = mesh.vertex_normals(&mesh.positions);
     let albedo = crate::write::palette::vertex_albedo(mesh);
     let faces = mesh.vertex_faces();
-    let target_normals: Vec<Vec<DVec3>> =
-        asset.targets.par_iter().map(|t| normal_deltas(mesh, &faces, &rest_normals, &t.displacement)).collect();
+    let target_normals: Vec<SparseField> = asset
+        .targets
+        .par_iter()
+        .map_init(
+            || vec![DVec3::ZERO; mesh.positions.len()],
+            |scratch, t| normal_deltas(mesh, &faces, &rest_normals, &t.field, scratch),
+        )
+        .collect();
     let mut b = Builder { dense: asset.dense, ..Builder::default() };
     let mut primitives = Vec::new();
     for group in mesh.groups.iter().filter(|g| !g.faces.is_empty()) {
@@ -239,15 +306,16 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
         let indices = b.accessor(
             json!({ "bufferView": iview, "componentType": itype, "count": s.triangles.len(), "type": "SCALAR" }),
         );
+        let copies = Copies::new(mesh.positions.len(), &s);
+        let count = s.vertex.len();
         let targets: Vec<Value> = asset
             .targets
             .iter()
             .zip(&target_normals)
             .map(|(t, tn)| {
-                let dp: Vec<[f32; 3]> =
-                    s.vertex.iter().map(|&v| (t.displacement[v as usize] * unit).as_vec3().to_array()).collect();
-                let dn: Vec<[f32; 3]> = s.vertex.iter().map(|&v| tn[v as usize].as_vec3().to_array()).collect();
-                json!({ "POSITION": b.vec3_delta(&dp, true), "NORMAL": b.vec3_delta(&dn, false) })
+                let dp = s.values(&copies, &t.field, |d| (d * unit).as_vec3().to_array());
+                let dn = s.values(&copies, tn, |d| d.as_vec3().to_array());
+                json!({ "POSITION": b.vec3_delta(count, &dp, true), "NORMAL": b.vec3_delta(count, &dn, false) })
             })
             .collect();
         let mut prim = json!({ "attributes": attributes, "indices": indices, "material": Part::ALL.iter().position(|p| *p == part).expect("every part has a material"), "mode": 4,
@@ -285,22 +353,37 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
     (root, b.bin)
 }
 
-/// Per vertex, the normal at `displacement` minus the rest normal: recomputed only
-/// for the vertices that share a face with a moved one (the others' faces do not
-/// change, so their delta is exactly zero).
-fn normal_deltas(mesh: &Mesh, faces: &VertexFaces, rest_normals: &[DVec3], displacement: &[DVec3]) -> Vec<DVec3> {
-    let mut near = vec![false; mesh.positions.len()];
-    for (v, _) in displacement.iter().enumerate().filter(|(_, d)| **d != DVec3::ZERO) {
-        for &f in faces.of(v as u32) {
-            for &u in mesh.face(f as usize) {
-                near[u as usize] = true;
-            }
+/// The normal at `field` minus the rest normal, sparse: recomputed only for the
+/// vertices that share a face with a moved one (the others' faces do not change,
+/// so their delta is exactly zero), zero deltas left out. `scratch` holds zeros,
+/// one per mesh vertex, and does again on return.
+fn normal_deltas(
+    mesh: &Mesh,
+    faces: &VertexFaces,
+    rest_normals: &[DVec3],
+    field: &SparseField,
+    scratch: &mut [DVec3],
+) -> SparseField {
+    let mut near: Vec<u32> =
+        field.vertices.iter().flat_map(|&v| faces.of(v)).flat_map(|&f| mesh.face(f as usize)).copied().collect();
+    near.sort_unstable();
+    near.dedup();
+    for (v, d) in field.iter() {
+        scratch[v as usize] = d;
+    }
+    let posed = |u: u32| mesh.positions[u as usize] + scratch[u as usize];
+    let mut out = SparseField::default();
+    for v in near {
+        let delta = mesh.vertex_normal(faces, v, posed) - rest_normals[v as usize];
+        if delta != DVec3::ZERO {
+            out.vertices.push(v);
+            out.displacement.push(delta);
         }
     }
-    let posed = |u: u32| mesh.positions[u as usize] + displacement[u as usize];
-    (0..mesh.positions.len())
-        .map(|v| if near[v] { mesh.vertex_normal(faces, v as u32, posed) - rest_normals[v] } else { DVec3::ZERO })
-        .collect()
+    for &v in &field.vertices {
+        scratch[v as usize] = DVec3::ZERO;
+    }
+    out
 }
 
 fn animation(b: &mut Builder, c: &SampledClip) -> Value {
