@@ -87,7 +87,9 @@ fn split(bytes: &[u8]) -> Glb {
 }
 
 fn glb(json: &Value, bin: &[u8]) -> Vec<u8> {
-    facebake::write::gltf::glb(json, bin)
+    let mut out = Vec::new();
+    facebake::write::gltf::write_glb(&mut out, json, bin).expect("writing to memory");
+    out
 }
 
 fn f32s(v: &[f32]) -> Vec<u8> {
@@ -383,7 +385,7 @@ fn the_miniature_itself_reads() {
     let path = scratch("mini").join("mini.glb");
     std::fs::write(&path, glb(&j, &b)).unwrap();
     let imported = facebake::validate::read::read(&path).expect("the miniature reads");
-    assert_eq!(imported.primitives[0].targets[0].0[1], [0.0, 0.0, 0.001]);
+    assert_eq!(imported.primitives[0].targets[0].dense(imported.primitives[0].base.len()).0[1], [0.0, 0.0, 0.001]);
     assert_eq!(imported.animations.len(), 1);
 }
 

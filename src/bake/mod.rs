@@ -344,7 +344,7 @@ pub fn write(
     let (mut json, bin) = gltf::build(&asset);
     match format {
         Format::Glb => {
-            crate::write::atomic::write_bytes(path, &gltf::glb(&json, &bin))?;
+            crate::write::atomic::write_file(path, |w| gltf::write_glb(w, &json, &bin))?;
             Ok(vec![path.to_path_buf()])
         }
         Format::Gltf => {

@@ -48,7 +48,8 @@ impl BlendFace {
                 f.colors.extend(std::iter::repeat_n(albedo, p.base.len()));
             }
             f.triangles.extend(p.triangles.iter().map(|t| t.map(|i| i + offset)));
-            for (d, (dp, dn)) in f.deltas.iter_mut().zip(&p.targets) {
+            for (d, t) in f.deltas.iter_mut().zip(&p.targets) {
+                let (dp, dn) = t.dense(p.base.len());
                 d.0.extend(dp.iter().map(v3));
                 d.1.extend(dn.iter().map(v3));
             }

@@ -442,13 +442,11 @@ impl FileVertices {
                 let mut g = 0u32;
                 let mut out = Vec::new();
                 for p in &imported.primitives {
-                    let (dp, dn) = &p.targets[j];
-                    for i in 0..p.base.len() {
-                        if dp[i] != [0.0; 3] || dn[i] != [0.0; 3] {
-                            out.push((g, f64s(&dp[i]), f64s(&dn[i])));
-                        }
-                        g += 1;
+                    let t = &p.targets[j];
+                    for (i, &v) in t.vertices.iter().enumerate() {
+                        out.push((g + v, f64s(&t.positions[i]), f64s(&t.normals[i])));
                     }
+                    g += p.base.len() as u32;
                 }
                 out
             })

@@ -27,8 +27,29 @@ const CHANNEL_PATHS: [&str; 4] = ["translation", "rotation", "scale", "weights"]
 const UNREADABLE_EXTENSIONS: [&str; 3] =
     ["KHR_draco_mesh_compression", "EXT_meshopt_compression", "KHR_mesh_quantization"];
 
-/// One target's position and normal deltas, per vertex.
-pub type TargetDeltas = (Vec<[f32; 3]>, Vec<[f32; 3]>);
+/// One target's position and normal deltas on a primitive, sparse as glTF stores
+/// them: the vertices where either is non-zero, ascending, and both there.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TargetDeltas {
+    /// Vertices of the primitive, ascending.
+    pub vertices: Vec<u32>,
+    /// Their position deltas, metres.
+    pub positions: Vec<[f32; 3]>,
+    /// Their normal deltas.
+    pub normals: Vec<[f32; 3]>,
+}
+
+impl TargetDeltas {
+    /// Position and normal deltas on all `count` vertices (zero elsewhere).
+    pub fn dense(&self, count: usize) -> (Vec<[f32; 3]>, Vec<[f32; 3]>) {
+        let (mut p, mut n) = (vec![[0.0; 3]; count], vec![[0.0; 3]; count]);
+        for (i, &v) in self.vertices.iter().enumerate() {
+            p[v as usize] = self.positions[i];
+            n[v as usize] = self.normals[i];
+        }
+        (p, n)
+    }
+}
 
 /// One primitive as read back.
 pub struct Primitive {
@@ -163,7 +184,30 @@ pub fn read(path: &Path) -> Result<Imported> {
                 let at = format!("meshes[0].primitives[{pi}].targets[{ti}]");
                 let p = read_vec3(mt.positions(), pos, base.len()).map_err(|m| bad(format!("{at}.POSITION: {m}")))?;
                 let n = read_vec3(mt.normals(), nrm, base.len()).map_err(|m| bad(format!("{at}.NORMAL: {m}")))?;
-                Ok((p, n))
+                let mut deltas = TargetDeltas::default();
+                let (mut p, mut n) = (p.map(Iterator::fuse), n.map(Iterator::fuse));
+                for i in 0..base.len() as u32 {
+                    let dp = p.as_mut().map_or(Some([0.0; 3]), Iterator::next);
+                    let dn = n.as_mut().map_or(Some([0.0; 3]), Iterator::next);
+                    let (Some(dp), Some(dn)) = (dp, dn) else {
+                        let what = if dp.is_none() { "POSITION" } else { "NORMAL" };
+                        return Err(bad(format!("{at}.{what}: {i} elements for {} vertices", base.len())));
+                    };
+                    if dp != [0.0; 3] || dn != [0.0; 3] {
+                        deltas.vertices.push(i);
+                        deltas.positions.push(dp);
+                        deltas.normals.push(dn);
+                    }
+                }
+                for (what, extra) in [
+                    ("POSITION", p.is_some_and(|mut p| p.next().is_some())),
+                    ("NORMAL", n.is_some_and(|mut n| n.next().is_some())),
+                ] {
+                    if extra {
+                        return Err(bad(format!("{at}.{what}: more elements than the {} vertices", base.len())));
+                    }
+                }
+                Ok(deltas)
             })
             .collect::<Vec<Result<TargetDeltas>>>()
             .into_iter()
@@ -457,29 +501,22 @@ fn shorten(message: &str) -> String {
     format!("{}; and {} more", parts[..3].join("; "), parts.len() - 3)
 }
 
-/// A VEC3 accessor's values (zeros where the target has none). Type and count are checked
-/// before anything is read (a sparse accessor can claim millions of elements in a
-/// few bytes).
-fn read_vec3(
+/// A VEC3 accessor's values, `None` when the target has none (all zeros). Type
+/// and count are checked before anything is read (a sparse accessor can claim
+/// millions of elements in a few bytes); the values are read as they are walked,
+/// never all at once.
+fn read_vec3<I: Iterator<Item = [f32; 3]>>(
     accessor: Option<gltf::Accessor>,
-    values: Option<impl Iterator<Item = [f32; 3]>>,
+    values: Option<I>,
     count: usize,
-) -> std::result::Result<Vec<[f32; 3]>, String> {
+) -> std::result::Result<Option<I>, String> {
     float_vec3(accessor.as_ref())?;
-    if let Some(a) = &accessor {
-        if a.count() != count {
-            return Err(format!("{} elements for {count} vertices", a.count()));
-        }
+    match (accessor, values) {
+        (None, _) => Ok(None),
+        (Some(a), _) if a.count() != count => Err(format!("{} elements for {count} vertices", a.count())),
+        (Some(_), Some(v)) => Ok(Some(v)),
+        (Some(_), None) => Err("data out of its buffer".into()),
     }
-    let out = match (accessor, values) {
-        (None, _) => vec![[0.0; 3]; count],
-        (Some(_), Some(v)) => v.collect(),
-        (Some(_), None) => return Err("data out of its buffer".into()),
-    };
-    if out.len() != count {
-        return Err(format!("{} elements for {count} vertices", out.len()));
-    }
-    Ok(out)
 }
 
 /// Positions and normals must be VEC3 FLOAT: the gltf crate reads them as such

@@ -119,7 +119,10 @@ fn flatten(f: &Imported) -> Flat {
     let width = f.primitives.first().map_or(0, |p| p.targets.len());
     let targets = (0..width)
         .map(|j| {
-            f.primitives.iter().flat_map(|p| p.targets[j].0.iter().map(|d| DVec3::from(d.map(f64::from)))).collect()
+            f.primitives
+                .iter()
+                .flat_map(|p| p.targets[j].dense(p.base.len()).0.into_iter().map(|d| DVec3::from(d.map(f64::from))))
+                .collect()
         })
         .collect();
     Flat { base, targets }

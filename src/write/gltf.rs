@@ -10,6 +10,7 @@
 //! This is the only module that knows glTF's JSON layout.
 
 use std::collections::HashMap;
+use std::io::Write;
 
 use glam::DVec3;
 use rayon::prelude::*;
@@ -411,26 +412,23 @@ fn animation(b: &mut Builder, c: &SampledClip) -> Value {
         "extras": { "facebake": { "clip": c.clip } } })
 }
 
-/// A binary glTF (GLB) file.
-pub fn glb(json: &Value, bin: &[u8]) -> Vec<u8> {
+/// Writes a binary glTF (GLB) file of `json` and `bin` to `w`, the buffer as it
+/// is (no copy of it is made).
+pub fn write_glb(w: &mut dyn Write, json: &Value, bin: &[u8]) -> std::io::Result<()> {
     let mut j = serde_json::to_vec(json).expect("JSON serialises");
     while !j.len().is_multiple_of(4) {
         j.push(b' ');
     }
-    let mut bin = bin.to_vec();
-    while !bin.len().is_multiple_of(4) {
-        bin.push(0);
-    }
-    let total = 12 + 8 + j.len() + 8 + bin.len();
-    let mut out = Vec::with_capacity(total);
-    out.extend_from_slice(b"glTF");
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&(total as u32).to_le_bytes());
-    out.extend_from_slice(&(j.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&j);
-    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&bin);
-    out
+    let padding = bin.len().next_multiple_of(4) - bin.len();
+    let total = 12 + 8 + j.len() + 8 + bin.len() + padding;
+    w.write_all(b"glTF")?;
+    w.write_all(&2u32.to_le_bytes())?;
+    w.write_all(&(total as u32).to_le_bytes())?;
+    w.write_all(&(j.len() as u32).to_le_bytes())?;
+    w.write_all(b"JSON")?;
+    w.write_all(&j)?;
+    w.write_all(&((bin.len() + padding) as u32).to_le_bytes())?;
+    w.write_all(b"BIN\0")?;
+    w.write_all(bin)?;
+    w.write_all(&[0; 3][..padding])
 }
