@@ -192,20 +192,6 @@ struct Split {
     triangles: Vec<u32>,
 }
 
-impl Split {
-    /// `field` on this primitive's vertices, as `(glTF vertex, value)` pairs
-    /// ascending: each moved mesh vertex's copies, `value` of its displacement.
-    fn values(&self, copies: &Copies, field: &SparseField, value: impl Fn(DVec3) -> [f32; 3]) -> Vec<(u32, [f32; 3])> {
-        let mut out: Vec<(u32, [f32; 3])> = field
-            .iter()
-            .flat_map(|(v, d)| copies.of(v).iter().map(move |&g| (g, d)))
-            .map(|(g, d)| (g, value(d)))
-            .collect();
-        out.sort_unstable_by_key(|x| x.0);
-        out
-    }
-}
-
 /// A primitive's glTF vertices of each mesh vertex, compressed rows.
 struct Copies {
     start: Vec<u32>,
@@ -233,6 +219,52 @@ impl Copies {
     fn of(&self, v: u32) -> &[u32] {
         &self.copy[self.start[v as usize] as usize..self.start[v as usize + 1] as usize]
     }
+
+    /// `field` on the primitive's vertices as `(glTF vertex, value)` pairs,
+    /// ascending: each moved mesh vertex's copies, with `value` of its displacement.
+    fn values(
+        &self,
+        field: &SparseField,
+        value: impl Fn(DVec3) -> [f32; 3],
+        gather: &mut Gather,
+    ) -> Vec<(u32, [f32; 3])> {
+        for (v, d) in field.iter() {
+            let x = value(d);
+            for &g in self.of(v) {
+                gather.set[g as usize / 64] |= 1 << (g % 64);
+                gather.value[g as usize] = x;
+            }
+        }
+        let mut out = Vec::new();
+        for (w, word) in gather.set.iter_mut().enumerate() {
+            while *word != 0 {
+                let g = w * 64 + word.trailing_zeros() as usize;
+                out.push((g as u32, gather.value[g]));
+                *word &= *word - 1;
+            }
+        }
+        out
+    }
+}
+
+/// Working space of [`Copies::values`], per glTF vertex a bit (clear between
+/// calls) and a value: the pairs come out in vertex order without a sort.
+struct Gather {
+    set: Vec<u64>,
+    value: Vec<[f32; 3]>,
+}
+
+impl Gather {
+    fn new(count: usize) -> Gather {
+        Gather { set: vec![0; count.div_ceil(64)], value: vec![[0.0; 3]; count] }
+    }
+}
+
+/// Working space of [`normal_deltas`], per mesh vertex: a displacement (zero
+/// between calls) and a mark (clear between calls).
+struct Scratch {
+    displacement: Vec<DVec3>,
+    near: Vec<bool>,
 }
 
 fn split(mesh: &Mesh, group: &Group) -> Split {
@@ -273,7 +305,10 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
         .targets
         .par_iter()
         .map_init(
-            || vec![DVec3::ZERO; mesh.positions.len()],
+            || Scratch {
+                displacement: vec![DVec3::ZERO; mesh.positions.len()],
+                near: vec![false; mesh.positions.len()],
+            },
             |scratch, t| normal_deltas(mesh, &faces, &rest_normals, &t.field, scratch),
         )
         .collect();
@@ -309,16 +344,28 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
         );
         let copies = Copies::new(mesh.positions.len(), &s);
         let count = s.vertex.len();
-        let targets: Vec<Value> = asset
-            .targets
-            .iter()
-            .zip(&target_normals)
-            .map(|(t, tn)| {
-                let dp = s.values(&copies, &t.field, |d| (d * unit).as_vec3().to_array());
-                let dn = s.values(&copies, tn, |d| d.as_vec3().to_array());
-                json!({ "POSITION": b.vec3_delta(count, &dp, true), "NORMAL": b.vec3_delta(count, &dn, false) })
-            })
-            .collect();
+        let mut targets = Vec::new();
+        // A few targets at a time in parallel: only their deltas are held at once.
+        let pairs: Vec<_> = asset.targets.iter().zip(&target_normals).collect();
+        for chunk in pairs.chunks(16) {
+            let deltas: Vec<_> = chunk
+                .par_iter()
+                .map_init(
+                    || Gather::new(count),
+                    |g, (t, tn)| {
+                        (
+                            copies.values(&t.field, |d| (d * unit).as_vec3().to_array(), g),
+                            copies.values(tn, |d| d.as_vec3().to_array(), g),
+                        )
+                    },
+                )
+                .collect();
+            for (dp, dn) in &deltas {
+                targets.push(
+                    json!({ "POSITION": b.vec3_delta(count, dp, true), "NORMAL": b.vec3_delta(count, dn, false) }),
+                );
+            }
+        }
         let mut prim = json!({ "attributes": attributes, "indices": indices, "material": Part::ALL.iter().position(|p| *p == part).expect("every part has a material"), "mode": 4,
             "extras": { "facebake": { "group": group.name } } });
         if !targets.is_empty() {
@@ -356,25 +403,31 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
 
 /// The normal at `field` minus the rest normal, sparse: recomputed only for the
 /// vertices that share a face with a moved one (the others' faces do not change,
-/// so their delta is exactly zero), zero deltas left out. `scratch` holds zeros,
-/// one per mesh vertex, and does again on return.
+/// so their delta is exactly zero), zero deltas left out.
 fn normal_deltas(
     mesh: &Mesh,
     faces: &VertexFaces,
     rest_normals: &[DVec3],
     field: &SparseField,
-    scratch: &mut [DVec3],
+    scratch: &mut Scratch,
 ) -> SparseField {
-    let mut near: Vec<u32> =
-        field.vertices.iter().flat_map(|&v| faces.of(v)).flat_map(|&f| mesh.face(f as usize)).copied().collect();
-    near.sort_unstable();
-    near.dedup();
-    for (v, d) in field.iter() {
-        scratch[v as usize] = d;
+    let mut near = Vec::new();
+    for &f in field.vertices.iter().flat_map(|&v| faces.of(v)) {
+        for &u in mesh.face(f as usize) {
+            if !scratch.near[u as usize] {
+                scratch.near[u as usize] = true;
+                near.push(u);
+            }
+        }
     }
-    let posed = |u: u32| mesh.positions[u as usize] + scratch[u as usize];
+    near.sort_unstable();
+    for (v, d) in field.iter() {
+        scratch.displacement[v as usize] = d;
+    }
+    let displacement = &scratch.displacement;
+    let posed = |u: u32| mesh.positions[u as usize] + displacement[u as usize];
     let mut out = SparseField::default();
-    for v in near {
+    for &v in &near {
         let delta = mesh.vertex_normal(faces, v, posed) - rest_normals[v as usize];
         if delta != DVec3::ZERO {
             out.vertices.push(v);
@@ -382,7 +435,10 @@ fn normal_deltas(
         }
     }
     for &v in &field.vertices {
-        scratch[v as usize] = DVec3::ZERO;
+        scratch.displacement[v as usize] = DVec3::ZERO;
+    }
+    for &u in &near {
+        scratch.near[u as usize] = false;
     }
     out
 }
