@@ -40,6 +40,32 @@ pub struct TargetDeltas {
 }
 
 impl TargetDeltas {
+    /// Adds vertex `v` (above those already held) unless both deltas are zero.
+    fn push(&mut self, v: u32, position: [f32; 3], normal: [f32; 3]) {
+        if position != [0.0; 3] || normal != [0.0; 3] {
+            self.vertices.push(v);
+            self.positions.push(position);
+            self.normals.push(normal);
+        }
+    }
+
+    /// The deltas of sparse position and normal values, `(vertex, value)` pairs
+    /// each ascending.
+    fn merged(positions: &[(u32, [f32; 3])], normals: &[(u32, [f32; 3])]) -> TargetDeltas {
+        let mut out = TargetDeltas::default();
+        let (mut p, mut n) = (positions.iter().peekable(), normals.iter().peekable());
+        loop {
+            let at = |x: Option<&&(u32, [f32; 3])>| x.map_or(u32::MAX, |x| x.0);
+            let v = at(p.peek()).min(at(n.peek()));
+            if v == u32::MAX {
+                return out;
+            }
+            let dp = p.next_if(|x| x.0 == v).map_or([0.0; 3], |x| x.1);
+            let dn = n.next_if(|x| x.0 == v).map_or([0.0; 3], |x| x.1);
+            out.push(v, dp, dn);
+        }
+    }
+
     /// Position and normal deltas on all `count` vertices (zero elsewhere).
     pub fn dense(&self, count: usize) -> (Vec<[f32; 3]>, Vec<[f32; 3]>) {
         let (mut p, mut n) = (vec![[0.0; 3]; count], vec![[0.0; 3]; count]);
@@ -116,7 +142,8 @@ pub fn stored_rig(imported: &Imported, path: &Path) -> Result<(String, String)> 
 /// Reads and checks a .glb/.gltf file and its buffers (size limits, GLB header,
 /// accessors inside their buffers, buffer URIs beside the file); errors name it.
 /// Any glTF 2.0 file is read as the specification says, also where the `gltf`
-/// crate would refuse or panic: see `patch`; the notes say what was read so.
+/// crate would refuse or panic: see `patch`; the notes say what was read so. The
+/// GLB's BIN chunk is in the buffers (the returned `blob` is `None`).
 pub fn open(path: &Path) -> Result<(Gltf, Vec<Vec<u8>>, Vec<String>)> {
     let origin = path.display().to_string();
     let bad = |m: String| Error::input(&origin, m);
@@ -124,8 +151,18 @@ pub fn open(path: &Path) -> Result<(Gltf, Vec<Vec<u8>>, Vec<String>)> {
     check_glb_header(&bytes).map_err(bad)?;
     let not_gltf = |e: String| bad(format!("not a valid glTF 2.0 file: {}", shorten(&e)));
     let (json, blob) = if bytes.starts_with(b"glTF") {
-        let glb = gltf::Glb::from_slice(&bytes).map_err(|e| not_gltf(e.to_string()))?;
-        (glb.json.into_owned(), glb.bin.map(|b| b.into_owned()))
+        let (json, bin) = {
+            let glb = gltf::Glb::from_slice(&bytes).map_err(|e| not_gltf(e.to_string()))?;
+            (glb.json.into_owned(), glb.bin.map(|b| (b.as_ptr() as usize - bytes.as_ptr() as usize, b.len())))
+        };
+        // The BIN chunk moved to the front of the file's own bytes: no copy of it.
+        let blob = bin.map(|(at, len)| {
+            let mut bytes = bytes;
+            bytes.copy_within(at..at + len, 0);
+            bytes.truncate(len);
+            bytes
+        });
+        (json, blob)
     } else {
         (bytes, None)
     };
@@ -142,8 +179,8 @@ pub fn open(path: &Path) -> Result<(Gltf, Vec<Vec<u8>>, Vec<String>)> {
     // gltf-json's validation indexes `accessors` by each primitive's POSITION before
     // checking that index, so it is checked first here.
     check_position_indices(&root).map_err(bad)?;
-    let gltf = Gltf { document: gltf::Document::from_json(root).map_err(|e| not_gltf(e.to_string()))?, blob };
-    let buffers = load_buffers(&gltf, path, patched.zeros).map_err(bad)?;
+    let gltf = Gltf { document: gltf::Document::from_json(root).map_err(|e| not_gltf(e.to_string()))?, blob: None };
+    let buffers = load_buffers(&gltf, path, patched.zeros, blob).map_err(bad)?;
     check_accessors(&gltf, &buffers).map_err(bad)?;
     Ok((gltf, buffers, patched.notes))
 }
@@ -184,6 +221,10 @@ pub fn read(path: &Path) -> Result<Imported> {
                 let at = format!("meshes[0].primitives[{pi}].targets[{ti}]");
                 let p = read_vec3(mt.positions(), pos, base.len()).map_err(|m| bad(format!("{at}.POSITION: {m}")))?;
                 let n = read_vec3(mt.normals(), nrm, base.len()).map_err(|m| bad(format!("{at}.NORMAL: {m}")))?;
+                let sparse = |a: Option<gltf::Accessor>| a.map_or(Some(Vec::new()), |a| sparse_vec3(&a, &buffers));
+                if let (Some(sp), Some(sn)) = (sparse(mt.positions()), sparse(mt.normals())) {
+                    return Ok(TargetDeltas::merged(&sp, &sn));
+                }
                 let mut deltas = TargetDeltas::default();
                 let (mut p, mut n) = (p.map(Iterator::fuse), n.map(Iterator::fuse));
                 for i in 0..base.len() as u32 {
@@ -193,11 +234,7 @@ pub fn read(path: &Path) -> Result<Imported> {
                         let what = if dp.is_none() { "POSITION" } else { "NORMAL" };
                         return Err(bad(format!("{at}.{what}: {i} elements for {} vertices", base.len())));
                     };
-                    if dp != [0.0; 3] || dn != [0.0; 3] {
-                        deltas.vertices.push(i);
-                        deltas.positions.push(dp);
-                        deltas.normals.push(dn);
-                    }
+                    deltas.push(i, dp, dn);
                 }
                 for (what, extra) in [
                     ("POSITION", p.is_some_and(|mut p| p.next().is_some())),
@@ -519,6 +556,38 @@ fn read_vec3<I: Iterator<Item = [f32; 3]>>(
     }
 }
 
+/// The `(element, value)` pairs of a VEC3 FLOAT accessor that has sparse data and
+/// no bufferView (as `bake` writes targets), read from the buffers as stored;
+/// `None` for any other accessor, or sparse indices that do not ascend strictly
+/// within the count (those are read by walking every element). The accessor's
+/// type and every byte's place in its buffer were checked before
+/// ([`float_vec3`], [`check_accessors`]).
+fn sparse_vec3(accessor: &gltf::Accessor, buffers: &[Vec<u8>]) -> Option<Vec<(u32, [f32; 3])>> {
+    let s = accessor.sparse().filter(|_| accessor.view().is_none())?;
+    let bytes = |view: gltf::buffer::View, offset: usize| {
+        &buffers[view.buffer().index()][view.offset() + offset..view.offset() + view.length()]
+    };
+    let (ib, vb) = (bytes(s.indices().view(), s.indices().offset()), bytes(s.values().view(), s.values().offset()));
+    let width = s.indices().index_type().size();
+    let mut out: Vec<(u32, [f32; 3])> = Vec::with_capacity(s.count());
+    for (i, v) in ib.chunks_exact(width).zip(vb.chunks_exact(12)).take(s.count()) {
+        let index = match *i {
+            [a] => u32::from(a),
+            [a, b] => u32::from(u16::from_le_bytes([a, b])),
+            [a, b, c, d] => u32::from_le_bytes([a, b, c, d]),
+            _ => return None,
+        };
+        if index as usize >= accessor.count() || out.last().is_some_and(|l| l.0 >= index) {
+            return None;
+        }
+        out.push((
+            index,
+            std::array::from_fn(|k| f32::from_le_bytes([v[4 * k], v[4 * k + 1], v[4 * k + 2], v[4 * k + 3]])),
+        ));
+    }
+    (out.len() == s.count()).then_some(out)
+}
+
 /// Positions and normals must be VEC3 FLOAT: the gltf crate reads them as such
 /// whatever the accessor says, and panics when a smaller type sits in a narrow
 /// byteStride.
@@ -569,9 +638,14 @@ fn check_position_indices(root: &gltf::json::Root) -> std::result::Result<(), St
     Ok(())
 }
 
-/// Buffer contents: the GLB blob, or files beside the glTF (no absolute paths, no
-/// `..`, no URI schemes).
-fn load_buffers(gltf: &Gltf, path: &Path, zeros: Option<(usize, usize)>) -> std::result::Result<Vec<Vec<u8>>, String> {
+/// Buffer contents: the GLB blob (moved in, not copied), or files beside the glTF
+/// (no absolute paths, no `..`, no URI schemes).
+fn load_buffers(
+    gltf: &Gltf,
+    path: &Path,
+    zeros: Option<(usize, usize)>,
+    mut blob: Option<Vec<u8>>,
+) -> std::result::Result<Vec<Vec<u8>>, String> {
     let dir = path.parent().unwrap_or(Path::new("."));
     gltf.buffers()
         .map(|b| {
@@ -581,7 +655,7 @@ fn load_buffers(gltf: &Gltf, path: &Path, zeros: Option<(usize, usize)>) -> std:
                     data_uri(uri).map_err(|m| format!("buffers[{}].uri: {m}", b.index()))?
                 }
                 gltf::buffer::Source::Bin => {
-                    gltf.blob.clone().ok_or("buffers[0] refers to a GLB BIN chunk the file does not have")?
+                    blob.take().ok_or("buffers[0] refers to a GLB BIN chunk the file does not have")?
                 }
                 gltf::buffer::Source::Uri(uri) => {
                     let rel = Path::new(uri);
