@@ -380,10 +380,11 @@ struct FileVertices {
     rest_angle: Vec<f64>,
     /// File vertices with a normal by `rest_angle`, largest first.
     by_rest_angle: Vec<u32>,
-    /// Per target: (file vertex, position delta, normal delta), either non-zero.
-    deltas: Vec<Vec<(u32, DVec3, DVec3)>>,
+    /// Per target: (file vertex, position delta, normal delta), either non-zero,
+    /// as the file stores them (float32: 28 bytes each).
+    deltas: Vec<Vec<(u32, [f32; 3], [f32; 3])>>,
     /// Per target: (file vertex, position delta), non-zero.
-    position_deltas: Vec<Vec<(u32, DVec3)>>,
+    position_deltas: Vec<Vec<(u32, [f32; 3])>>,
     /// Per file vertex: some target of the file or some muscle or the jaw of the
     /// model moves it ("active").
     active: Vec<bool>,
@@ -409,7 +410,6 @@ impl FileVertices {
         nonlinear: &NonLinear,
     ) -> FileVertices {
         let unit = l.mesh.unit_m;
-        let f64s = |p: &[f32; 3]| DVec3::from(p.map(f64::from));
         let mesh_vertex: Vec<u32> = m.vertex.iter().flatten().copied().collect();
         let mut copy_start = vec![0u32; l.mesh.positions.len() + 1];
         for &v in &mesh_vertex {
@@ -440,24 +440,24 @@ impl FileVertices {
             .into_par_iter()
             .map(|j| {
                 let mut g = 0u32;
-                let mut out = Vec::new();
+                let mut out = Vec::with_capacity(imported.primitives.iter().map(|p| p.targets[j].vertices.len()).sum());
                 for p in &imported.primitives {
                     let t = &p.targets[j];
                     for (i, &v) in t.vertices.iter().enumerate() {
-                        out.push((g + v, f64s(&t.positions[i]), f64s(&t.normals[i])));
+                        out.push((g + v, t.positions[i], t.normals[i]));
                     }
                     g += p.base.len() as u32;
                 }
                 out
             })
-            .collect::<Vec<Vec<(u32, DVec3, DVec3)>>>();
+            .collect::<Vec<Vec<(u32, [f32; 3], [f32; 3])>>>();
         let mut moves = vec![false; l.model.rest.len()];
         for &v in fields.iter().flat_map(|f| &f.vertices).chain(&nonlinear.vertices) {
             moves[v as usize] = true;
         }
         let mut active_file = vec![false; mesh_vertex.len()];
         for &(g, dp, _) in deltas.iter().flatten() {
-            if dp != DVec3::ZERO {
+            if dp != [0.0; 3] {
                 active_file[g as usize] = true;
                 moves[mesh_vertex[g as usize] as usize] = true;
             }
@@ -470,10 +470,8 @@ impl FileVertices {
             still.sum_sq += rest_err[g as usize] * rest_err[g as usize];
             still.offer(rest_err[g as usize], g);
         }
-        let position_deltas = deltas
-            .iter()
-            .map(|d| d.iter().filter(|x| x.1 != DVec3::ZERO).map(|&(g, dp, _)| (g, dp)).collect())
-            .collect();
+        let position_deltas =
+            deltas.iter().map(|d| d.iter().filter(|x| x.1 != [0.0; 3]).map(|&(g, dp, _)| (g, dp)).collect()).collect();
         FileVertices {
             position_deltas,
             by_rest_err: largest_first(&rest_err, |g| active_file[g]),
@@ -502,6 +500,11 @@ impl FileVertices {
     fn copies(&self, v: u32) -> &[u32] {
         &self.copy[self.copy_start[v as usize] as usize..self.copy_start[v as usize + 1] as usize]
     }
+}
+
+/// A float32 vector of the file, as f64 (exactly).
+fn f64s(p: &[f32; 3]) -> DVec3 {
+    DVec3::from(p.map(f64::from))
 }
 
 /// The angle between `n` (normalised here) and the unit normal `want`, degrees.
@@ -809,8 +812,8 @@ fn compare_targets(c: &Context, records: &[(String, TargetSet, PoseRecord)], ori
                 s.begin();
                 for &(g, dp, dn) in &f.deltas[j] {
                     s.touch(g);
-                    s.got[g as usize] = dp;
-                    s.got_normal[g as usize] = dn;
+                    s.got[g as usize] = f64s(&dp);
+                    s.got_normal[g as usize] = f64s(&dn);
                 }
                 s.pose(c, &pose);
                 s.touch_moved(f);
@@ -905,7 +908,7 @@ impl ClipPlan {
         let each_term = |add: &mut dyn FnMut(u32, u32, DVec3)| {
             for (a, &j) in targets.iter().enumerate() {
                 for &(g, dp) in &f.position_deltas[j] {
-                    add(g, a as u32, dp);
+                    add(g, a as u32, f64s(&dp));
                 }
             }
             for (b, &m) in muscles.iter().enumerate() {

@@ -52,7 +52,13 @@ impl TargetDeltas {
     /// The deltas of sparse position and normal values, `(vertex, value)` pairs
     /// each ascending.
     fn merged(positions: &[(u32, [f32; 3])], normals: &[(u32, [f32; 3])]) -> TargetDeltas {
-        let mut out = TargetDeltas::default();
+        // At least as many vertices as either list has, usually no more.
+        let capacity = positions.len().max(normals.len());
+        let mut out = TargetDeltas {
+            vertices: Vec::with_capacity(capacity),
+            positions: Vec::with_capacity(capacity),
+            normals: Vec::with_capacity(capacity),
+        };
         let (mut p, mut n) = (positions.iter().peekable(), normals.iter().peekable());
         loop {
             let at = |x: Option<&&(u32, [f32; 3])>| x.map_or(u32::MAX, |x| x.0);
