@@ -463,6 +463,9 @@ fn run_one(jobs: &BakeJobs, job: &Entry, progress: &Progress) -> Result<Outcome>
         "checks": { "bake": { "passed": true } },
     });
     let mut verdict = String::new();
+    // The targets are in the file now: validation reads them from there.
+    let counts = (baked.targets.len(), baked.clips.len());
+    drop(baked);
     if jobs.validate {
         step.next("re-importing and validating");
         let mut v = validate::validate_file(&path, &l).map_err(|e| renamed(e, &path, &final_path))?;
@@ -489,8 +492,8 @@ fn run_one(jobs: &BakeJobs, job: &Entry, progress: &Progress) -> Result<Outcome>
     let line = format!(
         "{}: {} targets, {} clips, {:.2} MB, {:.1} s{verdict}; report {}",
         final_path.display(),
-        baked.targets.len(),
-        baked.clips.len(),
+        counts.0,
+        counts.1,
         bytes as f64 / 1e6,
         timer.seconds(),
         report_final.display()

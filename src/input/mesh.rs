@@ -287,7 +287,7 @@ impl Mesh {
 
     /// The area-weighted normal of face `f` (not normalised), Newell's method:
     /// robust for non-planar quads.
-    fn face_normal(&self, f: usize, position: impl Fn(u32) -> DVec3) -> DVec3 {
+    pub fn face_normal(&self, f: usize, position: impl Fn(u32) -> DVec3) -> DVec3 {
         let c = self.face(f);
         let mut fnorm = DVec3::ZERO;
         for i in 0..c.len() {
@@ -324,9 +324,16 @@ impl Mesh {
     /// order): where a pose moves a few vertices, only the normals of the vertices
     /// sharing a face with them change.
     pub fn vertex_normal(&self, faces: &VertexFaces, v: u32, position: impl Fn(u32) -> DVec3) -> DVec3 {
+        Mesh::vertex_normal_of(faces, v, |f| self.face_normal(f as usize, &position))
+    }
+
+    /// [`Mesh::vertex_normal`] from the normals of the faces around `v`
+    /// ([`Mesh::face_normal`] of each, by face index), for callers that compute
+    /// each face's normal once for all its vertices.
+    pub fn vertex_normal_of(faces: &VertexFaces, v: u32, mut face_normal: impl FnMut(u32) -> DVec3) -> DVec3 {
         let mut n = DVec3::ZERO;
         for &f in faces.of(v) {
-            n += self.face_normal(f as usize, &position);
+            n += face_normal(f);
         }
         n.try_normalize().unwrap_or(DVec3::Y)
     }

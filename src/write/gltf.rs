@@ -260,11 +260,26 @@ impl Gather {
     }
 }
 
-/// Working space of [`normal_deltas`], per mesh vertex: a displacement (zero
-/// between calls) and a mark (clear between calls).
+/// Working space of [`normal_deltas`], per mesh vertex a displacement (zero
+/// between calls) and a mark, per face a mark and its normal (marks clear between
+/// calls).
 struct Scratch {
     displacement: Vec<DVec3>,
     near: Vec<bool>,
+    face_done: Vec<bool>,
+    face_normal: Vec<DVec3>,
+}
+
+impl Scratch {
+    fn new(mesh: &Mesh) -> Scratch {
+        let (n, f) = (mesh.positions.len(), mesh.face_count());
+        Scratch {
+            displacement: vec![DVec3::ZERO; n],
+            near: vec![false; n],
+            face_done: vec![false; f],
+            face_normal: vec![DVec3::ZERO; f],
+        }
+    }
 }
 
 fn split(mesh: &Mesh, group: &Group) -> Split {
@@ -304,13 +319,7 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
     let target_normals: Vec<SparseField> = asset
         .targets
         .par_iter()
-        .map_init(
-            || Scratch {
-                displacement: vec![DVec3::ZERO; mesh.positions.len()],
-                near: vec![false; mesh.positions.len()],
-            },
-            |scratch, t| normal_deltas(mesh, &faces, &rest_normals, &t.field, scratch),
-        )
+        .map_init(|| Scratch::new(mesh), |scratch, t| normal_deltas(mesh, &faces, &rest_normals, &t.field, scratch))
         .collect();
     let mut b = Builder { dense: asset.dense, ..Builder::default() };
     let mut primitives = Vec::new();
@@ -424,15 +433,28 @@ fn normal_deltas(
     for (v, d) in field.iter() {
         scratch.displacement[v as usize] = d;
     }
-    let displacement = &scratch.displacement;
+    // Each face's normal once, for all of its vertices.
+    let Scratch { displacement, face_done, face_normal, .. } = &mut *scratch;
     let posed = |u: u32| mesh.positions[u as usize] + displacement[u as usize];
+    let mut done = Vec::new();
     let mut out = SparseField::default();
     for &v in &near {
-        let delta = mesh.vertex_normal(faces, v, posed) - rest_normals[v as usize];
+        let normal = Mesh::vertex_normal_of(faces, v, |f| {
+            if !face_done[f as usize] {
+                face_done[f as usize] = true;
+                face_normal[f as usize] = mesh.face_normal(f as usize, posed);
+                done.push(f);
+            }
+            face_normal[f as usize]
+        });
+        let delta = normal - rest_normals[v as usize];
         if delta != DVec3::ZERO {
             out.vertices.push(v);
             out.displacement.push(delta);
         }
+    }
+    for f in done {
+        face_done[f as usize] = false;
     }
     for &v in &field.vertices {
         scratch.displacement[v as usize] = DVec3::ZERO;
