@@ -21,7 +21,7 @@ use serde::Serialize;
 use crate::bake::clips::Clip;
 use crate::bake::targets::{PoseRecord, TargetSet};
 use crate::error::{Error, Result};
-use crate::input::mesh::VertexFaces;
+use crate::input::mesh::{Mesh, VertexFaces};
 use crate::input::Loaded;
 use crate::model::{JawLevers, Pose, SparseField};
 use read::Imported;
@@ -580,6 +580,9 @@ struct Scratch {
     near: Vec<u32>,
     near_mark: Vec<u32>,
     normal: Vec<DVec3>,
+    /// Per face, its normal in this sample once computed (marked).
+    face_mark: Vec<u32>,
+    face_normal: Vec<DVec3>,
     /// File displacement (position, normal) per file vertex, metres.
     got: Vec<DVec3>,
     got_normal: Vec<DVec3>,
@@ -594,7 +597,7 @@ struct Scratch {
 }
 
 impl Scratch {
-    fn new(mesh_vertices: usize, file_vertices: usize) -> Scratch {
+    fn new(mesh_vertices: usize, file_vertices: usize, faces: usize) -> Scratch {
         Scratch {
             disp: vec![DVec3::ZERO; mesh_vertices],
             moved: Vec::new(),
@@ -602,6 +605,8 @@ impl Scratch {
             near: Vec::new(),
             near_mark: vec![0; mesh_vertices],
             normal: vec![DVec3::ZERO; mesh_vertices],
+            face_mark: vec![0; faces],
+            face_normal: vec![DVec3::ZERO; faces],
             got: vec![DVec3::ZERO; file_vertices],
             got_normal: vec![DVec3::ZERO; file_vertices],
             touched: Vec::new(),
@@ -686,8 +691,17 @@ impl Scratch {
         let rest = &l.model.rest;
         for i in 0..self.near.len() {
             let v = self.near[i];
-            let disp = &self.disp;
-            self.normal[v as usize] = l.mesh.vertex_normal(faces, v, |u| rest[u as usize] + disp[u as usize]);
+            let (disp, epoch) = (&self.disp, self.epoch);
+            let (face_mark, face_normal) = (&mut self.face_mark, &mut self.face_normal);
+            // Each face's normal once per sample, for all of its vertices.
+            self.normal[v as usize] = Mesh::vertex_normal_of(faces, v, |face| {
+                if face_mark[face as usize] != epoch {
+                    face_mark[face as usize] = epoch;
+                    face_normal[face as usize] =
+                        l.mesh.face_normal(face as usize, |u| rest[u as usize] + disp[u as usize]);
+                }
+                face_normal[face as usize]
+            });
             for &g in f.copies(v) {
                 self.touch(g);
             }
@@ -763,12 +777,13 @@ struct Pool {
     free: std::sync::Mutex<Vec<Scratch>>,
     mesh_vertices: usize,
     file_vertices: usize,
+    faces: usize,
 }
 
 impl Pool {
     fn with<R>(&self, work: impl FnOnce(&mut Scratch) -> R) -> R {
         let taken = self.free.lock().expect("scratch pool").pop();
-        let mut s = taken.unwrap_or_else(|| Scratch::new(self.mesh_vertices, self.file_vertices));
+        let mut s = taken.unwrap_or_else(|| Scratch::new(self.mesh_vertices, self.file_vertices, self.faces));
         let r = work(&mut s);
         self.free.lock().expect("scratch pool").push(s);
         r
@@ -796,6 +811,7 @@ impl<'a> Context<'a> {
             free: std::sync::Mutex::new(Vec::new()),
             mesh_vertices: l.model.rest.len(),
             file_vertices: file.len(),
+            faces: l.mesh.face_count(),
         };
         Context { l, fields, nonlinear, faces: l.mesh.vertex_faces(), rest_normals, file, pool }
     }
