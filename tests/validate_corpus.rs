@@ -860,3 +860,69 @@ fn fuzzed_gltf_never_crashes_the_reader() {
     assert!(crashed.is_empty(), "inputs that crashed the reader (kept): {crashed:?}");
     assert!(start.elapsed() < Duration::from_secs(120), "took {:?}", start.elapsed());
 }
+
+/// Targets read sparse (straight from the sparse accessors) are what the gltf
+/// crate's own dense reader gives, and what the same bake written densely (every
+/// target a bufferView, read by walking it) gives.
+#[test]
+fn sparse_targets_read_as_the_gltf_crate_and_the_dense_file_give_them() {
+    let v = valid();
+    let imported = facebake::validate::read::read(&v.path).expect("reads");
+    let doc = gltf::Gltf::from_slice(&v.bytes).unwrap();
+    let blob = doc.blob.clone().unwrap();
+    let mesh = doc.meshes().next().unwrap();
+    let mut moved = 0;
+    for (p, prim) in imported.primitives.iter().zip(mesh.primitives()) {
+        let reader = prim.reader(|_| Some(&blob[..]));
+        for (t, (pos, nrm, _)) in p.targets.iter().zip(reader.read_morph_targets()) {
+            let n = p.base.len();
+            let crate_pos: Vec<[f32; 3]> = pos.map_or(vec![[0.0; 3]; n], |i| i.collect());
+            let crate_nrm: Vec<[f32; 3]> = nrm.map_or(vec![[0.0; 3]; n], |i| i.collect());
+            assert_eq!(t.dense(n), (crate_pos, crate_nrm), "{}", p.group);
+            assert!(t.vertices.windows(2).all(|w| w[0] < w[1]));
+            assert!(t.positions.iter().zip(&t.normals).all(|(a, b)| *a != [0.0; 3] || *b != [0.0; 3]));
+            moved += t.vertices.len();
+        }
+    }
+    assert!(moved > 0);
+    let (json, mut bin) = {
+        let g = split(&v.bytes);
+        (g.json, g.bin)
+    };
+    // The same asset with every target dense: each sparse accessor replaced by a
+    // bufferView of its values on every vertex.
+    let mut dense_json = json.clone();
+    let accessors = dense_json["accessors"].as_array_mut().unwrap();
+    let views = json["bufferViews"].as_array().unwrap().len();
+    let mut new_views = Vec::new();
+    for a in accessors.iter_mut().filter(|a| a.get("sparse").is_some()) {
+        let count = a["count"].as_u64().unwrap() as usize;
+        let s = a["sparse"].clone();
+        let view = |v: &Value| &json["bufferViews"][v["bufferView"].as_u64().unwrap() as usize];
+        let (iv, vv) = (view(&s["indices"]), view(&s["values"]));
+        let width = if s["indices"]["componentType"] == 5123 { 2 } else { 4 };
+        let mut values = vec![0f32; count * 3];
+        for k in 0..s["count"].as_u64().unwrap() as usize {
+            let i = read_index(&bin, at(iv, "byteOffset") + k * width, s["indices"]["componentType"].as_u64().unwrap());
+            for c in 0..3 {
+                let o = at(vv, "byteOffset") + (k * 3 + c) * 4;
+                values[i * 3 + c] = f32::from_le_bytes(bin[o..o + 4].try_into().unwrap());
+            }
+        }
+        while bin.len() % 4 != 0 {
+            bin.push(0);
+        }
+        new_views.push(serde_json::json!({ "buffer": 0, "byteOffset": bin.len(), "byteLength": count * 12 }));
+        bin.extend(f32s(&values));
+        a.as_object_mut().unwrap().remove("sparse");
+        a["bufferView"] = serde_json::json!(views + new_views.len() - 1);
+    }
+    dense_json["bufferViews"].as_array_mut().unwrap().extend(new_views);
+    dense_json["buffers"][0]["byteLength"] = serde_json::json!(bin.len());
+    let path = scratch("dense").join("dense.glb");
+    std::fs::write(&path, glb(&dense_json, &bin)).unwrap();
+    let walked = facebake::validate::read::read(&path).expect("dense file reads");
+    for (a, b) in imported.primitives.iter().zip(&walked.primitives) {
+        assert_eq!(a.targets, b.targets, "{}", a.group);
+    }
+}

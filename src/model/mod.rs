@@ -458,6 +458,36 @@ mod tests {
     }
 
     #[test]
+    fn a_poses_field_is_its_summed_displacement_where_it_moves() {
+        let model = builtin();
+        let mut pose = Pose::neutral(&model);
+        for (i, k) in pose.contraction.iter_mut().enumerate() {
+            *k = 0.1 + 0.01 * i as f64;
+        }
+        pose.jaw_deg = 9.0;
+        // Every muscle's displacement by its equation, then the jaw's, summed per
+        // vertex in that order (seed section 2.3).
+        let mut sum = vec![DVec3::ZERO; model.rest.len()];
+        for (m, &k) in model.muscles.iter().zip(&pose.contraction) {
+            for &v in &m.vertices {
+                sum[v as usize] += m.displacement(model.rest[v as usize], k);
+            }
+        }
+        let mut rigid = Vec::new();
+        model.rigid_field(&pose, &mut rigid);
+        for (v, d) in rigid {
+            sum[v as usize] += d;
+        }
+        let field = model.field(&pose);
+        assert!(field.vertices.windows(2).all(|w| w[0] < w[1]));
+        assert!(field.displacement.iter().all(|d| *d != DVec3::ZERO));
+        assert_eq!(field.vertices.len(), sum.iter().filter(|d| **d != DVec3::ZERO).count());
+        assert_eq!(field.dense(model.rest.len()), sum);
+        assert_eq!(model.displacements(&pose), sum);
+        assert_eq!(field.largest(), sum.iter().map(|d| d.length()).fold(0.0, f64::max));
+    }
+
+    #[test]
     fn jaw_field_is_the_jaw_part_of_a_pose() {
         let model = builtin();
         let mut field = Vec::new();

@@ -510,3 +510,24 @@ pub fn write_glb(w: &mut dyn Write, json: &Value, bin: &[u8]) -> std::io::Result
     w.write_all(bin)?;
     w.write_all(&[0; 3][..padding])
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sparse_bounds_are_the_dense_bounds() {
+        let values = [(1, [1.0, -2.0, 0.5]), (2, [-3.0, 4.0, 0.25]), (5, [0.5, 0.5, -0.5])];
+        for count in [6, 7, 9] {
+            let mut flat = vec![0.0f32; count * 3];
+            for &(i, d) in &values {
+                flat[i as usize * 3..i as usize * 3 + 3].copy_from_slice(&d);
+            }
+            assert_eq!(bounds(with_zeros(count, &values), 3), bounds(flat.chunks_exact(3), 3), "{count}");
+        }
+        assert_eq!(bounds(with_zeros(6, &values), 3), (vec![-3.0, -2.0, -0.5], vec![1.0, 4.0, 0.5]));
+        // Moved everywhere: no zero is added.
+        let all = [(0, [1.0, 1.0, 1.0]), (1, [2.0, 2.0, 2.0])];
+        assert_eq!(bounds(with_zeros(2, &all), 3), (vec![1.0; 3], vec![2.0; 3]));
+    }
+}
