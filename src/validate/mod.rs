@@ -382,7 +382,7 @@ struct FileVertices {
     by_rest_angle: Vec<u32>,
     /// Per target: (file vertex, position delta, normal delta), either non-zero,
     /// as the file stores them (float32: 28 bytes each).
-    deltas: Vec<Vec<(u32, [f32; 3], [f32; 3])>>,
+    deltas: Vec<Vec<FileDelta>>,
     /// Per target: (file vertex, position delta), non-zero.
     position_deltas: Vec<Vec<(u32, [f32; 3])>>,
     /// Per file vertex: some target of the file or some muscle or the jaw of the
@@ -450,7 +450,7 @@ impl FileVertices {
                 }
                 out
             })
-            .collect::<Vec<Vec<(u32, [f32; 3], [f32; 3])>>>();
+            .collect::<Vec<Vec<FileDelta>>>();
         let mut moves = vec![false; l.model.rest.len()];
         for &v in fields.iter().flat_map(|f| &f.vertices).chain(&nonlinear.vertices) {
             moves[v as usize] = true;
@@ -501,6 +501,10 @@ impl FileVertices {
         &self.copy[self.copy_start[v as usize] as usize..self.copy_start[v as usize + 1] as usize]
     }
 }
+
+/// One target's deltas at one file vertex: (file vertex, position delta, normal
+/// delta), float32 as the file stores them.
+type FileDelta = (u32, [f32; 3], [f32; 3]);
 
 /// A float32 vector of the file, as f64 (exactly).
 fn f64s(p: &[f32; 3]) -> DVec3 {
