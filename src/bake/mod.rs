@@ -190,7 +190,7 @@ pub fn bake(model: &FaceModel, facs: &Facs, mesh: &Mesh, s: &Settings) -> Result
     // glTF reader cannot take) from ever reaching a file.
     if let Some(t) = targets
         .iter()
-        .find(|t| t.displacement.iter().any(|d| !d.is_finite() || d.abs().max_element() > limits::MAX_COORDINATE))
+        .find(|t| t.field.displacement.iter().any(|d| !d.is_finite() || d.abs().max_element() > limits::MAX_COORDINATE))
     {
         return Err(Error::input(
             format!("rig `{}`", model.name),
@@ -344,7 +344,7 @@ pub fn write(
     let (mut json, bin) = gltf::build(&asset);
     match format {
         Format::Glb => {
-            crate::write::atomic::write_bytes(path, &gltf::glb(&json, &bin))?;
+            crate::write::atomic::write_file(path, |w| gltf::write_glb(w, &json, &bin))?;
             Ok(vec![path.to_path_buf()])
         }
         Format::Gltf => {

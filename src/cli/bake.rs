@@ -452,11 +452,8 @@ fn run_one(jobs: &BakeJobs, job: &Entry, progress: &Progress) -> Result<Outcome>
         "inputs": digests,
     });
     let unit_mm = l.mesh.unit_m * 1e3;
-    let largest = baked
-        .targets
-        .iter()
-        .map(|t| (t.name.as_str(), t.displacement.iter().map(|d| d.length()).fold(0.0, f64::max) * unit_mm))
-        .max_by(|a, b| a.1.total_cmp(&b.1));
+    let largest =
+        baked.targets.iter().map(|t| (t.name.as_str(), t.field.largest() * unit_mm)).max_by(|a, b| a.1.total_cmp(&b.1));
     let mut entry = json!({
         "mesh": stem,
         "output": final_path.display().to_string(),
@@ -466,6 +463,9 @@ fn run_one(jobs: &BakeJobs, job: &Entry, progress: &Progress) -> Result<Outcome>
         "checks": { "bake": { "passed": true } },
     });
     let mut verdict = String::new();
+    // The targets are in the file now: validation reads them from there.
+    let counts = (baked.targets.len(), baked.clips.len());
+    drop(baked);
     if jobs.validate {
         step.next("re-importing and validating");
         let mut v = validate::validate_file(&path, &l).map_err(|e| renamed(e, &path, &final_path))?;
@@ -492,8 +492,8 @@ fn run_one(jobs: &BakeJobs, job: &Entry, progress: &Progress) -> Result<Outcome>
     let line = format!(
         "{}: {} targets, {} clips, {:.2} MB, {:.1} s{verdict}; report {}",
         final_path.display(),
-        baked.targets.len(),
-        baked.clips.len(),
+        counts.0,
+        counts.1,
         bytes as f64 / 1e6,
         timer.seconds(),
         report_final.display()

@@ -48,7 +48,8 @@ impl BlendFace {
                 f.colors.extend(std::iter::repeat_n(albedo, p.base.len()));
             }
             f.triangles.extend(p.triangles.iter().map(|t| t.map(|i| i + offset)));
-            for (d, (dp, dn)) in f.deltas.iter_mut().zip(&p.targets) {
+            for (d, t) in f.deltas.iter_mut().zip(&p.targets) {
+                let (dp, dn) = t.dense(p.base.len());
                 d.0.extend(dp.iter().map(v3));
                 d.1.extend(dn.iter().map(v3));
             }
@@ -77,10 +78,11 @@ impl BlendFace {
         f.deltas = targets
             .iter()
             .map(|t| {
-                let posed: Vec<DVec3> = mesh.positions.iter().zip(&t.displacement).map(|(p, d)| *p + *d).collect();
+                let displacement = t.field.dense(mesh.positions.len());
+                let posed: Vec<DVec3> = mesh.positions.iter().zip(&displacement).map(|(p, d)| *p + *d).collect();
                 let dn =
                     mesh.vertex_normals(&posed).iter().zip(&rest_normals).map(|(n, r)| (*n - *r).as_vec3()).collect();
-                (t.displacement.iter().map(|d| d.as_vec3()).collect(), dn)
+                (displacement.iter().map(|d| d.as_vec3()).collect(), dn)
             })
             .collect();
         let (lo, hi) = mesh.bounds(mesh.group("skin").map(|g| g.vertices.clone()));

@@ -21,9 +21,9 @@ use serde::Serialize;
 use crate::bake::clips::Clip;
 use crate::bake::targets::{PoseRecord, TargetSet};
 use crate::error::{Error, Result};
-use crate::input::mesh::VertexFaces;
+use crate::input::mesh::{Mesh, VertexFaces};
 use crate::input::Loaded;
-use crate::model::{JawLevers, Pose, UnitField};
+use crate::model::{JawLevers, Pose, SparseField};
 use read::Imported;
 
 /// Tolerance for morph targets, fraction of head height.
@@ -380,10 +380,11 @@ struct FileVertices {
     rest_angle: Vec<f64>,
     /// File vertices with a normal by `rest_angle`, largest first.
     by_rest_angle: Vec<u32>,
-    /// Per target: (file vertex, position delta, normal delta), either non-zero.
-    deltas: Vec<Vec<(u32, DVec3, DVec3)>>,
+    /// Per target: (file vertex, position delta, normal delta), either non-zero,
+    /// as the file stores them (float32: 28 bytes each).
+    deltas: Vec<Vec<FileDelta>>,
     /// Per target: (file vertex, position delta), non-zero.
-    position_deltas: Vec<Vec<(u32, DVec3)>>,
+    position_deltas: Vec<Vec<(u32, [f32; 3])>>,
     /// Per file vertex: some target of the file or some muscle or the jaw of the
     /// model moves it ("active").
     active: Vec<bool>,
@@ -405,11 +406,10 @@ impl FileVertices {
         m: &Matching,
         l: &Loaded,
         rest_normals: &[DVec3],
-        fields: &[UnitField],
+        fields: &[SparseField],
         nonlinear: &NonLinear,
     ) -> FileVertices {
         let unit = l.mesh.unit_m;
-        let f64s = |p: &[f32; 3]| DVec3::from(p.map(f64::from));
         let mesh_vertex: Vec<u32> = m.vertex.iter().flatten().copied().collect();
         let mut copy_start = vec![0u32; l.mesh.positions.len() + 1];
         for &v in &mesh_vertex {
@@ -440,26 +440,24 @@ impl FileVertices {
             .into_par_iter()
             .map(|j| {
                 let mut g = 0u32;
-                let mut out = Vec::new();
+                let mut out = Vec::with_capacity(imported.primitives.iter().map(|p| p.targets[j].vertices.len()).sum());
                 for p in &imported.primitives {
-                    let (dp, dn) = &p.targets[j];
-                    for i in 0..p.base.len() {
-                        if dp[i] != [0.0; 3] || dn[i] != [0.0; 3] {
-                            out.push((g, f64s(&dp[i]), f64s(&dn[i])));
-                        }
-                        g += 1;
+                    let t = &p.targets[j];
+                    for (i, &v) in t.vertices.iter().enumerate() {
+                        out.push((g + v, t.positions[i], t.normals[i]));
                     }
+                    g += p.base.len() as u32;
                 }
                 out
             })
-            .collect::<Vec<Vec<(u32, DVec3, DVec3)>>>();
+            .collect::<Vec<Vec<FileDelta>>>();
         let mut moves = vec![false; l.model.rest.len()];
         for &v in fields.iter().flat_map(|f| &f.vertices).chain(&nonlinear.vertices) {
             moves[v as usize] = true;
         }
         let mut active_file = vec![false; mesh_vertex.len()];
         for &(g, dp, _) in deltas.iter().flatten() {
-            if dp != DVec3::ZERO {
+            if dp != [0.0; 3] {
                 active_file[g as usize] = true;
                 moves[mesh_vertex[g as usize] as usize] = true;
             }
@@ -472,10 +470,8 @@ impl FileVertices {
             still.sum_sq += rest_err[g as usize] * rest_err[g as usize];
             still.offer(rest_err[g as usize], g);
         }
-        let position_deltas = deltas
-            .iter()
-            .map(|d| d.iter().filter(|x| x.1 != DVec3::ZERO).map(|&(g, dp, _)| (g, dp)).collect())
-            .collect();
+        let position_deltas =
+            deltas.iter().map(|d| d.iter().filter(|x| x.1 != [0.0; 3]).map(|&(g, dp, _)| (g, dp)).collect()).collect();
         FileVertices {
             position_deltas,
             by_rest_err: largest_first(&rest_err, |g| active_file[g]),
@@ -504,6 +500,15 @@ impl FileVertices {
     fn copies(&self, v: u32) -> &[u32] {
         &self.copy[self.copy_start[v as usize] as usize..self.copy_start[v as usize + 1] as usize]
     }
+}
+
+/// One target's deltas at one file vertex: (file vertex, position delta, normal
+/// delta), float32 as the file stores them.
+type FileDelta = (u32, [f32; 3], [f32; 3]);
+
+/// A float32 vector of the file, as f64 (exactly).
+fn f64s(p: &[f32; 3]) -> DVec3 {
+    DVec3::from(p.map(f64::from))
 }
 
 /// The angle between `n` (normalised here) and the unit normal `want`, degrees.
@@ -579,6 +584,9 @@ struct Scratch {
     near: Vec<u32>,
     near_mark: Vec<u32>,
     normal: Vec<DVec3>,
+    /// Per face, its normal in this sample once computed (marked).
+    face_mark: Vec<u32>,
+    face_normal: Vec<DVec3>,
     /// File displacement (position, normal) per file vertex, metres.
     got: Vec<DVec3>,
     got_normal: Vec<DVec3>,
@@ -593,7 +601,7 @@ struct Scratch {
 }
 
 impl Scratch {
-    fn new(mesh_vertices: usize, file_vertices: usize) -> Scratch {
+    fn new(mesh_vertices: usize, file_vertices: usize, faces: usize) -> Scratch {
         Scratch {
             disp: vec![DVec3::ZERO; mesh_vertices],
             moved: Vec::new(),
@@ -601,6 +609,8 @@ impl Scratch {
             near: Vec::new(),
             near_mark: vec![0; mesh_vertices],
             normal: vec![DVec3::ZERO; mesh_vertices],
+            face_mark: vec![0; faces],
+            face_normal: vec![DVec3::ZERO; faces],
             got: vec![DVec3::ZERO; file_vertices],
             got_normal: vec![DVec3::ZERO; file_vertices],
             touched: Vec::new(),
@@ -685,8 +695,17 @@ impl Scratch {
         let rest = &l.model.rest;
         for i in 0..self.near.len() {
             let v = self.near[i];
-            let disp = &self.disp;
-            self.normal[v as usize] = l.mesh.vertex_normal(faces, v, |u| rest[u as usize] + disp[u as usize]);
+            let (disp, epoch) = (&self.disp, self.epoch);
+            let (face_mark, face_normal) = (&mut self.face_mark, &mut self.face_normal);
+            // Each face's normal once per sample, for all of its vertices.
+            self.normal[v as usize] = Mesh::vertex_normal_of(faces, v, |face| {
+                if face_mark[face as usize] != epoch {
+                    face_mark[face as usize] = epoch;
+                    face_normal[face as usize] =
+                        l.mesh.face_normal(face as usize, |u| rest[u as usize] + disp[u as usize]);
+                }
+                face_normal[face as usize]
+            });
             for &g in f.copies(v) {
                 self.touch(g);
             }
@@ -762,12 +781,13 @@ struct Pool {
     free: std::sync::Mutex<Vec<Scratch>>,
     mesh_vertices: usize,
     file_vertices: usize,
+    faces: usize,
 }
 
 impl Pool {
     fn with<R>(&self, work: impl FnOnce(&mut Scratch) -> R) -> R {
         let taken = self.free.lock().expect("scratch pool").pop();
-        let mut s = taken.unwrap_or_else(|| Scratch::new(self.mesh_vertices, self.file_vertices));
+        let mut s = taken.unwrap_or_else(|| Scratch::new(self.mesh_vertices, self.file_vertices, self.faces));
         let r = work(&mut s);
         self.free.lock().expect("scratch pool").push(s);
         r
@@ -779,7 +799,7 @@ impl Pool {
 struct Context<'a> {
     l: &'a Loaded,
     file: FileVertices,
-    fields: Vec<UnitField>,
+    fields: Vec<SparseField>,
     nonlinear: NonLinear,
     rest_normals: Vec<DVec3>,
     faces: VertexFaces,
@@ -795,6 +815,7 @@ impl<'a> Context<'a> {
             free: std::sync::Mutex::new(Vec::new()),
             mesh_vertices: l.model.rest.len(),
             file_vertices: file.len(),
+            faces: l.mesh.face_count(),
         };
         Context { l, fields, nonlinear, faces: l.mesh.vertex_faces(), rest_normals, file, pool }
     }
@@ -811,8 +832,8 @@ fn compare_targets(c: &Context, records: &[(String, TargetSet, PoseRecord)], ori
                 s.begin();
                 for &(g, dp, dn) in &f.deltas[j] {
                     s.touch(g);
-                    s.got[g as usize] = dp;
-                    s.got_normal[g as usize] = dn;
+                    s.got[g as usize] = f64s(&dp);
+                    s.got_normal[g as usize] = f64s(&dn);
                 }
                 s.pose(c, &pose);
                 s.touch_moved(f);
@@ -907,7 +928,7 @@ impl ClipPlan {
         let each_term = |add: &mut dyn FnMut(u32, u32, DVec3)| {
             for (a, &j) in targets.iter().enumerate() {
                 for &(g, dp) in &f.position_deltas[j] {
-                    add(g, a as u32, dp);
+                    add(g, a as u32, f64s(&dp));
                 }
             }
             for (b, &m) in muscles.iter().enumerate() {

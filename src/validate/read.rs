@@ -27,8 +27,61 @@ const CHANNEL_PATHS: [&str; 4] = ["translation", "rotation", "scale", "weights"]
 const UNREADABLE_EXTENSIONS: [&str; 3] =
     ["KHR_draco_mesh_compression", "EXT_meshopt_compression", "KHR_mesh_quantization"];
 
-/// One target's position and normal deltas, per vertex.
-pub type TargetDeltas = (Vec<[f32; 3]>, Vec<[f32; 3]>);
+/// One target's position and normal deltas on a primitive, sparse as glTF stores
+/// them: the vertices where either is non-zero, ascending, and both there.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TargetDeltas {
+    /// Vertices of the primitive, ascending.
+    pub vertices: Vec<u32>,
+    /// Their position deltas, metres.
+    pub positions: Vec<[f32; 3]>,
+    /// Their normal deltas.
+    pub normals: Vec<[f32; 3]>,
+}
+
+impl TargetDeltas {
+    /// Adds vertex `v` (above those already held) unless both deltas are zero.
+    fn push(&mut self, v: u32, position: [f32; 3], normal: [f32; 3]) {
+        if position != [0.0; 3] || normal != [0.0; 3] {
+            self.vertices.push(v);
+            self.positions.push(position);
+            self.normals.push(normal);
+        }
+    }
+
+    /// The deltas of sparse position and normal values, `(vertex, value)` pairs
+    /// each ascending.
+    fn merged(positions: &[(u32, [f32; 3])], normals: &[(u32, [f32; 3])]) -> TargetDeltas {
+        // At least as many vertices as either list has, usually no more.
+        let capacity = positions.len().max(normals.len());
+        let mut out = TargetDeltas {
+            vertices: Vec::with_capacity(capacity),
+            positions: Vec::with_capacity(capacity),
+            normals: Vec::with_capacity(capacity),
+        };
+        let (mut p, mut n) = (positions.iter().peekable(), normals.iter().peekable());
+        loop {
+            let at = |x: Option<&&(u32, [f32; 3])>| x.map_or(u32::MAX, |x| x.0);
+            let v = at(p.peek()).min(at(n.peek()));
+            if v == u32::MAX {
+                return out;
+            }
+            let dp = p.next_if(|x| x.0 == v).map_or([0.0; 3], |x| x.1);
+            let dn = n.next_if(|x| x.0 == v).map_or([0.0; 3], |x| x.1);
+            out.push(v, dp, dn);
+        }
+    }
+
+    /// Position and normal deltas on all `count` vertices (zero elsewhere).
+    pub fn dense(&self, count: usize) -> (Vec<[f32; 3]>, Vec<[f32; 3]>) {
+        let (mut p, mut n) = (vec![[0.0; 3]; count], vec![[0.0; 3]; count]);
+        for (i, &v) in self.vertices.iter().enumerate() {
+            p[v as usize] = self.positions[i];
+            n[v as usize] = self.normals[i];
+        }
+        (p, n)
+    }
+}
 
 /// One primitive as read back.
 pub struct Primitive {
@@ -95,7 +148,8 @@ pub fn stored_rig(imported: &Imported, path: &Path) -> Result<(String, String)> 
 /// Reads and checks a .glb/.gltf file and its buffers (size limits, GLB header,
 /// accessors inside their buffers, buffer URIs beside the file); errors name it.
 /// Any glTF 2.0 file is read as the specification says, also where the `gltf`
-/// crate would refuse or panic: see `patch`; the notes say what was read so.
+/// crate would refuse or panic: see `patch`; the notes say what was read so. The
+/// GLB's BIN chunk is in the buffers (the returned `blob` is `None`).
 pub fn open(path: &Path) -> Result<(Gltf, Vec<Vec<u8>>, Vec<String>)> {
     let origin = path.display().to_string();
     let bad = |m: String| Error::input(&origin, m);
@@ -103,8 +157,18 @@ pub fn open(path: &Path) -> Result<(Gltf, Vec<Vec<u8>>, Vec<String>)> {
     check_glb_header(&bytes).map_err(bad)?;
     let not_gltf = |e: String| bad(format!("not a valid glTF 2.0 file: {}", shorten(&e)));
     let (json, blob) = if bytes.starts_with(b"glTF") {
-        let glb = gltf::Glb::from_slice(&bytes).map_err(|e| not_gltf(e.to_string()))?;
-        (glb.json.into_owned(), glb.bin.map(|b| b.into_owned()))
+        let (json, bin) = {
+            let glb = gltf::Glb::from_slice(&bytes).map_err(|e| not_gltf(e.to_string()))?;
+            (glb.json.into_owned(), glb.bin.map(|b| (b.as_ptr() as usize - bytes.as_ptr() as usize, b.len())))
+        };
+        // The BIN chunk moved to the front of the file's own bytes: no copy of it.
+        let blob = bin.map(|(at, len)| {
+            let mut bytes = bytes;
+            bytes.copy_within(at..at + len, 0);
+            bytes.truncate(len);
+            bytes
+        });
+        (json, blob)
     } else {
         (bytes, None)
     };
@@ -121,8 +185,8 @@ pub fn open(path: &Path) -> Result<(Gltf, Vec<Vec<u8>>, Vec<String>)> {
     // gltf-json's validation indexes `accessors` by each primitive's POSITION before
     // checking that index, so it is checked first here.
     check_position_indices(&root).map_err(bad)?;
-    let gltf = Gltf { document: gltf::Document::from_json(root).map_err(|e| not_gltf(e.to_string()))?, blob };
-    let buffers = load_buffers(&gltf, path, patched.zeros).map_err(bad)?;
+    let gltf = Gltf { document: gltf::Document::from_json(root).map_err(|e| not_gltf(e.to_string()))?, blob: None };
+    let buffers = load_buffers(&gltf, path, patched.zeros, blob).map_err(bad)?;
     check_accessors(&gltf, &buffers).map_err(bad)?;
     Ok((gltf, buffers, patched.notes))
 }
@@ -163,7 +227,30 @@ pub fn read(path: &Path) -> Result<Imported> {
                 let at = format!("meshes[0].primitives[{pi}].targets[{ti}]");
                 let p = read_vec3(mt.positions(), pos, base.len()).map_err(|m| bad(format!("{at}.POSITION: {m}")))?;
                 let n = read_vec3(mt.normals(), nrm, base.len()).map_err(|m| bad(format!("{at}.NORMAL: {m}")))?;
-                Ok((p, n))
+                let sparse = |a: Option<gltf::Accessor>| a.map_or(Some(Vec::new()), |a| sparse_vec3(&a, &buffers));
+                if let (Some(sp), Some(sn)) = (sparse(mt.positions()), sparse(mt.normals())) {
+                    return Ok(TargetDeltas::merged(&sp, &sn));
+                }
+                let mut deltas = TargetDeltas::default();
+                let (mut p, mut n) = (p.map(Iterator::fuse), n.map(Iterator::fuse));
+                for i in 0..base.len() as u32 {
+                    let dp = p.as_mut().map_or(Some([0.0; 3]), Iterator::next);
+                    let dn = n.as_mut().map_or(Some([0.0; 3]), Iterator::next);
+                    let (Some(dp), Some(dn)) = (dp, dn) else {
+                        let what = if dp.is_none() { "POSITION" } else { "NORMAL" };
+                        return Err(bad(format!("{at}.{what}: {i} elements for {} vertices", base.len())));
+                    };
+                    deltas.push(i, dp, dn);
+                }
+                for (what, extra) in [
+                    ("POSITION", p.is_some_and(|mut p| p.next().is_some())),
+                    ("NORMAL", n.is_some_and(|mut n| n.next().is_some())),
+                ] {
+                    if extra {
+                        return Err(bad(format!("{at}.{what}: more elements than the {} vertices", base.len())));
+                    }
+                }
+                Ok(deltas)
             })
             .collect::<Vec<Result<TargetDeltas>>>()
             .into_iter()
@@ -457,29 +544,54 @@ fn shorten(message: &str) -> String {
     format!("{}; and {} more", parts[..3].join("; "), parts.len() - 3)
 }
 
-/// A VEC3 accessor's values (zeros where the target has none). Type and count are checked
-/// before anything is read (a sparse accessor can claim millions of elements in a
-/// few bytes).
-fn read_vec3(
+/// A VEC3 accessor's values, `None` when the target has none (all zeros). Type
+/// and count are checked before anything is read (a sparse accessor can claim
+/// millions of elements in a few bytes); the values are read as they are walked,
+/// never all at once.
+fn read_vec3<I: Iterator<Item = [f32; 3]>>(
     accessor: Option<gltf::Accessor>,
-    values: Option<impl Iterator<Item = [f32; 3]>>,
+    values: Option<I>,
     count: usize,
-) -> std::result::Result<Vec<[f32; 3]>, String> {
+) -> std::result::Result<Option<I>, String> {
     float_vec3(accessor.as_ref())?;
-    if let Some(a) = &accessor {
-        if a.count() != count {
-            return Err(format!("{} elements for {count} vertices", a.count()));
-        }
+    match (accessor, values) {
+        (None, _) => Ok(None),
+        (Some(a), _) if a.count() != count => Err(format!("{} elements for {count} vertices", a.count())),
+        (Some(_), Some(v)) => Ok(Some(v)),
+        (Some(_), None) => Err("data out of its buffer".into()),
     }
-    let out = match (accessor, values) {
-        (None, _) => vec![[0.0; 3]; count],
-        (Some(_), Some(v)) => v.collect(),
-        (Some(_), None) => return Err("data out of its buffer".into()),
+}
+
+/// The `(element, value)` pairs of a VEC3 FLOAT accessor that has sparse data and
+/// no bufferView (as `bake` writes targets), read from the buffers as stored;
+/// `None` for any other accessor, or sparse indices that do not ascend strictly
+/// within the count (those are read by walking every element). The accessor's
+/// type and every byte's place in its buffer were checked before
+/// ([`float_vec3`], [`check_accessors`]).
+fn sparse_vec3(accessor: &gltf::Accessor, buffers: &[Vec<u8>]) -> Option<Vec<(u32, [f32; 3])>> {
+    let s = accessor.sparse().filter(|_| accessor.view().is_none())?;
+    let bytes = |view: gltf::buffer::View, offset: usize| {
+        &buffers[view.buffer().index()][view.offset() + offset..view.offset() + view.length()]
     };
-    if out.len() != count {
-        return Err(format!("{} elements for {count} vertices", out.len()));
+    let (ib, vb) = (bytes(s.indices().view(), s.indices().offset()), bytes(s.values().view(), s.values().offset()));
+    let width = s.indices().index_type().size();
+    let mut out: Vec<(u32, [f32; 3])> = Vec::with_capacity(s.count());
+    for (i, v) in ib.chunks_exact(width).zip(vb.chunks_exact(12)).take(s.count()) {
+        let index = match *i {
+            [a] => u32::from(a),
+            [a, b] => u32::from(u16::from_le_bytes([a, b])),
+            [a, b, c, d] => u32::from_le_bytes([a, b, c, d]),
+            _ => return None,
+        };
+        if index as usize >= accessor.count() || out.last().is_some_and(|l| l.0 >= index) {
+            return None;
+        }
+        out.push((
+            index,
+            std::array::from_fn(|k| f32::from_le_bytes([v[4 * k], v[4 * k + 1], v[4 * k + 2], v[4 * k + 3]])),
+        ));
     }
-    Ok(out)
+    (out.len() == s.count()).then_some(out)
 }
 
 /// Positions and normals must be VEC3 FLOAT: the gltf crate reads them as such
@@ -532,9 +644,14 @@ fn check_position_indices(root: &gltf::json::Root) -> std::result::Result<(), St
     Ok(())
 }
 
-/// Buffer contents: the GLB blob, or files beside the glTF (no absolute paths, no
-/// `..`, no URI schemes).
-fn load_buffers(gltf: &Gltf, path: &Path, zeros: Option<(usize, usize)>) -> std::result::Result<Vec<Vec<u8>>, String> {
+/// Buffer contents: the GLB blob (moved in, not copied), or files beside the glTF
+/// (no absolute paths, no `..`, no URI schemes).
+fn load_buffers(
+    gltf: &Gltf,
+    path: &Path,
+    zeros: Option<(usize, usize)>,
+    mut blob: Option<Vec<u8>>,
+) -> std::result::Result<Vec<Vec<u8>>, String> {
     let dir = path.parent().unwrap_or(Path::new("."));
     gltf.buffers()
         .map(|b| {
@@ -544,7 +661,7 @@ fn load_buffers(gltf: &Gltf, path: &Path, zeros: Option<(usize, usize)>) -> std:
                     data_uri(uri).map_err(|m| format!("buffers[{}].uri: {m}", b.index()))?
                 }
                 gltf::buffer::Source::Bin => {
-                    gltf.blob.clone().ok_or("buffers[0] refers to a GLB BIN chunk the file does not have")?
+                    blob.take().ok_or("buffers[0] refers to a GLB BIN chunk the file does not have")?
                 }
                 gltf::buffer::Source::Uri(uri) => {
                     let rel = Path::new(uri);

@@ -10,6 +10,7 @@
 //! This is the only module that knows glTF's JSON layout.
 
 use std::collections::HashMap;
+use std::io::Write;
 
 use glam::DVec3;
 use rayon::prelude::*;
@@ -19,6 +20,7 @@ use crate::bake::clips::Clip;
 use crate::bake::keys::{Interpolation, Keys};
 use crate::bake::targets::Target;
 use crate::input::mesh::{Group, Mesh, VertexFaces};
+use crate::model::SparseField;
 use crate::write::palette::Part;
 
 const ARRAY_BUFFER: u32 = 34962;
@@ -84,7 +86,7 @@ impl Builder {
         let view = self.view(&f32_bytes(data), target);
         let mut a = json!({ "bufferView": view, "componentType": FLOAT, "count": data.len() / width, "type": kind });
         if min_max {
-            let (lo, hi) = bounds(data, width);
+            let (lo, hi) = bounds(data.chunks_exact(width), width);
             a["min"] = json!(lo);
             a["max"] = json!(hi);
         }
@@ -101,13 +103,16 @@ impl Builder {
         }
     }
 
-    /// A VEC3 target attribute of `count` elements: sparse when that is smaller
-    /// than dense (one zero entry when nothing moves).
-    fn vec3_delta(&mut self, values: &[[f32; 3]], with_bounds: bool) -> usize {
-        let count = values.len();
-        let moved: Vec<u32> = (0..count as u32).filter(|&i| values[i as usize] != [0.0; 3]).collect();
-        let flat: Vec<f32> = values.iter().flatten().copied().collect();
-        let mut a = if self.dense {
+    /// A VEC3 target attribute of `count` elements given as `(element, value)`
+    /// pairs, elements ascending (zero elsewhere): sparse when that is smaller than
+    /// dense (one zero entry when nothing moves).
+    fn vec3_delta(&mut self, count: usize, values: &[(u32, [f32; 3])], with_bounds: bool) -> usize {
+        let moved: Vec<&(u32, [f32; 3])> = values.iter().filter(|(_, d)| *d != [0.0; 3]).collect();
+        let mut a = if self.dense || (!moved.is_empty() && moved.len() * 16 >= count * 12) {
+            let mut flat = vec![0.0; count * 3];
+            for &(i, d) in values {
+                flat[i as usize * 3..i as usize * 3 + 3].copy_from_slice(&d);
+            }
             let view = self.view(&f32_bytes(&flat), Some(ARRAY_BUFFER));
             json!({ "bufferView": view, "componentType": FLOAT, "count": count, "type": "VEC3" })
         } else if moved.is_empty() {
@@ -119,25 +124,39 @@ impl Builder {
                 "count": 1,
                 "indices": { "bufferView": iv, "componentType": ity },
                 "values": { "bufferView": vv } } })
-        } else if moved.len() * 16 < count * 12 {
-            let (iv, ity) = self.indices(&moved, None);
-            let sub: Vec<f32> = moved.iter().flat_map(|&i| values[i as usize]).collect();
+        } else {
+            let indices: Vec<u32> = moved.iter().map(|m| m.0).collect();
+            let (iv, ity) = self.indices(&indices, None);
+            let sub: Vec<f32> = moved.iter().flat_map(|m| m.1).collect();
             let vv = self.view(&f32_bytes(&sub), None);
             json!({ "componentType": FLOAT, "count": count, "type": "VEC3", "sparse": {
                 "count": moved.len(),
                 "indices": { "bufferView": iv, "componentType": ity },
                 "values": { "bufferView": vv } } })
-        } else {
-            let view = self.view(&f32_bytes(&flat), Some(ARRAY_BUFFER));
-            json!({ "bufferView": view, "componentType": FLOAT, "count": count, "type": "VEC3" })
         };
         if with_bounds {
-            let (lo, hi) = bounds(&flat, 3);
+            let (lo, hi) = bounds(with_zeros(count, values), 3);
             a["min"] = json!(lo);
             a["max"] = json!(hi);
         }
         self.accessor(a)
     }
+}
+
+/// A sparse VEC3 attribute's values in element order, each run of the zeros
+/// between them as one zero: all [`bounds`] needs, as min and max ignore repeats.
+fn with_zeros(count: usize, values: &[(u32, [f32; 3])]) -> impl Iterator<Item = &[f32]> {
+    static ZERO: [f32; 3] = [0.0; 3];
+    let mut next = 0;
+    let tail = values.last().map_or(0, |v| v.0 as usize + 1) < count;
+    values
+        .iter()
+        .flat_map(move |(i, d)| {
+            let gap = *i > next;
+            next = i + 1;
+            gap.then_some(&ZERO[..]).into_iter().chain(std::iter::once(&d[..]))
+        })
+        .chain(tail.then_some(&ZERO[..]))
 }
 
 fn components(kind: &str) -> usize {
@@ -153,11 +172,11 @@ fn f32_bytes(data: &[f32]) -> Vec<u8> {
     data.iter().flat_map(|f| f.to_le_bytes()).collect()
 }
 
-/// Per-component min and max of the stored float32 values.
-fn bounds(data: &[f32], width: usize) -> (Vec<f32>, Vec<f32>) {
+/// Per-component min and max of the stored float32 values, element by element.
+fn bounds<'a>(elements: impl Iterator<Item = &'a [f32]>, width: usize) -> (Vec<f32>, Vec<f32>) {
     let mut lo = vec![f32::INFINITY; width];
     let mut hi = vec![f32::NEG_INFINITY; width];
-    for chunk in data.chunks_exact(width) {
+    for chunk in elements {
         for (i, &x) in chunk.iter().enumerate() {
             lo[i] = lo[i].min(x);
             hi[i] = hi[i].max(x);
@@ -171,6 +190,96 @@ struct Split {
     vertex: Vec<u32>,
     uv: Vec<Option<u32>>,
     triangles: Vec<u32>,
+}
+
+/// A primitive's glTF vertices of each mesh vertex, compressed rows.
+struct Copies {
+    start: Vec<u32>,
+    copy: Vec<u32>,
+}
+
+impl Copies {
+    fn new(vertex_count: usize, split: &Split) -> Copies {
+        let mut start = vec![0u32; vertex_count + 1];
+        for &v in &split.vertex {
+            start[v as usize + 1] += 1;
+        }
+        for i in 0..vertex_count {
+            start[i + 1] += start[i];
+        }
+        let mut fill = start.clone();
+        let mut copy = vec![0u32; split.vertex.len()];
+        for (g, &v) in split.vertex.iter().enumerate() {
+            copy[fill[v as usize] as usize] = g as u32;
+            fill[v as usize] += 1;
+        }
+        Copies { start, copy }
+    }
+
+    fn of(&self, v: u32) -> &[u32] {
+        &self.copy[self.start[v as usize] as usize..self.start[v as usize + 1] as usize]
+    }
+
+    /// `field` on the primitive's vertices as `(glTF vertex, value)` pairs,
+    /// ascending: each moved mesh vertex's copies, with `value` of its displacement.
+    fn values(
+        &self,
+        field: &SparseField,
+        value: impl Fn(DVec3) -> [f32; 3],
+        gather: &mut Gather,
+    ) -> Vec<(u32, [f32; 3])> {
+        for (v, d) in field.iter() {
+            let x = value(d);
+            for &g in self.of(v) {
+                gather.set[g as usize / 64] |= 1 << (g % 64);
+                gather.value[g as usize] = x;
+            }
+        }
+        let mut out = Vec::new();
+        for (w, word) in gather.set.iter_mut().enumerate() {
+            while *word != 0 {
+                let g = w * 64 + word.trailing_zeros() as usize;
+                out.push((g as u32, gather.value[g]));
+                *word &= *word - 1;
+            }
+        }
+        out
+    }
+}
+
+/// Working space of [`Copies::values`], per glTF vertex a bit (clear between
+/// calls) and a value: the pairs come out in vertex order without a sort.
+struct Gather {
+    set: Vec<u64>,
+    value: Vec<[f32; 3]>,
+}
+
+impl Gather {
+    fn new(count: usize) -> Gather {
+        Gather { set: vec![0; count.div_ceil(64)], value: vec![[0.0; 3]; count] }
+    }
+}
+
+/// Working space of [`normal_deltas`], per mesh vertex a displacement (zero
+/// between calls) and a mark, per face a mark and its normal (marks clear between
+/// calls).
+struct Scratch {
+    displacement: Vec<DVec3>,
+    near: Vec<bool>,
+    face_done: Vec<bool>,
+    face_normal: Vec<DVec3>,
+}
+
+impl Scratch {
+    fn new(mesh: &Mesh) -> Scratch {
+        let (n, f) = (mesh.positions.len(), mesh.face_count());
+        Scratch {
+            displacement: vec![DVec3::ZERO; n],
+            near: vec![false; n],
+            face_done: vec![false; f],
+            face_normal: vec![DVec3::ZERO; f],
+        }
+    }
 }
 
 fn split(mesh: &Mesh, group: &Group) -> Split {
@@ -207,8 +316,11 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
     let rest_normals = mesh.vertex_normals(&mesh.positions);
     let albedo = crate::write::palette::vertex_albedo(mesh);
     let faces = mesh.vertex_faces();
-    let target_normals: Vec<Vec<DVec3>> =
-        asset.targets.par_iter().map(|t| normal_deltas(mesh, &faces, &rest_normals, &t.displacement)).collect();
+    let target_normals: Vec<SparseField> = asset
+        .targets
+        .par_iter()
+        .map_init(|| Scratch::new(mesh), |scratch, t| normal_deltas(mesh, &faces, &rest_normals, &t.field, scratch))
+        .collect();
     let mut b = Builder { dense: asset.dense, ..Builder::default() };
     let mut primitives = Vec::new();
     for group in mesh.groups.iter().filter(|g| !g.faces.is_empty()) {
@@ -239,17 +351,30 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
         let indices = b.accessor(
             json!({ "bufferView": iview, "componentType": itype, "count": s.triangles.len(), "type": "SCALAR" }),
         );
-        let targets: Vec<Value> = asset
-            .targets
-            .iter()
-            .zip(&target_normals)
-            .map(|(t, tn)| {
-                let dp: Vec<[f32; 3]> =
-                    s.vertex.iter().map(|&v| (t.displacement[v as usize] * unit).as_vec3().to_array()).collect();
-                let dn: Vec<[f32; 3]> = s.vertex.iter().map(|&v| tn[v as usize].as_vec3().to_array()).collect();
-                json!({ "POSITION": b.vec3_delta(&dp, true), "NORMAL": b.vec3_delta(&dn, false) })
-            })
-            .collect();
+        let copies = Copies::new(mesh.positions.len(), &s);
+        let count = s.vertex.len();
+        let mut targets = Vec::new();
+        // A few targets at a time in parallel: only their deltas are held at once.
+        let pairs: Vec<_> = asset.targets.iter().zip(&target_normals).collect();
+        for chunk in pairs.chunks(16) {
+            let deltas: Vec<_> = chunk
+                .par_iter()
+                .map_init(
+                    || Gather::new(count),
+                    |g, (t, tn)| {
+                        (
+                            copies.values(&t.field, |d| (d * unit).as_vec3().to_array(), g),
+                            copies.values(tn, |d| d.as_vec3().to_array(), g),
+                        )
+                    },
+                )
+                .collect();
+            for (dp, dn) in &deltas {
+                targets.push(
+                    json!({ "POSITION": b.vec3_delta(count, dp, true), "NORMAL": b.vec3_delta(count, dn, false) }),
+                );
+            }
+        }
         let mut prim = json!({ "attributes": attributes, "indices": indices, "material": Part::ALL.iter().position(|p| *p == part).expect("every part has a material"), "mode": 4,
             "extras": { "facebake": { "group": group.name } } });
         if !targets.is_empty() {
@@ -285,22 +410,59 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
     (root, b.bin)
 }
 
-/// Per vertex, the normal at `displacement` minus the rest normal: recomputed only
-/// for the vertices that share a face with a moved one (the others' faces do not
-/// change, so their delta is exactly zero).
-fn normal_deltas(mesh: &Mesh, faces: &VertexFaces, rest_normals: &[DVec3], displacement: &[DVec3]) -> Vec<DVec3> {
-    let mut near = vec![false; mesh.positions.len()];
-    for (v, _) in displacement.iter().enumerate().filter(|(_, d)| **d != DVec3::ZERO) {
-        for &f in faces.of(v as u32) {
-            for &u in mesh.face(f as usize) {
-                near[u as usize] = true;
+/// The normal at `field` minus the rest normal, sparse: recomputed only for the
+/// vertices that share a face with a moved one (the others' faces do not change,
+/// so their delta is exactly zero), zero deltas left out.
+fn normal_deltas(
+    mesh: &Mesh,
+    faces: &VertexFaces,
+    rest_normals: &[DVec3],
+    field: &SparseField,
+    scratch: &mut Scratch,
+) -> SparseField {
+    let mut near = Vec::new();
+    for &f in field.vertices.iter().flat_map(|&v| faces.of(v)) {
+        for &u in mesh.face(f as usize) {
+            if !scratch.near[u as usize] {
+                scratch.near[u as usize] = true;
+                near.push(u);
             }
         }
     }
+    near.sort_unstable();
+    for (v, d) in field.iter() {
+        scratch.displacement[v as usize] = d;
+    }
+    // Each face's normal once, for all of its vertices.
+    let Scratch { displacement, face_done, face_normal, .. } = &mut *scratch;
     let posed = |u: u32| mesh.positions[u as usize] + displacement[u as usize];
-    (0..mesh.positions.len())
-        .map(|v| if near[v] { mesh.vertex_normal(faces, v as u32, posed) - rest_normals[v] } else { DVec3::ZERO })
-        .collect()
+    let mut done = Vec::new();
+    let mut out = SparseField::default();
+    for &v in &near {
+        let normal = Mesh::vertex_normal_of(faces, v, |f| {
+            if !face_done[f as usize] {
+                face_done[f as usize] = true;
+                face_normal[f as usize] = mesh.face_normal(f as usize, posed);
+                done.push(f);
+            }
+            face_normal[f as usize]
+        });
+        let delta = normal - rest_normals[v as usize];
+        if delta != DVec3::ZERO {
+            out.vertices.push(v);
+            out.displacement.push(delta);
+        }
+    }
+    for f in done {
+        face_done[f as usize] = false;
+    }
+    for &v in &field.vertices {
+        scratch.displacement[v as usize] = DVec3::ZERO;
+    }
+    for &u in &near {
+        scratch.near[u as usize] = false;
+    }
+    out
 }
 
 fn animation(b: &mut Builder, c: &SampledClip) -> Value {
@@ -328,26 +490,44 @@ fn animation(b: &mut Builder, c: &SampledClip) -> Value {
         "extras": { "facebake": { "clip": c.clip } } })
 }
 
-/// A binary glTF (GLB) file.
-pub fn glb(json: &Value, bin: &[u8]) -> Vec<u8> {
+/// Writes a binary glTF (GLB) file of `json` and `bin` to `w`, the buffer as it
+/// is (no copy of it is made).
+pub fn write_glb(w: &mut dyn Write, json: &Value, bin: &[u8]) -> std::io::Result<()> {
     let mut j = serde_json::to_vec(json).expect("JSON serialises");
     while !j.len().is_multiple_of(4) {
         j.push(b' ');
     }
-    let mut bin = bin.to_vec();
-    while !bin.len().is_multiple_of(4) {
-        bin.push(0);
+    let padding = bin.len().next_multiple_of(4) - bin.len();
+    let total = 12 + 8 + j.len() + 8 + bin.len() + padding;
+    w.write_all(b"glTF")?;
+    w.write_all(&2u32.to_le_bytes())?;
+    w.write_all(&(total as u32).to_le_bytes())?;
+    w.write_all(&(j.len() as u32).to_le_bytes())?;
+    w.write_all(b"JSON")?;
+    w.write_all(&j)?;
+    w.write_all(&((bin.len() + padding) as u32).to_le_bytes())?;
+    w.write_all(b"BIN\0")?;
+    w.write_all(bin)?;
+    w.write_all(&[0; 3][..padding])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sparse_bounds_are_the_dense_bounds() {
+        let values = [(1, [1.0, -2.0, 0.5]), (2, [-3.0, 4.0, 0.25]), (5, [0.5, 0.5, -0.5])];
+        for count in [6, 7, 9] {
+            let mut flat = vec![0.0f32; count * 3];
+            for &(i, d) in &values {
+                flat[i as usize * 3..i as usize * 3 + 3].copy_from_slice(&d);
+            }
+            assert_eq!(bounds(with_zeros(count, &values), 3), bounds(flat.chunks_exact(3), 3), "{count}");
+        }
+        assert_eq!(bounds(with_zeros(6, &values), 3), (vec![-3.0, -2.0, -0.5], vec![1.0, 4.0, 0.5]));
+        // Moved everywhere: no zero is added.
+        let all = [(0, [1.0, 1.0, 1.0]), (1, [2.0, 2.0, 2.0])];
+        assert_eq!(bounds(with_zeros(2, &all), 3), (vec![1.0; 3], vec![2.0; 3]));
     }
-    let total = 12 + 8 + j.len() + 8 + bin.len();
-    let mut out = Vec::with_capacity(total);
-    out.extend_from_slice(b"glTF");
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&(total as u32).to_le_bytes());
-    out.extend_from_slice(&(j.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&j);
-    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&bin);
-    out
 }
