@@ -65,15 +65,46 @@ pub struct Mesh {
 
 /// The faces around each vertex ([`Mesh::vertex_faces`]), compressed rows.
 #[derive(Debug, Clone)]
-pub struct VertexFaces {
-    start: Vec<u32>,
-    face: Vec<u32>,
-}
+pub struct VertexFaces(Rows);
 
 impl VertexFaces {
     /// The faces that use vertex `v`, ascending (a face twice if it lists `v` twice).
     pub fn of(&self, v: u32) -> &[u32] {
-        &self.face[self.start[v as usize] as usize..self.start[v as usize + 1] as usize]
+        self.0.of(v)
+    }
+}
+
+/// Items grouped by row in compressed rows (one offset per row): the faces around
+/// each vertex, the file or glTF copies of each mesh vertex.
+#[derive(Debug, Clone)]
+pub struct Rows {
+    start: Vec<u32>,
+    item: Vec<u32>,
+}
+
+impl Rows {
+    /// `rows` rows holding each `(row, item)` pair's item, in the pairs' order
+    /// within a row; every row < `rows`.
+    pub fn new<I: Iterator<Item = (u32, u32)> + Clone>(rows: usize, pairs: I) -> Rows {
+        let mut start = vec![0u32; rows + 1];
+        for (r, _) in pairs.clone() {
+            start[r as usize + 1] += 1;
+        }
+        for i in 0..rows {
+            start[i + 1] += start[i];
+        }
+        let mut fill = start.clone();
+        let mut item = vec![0u32; start[rows] as usize];
+        for (r, x) in pairs {
+            item[fill[r as usize] as usize] = x;
+            fill[r as usize] += 1;
+        }
+        Rows { start, item }
+    }
+
+    /// The items of row `r`.
+    pub fn of(&self, r: u32) -> &[u32] {
+        &self.item[self.start[r as usize] as usize..self.start[r as usize + 1] as usize]
     }
 }
 
@@ -300,23 +331,8 @@ impl Mesh {
 
     /// The faces around every vertex, ascending.
     pub fn vertex_faces(&self) -> VertexFaces {
-        let n = self.positions.len();
-        let mut start = vec![0u32; n + 1];
-        for &v in &self.corner_vertex {
-            start[v as usize + 1] += 1;
-        }
-        for i in 0..n {
-            start[i + 1] += start[i];
-        }
-        let mut fill = start.clone();
-        let mut face = vec![0u32; self.corner_vertex.len()];
-        for f in 0..self.face_count() {
-            for &v in self.face(f) {
-                face[fill[v as usize] as usize] = f as u32;
-                fill[v as usize] += 1;
-            }
-        }
-        VertexFaces { start, face }
+        let corners = (0..self.face_count() as u32).flat_map(|f| self.face(f as usize).iter().map(move |&v| (v, f)));
+        VertexFaces(Rows::new(self.positions.len(), corners))
     }
 
     /// The normal of vertex `v` alone at `position`, exactly as

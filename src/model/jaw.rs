@@ -154,9 +154,9 @@ mod tests {
         assert_eq!(angle_at(-0.2, theta, l, big_l), angle_at(0.2, theta, l, big_l));
     }
 
-    #[test]
-    fn rigid_points_keep_their_distances_and_open_downwards() {
-        let jaw = Jaw {
+    /// A jaw with no vertices, for its motions alone.
+    fn bare_jaw() -> Jaw {
+        Jaw {
             pivot: DVec3::new(0.0, 7.0, 0.6),
             axis: DVec3::X,
             l: 0.3,
@@ -165,7 +165,12 @@ mod tests {
             rigid: vec![],
             d_origin: None,
             seal: None,
-        };
+        }
+    }
+
+    #[test]
+    fn rigid_points_keep_their_distances_and_open_downwards() {
+        let jaw = bare_jaw();
         let a = DVec3::new(0.0, 6.6, 1.2);
         let b = DVec3::new(-0.2, 6.5, 1.1);
         let (a2, b2) = (a + jaw.rigid_displacement(a, 10.0), b + jaw.rigid_displacement(b, 10.0));
@@ -178,16 +183,7 @@ mod tests {
 
     #[test]
     fn sideways_and_thrust_move_the_chin_left_and_forward() {
-        let jaw = Jaw {
-            pivot: DVec3::new(0.0, 7.0, 0.6),
-            axis: DVec3::X,
-            l: 0.3,
-            big_l: 0.8,
-            region: vec![],
-            rigid: vec![],
-            d_origin: None,
-            seal: None,
-        };
+        let jaw = bare_jaw();
         let chin = DVec3::new(0.0, 6.2, 1.4);
         let side = super::super::Motion { jaw_sideways_deg: 10.0, ..Default::default() };
         let d = jaw.moved(chin, 1.0, 0.0, &side);

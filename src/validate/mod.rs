@@ -21,7 +21,7 @@ use serde::Serialize;
 use crate::bake::clips::Clip;
 use crate::bake::targets::{PoseRecord, TargetSet};
 use crate::error::{Error, Result};
-use crate::input::mesh::{Mesh, VertexFaces};
+use crate::input::mesh::{Mesh, Rows, VertexFaces};
 use crate::input::Loaded;
 use crate::model::{JawLevers, Pose, SparseField};
 use read::Imported;
@@ -364,8 +364,7 @@ struct FileVertices {
     /// Per file vertex, its mesh vertex.
     mesh_vertex: Vec<u32>,
     /// Per mesh vertex, its file vertices (compressed rows).
-    copy_start: Vec<u32>,
-    copy: Vec<u32>,
+    copies: Rows,
     /// Per file vertex, base position − rest position of the model, metres.
     rest_offset: Vec<DVec3>,
     /// Its length, and the sum of their squares.
@@ -411,19 +410,7 @@ impl FileVertices {
     ) -> FileVertices {
         let unit = l.mesh.unit_m;
         let mesh_vertex: Vec<u32> = m.vertex.iter().flatten().copied().collect();
-        let mut copy_start = vec![0u32; l.mesh.positions.len() + 1];
-        for &v in &mesh_vertex {
-            copy_start[v as usize + 1] += 1;
-        }
-        for i in 0..l.mesh.positions.len() {
-            copy_start[i + 1] += copy_start[i];
-        }
-        let mut fill = copy_start.clone();
-        let mut copy = vec![0u32; mesh_vertex.len()];
-        for (g, &v) in mesh_vertex.iter().enumerate() {
-            copy[fill[v as usize] as usize] = g as u32;
-            fill[v as usize] += 1;
-        }
+        let copies = Rows::new(l.mesh.positions.len(), mesh_vertex.iter().enumerate().map(|(g, &v)| (v, g as u32)));
         let base: Vec<DVec3> = imported.primitives.iter().flat_map(|p| p.base.iter().map(f64s)).collect();
         let rest_offset: Vec<DVec3> =
             base.iter().zip(&mesh_vertex).map(|(b, &v)| *b - l.model.rest[v as usize] * unit).collect();
@@ -483,8 +470,7 @@ impl FileVertices {
             still,
             by_rest_angle: largest_first(&rest_angle, |g| base_normal[g].is_some()),
             mesh_vertex,
-            copy_start,
-            copy,
+            copies,
             rest_offset,
             rest_err,
             base_normal,
@@ -498,7 +484,7 @@ impl FileVertices {
     }
 
     fn copies(&self, v: u32) -> &[u32] {
-        &self.copy[self.copy_start[v as usize] as usize..self.copy_start[v as usize + 1] as usize]
+        self.copies.of(v)
     }
 }
 

@@ -19,7 +19,7 @@ use serde_json::{json, Value};
 use crate::bake::clips::Clip;
 use crate::bake::keys::{Interpolation, Keys};
 use crate::bake::targets::Target;
-use crate::input::mesh::{Group, Mesh, VertexFaces};
+use crate::input::mesh::{Group, Mesh, Rows, VertexFaces};
 use crate::model::SparseField;
 use crate::write::palette::Part;
 
@@ -192,32 +192,16 @@ struct Split {
     triangles: Vec<u32>,
 }
 
-/// A primitive's glTF vertices of each mesh vertex, compressed rows.
-struct Copies {
-    start: Vec<u32>,
-    copy: Vec<u32>,
-}
+/// A primitive's glTF vertices of each mesh vertex.
+struct Copies(Rows);
 
 impl Copies {
     fn new(vertex_count: usize, split: &Split) -> Copies {
-        let mut start = vec![0u32; vertex_count + 1];
-        for &v in &split.vertex {
-            start[v as usize + 1] += 1;
-        }
-        for i in 0..vertex_count {
-            start[i + 1] += start[i];
-        }
-        let mut fill = start.clone();
-        let mut copy = vec![0u32; split.vertex.len()];
-        for (g, &v) in split.vertex.iter().enumerate() {
-            copy[fill[v as usize] as usize] = g as u32;
-            fill[v as usize] += 1;
-        }
-        Copies { start, copy }
+        Copies(Rows::new(vertex_count, split.vertex.iter().enumerate().map(|(g, &v)| (v, g as u32))))
     }
 
     fn of(&self, v: u32) -> &[u32] {
-        &self.copy[self.start[v as usize] as usize..self.start[v as usize + 1] as usize]
+        self.0.of(v)
     }
 
     /// `field` on the primitive's vertices as `(glTF vertex, value)` pairs,
