@@ -245,7 +245,11 @@ fn validate_replans_every_recipe() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(err.contains("target `eyeLookUpLeft` (arkit set) does not hold the pose its recipe gives"), "{err}");
-    assert!(run(&["validate".as_ref(), dir.join("facebake_head.glb").as_os_str()]).status.success());
+    let clean = run(&["validate".as_ref(), dir.join("facebake_head.glb").as_os_str()]);
+    let report = String::from_utf8_lossy(&clean.stdout);
+    assert!(clean.status.success(), "{report}");
+    // The face-set targets are compared and reported, not only re-planned.
+    assert!(report.lines().any(|l| l.starts_with("targets: arkit") && l.contains(" 52 ")), "{report}");
     std::fs::remove_dir_all(dir).unwrap();
 }
 

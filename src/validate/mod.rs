@@ -833,7 +833,7 @@ fn compare_targets(c: &Context, records: &[(String, TargetSet, PoseRecord)], ori
         })
         .collect::<Result<_>>()?;
     let mut rows = Vec::new();
-    for set in [TargetSet::Muscles, TargetSet::Facs, TargetSet::Expressions] {
+    for set in TargetSet::ALL {
         let of_set: Vec<Errors> = per_target.iter().filter(|(s, _)| *s == set).map(|(_, e)| e.clone()).collect();
         if of_set.is_empty() {
             continue;
