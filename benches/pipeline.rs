@@ -9,12 +9,10 @@ use std::time::Instant;
 
 use glam::DVec3;
 
-use facebake::bake::clips::TimeChoice;
 use facebake::bake::keys::Interpolation;
-use facebake::bake::targets::{self, JawSteps, TargetSet};
+use facebake::bake::targets::{self, JawSteps};
 use facebake::bake::{self, ClipSet, Settings};
 use facebake::input::Loaded;
-use facebake::model::timing::Pattern;
 use facebake::model::{FaceModel, Pose};
 use facebake::validate::{self, read};
 use facebake::write::gltf::{self, Asset, SampledClip};
@@ -100,20 +98,7 @@ fn numpy_peer(l: &Loaded, dir: &Path) -> Result<serde_json::Value, String> {
 
 fn main() {
     let l = facebake::input::Inputs::default().load().expect("built-in inputs");
-    let settings = Settings {
-        sets: vec![TargetSet::Muscles, TargetSet::Facs, TargetSet::Expressions],
-        clips: vec![ClipSet::Onsets, ClipSet::Emotions, ClipSet::Timelines],
-        emotions: vec![],
-        timelines: vec![("story".into(), bake::STORY.into())],
-        pattern: Pattern::III,
-        time: TimeChoice::Representative,
-        intensity: 1.0,
-        hold: 1.0,
-        interpolation: Interpolation::Linear,
-        key_tolerance: 2e-3,
-        jaw_tolerance: 2.5e-4,
-        check_rate: facebake::validate::SAMPLE_RATE,
-    };
+    let settings = Settings::default();
     let threads = rayon::current_num_threads();
     let single = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
     // (stage, wall ms with 1 thread, with all threads, CPU ms per run with all).

@@ -117,7 +117,7 @@ pub fn run(a: &RenderArgs) -> Result<()> {
     let preview = FacePreview::new(&l.mesh);
     let write_png = |name: String, image: &Image| write_png(a, name, image);
     if a.targets {
-        let settings = bake_settings(a, vec![TargetSet::Muscles, TargetSet::Facs, TargetSet::Expressions]);
+        let settings = bake_settings(a, crate::bake::Settings::default().sets);
         let baked =
             crate::bake::bake(&l.model, &l.facs, &l.mesh, &crate::bake::Settings { clips: vec![], ..settings })?;
         let face = BlendFace::from_targets(&l.mesh, &baked.targets);

@@ -50,20 +50,8 @@ pub fn run(a: &VdmArgs) -> Result<()> {
         let names: Vec<&str> = l.mesh.groups.iter().map(|g| g.name.as_str()).collect();
         Error::input(&l.mesh.origin, format!("--group {}: no such group; the mesh has {}", a.group, names.join(", ")))
     })?;
-    let settings = crate::bake::Settings {
-        sets: vec![TargetSet::Muscles, TargetSet::Facs, TargetSet::Expressions],
-        clips: vec![],
-        emotions: vec![],
-        timelines: vec![],
-        pattern: crate::model::timing::Pattern::III,
-        time: crate::bake::clips::TimeChoice::Representative,
-        intensity: 1.0,
-        hold: 1.0,
-        interpolation: crate::bake::keys::Interpolation::Linear,
-        key_tolerance: 2e-3,
-        jaw_tolerance: 2.5e-4,
-        check_rate: crate::validate::SAMPLE_RATE,
-    };
+    // The default targets, no clips (a VDM holds one target).
+    let settings = crate::bake::Settings { clips: vec![], timelines: vec![], ..crate::bake::Settings::default() };
     let baked = crate::bake::bake(&l.model, &l.facs, &l.mesh, &settings)?;
     let wanted: Vec<String> = if a.targets.is_empty() {
         baked.targets.iter().filter(|t| t.set == TargetSet::Expressions).map(|t| t.name.clone()).collect()
