@@ -271,9 +271,12 @@ fn default_rig_closes_the_eye_at_au43_and_keeps_its_corners() {
     let mm = |a: DVec3, b: DVec3| a.distance(b) * mesh.unit_m * 1000.0;
     // Upper and lower lid margins in the middle of the left eye (hm08 6785 / 11479,
     // 9.8 mm apart at rest, where MakeHuman's sculpted closure brings them together).
+    // They are 0.6 mm apart across the eye, so the lids meet when their heights do.
     let (upper, lower) = (head_index(&mesh, 6785), head_index(&mesh, 11479));
-    assert!(mm(mesh.positions[upper], mesh.positions[lower]) > 9.0);
-    assert!(mm(p[upper], p[lower]) < 1.0, "lids meet: {} mm", mm(p[upper], p[lower]));
+    let height = |a: DVec3, b: DVec3| (a.y - b.y) * mesh.unit_m * 1000.0;
+    assert!(height(mesh.positions[upper], mesh.positions[lower]) > 9.0);
+    let closed = height(p[upper], p[lower]);
+    assert!(closed.abs() < 1.0, "lids meet: {closed} mm apart in height");
     // The eye's corners (hm08 6886 inner, 6799 outer) stay within 1 mm; the right eye is still.
     for corner in [6886, 6799] {
         let c = head_index(&mesh, corner);
@@ -282,4 +285,62 @@ fn default_rig_closes_the_eye_at_au43_and_keeps_its_corners() {
     let right = head_index(&mesh, 6785);
     let twin = mesh.mirror.as_ref().unwrap()[right] as usize;
     assert_eq!(p[twin], mesh.positions[twin]);
+}
+
+#[test]
+fn lid_corners_fit_the_ellipse_to_the_eye_opening() {
+    // A lid sphincter with `corners`: O slides along x̂ to the corners' midpoint, lx is
+    // `lx` half-distances between them, the lid line is measured from their height;
+    // on the right side the corners are mirrored. Computed here from the vertices.
+    let mesh = Mesh::builtin_head();
+    let facs = Facs::builtin();
+    let rig = r#"
+format = "facebake-rig-1"
+name = "lid"
+vertex_ids = "hm08"
+[[sphincter]]
+muscle = "orbicularis_oculi_upper"
+side = "L"
+centre = { joint = "eye_L" }
+x_axis = [0.8, 0.6, 0.0]
+y_axis = [-0.6, 0.8, 0.0]
+corners = [7796, 7755]
+lx = 1.25
+ly = 0.2
+part = "upper"
+direction = "lid"
+lid_line = -0.01
+depth = [0.0, 0.5]
+"#;
+    let model = rig::resolve(&RigFile::from_toml(rig, "lid.toml").unwrap(), "lid.toml", &mesh, &facs).unwrap();
+    for (name, sign) in [("orbicularis_oculi_upper_L", 1.0), ("orbicularis_oculi_upper_R", -1.0)] {
+        let m = &model.muscles[model.muscle_index(name).unwrap()];
+        let facebake::model::Shape::Sphincter(s) = &m.shape else { panic!("{name} is not a sphincter") };
+        let mut corners = [head_index(&mesh, 7796), head_index(&mesh, 7755)];
+        if sign < 0.0 {
+            corners = corners.map(|c| mesh.mirror.as_ref().unwrap()[c] as usize);
+        }
+        let [a, b] = corners.map(|c| mesh.positions[c]);
+        let x = DVec3::new(0.8, sign * 0.6, 0.0);
+        let y = DVec3::new(-sign * 0.6, 0.8, 0.0);
+        let joint = mesh.joints[if sign > 0.0 { "eye_L" } else { "eye_R" }];
+        let half = (b - a).dot(x).abs() / 2.0;
+        let centre = joint + ((a + b) / 2.0 - joint).dot(x) * x;
+        assert!((s.x_axis - x).length() < 1e-12 && (s.y_axis - y).length() < 1e-12, "{name}: axes");
+        assert!((s.centre - centre).length() < 1e-12, "{name}: centre {} vs {centre}", s.centre);
+        assert!((s.lx - 1.25 * half).abs() < 1e-12, "{name}: lx {} vs {}", s.lx, 1.25 * half);
+        let height = ((a + b) / 2.0 - joint).dot(y);
+        assert!((s.lid_line - (height - 0.01)).abs() < 1e-12, "{name}: lid line");
+        // The corners sit at ±lx/1.25 of the fitted centre, symmetric.
+        let (pa, pb) = ((a - s.centre).dot(s.x_axis), (b - s.centre).dot(s.x_axis));
+        assert!((pa + pb).abs() < 1e-12 && (pb.abs() - half).abs() < 1e-12);
+    }
+    // corners needs a lid; coinciding corners are refused.
+    for (edit, says) in [
+        (rig.replace("direction = \"lid\"\n", "").replace("lid_line = -0.01\n", ""), "corners needs direction"),
+        (rig.replace("[7796, 7755]", "[7796, 7796]"), "not apart"),
+    ] {
+        let err = rig::resolve(&RigFile::from_toml(&edit, "lid.toml").unwrap(), "lid.toml", &mesh, &facs).unwrap_err();
+        assert!(err.to_string().contains(says), "{err}");
+    }
 }

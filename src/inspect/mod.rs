@@ -109,6 +109,8 @@ pub struct Figures {
     pub max_displacement_mm: f64,
     /// The hm08 index of the most displaced vertex, when known.
     pub max_vertex_hm08: Option<u32>,
+    /// The hm08 index of a vertex of the visible triangle that turned furthest.
+    pub inverted_visible_hm08: Option<u32>,
     /// Per eye (`L`, `R`).
     pub eyes: BTreeMap<String, EyeFigures>,
     /// The mouth, when found.
@@ -136,6 +138,8 @@ impl Figures {
         let (s, o) = (&mut self.surface, &other.surface);
         if pick("inverted_visible", o.inverted_visible > s.inverted_visible) {
             s.inverted_visible = o.inverted_visible;
+            s.inverted_visible_vertex = o.inverted_visible_vertex;
+            self.inverted_visible_hm08 = other.inverted_visible_hm08;
         }
         if pick("inverted_inner", o.inverted_inner > s.inverted_inner) {
             s.inverted_inner = o.inverted_inner;
@@ -315,6 +319,7 @@ impl Geometry {
         Figures {
             max_displacement_mm: surface.max_displacement * self.unit_m * 1000.0,
             max_vertex_hm08: self.hm08.as_ref().map(|h| h[surface.max_vertex as usize]),
+            inverted_visible_hm08: surface.inverted_visible_vertex.and_then(|v| Some(self.hm08.as_ref()?[v as usize])),
             surface,
             eyes: self.eyes.iter().map(|e| (e.side.to_string(), e.figures(rest, &p, self.unit_m))).collect(),
             mouth: self.mouth.as_ref().map(|m| m.figures(rest, &p, self.unit_m)),

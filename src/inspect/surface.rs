@@ -45,6 +45,8 @@ pub struct SurfaceFigures {
     pub inverted_visible: usize,
     /// The same on inner surfaces (mouth cavity, lid rims, nostrils).
     pub inverted_inner: usize,
+    /// A vertex of the visible triangle that turned furthest, when one inverted.
+    pub inverted_visible_vertex: Option<u32>,
     /// Largest change of an interior edge's dihedral angle, degrees.
     pub crease_max_deg: f64,
     /// 99.9th percentile (nearest rank) of the dihedral changes, degrees.
@@ -156,16 +158,22 @@ impl Surface {
     pub fn figures(&self, rest: &[DVec3], positions: &[DVec3], skin: &[u32]) -> SurfaceFigures {
         let mut f = SurfaceFigures::default();
         let normals: Vec<DVec3> = self.triangles.iter().map(|t| normal(positions, *t)).collect();
+        let mut furthest = 0.0;
         for (i, n) in normals.iter().enumerate() {
             let n0 = self.rest_normals[i];
             if n0 == DVec3::ZERO {
                 continue;
             }
-            if n.dot(n0) < 0.0 {
+            let turn = n.dot(n0);
+            if turn < 0.0 {
                 if self.inner[i] {
                     f.inverted_inner += 1;
                 } else {
                     f.inverted_visible += 1;
+                    if turn < furthest {
+                        furthest = turn;
+                        f.inverted_visible_vertex = Some(self.triangles[i][0]);
+                    }
                 }
             }
         }

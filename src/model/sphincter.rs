@@ -216,8 +216,14 @@ impl Sphincter {
                 let to_line = angle - (h / r).clamp(-1.0, 1.0).asin();
                 let travel = 2.0 * self.scale * w * core;
                 let chord_angle = 2.0 * (travel / (2.0 * r)).min(1.0).asin();
-                let end = angle - to_line.signum() * to_line.abs().min(chord_angle);
-                ((r * end.sin() - py) * self.y_axis + (r * end.cos() - pz) * self.normal(), core)
+                // Soft landing: the turn approaches the way to the line, α·tanh(β/α),
+                // so rows of the lid keep their order and none passes the line.
+                let turn = if to_line == 0.0 { 0.0 } else { to_line.abs() * (chord_angle / to_line.abs()).tanh() };
+                let end = angle - to_line.signum() * turn;
+                // The chord itself, its length the travel or the shorter way to the
+                // line: linear in k, and at k = 1 P lands where the chord ends.
+                let chord = (r * end.sin() - py) * self.y_axis + (r * end.cos() - pz) * self.normal();
+                return k * (chord + chord.length() * self.protrude * self.normal());
             }
         };
         towards
@@ -319,18 +325,20 @@ mod tests {
     #[test]
     fn lid_direction_closes_over_the_eyeball_towards_the_lid_line() {
         // O at the eyeball's centre, P on the upper lid in front: OP = (0.5, 0.3, 0.4),
-        // radius r = 0.5 about x̂ at angle atan2(0.3, 0.4) from n̂. t = √(1 − (0.5/2)²) −
-        // 0.3/1; travel at k = 1: m = 2·s·t. The chord of length m turns P by
-        // 2·asin(m / 2r), less than the turn to the lid line Py = 0.
+        // radius r = 0.5 about x̂, at angle α = atan2(0.3, 0.4) above the lid line Py = 0.
+        // t = √(1 − (0.5/2)²) − 0.3/1; travel at k = 1: m = 2·s·t, the chord angle
+        // β = 2·asin(m / 2r); the lid lands softly: it turns by α·tanh(β/α).
         let s = Sphincter { direction: Direction::Lid, ..eye(Part::Upper) };
         let p = DVec3::new(0.5, 0.3, 0.4);
         let t = 0.9375f64.sqrt() - 0.3;
-        let m = 2.0 * 0.1 * t;
-        let end = 0.3f64.atan2(0.4) - 2.0 * (m / 1.0).asin();
-        assert!(end > 0.0, "not yet at the lid line");
+        let (alpha, beta) = (0.3f64.atan2(0.4), 2.0 * (2.0 * 0.1 * t).asin());
+        let end = alpha - alpha * (beta / alpha).tanh();
         let chord = DVec3::new(0.0, 0.5 * end.sin() - 0.3, 0.5 * end.cos() - 0.4);
-        assert!((chord.length() - m).abs() < 1e-15);
         assert!((s.displacement(p, 0.2) - 0.2 * chord).length() < 1e-15);
+        // The soft landing shortens eq. (4)'s travel m, by tanh(β/α)/(β/α) ≈ 0.95 at
+        // β/α ≈ 0.42 (far from the line the ratio tends to 1).
+        let m = 2.0 * 0.1 * t;
+        assert!(chord.length() < m && chord.length() > 0.93 * m, "{} against {m}", chord.length());
         // At k = 1 P lands on its circle: same distance from the axis.
         let landed = p + s.displacement(p, 1.0);
         assert!(((landed.y.powi(2) + landed.z.powi(2)).sqrt() - 0.5).abs() < 1e-15);
@@ -344,24 +352,35 @@ mod tests {
         // `opens` is the same motion with the sign of k reversed.
         let levator = Sphincter { opens: true, ..s.clone() };
         assert_eq!(levator.displacement(p, 0.48), s.displacement(p, -0.48));
-        // A travel longer than the chord to the lid line heads for where P's circle
-        // meets the line, (Py, Pz) = (0, 0.5).
+        // Rows nearer the line than their travel (up to 5 ×): no point passes the line
+        // and the rows keep their order — a column of points on P's circle stays above
+        // the line, in order, at k = 1.
+        let strong = Sphincter { scale: 0.1, ..s };
+        let landed: Vec<f64> = (1..40)
+            .map(|i| {
+                let a = 0.05 + 0.025 * i as f64;
+                let q = DVec3::new(0.5, 0.5 * a.sin(), 0.5 * a.cos());
+                let l = q + strong.displacement(q, 1.0);
+                l.y.atan2(l.z)
+            })
+            .collect();
+        assert!(landed[0] > 0.0 && landed.windows(2).all(|w| w[1] > w[0]), "{landed:?}");
         let strong = Sphincter { scale: 10.0, ..s };
-        let to_line = DVec3::new(0.0, -0.3, 0.1).normalize();
-        assert!((strong.displacement(p, 1.0).normalize() - to_line).length() < 1e-15);
-        // A lid line sagging to 0.1 − 0.2·√0.9375 at Px = 0.5, through 0.1 at the corners.
+        // A lid line sagging to 0.1 − 0.2·√0.9375 at Px = 0.5, through 0.1 at the corners;
+        // the lid heads for where P's circle meets it.
         let lined = Sphincter { lid_line: 0.1, lid_sag: 0.2, ..strong };
         let h = 0.1 - 0.2 * 0.9375f64.sqrt();
         assert!((lined.lid_line_at(0.5) - h).abs() < 1e-15 && (lined.lid_line_at(2.0) - 0.1).abs() < 1e-15);
-        let to_line = DVec3::new(0.0, h - 0.3, (0.25 - h * h).sqrt() - 0.4).normalize();
-        assert!((lined.displacement(p, 1.0).normalize() - to_line).length() < 1e-15);
+        let on_line = DVec3::new(0.5, h, (0.25 - h * h).sqrt());
+        let heading = lined.displacement(p, 1.0).normalize();
+        assert!(heading.dot((on_line - p).normalize()) > 0.999, "{heading:?}");
         assert_eq!(lined.displacement(DVec3::new(0.5, h - 0.01, 0.4), 1.0).y.signum(), 1.0, "under the line: lower");
-        // A core of 0.2 about the lid line: P at 0.3 − h > 0.2 from it moves as before,
-        // a point 0.05 above the line moves a quarter of the uncored amount.
-        let cored = Sphincter { core: 0.2, ..lined };
-        assert_eq!(cored.displacement(p, 1.0), lined.displacement(p, 1.0));
+        // A core of 0.2 about the lid line: a point 0.05 above the line travels a quarter
+        // of the uncored way before the soft landing, so it moves less than half as far.
+        let gentle = Sphincter { scale: 0.01, ..lined };
+        let cored = Sphincter { core: 0.2, ..gentle };
         let near = DVec3::new(0.5, h + 0.05, 0.4);
-        assert!(cored.displacement(near, 1.0).length() < 0.25 * lined.displacement(near, 1.0).length() + 1e-15);
+        assert!(cored.displacement(near, 1.0).length() < 0.5 * gentle.displacement(near, 1.0).length());
     }
 
     #[test]

@@ -122,10 +122,17 @@ pub struct SphincterSpec {
     pub x_axis: [f64; 3],
     /// In-plane axis of ly, orthogonal to `x_axis`.
     pub y_axis: [f64; 3],
-    /// Semi-axis lx, mesh units, > 0.
+    /// Semi-axis lx, mesh units, > 0; with `corners`, a multiple of half the
+    /// corners' distance along `x_axis`.
     pub lx: f64,
     /// Semi-axis ly, mesh units, > 0.
     pub ly: f64,
+    /// With `direction = "lid"`: two vertices, the eye's inner and outer corners,
+    /// that fit the ellipse to each character's own eye opening: the centre slides
+    /// along `x_axis` to their midpoint, `lx` is taken in half their distance and
+    /// `lid_line` from their mean height (docs/RIG.md). Default value: none.
+    #[serde(default)]
+    pub corners: Option<[u32; 2]>,
     /// `whole`, `upper` or `lower` half. Default value: `whole`.
     #[serde(default = "whole")]
     pub part: Part,
@@ -150,8 +157,8 @@ pub struct SphincterSpec {
     #[serde(default)]
     pub falloff: crate::model::Falloff,
     /// With `direction = "lid"`: the height (along `y_axis`, mesh units, from the
-    /// centre) of the line where the lids meet, at the eye's corners; the halves
-    /// split there. Default value: 0.
+    /// centre, or with `corners` from the corners' mean height) of the line where
+    /// the lids meet, at the eye's corners; the halves split there. Default value: 0.
     #[serde(default)]
     pub lid_line: f64,
     /// With `direction = "lid"`: how far the lid line sags below `lid_line` in the

@@ -342,11 +342,27 @@ impl<'a> Context<'a> {
                 return Err(self.err(at, format!("{field} {v} needs direction = \"lid\" and a finite value")));
             }
         }
+        let (centre, lx, lid_line) = match s.corners {
+            None => (centre, s.lx * self.size, s.lid_line * self.size),
+            Some(_) if s.direction != Direction::Lid => {
+                return Err(self.err(at, "corners needs direction = \"lid\""));
+            }
+            Some(pair) => {
+                let [a, b] = pair.map(|v| self.vertex(&format!("{at}.corners"), v, mirrored));
+                let (a, b) = (self.mesh.positions[a? as usize] - centre, self.mesh.positions[b? as usize] - centre);
+                let half = (b - a).dot(x).abs() / 2.0;
+                if !(half > 0.0 && half.is_finite()) {
+                    return Err(self.err(at, format!("corners {pair:?} are not apart along x_axis")));
+                }
+                let height = (a + b).dot(y) / 2.0;
+                (centre + (a + b).dot(x) / 2.0 * x, s.lx * half, height + s.lid_line * self.size)
+            }
+        };
         let sp = Sphincter {
             centre,
             x_axis: x,
             y_axis: y,
-            lx: s.lx * self.size,
+            lx,
             ly: s.ly * self.size,
             part: s.part,
             depth: s.depth.map(|d| d * self.size),
@@ -354,7 +370,7 @@ impl<'a> Context<'a> {
             core: s.core * self.size,
             direction: s.direction,
             falloff: s.falloff,
-            lid_line: s.lid_line * self.size,
+            lid_line,
             lid_sag: s.lid_sag * self.size,
             protrude: s.protrude,
             opens: s.opens,
