@@ -85,9 +85,13 @@ def sphincter(m, p, k):
         to_line = angle - np.arcsin(np.clip(line / safe_r, -1, 1))
         travel = 2 * m["scale"] * w * core
         chord = 2 * np.arcsin(np.minimum(travel / (2 * safe_r), 1))
-        end = angle - np.where(to_line >= 0, 1.0, -1.0) * np.minimum(np.abs(to_line), chord)
-        towards = np.outer(safe_r * np.sin(end) - py0, y) + np.outer(safe_r * np.cos(end) - pz, n)
-        towards[r == 0] = 0
+        # Soft landing (docs/MODEL.md §2b): the turn is α·tanh(β/α), the motion k × the chord.
+        away = np.abs(to_line)
+        turn = np.where(away > 0, away * np.tanh(chord / np.where(away > 0, away, 1.0)), 0.0)
+        end = angle - np.where(to_line >= 0, 1.0, -1.0) * turn
+        lid_chord = np.outer(safe_r * np.sin(end) - py0, y) + np.outer(safe_r * np.cos(end) - pz, n)
+        lid_chord[(r == 0) | (w <= 0)] = 0
+        return k * (lid_chord + m["protrude"] * np.linalg.norm(lid_chord, axis=1)[:, None] * n)
     elif m["direction"] == "vertical":
         core = core_of(np.abs(py0))
         towards = -np.outer(py0, y)
