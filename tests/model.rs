@@ -288,10 +288,11 @@ fn default_rig_closes_the_eye_at_au43_and_keeps_its_corners() {
 }
 
 #[test]
-fn lid_corners_fit_the_ellipse_to_the_eye_opening() {
+fn lid_corners_and_opening_fit_the_ellipse_to_the_eye() {
     // A lid sphincter with `corners`: O slides along x̂ to the corners' midpoint, lx is
     // `lx` half-distances between them, the lid line is measured from their height;
-    // on the right side the corners are mirrored. Computed here from the vertices.
+    // with `opening`, s is `scale` opening heights (between the two margin vertices,
+    // along ŷ). On the right side the vertices are mirrored. Computed here from them.
     let mesh = Mesh::builtin_head();
     let facs = Facs::builtin();
     let rig = r#"
@@ -305,6 +306,8 @@ centre = { joint = "eye_L" }
 x_axis = [0.8, 0.6, 0.0]
 y_axis = [-0.6, 0.8, 0.0]
 corners = [7796, 7755]
+opening = [6785, 11479]
+scale = 0.5
 lx = 1.25
 ly = 0.2
 part = "upper"
@@ -316,11 +319,16 @@ depth = [0.0, 0.5]
     for (name, sign) in [("orbicularis_oculi_upper_L", 1.0), ("orbicularis_oculi_upper_R", -1.0)] {
         let m = &model.muscles[model.muscle_index(name).unwrap()];
         let facebake::model::Shape::Sphincter(s) = &m.shape else { panic!("{name} is not a sphincter") };
-        let mut corners = [head_index(&mesh, 7796), head_index(&mesh, 7755)];
-        if sign < 0.0 {
-            corners = corners.map(|c| mesh.mirror.as_ref().unwrap()[c] as usize);
-        }
-        let [a, b] = corners.map(|c| mesh.positions[c]);
+        let side = |v: u32| {
+            let i = head_index(&mesh, v);
+            if sign < 0.0 {
+                mesh.mirror.as_ref().unwrap()[i] as usize
+            } else {
+                i
+            }
+        };
+        let [a, b] = [7796, 7755].map(|v| mesh.positions[side(v)]);
+        let [upper, lower] = [6785, 11479].map(|v| mesh.positions[side(v)]);
         let x = DVec3::new(0.8, sign * 0.6, 0.0);
         let y = DVec3::new(-sign * 0.6, 0.8, 0.0);
         let joint = mesh.joints[if sign > 0.0 { "eye_L" } else { "eye_R" }];
@@ -331,6 +339,8 @@ depth = [0.0, 0.5]
         assert!((s.lx - 1.25 * half).abs() < 1e-12, "{name}: lx {} vs {}", s.lx, 1.25 * half);
         let height = ((a + b) / 2.0 - joint).dot(y);
         assert!((s.lid_line - (height - 0.01)).abs() < 1e-12, "{name}: lid line");
+        let open = (upper - lower).dot(y);
+        assert!(open > 0.05 && (s.scale - 0.5 * open).abs() < 1e-12, "{name}: scale {} vs {}", s.scale, 0.5 * open);
         // The corners sit at ±lx/1.25 of the fitted centre, symmetric.
         let (pa, pb) = ((a - s.centre).dot(s.x_axis), (b - s.centre).dot(s.x_axis));
         assert!((pa + pb).abs() < 1e-12 && (pb.abs() - half).abs() < 1e-12);
@@ -338,6 +348,13 @@ depth = [0.0, 0.5]
     // corners needs a lid; coinciding corners are refused.
     for (edit, says) in [
         (rig.replace("direction = \"lid\"\n", "").replace("lid_line = -0.01\n", ""), "corners needs direction"),
+        (
+            rig.replace("direction = \"lid\"\n", "")
+                .replace("lid_line = -0.01\n", "")
+                .replace("corners = [7796, 7755]\n", ""),
+            "opening needs direction",
+        ),
+        (rig.replace("[6785, 11479]", "[6785, 6785]"), "not open"),
         (rig.replace("[7796, 7755]", "[7796, 7796]"), "not apart"),
     ] {
         let err = rig::resolve(&RigFile::from_toml(&edit, "lid.toml").unwrap(), "lid.toml", &mesh, &facs).unwrap_err();

@@ -133,6 +133,12 @@ pub struct SphincterSpec {
     /// `lid_line` from their mean height (docs/RIG.md). Default value: none.
     #[serde(default)]
     pub corners: Option<[u32; 2]>,
+    /// With `direction = "lid"`: two vertices, the middle of the upper and the lower
+    /// lid margin; `scale` is then a multiple of the opening's height between them
+    /// (along `y_axis`) instead of `ly`, so every character's lids travel as far as
+    /// its own eye is open (docs/RIG.md). Default value: none.
+    #[serde(default)]
+    pub opening: Option<[u32; 2]>,
     /// `whole`, `upper` or `lower` half. Default value: `whole`.
     #[serde(default = "whole")]
     pub part: Part,

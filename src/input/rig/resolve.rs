@@ -358,6 +358,20 @@ impl<'a> Context<'a> {
                 (centre + (a + b).dot(x) / 2.0 * x, s.lx * half, height + s.lid_line * self.size)
             }
         };
+        let scale = match s.opening {
+            None => s.scale * s.ly * self.size,
+            Some(_) if s.direction != Direction::Lid => {
+                return Err(self.err(at, "opening needs direction = \"lid\""));
+            }
+            Some(pair) => {
+                let [a, b] = pair.map(|v| self.vertex(&format!("{at}.opening"), v, mirrored));
+                let height = (self.mesh.positions[a? as usize] - self.mesh.positions[b? as usize]).dot(y).abs();
+                if !(height > 0.0 && height.is_finite()) {
+                    return Err(self.err(at, format!("opening {pair:?} is not open along y_axis")));
+                }
+                s.scale * height
+            }
+        };
         let sp = Sphincter {
             centre,
             x_axis: x,
@@ -366,7 +380,7 @@ impl<'a> Context<'a> {
             ly: s.ly * self.size,
             part: s.part,
             depth: s.depth.map(|d| d * self.size),
-            scale: s.scale * s.ly * self.size,
+            scale,
             core: s.core * self.size,
             direction: s.direction,
             falloff: s.falloff,
