@@ -361,3 +361,28 @@ depth = [0.0, 0.5]
         assert!(err.to_string().contains(says), "{err}");
     }
 }
+
+#[test]
+fn jaw_smoothing_fills_dips_and_never_lowers_a_weight() {
+    // The built-in rig's `smooth = 40` against its raw `jaw_region` weights: no weight
+    // falls, the core (weight 1) stays, and the sculpt's dips are filled.
+    let (mesh, _, model) = setup();
+    let raw = &mesh.weight_maps["jaw_region"];
+    let region = &model.jaw.as_ref().unwrap().region;
+    let mut raised = 0;
+    for &(v, w) in region {
+        let given = raw[v as usize];
+        assert!(w >= given - 1e-15, "vertex {v}: {w} < given {given}");
+        if given >= 1.0 {
+            assert_eq!(w, 1.0, "vertex {v}: the core moved");
+        }
+        raised += usize::from(w > given + 0.05);
+    }
+    assert!(raised > 20, "only {raised} weights raised by more than 0.05");
+    // The under-chin slope beside the core keeps its sculpted weights (hm08 920, 913).
+    for v in [920, 913] {
+        let i = head_index(&mesh, v) as u32;
+        let w = region.iter().find(|r| r.0 == i).unwrap().1;
+        assert!((w - raw[i as usize]).abs() < 0.02, "hm08 {v}: {w} against {}", raw[i as usize]);
+    }
+}

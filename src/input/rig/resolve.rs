@@ -487,8 +487,12 @@ impl Context<'_> {
     /// pass sets every weight strictly between 0 and 1 to the mean of itself and its
     /// selected neighbours. Weights 0 and 1 stay, so the region does not grow and
     /// its core still follows the jaw fully; the band between relaxes towards the
-    /// harmonic, hence monotone, blend of the two.
-    fn smoothed(&self, mut w: Vec<f64>, sel: &[bool], passes: u32) -> Vec<f64> {
+    /// harmonic, hence monotone, blend of the two. The result never lowers a given
+    /// weight: smoothing fills the sculpt's dips (inside the mouth, at the lip
+    /// corners) but keeps its gentle slopes, which a pinned core would steepen
+    /// (under the chin, MODEL.md §3b).
+    fn smoothed(&self, given: Vec<f64>, sel: &[bool], passes: u32) -> Vec<f64> {
+        let mut w = given.clone();
         if passes == 0 {
             return w;
         }
@@ -518,7 +522,7 @@ impl Context<'_> {
                 })
                 .collect();
         }
-        w
+        w.iter().zip(&given).map(|(s, g)| s.max(*g)).collect()
     }
 }
 
