@@ -386,3 +386,53 @@ fn jaw_smoothing_fills_dips_and_never_lowers_a_weight() {
         assert!((w - raw[i as usize]).abs() < 0.02, "hm08 {v}: {w} against {}", raw[i as usize]);
     }
 }
+
+#[test]
+fn a_sphere_point_is_the_centre_of_its_group() {
+    // `centre = { sphere = "eye_L" }`: the least-squares sphere of the group's
+    // vertices, `eye_R` on the mirrored side; on the built-in head that is the eye
+    // joint (MakeHuman's joint cube) to 0.01 mm.
+    let mesh = Mesh::builtin_head();
+    let facs = Facs::builtin();
+    let rig = r#"
+format = "facebake-rig-1"
+name = "sphere"
+vertex_ids = "hm08"
+[[sphincter]]
+muscle = "orbicularis_oculi_orbital"
+side = "L"
+centre = { sphere = "eye_L", offset = [0.01, 0.0, 0.0] }
+x_axis = [1.0, 0.0, 0.0]
+y_axis = [0.0, 1.0, 0.0]
+lx = 0.45
+ly = 0.36
+depth = [-0.05, 0.5]
+"#;
+    let model = rig::resolve(&RigFile::from_toml(rig, "s.toml").unwrap(), "s.toml", &mesh, &facs).unwrap();
+    for (side, sign) in [("L", 1.0), ("R", -1.0)] {
+        let g = mesh.group(&format!("eye_{side}")).unwrap();
+        let pts = &mesh.positions[g.vertices.start as usize..g.vertices.end as usize];
+        // The sphere through the eyeball's vertices, fitted here by its own normal
+        // equations: the centre minimising Σ (|p − c|² − r²)², from the mean.
+        let n = pts.len() as f64;
+        let mean = pts.iter().sum::<DVec3>() / n;
+        let q: Vec<DVec3> = pts.iter().map(|p| *p - mean).collect();
+        let s2 = q.iter().map(|p| p.length_squared()).sum::<f64>() / n;
+        let (mut m, mut b) = (glam::DMat3::ZERO, DVec3::ZERO);
+        for p in &q {
+            m += glam::DMat3::from_cols(*p * p.x, *p * p.y, *p * p.z);
+            b += *p * (p.length_squared() - s2);
+        }
+        let centre = mean + (m * 2.0 / n).inverse() * (b / n);
+        let muscle = &model.muscles[model.muscle_index(&format!("orbicularis_oculi_orbital_{side}")).unwrap()];
+        let facebake::model::Shape::Sphincter(s) = &muscle.shape else { panic!("not a sphincter") };
+        let want = centre + DVec3::new(sign * 0.01, 0.0, 0.0);
+        assert!((s.centre - want).length() < 1e-9, "{side}: {} vs {want}", s.centre);
+        let joint = mesh.joints[&format!("eye_{side}")];
+        assert!((centre - joint).length() * mesh.unit_m < 1e-5, "{side}: the eye joint is off its eyeball");
+    }
+    let err =
+        rig::resolve(&RigFile::from_toml(&rig.replace("eye_L", "eyeball"), "s.toml").unwrap(), "s.toml", &mesh, &facs)
+            .unwrap_err();
+    assert!(err.to_string().contains("no group `eyeball`"), "{err}");
+}

@@ -3,10 +3,10 @@
 //! at stations across the rest opening; lid vertices entering the eyeball; and the
 //! motion of the eye corners (the skin vertices at the ends of the rest opening).
 
-use glam::{DMat4, DVec2, DVec3, DVec4};
+use glam::{DVec2, DVec3};
 use serde::Serialize;
 
-use crate::input::mesh::Mesh;
+use crate::input::mesh::{fit_sphere, Mesh};
 
 /// Skin vertices in front of the eyeball centre (+z) and within this many radii of
 /// it are lid vertices.
@@ -51,26 +51,6 @@ pub struct EyeFigures {
     pub inside_depth_mm: f64,
     /// Largest motion of the two eye corners.
     pub corner_motion_mm: Option<f64>,
-}
-
-/// Least-squares sphere through `points` (algebraic fit: |p|² = 2c·p + d, about
-/// the points' mean for conditioning).
-pub fn fit_sphere(points: &[DVec3]) -> Option<(DVec3, f64)> {
-    let mean = points.iter().sum::<DVec3>() / points.len().max(1) as f64;
-    let mut ata = DMat4::ZERO;
-    let mut atb = DVec4::ZERO;
-    for p in points.iter().map(|p| *p - mean) {
-        let row = DVec4::new(2.0 * p.x, 2.0 * p.y, 2.0 * p.z, 1.0);
-        ata += DMat4::from_cols(row * row.x, row * row.y, row * row.z, row * row.w);
-        atb += row * p.length_squared();
-    }
-    if ata.determinant().abs() < 1e-300 {
-        return None;
-    }
-    let s = ata.inverse() * atb;
-    let c = s.truncate();
-    let r2 = s.w + c.length_squared();
-    (r2 > 0.0 && r2.is_finite()).then(|| (c + mean, r2.sqrt()))
 }
 
 /// The eyes of `mesh` (groups `eye_L`, `eye_R`).
@@ -190,23 +170,5 @@ impl Eye {
             }
         }
         f
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn sphere_fit_recovers_centre_and_radius() {
-        let c = DVec3::new(0.3, 7.2, 1.1);
-        let pts: Vec<DVec3> = (0..40)
-            .map(|i| {
-                let (t, p) = (i as f64 * 0.7, i as f64 * 1.3);
-                c + 0.15 * DVec3::new(t.sin() * p.cos(), t.sin() * p.sin(), t.cos())
-            })
-            .collect();
-        let (fc, r) = fit_sphere(&pts).unwrap();
-        assert!((fc - c).length() < 1e-9 && (r - 0.15).abs() < 1e-9, "{fc:?} {r}");
     }
 }

@@ -56,7 +56,7 @@ pub enum Side {
     Mid,
 }
 
-/// A point on the mesh: exactly one of `vertex`, `vertices`, `joint`, `xyz`, then
+/// A point on the mesh: exactly one of `vertex`, `vertices`, `joint`, `sphere`, `xyz`, then
 /// optionally moved along the (blended) vertex normal and by a fixed offset.
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -67,6 +67,9 @@ pub struct PointSpec {
     pub vertices: Option<Vec<(u32, f64)>>,
     /// A named joint of the mesh (the built-in head: `jaw_pivot`, `eye_L`, …).
     pub joint: Option<String>,
+    /// The centre of the sphere fitted (least squares) to the vertices of this mesh
+    /// group, e.g. `eye_L`: each character's own eyeball centre.
+    pub sphere: Option<String>,
     /// Bare coordinates, mesh units.
     pub xyz: Option<[f64; 3]>,
     /// Distance along the outward vertex normal, mesh units; negative = into the

@@ -7,7 +7,7 @@ use glam::DVec3;
 use super::{BulgeSpec, EyeSpec, JawSpec, LinearSpec, MaskSpec, PointSpec, RigFile, Side, SphincterSpec, VertexIds};
 use crate::error::{Error, Result};
 use crate::input::facs::{Facs, MuscleModel};
-use crate::input::mesh::Mesh;
+use crate::input::mesh::{fit_sphere, Mesh};
 use crate::model::jaw::Seal;
 use crate::model::{Bulge, Direction, Eye, FaceModel, Jaw, LinearMuscle, Muscle, Shape, Sphincter};
 
@@ -187,9 +187,9 @@ impl<'a> Context<'a> {
                 v
             }
         };
-        let given = [p.vertex.is_some(), p.vertices.is_some(), p.joint.is_some(), p.xyz.is_some()];
+        let given = [p.vertex.is_some(), p.vertices.is_some(), p.joint.is_some(), p.sphere.is_some(), p.xyz.is_some()];
         if given.iter().filter(|g| **g).count() != 1 {
-            return Err(self.err(at, "give exactly one of vertex, vertices, joint, xyz"));
+            return Err(self.err(at, "give exactly one of vertex, vertices, joint, sphere, xyz"));
         }
         let blend: Vec<(u32, f64)> = match (&p.vertex, &p.vertices) {
             (Some(v), _) => vec![(self.vertex(at, *v, mirrored)?, 1.0)],
@@ -209,6 +209,18 @@ impl<'a> Context<'a> {
                     ),
                 )
             })?
+        } else if let Some(name) = &p.sphere {
+            let name = if mirrored { mirror_name(name) } else { name.clone() };
+            let group = self.mesh.group(&name).ok_or_else(|| {
+                self.err(
+                    at,
+                    format!("sphere: the mesh has no group `{name}`; give the point with joint or vertices instead"),
+                )
+            })?;
+            let points = &self.mesh.positions[group.vertices.start as usize..group.vertices.end as usize];
+            fit_sphere(points)
+                .ok_or_else(|| self.err(at, format!("sphere: the vertices of `{name}` do not fit a sphere")))?
+                .0
         } else if let Some(xyz) = p.xyz {
             flip(DVec3::from(xyz))
         } else {
