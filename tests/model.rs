@@ -291,8 +291,8 @@ fn default_rig_closes_the_eye_at_au43_and_keeps_its_corners() {
 fn lid_corners_and_opening_fit_the_ellipse_to_the_eye() {
     // A lid sphincter with `corners`: O slides along x̂ to the corners' midpoint, lx is
     // `lx` half-distances between them, the lid line is measured from their height;
-    // with `opening`, s is `scale` opening heights (between the two margin vertices,
-    // along ŷ). On the right side the vertices are mirrored. Computed here from them.
+    // with `opening`, ly and s are `ly` and `scale` opening heights (between the two
+    // margin vertices, along ŷ). On the right side the vertices are mirrored. Computed here from them.
     let mesh = Mesh::builtin_head();
     let facs = Facs::builtin();
     let rig = r#"
@@ -341,6 +341,7 @@ depth = [0.0, 0.5]
         assert!((s.lid_line - (height - 0.01)).abs() < 1e-12, "{name}: lid line");
         let open = (upper - lower).dot(y);
         assert!(open > 0.05 && (s.scale - 0.5 * open).abs() < 1e-12, "{name}: scale {} vs {}", s.scale, 0.5 * open);
+        assert!((s.ly - 0.2 * open).abs() < 1e-12, "{name}: ly {} vs {}", s.ly, 0.2 * open);
         // The corners sit at ±lx/1.25 of the fitted centre, symmetric.
         let (pa, pb) = ((a - s.centre).dot(s.x_axis), (b - s.centre).dot(s.x_axis));
         assert!((pa + pb).abs() < 1e-12 && (pb.abs() - half).abs() < 1e-12);

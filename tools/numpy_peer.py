@@ -82,7 +82,8 @@ def sphincter(m, p, k):
         r = np.sqrt(py0 ** 2 + pz ** 2)
         safe_r = np.where(r > 0, r, 1.0)
         angle = np.arctan2(py0, pz)
-        to_line = angle - np.arcsin(np.clip(line / safe_r, -1, 1))
+        aim = line - {"upper": 1.0, "lower": -1.0, "whole": 0.0}[m["part"]] * m["press"]
+        to_line = angle - np.arcsin(np.clip(aim / safe_r, -1, 1))
         travel = 2 * m["scale"] * w * core
         chord = 2 * np.arcsin(np.minimum(travel / (2 * safe_r), 1))
         # Soft landing (docs/MODEL.md §2b): the turn is α·tanh(β/α), the motion k × the chord.

@@ -72,6 +72,10 @@ pub struct Sphincter {
     /// For [`Direction::Lid`]: how far the lid line sags below `lid_line` in the
     /// middle of the eye (Px = 0), mesh units; see [`Sphincter::lid_line_at`].
     pub lid_sag: f64,
+    /// For [`Direction::Lid`]: how far past the lid line each half aims, mesh units
+    /// (the upper lid below it, the lower above it), so that closed lids press
+    /// together; the halves still split at the lid line.
+    pub press: f64,
     /// Forward component (an extension for the lips, docs/MODEL.md §11a): the motion
     /// gains `protrude` times its own length along the plane normal x̂ × ŷ (out of
     /// the face), so the lips push out as they gather (pucker, funnel) or roll in
@@ -205,8 +209,13 @@ impl Sphincter {
                 // Within `core` of the lid line the motion shrinks linearly to 0, so the
                 // two halves meet there without a step.
                 let (px, py, pz) = (op.dot(self.x_axis), op.dot(self.y_axis), op.dot(self.normal()));
-                let h = self.lid_line_at(px);
-                let from_line = (py - h).abs();
+                let split = self.lid_line_at(px);
+                let from_line = (py - split).abs();
+                let h = match self.part {
+                    Part::Upper => split - self.press,
+                    Part::Lower => split + self.press,
+                    Part::Whole => split,
+                };
                 let core = if from_line < self.core { from_line / self.core } else { 1.0 };
                 let r = (py * py + pz * pz).sqrt();
                 if r == 0.0 {
@@ -251,6 +260,7 @@ mod tests {
             falloff: Falloff::Seed,
             lid_line: 0.0,
             lid_sag: 0.0,
+            press: 0.0,
             protrude: 0.0,
             opens: false,
         }
@@ -375,6 +385,12 @@ mod tests {
         let heading = lined.displacement(p, 1.0).normalize();
         assert!(heading.dot((on_line - p).normalize()) > 0.999, "{heading:?}");
         assert_eq!(lined.displacement(DVec3::new(0.5, h - 0.01, 0.4), 1.0).y.signum(), 1.0, "under the line: lower");
+        // Pressing by 0.05: the upper half heads 0.05 under the line, and still
+        // leaves what lies under the line to the lower half.
+        let pressed = Sphincter { press: 0.05, ..lined.clone() };
+        let under = DVec3::new(0.5, h - 0.05, (0.25 - (h - 0.05) * (h - 0.05)).sqrt());
+        assert!(pressed.displacement(p, 1.0).normalize().dot((under - p).normalize()) > 0.999);
+        assert_eq!(pressed.displacement(DVec3::new(0.5, h - 0.01, 0.4), 1.0), DVec3::ZERO);
         // A core of 0.2 about the lid line: a point 0.05 above the line travels a quarter
         // of the uncored way before the soft landing, so it moves less than half as far.
         let gentle = Sphincter { scale: 0.01, ..lined };

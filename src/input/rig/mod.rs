@@ -137,9 +137,9 @@ pub struct SphincterSpec {
     #[serde(default)]
     pub corners: Option<[u32; 2]>,
     /// With `direction = "lid"`: two vertices, the middle of the upper and the lower
-    /// lid margin; `scale` is then a multiple of the opening's height between them
-    /// (along `y_axis`) instead of `ly`, so every character's lids travel as far as
-    /// its own eye is open (docs/RIG.md). Default value: none.
+    /// lid margin; `ly` and `scale` are then multiples of the opening's height
+    /// between them (along `y_axis`), so every character's lids reach and travel as
+    /// far as its own eye is open (docs/RIG.md). Default value: none.
     #[serde(default)]
     pub opening: Option<[u32; 2]>,
     /// `whole`, `upper` or `lower` half. Default value: `whole`.
@@ -174,6 +174,11 @@ pub struct SphincterSpec {
     /// middle of the eye (an arc through the corners), mesh units. Default value: 0.
     #[serde(default)]
     pub lid_sag: f64,
+    /// With `direction = "lid"`: how far past the lid line each half aims, mesh
+    /// units (upper below, lower above), so closed lids press together; they still
+    /// split at the lid line. Default value: 0.
+    #[serde(default)]
+    pub press: f64,
     /// Forward component: the motion gains `protrude` times its length out of the
     /// face (x̂ × ŷ), within ±4; negative rolls inwards (docs/MODEL.md §11a).
     /// Default value: 0.
@@ -421,6 +426,7 @@ impl RigFile {
             n(format!("{at}.core"), m.core, 0.0..=C)?;
             n(format!("{at}.lid_line"), m.lid_line, -C..=C)?;
             n(format!("{at}.lid_sag"), m.lid_sag, -C..=C)?;
+            n(format!("{at}.press"), m.press, 0.0..=C)?;
             n(format!("{at}.protrude"), m.protrude, -4.0..=4.0)?;
         }
         for (i, b) in self.bulges.iter().enumerate() {

@@ -349,7 +349,7 @@ impl<'a> Context<'a> {
         if !(s.core >= 0.0 && s.core.is_finite()) {
             return Err(self.err(at, format!("core {} must be 0 or positive", s.core)));
         }
-        for (field, v) in [("lid_line", s.lid_line), ("lid_sag", s.lid_sag)] {
+        for (field, v) in [("lid_line", s.lid_line), ("lid_sag", s.lid_sag), ("press", s.press)] {
             if !v.is_finite() || (v != 0.0 && s.direction != Direction::Lid) {
                 return Err(self.err(at, format!("{field} {v} needs direction = \"lid\" and a finite value")));
             }
@@ -370,8 +370,8 @@ impl<'a> Context<'a> {
                 (centre + (a + b).dot(x) / 2.0 * x, s.lx * half, height + s.lid_line * self.size)
             }
         };
-        let scale = match s.opening {
-            None => s.scale * s.ly * self.size,
+        let (scale, ly) = match s.opening {
+            None => (s.scale * s.ly * self.size, s.ly * self.size),
             Some(_) if s.direction != Direction::Lid => {
                 return Err(self.err(at, "opening needs direction = \"lid\""));
             }
@@ -381,7 +381,7 @@ impl<'a> Context<'a> {
                 if !(height > 0.0 && height.is_finite()) {
                     return Err(self.err(at, format!("opening {pair:?} is not open along y_axis")));
                 }
-                s.scale * height
+                (s.scale * height, s.ly * height)
             }
         };
         let sp = Sphincter {
@@ -389,7 +389,7 @@ impl<'a> Context<'a> {
             x_axis: x,
             y_axis: y,
             lx,
-            ly: s.ly * self.size,
+            ly,
             part: s.part,
             depth: s.depth.map(|d| d * self.size),
             scale,
@@ -398,6 +398,7 @@ impl<'a> Context<'a> {
             falloff: s.falloff,
             lid_line,
             lid_sag: s.lid_sag * self.size,
+            press: s.press * self.size,
             protrude: s.protrude,
             opens: s.opens,
         };
