@@ -20,6 +20,12 @@ fn head_index(mesh: &Mesh, hm08: u32) -> usize {
     mesh.hm08_index.as_ref().unwrap().iter().position(|&h| h == hm08).unwrap()
 }
 
+/// Resolves a rig of hm08-numbered `entries` on the built-in head.
+fn resolve_on_head(entries: &str) -> facebake::error::Result<FaceModel> {
+    let text = format!("format = \"facebake-rig-1\"\nname = \"test\"\nvertex_ids = \"hm08\"\n{entries}");
+    rig::resolve(&RigFile::from_toml(&text, "test.toml")?, "test.toml", &Mesh::builtin_head(), &Facs::builtin())
+}
+
 fn mirror(d: DVec3) -> DVec3 {
     DVec3::new(-d.x, d.y, d.z)
 }
@@ -294,11 +300,7 @@ fn lid_corners_and_opening_fit_the_ellipse_to_the_eye() {
     // with `opening`, ly and s are `ly` and `scale` opening heights (between the two
     // margin vertices, along ŷ). On the right side the vertices are mirrored. Computed here from them.
     let mesh = Mesh::builtin_head();
-    let facs = Facs::builtin();
     let rig = r#"
-format = "facebake-rig-1"
-name = "lid"
-vertex_ids = "hm08"
 [[sphincter]]
 muscle = "orbicularis_oculi_upper"
 side = "L"
@@ -315,7 +317,7 @@ direction = "lid"
 lid_line = -0.01
 depth = [0.0, 0.5]
 "#;
-    let model = rig::resolve(&RigFile::from_toml(rig, "lid.toml").unwrap(), "lid.toml", &mesh, &facs).unwrap();
+    let model = resolve_on_head(rig).unwrap();
     for (name, sign) in [("orbicularis_oculi_upper_L", 1.0), ("orbicularis_oculi_upper_R", -1.0)] {
         let m = &model.muscles[model.muscle_index(name).unwrap()];
         let facebake::model::Shape::Sphincter(s) = &m.shape else { panic!("{name} is not a sphincter") };
@@ -358,7 +360,7 @@ depth = [0.0, 0.5]
         (rig.replace("[6785, 11479]", "[6785, 6785]"), "not open"),
         (rig.replace("[7796, 7755]", "[7796, 7796]"), "not apart"),
     ] {
-        let err = rig::resolve(&RigFile::from_toml(&edit, "lid.toml").unwrap(), "lid.toml", &mesh, &facs).unwrap_err();
+        let err = resolve_on_head(&edit).unwrap_err();
         assert!(err.to_string().contains(says), "{err}");
     }
 }
@@ -394,11 +396,7 @@ fn a_sphere_point_is_the_centre_of_its_group() {
     // vertices, `eye_R` on the mirrored side; on the built-in head that is the eye
     // joint (MakeHuman's joint cube) to 0.01 mm.
     let mesh = Mesh::builtin_head();
-    let facs = Facs::builtin();
     let rig = r#"
-format = "facebake-rig-1"
-name = "sphere"
-vertex_ids = "hm08"
 [[sphincter]]
 muscle = "orbicularis_oculi_orbital"
 side = "L"
@@ -409,7 +407,7 @@ lx = 0.45
 ly = 0.36
 depth = [-0.05, 0.5]
 "#;
-    let model = rig::resolve(&RigFile::from_toml(rig, "s.toml").unwrap(), "s.toml", &mesh, &facs).unwrap();
+    let model = resolve_on_head(rig).unwrap();
     for (side, sign) in [("L", 1.0), ("R", -1.0)] {
         let g = mesh.group(&format!("eye_{side}")).unwrap();
         let pts = &mesh.positions[g.vertices.start as usize..g.vertices.end as usize];
@@ -432,8 +430,6 @@ depth = [-0.05, 0.5]
         let joint = mesh.joints[&format!("eye_{side}")];
         assert!((centre - joint).length() * mesh.unit_m < 1e-5, "{side}: the eye joint is off its eyeball");
     }
-    let err =
-        rig::resolve(&RigFile::from_toml(&rig.replace("eye_L", "eyeball"), "s.toml").unwrap(), "s.toml", &mesh, &facs)
-            .unwrap_err();
+    let err = resolve_on_head(&rig.replace("eye_L", "eyeball")).unwrap_err();
     assert!(err.to_string().contains("no group `eyeball`"), "{err}");
 }
