@@ -59,10 +59,7 @@ impl FaceSet {
     /// within ±90 (degrees for the jaw and eyes); whether each term exists is
     /// checked against the rig when the set is planned.
     pub fn from_toml(text: &str, origin: &str) -> Result<FaceSet> {
-        let set: FaceSet = toml::from_str(text).map_err(|e| Error::input(origin, e.to_string()))?;
-        if set.format != "facebake-set-1" {
-            return Err(Error::input(origin, format!("format `{}`, expected `facebake-set-1`", set.format)));
-        }
+        let set: FaceSet = crate::input::parse_toml(text, origin, "facebake-set-1", |s: &FaceSet| &s.format)?;
         for (i, shape) in set.shapes.iter().enumerate() {
             if shape.name.is_empty() || set.shapes[..i].iter().any(|s| s.name == shape.name) {
                 return Err(Error::input(origin, format!("shape[{i}]: name `{}` is empty or used twice", shape.name)));

@@ -197,15 +197,12 @@ impl Facs {
 
     /// Parses and checks tables; `origin` names the file in errors.
     pub fn from_toml(text: &str, origin: &str) -> Result<Facs> {
-        let facs: Facs = toml::from_str(text).map_err(|e| Error::input(origin, e.to_string()))?;
+        let facs: Facs = crate::input::parse_toml(text, origin, "facebake-facs-1", |f: &Facs| &f.format)?;
         facs.check().map_err(|m| Error::input(origin, m))?;
         Ok(facs)
     }
 
     fn check(&self) -> std::result::Result<(), String> {
-        if self.format != "facebake-facs-1" {
-            return Err(format!("format `{}`, expected `facebake-facs-1`", self.format));
-        }
         let known_kind = |id: &str| self.muscles.iter().any(|m| m.id == id);
         let twice = |ids: Vec<String>, what: &str| match ids.iter().enumerate().find(|(i, id)| ids[..*i].contains(id)) {
             Some((_, id)) => Err(format!("{what} `{id}` is listed twice; names must be unique")),

@@ -21,6 +21,20 @@ use facs::Facs;
 use mesh::Mesh;
 use rig::RigFile;
 
+/// Parses a facebake TOML file whose `format` field (read by `format`) must be
+/// `expected`; `origin` names the file in errors.
+pub fn parse_toml<T: serde::de::DeserializeOwned>(
+    text: &str,
+    origin: &str,
+    expected: &str,
+    format: impl Fn(&T) -> &str,
+) -> Result<T> {
+    let file: T = toml::from_str(text).map_err(|e| crate::error::Error::input(origin, e.to_string()))?;
+    if format(&file) != expected {
+        return Err(crate::error::Error::input(origin, format!("format `{}`, expected `{expected}`", format(&file))));
+    }
+    Ok(file)
+}
 /// Where the mesh, rig and tables come from.
 #[derive(Args, Debug, Clone, Default)]
 pub struct Inputs {

@@ -66,15 +66,12 @@ pub struct Timeline {
 impl Timeline {
     /// Parses a timeline; `origin` names the file in errors.
     pub fn from_toml(text: &str, origin: &str) -> Result<Timeline> {
-        let t: Timeline = toml::from_str(text).map_err(|e| Error::input(origin, e.to_string()))?;
+        let t: Timeline = crate::input::parse_toml(text, origin, "facebake-timeline-1", |t: &Timeline| &t.format)?;
         if t.name.is_empty() || !t.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
             return Err(Error::input(
                 origin,
                 format!("name `{}`: use letters, digits, `_` and `-` only (it names the clip and files)", t.name),
             ));
-        }
-        if t.format != "facebake-timeline-1" {
-            return Err(Error::input(origin, format!("format `{}`, expected `facebake-timeline-1`", t.format)));
         }
         limits::count(origin, "events", t.events.len(), MAX_EVENTS)?;
         if let Some(end) = t.end {

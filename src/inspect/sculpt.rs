@@ -47,10 +47,8 @@ pub struct PairsFile {
 impl PairsFile {
     /// Parses and checks a pairs file.
     pub fn from_toml(text: &str, origin: &str) -> Result<PairsFile> {
-        let f: PairsFile = toml::from_str(text).map_err(|e| Error::input(origin, e.to_string()))?;
-        if f.format != "facebake-sculpt-pairs-1" {
-            return Err(Error::input(origin, format!("format `{}`; expected facebake-sculpt-pairs-1", f.format)));
-        }
+        let f: PairsFile =
+            crate::input::parse_toml(text, origin, "facebake-sculpt-pairs-1", |f: &PairsFile| &f.format)?;
         for (i, p) in f.pair.iter().enumerate() {
             if !f.regions.contains_key(&p.region) {
                 return Err(Error::input(origin, format!("pair {}: region `{}` is not in [regions]", i + 1, p.region)));

@@ -380,10 +380,7 @@ fn pos_inf() -> f64 {
 impl RigFile {
     /// Parses a rig; `origin` names the file in errors.
     pub fn from_toml(text: &str, origin: &str) -> Result<RigFile> {
-        let rig: RigFile = toml::from_str(text).map_err(|e| Error::input(origin, e.to_string()))?;
-        if rig.format != "facebake-rig-1" {
-            return Err(Error::input(origin, format!("format `{}`, expected `facebake-rig-1`", rig.format)));
-        }
+        let rig: RigFile = crate::input::parse_toml(text, origin, "facebake-rig-1", |r: &RigFile| &r.format)?;
         rig.check_numbers(origin)?;
         Ok(rig)
     }
