@@ -354,33 +354,32 @@ impl<'a> Context<'a> {
                 return Err(self.err(at, format!("{field} {v} needs direction = \"lid\" and a finite value")));
             }
         }
+        // A lid's vertex pair (`corners`, `opening`): rest positions from O, and how
+        // far apart they are along `axis` (which must be more than nothing, else
+        // the error says `fails`).
+        let lid_pair = |field: &str, pair: [u32; 2], axis: DVec3, fails: &str| -> Result<([DVec3; 2], f64)> {
+            if s.direction != Direction::Lid {
+                return Err(self.err(at, format!("{field} needs direction = \"lid\"")));
+            }
+            let [a, b] = pair.map(|v| self.vertex(&format!("{at}.{field}"), v, mirrored));
+            let [a, b] = [a?, b?].map(|v| self.mesh.positions[v as usize] - centre);
+            let apart = (b - a).dot(axis).abs();
+            if !(apart > 0.0 && apart.is_finite()) {
+                return Err(self.err(at, format!("{field} {pair:?} {fails}")));
+            }
+            Ok(([a, b], apart))
+        };
         let (centre, lx, lid_line) = match s.corners {
             None => (centre, s.lx * self.size, s.lid_line * self.size),
-            Some(_) if s.direction != Direction::Lid => {
-                return Err(self.err(at, "corners needs direction = \"lid\""));
-            }
             Some(pair) => {
-                let [a, b] = pair.map(|v| self.vertex(&format!("{at}.corners"), v, mirrored));
-                let (a, b) = (self.mesh.positions[a? as usize] - centre, self.mesh.positions[b? as usize] - centre);
-                let half = (b - a).dot(x).abs() / 2.0;
-                if !(half > 0.0 && half.is_finite()) {
-                    return Err(self.err(at, format!("corners {pair:?} are not apart along x_axis")));
-                }
-                let height = (a + b).dot(y) / 2.0;
-                (centre + (a + b).dot(x) / 2.0 * x, s.lx * half, height + s.lid_line * self.size)
+                let ([a, b], width) = lid_pair("corners", pair, x, "are not apart along x_axis")?;
+                (centre + (a + b).dot(x) / 2.0 * x, s.lx * width / 2.0, (a + b).dot(y) / 2.0 + s.lid_line * self.size)
             }
         };
         let (scale, ly) = match s.opening {
             None => (s.scale * s.ly * self.size, s.ly * self.size),
-            Some(_) if s.direction != Direction::Lid => {
-                return Err(self.err(at, "opening needs direction = \"lid\""));
-            }
             Some(pair) => {
-                let [a, b] = pair.map(|v| self.vertex(&format!("{at}.opening"), v, mirrored));
-                let height = (self.mesh.positions[a? as usize] - self.mesh.positions[b? as usize]).dot(y).abs();
-                if !(height > 0.0 && height.is_finite()) {
-                    return Err(self.err(at, format!("opening {pair:?} is not open along y_axis")));
-                }
+                let (_, height) = lid_pair("opening", pair, y, "is not open along y_axis")?;
                 (s.scale * height, s.ly * height)
             }
         };
@@ -505,10 +504,10 @@ impl Context<'_> {
     /// corners) but keeps its gentle slopes, which a pinned core would steepen
     /// (under the chin, MODEL.md §3b).
     fn smoothed(&self, given: Vec<f64>, sel: &[bool], passes: u32) -> Vec<f64> {
-        let mut w = given.clone();
         if passes == 0 {
-            return w;
+            return given;
         }
+        let mut w = given.clone();
         let mut neighbours: Vec<Vec<u32>> = vec![Vec::new(); w.len()];
         for t in self.mesh.triangles() {
             for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
