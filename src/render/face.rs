@@ -46,15 +46,22 @@ impl<'a> FacePreview<'a> {
         let h = hi.y - lo.y;
         let depth_cut = lo.z + 0.62 * (hi.z - lo.z);
         // Close-ups: the character's left eye (on the image's right in a front view)
-        // around its joint, and the mouth between the chin and the eyes, where hm08's
-        // lips are; from the face's proportions without joints.
+        // around its joint, and the mouth around hm08's lip contact on the mid-plane
+        // (hm08 523 and 474, as the rig's orbicularis oris), else between the chin
+        // and the eyes where hm08's lips are; from the face's proportions without
+        // joints.
         let eye = match mesh.joints.get("eye_L") {
             Some(e) => (e.x, e.y),
             None => (lo.x + 0.68 * (hi.x - lo.x), lo.y + 0.70 * h),
         };
-        let mouth_y = match (mesh.joints.get("chin"), mesh.joints.get("eye_L")) {
-            (Some(c), Some(e)) => c.y + 0.39 * (e.y - c.y),
-            _ => lo.y + 0.32 * h,
+        let lips = mesh.hm08_index.as_ref().and_then(|ids| {
+            let at = |v: u32| ids.iter().position(|&i| i == v).map(|i| mesh.positions[i]);
+            Some((at(523)? + at(474)?) / 2.0)
+        });
+        let mouth = match (lips, mesh.joints.get("chin"), mesh.joints.get("eye_L")) {
+            (Some(m), _, _) => (m.x, m.y),
+            (None, Some(c), Some(e)) => (0.0, c.y + 0.39 * (e.y - c.y)),
+            _ => (0.0, lo.y + 0.32 * h),
         };
         let pick = |keep: &dyn Fn(&DVec3) -> bool| -> Vec<Vec3> {
             mesh.positions.iter().filter(|p| p.z >= depth_cut && keep(p)).map(|p| p.as_vec3()).collect()
@@ -62,7 +69,7 @@ impl<'a> FacePreview<'a> {
         let frames = [
             face_frame(lo.as_vec3(), hi.as_vec3(), mesh.positions.iter().map(|p| p.as_vec3())),
             pick(&|p| (p.y - eye.1).abs() <= 0.035 * h && (p.x - eye.0).abs() <= 0.07 * h),
-            pick(&|p| (p.y - mouth_y).abs() <= 0.06 * h && p.x.abs() <= 0.10 * h),
+            pick(&|p| (p.y - mouth.1).abs() <= 0.06 * h && (p.x - mouth.0).abs() <= 0.10 * h),
         ];
         FacePreview { mesh, colors, triangles: mesh.triangles(), frames }
     }
