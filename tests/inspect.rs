@@ -333,3 +333,30 @@ fn a_surface_enclosed_by_the_skin_is_hidden_and_the_outside_is_seen() {
         assert_eq!(*inner, !outer, "triangle {t:?}");
     }
 }
+
+#[test]
+fn creases_are_split_by_region_and_every_vertex_gets_the_nearest_region() {
+    let mesh = grid();
+    let mut geo = Geometry::of(&mesh);
+    // Column x = 0 is region a, x = 1 and x = 2 region b.
+    let named: Vec<Option<String>> =
+        mesh.positions.iter().map(|p| Some(if p.x == 0.0 { "a" } else { "b" }.to_string())).collect();
+    geo.set_regions(&named);
+    // Lift the corner (2, 2): every edge whose crease changes starts at a vertex with x ≥ 1.
+    let corner = mesh.positions.iter().position(|p| *p == DVec3::new(2.0, 2.0, 0.0)).unwrap();
+    let mut d = vec![DVec3::ZERO; mesh.positions.len()];
+    d[corner].z = 0.4;
+    let f = geo.measure(&mesh.positions, &d);
+    let (a, b) = (f.crease_by_region["a"], f.crease_by_region["b"]);
+    assert!(f.surface.crease_max_deg > 1.0);
+    assert_eq!(a.max_deg, 0.0, "{a:?}");
+    assert!((b.max_deg - f.surface.crease_max_deg).abs() < 1e-12, "{b:?} vs {:?}", f.surface);
+
+    // Only vertex 0 has a region: breadth-first, every edge inherits it.
+    let mut one = vec![None; mesh.positions.len()];
+    one[0] = Some("a".to_string());
+    geo.set_regions(&one);
+    let f = geo.measure(&mesh.positions, &d);
+    assert_eq!(f.crease_by_region.keys().collect::<Vec<_>>(), ["a"]);
+    assert!((f.crease_by_region["a"].max_deg - f.surface.crease_max_deg).abs() < 1e-12);
+}

@@ -31,7 +31,7 @@ use crate::model::Pose;
 use eyes::{Eye, EyeFigures};
 use mouth::{Mouth, MouthFigures};
 use sculpt::{PairsFile, Similarity, Unit};
-use surface::{Surface, SurfaceFigures};
+use surface::{Crease, Surface, SurfaceFigures};
 
 /// A check that turns figures into pass/fail.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, clap::ValueEnum)]
@@ -115,7 +115,14 @@ pub struct Figures {
     pub eyes: BTreeMap<String, EyeFigures>,
     /// The mouth, when found.
     pub mouth: Option<MouthFigures>,
+    /// Creases per face region (the regions of the sculpted units; edges that no
+    /// unit moves are `other`), when the units apply.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub crease_by_region: BTreeMap<String, Crease>,
 }
+
+/// The region of edges that no sculpted unit moves.
+pub const OTHER_REGION: &str = "other";
 
 fn max_opt(a: Option<f64>, b: Option<f64>) -> Option<f64> {
     match (a, b) {
@@ -150,6 +157,10 @@ impl Figures {
         }
         if pick("crease_p999_deg", o.crease_p999_deg > s.crease_p999_deg) {
             s.crease_p999_deg = o.crease_p999_deg;
+        }
+        for (region, c) in &other.crease_by_region {
+            let mine = self.crease_by_region.entry(region.clone()).or_insert(*c);
+            *mine = mine.worst(*c);
         }
         if pick("max_displacement_mm", o.max_displacement > s.max_displacement) {
             s.max_displacement = o.max_displacement;
@@ -298,6 +309,8 @@ pub struct Geometry {
     pub mouth: Option<Mouth>,
     unit_m: f64,
     hm08: Option<Vec<u32>>,
+    /// Region names, and per interior edge the index of its region.
+    regions: Option<(Vec<String>, Vec<u8>)>,
 }
 
 impl Geometry {
@@ -309,13 +322,47 @@ impl Geometry {
         let margins = margin::components(&surface.margin_edges());
         let eyes = eyes::find(mesh, &surface.triangles, &skin);
         let mouth = mouth::find(mesh, &surface, &margins);
-        Geometry { surface, skin, eyes, mouth, unit_m: mesh.unit_m, hm08: mesh.hm08_index.clone() }
+        Geometry { surface, skin, eyes, mouth, unit_m: mesh.unit_m, hm08: mesh.hm08_index.clone(), regions: None }
+    }
+
+    /// Measures creases per face region from now on. `vertex_regions` gives the
+    /// region of the vertices the sculpted units move; every other skin vertex takes
+    /// the region of the nearest one (fewest edges away), and an edge the region of
+    /// its first vertex. Skin that no path reaches is [`OTHER_REGION`].
+    pub fn set_regions(&mut self, vertex_regions: &[Option<String>]) {
+        let mut names: Vec<String> = vertex_regions.iter().flatten().cloned().collect();
+        names.push(OTHER_REGION.to_string());
+        names.sort();
+        names.dedup();
+        let n = vertex_regions.len();
+        let mut region: Vec<Option<u8>> = (0..n)
+            .map(|v| vertex_regions.get(v)?.as_ref().and_then(|r| names.iter().position(|x| x == r)).map(|i| i as u8))
+            .collect();
+        // Breadth-first from every vertex with a region, one ring at a time.
+        let neighbours = self.surface.neighbours(n);
+        let mut front: Vec<u32> = (0..n as u32).filter(|&v| region[v as usize].is_some()).collect();
+        while !front.is_empty() {
+            let mut next = Vec::new();
+            for v in front {
+                for &w in &neighbours[v as usize] {
+                    if region[w as usize].is_none() {
+                        region[w as usize] = region[v as usize];
+                        next.push(w);
+                    }
+                }
+            }
+            front = next;
+        }
+        let other = names.iter().position(|x| x == OTHER_REGION).unwrap_or(0) as u8;
+        let edges = self.surface.edges.iter().map(|e| region[e.a as usize].unwrap_or(other)).collect();
+        self.regions = Some((names, edges));
     }
 
     /// Measures the displacement field `d` on rest positions `rest`.
     pub fn measure(&self, rest: &[DVec3], d: &[DVec3]) -> Figures {
         let p: Vec<DVec3> = rest.iter().zip(d).map(|(a, b)| *a + *b).collect();
-        let surface = self.surface.figures(rest, &p, &self.skin);
+        let (names, edge_region) = self.regions.as_ref().map_or((&[][..], &[][..]), |(n, e)| (&n[..], &e[..]));
+        let (surface, by_region) = self.surface.figures_by_group(rest, &p, &self.skin, edge_region, names.len());
         Figures {
             max_displacement_mm: surface.max_displacement * self.unit_m * 1000.0,
             max_vertex_hm08: self.hm08.as_ref().map(|h| h[surface.max_vertex as usize]),
@@ -323,6 +370,7 @@ impl Geometry {
             surface,
             eyes: self.eyes.iter().map(|e| (e.side.to_string(), e.figures(rest, &p, self.unit_m))).collect(),
             mouth: self.mouth.as_ref().map(|m| m.figures(rest, &p, self.unit_m)),
+            crease_by_region: names.iter().cloned().zip(by_region).filter_map(|(n, c)| Some((n, c?))).collect(),
         }
     }
 
@@ -445,7 +493,12 @@ fn resolve_pairs(l: &Loaded, all: &[(String, targets::TargetSet, Pose)], pairs: 
 pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
     let (model, facs, mesh) = (&l.model, &l.facs, &l.mesh);
     let rest = &model.rest;
-    let geo = Geometry::of(mesh);
+    let mut geo = Geometry::of(mesh);
+    let units = sculpt::units_on(mesh, &o.pairs);
+    let regions = units.as_ref().map(|u| sculpt::vertex_regions(u, mesh.unit_m));
+    if let Some(r) = &regions {
+        geo.set_regions(r);
+    }
     let baked = bake::bake(model, facs, mesh, &o.settings)?;
     let all = targets::plan(
         model,
@@ -488,8 +541,6 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
         .map(|&(i, t)| geo.measure(rest, &model.displacements(&baked.clips[i].0.pose_at(model, t))))
         .collect();
 
-    let units = sculpt::units_on(mesh, &o.pairs);
-    let regions = units.as_ref().map(|u| sculpt::vertex_regions(u, mesh.unit_m));
     let region_at = |v: u32| regions.as_ref().and_then(|r| r[v as usize].clone());
     let pair_region = |name: &str| pairs.iter().find(|p| p.shape == name).map(|p| p.region.clone());
 
@@ -638,29 +689,54 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
         }
         Gate::Crease => {
             if r.anatomy.sculpt {
-                for s in &r.shapes {
-                    // The paired unit, else every unit of the shape's region.
-                    let (refs, region) = match paired_unit(&s.name) {
-                        Some(u) => (vec![u], Some(u.name.clone())),
-                        None => (refs_in(&s.region), s.region.clone()),
+                // The largest crease of `refs`, over the whole skin or within one region.
+                let limits = |refs: &[&ShapeReport], within: Option<&str>| {
+                    let of = |u: &ShapeReport| match within {
+                        Some(region) => {
+                            u.figures.crease_by_region.get(region).map_or((0.0, 0.0), |c| (c.max_deg, c.p999_deg))
+                        }
+                        None => (u.figures.surface.crease_max_deg, u.figures.surface.crease_p999_deg),
                     };
-                    let max = refs.iter().map(|u| u.figures.surface.crease_max_deg).fold(0.0, f64::max);
-                    let p999 = refs.iter().map(|u| u.figures.surface.crease_p999_deg).fold(0.0, f64::max);
+                    refs.iter().map(|u| of(u)).fold((0.0, 0.0), |a: (f64, f64), b| (a.0.max(b.0), a.1.max(b.1)))
+                };
+                let every_unit: Vec<&ShapeReport> = r.references.iter().collect();
+                for s in &r.shapes {
                     let f = &s.figures.surface;
-                    let where_ = region.as_deref().unwrap_or("any region");
+                    // A paired shape against its unit; any other shape region by region,
+                    // each against the largest crease any unit makes in that region.
+                    let checks: Vec<(String, f64, f64, (f64, f64))> = match paired_unit(&s.name) {
+                        Some(u) => vec![(u.name.clone(), f.crease_max_deg, f.crease_p999_deg, limits(&[u], None))],
+                        None if s.figures.crease_by_region.is_empty() => {
+                            let region = s.region.clone().unwrap_or_else(|| "any region".into());
+                            vec![(region, f.crease_max_deg, f.crease_p999_deg, limits(&refs_in(&s.region), None))]
+                        }
+                        None => s
+                            .figures
+                            .crease_by_region
+                            .iter()
+                            .map(|(region, c)| {
+                                (region.clone(), c.max_deg, c.p999_deg, limits(&every_unit, Some(region)))
+                            })
+                            .collect(),
+                    };
                     checked += 1;
-                    if f.crease_max_deg > max || f.crease_p999_deg > p999 {
+                    let worst = checks
+                        .into_iter()
+                        .filter(|(_, max, p999, (lmax, lp999))| max > lmax || p999 > lp999)
+                        .max_by(|a, b| (a.1 - a.3 .0).total_cmp(&(b.1 - b.3 .0)));
+                    if let Some((where_, max, p999, (lmax, lp999))) = worst {
                         failures.push((
-                            f.crease_max_deg - max,
+                            max - lmax,
                             format!(
-                                "{}: crease max {:.1}° p99.9 {:.1}° (sculpted {where_}: {max:.1}°, {p999:.1}°)",
-                                s.name, f.crease_max_deg, f.crease_p999_deg
+                                "{}: crease max {max:.1}° p99.9 {p999:.1}° in {where_} (sculpted: {lmax:.1}°, {lp999:.1}°)",
+                                s.name
                             ),
                         ));
                     }
                 }
             }
-            "crease max and p99.9 ≤ the paired unit's, else the largest of the region's units".to_string()
+            "crease max and p99.9 ≤ the paired unit's, else in every region ≤ the largest any sculpted unit makes there"
+                .to_string()
         }
         Gate::Sculpt => {
             for p in &r.pairs {

@@ -124,6 +124,21 @@ impl Surface {
         out
     }
 
+    /// Per vertex below `vertices`, the vertices it shares a triangle edge with.
+    pub fn neighbours(&self, vertices: usize) -> Vec<Vec<u32>> {
+        let mut out = vec![Vec::new(); vertices];
+        for t in &self.triangles {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                if (a as usize) < vertices && (b as usize) < vertices {
+                    out[a as usize].push(b);
+                    out[b as usize].push(a);
+                }
+            }
+        }
+        out
+    }
+
     /// Edges between a visible and a hidden triangle: the lid and lip margins.
     pub fn margin_edges(&self) -> Vec<(u32, u32)> {
         self.edges
@@ -156,6 +171,19 @@ impl Surface {
 
     /// The figures of `positions` (rest + displacement) against rest `rest`.
     pub fn figures(&self, rest: &[DVec3], positions: &[DVec3], skin: &[u32]) -> SurfaceFigures {
+        self.figures_by_group(rest, positions, skin, &[], 0).0
+    }
+
+    /// [`Surface::figures`], and the creases of each group of edges: `edge_group`
+    /// gives every interior edge a group below `groups` (empty: no groups).
+    pub fn figures_by_group(
+        &self,
+        rest: &[DVec3],
+        positions: &[DVec3],
+        skin: &[u32],
+        edge_group: &[u8],
+        groups: usize,
+    ) -> (SurfaceFigures, Vec<Option<Crease>>) {
         let mut f = SurfaceFigures::default();
         let normals: Vec<DVec3> = self.triangles.iter().map(|t| normal(positions, *t)).collect();
         let mut furthest = 0.0;
@@ -178,12 +206,12 @@ impl Surface {
             }
         }
         let mut change = self.crease_changes(positions, &normals);
-        if !change.is_empty() {
-            let last = change.len() - 1;
-            let (_, max, _) = change.select_nth_unstable_by(last, |a, b| a.0.total_cmp(&b.0));
-            (f.crease_max_deg, f.crease_vertex) = *max;
-            let k = percentile_rank(change.len(), 0.999);
-            f.crease_p999_deg = change.select_nth_unstable_by(k, |a, b| a.0.total_cmp(&b.0)).1 .0;
+        let mut by_group: Vec<Vec<(f64, u32)>> = vec![Vec::new(); groups];
+        for (c, &g) in change.iter().zip(edge_group) {
+            by_group[g as usize].push(*c);
+        }
+        if let Some(c) = Crease::of(&mut change) {
+            (f.crease_max_deg, f.crease_p999_deg, f.crease_vertex) = (c.max_deg, c.p999_deg, c.vertex);
         }
         for &v in skin {
             let d = positions[v as usize].distance(rest[v as usize]);
@@ -192,7 +220,36 @@ impl Surface {
                 f.max_vertex = v;
             }
         }
-        f
+        (f, by_group.iter_mut().map(|c| Crease::of(c)).collect())
+    }
+}
+
+/// The creases of a set of interior edges.
+#[derive(Debug, Clone, Copy, Default, Serialize, PartialEq)]
+pub struct Crease {
+    /// Largest change of an edge's dihedral angle, degrees.
+    pub max_deg: f64,
+    /// 99.9th percentile (nearest rank) of the changes, degrees.
+    pub p999_deg: f64,
+    /// A vertex of the edge with the largest change.
+    pub vertex: u32,
+}
+
+impl Crease {
+    /// The creases of `changes` (degrees, first vertex), reordered; `None` when empty.
+    fn of(changes: &mut [(f64, u32)]) -> Option<Crease> {
+        let last = changes.len().checked_sub(1)?;
+        let (_, &mut (max_deg, vertex), _) = changes.select_nth_unstable_by(last, |a, b| a.0.total_cmp(&b.0));
+        let k = percentile_rank(changes.len(), 0.999);
+        let p999_deg = changes.select_nth_unstable_by(k, |a, b| a.0.total_cmp(&b.0)).1 .0;
+        Some(Crease { max_deg, p999_deg, vertex })
+    }
+
+    /// The larger of each figure (the vertex of the larger maximum).
+    pub fn worst(self, other: Crease) -> Crease {
+        let (max_deg, vertex) =
+            if other.max_deg > self.max_deg { (other.max_deg, other.vertex) } else { (self.max_deg, self.vertex) };
+        Crease { max_deg, vertex, p999_deg: self.p999_deg.max(other.p999_deg) }
     }
 }
 
