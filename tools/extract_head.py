@@ -19,6 +19,17 @@ Usage:
 Only the Python standard library is used.  Output is deterministic: the same
 inputs give byte-identical files (no timestamps, no local paths).
 
+The neck cut (the skin's one open boundary) runs along one of hm08's own edge
+loops: walking a quad mesh's edge loop, each valence-4 vertex is left by the edge
+opposite the one that came in.  Candidates are the closed edge loops of the body
+that cut the head off above y = HEAD_CUT_Y = 5.5 dm (tools/characters.py's cut for
+head-only characters, which must hold the whole skin for facebake to recognise
+them) with the chin whole (every vertex the ``mouth-open`` unit moves above the
+loop, none on it).  The loop that turns least is chosen (ties: the smaller height
+step |y_i - (y_i-1 + y_i+1)/2|, then the smaller first hm08 vertex), and the skin
+is the body faces a flood fill reaches from the top of the head without crossing
+it.  The candidates and their figures are printed and listed in ORIGIN.md.
+
 Vertex-order invariant of head.obj (relied on by the Rust loader, tobj with
 single_index = false): all ``v`` lines come first; each group's vertices are
 contiguous, groups appear in GROUPS order, and within a group vertices are in
@@ -68,7 +79,10 @@ UNIT_NAMES = [
 ]
 
 BODY_GROUP = "body"
-CUT_Y = 6.0  # decimetres; skin = body faces whose ALL vertices have y > CUT_Y
+# The skin is cut along one of hm08's own edge loops around the neck (see neck_loop).
+HEAD_CUT_Y = 5.5  # dm; tools/characters.py cuts its head-only characters here, and
+# facebake recognises a head cut only if it holds the whole skin: the skin stays above
+JAW_UNIT = "mouth-open"  # the cut must not pass through skin this unit moves (the chin)
 GROUPS = [  # (head.obj name, hm08 vertex group)
     ("skin", BODY_GROUP),
     ("eye_L", "helper-l-eye"),
@@ -272,6 +286,99 @@ def boundary_loops(faces):
     return loops, edges, adj
 
 
+def closed_edge_loops(faces):
+    """hm08's closed edge loops.  faces: quads as vertex lists.  An edge loop goes on
+    through each interior valence-4 vertex by the edge opposite the one it came in
+    on (the edge sharing no face with it); a loop that meets any other vertex is
+    not closed and is dropped.  Returns [(vertices in order, set of edges)], each
+    loop once, in order of its smallest edge."""
+    edge_faces = defaultdict(set)
+    for fi, f in enumerate(faces):
+        for a, b in zip(f, f[1:] + f[:1]):
+            edge_faces[(min(a, b), max(a, b))].add(fi)
+    vertex_edges = defaultdict(list)
+    for e in sorted(edge_faces):
+        vertex_edges[e[0]].append(e)
+        vertex_edges[e[1]].append(e)
+
+    def opposite(e, v):
+        if len(vertex_edges[v]) != 4 or len(edge_faces[e]) != 2:
+            return None
+        across = [d for d in vertex_edges[v] if d != e and not edge_faces[d] & edge_faces[e]]
+        return across[0] if len(across) == 1 and len(edge_faces[across[0]]) == 2 else None
+
+    loops, seen = [], set()
+    for e0 in sorted(edge_faces):
+        if e0 in seen:
+            continue
+        order, edges, e, v = [e0[0]], [e0], e0, e0[1]
+        while v != e0[0] and e is not None:
+            order.append(v)
+            e = opposite(e, v)
+            if e is not None:
+                edges.append(e)
+                v = e[0] if e[1] == v else e[1]
+        seen.update(edges)
+        if e is not None:
+            loops.append((order, set(edges)))
+    return loops, edge_faces
+
+
+def loop_shape(order, pos):
+    """(largest turn in degrees, largest height step |y_i - (y_i-1 + y_i+1)/2| in dm)
+    of a closed loop: the figures of facebake's `inspect --gates neck`."""
+    turn = step = 0.0
+    n = len(order)
+    for i in range(n):
+        a, b, c = (pos[order[(i + k) % n]] for k in (-1, 0, 1))
+        u = [b[k] - a[k] for k in range(3)]
+        w = [c[k] - b[k] for k in range(3)]
+        cos = sum(x * y for x, y in zip(u, w)) / math.sqrt(
+            sum(x * x for x in u) * sum(x * x for x in w))
+        turn = max(turn, math.degrees(math.acos(max(-1.0, min(1.0, cos)))))
+        step = max(step, abs(b[1] - 0.5 * (a[1] + c[1])))
+    return turn, step
+
+
+def neck_loop(faces, pos, jaw_moved):
+    """The skin's cut: faces are the body quads (vertex lists), jaw_moved the body
+    vertices the jaw unit moves.  Candidates are the closed edge loops that cut the
+    head off above HEAD_CUT_Y (a flood fill over faces, not crossing the loop, from
+    the face whose lowest vertex is highest, reaches no vertex at or below
+    HEAD_CUT_Y) with the chin whole (every vertex in jaw_moved on the head side and
+    none on the loop).  The chosen loop turns least (ties: the smaller height step,
+    then the smaller first vertex).  Returns (loop vertices in order, indices of the
+    faces on the head side, candidate rows (first vertex, size, turn, step))."""
+    loops, edge_faces = closed_edge_loops(faces)
+    top = max(range(len(faces)), key=lambda fi: (min(pos[v][1] for v in faces[fi]), -fi))
+    rows = []
+    for order, edges in loops:
+        if any(pos[v][1] <= HEAD_CUT_Y or v in jaw_moved for v in order):
+            continue
+        head, stack = {top}, [top]
+        while stack and head is not None:
+            f = faces[stack.pop()]
+            for a, b in zip(f, f[1:] + f[:1]):
+                e = (min(a, b), max(a, b))
+                if e in edges:
+                    continue
+                for g in edge_faces[e] - head:
+                    if any(pos[v][1] <= HEAD_CUT_Y for v in faces[g]):
+                        head = None
+                        break
+                    head.add(g)
+                    stack.append(g)
+                if head is None:
+                    break
+        if head is not None and jaw_moved <= {v for fi in head for v in faces[fi]}:
+            rows.append((loop_shape(order, pos), order[0], order, head))
+    if not rows:
+        sys.exit("error: no closed edge loop cuts the head off above y = %g" % HEAD_CUT_Y)
+    rows.sort(key=lambda r: (r[0], r[1]))
+    (_, _, order, head) = rows[0]
+    return order, head, [(r[1], len(r[2]), r[0][0], r[0][1]) for r in rows]
+
+
 def face_components(faces):
     parent = {}
 
@@ -306,11 +413,7 @@ def main():
                     "or the wheel; default: pip download %s" % ANNY_REQ)
     ap.add_argument("--out", default=os.path.join(repo, "assets"),
                     help="output dir (default: <repo>/assets)")
-    ap.add_argument("--cut-y", type=float, default=CUT_Y,
-                    help="skin keeps body faces with all vertices above this y "
-                    "(dm, default %(default)s)")
     args = ap.parse_args()
-    cut_y = args.cut_y
 
     with tempfile.TemporaryDirectory(prefix="extract_head_") as tmp:
         src, wheel_sha = open_source(args.anny, tmp)
@@ -341,13 +444,26 @@ def main():
     print("hm08: %d v, %d vt, %d faces, face sizes %s"
           % (len(vs), len(vts), len(faces), dict(Counter(len(f) for f in faces))))
 
+    # ---- the neck cut: one of hm08's edge loops
+    body = in_ranges(vgroups[BODY_GROUP])
+    body_faces = [fi for fi, f in enumerate(faces) if all(v in body for v, _ in f)]
+    jaw_moved = {e[0] for e in parse_target(gzip.decompress(
+        raw[UNITS_DIR + JAW_UNIT + ".target.gz"]).decode("utf-8")) if e[0] in body}
+    cut_order, head_side, candidates = neck_loop(
+        [[v for v, _ in faces[fi]] for fi in body_faces], pos, jaw_moved)
+    head_faces = {body_faces[i] for i in head_side}
+    print("neck cut candidates (closed edge loops above y = %g, off the `%s` unit):"
+          % (HEAD_CUT_Y, JAW_UNIT))
+    for first, n, turn, step in candidates:
+        print("  loop from hm08 vertex %5d: %d vertices, largest turn %.1f deg, "
+              "height step %.2f mm" % (first, n, turn, step * 100.0))
+
     # ---- face selection per group
     group_faces = []
     for name, hmgroup in GROUPS:
         members = in_ranges(vgroups[hmgroup])
         if name == "skin":
-            sel = [f for f in faces
-                   if all(v in members and pos[v][1] > cut_y for v, _ in f)]
+            sel = [f for fi, f in enumerate(faces) if fi in head_faces]
         else:
             sel = [f for f in faces if all(v in members for v, _ in f)]
         group_faces.append(sel)
@@ -360,7 +476,8 @@ def main():
     if len(loops) != 1 or nonmanifold:
         sys.exit("error: skin selection must have exactly one boundary loop "
                  "(the neck cut) and be manifold")
-    neck_loop = loops[0]
+    if loops[0] != sorted(cut_order):
+        sys.exit("error: the skin's boundary is not the chosen edge loop")
 
     # ---- vertex and vt renumbering (first appearance)
     new_of = {}     # hm08 index -> head index
@@ -410,8 +527,10 @@ def main():
     lo = [min(pos[hm_of[i]][k] for i in range(sa, sb)) for k in range(3)]
     hi = [max(pos[hm_of[i]][k] for i in range(sa, sb)) for k in range(3)]
     print("skin bbox min %s max %s (dm)" % (lo, hi))
-    ny = [pos[v][1] for v in neck_loop]
-    print("neck loop: %d vertices, y %.4f..%.4f" % (len(neck_loop), min(ny), max(ny)))
+    ny = [pos[v][1] for v in cut_order]
+    print("neck loop: %d vertices, y %.4f..%.4f, largest turn %.1f deg, height step %.2f mm"
+          % (len(cut_order), min(ny), max(ny), loop_shape(cut_order, pos)[0],
+             loop_shape(cut_order, pos)[1] * 100.0))
 
     # ---- mirror
     mirror = []
@@ -450,7 +569,6 @@ def main():
         for name, (a, b) in ranges.items():
             if a <= i < b:
                 per_group[name] += 1
-    body = in_ranges(vgroups[BODY_GROUP])
     cut_jaw = [w for v, w in weights["weights"][JAW_BONE]
                if w > 0 and v in body and v not in new_of]
     if cut_jaw:
@@ -534,7 +652,9 @@ def main():
     ] + ["#   " + l[2:] for l in copyright] + [
         "# Units: decimetres.  Frame: +Y up, +Z front (face), +X = character's left.",
         "# Groups (o): %s." % ", ".join(n for n, _ in GROUPS),
-        "# skin = hm08 'body' faces whose vertices all have y > %g." % cut_y,
+        "# skin = hm08 'body' faces above the neck cut, the hm08 edge loop through",
+        "# vertices %s, ... (%d vertices)."
+        % (", ".join(str(v) for v in cut_order[:3]), len(cut_order)),
         "# Vertices are grouped contiguously in group order and ordered by first",
         "# appearance in each group's faces; see head.json for hm08 indices.",
         "# Counts: %d v, %d vt, %d f (quads)."
@@ -581,7 +701,7 @@ def main():
 
     group_rows = "\n".join(
         "| %s | %s | %d | %d | [%d, %d) |"
-        % (name, "`%s`" % hmg if name != "skin" else "`body`, y > %g" % cut_y,
+        % (name, "`%s`" % hmg if name != "skin" else "`body`, above the neck loop",
            ranges[name][1] - ranges[name][0], len(sel), ranges[name][0],
            ranges[name][1])
         for (name, hmg), sel in zip(GROUPS, group_faces))
@@ -605,17 +725,30 @@ The jaw skinning weights come from Anny's `rigs/standard/weights.default.json`
 Regenerate (downloads the wheel with pip, checks its sha256, and checks every
 input file against the wheel's RECORD):
 
-    python3 tools/extract_head.py%(cutarg)s            # or: --anny <extracted anny dir>
+    python3 tools/extract_head.py            # or: --anny <extracted anny dir>
 
 The output is deterministic (byte-identical on every run).
 
 ## What was kept
 
-* **skin**: faces of vertex group `body` (hm08 vertices 0..13379) whose *all*
-  vertices have y > %(cut)g dm.  The result is one connected manifold quad
-  surface with exactly one open boundary loop (the neck cut, %(nloop)d vertices).
-  The underside of the jaw lies at y ~ 6.16 dm, above the default cut (6.0 dm),
-  so the chin is kept whole.  Below the cut lie:
+* **skin**: faces of vertex group `body` (hm08 vertices 0..13379) above the
+  neck cut, which runs along one of hm08's own **edge loops** (an edge loop goes
+  on through each valence-4 vertex by the opposite edge).  The candidates are
+  the closed edge loops of the body that cut the head off above y = %(headcut)g dm
+  (where `tools/characters.py` cuts its head-only characters: facebake recognises
+  a head cut only if it holds the whole skin) and keep the chin whole (every
+  vertex the `%(jawunit)s` unit moves lies above the loop, none on it).  The one
+  that turns least is kept (ties: the smaller height step):
+
+  | edge loop from hm08 vertex | vertices | largest turn | largest height step |
+  |---|---|---|---|
+%(candidates)s
+
+  The skin is the body faces reached from the top of the head without crossing
+  the chosen loop (from hm08 vertex %(cutfirst)d, y %(cutlo).3f dm at the front, under
+  the chin, to %(cuthi).3f dm at the back): one connected manifold quad surface whose one open boundary
+  loop is that edge loop (%(nloop)d vertices, every one on two skin quads).
+  Below the cut lie:
 %(cutnote)s
 * **eye_L, eye_R, teeth_upper, teeth_lower, tongue**: the OBJ faces all of whose
   vertices lie in hm08 groups `helper-l-eye`, `helper-r-eye`,
@@ -649,15 +782,20 @@ The output is deterministic (byte-identical on every run).
 """ % {
         "copyright": "\n".join("* " + l[2:].replace("Copyright (C) ", "")
                                for l in copyright),
-        "req": ANNY_REQ, "wheel": WHEEL_NAME, "wsha": WHEEL_SHA256, "cut": cut_y,
+        "req": ANNY_REQ, "wheel": WHEEL_NAME, "wsha": WHEEL_SHA256,
+        "headcut": HEAD_CUT_Y, "jawunit": JAW_UNIT,
+        "candidates": "\n".join(
+            "  | %d%s | %d | %.1f deg | %.2f mm |"
+            % (first, " (kept)" if first == cut_order[0] else "", n, turn, step * 100.0)
+            for first, n, turn, step in candidates),
+        "cutfirst": cut_order[0], "cutlo": min(ny), "cuthi": max(ny),
         "cutnote": "\n".join(
             ["  * %d body vertices with jaw weight > 0 (max %.3f)"
              % (len(cut_jaw), max(cut_jaw)) if cut_jaw else
              "  * no body vertex with jaw weight > 0"] +
             ["  * %d body vertices moved by `%s` (max |d| %.4f dm)" % (n, k, m)
              for k, (n, m) in sorted(below_cut.items())]),
-        "cutarg": "" if cut_y == CUT_Y else " --cut-y %g" % cut_y,
-        "nloop": len(neck_loop), "nunits": len(UNIT_NAMES), "groups": group_rows,
+        "nloop": len(cut_order), "nunits": len(UNIT_NAMES), "groups": group_rows,
         "nv": nv, "nf": sum(len(s) for s in group_faces), "hashes": hash_rows,
     }
     with open(os.path.join(args.out, "ORIGIN.md"), "w", encoding="utf-8",
