@@ -50,7 +50,7 @@ REGIONS = {  # folder: (targets as (decr, incr) or single names), sided ones use
 }
 HELPERS = {"helper-l-eye": "EyeL", "helper-r-eye": "EyeR", "helper-upper-teeth": "TeethUpper",
            "helper-lower-teeth": "TeethLower", "helper-tongue": "Tongue"}
-HEAD_CUT_Y = 5.5  # decimetres, on the unmorphed base mesh: a little below facebake's 6.0 cut
+HEAD_CUT_Y = 5.5  # decimetres, on the unmorphed base mesh: below facebake's neck cut (an hm08 edge loop at y 5.63-5.96)
 
 
 def axis_weights(value, anchors):

@@ -60,7 +60,7 @@ pub struct Inputs {
     #[arg(long, value_name = "TOML")]
     pub facs: Option<PathBuf>,
     /// Catmull–Clark levels applied to the mesh before the rig, from 0 to 4 (each
-    /// about 4× the vertices: the built-in head's 4,750 become ~19 k, 75 k, 300 k,
+    /// about 4× the vertices: the built-in head's 4,832 become ~19 k, 76 k, 305 k,
     /// 1.2 M); hm08 ids, mirror table, joints and weight maps are carried, so the
     /// built-in rigs apply unchanged. Default 0.
     #[arg(long, value_name = "N", default_value_t = 0,
