@@ -333,3 +333,67 @@ fn a_surface_enclosed_by_the_skin_is_hidden_and_the_outside_is_seen() {
         assert_eq!(*inner, !outer, "triangle {t:?}");
     }
 }
+
+/// The built-in head's neck cut, read from `assets/head.obj` itself (its `skin` object),
+/// independently of the loader and of inspect: one closed loop of open edges, each on
+/// exactly one skin quad, every loop vertex on exactly two skin quads (the cut runs
+/// along an edge loop; a saw-tooth cut has corners on one or three), turning no more
+/// than the neck gate allows; inspect's figures agree with these.
+#[test]
+fn the_built_in_heads_neck_cut_is_one_smooth_edge_loop() {
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/head.obj")).expect("head.obj");
+    let (mut positions, mut skin, mut object) = (Vec::new(), Vec::new(), String::new());
+    for line in text.lines() {
+        let mut w = line.split_whitespace();
+        match w.next() {
+            Some("v") => positions.push(DVec3::from_array([0, 1, 2].map(|_| w.next().unwrap().parse().unwrap()))),
+            Some("o") => object = w.next().unwrap().to_string(),
+            Some("f") if object == "skin" => {
+                skin.push(w.map(|c| c.split('/').next().unwrap().parse::<usize>().unwrap() - 1).collect::<Vec<_>>())
+            }
+            _ => {}
+        }
+    }
+    assert!(!skin.is_empty() && skin.iter().all(|f| f.len() == 4), "the skin is quads");
+    let mut quads_of_edge: std::collections::BTreeMap<(usize, usize), usize> = Default::default();
+    for f in &skin {
+        for i in 0..4 {
+            let (a, b) = (f[i], f[(i + 1) % 4]);
+            *quads_of_edge.entry((a.min(b), a.max(b))).or_default() += 1;
+        }
+    }
+    assert!(quads_of_edge.values().all(|&n| n <= 2), "the skin is manifold");
+    let open: Vec<(usize, usize)> = quads_of_edge.iter().filter(|(_, &n)| n == 1).map(|(&e, _)| e).collect();
+    let mut next: std::collections::BTreeMap<usize, Vec<usize>> = Default::default();
+    for &(a, b) in &open {
+        next.entry(a).or_default().push(b);
+        next.entry(b).or_default().push(a);
+    }
+    assert!(next.values().all(|n| n.len() == 2), "open edges meet in pairs");
+    // Walk the loop from its smallest vertex: it must visit every open vertex once.
+    let start = *next.keys().next().expect("the skin has a neck cut");
+    let (mut cycle, mut prev, mut cur) = (vec![start], start, next[&start][0]);
+    while cur != start {
+        cycle.push(cur);
+        let step = if next[&cur][0] == prev { next[&cur][1] } else { next[&cur][0] };
+        (prev, cur) = (cur, step);
+        assert!(cycle.len() <= next.len(), "the open edges close into one loop");
+    }
+    assert_eq!(cycle.len(), next.len(), "one loop holds every open edge");
+    for v in &cycle {
+        assert_eq!(skin.iter().filter(|f| f.contains(v)).count(), 2, "loop vertex {v} lies on two skin quads");
+    }
+    let n = cycle.len();
+    let (mut turn, mut step) = (0.0f64, 0.0f64);
+    for i in 0..n {
+        let [a, b, c] = [n - 1, 0, 1].map(|k| positions[cycle[(i + k) % n]]);
+        turn = turn.max((b - a).angle_between(c - b).to_degrees());
+        step = step.max((b.y - 0.5 * (a.y + c.y)).abs() * 100.0); // decimetres → mm
+    }
+    assert!(turn <= inspect::limits::NECK_TURN_DEG, "the neck cut turns {turn}°");
+    let mesh = Mesh::builtin_head();
+    let neck = Geometry::of(&mesh).neck(&mesh.positions);
+    assert_eq!((neck.loops, neck.vertices), (1, n));
+    // The loader keeps positions as f32: agreement to that precision.
+    assert!((neck.max_turn_deg - turn).abs() < 1e-3 && (neck.max_step_mm - step).abs() < 1e-3, "{neck:?}");
+}
