@@ -132,12 +132,12 @@ fn a_sculpted_unit_compared_with_itself_and_scaled() {
 #[test]
 fn a_smooth_tube_passes_the_neck_gate_and_a_zigzag_fails_it() {
     let n = 16;
-    let tube = |zigzag: f64| {
+    let tube = |zigzag: f64, tilt: f64| {
         let mut obj = String::new();
         for ring in 0..2 {
             for i in 0..n {
                 let a = std::f64::consts::TAU * i as f64 / n as f64;
-                let y = ring as f64 + if ring == 0 && i % 2 == 1 { zigzag } else { 0.0 };
+                let y = ring as f64 + if ring == 0 && i % 2 == 1 { zigzag } else { 0.0 } + tilt * a.cos();
                 obj += &format!("v {} {y} {}\n", a.cos(), a.sin());
             }
         }
@@ -148,13 +148,18 @@ fn a_smooth_tube_passes_the_neck_gate_and_a_zigzag_fails_it() {
         }
         Mesh::from_obj_text(&obj, "tube.obj", 1.0).unwrap()
     };
-    let smooth = tube(0.0);
+    let smooth = tube(0.0, 0.0);
     let neck = Geometry::of(&smooth).neck(&smooth.positions);
     assert_eq!((neck.loops, neck.vertices), (2, 2 * n));
     // A regular n-gon turns 360°/n at every vertex (OBJ coordinates are read as f32).
     assert!((neck.max_turn_deg - 360.0 / n as f64).abs() < 1e-4, "{neck:?}");
     assert!(neck.max_step_mm < 1e-4);
-    let zig = tube(0.002);
+    // A level ring tilted into the plane y = 0.3·x: no step out of its plane, though
+    // its heights have second differences of 0.3·cos a·(1 − cos(360°/n)).
+    let tilted = tube(0.0, 0.3);
+    let neck = Geometry::of(&tilted).neck(&tilted.positions);
+    assert!(neck.max_step_mm < 1e-3, "{neck:?}");
+    let zig = tube(0.002, 0.0);
     let neck = Geometry::of(&zig).neck(&zig.positions);
     // |y_i − (y_{i−1} + y_{i+1})/2| = 2 mm at every vertex of the bottom ring.
     assert!((neck.max_step_mm - 2.0).abs() < 1e-4, "{neck:?}");
@@ -359,4 +364,74 @@ fn creases_are_split_by_region_and_every_vertex_gets_the_nearest_region() {
     let f = geo.measure(&mesh.positions, &d);
     assert_eq!(f.crease_by_region.keys().collect::<Vec<_>>(), ["a"]);
     assert!((f.crease_by_region["a"].max_deg - f.surface.crease_max_deg).abs() < 1e-12);
+}
+
+/// The built-in head's neck cut, read from `assets/head.obj` itself (its `skin` object),
+/// independently of the loader and of inspect: one closed loop of open edges, each on
+/// exactly one skin quad, every loop vertex on exactly two skin quads (the cut runs
+/// along an edge loop; a saw-tooth cut has corners on one or three), turning no more
+/// than the neck gate allows; inspect's figures agree with these.
+#[test]
+fn the_built_in_heads_neck_cut_is_one_smooth_edge_loop() {
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/head.obj")).expect("head.obj");
+    let (mut positions, mut skin, mut object) = (Vec::new(), Vec::new(), String::new());
+    for line in text.lines() {
+        let mut w = line.split_whitespace();
+        match w.next() {
+            Some("v") => positions.push(DVec3::from_array([0, 1, 2].map(|_| w.next().unwrap().parse().unwrap()))),
+            Some("o") => object = w.next().unwrap().to_string(),
+            Some("f") if object == "skin" => {
+                skin.push(w.map(|c| c.split('/').next().unwrap().parse::<usize>().unwrap() - 1).collect::<Vec<_>>())
+            }
+            _ => {}
+        }
+    }
+    assert!(!skin.is_empty() && skin.iter().all(|f| f.len() == 4), "the skin is quads");
+    let mut quads_of_edge: std::collections::BTreeMap<(usize, usize), usize> = Default::default();
+    for f in &skin {
+        for i in 0..4 {
+            let (a, b) = (f[i], f[(i + 1) % 4]);
+            *quads_of_edge.entry((a.min(b), a.max(b))).or_default() += 1;
+        }
+    }
+    assert!(quads_of_edge.values().all(|&n| n <= 2), "the skin is manifold");
+    let open: Vec<(usize, usize)> = quads_of_edge.iter().filter(|(_, &n)| n == 1).map(|(&e, _)| e).collect();
+    let mut next: std::collections::BTreeMap<usize, Vec<usize>> = Default::default();
+    for &(a, b) in &open {
+        next.entry(a).or_default().push(b);
+        next.entry(b).or_default().push(a);
+    }
+    assert!(next.values().all(|n| n.len() == 2), "open edges meet in pairs");
+    // Walk the loop from its smallest vertex: it must visit every open vertex once.
+    let start = *next.keys().next().expect("the skin has a neck cut");
+    let (mut cycle, mut prev, mut cur) = (vec![start], start, next[&start][0]);
+    while cur != start {
+        cycle.push(cur);
+        let step = if next[&cur][0] == prev { next[&cur][1] } else { next[&cur][0] };
+        (prev, cur) = (cur, step);
+        assert!(cycle.len() <= next.len(), "the open edges close into one loop");
+    }
+    assert_eq!(cycle.len(), next.len(), "one loop holds every open edge");
+    for v in &cycle {
+        assert_eq!(skin.iter().filter(|f| f.contains(v)).count(), 2, "loop vertex {v} lies on two skin quads");
+    }
+    let n = cycle.len();
+    // The loop's plane from its area vector about the centroid (Σ (p_i − c) × (p_{i+1} − c)).
+    let centre = cycle.iter().map(|&v| positions[v]).sum::<DVec3>() / n as f64;
+    let area: DVec3 =
+        (0..n).map(|i| (positions[cycle[i]] - centre).cross(positions[cycle[(i + 1) % n]] - centre)).sum();
+    let normal = area.normalize();
+    let (mut turn, mut step) = (0.0f64, 0.0f64);
+    for i in 0..n {
+        let [a, b, c] = [n - 1, 0, 1].map(|k| positions[cycle[(i + k) % n]]);
+        turn = turn.max((b - a).angle_between(c - b).to_degrees());
+        step = step.max((b - 0.5 * (a + c)).dot(normal).abs() * 100.0); // decimetres → mm
+    }
+    assert!(turn <= inspect::limits::NECK_TURN_DEG, "the neck cut turns {turn}°");
+    assert!(step <= inspect::limits::NECK_STEP_MM, "the neck cut steps {step} mm out of its plane");
+    let mesh = Mesh::builtin_head();
+    let neck = Geometry::of(&mesh).neck(&mesh.positions);
+    assert_eq!((neck.loops, neck.vertices), (1, n));
+    // The loader keeps positions as f32: agreement to that precision.
+    assert!((neck.max_turn_deg - turn).abs() < 1e-3 && (neck.max_step_mm - step).abs() < 1e-3, "{neck:?}");
 }

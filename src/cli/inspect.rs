@@ -243,7 +243,7 @@ pub fn print(r: &Report, all: bool) {
     }
     let n = &r.neck;
     crate::say!(
-        "\nNeck boundary: {} loop(s), {} vertices, largest turn {:.1}°, largest height step {:.2} mm",
+        "\nNeck boundary: {} loop(s), {} vertices, largest turn {:.1}°, largest step out of its plane {:.2} mm",
         n.loops,
         n.vertices,
         n.max_turn_deg,
