@@ -435,3 +435,47 @@ fn the_built_in_heads_neck_cut_is_one_smooth_edge_loop() {
     // The loader keeps positions as f32: agreement to that precision.
     assert!((neck.max_turn_deg - turn).abs() < 1e-3 && (neck.max_step_mm - step).abs() < 1e-3, "{neck:?}");
 }
+
+/// The crease gate as README states it, recomputed from the report's own figures: a
+/// paired shape against its unit over the whole skin, any other shape region by region
+/// against the largest crease any sculpted unit makes in that region. Every edge lies
+/// in one region, so a shape's largest regional crease is its whole-skin crease.
+#[test]
+fn the_crease_gate_judges_unpaired_shapes_region_by_region() {
+    let l = Inputs::default().load().unwrap();
+    let report = inspect::inspect(&l, &options(PairsFile::builtin(), vec![Gate::Crease])).unwrap();
+    let limit = |region: &str| {
+        report
+            .references
+            .iter()
+            .filter_map(|u| u.figures.crease_by_region.get(region))
+            .fold((0.0f64, 0.0f64), |a, c| (a.0.max(c.max_deg), a.1.max(c.p999_deg)))
+    };
+    let mut failing = Vec::new();
+    for s in &report.shapes {
+        let by_region = &s.figures.crease_by_region;
+        assert!(!by_region.is_empty(), "{}", s.name);
+        let largest = by_region.values().map(|c| c.max_deg).fold(0.0, f64::max);
+        assert_eq!(largest, s.figures.surface.crease_max_deg, "{}", s.name);
+        let fails = match report.pairs.iter().find(|p| p.shape == s.name) {
+            Some(p) => {
+                let u = report.references.iter().find(|u| u.name == p.unit).unwrap();
+                s.figures.surface.crease_max_deg > u.figures.surface.crease_max_deg
+                    || s.figures.surface.crease_p999_deg > u.figures.surface.crease_p999_deg
+            }
+            None => by_region.iter().any(|(r, c)| {
+                let (max, p999) = limit(r);
+                c.max_deg > max || c.p999_deg > p999
+            }),
+        };
+        if fails {
+            failing.push(s.name.clone());
+        }
+    }
+    let gate = &report.gates[0];
+    assert_eq!(gate.checked, report.shapes.len());
+    assert_eq!(gate.failures.len(), failing.len(), "{:?} vs {failing:?}", gate.failures);
+    for name in &failing {
+        assert!(gate.failures.iter().any(|f| f.starts_with(&format!("{name}:"))), "{name} not reported");
+    }
+}
