@@ -51,11 +51,15 @@ impl LinearMuscle {
     /// the zone (A ≥ B or d ≥ rf) and at V1 itself.
     pub fn weight(&self, p: DVec3) -> f64 {
         let v1p = p - self.v1;
-        let d = v1p.length();
+        self.weight_along(self.axis(), v1p, v1p.length())
+    }
+
+    /// [`LinearMuscle::weight`] for V1P = `v1p` of length `d`, given the unit axis.
+    fn weight_along(&self, axis: DVec3, v1p: DVec3, d: f64) -> f64 {
         if d == 0.0 || d >= self.rf {
             return 0.0;
         }
-        let cos_a = (v1p.dot(self.axis()) / d).clamp(-1.0, 1.0);
+        let cos_a = (v1p.dot(axis) / d).clamp(-1.0, 1.0);
         let a = cos_a.acos();
         if a >= self.half_angle {
             return 0.0;
@@ -69,11 +73,20 @@ impl LinearMuscle {
 
     /// Displacement P' − P of eq. (1) at contraction `k`.
     pub fn displacement(&self, p: DVec3, k: f64) -> DVec3 {
-        let w = self.weight(p);
+        self.displacement_along(self.axis(), p, k)
+    }
+
+    /// [`LinearMuscle::displacement`] given the unit axis ([`LinearMuscle::axis`]),
+    /// for callers that evaluate many points and compute it once.
+    pub fn displacement_along(&self, axis: DVec3, p: DVec3, k: f64) -> DVec3 {
+        let v1p = p - self.v1;
+        let d = v1p.length();
+        let w = self.weight_along(axis, v1p, d);
         if w == 0.0 {
             return DVec3::ZERO;
         }
-        -(k * self.scale * w) * (p - self.v1).normalize()
+        // V1P/|V1P|, as `normalize` computes it.
+        -(k * self.scale * w) * (v1p * d.recip())
     }
 }
 

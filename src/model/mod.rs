@@ -63,6 +63,21 @@ impl Muscle {
             Shape::Bulge(b) => b.displacement(p, k),
         }
     }
+
+    /// [`Muscle::displacement`] at contraction `k` of each of its vertices (rest
+    /// positions `rest`), in their order, given to `each` as (vertex, displacement);
+    /// the muscle's constants (a linear muscle's axis) computed once.
+    pub fn each_displacement(&self, rest: &[DVec3], k: f64, mut each: impl FnMut(u32, DVec3)) {
+        let at = |v: u32| rest[v as usize];
+        match &self.shape {
+            Shape::Linear(m) => {
+                let axis = m.axis();
+                self.vertices.iter().for_each(|&v| each(v, m.displacement_along(axis, at(v), k)));
+            }
+            Shape::Sphincter(s) => self.vertices.iter().for_each(|&v| each(v, s.displacement(at(v), k))),
+            Shape::Bulge(b) => self.vertices.iter().for_each(|&v| each(v, b.displacement(at(v), k))),
+        }
+    }
 }
 
 /// A resolved rig on a mesh.
@@ -292,21 +307,38 @@ impl FaceModel {
     /// vertex's terms summed in rig order (the muscles', then the jaw's and eyes'),
     /// vertices whose sum is zero left out.
     pub fn field(&self, pose: &Pose) -> SparseField {
-        let mut terms: Vec<(u32, DVec3)> = Vec::new();
-        for (m, &k) in self.muscles.iter().zip(&pose.contraction).filter(|(_, k)| **k != 0.0) {
-            terms.extend(m.vertices.iter().map(|&v| (v, m.displacement(self.rest[v as usize], k))));
-        }
+        let active = || self.muscles.iter().zip(&pose.contraction).filter(|(_, k)| **k != 0.0);
         let mut rigid = Vec::new();
         self.rigid_field(pose, &mut rigid);
-        terms.extend(rigid);
-        // Stable: each vertex's terms stay in the order they are summed in.
-        terms.sort_by_key(|t| t.0);
+        let count = active().map(|(m, _)| m.vertices.len()).sum::<usize>() + rigid.len();
         let mut field = SparseField::default();
-        for run in terms.chunk_by(|a, b| a.0 == b.0) {
-            let d = run.iter().fold(DVec3::ZERO, |sum, t| sum + t.1);
+        let mut keep = |v: u32, d: DVec3| {
             if d != DVec3::ZERO {
-                field.vertices.push(run[0].0);
+                field.vertices.push(v);
                 field.displacement.push(d);
+            }
+        };
+        if count * 4 >= self.rest.len() {
+            // Many terms: summed per vertex in place (in the same order), then read
+            // in vertex order.
+            let mut sum = vec![DVec3::ZERO; self.rest.len()];
+            for (m, &k) in active() {
+                m.each_displacement(&self.rest, k, |v, d| sum[v as usize] += d);
+            }
+            for (v, d) in rigid {
+                sum[v as usize] += d;
+            }
+            sum.into_iter().enumerate().for_each(|(v, d)| keep(v as u32, d));
+        } else {
+            let mut terms: Vec<(u32, DVec3)> = Vec::with_capacity(count);
+            for (m, &k) in active() {
+                m.each_displacement(&self.rest, k, |v, d| terms.push((v, d)));
+            }
+            terms.extend(rigid);
+            // Stable: each vertex's terms stay in the order they are summed in.
+            terms.sort_by_key(|t| t.0);
+            for run in terms.chunk_by(|a, b| a.0 == b.0) {
+                keep(run[0].0, run.iter().fold(DVec3::ZERO, |sum, t| sum + t.1));
             }
         }
         field
@@ -322,13 +354,12 @@ impl FaceModel {
             .par_iter()
             .map(|m| {
                 let mut field = SparseField::default();
-                for &v in &m.vertices {
-                    let d = m.displacement(self.rest[v as usize], 1.0);
+                m.each_displacement(&self.rest, 1.0, |v, d| {
                     if d != DVec3::ZERO {
                         field.vertices.push(v);
                         field.displacement.push(d);
                     }
-                }
+                });
                 field
             })
             .collect()
