@@ -11,6 +11,7 @@
 
 use std::collections::HashMap;
 use std::io::Write;
+use std::sync::Mutex;
 
 use glam::DVec3;
 use rayon::prelude::*;
@@ -204,16 +205,10 @@ impl Copies {
         self.0.of(v)
     }
 
-    /// `field` on the primitive's vertices as `(glTF vertex, value)` pairs,
-    /// ascending: each moved mesh vertex's copies, with `value` of its displacement.
-    fn values(
-        &self,
-        field: &SparseField,
-        value: impl Fn(DVec3) -> [f32; 3],
-        gather: &mut Gather,
-    ) -> Vec<(u32, [f32; 3])> {
-        for (v, d) in field.iter() {
-            let x = value(d);
+    /// `(mesh vertex, value)` pairs on the primitive's vertices as `(glTF vertex,
+    /// value)` pairs, ascending: each mesh vertex's copies, with its value.
+    fn values(&self, moved: impl Iterator<Item = (u32, [f32; 3])>, gather: &mut Gather) -> Vec<(u32, [f32; 3])> {
+        for (v, x) in moved {
             for &g in self.of(v) {
                 gather.set[g as usize / 64] |= 1 << (g % 64);
                 gather.value[g as usize] = x;
@@ -266,6 +261,22 @@ impl Scratch {
     }
 }
 
+/// One working space per worker thread, made on first use and reused by every
+/// later task of that thread (instead of one per task: they are sized by the mesh).
+struct PerThread<T>(Vec<Mutex<Option<T>>>);
+
+impl<T> PerThread<T> {
+    fn new() -> PerThread<T> {
+        PerThread((0..rayon::current_num_threads()).map(|_| Mutex::new(None)).collect())
+    }
+
+    fn with<R>(&self, make: impl FnOnce() -> T, work: impl FnOnce(&mut T) -> R) -> R {
+        let i = rayon::current_thread_index().unwrap_or(0) % self.0.len();
+        let mut slot = self.0[i].lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        work(slot.get_or_insert_with(make))
+    }
+}
+
 fn split(mesh: &Mesh, group: &Group) -> Split {
     let mut index: HashMap<(u32, Option<u32>), u32> = HashMap::new();
     let mut s = Split { vertex: Vec::new(), uv: Vec::new(), triangles: Vec::new() };
@@ -300,11 +311,13 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
     let rest_normals = mesh.vertex_normals(&mesh.positions);
     let albedo = crate::write::palette::vertex_albedo(mesh);
     let faces = mesh.vertex_faces();
-    let target_normals: Vec<SparseField> = asset
+    let scratch = PerThread::new();
+    let target_normals: Vec<NormalDeltas> = asset
         .targets
         .par_iter()
-        .map_init(|| Scratch::new(mesh), |scratch, t| normal_deltas(mesh, &faces, &rest_normals, &t.field, scratch))
+        .map(|t| scratch.with(|| Scratch::new(mesh), |s| normal_deltas(mesh, &faces, &rest_normals, &t.field, s)))
         .collect();
+    drop(scratch);
     let mut b = Builder { dense: asset.dense, ..Builder::default() };
     let mut primitives = Vec::new();
     for group in mesh.groups.iter().filter(|g| !g.faces.is_empty()) {
@@ -340,18 +353,19 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
         let mut targets = Vec::new();
         // A few targets at a time in parallel: only their deltas are held at once.
         let pairs: Vec<_> = asset.targets.iter().zip(&target_normals).collect();
+        let gather = PerThread::new();
         for chunk in pairs.chunks(16) {
             let deltas: Vec<_> = chunk
                 .par_iter()
-                .map_init(
-                    || Gather::new(count),
-                    |g, (t, tn)| {
-                        (
-                            copies.values(&t.field, |d| (d * unit).as_vec3().to_array(), g),
-                            copies.values(tn, |d| d.as_vec3().to_array(), g),
-                        )
-                    },
-                )
+                .map(|(t, tn)| {
+                    gather.with(
+                        || Gather::new(count),
+                        |g| {
+                            let positions = t.field.iter().map(|(v, d)| (v, (d * unit).as_vec3().to_array()));
+                            (copies.values(positions, g), copies.values(tn.iter().copied(), g))
+                        },
+                    )
+                })
                 .collect();
             for (dp, dn) in &deltas {
                 targets.push(
@@ -394,16 +408,21 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
     (root, b.bin)
 }
 
+/// A target's normal deltas as stored: `(mesh vertex, float32 delta)`, vertices
+/// ascending (16 bytes per entry).
+type NormalDeltas = Vec<(u32, [f32; 3])>;
+
 /// The normal at `field` minus the rest normal, sparse: recomputed only for the
 /// vertices that share a face with a moved one (the others' faces do not change,
-/// so their delta is exactly zero), zero deltas left out.
+/// so their delta is exactly zero), zero deltas left out; rounded to float32 as
+/// the file stores them.
 fn normal_deltas(
     mesh: &Mesh,
     faces: &VertexFaces,
     rest_normals: &[DVec3],
     field: &SparseField,
     scratch: &mut Scratch,
-) -> SparseField {
+) -> NormalDeltas {
     let mut near = Vec::new();
     for &f in field.vertices.iter().flat_map(|&v| faces.of(v)) {
         for &u in mesh.face(f as usize) {
@@ -421,7 +440,7 @@ fn normal_deltas(
     let Scratch { displacement, face_done, face_normal, .. } = &mut *scratch;
     let posed = |u: u32| mesh.positions[u as usize] + displacement[u as usize];
     let mut done = Vec::new();
-    let mut out = SparseField::default();
+    let mut out = Vec::new();
     for &v in &near {
         let normal = Mesh::vertex_normal_of(faces, v, |f| {
             if !face_done[f as usize] {
@@ -433,8 +452,7 @@ fn normal_deltas(
         });
         let delta = normal - rest_normals[v as usize];
         if delta != DVec3::ZERO {
-            out.vertices.push(v);
-            out.displacement.push(delta);
+            out.push((v, delta.as_vec3().to_array()));
         }
     }
     for f in done {
