@@ -379,9 +379,8 @@ struct FileVertices {
     rest_angle: Vec<f64>,
     /// File vertices with a normal by `rest_angle`, largest first.
     by_rest_angle: Vec<u32>,
-    /// Per target: (file vertex, position delta, normal delta), either non-zero,
-    /// as the file stores them (float32: 28 bytes each).
-    deltas: Vec<Vec<FileDelta>>,
+    /// Per primitive, its first file vertex.
+    primitive_start: Vec<u32>,
     /// Per target: (file vertex, position delta), non-zero.
     position_deltas: Vec<Vec<(u32, [f32; 3])>>,
     /// Per file vertex: some target of the file or some muscle or the jaw of the
@@ -423,27 +422,22 @@ impl FileVertices {
             .map(|(n, &v)| n.map_or(0.0, |n| angle_deg(n, rest_normals[v as usize])))
             .collect();
         let width = imported.primitives.first().map_or(0, |p| p.targets.len());
-        let deltas = (0..width)
-            .into_par_iter()
-            .map(|j| {
-                let mut g = 0u32;
-                let mut out = Vec::with_capacity(imported.primitives.iter().map(|p| p.targets[j].vertices.len()).sum());
-                for p in &imported.primitives {
-                    let t = &p.targets[j];
-                    for (i, &v) in t.vertices.iter().enumerate() {
-                        out.push((g + v, t.positions[i], t.normals[i]));
-                    }
-                    g += p.base.len() as u32;
-                }
-                out
+        let primitive_start: Vec<u32> = imported
+            .primitives
+            .iter()
+            .scan(0u32, |start, p| {
+                let first = *start;
+                *start += p.base.len() as u32;
+                Some(first)
             })
-            .collect::<Vec<Vec<FileDelta>>>();
+            .collect();
+        let deltas = |j: usize| FileVertices::target_deltas(imported, &primitive_start, j);
         let mut moves = vec![false; l.model.rest.len()];
         for &v in fields.iter().flat_map(|f| &f.vertices).chain(&nonlinear.vertices) {
             moves[v as usize] = true;
         }
         let mut active_file = vec![false; mesh_vertex.len()];
-        for &(g, dp, _) in deltas.iter().flatten() {
+        for (g, dp, _) in (0..width).flat_map(deltas) {
             if dp != [0.0; 3] {
                 active_file[g as usize] = true;
                 moves[mesh_vertex[g as usize] as usize] = true;
@@ -457,8 +451,10 @@ impl FileVertices {
             still.sum_sq += rest_err[g as usize] * rest_err[g as usize];
             still.offer(rest_err[g as usize], g);
         }
-        let position_deltas =
-            deltas.iter().map(|d| d.iter().filter(|x| x.1 != [0.0; 3]).map(|&(g, dp, _)| (g, dp)).collect()).collect();
+        let position_deltas = (0..width)
+            .into_par_iter()
+            .map(|j| deltas(j).filter(|x| x.1 != [0.0; 3]).map(|(g, dp, _)| (g, dp)).collect())
+            .collect();
         FileVertices {
             position_deltas,
             by_rest_err: largest_first(&rest_err, |g| active_file[g]),
@@ -475,8 +471,21 @@ impl FileVertices {
             rest_err,
             base_normal,
             rest_angle,
-            deltas,
+            primitive_start,
         }
+    }
+
+    /// Target `j`'s deltas as the file stores them, on the file vertices, ascending:
+    /// read from `imported` (not copied: 28 bytes each).
+    fn target_deltas<'i>(
+        imported: &'i Imported,
+        primitive_start: &'i [u32],
+        j: usize,
+    ) -> impl Iterator<Item = FileDelta> + 'i {
+        imported.primitives.iter().zip(primitive_start).flat_map(move |(p, &start)| {
+            let t = &p.targets[j];
+            t.vertices.iter().zip(&t.positions).zip(&t.normals).map(move |((&v, &dp), &dn)| (start + v, dp, dn))
+        })
     }
 
     fn len(&self) -> usize {
@@ -784,6 +793,7 @@ impl Pool {
 /// rest normals, the mesh's faces around each vertex, the scratch buffers.
 struct Context<'a> {
     l: &'a Loaded,
+    imported: &'a Imported,
     file: FileVertices,
     fields: Vec<SparseField>,
     nonlinear: NonLinear,
@@ -793,7 +803,7 @@ struct Context<'a> {
 }
 
 impl<'a> Context<'a> {
-    fn new(imported: &Imported, m: &Matching, l: &'a Loaded) -> Context<'a> {
+    fn new(imported: &'a Imported, m: &Matching, l: &'a Loaded) -> Context<'a> {
         let (rest_normals, fields) = rayon::join(|| l.mesh.vertex_normals(&l.model.rest), || l.model.unit_fields());
         let nonlinear = NonLinear::new(l);
         let file = FileVertices::new(imported, m, l, &rest_normals, &fields, &nonlinear);
@@ -803,7 +813,7 @@ impl<'a> Context<'a> {
             file_vertices: file.len(),
             faces: l.mesh.face_count(),
         };
-        Context { l, fields, nonlinear, faces: l.mesh.vertex_faces(), rest_normals, file, pool }
+        Context { l, imported, fields, nonlinear, faces: l.mesh.vertex_faces(), rest_normals, file, pool }
     }
 }
 
@@ -816,7 +826,7 @@ fn compare_targets(c: &Context, records: &[(String, TargetSet, PoseRecord)], ori
             let pose = pose.pose(&l.model, origin)?;
             let e = c.pool.with(|s| {
                 s.begin();
-                for &(g, dp, dn) in &f.deltas[j] {
+                for (g, dp, dn) in FileVertices::target_deltas(c.imported, &f.primitive_start, j) {
                     s.touch(g);
                     s.got[g as usize] = f64s(&dp);
                     s.got_normal[g as usize] = f64s(&dn);
