@@ -14,28 +14,45 @@ use crate::model::{Bulge, Direction, Eye, FaceModel, Jaw, LinearMuscle, Muscle, 
 /// Resolves `rig` (read from `origin`) on `mesh`, checking every reference and
 /// parameter; muscle kinds come from `facs`.
 pub fn resolve(rig: &RigFile, origin: &str, mesh: &Mesh, facs: &Facs) -> Result<FaceModel> {
+    use rayon::prelude::*;
     let ctx = Context::new(rig, origin, mesh, facs)?;
-    let mut muscles = Vec::new();
-    for (i, spec) in rig.linear.iter().enumerate() {
-        let at = format!("linear[{i}]");
-        for (name, mirrored) in ctx.instances(&at, &spec.muscle, spec.side, MuscleModel::Linear)? {
-            let at = format!("{at} ({name})");
-            muscles.push(ctx.linear(&at, name, spec, mirrored)?);
+    // Every muscle instance in rig order, resolved in parallel (each selects its
+    // zone over the whole mesh); the first error in that order is the one reported,
+    // as if they were resolved one by one.
+    let specs =
+        (rig.linear.iter().enumerate().map(|(i, s)| (format!("linear[{i}]"), &s.muscle, s.side, Spec::Linear(s))))
+            .chain(
+                rig.sphincters
+                    .iter()
+                    .enumerate()
+                    .map(|(i, s)| (format!("sphincter[{i}]"), &s.muscle, s.side, Spec::Sphincter(s))),
+            )
+            .chain(
+                rig.bulges.iter().enumerate().map(|(i, s)| (format!("bulge[{i}]"), &s.muscle, s.side, Spec::Bulge(s))),
+            );
+    let mut instances = Vec::new();
+    let mut failed = None;
+    for (at, kind, side, spec) in specs {
+        match ctx.instances(&at, kind, side, spec.model()) {
+            Ok(names) => instances
+                .extend(names.into_iter().map(|(name, mirrored)| (format!("{at} ({name})"), name, mirrored, spec))),
+            Err(e) => {
+                failed = Some(e);
+                break;
+            }
         }
     }
-    for (i, spec) in rig.sphincters.iter().enumerate() {
-        let at = format!("sphincter[{i}]");
-        for (name, mirrored) in ctx.instances(&at, &spec.muscle, spec.side, MuscleModel::Sphincter)? {
-            let at = format!("{at} ({name})");
-            muscles.push(ctx.sphincter(&at, name, spec, mirrored)?);
-        }
-    }
-    for (i, spec) in rig.bulges.iter().enumerate() {
-        let at = format!("bulge[{i}]");
-        for (name, mirrored) in ctx.instances(&at, &spec.muscle, spec.side, MuscleModel::Bulge)? {
-            let at = format!("{at} ({name})");
-            muscles.push(ctx.bulge(&at, name, spec, mirrored)?);
-        }
+    let resolved: Vec<Result<Muscle>> = instances
+        .into_par_iter()
+        .map(|(at, name, mirrored, spec)| match spec {
+            Spec::Linear(s) => ctx.linear(&at, name, s, mirrored),
+            Spec::Sphincter(s) => ctx.sphincter(&at, name, s, mirrored),
+            Spec::Bulge(s) => ctx.bulge(&at, name, s, mirrored),
+        })
+        .collect();
+    let mut muscles = resolved.into_iter().collect::<Result<Vec<Muscle>>>()?;
+    if let Some(e) = failed {
+        return Err(e);
     }
     let kind_order = |m: &Muscle| facs.muscles.iter().position(|k| k.id == m.kind);
     muscles.sort_by_key(|m| (kind_order(m), m.name.clone()));
@@ -54,6 +71,24 @@ pub fn resolve(rig: &RigFile, origin: &str, mesh: &Mesh, facs: &Facs) -> Result<
     Ok(FaceModel { name: rig.name.clone(), muscles, jaw, eyes, rest: mesh.positions.clone() })
 }
 
+/// One muscle spec of the rig file.
+#[derive(Clone, Copy)]
+enum Spec<'a> {
+    Linear(&'a LinearSpec),
+    Sphincter(&'a SphincterSpec),
+    Bulge(&'a BulgeSpec),
+}
+
+impl Spec<'_> {
+    fn model(self) -> MuscleModel {
+        match self {
+            Spec::Linear(_) => MuscleModel::Linear,
+            Spec::Sphincter(_) => MuscleModel::Sphincter,
+            Spec::Bulge(_) => MuscleModel::Bulge,
+        }
+    }
+}
+
 struct Context<'a> {
     origin: &'a str,
     mesh: &'a Mesh,
@@ -63,7 +98,7 @@ struct Context<'a> {
     normals: Vec<DVec3>,
     mirror: Option<Vec<u32>>,
     masks: &'a [MaskSpec],
-    mask_cache: std::cell::RefCell<HashMap<String, Vec<bool>>>,
+    mask_cache: std::sync::Mutex<HashMap<String, Vec<bool>>>,
     /// The factor on the rig's absolute lengths ([`RigFile::size_by`]; 1 without).
     size: f64,
 }
@@ -251,7 +286,7 @@ impl<'a> Context<'a> {
                 }
                 // Each mask is resolved once: masks naming masks (many times each)
                 // would otherwise take exponential time.
-                let cached = self.mask_cache.borrow().get(name).cloned();
+                let cached = self.mask_cache.lock().unwrap_or_else(|p| p.into_inner()).get(name).cloned();
                 let inner = match cached {
                     Some(inner) => inner,
                     None => {
@@ -260,7 +295,7 @@ impl<'a> Context<'a> {
                         let inner: Vec<bool> = (0..groups.len())
                             .map(|i| groups[i] && weights[i] >= mask.min && weights[i] < mask.max)
                             .collect();
-                        self.mask_cache.borrow_mut().insert(name.clone(), inner.clone());
+                        self.mask_cache.lock().unwrap_or_else(|p| p.into_inner()).insert(name.clone(), inner.clone());
                         inner
                     }
                 };
