@@ -539,6 +539,7 @@ impl Context<'_> {
     /// corners) but keeps its gentle slopes, which a pinned core would steepen
     /// (under the chin, MODEL.md §3b).
     fn smoothed(&self, given: Vec<f64>, sel: &[bool], passes: u32) -> Vec<f64> {
+        use rayon::prelude::*;
         if passes == 0 {
             return given;
         }
@@ -552,13 +553,15 @@ impl Context<'_> {
                 }
             }
         }
-        for n in &mut neighbours {
+        neighbours.par_iter_mut().for_each(|n| {
             n.sort_unstable();
             n.dedup();
-        }
+        });
         let fixed: Vec<bool> = w.iter().map(|&x| x <= 0.0 || x >= 1.0).collect();
+        // Each pass reads the previous one only: its vertices in parallel.
         for _ in 0..passes {
             w = (0..w.len())
+                .into_par_iter()
                 .map(|v| {
                     if !(fixed[v] || neighbours[v].is_empty()) {
                         let sum: f64 = neighbours[v].iter().map(|&n| w[n as usize]).sum();
