@@ -339,31 +339,52 @@ fn a_surface_enclosed_by_the_skin_is_hidden_and_the_outside_is_seen() {
     }
 }
 
+/// A strip of 4 × 1 quads (x = 0…4, y = 0…1) in the plane z = 0, facing +z.
+fn strip() -> Mesh {
+    let mut obj = String::new();
+    for j in 0..2 {
+        for i in 0..5 {
+            obj += &format!("v {i} {j} 0\n");
+        }
+    }
+    obj += "o skin\n";
+    for i in 1..5 {
+        obj += &format!("f {} {} {} {}\n", i, i + 1, i + 6, i + 5);
+    }
+    Mesh::from_obj_text(&obj, "strip.obj", 1.0).unwrap()
+}
+
 #[test]
 fn creases_are_split_by_region_and_every_vertex_gets_the_nearest_region() {
-    let mesh = grid();
+    let mesh = strip();
     let mut geo = Geometry::of(&mesh);
-    // Column x = 0 is region a, x = 1 and x = 2 region b.
-    let named: Vec<Option<String>> =
-        mesh.positions.iter().map(|p| Some(if p.x == 0.0 { "a" } else { "b" }.to_string())).collect();
+    // Only the end columns have a region: x = 0 is a, x = 4 is b. Breadth-first, x = 1
+    // joins a and x = 3 joins b (x = 2 is a tie).
+    let named: Vec<Option<String>> = mesh
+        .positions
+        .iter()
+        .map(|p| match p.x as i32 {
+            0 => Some("a".to_string()),
+            4 => Some("b".to_string()),
+            _ => None,
+        })
+        .collect();
     geo.set_regions(&named);
-    // Lift the corner (2, 2): every edge whose crease changes starts at a vertex with x ≥ 1.
-    let corner = mesh.positions.iter().position(|p| *p == DVec3::new(2.0, 2.0, 0.0)).unwrap();
-    let mut d = vec![DVec3::ZERO; mesh.positions.len()];
-    d[corner].z = 0.4;
-    let f = geo.measure(&mesh.positions, &d);
-    let (a, b) = (f.crease_by_region["a"], f.crease_by_region["b"]);
+    let lift = |x: f64| {
+        let v = mesh.positions.iter().position(|p| *p == DVec3::new(x, 0.0, 0.0)).unwrap();
+        let mut d = vec![DVec3::ZERO; mesh.positions.len()];
+        d[v].z = 0.4;
+        geo.measure(&mesh.positions, &d)
+    };
+    // Lifting (0, 0) creases only edges among x ≤ 1: region a alone.
+    let f = lift(0.0);
     assert!(f.surface.crease_max_deg > 1.0);
-    assert_eq!(a.max_deg, 0.0, "{a:?}");
-    assert!((b.max_deg - f.surface.crease_max_deg).abs() < 1e-12, "{b:?} vs {:?}", f.surface);
-
-    // Only vertex 0 has a region: breadth-first, every edge inherits it.
-    let mut one = vec![None; mesh.positions.len()];
-    one[0] = Some("a".to_string());
-    geo.set_regions(&one);
-    let f = geo.measure(&mesh.positions, &d);
-    assert_eq!(f.crease_by_region.keys().collect::<Vec<_>>(), ["a"]);
-    assert!((f.crease_by_region["a"].max_deg - f.surface.crease_max_deg).abs() < 1e-12);
+    assert!((f.crease_by_region["a"].max_deg - f.surface.crease_max_deg).abs() < 1e-12, "{f:?}");
+    assert_eq!(f.crease_by_region["b"].max_deg, 0.0, "{f:?}");
+    // Lifting (4, 0): region b alone.
+    let f = lift(4.0);
+    assert!((f.crease_by_region["b"].max_deg - f.surface.crease_max_deg).abs() < 1e-12, "{f:?}");
+    assert_eq!(f.crease_by_region["a"].max_deg, 0.0, "{f:?}");
 }
 
 /// The built-in head's neck cut, read from `assets/head.obj` itself (its `skin` object),
@@ -436,39 +457,27 @@ fn the_built_in_heads_neck_cut_is_one_smooth_edge_loop() {
     assert!((neck.max_turn_deg - turn).abs() < 1e-3 && (neck.max_step_mm - step).abs() < 1e-3, "{neck:?}");
 }
 
-/// The crease gate as README states it, recomputed from the report's own figures: a
-/// paired shape against its unit over the whole skin, any other shape region by region
-/// against the largest crease any sculpted unit makes in that region. Every edge lies
-/// in one region, so a shape's largest regional crease is its whole-skin crease.
+/// The crease gate as README states it, recomputed from the report's figures: a
+/// paired shape against its unit, any other shape against the largest crease of its
+/// region's units (whole skin). Every edge lies in a region, so a shape's largest
+/// regional crease (a figure of the report) is its whole-skin crease.
 #[test]
-fn the_crease_gate_judges_unpaired_shapes_region_by_region() {
+fn the_crease_gate_follows_its_rule_and_regional_creases_cover_the_skin() {
     let l = Inputs::default().load().unwrap();
     let report = inspect::inspect(&l, &options(PairsFile::builtin(), vec![Gate::Crease])).unwrap();
-    let limit = |region: &str| {
-        report
-            .references
-            .iter()
-            .filter_map(|u| u.figures.crease_by_region.get(region))
-            .fold((0.0f64, 0.0f64), |a, c| (a.0.max(c.max_deg), a.1.max(c.p999_deg)))
-    };
     let mut failing = Vec::new();
     for s in &report.shapes {
         let by_region = &s.figures.crease_by_region;
         assert!(!by_region.is_empty(), "{}", s.name);
         let largest = by_region.values().map(|c| c.max_deg).fold(0.0, f64::max);
         assert_eq!(largest, s.figures.surface.crease_max_deg, "{}", s.name);
-        let fails = match report.pairs.iter().find(|p| p.shape == s.name) {
-            Some(p) => {
-                let u = report.references.iter().find(|u| u.name == p.unit).unwrap();
-                s.figures.surface.crease_max_deg > u.figures.surface.crease_max_deg
-                    || s.figures.surface.crease_p999_deg > u.figures.surface.crease_p999_deg
-            }
-            None => by_region.iter().any(|(r, c)| {
-                let (max, p999) = limit(r);
-                c.max_deg > max || c.p999_deg > p999
-            }),
+        let refs: Vec<_> = match report.pairs.iter().find(|p| p.shape == s.name) {
+            Some(p) => report.references.iter().filter(|u| u.name == p.unit).collect(),
+            None => report.references.iter().filter(|u| s.region.is_none() || u.region == s.region).collect(),
         };
-        if fails {
+        let max = refs.iter().map(|u| u.figures.surface.crease_max_deg).fold(0.0, f64::max);
+        let p999 = refs.iter().map(|u| u.figures.surface.crease_p999_deg).fold(0.0, f64::max);
+        if s.figures.surface.crease_max_deg > max || s.figures.surface.crease_p999_deg > p999 {
             failing.push(s.name.clone());
         }
     }

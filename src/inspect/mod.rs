@@ -117,8 +117,8 @@ pub struct Figures {
     pub eyes: BTreeMap<String, EyeFigures>,
     /// The mouth, when found.
     pub mouth: Option<MouthFigures>,
-    /// Creases per face region (the regions of the sculpted units; edges that no
-    /// unit moves are `other`), when the units apply.
+    /// Creases per face region, where a shape creases (see [`Geometry::set_regions`]),
+    /// when the units apply; not gated.
     #[serde(skip_serializing_if = "BTreeMap::is_empty")]
     pub crease_by_region: BTreeMap<String, Crease>,
 }
@@ -311,8 +311,8 @@ pub struct Geometry {
     pub mouth: Option<Mouth>,
     unit_m: f64,
     hm08: Option<Vec<u32>>,
-    /// Region names, and per interior edge the index of its region.
-    regions: Option<(Vec<String>, Vec<u8>)>,
+    /// Region names, and per interior edge the regions of its two ends.
+    regions: Option<(Vec<String>, Vec<[u8; 2]>)>,
 }
 
 impl Geometry {
@@ -327,10 +327,11 @@ impl Geometry {
         Geometry { surface, skin, eyes, mouth, unit_m: mesh.unit_m, hm08: mesh.hm08_index.clone(), regions: None }
     }
 
-    /// Measures creases per face region from now on. `vertex_regions` gives the
-    /// region of the vertices the sculpted units move; every other skin vertex takes
-    /// the region of the nearest one (fewest edges away), and an edge the region of
-    /// its first vertex. Skin that no path reaches is [`OTHER_REGION`].
+    /// Measures creases per face region from now on (a figure of the report, not a
+    /// gate). `vertex_regions` gives the region of the vertices the sculpted units
+    /// move; every other skin vertex takes the region of the nearest one (fewest edges
+    /// away), and an edge counts in the regions of both its ends. Skin that no path
+    /// reaches is [`OTHER_REGION`].
     pub fn set_regions(&mut self, vertex_regions: &[Option<String>]) {
         let mut names: Vec<String> = vertex_regions.iter().flatten().cloned().collect();
         names.push(OTHER_REGION.to_string());
@@ -356,7 +357,8 @@ impl Geometry {
             front = next;
         }
         let other = names.iter().position(|x| x == OTHER_REGION).unwrap_or(0) as u8;
-        let edges = self.surface.edges.iter().map(|e| region[e.a as usize].unwrap_or(other)).collect();
+        let edges =
+            self.surface.edges.iter().map(|e| [e.a, e.b].map(|v| region[v as usize].unwrap_or(other))).collect();
         self.regions = Some((names, edges));
     }
 
@@ -700,54 +702,29 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
         }
         Gate::Crease => {
             if r.anatomy.sculpt {
-                // The largest crease of `refs`, over the whole skin or within one region.
-                let limits = |refs: &[&ShapeReport], within: Option<&str>| {
-                    let of = |u: &ShapeReport| match within {
-                        Some(region) => {
-                            u.figures.crease_by_region.get(region).map_or((0.0, 0.0), |c| (c.max_deg, c.p999_deg))
-                        }
-                        None => (u.figures.surface.crease_max_deg, u.figures.surface.crease_p999_deg),
-                    };
-                    refs.iter().map(|u| of(u)).fold((0.0, 0.0), |a: (f64, f64), b| (a.0.max(b.0), a.1.max(b.1)))
-                };
-                let every_unit: Vec<&ShapeReport> = r.references.iter().collect();
                 for s in &r.shapes {
-                    let f = &s.figures.surface;
-                    // A paired shape against its unit; any other shape region by region,
-                    // each against the largest crease any unit makes in that region.
-                    let checks: Vec<(String, f64, f64, (f64, f64))> = match paired_unit(&s.name) {
-                        Some(u) => vec![(u.name.clone(), f.crease_max_deg, f.crease_p999_deg, limits(&[u], None))],
-                        None if s.figures.crease_by_region.is_empty() => {
-                            let region = s.region.clone().unwrap_or_else(|| "any region".into());
-                            vec![(region, f.crease_max_deg, f.crease_p999_deg, limits(&refs_in(&s.region), None))]
-                        }
-                        None => s
-                            .figures
-                            .crease_by_region
-                            .iter()
-                            .map(|(region, c)| {
-                                (region.clone(), c.max_deg, c.p999_deg, limits(&every_unit, Some(region)))
-                            })
-                            .collect(),
+                    // The paired unit, else every unit of the shape's region.
+                    let (refs, region) = match paired_unit(&s.name) {
+                        Some(u) => (vec![u], Some(u.name.clone())),
+                        None => (refs_in(&s.region), s.region.clone()),
                     };
+                    let max = refs.iter().map(|u| u.figures.surface.crease_max_deg).fold(0.0, f64::max);
+                    let p999 = refs.iter().map(|u| u.figures.surface.crease_p999_deg).fold(0.0, f64::max);
+                    let f = &s.figures.surface;
+                    let where_ = region.as_deref().unwrap_or("any region");
                     checked += 1;
-                    let worst = checks
-                        .into_iter()
-                        .filter(|(_, max, p999, (lmax, lp999))| max > lmax || p999 > lp999)
-                        .max_by(|a, b| (a.1 - a.3 .0).total_cmp(&(b.1 - b.3 .0)));
-                    if let Some((where_, max, p999, (lmax, lp999))) = worst {
+                    if f.crease_max_deg > max || f.crease_p999_deg > p999 {
                         failures.push((
-                            max - lmax,
+                            f.crease_max_deg - max,
                             format!(
-                                "{}: crease max {max:.1}° p99.9 {p999:.1}° in {where_} (sculpted: {lmax:.1}°, {lp999:.1}°)",
-                                s.name
+                                "{}: crease max {:.1}° p99.9 {:.1}° (sculpted {where_}: {max:.1}°, {p999:.1}°)",
+                                s.name, f.crease_max_deg, f.crease_p999_deg
                             ),
                         ));
                     }
                 }
             }
-            "crease max and p99.9 ≤ the paired unit's, else in every region ≤ the largest any sculpted unit makes there"
-                .to_string()
+            "crease max and p99.9 ≤ the paired unit's, else the largest of the region's units".to_string()
         }
         Gate::Sculpt => {
             for p in &r.pairs {

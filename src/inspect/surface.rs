@@ -175,13 +175,14 @@ impl Surface {
     }
 
     /// [`Surface::figures`], and the creases of each group of edges: `edge_group`
-    /// gives every interior edge a group below `groups` (empty: no groups).
+    /// gives every interior edge the groups (below `groups`) it counts in, one or
+    /// both of a pair (empty: no groups).
     pub fn figures_by_group(
         &self,
         rest: &[DVec3],
         positions: &[DVec3],
         skin: &[u32],
-        edge_group: &[u8],
+        edge_group: &[[u8; 2]],
         groups: usize,
     ) -> (SurfaceFigures, Vec<Option<Crease>>) {
         let mut f = SurfaceFigures::default();
@@ -207,8 +208,11 @@ impl Surface {
         }
         let mut change = self.crease_changes(positions, &normals);
         let mut by_group: Vec<Vec<(f64, u32)>> = vec![Vec::new(); groups];
-        for (c, &g) in change.iter().zip(edge_group) {
+        for (c, &[g, h]) in change.iter().zip(edge_group) {
             by_group[g as usize].push(*c);
+            if h != g {
+                by_group[h as usize].push(*c);
+            }
         }
         if let Some(c) = Crease::of(&mut change) {
             (f.crease_max_deg, f.crease_p999_deg, f.crease_vertex) = (c.max_deg, c.p999_deg, c.vertex);
