@@ -15,22 +15,27 @@ use facebake::inspect::{self, Gate, Geometry, InspectOptions};
 use facebake::model::pose::{PoseBuilder, Sides};
 use glam::{DQuat, DVec3};
 
-/// A 3×3-vertex grid in the plane z = 0 (unit spacing), four quads facing +z.
-fn grid() -> Mesh {
+/// A grid of `nx` × `ny` unit quads in the plane z = 0, facing +z.
+fn quads(nx: usize, ny: usize) -> Mesh {
     let mut obj = String::new();
-    for j in 0..3 {
-        for i in 0..3 {
+    for j in 0..=ny {
+        for i in 0..=nx {
             obj += &format!("v {i} {j} 0\n");
         }
     }
     obj += "o skin\n";
-    let v = |i: usize, j: usize| j * 3 + i + 1;
-    for j in 0..2 {
-        for i in 0..2 {
+    let v = |i: usize, j: usize| j * (nx + 1) + i + 1;
+    for j in 0..ny {
+        for i in 0..nx {
             obj += &format!("f {} {} {} {}\n", v(i, j), v(i + 1, j), v(i + 1, j + 1), v(i, j + 1));
         }
     }
     Mesh::from_obj_text(&obj, "grid.obj", 1.0).unwrap()
+}
+
+/// A 3×3-vertex grid in the plane z = 0 (unit spacing), four quads facing +z.
+fn grid() -> Mesh {
+    quads(2, 2)
 }
 
 #[test]
@@ -339,24 +344,10 @@ fn a_surface_enclosed_by_the_skin_is_hidden_and_the_outside_is_seen() {
     }
 }
 
-/// A strip of 4 × 1 quads (x = 0…4, y = 0…1) in the plane z = 0, facing +z.
-fn strip() -> Mesh {
-    let mut obj = String::new();
-    for j in 0..2 {
-        for i in 0..5 {
-            obj += &format!("v {i} {j} 0\n");
-        }
-    }
-    obj += "o skin\n";
-    for i in 1..5 {
-        obj += &format!("f {} {} {} {}\n", i, i + 1, i + 6, i + 5);
-    }
-    Mesh::from_obj_text(&obj, "strip.obj", 1.0).unwrap()
-}
-
 #[test]
 fn creases_are_split_by_region_and_every_vertex_gets_the_nearest_region() {
-    let mesh = strip();
+    // A strip of 4 × 1 quads (x = 0…4, y = 0…1).
+    let mesh = quads(4, 1);
     let mut geo = Geometry::of(&mesh);
     // Only the end columns have a region: x = 0 is a, x = 4 is b. Breadth-first, x = 1
     // joins a and x = 3 joins b (x = 2 is a tie).

@@ -400,6 +400,25 @@ impl Mesh {
     }
 }
 
+/// Per vertex below `vertices`, the vertices it shares an edge of `triangles` with
+/// (sorted, each once), over the edges whose both ends `keep` accepts.
+pub fn vertex_neighbours(triangles: &[[u32; 3]], vertices: usize, keep: impl Fn(u32) -> bool) -> Vec<Vec<u32>> {
+    let mut out: Vec<Vec<u32>> = vec![Vec::new(); vertices];
+    for t in triangles {
+        for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+            if (a as usize) < vertices && (b as usize) < vertices && keep(a) && keep(b) {
+                out[a as usize].push(b);
+                out[b as usize].push(a);
+            }
+        }
+    }
+    for n in &mut out {
+        n.sort_unstable();
+        n.dedup();
+    }
+    out
+}
+
 /// Least-squares sphere through `points` (algebraic fit: |p|² = 2c·p + d, about
 /// the points' mean for conditioning).
 pub fn fit_sphere(points: &[DVec3]) -> Option<(DVec3, f64)> {

@@ -342,7 +342,7 @@ impl Geometry {
             .map(|v| vertex_regions.get(v)?.as_ref().and_then(|r| names.iter().position(|x| x == r)).map(|i| i as u8))
             .collect();
         // Breadth-first from every vertex with a region, one ring at a time.
-        let neighbours = self.surface.neighbours(n);
+        let neighbours = crate::input::mesh::vertex_neighbours(&self.surface.triangles, n, |_| true);
         let mut front: Vec<u32> = (0..n as u32).filter(|&v| region[v as usize].is_some()).collect();
         while !front.is_empty() {
             let mut next = Vec::new();

@@ -124,21 +124,6 @@ impl Surface {
         out
     }
 
-    /// Per vertex below `vertices`, the vertices it shares a triangle edge with.
-    pub fn neighbours(&self, vertices: usize) -> Vec<Vec<u32>> {
-        let mut out = vec![Vec::new(); vertices];
-        for t in &self.triangles {
-            for k in 0..3 {
-                let (a, b) = (t[k], t[(k + 1) % 3]);
-                if (a as usize) < vertices && (b as usize) < vertices {
-                    out[a as usize].push(b);
-                    out[b as usize].push(a);
-                }
-            }
-        }
-        out
-    }
-
     /// Edges between a visible and a hidden triangle: the lid and lip margins.
     pub fn margin_edges(&self) -> Vec<(u32, u32)> {
         self.edges

@@ -7,7 +7,7 @@ use glam::DVec3;
 use super::{BulgeSpec, EyeSpec, JawSpec, LinearSpec, MaskSpec, PointSpec, RigFile, Side, SphincterSpec, VertexIds};
 use crate::error::{Error, Result};
 use crate::input::facs::{Facs, MuscleModel};
-use crate::input::mesh::{fit_sphere, Mesh};
+use crate::input::mesh::{fit_sphere, vertex_neighbours, Mesh};
 use crate::model::jaw::Seal;
 use crate::model::{Bulge, Direction, Eye, FaceModel, Jaw, LinearMuscle, Muscle, Shape, Sphincter};
 
@@ -544,19 +544,7 @@ impl Context<'_> {
             return given;
         }
         let mut w = given.clone();
-        let mut neighbours: Vec<Vec<u32>> = vec![Vec::new(); w.len()];
-        for t in self.mesh.triangles() {
-            for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
-                if sel[a as usize] && sel[b as usize] {
-                    neighbours[a as usize].push(b);
-                    neighbours[b as usize].push(a);
-                }
-            }
-        }
-        neighbours.par_iter_mut().for_each(|n| {
-            n.sort_unstable();
-            n.dedup();
-        });
+        let neighbours = vertex_neighbours(&self.mesh.triangles(), w.len(), |v| sel[v as usize]);
         let fixed: Vec<bool> = w.iter().map(|&x| x <= 0.0 || x >= 1.0).collect();
         // Each pass reads the previous one only: its vertices in parallel.
         for _ in 0..passes {
