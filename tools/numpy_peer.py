@@ -82,7 +82,9 @@ def sphincter(m, p, k):
         r = np.sqrt(py0 ** 2 + pz ** 2)
         safe_r = np.where(r > 0, r, 1.0)
         angle = np.arctan2(py0, pz)
-        aim = line - {"upper": 1.0, "lower": -1.0, "whole": 0.0}[m["part"]] * m["press"]
+        fade = m.get("press_fade", 0.0)
+        press = m["press"] * (np.minimum(1.0, arc / fade) if fade > 0 else 1.0)
+        aim = line - {"upper": 1.0, "lower": -1.0, "whole": 0.0}[m["part"]] * press
         to_line = angle - np.arcsin(np.clip(aim / safe_r, -1, 1))
         travel = 2 * m["scale"] * w * core
         chord = 2 * np.arcsin(np.minimum(travel / (2 * safe_r), 1))

@@ -76,6 +76,10 @@ pub struct Sphincter {
     /// (the upper lid below it, the lower above it), so that closed lids press
     /// together; the halves still split at the lid line.
     pub press: f64,
+    /// For [`Direction::Lid`]: the press fades towards the eye's corners, scaled by
+    /// min(1, a / `press_fade`) where a = √(1 − (Px/lx)²) is the lid's arc (1 in the
+    /// middle, 0 at Px = ±lx); 0 keeps the press whole along the lid.
+    pub press_fade: f64,
     /// Forward component (an extension for the lips, docs/MODEL.md §11a): the motion
     /// gains `protrude` times its own length along the plane normal x̂ × ŷ (out of
     /// the face), so the lips push out as they gather (pucker, funnel) or roll in
@@ -136,7 +140,23 @@ impl Sphincter {
     /// Py of the lid line at `px`: `lid_line − lid_sag·√(1 − (px/lx)²)`, an arc
     /// through the eye's corners (Px = ±lx) that sags by `lid_sag` in the middle.
     pub fn lid_line_at(&self, px: f64) -> f64 {
-        self.lid_line - self.lid_sag * (1.0 - (px / self.lx).powi(2)).max(0.0).sqrt()
+        self.lid_line - self.lid_sag * self.lid_arc(px)
+    }
+
+    /// The lid's arc at `px`: √(1 − (px/lx)²), 1 in the middle, 0 at and past the
+    /// corners; the sag and the press's fade follow it.
+    fn lid_arc(&self, px: f64) -> f64 {
+        (1.0 - (px / self.lx).powi(2)).max(0.0).sqrt()
+    }
+
+    /// The share of `press` a lid point at `px` aims past the line:
+    /// min(1, arc / `press_fade`), or 1 without a fade.
+    fn press_share(&self, px: f64) -> f64 {
+        if self.press_fade > 0.0 {
+            (self.lid_arc(px) / self.press_fade).min(1.0)
+        } else {
+            1.0
+        }
     }
 
     /// The plane normal x̂ × ŷ.
@@ -211,9 +231,10 @@ impl Sphincter {
                 let (px, py, pz) = (op.dot(self.x_axis), op.dot(self.y_axis), op.dot(self.normal()));
                 let split = self.lid_line_at(px);
                 let from_line = (py - split).abs();
+                let press = self.press * self.press_share(px);
                 let h = match self.part {
-                    Part::Upper => split - self.press,
-                    Part::Lower => split + self.press,
+                    Part::Upper => split - press,
+                    Part::Lower => split + press,
                     Part::Whole => split,
                 };
                 let core = if from_line < self.core { from_line / self.core } else { 1.0 };
@@ -261,6 +282,7 @@ mod tests {
             lid_line: 0.0,
             lid_sag: 0.0,
             press: 0.0,
+            press_fade: 0.0,
             protrude: 0.0,
             opens: false,
         }
@@ -391,6 +413,21 @@ mod tests {
         let under = DVec3::new(0.5, h - 0.05, (0.25 - (h - 0.05) * (h - 0.05)).sqrt());
         assert!(pressed.displacement(p, 1.0).normalize().dot((under - p).normalize()) > 0.999);
         assert_eq!(pressed.displacement(DVec3::new(0.5, h - 0.01, 0.4), 1.0), DVec3::ZERO);
+        // The press fading towards the corners: near the corner, at Px = 1.9 (arc
+        // a = √(1 − 0.95²) = √0.0975), a point 0.05 above the line with a travel far
+        // beyond its way lands at line − 0.05 · min(1, a / fade); in the middle
+        // (a = √0.9375 ≥ 0.5) a fade of 0.5 keeps the whole press.
+        let arc = 0.0975f64.sqrt();
+        let line = 0.1 - 0.2 * arc;
+        assert!((pressed.lid_line_at(1.9) - line).abs() < 1e-15);
+        let q = DVec3::new(1.9, line + 0.05, (0.25 - (line + 0.05).powi(2)).sqrt());
+        for (fade, share) in [(0.0, 1.0), (0.5, arc / 0.5), (1.0, arc)] {
+            let faded = Sphincter { press_fade: fade, ..pressed.clone() };
+            let landed = q + faded.displacement(q, 1.0);
+            assert!((landed.y - (line - 0.05 * share)).abs() < 1e-12, "fade {fade}: {}", landed.y);
+        }
+        let half_fade = Sphincter { press_fade: 0.5, ..pressed.clone() };
+        assert_eq!(half_fade.displacement(p, 1.0), pressed.displacement(p, 1.0));
         // A core of 0.2 about the lid line: a point 0.05 above the line travels a quarter
         // of the uncored way before the soft landing, so it moves less than half as far.
         let gentle = Sphincter { scale: 0.01, ..lined };

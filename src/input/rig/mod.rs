@@ -179,6 +179,11 @@ pub struct SphincterSpec {
     /// split at the lid line. Default value: 0.
     #[serde(default)]
     pub press: f64,
+    /// With `direction = "lid"`: the press fades towards the corners, scaled by
+    /// min(1, √(1 − (Px/lx)²) / press_fade), within 0–1; 0 keeps it whole.
+    /// Default value: 0.
+    #[serde(default)]
+    pub press_fade: f64,
     /// Forward component: the motion gains `protrude` times its length out of the
     /// face (x̂ × ŷ), within ±4; negative rolls inwards (docs/MODEL.md §11a).
     /// Default value: 0.
@@ -424,6 +429,7 @@ impl RigFile {
             n(format!("{at}.lid_line"), m.lid_line, -C..=C)?;
             n(format!("{at}.lid_sag"), m.lid_sag, -C..=C)?;
             n(format!("{at}.press"), m.press, 0.0..=C)?;
+            n(format!("{at}.press_fade"), m.press_fade, 0.0..=1.0)?;
             n(format!("{at}.protrude"), m.protrude, -4.0..=4.0)?;
         }
         for (i, b) in self.bulges.iter().enumerate() {
