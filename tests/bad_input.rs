@@ -328,3 +328,9 @@ fn failed_output_sets_leave_nothing_and_stale_temporaries_are_cleaned() {
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     assert_eq!(listing(&out), ["facebake_head.glb", "facebake_head.report.json", "notes.txt"]);
 }
+
+#[test]
+fn press_fade_out_of_range_or_off_the_lids() {
+    bad_rig("fade_range", "lx = 0.42", "lx = 0.42\npress_fade = 2.0", &["press_fade", "2"]);
+    bad_rig("fade_lid", "lx = 0.42", "lx = 0.42\npress_fade = 0.5", &["press_fade 0.5 needs direction = \"lid\""]);
+}

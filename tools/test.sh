@@ -51,7 +51,7 @@ sets="$work/sets/facebake_head.glb"
 step "face sets: the default rig passes the visible-skin, inner-surface, blink and eye-corner gates" "$bin" inspect --sets arkit,visemes --clips none --gates visible,inner,blink,corners
 step "crowd: 6 MakeHuman characters (base mesh, body, head .glb) baked and validated in one batch, each passing the visible-skin gate" env STRICT=1 GATES=visible tools/crowd.sh 6
 step "Khronos glTF Validator on the crowd" bash -c 'node tools/gltf_validate.mjs target/crowd-6/out/*.glb'
-step "inspect: the default rig passes the visible-skin, inner-surface, blink, eye-corner and neck gates (full report as JSON)" "$bin" inspect --gates visible,inner,blink,corners,neck --json "$work/inspect.json"
+step "inspect: the default rig passes the visible-skin, inner-surface, crease, blink, eye-corner and neck gates (full report as JSON)" "$bin" inspect --gates visible,inner,crease,blink,corners,neck --json "$work/inspect.json"
 step "inspect: the seed rig's figures (gates off)" "$bin" inspect --rig seed --gates none --clips none --json "$work/inspect_seed.json"
 step "eval OBJs" "$bin" eval --expression happiness -o "$work/happiness.obj"
 step "Khronos glTF Validator" node tools/gltf_validate.mjs "$glb" "$work/gltf/facebake_head.gltf" "$work/v/facebake_head.glb" "$sets"

@@ -384,7 +384,9 @@ impl<'a> Context<'a> {
         if !(s.core >= 0.0 && s.core.is_finite()) {
             return Err(self.err(at, format!("core {} must be 0 or positive", s.core)));
         }
-        for (field, v) in [("lid_line", s.lid_line), ("lid_sag", s.lid_sag), ("press", s.press), ("press_fade", s.press_fade)] {
+        for (field, v) in
+            [("lid_line", s.lid_line), ("lid_sag", s.lid_sag), ("press", s.press), ("press_fade", s.press_fade)]
+        {
             if !v.is_finite() || (v != 0.0 && s.direction != Direction::Lid) {
                 return Err(self.err(at, format!("{field} {v} needs direction = \"lid\" and a finite value")));
             }
