@@ -345,6 +345,32 @@ fn a_surface_enclosed_by_the_skin_is_hidden_and_the_outside_is_seen() {
 }
 
 #[test]
+fn skin_seen_only_from_behind_through_an_opening_is_hidden() {
+    // A cube open at the bottom (y = −1), and inside it a floor facing up (+y) at
+    // y = −0.5: from below, through the opening, the floor shows only its back (as
+    // the mouth's floor does through the open neck), so it is not visible skin; the
+    // box's walls and top are seen from outside.
+    let mut obj = String::new();
+    for k in 0..8 {
+        let c = |bit: usize| if k & bit != 0 { 1.0 } else { -1.0 };
+        obj += &format!("v {} {} {}\n", c(1), c(2), c(4));
+    }
+    obj += "v -0.5 -0.5 -0.5\nv -0.5 -0.5 0.5\nv 0.5 -0.5 0.5\nv 0.5 -0.5 -0.5\n";
+    obj += "o skin\n";
+    // The cube's faces but the bottom one ([1, 2, 6, 5], y = −1), outward; the floor.
+    for f in [[1, 3, 4, 2], [5, 6, 8, 7], [3, 7, 8, 4], [1, 5, 7, 3], [2, 4, 8, 6], [9, 10, 11, 12]] {
+        obj += &format!("f {} {} {} {}\n", f[0], f[1], f[2], f[3]);
+    }
+    let mesh = Mesh::from_obj_text(&obj, "open_box.obj", 1.0).unwrap();
+    let surface = Surface::of_skin(&mesh);
+    assert_eq!(surface.triangles.len(), 12);
+    for (t, hidden) in surface.triangles.iter().zip(&surface.hidden) {
+        let floor = t.iter().all(|&v| v >= 8);
+        assert_eq!(*hidden, floor, "triangle {t:?}");
+    }
+}
+
+#[test]
 fn creases_are_split_by_region_and_every_vertex_gets_the_nearest_region() {
     // A strip of 4 × 1 quads (x = 0…4, y = 0…1).
     let mesh = quads(4, 1);

@@ -322,9 +322,19 @@ pub fn classify_hidden(mesh: &Mesh, skin: &[[u32; 3]]) -> Vec<bool> {
                     }
                 }
             }
+            // A pixel counts for the skin triangle that owns it only when the triangle
+            // faces the view: skin seen from behind (the mouth's floor through the
+            // open neck) is not visible skin.
+            let faces_view: Vec<bool> = skin
+                .iter()
+                .map(|&[a, b, c]| {
+                    let [a, b, c] = [a, b, c].map(|i| p[i as usize]);
+                    (b - a).cross(c - a).dot(dir) > 0.0
+                })
+                .collect();
             let mut count = vec![0usize; skin.len()];
             for &o in &owner {
-                if (o as usize) < skin.len() {
+                if (o as usize) < skin.len() && faces_view[o as usize] {
                     count[o as usize] += 1;
                 }
             }
