@@ -361,12 +361,22 @@ fn skin_seen_only_from_behind_through_an_opening_is_hidden() {
     for f in [[1, 3, 4, 2], [5, 6, 8, 7], [3, 7, 8, 4], [1, 5, 7, 3], [2, 4, 8, 6], [9, 10, 11, 12]] {
         obj += &format!("f {} {} {} {}\n", f[0], f[1], f[2], f[3]);
     }
-    let mesh = Mesh::from_obj_text(&obj, "open_box.obj", 1.0).unwrap();
-    let surface = Surface::of_skin(&mesh);
-    assert_eq!(surface.triangles.len(), 12);
-    for (t, hidden) in surface.triangles.iter().zip(&surface.hidden) {
-        let floor = t.iter().all(|&v| v >= 8);
-        assert_eq!(*hidden, floor, "triangle {t:?}");
+    // Wound the other way round (every face reversed), the same triangles are hidden.
+    let reversed: String = obj
+        .lines()
+        .map(|l| match l.strip_prefix("f ") {
+            Some(f) => format!("f {}\n", f.split(' ').rev().collect::<Vec<_>>().join(" ")),
+            None => format!("{l}\n"),
+        })
+        .collect();
+    for (name, text) in [("open_box.obj", &obj), ("open_box_reversed.obj", &reversed)] {
+        let mesh = Mesh::from_obj_text(text, name, 1.0).unwrap();
+        let surface = Surface::of_skin(&mesh);
+        assert_eq!(surface.triangles.len(), 12);
+        for (t, hidden) in surface.triangles.iter().zip(&surface.hidden) {
+            let floor = t.iter().all(|&v| v >= 8);
+            assert_eq!(*hidden, floor, "{name}: triangle {t:?}");
+        }
     }
 }
 

@@ -734,7 +734,7 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
                     failures.push((
                         limits::COSINE - s.cosine,
                         format!(
-                            "{} ~ {}: cosine {:.2}, ratio {:.2} (limits ≥ {}, {}–{})",
+                            "{} ~ {}: cosine {:.3}, ratio {:.2} (limits ≥ {}, {}–{})",
                             p.shape,
                             p.unit,
                             s.cosine,

@@ -272,10 +272,13 @@ const VISIBLE_PIXELS: usize = 2;
 /// Which skin triangles are hidden: those not seen, at rest, from any of
 /// 26 directions around the head (orthographic id buffers of 512² pixels with every
 /// part — eyeballs, teeth, tongue — as an occluder; seen = owns at least two
-/// pixels). The mouth cavity behind closed lips, the lid rims tucked behind the lid
-/// margins against the eyeball and the insides of the nostrils are not seen; the
-/// rest of the skin is. Works on any closed-enough mesh; on a mesh without the
-/// occluding parts, rims that touch nothing count as visible.
+/// pixels of a view it faces, its outer side told by the skin's winding, read from
+/// the sign of the volume it encloses). The mouth cavity behind closed lips, the lid
+/// rims tucked behind the lid margins against the eyeball, the insides of the
+/// nostrils, and the mouth's floor and the eye sockets seen from behind through the
+/// open neck are not seen; the rest of the skin is. Works on any closed-enough mesh
+/// wound either way; on a mesh without the occluding parts, rims that touch nothing
+/// count as visible.
 pub fn classify_hidden(mesh: &Mesh, skin: &[[u32; 3]]) -> Vec<bool> {
     use rayon::prelude::*;
     let p = &mesh.positions;
@@ -285,6 +288,17 @@ pub fn classify_hidden(mesh: &Mesh, skin: &[[u32; 3]]) -> Vec<bool> {
     let (lo, hi) = mesh.bounds(None);
     let centre = 0.5 * (lo + hi);
     let radius = 0.5 * (hi - lo).length();
+    // Which way the skin's triangles wind outwards: the sign of the volume they
+    // enclose about the centre (positive for counter-clockwise seen from outside),
+    // so a mesh wound the other way is read the same.
+    let volume: f64 = skin
+        .iter()
+        .map(|&[a, b, c]| {
+            let [a, b, c] = [a, b, c].map(|i| p[i as usize] - centre);
+            a.dot(b.cross(c))
+        })
+        .sum();
+    let outward = if volume < 0.0 { -1.0 } else { 1.0 };
     let seen: Vec<Vec<usize>> = view_directions()
         .par_iter()
         .map(|&dir| {
@@ -329,7 +343,7 @@ pub fn classify_hidden(mesh: &Mesh, skin: &[[u32; 3]]) -> Vec<bool> {
                 .iter()
                 .map(|&[a, b, c]| {
                     let [a, b, c] = [a, b, c].map(|i| p[i as usize]);
-                    (b - a).cross(c - a).dot(dir) > 0.0
+                    outward * (b - a).cross(c - a).dot(dir) > 0.0
                 })
                 .collect();
             let mut count = vec![0usize; skin.len()];
