@@ -7,13 +7,13 @@ use std::path::Path;
 use std::process::Command;
 use std::time::Instant;
 
-use glam::DVec3;
+use glam::Vec3;
 
 use facebake::bake::keys::Interpolation;
 use facebake::bake::targets::{self, JawSteps};
 use facebake::bake::{self, ClipSet, Settings};
 use facebake::input::Loaded;
-use facebake::model::{FaceModel, Pose};
+use facebake::model::{Blend, FaceModel, Pose};
 use facebake::validate::{self, read};
 use facebake::write::gltf::{self, Asset, SampledClip};
 
@@ -52,21 +52,6 @@ fn peak_mb() -> Option<f64> {
 /// Every muscle at `FULL_K`, the jaw at `FULL_JAW_DEG`.
 fn full_pose(model: &FaceModel) -> Pose {
     Pose { contraction: vec![FULL_K; model.muscles.len()], jaw_deg: FULL_JAW_DEG, motion: Default::default() }
-}
-
-/// The full pose combined from unit fields (Σ k · field) plus the jaw field.
-fn combined(model: &FaceModel, fields: &[facebake::model::SparseField], jaw: &mut Vec<(u32, DVec3)>) -> Vec<DVec3> {
-    let mut out = vec![DVec3::ZERO; model.rest.len()];
-    for f in fields {
-        for (&v, &u) in f.vertices.iter().zip(&f.displacement) {
-            out[v as usize] += FULL_K * u;
-        }
-    }
-    model.jaw_field(FULL_JAW_DEG, jaw);
-    for &(v, d) in jaw.iter() {
-        out[v as usize] += d;
-    }
-    out
 }
 
 /// The NumPy peer's JSON line, or why it did not run.
@@ -117,9 +102,11 @@ fn main() {
     let evaluations: usize = model.muscles.iter().map(|m| m.vertices.len()).sum();
     let muscles_ms = median_ms(51, || drop(model.displacements(&without_jaw)));
     let pose_ms = median_ms(51, || drop(model.displacements(&pose)));
-    let fields = model.unit_fields();
+    let mut blend = Blend::new(model).expect("fewer than 65,536 muscles");
+    let mut blended = vec![Vec3::ZERO; model.rest.len()];
+    let combined_ms =
+        median_ms(51, || single.install(|| blend.displacements(&pose.contraction, FULL_JAW_DEG, &mut blended)));
     let mut jaw = Vec::new();
-    let combined_ms = median_ms(51, || drop(combined(model, &fields, &mut jaw)));
     let levers = model.jaw_levers().expect("the built-in rig has a jaw");
     let jaw_field_ms = median_ms(51, || model.jaw_field(FULL_JAW_DEG, &mut jaw));
     let jaw_levers_ms = median_ms(51, || levers.field(FULL_JAW_DEG, &mut jaw));
@@ -186,7 +173,10 @@ fn main() {
         evaluations as f64 / muscles_ms / 1e3
     );
     println!("| full pose: every muscle + jaw {FULL_JAW_DEG}° (eqs. 1-5) | {pose_ms:.3} | {:.0} fps |", 1e3 / pose_ms);
-    println!("| full pose from unit fields (Σ k·field + eq. 5) | {combined_ms:.3} | {:.0} fps |", 1e3 / combined_ms);
+    println!(
+        "| full pose from unit fields (`Blend`: Σ k·field + eq. 5 by levers, float32) | {combined_ms:.3} | {:.0} fps |",
+        1e3 / combined_ms
+    );
     let jaw_vertices = model.jaw_vertices().count();
     println!(
         "| jaw at {FULL_JAW_DEG}° (eq. 5, {jaw_vertices} vertices), `jaw_field` | {jaw_field_ms:.4} | {:.0} M vertices/s |",
@@ -235,33 +225,73 @@ fn main() {
     if let Some(mb) = peak {
         println!("| peak resident memory of the benchmark | {mb:.0} |");
     }
-    subdivided_heads(&settings);
+    subdivided_heads(&settings, &single, threads);
 }
 
-/// `--subdivide N` for N = 1..=3 (N = 4, 1.2 M vertices, takes longer than the whole
-/// benchmark; README "Subdivided heads" has it timed by hand): load + subdivide +
-/// resolve the rig, and evaluating every target, with the growth exponent per level
-/// (log time ratio / log vertex ratio) against the level before.
-fn subdivided_heads(settings: &Settings) {
-    println!();
-    println!("| --subdivide | vertices | load + subdivide + rig ms | exponent | evaluate all targets ms | exponent |");
-    println!("|---|---|---|---|---|---|");
+/// `--subdivide N` for N = 0..=4 (4,832 to 1.2 M vertices; each head loaded once
+/// for its pose rows, level 4's load timed once): load + subdivide + resolve the
+/// rig, evaluating every target, with the growth exponent per level (log time
+/// ratio / log vertex ratio) against the level before; then the full pose (every
+/// muscle at `FULL_K`, the jaw at `FULL_JAW_DEG`) in frames per second, by the
+/// equations (`FaceModel::displacements`) and from unit fields (`Blend`), with 1
+/// thread and with all.
+fn subdivided_heads(settings: &Settings, single: &rayon::ThreadPool, threads: usize) {
+    let mut growth = Vec::new();
+    let mut poses = Vec::new();
     let mut before: Option<(f64, f64, f64)> = None;
-    for level in 0..=3u8 {
-        let runs = if level == 3 { 3 } else { 5 };
+    for level in 0..=4u8 {
+        let (runs, pose_runs) = match level {
+            0..=2 => (5, 21),
+            3 => (3, 5),
+            _ => (1, 3),
+        };
         let inputs = facebake::input::Inputs { subdivide: level, ..Default::default() };
-        let load_ms = median_ms(runs, || drop(inputs.load().unwrap()));
+        let load_ms = if runs > 1 { median_ms(runs, || drop(inputs.load().unwrap())) } else { f64::NAN };
+        let start = Instant::now();
         let l = inputs.load().unwrap();
+        let load_ms = if runs > 1 { load_ms } else { start.elapsed().as_secs_f64() * 1e3 };
         let jaw_steps = JawSteps::plan(&l.model, 14.4, 2.5e-4 * l.mesh.head_height());
         let planned = targets::plan(&l.model, &l.facs, &settings.sets, jaw_steps).unwrap();
-        let eval_ms = median_ms(runs, || drop(targets::evaluate(&l.model, &planned)));
+        let eval_ms = median_ms(runs.max(3), || drop(targets::evaluate(&l.model, &planned)));
         let n = l.mesh.positions.len() as f64;
         let exponent = |t: f64, t0: f64, n0: f64| format!("{:.2}", (t / t0).ln() / (n / n0).ln());
         let (le, ee) = match before {
             Some((n0, l0, e0)) => (exponent(load_ms, l0, n0), exponent(eval_ms, e0, n0)),
             None => (String::new(), String::new()),
         };
-        println!("| {level} | {n} | {load_ms:.1} | {le} | {eval_ms:.1} | {ee} |");
+        growth.push(format!("| {level} | {n} | {load_ms:.1} | {le} | {eval_ms:.1} | {ee} |"));
         before = Some((n, load_ms, eval_ms));
+
+        let model = &l.model;
+        let pose = full_pose(model);
+        let evaluations: usize = model.muscles.iter().map(|m| m.vertices.len()).sum();
+        let direct_one = median_ms(pose_runs, || single.install(|| drop(model.displacements(&pose))));
+        let direct_all = median_ms(pose_runs, || drop(model.displacements(&pose)));
+        let mut blend = Blend::new(model).expect("fewer than 65,536 muscles");
+        let mut out = vec![Vec3::ZERO; model.rest.len()];
+        let mut blended = || blend.displacements(&pose.contraction, FULL_JAW_DEG, &mut out);
+        let blend_one = median_ms(pose_runs * 5, || single.install(&mut blended));
+        let blend_all = median_ms(pose_runs * 5, &mut blended);
+        let deviation = facebake::model::blend::deviation(&out, &model.displacements(&pose));
+        let fps = |ms: f64| format!("{:.0}", 1e3 / ms);
+        poses.push(format!(
+            "| {level} | {n} | {:.2} M | {} | {} | {} | {} | {:.0} | {deviation:.0e} |",
+            evaluations as f64 / 1e6,
+            fps(direct_one),
+            fps(direct_all),
+            fps(blend_one),
+            fps(blend_all),
+            blend.bytes_per_vertex()
+        ));
     }
+    println!();
+    println!("| --subdivide | vertices | load + subdivide + rig ms | exponent | evaluate all targets ms | exponent |");
+    println!("|---|---|---|---|---|---|");
+    growth.iter().for_each(|r| println!("{r}"));
+    println!();
+    println!(
+        "| --subdivide | vertices | vertex-muscle evaluations | eqs. 1-5 fps, 1 thread | {threads} threads | Σ k·unit field + eq. 5 (`Blend`) fps, 1 thread | {threads} threads | `Blend` bytes/vertex | `Blend` deviation (of largest) |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    poses.iter().for_each(|r| println!("{r}"));
 }

@@ -8,6 +8,7 @@
 //! serially (about 50 µs on the built-in head); callers evaluate many poses in
 //! parallel (targets, clip samples).
 
+pub mod blend;
 pub mod bulge;
 pub mod eye;
 pub mod jaw;
@@ -20,6 +21,7 @@ use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use crate::input::facs::Region;
+pub use blend::Blend;
 pub use bulge::Bulge;
 pub use eye::Eye;
 pub use jaw::Jaw;
