@@ -64,15 +64,18 @@ struct Builder {
 }
 
 impl Builder {
-    fn view(&mut self, bytes: &[u8], target: Option<u32>) -> usize {
+    /// A buffer view of the bytes `write` appends to the buffer (straight into it,
+    /// no copy), 4-byte aligned.
+    fn view(&mut self, target: Option<u32>, write: impl FnOnce(&mut Vec<u8>)) -> usize {
         while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
         }
-        let mut v = json!({ "buffer": 0, "byteOffset": self.bin.len(), "byteLength": bytes.len() });
+        let start = self.bin.len();
+        write(&mut self.bin);
+        let mut v = json!({ "buffer": 0, "byteOffset": start, "byteLength": self.bin.len() - start });
         if let Some(t) = target {
             v["target"] = json!(t);
         }
-        self.bin.extend_from_slice(bytes);
         self.views.push(v);
         self.views.len() - 1
     }
@@ -84,7 +87,7 @@ impl Builder {
 
     fn floats(&mut self, data: &[f32], kind: &str, target: Option<u32>, min_max: bool) -> usize {
         let width = components(kind);
-        let view = self.view(&f32_bytes(data), target);
+        let view = self.view(target, |bin| put_f32(bin, data.iter().copied()));
         let mut a = json!({ "bufferView": view, "componentType": FLOAT, "count": data.len() / width, "type": kind });
         if min_max {
             let (lo, hi) = bounds(data.chunks_exact(width), width);
@@ -94,13 +97,12 @@ impl Builder {
         self.accessor(a)
     }
 
-    fn indices(&mut self, data: &[u32], target: Option<u32>) -> (usize, u32) {
-        if data.iter().all(|&i| i < u16::MAX as u32) {
-            let bytes: Vec<u8> = data.iter().flat_map(|&i| (i as u16).to_le_bytes()).collect();
-            (self.view(&bytes, target), UNSIGNED_SHORT)
+    fn indices(&mut self, data: impl Iterator<Item = u32> + Clone, target: Option<u32>) -> (usize, u32) {
+        if data.clone().all(|i| i < u16::MAX as u32) {
+            let view = self.view(target, |bin| data.for_each(|i| bin.extend_from_slice(&(i as u16).to_le_bytes())));
+            (view, UNSIGNED_SHORT)
         } else {
-            let bytes: Vec<u8> = data.iter().flat_map(|i| i.to_le_bytes()).collect();
-            (self.view(&bytes, target), UNSIGNED_INT)
+            (self.view(target, |bin| data.for_each(|i| bin.extend_from_slice(&i.to_le_bytes()))), UNSIGNED_INT)
         }
     }
 
@@ -108,30 +110,32 @@ impl Builder {
     /// pairs, elements ascending (zero elsewhere): sparse when that is smaller than
     /// dense (one zero entry when nothing moves).
     fn vec3_delta(&mut self, count: usize, values: &[(u32, [f32; 3])], with_bounds: bool) -> usize {
-        let moved: Vec<&(u32, [f32; 3])> = values.iter().filter(|(_, d)| *d != [0.0; 3]).collect();
-        let mut a = if self.dense || (!moved.is_empty() && moved.len() * 16 >= count * 12) {
-            let mut flat = vec![0.0; count * 3];
-            for &(i, d) in values {
-                flat[i as usize * 3..i as usize * 3 + 3].copy_from_slice(&d);
-            }
-            let view = self.view(&f32_bytes(&flat), Some(ARRAY_BUFFER));
+        let moved = || values.iter().filter(|(_, d)| *d != [0.0; 3]);
+        let moved_count = moved().count();
+        let mut a = if self.dense || (moved_count > 0 && moved_count * 16 >= count * 12) {
+            let view = self.view(Some(ARRAY_BUFFER), |bin| {
+                let start = bin.len();
+                bin.resize(start + count * 12, 0);
+                for &(i, d) in values {
+                    let at = start + i as usize * 12;
+                    put_f32_at(&mut bin[at..at + 12], d);
+                }
+            });
             json!({ "bufferView": view, "componentType": FLOAT, "count": count, "type": "VEC3" })
-        } else if moved.is_empty() {
+        } else if moved_count == 0 {
             // Sparse with one explicit zero: some readers (the gltf crate among them)
             // reject accessors that have neither a bufferView nor sparse data.
-            let (iv, ity) = self.indices(&[0], None);
-            let vv = self.view(&f32_bytes(&[0.0; 3]), None);
+            let (iv, ity) = self.indices(std::iter::once(0), None);
+            let vv = self.view(None, |bin| put_f32(bin, [0.0; 3].into_iter()));
             json!({ "componentType": FLOAT, "count": count, "type": "VEC3", "sparse": {
                 "count": 1,
                 "indices": { "bufferView": iv, "componentType": ity },
                 "values": { "bufferView": vv } } })
         } else {
-            let indices: Vec<u32> = moved.iter().map(|m| m.0).collect();
-            let (iv, ity) = self.indices(&indices, None);
-            let sub: Vec<f32> = moved.iter().flat_map(|m| m.1).collect();
-            let vv = self.view(&f32_bytes(&sub), None);
+            let (iv, ity) = self.indices(moved().map(|m| m.0), None);
+            let vv = self.view(None, |bin| put_f32(bin, moved().flat_map(|m| m.1)));
             json!({ "componentType": FLOAT, "count": count, "type": "VEC3", "sparse": {
-                "count": moved.len(),
+                "count": moved_count,
                 "indices": { "bufferView": iv, "componentType": ity },
                 "values": { "bufferView": vv } } })
         };
@@ -169,8 +173,17 @@ fn components(kind: &str) -> usize {
     }
 }
 
-fn f32_bytes(data: &[f32]) -> Vec<u8> {
-    data.iter().flat_map(|f| f.to_le_bytes()).collect()
+/// Appends `data` to `bin` as little-endian float32.
+fn put_f32(bin: &mut Vec<u8>, data: impl Iterator<Item = f32>) {
+    bin.reserve(data.size_hint().0 * 4);
+    data.for_each(|f| bin.extend_from_slice(&f.to_le_bytes()));
+}
+
+/// Writes `d` into the 12 bytes `at` as little-endian float32.
+fn put_f32_at(at: &mut [u8], d: [f32; 3]) {
+    for (bytes, x) in at.chunks_exact_mut(4).zip(d) {
+        bytes.copy_from_slice(&x.to_le_bytes());
+    }
 }
 
 /// Per-component min and max of the stored float32 values, element by element.
@@ -344,7 +357,7 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
             let colors: Vec<f32> = s.vertex.iter().flat_map(|&v| albedo[v as usize]).collect();
             attributes["COLOR_0"] = json!(b.floats(&colors, "VEC3", Some(ARRAY_BUFFER), false));
         }
-        let (iview, itype) = b.indices(&s.triangles, Some(ELEMENT_ARRAY_BUFFER));
+        let (iview, itype) = b.indices(s.triangles.iter().copied(), Some(ELEMENT_ARRAY_BUFFER));
         let indices = b.accessor(
             json!({ "bufferView": iview, "componentType": itype, "count": s.triangles.len(), "type": "SCALAR" }),
         );
@@ -373,18 +386,22 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
                 );
             }
         }
-        let mut prim = json!({ "attributes": attributes, "indices": indices, "material": Part::ALL.iter().position(|p| *p == part).expect("every part has a material"), "mode": 4,
+        let mut prim = json!({ "indices": indices, "material": Part::ALL.iter().position(|p| *p == part).expect("every part has a material"), "mode": 4,
             "extras": { "facebake": { "group": group.name } } });
+        // Large values are moved in (`json!` would copy them through `to_value`).
+        prim["attributes"] = attributes;
         if !targets.is_empty() {
-            prim["targets"] = json!(targets);
+            prim["targets"] = Value::Array(targets);
         }
         primitives.push(prim);
     }
     let names: Vec<&str> = asset.targets.iter().map(|t| t.name.as_str()).collect();
     let records: Vec<Value> =
         asset.targets.iter().map(|t| json!({ "name": t.name, "set": t.set, "pose": t.pose })).collect();
-    let mut gltf_mesh = json!({ "name": "head", "primitives": primitives,
-        "extras": { "targetNames": names, "facebake": { "targets": records } } });
+    let mut gltf_mesh = json!({ "name": "head", "extras": { "targetNames": names } });
+    gltf_mesh["primitives"] = Value::Array(primitives);
+    gltf_mesh["extras"]["facebake"] = json!({});
+    gltf_mesh["extras"]["facebake"]["targets"] = Value::Array(records);
     if !asset.targets.is_empty() {
         gltf_mesh["weights"] = json!(vec![0.0; asset.targets.len()]);
     }
@@ -396,14 +413,14 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
         "scene": 0,
         "scenes": [{ "name": "facebake", "nodes": [0] }],
         "nodes": [{ "name": "head", "mesh": 0 }],
-        "meshes": [gltf_mesh],
         "materials": Part::ALL.map(material),
     });
+    root["meshes"] = Value::Array(vec![gltf_mesh]);
     if !animations.is_empty() {
-        root["animations"] = json!(animations);
+        root["animations"] = Value::Array(animations);
     }
-    root["accessors"] = json!(b.accessors);
-    root["bufferViews"] = json!(b.views);
+    root["accessors"] = Value::Array(b.accessors);
+    root["bufferViews"] = Value::Array(b.views);
     root["buffers"] = json!([{ "byteLength": b.bin.len() }]);
     (root, b.bin)
 }
