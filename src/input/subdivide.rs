@@ -16,7 +16,8 @@
 //! from positions when a rig needs it. UVs are carried per face corner, linearly
 //! (face-varying), so seams stay seams. Time and memory are linear in the corners.
 
-use std::collections::HashMap;
+// A fast hash (aHash) for the edge maps: SipHash was a quarter of a level-4 load.
+use ahash::AHashMap as HashMap;
 use std::ops::{Add, Mul};
 
 use crate::error::{Error, Result};

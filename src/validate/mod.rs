@@ -10,8 +10,8 @@ pub mod read;
 pub mod reference;
 pub mod stripped;
 
+use ahash::AHashMap as HashMap;
 use std::cmp::Ordering;
-use std::collections::HashMap;
 use std::path::Path;
 
 use glam::DVec3;
@@ -144,7 +144,7 @@ fn key(p: [f32; 3]) -> [u32; 3] {
 /// Mesh vertices by the float32 bits of their rest position in metres, as a glTF
 /// reader sees them.
 fn rest_index(l: &Loaded) -> HashMap<[u32; 3], u32> {
-    let mut by_pos = HashMap::new();
+    let mut by_pos = HashMap::with_capacity(l.mesh.positions.len());
     for (i, p) in l.mesh.positions.iter().enumerate() {
         by_pos.entry(key((*p * l.mesh.unit_m).as_vec3().to_array())).or_insert(i as u32);
     }

@@ -9,7 +9,7 @@
 //! and clip was made from goes to `extras.facebake`, so `validate` can recompute it.
 //! This is the only module that knows glTF's JSON layout.
 
-use std::collections::HashMap;
+use ahash::AHashMap as HashMap;
 use std::io::Write;
 use std::sync::Mutex;
 
@@ -98,53 +98,88 @@ impl Builder {
     }
 
     fn indices(&mut self, data: impl Iterator<Item = u32> + Clone, target: Option<u32>) -> (usize, u32) {
-        if data.clone().all(|i| i < u16::MAX as u32) {
-            let view = self.view(target, |bin| data.for_each(|i| bin.extend_from_slice(&(i as u16).to_le_bytes())));
-            (view, UNSIGNED_SHORT)
-        } else {
-            (self.view(target, |bin| data.for_each(|i| bin.extend_from_slice(&i.to_le_bytes()))), UNSIGNED_INT)
-        }
+        let mut component = UNSIGNED_SHORT;
+        let view = self.view(target, |bin| component = put_indices(bin, data));
+        (view, component)
     }
 
-    /// A VEC3 target attribute of `count` elements given as `(element, value)`
-    /// pairs, elements ascending (zero elsewhere): sparse when that is smaller than
-    /// dense (one zero entry when nothing moves).
-    fn vec3_delta(&mut self, count: usize, values: &[(u32, [f32; 3])], with_bounds: bool) -> usize {
-        let moved = || values.iter().filter(|(_, d)| *d != [0.0; 3]);
-        let moved_count = moved().count();
-        let mut a = if self.dense || (moved_count > 0 && moved_count * 16 >= count * 12) {
-            let view = self.view(Some(ARRAY_BUFFER), |bin| {
-                let start = bin.len();
-                bin.resize(start + count * 12, 0);
-                for &(i, d) in values {
-                    let at = start + i as usize * 12;
-                    put_f32_at(&mut bin[at..at + 12], d);
-                }
-            });
-            json!({ "bufferView": view, "componentType": FLOAT, "count": count, "type": "VEC3" })
-        } else if moved_count == 0 {
-            // Sparse with one explicit zero: some readers (the gltf crate among them)
-            // reject accessors that have neither a bufferView nor sparse data.
-            let (iv, ity) = self.indices(std::iter::once(0), None);
-            let vv = self.view(None, |bin| put_f32(bin, [0.0; 3].into_iter()));
-            json!({ "componentType": FLOAT, "count": count, "type": "VEC3", "sparse": {
-                "count": 1,
-                "indices": { "bufferView": iv, "componentType": ity },
-                "values": { "bufferView": vv } } })
-        } else {
-            let (iv, ity) = self.indices(moved().map(|m| m.0), None);
-            let vv = self.view(None, |bin| put_f32(bin, moved().flat_map(|m| m.1)));
-            json!({ "componentType": FLOAT, "count": count, "type": "VEC3", "sparse": {
-                "count": moved_count,
-                "indices": { "bufferView": iv, "componentType": ity },
-                "values": { "bufferView": vv } } })
+    /// A target attribute encoded by [`Delta::new`]: its bytes appended, its
+    /// accessor made.
+    fn delta(&mut self, d: Delta) -> usize {
+        let mut a = match d.sparse {
+            None => {
+                let view = self.view(Some(ARRAY_BUFFER), |bin| bin.extend_from_slice(&d.values));
+                json!({ "bufferView": view, "componentType": FLOAT, "count": d.count, "type": "VEC3" })
+            }
+            Some((entries, component)) => {
+                let iv = self.view(None, |bin| bin.extend_from_slice(&d.indices));
+                let vv = self.view(None, |bin| bin.extend_from_slice(&d.values));
+                json!({ "componentType": FLOAT, "count": d.count, "type": "VEC3", "sparse": {
+                    "count": entries,
+                    "indices": { "bufferView": iv, "componentType": component },
+                    "values": { "bufferView": vv } } })
+            }
         };
-        if with_bounds {
-            let (lo, hi) = bounds(with_zeros(count, values), 3);
+        if let Some((lo, hi)) = d.bounds {
             a["min"] = json!(lo);
             a["max"] = json!(hi);
         }
         self.accessor(a)
+    }
+}
+
+/// A VEC3 target attribute's bytes and bounds, encoded apart from the buffer (in
+/// parallel, target by target) and appended by [`Builder::delta`].
+struct Delta {
+    /// Elements of the attribute.
+    count: usize,
+    /// Sparse: entries stored and the indices' component type; `None`: dense.
+    sparse: Option<(usize, u32)>,
+    indices: Vec<u8>,
+    values: Vec<u8>,
+    bounds: Option<(Vec<f32>, Vec<f32>)>,
+}
+
+impl Delta {
+    /// `count` elements given as `(element, value)` pairs, elements ascending (zero
+    /// elsewhere): sparse when that is smaller than dense (one zero entry when
+    /// nothing moves), dense always when `dense`.
+    fn new(count: usize, values: &[(u32, [f32; 3])], dense: bool, with_bounds: bool) -> Delta {
+        let moved = || values.iter().filter(|(_, d)| *d != [0.0; 3]);
+        let moved_count = moved().count();
+        let (mut indices, mut bytes) = (Vec::new(), Vec::new());
+        let sparse = if dense || (moved_count > 0 && moved_count * 16 >= count * 12) {
+            bytes.resize(count * 12, 0);
+            for &(i, d) in values {
+                let at = i as usize * 12;
+                put_f32_at(&mut bytes[at..at + 12], d);
+            }
+            None
+        } else if moved_count == 0 {
+            // Sparse with one explicit zero: some readers (the gltf crate among them)
+            // reject accessors that have neither a bufferView nor sparse data.
+            let component = put_indices(&mut indices, std::iter::once(0));
+            put_f32(&mut bytes, [0.0; 3].into_iter());
+            Some((1, component))
+        } else {
+            let component = put_indices(&mut indices, moved().map(|m| m.0));
+            put_f32(&mut bytes, moved().flat_map(|m| m.1));
+            Some((moved_count, component))
+        };
+        let bounds = with_bounds.then(|| bounds(with_zeros(count, values), 3));
+        Delta { count, sparse, indices, values: bytes, bounds }
+    }
+}
+
+/// Appends `data` to `bin` as little-endian u16 when every index fits, else u32;
+/// the glTF component type used.
+fn put_indices(bin: &mut Vec<u8>, data: impl Iterator<Item = u32> + Clone) -> u32 {
+    if data.clone().all(|i| i < u16::MAX as u32) {
+        data.for_each(|i| bin.extend_from_slice(&(i as u16).to_le_bytes()));
+        UNSIGNED_SHORT
+    } else {
+        data.for_each(|i| bin.extend_from_slice(&i.to_le_bytes()));
+        UNSIGNED_INT
     }
 }
 
@@ -367,6 +402,7 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
         // A few targets at a time in parallel: only their deltas are held at once.
         let pairs: Vec<_> = asset.targets.iter().zip(&target_normals).collect();
         let gather = PerThread::new();
+        let dense = b.dense;
         for chunk in pairs.chunks(16) {
             let deltas: Vec<_> = chunk
                 .par_iter()
@@ -375,15 +411,14 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
                         || Gather::new(count),
                         |g| {
                             let positions = t.field.iter().map(|(v, d)| (v, (d * unit).as_vec3().to_array()));
-                            (copies.values(positions, g), copies.values(tn.iter().copied(), g))
+                            let (dp, dn) = (copies.values(positions, g), copies.values(tn.iter().copied(), g));
+                            (Delta::new(count, &dp, dense, true), Delta::new(count, &dn, dense, false))
                         },
                     )
                 })
                 .collect();
-            for (dp, dn) in &deltas {
-                targets.push(
-                    json!({ "POSITION": b.vec3_delta(count, dp, true), "NORMAL": b.vec3_delta(count, dn, false) }),
-                );
+            for (dp, dn) in deltas {
+                targets.push(json!({ "POSITION": b.delta(dp), "NORMAL": b.delta(dn) }));
             }
         }
         let mut prim = json!({ "indices": indices, "material": Part::ALL.iter().position(|p| *p == part).expect("every part has a material"), "mode": 4,
