@@ -225,7 +225,44 @@ fn main() {
     if let Some(mb) = peak {
         println!("| peak resident memory of the benchmark | {mb:.0} |");
     }
+    target_growth(&l, &planned, &baked.targets);
     subdivided_heads(&settings, &single, threads);
+}
+
+/// Cost against the number of targets on the built-in head: evaluating the first
+/// quarter, half and all of the planned targets, and the glTF build of those
+/// targets (no clips), with the growth exponent per step against the work, the
+/// (vertex, target) pairs the targets move (log time ratio / log pair ratio): the
+/// targets differ in size (one muscle, an expression), so a step that doubles the
+/// targets does not double the work.
+fn target_growth(
+    l: &Loaded,
+    planned: &[(String, facebake::bake::targets::TargetSet, Pose)],
+    baked: &[targets::Target],
+) {
+    println!();
+    println!("| targets | moved (vertex, target) pairs | evaluate ms | exponent (per pair) | glTF build ms | exponent (per pair) |");
+    println!("|---|---|---|---|---|---|");
+    let mut before: Option<(f64, f64, f64)> = None;
+    for n in [planned.len() / 4, planned.len() / 2, planned.len()] {
+        let eval_ms = median_ms(9, || drop(targets::evaluate(&l.model, &planned[..n])));
+        let asset = Asset {
+            mesh: &l.mesh,
+            targets: &baked[..n],
+            clips: Vec::new(),
+            provenance: serde_json::json!({}),
+            dense: false,
+        };
+        let build_ms = median_ms(5, || drop(gltf::build(&asset)));
+        let pairs = baked[..n].iter().map(|t| t.field.vertices.len()).sum::<usize>() as f64;
+        let exponent = |t: f64, t0: f64, p0: f64| format!("{:.2}", (t / t0).ln() / (pairs / p0).ln());
+        let (ee, be) = match before {
+            Some((n0, e0, b0)) => (exponent(eval_ms, e0, n0), exponent(build_ms, b0, n0)),
+            None => (String::new(), String::new()),
+        };
+        println!("| {n} | {pairs} | {eval_ms:.2} | {ee} | {build_ms:.2} | {be} |");
+        before = Some((pairs, eval_ms, build_ms));
+    }
 }
 
 /// `--subdivide N` for N = 0..=4 (4,832 to 1.2 M vertices; each head loaded once
