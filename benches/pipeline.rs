@@ -21,7 +21,13 @@ use facebake::write::gltf::{self, Asset, SampledClip};
 const FULL_K: f64 = 0.3;
 const FULL_JAW_DEG: f64 = 10.0;
 
-fn median_ms(runs: usize, mut f: impl FnMut()) -> f64 {
+fn median_ms(runs: usize, f: impl FnMut()) -> f64 {
+    median_and_best_ms(runs, f).0
+}
+
+/// The median and the fastest of `runs` timings, ms (the fastest is the run least
+/// disturbed by other work on the machine).
+fn median_and_best_ms(runs: usize, mut f: impl FnMut()) -> (f64, f64) {
     let mut t: Vec<f64> = (0..runs)
         .map(|_| {
             let s = Instant::now();
@@ -30,7 +36,7 @@ fn median_ms(runs: usize, mut f: impl FnMut()) -> f64 {
         })
         .collect();
     t.sort_by(f64::total_cmp);
-    t[runs / 2]
+    (t[runs / 2], t[0])
 }
 
 /// CPU time of this process so far (every thread, user + system), ms; Linux
@@ -271,7 +277,7 @@ fn target_growth(
 /// ratio / log vertex ratio) against the level before; then the full pose (every
 /// muscle at `FULL_K`, the jaw at `FULL_JAW_DEG`) in frames per second, by the
 /// equations (`FaceModel::displacements`) and from unit fields (`Blend`), with 1
-/// thread and with all.
+/// thread and with all: median (fastest) of the runs.
 fn subdivided_heads(settings: &Settings, single: &rayon::ThreadPool, threads: usize) {
     let mut growth = Vec::new();
     let mut poses = Vec::new();
@@ -302,15 +308,15 @@ fn subdivided_heads(settings: &Settings, single: &rayon::ThreadPool, threads: us
         let model = &l.model;
         let pose = full_pose(model);
         let evaluations: usize = model.muscles.iter().map(|m| m.vertices.len()).sum();
-        let direct_one = median_ms(pose_runs, || single.install(|| drop(model.displacements(&pose))));
-        let direct_all = median_ms(pose_runs, || drop(model.displacements(&pose)));
+        let direct_one = median_and_best_ms(pose_runs, || single.install(|| drop(model.displacements(&pose))));
+        let direct_all = median_and_best_ms(pose_runs, || drop(model.displacements(&pose)));
         let mut blend = Blend::new(model).expect("fewer than 65,536 muscles");
         let mut out = vec![Vec3::ZERO; model.rest.len()];
         let mut blended = || blend.displacements(&pose.contraction, FULL_JAW_DEG, &mut out);
-        let blend_one = median_ms(pose_runs * 5, || single.install(&mut blended));
-        let blend_all = median_ms(pose_runs * 5, &mut blended);
+        let blend_one = median_and_best_ms(pose_runs * 5, || single.install(&mut blended));
+        let blend_all = median_and_best_ms(pose_runs * 5, &mut blended);
         let deviation = facebake::model::blend::deviation(&out, &model.displacements(&pose));
-        let fps = |ms: f64| format!("{:.0}", 1e3 / ms);
+        let fps = |(median, best): (f64, f64)| format!("{:.0} ({:.0})", 1e3 / median, 1e3 / best);
         poses.push(format!(
             "| {level} | {n} | {:.2} M | {} | {} | {} | {} | {:.0} | {deviation:.0e} |",
             evaluations as f64 / 1e6,
@@ -327,7 +333,7 @@ fn subdivided_heads(settings: &Settings, single: &rayon::ThreadPool, threads: us
     growth.iter().for_each(|r| println!("{r}"));
     println!();
     println!(
-        "| --subdivide | vertices | vertex-muscle evaluations | eqs. 1-5 fps, 1 thread | {threads} threads | Σ k·unit field + eq. 5 (`Blend`) fps, 1 thread | {threads} threads | `Blend` bytes/vertex | `Blend` deviation (of largest) |"
+        "| --subdivide | vertices | vertex-muscle evaluations | eqs. 1-5 fps (best), 1 thread | {threads} threads | Σ k·unit field + eq. 5 (`Blend`) fps (best), 1 thread | {threads} threads | `Blend` bytes/vertex | `Blend` deviation (of largest) |"
     );
     println!("|---|---|---|---|---|---|---|---|---|");
     poses.iter().for_each(|r| println!("{r}"));

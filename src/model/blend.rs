@@ -71,7 +71,22 @@ impl Blend {
                 for &(v, ratio, radial, _) in &levers.levers {
                     blocks[v as usize / BLOCK].jaw.push(((v as usize % BLOCK) as u16, ratio, radial.as_vec3()));
                 }
-                levers.ratios
+                // Vertex order within a block, and the ratios renumbered in order of
+                // first use: the output and the (sin, cos) table are read forwards.
+                let mut renumbered = vec![u32::MAX; levers.ratios.len()];
+                let mut ratios = Vec::with_capacity(levers.ratios.len());
+                for block in &mut blocks {
+                    block.jaw.sort_unstable_by_key(|j| j.0);
+                    for (_, ratio, _) in block.jaw.iter_mut().filter(|j| j.1 != u32::MAX) {
+                        let new = &mut renumbered[*ratio as usize];
+                        if *new == u32::MAX {
+                            *new = ratios.len() as u32;
+                            ratios.push(levers.ratios[*ratio as usize]);
+                        }
+                        *ratio = *new;
+                    }
+                }
+                ratios
             }
             None => Vec::new(),
         };
