@@ -111,7 +111,7 @@ fn main() {
     let mut blend = Blend::new(model).expect("fewer than 65,536 muscles");
     let mut blended = vec![Vec3::ZERO; model.rest.len()];
     let combined_ms =
-        median_ms(51, || single.install(|| blend.displacements(&pose.contraction, FULL_JAW_DEG, &mut blended)));
+        single.install(|| median_ms(51, || blend.displacements(&pose.contraction, FULL_JAW_DEG, &mut blended)));
     let mut jaw = Vec::new();
     let levers = model.jaw_levers().expect("the built-in rig has a jaw");
     let jaw_field_ms = median_ms(51, || model.jaw_field(FULL_JAW_DEG, &mut jaw));
@@ -308,12 +308,13 @@ fn subdivided_heads(settings: &Settings, single: &rayon::ThreadPool, threads: us
         let model = &l.model;
         let pose = full_pose(model);
         let evaluations: usize = model.muscles.iter().map(|m| m.vertices.len()).sum();
-        let direct_one = median_and_best_ms(pose_runs, || single.install(|| drop(model.displacements(&pose))));
+        // Timed inside the one-thread pool: no hand-over to it per run.
+        let direct_one = single.install(|| median_and_best_ms(pose_runs, || drop(model.displacements(&pose))));
         let direct_all = median_and_best_ms(pose_runs, || drop(model.displacements(&pose)));
         let mut blend = Blend::new(model).expect("fewer than 65,536 muscles");
         let mut out = vec![Vec3::ZERO; model.rest.len()];
         let mut blended = || blend.displacements(&pose.contraction, FULL_JAW_DEG, &mut out);
-        let blend_one = median_and_best_ms(pose_runs * 5, || single.install(&mut blended));
+        let blend_one = single.install(|| median_and_best_ms(pose_runs * 5, &mut blended));
         let blend_all = median_and_best_ms(pose_runs * 5, &mut blended);
         let deviation = facebake::model::blend::deviation(&out, &model.displacements(&pose));
         let fps = |(median, best): (f64, f64)| format!("{:.0} ({:.0})", 1e3 / median, 1e3 / best);
