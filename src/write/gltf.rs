@@ -163,6 +163,7 @@ impl Delta {
             Some((1, component))
         } else {
             let component = put_indices(&mut indices, moved().map(|m| m.0));
+            bytes.reserve_exact(moved_count * 12);
             put_f32(&mut bytes, moved().flat_map(|m| m.1));
             Some((moved_count, component))
         };
@@ -174,7 +175,9 @@ impl Delta {
 /// Appends `data` to `bin` as little-endian u16 when every index fits, else u32;
 /// the glTF component type used.
 fn put_indices(bin: &mut Vec<u8>, data: impl Iterator<Item = u32> + Clone) -> u32 {
-    if data.clone().all(|i| i < u16::MAX as u32) {
+    let narrow = data.clone().all(|i| i < u16::MAX as u32);
+    bin.reserve(data.clone().count() * if narrow { 2 } else { 4 });
+    if narrow {
         data.for_each(|i| bin.extend_from_slice(&(i as u16).to_le_bytes()));
         UNSIGNED_SHORT
     } else {
