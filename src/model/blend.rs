@@ -6,7 +6,7 @@
 //! jaw's levers ([`FaceModel::jaw_levers`]) cut into blocks of [`BLOCK`]
 //! consecutive vertices: within a block, each muscle's entries as a 16-bit vertex
 //! offset and a float32 displacement (14 bytes an entry), and each jaw vertex's
-//! offset, ratio and lever arms in float32. A block's output (12 bytes a vertex)
+//! offset, ratio index and lever arm r⊥ in float32 (20 bytes). A block's output (12 bytes a vertex)
 //! stays in cache while every muscle adds into it, and blocks run on every thread.
 //! Float32 changes a displacement by a relative 1e-7 or so, far inside validation's
 //! target tolerance (1e-5 of head height): the file stores float32 too.
