@@ -9,7 +9,7 @@
 //! and clip was made from goes to `extras.facebake`, so `validate` can recompute it.
 //! This is the only module that knows glTF's JSON layout.
 
-use std::collections::HashMap;
+use ahash::AHashMap as HashMap;
 use std::io::Write;
 use std::sync::Mutex;
 
@@ -64,15 +64,18 @@ struct Builder {
 }
 
 impl Builder {
-    fn view(&mut self, bytes: &[u8], target: Option<u32>) -> usize {
+    /// A buffer view of the bytes `write` appends to the buffer (straight into it,
+    /// no copy), 4-byte aligned.
+    fn view(&mut self, target: Option<u32>, write: impl FnOnce(&mut Vec<u8>)) -> usize {
         while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
         }
-        let mut v = json!({ "buffer": 0, "byteOffset": self.bin.len(), "byteLength": bytes.len() });
+        let start = self.bin.len();
+        write(&mut self.bin);
+        let mut v = json!({ "buffer": 0, "byteOffset": start, "byteLength": self.bin.len() - start });
         if let Some(t) = target {
             v["target"] = json!(t);
         }
-        self.bin.extend_from_slice(bytes);
         self.views.push(v);
         self.views.len() - 1
     }
@@ -84,7 +87,7 @@ impl Builder {
 
     fn floats(&mut self, data: &[f32], kind: &str, target: Option<u32>, min_max: bool) -> usize {
         let width = components(kind);
-        let view = self.view(&f32_bytes(data), target);
+        let view = self.view(target, |bin| put_f32(bin, data.iter().copied()));
         let mut a = json!({ "bufferView": view, "componentType": FLOAT, "count": data.len() / width, "type": kind });
         if min_max {
             let (lo, hi) = bounds(data.chunks_exact(width), width);
@@ -94,53 +97,92 @@ impl Builder {
         self.accessor(a)
     }
 
-    fn indices(&mut self, data: &[u32], target: Option<u32>) -> (usize, u32) {
-        if data.iter().all(|&i| i < u16::MAX as u32) {
-            let bytes: Vec<u8> = data.iter().flat_map(|&i| (i as u16).to_le_bytes()).collect();
-            (self.view(&bytes, target), UNSIGNED_SHORT)
-        } else {
-            let bytes: Vec<u8> = data.iter().flat_map(|i| i.to_le_bytes()).collect();
-            (self.view(&bytes, target), UNSIGNED_INT)
-        }
+    fn indices(&mut self, data: impl Iterator<Item = u32> + Clone, target: Option<u32>) -> (usize, u32) {
+        let mut component = UNSIGNED_SHORT;
+        let view = self.view(target, |bin| component = put_indices(bin, data));
+        (view, component)
     }
 
-    /// A VEC3 target attribute of `count` elements given as `(element, value)`
-    /// pairs, elements ascending (zero elsewhere): sparse when that is smaller than
-    /// dense (one zero entry when nothing moves).
-    fn vec3_delta(&mut self, count: usize, values: &[(u32, [f32; 3])], with_bounds: bool) -> usize {
-        let moved: Vec<&(u32, [f32; 3])> = values.iter().filter(|(_, d)| *d != [0.0; 3]).collect();
-        let mut a = if self.dense || (!moved.is_empty() && moved.len() * 16 >= count * 12) {
-            let mut flat = vec![0.0; count * 3];
-            for &(i, d) in values {
-                flat[i as usize * 3..i as usize * 3 + 3].copy_from_slice(&d);
+    /// A target attribute encoded by [`Delta::new`]: its bytes appended, its
+    /// accessor made.
+    fn delta(&mut self, d: Delta) -> usize {
+        let mut a = match d.sparse {
+            None => {
+                let view = self.view(Some(ARRAY_BUFFER), |bin| bin.extend_from_slice(&d.values));
+                json!({ "bufferView": view, "componentType": FLOAT, "count": d.count, "type": "VEC3" })
             }
-            let view = self.view(&f32_bytes(&flat), Some(ARRAY_BUFFER));
-            json!({ "bufferView": view, "componentType": FLOAT, "count": count, "type": "VEC3" })
-        } else if moved.is_empty() {
-            // Sparse with one explicit zero: some readers (the gltf crate among them)
-            // reject accessors that have neither a bufferView nor sparse data.
-            let (iv, ity) = self.indices(&[0], None);
-            let vv = self.view(&f32_bytes(&[0.0; 3]), None);
-            json!({ "componentType": FLOAT, "count": count, "type": "VEC3", "sparse": {
-                "count": 1,
-                "indices": { "bufferView": iv, "componentType": ity },
-                "values": { "bufferView": vv } } })
-        } else {
-            let indices: Vec<u32> = moved.iter().map(|m| m.0).collect();
-            let (iv, ity) = self.indices(&indices, None);
-            let sub: Vec<f32> = moved.iter().flat_map(|m| m.1).collect();
-            let vv = self.view(&f32_bytes(&sub), None);
-            json!({ "componentType": FLOAT, "count": count, "type": "VEC3", "sparse": {
-                "count": moved.len(),
-                "indices": { "bufferView": iv, "componentType": ity },
-                "values": { "bufferView": vv } } })
+            Some((entries, component)) => {
+                let iv = self.view(None, |bin| bin.extend_from_slice(&d.indices));
+                let vv = self.view(None, |bin| bin.extend_from_slice(&d.values));
+                json!({ "componentType": FLOAT, "count": d.count, "type": "VEC3", "sparse": {
+                    "count": entries,
+                    "indices": { "bufferView": iv, "componentType": component },
+                    "values": { "bufferView": vv } } })
+            }
         };
-        if with_bounds {
-            let (lo, hi) = bounds(with_zeros(count, values), 3);
+        if let Some((lo, hi)) = d.bounds {
             a["min"] = json!(lo);
             a["max"] = json!(hi);
         }
         self.accessor(a)
+    }
+}
+
+/// A VEC3 target attribute's bytes and bounds, encoded apart from the buffer (in
+/// parallel, target by target) and appended by [`Builder::delta`].
+struct Delta {
+    /// Elements of the attribute.
+    count: usize,
+    /// Sparse: entries stored and the indices' component type; `None`: dense.
+    sparse: Option<(usize, u32)>,
+    indices: Vec<u8>,
+    values: Vec<u8>,
+    bounds: Option<(Vec<f32>, Vec<f32>)>,
+}
+
+impl Delta {
+    /// `count` elements given as `(element, value)` pairs, elements ascending (zero
+    /// elsewhere): sparse when that is smaller than dense (one zero entry when
+    /// nothing moves), dense always when `dense`.
+    fn new(count: usize, values: &[(u32, [f32; 3])], dense: bool, with_bounds: bool) -> Delta {
+        let moved = || values.iter().filter(|(_, d)| *d != [0.0; 3]);
+        let moved_count = moved().count();
+        let (mut indices, mut bytes) = (Vec::new(), Vec::new());
+        let sparse = if dense || (moved_count > 0 && moved_count * 16 >= count * 12) {
+            bytes.resize(count * 12, 0);
+            for &(i, d) in values {
+                let at = i as usize * 12;
+                put_f32_at(&mut bytes[at..at + 12], d);
+            }
+            None
+        } else if moved_count == 0 {
+            // Sparse with one explicit zero: some readers (the gltf crate among them)
+            // reject accessors that have neither a bufferView nor sparse data.
+            let component = put_indices(&mut indices, std::iter::once(0));
+            put_f32(&mut bytes, [0.0; 3].into_iter());
+            Some((1, component))
+        } else {
+            let component = put_indices(&mut indices, moved().map(|m| m.0));
+            bytes.reserve_exact(moved_count * 12);
+            put_f32(&mut bytes, moved().flat_map(|m| m.1));
+            Some((moved_count, component))
+        };
+        let bounds = with_bounds.then(|| bounds(with_zeros(count, values), 3));
+        Delta { count, sparse, indices, values: bytes, bounds }
+    }
+}
+
+/// Appends `data` to `bin` as little-endian u16 when every index fits, else u32;
+/// the glTF component type used.
+fn put_indices(bin: &mut Vec<u8>, data: impl Iterator<Item = u32> + Clone) -> u32 {
+    let narrow = data.clone().all(|i| i < u16::MAX as u32);
+    bin.reserve(data.clone().count() * if narrow { 2 } else { 4 });
+    if narrow {
+        data.for_each(|i| bin.extend_from_slice(&(i as u16).to_le_bytes()));
+        UNSIGNED_SHORT
+    } else {
+        data.for_each(|i| bin.extend_from_slice(&i.to_le_bytes()));
+        UNSIGNED_INT
     }
 }
 
@@ -169,8 +211,17 @@ fn components(kind: &str) -> usize {
     }
 }
 
-fn f32_bytes(data: &[f32]) -> Vec<u8> {
-    data.iter().flat_map(|f| f.to_le_bytes()).collect()
+/// Appends `data` to `bin` as little-endian float32.
+fn put_f32(bin: &mut Vec<u8>, data: impl Iterator<Item = f32>) {
+    bin.reserve(data.size_hint().0 * 4);
+    data.for_each(|f| bin.extend_from_slice(&f.to_le_bytes()));
+}
+
+/// Writes `d` into the 12 bytes `at` as little-endian float32.
+fn put_f32_at(at: &mut [u8], d: [f32; 3]) {
+    for (bytes, x) in at.chunks_exact_mut(4).zip(d) {
+        bytes.copy_from_slice(&x.to_le_bytes());
+    }
 }
 
 /// Per-component min and max of the stored float32 values, element by element.
@@ -344,7 +395,7 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
             let colors: Vec<f32> = s.vertex.iter().flat_map(|&v| albedo[v as usize]).collect();
             attributes["COLOR_0"] = json!(b.floats(&colors, "VEC3", Some(ARRAY_BUFFER), false));
         }
-        let (iview, itype) = b.indices(&s.triangles, Some(ELEMENT_ARRAY_BUFFER));
+        let (iview, itype) = b.indices(s.triangles.iter().copied(), Some(ELEMENT_ARRAY_BUFFER));
         let indices = b.accessor(
             json!({ "bufferView": iview, "componentType": itype, "count": s.triangles.len(), "type": "SCALAR" }),
         );
@@ -354,6 +405,7 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
         // A few targets at a time in parallel: only their deltas are held at once.
         let pairs: Vec<_> = asset.targets.iter().zip(&target_normals).collect();
         let gather = PerThread::new();
+        let dense = b.dense;
         for chunk in pairs.chunks(16) {
             let deltas: Vec<_> = chunk
                 .par_iter()
@@ -362,29 +414,32 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
                         || Gather::new(count),
                         |g| {
                             let positions = t.field.iter().map(|(v, d)| (v, (d * unit).as_vec3().to_array()));
-                            (copies.values(positions, g), copies.values(tn.iter().copied(), g))
+                            let (dp, dn) = (copies.values(positions, g), copies.values(tn.iter().copied(), g));
+                            (Delta::new(count, &dp, dense, true), Delta::new(count, &dn, dense, false))
                         },
                     )
                 })
                 .collect();
-            for (dp, dn) in &deltas {
-                targets.push(
-                    json!({ "POSITION": b.vec3_delta(count, dp, true), "NORMAL": b.vec3_delta(count, dn, false) }),
-                );
+            for (dp, dn) in deltas {
+                targets.push(json!({ "POSITION": b.delta(dp), "NORMAL": b.delta(dn) }));
             }
         }
-        let mut prim = json!({ "attributes": attributes, "indices": indices, "material": Part::ALL.iter().position(|p| *p == part).expect("every part has a material"), "mode": 4,
+        let mut prim = json!({ "indices": indices, "material": Part::ALL.iter().position(|p| *p == part).expect("every part has a material"), "mode": 4,
             "extras": { "facebake": { "group": group.name } } });
+        // Large values are moved in (`json!` would copy them through `to_value`).
+        prim["attributes"] = attributes;
         if !targets.is_empty() {
-            prim["targets"] = json!(targets);
+            prim["targets"] = Value::Array(targets);
         }
         primitives.push(prim);
     }
     let names: Vec<&str> = asset.targets.iter().map(|t| t.name.as_str()).collect();
     let records: Vec<Value> =
         asset.targets.iter().map(|t| json!({ "name": t.name, "set": t.set, "pose": t.pose })).collect();
-    let mut gltf_mesh = json!({ "name": "head", "primitives": primitives,
-        "extras": { "targetNames": names, "facebake": { "targets": records } } });
+    let mut gltf_mesh = json!({ "name": "head", "extras": { "targetNames": names } });
+    gltf_mesh["primitives"] = Value::Array(primitives);
+    gltf_mesh["extras"]["facebake"] = json!({});
+    gltf_mesh["extras"]["facebake"]["targets"] = Value::Array(records);
     if !asset.targets.is_empty() {
         gltf_mesh["weights"] = json!(vec![0.0; asset.targets.len()]);
     }
@@ -396,14 +451,14 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
         "scene": 0,
         "scenes": [{ "name": "facebake", "nodes": [0] }],
         "nodes": [{ "name": "head", "mesh": 0 }],
-        "meshes": [gltf_mesh],
         "materials": Part::ALL.map(material),
     });
+    root["meshes"] = Value::Array(vec![gltf_mesh]);
     if !animations.is_empty() {
-        root["animations"] = json!(animations);
+        root["animations"] = Value::Array(animations);
     }
-    root["accessors"] = json!(b.accessors);
-    root["bufferViews"] = json!(b.views);
+    root["accessors"] = Value::Array(b.accessors);
+    root["bufferViews"] = Value::Array(b.views);
     root["buffers"] = json!([{ "byteLength": b.bin.len() }]);
     (root, b.bin)
 }
