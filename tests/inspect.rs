@@ -226,7 +226,23 @@ fn gates_none_checks_nothing_and_blink_is_na_without_a_blink_au() {
     let l = Inputs::default().load().unwrap();
     let report = inspect::inspect(&l, &options(PairsFile::builtin(), vec![])).unwrap();
     assert!(report.gates.is_empty() && report.failed().is_empty());
-    assert!(!report.shapes.is_empty() && report.references.len() == 34);
+    // The 34 sculpted units, and one left + right sum per unit with a `-left` and a
+    // `-right` twin (9: eyes 3, brows 4, nose 2).
+    let units: serde_json::Map<String, serde_json::Value> =
+        serde_json::from_str(include_str!("../assets/makehuman_units.json")).unwrap();
+    let twins =
+        units.keys().filter(|n| n.contains("-left") && units.contains_key(&n.replacen("-left", "-right", 1))).count();
+    assert_eq!((units.len(), twins), (34, 9));
+    assert!(!report.shapes.is_empty() && report.references.len() == 34 + 9);
+    let closure = report.references.iter().find(|u| u.name == "eye-closure (left + right)").unwrap();
+    assert_eq!(closure.kind, inspect::BOTH_SIDES);
+    assert!(closure.figures.bilateral);
+    let left = report.references.iter().find(|u| u.name == "eye-left-closure").unwrap();
+    assert!(!left.figures.bilateral, "one eye's closure moves one side");
+    // The same largest crease and displacement as one eye (the sides are mirrored),
+    // twice the folded edges: a higher 99.9th percentile.
+    assert_eq!(closure.figures.surface.crease_max_deg, left.figures.surface.crease_max_deg);
+    assert!(closure.figures.surface.crease_p999_deg > left.figures.surface.crease_p999_deg);
     // Every emotion and basic expression is measured whatever the sets.
     let facs = Facs::builtin();
     for e in &facs.emotions {
@@ -256,7 +272,8 @@ fn the_command_exits_0_1_2() {
     assert!(out.contains("Against the sculpted units") && out.contains("AU12"), "{out}");
     let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     assert!(report["shapes"].as_array().unwrap().len() > 40);
-    assert_eq!(report["references"].as_array().unwrap().len(), 34);
+    // 34 units and 9 left + right sums (counted in the test above).
+    assert_eq!(report["references"].as_array().unwrap().len(), 34 + 9);
 
     // A pair that cannot match (lip corners against the brows) fails the sculpt gate.
     let pairs = dir.join("pairs.toml");
@@ -500,7 +517,12 @@ fn the_crease_gate_follows_its_rule_and_regional_creases_cover_the_skin() {
         assert_eq!(largest, s.figures.surface.crease_max_deg, "{}", s.name);
         let refs: Vec<_> = match report.pairs.iter().find(|p| p.shape == s.name) {
             Some(p) => report.references.iter().filter(|u| u.name == p.unit).collect(),
-            None => report.references.iter().filter(|u| s.region.is_none() || u.region == s.region).collect(),
+            None => report
+                .references
+                .iter()
+                .filter(|u| s.region.is_none() || u.region == s.region)
+                .filter(|u| u.kind == "sculpt" || s.figures.bilateral)
+                .collect(),
         };
         let max = refs.iter().map(|u| u.figures.surface.crease_max_deg).fold(0.0, f64::max);
         let p999 = refs.iter().map(|u| u.figures.surface.crease_p999_deg).fold(0.0, f64::max);

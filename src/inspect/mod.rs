@@ -121,7 +121,14 @@ pub struct Figures {
     /// when the units apply; not gated.
     #[serde(skip_serializing_if = "BTreeMap::is_empty")]
     pub crease_by_region: BTreeMap<String, Crease>,
+    /// The shape moves both sides of the mid-plane x = 0 (the character's left is +x):
+    /// the smaller side's Σ|d|² over the skin is at least a tenth of the larger's.
+    /// A bilateral shape without a pair is judged against both-sided references too.
+    pub bilateral: bool,
 }
+
+/// The `kind` of a reference that sums a left and a right sculpted unit.
+pub const BOTH_SIDES: &str = "sculpt, left + right";
 
 /// The region of edges that no sculpted unit moves.
 pub const OTHER_REGION: &str = "other";
@@ -144,6 +151,7 @@ impl Figures {
             }
             worse
         };
+        self.bilateral |= other.bilateral;
         let (s, o) = (&mut self.surface, &other.surface);
         if pick("inverted_visible", o.inverted_visible > s.inverted_visible) {
             s.inverted_visible = o.inverted_visible;
@@ -375,7 +383,22 @@ impl Geometry {
             eyes: self.eyes.iter().map(|e| (e.side.to_string(), e.figures(rest, &p, self.unit_m))).collect(),
             mouth: self.mouth.as_ref().map(|m| m.figures(rest, &p, self.unit_m)),
             crease_by_region: names.iter().cloned().zip(by_region).filter_map(|(n, c)| Some((n, c?))).collect(),
+            bilateral: self.bilateral(rest, d),
         }
+    }
+
+    /// Whether `d` moves both sides of x = 0 (see [`Figures::bilateral`]).
+    fn bilateral(&self, rest: &[DVec3], d: &[DVec3]) -> bool {
+        let (mut left, mut right) = (0.0, 0.0);
+        for &v in &self.skin {
+            let (p, m) = (rest[v as usize], d[v as usize].length_squared());
+            if p.x > 0.0 {
+                left += m;
+            } else if p.x < 0.0 {
+                right += m;
+            }
+        }
+        left.min(right) > 0.0 && left.min(right) >= 0.1 * left.max(right)
     }
 
     /// The neck boundary figures of the rest mesh.
@@ -585,14 +608,30 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
         });
     }
 
-    let references: Vec<ShapeReport> = units
+    // The sculpted units, and each left unit plus its right twin (`eye-left-closure`
+    // + `eye-right-closure` = `eye-closure (left + right)`), the reference for a
+    // shape that moves both sides.
+    let singles: Vec<&Unit> = units.iter().flatten().collect();
+    let both: Vec<Unit> = singles
         .iter()
-        .flatten()
-        .collect::<Vec<&Unit>>()
+        .filter_map(|l| {
+            let r = singles.iter().find(|r| r.name == l.name.replacen("-left", "-right", 1) && r.name != l.name)?;
+            Some(Unit {
+                name: format!("{} (left + right)", l.name.replacen("-left", "", 1)),
+                region: l.region.clone(),
+                displacement: l.displacement.iter().zip(&r.displacement).map(|(a, b)| *a + *b).collect(),
+            })
+        })
+        .collect();
+    let references: Vec<ShapeReport> = singles
+        .iter()
+        .map(|u| (*u, "sculpt"))
+        .chain(both.iter().map(|u| (u, BOTH_SIDES)))
+        .collect::<Vec<_>>()
         .par_iter()
-        .map(|u| ShapeReport {
+        .map(|&(u, kind)| ShapeReport {
             name: u.name.clone(),
-            kind: "sculpt".into(),
+            kind: kind.into(),
             region: u.region.clone(),
             figures: geo.measure(rest, &u.displacement),
             samples: None,
@@ -664,8 +703,14 @@ fn gate_report(gate: Gate, checked: usize, mut failures: Vec<(f64, String)>, not
 fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
     let mut failures: Vec<(f64, String)> = Vec::new();
     let mut checked = 0;
-    let refs_in = |region: &Option<String>| -> Vec<&ShapeReport> {
-        r.references.iter().filter(|u| region.is_none() || u.region == *region).collect()
+    // An unpaired shape's references: the units of its region, and for a shape that
+    // moves both sides also the left + right sums.
+    let refs_in = |s: &ShapeReport| -> Vec<&ShapeReport> {
+        r.references
+            .iter()
+            .filter(|u| s.region.is_none() || u.region == s.region)
+            .filter(|u| u.kind != BOTH_SIDES || s.figures.bilateral)
+            .collect()
     };
     let paired_unit = |name: &str| {
         r.pairs.iter().find(|p| p.shape == name).and_then(|p| r.references.iter().find(|u| u.name == p.unit))
@@ -686,7 +731,7 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
                 for s in &r.shapes {
                     let limit = match paired_unit(&s.name) {
                         Some(u) => u.figures.surface.inverted_inner,
-                        None => refs_in(&s.region).iter().map(|u| u.figures.surface.inverted_inner).max().unwrap_or(0),
+                        None => refs_in(s).iter().map(|u| u.figures.surface.inverted_inner).max().unwrap_or(0),
                     };
                     checked += 1;
                     let n = s.figures.surface.inverted_inner;
@@ -706,7 +751,7 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
                     // The paired unit, else every unit of the shape's region.
                     let (refs, region) = match paired_unit(&s.name) {
                         Some(u) => (vec![u], Some(u.name.clone())),
-                        None => (refs_in(&s.region), s.region.clone()),
+                        None => (refs_in(s), s.region.clone()),
                     };
                     let max = refs.iter().map(|u| u.figures.surface.crease_max_deg).fold(0.0, f64::max);
                     let p999 = refs.iter().map(|u| u.figures.surface.crease_p999_deg).fold(0.0, f64::max);
