@@ -299,6 +299,14 @@ pub fn classify_hidden(mesh: &Mesh, skin: &[[u32; 3]]) -> Vec<bool> {
         })
         .sum();
     let outward = if volume < 0.0 { -1.0 } else { 1.0 };
+    // Each skin triangle's outer side (area-weighted), for every view.
+    let facing: Vec<DVec3> = skin
+        .iter()
+        .map(|&[a, b, c]| {
+            let [a, b, c] = [a, b, c].map(|i| p[i as usize]);
+            outward * (b - a).cross(c - a)
+        })
+        .collect();
     let seen: Vec<Vec<usize>> = view_directions()
         .par_iter()
         .map(|&dir| {
@@ -339,13 +347,7 @@ pub fn classify_hidden(mesh: &Mesh, skin: &[[u32; 3]]) -> Vec<bool> {
             // A pixel counts for the skin triangle that owns it only when the triangle
             // faces the view: skin seen from behind (the mouth's floor through the
             // open neck) is not visible skin.
-            let faces_view: Vec<bool> = skin
-                .iter()
-                .map(|&[a, b, c]| {
-                    let [a, b, c] = [a, b, c].map(|i| p[i as usize]);
-                    outward * (b - a).cross(c - a).dot(dir) > 0.0
-                })
-                .collect();
+            let faces_view: Vec<bool> = facing.iter().map(|n| n.dot(dir) > 0.0).collect();
             let mut count = vec![0usize; skin.len()];
             for &o in &owner {
                 if (o as usize) < skin.len() && faces_view[o as usize] {

@@ -140,7 +140,12 @@ impl Sphincter {
     /// Py of the lid line at `px`: `lid_line − lid_sag·√(1 − (px/lx)²)`, an arc
     /// through the eye's corners (Px = ±lx) that sags by `lid_sag` in the middle.
     pub fn lid_line_at(&self, px: f64) -> f64 {
-        self.lid_line - self.lid_sag * self.lid_arc(px)
+        self.line_at_arc(self.lid_arc(px))
+    }
+
+    /// The lid line where the lid's arc is `arc`.
+    fn line_at_arc(&self, arc: f64) -> f64 {
+        self.lid_line - self.lid_sag * arc
     }
 
     /// The lid's arc at `px`: √(1 − (px/lx)²), 1 in the middle, 0 at and past the
@@ -149,11 +154,11 @@ impl Sphincter {
         (1.0 - (px / self.lx).powi(2)).max(0.0).sqrt()
     }
 
-    /// The share of `press` a lid point at `px` aims past the line:
-    /// min(1, arc / `press_fade`), or 1 without a fade.
-    fn press_share(&self, px: f64) -> f64 {
+    /// The share of `press` a lid point where the lid's arc is `arc` aims past the
+    /// line: min(1, arc / `press_fade`), or 1 without a fade.
+    fn press_share(&self, arc: f64) -> f64 {
         if self.press_fade > 0.0 {
-            (self.lid_arc(px) / self.press_fade).min(1.0)
+            (arc / self.press_fade).min(1.0)
         } else {
             1.0
         }
@@ -229,9 +234,10 @@ impl Sphincter {
                 // Within `core` of the lid line the motion shrinks linearly to 0, so the
                 // two halves meet there without a step.
                 let (px, py, pz) = (op.dot(self.x_axis), op.dot(self.y_axis), op.dot(self.normal()));
-                let split = self.lid_line_at(px);
+                let arc = self.lid_arc(px);
+                let split = self.line_at_arc(arc);
                 let from_line = (py - split).abs();
-                let press = self.press * self.press_share(px);
+                let press = self.press * self.press_share(arc);
                 let h = match self.part {
                     Part::Upper => split - press,
                     Part::Lower => split + press,
