@@ -334,3 +334,30 @@ fn press_fade_out_of_range_or_off_the_lids() {
     bad_rig("fade_range", "lx = 0.42", "lx = 0.42\npress_fade = 2.0", &["press_fade", "2"]);
     bad_rig("fade_lid", "lx = 0.42", "lx = 0.42\npress_fade = 0.5", &["press_fade 0.5 needs direction = \"lid\""]);
 }
+
+#[test]
+fn action_unit_additions_name_their_field() {
+    let last = "rigid_groups = [\"teeth_lower\", \"tongue\"]";
+    let add = |name: &str, table: &str, expect: &[&str]| {
+        bad_rig(name, last, &format!("{last}\n\n[[action_unit]]\n{table}\n"), expect)
+    };
+    add(
+        "au_missing",
+        "au = 99\nadd = { orbicularis_oculi_upper = 0.2 }",
+        &["action_unit[0] (AU99)", "no such Action Unit"],
+    );
+    add(
+        "au_unplaced",
+        "au = 7\nadd = { mentalis = 0.2 }",
+        &["action_unit[0] (AU7).add", "`mentalis` is not a muscle this rig places"],
+    );
+    add("au_mid", "au = 7\nadd = { orbicularis_oris = 0.2 }", &["AU7", "`orbicularis_oris` is a mid-plane muscle"]);
+    add(
+        "au_huge",
+        "au = 7\nadd = { orbicularis_oculi_upper = 1e9 }",
+        &["action_unit[0] (AU7).add.orbicularis_oculi_upper = 1e9", "from -10 to 10"],
+    );
+    add("au_field", "au = 7\nadd = { orbicularis_oculi_upper = 0.2 }\nwhy = \"x\"", &["unknown field `why`"]);
+    let twice = "au = 7\nadd = { orbicularis_oculi_upper = 0.2 }\n\n[[action_unit]]\nau = 7\nadd = { orbicularis_oculi_upper = 0.1 }";
+    add("au_twice", twice, &["action_unit[1] (AU7)", "given twice"]);
+}

@@ -181,6 +181,23 @@ fn one_sided_action_units_move_one_side() {
 }
 
 #[test]
+fn a_rigs_action_unit_additions_join_the_tables_recipe_on_the_same_side() {
+    // Table 1's AU7 is the lower-eyelid part at 0.65; the default rig adds the
+    // upper-eyelid part (assets/hm08.rig.toml), the seed rig adds nothing.
+    let (mesh, facs, model) = setup();
+    let seed = rig::resolve(&RigFile::seed(), "seed rig", &mesh, &facs).unwrap();
+    let added = model.action_unit_additions[&7]["orbicularis_oculi_upper"];
+    assert!(added > 0.0 && seed.action_unit_additions.is_empty());
+    for (m, upper) in [(&model, added), (&seed, 0.0)] {
+        let pose = PoseBuilder::new(m, &facs).action_unit(7, Sides::Left, 0.5).unwrap().build();
+        let mut expected = Pose::neutral(m);
+        expected.contraction[m.muscle_index("orbicularis_oculi_lower_L").unwrap()] = 0.65 * 0.5;
+        expected.contraction[m.muscle_index("orbicularis_oculi_upper_L").unwrap()] = upper * 0.5;
+        assert_eq!(pose, expected, "{}", m.name);
+    }
+}
+
+#[test]
 fn emotion_regions_take_only_their_muscles() {
     let (_, facs, model) = setup();
     // Determination (Table 2 row 33): sadness brows and lids, anger mouth.

@@ -191,17 +191,15 @@ pub fn jaw_target_name(i: usize, n: usize) -> String {
 }
 
 /// The contraction range the tables use, per muscle kind: `(k_max, k_min)`, the
-/// largest rate of any basic expression (Table 3) or AU recipe (Table 1), and the
+/// largest rate of any basic expression (Table 3) or AU recipe (Table 1 with the
+/// rig's additions), and the
 /// most negative one (0 when no table relaxes the kind). A muscle target at weight
 /// 1 holds k_max (1 for a kind no table uses), its relaxation target k_min, so a
 /// slider's whole range is a face the tables make.
-pub fn rate_ranges(facs: &Facs) -> BTreeMap<String, (f64, f64)> {
+pub fn rate_ranges(facs: &Facs, model: &FaceModel) -> BTreeMap<String, (f64, f64)> {
     let mut ranges: BTreeMap<String, (f64, f64)> = BTreeMap::new();
-    let rates = facs
-        .expressions
-        .iter()
-        .flat_map(|e| e.rates.iter())
-        .chain(facs.action_units.iter().flat_map(|a| a.rates.iter()));
+    let recipes: Vec<_> = facs.action_units.iter().map(|a| model.action_unit_rates(a)).collect();
+    let rates = facs.expressions.iter().flat_map(|e| e.rates.iter()).chain(recipes.iter().flatten());
     for (kind, &r) in rates {
         let range = ranges.entry(kind.clone()).or_insert((0.0, 0.0));
         *range = (range.0.max(r), range.1.min(r));
@@ -222,7 +220,7 @@ pub fn plan(
     jaw: JawSteps,
 ) -> Result<Vec<(String, TargetSet, Pose)>> {
     let mut out = Vec::new();
-    let ranges = rate_ranges(facs);
+    let ranges = rate_ranges(facs, model);
     if sets.contains(&TargetSet::Muscles) {
         for (i, m) in model.muscles.iter().enumerate() {
             let (k_max, k_min) = ranges.get(&m.kind).copied().unwrap_or((1.0, 0.0));
@@ -316,7 +314,10 @@ mod tests {
 
     #[test]
     fn rate_ranges_are_the_tables_extremes() {
-        let ranges = rate_ranges(&Facs::builtin());
+        use crate::input::{mesh::Mesh, rig};
+        let facs = Facs::builtin();
+        let seed = rig::resolve(&rig::RigFile::seed(), "seed rig", &Mesh::builtin_head(), &facs).unwrap();
+        let ranges = rate_ranges(&facs, &seed);
         let relaxed: Vec<_> = ranges.iter().filter(|(_, r)| r.1 < 0.0).map(|(k, _)| k.as_str()).collect();
         // The seed relaxes the upper lid only; the reconstructed AUs relax the lips
         // (AU22, AU25), the cheeks (AU35) and turn the eyes and jaw both ways.
@@ -336,5 +337,13 @@ mod tests {
         assert_eq!(ranges["procerus"], (0.58, 0.0));
         assert_eq!(ranges["zygomaticus_major"], (0.19, 0.0));
         assert_eq!(ranges["orbicularis_oculi_upper"], (1.0, -0.48));
+        // A rig's addition to an AU counts as that AU's rate: beyond the tables'
+        // largest it raises k_max; the other kinds keep theirs.
+        let mut more = seed.clone();
+        more.action_unit_additions.insert(7, [("orbicularis_oculi_upper".to_string(), 1.5)].into());
+        let widened = rate_ranges(&facs, &more);
+        assert_eq!(widened["orbicularis_oculi_upper"], (1.5, -0.48));
+        assert_eq!(widened.len(), ranges.len());
+        assert!(widened.iter().all(|(k, r)| k == "orbicularis_oculi_upper" || ranges[k] == *r));
     }
 }

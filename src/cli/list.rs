@@ -21,7 +21,7 @@ pub fn run(a: &ListArgs) -> Result<()> {
         l.model.name,
         l.model.muscles.len()
     );
-    let ranges = crate::bake::targets::rate_ranges(&l.facs);
+    let ranges = crate::bake::targets::rate_ranges(&l.facs, &l.model);
     for m in &l.model.muscles {
         let kind = l.facs.muscle(&m.kind).expect("resolved");
         let (k_max, k_min) = ranges.get(&m.kind).copied().unwrap_or((1.0, 0.0));
@@ -65,7 +65,9 @@ pub fn run(a: &ListArgs) -> Result<()> {
     let mut aus: Vec<_> = l.facs.action_units.iter().collect();
     aus.sort_by_key(|a| a.au);
     for a in aus {
-        let rates: Vec<_> = a.rates.iter().map(|(k, r)| format!("{k} {r}")).collect();
+        let mut rates: Vec<_> = a.rates.iter().map(|(k, r)| format!("{k} {r}")).collect();
+        let added = l.model.action_unit_additions.get(&a.au).into_iter().flatten();
+        rates.extend(added.map(|(k, r)| format!("+ {k} {r} (rig)")));
         crate::say!("  AU{:<3} {:<22} {:<60} [{}]", a.au, a.name, rates.join(", "), a.source);
     }
     crate::say!(

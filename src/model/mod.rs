@@ -17,10 +17,12 @@ pub mod pose;
 pub mod sphincter;
 pub mod timing;
 
+use std::collections::BTreeMap;
+
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use crate::input::facs::Region;
+use crate::input::facs::{ActionUnit, Region};
 pub use blend::Blend;
 pub use bulge::Bulge;
 pub use eye::Eye;
@@ -94,6 +96,9 @@ pub struct FaceModel {
     /// The eyeballs that turn with gaze (index 0 the character's left, 1 the right),
     /// when the rig has them.
     pub eyes: [Option<Eye>; 2],
+    /// Muscle kinds the rig adds to Action Units' recipes, by AU: kind → the
+    /// contraction at the AU's weight 1 (rig files' `[[action_unit]]`).
+    pub action_unit_additions: BTreeMap<u32, BTreeMap<String, f64>>,
     /// Rest positions of the mesh the rig was resolved on, mesh units.
     #[serde(skip)]
     pub rest: Vec<DVec3>,
@@ -295,6 +300,16 @@ impl Pose {
 }
 
 impl FaceModel {
+    /// What weight 1 of Action Unit `au` contracts: its recipe in the FACS tables
+    /// and the muscles this rig adds to it, summed per kind.
+    pub fn action_unit_rates(&self, au: &ActionUnit) -> BTreeMap<String, f64> {
+        let mut rates = au.rates.clone();
+        for (kind, k) in self.action_unit_additions.get(&au.au).into_iter().flatten() {
+            *rates.entry(kind.clone()).or_default() += k;
+        }
+        rates
+    }
+
     /// The index of muscle `name`.
     pub fn muscle_index(&self, name: &str) -> Option<usize> {
         self.muscles.iter().position(|m| m.name == name)

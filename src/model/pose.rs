@@ -95,10 +95,11 @@ impl<'a> PoseBuilder<'a> {
         })
     }
 
-    /// Adds Action Unit `au` (Table 1) at `weight` on `sides`.
+    /// Adds Action Unit `au` (Table 1, with the rig's additions) at `weight` on
+    /// `sides`.
     pub fn action_unit(self, au: u32, sides: Sides, weight: f64) -> Result<PoseBuilder<'a>> {
-        let a = self.facs.action_unit(au)?;
-        Ok(a.rates.iter().fold(self, |b, (kind, rate)| b.kind(kind, rate * weight, sides)))
+        let rates = self.model.action_unit_rates(self.facs.action_unit(au)?);
+        Ok(rates.iter().fold(self, |b, (kind, rate)| b.kind(kind, rate * weight, sides)))
     }
 
     /// Adds contraction `k` to a muscle instance (`zygomaticus_major_L`) or to every

@@ -8,11 +8,13 @@
 
 mod resolve;
 
+use std::collections::BTreeMap;
+
 use serde::Deserialize;
 
 use crate::error::{Error, Result};
 use crate::input::limits;
-use crate::model::Part;
+use crate::model::{Part, Pose};
 pub use resolve::resolve;
 
 /// The built-in rig for the hm08 head, `assets/hm08.rig.toml`: the default, with the
@@ -326,6 +328,17 @@ pub struct SizeBy {
     pub reference: f64,
 }
 
+/// Muscles a rig adds to an Action Unit's recipe in the FACS tables (docs/RIG.md
+/// "Action Units"): the tables stay the paper's, the rig reads the AU more fully.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActionUnitSpec {
+    /// The AU, a number of the FACS tables.
+    pub au: u32,
+    /// Muscle kind → the contraction it adds at the AU's weight 1.
+    pub add: BTreeMap<String, f64>,
+}
+
 /// A rig file.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -361,6 +374,9 @@ pub struct RigFile {
     /// Eyeballs that turn with gaze. Default value: none.
     #[serde(default, rename = "eye")]
     pub eyes: Vec<EyeSpec>,
+    /// Muscles added to Action Units' recipes. Default value: none.
+    #[serde(default, rename = "action_unit")]
+    pub action_units: Vec<ActionUnitSpec>,
 }
 
 fn one() -> f64 {
@@ -441,6 +457,15 @@ impl RigFile {
         }
         for (i, e) in self.eyes.iter().enumerate() {
             point(format!("eye[{i}].centre"), &e.centre)?;
+        }
+        for (i, a) in self.action_units.iter().enumerate() {
+            for (kind, &k) in &a.add {
+                n(
+                    format!("action_unit[{i}] (AU{}).add.{kind}", a.au),
+                    k,
+                    -Pose::MAX_CONTRACTION..=Pose::MAX_CONTRACTION,
+                )?;
+            }
         }
         if let Some(j) = &self.jaw {
             point("jaw.pivot".into(), &j.pivot)?;

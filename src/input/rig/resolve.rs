@@ -1,10 +1,13 @@
 //! Rig file + mesh → checked [`FaceModel`].
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 
 use glam::DVec3;
 
-use super::{BulgeSpec, EyeSpec, JawSpec, LinearSpec, MaskSpec, PointSpec, RigFile, Side, SphincterSpec, VertexIds};
+use super::{
+    ActionUnitSpec, BulgeSpec, EyeSpec, JawSpec, LinearSpec, MaskSpec, PointSpec, RigFile, Side, SphincterSpec,
+    VertexIds,
+};
 use crate::error::{Error, Result};
 use crate::input::facs::{Facs, MuscleModel};
 use crate::input::mesh::{fit_sphere, vertex_neighbours, Mesh};
@@ -68,7 +71,8 @@ pub fn resolve(rig: &RigFile, origin: &str, mesh: &Mesh, facs: &Facs) -> Result<
             }
         }
     }
-    Ok(FaceModel { name: rig.name.clone(), muscles, jaw, eyes, rest: mesh.positions.clone() })
+    let action_unit_additions = ctx.action_unit_additions(&rig.action_units, &muscles)?;
+    Ok(FaceModel { name: rig.name.clone(), muscles, jaw, eyes, action_unit_additions, rest: mesh.positions.clone() })
 }
 
 /// One muscle spec of the rig file.
@@ -180,6 +184,38 @@ impl<'a> Context<'a> {
             }
             (false, _) => Err(self.err(at, format!("`{kind}` is a single mid-plane muscle: give side = \"mid\""))),
         }
+    }
+
+    /// The rig's additions to Action Units' recipes, checked: the AU is in the
+    /// tables, once; each kind is a muscle the rig places, and paired when the AU's
+    /// own muscles are (its targets stay one per side).
+    fn action_unit_additions(
+        &self,
+        specs: &[ActionUnitSpec],
+        muscles: &[Muscle],
+    ) -> Result<BTreeMap<u32, BTreeMap<String, f64>>> {
+        let mut out = BTreeMap::new();
+        for (i, spec) in specs.iter().enumerate() {
+            let at = format!("action_unit[{i}] (AU{})", spec.au);
+            let au =
+                self.facs.action_unit(spec.au).map_err(|_| self.err(&at, "no such Action Unit in the FACS tables"))?;
+            let paired = au.rates.keys().all(|k| self.facs.muscle(k).is_some_and(|m| m.paired));
+            for kind in spec.add.keys() {
+                if !muscles.iter().any(|m| &m.kind == kind) {
+                    return Err(self.err(&format!("{at}.add"), format!("`{kind}` is not a muscle this rig places")));
+                }
+                if paired && !self.facs.muscle(kind).is_some_and(|m| m.paired) {
+                    return Err(self.err(
+                        &format!("{at}.add"),
+                        format!("`{kind}` is a mid-plane muscle, but the AU's own muscles are paired"),
+                    ));
+                }
+            }
+            if out.insert(spec.au, spec.add.clone()).is_some() {
+                return Err(self.err(&at, "the AU is given twice"));
+            }
+        }
+        Ok(out)
     }
 
     fn vertex(&self, at: &str, v: u32, mirrored: bool) -> Result<u32> {
