@@ -537,3 +537,66 @@ fn the_crease_gate_follows_its_rule_and_regional_creases_cover_the_skin() {
         assert!(gate.failures.iter().any(|f| f.starts_with(&format!("{name}:"))), "{name} not reported");
     }
 }
+
+#[test]
+fn arkit_targets_pair_with_the_face_units_of_their_name() {
+    let l = Inputs::default().load().unwrap();
+    let gates = vec![Gate::Sculpt, Gate::FaceUnits];
+    let mut o = options(PairsFile::builtin(), gates.clone());
+    o.settings.sets = vec![TargetSet::Arkit];
+    let report = inspect::inspect(&l, &o).unwrap();
+    let raw: std::collections::BTreeMap<String, Vec<(usize, f64, f64, f64)>> =
+        serde_json::from_str(include_str!("../assets/makehuman_faceunits.json")).unwrap();
+    let field = |name: &str| {
+        let mut d = vec![DVec3::ZERO; l.mesh.positions.len()];
+        for &(i, x, y, z) in &raw[name] {
+            d[i] = DVec3::new(x, y, z); // decimetres, like the built-in head
+        }
+        d
+    };
+    // Every ARKit name has its sculpt; each target pairs with its own, the corrective
+    // (mouthClose, used on top of jawOpen) with the sum of both.
+    let face: Vec<_> = report.pairs.iter().filter(|p| p.face_unit).collect();
+    assert_eq!((raw.len(), face.len()), (52, 52));
+    for p in &face {
+        let expected = if p.shape == "mouthClose" { "mouthClose + jawOpen".to_string() } else { p.shape.clone() };
+        assert_eq!(p.unit, expected);
+    }
+    let sum = report.references.iter().find(|u| u.name == "mouthClose + jawOpen").unwrap();
+    assert_eq!(sum.kind, inspect::FACE_UNITS);
+    let (close, open) = (field("mouthClose"), field("jawOpen"));
+    let largest = close.iter().zip(&open).map(|(a, b)| (*a + *b).length()).fold(0.0, f64::max) * 100.0;
+    assert!(
+        (sum.figures.max_displacement_mm - largest).abs() < 1e-9,
+        "{} vs {largest}",
+        sum.figures.max_displacement_mm
+    );
+    // A cosine recomputed here: eyeWideLeft is AU5 on the left eye (assets/sets/arkit.toml).
+    let pose = PoseBuilder::new(&l.model, &l.facs).action_unit(5, Sides::Left, 1.0).unwrap().build();
+    let ours = l.model.displacements(&pose);
+    let theirs = field("eyeWideLeft");
+    let dot: f64 = ours.iter().zip(&theirs).map(|(a, b)| a.dot(*b)).sum();
+    let norm = |f: &[DVec3]| f.iter().map(|a| a.length_squared()).sum::<f64>().sqrt();
+    let wide = face.iter().find(|p| p.shape == "eyeWideLeft").unwrap();
+    assert!((wide.similarity.cosine - dot / (norm(&ours) * norm(&theirs))).abs() < 1e-9);
+    // `faceunits` applies its rule to the report's own figures; `sculpt` still checks
+    // the AU pairs only, and `faceunits` is n/a without ARKit targets.
+    let failing = face
+        .iter()
+        .filter(|p| {
+            let f = &report.shapes.iter().find(|s| s.name == p.shape).unwrap().figures.surface;
+            let u = &report.references.iter().find(|u| u.name == p.unit).unwrap().figures.surface;
+            let s = &p.similarity;
+            s.cosine < 0.7
+                || !(0.67..=1.5).contains(&s.ratio)
+                || f.inverted_inner > u.inverted_inner
+                || f.crease_max_deg > u.crease_max_deg
+                || f.crease_p999_deg > u.crease_p999_deg
+        })
+        .count();
+    assert_eq!((report.gates[1].checked, report.gates[1].failures.len()), (52, failing));
+    let without = inspect::inspect(&l, &options(PairsFile::builtin(), gates)).unwrap();
+    assert_eq!(report.gates[0].checked, without.gates[0].checked);
+    assert!(without.pairs.iter().all(|p| !p.face_unit));
+    assert_eq!(without.gates[1].status, "n/a");
+}

@@ -7,6 +7,7 @@ The hm08 data is taken from the PyPI package ``anny==0.6.2`` (directory
   head.obj              head skin + eyes + teeth + tongue, quads, with UVs
   head.json             vertex groups, hm08 indices, mirror map, jaw weights, joints
   makehuman_units.json  the 34 caucasian expression units, remapped to head.obj
+  makehuman_faceunits.json  the Face Units pack's 52 ARKit shapes, remapped to head.obj
   LICENSE-hm08.md       verbatim copy of mpfb2/LICENSE.md (CC0 1.0)
   ORIGIN.md             provenance and regeneration note
 
@@ -45,6 +46,7 @@ import hashlib
 import json
 import math
 import os
+import posixpath
 import subprocess
 import sys
 import tempfile
@@ -76,6 +78,26 @@ UNIT_NAMES = [
     "mouth-retraction", "mouth-upward-retraction", "neck-platysma",
     "nose-compression", "nose-depression", "nose-left-dilatation",
     "nose-left-elevation", "nose-right-dilatation", "nose-right-elevation",
+]
+
+# MakeHuman's Face Units asset pack (Mika Suominen, CC0 1.0): the 52 ARKit
+# blendshapes sculpted on hm08, plain-text targets in decimetres; anny ships it
+# beside mpfb2, so its paths are relative to the mpfb2 dir like the others.
+FACEUNITS_DIR = "../faceunits01/targets/faceunits/"
+FACEUNIT_NAMES = [
+    "browDownLeft", "browDownRight", "browInnerUp", "browOuterUpLeft",
+    "browOuterUpRight", "cheekPuff", "cheekSquintLeft", "cheekSquintRight",
+    "eyeBlinkLeft", "eyeBlinkRight", "eyeLookDownLeft", "eyeLookDownRight",
+    "eyeLookInLeft", "eyeLookInRight", "eyeLookOutLeft", "eyeLookOutRight",
+    "eyeLookUpLeft", "eyeLookUpRight", "eyeSquintLeft", "eyeSquintRight",
+    "eyeWideLeft", "eyeWideRight", "jawForward", "jawLeft", "jawOpen", "jawRight",
+    "mouthClose", "mouthDimpleLeft", "mouthDimpleRight", "mouthFrownLeft",
+    "mouthFrownRight", "mouthFunnel", "mouthLeft", "mouthLowerDownLeft",
+    "mouthLowerDownRight", "mouthPressLeft", "mouthPressRight", "mouthPucker",
+    "mouthRight", "mouthRollLower", "mouthRollUpper", "mouthShrugLower",
+    "mouthShrugUpper", "mouthSmileLeft", "mouthSmileRight", "mouthStretchLeft",
+    "mouthStretchRight", "mouthUpperUpLeft", "mouthUpperUpRight", "noseSneerLeft",
+    "noseSneerRight", "tongueOut",
 ]
 
 BODY_GROUP = "body"
@@ -119,7 +141,7 @@ class Source:
 
     def read(self, rel):
         if self.zip is not None:
-            return self.zip.read(MPFB2 + rel)
+            return self.zip.read(posixpath.normpath(MPFB2 + rel))
         with open(os.path.join(self.dir, rel), "rb") as fh:
             return fh.read()
 
@@ -150,7 +172,7 @@ class Source:
         """Check data against the wheel's RECORD; True/False, None if no RECORD."""
         if self.record is None:
             return None
-        want = self.record.get(MPFB2 + rel)
+        want = self.record.get(posixpath.normpath(MPFB2 + rel))
         got = base64.urlsafe_b64encode(hashlib.sha256(data).digest()).rstrip(b"=")
         return want == got.decode("ascii")
 
@@ -419,7 +441,8 @@ def main():
         src, wheel_sha = open_source(args.anny, tmp)
         raw = {}
         for rel in [OBJ, VGROUPS, MIRROR, WEIGHTS, LICENSE] + \
-                [UNITS_DIR + n + ".target.gz" for n in UNIT_NAMES]:
+                [UNITS_DIR + n + ".target.gz" for n in UNIT_NAMES] + \
+                [FACEUNITS_DIR + n + ".target" for n in FACEUNIT_NAMES]:
             raw[rel] = src.read(rel)
         checks = [src.verify(rel, data) for rel, data in raw.items()]
         if src.record is None:
@@ -690,11 +713,18 @@ def main():
               newline="\n") as fh:
         fh.write(dump_json_lines(head))
 
-    with open(os.path.join(args.out, "makehuman_units.json"), "w",
-              encoding="utf-8", newline="\n") as fh:
-        fh.write("{\n" + ",\n".join(
-            "  %s: %s" % (json.dumps(k), json.dumps(units[k], separators=(",", ":")))
-            for k in sorted(units)) + "\n}\n")
+    faceunits = {}
+    for name in FACEUNIT_NAMES:
+        entries = parse_target(raw[FACEUNITS_DIR + name + ".target"].decode("utf-8"))
+        kept = sorted((new_of[v], dx, dy, dz) for v, dx, dy, dz in entries if v in new_of)
+        assert len({e[0] for e in kept}) == len(kept), name
+        faceunits[name] = [[i, r6(dx), r6(dy), r6(dz)] for i, dx, dy, dz in kept]
+        print("faceunit %-20s %5d of %5d entries on the head" % (name, len(kept), len(entries)))
+    for fn, table in [("makehuman_units.json", units), ("makehuman_faceunits.json", faceunits)]:
+        with open(os.path.join(args.out, fn), "w", encoding="utf-8", newline="\n") as fh:
+            fh.write("{\n" + ",\n".join(
+                "  %s: %s" % (json.dumps(k), json.dumps(table[k], separators=(",", ":")))
+                for k in sorted(table)) + "\n}\n")
 
     with open(os.path.join(args.out, "LICENSE-hm08.md"), "wb") as fh:
         fh.write(license_text)
@@ -706,10 +736,11 @@ def main():
            ranges[name][1])
         for (name, hmg), sel in zip(GROUPS, group_faces))
     hash_rows = "\n".join("| `%s` | `%s` |" % (rel, hashlib.sha256(data).hexdigest())
-                          for rel, data in sorted(raw.items()))
+                          for rel, data in sorted((posixpath.normpath(MPFB2 + r), d)
+                                                  for r, d in raw.items()))
     origin = """# Origin of the default head assets
 
-`head.obj`, `head.json` and `makehuman_units.json` are derived from the
+`head.obj`, `head.json`, `makehuman_units.json` and `makehuman_faceunits.json` are derived from the
 MakeHuman base mesh **hm08** and its data files, released as **CC0 1.0** (see
 `LICENSE-hm08.md`, a verbatim copy of the package's `mpfb2/LICENSE.md`).
 Copyright holders at the point of the release to CC0 (September 2020):
@@ -718,6 +749,11 @@ Copyright holders at the point of the release to CC0 (September 2020):
 The files were taken from the PyPI package `%(req)s` (NAVER's Anny body model,
 which ships MakeHuman/MPFB2 data under `anny/data/mpfb2/`), wheel
 `%(wheel)s`, sha256 `%(wsha)s`.
+`makehuman_faceunits.json` comes from **MakeHuman's Face Units asset pack** by Mika
+Suominen (the 52 ARKit blendshapes sculpted on hm08), which the same wheel ships
+under `anny/data/faceunits01/` and whose licence its METADATA gives as **CC0 1.0**
+("Facial actions of *Anny* rely on Face Units asset pack by Mika Suominen, licensed
+under the CC0 1.0 Universal License").
 The jaw skinning weights come from Anny's `rigs/standard/weights.default.json`
 ("Anny default skinning weights, symmetrized and island-free", Copyright (C)
 2025 NAVER Corp., licence CC0).
@@ -768,6 +804,9 @@ The output is deterministic (byte-identical on every run).
 * `makehuman_units.json`: the %(nunits)d expression units of
   `targets/expression/units/caucasian/`, remapped to head.obj indices (entries
   outside the head dropped), displacements in decimetres, rounded to 6 decimals.
+* `makehuman_faceunits.json`: the %(nfaceunits)d shapes of the Face Units pack
+  (`anny/data/faceunits01/targets/faceunits/`, named as ARKit names them), remapped
+  the same way; `facebake inspect` compares the ARKit set with them.
 
 | group | source | vertices | faces | head.obj range |
 |---|---|---|---|---|
@@ -776,7 +815,7 @@ The output is deterministic (byte-identical on every run).
 
 ## Input files (sha256)
 
-| file (under `anny/data/mpfb2/`) | sha256 |
+| file in the wheel | sha256 |
 |---|---|
 %(hashes)s
 """ % {
@@ -795,14 +834,14 @@ The output is deterministic (byte-identical on every run).
              "  * no body vertex with jaw weight > 0"] +
             ["  * %d body vertices moved by `%s` (max |d| %.4f dm)" % (n, k, m)
              for k, (n, m) in sorted(below_cut.items())]),
-        "nloop": len(cut_order), "nunits": len(UNIT_NAMES), "groups": group_rows,
+        "nloop": len(cut_order), "nunits": len(UNIT_NAMES), "nfaceunits": len(FACEUNIT_NAMES), "groups": group_rows,
         "nv": nv, "nf": sum(len(s) for s in group_faces), "hashes": hash_rows,
     }
     with open(os.path.join(args.out, "ORIGIN.md"), "w", encoding="utf-8",
               newline="\n") as fh:
         fh.write(origin)
 
-    for fn in ["head.obj", "head.json", "makehuman_units.json", "LICENSE-hm08.md",
+    for fn in ["head.obj", "head.json", "makehuman_units.json", "makehuman_faceunits.json", "LICENSE-hm08.md",
                "ORIGIN.md"]:
         p = os.path.join(args.out, fn)
         print("wrote %-22s %9d bytes  sha256 %s" % (fn, os.path.getsize(p),

@@ -9,7 +9,7 @@ use crate::bake::keys::Interpolation;
 use crate::error::{Error, Result};
 use crate::input::Inputs;
 use crate::inspect::sculpt::PairsFile;
-use crate::inspect::{self, Gate, InspectOptions, Report, ShapeReport};
+use crate::inspect::{self, Gate, InspectOptions, Report, ShapeReport, FACE_UNITS};
 
 #[derive(Args, Debug)]
 pub struct InspectArgs {
@@ -23,7 +23,8 @@ pub struct InspectArgs {
     #[arg(long, value_name = "TOML")]
     pub pairs: Option<PathBuf>,
     /// Gates to check: `all`, `none` or a list of visible, inner, crease, sculpt,
-    /// blink, corners, neck. Exit 1 when one fails.
+    /// blink, corners, neck, faceunits (the ARKit targets against MakeHuman's Face
+    /// Units pack; n/a without `--sets arkit`). Exit 1 when one fails.
     #[arg(long, default_value = "all", value_delimiter = ',', value_parser = parse_gate)]
     pub gates: Vec<GateChoice>,
     /// Also write the whole report as JSON to this file.
@@ -50,9 +51,9 @@ fn parse_gate(s: &str) -> std::result::Result<GateChoice, String> {
     match s {
         "all" => Ok(GateChoice::All),
         "none" => Ok(GateChoice::None),
-        _ => Gate::from_str(s, true)
-            .map(GateChoice::One)
-            .map_err(|_| format!("`{s}`: expected all, none or visible, inner, crease, sculpt, blink, corners, neck")),
+        _ => Gate::from_str(s, true).map(GateChoice::One).map_err(|_| {
+            format!("`{s}`: expected all, none or visible, inner, crease, sculpt, blink, corners, neck, faceunits")
+        }),
     }
 }
 
@@ -210,15 +211,24 @@ pub fn print(r: &Report, all: bool) {
         crate::say!("  … {hidden} more shapes (--all prints them)");
     }
     crate::say!("{units}");
-    if !r.references.is_empty() {
-        crate::say!("\nReference: MakeHuman's sculpted units, measured the same way:");
-        crate::say!("{header}");
-        for s in &r.references {
-            crate::say!("{}", line(s));
+    for (face, title) in
+        [(false, "MakeHuman's sculpted units"), (true, "MakeHuman's Face Units pack (the ARKit shapes)")]
+    {
+        let references: Vec<_> = r.references.iter().filter(|u| (u.kind == FACE_UNITS) == face).collect();
+        if !references.is_empty() {
+            crate::say!("\nReference: {title}, measured the same way:");
+            crate::say!("{header}");
+            for s in references {
+                crate::say!("{}", line(s));
+            }
         }
     }
-    if !r.pairs.is_empty() {
-        crate::say!("\nAgainst the sculpted units (cosine = overlap × direction; ratio = RMS ours / sculpt):");
+    for (face, title) in [(false, "the sculpted units"), (true, "the Face Units pack (ARKit targets)")] {
+        let pairs: Vec<_> = r.pairs.iter().filter(|p| p.face_unit == face).collect();
+        if pairs.is_empty() {
+            continue;
+        }
+        crate::say!("\nAgainst {title} (cosine = overlap × direction; ratio = RMS ours / sculpt):");
         crate::say!(
             "{:<44} {:<30} {:>7} {:>7} {:>9} {:>6}",
             "shape",
@@ -228,7 +238,7 @@ pub fn print(r: &Report, all: bool) {
             "direction",
             "ratio"
         );
-        for p in &r.pairs {
+        for p in pairs {
             let s = &p.similarity;
             crate::say!(
                 "{:<44} {:<30} {:>7.2} {:>7.2} {:>9.2} {:>6.2}",
@@ -253,7 +263,7 @@ pub fn print(r: &Report, all: bool) {
         crate::say!("\nGates:");
         for g in &r.gates {
             crate::say!(
-                "  {:<8} {:<4} {} checks, {} failing — {}",
+                "  {:<9} {:<4} {} checks, {} failing — {}",
                 g.gate.name(),
                 g.status,
                 g.checked,

@@ -51,12 +51,25 @@ pub enum Gate {
     Corners,
     /// The neck boundary is smooth (turns ≤ 30°, steps out of its plane ≤ 1.5 mm).
     Neck,
+    /// Every ARKit target against the Face Units pack's shape of its name: cosine ≥
+    /// 0.7, ratio 0.67–1.5, inner inversions and creases no more than the sculpt's.
+    #[value(name = "faceunits")]
+    #[serde(rename = "faceunits")]
+    FaceUnits,
 }
 
 impl Gate {
     /// Every gate.
-    pub const ALL: [Gate; 7] =
-        [Gate::Visible, Gate::Inner, Gate::Crease, Gate::Sculpt, Gate::Blink, Gate::Corners, Gate::Neck];
+    pub const ALL: [Gate; 8] = [
+        Gate::Visible,
+        Gate::Inner,
+        Gate::Crease,
+        Gate::Sculpt,
+        Gate::Blink,
+        Gate::Corners,
+        Gate::Neck,
+        Gate::FaceUnits,
+    ];
 
     /// Lower-case name.
     pub fn name(self) -> &'static str {
@@ -68,6 +81,7 @@ impl Gate {
             Gate::Blink => "blink",
             Gate::Corners => "corners",
             Gate::Neck => "neck",
+            Gate::FaceUnits => "faceunits",
         }
     }
 }
@@ -129,6 +143,11 @@ pub struct Figures {
 
 /// The `kind` of a reference that sums a left and a right sculpted unit.
 pub const BOTH_SIDES: &str = "sculpt, left + right";
+
+/// The `kind` of a reference from MakeHuman's Face Units pack (an ARKit shape; a
+/// corrective's reference adds its base's). It is the reference of its own pair
+/// only, not of a region.
+pub const FACE_UNITS: &str = "Face Units sculpt";
 
 /// The region of edges that no sculpted unit moves.
 pub const OTHER_REGION: &str = "other";
@@ -228,6 +247,9 @@ pub struct PairReport {
     pub unit: String,
     /// The region.
     pub region: String,
+    /// Whether the unit is the Face Units pack's (an ARKit target's pair, gated by
+    /// `faceunits`), not an expression unit (gated by `sculpt`).
+    pub face_unit: bool,
     /// The figures.
     #[serde(flatten)]
     pub similarity: Similarity,
@@ -475,6 +497,8 @@ struct ResolvedPair {
     region: String,
     /// Whether the shape is an Action Unit (not the fallback muscle).
     is_au: bool,
+    /// Whether the unit is the Face Units pack's.
+    face_unit: bool,
 }
 
 /// The pairs of `pairs` resolved against the tables and the targets `all`.
@@ -504,12 +528,13 @@ fn resolve_pairs(l: &Loaded, all: &[(String, targets::TargetSet, Pose)], pairs: 
                         unit,
                         region: spec.region.clone(),
                         is_au,
+                        face_unit: false,
                     });
                 }
             }
         } else if let Some((n, _, p)) = both {
             let (shape, pose, unit, region) = (n.clone(), p.clone(), spec.unit.clone(), spec.region.clone());
-            out.push(ResolvedPair { shape, pose, unit, region, is_au });
+            out.push(ResolvedPair { shape, pose, unit, region, is_au, face_unit: false });
         } else if let (Some((ln, _, lp)), Some((_, _, rp))) = (left, right) {
             let sum = lp.plus(rp);
             let name = format!("{}_LR", ln.trim_end_matches("_L"));
@@ -519,6 +544,7 @@ fn resolve_pairs(l: &Loaded, all: &[(String, targets::TargetSet, Pose)], pairs: 
                 unit: spec.unit.clone(),
                 region: spec.region.clone(),
                 is_au,
+                face_unit: false,
             });
         }
     }
@@ -542,7 +568,7 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
         &[targets::TargetSet::Muscles, targets::TargetSet::Facs, targets::TargetSet::Expressions],
         baked.jaw,
     )?;
-    let pairs = resolve_pairs(l, &all, &o.pairs);
+    let mut pairs = resolve_pairs(l, &all, &o.pairs);
 
     let mut planned: Vec<Planned> = Vec::new();
     let mut push = |name: &str, kind: &str, pose: &Pose| {
@@ -551,11 +577,15 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
         }
     };
     let selected = targets::plan(model, facs, &o.settings.sets, baked.jaw)?;
+    let mut bases: BTreeMap<&str, &str> = BTreeMap::new();
     for (name, set, pose) in &selected {
         // A corrective is judged where it is used: on top of its base.
         let base = set.recipes().and_then(|t| t.shapes.into_iter().find(|s| &s.name == name)).and_then(|s| s.with);
         match base.and_then(|b| selected.iter().find(|(n, _, _)| *n == b)) {
-            Some((_, _, base)) => push(name, set.name(), &pose.plus(base)),
+            Some((base, _, base_pose)) => {
+                bases.insert(name, base);
+                push(name, set.name(), &pose.plus(base_pose))
+            }
             None => push(name, set.name(), pose),
         }
     }
@@ -567,6 +597,38 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
     }
     for e in &facs.emotions {
         push(&format!("EMO_{}", e.id), "emotion", &PoseBuilder::new(model, facs).emotion(&e.id, 1.0)?.build());
+    }
+    // The ARKit targets and the Face Units pack's shapes of the same name: each pair
+    // judged where the target is used, a corrective (mouthClose) on top of its base
+    // against the sum of the two sculpts.
+    let arkit: Vec<&str> =
+        selected.iter().filter(|(_, set, _)| *set == targets::TargetSet::Arkit).map(|(n, _, _)| n.as_str()).collect();
+    let face_units = match (&units, arkit.is_empty()) {
+        (Some(_), false) => sculpt::face_units_on(mesh, &o.pairs).unwrap_or_default(),
+        _ => Vec::new(),
+    };
+    let sculpted = |name: &str| face_units.iter().find(|u| u.name == name);
+    let mut face_references: Vec<Unit> = Vec::new();
+    for name in arkit {
+        let Some(unit) = sculpted(name) else { continue };
+        let reference = match bases.get(name).and_then(|b| sculpted(b)) {
+            Some(base) => Unit {
+                name: format!("{} + {}", unit.name, base.name),
+                region: unit.region.clone(),
+                displacement: unit.displacement.iter().zip(&base.displacement).map(|(a, b)| *a + *b).collect(),
+            },
+            None => unit.clone(),
+        };
+        let pose = planned.iter().find(|p| p.name == name).map(|p| p.pose.clone()).expect("every target is planned");
+        pairs.push(ResolvedPair {
+            shape: name.to_string(),
+            pose,
+            unit: reference.name.clone(),
+            region: reference.region.clone().unwrap_or_else(|| OTHER_REGION.to_string()),
+            is_au: false,
+            face_unit: true,
+        });
+        face_references.push(reference);
     }
 
     let measured: Vec<Figures> = planned.par_iter().map(|p| geo.measure(rest, &model.displacements(&p.pose))).collect();
@@ -627,6 +689,7 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
         .iter()
         .map(|u| (*u, "sculpt"))
         .chain(both.iter().map(|u| (u, BOTH_SIDES)))
+        .chain(face_references.iter().map(|u| (u, FACE_UNITS)))
         .collect::<Vec<_>>()
         .par_iter()
         .map(|&(u, kind)| ShapeReport {
@@ -643,11 +706,12 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
         Some(us) => pairs
             .iter()
             .filter_map(|p| {
-                let u = us.iter().find(|u| u.name == p.unit)?;
+                let u = us.iter().chain(&face_references).find(|u| u.name == p.unit)?;
                 Some(PairReport {
                     shape: p.shape.clone(),
                     unit: p.unit.clone(),
                     region: p.region.clone(),
+                    face_unit: p.face_unit,
                     similarity: sculpt::compare(&model.displacements(&p.pose), &u.displacement),
                 })
             })
@@ -710,11 +774,18 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
             .iter()
             .filter(|u| s.region.is_none() || u.region == s.region)
             .filter(|u| u.kind != BOTH_SIDES || s.figures.bilateral)
+            .filter(|u| u.kind != FACE_UNITS)
             .collect()
     };
+    // An expression unit paired with the shape (a Face Unit is `faceunits`' reference).
     let paired_unit = |name: &str| {
-        r.pairs.iter().find(|p| p.shape == name).and_then(|p| r.references.iter().find(|u| u.name == p.unit))
+        r.pairs
+            .iter()
+            .find(|p| p.shape == name && !p.face_unit)
+            .and_then(|p| r.references.iter().find(|u| u.name == p.unit))
     };
+    let outside_similarity =
+        |s: &Similarity| s.cosine < limits::COSINE || !(limits::RATIO.0..=limits::RATIO.1).contains(&s.ratio);
     let note = match gate {
         Gate::Visible => {
             for s in &r.shapes {
@@ -772,10 +843,10 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
             "crease max and p99.9 ≤ the paired unit's, else the largest of the region's units".to_string()
         }
         Gate::Sculpt => {
-            for p in &r.pairs {
+            for p in r.pairs.iter().filter(|p| !p.face_unit) {
                 checked += 1;
                 let s = &p.similarity;
-                if s.cosine < limits::COSINE || !(limits::RATIO.0..=limits::RATIO.1).contains(&s.ratio) {
+                if outside_similarity(s) {
                     failures.push((
                         limits::COSINE - s.cosine,
                         format!(
@@ -792,6 +863,34 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
                 }
             }
             "every AU–unit pair: cosine ≥ 0.7, magnitude ratio 0.67–1.5".to_string()
+        }
+        Gate::FaceUnits => {
+            for p in r.pairs.iter().filter(|p| p.face_unit) {
+                let (Some(ours), Some(unit)) =
+                    (r.shapes.iter().find(|s| s.name == p.shape), r.references.iter().find(|u| u.name == p.unit))
+                else {
+                    continue;
+                };
+                checked += 1;
+                let (s, f, u) = (&p.similarity, &ours.figures.surface, &unit.figures.surface);
+                let mut why = Vec::new();
+                if outside_similarity(s) {
+                    why.push(format!("cosine {:.3}, ratio {:.2}", s.cosine, s.ratio));
+                }
+                if f.inverted_inner > u.inverted_inner {
+                    why.push(format!("{} inverted inner triangles (sculpt {})", f.inverted_inner, u.inverted_inner));
+                }
+                if f.crease_max_deg > u.crease_max_deg || f.crease_p999_deg > u.crease_p999_deg {
+                    why.push(format!(
+                        "crease max {:.1}° p99.9 {:.1}° (sculpt {:.1}°, {:.1}°)",
+                        f.crease_max_deg, f.crease_p999_deg, u.crease_max_deg, u.crease_p999_deg
+                    ));
+                }
+                if !why.is_empty() {
+                    failures.push((limits::COSINE - s.cosine, format!("{} ~ {}: {}", p.shape, p.unit, why.join("; "))));
+                }
+            }
+            "every ARKit target ~ the Face Units pack's shape: cosine ≥ 0.7, ratio 0.67–1.5, inner inversions and crease max, p99.9 ≤ the sculpt's".to_string()
         }
         Gate::Blink => {
             for s in r.shapes.iter().filter(|s| blink.contains(&s.name)) {
@@ -853,9 +952,10 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
         }
     };
     let why = match gate {
-        Gate::Inner | Gate::Crease | Gate::Sculpt if !r.anatomy.sculpt => {
+        Gate::Inner | Gate::Crease | Gate::Sculpt | Gate::FaceUnits if !r.anatomy.sculpt => {
             "the sculpted units apply only to the built-in head's vertices"
         }
+        Gate::FaceUnits => "no ARKit target (`--sets arkit`)",
         Gate::Corners if r.anatomy.eyes.is_empty() => "the mesh has no eye_L/eye_R part",
         Gate::Neck => "the skin has no open boundary",
         _ => "nothing to check",

@@ -1,6 +1,8 @@
 //! Comparison with MakeHuman's artist-sculpted expression units
 //! (`assets/makehuman_units.json`, hm08 vertices of the built-in head, decimetres)
-//! through the pairs and regions of `assets/sculpt_pairs.toml`.
+//! through the pairs and regions of `assets/sculpt_pairs.toml`, and with MakeHuman's
+//! Face Units pack (`assets/makehuman_faceunits.json`: the 52 ARKit shapes sculpted
+//! on the same vertices), each paired with the ARKit target of its name.
 
 use std::collections::BTreeMap;
 
@@ -12,6 +14,8 @@ use crate::input::mesh::Mesh;
 
 /// The sculpted units, `assets/makehuman_units.json`.
 pub const UNITS_JSON: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/makehuman_units.json"));
+/// The Face Units pack's ARKit shapes, `assets/makehuman_faceunits.json`.
+pub const FACE_UNITS_JSON: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/makehuman_faceunits.json"));
 /// The pairs and regions, `assets/sculpt_pairs.toml`.
 pub const PAIRS_TOML: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/sculpt_pairs.toml"));
 /// Units moving a vertex less than this (metres) do not give it their region.
@@ -87,9 +91,20 @@ pub struct Unit {
     pub displacement: Vec<DVec3>,
 }
 
-/// Loads the units onto `mesh`; `None` when the mesh is not the built-in head's
-/// vertex layout (same vertex count, rest positions within 0.01 mm).
+/// Loads the expression units onto `mesh`; `None` when the mesh is not the built-in
+/// head's vertex layout (same vertex count, rest positions within 0.01 mm).
 pub fn units_on(mesh: &Mesh, pairs: &PairsFile) -> Option<Vec<Unit>> {
+    pack_on(UNITS_JSON, mesh, pairs)
+}
+
+/// Loads the Face Units pack onto `mesh`, as [`units_on`].
+pub fn face_units_on(mesh: &Mesh, pairs: &PairsFile) -> Option<Vec<Unit>> {
+    pack_on(FACE_UNITS_JSON, mesh, pairs)
+}
+
+/// The sculpts of a built-in pack (`{name: [[head vertex, dx, dy, dz], …]}`,
+/// decimetres) on `mesh`, when it is the built-in head's layout.
+fn pack_on(json: &str, mesh: &Mesh, pairs: &PairsFile) -> Option<Vec<Unit>> {
     let head = Mesh::builtin_head();
     if head.positions.len() != mesh.positions.len()
         || head.positions.iter().zip(&mesh.positions).any(|(a, b)| (*a * head.unit_m).distance(*b * mesh.unit_m) > 1e-5)
@@ -97,7 +112,7 @@ pub fn units_on(mesh: &Mesh, pairs: &PairsFile) -> Option<Vec<Unit>> {
         return None;
     }
     let raw: BTreeMap<String, Vec<(u32, f64, f64, f64)>> =
-        serde_json::from_str(UNITS_JSON).expect("built-in makehuman_units.json is valid");
+        serde_json::from_str(json).expect("a built-in sculpt pack is valid");
     let scale = head.unit_m / mesh.unit_m;
     Some(
         raw.into_iter()
@@ -175,6 +190,21 @@ mod tests {
         assert_eq!(p.region_of("mouth-compression"), Some("mouth"));
         assert_eq!(p.region_of("eyebrows-left-down"), Some("brows"));
         assert_eq!(p.region_of("eye-left-slit"), Some("eyes"));
+        // The Face Units pack's names: "eyebrows-…" stays a brow, not an eye.
+        for (unit, region) in [
+            ("browDownLeft", "brows"),
+            ("eyeBlinkLeft", "eyes"),
+            ("cheekSquintRight", "eyes"),
+            ("noseSneerLeft", "nose"),
+            ("mouthSmileLeft", "mouth"),
+            ("cheekPuff", "mouth"),
+            ("mouthClose", "jaw"),
+            ("jawOpen", "jaw"),
+            ("tongueOut", "jaw"),
+        ] {
+            assert_eq!(p.region_of(unit), Some(region), "{unit}");
+        }
+        assert_eq!(p.region_of("eyebrows-right-up"), Some("brows"));
     }
 
     #[test]
