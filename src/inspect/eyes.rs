@@ -132,7 +132,7 @@ impl Eye {
                     continue;
                 }
                 for y in y0..=y1 {
-                    let Some(z) = super::surface::depth_at(a, b, c, area, px, y as f64 + 0.5) else {
+                    let Some(z) = crate::render::ortho::depth_at(a, b, c, area, px, y as f64 + 0.5) else {
                         continue;
                     };
                     let k = i * n + y;

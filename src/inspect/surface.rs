@@ -248,22 +248,6 @@ pub fn percentile_rank(n: usize, q: f64) -> usize {
     ((q * n as f64).ceil() as usize).clamp(1, n) - 1
 }
 
-/// Directions the rest mesh is looked at from to find the visible skin: the 26
-/// neighbours of a cube's centre (faces, edges and corners).
-fn view_directions() -> Vec<DVec3> {
-    let mut out = Vec::new();
-    for x in -1..=1 {
-        for y in -1..=1 {
-            for z in -1..=1 {
-                if (x, y, z) != (0, 0, 0) {
-                    out.push(DVec3::new(x as f64, y as f64, z as f64).normalize());
-                }
-            }
-        }
-    }
-    out
-}
-
 /// Pixels per side of each visibility view.
 const VIEW_PIXELS: usize = 512;
 /// A triangle is visible when it wins at least this many pixels of some view.
@@ -280,6 +264,7 @@ const VISIBLE_PIXELS: usize = 2;
 /// wound either way; on a mesh without the occluding parts, rims that touch nothing
 /// count as visible.
 pub fn classify_hidden(mesh: &Mesh, skin: &[[u32; 3]]) -> Vec<bool> {
+    use crate::render::ortho::{cube_directions, OrthoView};
     use rayon::prelude::*;
     let p = &mesh.positions;
     // Skin triangles first so ids < skin.len() are skin.
@@ -307,43 +292,10 @@ pub fn classify_hidden(mesh: &Mesh, skin: &[[u32; 3]]) -> Vec<bool> {
             outward * (b - a).cross(c - a)
         })
         .collect();
-    let seen: Vec<Vec<usize>> = view_directions()
+    let seen: Vec<Vec<usize>> = cube_directions()
         .par_iter()
         .map(|&dir| {
-            let up = if dir.y.abs() > 0.9 { DVec3::Z } else { DVec3::Y };
-            let right = up.cross(dir).normalize();
-            let up = dir.cross(right);
-            let n = VIEW_PIXELS;
-            let scale = n as f64 / (2.0 * radius);
-            let project = |q: DVec3| {
-                let r = q - centre;
-                (r.dot(right) * scale + n as f64 / 2.0, r.dot(up) * scale + n as f64 / 2.0, r.dot(dir))
-            };
-            let mut depth = vec![f64::NEG_INFINITY; n * n];
-            let mut owner = vec![u32::MAX; n * n];
-            for (id, t) in tris.iter().enumerate() {
-                let [a, b, c] = t.map(|i| project(p[i as usize]));
-                let area = (b.0 - a.0) * (c.1 - a.1) - (b.1 - a.1) * (c.0 - a.0);
-                if area.abs() < 1e-12 {
-                    continue;
-                }
-                let x0 = a.0.min(b.0).min(c.0).floor().max(0.0) as usize;
-                let x1 = (a.0.max(b.0).max(c.0).ceil() as usize).min(n - 1);
-                let y0 = a.1.min(b.1).min(c.1).floor().max(0.0) as usize;
-                let y1 = (a.1.max(b.1).max(c.1).ceil() as usize).min(n - 1);
-                for y in y0..=y1 {
-                    for x in x0..=x1 {
-                        let Some(z) = depth_at(a, b, c, area, x as f64 + 0.5, y as f64 + 0.5) else {
-                            continue;
-                        };
-                        let k = y * n + x;
-                        if z > depth[k] {
-                            depth[k] = z;
-                            owner[k] = id as u32;
-                        }
-                    }
-                }
-            }
+            let owner = OrthoView::new(dir, centre, radius, VIEW_PIXELS).rasterize(p, &tris).owner;
             // A pixel counts for the skin triangle that owns it only when the triangle
             // faces the view: skin seen from behind (the mouth's floor through the
             // open neck) is not visible skin.
@@ -362,22 +314,6 @@ pub fn classify_hidden(mesh: &Mesh, skin: &[[u32; 3]]) -> Vec<bool> {
 
 fn is_skin(mesh: &Mesh, v: u32) -> bool {
     mesh.group("skin").is_none_or(|g| g.vertices.contains(&v))
-}
-
-/// The depth at pixel centre (px, py) of the screen triangle a, b, c (x, y, z; twice
-/// its signed area `area`), or `None` outside it.
-pub(crate) fn depth_at(
-    a: (f64, f64, f64),
-    b: (f64, f64, f64),
-    c: (f64, f64, f64),
-    area: f64,
-    px: f64,
-    py: f64,
-) -> Option<f64> {
-    let w0 = ((b.0 - px) * (c.1 - py) - (b.1 - py) * (c.0 - px)) / area;
-    let w1 = ((c.0 - px) * (a.1 - py) - (c.1 - py) * (a.0 - px)) / area;
-    let w2 = 1.0 - w0 - w1;
-    (w0 >= 0.0 && w1 >= 0.0 && w2 >= 0.0).then_some(w0 * a.2 + w1 * b.2 + w2 * c.2)
 }
 
 #[cfg(test)]

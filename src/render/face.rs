@@ -4,6 +4,7 @@
 use glam::{DVec3, Vec3};
 
 use crate::input::mesh::Mesh;
+use crate::render::ortho::occluded_colors;
 use crate::render::{draw, Camera, Image, RenderMesh, View};
 
 const HEAT: [f32; 3] = [0.95, 0.05, 0.02];
@@ -30,9 +31,18 @@ pub enum Framing {
 }
 
 /// Renders one mesh in several poses with a fixed camera.
+/// A pose's vertices, normals and shaded albedo.
+struct Posed {
+    points: Vec<Vec3>,
+    normals: Vec<Vec3>,
+    colors: Vec<[f32; 3]>,
+}
+
 pub struct FacePreview<'a> {
     mesh: &'a Mesh,
     colors: Vec<[f32; 3]>,
+    /// The eyeballs' vertices (no ambient occlusion).
+    eyes: Vec<bool>,
     triangles: Vec<[u32; 3]>,
     /// Rest points each [`Framing`] fits, in the order Face, Eyes, Mouth.
     frames: [Vec<Vec3>; 3],
@@ -71,7 +81,8 @@ impl<'a> FacePreview<'a> {
             pick(&|p| (p.y - eye.1).abs() <= 0.035 * h && (p.x - eye.0).abs() <= 0.07 * h),
             pick(&|p| (p.y - mouth.1).abs() <= 0.06 * h && (p.x - mouth.0).abs() <= 0.10 * h),
         ];
-        FacePreview { mesh, colors, triangles: mesh.triangles(), frames }
+        let eyes = crate::write::palette::eye_vertices(mesh);
+        FacePreview { mesh, colors, eyes, triangles: mesh.triangles(), frames }
     }
 
     /// Renders `positions` from `view` into a `size` × `size` image. With `heat`,
@@ -91,10 +102,26 @@ impl<'a> FacePreview<'a> {
         height: u32,
         heat: bool,
     ) -> Image {
+        self.shoot(&self.posed(positions, heat), view, framing, width, height)
+    }
+
+    /// `positions` ready to draw from any view: normals, and colours (the heat tint
+    /// with `heat`) darkened by ambient occlusion.
+    fn posed(&self, positions: &[DVec3], heat: bool) -> Posed {
         let normals: Vec<Vec3> = self.mesh.vertex_normals(positions).iter().map(|n| n.as_vec3()).collect();
         let points: Vec<Vec3> = positions.iter().map(|p| p.as_vec3()).collect();
-        let colors = if heat { self.heat_colors(positions) } else { self.colors.clone() };
-        let mesh = RenderMesh { positions: &points, normals: &normals, colors: &colors, triangles: &self.triangles };
+        let albedo = if heat { self.heat_colors(positions) } else { self.colors.clone() };
+        let colors = occluded_colors(&points, &normals, &self.triangles, &albedo, &self.eyes);
+        Posed { points, normals, colors }
+    }
+
+    fn shoot(&self, posed: &Posed, view: View, framing: Framing, width: u32, height: u32) -> Image {
+        let mesh = RenderMesh {
+            positions: &posed.points,
+            normals: &posed.normals,
+            colors: &posed.colors,
+            triangles: &self.triangles,
+        };
         let camera = Camera::framing_points(view, &self.frames[framing as usize], width, height);
         let mut image = Image::new(width, height, BACKGROUND);
         draw(&mut image, &mesh, &camera);
@@ -132,9 +159,10 @@ impl<'a> FacePreview<'a> {
     }
 
     fn strip(&self, positions: &[DVec3], shots: &[(View, Framing)], width: u32, height: u32, heat: bool) -> Image {
+        let posed = self.posed(positions, heat);
         let mut all = Image::new(width * shots.len() as u32, height, BACKGROUND);
         for (i, &(view, framing)) in shots.iter().enumerate() {
-            all.blit(&self.render_framed(positions, view, framing, width, height, heat), i as u32 * width, 0);
+            all.blit(&self.shoot(&posed, view, framing, width, height), i as u32 * width, 0);
         }
         all
     }

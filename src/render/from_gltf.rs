@@ -11,6 +11,7 @@ use glam::{DVec3, Vec3};
 use crate::bake::targets::Target;
 use crate::input::mesh::Mesh;
 use crate::render::face::{face_frame, BACKGROUND};
+use crate::render::ortho::occluded_colors;
 use crate::render::{draw, Camera, Image, RenderMesh, View};
 use crate::validate::read::Imported;
 use crate::write::palette::Part;
@@ -20,6 +21,8 @@ pub struct BlendFace {
     positions: Vec<Vec3>,
     normals: Vec<Vec3>,
     colors: Vec<[f32; 3]>,
+    /// The eyeballs' vertices (no ambient occlusion).
+    eyes: Vec<bool>,
     triangles: Vec<[u32; 3]>,
     /// Per target: position and normal deltas per vertex.
     deltas: Vec<(Vec<Vec3>, Vec<Vec3>)>,
@@ -47,6 +50,7 @@ impl BlendFace {
             } else {
                 f.colors.extend(std::iter::repeat_n(albedo, p.base.len()));
             }
+            f.eyes.extend(std::iter::repeat_n(Part::of_group(&p.group) == Part::Eye, p.base.len()));
             f.triangles.extend(p.triangles.iter().map(|t| t.map(|i| i + offset)));
             for (d, t) in f.deltas.iter_mut().zip(&p.targets) {
                 let (dp, dn) = t.dense(p.base.len());
@@ -74,6 +78,7 @@ impl BlendFace {
         f.positions = mesh.positions.iter().map(|p| p.as_vec3()).collect();
         f.normals = rest_normals.iter().map(|n| n.as_vec3()).collect();
         f.colors = crate::write::palette::vertex_albedo(mesh);
+        f.eyes = crate::write::palette::eye_vertices(mesh);
         f.triangles = mesh.triangles();
         f.deltas = targets
             .iter()
@@ -95,6 +100,7 @@ impl BlendFace {
             positions: Vec::new(),
             normals: Vec::new(),
             colors: Vec::new(),
+            eyes: Vec::new(),
             triangles: Vec::new(),
             deltas: vec![(Vec::new(), Vec::new()); width],
             frame: Vec::new(),
@@ -132,8 +138,8 @@ impl BlendFace {
     /// Renders `weights` from `view` into a `size` × `size` image framed on the face at rest.
     pub fn render(&self, weights: &[f64], view: View, size: u32) -> Image {
         let (positions, normals) = self.blend(weights);
-        let mesh =
-            RenderMesh { positions: &positions, normals: &normals, colors: &self.colors, triangles: &self.triangles };
+        let colors = occluded_colors(&positions, &normals, &self.triangles, &self.colors, &self.eyes);
+        let mesh = RenderMesh { positions: &positions, normals: &normals, colors: &colors, triangles: &self.triangles };
         let camera = Camera::framing_points(view, &self.frame, size, size);
         let mut image = Image::new(size, size, BACKGROUND);
         draw(&mut image, &mesh, &camera);

@@ -23,6 +23,7 @@ mod face;
 mod font;
 pub mod from_gltf;
 mod image;
+pub mod ortho;
 mod raster;
 mod sheet;
 

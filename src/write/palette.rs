@@ -87,6 +87,16 @@ pub fn vertex_albedo(mesh: &Mesh) -> Vec<[f32; 3]> {
     colors
 }
 
+/// Per vertex of `mesh`, whether it is an eyeball's (`eye_L`, `eye_R`): the
+/// previews leave the eyes out of ambient occlusion.
+pub fn eye_vertices(mesh: &Mesh) -> Vec<bool> {
+    let mut eyes = vec![false; mesh.positions.len()];
+    for g in mesh.groups.iter().filter(|g| Part::of_group(&g.name) == Part::Eye) {
+        eyes[g.vertices.start as usize..g.vertices.end as usize].fill(true);
+    }
+    eyes
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
