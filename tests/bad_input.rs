@@ -342,16 +342,18 @@ fn action_unit_additions_name_their_field() {
         bad_rig(name, last, &format!("{last}\n\n[[action_unit]]\n{table}\n"), expect)
     };
     add(
-        "au_missing",
-        "au = 99\nadd = { orbicularis_oculi_upper = 0.2 }",
-        &["action_unit[0] (AU99)", "no such Action Unit"],
-    );
-    add(
         "au_unplaced",
         "au = 7\nadd = { mentalis = 0.2 }",
-        &["action_unit[0] (AU7).add", "`mentalis` is not a muscle this rig places"],
+        &["action_unit[0] (AU7).add.mentalis", "not a muscle this rig places"],
     );
-    add("au_mid", "au = 7\nadd = { orbicularis_oris = 0.2 }", &["AU7", "`orbicularis_oris` is a mid-plane muscle"]);
+    add("au_jaw", "au = 7\nadd = { jaw = 2.0 }", &["action_unit[0] (AU7).add.jaw", "only muscles"]);
+    add("au_mid", "au = 7\nadd = { orbicularis_oris = 0.2 }", &["AU7).add.orbicularis_oris", "a mid-plane muscle"]);
+    // Each rate within ±10, and its sum with the tables' (AU45's upper lid: 1.0) too.
+    add(
+        "au_sum",
+        "au = 45\nadd = { orbicularis_oculi_upper = 9.5 }",
+        &["(AU45).add.orbicularis_oculi_upper", "at 10.5"],
+    );
     add(
         "au_huge",
         "au = 7\nadd = { orbicularis_oculi_upper = 1e9 }",
@@ -360,4 +362,9 @@ fn action_unit_additions_name_their_field() {
     add("au_field", "au = 7\nadd = { orbicularis_oculi_upper = 0.2 }\nwhy = \"x\"", &["unknown field `why`"]);
     let twice = "au = 7\nadd = { orbicularis_oculi_upper = 0.2 }\n\n[[action_unit]]\nau = 7\nadd = { orbicularis_oculi_upper = 0.1 }";
     add("au_twice", twice, &["action_unit[1] (AU7)", "given twice"]);
+    // An AU the tables lack is skipped (the rig may meet other tables), but twice is
+    // still an error.
+    let missing =
+        "au = 99\nadd = { orbicularis_oculi_upper = 0.2 }\n\n[[action_unit]]\nau = 99\nadd = { mentalis = 1.0 }";
+    add("au_missing_twice", missing, &["action_unit[1] (AU99)", "given twice"]);
 }

@@ -600,4 +600,29 @@ fn arkit_targets_pair_with_the_face_units_of_their_name() {
     assert_eq!(report.gates[0].checked, without.gates[0].checked);
     assert!(without.pairs.iter().all(|p| !p.face_unit));
     assert_eq!(without.gates[1].status, "n/a");
+    // The Face Units give no shape its region and no other gate its references: with
+    // the regions of the expression units alone (no camelCase prefixes), every shape
+    // keeps its region and `inner` and `crease` judge the ARKit targets the same.
+    let mut text = sculpt::PAIRS_TOML.to_string();
+    for (with, alone) in [
+        (r#"brows = ["eyebrows-", "brow"]"#, r#"brows = ["eyebrows-"]"#),
+        (r#"eyes = ["eye-", "eye", "cheekSquint"]"#, r#"eyes = ["eye-"]"#),
+        (r#"nose = ["nose-", "nose"]"#, r#"nose = ["nose-"]"#),
+        (r#"mouth = ["mouth-", "mouth", "cheekPuff"]"#, r#"mouth = ["mouth-"]"#),
+        (r#"jaw = ["mouth-open", "neck-", "jaw", "mouthClose", "tongue"]"#, r#"jaw = ["mouth-open", "neck-"]"#),
+    ] {
+        assert!(text.contains(with), "{with}");
+        text = text.replace(with, alone);
+    }
+    let run = |pairs: PairsFile| {
+        let mut o = options(pairs, vec![Gate::Inner, Gate::Crease]);
+        o.settings.sets = vec![TargetSet::Arkit];
+        inspect::inspect(&l, &o).unwrap()
+    };
+    let (with, alone) = (run(PairsFile::builtin()), run(PairsFile::from_toml(&text, "alone.toml").unwrap()));
+    let regions = |r: &inspect::Report| r.shapes.iter().map(|s| (s.name.clone(), s.region.clone())).collect::<Vec<_>>();
+    assert_eq!(regions(&with), regions(&alone));
+    for (a, b) in with.gates.iter().zip(&alone.gates) {
+        assert_eq!((a.checked, &a.failures), (b.checked, &b.failures), "{:?}", a.gate);
+    }
 }

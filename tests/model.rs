@@ -198,6 +198,26 @@ fn a_rigs_action_unit_additions_join_the_tables_recipe_on_the_same_side() {
 }
 
 #[test]
+fn additions_to_an_au_the_tables_lack_are_skipped_and_unpaired_aus_take_paired_ones() {
+    // The built-in rig adds to AU7; tables without AU7 (`--facs`) still resolve it.
+    let mut facs = Facs::builtin();
+    facs.action_units.retain(|a| a.au != 7);
+    let model = rig::resolve(&RigFile::builtin(), "built-in rig", &Mesh::builtin_head(), &facs).unwrap();
+    assert!(model.action_unit_additions.is_empty());
+    // AU23 (orbicularis oris, a mid-plane muscle) may take a paired muscle: on both
+    // sides it contracts both instances.
+    let model = resolve_on_head(
+        "[[linear]]\nmuscle = \"risorius\"\nside = \"L\"\nv1 = { vertex = 11896 }\nv2 = { vertex = 7184 }\nhalf_angle_deg = 20.0\nrs = 0.5\nrf = 1.2\n\n[[action_unit]]\nau = 23\nadd = { risorius = 0.1 }\n",
+    )
+    .unwrap();
+    let facs = Facs::builtin();
+    let pose = PoseBuilder::new(&model, &facs).action_unit(23, Sides::Both, 1.0).unwrap().build();
+    for name in ["risorius_L", "risorius_R"] {
+        assert_eq!(pose.contraction[model.muscle_index(name).unwrap()], 0.1, "{name}");
+    }
+}
+
+#[test]
 fn emotion_regions_take_only_their_muscles() {
     let (_, facs, model) = setup();
     // Determination (Table 2 row 33): sadness brows and lids, anger mouth.

@@ -243,7 +243,7 @@ pub fn plan(
         let mut aus: Vec<_> = facs.action_units.iter().collect();
         aus.sort_by_key(|a| a.au);
         for au in aus {
-            let paired = au.rates.keys().all(|k| facs.muscle(k).is_some_and(|m| m.paired));
+            let paired = facs.paired(au);
             let base = format!("AU{:02}_{}", au.au, au.name.replace(' ', "_"));
             let sides: &[(Sides, &str)] =
                 if paired { &[(Sides::Left, "_L"), (Sides::Right, "_R")] } else { &[(Sides::Both, "")] };

@@ -604,7 +604,7 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
     let arkit: Vec<&str> =
         selected.iter().filter(|(_, set, _)| *set == targets::TargetSet::Arkit).map(|(n, _, _)| n.as_str()).collect();
     let face_units = match (&units, arkit.is_empty()) {
-        (Some(_), false) => sculpt::face_units_on(mesh, &o.pairs).unwrap_or_default(),
+        (Some(_), false) => sculpt::face_units_on(mesh, &o.pairs),
         _ => Vec::new(),
     };
     let sculpted = |name: &str| face_units.iter().find(|u| u.name == name);
@@ -640,7 +640,8 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
         .collect();
 
     let region_at = |v: u32| regions.as_ref().and_then(|r| r[v as usize].clone());
-    let pair_region = |name: &str| pairs.iter().find(|p| p.shape == name).map(|p| p.region.clone());
+    // A shape's region is its expression-unit pair's (a Face Unit does not move it).
+    let pair_region = |name: &str| pairs.iter().find(|p| p.shape == name && !p.face_unit).map(|p| p.region.clone());
 
     let mut shapes: Vec<ShapeReport> = planned
         .iter()
@@ -887,7 +888,10 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
                     ));
                 }
                 if !why.is_empty() {
-                    failures.push((limits::COSINE - s.cosine, format!("{} ~ {}: {}", p.shape, p.unit, why.join("; "))));
+                    // Worst first by the larger shortfall: cosine, or crease past the
+                    // sculpt's in units of 90°.
+                    let worst = (limits::COSINE - s.cosine).max((f.crease_max_deg - u.crease_max_deg) / 90.0);
+                    failures.push((worst, format!("{} ~ {}: {}", p.shape, p.unit, why.join("; "))));
                 }
             }
             "every ARKit target ~ the Face Units pack's shape: cosine ≥ 0.7, ratio 0.67–1.5, inner inversions and crease max, p99.9 ≤ the sculpt's".to_string()

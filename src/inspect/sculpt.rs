@@ -94,39 +94,40 @@ pub struct Unit {
 /// Loads the expression units onto `mesh`; `None` when the mesh is not the built-in
 /// head's vertex layout (same vertex count, rest positions within 0.01 mm).
 pub fn units_on(mesh: &Mesh, pairs: &PairsFile) -> Option<Vec<Unit>> {
-    pack_on(UNITS_JSON, mesh, pairs)
+    let head = Mesh::builtin_head();
+    let same = head.positions.len() == mesh.positions.len()
+        && head
+            .positions
+            .iter()
+            .zip(&mesh.positions)
+            .all(|(a, b)| (*a * head.unit_m).distance(*b * mesh.unit_m) <= 1e-5);
+    same.then(|| pack_on(UNITS_JSON, mesh, pairs))
 }
 
-/// Loads the Face Units pack onto `mesh`, as [`units_on`].
-pub fn face_units_on(mesh: &Mesh, pairs: &PairsFile) -> Option<Vec<Unit>> {
+/// Loads the Face Units pack onto `mesh`, which must be the built-in head's layout
+/// (as [`units_on`] found it).
+pub fn face_units_on(mesh: &Mesh, pairs: &PairsFile) -> Vec<Unit> {
     pack_on(FACE_UNITS_JSON, mesh, pairs)
 }
 
 /// The sculpts of a built-in pack (`{name: [[head vertex, dx, dy, dz], …]}`,
-/// decimetres) on `mesh`, when it is the built-in head's layout.
-fn pack_on(json: &str, mesh: &Mesh, pairs: &PairsFile) -> Option<Vec<Unit>> {
-    let head = Mesh::builtin_head();
-    if head.positions.len() != mesh.positions.len()
-        || head.positions.iter().zip(&mesh.positions).any(|(a, b)| (*a * head.unit_m).distance(*b * mesh.unit_m) > 1e-5)
-    {
-        return None;
-    }
+/// decimetres) on `mesh`, in the built-in head's layout.
+fn pack_on(json: &str, mesh: &Mesh, pairs: &PairsFile) -> Vec<Unit> {
+    let head_unit_m = Mesh::builtin_head().unit_m;
     let raw: BTreeMap<String, Vec<(u32, f64, f64, f64)>> =
         serde_json::from_str(json).expect("a built-in sculpt pack is valid");
-    let scale = head.unit_m / mesh.unit_m;
-    Some(
-        raw.into_iter()
-            .map(|(name, entries)| {
-                let mut d = vec![DVec3::ZERO; mesh.positions.len()];
-                for (i, x, y, z) in entries {
-                    if let Some(slot) = d.get_mut(i as usize) {
-                        *slot = DVec3::new(x, y, z) * scale;
-                    }
+    let scale = head_unit_m / mesh.unit_m;
+    raw.into_iter()
+        .map(|(name, entries)| {
+            let mut d = vec![DVec3::ZERO; mesh.positions.len()];
+            for (i, x, y, z) in entries {
+                if let Some(slot) = d.get_mut(i as usize) {
+                    *slot = DVec3::new(x, y, z) * scale;
                 }
-                Unit { region: pairs.region_of(&name).map(str::to_string), name, displacement: d }
-            })
-            .collect(),
-    )
+            }
+            Unit { region: pairs.region_of(&name).map(str::to_string), name, displacement: d }
+        })
+        .collect()
 }
 
 /// Per vertex, the region of the unit that moves it most (`None`: no unit moves it

@@ -4,7 +4,7 @@
 use glam::{DVec3, Vec3};
 
 use crate::input::mesh::Mesh;
-use crate::render::ortho::occluded_colors;
+use crate::render::ortho::{occluded_colors, occlusion_pixels};
 use crate::render::{draw, Camera, Image, RenderMesh, View};
 
 const HEAT: [f32; 3] = [0.95, 0.05, 0.02];
@@ -30,7 +30,6 @@ pub enum Framing {
     Mouth,
 }
 
-/// Renders one mesh in several poses with a fixed camera.
 /// A pose's vertices, normals and shaded albedo.
 struct Posed {
     points: Vec<Vec3>,
@@ -38,6 +37,7 @@ struct Posed {
     colors: Vec<[f32; 3]>,
 }
 
+/// Renders one mesh in several poses with a fixed camera.
 pub struct FacePreview<'a> {
     mesh: &'a Mesh,
     colors: Vec<[f32; 3]>,
@@ -102,16 +102,16 @@ impl<'a> FacePreview<'a> {
         height: u32,
         heat: bool,
     ) -> Image {
-        self.shoot(&self.posed(positions, heat), view, framing, width, height)
+        self.shoot(&self.posed(positions, heat, width.max(height)), view, framing, width, height)
     }
 
     /// `positions` ready to draw from any view: normals, and colours (the heat tint
     /// with `heat`) darkened by ambient occlusion.
-    fn posed(&self, positions: &[DVec3], heat: bool) -> Posed {
+    fn posed(&self, positions: &[DVec3], heat: bool, size: u32) -> Posed {
         let normals: Vec<Vec3> = self.mesh.vertex_normals(positions).iter().map(|n| n.as_vec3()).collect();
         let points: Vec<Vec3> = positions.iter().map(|p| p.as_vec3()).collect();
         let albedo = if heat { self.heat_colors(positions) } else { self.colors.clone() };
-        let colors = occluded_colors(&points, &normals, &self.triangles, &albedo, &self.eyes);
+        let colors = occluded_colors(&points, &normals, &self.triangles, &albedo, &self.eyes, occlusion_pixels(size));
         Posed { points, normals, colors }
     }
 
@@ -159,7 +159,7 @@ impl<'a> FacePreview<'a> {
     }
 
     fn strip(&self, positions: &[DVec3], shots: &[(View, Framing)], width: u32, height: u32, heat: bool) -> Image {
-        let posed = self.posed(positions, heat);
+        let posed = self.posed(positions, heat, width.max(height));
         let mut all = Image::new(width * shots.len() as u32, height, BACKGROUND);
         for (i, &(view, framing)) in shots.iter().enumerate() {
             all.blit(&self.shoot(&posed, view, framing, width, height), i as u32 * width, 0);

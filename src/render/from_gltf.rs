@@ -11,7 +11,7 @@ use glam::{DVec3, Vec3};
 use crate::bake::targets::Target;
 use crate::input::mesh::Mesh;
 use crate::render::face::{face_frame, BACKGROUND};
-use crate::render::ortho::occluded_colors;
+use crate::render::ortho::{occluded_colors, occlusion_pixels};
 use crate::render::{draw, Camera, Image, RenderMesh, View};
 use crate::validate::read::Imported;
 use crate::write::palette::Part;
@@ -138,7 +138,8 @@ impl BlendFace {
     /// Renders `weights` from `view` into a `size` × `size` image framed on the face at rest.
     pub fn render(&self, weights: &[f64], view: View, size: u32) -> Image {
         let (positions, normals) = self.blend(weights);
-        let colors = occluded_colors(&positions, &normals, &self.triangles, &self.colors, &self.eyes);
+        let pixels = occlusion_pixels(size);
+        let colors = occluded_colors(&positions, &normals, &self.triangles, &self.colors, &self.eyes, pixels);
         let mesh = RenderMesh { positions: &positions, normals: &normals, colors: &colors, triangles: &self.triangles };
         let camera = Camera::framing_points(view, &self.frame, size, size);
         let mut image = Image::new(size, size, BACKGROUND);

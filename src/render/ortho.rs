@@ -116,8 +116,12 @@ pub(crate) fn depth_at(
     (w0 >= 0.0 && w1 >= 0.0 && w2 >= 0.0).then_some(w0 * a.2 + w1 * b.2 + w2 * c.2)
 }
 
-/// Pixels per side of each ambient-occlusion view.
-const OCCLUSION_PIXELS: usize = 128;
+/// Pixels per side of an ambient-occlusion view for an image `size` pixels high or
+/// wide: half of it, from 64 (a clip preview's small frames) to 128 (a close-up);
+/// the built-in head's buffers then hold 2.3–4.7 mm a pixel.
+pub fn occlusion_pixels(size: u32) -> usize {
+    (size as usize / 2).clamp(64, 128)
+}
 
 /// Per vertex, how open its surroundings are (1 = nothing in front of it, 0 =
 /// enclosed): over the [`cube_directions`] on the side its `normals` face, the
@@ -125,7 +129,8 @@ const OCCLUSION_PIXELS: usize = 128;
 /// in front of the vertex (it is within two pixels of the nearest depth there). The
 /// mouth's inside, seen only through the lips' opening, gets little; an open
 /// cheek nearly 1.
-pub fn ambient_occlusion(positions: &[DVec3], normals: &[DVec3], triangles: &[[u32; 3]]) -> Vec<f32> {
+/// `pixels` per side of each view (see [`occlusion_pixels`]).
+pub fn ambient_occlusion(positions: &[DVec3], normals: &[DVec3], triangles: &[[u32; 3]], pixels: usize) -> Vec<f32> {
     let finite: Vec<DVec3> = positions.iter().copied().filter(|p| p.is_finite()).collect();
     if finite.is_empty() || triangles.is_empty() {
         return vec![1.0; positions.len()];
@@ -135,7 +140,7 @@ pub fn ambient_occlusion(positions: &[DVec3], normals: &[DVec3], triangles: &[[u
     let views: Vec<(DVec3, Vec<bool>)> = cube_directions()
         .into_par_iter()
         .map(|dir| {
-            let view = OrthoView::new(dir, centre, radius, OCCLUSION_PIXELS);
+            let view = OrthoView::new(dir, centre, radius, pixels.max(1));
             let buffers = view.rasterize(positions, triangles);
             let slack = 2.0 * view.pixel_size();
             let open = positions
@@ -185,10 +190,11 @@ pub fn occluded_colors(
     triangles: &[[u32; 3]],
     colors: &[[f32; 3]],
     exempt: &[bool],
+    pixels: usize,
 ) -> Vec<[f32; 3]> {
     let p: Vec<DVec3> = positions.iter().map(|q| q.as_dvec3()).collect();
     let n: Vec<DVec3> = normals.iter().map(|q| q.as_dvec3()).collect();
-    let open = ambient_occlusion(&p, &n, triangles);
+    let open = ambient_occlusion(&p, &n, triangles, pixels);
     colors
         .iter()
         .enumerate()
@@ -259,7 +265,7 @@ mod tests {
         // Two points inside, facing +x and −y: every direction is blocked by the walls.
         p.extend([DVec3::new(0.2, 0.1, 0.0), DVec3::new(-0.3, 0.0, 0.4)]);
         n.extend([DVec3::X, -DVec3::Y]);
-        let ao = ambient_occlusion(&p, &n, &t);
+        let ao = ambient_occlusion(&p, &n, &t, 128);
         let faces = ao.len() - 2;
         let centre = p.iter().take(faces).position(|q| *q == DVec3::new(1.0, 0.0, 0.0)).unwrap();
         assert!((ao[centre] - 1.0).abs() < 1e-6, "a face's centre sees its whole hemisphere: {}", ao[centre]);
@@ -286,7 +292,7 @@ mod tests {
         ];
         let t = vec![[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]];
         let n = vec![DVec3::Z; p.len()];
-        let ao = ambient_occlusion(&p, &n, &t);
+        let ao = ambient_occlusion(&p, &n, &t, 128);
         // Directions with z > 0: 9 of them; weights 1 (straight up), 1/√2 (4 edges),
         // 1/√3 (4 corners). Blocked beside the wall: those with x > 0 (one edge, two
         // corners); straight up grazes the wall and stays open.

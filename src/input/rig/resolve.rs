@@ -12,7 +12,7 @@ use crate::error::{Error, Result};
 use crate::input::facs::{Facs, MuscleModel};
 use crate::input::mesh::{fit_sphere, vertex_neighbours, Mesh};
 use crate::model::jaw::Seal;
-use crate::model::{Bulge, Direction, Eye, FaceModel, Jaw, LinearMuscle, Muscle, Shape, Sphincter};
+use crate::model::{Bulge, Direction, Eye, FaceModel, Jaw, LinearMuscle, Muscle, Pose, Shape, Sphincter};
 
 /// Resolves `rig` (read from `origin`) on `mesh`, checking every reference and
 /// parameter; muscle kinds come from `facs`.
@@ -186,9 +186,11 @@ impl<'a> Context<'a> {
         }
     }
 
-    /// The rig's additions to Action Units' recipes, checked: the AU is in the
-    /// tables, once; each kind is a muscle the rig places, and paired when the AU's
-    /// own muscles are (its targets stay one per side).
+    /// The rig's additions to Action Units' recipes, checked: each AU given once;
+    /// each kind a muscle the rig places, paired when the AU's own muscles are (its
+    /// targets stay one per side), its summed rate within the model's range. An AU
+    /// the tables lack is skipped, so the rig works with tables of other AUs
+    /// (`--facs`).
     fn action_unit_additions(
         &self,
         specs: &[ActionUnitSpec],
@@ -197,23 +199,35 @@ impl<'a> Context<'a> {
         let mut out = BTreeMap::new();
         for (i, spec) in specs.iter().enumerate() {
             let at = format!("action_unit[{i}] (AU{})", spec.au);
-            let au =
-                self.facs.action_unit(spec.au).map_err(|_| self.err(&at, "no such Action Unit in the FACS tables"))?;
-            let paired = au.rates.keys().all(|k| self.facs.muscle(k).is_some_and(|m| m.paired));
-            for kind in spec.add.keys() {
+            if specs[..i].iter().any(|s| s.au == spec.au) {
+                return Err(self.err(&at, "the AU is given twice"));
+            }
+            let Ok(au) = self.facs.action_unit(spec.au) else { continue };
+            for (kind, add) in &spec.add {
+                let field = format!("{at}.add.{kind}");
                 if !muscles.iter().any(|m| &m.kind == kind) {
-                    return Err(self.err(&format!("{at}.add"), format!("`{kind}` is not a muscle this rig places")));
+                    let what = if kind == "jaw" || crate::model::pose::MOTION_KINDS.contains(&kind.as_str()) {
+                        "the jaw's and the eyes' motions cannot be added to an AU, only muscles"
+                    } else {
+                        "not a muscle this rig places"
+                    };
+                    return Err(self.err(&field, format!("`{kind}`: {what}")));
                 }
-                if paired && !self.facs.muscle(kind).is_some_and(|m| m.paired) {
+                if self.facs.paired(au) && !self.facs.muscle(kind).is_some_and(|m| m.paired) {
+                    return Err(self.err(&field, "a mid-plane muscle, but the AU's own muscles are paired"));
+                }
+                let sum = au.rates.get(kind).copied().unwrap_or(0.0) + add;
+                if sum.abs() > Pose::MAX_CONTRACTION {
                     return Err(self.err(
-                        &format!("{at}.add"),
-                        format!("`{kind}` is a mid-plane muscle, but the AU's own muscles are paired"),
+                        &field,
+                        format!(
+                            "with the tables' rate the AU contracts `{kind}` at {sum}: expected -{m} to {m}",
+                            m = Pose::MAX_CONTRACTION
+                        ),
                     ));
                 }
             }
-            if out.insert(spec.au, spec.add.clone()).is_some() {
-                return Err(self.err(&at, "the AU is given twice"));
-            }
+            out.insert(spec.au, spec.add.clone());
         }
         Ok(out)
     }
