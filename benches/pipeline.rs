@@ -151,6 +151,14 @@ fn main() {
     let inspect_shapes_ms = median_ms(3, || drop(facebake::inspect::inspect(&l, &no_clips).unwrap()));
     let inspect_all_ms = median_ms(3, || drop(facebake::inspect::inspect(&l, &with_clips).unwrap()));
 
+    // Previews: the ambient occlusion of one pose (26 depth buffers of the posed head).
+    let (posed, triangles) = (model.positions(&pose), l.mesh.triangles());
+    let normals = l.mesh.vertex_normals(&posed);
+    for pixels in [64, 128] {
+        let occlusion = || drop(facebake::render::ortho::ambient_occlusion(&posed, &normals, &triangles, pixels));
+        both(&format!("render: ambient occlusion of a pose, {pixels}² views"), 5, &occlusion);
+    }
+
     // Validation.
     both("validate: re-import (gltf crate)", 5, &|| drop(read::read(&path).unwrap()));
     let imported = read::read(&path).unwrap();
