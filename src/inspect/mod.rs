@@ -866,6 +866,8 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
             "every AU–unit pair: cosine ≥ 0.7, magnitude ratio 0.67–1.5".to_string()
         }
         Gate::FaceUnits => {
+            // Checks failed per criterion: similarity, inner inversions, crease.
+            let mut missed = [0usize; 3];
             for p in r.pairs.iter().filter(|p| p.face_unit) {
                 let (Some(ours), Some(unit)) =
                     (r.shapes.iter().find(|s| s.name == p.shape), r.references.iter().find(|u| u.name == p.unit))
@@ -874,19 +876,22 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
                 };
                 checked += 1;
                 let (s, f, u) = (&p.similarity, &ours.figures.surface, &unit.figures.surface);
-                let mut why = Vec::new();
-                if outside_similarity(s) {
-                    why.push(format!("cosine {:.3}, ratio {:.2}", s.cosine, s.ratio));
+                let criteria = [
+                    outside_similarity(s).then(|| format!("cosine {:.3}, ratio {:.2}", s.cosine, s.ratio)),
+                    (f.inverted_inner > u.inverted_inner).then(|| {
+                        format!("{} inverted inner triangles (sculpt {})", f.inverted_inner, u.inverted_inner)
+                    }),
+                    (f.crease_max_deg > u.crease_max_deg || f.crease_p999_deg > u.crease_p999_deg).then(|| {
+                        format!(
+                            "crease max {:.1}° p99.9 {:.1}° (sculpt {:.1}°, {:.1}°)",
+                            f.crease_max_deg, f.crease_p999_deg, u.crease_max_deg, u.crease_p999_deg
+                        )
+                    }),
+                ];
+                for (n, c) in missed.iter_mut().zip(&criteria) {
+                    *n += usize::from(c.is_some());
                 }
-                if f.inverted_inner > u.inverted_inner {
-                    why.push(format!("{} inverted inner triangles (sculpt {})", f.inverted_inner, u.inverted_inner));
-                }
-                if f.crease_max_deg > u.crease_max_deg || f.crease_p999_deg > u.crease_p999_deg {
-                    why.push(format!(
-                        "crease max {:.1}° p99.9 {:.1}° (sculpt {:.1}°, {:.1}°)",
-                        f.crease_max_deg, f.crease_p999_deg, u.crease_max_deg, u.crease_p999_deg
-                    ));
-                }
+                let why: Vec<String> = criteria.into_iter().flatten().collect();
                 if !why.is_empty() {
                     // Worst first by the larger shortfall: cosine, or crease past the
                     // sculpt's in units of 90°.
@@ -894,7 +899,10 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
                     failures.push((worst, format!("{} ~ {}: {}", p.shape, p.unit, why.join("; "))));
                 }
             }
-            "every ARKit target ~ the Face Units pack's shape: cosine ≥ 0.7, ratio 0.67–1.5, inner inversions and crease max, p99.9 ≤ the sculpt's".to_string()
+            let [similarity, inner, crease] = missed;
+            format!(
+                "every ARKit target ~ the Face Units pack's shape: cosine ≥ 0.7, ratio 0.67–1.5 (missed by {similarity}), inner inversions (by {inner}) and crease max, p99.9 (by {crease}) ≤ the sculpt's"
+            )
         }
         Gate::Blink => {
             for s in r.shapes.iter().filter(|s| blink.contains(&s.name)) {
