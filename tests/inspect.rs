@@ -598,7 +598,7 @@ fn arkit_targets_pair_with_the_face_units_of_their_name() {
     assert_eq!((report.gates[1].checked, report.gates[1].failures.len()), (52, failing));
     let dissimilar = face.iter().filter(|p| p.similarity.cosine < 0.7 || !(0.67..=1.5).contains(&p.similarity.ratio));
     let note = &report.gates[1].note;
-    assert!(note.contains(&format!("(missed by {})", dissimilar.count())), "{note}");
+    assert!(note.contains(&format!("similarity by {}", dissimilar.count())), "{note}");
     let without = inspect::inspect(&l, &options(PairsFile::builtin(), gates)).unwrap();
     assert_eq!(report.gates[0].checked, without.gates[0].checked);
     assert!(without.pairs.iter().all(|p| !p.face_unit));

@@ -121,9 +121,13 @@ struct HeadMeta {
 }
 
 impl Mesh {
+    /// Metres per unit of the built-in head and its assets (hm08 decimetres).
+    pub const BUILTIN_UNIT_M: f64 = 0.1;
+
     /// The built-in head: MakeHuman hm08's head, decimetres, +Y up, face to +Z.
     pub fn builtin_head() -> Mesh {
-        let mut mesh = Mesh::from_obj_text(BUILTIN_OBJ, "built-in head", 0.1).expect("built-in head.obj is valid");
+        let mut mesh = Mesh::from_obj_text(BUILTIN_OBJ, "built-in head", Mesh::BUILTIN_UNIT_M)
+            .expect("built-in head.obj is valid");
         mesh.attach_meta(BUILTIN_META).expect("built-in head.json matches head.obj");
         mesh
     }

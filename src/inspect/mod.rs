@@ -612,11 +612,7 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
     for name in arkit {
         let Some(unit) = sculpted(name) else { continue };
         let reference = match bases.get(name).and_then(|b| sculpted(b)) {
-            Some(base) => Unit {
-                name: format!("{} + {}", unit.name, base.name),
-                region: unit.region.clone(),
-                displacement: unit.displacement.iter().zip(&base.displacement).map(|(a, b)| *a + *b).collect(),
-            },
+            Some(base) => unit.plus(base, format!("{} + {}", unit.name, base.name)),
             None => unit.clone(),
         };
         let pose = planned.iter().find(|p| p.name == name).map(|p| p.pose.clone()).expect("every target is planned");
@@ -631,7 +627,35 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
         face_references.push(reference);
     }
 
-    let measured: Vec<Figures> = planned.par_iter().map(|p| geo.measure(rest, &model.displacements(&p.pose))).collect();
+    // Each planned shape is evaluated once: measured, and compared with the sculpts
+    // of its pairs (a pair's shape is planned under its name with the pair's pose).
+    let sculpts: Vec<&Unit> = units.iter().flatten().chain(&face_references).collect();
+    let evaluated: Vec<(Figures, Vec<(usize, Similarity)>)> = planned
+        .par_iter()
+        .map(|p| {
+            let d = model.displacements(&p.pose);
+            let similarities = pairs
+                .iter()
+                .enumerate()
+                .filter(|(_, pair)| pair.shape == p.name)
+                .filter_map(|(i, pair)| {
+                    let unit = sculpts.iter().find(|u| u.name == pair.unit)?;
+                    Some((i, sculpt::compare(&d, &unit.displacement)))
+                })
+                .collect();
+            (geo.measure(rest, &d), similarities)
+        })
+        .collect();
+    let mut similarity = vec![None; pairs.len()];
+    let measured: Vec<Figures> = evaluated
+        .into_iter()
+        .map(|(f, similarities)| {
+            for (i, s) in similarities {
+                similarity[i] = Some(s);
+            }
+            f
+        })
+        .collect();
     let samples: Vec<(usize, f64)> =
         baked.clips.iter().enumerate().flat_map(|(i, (_, keys))| keys.times.iter().map(move |&t| (i, t))).collect();
     let sampled: Vec<Figures> = samples
@@ -679,11 +703,7 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
         .iter()
         .filter_map(|l| {
             let r = singles.iter().find(|r| r.name == l.name.replacen("-left", "-right", 1) && r.name != l.name)?;
-            Some(Unit {
-                name: format!("{} (left + right)", l.name.replacen("-left", "", 1)),
-                region: l.region.clone(),
-                displacement: l.displacement.iter().zip(&r.displacement).map(|(a, b)| *a + *b).collect(),
-            })
+            Some(l.plus(r, format!("{} (left + right)", l.name.replacen("-left", "", 1))))
         })
         .collect();
     let references: Vec<ShapeReport> = singles
@@ -703,22 +723,19 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
         })
         .collect();
 
-    let pair_reports: Vec<PairReport> = match &units {
-        Some(us) => pairs
-            .iter()
-            .filter_map(|p| {
-                let u = us.iter().chain(&face_references).find(|u| u.name == p.unit)?;
-                Some(PairReport {
-                    shape: p.shape.clone(),
-                    unit: p.unit.clone(),
-                    region: p.region.clone(),
-                    face_unit: p.face_unit,
-                    similarity: sculpt::compare(&model.displacements(&p.pose), &u.displacement),
-                })
+    let pair_reports: Vec<PairReport> = pairs
+        .iter()
+        .zip(similarity)
+        .filter_map(|(p, similarity)| {
+            Some(PairReport {
+                shape: p.shape.clone(),
+                unit: p.unit.clone(),
+                region: p.region.clone(),
+                face_unit: p.face_unit,
+                similarity: similarity?,
             })
-            .collect(),
-        None => Vec::new(),
-    };
+        })
+        .collect();
 
     let neck = geo.neck(rest);
     let anatomy = Anatomy {
@@ -899,10 +916,13 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
                     failures.push((worst, format!("{} ~ {}: {}", p.shape, p.unit, why.join("; "))));
                 }
             }
-            let [similarity, inner, crease] = missed;
-            format!(
-                "every ARKit target ~ the Face Units pack's shape: cosine ≥ 0.7, ratio 0.67–1.5 (missed by {similarity}), inner inversions (by {inner}) and crease max, p99.9 (by {crease}) ≤ the sculpt's"
-            )
+            let rule = "every ARKit target ~ the Face Units pack's shape: cosine ≥ 0.7, ratio 0.67–1.5, inner inversions and crease max, p99.9 ≤ the sculpt's";
+            match missed {
+                [0, 0, 0] => rule.to_string(),
+                [similarity, inner, crease] => format!(
+                    "{rule} (missed: similarity by {similarity}, inner inversions by {inner}, crease by {crease})"
+                ),
+            }
         }
         Gate::Blink => {
             for s in r.shapes.iter().filter(|s| blink.contains(&s.name)) {

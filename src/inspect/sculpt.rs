@@ -91,6 +91,14 @@ pub struct Unit {
     pub displacement: Vec<DVec3>,
 }
 
+impl Unit {
+    /// This unit and `other` applied together, named `name`, in this unit's region.
+    pub fn plus(&self, other: &Unit, name: String) -> Unit {
+        let displacement = self.displacement.iter().zip(&other.displacement).map(|(a, b)| *a + *b).collect();
+        Unit { name, region: self.region.clone(), displacement }
+    }
+}
+
 /// Loads the expression units onto `mesh`; `None` when the mesh is not the built-in
 /// head's vertex layout (same vertex count, rest positions within 0.01 mm).
 pub fn units_on(mesh: &Mesh, pairs: &PairsFile) -> Option<Vec<Unit>> {
@@ -113,10 +121,9 @@ pub fn face_units_on(mesh: &Mesh, pairs: &PairsFile) -> Vec<Unit> {
 /// The sculpts of a built-in pack (`{name: [[head vertex, dx, dy, dz], …]}`,
 /// decimetres) on `mesh`, in the built-in head's layout.
 fn pack_on(json: &str, mesh: &Mesh, pairs: &PairsFile) -> Vec<Unit> {
-    let head_unit_m = Mesh::builtin_head().unit_m;
     let raw: BTreeMap<String, Vec<(u32, f64, f64, f64)>> =
         serde_json::from_str(json).expect("a built-in sculpt pack is valid");
-    let scale = head_unit_m / mesh.unit_m;
+    let scale = Mesh::BUILTIN_UNIT_M / mesh.unit_m;
     raw.into_iter()
         .map(|(name, entries)| {
             let mut d = vec![DVec3::ZERO; mesh.positions.len()];

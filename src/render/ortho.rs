@@ -55,11 +55,11 @@ impl OrthoView {
         (r.dot(self.right) * self.scale + half, r.dot(self.up) * self.scale + half, r.dot(self.dir))
     }
 
-    /// The pixel index of `q`, when inside the view.
-    pub fn pixel(&self, q: DVec3) -> Option<usize> {
-        let (x, y, _) = self.project(q);
+    /// The pixel index of `q` and its depth, when inside the view.
+    pub fn pixel(&self, q: DVec3) -> Option<(usize, f64)> {
+        let (x, y, z) = self.project(q);
         let inside = |c: f64| c >= 0.0 && c < self.n as f64;
-        (inside(x) && inside(y)).then(|| y as usize * self.n + x as usize)
+        (inside(x) && inside(y)).then(|| (y as usize * self.n + x as usize, z))
     }
 
     /// One pixel's side, mesh units.
@@ -143,10 +143,8 @@ pub fn ambient_occlusion(positions: &[DVec3], normals: &[DVec3], triangles: &[[u
             let view = OrthoView::new(dir, centre, radius, pixels.max(1));
             let buffers = view.rasterize(positions, triangles);
             let slack = 2.0 * view.pixel_size();
-            let open = positions
-                .iter()
-                .map(|&p| view.pixel(p).is_some_and(|k| view.project(p).2 + slack >= buffers.depth[k]))
-                .collect();
+            let open =
+                positions.iter().map(|&p| view.pixel(p).is_some_and(|(k, z)| z + slack >= buffers.depth[k])).collect();
             (dir, open)
         })
         .collect();
