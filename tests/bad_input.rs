@@ -347,7 +347,6 @@ fn action_unit_additions_name_their_field() {
         &["action_unit[0] (AU7).add.mentalis", "not a muscle this rig places"],
     );
     add("au_jaw", "au = 7\nadd = { jaw = 2.0 }", &["action_unit[0] (AU7).add.jaw", "only muscles"]);
-    add("au_mid", "au = 7\nadd = { orbicularis_oris = 0.2 }", &["AU7).add.orbicularis_oris", "a mid-plane muscle"]);
     // Each rate within ±10, and its sum with the tables' (AU45's upper lid: 1.0) too.
     add(
         "au_sum",

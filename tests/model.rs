@@ -198,10 +198,32 @@ fn a_rigs_action_unit_additions_join_the_tables_recipe_on_the_same_side() {
 }
 
 #[test]
+fn a_mid_plane_muscle_added_to_a_paired_au_is_shared_by_its_sides() {
+    // The default rig adds the upper lip's marginal part (a mid-plane muscle) to the
+    // paired AU16: each side's AU relaxes it at half the rate, so left + right is
+    // the AU on both sides, in contractions and in displacements.
+    let (_, facs, model) = setup();
+    let added = model.action_unit_additions[&16]["orbicularis_oris_marginal_upper"];
+    assert!(added < 0.0);
+    let au16 = |sides| PoseBuilder::new(&model, &facs).action_unit(16, sides, 0.7).unwrap().build();
+    let (left, right, both) = (au16(Sides::Left), au16(Sides::Right), au16(Sides::Both));
+    let marginal = model.muscle_index("orbicularis_oris_marginal_upper").unwrap();
+    assert_eq!(left.contraction[marginal], added * 0.7 / 2.0);
+    assert_eq!(right.contraction[marginal], added * 0.7 / 2.0);
+    assert_eq!(both.contraction[marginal], added * 0.7);
+    let depressor = model.muscle_index("depressor_labii_inferioris_L").unwrap();
+    assert_eq!((left.contraction[depressor], right.contraction[depressor]), (0.23 * 0.7, 0.0));
+    let (dl, dr, db) = (model.displacements(&left), model.displacements(&right), model.displacements(&both));
+    let worst = dl.iter().zip(&dr).zip(&db).map(|((l, r), b)| (*l + *r - *b).length()).fold(0.0, f64::max);
+    assert!(worst < 1e-12, "left + right differs from both by {worst}");
+}
+
+#[test]
 fn additions_to_an_au_the_tables_lack_are_skipped_and_unpaired_aus_take_paired_ones() {
-    // The built-in rig adds to AU7; tables without AU7 (`--facs`) still resolve it.
+    // The built-in rig adds to AU7 and AU16; tables without them (`--facs`) still
+    // resolve it.
     let mut facs = Facs::builtin();
-    facs.action_units.retain(|a| a.au != 7);
+    facs.action_units.retain(|a| a.au != 7 && a.au != 16);
     let model = rig::resolve(&RigFile::builtin(), "built-in rig", &Mesh::builtin_head(), &facs).unwrap();
     assert!(model.action_unit_additions.is_empty());
     // AU23 (orbicularis oris, a mid-plane muscle) may take a paired muscle: on both

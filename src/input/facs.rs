@@ -258,12 +258,12 @@ impl Facs {
         Ok(())
     }
 
-    /// The muscle kind `id`.
     /// Whether every muscle of `au`'s recipe is paired: its targets are one per side.
     pub fn paired(&self, au: &ActionUnit) -> bool {
         au.rates.keys().all(|k| self.muscle(k).is_some_and(|m| m.paired))
     }
 
+    /// The muscle kind `id`.
     pub fn muscle(&self, id: &str) -> Option<&MuscleKind> {
         self.muscles.iter().find(|m| m.id == id)
     }

@@ -96,10 +96,18 @@ impl<'a> PoseBuilder<'a> {
     }
 
     /// Adds Action Unit `au` (Table 1, with the rig's additions) at `weight` on
-    /// `sides`.
+    /// `sides`. A mid-plane muscle a rig adds to a paired AU is shared by its two
+    /// sides: one side contracts it at half the rate, so that left + right is the
+    /// AU on both sides.
     pub fn action_unit(self, au: u32, sides: Sides, weight: f64) -> Result<PoseBuilder<'a>> {
-        let rates = self.model.action_unit_rates(self.facs.action_unit(au)?);
-        Ok(rates.iter().fold(self, |b, (kind, rate)| b.kind(kind, rate * weight, sides)))
+        let facs = self.facs;
+        let action_unit = facs.action_unit(au)?;
+        let shared = sides != Sides::Both && facs.paired(action_unit);
+        let rates = self.model.action_unit_rates(action_unit);
+        Ok(rates.iter().fold(self, |b, (kind, rate)| {
+            let mid_plane = shared && facs.muscle(kind).is_some_and(|m| !m.paired);
+            b.kind(kind, if mid_plane { rate * weight / 2.0 } else { rate * weight }, sides)
+        }))
     }
 
     /// Adds contraction `k` to a muscle instance (`zygomaticus_major_L`) or to every

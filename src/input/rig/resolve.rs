@@ -213,9 +213,6 @@ impl<'a> Context<'a> {
                     };
                     return Err(self.err(&field, format!("`{kind}`: {what}")));
                 }
-                if self.facs.paired(au) && !self.facs.muscle(kind).is_some_and(|m| m.paired) {
-                    return Err(self.err(&field, "a mid-plane muscle, but the AU's own muscles are paired"));
-                }
                 let sum = au.rates.get(kind).copied().unwrap_or(0.0) + add;
                 if sum.abs() > Pose::MAX_CONTRACTION {
                     return Err(self.err(
