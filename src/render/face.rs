@@ -5,7 +5,8 @@ use glam::{DVec3, Vec3};
 
 use crate::input::mesh::Mesh;
 use crate::render::ortho::{occluded_colors, occlusion_pixels};
-use crate::render::{draw, Camera, Image, RenderMesh, View};
+use crate::render::{draw, Camera, Image, Iris, RenderMesh, View};
+use crate::write::palette::{Part, IRIS};
 
 const HEAT: [f32; 3] = [0.95, 0.05, 0.02];
 /// Background of face previews.
@@ -30,11 +31,34 @@ pub enum Framing {
     Mouth,
 }
 
-/// A pose's vertices, normals and shaded albedo.
+/// A pose's vertices, normals, shaded albedo and eyeballs.
 struct Posed {
     points: Vec<Vec3>,
     normals: Vec<Vec3>,
     colors: Vec<[f32; 3]>,
+    irises: Vec<Iris>,
+}
+
+/// An eyeball of the mesh: its vertices and those its iris covers at rest.
+struct Eyeball {
+    vertices: std::ops::Range<u32>,
+    front: Vec<u32>,
+}
+
+impl Eyeball {
+    /// The eyeball in a pose: its centre, its mean radius, and its axis through the
+    /// middle of the rest iris (so the iris turns with the gaze).
+    fn posed(&self, points: &[Vec3]) -> Option<Iris> {
+        let mean = |vs: &mut dyn Iterator<Item = u32>| {
+            let (sum, n) = vs.fold((Vec3::ZERO, 0usize), |(s, n), v| (s + points[v as usize], n + 1));
+            (n > 0).then(|| sum / n as f32)
+        };
+        let centre = mean(&mut self.vertices.clone())?;
+        let axis = (mean(&mut self.front.iter().copied())? - centre).try_normalize()?;
+        let n = self.vertices.len() as f32;
+        let radius = self.vertices.clone().map(|v| points[v as usize].distance(centre)).sum::<f32>() / n;
+        Some(Iris { vertices: self.vertices.clone(), centre, radius, axis })
+    }
 }
 
 /// Renders one mesh in several poses with a fixed camera.
@@ -43,6 +67,8 @@ pub struct FacePreview<'a> {
     colors: Vec<[f32; 3]>,
     /// The eyeballs' vertices (no ambient occlusion).
     eyes: Vec<bool>,
+    /// The eyeballs, drawn with a round iris.
+    eyeballs: Vec<Eyeball>,
     triangles: Vec<[u32; 3]>,
     /// Rest points each [`Framing`] fits, in the order Face, Eyes, Mouth.
     frames: [Vec<Vec3>; 3],
@@ -82,7 +108,16 @@ impl<'a> FacePreview<'a> {
             pick(&|p| (p.y - mouth.1).abs() <= 0.06 * h && (p.x - mouth.0).abs() <= 0.10 * h),
         ];
         let eyes = crate::write::palette::eye_vertices(mesh);
-        FacePreview { mesh, colors, eyes, triangles: mesh.triangles(), frames }
+        let eyeballs = mesh
+            .groups
+            .iter()
+            .filter(|g| Part::of_group(&g.name) == Part::Eye && g.vertices.start < g.vertices.end)
+            .map(|g| Eyeball {
+                vertices: g.vertices.clone(),
+                front: g.vertices.clone().filter(|&v| colors[v as usize] == IRIS).collect(),
+            })
+            .collect();
+        FacePreview { mesh, colors, eyes, eyeballs, triangles: mesh.triangles(), frames }
     }
 
     /// Renders `positions` from `view` into a `size` × `size` image. With `heat`,
@@ -112,7 +147,8 @@ impl<'a> FacePreview<'a> {
         let points: Vec<Vec3> = positions.iter().map(|p| p.as_vec3()).collect();
         let albedo = if heat { self.heat_colors(positions) } else { self.colors.clone() };
         let colors = occluded_colors(&points, &normals, &self.triangles, &albedo, &self.eyes, occlusion_pixels(size));
-        Posed { points, normals, colors }
+        let irises = if heat { Vec::new() } else { self.eyeballs.iter().filter_map(|e| e.posed(&points)).collect() };
+        Posed { points, normals, colors, irises }
     }
 
     fn shoot(&self, posed: &Posed, view: View, framing: Framing, width: u32, height: u32) -> Image {
@@ -121,6 +157,7 @@ impl<'a> FacePreview<'a> {
             normals: &posed.normals,
             colors: &posed.colors,
             triangles: &self.triangles,
+            irises: &posed.irises,
         };
         let camera = Camera::framing_points(view, &self.frames[framing as usize], width, height);
         let mut image = Image::new(width, height, BACKGROUND);

@@ -140,7 +140,14 @@ impl BlendFace {
         let (positions, normals) = self.blend(weights);
         let pixels = occlusion_pixels(size);
         let colors = occluded_colors(&positions, &normals, &self.triangles, &self.colors, &self.eyes, pixels);
-        let mesh = RenderMesh { positions: &positions, normals: &normals, colors: &colors, triangles: &self.triangles };
+        // The vertex colours, as an engine receives them (`COLOR_0`).
+        let mesh = RenderMesh {
+            positions: &positions,
+            normals: &normals,
+            colors: &colors,
+            triangles: &self.triangles,
+            irises: &[],
+        };
         let camera = Camera::framing_points(view, &self.frame, size, size);
         let mut image = Image::new(size, size, BACKGROUND);
         draw(&mut image, &mesh, &camera);

@@ -2,7 +2,8 @@
 //!
 //! * [`draw`] renders a [`RenderMesh`] into an [`Image`] with a z-buffer,
 //!   per-pixel interpolated normals, a key/fill/ambient/specular lighting rig,
-//!   2×2 supersampling and gamma-correct (linear → sRGB) output.
+//!   2×2 supersampling and gamma-correct (linear → sRGB) output; eyes
+//!   ([`Iris`]) get a round iris and pupil per pixel.
 //! * [`Camera::framing`] builds an orthographic camera that frames a bounding
 //!   box for a [`View`].
 //! * [`Image`] is a plain 8-bit RGB buffer with PNG output, blitting and a
@@ -23,6 +24,7 @@ mod face;
 mod font;
 pub mod from_gltf;
 mod image;
+mod iris;
 pub mod ortho;
 mod raster;
 mod sheet;
@@ -30,5 +32,6 @@ mod sheet;
 pub use crate::render::face::{FacePreview, Framing};
 pub use crate::render::font::{text_width, ADVANCE, GLYPH_HEIGHT, GLYPH_WIDTH, LINE_HEIGHT};
 pub use crate::render::image::Image;
+pub use crate::render::iris::Iris;
 pub use crate::render::raster::{draw, Camera, RenderMesh, View};
 pub use crate::render::sheet::contact_sheet;

@@ -3,6 +3,7 @@
 use glam::{Mat3, Vec2, Vec3};
 
 use crate::render::image::Image;
+use crate::render::iris::Iris;
 
 /// A triangle mesh ready to draw; all slices index-aligned per vertex.
 ///
@@ -22,6 +23,9 @@ pub struct RenderMesh<'a> {
     /// is preferred, but the outside is taken from the vertex normals when
     /// they disagree with the winding.
     pub triangles: &'a [[u32; 3]],
+    /// Eyeballs coloured per pixel (a round iris and pupil) instead of by their
+    /// vertex colours, with a sharper highlight; empty to use the vertex colours.
+    pub irises: &'a [Iris],
 }
 
 impl RenderMesh<'_> {
@@ -239,6 +243,11 @@ impl Lights {
         }
         c
     }
+
+    /// The key light's sharp reflection on a glossy surface (the cornea).
+    fn glint(&self, n: Vec3) -> Vec3 {
+        self.key_col * (0.6 * n.dot(self.half).max(0.0).powi(400))
+    }
 }
 
 /// sRGB byte → linear value.
@@ -367,6 +376,7 @@ pub fn draw(image: &mut Image, mesh: &RenderMesh, camera: &Camera) {
     // centre (interpolation is linear within a triangle).
     let lights = Lights::new();
     let luts = ColorLuts::get();
+    let towards_camera = rot.transpose() * Vec3::Z;
     let shade_at = |t: u32, p: Vec2| -> Vec3 {
         let info = &infos[t as usize];
         let tri = mesh.triangles[t as usize];
@@ -377,11 +387,17 @@ pub fn draw(image: &mut Image, mesh: &RenderMesh, camera: &Camera) {
         if n == Vec3::ZERO {
             n = info.outward;
         }
-        let alb = (albedo[i0] * b0 + albedo[i1] * b1 + albedo[i2] * b2).clamp(Vec3::ZERO, Vec3::ONE);
-        if info.front {
-            lights.shade(n, alb)
-        } else {
-            lights.shade(-n, alb) * BACK_FACE_FACTOR
+        let eye = mesh.irises.iter().find(|e| e.holds(tri[0]));
+        let alb = match eye {
+            Some(e) => {
+                e.albedo(mesh.positions[i0] * b0 + mesh.positions[i1] * b1 + mesh.positions[i2] * b2, towards_camera)
+            }
+            None => (albedo[i0] * b0 + albedo[i1] * b1 + albedo[i2] * b2).clamp(Vec3::ZERO, Vec3::ONE),
+        };
+        match (info.front, eye) {
+            (true, Some(_)) => lights.shade(n, alb) + lights.glint(n),
+            (true, None) => lights.shade(n, alb),
+            (false, _) => lights.shade(-n, alb) * BACK_FACE_FACTOR,
         }
     };
 
@@ -504,7 +520,7 @@ mod tests {
         triangles: &[[u32; 3]],
         size: u32,
     ) -> Image {
-        let mesh = RenderMesh { positions, normals, colors, triangles };
+        let mesh = RenderMesh { positions, normals, colors, triangles, irises: &[] };
         let cam = Camera::framing(View::Front, Vec3::splat(-1.0), Vec3::splat(1.0), size, size);
         let mut img = Image::new(size, size, BG);
         draw(&mut img, &mesh, &cam);
@@ -618,6 +634,73 @@ mod tests {
         assert!(tq.project(Vec3::Z).x < o.x);
     }
 
+    /// The iris's radius in pixels along `dirs` directions from the image centre:
+    /// where `img` first comes within 0.7 of `plain` (the same eyeball, all sclera)
+    /// in red — the pupil and the iris are darker.
+    fn iris_radii(img: &Image, plain: &Image, dirs: usize) -> Vec<f32> {
+        let c = img.width as f32 / 2.0;
+        (0..dirs)
+            .map(|i| {
+                let phi = std::f32::consts::TAU * (i as f32 + 0.5) / dirs as f32;
+                (0..img.width / 2)
+                    .map(|r| r as f32)
+                    .find(|&r| {
+                        let (x, y) = ((c + r * phi.cos()) as u32, (c + r * phi.sin()) as u32);
+                        img.pixel(x, y).unwrap()[0] as f32 >= 0.7 * plain.pixel(x, y).unwrap()[0] as f32
+                    })
+                    .unwrap()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn an_iris_is_round_on_a_coarse_eyeball() {
+        // A sphere of 8 segments and 8 rings, its pole towards the camera: coloured
+        // per vertex (the cap within acos 0.9 dark) the iris is an octagon; coloured
+        // per pixel by its angle from the axis it is a circle.
+        let (rings, segments) = (8u32, 8u32);
+        let positions: Vec<Vec3> = (0..=rings)
+            .flat_map(|i| {
+                let theta = std::f32::consts::PI * i as f32 / rings as f32;
+                (0..segments).map(move |j| {
+                    let phi = std::f32::consts::TAU * j as f32 / segments as f32;
+                    Vec3::new(theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos())
+                })
+            })
+            .collect();
+        let triangles: Vec<[u32; 3]> = (0..rings)
+            .flat_map(|i| {
+                (0..segments).flat_map(move |j| {
+                    let at = |i: u32, j: u32| i * segments + j % segments;
+                    [[at(i, j), at(i + 1, j), at(i + 1, j + 1)], [at(i, j), at(i + 1, j + 1), at(i, j + 1)]]
+                })
+            })
+            .collect();
+        let colors: Vec<[f32; 3]> = positions
+            .iter()
+            .map(|p| if p.z > crate::write::palette::IRIS_COS { crate::write::palette::IRIS } else { [0.86; 3] })
+            .collect();
+        let iris = [Iris { vertices: 0..positions.len() as u32, centre: Vec3::ZERO, radius: 1.0, axis: Vec3::Z }];
+        // Every normal towards the camera: the light is the same everywhere, so only
+        // the colours shape what is seen.
+        let normals = vec![Vec3::Z; positions.len()];
+        let render = |colors: &[[f32; 3]], irises: &[Iris]| {
+            let mesh = RenderMesh { positions: &positions, normals: &normals, colors, triangles: &triangles, irises };
+            let cam = Camera::framing(View::Front, Vec3::splat(-1.0), Vec3::splat(1.0), 512, 512);
+            let mut img = Image::new(512, 512, BG);
+            draw(&mut img, &mesh, &cam);
+            img
+        };
+        let plain = render(&vec![[0.86; 3]; positions.len()], &[]);
+        let spread = |irises: &[Iris]| {
+            let r = iris_radii(&render(&colors, irises), &plain, 32);
+            r.iter().copied().fold(0.0, f32::max) / r.iter().copied().fold(f32::INFINITY, f32::min)
+        };
+        let (per_vertex, per_pixel) = (spread(&[]), spread(&iris));
+        assert!(per_vertex > 1.03, "the vertex-coloured iris is an octagon: {per_vertex}");
+        assert!(per_pixel < 1.015, "the per-pixel iris is round: {per_pixel}");
+    }
+
     #[test]
     fn degenerate_input_does_not_panic() {
         let nan = Vec3::splat(f32::NAN);
@@ -641,7 +724,7 @@ mod tests {
         let img = tri_mesh_draw(&p, &[], &[], &[[0, 1, 3], [0, 0, 1], [6, 7, 8], [0, 1, 99]], 16);
         assert!(img.rgb.iter().all(|&v| v == 0));
         // Empty mesh and empty image.
-        let empty = RenderMesh { positions: &[], normals: &[], colors: &[], triangles: &[] };
+        let empty = RenderMesh { positions: &[], normals: &[], colors: &[], triangles: &[], irises: &[] };
         let cam = Camera::framing(View::Front, Vec3::ZERO, Vec3::ZERO, 0, 0);
         let mut zero = Image::new(0, 0, BG);
         draw(&mut zero, &empty, &cam);

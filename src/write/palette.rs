@@ -22,6 +22,9 @@ pub enum Part {
 pub const SCLERA: [f32; 3] = [0.86, 0.85, 0.82];
 /// Iris and pupil.
 pub const IRIS: [f32; 3] = [0.10, 0.06, 0.035];
+/// The iris covers the eyeball where its direction from the eyeball's centre is
+/// within acos(0.9) = 25.8° of the eye's axis (+Z at rest).
+pub const IRIS_COS: f32 = 0.9;
 
 impl Part {
     /// In material order.
@@ -69,7 +72,7 @@ impl Part {
 }
 
 /// Every vertex's albedo: its part's colour, and on eyes the iris where the eyeball
-/// faces +Z (more than 0.9 of its radius direction), sclera elsewhere.
+/// faces +Z (more than [`IRIS_COS`] of its radius direction), sclera elsewhere.
 pub fn vertex_albedo(mesh: &Mesh) -> Vec<[f32; 3]> {
     let mut colors = vec![Part::Skin.albedo(); mesh.positions.len()];
     for g in &mesh.groups {
@@ -78,7 +81,7 @@ pub fn vertex_albedo(mesh: &Mesh) -> Vec<[f32; 3]> {
         let centre = mesh.positions[range.clone()].iter().sum::<DVec3>() / range.len().max(1) as f64;
         for v in range {
             colors[v] = match part {
-                Part::Eye if (mesh.positions[v] - centre).normalize_or_zero().z > 0.9 => IRIS,
+                Part::Eye if (mesh.positions[v] - centre).normalize_or_zero().z > f64::from(IRIS_COS) => IRIS,
                 Part::Eye => SCLERA,
                 p => p.albedo(),
             };
