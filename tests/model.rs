@@ -198,6 +198,26 @@ fn a_rigs_action_unit_additions_join_the_tables_recipe_on_the_same_side() {
 }
 
 #[test]
+fn the_chin_raiser_pushes_the_lower_lip_up_and_out() {
+    // AU17: the mentalis pulls the chin's skin up towards its origin under the lower
+    // lip, and the pad it bunches (a bulge along (0, 1, 1)/√2, MODEL.md §6a) pushes
+    // the lower lip up and forward as much; the upper lip, beyond the pad's reach
+    // but for its edge, hardly moves. Without the pad (the seed rig has none) the
+    // lower lip stays.
+    let (mesh, facs, model) = setup();
+    let seed = rig::resolve(&RigFile::seed(), "seed rig", &mesh, &facs).unwrap();
+    let lip = |m: &FaceModel, v: u32| {
+        let pose = PoseBuilder::new(m, &facs).action_unit(17, Sides::Both, 1.0).unwrap().build();
+        m.displacements(&pose)[head_index(&mesh, v)] * 100.0 // mm
+    };
+    let (lower, upper) = (lip(&model, 495), lip(&model, 455));
+    assert!(lower.y > 3.0 && (lower.z - lower.y).abs() < 1e-9 && lower.x.abs() < 1e-9, "lower lip {lower}");
+    assert!(upper.length() < 0.1 * lower.length(), "upper lip {upper} against {lower}");
+    assert!(seed.muscles.iter().all(|m| m.kind != "mentalis_pad"));
+    assert!(lip(&seed, 495).length() < 1e-9);
+}
+
+#[test]
 fn a_mid_plane_muscle_added_to_a_paired_au_is_shared_by_its_sides() {
     // The default rig adds the upper lip's marginal part (a mid-plane muscle) to the
     // paired AU16: each side's AU relaxes it at half the rate, so left + right is
@@ -220,10 +240,10 @@ fn a_mid_plane_muscle_added_to_a_paired_au_is_shared_by_its_sides() {
 
 #[test]
 fn additions_to_an_au_the_tables_lack_are_skipped_and_unpaired_aus_take_paired_ones() {
-    // The built-in rig adds to AU7 and AU16; tables without them (`--facs`) still
-    // resolve it.
+    // The built-in rig adds to AU7, AU16 and AU17; tables without them (`--facs`)
+    // still resolve it.
     let mut facs = Facs::builtin();
-    facs.action_units.retain(|a| a.au != 7 && a.au != 16);
+    facs.action_units.retain(|a| ![7, 16, 17].contains(&a.au));
     let model = rig::resolve(&RigFile::builtin(), "built-in rig", &Mesh::builtin_head(), &facs).unwrap();
     assert!(model.action_unit_additions.is_empty());
     // AU23 (orbicularis oris, a mid-plane muscle) may take a paired muscle: on both
