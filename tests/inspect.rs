@@ -221,6 +221,60 @@ fn the_sculpt_gate_passes_and_fails_as_the_figures_say() {
     }
 }
 
+/// A sculpt of a built-in pack (`{name: [[vertex, dx, dy, dz], …]}`), the sum of
+/// the `+`-joined names, dense on the built-in head's vertices.
+fn sculpt_field(json: &str, names: &str) -> Vec<DVec3> {
+    let raw: std::collections::BTreeMap<String, Vec<(usize, f64, f64, f64)>> = serde_json::from_str(json).unwrap();
+    let mut d = vec![DVec3::ZERO; Mesh::builtin_head().positions.len()];
+    for name in names.split('+') {
+        for &(i, x, y, z) in &raw[name] {
+            d[i] += DVec3::new(x, y, z);
+        }
+    }
+    d
+}
+
+#[test]
+fn a_pair_reports_how_far_two_sculptors_agree() {
+    // `sculptors`: the unit's cosine with the Face Units pack's sculpt of the same
+    // action, computed here from the two JSON files; a sided pair takes the
+    // sculpt of its side, a bilateral one the sum; a pair without `face_unit`
+    // reports none.
+    let l = Inputs::default().load().unwrap();
+    let pairs = PairsFile::from_toml(
+        "format = \"facebake-sculpt-pairs-1\"\n[regions]\nmouth = [\"mouth-\"]\nbrows = [\"eyebrows-\"]\n\
+         [[pair]]\naus = [4]\nunit = \"eyebrows-{side}-down\"\nregion = \"brows\"\nface_unit = \"browDown{Side}\"\n\
+         [[pair]]\naus = [12]\nunit = \"mouth-corner-puller\"\nregion = \"mouth\"\nface_unit = \"mouthSmileLeft+mouthSmileRight\"\n\
+         [[pair]]\naus = [23]\nunit = \"mouth-compression\"\nregion = \"mouth\"\n",
+        "pairs.toml",
+    )
+    .unwrap();
+    let report = inspect::inspect(&l, &options(pairs, vec![Gate::Sculpt])).unwrap();
+    let units = include_str!("../assets/makehuman_units.json");
+    let face_units = include_str!("../assets/makehuman_faceunits.json");
+    let cosine = |a: &[DVec3], b: &[DVec3]| {
+        let dot: f64 = a.iter().zip(b).map(|(a, b)| a.dot(*b)).sum();
+        dot / (a.iter().map(|a| a.length_squared()).sum::<f64>() * b.iter().map(|b| b.length_squared()).sum::<f64>())
+            .sqrt()
+    };
+    for (shape, unit, sculpt) in [
+        ("AU04_brow_lowerer_L", "eyebrows-left-down", "browDownLeft"),
+        ("AU04_brow_lowerer_R", "eyebrows-right-down", "browDownRight"),
+        ("AU12_lip_corner_puller_LR", "mouth-corner-puller", "mouthSmileLeft+mouthSmileRight"),
+    ] {
+        let p = report.pairs.iter().find(|p| p.shape == shape).unwrap();
+        let (name, agree) = p.sculptors.clone().unwrap();
+        let expected = cosine(&sculpt_field(units, unit), &sculpt_field(face_units, sculpt));
+        assert_eq!(name, sculpt);
+        assert!((agree - expected).abs() < 1e-9, "{shape}: {agree} against {expected}");
+    }
+    let tightener = report.pairs.iter().find(|p| p.unit == "mouth-compression").unwrap();
+    assert!(tightener.sculptors.is_none());
+    // The failure line of a pair that has one names it.
+    let line = report.gates[0].failures.iter().find(|f| f.contains("AU04_brow_lowerer_L")).unwrap();
+    assert!(line.contains("browDownLeft"), "{line}");
+}
+
 #[test]
 fn gates_none_checks_nothing_and_blink_is_na_without_a_blink_au() {
     let l = Inputs::default().load().unwrap();

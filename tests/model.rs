@@ -218,6 +218,27 @@ fn the_chin_raiser_pushes_the_lower_lip_up_and_out() {
 }
 
 #[test]
+fn a_user_rig_may_add_a_mid_plane_muscle_to_a_paired_au() {
+    // AU12 (zygomaticus major, paired) with orbicularis oris added by a rig file:
+    // accepted, each side's AU contracts it at half the rate. An AU with an empty
+    // recipe is not paired: its addition is whole on its one target.
+    let model = resolve_on_head(
+        "[[sphincter]]\nmuscle = \"orbicularis_oris\"\nside = \"mid\"\ncentre = { vertex = 523 }\nx_axis = [1.0, 0.0, 0.0]\ny_axis = [0.0, 1.0, 0.0]\nlx = 0.3\nly = 0.15\ndepth = [-0.3, 0.3]\n\n[[linear]]\nmuscle = \"zygomaticus_major\"\nside = \"L\"\nv1 = { vertex = 11896 }\nv2 = { vertex = 7184 }\nhalf_angle_deg = 20.0\nrs = 0.5\nrf = 1.2\n\n[[action_unit]]\nau = 12\nadd = { orbicularis_oris = 0.3 }\n",
+    )
+    .unwrap();
+    let mut facs = Facs::builtin();
+    assert!(facs.shared_by_sides(facs.action_unit(12).unwrap(), "orbicularis_oris"));
+    let rate = |facs: &Facs, sides| {
+        let pose = PoseBuilder::new(&model, facs).action_unit(12, sides, 1.0).unwrap().build();
+        pose.contraction[model.muscle_index("orbicularis_oris").unwrap()]
+    };
+    assert_eq!((rate(&facs, Sides::Left), rate(&facs, Sides::Both)), (0.15, 0.3));
+    facs.action_units.iter_mut().find(|a| a.au == 12).unwrap().rates.clear();
+    assert!(!facs.paired(facs.action_unit(12).unwrap()));
+    assert_eq!(rate(&facs, Sides::Left), 0.3);
+}
+
+#[test]
 fn a_mid_plane_muscle_added_to_a_paired_au_is_shared_by_its_sides() {
     // The default rig adds the upper lip's marginal part (a mid-plane muscle) to the
     // paired AU16: each side's AU relaxes it at half the rate, so left + right is

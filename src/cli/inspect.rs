@@ -228,26 +228,37 @@ pub fn print(r: &Report, all: bool) {
         if pairs.is_empty() {
             continue;
         }
-        crate::say!("\nAgainst {title} (cosine = overlap × direction; ratio = RMS ours / sculpt):");
         crate::say!(
-            "{:<44} {:<30} {:>7} {:>7} {:>9} {:>6}",
+            "\nAgainst {title} (cosine = overlap × direction; ratio = RMS ours / sculpt{}):",
+            if face {
+                ""
+            } else {
+                "; sculptors = the unit's cosine with the Face Units pack's sculpt of the same action"
+            }
+        );
+        crate::say!(
+            "{:<44} {:<30} {:>7} {:>7} {:>9} {:>6} {:>9}",
             "shape",
             "unit",
             "cosine",
             "overlap",
             "direction",
-            "ratio"
+            "ratio",
+            if face { "" } else { "sculptors" }
         );
         for p in pairs {
             let s = &p.similarity;
+            let sculptors =
+                p.sculptors.as_ref().map_or(if face { String::new() } else { "-".into() }, |(_, c)| format!("{c:.2}"));
             crate::say!(
-                "{:<44} {:<30} {:>7.2} {:>7.2} {:>9.2} {:>6.2}",
+                "{:<44} {:<30} {:>7.2} {:>7.2} {:>9.2} {:>6.2} {:>9}",
                 p.shape,
                 p.unit,
                 s.cosine,
                 s.overlap,
                 s.direction,
-                s.ratio
+                s.ratio,
+                sculptors
             );
         }
     }

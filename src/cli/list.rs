@@ -67,11 +67,9 @@ pub fn run(a: &ListArgs) -> Result<()> {
     for a in aus {
         let mut rates: Vec<_> = a.rates.iter().map(|(k, r)| format!("{k} {r}")).collect();
         let added = l.model.action_unit_additions.get(&a.au).into_iter().flatten();
-        // A mid-plane muscle added to a paired AU is shared: half on each side.
-        let shared = |k: &str| l.facs.paired(a) && l.facs.muscle(k).is_some_and(|m| !m.paired);
-        rates.extend(
-            added.map(|(k, r)| format!("+ {k} {r} (rig{})", if shared(k) { ", half on each side" } else { "" })),
-        );
+        rates.extend(added.map(|(k, r)| {
+            format!("+ {k} {r} (rig{})", if l.facs.shared_by_sides(a, k) { ", half on each side" } else { "" })
+        }));
         crate::say!("  AU{:<3} {:<22} {:<60} [{}]", a.au, a.name, rates.join(", "), a.source);
     }
     crate::say!(

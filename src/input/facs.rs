@@ -258,9 +258,17 @@ impl Facs {
         Ok(())
     }
 
-    /// Whether every muscle of `au`'s recipe is paired: its targets are one per side.
+    /// Whether `au`'s recipe has muscles and every one is paired: its targets are one
+    /// per side.
     pub fn paired(&self, au: &ActionUnit) -> bool {
-        au.rates.keys().all(|k| self.muscle(k).is_some_and(|m| m.paired))
+        !au.rates.is_empty() && au.rates.keys().all(|k| self.muscle(k).is_some_and(|m| m.paired))
+    }
+
+    /// Whether `kind`, added to `au`'s recipe by a rig, is shared by the AU's two
+    /// sides: a mid-plane kind in a paired AU, which one side's AU contracts at half
+    /// the rate so that left + right is the AU on both sides.
+    pub fn shared_by_sides(&self, au: &ActionUnit, kind: &str) -> bool {
+        self.paired(au) && self.muscle(kind).is_some_and(|m| !m.paired)
     }
 
     /// The muscle kind `id`.

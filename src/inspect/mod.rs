@@ -253,6 +253,11 @@ pub struct PairReport {
     /// The figures.
     #[serde(flatten)]
     pub similarity: Similarity,
+    /// For an expression unit: the Face Units pack's sculpt of the same action
+    /// (`sculpt_pairs.toml`'s `face_unit`) and the cosine between the two sculpts —
+    /// how far two artists agree, a yardstick for `cosine`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sculptors: Option<(String, f64)>,
 }
 
 /// The neck boundary (the skin's open edges) on the rest mesh.
@@ -499,6 +504,8 @@ struct ResolvedPair {
     is_au: bool,
     /// Whether the unit is the Face Units pack's.
     face_unit: bool,
+    /// The Face Units pack's sculpt of the same action (for an expression unit).
+    counterpart: Option<String>,
 }
 
 /// The pairs of `pairs` resolved against the tables and the targets `all`.
@@ -518,8 +525,9 @@ fn resolve_pairs(l: &Loaded, all: &[(String, targets::TargetSet, Pose)], pairs: 
         let left = base.iter().find(|(n, _, _)| n.ends_with("_L"));
         let right = base.iter().find(|(n, _, _)| n.ends_with("_R"));
         let both = base.iter().find(|(n, _, _)| !n.ends_with("_L") && !n.ends_with("_R"));
+        let counterpart = |side: &str| spec.face_unit.as_ref().map(|f| f.replace("{Side}", side));
         if spec.unit.contains("{side}") {
-            for (t, side) in [(left, "left"), (right, "right")] {
+            for (t, side, sculpted) in [(left, "left", "Left"), (right, "right", "Right")] {
                 if let Some((n, _, p)) = t.or(both) {
                     let unit = spec.unit.replace("{side}", side);
                     out.push(ResolvedPair {
@@ -529,12 +537,13 @@ fn resolve_pairs(l: &Loaded, all: &[(String, targets::TargetSet, Pose)], pairs: 
                         region: spec.region.clone(),
                         is_au,
                         face_unit: false,
+                        counterpart: counterpart(sculpted),
                     });
                 }
             }
         } else if let Some((n, _, p)) = both {
             let (shape, pose, unit, region) = (n.clone(), p.clone(), spec.unit.clone(), spec.region.clone());
-            out.push(ResolvedPair { shape, pose, unit, region, is_au, face_unit: false });
+            out.push(ResolvedPair { shape, pose, unit, region, is_au, face_unit: false, counterpart: counterpart("") });
         } else if let (Some((ln, _, lp)), Some((_, _, rp))) = (left, right) {
             let sum = lp.plus(rp);
             let name = format!("{}_LR", ln.trim_end_matches("_L"));
@@ -545,6 +554,7 @@ fn resolve_pairs(l: &Loaded, all: &[(String, targets::TargetSet, Pose)], pairs: 
                 region: spec.region.clone(),
                 is_au,
                 face_unit: false,
+                counterpart: counterpart(""),
             });
         }
     }
@@ -603,9 +613,9 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
     // against the sum of the two sculpts.
     let arkit: Vec<&str> =
         selected.iter().filter(|(_, set, _)| *set == targets::TargetSet::Arkit).map(|(n, _, _)| n.as_str()).collect();
-    let face_units = match (&units, arkit.is_empty()) {
-        (Some(_), false) => sculpt::face_units_on(mesh, &o.pairs),
-        _ => Vec::new(),
+    let face_units = match &units {
+        Some(_) => sculpt::face_units_on(mesh, &o.pairs),
+        None => Vec::new(),
     };
     let sculpted = |name: &str| face_units.iter().find(|u| u.name == name);
     let mut face_references: Vec<Unit> = Vec::new();
@@ -623,6 +633,7 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
             region: reference.region.clone().unwrap_or_else(|| OTHER_REGION.to_string()),
             is_au: false,
             face_unit: true,
+            counterpart: None,
         });
         face_references.push(reference);
     }
@@ -723,6 +734,15 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
         })
         .collect();
 
+    // How far the two packs agree on a pair's action.
+    let sculptors = |p: &ResolvedPair| {
+        let name = p.counterpart.as_ref()?;
+        let unit = units.iter().flatten().find(|u| u.name == p.unit)?;
+        Some((
+            name.clone(),
+            sculpt::compare(&unit.displacement, &sculpt::sum_of(&face_units, name)?.displacement).cosine,
+        ))
+    };
     let pair_reports: Vec<PairReport> = pairs
         .iter()
         .zip(similarity)
@@ -733,6 +753,7 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
                 region: p.region.clone(),
                 face_unit: p.face_unit,
                 similarity: similarity?,
+                sculptors: sculptors(p),
             })
         })
         .collect();
@@ -868,14 +889,17 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
                     failures.push((
                         limits::COSINE - s.cosine,
                         format!(
-                            "{} ~ {}: cosine {:.3}, ratio {:.2} (limits ≥ {}, {}–{})",
+                            "{} ~ {}: cosine {:.3}, ratio {:.2} (limits ≥ {}, {}–{}){}",
                             p.shape,
                             p.unit,
                             s.cosine,
                             s.ratio,
                             limits::COSINE,
                             limits::RATIO.0,
-                            limits::RATIO.1
+                            limits::RATIO.1,
+                            p.sculptors.as_ref().map_or(String::new(), |(name, c)| format!(
+                                "; the unit ~ the Face Units' {name}: {c:.2}"
+                            ))
                         ),
                     ));
                 }

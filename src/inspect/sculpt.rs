@@ -34,6 +34,10 @@ pub struct PairSpec {
     pub unit: String,
     /// The region.
     pub region: String,
+    /// The Face Units pack's sculpt of the same action (`{Side}`: `Left`, `Right`;
+    /// `a+b`: the sum), whose agreement with `unit` — two artists' sculpts of one
+    /// action on the same mesh — the report gives beside the pair.
+    pub face_unit: Option<String>,
 }
 
 /// The pairs file.
@@ -135,6 +139,13 @@ fn pack_on(json: &str, mesh: &Mesh, pairs: &PairsFile) -> Vec<Unit> {
             Unit { region: pairs.region_of(&name).map(str::to_string), name, displacement: d }
         })
         .collect()
+}
+
+/// The sum of the sculpts named `names` (`a+b`), or `None` when one is missing.
+pub fn sum_of(sculpts: &[Unit], names: &str) -> Option<Unit> {
+    let mut parts = names.split('+').map(|n| sculpts.iter().find(|u| u.name == n));
+    let first = parts.next()??.clone();
+    parts.try_fold(first, |sum, u| Some(sum.plus(u?, names.to_string())))
 }
 
 /// Per vertex, the region of the unit that moves it most (`None`: no unit moves it

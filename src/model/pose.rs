@@ -102,11 +102,10 @@ impl<'a> PoseBuilder<'a> {
     pub fn action_unit(self, au: u32, sides: Sides, weight: f64) -> Result<PoseBuilder<'a>> {
         let facs = self.facs;
         let action_unit = facs.action_unit(au)?;
-        let shared = sides != Sides::Both && facs.paired(action_unit);
         let rates = self.model.action_unit_rates(action_unit);
         Ok(rates.iter().fold(self, |b, (kind, rate)| {
-            let mid_plane = shared && facs.muscle(kind).is_some_and(|m| !m.paired);
-            b.kind(kind, if mid_plane { rate * weight / 2.0 } else { rate * weight }, sides)
+            let half = sides != Sides::Both && facs.shared_by_sides(action_unit, kind);
+            b.kind(kind, if half { rate * weight / 2.0 } else { rate * weight }, sides)
         }))
     }
 

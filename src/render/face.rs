@@ -204,3 +204,35 @@ impl<'a> FacePreview<'a> {
         all
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::input::Inputs;
+    use crate::model::pose::PoseBuilder;
+
+    #[test]
+    fn an_eyeball_follows_the_gaze() {
+        // At rest each eye looks along +Z from its centre with hm08's 15 mm radius;
+        // turned 20° (eye_yaw, towards the character's left), its axis turns 20°
+        // about +Y and its centre stays.
+        let l = Inputs::default().load().unwrap();
+        let preview = FacePreview::new(&l.mesh);
+        assert_eq!(preview.eyeballs.len(), 2);
+        let points = |p: &[DVec3]| p.iter().map(|p| p.as_vec3()).collect::<Vec<_>>();
+        let rest: Vec<Iris> = preview.eyeballs.iter().map(|e| e.posed(&points(&l.model.rest)).unwrap()).collect();
+        let pose = PoseBuilder::new(&l.model, &l.facs).muscle("eye_yaw", 20.0).unwrap().build();
+        let posed = l.model.positions(&pose);
+        for (eye, at_rest) in preview.eyeballs.iter().zip(&rest) {
+            assert!(at_rest.axis.z > 0.999, "{}", at_rest.axis);
+            assert!((at_rest.radius * l.mesh.unit_m as f32 - 0.01495).abs() < 2e-4, "{}", at_rest.radius);
+            let turned = eye.posed(&points(&posed)).unwrap();
+            let angle = turned.axis.angle_between(at_rest.axis).to_degrees();
+            assert!((angle - 20.0).abs() < 0.5 && turned.axis.x > 0.0, "{angle}° {}", turned.axis);
+            assert!((turned.centre - at_rest.centre).length() < 1e-3 * at_rest.radius);
+        }
+        // No iris vertices: no iris.
+        let blind = Eyeball { vertices: preview.eyeballs[0].vertices.clone(), front: Vec::new() };
+        assert!(blind.posed(&points(&l.model.rest)).is_none());
+    }
+}

@@ -59,6 +59,9 @@ impl Iris {
         let disc = b * b - c;
         let on_sphere = if disc >= 0.0 { o + (disc.sqrt() - b) * view } else { o };
         let angle = on_sphere.normalize_or_zero().dot(self.axis).clamp(-1.0, 1.0).acos();
+        if !angle.is_finite() {
+            return Vec3::from(SCLERA); // a degenerate eye (a zero or non-finite axis)
+        }
         // 0 at the pupil's edge, 1 at the limbus.
         let across = ((angle - PUPIL) / (IRIS_RADIUS - PUPIL)).clamp(0.0, 1.0);
         let body = Vec3::from(COLLARETTE).lerp(Vec3::from(IRIS), smooth(0.0, 0.45, across));

@@ -187,10 +187,10 @@ impl<'a> Context<'a> {
     }
 
     /// The rig's additions to Action Units' recipes, checked: each AU given once;
-    /// each kind a muscle the rig places, paired when the AU's own muscles are (its
-    /// targets stay one per side), its summed rate within the model's range. An AU
-    /// the tables lack is skipped, so the rig works with tables of other AUs
-    /// (`--facs`).
+    /// each kind a muscle the rig places, its summed rate within the model's range
+    /// (a mid-plane kind added to a paired AU is shared by the sides,
+    /// [`Facs::shared_by_sides`]). An AU the tables lack is skipped, so the rig
+    /// works with tables of other AUs (`--facs`).
     fn action_unit_additions(
         &self,
         specs: &[ActionUnitSpec],
