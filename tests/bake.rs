@@ -88,6 +88,85 @@ fn default_bake_follows_the_conventions() {
 }
 
 #[test]
+fn the_eyes_carry_a_round_iris_texture() {
+    let (dir, _) = bake(&["--sets", "facs", "--clips", "none"], "eyes");
+    let bytes = std::fs::read(dir.join("facebake_head.glb")).unwrap();
+    let gltf = Gltf::from_slice(&bytes).unwrap();
+    let blob = gltf.blob.clone().unwrap();
+    // The eye material samples texture 0, an embedded PNG.
+    let eye = gltf.materials().find(|m| m.name() == Some("eye")).unwrap();
+    let info = eye.pbr_metallic_roughness().base_color_texture().expect("the eyes are textured");
+    assert_eq!(info.tex_coord(), 0);
+    let gltf::image::Source::View { view, mime_type } = info.texture().source().source() else { panic!("embedded") };
+    assert_eq!(mime_type, "image/png");
+    let png = &blob[view.offset()..view.offset() + view.length()];
+    let mut reader = png::Decoder::new(std::io::Cursor::new(png)).read_info().unwrap();
+    let mut texels = vec![0; reader.output_buffer_size()];
+    let frame = reader.next_frame(&mut texels).unwrap();
+    assert_eq!(frame.color_type, png::ColorType::Rgb);
+    let (w, h) = (frame.width as f32, frame.height as f32);
+    let texel = |[u, v]: [f32; 2]| {
+        let (x, y) = (((u * w) as usize).min(w as usize - 1), ((v * h) as usize).min(h as usize - 1));
+        let i = (y * w as usize + x) * 3;
+        [texels[i], texels[i + 1], texels[i + 2]]
+    };
+    // Pupil in the middle, sclera in the corner.
+    assert!(texel([0.5, 0.5]).iter().all(|&c| c < 40), "{:?}", texel([0.5, 0.5]));
+    assert!(texel([0.0, 0.0]).iter().all(|&c| c > 200), "{:?}", texel([0.0, 0.0]));
+    // Round: the same texel value at the same radius in every direction (to a level
+    // or two: the texel grid).
+    for r in [0.1f32, 0.17, 0.25] {
+        let ring: Vec<[u8; 3]> = (0..16)
+            .map(|k| (k as f32 * std::f32::consts::PI / 8.0).sin_cos())
+            .map(|(s, c)| texel([0.5 + r * c, 0.5 + r * s]))
+            .collect();
+        let spread =
+            (0..3).map(|k| ring.iter().map(|t| t[k]).max().unwrap() - ring.iter().map(|t| t[k]).min().unwrap());
+        assert!(spread.max().unwrap() <= 8, "radius {r}: {ring:?}");
+    }
+    let mut eyes = 0;
+    for prim in gltf.meshes().next().unwrap().primitives() {
+        if prim.material().name() != Some("eye") {
+            continue;
+        }
+        eyes += 1;
+        assert!(prim.get(&gltf::Semantic::Colors(0)).is_none(), "the texture replaces the vertex colours");
+        let reader = prim.reader(|_| Some(&blob[..]));
+        let pos: Vec<[f32; 3]> = reader.read_positions().unwrap().collect();
+        let uv: Vec<[f32; 2]> = reader.read_tex_coords(0).unwrap().into_f32().collect();
+        assert_eq!(uv.len(), pos.len());
+        // Each vertex's coordinates: its direction from the eyeball's centre seen
+        // along +Z, on the square round the eyeball (u to +X, v down).
+        let n = pos.len() as f32;
+        let centre: [f32; 3] = std::array::from_fn(|k| pos.iter().map(|p| p[k]).sum::<f32>() / n);
+        let mut front = (0.0f32, [0.0; 2]);
+        for (p, t) in pos.iter().zip(&uv) {
+            let d: [f32; 3] = std::array::from_fn(|k| p[k] - centre[k]);
+            let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            let (x, y, z) = (d[0] / len, d[1] / len, d[2] / len);
+            assert!(
+                (t[0] - (0.5 + 0.5 * x)).abs() < 1e-4 && (t[1] - (0.5 - 0.5 * y)).abs() < 1e-4,
+                "{t:?} against {x} {y}"
+            );
+            if z > front.0 {
+                front = (z, *t);
+            }
+            // Well off the axis on the front half (45° to 90°): sclera. (The back
+            // half, inside the head, projects onto the same disc.)
+            if (0.0..0.7).contains(&z) {
+                assert!(texel(*t).iter().all(|&c| c > 200), "{:?} at {t:?}", texel(*t));
+            }
+        }
+        // The vertex nearest the axis (hm08: about 11° off it) is on the iris: dark
+        // and brown.
+        let [r, g, b] = texel(front.1);
+        assert!(front.0 > 0.95 && r < 150 && g < 150 && r > b + 20, "{:?} at {:?}", [r, g, b], front);
+    }
+    assert_eq!(eyes, 2);
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
 fn emotion_regions_keep_their_own_pace() {
     // Row 33, determination: sad brows (sadness, 0.78 s) and anger's lips (0.50 s).
     let (dir, _) =

@@ -1,6 +1,7 @@
 // Loads a baked file with three.js's GLTFLoader in Node (no browser), checks that
-// every target name is in each mesh's morphTargetDictionary and every clip is an
-// AnimationClip, then plays clips with an AnimationMixer and writes the resulting
+// every target name is in each mesh's morphTargetDictionary, every clip is an
+// AnimationClip and every textured material gets its map (the eyes' iris: a PNG,
+// read on texture coordinates), then plays clips with an AnimationMixer and writes the resulting
 // vertex positions for `facebake validate FILE --external OUT.json` to compare with
 // direct evaluation of the model.
 //   node tools/threejs_check.mjs out/facebake_head.glb out/threejs_positions.json
@@ -21,8 +22,50 @@ function fail(message) {
   process.exit(1);
 }
 
-new GLTFLoader().parse(data, '', async (gltf) => {
+// Node has no image decoder: textures come through this plugin, which records the
+// image bytes GLTFLoader resolves for each texture and hands back a 1×1 texture.
+const images = [];
+const loader = new GLTFLoader().register((parser) => ({
+  name: 'facebake_image_bytes',
+  async loadTexture(index) {
+    const image = parser.json.images[parser.json.textures[index].source];
+    const bytes = new Uint8Array(await parser.getDependency('bufferView', image.bufferView));
+    images.push({ index, mimeType: image.mimeType, bytes });
+    const texture = new THREE.DataTexture(new Uint8Array(4), 1, 1);
+    texture.userData.facebakeTexture = index;
+    return texture;
+  },
+}));
+
+// "Width × height" of a PNG, from its signature and IHDR chunk, or null.
+function pngSize(b) {
+  const signature = [0x89, 0x50, 0x4e, 0x47, 0x0d, 0x0a, 0x1a, 0x0a];
+  if (b.length < 24 || signature.some((x, i) => b[i] !== x)) return null;
+  if (String.fromCharCode(...b.slice(12, 16)) !== 'IHDR') return null;
+  const v = new DataView(b.buffer, b.byteOffset);
+  return [v.getUint32(16), v.getUint32(20)];
+}
+
+loader.parse(data, '', async (gltf) => {
   const json = gltf.parser.json;
+  // Every material with a base colour texture got it as its map, on meshes with UVs.
+  let textured = 0;
+  const live0 = [];
+  gltf.scene.traverse((o) => { if (o.isMesh) live0.push(o); });
+  for (const m of live0) {
+    const def = (json.materials || [])[gltf.parser.associations.get(m.material)?.materials ?? -1];
+    const wanted = def?.pbrMetallicRoughness?.baseColorTexture;
+    if (wanted === undefined) continue;
+    if (m.material.map?.userData.facebakeTexture !== wanted.index) fail(`${m.name}: material ${def.name} lost its base colour texture`);
+    if (!m.geometry.attributes.uv) fail(`${m.name}: textured but without texture coordinates`);
+    textured++;
+  }
+  for (const im of images) {
+    const size = pngSize(im.bytes);
+    if (im.mimeType !== 'image/png' || !size) fail(`texture ${im.index}: not a PNG (${im.mimeType})`);
+    im.size = size;
+  }
+  const textureNote = images.map((im) => `${im.size[0]}×${im.size[1]} PNG`).join(', ');
   const names = json.meshes[0].extras.targetNames;
   const head = await gltf.parser.getDependency('mesh', 0);
   const meshes = head.isMesh ? [head] : head.children.filter((c) => c.isMesh);
@@ -71,5 +114,5 @@ new GLTFLoader().parse(data, '', async (gltf) => {
     }
   }
   fs.writeFileSync(outPath, JSON.stringify({ reader: `three.js ${THREE.REVISION}`, file, base, samples }));
-  console.log(`threejs_check: ${file}: ${meshes.length} meshes, ${names.length} targets in every morphTargetDictionary, ${clipNames.length} clips; ${samples.length} mixer samples -> ${outPath}`);
+  console.log(`threejs_check: ${file}: ${meshes.length} meshes, ${names.length} targets in every morphTargetDictionary, ${clipNames.length} clips; ${textured} textured meshes (${textureNote || 'no textures'}); ${samples.length} mixer samples -> ${outPath}`);
 }, (err) => fail(String(err)));

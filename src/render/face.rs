@@ -5,8 +5,8 @@ use glam::{DVec3, Vec3};
 
 use crate::input::mesh::Mesh;
 use crate::render::ortho::{occluded_colors, occlusion_pixels};
-use crate::render::{draw, Camera, Image, Iris, RenderMesh, View};
-use crate::write::palette::{Part, IRIS};
+use crate::render::{draw, Camera, Eyeball, Image, Iris, RenderMesh, View};
+use crate::write::palette::Part;
 
 const HEAT: [f32; 3] = [0.95, 0.05, 0.02];
 /// Background of face previews.
@@ -37,28 +37,6 @@ struct Posed {
     normals: Vec<Vec3>,
     colors: Vec<[f32; 3]>,
     irises: Vec<Iris>,
-}
-
-/// An eyeball of the mesh: its vertices and those its iris covers at rest.
-struct Eyeball {
-    vertices: std::ops::Range<u32>,
-    front: Vec<u32>,
-}
-
-impl Eyeball {
-    /// The eyeball in a pose: its centre, its mean radius, and its axis through the
-    /// middle of the rest iris (so the iris turns with the gaze).
-    fn posed(&self, points: &[Vec3]) -> Option<Iris> {
-        let mean = |vs: &mut dyn Iterator<Item = u32>| {
-            let (sum, n) = vs.fold((Vec3::ZERO, 0usize), |(s, n), v| (s + points[v as usize], n + 1));
-            (n > 0).then(|| sum / n as f32)
-        };
-        let centre = mean(&mut self.vertices.clone())?;
-        let axis = (mean(&mut self.front.iter().copied())? - centre).try_normalize()?;
-        let n = self.vertices.len() as f32;
-        let radius = self.vertices.clone().map(|v| points[v as usize].distance(centre)).sum::<f32>() / n;
-        Some(Iris { vertices: self.vertices.clone(), centre, radius, axis })
-    }
 }
 
 /// Renders one mesh in several poses with a fixed camera.
@@ -108,14 +86,12 @@ impl<'a> FacePreview<'a> {
             pick(&|p| (p.y - mouth.1).abs() <= 0.06 * h && (p.x - mouth.0).abs() <= 0.10 * h),
         ];
         let eyes = crate::write::palette::eye_vertices(mesh);
+        let rest: Vec<Vec3> = mesh.positions.iter().map(|p| p.as_vec3()).collect();
         let eyeballs = mesh
             .groups
             .iter()
             .filter(|g| Part::of_group(&g.name) == Part::Eye && g.vertices.start < g.vertices.end)
-            .map(|g| Eyeball {
-                vertices: g.vertices.clone(),
-                front: g.vertices.clone().filter(|&v| colors[v as usize] == IRIS).collect(),
-            })
+            .filter_map(|g| Eyeball::at_rest(g.vertices.clone(), &rest))
             .collect();
         FacePreview { mesh, colors, eyes, eyeballs, triangles: mesh.triangles(), frames }
     }
@@ -231,8 +207,12 @@ mod tests {
             assert!((angle - 20.0).abs() < 0.5 && turned.axis.x > 0.0, "{angle}° {}", turned.axis);
             assert!((turned.centre - at_rest.centre).length() < 1e-3 * at_rest.radius);
         }
-        // No iris vertices: no iris.
-        let blind = Eyeball { vertices: preview.eyeballs[0].vertices.clone(), front: Vec::new() };
-        assert!(blind.posed(&points(&l.model.rest)).is_none());
+        // No vertex in front (the eyeball flattened onto a plane facing +X), or
+        // vertices past the mesh: no eyeball.
+        let eye = l.mesh.group("eye_L").unwrap().vertices.clone();
+        let mut flat = points(&l.model.rest);
+        flat.iter_mut().for_each(|p| p.z = 0.0);
+        assert!(Eyeball::at_rest(eye.clone(), &flat).is_none());
+        assert!(Eyeball::at_rest(eye.start..flat.len() as u32 + 1, &flat).is_none());
     }
 }

@@ -12,7 +12,7 @@ use crate::bake::targets::Target;
 use crate::input::mesh::Mesh;
 use crate::render::face::{face_frame, BACKGROUND};
 use crate::render::ortho::{occluded_colors, occlusion_pixels};
-use crate::render::{draw, Camera, Image, RenderMesh, View};
+use crate::render::{draw, Camera, Eyeball, Image, RenderMesh, View};
 use crate::validate::read::Imported;
 use crate::write::palette::Part;
 
@@ -23,6 +23,8 @@ pub struct BlendFace {
     colors: Vec<[f32; 3]>,
     /// The eyeballs' vertices (no ambient occlusion).
     eyes: Vec<bool>,
+    /// The eyeballs, drawn with the round iris their texture carries.
+    eyeballs: Vec<Eyeball>,
     triangles: Vec<[u32; 3]>,
     /// Per target: position and normal deltas per vertex.
     deltas: Vec<(Vec<Vec3>, Vec<Vec3>)>,
@@ -33,8 +35,8 @@ pub struct BlendFace {
 
 impl BlendFace {
     /// A baked file as read back. Colours: each primitive's part albedo
-    /// (`extras.facebake.group`) times its `COLOR_0` (the irises), as glTF multiplies
-    /// base colour and vertex colour.
+    /// (`extras.facebake.group`) times its `COLOR_0` if any, as glTF multiplies base
+    /// colour and vertex colour; the eyes' iris per pixel, as their texture holds it.
     pub fn from_imported(imported: &Imported) -> BlendFace {
         let width = imported.primitives.first().map_or(0, |p| p.targets.len());
         let mut f = BlendFace::empty(imported.target_names.clone(), width);
@@ -50,7 +52,11 @@ impl BlendFace {
             } else {
                 f.colors.extend(std::iter::repeat_n(albedo, p.base.len()));
             }
-            f.eyes.extend(std::iter::repeat_n(Part::of_group(&p.group) == Part::Eye, p.base.len()));
+            let eye = Part::of_group(&p.group) == Part::Eye;
+            f.eyes.extend(std::iter::repeat_n(eye, p.base.len()));
+            if eye {
+                f.eyeballs.extend(Eyeball::at_rest(offset..f.positions.len() as u32, &f.positions));
+            }
             f.triangles.extend(p.triangles.iter().map(|t| t.map(|i| i + offset)));
             for (d, t) in f.deltas.iter_mut().zip(&p.targets) {
                 let (dp, dn) = t.dense(p.base.len());
@@ -79,6 +85,12 @@ impl BlendFace {
         f.normals = rest_normals.iter().map(|n| n.as_vec3()).collect();
         f.colors = crate::write::palette::vertex_albedo(mesh);
         f.eyes = crate::write::palette::eye_vertices(mesh);
+        f.eyeballs = mesh
+            .groups
+            .iter()
+            .filter(|g| Part::of_group(&g.name) == Part::Eye)
+            .filter_map(|g| Eyeball::at_rest(g.vertices.clone(), &f.positions))
+            .collect();
         f.triangles = mesh.triangles();
         f.deltas = targets
             .iter()
@@ -101,6 +113,7 @@ impl BlendFace {
             normals: Vec::new(),
             colors: Vec::new(),
             eyes: Vec::new(),
+            eyeballs: Vec::new(),
             triangles: Vec::new(),
             deltas: vec![(Vec::new(), Vec::new()); width],
             frame: Vec::new(),
@@ -140,13 +153,13 @@ impl BlendFace {
         let (positions, normals) = self.blend(weights);
         let pixels = occlusion_pixels(size);
         let colors = occluded_colors(&positions, &normals, &self.triangles, &self.colors, &self.eyes, pixels);
-        // The vertex colours, as an engine receives them (`COLOR_0`).
+        let irises: Vec<_> = self.eyeballs.iter().filter_map(|e| e.posed(&positions)).collect();
         let mesh = RenderMesh {
             positions: &positions,
             normals: &normals,
             colors: &colors,
             triangles: &self.triangles,
-            irises: &[],
+            irises: &irises,
         };
         let camera = Camera::framing_points(view, &self.frame, size, size);
         let mut image = Image::new(size, size, BACKGROUND);

@@ -1,32 +1,55 @@
 //! Eyes drawn per pixel: a round iris and pupil on a coarse eyeball.
 //!
-//! hm08's eyeballs are spheres of 8 segments; coloured per vertex (as `COLOR_0`
-//! carries them to engines) their iris is an octagon with a blurred rim. The
-//! previews instead colour each pixel by where its line of sight meets the ideal
-//! sphere — the angle between that point's direction from the centre and the eye's
-//! axis — so the limbus and the pupil are circles (ellipses as the eye turns)
+//! hm08's eyeballs are spheres of 8 segments; coloured per vertex their iris is an
+//! octagon with a blurred rim. The previews instead colour each pixel by where its
+//! line of sight meets the ideal sphere — the angle between that point's direction
+//! from the centre and the eye's axis ([`eye_albedo`], which the glTF eyes carry as
+//! a texture) — so the limbus and the pupil are circles (ellipses as the eye turns)
 //! whatever the tessellation.
 
 use std::ops::Range;
 
 use glam::Vec3;
 
-use crate::write::palette::{IRIS, SCLERA};
+use crate::write::palette::{eye_albedo, IRIS_COS};
 
-/// Angular radius of the iris, radians (22°: on hm08's eyeball, 11.2 mm across
-/// and 45 % of the open eye's width; the vertex colours' cap is 25.8°, the ring of
-/// vertices nearest to it).
-const IRIS_RADIUS: f32 = 0.384;
-/// Angular radius of the pupil, radians (a 4 mm pupil in that iris).
-const PUPIL: f32 = 0.135;
-/// Width of the soft edges (limbus, pupil), radians.
-const EDGE: f32 = 0.025;
-/// Darkest part of the iris: the limbal ring at its rim.
-const LIMBUS: [f32; 3] = [0.035, 0.022, 0.014];
-/// Lightest part of the iris: the collarette round the pupil.
-const COLLARETTE: [f32; 3] = [0.24, 0.14, 0.065];
-/// The pupil.
-const PUPIL_COLOR: [f32; 3] = [0.012, 0.010, 0.009];
+/// An eyeball at rest: its vertices and those round the middle of its iris (the
+/// eye's axis at rest is +Z, the face's forward direction).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Eyeball {
+    vertices: Range<u32>,
+    front: Vec<u32>,
+}
+
+impl Eyeball {
+    /// The eyeball of `vertices` of the rest positions `rest`: the front ones are
+    /// those more than [`IRIS_COS`] of their direction from the centre along +Z.
+    pub fn at_rest(vertices: Range<u32>, rest: &[Vec3]) -> Option<Eyeball> {
+        let points = rest.get(vertices.start as usize..vertices.end as usize)?;
+        let centre = points.iter().sum::<Vec3>() / points.len().max(1) as f32;
+        let front: Vec<u32> = vertices
+            .clone()
+            .zip(points)
+            .filter(|(_, p)| (**p - centre).normalize_or_zero().z > IRIS_COS)
+            .map(|(v, _)| v)
+            .collect();
+        (!front.is_empty()).then_some(Eyeball { vertices, front })
+    }
+
+    /// The eyeball in a pose: its centre, its mean radius, and its axis through the
+    /// middle of the rest iris (so the iris turns with the gaze).
+    pub fn posed(&self, points: &[Vec3]) -> Option<Iris> {
+        let mean = |vs: &mut dyn Iterator<Item = u32>| {
+            let (sum, n) = vs.fold((Vec3::ZERO, 0usize), |(s, n), v| (s + points[v as usize], n + 1));
+            (n > 0).then(|| sum / n as f32)
+        };
+        let centre = mean(&mut self.vertices.clone())?;
+        let axis = (mean(&mut self.front.iter().copied())? - centre).try_normalize()?;
+        let n = self.vertices.len() as f32;
+        let radius = self.vertices.clone().map(|v| points[v as usize].distance(centre)).sum::<f32>() / n;
+        Some(Iris { vertices: self.vertices.clone(), centre, radius, axis })
+    }
+}
 
 /// One eyeball of a posed mesh.
 #[derive(Clone, Debug, PartialEq)]
@@ -58,28 +81,15 @@ impl Iris {
         let (b, c) = (o.dot(view), o.length_squared() - self.radius * self.radius);
         let disc = b * b - c;
         let on_sphere = if disc >= 0.0 { o + (disc.sqrt() - b) * view } else { o };
-        let angle = on_sphere.normalize_or_zero().dot(self.axis).clamp(-1.0, 1.0).acos();
-        if !angle.is_finite() {
-            return Vec3::from(SCLERA); // a degenerate eye (a zero or non-finite axis)
-        }
-        // 0 at the pupil's edge, 1 at the limbus.
-        let across = ((angle - PUPIL) / (IRIS_RADIUS - PUPIL)).clamp(0.0, 1.0);
-        let body = Vec3::from(COLLARETTE).lerp(Vec3::from(IRIS), smooth(0.0, 0.45, across));
-        let iris = body.lerp(Vec3::from(LIMBUS), smooth(0.75, 1.0, across));
-        let iris = Vec3::from(PUPIL_COLOR).lerp(iris, smooth(PUPIL - EDGE, PUPIL + EDGE, angle));
-        iris.lerp(Vec3::from(SCLERA), smooth(IRIS_RADIUS - EDGE, IRIS_RADIUS + EDGE, angle))
+        // A zero axis gives the sclera (90°), a non-finite one NaN, the sclera too.
+        eye_albedo(on_sphere.normalize_or_zero().dot(self.axis).clamp(-1.0, 1.0).acos())
     }
-}
-
-/// Hermite step from 0 at `a` to 1 at `b`.
-fn smooth(a: f32, b: f32, x: f32) -> f32 {
-    let t = ((x - a) / (b - a)).clamp(0.0, 1.0);
-    t * t * (3.0 - 2.0 * t)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::write::palette::SCLERA;
 
     #[test]
     fn pupil_iris_and_sclera_by_angle_from_the_axis() {
@@ -90,14 +100,14 @@ mod tests {
             let a = deg.to_radians();
             eye.albedo(eye.centre + 2.0 * Vec3::new(a.sin(), 0.0, a.cos()), Vec3::new(a.sin(), 0.0, a.cos()))
         };
-        assert_eq!(at(0.0), Vec3::from(PUPIL_COLOR));
-        assert_eq!(at(60.0), Vec3::from(SCLERA));
-        assert_eq!(at(-60.0), Vec3::from(SCLERA));
-        // Inside the iris, darker than the sclera and lighter than the pupil, and
-        // the limbus darker than the iris's middle.
-        let middle = at(((PUPIL + IRIS_RADIUS) / 2.0).to_degrees());
-        assert!(middle.x > PUPIL_COLOR[0] && middle.x < SCLERA[0] / 4.0, "{middle}");
-        assert!(at((IRIS_RADIUS - EDGE).to_degrees()).x < middle.x);
+        // The albedo of the angle at which the line of sight meets the sphere.
+        for deg in [0.0, 8.0, 15.0, 21.0, 23.0, 60.0, -60.0, 120.0] {
+            assert!((at(deg) - eye_albedo(f32::to_radians(deg).abs())).length() < 1e-4, "{deg}°");
+        }
+        // A degenerate axis: sclera.
+        for axis in [Vec3::ZERO, Vec3::NAN] {
+            assert_eq!(Iris { axis, ..eye.clone() }.albedo(eye.centre + Vec3::Z * 2.0, Vec3::Z), Vec3::from(SCLERA));
+        }
         // Round: the same colour at the same angle in any direction about the axis.
         let ring = |phi: f32, depth: f32| {
             let (a, phi) = (0.3f32, phi.to_radians());

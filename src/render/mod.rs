@@ -32,6 +32,7 @@ mod sheet;
 pub use crate::render::face::{FacePreview, Framing};
 pub use crate::render::font::{text_width, ADVANCE, GLYPH_HEIGHT, GLYPH_WIDTH, LINE_HEIGHT};
 pub use crate::render::image::Image;
-pub use crate::render::iris::Iris;
+pub use crate::render::iris::{Eyeball, Iris};
+pub(crate) use crate::render::raster::linear_to_srgb;
 pub use crate::render::raster::{draw, Camera, RenderMesh, View};
 pub use crate::render::sheet::contact_sheet;

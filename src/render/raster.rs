@@ -260,8 +260,8 @@ fn srgb_to_linear(c: u8) -> f32 {
     }
 }
 
-/// Exact linear → sRGB byte conversion (used to build the lookup table).
-fn linear_to_srgb_exact(c: f32) -> u8 {
+/// Exact linear → sRGB byte conversion (builds the lookup table; the eyes' texture).
+pub(crate) fn linear_to_srgb(c: f32) -> u8 {
     let s = if c <= 0.003_130_8 { c * 12.92 } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 };
     (s * 255.0 + 0.5) as u8
 }
@@ -279,7 +279,7 @@ impl ColorLuts {
     fn get() -> &'static ColorLuts {
         static LUTS: std::sync::OnceLock<ColorLuts> = std::sync::OnceLock::new();
         LUTS.get_or_init(|| ColorLuts {
-            to_srgb: (0..SRGB_LUT_SIZE).map(|i| linear_to_srgb_exact(i as f32 / (SRGB_LUT_SIZE - 1) as f32)).collect(),
+            to_srgb: (0..SRGB_LUT_SIZE).map(|i| linear_to_srgb(i as f32 / (SRGB_LUT_SIZE - 1) as f32)).collect(),
             to_linear: std::array::from_fn(|i| srgb_to_linear(i as u8)),
         })
     }

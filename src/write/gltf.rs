@@ -328,13 +328,16 @@ impl<T> PerThread<T> {
     }
 }
 
-fn split(mesh: &Mesh, group: &Group) -> Split {
+/// `group`'s glTF vertices: one per (mesh vertex, UV) pair, or with `own_uvs` (the
+/// eyes, whose coordinates come from their positions) one per mesh vertex.
+fn split(mesh: &Mesh, group: &Group, own_uvs: bool) -> Split {
     let mut index: HashMap<(u32, Option<u32>), u32> = HashMap::new();
     let mut s = Split { vertex: Vec::new(), uv: Vec::new(), triangles: Vec::new() };
     for f in group.faces.start as usize..group.faces.end as usize {
         let corners: Vec<u32> = (mesh.face_start[f]..mesh.face_start[f + 1])
             .map(|c| {
-                let key = (mesh.corner_vertex[c as usize], mesh.corner_uv.get(c as usize).copied());
+                let uv = if own_uvs { None } else { mesh.corner_uv.get(c as usize).copied() };
+                let key = (mesh.corner_vertex[c as usize], uv);
                 *index.entry(key).or_insert_with(|| {
                     s.vertex.push(key.0);
                     s.uv.push(key.1);
@@ -349,10 +352,41 @@ fn split(mesh: &Mesh, group: &Group) -> Split {
     s
 }
 
-fn material(part: Part) -> Value {
+/// Texels across the eyes' texture ([`crate::write::palette::eye_texture`]): its iris
+/// is 96 texels in radius.
+const EYE_TEXTURE_SIZE: u32 = 256;
+
+/// The material of `part`; the eyes' samples texture 0 (the iris) when `eye_texture`.
+fn material(part: Part, eye_texture: bool) -> Value {
     let [r, g, b] = part.albedo();
-    json!({ "name": part.name(), "pbrMetallicRoughness": {
-        "baseColorFactor": [r, g, b, 1.0], "metallicFactor": 0.0, "roughnessFactor": part.roughness() } })
+    let mut m = json!({ "name": part.name(), "pbrMetallicRoughness": {
+        "baseColorFactor": [r, g, b, 1.0], "metallicFactor": 0.0, "roughnessFactor": part.roughness() } });
+    if part == Part::Eye && eye_texture {
+        m["pbrMetallicRoughness"]["baseColorTexture"] = json!({ "index": 0 });
+    }
+    m
+}
+
+/// The eyes' texture as an 8-bit sRGB PNG.
+fn eye_png() -> Vec<u8> {
+    let texels = crate::write::palette::eye_texture(EYE_TEXTURE_SIZE);
+    let rgb = texels.iter().flat_map(|c| c.to_array().map(crate::render::linear_to_srgb)).collect();
+    let image = crate::render::Image { width: EYE_TEXTURE_SIZE, height: EYE_TEXTURE_SIZE, rgb };
+    let mut png = Vec::new();
+    image.write_png(&mut png).expect("encoding into memory does not fail");
+    png
+}
+
+/// The eyes' texture coordinates of the glTF vertices `s` of eyeball `group`: each
+/// vertex's direction from the eyeball's centre (the mean of its rest vertices)
+/// through [`crate::write::palette::eye_uv`].
+fn eye_uvs(mesh: &Mesh, group: &Group, s: &Split) -> Vec<f32> {
+    let range = group.vertices.start as usize..group.vertices.end as usize;
+    let centre = mesh.positions[range.clone()].iter().sum::<DVec3>() / range.len().max(1) as f64;
+    s.vertex
+        .iter()
+        .flat_map(|&v| crate::write::palette::eye_uv((mesh.positions[v as usize] - centre).normalize_or_zero()))
+        .collect()
 }
 
 /// The asset as glTF JSON and its binary buffer.
@@ -360,7 +394,6 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
     let mesh = asset.mesh;
     let unit = mesh.unit_m;
     let rest_normals = mesh.vertex_normals(&mesh.positions);
-    let albedo = crate::write::palette::vertex_albedo(mesh);
     let faces = mesh.vertex_faces();
     let scratch = PerThread::new();
     let target_normals: Vec<NormalDeltas> = asset
@@ -371,8 +404,10 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
     drop(scratch);
     let mut b = Builder { dense: asset.dense, ..Builder::default() };
     let mut primitives = Vec::new();
+    let mut eye_texture = false;
     for group in mesh.groups.iter().filter(|g| !g.faces.is_empty()) {
-        let s = split(mesh, group);
+        let part = Part::of_group(&group.name);
+        let s = split(mesh, group, part == Part::Eye);
         let pos: Vec<f32> =
             s.vertex.iter().flat_map(|&v| (mesh.positions[v as usize] * unit).as_vec3().to_array()).collect();
         let nrm: Vec<f32> = s.vertex.iter().flat_map(|&v| rest_normals[v as usize].as_vec3().to_array()).collect();
@@ -380,7 +415,13 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
             "POSITION": b.floats(&pos, "VEC3", Some(ARRAY_BUFFER), true),
             "NORMAL": b.floats(&nrm, "VEC3", Some(ARRAY_BUFFER), false),
         });
-        if s.uv.iter().all(Option::is_some) && !mesh.uvs.is_empty() {
+        // The eyes' own coordinates for their iris texture (hm08's map them to a
+        // corner of the body's atlas); the mesh's elsewhere.
+        if part == Part::Eye {
+            let uv = eye_uvs(mesh, group, &s);
+            attributes["TEXCOORD_0"] = json!(b.floats(&uv, "VEC2", Some(ARRAY_BUFFER), false));
+            eye_texture = true;
+        } else if s.uv.iter().all(Option::is_some) && !mesh.uvs.is_empty() {
             let uv: Vec<f32> =
                 s.uv.iter()
                     .flat_map(|t| {
@@ -389,11 +430,6 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
                     })
                     .collect();
             attributes["TEXCOORD_0"] = json!(b.floats(&uv, "VEC2", Some(ARRAY_BUFFER), false));
-        }
-        let part = Part::of_group(&group.name);
-        if part == Part::Eye {
-            let colors: Vec<f32> = s.vertex.iter().flat_map(|&v| albedo[v as usize]).collect();
-            attributes["COLOR_0"] = json!(b.floats(&colors, "VEC3", Some(ARRAY_BUFFER), false));
         }
         let (iview, itype) = b.indices(s.triangles.iter().copied(), Some(ELEMENT_ARRAY_BUFFER));
         let indices = b.accessor(
@@ -451,8 +487,14 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
         "scene": 0,
         "scenes": [{ "name": "facebake", "nodes": [0] }],
         "nodes": [{ "name": "head", "mesh": 0 }],
-        "materials": Part::ALL.map(material),
+        "materials": Part::ALL.map(|p| material(p, eye_texture)),
     });
+    if eye_texture {
+        let view = b.view(None, |bin| bin.extend_from_slice(&eye_png()));
+        root["images"] = json!([{ "name": "eye", "bufferView": view, "mimeType": "image/png" }]);
+        root["samplers"] = json!([{ "magFilter": 9729, "minFilter": 9987, "wrapS": 33071, "wrapT": 33071 }]);
+        root["textures"] = json!([{ "name": "eye", "sampler": 0, "source": 0 }]);
+    }
     root["meshes"] = Value::Array(vec![gltf_mesh]);
     if !animations.is_empty() {
         root["animations"] = Value::Array(animations);

@@ -1,0 +1,36 @@
+# Renders the character's left eye of a baked file in Blender (Workbench, texture
+# colours, orthographic, 6 cm across), optionally with one shape key at 1, as a
+# user would see the asset after importing it. Made docs/images/eye_texture.png.
+#   blender -b --factory-startup --python tools/blender_eye_shot.py -- FILE.glb OUT.png [SHAPE_KEY]
+import sys
+
+import numpy
+
+numpy.bool = bool  # Debian's Blender 3.4 glTF add-on still uses numpy.bool
+import bpy  # noqa: E402
+
+argv = sys.argv[sys.argv.index("--") + 1:]
+if len(argv) < 2:
+    sys.exit("usage: blender -b --python tools/blender_eye_shot.py -- FILE.glb OUT.png [SHAPE_KEY]")
+glb, out = argv[0], argv[1]
+bpy.ops.wm.read_factory_settings(use_empty=True)
+bpy.ops.import_scene.gltf(filepath=glb)
+scene = bpy.context.scene
+scene.render.engine = "BLENDER_WORKBENCH"
+scene.display.shading.light = "STUDIO"
+scene.display.shading.color_type = "TEXTURE"
+scene.render.resolution_x, scene.render.resolution_y = 640, 400
+camera = bpy.data.cameras.new("eye")
+camera.type, camera.ortho_scale = "ORTHO", 0.06
+rig = bpy.data.objects.new("eye", camera)
+scene.collection.objects.link(rig)
+scene.camera = rig
+# The left eyeball's centre on the built-in head: glTF (0.031, 0.728, 0.125) m is
+# Blender (0.031, -0.125, 0.728); the camera looks along +Y at the face.
+rig.location, rig.rotation_euler = (0.031, -1.0, 0.728), (1.5708, 0.0, 0.0)
+for ob in scene.objects:
+    keys = ob.data.shape_keys if ob.type == "MESH" else None
+    if keys and len(argv) > 2 and argv[2] in keys.key_blocks:
+        keys.key_blocks[argv[2]].value = 1.0
+scene.render.filepath = out
+bpy.ops.render.render(write_still=True)
