@@ -1,6 +1,7 @@
-# Renders the character's left eye of a baked file in Blender (Workbench, texture
-# colours, orthographic, 6 cm across), optionally with one shape key at 1, as a
-# user would see the asset after importing it. Made docs/images/eye_texture.png.
+# Renders the character's left eye of a baked file in Blender (Cycles on the CPU,
+# the imported materials as they are, a sun and a grey sky; orthographic, 6 cm
+# across), optionally with one shape key at 1, as a user sees the asset after a
+# plain import. Made docs/images/eye_texture.png.
 #   blender -b --factory-startup --python tools/blender_eye_shot.py -- FILE.glb OUT.png [SHAPE_KEY]
 import sys
 
@@ -16,9 +17,16 @@ glb, out = argv[0], argv[1]
 bpy.ops.wm.read_factory_settings(use_empty=True)
 bpy.ops.import_scene.gltf(filepath=glb)
 scene = bpy.context.scene
-scene.render.engine = "BLENDER_WORKBENCH"
-scene.display.shading.light = "STUDIO"
-scene.display.shading.color_type = "TEXTURE"
+scene.render.engine = "CYCLES"
+scene.cycles.device, scene.cycles.samples, scene.cycles.use_denoising = "CPU", 32, False
+world = bpy.data.worlds.new("sky")
+world.color = (0.12, 0.12, 0.12)
+scene.world = world
+scene.view_settings.view_transform = "Standard"
+sun = bpy.data.objects.new("sun", bpy.data.lights.new("sun", "SUN"))
+sun.data.energy = 2.5
+sun.rotation_euler = (1.1, 0.0, 0.5)
+scene.collection.objects.link(sun)
 scene.render.resolution_x, scene.render.resolution_y = 640, 400
 camera = bpy.data.cameras.new("eye")
 camera.type, camera.ortho_scale = "ORTHO", 0.06
