@@ -38,7 +38,13 @@ scene.camera = rig
 rig.location, rig.rotation_euler = (0.031, -1.0, 0.728), (1.5708, 0.0, 0.0)
 for ob in scene.objects:
     keys = ob.data.shape_keys if ob.type == "MESH" else None
-    if keys and len(argv) > 2 and argv[2] in keys.key_blocks:
-        keys.key_blocks[argv[2]].value = 1.0
+    if keys:
+        # The importer puts the first clip on the shape keys; its curves key every
+        # weight and would override the one set here.
+        keys.animation_data_clear()
+        if len(argv) > 2:
+            if argv[2] not in keys.key_blocks:
+                sys.exit(f"{glb}: no shape key {argv[2]}")
+            keys.key_blocks[argv[2]].value = 1.0
 scene.render.filepath = out
 bpy.ops.render.render(write_still=True)
