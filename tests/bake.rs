@@ -88,7 +88,7 @@ fn default_bake_follows_the_conventions() {
 }
 
 #[test]
-fn the_eyes_carry_a_round_iris_texture() {
+fn the_eyes_and_teeth_carry_their_textures() {
     let (dir, _) = bake(&["--sets", "facs", "--clips", "none"], "eyes");
     let bytes = std::fs::read(dir.join("facebake_head.glb")).unwrap();
     let gltf = Gltf::from_slice(&bytes).unwrap();
@@ -163,6 +163,54 @@ fn the_eyes_carry_a_round_iris_texture() {
         assert!(front.0 > 0.95 && r < 150 && g < 150 && r > b + 20, "{:?} at {:?}", [r, g, b], front);
     }
     assert_eq!(eyes, 2);
+    // The teeth: texture 1, 512 × 128, on coordinates of their own.
+    let teeth = gltf.materials().find(|m| m.name() == Some("teeth")).unwrap();
+    let info = teeth.pbr_metallic_roughness().base_color_texture().expect("the teeth are textured");
+    assert_eq!(info.texture().index(), 1);
+    assert_eq!(teeth.pbr_metallic_roughness().base_color_factor(), [1.0; 4], "the texture is the colour");
+    let gltf::image::Source::View { view, mime_type } = info.texture().source().source() else { panic!("embedded") };
+    assert_eq!(mime_type, "image/png");
+    let info = png::Decoder::new(std::io::Cursor::new(&blob[view.offset()..view.offset() + view.length()]))
+        .read_info()
+        .unwrap()
+        .info()
+        .clone();
+    assert_eq!((info.width, info.height), (512, 128));
+    let mut arches = 0;
+    for prim in gltf.meshes().next().unwrap().primitives() {
+        let group = prim.extras().as_ref().map(|e| e.get().to_string()).unwrap_or_default();
+        if prim.material().name() != Some("teeth") {
+            continue;
+        }
+        arches += 1;
+        let upper = group.contains("upper");
+        let reader = prim.reader(|_| Some(&blob[..]));
+        let pos: Vec<[f32; 3]> = reader.read_positions().unwrap().collect();
+        let uv: Vec<[f32; 2]> = reader.read_tex_coords(0).unwrap().into_f32().collect();
+        // Mirror images (x ↔ -x) get mirrored coordinates (u ↔ 1 - u, the same v).
+        let mut pairs = 0;
+        for (i, p) in pos.iter().enumerate() {
+            if let Some(j) = pos.iter().position(|q| (q[0] + p[0]).abs() < 1e-6 && q[1] == p[1] && q[2] == p[2]) {
+                assert!((uv[i][0] + uv[j][0] - 1.0).abs() < 1e-5 && (uv[i][1] - uv[j][1]).abs() < 1e-5, "{i} {j}");
+                pairs += 1;
+            }
+        }
+        assert!(pairs > pos.len() / 2, "{group}: {pairs} mirrored of {}", pos.len());
+        // On the mid-plane's front, the vertex nearest the biting edge (the lowest
+        // of the upper arch, the highest of the lower) is near v = 1, and the one
+        // nearest the gum near v = 0, both at u = 0.5.
+        let front = pos.iter().map(|p| p[2]).fold(f32::NEG_INFINITY, f32::max);
+        let middle: Vec<usize> =
+            (0..pos.len()).filter(|&i| pos[i][0].abs() < 1e-4 && pos[i][2] > front - 0.012).collect();
+        let height = |i: &usize| if upper { pos[*i][1] } else { -pos[*i][1] };
+        let edge = *middle.iter().min_by(|a, b| height(a).total_cmp(&height(b))).unwrap();
+        let gum = *middle.iter().max_by(|a, b| height(a).total_cmp(&height(b))).unwrap();
+        assert!(uv[edge][1] > 0.8 && uv[gum][1] < 0.2, "{group}: edge {:?}, gum {:?}", uv[edge], uv[gum]);
+        assert!((uv[edge][0] - 0.5).abs() < 1e-4 && (uv[gum][0] - 0.5).abs() < 1e-4);
+        // Everything on the arch's front half lies on the texture's middle half.
+        assert!(uv.iter().zip(&pos).filter(|(_, p)| p[2] > front - 0.01).all(|(t, _)| (0.25..0.75).contains(&t[0])));
+    }
+    assert_eq!(arches, 2);
     std::fs::remove_dir_all(dir).unwrap();
 }
 

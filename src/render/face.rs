@@ -5,7 +5,7 @@ use glam::{DVec3, Vec3};
 
 use crate::input::mesh::Mesh;
 use crate::render::ortho::{occluded_colors, occlusion_pixels};
-use crate::render::{draw, Camera, Eyeball, Image, Iris, RenderMesh, View};
+use crate::render::{draw, Camera, Eyeball, Image, Iris, Painted, RenderMesh, View};
 use crate::write::palette::Part;
 
 const HEAT: [f32; 3] = [0.95, 0.05, 0.02];
@@ -47,6 +47,8 @@ pub struct FacePreview<'a> {
     eyes: Vec<bool>,
     /// The eyeballs, drawn with a round iris.
     eyeballs: Vec<Eyeball>,
+    /// The teeth, painted per pixel.
+    painted: Vec<Painted>,
     triangles: Vec<[u32; 3]>,
     /// Rest points each [`Framing`] fits, in the order Face, Eyes, Mouth.
     frames: [Vec<Vec3>; 3],
@@ -93,7 +95,15 @@ impl<'a> FacePreview<'a> {
             .filter(|g| Part::of_group(&g.name) == Part::Eye && g.vertices.start < g.vertices.end)
             .filter_map(|g| Eyeball::at_rest(g.vertices.clone(), &rest))
             .collect();
-        FacePreview { mesh, colors, eyes, eyeballs, triangles: mesh.triangles(), frames }
+        let painted = mesh
+            .groups
+            .iter()
+            .filter_map(|g| {
+                let points = mesh.positions.get(g.vertices.start as usize..g.vertices.end as usize)?;
+                Painted::teeth(&g.name, g.vertices.clone(), points)
+            })
+            .collect();
+        FacePreview { mesh, colors, eyes, eyeballs, painted, triangles: mesh.triangles(), frames }
     }
 
     /// Renders `positions` from `view` into a `size` × `size` image. With `heat`,
@@ -134,6 +144,7 @@ impl<'a> FacePreview<'a> {
             colors: &posed.colors,
             triangles: &self.triangles,
             irises: &posed.irises,
+            painted: &self.painted,
         };
         let camera = Camera::framing_points(view, &self.frames[framing as usize], width, height);
         let mut image = Image::new(width, height, BACKGROUND);

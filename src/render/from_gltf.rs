@@ -12,7 +12,7 @@ use crate::bake::targets::Target;
 use crate::input::mesh::Mesh;
 use crate::render::face::{face_frame, BACKGROUND};
 use crate::render::ortho::{occluded_colors, occlusion_pixels};
-use crate::render::{draw, Camera, Eyeball, Image, RenderMesh, View};
+use crate::render::{draw, Camera, Eyeball, Image, Painted, RenderMesh, View};
 use crate::validate::read::Imported;
 use crate::write::palette::Part;
 
@@ -25,6 +25,8 @@ pub struct BlendFace {
     eyes: Vec<bool>,
     /// The eyeballs, drawn with the round iris their texture carries.
     eyeballs: Vec<Eyeball>,
+    /// The teeth, painted per pixel as their texture paints them.
+    painted: Vec<Painted>,
     triangles: Vec<[u32; 3]>,
     /// Per target: position and normal deltas per vertex.
     deltas: Vec<(Vec<Vec3>, Vec<Vec3>)>,
@@ -44,7 +46,12 @@ impl BlendFace {
         let mut skin = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
         for p in &imported.primitives {
             let offset = f.positions.len() as u32;
-            let albedo = Part::of_group(&p.group).albedo();
+            let vertices = offset..offset + p.base.len() as u32;
+            let rest: Vec<DVec3> = p.base.iter().map(|q| v3(q).as_dvec3()).collect();
+            let painted = Painted::teeth(&p.group, vertices.clone(), &rest);
+            // A painted part's base colour is white: the texture is its colour.
+            let albedo = if painted.is_some() { [1.0; 3] } else { Part::of_group(&p.group).albedo() };
+            f.painted.extend(painted);
             f.positions.extend(p.base.iter().map(v3));
             f.normals.extend((0..p.base.len()).map(|i| p.normals.get(i).map_or(Vec3::Z, v3)));
             if p.colors.len() == p.base.len() {
@@ -55,7 +62,7 @@ impl BlendFace {
             let eye = Part::of_group(&p.group) == Part::Eye;
             f.eyes.extend(std::iter::repeat_n(eye, p.base.len()));
             if eye {
-                f.eyeballs.extend(Eyeball::at_rest(offset..f.positions.len() as u32, &f.positions));
+                f.eyeballs.extend(Eyeball::at_rest(vertices, &f.positions));
             }
             f.triangles.extend(p.triangles.iter().map(|t| t.map(|i| i + offset)));
             for (d, t) in f.deltas.iter_mut().zip(&p.targets) {
@@ -91,6 +98,14 @@ impl BlendFace {
             .filter(|g| Part::of_group(&g.name) == Part::Eye)
             .filter_map(|g| Eyeball::at_rest(g.vertices.clone(), &f.positions))
             .collect();
+        f.painted = mesh
+            .groups
+            .iter()
+            .filter_map(|g| {
+                let points = mesh.positions.get(g.vertices.start as usize..g.vertices.end as usize)?;
+                Painted::teeth(&g.name, g.vertices.clone(), points)
+            })
+            .collect();
         f.triangles = mesh.triangles();
         f.deltas = targets
             .iter()
@@ -114,6 +129,7 @@ impl BlendFace {
             colors: Vec::new(),
             eyes: Vec::new(),
             eyeballs: Vec::new(),
+            painted: Vec::new(),
             triangles: Vec::new(),
             deltas: vec![(Vec::new(), Vec::new()); width],
             frame: Vec::new(),
@@ -160,6 +176,7 @@ impl BlendFace {
             colors: &colors,
             triangles: &self.triangles,
             irises: &irises,
+            painted: &self.painted,
         };
         let camera = Camera::framing_points(view, &self.frame, size, size);
         let mut image = Image::new(size, size, BACKGROUND);

@@ -34,5 +34,5 @@ pub use crate::render::font::{text_width, ADVANCE, GLYPH_HEIGHT, GLYPH_WIDTH, LI
 pub use crate::render::image::Image;
 pub use crate::render::iris::{Eyeball, Iris};
 pub(crate) use crate::render::raster::linear_to_srgb;
-pub use crate::render::raster::{draw, Camera, RenderMesh, View};
+pub use crate::render::raster::{draw, Camera, Painted, RenderMesh, View};
 pub use crate::render::sheet::contact_sheet;

@@ -1,5 +1,7 @@
 //! Orthographic camera and z-buffered, supersampled triangle rasterizer.
 
+use std::ops::Range;
+
 use glam::{Mat3, Vec2, Vec3};
 
 use crate::render::image::Image;
@@ -26,6 +28,44 @@ pub struct RenderMesh<'a> {
     /// Eyeballs coloured per pixel (a round iris and pupil) instead of by their
     /// vertex colours, with a sharper highlight; empty to use the vertex colours.
     pub irises: &'a [Iris],
+    /// Parts painted per pixel by a texture (the teeth), tinted by their vertex
+    /// colours; empty for none.
+    pub painted: &'a [Painted],
+}
+
+/// A part coloured per pixel by a texture: its albedo at the texture coordinates
+/// interpolated across each triangle, as an engine samples a base colour texture.
+#[derive(Clone, Debug)]
+pub struct Painted {
+    /// The part's vertices: a triangle whose vertices are all in this range is
+    /// painted.
+    pub vertices: Range<u32>,
+    /// Texture coordinates of each of `vertices`, in order.
+    pub uv: Vec<[f32; 2]>,
+    /// The albedo by texture coordinates.
+    pub albedo: crate::write::palette::Albedo,
+}
+
+impl Painted {
+    /// Group `group` of vertices `vertices`, at rest at `points` (one per vertex),
+    /// painted as the baked file's texture paints it: the teeth (the eyes are drawn
+    /// as [`Iris`]es); `None` for other parts, or points not one per vertex.
+    pub fn teeth(group: &str, vertices: Range<u32>, points: &[glam::DVec3]) -> Option<Painted> {
+        let part = crate::write::palette::Part::of_group(group);
+        let (albedo, ..) = part.texture().filter(|_| part == crate::write::palette::Part::Teeth)?;
+        let uv = crate::write::palette::painted_uvs(group, points).filter(|uv| uv.len() == vertices.len())?;
+        Some(Painted { vertices, uv, albedo })
+    }
+
+    /// The albedo at barycentric weights `w` of triangle `tri`, if it is this part's.
+    fn albedo_at(&self, tri: [u32; 3], w: [f32; 3]) -> Option<Vec3> {
+        let mut uv = [0.0f32; 2];
+        for (v, w) in tri.iter().zip(w) {
+            let t = self.uv.get(v.checked_sub(self.vertices.start)? as usize).filter(|_| self.vertices.contains(v))?;
+            uv = [uv[0] + w * t[0], uv[1] + w * t[1]];
+        }
+        Some((self.albedo)(uv))
+    }
 }
 
 impl RenderMesh<'_> {
@@ -392,7 +432,11 @@ pub fn draw(image: &mut Image, mesh: &RenderMesh, camera: &Camera) {
             Some(e) => {
                 e.albedo(mesh.positions[i0] * b0 + mesh.positions[i1] * b1 + mesh.positions[i2] * b2, towards_camera)
             }
-            None => (albedo[i0] * b0 + albedo[i1] * b1 + albedo[i2] * b2).clamp(Vec3::ZERO, Vec3::ONE),
+            None => {
+                let tint = (albedo[i0] * b0 + albedo[i1] * b1 + albedo[i2] * b2).clamp(Vec3::ZERO, Vec3::ONE);
+                let paint = mesh.painted.iter().find_map(|p| p.albedo_at(tri, [b0, b1, b2]));
+                paint.map_or(tint, |p| p * tint)
+            }
         };
         match (info.front, eye) {
             (true, Some(_)) => lights.shade(n, alb) + lights.glint(n),
@@ -520,7 +564,7 @@ mod tests {
         triangles: &[[u32; 3]],
         size: u32,
     ) -> Image {
-        let mesh = RenderMesh { positions, normals, colors, triangles, irises: &[] };
+        let mesh = RenderMesh { positions, normals, colors, triangles, irises: &[], painted: &[] };
         let cam = Camera::framing(View::Front, Vec3::splat(-1.0), Vec3::splat(1.0), size, size);
         let mut img = Image::new(size, size, BG);
         draw(&mut img, &mesh, &cam);
@@ -542,6 +586,49 @@ mod tests {
         let back = tri_mesh_draw(&p, &[-Vec3::Z; 3], &c, &[[0, 2, 1]], 64);
         let bc = back.pixel(32, 32).unwrap();
         assert!(bc[0] > 0 && bc[0] < centre[0], "back {bc:?} vs front {centre:?}");
+    }
+
+    #[test]
+    fn a_painted_quad_shows_its_texture_tinted_by_its_vertex_colours() {
+        // A square with u across it: black left of u = 0.5, white right of it, as a
+        // texture would be sampled; the vertex colours (half grey on the right-hand
+        // vertices) tint it.
+        let p = [
+            Vec3::new(-1.0, -1.0, 0.0),
+            Vec3::new(1.0, -1.0, 0.0),
+            Vec3::new(1.0, 1.0, 0.0),
+            Vec3::new(-1.0, 1.0, 0.0),
+        ];
+        let n = [Vec3::Z; 4];
+        let colors = [[1.0; 3], [0.5; 3], [0.5; 3], [1.0; 3]];
+        let triangles = [[0, 1, 2], [0, 2, 3]];
+        let stripes: crate::write::palette::Albedo = |[u, _]| if u < 0.5 { Vec3::ZERO } else { Vec3::ONE };
+        let uv = vec![[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]];
+        let draw_with = |painted: &[Painted]| {
+            let mesh =
+                RenderMesh { positions: &p, normals: &n, colors: &colors, triangles: &triangles, irises: &[], painted };
+            let cam = Camera::framing(View::Front, Vec3::splat(-1.0), Vec3::splat(1.0), 64, 64);
+            let mut img = Image::new(64, 64, BG);
+            draw(&mut img, &mesh, &cam);
+            img
+        };
+        let painted = draw_with(&[Painted { vertices: 0..4, uv: uv.clone(), albedo: stripes }]);
+        let plain = draw_with(&[]);
+        let (left, right) = (painted.pixel(20, 32).unwrap(), painted.pixel(44, 32).unwrap());
+        // Black there (only the specular highlight, which does not depend on albedo).
+        assert!(left.iter().all(|&c| c < 16), "left of u = 0.5 is black: {left:?}");
+        // White tinted by the vertex colours: what the plain render shows there.
+        assert_eq!(right, plain.pixel(44, 32).unwrap());
+        assert!(plain.pixel(20, 32).unwrap()[0] > 60);
+        // Coordinates for fewer vertices than the range, or a range past the
+        // triangles: the vertex colours alone.
+        // (Both triangles use vertex 2.)
+        for bad in [
+            Painted { vertices: 0..4, uv: uv[..2].to_vec(), albedo: stripes },
+            Painted { vertices: 4..8, uv, albedo: stripes },
+        ] {
+            assert!(draw_with(&[bad]) == plain, "painted without coordinates");
+        }
     }
 
     #[test]
@@ -685,7 +772,14 @@ mod tests {
         // the colours shape what is seen.
         let normals = vec![Vec3::Z; positions.len()];
         let render = |colors: &[[f32; 3]], irises: &[Iris]| {
-            let mesh = RenderMesh { positions: &positions, normals: &normals, colors, triangles: &triangles, irises };
+            let mesh = RenderMesh {
+                positions: &positions,
+                normals: &normals,
+                colors,
+                triangles: &triangles,
+                irises,
+                painted: &[],
+            };
             let cam = Camera::framing(View::Front, Vec3::splat(-1.0), Vec3::splat(1.0), 512, 512);
             let mut img = Image::new(512, 512, BG);
             draw(&mut img, &mesh, &cam);
@@ -724,7 +818,7 @@ mod tests {
         let img = tri_mesh_draw(&p, &[], &[], &[[0, 1, 3], [0, 0, 1], [6, 7, 8], [0, 1, 99]], 16);
         assert!(img.rgb.iter().all(|&v| v == 0));
         // Empty mesh and empty image.
-        let empty = RenderMesh { positions: &[], normals: &[], colors: &[], triangles: &[], irises: &[] };
+        let empty = RenderMesh { positions: &[], normals: &[], colors: &[], triangles: &[], irises: &[], painted: &[] };
         let cam = Camera::framing(View::Front, Vec3::ZERO, Vec3::ZERO, 0, 0);
         let mut zero = Image::new(0, 0, BG);
         draw(&mut zero, &empty, &cam);

@@ -352,41 +352,26 @@ fn split(mesh: &Mesh, group: &Group, own_uvs: bool) -> Split {
     s
 }
 
-/// Texels across the eyes' texture ([`crate::write::palette::eye_texture`]): its iris
-/// is 96 texels in radius.
-const EYE_TEXTURE_SIZE: u32 = 256;
-
-/// The material of `part`; the eyes' samples texture 0 (the iris) when `eye_texture`.
-fn material(part: Part, eye_texture: bool) -> Value {
-    let [r, g, b] = part.albedo();
+/// The material of `part`; a painted part samples its texture, the index of the part
+/// in `painted`.
+fn material(part: Part, painted: &[Part]) -> Value {
+    let [r, g, b] = if painted.contains(&part) { [1.0; 3] } else { part.albedo() };
     let mut m = json!({ "name": part.name(), "pbrMetallicRoughness": {
         "baseColorFactor": [r, g, b, 1.0], "metallicFactor": 0.0, "roughnessFactor": part.roughness() } });
-    if part == Part::Eye && eye_texture {
-        m["pbrMetallicRoughness"]["baseColorTexture"] = json!({ "index": 0 });
+    if let Some(i) = painted.iter().position(|p| *p == part) {
+        m["pbrMetallicRoughness"]["baseColorTexture"] = json!({ "index": i });
     }
     m
 }
 
-/// The eyes' texture as an 8-bit sRGB PNG.
-fn eye_png() -> Vec<u8> {
-    let texels = crate::write::palette::eye_texture(EYE_TEXTURE_SIZE);
+/// A painted part's texture as an 8-bit sRGB PNG.
+fn texture_png(part: Part) -> Option<Vec<u8>> {
+    let (albedo, width, height) = part.texture()?;
+    let texels = crate::write::palette::texture(width, height, albedo);
     let rgb = texels.iter().flat_map(|c| c.to_array().map(crate::render::linear_to_srgb)).collect();
-    let image = crate::render::Image { width: EYE_TEXTURE_SIZE, height: EYE_TEXTURE_SIZE, rgb };
     let mut png = Vec::new();
-    image.write_png(&mut png).expect("encoding into memory does not fail");
-    png
-}
-
-/// The eyes' texture coordinates of the glTF vertices `s` of eyeball `group`: each
-/// vertex's direction from the eyeball's centre (the mean of its rest vertices)
-/// through [`crate::write::palette::eye_uv`].
-fn eye_uvs(mesh: &Mesh, group: &Group, s: &Split) -> Vec<f32> {
-    let range = group.vertices.start as usize..group.vertices.end as usize;
-    let centre = mesh.positions[range.clone()].iter().sum::<DVec3>() / range.len().max(1) as f64;
-    s.vertex
-        .iter()
-        .flat_map(|&v| crate::write::palette::eye_uv((mesh.positions[v as usize] - centre).normalize_or_zero()))
-        .collect()
+    crate::render::Image { width, height, rgb }.write_png(&mut png).expect("encoding into memory does not fail");
+    Some(png)
 }
 
 /// The asset as glTF JSON and its binary buffer.
@@ -404,10 +389,12 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
     drop(scratch);
     let mut b = Builder { dense: asset.dense, ..Builder::default() };
     let mut primitives = Vec::new();
-    let mut eye_texture = false;
+    let mut painted: Vec<Part> = Vec::new();
     for group in mesh.groups.iter().filter(|g| !g.faces.is_empty()) {
         let part = Part::of_group(&group.name);
-        let s = split(mesh, group, part == Part::Eye);
+        let range = group.vertices.start as usize..group.vertices.end as usize;
+        let own = crate::write::palette::painted_uvs(&group.name, &mesh.positions[range]);
+        let s = split(mesh, group, own.is_some());
         let pos: Vec<f32> =
             s.vertex.iter().flat_map(|&v| (mesh.positions[v as usize] * unit).as_vec3().to_array()).collect();
         let nrm: Vec<f32> = s.vertex.iter().flat_map(|&v| rest_normals[v as usize].as_vec3().to_array()).collect();
@@ -415,12 +402,14 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
             "POSITION": b.floats(&pos, "VEC3", Some(ARRAY_BUFFER), true),
             "NORMAL": b.floats(&nrm, "VEC3", Some(ARRAY_BUFFER), false),
         });
-        // The eyes' own coordinates for their iris texture (hm08's map them to a
-        // corner of the body's atlas); the mesh's elsewhere.
-        if part == Part::Eye {
-            let uv = eye_uvs(mesh, group, &s);
+        // A painted part's own coordinates for its texture (hm08's eyes and teeth
+        // map to corners of the body's atlas); the mesh's elsewhere.
+        if let Some(own) = &own {
+            let uv: Vec<f32> = s.vertex.iter().flat_map(|&v| own[(v - group.vertices.start) as usize]).collect();
             attributes["TEXCOORD_0"] = json!(b.floats(&uv, "VEC2", Some(ARRAY_BUFFER), false));
-            eye_texture = true;
+            if !painted.contains(&part) {
+                painted.push(part);
+            }
         } else if s.uv.iter().all(Option::is_some) && !mesh.uvs.is_empty() {
             let uv: Vec<f32> =
                 s.uv.iter()
@@ -487,13 +476,20 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
         "scene": 0,
         "scenes": [{ "name": "facebake", "nodes": [0] }],
         "nodes": [{ "name": "head", "mesh": 0 }],
-        "materials": Part::ALL.map(|p| material(p, eye_texture)),
+        "materials": Part::ALL.map(|p| material(p, &painted)),
     });
-    if eye_texture {
-        let view = b.view(None, |bin| bin.extend_from_slice(&eye_png()));
-        root["images"] = json!([{ "name": "eye", "bufferView": view, "mimeType": "image/png" }]);
+    if !painted.is_empty() {
+        let mut images = Vec::new();
+        for part in &painted {
+            let png = texture_png(*part).expect("painted parts have a texture");
+            let view = b.view(None, |bin| bin.extend_from_slice(&png));
+            images.push(json!({ "name": part.name(), "bufferView": view, "mimeType": "image/png" }));
+        }
+        let textures: Vec<Value> =
+            painted.iter().enumerate().map(|(i, p)| json!({ "name": p.name(), "sampler": 0, "source": i })).collect();
+        root["images"] = Value::Array(images);
         root["samplers"] = json!([{ "magFilter": 9729, "minFilter": 9987, "wrapS": 33071, "wrapT": 33071 }]);
-        root["textures"] = json!([{ "name": "eye", "sampler": 0, "source": 0 }]);
+        root["textures"] = Value::Array(textures);
     }
     root["meshes"] = Value::Array(vec![gltf_mesh]);
     if !animations.is_empty() {

@@ -5,6 +5,9 @@ use glam::{DVec3, Vec3};
 
 use crate::input::mesh::Mesh;
 
+/// An albedo as a function of texture coordinates.
+pub type Albedo = fn([f32; 2]) -> Vec3;
+
 /// A part of the head, told by its group name.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Part {
@@ -65,13 +68,25 @@ impl Part {
         }
     }
 
-    /// Base colour. Eyes are white here: their sclera and iris are per vertex.
+    /// Base colour when not painted by its texture ([`Part::texture`]; a painted
+    /// part's base colour is white). Eyes are always painted.
     pub fn albedo(self) -> [f32; 3] {
         match self {
             Part::Skin => [0.70, 0.42, 0.31],
             Part::Eye => [1.0, 1.0, 1.0],
             Part::Teeth => [0.86, 0.82, 0.70],
             Part::Tongue => [0.55, 0.16, 0.16],
+        }
+    }
+
+    /// The texture a painted part carries: its albedo as a function of the texture
+    /// coordinates of [`painted_uvs`], and the texture's width and height.
+    pub fn texture(self) -> Option<(Albedo, u32, u32)> {
+        match self {
+            // The iris 96 texels in radius; 16 texels a tooth.
+            Part::Eye => Some((eye_albedo_at, 256, 256)),
+            Part::Teeth => Some((teeth_albedo, 512, 128)),
+            _ => None,
         }
     }
 
@@ -86,18 +101,22 @@ impl Part {
     }
 }
 
-/// Every vertex's albedo: its part's colour, and on eyes the iris where the eyeball
-/// faces +Z (more than [`IRIS_COS`] of its radius direction), sclera elsewhere.
+/// Every vertex's albedo: its part's colour, white on painted teeth (the previews
+/// multiply their texture by it, which carries the occlusion), and on eyes the iris
+/// where the eyeball faces +Z (more than [`IRIS_COS`] of its radius direction),
+/// sclera elsewhere.
 pub fn vertex_albedo(mesh: &Mesh) -> Vec<[f32; 3]> {
     let mut colors = vec![Part::Skin.albedo(); mesh.positions.len()];
     for g in &mesh.groups {
         let range = g.vertices.start as usize..g.vertices.end as usize;
         let part = Part::of_group(&g.name);
         let centre = mesh.positions[range.clone()].iter().sum::<DVec3>() / range.len().max(1) as f64;
+        let painted = part == Part::Teeth && painted_uvs(&g.name, &mesh.positions[range.clone()]).is_some();
         for v in range {
             colors[v] = match part {
                 Part::Eye if (mesh.positions[v] - centre).normalize_or_zero().z > f64::from(IRIS_COS) => IRIS,
                 Part::Eye => SCLERA,
+                _ if painted => [1.0; 3],
                 p => p.albedo(),
             };
         }
@@ -137,22 +156,122 @@ pub fn eye_uv(dir: DVec3) -> [f32; 2] {
     [(0.5 + 0.5 * dir.x) as f32, (0.5 - 0.5 * dir.y) as f32]
 }
 
-/// The eyes' albedo texture, `size` × `size` linear RGB, row 0 at `v` = 0: each
-/// texel's [`eye_albedo`] at the angle from the axis of the front-hemisphere point
-/// that [`eye_uv`] projects to it (sclera outside the disc).
-pub fn eye_texture(size: u32) -> Vec<Vec3> {
-    let at = |i: u32| (f64::from(i) + 0.5) / f64::from(size) * 2.0 - 1.0;
-    (0..size)
-        .flat_map(|row| (0..size).map(move |col| (at(col), -at(row))))
-        .map(|(x, y)| {
-            let r = (x * x + y * y).sqrt();
-            if r < 1.0 {
-                eye_albedo(r.asin() as f32)
-            } else {
-                Vec3::from(SCLERA)
-            }
-        })
-        .collect()
+/// The eyes' albedo at texture coordinates `uv`: [`eye_albedo`] at the angle from
+/// the axis of the front-hemisphere point that [`eye_uv`] projects there (sclera
+/// outside the disc).
+pub fn eye_albedo_at([u, v]: [f32; 2]) -> Vec3 {
+    let (x, y) = (2.0 * u - 1.0, 1.0 - 2.0 * v);
+    let r = (x * x + y * y).sqrt();
+    if r < 1.0 {
+        eye_albedo(r.asin())
+    } else {
+        Vec3::from(SCLERA)
+    }
+}
+
+/// A `width` × `height` linear RGB texture of `albedo` (a function of the texture
+/// coordinates), sampled at the texel centres, row 0 at `v` = 0.
+pub fn texture(width: u32, height: u32, albedo: impl Fn([f32; 2]) -> Vec3) -> Vec<Vec3> {
+    let at = |i: u32, n: u32| (i as f32 + 0.5) / n as f32;
+    (0..height).flat_map(|row| (0..width).map(move |col| [at(col, width), at(row, height)])).map(albedo).collect()
+}
+
+/// Edges of the teeth in degrees about the arch's centre from the mid-plane
+/// outwards: central and lateral incisor, canine, two premolars, three molars (on
+/// hm08's arches, 26 mm from the centre at the front, the central incisors are
+/// 6.8 mm wide; one layout serves both arches).
+const TOOTH_EDGES_DEG: [f32; 9] = [0.0, 15.0, 27.0, 40.0, 53.0, 66.0, 88.0, 112.0, 141.0];
+/// Enamel, at the middle of a tooth's crown.
+const ENAMEL: [f32; 3] = [0.88, 0.85, 0.76];
+/// Enamel by the gum (the cervical third is yellower).
+const CERVICAL: [f32; 3] = [0.76, 0.68, 0.53];
+/// The translucent biting edge.
+const INCISAL: [f32; 3] = [0.60, 0.60, 0.58];
+/// Shadow between neighbouring teeth.
+const EMBRASURE: [f32; 3] = [0.42, 0.33, 0.28];
+/// The gum.
+const GUM: [f32; 3] = [0.50, 0.20, 0.19];
+
+/// A dental arch at rest, for its texture coordinates: `u` = 0.5 + the angle about
+/// the arch's centre (the mean of its points in the horizontal plane) from the
+/// mid-plane's forward direction over 360°, `v` from 0 at the gum to 1 at the
+/// biting edge, measured from the arch's centre line (its height fitted as a line
+/// in the angle's magnitude: the molars sit higher than the incisors on hm08).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Arch {
+    centre: (f64, f64),
+    /// Centre line: height = `line.0` + `line.1` × |angle|.
+    line: (f64, f64),
+    /// Half the band's height about the centre line.
+    half: f64,
+    /// Gum above the biting edge (the upper arch) or below.
+    upper: bool,
+}
+
+impl Arch {
+    /// The arch through `points` (at least three, spread in height); `upper` for
+    /// the upper teeth.
+    pub fn fit(points: &[DVec3], upper: bool) -> Option<Arch> {
+        let n = points.len() as f64;
+        let centre = (points.iter().map(|p| p.x).sum::<f64>() / n, points.iter().map(|p| p.z).sum::<f64>() / n);
+        let angle = |p: &DVec3| (p.x - centre.0).atan2(p.z - centre.1).abs();
+        let (ma, my) = (points.iter().map(angle).sum::<f64>() / n, points.iter().map(|p| p.y).sum::<f64>() / n);
+        let sxx: f64 = points.iter().map(|p| (angle(p) - ma).powi(2)).sum();
+        let sxy: f64 = points.iter().map(|p| (angle(p) - ma) * (p.y - my)).sum();
+        let slope = if sxx > 1e-12 { sxy / sxx } else { 0.0 };
+        let line = (my - slope * ma, slope);
+        let half = points.iter().map(|p| (p.y - line.0 - line.1 * angle(p)).abs()).fold(0.0, f64::max);
+        (points.len() >= 3 && half > 0.0 && half.is_finite()).then_some(Arch { centre, line, half, upper })
+    }
+
+    /// The texture coordinates of point `p` of the arch at rest.
+    pub fn uv(&self, p: DVec3) -> [f32; 2] {
+        let angle = (p.x - self.centre.0).atan2(p.z - self.centre.1);
+        let above = (p.y - self.line.0 - self.line.1 * angle.abs()) / (2.0 * self.half);
+        let v = if self.upper { 0.5 - above } else { 0.5 + above };
+        [(0.5 + angle.to_degrees() / 360.0) as f32, v.clamp(0.0, 1.0) as f32]
+    }
+}
+
+/// The teeth's albedo at texture coordinates `uv` ([`Arch::uv`]): per tooth of
+/// [`TOOTH_EDGES_DEG`] a crown, yellower by the gum and translucent at the biting
+/// edge, a shadow between neighbours that widens towards the edge (rounded
+/// corners), and the gum's scalloped line, lower between the teeth.
+pub fn teeth_albedo([u, v]: [f32; 2]) -> Vec3 {
+    let deg = ((u - 0.5) * 360.0).abs();
+    let Some(k) = TOOTH_EDGES_DEG.windows(2).position(|e| deg < e[1]) else {
+        return Vec3::from(GUM);
+    };
+    let (a, b) = (TOOTH_EDGES_DEG[k], TOOTH_EDGES_DEG[k + 1]);
+    // 0 at the tooth's edges, 1 in its middle.
+    let across = 1.0 - (2.0 * (deg - a) / (b - a) - 1.0).abs();
+    let gum_line = 0.14 + 0.12 * (1.0 - across).powi(2);
+    if v < gum_line {
+        return Vec3::from(GUM);
+    }
+    let crown = Vec3::from(CERVICAL).lerp(Vec3::from(ENAMEL), smooth(gum_line, gum_line + 0.3, v));
+    let crown = crown.lerp(Vec3::from(INCISAL), smooth(0.86, 1.0, v));
+    // The shadow between teeth: a narrow line, widening over the last fifth.
+    let gap = 0.045 + 0.25 * smooth(0.8, 1.0, v).powi(2);
+    crown.lerp(Vec3::from(EMBRASURE), 1.0 - smooth(0.0, gap, across))
+}
+
+/// The texture coordinates of a painted part's vertices from their rest positions
+/// `rest` (group `group`: `eye_*` by [`eye_uv`] about the eyeball's centre, the
+/// mean of `rest`; `teeth*` by the [`Arch`] through them, the upper one unless the
+/// name says `lower`), or `None` for other parts and for points that fit no arch.
+pub fn painted_uvs(group: &str, rest: &[DVec3]) -> Option<Vec<[f32; 2]>> {
+    match Part::of_group(group) {
+        Part::Eye => {
+            let centre = rest.iter().sum::<DVec3>() / rest.len().max(1) as f64;
+            Some(rest.iter().map(|p| eye_uv((*p - centre).normalize_or_zero())).collect())
+        }
+        Part::Teeth => {
+            let arch = Arch::fit(rest, !group.contains("lower"))?;
+            Some(rest.iter().map(|p| arch.uv(*p)).collect())
+        }
+        _ => None,
+    }
 }
 
 /// Per vertex of `mesh`, whether it is an eyeball's (`eye_L`, `eye_R`): the
@@ -172,7 +291,7 @@ mod tests {
     #[test]
     fn the_eye_texture_is_the_albedo_of_the_projected_eyeball() {
         let size = 64;
-        let tex = eye_texture(size);
+        let tex = texture(size, size, eye_albedo_at);
         assert_eq!(tex.len(), (size * size) as usize);
         // The texel a direction projects to holds that direction's albedo: sample
         // directions at known angles and azimuths, find their texel through eye_uv.
@@ -192,6 +311,53 @@ mod tests {
         let ring = |col: u32, row: u32| tex[(row * size + col) as usize];
         assert_eq!(ring(size / 2 + 10, size / 2), ring(size / 2 - 11, size / 2 - 1));
         assert_eq!(ring(size / 2, size / 2 + 10), ring(size / 2 - 1, size / 2 - 11));
+    }
+
+    #[test]
+    fn teeth_by_arch_coordinates() {
+        // Mirror images across the mid-plane (u ↔ 1 - u) look alike.
+        for (u, v) in [(0.52, 0.5), (0.57, 0.3), (0.63, 0.95), (0.8, 0.6)] {
+            assert_eq!(teeth_albedo([u, v]), teeth_albedo([1.0 - u, v]), "{u} {v}");
+        }
+        // The gum at the root, the crown below it, the shadow at the tooth's edge
+        // (the mid-plane, between the central incisors), the edge's translucence.
+        let middle = |v: f32| teeth_albedo([0.5 + 7.5 / 360.0, v]);
+        assert_eq!(middle(0.05), Vec3::from(GUM));
+        assert!(middle(0.6).x > 0.75 && middle(0.6).z > 0.6, "{}", middle(0.6));
+        let between = teeth_albedo([0.5001, 0.6]);
+        assert!(between.x < middle(0.6).x - 0.3, "{between}");
+        assert!((middle(0.999) - Vec3::from(INCISAL)).length() < 0.02);
+        // The gum line is lower between the teeth than over their middle.
+        let gum = |u: f32| (0..100).map(|i| i as f32 / 100.0).find(|&v| teeth_albedo([u, v]) != Vec3::from(GUM));
+        assert!(gum(0.5 + 15.0 / 360.0).unwrap() > gum(0.5 + 7.5 / 360.0).unwrap());
+        // Past the last molar: gum.
+        assert_eq!(teeth_albedo([0.5 + 150.0 / 360.0, 0.5]), Vec3::from(GUM));
+    }
+
+    #[test]
+    fn an_arch_maps_front_to_middle_and_gum_to_zero() {
+        // A band round a circle of radius 2 about (1, 5) (evenly sampled: the mean
+        // is the centre), its centre line rising 1 per radian of angle from height
+        // 0, 0.5 high on each side.
+        let band: Vec<DVec3> = (0..42)
+            .flat_map(|i| {
+                let a = f64::from(i) * std::f64::consts::PI / 21.0 - std::f64::consts::PI;
+                [-0.5, 0.5].map(|dy| DVec3::new(1.0 + 2.0 * a.sin(), a.abs() + dy, 5.0 + 2.0 * a.cos()))
+            })
+            .collect();
+        let upper = Arch::fit(&band, true).unwrap();
+        let lower = Arch::fit(&band, false).unwrap();
+        let close = |a: [f32; 2], b: [f32; 2]| (a[0] - b[0]).abs() < 1e-4 && (a[1] - b[1]).abs() < 1e-4;
+        // The front, at the top and the bottom of the band.
+        assert!(close(upper.uv(DVec3::new(1.0, 0.5, 7.0)), [0.5, 0.0]));
+        assert!(close(upper.uv(DVec3::new(1.0, -0.5, 7.0)), [0.5, 1.0]));
+        assert!(close(lower.uv(DVec3::new(1.0, -0.5, 7.0)), [0.5, 0.0]));
+        // 0.9 rad to the character's left (+X), on the centre line.
+        let p = DVec3::new(1.0 + 2.0 * 0.9f64.sin(), 0.9, 5.0 + 2.0 * 0.9f64.cos());
+        assert!(close(upper.uv(p), [0.5 + 0.9f32.to_degrees() / 360.0, 0.5]), "{:?}", upper.uv(p));
+        // Too few points, or no height: none.
+        assert!(Arch::fit(&band[..2], true).is_none());
+        assert!(Arch::fit(&band.iter().map(|p| DVec3::new(p.x, 0.0, p.z)).collect::<Vec<_>>(), true).is_none());
     }
 
     #[test]
