@@ -178,7 +178,9 @@ fn the_eyes_and_teeth_carry_their_textures() {
     assert_eq!((info.width, info.height), (512, 128));
     let mut arches = 0;
     for prim in gltf.meshes().next().unwrap().primitives() {
-        let group = prim.extras().as_ref().map(|e| e.get().to_string()).unwrap_or_default();
+        let extras: serde_json::Value =
+            prim.extras().as_ref().map(|e| serde_json::from_str(e.get()).unwrap()).unwrap_or_default();
+        let group = extras["facebake"]["group"].as_str().unwrap_or_default().to_string();
         if prim.material().name() != Some("teeth") {
             continue;
         }
@@ -207,10 +209,52 @@ fn the_eyes_and_teeth_carry_their_textures() {
         let gum = *middle.iter().max_by(|a, b| height(a).total_cmp(&height(b))).unwrap();
         assert!(uv[edge][1] > 0.8 && uv[gum][1] < 0.2, "{group}: edge {:?}, gum {:?}", uv[edge], uv[gum]);
         assert!((uv[edge][0] - 0.5).abs() < 1e-4 && (uv[gum][0] - 0.5).abs() < 1e-4);
+        // The coordinates the previews paint (facebake's own function of the rest
+        // positions) are the file's.
+        let rest: Vec<glam::DVec3> = pos.iter().map(|p| glam::Vec3::from_array(*p).as_dvec3()).collect();
+        let ours = facebake::write::palette::painted_uvs(&group, &rest).unwrap();
+        assert!(ours.iter().zip(&uv).all(|(a, b)| (a[0] - b[0]).abs() < 1e-4 && (a[1] - b[1]).abs() < 1e-4));
         // Everything on the arch's front half lies on the texture's middle half.
         assert!(uv.iter().zip(&pos).filter(|(_, p)| p[2] > front - 0.01).all(|(t, _)| (0.25..0.75).contains(&t[0])));
     }
     assert_eq!(arches, 2);
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn teeth_that_fit_no_arch_keep_a_plain_material() {
+    // The built-in head with its lower teeth flattened onto one plane: no arch fits
+    // them, and the two arches share the teeth's material, so it is plain (ivory, no
+    // texture) and the file stays valid; the eyes are still textured.
+    let dir = std::env::temp_dir().join(format!("facebake-flat-teeth-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let head = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/head.obj")).unwrap();
+    let mut v = 0;
+    let obj: String = head
+        .lines()
+        .map(|l| {
+            if let Some(xyz) = l.strip_prefix("v ") {
+                v += 1;
+                // teeth_lower: vertices 4538..4606 (head.json's groups), 1-based in OBJ.
+                if (4539..=4606).contains(&v) {
+                    let c: Vec<&str> = xyz.split_whitespace().collect();
+                    return format!("v {} 6.5 {}\n", c[0], c[2]);
+                }
+            }
+            format!("{l}\n")
+        })
+        .collect();
+    let mesh = dir.join("flat.obj");
+    std::fs::write(&mesh, obj).unwrap();
+    let (out, stdout) = bake(&["--mesh", mesh.to_str().unwrap(), "--sets", "facs", "--clips", "none"], "flat");
+    assert!(stdout.contains("validation passed"), "{stdout}");
+    let gltf = Gltf::from_slice(&std::fs::read(out.join("flat.glb")).unwrap()).unwrap();
+    let material = |name: &str| gltf.materials().find(|m| m.name() == Some(name)).unwrap();
+    assert!(material("teeth").pbr_metallic_roughness().base_color_texture().is_none());
+    assert_eq!(material("teeth").pbr_metallic_roughness().base_color_factor()[..3], [0.86, 0.82, 0.70]);
+    assert!(material("eye").pbr_metallic_roughness().base_color_texture().is_some());
+    assert_eq!(gltf.textures().count(), 1);
+    std::fs::remove_dir_all(out).unwrap();
     std::fs::remove_dir_all(dir).unwrap();
 }
 

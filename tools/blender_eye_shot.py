@@ -1,8 +1,9 @@
-# Renders the character's left eye of a baked file in Blender (Cycles on the CPU,
-# the imported materials as they are, a sun and a grey sky; orthographic, 6 cm
-# across), optionally with one shape key at 1, as a user sees the asset after a
-# plain import. Made docs/images/eye_texture.png.
-#   blender -b --factory-startup --python tools/blender_eye_shot.py -- FILE.glb OUT.png [SHAPE_KEY]
+# Renders the character's left eye (or the mouth) of a baked file in Blender
+# (Cycles on the CPU, the imported materials as they are, a sun and a grey sky;
+# orthographic, 6 cm across, 7 cm for the mouth), optionally with one shape key at
+# 1, as a user sees the asset after a plain import. Made docs/images/eye_texture.png
+# and (with `mouth`, EXPR_anger) docs/images/teeth.png. SHAPE_KEY `-` for none.
+#   blender -b --factory-startup --python tools/blender_eye_shot.py -- FILE.glb OUT.png [SHAPE_KEY] [eye|mouth]
 import sys
 
 import numpy
@@ -11,9 +12,11 @@ numpy.bool = bool  # Debian's Blender 3.4 glTF add-on still uses numpy.bool
 import bpy  # noqa: E402
 
 argv = sys.argv[sys.argv.index("--") + 1:]
-if len(argv) < 2:
-    sys.exit("usage: blender -b --python tools/blender_eye_shot.py -- FILE.glb OUT.png [SHAPE_KEY]")
+if len(argv) < 2 or (len(argv) > 3 and argv[3] not in ("eye", "mouth")):
+    sys.exit("usage: blender -b --python tools/blender_eye_shot.py -- FILE.glb OUT.png [SHAPE_KEY|-] [eye|mouth]")
 glb, out = argv[0], argv[1]
+key = argv[2] if len(argv) > 2 and argv[2] != "-" else None
+mouth = len(argv) > 3 and argv[3] == "mouth"
 bpy.ops.wm.read_factory_settings(use_empty=True)
 bpy.ops.import_scene.gltf(filepath=glb)
 scene = bpy.context.scene
@@ -29,22 +32,24 @@ sun.rotation_euler = (1.1, 0.0, 0.5)
 scene.collection.objects.link(sun)
 scene.render.resolution_x, scene.render.resolution_y = 640, 400
 camera = bpy.data.cameras.new("eye")
-camera.type, camera.ortho_scale = "ORTHO", 0.06
+camera.type, camera.ortho_scale = "ORTHO", 0.07 if mouth else 0.06
 rig = bpy.data.objects.new("eye", camera)
 scene.collection.objects.link(rig)
 scene.camera = rig
-# The left eyeball's centre on the built-in head: glTF (0.031, 0.728, 0.125) m is
-# Blender (0.031, -0.125, 0.728); the camera looks along +Y at the face.
-rig.location, rig.rotation_euler = (0.031, -1.0, 0.728), (1.5708, 0.0, 0.0)
+# On the built-in head the left eyeball's centre, glTF (0.031, 0.728, 0.125) m, is
+# Blender (0.031, -0.125, 0.728), and the mouth is at height 0.655; the camera
+# looks along +Y at the face.
+rig.location = (0.0, -1.0, 0.655) if mouth else (0.031, -1.0, 0.728)
+rig.rotation_euler = (1.5708, 0.0, 0.0)
 for ob in scene.objects:
     keys = ob.data.shape_keys if ob.type == "MESH" else None
     if keys:
         # The importer puts the first clip on the shape keys; its curves key every
         # weight and would override the one set here.
         keys.animation_data_clear()
-        if len(argv) > 2:
-            if argv[2] not in keys.key_blocks:
-                sys.exit(f"{glb}: no shape key {argv[2]}")
-            keys.key_blocks[argv[2]].value = 1.0
+        if key:
+            if key not in keys.key_blocks:
+                sys.exit(f"{glb}: no shape key {key}")
+            keys.key_blocks[key].value = 1.0
 scene.render.filepath = out
 bpy.ops.render.render(write_still=True)

@@ -65,6 +65,7 @@ loader.parse(data, '', async (gltf) => {
     if (im.mimeType !== 'image/png' || !size) fail(`texture ${im.index}: not a PNG (${im.mimeType})`);
     im.size = size;
   }
+  if ((json.textures || []).length && textured === 0) fail('the file has textures but no mesh got one');
   const textureNote = images.map((im) => `${im.size[0]}×${im.size[1]} PNG`).join(', ');
   const names = json.meshes[0].extras.targetNames;
   const head = await gltf.parser.getDependency('mesh', 0);

@@ -6,7 +6,6 @@ use glam::{DVec3, Vec3};
 use crate::input::mesh::Mesh;
 use crate::render::ortho::{occluded_colors, occlusion_pixels};
 use crate::render::{draw, Camera, Eyeball, Image, Iris, Painted, RenderMesh, View};
-use crate::write::palette::Part;
 
 const HEAT: [f32; 3] = [0.95, 0.05, 0.02];
 /// Background of face previews.
@@ -88,21 +87,7 @@ impl<'a> FacePreview<'a> {
             pick(&|p| (p.y - mouth.1).abs() <= 0.06 * h && (p.x - mouth.0).abs() <= 0.10 * h),
         ];
         let eyes = crate::write::palette::eye_vertices(mesh);
-        let rest: Vec<Vec3> = mesh.positions.iter().map(|p| p.as_vec3()).collect();
-        let eyeballs = mesh
-            .groups
-            .iter()
-            .filter(|g| Part::of_group(&g.name) == Part::Eye && g.vertices.start < g.vertices.end)
-            .filter_map(|g| Eyeball::at_rest(g.vertices.clone(), &rest))
-            .collect();
-        let painted = mesh
-            .groups
-            .iter()
-            .filter_map(|g| {
-                let points = mesh.positions.get(g.vertices.start as usize..g.vertices.end as usize)?;
-                Painted::teeth(&g.name, g.vertices.clone(), points)
-            })
-            .collect();
+        let (eyeballs, painted) = (Eyeball::of_mesh(mesh), Painted::of_mesh(mesh));
         FacePreview { mesh, colors, eyes, eyeballs, painted, triangles: mesh.triangles(), frames }
     }
 

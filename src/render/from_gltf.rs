@@ -37,8 +37,10 @@ pub struct BlendFace {
 
 impl BlendFace {
     /// A baked file as read back. Colours: each primitive's part albedo
-    /// (`extras.facebake.group`) times its `COLOR_0` if any, as glTF multiplies base
-    /// colour and vertex colour; the eyes' iris per pixel, as their texture holds it.
+    /// (`extras.facebake.group`; white where its material is textured) times its
+    /// `COLOR_0` if any, as glTF multiplies base colour and vertex colour; the teeth
+    /// painted on the file's `TEXCOORD_0`; the eyes' iris per pixel by the angle
+    /// from their axis, as their texture draws it.
     pub fn from_imported(imported: &Imported) -> BlendFace {
         let width = imported.primitives.first().map_or(0, |p| p.targets.len());
         let mut f = BlendFace::empty(imported.target_names.clone(), width);
@@ -47,10 +49,11 @@ impl BlendFace {
         for p in &imported.primitives {
             let offset = f.positions.len() as u32;
             let vertices = offset..offset + p.base.len() as u32;
-            let rest: Vec<DVec3> = p.base.iter().map(|q| v3(q).as_dvec3()).collect();
-            let painted = Painted::teeth(&p.group, vertices.clone(), &rest);
-            // A painted part's base colour is white: the texture is its colour.
-            let albedo = if painted.is_some() { [1.0; 3] } else { Part::of_group(&p.group).albedo() };
+            // Painted where the file's material samples a texture, on the file's
+            // own coordinates; a painted part's base colour is white.
+            let part = Part::of_group(&p.group);
+            let painted = p.textured.then(|| Painted::new(part, vertices.clone(), p.uvs.clone())).flatten();
+            let albedo = if p.textured { [1.0; 3] } else { part.albedo() };
             f.painted.extend(painted);
             f.positions.extend(p.base.iter().map(v3));
             f.normals.extend((0..p.base.len()).map(|i| p.normals.get(i).map_or(Vec3::Z, v3)));
@@ -92,20 +95,8 @@ impl BlendFace {
         f.normals = rest_normals.iter().map(|n| n.as_vec3()).collect();
         f.colors = crate::write::palette::vertex_albedo(mesh);
         f.eyes = crate::write::palette::eye_vertices(mesh);
-        f.eyeballs = mesh
-            .groups
-            .iter()
-            .filter(|g| Part::of_group(&g.name) == Part::Eye)
-            .filter_map(|g| Eyeball::at_rest(g.vertices.clone(), &f.positions))
-            .collect();
-        f.painted = mesh
-            .groups
-            .iter()
-            .filter_map(|g| {
-                let points = mesh.positions.get(g.vertices.start as usize..g.vertices.end as usize)?;
-                Painted::teeth(&g.name, g.vertices.clone(), points)
-            })
-            .collect();
+        f.eyeballs = Eyeball::of_mesh(mesh);
+        f.painted = Painted::of_mesh(mesh);
         f.triangles = mesh.triangles();
         f.deltas = targets
             .iter()

@@ -11,7 +11,8 @@ use std::ops::Range;
 
 use glam::Vec3;
 
-use crate::write::palette::{eye_albedo, IRIS_COS};
+use crate::input::mesh::Mesh;
+use crate::write::palette::{eye_albedo, in_rest_iris, Part};
 
 /// An eyeball at rest: its vertices and those round the middle of its iris (the
 /// eye's axis at rest is +Z, the face's forward direction).
@@ -23,17 +24,27 @@ pub struct Eyeball {
 
 impl Eyeball {
     /// The eyeball of `vertices` of the rest positions `rest`: the front ones are
-    /// those more than [`IRIS_COS`] of their direction from the centre along +Z.
+    /// those in the iris's cap by vertex ([`in_rest_iris`]).
     pub fn at_rest(vertices: Range<u32>, rest: &[Vec3]) -> Option<Eyeball> {
         let points = rest.get(vertices.start as usize..vertices.end as usize)?;
         let centre = points.iter().sum::<Vec3>() / points.len().max(1) as f32;
         let front: Vec<u32> = vertices
             .clone()
             .zip(points)
-            .filter(|(_, p)| (**p - centre).normalize_or_zero().z > IRIS_COS)
+            .filter(|(_, p)| in_rest_iris(f64::from((**p - centre).normalize_or_zero().z)))
             .map(|(v, _)| v)
             .collect();
         (!front.is_empty()).then_some(Eyeball { vertices, front })
+    }
+
+    /// The eyeballs of `mesh` (its eye groups) at rest.
+    pub fn of_mesh(mesh: &Mesh) -> Vec<Eyeball> {
+        let rest: Vec<Vec3> = mesh.positions.iter().map(|p| p.as_vec3()).collect();
+        mesh.groups
+            .iter()
+            .filter(|g| Part::of_group(&g.name) == Part::Eye)
+            .filter_map(|g| Eyeball::at_rest(g.vertices.clone(), &rest))
+            .collect()
     }
 
     /// The eyeball in a pose: its centre, its mean radius, and its axis through the

@@ -6,6 +6,7 @@ use glam::{Mat3, Vec2, Vec3};
 
 use crate::render::image::Image;
 use crate::render::iris::Iris;
+use crate::write::palette::Part;
 
 /// A triangle mesh ready to draw; all slices index-aligned per vertex.
 ///
@@ -47,14 +48,24 @@ pub struct Painted {
 }
 
 impl Painted {
-    /// Group `group` of vertices `vertices`, at rest at `points` (one per vertex),
-    /// painted as the baked file's texture paints it: the teeth (the eyes are drawn
-    /// as [`Iris`]es); `None` for other parts, or points not one per vertex.
-    pub fn teeth(group: &str, vertices: Range<u32>, points: &[glam::DVec3]) -> Option<Painted> {
-        let part = crate::write::palette::Part::of_group(group);
-        let (albedo, ..) = part.texture().filter(|_| part == crate::write::palette::Part::Teeth)?;
-        let uv = crate::write::palette::painted_uvs(group, points).filter(|uv| uv.len() == vertices.len())?;
+    /// Part `part`'s vertices `vertices` with texture coordinates `uv` (one per
+    /// vertex), painted as the baked file's texture paints them: the teeth (the eyes
+    /// are drawn as [`Iris`]es); `None` for other parts or a count unlike the
+    /// vertices'.
+    pub fn new(part: Part, vertices: Range<u32>, uv: Vec<[f32; 2]>) -> Option<Painted> {
+        let (albedo, ..) = part.texture().filter(|_| part == Part::Teeth && uv.len() == vertices.len())?;
         Some(Painted { vertices, uv, albedo })
+    }
+
+    /// The painted parts of `mesh`, with the coordinates the baked file gives them
+    /// ([`crate::write::palette::painted_groups`]).
+    pub fn of_mesh(mesh: &crate::input::mesh::Mesh) -> Vec<Painted> {
+        let groups = crate::write::palette::painted_groups(mesh);
+        mesh.groups
+            .iter()
+            .zip(groups)
+            .filter_map(|(g, uv)| Painted::new(Part::of_group(&g.name), g.vertices.clone(), uv?))
+            .collect()
     }
 
     /// The albedo at barycentric weights `w` of triangle `tri`, if it is this part's.

@@ -98,6 +98,10 @@ pub struct Primitive {
     pub triangles: Vec<[u32; 3]>,
     /// `COLOR_0` as linear RGB (empty without one, or with a count unlike POSITION's).
     pub colors: Vec<[f32; 3]>,
+    /// `TEXCOORD_0` (empty without one, or with a count unlike POSITION's).
+    pub uvs: Vec<[f32; 2]>,
+    /// Whether its material samples a base colour texture.
+    pub textured: bool,
 }
 
 /// One animation as read back.
@@ -264,7 +268,13 @@ pub fn read(path: &Path) -> Result<Imported> {
             .map(|c| c.into_rgb_f32().collect::<Vec<_>>())
             .filter(|c| c.len() == base.len())
             .unwrap_or_default();
-        primitives.push(Primitive { group, base, normals, targets, triangles, colors });
+        let uvs: Vec<[f32; 2]> = reader
+            .read_tex_coords(0)
+            .map(|t| t.into_f32().collect::<Vec<_>>())
+            .filter(|t| t.len() == base.len())
+            .unwrap_or_default();
+        let textured = prim.material().pbr_metallic_roughness().base_color_texture().is_some();
+        primitives.push(Primitive { group, base, normals, targets, triangles, colors, uvs, textured });
     }
     let counts: Vec<usize> = primitives.iter().map(|p| p.targets.len()).collect();
     if counts.windows(2).any(|w| w[0] != w[1]) {

@@ -390,10 +390,9 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
     let mut b = Builder { dense: asset.dense, ..Builder::default() };
     let mut primitives = Vec::new();
     let mut painted: Vec<Part> = Vec::new();
-    for group in mesh.groups.iter().filter(|g| !g.faces.is_empty()) {
+    let painted_groups = crate::write::palette::painted_groups(mesh);
+    for (group, own) in mesh.groups.iter().zip(&painted_groups).filter(|(g, _)| !g.faces.is_empty()) {
         let part = Part::of_group(&group.name);
-        let range = group.vertices.start as usize..group.vertices.end as usize;
-        let own = crate::write::palette::painted_uvs(&group.name, &mesh.positions[range]);
         let s = split(mesh, group, own.is_some());
         let pos: Vec<f32> =
             s.vertex.iter().flat_map(|&v| (mesh.positions[v as usize] * unit).as_vec3().to_array()).collect();
@@ -404,7 +403,8 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
         });
         // A painted part's own coordinates for its texture (hm08's eyes and teeth
         // map to corners of the body's atlas); the mesh's elsewhere.
-        if let Some(own) = &own {
+        if let Some(own) = own {
+            // painted_groups: a painted group's faces use its own vertices only.
             let uv: Vec<f32> = s.vertex.iter().flat_map(|&v| own[(v - group.vertices.start) as usize]).collect();
             attributes["TEXCOORD_0"] = json!(b.floats(&uv, "VEC2", Some(ARRAY_BUFFER), false));
             if !painted.contains(&part) {

@@ -83,7 +83,7 @@ impl Part {
     /// coordinates of [`painted_uvs`], and the texture's width and height.
     pub fn texture(self) -> Option<(Albedo, u32, u32)> {
         match self {
-            // The iris 96 texels in radius; 16 texels a tooth.
+            // The iris 48 texels in radius; a tooth 17–41 texels wide.
             Part::Eye => Some((eye_albedo_at, 256, 256)),
             Part::Teeth => Some((teeth_albedo, 512, 128)),
             _ => None,
@@ -107,16 +107,15 @@ impl Part {
 /// sclera elsewhere.
 pub fn vertex_albedo(mesh: &Mesh) -> Vec<[f32; 3]> {
     let mut colors = vec![Part::Skin.albedo(); mesh.positions.len()];
-    for g in &mesh.groups {
+    for (g, uv) in mesh.groups.iter().zip(painted_groups(mesh)) {
         let range = g.vertices.start as usize..g.vertices.end as usize;
         let part = Part::of_group(&g.name);
         let centre = mesh.positions[range.clone()].iter().sum::<DVec3>() / range.len().max(1) as f64;
-        let painted = part == Part::Teeth && painted_uvs(&g.name, &mesh.positions[range.clone()]).is_some();
         for v in range {
             colors[v] = match part {
-                Part::Eye if (mesh.positions[v] - centre).normalize_or_zero().z > f64::from(IRIS_COS) => IRIS,
+                Part::Eye if in_rest_iris((mesh.positions[v] - centre).normalize_or_zero().z) => IRIS,
                 Part::Eye => SCLERA,
-                _ if painted => [1.0; 3],
+                Part::Teeth if uv.is_some() => [1.0; 3],
                 p => p.albedo(),
             };
         }
@@ -127,7 +126,7 @@ pub fn vertex_albedo(mesh: &Mesh) -> Vec<[f32; 3]> {
 /// Albedo of the eyeball's surface at `angle` (radians) from the eye's axis: pupil,
 /// iris (light round the pupil, dark at the limbus) or sclera, with soft edges.
 /// The previews draw it per pixel and the glTF eyes carry it as a texture
-/// ([`eye_texture`]), so both show the same round iris.
+/// ([`eye_albedo_at`]), so both show the same round iris.
 pub fn eye_albedo(angle: f32) -> Vec3 {
     if !angle.is_finite() {
         return Vec3::from(SCLERA);
@@ -150,7 +149,7 @@ fn smooth(a: f32, b: f32, x: f32) -> f32 {
 /// (unit) from its centre, at rest: the orthographic projection along the eye's axis
 /// (+Z) onto the square circumscribing the eyeball, `u` to +X and `v` down (glTF's
 /// convention). Across a flat facet the interpolated coordinates are those of the
-/// facet point's projection, so the iris of [`eye_texture`] stays a circle on any
+/// facet point's projection, so the iris of [`eye_albedo_at`] stays a circle on any
 /// tessellation.
 pub fn eye_uv(dir: DVec3) -> [f32; 2] {
     [(0.5 + 0.5 * dir.x) as f32, (0.5 - 0.5 * dir.y) as f32]
@@ -233,8 +232,8 @@ impl Arch {
     }
 }
 
-/// The teeth's albedo at texture coordinates `uv` ([`Arch::uv`]): per tooth of
-/// [`TOOTH_EDGES_DEG`] a crown, yellower by the gum and translucent at the biting
+/// The teeth's albedo at texture coordinates `uv` ([`Arch::uv`]): per tooth (central
+/// and lateral incisor, canine, two premolars, three molars) a crown, yellower by the gum and translucent at the biting
 /// edge, a shadow between neighbours that widens towards the edge (rounded
 /// corners), and the gum's scalloped line, lower between the teeth.
 pub fn teeth_albedo([u, v]: [f32; 2]) -> Vec3 {
@@ -258,8 +257,9 @@ pub fn teeth_albedo([u, v]: [f32; 2]) -> Vec3 {
 
 /// The texture coordinates of a painted part's vertices from their rest positions
 /// `rest` (group `group`: `eye_*` by [`eye_uv`] about the eyeball's centre, the
-/// mean of `rest`; `teeth*` by the [`Arch`] through them, the upper one unless the
-/// name says `lower`), or `None` for other parts and for points that fit no arch.
+/// mean of `rest`; `teeth*` by the [`Arch`] through them, the lower one when the
+/// name says `lower` in any case, else the upper), or `None` for other parts and
+/// for points that fit no arch.
 pub fn painted_uvs(group: &str, rest: &[DVec3]) -> Option<Vec<[f32; 2]>> {
     match Part::of_group(group) {
         Part::Eye => {
@@ -267,11 +267,50 @@ pub fn painted_uvs(group: &str, rest: &[DVec3]) -> Option<Vec<[f32; 2]>> {
             Some(rest.iter().map(|p| eye_uv((*p - centre).normalize_or_zero())).collect())
         }
         Part::Teeth => {
-            let arch = Arch::fit(rest, !group.contains("lower"))?;
+            let arch = Arch::fit(rest, !group.to_ascii_lowercase().contains("lower"))?;
             Some(rest.iter().map(|p| arch.uv(*p)).collect())
         }
         _ => None,
     }
+}
+
+/// Per group of `mesh`, in order, the texture coordinates of its vertices
+/// ([`painted_uvs`] of its rest positions) where its part is painted: a part is
+/// painted only when every one of its groups gets coordinates and its faces use
+/// only its own vertices, since its groups share its material.
+pub fn painted_groups(mesh: &Mesh) -> Vec<Option<Vec<[f32; 2]>>> {
+    let own_faces = |g: &crate::input::mesh::Group| {
+        (g.faces.start as usize..g.faces.end as usize).all(|f| {
+            let corners = mesh.face_start.get(f).zip(mesh.face_start.get(f + 1));
+            corners.is_some_and(|(&a, &b)| {
+                (a..b).all(|c| mesh.corner_vertex.get(c as usize).is_some_and(|v| g.vertices.contains(v)))
+            })
+        })
+    };
+    let uvs: Vec<Option<Vec<[f32; 2]>>> = mesh
+        .groups
+        .iter()
+        .map(|g| {
+            let rest = mesh.positions.get(g.vertices.start as usize..g.vertices.end as usize)?;
+            painted_uvs(&g.name, rest).filter(|_| own_faces(g))
+        })
+        .collect();
+    let part = |g: &crate::input::mesh::Group| Part::of_group(&g.name);
+    let unpainted: Vec<Part> = mesh
+        .groups
+        .iter()
+        .zip(&uvs)
+        .filter(|(g, uv)| part(g).texture().is_some() && uv.is_none())
+        .map(|(g, _)| part(g))
+        .collect();
+    mesh.groups.iter().zip(uvs).map(|(g, uv)| uv.filter(|_| !unpainted.contains(&part(g)))).collect()
+}
+
+/// Whether a point of an eyeball at rest, in the unit direction whose forward (+Z)
+/// component is `z` from its centre, lies in the iris's cap by vertex
+/// ([`IRIS_COS`]).
+pub fn in_rest_iris(z: f64) -> bool {
+    z > f64::from(IRIS_COS)
 }
 
 /// Per vertex of `mesh`, whether it is an eyeball's (`eye_L`, `eye_R`): the
@@ -358,6 +397,36 @@ mod tests {
         // Too few points, or no height: none.
         assert!(Arch::fit(&band[..2], true).is_none());
         assert!(Arch::fit(&band.iter().map(|p| DVec3::new(p.x, 0.0, p.z)).collect::<Vec<_>>(), true).is_none());
+    }
+
+    #[test]
+    fn a_part_is_painted_only_when_all_its_groups_are() {
+        let mut mesh = Mesh::builtin_head();
+        let painted = |mesh: &Mesh| -> Vec<(String, bool)> {
+            mesh.groups.iter().zip(painted_groups(mesh)).map(|(g, uv)| (g.name.clone(), uv.is_some())).collect()
+        };
+        let expect = |names: &[&str]| -> Vec<(String, bool)> {
+            ["skin", "eye_L", "eye_R", "teeth_upper", "teeth_lower", "tongue"]
+                .iter()
+                .map(|n| (n.to_string(), names.contains(n)))
+                .collect()
+        };
+        assert_eq!(painted(&mesh), expect(&["eye_L", "eye_R", "teeth_upper", "teeth_lower"]));
+        // The lower teeth flattened: no arch fits them, so neither arch is painted
+        // (they share the teeth's material); the eyes still are.
+        let lower = mesh.group("teeth_lower").unwrap().vertices.clone();
+        for v in lower {
+            mesh.positions[v as usize].y = 6.5;
+        }
+        assert_eq!(painted(&mesh), expect(&["eye_L", "eye_R"]));
+        // Coordinates one per vertex, on the texture.
+        let fresh = Mesh::builtin_head();
+        for (g, uv) in fresh.groups.iter().zip(painted_groups(&fresh)) {
+            if let Some(uv) = uv {
+                assert_eq!(uv.len(), g.vertices.len());
+                assert!(uv.iter().flatten().all(|t| (0.0..=1.0).contains(t)), "{}", g.name);
+            }
+        }
     }
 
     #[test]
