@@ -214,6 +214,15 @@ fn huge_rig_numbers_are_refused() {
 }
 
 #[test]
+fn still_skin_above_the_lips_needs_a_width_and_a_height() {
+    let still =
+        |lx: &str, dy: &str| format!("[jaw]\nstill_above = {{ centre = {{ vertex = 523 }}, lx = {lx}, dy = {dy} }}\n");
+    bad_rig("still_lx", "[jaw]\n", &still("-0.2", "0.05"), &["jaw.still_above.lx = -0.2"]);
+    bad_rig("still_dy", "[jaw]\n", &still("0.2", "-1"), &["jaw.still_above.dy = -1"]);
+    bad_rig("still_nan", "[jaw]\n", &still("nan", "0.05"), &["jaw.still_above.lx"]);
+}
+
+#[test]
 fn masks_naming_masks_resolve_once() {
     // Eight masks, each naming the next eight times: 8^8 resolutions if each were
     // resolved every time it is named.

@@ -491,6 +491,31 @@ fn jaw_smoothing_fills_dips_and_never_lowers_a_weight() {
 }
 
 #[test]
+fn the_skin_above_the_lips_keeps_still_as_the_jaw_opens() {
+    // The built-in rig's `still_above`: MakeHuman's map gives the upper lip's lining
+    // (hm08 588) and the skin under the nose (hm08 307) jaw weights; within 20 mm
+    // across of the lips' meeting point and more than 5.4 mm above it no vertex is in
+    // the region, so at Table 3's 14.4° they stay where they rest, while the lower
+    // lip (hm08 523) and the corners' lining (hm08 407, 2 mm above, 26 mm out) move.
+    let (mesh, _, model) = setup();
+    let at = |v: u32| mesh.positions[head_index(&mesh, v)];
+    let lips = (at(523) + at(474)) / 2.0;
+    let raw = &mesh.weight_maps["jaw_region"];
+    let region = &model.jaw.as_ref().unwrap().region;
+    for &(v, _) in region {
+        let p = mesh.positions[v as usize];
+        assert!((p.x - lips.x).abs() >= 0.2 || p.y - lips.y <= 0.054, "vertex {v} at {p} follows the jaw");
+    }
+    let posed = model.positions(&Pose { jaw_deg: 14.4, ..Pose::neutral(&model) });
+    let moved = |v: u32| posed[head_index(&mesh, v)].distance(at(v)) * mesh.unit_m * 1000.0;
+    for v in [588, 307] {
+        assert!(raw[head_index(&mesh, v)] > 0.05, "hm08 {v}: the map moves it");
+        assert_eq!(moved(v), 0.0, "hm08 {v} moved");
+    }
+    assert!(moved(523) > 5.0 && moved(407) > 0.5, "{} {}", moved(523), moved(407));
+}
+
+#[test]
 fn a_sphere_point_is_the_centre_of_its_group() {
     // `centre = { sphere = "eye_L" }`: the least-squares sphere of the group's
     // vertices, `eye_R` on the mirrored side; on the built-in head that is the eye

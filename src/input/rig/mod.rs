@@ -247,6 +247,24 @@ pub struct JawSpec {
     /// mouth in the frontal plane within which the lips can stay together while the
     /// jaw opens. Default value: none.
     pub seal: Option<SealSpec>,
+    /// Skin above the lips that keeps still as the jaw opens, whatever the weight
+    /// map says (docs/MODEL.md §3b "The upper lip and the nose keep still"): the
+    /// region leaves out every vertex within `lx` across of `centre` and more than
+    /// `dy` above it, before smoothing. Default value: none.
+    pub still_above: Option<StillAboveSpec>,
+}
+
+/// Where the skin above the lips stays out of the jaw's region
+/// ([`JawSpec::still_above`]); mesh units, sized like the other lengths.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StillAboveSpec {
+    /// The lips' meeting point on the mid-plane.
+    pub centre: PointSpec,
+    /// Half-width, > 0.
+    pub lx: f64,
+    /// Height above `centre` where the still skin begins, ≥ 0.
+    pub dy: f64,
 }
 
 /// Where the lips hold together against the jaw ([`JawSpec::seal`]): weight 1
@@ -476,6 +494,11 @@ impl RigFile {
                 point("jaw.seal.centre".into(), &seal.centre)?;
                 limits::positive(origin, "jaw.seal.lx", seal.lx, C)?;
                 limits::positive(origin, "jaw.seal.ly", seal.ly, C)?;
+            }
+            if let Some(still) = &j.still_above {
+                point("jaw.still_above.centre".into(), &still.centre)?;
+                limits::positive(origin, "jaw.still_above.lx", still.lx, C)?;
+                n("jaw.still_above.dy".into(), still.dy, 0.0..=C)?;
             }
             coords("jaw.axis".into(), &j.axis)?;
             limits::positive(origin, "jaw.l", j.l, C)?;

@@ -552,8 +552,21 @@ impl<'a> Context<'a> {
         if j.smooth > MAX_SMOOTH {
             return Err(self.err(at, format!("smooth {} is more than {MAX_SMOOTH} passes", j.smooth)));
         }
+        let still = j
+            .still_above
+            .as_ref()
+            .map(|s| Ok((self.point("jaw.still_above.centre", &s.centre, false)?, s.lx * self.size, s.dy * self.size)))
+            .transpose()?;
+        let moves = |p: DVec3| still.is_none_or(|(c, lx, dy)| (p.x - c.x).abs() >= lx || p.y - c.y <= dy);
         let raw: Vec<f64> = (0..self.mesh.positions.len())
-            .map(|v| if sel[v] { weights.map_or(1.0, |w| w[v]) * band(self.mesh.positions[v].y) } else { 0.0 })
+            .map(|v| {
+                let p = self.mesh.positions[v];
+                if sel[v] && moves(p) {
+                    weights.map_or(1.0, |w| w[v]) * band(p.y)
+                } else {
+                    0.0
+                }
+            })
             .collect();
         let smoothed = self.smoothed(raw, &sel, j.smooth);
         let region = (0..self.mesh.positions.len())
