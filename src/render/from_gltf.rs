@@ -62,9 +62,8 @@ impl BlendFace {
             } else {
                 f.colors.extend(std::iter::repeat_n(albedo, p.base.len()));
             }
-            let eye = Part::of_group(&p.group) == Part::Eye;
-            f.eyes.extend(std::iter::repeat_n(eye, p.base.len()));
-            if eye {
+            f.eyes.extend(std::iter::repeat_n(part == Part::Eye, p.base.len()));
+            if part == Part::Eye {
                 f.eyeballs.extend(Eyeball::at_rest(vertices, &f.positions));
             }
             f.triangles.extend(p.triangles.iter().map(|t| t.map(|i| i + offset)));
@@ -73,7 +72,7 @@ impl BlendFace {
                 d.0.extend(dp.iter().map(v3));
                 d.1.extend(dn.iter().map(v3));
             }
-            if Part::of_group(&p.group) == Part::Skin {
+            if part == Part::Skin {
                 for q in p.base.iter().map(v3) {
                     skin = (skin.0.min(q), skin.1.max(q));
                 }

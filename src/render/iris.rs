@@ -9,10 +9,10 @@
 
 use std::ops::Range;
 
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 
 use crate::input::mesh::Mesh;
-use crate::write::palette::{eye_albedo, in_rest_iris, Part};
+use crate::write::palette::{eye_albedo, eye_directions, in_rest_iris, Part};
 
 /// An eyeball at rest: its vertices and those round the middle of its iris (the
 /// eye's axis at rest is +Z, the face's forward direction).
@@ -26,14 +26,10 @@ impl Eyeball {
     /// The eyeball of `vertices` of the rest positions `rest`: the front ones are
     /// those in the iris's cap by vertex ([`in_rest_iris`]).
     pub fn at_rest(vertices: Range<u32>, rest: &[Vec3]) -> Option<Eyeball> {
-        let points = rest.get(vertices.start as usize..vertices.end as usize)?;
-        let centre = points.iter().sum::<Vec3>() / points.len().max(1) as f32;
-        let front: Vec<u32> = vertices
-            .clone()
-            .zip(points)
-            .filter(|(_, p)| in_rest_iris(f64::from((**p - centre).normalize_or_zero().z)))
-            .map(|(v, _)| v)
-            .collect();
+        let points: Vec<DVec3> =
+            rest.get(vertices.start as usize..vertices.end as usize)?.iter().map(|p| p.as_dvec3()).collect();
+        let front: Vec<u32> =
+            vertices.clone().zip(eye_directions(&points)).filter(|(_, d)| in_rest_iris(d.z)).map(|(v, _)| v).collect();
         (!front.is_empty()).then_some(Eyeball { vertices, front })
     }
 

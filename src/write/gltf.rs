@@ -22,7 +22,7 @@ use crate::bake::keys::{Interpolation, Keys};
 use crate::bake::targets::Target;
 use crate::input::mesh::{Group, Mesh, Rows, VertexFaces};
 use crate::model::SparseField;
-use crate::write::palette::Part;
+use crate::write::palette::{Albedo, Part};
 
 const ARRAY_BUFFER: u32 = 34962;
 const ELEMENT_ARRAY_BUFFER: u32 = 34963;
@@ -352,26 +352,24 @@ fn split(mesh: &Mesh, group: &Group, own_uvs: bool) -> Split {
     s
 }
 
-/// The material of `part`; a painted part samples its texture, the index of the part
-/// in `painted`.
-fn material(part: Part, painted: &[Part]) -> Value {
-    let [r, g, b] = if painted.contains(&part) { [1.0; 3] } else { part.albedo() };
+/// The material of `part`; a painted part samples texture `texture`.
+fn material(part: Part, texture: Option<usize>) -> Value {
+    let [r, g, b] = if texture.is_some() { [1.0; 3] } else { part.albedo() };
     let mut m = json!({ "name": part.name(), "pbrMetallicRoughness": {
         "baseColorFactor": [r, g, b, 1.0], "metallicFactor": 0.0, "roughnessFactor": part.roughness() } });
-    if let Some(i) = painted.iter().position(|p| *p == part) {
+    if let Some(i) = texture {
         m["pbrMetallicRoughness"]["baseColorTexture"] = json!({ "index": i });
     }
     m
 }
 
-/// A painted part's texture as an 8-bit sRGB PNG.
-fn texture_png(part: Part) -> Option<Vec<u8>> {
-    let (albedo, width, height) = part.texture()?;
+/// A texture of `albedo`, `width` × `height`, as an 8-bit sRGB PNG.
+fn texture_png((albedo, width, height): (Albedo, u32, u32)) -> Vec<u8> {
     let texels = crate::write::palette::texture(width, height, albedo);
     let rgb = texels.iter().flat_map(|c| c.to_array().map(crate::render::linear_to_srgb)).collect();
     let mut png = Vec::new();
     crate::render::Image { width, height, rgb }.write_png(&mut png).expect("encoding into memory does not fail");
-    Some(png)
+    png
 }
 
 /// The asset as glTF JSON and its binary buffer.
@@ -389,9 +387,15 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
     drop(scratch);
     let mut b = Builder { dense: asset.dense, ..Builder::default() };
     let mut primitives = Vec::new();
-    let mut painted: Vec<Part> = Vec::new();
     let painted_groups = crate::write::palette::painted_groups(mesh);
-    for (group, own) in mesh.groups.iter().zip(&painted_groups).filter(|(g, _)| !g.faces.is_empty()) {
+    let drawn = || mesh.groups.iter().zip(&painted_groups).filter(|(g, _)| !g.faces.is_empty());
+    // The parts with a texture, in material order: each one's index is its texture's.
+    let painted: Vec<(Part, (Albedo, u32, u32))> = Part::ALL
+        .into_iter()
+        .filter(|p| drawn().any(|(g, uv)| uv.is_some() && Part::of_group(&g.name) == *p))
+        .filter_map(|p| Some((p, p.texture()?)))
+        .collect();
+    for (group, own) in drawn() {
         let part = Part::of_group(&group.name);
         let s = split(mesh, group, own.is_some());
         let pos: Vec<f32> =
@@ -407,9 +411,6 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
             // painted_groups: a painted group's faces use its own vertices only.
             let uv: Vec<f32> = s.vertex.iter().flat_map(|&v| own[(v - group.vertices.start) as usize]).collect();
             attributes["TEXCOORD_0"] = json!(b.floats(&uv, "VEC2", Some(ARRAY_BUFFER), false));
-            if !painted.contains(&part) {
-                painted.push(part);
-            }
         } else if s.uv.iter().all(Option::is_some) && !mesh.uvs.is_empty() {
             let uv: Vec<f32> =
                 s.uv.iter()
@@ -476,17 +477,20 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
         "scene": 0,
         "scenes": [{ "name": "facebake", "nodes": [0] }],
         "nodes": [{ "name": "head", "mesh": 0 }],
-        "materials": Part::ALL.map(|p| material(p, &painted)),
+        "materials": Part::ALL.map(|p| material(p, painted.iter().position(|(q, _)| *q == p))),
     });
     if !painted.is_empty() {
         let mut images = Vec::new();
-        for part in &painted {
-            let png = texture_png(*part).expect("painted parts have a texture");
+        for (part, texture) in &painted {
+            let png = texture_png(*texture);
             let view = b.view(None, |bin| bin.extend_from_slice(&png));
             images.push(json!({ "name": part.name(), "bufferView": view, "mimeType": "image/png" }));
         }
-        let textures: Vec<Value> =
-            painted.iter().enumerate().map(|(i, p)| json!({ "name": p.name(), "sampler": 0, "source": i })).collect();
+        let textures: Vec<Value> = painted
+            .iter()
+            .enumerate()
+            .map(|(i, (p, _))| json!({ "name": p.name(), "sampler": 0, "source": i }))
+            .collect();
         root["images"] = Value::Array(images);
         root["samplers"] = json!([{ "magFilter": 9729, "minFilter": 9987, "wrapS": 33071, "wrapT": 33071 }]);
         root["textures"] = Value::Array(textures);

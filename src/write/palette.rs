@@ -109,15 +109,15 @@ pub fn vertex_albedo(mesh: &Mesh) -> Vec<[f32; 3]> {
     let mut colors = vec![Part::Skin.albedo(); mesh.positions.len()];
     for (g, uv) in mesh.groups.iter().zip(painted_groups(mesh)) {
         let range = g.vertices.start as usize..g.vertices.end as usize;
-        let part = Part::of_group(&g.name);
-        let centre = mesh.positions[range.clone()].iter().sum::<DVec3>() / range.len().max(1) as f64;
-        for v in range {
-            colors[v] = match part {
-                Part::Eye if in_rest_iris((mesh.positions[v] - centre).normalize_or_zero().z) => IRIS,
-                Part::Eye => SCLERA,
-                Part::Teeth if uv.is_some() => [1.0; 3],
-                p => p.albedo(),
-            };
+        let colored = &mut colors[range.clone()];
+        match Part::of_group(&g.name) {
+            Part::Eye => {
+                for (c, d) in colored.iter_mut().zip(eye_directions(&mesh.positions[range])) {
+                    *c = if in_rest_iris(d.z) { IRIS } else { SCLERA };
+                }
+            }
+            Part::Teeth if uv.is_some() => colored.fill([1.0; 3]),
+            p => colored.fill(p.albedo()),
         }
     }
     colors
@@ -262,10 +262,7 @@ pub fn teeth_albedo([u, v]: [f32; 2]) -> Vec3 {
 /// for points that fit no arch.
 pub fn painted_uvs(group: &str, rest: &[DVec3]) -> Option<Vec<[f32; 2]>> {
     match Part::of_group(group) {
-        Part::Eye => {
-            let centre = rest.iter().sum::<DVec3>() / rest.len().max(1) as f64;
-            Some(rest.iter().map(|p| eye_uv((*p - centre).normalize_or_zero())).collect())
-        }
+        Part::Eye => Some(eye_directions(rest).into_iter().map(eye_uv).collect()),
         Part::Teeth => {
             let arch = Arch::fit(rest, !group.to_ascii_lowercase().contains("lower"))?;
             Some(rest.iter().map(|p| arch.uv(*p)).collect())
@@ -304,6 +301,13 @@ pub fn painted_groups(mesh: &Mesh) -> Vec<Option<Vec<[f32; 2]>>> {
         .map(|(g, _)| part(g))
         .collect();
     mesh.groups.iter().zip(uvs).map(|(g, uv)| uv.filter(|_| !unpainted.contains(&part(g)))).collect()
+}
+
+/// The unit direction of each point of an eyeball at rest `rest` from its centre
+/// (their mean); zero for a point at the centre.
+pub fn eye_directions(rest: &[DVec3]) -> Vec<DVec3> {
+    let centre = rest.iter().sum::<DVec3>() / rest.len().max(1) as f64;
+    rest.iter().map(|p| (*p - centre).normalize_or_zero()).collect()
 }
 
 /// Whether a point of an eyeball at rest, in the unit direction whose forward (+Z)
