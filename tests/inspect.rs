@@ -243,7 +243,7 @@ fn a_pair_reports_how_far_two_sculptors_agree() {
     let l = Inputs::default().load().unwrap();
     let pairs = PairsFile::from_toml(
         "format = \"facebake-sculpt-pairs-1\"\n[regions]\nmouth = [\"mouth-\"]\nbrows = [\"eyebrows-\"]\n\
-         [[pair]]\naus = [4]\nunit = \"eyebrows-{side}-down\"\nregion = \"brows\"\nface_unit = \"browDown{Side}\"\n\
+         [[pair]]\naus = [4]\nunit = \"eyebrows-{side}-extern-up\"\nregion = \"brows\"\nface_unit = \"browDown{Side}\"\n\
          [[pair]]\naus = [12]\nunit = \"mouth-corner-puller\"\nregion = \"mouth\"\nface_unit = \"mouthSmileLeft+mouthSmileRight\"\n\
          [[pair]]\naus = [23]\nunit = \"mouth-compression\"\nregion = \"mouth\"\n",
         "pairs.toml",
@@ -258,8 +258,8 @@ fn a_pair_reports_how_far_two_sculptors_agree() {
             .sqrt()
     };
     for (shape, unit, sculpt) in [
-        ("AU04_brow_lowerer_L", "eyebrows-left-down", "browDownLeft"),
-        ("AU04_brow_lowerer_R", "eyebrows-right-down", "browDownRight"),
+        ("AU04_brow_lowerer_L", "eyebrows-left-extern-up", "browDownLeft"),
+        ("AU04_brow_lowerer_R", "eyebrows-right-extern-up", "browDownRight"),
         ("AU12_lip_corner_puller_LR", "mouth-corner-puller", "mouthSmileLeft+mouthSmileRight"),
     ] {
         let p = report.pairs.iter().find(|p| p.shape == shape).unwrap();
@@ -270,7 +270,8 @@ fn a_pair_reports_how_far_two_sculptors_agree() {
     }
     let tightener = report.pairs.iter().find(|p| p.unit == "mouth-compression").unwrap();
     assert!(tightener.sculptors.is_none());
-    // The failure line of a pair that has one names it.
+    // The failure line of a pair that has one names it (AU4 against the brow raiser,
+    // which it opposes, fails whatever the rig).
     let line = report.gates[0].failures.iter().find(|f| f.contains("AU04_brow_lowerer_L")).unwrap();
     assert!(line.contains("browDownLeft"), "{line}");
 }

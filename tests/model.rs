@@ -198,6 +198,26 @@ fn a_rigs_action_unit_additions_join_the_tables_recipe_on_the_same_side() {
 }
 
 #[test]
+fn the_brow_lowerer_lowers_the_inner_brow_more_than_it_knits_it() {
+    // AU4: Table 1's corrugator 0.33 and procerus 0.58 (the seed rig); the default rig
+    // adds the depressor supercilii at 0.3 and takes half the corrugator
+    // (assets/hm08.rig.toml, MODEL.md §2c). The corrugator pulls the inner brow
+    // (hm08 6983) towards the nose, the depressor straight down.
+    let (mesh, facs, model) = setup();
+    let seed = rig::resolve(&RigFile::seed(), "seed rig", &mesh, &facs).unwrap();
+    let au4 = |m: &FaceModel| PoseBuilder::new(m, &facs).action_unit(4, Sides::Left, 1.0).unwrap().build();
+    let rate = |m: &FaceModel, name: &str| m.muscle_index(name).map(|i| au4(m).contraction[i]);
+    assert_eq!(rate(&model, "corrugator_L"), Some(0.33 - 0.165));
+    assert_eq!(rate(&model, "procerus_L"), Some(0.58));
+    assert_eq!(rate(&model, "depressor_supercilii_L"), Some(0.3));
+    assert_eq!((rate(&seed, "corrugator_L"), rate(&seed, "depressor_supercilii_L")), (Some(0.33), None));
+    let brow = |m: &FaceModel| m.displacements(&au4(m))[head_index(&mesh, MEDIAL_BROW)] * 100.0; // mm
+    let (ours, paper) = (brow(&model), brow(&seed));
+    assert!(ours.y < -3.0 && ours.y.abs() > 2.0 * ours.x.abs(), "default rig: {ours} mm");
+    assert!(paper.x < 0.0 && paper.x.abs() > paper.y.abs(), "seed rig: {paper} mm");
+}
+
+#[test]
 fn the_chin_raiser_pushes_the_lower_lip_up_and_out() {
     // AU17: the mentalis pulls the chin's skin up towards its origin under the lower
     // lip, and the pad it bunches (a bulge along (0, 1, 1)/√2, MODEL.md §6a) pushes
@@ -261,10 +281,10 @@ fn a_mid_plane_muscle_added_to_a_paired_au_is_shared_by_its_sides() {
 
 #[test]
 fn additions_to_an_au_the_tables_lack_are_skipped_and_unpaired_aus_take_paired_ones() {
-    // The built-in rig adds to AU7, AU16 and AU17; tables without them (`--facs`)
+    // The built-in rig adds to AU4, AU7, AU16 and AU17; tables without them (`--facs`)
     // still resolve it.
     let mut facs = Facs::builtin();
-    facs.action_units.retain(|a| ![7, 16, 17].contains(&a.au));
+    facs.action_units.retain(|a| ![4, 7, 16, 17].contains(&a.au));
     let model = rig::resolve(&RigFile::builtin(), "built-in rig", &Mesh::builtin_head(), &facs).unwrap();
     assert!(model.action_unit_additions.is_empty());
     // AU23 (orbicularis oris, a mid-plane muscle) may take a paired muscle: on both
