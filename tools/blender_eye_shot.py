@@ -1,9 +1,9 @@
 # Renders the character's left eye (or the mouth) of a baked file in Blender
 # (Cycles on the CPU, the imported materials as they are, a sun and a grey sky;
-# orthographic, 6 cm across, 7 cm for the mouth), optionally with one shape key at
-# 1, as a user sees the asset after a plain import. Made docs/images/eye_texture.png
+# orthographic, 6 cm across, 7 cm for the mouth), optionally with shape keys at 1
+# (`A+B` for several), as a user sees the asset after a plain import. Made docs/images/eye_texture.png
 # and (with `mouth`, EXPR_anger) docs/images/teeth.png. SHAPE_KEY `-` for none.
-#   blender -b --factory-startup --python tools/blender_eye_shot.py -- FILE.glb OUT.png [SHAPE_KEY] [eye|mouth]
+#   blender -b --factory-startup --python tools/blender_eye_shot.py -- FILE.glb OUT.png [SHAPE_KEY[+KEY…]] [eye|mouth]
 import sys
 
 import numpy
@@ -13,9 +13,9 @@ import bpy  # noqa: E402
 
 argv = sys.argv[sys.argv.index("--") + 1:]
 if len(argv) < 2 or (len(argv) > 3 and argv[3] not in ("eye", "mouth")):
-    sys.exit("usage: blender -b --python tools/blender_eye_shot.py -- FILE.glb OUT.png [SHAPE_KEY|-] [eye|mouth]")
+    sys.exit("usage: blender -b --python tools/blender_eye_shot.py -- FILE.glb OUT.png [SHAPE_KEY[+KEY…]|-] [eye|mouth]")
 glb, out = argv[0], argv[1]
-key = argv[2] if len(argv) > 2 and argv[2] != "-" else None
+shape_keys = argv[2].split("+") if len(argv) > 2 and argv[2] != "-" else []
 mouth = len(argv) > 3 and argv[3] == "mouth"
 bpy.ops.wm.read_factory_settings(use_empty=True)
 bpy.ops.import_scene.gltf(filepath=glb)
@@ -47,7 +47,7 @@ for ob in scene.objects:
         # The importer puts the first clip on the shape keys; its curves key every
         # weight and would override the one set here.
         keys.animation_data_clear()
-        if key:
+        for key in shape_keys:
             if key not in keys.key_blocks:
                 sys.exit(f"{glb}: no shape key {key}")
             keys.key_blocks[key].value = 1.0
