@@ -345,6 +345,13 @@ fn press_fade_out_of_range_or_off_the_lids() {
 }
 
 #[test]
+fn lid_wrap_out_of_range_or_without_corners() {
+    bad_rig("wrap_range", "lx = 0.42", "lx = 0.42\nwrap = [2.0, 0.0]", &["wrap (inner corner)", "2"]);
+    bad_rig("wrap_nan", "lx = 0.42", "lx = 0.42\nwrap = [0.5, nan]", &["wrap (outer corner)", "NaN"]);
+    bad_rig("wrap_corners", "lx = 0.42", "lx = 0.42\nwrap = [0.5, 0.0]", &["orbicularis_oris", "wrap needs corners"]);
+}
+
+#[test]
 fn action_unit_additions_name_their_field() {
     let last = "rigid_groups = [\"teeth_lower\", \"tongue\"]";
     let add = |name: &str, table: &str, expect: &[&str]| {

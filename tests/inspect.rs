@@ -242,8 +242,9 @@ fn a_pair_reports_how_far_two_sculptors_agree() {
     // reports none.
     let l = Inputs::default().load().unwrap();
     let pairs = PairsFile::from_toml(
-        "format = \"facebake-sculpt-pairs-1\"\n[regions]\nmouth = [\"mouth-\"]\nbrows = [\"eyebrows-\"]\n\
-         [[pair]]\naus = [4]\nunit = \"eyebrows-{side}-extern-up\"\nregion = \"brows\"\nface_unit = \"browDown{Side}\"\n\
+        "format = \"facebake-sculpt-pairs-1\"\n[regions]\nmouth = [\"mouth-\"]\nbrows = [\"eyebrows-\"]\neyes = [\"eye-\"]\n\
+         [[pair]]\naus = [4]\nunit = \"eyebrows-{side}-down\"\nregion = \"brows\"\nface_unit = \"browDown{Side}\"\n\
+         [[pair]]\naus = [6]\nunit = \"eye-{side}-slit\"\nregion = \"eyes\"\nface_unit = \"cheekSquint{Side}\"\n\
          [[pair]]\naus = [12]\nunit = \"mouth-corner-puller\"\nregion = \"mouth\"\nface_unit = \"mouthSmileLeft+mouthSmileRight\"\n\
          [[pair]]\naus = [23]\nunit = \"mouth-compression\"\nregion = \"mouth\"\n",
         "pairs.toml",
@@ -258,8 +259,9 @@ fn a_pair_reports_how_far_two_sculptors_agree() {
             .sqrt()
     };
     for (shape, unit, sculpt) in [
-        ("AU04_brow_lowerer_L", "eyebrows-left-extern-up", "browDownLeft"),
-        ("AU04_brow_lowerer_R", "eyebrows-right-extern-up", "browDownRight"),
+        ("AU04_brow_lowerer_L", "eyebrows-left-down", "browDownLeft"),
+        ("AU04_brow_lowerer_R", "eyebrows-right-down", "browDownRight"),
+        ("AU06_cheek_raiser_L", "eye-left-slit", "cheekSquintLeft"),
         ("AU12_lip_corner_puller_LR", "mouth-corner-puller", "mouthSmileLeft+mouthSmileRight"),
     ] {
         let p = report.pairs.iter().find(|p| p.shape == shape).unwrap();
@@ -270,10 +272,10 @@ fn a_pair_reports_how_far_two_sculptors_agree() {
     }
     let tightener = report.pairs.iter().find(|p| p.unit == "mouth-compression").unwrap();
     assert!(tightener.sculptors.is_none());
-    // The failure line of a pair that has one names it (AU4 against the brow raiser,
-    // which it opposes, fails whatever the rig).
-    let line = report.gates[0].failures.iter().find(|f| f.contains("AU04_brow_lowerer_L")).unwrap();
-    assert!(line.contains("browDownLeft"), "{line}");
+    // The failure line of a pair that has one names it (AU6, the orbital ring,
+    // against MakeHuman's eye-slit, which closes the lids: MODEL.md §2b).
+    let line = report.gates[0].failures.iter().find(|f| f.contains("AU06_cheek_raiser_L")).unwrap();
+    assert!(line.contains("cheekSquintLeft"), "{line}");
 }
 
 #[test]

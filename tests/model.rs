@@ -201,8 +201,8 @@ fn a_rigs_action_unit_additions_join_the_tables_recipe_on_the_same_side() {
 fn the_brow_lowerer_lowers_the_inner_brow_more_than_it_knits_it() {
     // AU4: Table 1's corrugator 0.33 and procerus 0.58 (the seed rig); the default rig
     // adds the depressor supercilii at 0.3 and takes half the corrugator
-    // (assets/hm08.rig.toml, MODEL.md §2c). The corrugator pulls the inner brow
-    // (hm08 6983) towards the nose, the depressor straight down.
+    // (assets/hm08.rig.toml, MODEL.md §6a). The corrugator pulls the inner brow
+    // (hm08 6983) towards the nose, the depressor mostly down (17° off vertical).
     let (mesh, facs, model) = setup();
     let seed = rig::resolve(&RigFile::seed(), "seed rig", &mesh, &facs).unwrap();
     let au4 = |m: &FaceModel| PoseBuilder::new(m, &facs).action_unit(4, Sides::Left, 1.0).unwrap().build();
@@ -211,10 +211,40 @@ fn the_brow_lowerer_lowers_the_inner_brow_more_than_it_knits_it() {
     assert_eq!(rate(&model, "procerus_L"), Some(0.58));
     assert_eq!(rate(&model, "depressor_supercilii_L"), Some(0.3));
     assert_eq!((rate(&seed, "corrugator_L"), rate(&seed, "depressor_supercilii_L")), (Some(0.33), None));
+    // Over the whole field, the share of the squared motion that is sideways (x):
+    // about half for the paper's recipe, a fifth with the depressor.
+    let sideways = |m: &FaceModel| {
+        let d = m.displacements(&au4(m));
+        d.iter().map(|d| d.x * d.x).sum::<f64>() / d.iter().map(|d| d.length_squared()).sum::<f64>()
+    };
+    let (ours, paper) = (sideways(&model), sideways(&seed));
+    assert!(ours < 0.3 && paper > 0.45, "sideways share: default rig {ours}, seed rig {paper}");
     let brow = |m: &FaceModel| m.displacements(&au4(m))[head_index(&mesh, MEDIAL_BROW)] * 100.0; // mm
     let (ours, paper) = (brow(&model), brow(&seed));
-    assert!(ours.y < -3.0 && ours.y.abs() > 2.0 * ours.x.abs(), "default rig: {ours} mm");
+    assert!(ours.y < -6.0 && ours.y.abs() > 2.0 * ours.x.abs(), "default rig: {ours} mm");
     assert!(paper.x < 0.0 && paper.x.abs() > paper.y.abs(), "seed rig: {paper} mm");
+}
+
+#[test]
+fn the_blink_closes_the_skin_in_front_of_the_inner_corner() {
+    // The built-in rig's upper lid wraps round the eyeball on the inner corner's
+    // side (`wrap = [0.8, 0]`, MODEL.md §2c): the skin in front of the corner
+    // (hm08 13364, medial of the corner vertex in x but at an angle inside it) comes
+    // down with the lid, where the lid read in the plane left it; the corner
+    // itself (7796) moves alike either way.
+    let (mesh, facs, model) = setup();
+    let mut plane = RigFile::builtin();
+    for s in plane.sphincters.iter_mut().filter(|s| s.wrap != [0.0; 2]) {
+        s.wrap = [0.0; 2];
+    }
+    let plane = rig::resolve(&plane, "built-in rig, lids in the plane", &mesh, &facs).unwrap();
+    let moved = |m: &FaceModel, v: u32| {
+        let pose = PoseBuilder::new(m, &facs).action_unit(45, Sides::Left, 1.0).unwrap().build();
+        m.displacements(&pose)[head_index(&mesh, v)] * 100.0 // mm
+    };
+    let (wrapped, flat) = (moved(&model, 13364), moved(&plane, 13364));
+    assert!(wrapped.y < -2.0 && flat.y > -1.0, "front of the inner corner: {wrapped} mm, in the plane {flat} mm");
+    assert!((moved(&model, 7796) - moved(&plane, 7796)).length() < 0.05);
 }
 
 #[test]
@@ -403,11 +433,17 @@ fn default_rig_closes_the_eye_at_au43_and_keeps_its_corners() {
     assert!(height(mesh.positions[upper], mesh.positions[lower]) > 9.0);
     let closed = height(p[upper], p[lower]);
     assert!(closed.abs() < 1.0, "lids meet: {closed} mm apart in height");
-    // The eye's corners (hm08 6886 inner, 6799 outer) stay within 1 mm; the right eye is still.
-    for corner in [6886, 6799] {
+    // The eye's corners (hm08 7796 inner, 7755 outer, which MakeHuman's sculpted
+    // closure leaves still) stay within 1 mm; the lid skin in front of the inner
+    // corner (6886), which both sculpts of the closure bring 2.5–3.6 mm down, comes
+    // down with the lid; the right eye is still.
+    for corner in [7796, 7755] {
         let c = head_index(&mesh, corner);
         assert!(mm(p[c], mesh.positions[c]) < 1.0, "corner {corner} moved {} mm", mm(p[c], mesh.positions[c]));
     }
+    let front = head_index(&mesh, 6886);
+    let moved = mm(p[front], mesh.positions[front]);
+    assert!((1.5..4.0).contains(&moved), "in front of the inner corner: {moved} mm");
     let right = head_index(&mesh, 6785);
     let twin = mesh.mirror.as_ref().unwrap()[right] as usize;
     assert_eq!(p[twin], mesh.positions[twin]);

@@ -3,7 +3,7 @@
 
 Implements the same equations as src/model (Waters linear muscles eqs. 1-3,
 elliptical sphincters eq. 4, the jaw eq. 5, and the default rig's extensions:
-feathered falloffs, the lid, vertical and protrude options of the sphincter, the
+feathered falloffs, the lid (with its wrap), vertical and protrude options of the sphincter, the
 geometric bulges; docs/MODEL.md §2b and §11) on the resolved rig that
 `facebake rig --json` prints, vectorised per muscle, and times
 
@@ -61,6 +61,14 @@ def sphincter(m, p, k):
     depth = op @ n
     px, py0, pz = op @ x, op @ y, depth
     lid = m["direction"] == "lid"
+    if lid and m.get("wrap"):
+        # The lid's stations wrap round the eyeball (docs/MODEL.md §2c): Px·(ρ/r)^w,
+        # ρ and w those of the corner on the point's side, r its radius about ŷ.
+        (rho_minus, w_minus), (rho_plus, w_plus) = m["wrap"]
+        rho, w_wrap = np.where(px < 0, rho_minus, rho_plus), np.where(px < 0, w_minus, w_plus)
+        r_xz = np.hypot(px, pz)
+        wraps = (w_wrap > 0) & (r_xz > 0)
+        px = np.where(wraps, px * (rho / np.where(r_xz > 0, r_xz, 1.0)) ** w_wrap, px)
     arc = np.sqrt(np.clip(1 - (px / m["lx"]) ** 2, 0, None))
     line = m["lid_line"] - m["lid_sag"] * arc
     py = py0 - line

@@ -90,6 +90,14 @@ pub struct Sphincter {
     /// superioris lifting the upper lid back over the eyeball, on the lid part's
     /// own surface.
     pub opens: bool,
+    /// For [`Direction::Lid`] (an extension, docs/MODEL.md §2c): the lid's stations
+    /// wrap round the eyeball. Per side of O (`[Px < 0, Px ≥ 0]`), the radius ρ of
+    /// that side's eye corner about ŷ through O (in the x̂, n̂ plane) and the wrap
+    /// w ∈ [0, 1]: a point at radius r is read at Px·(ρ/r)^w — with w = 1 at its
+    /// angle about ŷ, on the corner's circle — so skin in front of a corner moves
+    /// with the lid and the corner's deep pocket behind it does not. `None`: Px in
+    /// the plane.
+    pub wrap: Option<[(f64, f64); 2]>,
 }
 
 /// The profile of a muscle's falloff towards its zone's edge.
@@ -169,6 +177,21 @@ impl Sphincter {
         self.x_axis.cross(self.y_axis)
     }
 
+    /// Px of the point at `op` (from O): its plane coordinate, or with
+    /// [`Sphincter::wrap`] Px·(ρ/r)^w — at w = 1, ρ·sin φ with φ its angle from n̂
+    /// about ŷ: its plane Px on the corner's circle, smaller in front of it.
+    fn station(&self, op: DVec3) -> f64 {
+        let px = op.dot(self.x_axis);
+        let Some(sides) = self.wrap else { return px };
+        let (rho, w) = sides[usize::from(px >= 0.0)];
+        let r = px.hypot(op.dot(self.normal()));
+        if w > 0.0 && r > 0.0 {
+            px * (rho / r).powf(w)
+        } else {
+            px
+        }
+    }
+
     /// The falloff `1 − ρ` of eq. (4) at `p`, 0 on or outside the ellipse, outside
     /// the depth range or the active half.
     pub fn weight(&self, p: DVec3) -> f64 {
@@ -177,8 +200,9 @@ impl Sphincter {
         if depth < self.depth[0] || depth > self.depth[1] {
             return 0.0;
         }
-        // Plane coordinates; for a lid, Py is measured from the lid line.
-        let px = op.dot(self.x_axis);
+        // Plane coordinates; for a lid, Py is measured from the lid line and Px is
+        // the lid's station.
+        let px = if self.direction == Direction::Lid { self.station(op) } else { op.dot(self.x_axis) };
         let py = op.dot(self.y_axis) - self.lid_line_at(px);
         let inside_half = match self.part {
             Part::Whole => true,
@@ -233,8 +257,8 @@ impl Sphincter {
                 // circle, over the eyeball, never inside it — stopping at the lid line.
                 // Within `core` of the lid line the motion shrinks linearly to 0, so the
                 // two halves meet there without a step.
-                let (px, py, pz) = (op.dot(self.x_axis), op.dot(self.y_axis), op.dot(self.normal()));
-                let arc = self.lid_arc(px);
+                let (py, pz) = (op.dot(self.y_axis), op.dot(self.normal()));
+                let arc = self.lid_arc(self.station(op));
                 let split = self.line_at_arc(arc);
                 let from_line = (py - split).abs();
                 let press = self.press * self.press_share(arc);
@@ -291,6 +315,7 @@ mod tests {
             press_fade: 0.0,
             protrude: 0.0,
             opens: false,
+            wrap: None,
         }
     }
 
@@ -358,6 +383,38 @@ mod tests {
         for k in [-0.48, 0.26, 0.65] {
             assert!((s.displacement(p, k) - k * one).length() < 1e-15);
         }
+    }
+
+    #[test]
+    fn a_wrapped_lid_reads_px_round_the_eyeball() {
+        // Corners on circles of radius 2 about ŷ through O; the Px < 0 side wraps
+        // fully, the other not at all.
+        let s = Sphincter {
+            direction: Direction::Lid,
+            depth: [-0.5, 4.0],
+            wrap: Some([(2.0, 1.0), (2.0, 0.0)]),
+            ..eye(Part::Upper)
+        };
+        // On the corner's circle (r = √(1.2² + 1.6²) = 2) Px is the plane's.
+        assert!((s.station(DVec3::new(-1.2, 0.3, 1.6)) + 1.2).abs() < 1e-15);
+        // In front of it, r = √(1.5² + 3.6²) = 3.9: at its angle, Px·2/3.9.
+        assert!((s.station(DVec3::new(-1.5, 0.3, 3.6)) + 1.5 * 2.0 / 3.9).abs() < 1e-15);
+        assert_eq!(s.station(DVec3::new(1.5, 0.3, 3.6)), 1.5, "the other side is read in the plane");
+        // Half a wrap: Px·(2/3.9)^0.5.
+        let half = Sphincter { wrap: Some([(2.0, 0.5), (2.0, 0.0)]), ..s.clone() };
+        assert!((half.station(DVec3::new(-1.5, 0.3, 3.6)) + 1.5 * (2.0f64 / 3.9).sqrt()).abs() < 1e-15);
+        // Skin in front of the corner, past it in the plane (Px = −2.1 < −lx) but at
+        // an angle inside it (station −2.1·2/√(2.1² + 3²) ≈ −1.15): it closes with the
+        // lid only when the lid wraps.
+        let front = DVec3::new(-2.1, 0.3, 3.0);
+        assert_eq!(Sphincter { wrap: None, ..s.clone() }.displacement(front, 1.0), DVec3::ZERO);
+        assert!(s.displacement(front, 1.0).y < 0.0);
+        // A point behind the corner's circle (r = 1.5) is read nearer the corner
+        // (−1.2·2/1.5 = −1.6): the corner's pocket moves less.
+        let pocket = DVec3::new(-1.2, 0.3, 0.9);
+        assert!((s.station(pocket) + 1.6).abs() < 1e-15);
+        let plain = Sphincter { wrap: None, ..s.clone() };
+        assert!(s.displacement(pocket, 1.0).length() < 0.9 * plain.displacement(pocket, 1.0).length());
     }
 
     #[test]

@@ -196,6 +196,14 @@ pub struct SphincterSpec {
     /// (docs/MODEL.md §11a). Default value: false.
     #[serde(default)]
     pub opens: bool,
+    /// With `direction = "lid"` and `corners`: per corner (in `corners`' order),
+    /// how far the lid's stations on its side wrap round the eyeball, 0–1 — a
+    /// point's Px is scaled by (ρ/r)^wrap, ρ the corner's radius about `y_axis`
+    /// through the centre and r the point's, so the skin in front of that corner
+    /// closes with the lid (docs/MODEL.md §2c). Default value: `[0, 0]` (Px in the
+    /// plane).
+    #[serde(default)]
+    pub wrap: [f64; 2],
     /// Vertex groups or masks the sphincter may move. Default value: `["skin"]`.
     #[serde(default = "skin")]
     pub groups: Vec<String>,
@@ -464,6 +472,9 @@ impl RigFile {
             n(format!("{at}.lid_sag"), m.lid_sag, -C..=C)?;
             n(format!("{at}.press"), m.press, 0.0..=C)?;
             n(format!("{at}.press_fade"), m.press_fade, 0.0..=1.0)?;
+            for (corner, w) in ["inner", "outer"].iter().zip(m.wrap) {
+                n(format!("{at}.wrap ({corner} corner)"), w, 0.0..=1.0)?;
+            }
             n(format!("{at}.protrude"), m.protrude, -4.0..=4.0)?;
         }
         for (i, b) in self.bulges.iter().enumerate() {

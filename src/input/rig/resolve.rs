@@ -453,11 +453,27 @@ impl<'a> Context<'a> {
             }
             Ok(([a, b], apart))
         };
-        let (centre, lx, lid_line) = match s.corners {
-            None => (centre, s.lx * self.size, s.lid_line * self.size),
+        let n = x.cross(y);
+        let (centre, lx, lid_line, wrap) = match s.corners {
+            None if s.wrap != [0.0; 2] => return Err(self.err(at, "wrap needs corners")),
+            None => (centre, s.lx * self.size, s.lid_line * self.size, None),
             Some(pair) => {
                 let ([a, b], width) = lid_pair("corners", pair, x, "are not apart along x_axis")?;
-                (centre + (a + b).dot(x) / 2.0 * x, s.lx * width / 2.0, (a + b).dot(y) / 2.0 + s.lid_line * self.size)
+                let shift = (a + b).dot(x) / 2.0;
+                // Each corner's radius about the y axis through the shifted centre,
+                // by the side of it the corner lies on.
+                // Each corner's radius about the y axis through the shifted centre and
+                // its side's wrap, ordered by the side of the centre it lies on.
+                let side = |c: DVec3, wrap: f64| {
+                    let radius = (c.dot(x) - shift).hypot(c.dot(n));
+                    if wrap > 0.0 && radius.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+                        return Err(self.err(at, format!("wrap: corner {pair:?} lies on the centre's y axis")));
+                    }
+                    Ok((radius, wrap))
+                };
+                let (sa, sb) = (side(a, s.wrap[0])?, side(b, s.wrap[1])?);
+                let wrap = (s.wrap != [0.0; 2]).then_some(if a.dot(x) < b.dot(x) { [sa, sb] } else { [sb, sa] });
+                (centre + shift * x, s.lx * width / 2.0, (a + b).dot(y) / 2.0 + s.lid_line * self.size, wrap)
             }
         };
         let (scale, ly) = match s.opening {
@@ -485,6 +501,7 @@ impl<'a> Context<'a> {
             press_fade: s.press_fade,
             protrude: s.protrude,
             opens: s.opens,
+            wrap,
         };
         let vertices = self.zone(at, &s.groups, |p| sp.weight(p) > 0.0)?;
         Ok(self.muscle(name, &s.muscle, Shape::Sphincter(sp), vertices))
