@@ -345,6 +345,25 @@ fn press_fade_out_of_range_or_off_the_lids() {
 }
 
 #[test]
+fn tables_without_a_kind_the_rig_places_say_where_to_find_it() {
+    // FACS tables written before the built-in ones gained the depressor supercilii
+    // (which the built-in rig places): one error naming the rig's entry, the kind,
+    // and the entry to copy.
+    let dir = scratch("facs_old_kind");
+    let entry = "[[muscle]]\nid = \"depressor_supercilii\"";
+    assert!(FACS.contains(entry), "fixture");
+    let start = FACS.find(entry).unwrap();
+    let end = start + FACS[start..].find("\n\n").unwrap() + 2;
+    let facs = write(&dir, "facs.toml", &format!("{}{}", &FACS[..start], &FACS[end..]));
+    let out = dir.join("pose.obj");
+    fails_with(
+        &["eval", "--facs", &facs, "-o", out.to_str().unwrap()],
+        &["built-in rig", "unknown muscle `depressor_supercilii`", "copy its [[muscle]] entry from assets/facs.toml"],
+    );
+    assert!(!out.exists());
+}
+
+#[test]
 fn lid_wrap_out_of_range_or_without_corners() {
     bad_rig("wrap_range", "lx = 0.42", "lx = 0.42\nwrap = [2.0, 0.0]", &["wrap (inner corner)", "2"]);
     bad_rig("wrap_nan", "lx = 0.42", "lx = 0.42\nwrap = [0.5, nan]", &["wrap (outer corner)", "NaN"]);

@@ -170,7 +170,13 @@ impl<'a> Context<'a> {
     fn instances(&self, at: &str, kind: &str, side: Side, model: MuscleModel) -> Result<Vec<(String, bool)>> {
         let k = self.facs.muscle(kind).ok_or_else(|| {
             let known: Vec<_> = self.facs.muscles.iter().filter(|m| m.model == model).map(|m| m.id.as_str()).collect();
-            self.err(at, format!("unknown muscle `{kind}`; expected one of: {}", known.join(", ")))
+            // Tables written before the built-in ones gained a kind (`--facs`).
+            let hint = if Facs::builtin().muscle(kind).is_some() {
+                " (the built-in tables have it: copy its [[muscle]] entry from assets/facs.toml into your --facs file)"
+            } else {
+                ""
+            };
+            self.err(at, format!("unknown muscle `{kind}`{hint}; expected one of: {}", known.join(", ")))
         })?;
         if k.model != model {
             return Err(self.err(at, format!("muscle `{kind}` uses the {:?} model, not this one", k.model)));
