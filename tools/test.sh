@@ -49,7 +49,7 @@ step "bake pattern V, longest times" "$bin" bake --out-dir "$work/v" --pattern V
 step "bake the face sets: ARKit 52, visemes + VRM presets, with the muscle basis" "$bin" bake --sets muscles,arkit,visemes --clips onsets --out-dir "$work/sets"
 sets="$work/sets/facebake_head.glb"
 step "face sets: the default rig passes the visible-skin, inner-surface, crease, blink and eye-corner gates (report with the Face Units comparison as JSON)" "$bin" inspect --sets arkit,visemes --clips none --gates visible,inner,crease,blink,corners --json "$work/inspect_sets.json"
-step "crowd: 6 MakeHuman characters (base mesh, body, head .glb) baked and validated in one batch, each passing the visible-skin gate" env STRICT=1 GATES=visible tools/crowd.sh 6
+step "crowd: 6 MakeHuman characters (base mesh, body, head .glb) baked and validated in one batch, each passing the visible-skin and blink gates" env STRICT=1 GATES=visible,blink tools/crowd.sh 6
 step "Khronos glTF Validator on the crowd" bash -c 'node tools/gltf_validate.mjs target/crowd-6/out/*.glb'
 step "inspect: the default rig passes the visible-skin, inner-surface, crease, blink, eye-corner and neck gates (full report as JSON)" "$bin" inspect --gates visible,inner,crease,blink,corners,neck --json "$work/inspect.json"
 step "inspect: the seed rig's figures (gates off)" "$bin" inspect --rig seed --gates none --clips none --json "$work/inspect_seed.json"
