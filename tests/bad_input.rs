@@ -364,6 +364,37 @@ fn tables_without_a_kind_the_rig_places_say_where_to_find_it() {
 }
 
 #[test]
+fn fixed_length_lists_refuse_extra_or_missing_items() {
+    // serde's own arrays and tuples stop reading after their length: a third corner,
+    // a fourth coordinate or a third item in a [vertex, weight] pair would load.
+    bad_rig(
+        "pair_extra",
+        "[[6983, 0.5], [6996, 0.5]]",
+        "[[6983, 0.5, 7], [6996, 0.5]]",
+        &["invalid length 3", "[vertex index, weight]"],
+    );
+    bad_rig(
+        "pair_short",
+        "[[6983, 0.5], [6996, 0.5]]",
+        "[[6983], [6996, 0.5]]",
+        &["invalid length 1", "[vertex index, weight]"],
+    );
+    bad_rig(
+        "axis_extra",
+        "x_axis = [1.0, 0.0, 0.0]",
+        "x_axis = [1.0, 0.0, 0.0, 0.0]",
+        &["invalid length 4", "3 items"],
+    );
+    bad_rig(
+        "offset_short",
+        "normal_offset = -0.05 }",
+        "normal_offset = -0.05, offset = [0.0, 0.1] }",
+        &["invalid length 2", "3 items"],
+    );
+    bad_rig("wrap_extra", "lx = 0.42", "lx = 0.42\nwrap = [0.5, 0.0, 0.1]", &["invalid length 3", "2 items"]);
+}
+
+#[test]
 fn lid_wrap_out_of_range_or_without_corners() {
     bad_rig("wrap_range", "lx = 0.42", "lx = 0.42\nwrap = [2.0, 0.0]", &["wrap (inner corner)", "2"]);
     bad_rig("wrap_nan", "lx = 0.42", "lx = 0.42\nwrap = [0.5, nan]", &["wrap (outer corner)", "NaN"]);

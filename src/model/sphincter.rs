@@ -407,14 +407,24 @@ mod tests {
         // an angle inside it (station −2.1·2/√(2.1² + 3²) ≈ −1.15): it closes with the
         // lid only when the lid wraps.
         let front = DVec3::new(-2.1, 0.3, 3.0);
-        assert_eq!(Sphincter { wrap: None, ..s.clone() }.displacement(front, 1.0), DVec3::ZERO);
+        assert_eq!(plain_of(&s).displacement(front, 1.0), DVec3::ZERO);
         assert!(s.displacement(front, 1.0).y < 0.0);
+        // The lid's motion reads the station wherever it reads Px: the wrapped lid
+        // moves `front` as the plain lid moves a point at `front`'s station.
+        let at_station = DVec3::new(s.station(front), front.y, front.z);
+        assert!((s.displacement(front, 1.0) - plain_of(&s).displacement(at_station, 1.0)).length() < 1e-15);
+        // On the axis (r = 0) the station is Px = 0.
+        assert_eq!(s.station(DVec3::new(0.0, 0.3, 0.0)), 0.0);
         // A point behind the corner's circle (r = 1.5) is read nearer the corner
         // (−1.2·2/1.5 = −1.6): the corner's pocket moves less.
         let pocket = DVec3::new(-1.2, 0.3, 0.9);
         assert!((s.station(pocket) + 1.6).abs() < 1e-15);
-        let plain = Sphincter { wrap: None, ..s.clone() };
-        assert!(s.displacement(pocket, 1.0).length() < 0.9 * plain.displacement(pocket, 1.0).length());
+        assert!(s.displacement(pocket, 1.0).length() < 0.9 * plain_of(&s).displacement(pocket, 1.0).length());
+    }
+
+    /// `s` reading Px in the plane.
+    fn plain_of(s: &Sphincter) -> Sphincter {
+        Sphincter { wrap: None, ..s.clone() }
     }
 
     #[test]

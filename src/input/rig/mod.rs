@@ -10,7 +10,7 @@ mod resolve;
 
 use std::collections::BTreeMap;
 
-use serde::Deserialize;
+use serde::{Deserialize, Deserializer};
 
 use crate::error::{Error, Result};
 use crate::input::limits;
@@ -66,6 +66,7 @@ pub struct PointSpec {
     /// One vertex.
     pub vertex: Option<u32>,
     /// A weighted blend of vertices `[[index, weight], …]`; weights are normalised.
+    #[serde(default, deserialize_with = "weighted")]
     pub vertices: Option<Vec<(u32, f64)>>,
     /// A named joint of the mesh (the built-in head: `jaw_pivot`, `eye_L`, …).
     pub joint: Option<String>,
@@ -73,13 +74,14 @@ pub struct PointSpec {
     /// group, e.g. `eye_L`: each character's own eyeball centre.
     pub sphere: Option<String>,
     /// Bare coordinates, mesh units.
+    #[serde(default, deserialize_with = "exactly_opt")]
     pub xyz: Option<[f64; 3]>,
     /// Distance along the outward vertex normal, mesh units; negative = into the
     /// head (bone attachments). Default value: 0.
     #[serde(default)]
     pub normal_offset: f64,
     /// A fixed offset, mesh units. Default value: [0, 0, 0].
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exactly")]
     pub offset: [f64; 3],
 }
 
@@ -124,8 +126,10 @@ pub struct SphincterSpec {
     /// Centre O.
     pub centre: PointSpec,
     /// In-plane axis of lx (normalised; made orthogonal to nothing: give it exactly).
+    #[serde(deserialize_with = "exactly")]
     pub x_axis: [f64; 3],
     /// In-plane axis of ly, orthogonal to `x_axis`.
+    #[serde(deserialize_with = "exactly")]
     pub y_axis: [f64; 3],
     /// Semi-axis lx, mesh units, > 0; with `corners`, a multiple of half the
     /// corners' distance along `x_axis`.
@@ -136,19 +140,20 @@ pub struct SphincterSpec {
     /// that fit the ellipse to each character's own eye opening: the centre slides
     /// along `x_axis` to their midpoint, `lx` is taken in half their distance and
     /// `lid_line` from their mean height (docs/RIG.md). Default value: none.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exactly_opt")]
     pub corners: Option<[u32; 2]>,
     /// With `direction = "lid"`: two vertices, the middle of the upper and the lower
     /// lid margin; `ly` and `scale` are then multiples of the opening's height
     /// between them (along `y_axis`), so every character's lids reach and travel as
     /// far as its own eye is open (docs/RIG.md). Default value: none.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exactly_opt")]
     pub opening: Option<[u32; 2]>,
     /// `whole`, `upper` or `lower` half. Default value: `whole`.
     #[serde(default = "whole")]
     pub part: Part,
     /// Signed distance range from the ellipse's plane along x̂ × ŷ that moves, mesh
     /// units, min < max.
+    #[serde(deserialize_with = "exactly")]
     pub depth: [f64; 2],
     /// Length scale s as a multiple of ly, > 0. Default value: 1.
     #[serde(default = "one")]
@@ -202,7 +207,7 @@ pub struct SphincterSpec {
     /// through the centre and r the point's, so the skin in front of that corner
     /// closes with the lid (docs/MODEL.md §2c). Default value: `[0, 0]` (Px in the
     /// plane).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exactly")]
     pub wrap: [f64; 2],
     /// Vertex groups or masks the sphincter may move. Default value: `["skin"]`.
     #[serde(default = "skin")]
@@ -216,7 +221,7 @@ pub struct JawSpec {
     /// A point on the axis through the two jaw joints, on the mid-plane.
     pub pivot: PointSpec,
     /// Axis direction towards the character's left. Default value: [1, 0, 0].
-    #[serde(default = "x_axis")]
+    #[serde(default = "x_axis", deserialize_with = "exactly")]
     pub axis: [f64; 3],
     /// Half-width of the mouth l, mesh units, > 0.
     pub l: f64,
@@ -241,6 +246,7 @@ pub struct JawSpec {
     /// or below `full` follows the jaw fully, at or above `none` not at all, linearly
     /// between (e.g. `full` just under the lower lip, `none` at the mouth line).
     /// Multiplies the weight map when both are given. Default value: none.
+    #[serde(default, deserialize_with = "exactly_opt")]
     pub height_band: Option<[f64; 2]>,
     /// Smooth the region weights this many times over the mesh's edges (each pass
     /// replaces a weight strictly between 0 and 1 by the mean of itself and its
@@ -305,6 +311,7 @@ pub struct BulgeSpec {
     /// Motion at C for k = 1, mesh units, > 0.
     pub scale: f64,
     /// Direction of the motion (normalised): absent = away from C (a puff).
+    #[serde(default, deserialize_with = "exactly_opt")]
     pub axis: Option<[f64; 3]>,
     /// Vertex groups or masks it may move. Default value: `["skin"]`.
     #[serde(default = "skin")]
@@ -349,6 +356,7 @@ pub struct MaskSpec {
 #[serde(deny_unknown_fields)]
 pub struct SizeBy {
     /// The two joints, e.g. `["eye_L", "eye_R"]`.
+    #[serde(deserialize_with = "exactly")]
     pub joints: [String; 2],
     /// Their distance on the head the rig was written for, mesh units, > 0.
     pub reference: f64,
@@ -403,6 +411,51 @@ pub struct RigFile {
     /// Muscles added to Action Units' recipes. Default value: none.
     #[serde(default, rename = "action_unit")]
     pub action_units: Vec<ActionUnitSpec>,
+}
+
+/// `[T; N]` from a list of exactly N items: serde's own arrays stop reading after N,
+/// so a TOML list with more (`corners = [7796, 7755, 1]`) would load silently.
+fn exactly<'de, D: Deserializer<'de>, T: Deserialize<'de>, const N: usize>(
+    d: D,
+) -> std::result::Result<[T; N], D::Error> {
+    let items = Vec::<T>::deserialize(d)?;
+    let len = items.len();
+    items.try_into().map_err(|_| serde::de::Error::invalid_length(len, &format!("{N} items").as_str()))
+}
+
+/// `[[index, weight], …]`, each pair exactly two items (serde's tuples, like its
+/// arrays, would leave a third unread).
+fn weighted<'de, D: Deserializer<'de>>(d: D) -> std::result::Result<Option<Vec<(u32, f64)>>, D::Error> {
+    struct Pair(u32, f64);
+    impl<'de> Deserialize<'de> for Pair {
+        fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Pair, D::Error> {
+            struct Visit;
+            impl<'de> serde::de::Visitor<'de> for Visit {
+                type Value = Pair;
+                fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                    f.write_str("[vertex index, weight]")
+                }
+                fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> std::result::Result<Pair, A::Error> {
+                    let invalid = |n| serde::de::Error::invalid_length(n, &self);
+                    let vertex = seq.next_element()?.ok_or_else(|| invalid(0))?;
+                    let weight = seq.next_element()?.ok_or_else(|| invalid(1))?;
+                    match seq.next_element::<serde::de::IgnoredAny>()? {
+                        None => Ok(Pair(vertex, weight)),
+                        Some(_) => Err(invalid(3)),
+                    }
+                }
+            }
+            d.deserialize_seq(Visit)
+        }
+    }
+    Ok(Some(Vec::<Pair>::deserialize(d)?.into_iter().map(|Pair(v, w)| (v, w)).collect()))
+}
+
+/// [`exactly`] for an optional field.
+fn exactly_opt<'de, D: Deserializer<'de>, T: Deserialize<'de>, const N: usize>(
+    d: D,
+) -> std::result::Result<Option<[T; N]>, D::Error> {
+    exactly(d).map(Some)
 }
 
 fn one() -> f64 {

@@ -466,18 +466,11 @@ impl<'a> Context<'a> {
             Some(pair) => {
                 let ([a, b], width) = lid_pair("corners", pair, x, "are not apart along x_axis")?;
                 let shift = (a + b).dot(x) / 2.0;
-                // Each corner's radius about the y axis through the shifted centre,
-                // by the side of it the corner lies on.
-                // Each corner's radius about the y axis through the shifted centre and
-                // its side's wrap, ordered by the side of the centre it lies on.
-                let side = |c: DVec3, wrap: f64| {
-                    let radius = (c.dot(x) - shift).hypot(c.dot(n));
-                    if wrap > 0.0 && radius.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
-                        return Err(self.err(at, format!("wrap: corner {pair:?} lies on the centre's y axis")));
-                    }
-                    Ok((radius, wrap))
-                };
-                let (sa, sb) = (side(a, s.wrap[0])?, side(b, s.wrap[1])?);
+                // Each corner's radius about the y axis through the shifted centre (at
+                // least half the corners' distance, so never 0) and its side's wrap,
+                // ordered by the side of the centre it lies on.
+                let side = |c: DVec3, wrap: f64| ((c.dot(x) - shift).hypot(c.dot(n)), wrap);
+                let (sa, sb) = (side(a, s.wrap[0]), side(b, s.wrap[1]));
                 let wrap = (s.wrap != [0.0; 2]).then_some(if a.dot(x) < b.dot(x) { [sa, sb] } else { [sb, sa] });
                 (centre + shift * x, s.lx * width / 2.0, (a + b).dot(y) / 2.0 + s.lid_line * self.size, wrap)
             }
