@@ -68,15 +68,34 @@ impl Painted {
             .collect()
     }
 
-    /// The albedo at barycentric weights `w` of triangle `tri`, if it is this part's.
-    fn albedo_at(&self, tri: [u32; 3], w: [f32; 3]) -> Option<Vec3> {
+    /// Whether triangle `tri` is this part's: all its vertices in the range, each
+    /// with coordinates.
+    fn holds(&self, tri: [u32; 3]) -> bool {
+        tri.iter().all(|v| self.vertices.contains(v) && ((v - self.vertices.start) as usize) < self.uv.len())
+    }
+
+    /// The albedo at barycentric weights `w` of triangle `tri`, which it
+    /// [holds](Painted::holds).
+    fn albedo_at(&self, tri: [u32; 3], w: [f32; 3]) -> Vec3 {
         let mut uv = [0.0f32; 2];
         for (v, w) in tri.iter().zip(w) {
-            let t = self.uv.get(v.checked_sub(self.vertices.start)? as usize).filter(|_| self.vertices.contains(v))?;
+            let t = self.uv[(v - self.vertices.start) as usize];
             uv = [uv[0] + w * t[0], uv[1] + w * t[1]];
         }
-        Some((self.albedo)(uv))
+        (self.albedo)(uv)
     }
+}
+
+/// How a triangle is coloured, found once per triangle before its pixels.
+#[derive(Clone, Copy, Default)]
+enum Look {
+    /// By its vertex colours.
+    #[default]
+    Plain,
+    /// As the eyeball `irises[i]` (its first vertex is the eye's).
+    Iris(usize),
+    /// By the texture of `painted[i]`, tinted by its vertex colours.
+    Painted(usize),
 }
 
 impl RenderMesh<'_> {
@@ -395,6 +414,7 @@ pub fn draw(image: &mut Image, mesh: &RenderMesh, camera: &Camera) {
 
     let mut samples = vec![Sample { depth: f32::NEG_INFINITY, tri: NO_TRI }; w * h];
     let mut infos = vec![TriInfo::default(); mesh.triangles.len()];
+    let mut looks = vec![Look::Plain; mesh.triangles.len()];
 
     for (t, tri) in mesh.triangles.iter().enumerate() {
         let Some(idx) = tri_indices(tri, screen.len()) else {
@@ -418,6 +438,10 @@ pub fn draw(image: &mut Image, mesh: &RenderMesh, camera: &Camera) {
         let info =
             TriInfo { a: a.truncate(), b: b.truncate(), c: c.truncate(), inv_area, outward, front: outward.z > 0.0 };
         infos[t] = info;
+        looks[t] = match mesh.irises.iter().position(|e| e.holds(tri[0])) {
+            Some(i) => Look::Iris(i),
+            None => mesh.painted.iter().position(|p| p.holds(*tri)).map_or(Look::Plain, Look::Painted),
+        };
         rasterize(&mut samples, w, h, t as u32, &info, Vec3::new(a.z, b.z, c.z));
     }
 
@@ -438,20 +462,17 @@ pub fn draw(image: &mut Image, mesh: &RenderMesh, camera: &Camera) {
         if n == Vec3::ZERO {
             n = info.outward;
         }
-        let eye = mesh.irises.iter().find(|e| e.holds(tri[0]));
-        let alb = match eye {
-            Some(e) => {
-                e.albedo(mesh.positions[i0] * b0 + mesh.positions[i1] * b1 + mesh.positions[i2] * b2, towards_camera)
-            }
-            None => {
-                let tint = (albedo[i0] * b0 + albedo[i1] * b1 + albedo[i2] * b2).clamp(Vec3::ZERO, Vec3::ONE);
-                let paint = mesh.painted.iter().find_map(|p| p.albedo_at(tri, [b0, b1, b2]));
-                paint.map_or(tint, |p| p * tint)
-            }
+        let tint = || (albedo[i0] * b0 + albedo[i1] * b1 + albedo[i2] * b2).clamp(Vec3::ZERO, Vec3::ONE);
+        let look = looks[t as usize];
+        let alb = match look {
+            Look::Iris(e) => mesh.irises[e]
+                .albedo(mesh.positions[i0] * b0 + mesh.positions[i1] * b1 + mesh.positions[i2] * b2, towards_camera),
+            Look::Painted(p) => mesh.painted[p].albedo_at(tri, [b0, b1, b2]) * tint(),
+            Look::Plain => tint(),
         };
-        match (info.front, eye) {
-            (true, Some(_)) => lights.shade(n, alb) + lights.glint(n),
-            (true, None) => lights.shade(n, alb),
+        match (info.front, look) {
+            (true, Look::Iris(_)) => lights.shade(n, alb) + lights.glint(n),
+            (true, _) => lights.shade(n, alb),
             (false, _) => lights.shade(-n, alb) * BACK_FACE_FACTOR,
         }
     };
