@@ -342,6 +342,15 @@ fn failed_output_sets_leave_nothing_and_stale_temporaries_are_cleaned() {
 fn press_fade_out_of_range_or_off_the_lids() {
     bad_rig("fade_range", "lx = 0.42", "lx = 0.42\npress_fade = 2.0", &["press_fade", "2"]);
     bad_rig("fade_lid", "lx = 0.42", "lx = 0.42\npress_fade = 0.5", &["press_fade 0.5 needs direction = \"lid\""]);
+    // The fade's power: within 1–4, and only where there is a fade to raise.
+    bad_rig("power_range", "lx = 0.42", "lx = 0.42\npress_power = 0.5", &["press_power = 0.5", "from 1 to 4"]);
+    bad_rig("power_nan", "lx = 0.42", "lx = 0.42\npress_power = nan", &["press_power = NaN"]);
+    bad_rig(
+        "power_unfaded",
+        "lx = 0.42",
+        "lx = 0.42\npress_power = 2.0",
+        &["press_power 2 needs direction = \"lid\" and a press_fade"],
+    );
 }
 
 #[test]

@@ -248,6 +248,24 @@ fn the_blink_closes_the_skin_in_front_of_the_inner_corner() {
 }
 
 #[test]
+fn the_blink_closes_with_the_upper_lid() {
+    // Both sculpted blinks leave the lower lid where it is and bring the upper
+    // margin down the opening (MODEL.md §2d). The built-in rig's upper lid aims at
+    // the lower margin, and the lower lid rises half its way: the upper margin's
+    // middle (hm08 6785) comes down at least four fifths of the rest opening (to
+    // the lower margin's middle, 11479), five times as far as the lower margin
+    // (6828) rises.
+    let (mesh, facs, model) = setup();
+    let pose = PoseBuilder::new(&model, &facs).action_unit(45, Sides::Left, 1.0).unwrap().build();
+    let d = model.displacements(&pose);
+    let at = |v: u32| head_index(&mesh, v);
+    let opening = mesh.positions[at(6785)].y - mesh.positions[at(11479)].y;
+    let (upper, lower) = (-d[at(6785)].y, d[at(6828)].y);
+    assert!(upper >= 0.8 * opening, "upper margin {upper} of an opening of {opening}");
+    assert!(lower > 0.0 && lower <= upper / 5.0, "lower margin {lower}, upper {upper}");
+}
+
+#[test]
 fn the_chin_raiser_pushes_the_lower_lip_up_and_out() {
     // AU17: the mentalis pulls the chin's skin up towards its origin under the lower
     // lip, and the pad it bunches (a bulge along (0, 1, 1)/√2, MODEL.md §6a) pushes
@@ -311,10 +329,10 @@ fn a_mid_plane_muscle_added_to_a_paired_au_is_shared_by_its_sides() {
 
 #[test]
 fn additions_to_an_au_the_tables_lack_are_skipped_and_unpaired_aus_take_paired_ones() {
-    // The built-in rig adds to AU4, AU7, AU16 and AU17; tables without them (`--facs`)
-    // still resolve it.
+    // The built-in rig adds to AU4, AU7, AU16, AU17, AU43 and AU45; tables without
+    // them (`--facs`) still resolve it.
     let mut facs = Facs::builtin();
-    facs.action_units.retain(|a| ![4, 7, 16, 17].contains(&a.au));
+    facs.action_units.retain(|a| ![4, 7, 16, 17, 43, 45].contains(&a.au));
     let model = rig::resolve(&RigFile::builtin(), "built-in rig", &Mesh::builtin_head(), &facs).unwrap();
     assert!(model.action_unit_additions.is_empty());
     // AU23 (orbicularis oris, a mid-plane muscle) may take a paired muscle: on both

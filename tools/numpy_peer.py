@@ -91,7 +91,7 @@ def sphincter(m, p, k):
         safe_r = np.where(r > 0, r, 1.0)
         angle = np.arctan2(py0, pz)
         fade = m.get("press_fade", 0.0)
-        press = m["press"] * (np.minimum(1.0, arc / fade) if fade > 0 else 1.0)
+        press = m["press"] * (np.minimum(1.0, arc / fade) ** m.get("press_power", 1.0) if fade > 0 else 1.0)
         aim = line - {"upper": 1.0, "lower": -1.0, "whole": 0.0}[m["part"]] * press
         to_line = angle - np.arcsin(np.clip(aim / safe_r, -1, 1))
         travel = 2 * m["scale"] * w * core

@@ -80,6 +80,11 @@ pub struct Sphincter {
     /// min(1, a / `press_fade`) where a = √(1 − (Px/lx)²) is the lid's arc (1 in the
     /// middle, 0 at Px = ±lx); 0 keeps the press whole along the lid.
     pub press_fade: f64,
+    /// For [`Direction::Lid`]: the faded share is raised to this power, so the press
+    /// can follow the other lid's margin: 1 is the fade as written, 2 with a fade of
+    /// 1 makes the aim a parabola through the corners, press·(1 − (Px/lx)²)
+    /// (docs/MODEL.md §2c).
+    pub press_power: f64,
     /// Forward component (an extension for the lips, docs/MODEL.md §11a): the motion
     /// gains `protrude` times its own length along the plane normal x̂ × ŷ (out of
     /// the face), so the lips push out as they gather (pucker, funnel) or roll in
@@ -163,10 +168,11 @@ impl Sphincter {
     }
 
     /// The share of `press` a lid point where the lid's arc is `arc` aims past the
-    /// line: min(1, arc / `press_fade`), or 1 without a fade.
+    /// line: min(1, arc / `press_fade`) raised to `press_power`, or 1 without a
+    /// fade.
     fn press_share(&self, arc: f64) -> f64 {
         if self.press_fade > 0.0 {
-            (arc / self.press_fade).min(1.0)
+            (arc / self.press_fade).min(1.0).powf(self.press_power)
         } else {
             1.0
         }
@@ -313,6 +319,7 @@ mod tests {
             lid_sag: 0.0,
             press: 0.0,
             press_fade: 0.0,
+            press_power: 1.0,
             protrude: 0.0,
             opens: false,
             wrap: None,
@@ -488,16 +495,23 @@ mod tests {
         assert_eq!(pressed.displacement(DVec3::new(0.5, h - 0.01, 0.4), 1.0), DVec3::ZERO);
         // The press fading towards the corners: near the corner, at Px = 1.9 (arc
         // a = √(1 − 0.95²) = √0.0975), a point 0.05 above the line with a travel far
-        // beyond its way lands at line − 0.05 · min(1, a / fade); in the middle
+        // beyond its way lands at line − 0.05 · min(1, a / fade)^power (a power of 2
+        // with a fade of 1: the parabola 1 − (Px/lx)² = 0.0975); in the middle
         // (a = √0.9375 ≥ 0.5) a fade of 0.5 keeps the whole press.
         let arc = 0.0975f64.sqrt();
         let line = 0.1 - 0.2 * arc;
         assert!((pressed.lid_line_at(1.9) - line).abs() < 1e-15);
         let q = DVec3::new(1.9, line + 0.05, (0.25 - (line + 0.05).powi(2)).sqrt());
-        for (fade, share) in [(0.0, 1.0), (0.5, arc / 0.5), (1.0, arc)] {
-            let faded = Sphincter { press_fade: fade, ..pressed.clone() };
+        for (fade, power, share) in [
+            (0.0, 1.0, 1.0),
+            (0.5, 1.0, arc / 0.5),
+            (1.0, 1.0, arc),
+            (1.0, 2.0, 0.0975),
+            (0.5, 3.0, (arc / 0.5).powi(3)),
+        ] {
+            let faded = Sphincter { press_fade: fade, press_power: power, ..pressed.clone() };
             let landed = q + faded.displacement(q, 1.0);
-            assert!((landed.y - (line - 0.05 * share)).abs() < 1e-12, "fade {fade}: {}", landed.y);
+            assert!((landed.y - (line - 0.05 * share)).abs() < 1e-12, "fade {fade}, power {power}: {}", landed.y);
         }
         let half_fade = Sphincter { press_fade: 0.5, ..pressed.clone() };
         assert_eq!(half_fade.displacement(p, 1.0), pressed.displacement(p, 1.0));

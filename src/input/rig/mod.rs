@@ -191,6 +191,11 @@ pub struct SphincterSpec {
     /// Default value: 0.
     #[serde(default)]
     pub press_fade: f64,
+    /// With `direction = "lid"` and a `press_fade`: the faded share is raised to
+    /// this power, within 1–4 (2 with a fade of 1: the aim is a parabola through the
+    /// corners, like the other lid's margin). Default value: 1.
+    #[serde(default = "one")]
+    pub press_power: f64,
     /// Forward component: the motion gains `protrude` times its length out of the
     /// face (x̂ × ŷ), within ±4; negative rolls inwards (docs/MODEL.md §11a).
     /// Default value: 0.
@@ -525,6 +530,7 @@ impl RigFile {
             n(format!("{at}.lid_sag"), m.lid_sag, -C..=C)?;
             n(format!("{at}.press"), m.press, 0.0..=C)?;
             n(format!("{at}.press_fade"), m.press_fade, 0.0..=1.0)?;
+            n(format!("{at}.press_power"), m.press_power, 1.0..=4.0)?;
             for (corner, w) in ["inner", "outer"].iter().zip(m.wrap) {
                 n(format!("{at}.wrap ({corner} corner)"), w, 0.0..=1.0)?;
             }

@@ -444,6 +444,11 @@ impl<'a> Context<'a> {
                 return Err(self.err(at, format!("{field} {v} needs direction = \"lid\" and a finite value")));
             }
         }
+        if s.press_power != 1.0 && (s.direction != Direction::Lid || s.press_fade == 0.0) {
+            return Err(
+                self.err(at, format!("press_power {} needs direction = \"lid\" and a press_fade", s.press_power))
+            );
+        }
         // A lid's vertex pair (`corners`, `opening`): rest positions from O, and how
         // far apart they are along `axis` (which must be more than nothing, else
         // the error says `fails`).
@@ -498,6 +503,7 @@ impl<'a> Context<'a> {
             lid_sag: s.lid_sag * self.size,
             press: s.press * self.size,
             press_fade: s.press_fade,
+            press_power: s.press_power,
             protrude: s.protrude,
             opens: s.opens,
             wrap,
