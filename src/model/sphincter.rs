@@ -83,7 +83,7 @@ pub struct Sphincter {
     /// For [`Direction::Lid`]: the faded share is raised to this power, so the press
     /// can follow the other lid's margin: 1 is the fade as written, 2 with a fade of
     /// 1 makes the aim a parabola through the corners, press·(1 − (Px/lx)²)
-    /// (docs/MODEL.md §2c).
+    /// (docs/MODEL.md §2d).
     pub press_power: f64,
     /// Forward component (an extension for the lips, docs/MODEL.md §11a): the motion
     /// gains `protrude` times its own length along the plane normal x̂ × ŷ (out of
