@@ -251,10 +251,11 @@ fn the_blink_closes_the_skin_in_front_of_the_inner_corner() {
 fn the_blink_closes_with_the_upper_lid() {
     // Both sculpted blinks leave the lower lid where it is and bring the upper
     // margin down the opening (MODEL.md §2d). The built-in rig's upper lid aims at
-    // the lower margin, and the lower lid rises half its way: the upper margin's
-    // middle (hm08 6785) comes down at least four fifths of the rest opening (to
-    // the lower margin's middle, 11479), five times as far as the lower margin
-    // (6828) rises.
+    // the lower margin, and the lower lid rises three quarters of its way: the upper
+    // margin's middle (hm08 6785) comes down at least four fifths of the rest opening
+    // (to the lower margin's middle, 11479), three times as far as the lower margin
+    // (6828) rises; before, the lids met on a line 2.2 mm above the lower margin
+    // (6.6 against 2.8 mm).
     let (mesh, facs, model) = setup();
     let pose = PoseBuilder::new(&model, &facs).action_unit(45, Sides::Left, 1.0).unwrap().build();
     let d = model.displacements(&pose);
@@ -262,7 +263,7 @@ fn the_blink_closes_with_the_upper_lid() {
     let opening = mesh.positions[at(6785)].y - mesh.positions[at(11479)].y;
     let (upper, lower) = (-d[at(6785)].y, d[at(6828)].y);
     assert!(upper >= 0.8 * opening, "upper margin {upper} of an opening of {opening}");
-    assert!(lower > 0.0 && lower <= upper / 5.0, "lower margin {lower}, upper {upper}");
+    assert!(lower > 0.0 && lower <= upper / 3.0, "lower margin {lower}, upper {upper}");
 }
 
 #[test]
