@@ -228,7 +228,7 @@ fn the_brow_lowerer_lowers_the_inner_brow_more_than_it_knits_it() {
 #[test]
 fn the_blink_closes_the_skin_in_front_of_the_inner_corner() {
     // The built-in rig's upper lid wraps round the eyeball on the inner corner's
-    // side (`wrap = [0.8, 0]`, MODEL.md §2c): the skin in front of the corner
+    // side (`wrap = [0.8, 0.3]`: 0.8 there, MODEL.md §2c): the skin in front of the corner
     // (hm08 13364, medial of the corner vertex in x but at an angle inside it) comes
     // down with the lid, where the lid read in the plane left it; the corner
     // itself (7796) moves alike either way.

@@ -198,17 +198,30 @@ impl Sphincter {
         }
     }
 
+    /// The plane coordinate Px of the point at `op` (from O); for a lid, its
+    /// [station](Sphincter::station).
+    fn px_of(&self, op: DVec3) -> f64 {
+        if self.direction == Direction::Lid {
+            self.station(op)
+        } else {
+            op.dot(self.x_axis)
+        }
+    }
+
     /// The falloff `1 − ρ` of eq. (4) at `p`, 0 on or outside the ellipse, outside
     /// the depth range or the active half.
     pub fn weight(&self, p: DVec3) -> f64 {
         let op = p - self.centre;
+        self.weight_at(op, self.px_of(op))
+    }
+
+    /// [`Sphincter::weight`] of the point at `op` from O, whose Px is `px`.
+    fn weight_at(&self, op: DVec3, px: f64) -> f64 {
         let depth = op.dot(self.normal());
         if depth < self.depth[0] || depth > self.depth[1] {
             return 0.0;
         }
-        // Plane coordinates; for a lid, Py is measured from the lid line and Px is
-        // the lid's station.
-        let px = if self.direction == Direction::Lid { self.station(op) } else { op.dot(self.x_axis) };
+        // For a lid, Py is measured from the lid line.
         let py = op.dot(self.y_axis) - self.lid_line_at(px);
         let inside_half = match self.part {
             Part::Whole => true,
@@ -237,11 +250,12 @@ impl Sphincter {
     /// undefined (on the centre's own axis; on the lid line for [`Direction::Lid`]).
     pub fn displacement(&self, p: DVec3, k: f64) -> DVec3 {
         let k = if self.opens { -k } else { k };
-        let w = self.weight(p);
+        let op = p - self.centre;
+        let px = self.px_of(op);
+        let w = self.weight_at(op, px);
         if w == 0.0 {
             return DVec3::ZERO;
         }
-        let op = p - self.centre;
         // The unit direction a contraction (k > 0) moves the point, and the core factor.
         let (towards, core) = match self.direction {
             Direction::Plane | Direction::Centre => {
@@ -264,7 +278,7 @@ impl Sphincter {
                 // Within `core` of the lid line the motion shrinks linearly to 0, so the
                 // two halves meet there without a step.
                 let (py, pz) = (op.dot(self.y_axis), op.dot(self.normal()));
-                let arc = self.lid_arc(self.station(op));
+                let arc = self.lid_arc(px);
                 let split = self.line_at_arc(arc);
                 let from_line = (py - split).abs();
                 let press = self.press * self.press_share(arc);
