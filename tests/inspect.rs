@@ -686,3 +686,103 @@ fn arkit_targets_pair_with_the_face_units_of_their_name() {
         assert_eq!((a.checked, &a.failures), (b.checked, &b.failures), "{:?}", a.gate);
     }
 }
+
+/// A synthetic eye (mm): an eyeball of radius 15 about the origin (`eye_L`) in a box
+/// of skin (x, y within ±17, z from −17 to 20) whose front has a lens-shaped opening,
+/// |x| < 7, |y| < 2·(1 − (x/7)²).
+fn boxed_eye() -> Mesh {
+    let lens = |x: f64| (1.0 - (x / 7.0).powi(2)).max(0.0);
+    let mut obj = String::new();
+    let mut faces = String::new();
+    let mut count = 0;
+    // A face of the box: a grid of 1 mm quads from `origin` along `u` and `v` (its
+    // normal u × v out of the box); on the front, rows 15–19 bound the opening.
+    let mut face = |origin: DVec3, u: DVec3, v: DVec3, nu: usize, nv: usize, front: bool| {
+        for j in 0..=nv {
+            for i in 0..=nu {
+                let mut p = origin + u * i as f64 + v * j as f64;
+                if front && (15..=19).contains(&j) {
+                    p.y *= lens(p.x);
+                }
+                obj += &format!("v {} {} {}\n", p.x, p.y, p.z);
+            }
+        }
+        let at = |i: usize, j: usize| count + j * (nu + 1) + i + 1;
+        for j in 0..nv {
+            for i in 0..nu {
+                if front && (10..24).contains(&i) && (15..19).contains(&j) {
+                    continue; // the opening
+                }
+                faces += &format!("f {} {} {} {}\n", at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+            }
+        }
+        count += (nu + 1) * (nv + 1);
+    };
+    let (x, y, z) = (DVec3::X, DVec3::Y, DVec3::Z);
+    face(DVec3::new(-17.0, -17.0, 20.0), x, y, 34, 34, true);
+    face(DVec3::new(17.0, -17.0, -17.0), -x, y, 34, 34, false); // back
+    face(DVec3::new(17.0, -17.0, 20.0), -z, y, 37, 34, false); // +x side
+    face(DVec3::new(-17.0, -17.0, -17.0), z, y, 37, 34, false); // −x side
+    face(DVec3::new(-17.0, 17.0, 20.0), x, -z, 34, 37, false); // top
+    face(DVec3::new(-17.0, -17.0, -17.0), x, z, 34, 37, false); // bottom
+    obj += "o skin\n";
+    obj += &faces;
+    let (rings, segments) = (24, 48);
+    for a in 0..=rings {
+        for b in 0..segments {
+            let theta = std::f64::consts::PI * a as f64 / rings as f64;
+            let phi = std::f64::consts::TAU * b as f64 / segments as f64;
+            let p = 15.0 * DVec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin());
+            obj += &format!("v {} {} {}\n", p.x, p.y, p.z);
+        }
+    }
+    obj += "o eye_L\n";
+    let s = |a: usize, b: usize| count + a * segments + b % segments + 1;
+    for a in 0..rings {
+        for b in 0..segments {
+            obj += &format!("f {} {} {} {}\n", s(a, b), s(a, b + 1), s(a + 1, b + 1), s(a + 1, b));
+        }
+    }
+    Mesh::from_obj_text(&obj, "boxed_eye.obj", 0.001).unwrap()
+}
+
+#[test]
+fn the_lid_gap_is_read_in_front_and_from_the_eyes_outer_side() {
+    let mesh = boxed_eye();
+    let geo = Geometry::of(&mesh);
+    assert_eq!(geo.eyes.len(), 1);
+    let pixel = 2.0 * 1.3 * geo.eyes[0].radius / 200.0; // the views' pixel, mm
+                                                        // The lids close onto y = 0, the upper lid's margin `back` mm behind the lower
+                                                        // one's in the middle (its ends stay at the corners).
+    let gaps = |closed: bool, back: f64| {
+        let d: Vec<DVec3> = mesh
+            .positions
+            .iter()
+            .map(|p| {
+                let margin = closed && p.z == 20.0 && p.x.abs() < 7.0 && p.y != 0.0 && p.y.abs() <= 2.0;
+                let behind = if p.y > 0.0 { back * (1.0 - (p.x / 7.0).powi(2)) } else { 0.0 };
+                if margin {
+                    DVec3::new(0.0, -p.y, -behind)
+                } else {
+                    DVec3::ZERO
+                }
+            })
+            .collect();
+        let e = geo.measure(&mesh.positions, &d).eyes["L"];
+        (e.gap_max_mm.unwrap(), e.gap_three_quarter_mm.unwrap())
+    };
+    // Open: the opening's 4 mm in the middle in front; from the side, raised 10°,
+    // the plane opening's height is seen foreshortened, 4·cos 10°.
+    let (front, side) = gaps(false, 0.0);
+    assert!((front - 4.0).abs() <= 1.5 * pixel, "front {front}");
+    assert!((side - 4.0 * 10f64.to_radians().cos()).abs() <= 1.5 * pixel, "three-quarter {side}");
+    // Closed flush, the margins on one line: nothing shows from either side.
+    assert_eq!(gaps(true, 0.0), (0.0, 0.0));
+    // The upper margin closed 4 mm behind the lower one: shut in front, but the
+    // camera turned 35° and raised 10° sees between them — at most as much as
+    // between two straight margins 4 mm apart in depth, 4·sin 10°/cos 35° = 0.85 mm.
+    let (front, side) = gaps(true, 4.0);
+    assert_eq!(front, 0.0);
+    let straight = 4.0 * 10f64.to_radians().sin() / 35f64.to_radians().cos();
+    assert!(side > 0.3 && side <= straight + 1.5 * pixel, "three-quarter {side} (straight margins: {straight})");
+}

@@ -200,6 +200,7 @@ impl Figures {
         for (side, e) in &other.eyes {
             let mine = self.eyes.entry(side.clone()).or_insert(*e);
             mine.gap_max_mm = max_opt(mine.gap_max_mm, e.gap_max_mm);
+            mine.gap_three_quarter_mm = max_opt(mine.gap_three_quarter_mm, e.gap_three_quarter_mm);
             mine.gap_min_mm = match (mine.gap_min_mm, e.gap_min_mm) {
                 (Some(x), Some(y)) => Some(x.min(y)),
                 (x, y) => x.or(y),
@@ -959,17 +960,19 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
                 };
                 for side in sides {
                     let Some(e) = s.figures.eyes.get(side) else { continue };
-                    let Some(gap) = e.gap_max_mm else { continue };
+                    let Some(front) = e.gap_max_mm else { continue };
+                    let oblique = e.gap_three_quarter_mm.unwrap_or(0.0);
+                    let gap = front.max(oblique);
                     checked += 1;
                     if gap > limits::BLINK_GAP_MM || e.inside > 0 {
-                        failures.push((gap, format!("{} eye {side}: lid gap up to {gap:.2} mm (limit {}), {} lid vertices inside the eyeball ({:.2} mm)", s.name, limits::BLINK_GAP_MM, e.inside, e.inside_depth_mm)));
+                        failures.push((gap, format!("{} eye {side}: lid gap up to {front:.2} mm in front, {oblique:.2} mm in three-quarter (limit {}), {} lid vertices inside the eyeball ({:.2} mm)", s.name, limits::BLINK_GAP_MM, e.inside, e.inside_depth_mm)));
                     }
                 }
             }
             if blink.is_empty() {
                 "n/a: the tables have no blink (AU45) or eyes-closed (AU43) Action Unit".to_string()
             } else {
-                "the blink closes every lid station to ≤ 0.5 mm without lid vertices entering the eyeball".to_string()
+                "the blink closes the lids to ≤ 0.5 mm across the rest opening, in front and three-quarter views, without lid vertices entering the eyeball".to_string()
             }
         }
         Gate::Corners => {
