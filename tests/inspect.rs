@@ -687,9 +687,15 @@ fn arkit_targets_pair_with_the_face_units_of_their_name() {
     }
 }
 
-/// A synthetic eye (mm): an eyeball of radius 15 about the origin (`eye_L`) in a box
-/// of skin (x, y within ±17, z from −17 to 20) whose front has a lens-shaped opening,
-/// |x| < 7, |y| < 2·(1 − (x/7)²).
+/// Where the synthetic eye's centre is: on the +x side, as a left eye is.
+const EYE_X: f64 = 30.0;
+
+/// A synthetic eye (mm): an eyeball of radius 15 about (EYE_X, 0, 0) (`eye_L`) in a box
+/// of skin (x − EYE_X, y within ±17, z from −17 to 20) whose front has a lens-shaped
+/// opening, |x − EYE_X| < 7, |y| < 2·(1 − ((x − EYE_X)/7)²), and a fin standing 6 mm
+/// out of the front at x − EYE_X = 1 (|y| ≤ 10): edge-on from the front, it hides
+/// the opening's inner part (x − EYE_X < 1) from a camera turned towards +x, the
+/// left eye's outer side.
 fn boxed_eye() -> Mesh {
     let lens = |x: f64| (1.0 - (x / 7.0).powi(2)).max(0.0);
     let mut obj = String::new();
@@ -704,7 +710,7 @@ fn boxed_eye() -> Mesh {
                 if front && (15..=19).contains(&j) {
                     p.y *= lens(p.x);
                 }
-                obj += &format!("v {} {} {}\n", p.x, p.y, p.z);
+                obj += &format!("v {} {} {}\n", p.x + EYE_X, p.y, p.z);
             }
         }
         let at = |i: usize, j: usize| count + j * (nu + 1) + i + 1;
@@ -725,6 +731,7 @@ fn boxed_eye() -> Mesh {
     face(DVec3::new(-17.0, -17.0, -17.0), z, y, 37, 34, false); // −x side
     face(DVec3::new(-17.0, 17.0, 20.0), x, -z, 34, 37, false); // top
     face(DVec3::new(-17.0, -17.0, -17.0), x, z, 34, 37, false); // bottom
+    face(DVec3::new(1.0, -10.0, 20.0), y, z, 20, 6, false); // the fin
     obj += "o skin\n";
     obj += &faces;
     let (rings, segments) = (24, 48);
@@ -733,7 +740,7 @@ fn boxed_eye() -> Mesh {
             let theta = std::f64::consts::PI * a as f64 / rings as f64;
             let phi = std::f64::consts::TAU * b as f64 / segments as f64;
             let p = 15.0 * DVec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin());
-            obj += &format!("v {} {} {}\n", p.x, p.y, p.z);
+            obj += &format!("v {} {} {}\n", p.x + EYE_X, p.y, p.z);
         }
     }
     obj += "o eye_L\n";
@@ -751,16 +758,21 @@ fn the_lid_gap_is_read_in_front_and_from_the_eyes_outer_side() {
     let mesh = boxed_eye();
     let geo = Geometry::of(&mesh);
     assert_eq!(geo.eyes.len(), 1);
-    let pixel = 2.0 * 1.3 * geo.eyes[0].radius / 200.0; // the views' pixel, mm
-                                                        // The lids close onto y = 0, the upper lid's margin `back` mm behind the lower
-                                                        // one's in the middle (its ends stay at the corners).
-    let gaps = |closed: bool, back: f64| {
+    // The views' pixel, mm.
+    let pixel = 2.0 * 1.3 * geo.eyes[0].radius / 200.0;
+    // The lids close onto y = 0, the upper lid's margin `back` mm behind the lower
+    // one's where x is on the side `outer` says (its ends stay at the corners).
+    let gaps = |closed: bool, back: f64, outer: bool| {
         let d: Vec<DVec3> = mesh
             .positions
             .iter()
             .map(|p| {
-                let margin = closed && p.z == 20.0 && p.x.abs() < 7.0 && p.y != 0.0 && p.y.abs() <= 2.0;
-                let behind = if p.y > 0.0 { back * (1.0 - (p.x / 7.0).powi(2)) } else { 0.0 };
+                let x = p.x - EYE_X;
+                // On the opening's edge (OBJ coordinates are read as f32).
+                let edge = 2.0 * (1.0 - (x / 7.0).powi(2));
+                let margin = closed && p.z == 20.0 && x.abs() < 7.0 && p.y != 0.0 && (p.y.abs() - edge).abs() < 1e-5;
+                let deeper = p.y > 0.0 && (x > 0.0) == outer;
+                let behind = if deeper { back * (1.0 - (x / 7.0).powi(2)) } else { 0.0 };
                 if margin {
                     DVec3::new(0.0, -p.y, -behind)
                 } else {
@@ -769,20 +781,24 @@ fn the_lid_gap_is_read_in_front_and_from_the_eyes_outer_side() {
             })
             .collect();
         let e = geo.measure(&mesh.positions, &d).eyes["L"];
-        (e.gap_max_mm.unwrap(), e.gap_three_quarter_mm.unwrap())
+        (e.gap_max_mm.unwrap(), e.gap_three_quarter_mm)
     };
-    // Open: the opening's 4 mm in the middle in front; from the side, raised 10°,
-    // the plane opening's height is seen foreshortened, 4·cos 10°.
-    let (front, side) = gaps(false, 0.0);
+    // Open: the opening's 4 mm in the middle in front; an open eye is not read from
+    // the side.
+    let (front, side) = gaps(false, 0.0, true);
     assert!((front - 4.0).abs() <= 1.5 * pixel, "front {front}");
-    assert!((side - 4.0 * 10f64.to_radians().cos()).abs() <= 1.5 * pixel, "three-quarter {side}");
+    assert_eq!(side, None);
     // Closed flush, the margins on one line: nothing shows from either side.
-    assert_eq!(gaps(true, 0.0), (0.0, 0.0));
-    // The upper margin closed 4 mm behind the lower one: shut in front, but the
-    // camera turned 35° and raised 10° sees between them — at most as much as
-    // between two straight margins 4 mm apart in depth, 4·sin 10°/cos 35° = 0.85 mm.
-    let (front, side) = gaps(true, 4.0);
+    assert_eq!(gaps(true, 0.0, true), (0.0, Some(0.0)));
+    // The upper margin closed 4 mm behind the lower one on the outer half: shut in
+    // front, but the camera turned 35° towards it and raised 10° sees between them —
+    // about as much as between two straight margins 4 mm apart in depth,
+    // 4·sin 10°/cos 35° = 0.85 mm (a pixel either way).
+    let (front, side) = gaps(true, 4.0, true);
     assert_eq!(front, 0.0);
+    let side = side.unwrap();
     let straight = 4.0 * 10f64.to_radians().sin() / 35f64.to_radians().cos();
     assert!(side > 0.3 && side <= straight + 1.5 * pixel, "three-quarter {side} (straight margins: {straight})");
+    // The same on the inner half: the fin hides it from the outer side.
+    assert_eq!(gaps(true, 4.0, false), (0.0, Some(0.0)));
 }

@@ -161,8 +161,7 @@ fn max_opt(a: Option<f64>, b: Option<f64>) -> Option<f64> {
 
 impl Figures {
     /// Keeps, figure by figure, the worse of `self` and `other` (for clip samples):
-    /// the larger, except the smallest lid gap, which keeps the smaller. `at` gets
-    /// the time of the worst sample of the surface figures.
+    /// the larger. `at` gets the time of the worst sample of the surface figures.
     fn keep_worst(&mut self, other: &Figures, t: f64, at: &mut BTreeMap<String, f64>) {
         let mut pick = |name: &str, worse: bool| {
             if worse {
@@ -201,10 +200,6 @@ impl Figures {
             let mine = self.eyes.entry(side.clone()).or_insert(*e);
             mine.gap_max_mm = max_opt(mine.gap_max_mm, e.gap_max_mm);
             mine.gap_three_quarter_mm = max_opt(mine.gap_three_quarter_mm, e.gap_three_quarter_mm);
-            mine.gap_min_mm = match (mine.gap_min_mm, e.gap_min_mm) {
-                (Some(x), Some(y)) => Some(x.min(y)),
-                (x, y) => x.or(y),
-            };
             mine.inside = mine.inside.max(e.inside);
             mine.inside_depth_mm = mine.inside_depth_mm.max(e.inside_depth_mm);
             mine.corner_motion_mm = max_opt(mine.corner_motion_mm, e.corner_motion_mm);
