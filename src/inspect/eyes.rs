@@ -5,11 +5,13 @@
 //! entering the eyeball; and the motion of the eye corners (the skin vertices at the
 //! ends of the rest opening).
 
+use std::collections::BTreeSet;
 use std::ops::Range;
 
 use glam::{DMat3, DVec2, DVec3};
 use serde::Serialize;
 
+use super::margin;
 use crate::input::mesh::{fit_sphere, Mesh};
 
 /// Skin vertices in front of the eyeball centre (+z) and within this many radii of
@@ -134,14 +136,8 @@ pub fn find(mesh: &Mesh, skin_triangles: &[[u32; 3]], skin: &[u32]) -> Vec<Eye> 
             let (turn, raise) = (THREE_QUARTER_DEG.0.to_radians(), THREE_QUARTER_DEG.1.to_radians());
             let outward = if centre.x >= 0.0 { -1.0 } else { 1.0 };
             let three_quarter = DMat3::from_rotation_x(raise) * DMat3::from_rotation_y(outward * turn);
-            for (i, rotation) in [DMat3::IDENTITY, three_quarter].into_iter().enumerate() {
-                let open = eye.view(rest, rotation, 0..WINDOW_PIXELS);
-                let Some((x0, x1)) = opening_columns(&open) else { continue };
-                let sight = Sight { rotation, columns: x0..x1 + 1 };
-                if i > 0 {
-                    eye.three_quarter = Some(sight);
-                    continue;
-                }
+            eye.three_quarter = eye.sight(rest, three_quarter).map(|(sight, _)| sight);
+            if let Some((sight, open)) = eye.sight(rest, DMat3::IDENTITY) {
                 let pixel = eye.pixel();
                 let corner_at = |x: usize| {
                     let rows: Vec<usize> = (0..WINDOW_PIXELS).filter(|&y| open[x][y]).collect();
@@ -153,7 +149,7 @@ pub fn find(mesh: &Mesh, skin_triangles: &[[u32; 3]], skin: &[u32]) -> Vec<Eye> 
                         rest[*a as usize].truncate().distance(p).total_cmp(&rest[*b as usize].truncate().distance(p))
                     })
                 };
-                eye.corners = corner_at(x0).zip(corner_at(x1)).map(|(a, b)| [a, b]);
+                eye.corners = corner_at(sight.columns.start).zip(corner_at(sight.columns.end - 1)).map(|(a, b)| [a, b]);
                 eye.front = Some(sight);
             }
             eye.rest_gaps = eye.gap_pixels(rest);
@@ -162,39 +158,37 @@ pub fn find(mesh: &Mesh, skin_triangles: &[[u32; 3]], skin: &[u32]) -> Vec<Eye> 
         .collect()
 }
 
-/// The first and last pixel column of the largest 4-connected region of eyeball
-/// seen in `view` (per column, per row): the opening, not a speck of eyeball seen
-/// past the window's skin.
-fn opening_columns(view: &[Vec<bool>]) -> Option<(usize, usize)> {
+/// The pixel columns of the largest 4-connected region of eyeball seen in `view`
+/// (per column, per row): the opening, not a speck of eyeball seen past the
+/// window's skin.
+fn opening_columns(view: &[Vec<bool>]) -> Option<Range<usize>> {
     let n = view.len();
-    let mut label = vec![usize::MAX; n * n];
-    let mut best: Option<(usize, usize, usize)> = None; // (pixels, first, last)
-    for start in (0..n * n).filter(|&k| view[k / n][k % n]) {
-        if label[start] != usize::MAX {
-            continue;
-        }
-        label[start] = start;
-        let (mut stack, mut pixels, mut first, mut last) = (vec![start], 0, n, 0);
-        while let Some(k) = stack.pop() {
-            let (x, y) = (k / n, k % n);
-            pixels += 1;
-            (first, last) = (first.min(x), last.max(x));
-            let neighbours = [(x.wrapping_sub(1), y), (x + 1, y), (x, y.wrapping_sub(1)), (x, y + 1)];
-            for (a, b) in neighbours.into_iter().filter(|&(a, b)| a < n && b < n) {
-                if view[a][b] && label[a * n + b] == usize::MAX {
-                    label[a * n + b] = start;
-                    stack.push(a * n + b);
-                }
-            }
-        }
-        if best.is_none_or(|(p, _, _)| pixels > p) {
-            best = Some((pixels, first, last));
-        }
-    }
-    best.map(|(_, first, last)| (first, last))
+    let pixel = |x: usize, y: usize| (x * n + y) as u32;
+    let edges: Vec<(u32, u32)> = (0..n)
+        .flat_map(|x| (0..n).map(move |y| (x, y)))
+        .filter(|&(x, y)| view[x][y])
+        .flat_map(|(x, y)| {
+            [(x + 1, y), (x, y + 1)]
+                .into_iter()
+                .filter(|&(a, b)| a < n && b < n && view[a][b])
+                .map(move |(a, b)| (pixel(x, y), pixel(a, b)))
+        })
+        .collect();
+    let largest = margin::components(&edges)
+        .into_iter()
+        .map(|c| c.iter().flat_map(|&(a, b)| [a, b]).collect::<BTreeSet<u32>>())
+        .max_by_key(|region| region.len())?;
+    let columns = || largest.iter().map(|&k| k as usize / n);
+    Some(columns().min()?..columns().max()? + 1)
 }
 
 impl Eye {
+    /// The view through `rotation` of the rest mesh `rest`, and its rest opening.
+    fn sight(&self, rest: &[DVec3], rotation: DMat3) -> Option<(Sight, Vec<Vec<bool>>)> {
+        let open = self.view(rest, rotation, 0..WINDOW_PIXELS);
+        Some((Sight { rotation, columns: opening_columns(&open)? }, open))
+    }
+
     fn pixel(&self) -> f64 {
         2.0 * WINDOW_HALF * self.radius / WINDOW_PIXELS as f64
     }
@@ -213,7 +207,7 @@ impl Eye {
         let project = |q: DVec3| rotation * (q - self.centre - DVec3::Z * self.radius);
         // Eyeball shows only within the disk its bounding sphere projects to: per
         // column, the rows that disk covers (a pixel wider each way).
-        let ball: Vec<DVec3> = (self.eyeball.start..self.eyeball.end).map(|v| p[v as usize]).collect();
+        let ball = &p[self.eyeball.start as usize..self.eyeball.end as usize];
         let mid = ball.iter().sum::<DVec3>() / ball.len().max(1) as f64;
         let reach = ball.iter().map(|q| q.distance(mid)).fold(0.0, f64::max) / pixel + 1.0;
         let disk = project(mid);
