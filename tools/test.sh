@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # The whole test suite, from a fresh clone: installs the real readers it needs
 # (npm: gltf-validator, three, @babylonjs/core + loaders, playwright-core; PyPI: trimesh,
-# pymeshlab, pygltflib, numpy), runs the Rust tests, builds the viewer page, bakes the
-# built-in head and a crowd of 6 MakeHuman characters (tools/crowd.sh: PyPI anny==0.6.2,
-# numpy in target/venv), and checks the results with every reader (Blender and Godot 3
-# where installed) and the viewer in headless Chromium.
+# pymeshlab, pygltflib, numpy), runs the Rust tests, bakes the built-in head and a crowd
+# of 6 MakeHuman characters (tools/crowd.sh: PyPI anny==0.6.2, numpy in target/venv),
+# and checks the results with every reader (Blender and Godot 3 where installed), the
+# committed viewer page against its build, and the viewer in headless Chromium.
 #   tools/test.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -18,7 +18,7 @@ step() {
 }
 
 echo "== installing readers"
-(cd tools && npm ci --no-audit --no-fund --loglevel=error && npm run --silent build:viewer)
+(cd tools && npm ci --no-audit --no-fund --loglevel=error)
 # PyPI readers go into a virtual environment under target/, never into the system
 # Python (Debian's refuses pip: PEP 668). Debian needs python3-venv for this.
 venv=target/venv
@@ -69,9 +69,12 @@ step "render --clip from the model, pattern IV" "$bin" render --clip emotion_01_
 step "vdm: float32 object space, half tangent space" bash -c "'$bin' vdm --target EXPR_happiness --target AU12_lip_corner_puller_L --resolution 512 -o '$work/vdm' && '$bin' vdm --target EXPR_surprise --resolution 256 --precision half --space tangent -o '$work/vdm_half'"
 # The OpenEXR Python bindings in their own venv (never the system Python).
 step "OpenEXR (PyPI openexr) reads the VDMs" bash -c "{ [ -x target/venv-vdm/bin/python ] || python3 -m venv target/venv-vdm; } && target/venv-vdm/bin/pip install --quiet --disable-pip-version-check openexr numpy && target/venv-vdm/bin/python tools/vdm_check.py '$work/vdm' '$work/vdm_half'"
+# The page inside the binary is committed (assets/viewer); it must be what its sources build.
+step "assets/viewer is the build of tools/viewer" bash -c "node tools/viewer/build.mjs '$work/viewer' >/dev/null && diff -r assets/viewer '$work/viewer'"
 if [ -x "${CHROMIUM:-/usr/bin/chromium}" ]; then
-  # Screenshots and figures (page load time, frame rate) stay in target/viewer-test/.
-  step "viewer page in headless Chromium" node tools/viewer_check.mjs "$bin" "$glb" tools/viewer/dist target/viewer-test
+  # The page served from inside the binary. Screenshots and figures (page load time,
+  # frame rate, the head's margins) stay in target/viewer-test/.
+  step "viewer page in headless Chromium" node tools/viewer_check.mjs "$bin" "$glb" target/viewer-test
 else
   echo "== Chromium not installed: skipping the viewer browser test (apt-get install chromium)"
 fi

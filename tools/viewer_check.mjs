@@ -8,17 +8,20 @@
 //    (pose.jaw_deg of each JAW_ target's record);
 //  - a playing clip changes the picture over time, at the chosen speed;
 //  - heat map and camera presets change the picture; a file opened from the page
-//    loads; no console errors.
+//    loads; no console errors;
+//  - the header names the served file, and every camera preset frames the whole
+//    head (its vertices' screen rectangle) with a margin on every side.
+// The page is the one inside the binary, or VIEWER_DIR's build when given.
 // Screenshots and a JSON of the figures (page load time, frame rate) go to OUT_DIR.
-//   node tools/viewer_check.mjs BIN FILE.glb VIEWER_DIR OUT_DIR
+//   node tools/viewer_check.mjs BIN FILE.glb OUT_DIR [VIEWER_DIR]
 import { spawn } from "node:child_process";
 import { mkdirSync, readFileSync, writeFileSync } from "node:fs";
 import { join } from "node:path";
 import { chromium } from "playwright-core";
 
-const [bin, glb, viewerDir, outDir] = process.argv.slice(2);
+const [bin, glb, outDir, viewerDir] = process.argv.slice(2);
 if (!outDir) {
-  console.error("usage: node tools/viewer_check.mjs BIN FILE.glb VIEWER_DIR OUT_DIR");
+  console.error("usage: node tools/viewer_check.mjs BIN FILE.glb OUT_DIR [VIEWER_DIR]");
   process.exit(2);
 }
 mkdirSync(outDir, { recursive: true });
@@ -40,7 +43,7 @@ function check(ok, what) {
   if (!ok) failures++;
 }
 
-const server = spawn(bin, ["view", glb, "--port", "0", "--viewer-dir", viewerDir], { stdio: ["ignore", "pipe", "inherit"] });
+const server = spawn(bin, ["view", glb, "--port", "0", ...(viewerDir ? ["--viewer-dir", viewerDir] : [])], { stdio: ["ignore", "pipe", "inherit"] });
 const url = await new Promise((resolve, reject) => {
   let out = "";
   server.stdout.on("data", (d) => {
@@ -55,6 +58,9 @@ console.log(`server: ${url}`);
 const browser = await chromium.launch({
   executablePath: process.env.CHROMIUM || "/usr/bin/chromium",
   args: ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"],
+}).catch((e) => {
+  server.kill();
+  throw e;
 });
 const figures = { file: glb, targets: names.length, clips: clipNames.length, viewport: [1200, 800] };
 try {
@@ -70,6 +76,9 @@ try {
   figures.load_ms_wall = Date.now() - t0;
   figures.load_ms_page = await page.evaluate(() => window.facebake.loadMs);
   check(!(await page.evaluate(() => window.facebake.error)), "page opened the file without error");
+  const base = glb.split("/").pop();
+  const header = await page.evaluate(() => document.getElementById("file").textContent);
+  check(header.startsWith(`${base} · ${names.length} targets`), `the header names the served file: "${header}"`);
   const view = page.locator("#view");
   await view.screenshot({ path: join(outDir, "01_rest.png") });
   await page.screenshot({ path: join(outDir, "00_page.png") });
@@ -134,10 +143,17 @@ try {
   check(dh.changed > 200, `heat map recolours ${dh.changed} pixels`);
   await view.screenshot({ path: join(outDir, "03_heat.png") });
   await page.uncheck("#heat");
+  // Each preset frames the whole head: its screen rectangle inside the view with at
+  // least 4 % of the view's height (width) to spare above and below (left and right).
+  figures.head_margin = {};
   for (const cam of ["three-quarter", "profile", "front"]) {
     await page.click(`[data-camera="${cam}"]`);
     await page.evaluate((c) => window.facebake.snapshot(c), cam);
     await view.screenshot({ path: join(outDir, `04_camera_${cam}.png`) });
+    const { rect, width, height } = await page.evaluate(() => window.facebake.headRect());
+    const margin = { top: rect[1] / height, bottom: (height - rect[3]) / height, left: rect[0] / width, right: (width - rect[2]) / width };
+    figures.head_margin[cam] = Object.fromEntries(Object.entries(margin).map(([k, v]) => [k, +v.toFixed(3)]));
+    check(Object.values(margin).every((m) => m >= 0.04), `${cam}: the head fits with a margin (top ${margin.top.toFixed(3)}, bottom ${margin.bottom.toFixed(3)}, left ${margin.left.toFixed(3)}, right ${margin.right.toFixed(3)} of the view)`);
   }
   const dc = await page.evaluate(() => window.facebake.diff("front", "profile"));
   check(dc.changed > 1000, `profile differs from front in ${dc.changed} pixels`);
@@ -185,9 +201,10 @@ try {
   await page.evaluate(() => window.facebake.pause());
 
   // Opening a file from the page (as a drop does): the same targets and clips.
+  const loads = await page.evaluate(() => window.facebake.loads);
   await page.setInputFiles("#open", glb);
-  const base = glb.split("/").pop();
-  await page.waitForFunction((b) => document.getElementById("file").textContent.startsWith(`${b} ·`), base, { timeout: 60000 });
+  await page.waitForFunction((n) => window.facebake.loads > n, loads, { timeout: 60000 });
+  check((await page.evaluate(() => document.getElementById("file").textContent)).startsWith(`${base} ·`), `the header names the opened file`);
   const reopened = await page.evaluate(() => [window.facebake.targets.length, window.facebake.clips.length]);
   check(reopened[0] === names.length && reopened[1] === clipNames.length, `opened ${base} from the page: ${reopened[0]} targets, ${reopened[1]} clips`);
 

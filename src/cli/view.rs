@@ -1,17 +1,32 @@
-//! `facebake view`: serves the viewer page (tools/viewer, built into
-//! tools/viewer/dist) and one baked `.glb` on 127.0.0.1, and prints the URL.
+//! `facebake view`: serves the viewer page and one baked `.glb` on 127.0.0.1, and
+//! prints the URL.
 //!
-//! The server answers only from a fixed table made at start: the page's files
-//! (regular files under the viewer folder, symbolic links skipped) by their
-//! relative paths, and the model at `/model.glb`. A request path is looked up in
-//! that table as it is; it is never joined to a folder, so `..`, encoded dots,
-//! absolute paths and links cannot reach anything else.
+//! The page is built from tools/viewer into assets/viewer (`npm run build:viewer`,
+//! committed, checked against its sources by tools/test.sh) and embedded in the
+//! binary: [`PAGES`] lists every file the server sends, by route. `--viewer-dir`
+//! serves another build of it instead, read into memory at start.
+//!
+//! What the server answers is fixed at start. A request path is looked up in that
+//! table as it is; it is never joined to a folder, so `..`, encoded dots, absolute
+//! paths and links reach nothing else. The model is opened once at start
+//! (`O_NOFOLLOW`, checked to be a regular GLB file) and every response streams from
+//! that handle in [`CHUNK`] pieces, so a file swapped or linked in later is never
+//! served and no client costs a copy of the file. It holds whatever clients do: at
+//! most `--clients` connections at once (the rest are told 503 and closed), a request
+//! head must arrive within `--timeout`, each [`CHUNK`] of a response must be taken
+//! within `--timeout`, and requests whose Host is not 127.0.0.1 or localhost (with
+//! the served port) are refused, so a page on another site that rebinds its name to
+//! 127.0.0.1 cannot read the model.
 
+use std::borrow::Cow;
 use std::collections::HashMap;
-use std::io::{BufRead, BufReader, Read, Write};
-use std::net::{TcpListener, TcpStream};
+use std::fs::File;
+use std::io::{Read, Write};
+use std::net::{Shutdown, TcpListener, TcpStream};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 use clap::Args;
 
@@ -19,16 +34,75 @@ use crate::error::{Error, Result};
 
 /// Where the page asks for the model.
 pub const MODEL_PATH: &str = "/model.glb";
-/// Most files taken from the viewer folder (the built page has about ten).
+/// Most files taken from a `--viewer-dir` folder (the built page has about ten).
 const MAX_FILES: usize = 1000;
-/// Deepest folder nesting taken from the viewer folder.
+/// Most bytes taken from a `--viewer-dir` folder (the built page has 2.4 MB).
+const MAX_DIR_BYTES: u64 = 64 << 20;
+/// Deepest folder nesting taken from a `--viewer-dir` folder.
 const MAX_DEPTH: usize = 8;
 /// Longest request head read, bytes.
 const MAX_HEAD: usize = 8192;
+/// The piece a response is written in: read from the model's handle into one
+/// buffer per connection, and each piece must be taken within `--timeout`.
+pub const CHUNK: usize = 64 * 1024;
+/// Stack of a connection's thread (it holds the request head; buffers are on the heap).
+const THREAD_STACK: usize = 256 * 1024;
+/// Most bytes read from a client after its response, before closing.
+const MAX_DRAIN: u64 = 1 << 20;
+
+const HTML: &str = "text/html; charset=utf-8";
+const JS: &str = "text/javascript; charset=utf-8";
+const CSS: &str = "text/css; charset=utf-8";
+const TEXT: &str = "text/plain; charset=utf-8";
+const GLB: &str = "model/gltf-binary";
+
+/// One file of the built pages, embedded in the binary.
+pub struct Asset {
+    /// The URL path it is served at.
+    pub route: &'static str,
+    /// Its path under assets/.
+    pub file: &'static str,
+    /// Its bytes.
+    pub bytes: &'static [u8],
+    /// Its Content-Type.
+    pub content_type: &'static str,
+}
+
+macro_rules! asset {
+    ($route:literal, $file:literal, $kind:expr) => {
+        Asset {
+            route: $route,
+            file: $file,
+            bytes: include_bytes!(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/", $file)),
+            content_type: $kind,
+        }
+    };
+}
+
+/// Every file the server sends besides the model, by route. A page added in its own
+/// folder under assets/ (built by tools/viewer/build.mjs or its own script) is
+/// served once its files have rows here; a test checks that every file in a folder
+/// listed here has its row. Pages can import the viewer's three.js at /three/.
+pub const PAGES: &[Asset] = &[
+    asset!("/", "viewer/index.html", HTML),
+    asset!("/viewer.js", "viewer/viewer.js", JS),
+    asset!("/viewer.css", "viewer/viewer.css", CSS),
+    asset!("/three/LICENSE", "viewer/three/LICENSE", TEXT),
+    asset!("/three/build/three.module.js", "viewer/three/build/three.module.js", JS),
+    asset!("/three/build/three.core.js", "viewer/three/build/three.core.js", JS),
+    asset!("/three/examples/jsm/loaders/GLTFLoader.js", "viewer/three/examples/jsm/loaders/GLTFLoader.js", JS),
+    asset!("/three/examples/jsm/controls/OrbitControls.js", "viewer/three/examples/jsm/controls/OrbitControls.js", JS),
+    asset!(
+        "/three/examples/jsm/utils/BufferGeometryUtils.js",
+        "viewer/three/examples/jsm/utils/BufferGeometryUtils.js",
+        JS
+    ),
+    asset!("/three/examples/jsm/utils/SkeletonUtils.js", "viewer/three/examples/jsm/utils/SkeletonUtils.js", JS),
+];
 
 #[derive(Args, Debug)]
 #[command(
-    after_help = "Examples:\n  facebake view                              the default bake, out/facebake_head.glb\n  facebake view out/other.glb --port 8080\n\nBuild the page once (needs Node.js): cd tools && npm ci && npm run build:viewer"
+    after_help = "Examples:\n  facebake view                              the default bake, out/facebake_head.glb\n  facebake view out/other.glb --port 8080\n\nThe page is inside the binary. The file is opened once at start: after a new bake, restart view."
 )]
 pub struct ViewArgs {
     /// The baked .glb to show (default: out/facebake_head.glb, made by `facebake bake`).
@@ -36,43 +110,165 @@ pub struct ViewArgs {
     /// Port on 127.0.0.1, 1-65535; 0 picks a free one.
     #[arg(long, value_name = "PORT", default_value_t = 0)]
     pub port: u16,
-    /// The built viewer page (default: tools/viewer/dist of this repository, or
-    /// `viewer/` beside the binary).
+    /// Most connections served at once, 1-1024; more are answered 503 and closed.
+    #[arg(long, value_name = "N", default_value_t = 64, value_parser = clap::value_parser!(u16).range(1..=1024))]
+    pub clients: u16,
+    /// Seconds a client may take to send its request, and to take each 64 KiB of the
+    /// response, 1-600; slower clients are dropped.
+    #[arg(long, value_name = "SECONDS", default_value_t = 10, value_parser = clap::value_parser!(u16).range(1..=600))]
+    pub timeout: u16,
+    /// Serve the page from this folder (a build of tools/viewer: `cd tools && npm ci &&
+    /// npm run build:viewer -- DIR`) instead of the one in the binary.
     #[arg(long, value_name = "DIR")]
     pub viewer_dir: Option<PathBuf>,
 }
 
-/// The files the server may send: URL path → file and content type.
+/// How much the server gives any client.
+#[derive(Clone, Copy, Debug)]
+pub struct Limits {
+    /// Connections served at once.
+    pub clients: usize,
+    /// For the request head, and for each [`CHUNK`] of the response.
+    pub timeout: Duration,
+}
+
+/// The model, open for the whole run.
+pub struct Model {
+    file: File,
+    len: u64,
+    name: String,
+}
+
+/// Opens `path` without following a final symbolic link (and without blocking on a
+/// FIFO), then checks on the handle that it is a regular file.
+fn open_regular(path: &Path) -> Result<File> {
+    let mut options = std::fs::OpenOptions::new();
+    options.read(true);
+    #[cfg(unix)]
+    std::os::unix::fs::OpenOptionsExt::custom_flags(&mut options, libc::O_NOFOLLOW | libc::O_NONBLOCK);
+    let file = options.open(path).map_err(|e| match e.raw_os_error() {
+        #[cfg(unix)]
+        Some(libc::ELOOP) => Error::input(path.display(), "is a symbolic link; refused (give the file it points to)"),
+        _ if e.kind() == std::io::ErrorKind::NotFound => {
+            Error::input(path.display(), "no such file (bake one with `facebake bake`)")
+        }
+        _ => Error::io(path, e),
+    })?;
+    let meta = file.metadata().map_err(|e| Error::io(path, e))?;
+    if !meta.is_file() {
+        return Err(Error::input(path.display(), "not a regular file (give a baked .glb)"));
+    }
+    Ok(file)
+}
+
+#[cfg(unix)]
+fn read_at(file: &File, buf: &mut [u8], offset: u64) -> std::io::Result<()> {
+    std::os::unix::fs::FileExt::read_exact_at(file, buf, offset)
+}
+
+#[cfg(windows)]
+fn read_at(file: &File, mut buf: &mut [u8], mut offset: u64) -> std::io::Result<()> {
+    while !buf.is_empty() {
+        match std::os::windows::fs::FileExt::seek_read(file, buf, offset)? {
+            0 => return Err(std::io::ErrorKind::UnexpectedEof.into()),
+            n => {
+                buf = &mut buf[n..];
+                offset += n as u64;
+            }
+        }
+    }
+    Ok(())
+}
+
+impl Model {
+    /// Opens the baked file and checks its GLB header (magic, version 2, a length
+    /// equal to the file's size).
+    pub fn open(path: &Path) -> Result<Model> {
+        let file = open_regular(path)?;
+        let len = file.metadata().map_err(|e| Error::io(path, e))?.len();
+        let mut header = [0u8; 12];
+        if len < 12 || read_at(&file, &mut header, 0).is_err() {
+            return Err(Error::input(
+                path.display(),
+                format!("not a GLB: {len} bytes, shorter than its 12-byte header"),
+            ));
+        }
+        let word = |i: usize| u32::from_le_bytes([header[i], header[i + 1], header[i + 2], header[i + 3]]);
+        if &header[..4] != b"glTF" {
+            return Err(Error::input(path.display(), "not a GLB: header magic is not `glTF` (give a baked .glb)"));
+        }
+        if word(4) != 2 {
+            return Err(Error::input(path.display(), format!("GLB header version is {}, not 2", word(4))));
+        }
+        if u64::from(word(8)) != len {
+            return Err(Error::input(
+                path.display(),
+                format!("GLB header length is {}, the file has {len} bytes", word(8)),
+            ));
+        }
+        let name = path.file_name().map_or_else(|| "model.glb".into(), |n| n.to_string_lossy().into_owned());
+        Ok(Model { file, len, name })
+    }
+
+    /// Content-Disposition naming the file: an ASCII `filename` and RFC 6266's
+    /// percent-encoded UTF-8 `filename*` (what the page shows in its header).
+    fn disposition(&self) -> String {
+        let plain: String =
+            self.name.chars().map(|c| if c.is_ascii_alphanumeric() || "._-".contains(c) { c } else { '_' }).collect();
+        let encoded: String = self
+            .name
+            .bytes()
+            .map(|b| {
+                if b.is_ascii_alphanumeric() || b"._-".contains(&b) {
+                    (b as char).to_string()
+                } else {
+                    format!("%{b:02X}")
+                }
+            })
+            .collect();
+        format!("inline; filename=\"{plain}\"; filename*=UTF-8''{encoded}")
+    }
+}
+
+/// What the server may send: the page's files by route, and the model.
 pub struct Site {
-    files: HashMap<String, (PathBuf, &'static str)>,
+    files: HashMap<String, (Cow<'static, [u8]>, &'static str)>,
+    model: Model,
 }
 
 fn content_type(path: &Path) -> &'static str {
     match path.extension().and_then(|e| e.to_str()).unwrap_or("") {
-        "html" => "text/html; charset=utf-8",
-        "js" | "mjs" => "text/javascript; charset=utf-8",
-        "css" => "text/css; charset=utf-8",
+        "html" => HTML,
+        "js" | "mjs" => JS,
+        "css" => CSS,
         "json" => "application/json",
         "png" => "image/png",
         "svg" => "image/svg+xml",
-        "glb" => "model/gltf-binary",
+        "glb" => GLB,
+        "" | "txt" => TEXT,
         _ => "application/octet-stream",
     }
 }
 
 impl Site {
-    /// The page's files under `viewer_dir` (which must hold `index.html`) and the model `glb`.
-    pub fn new(viewer_dir: &Path, glb: &Path) -> Result<Site> {
+    /// The embedded pages ([`PAGES`]) and the model.
+    pub fn embedded(model: Model) -> Site {
+        let files = PAGES.iter().map(|a| (a.route.to_string(), (Cow::Borrowed(a.bytes), a.content_type))).collect();
+        Site { files, model }
+    }
+
+    /// The page's files under `viewer_dir` (which must hold `index.html`; regular
+    /// files only, symbolic links skipped), read now, by their relative paths, with
+    /// `/` for `index.html`; and the model.
+    pub fn from_dir(viewer_dir: &Path, model: Model) -> Result<Site> {
         if !viewer_dir.join("index.html").is_file() {
             return Err(Error::input(
                 viewer_dir.display(),
-                "no index.html: not a built viewer page (build it with `cd tools && npm ci && npm run build:viewer`)",
+                "no index.html: not a built viewer page (build one with `cd tools && npm ci && npm run build:viewer -- DIR`)",
             ));
         }
-        if !glb.is_file() {
-            return Err(Error::input(glb.display(), "no such file (bake one with `facebake bake`)"));
-        }
         let mut files = HashMap::new();
+        let mut total = 0u64;
         let mut stack = vec![(viewer_dir.to_path_buf(), String::new(), 0usize)];
         while let Some((dir, prefix, depth)) = stack.pop() {
             let entries = std::fs::read_dir(&dir).map_err(|e| Error::io(&dir, e))?;
@@ -84,125 +280,267 @@ impl Site {
                 if kind.is_dir() && depth < MAX_DEPTH {
                     stack.push((entry.path(), url, depth + 1));
                 } else if kind.is_file() {
-                    if files.len() >= MAX_FILES {
+                    let path = entry.path();
+                    let mut bytes = Vec::new();
+                    let budget = MAX_DIR_BYTES - total;
+                    open_regular(&path)?.take(budget + 1).read_to_end(&mut bytes).map_err(|e| Error::io(&path, e))?;
+                    total += bytes.len() as u64;
+                    if files.len() >= MAX_FILES || total > MAX_DIR_BYTES {
                         return Err(Error::input(
                             viewer_dir.display(),
-                            format!("more than {MAX_FILES} files: not a built viewer page"),
+                            format!(
+                                "more than {MAX_FILES} files or {} MiB: not a built viewer page",
+                                MAX_DIR_BYTES >> 20
+                            ),
                         ));
                     }
-                    files.insert(url, (entry.path(), content_type(&entry.path())));
+                    files.insert(url, (Cow::Owned(bytes), content_type(&path)));
                 }
             }
         }
-        let index = viewer_dir.join("index.html");
-        files.insert("/".into(), (index, "text/html; charset=utf-8"));
-        files.insert(MODEL_PATH.into(), (glb.to_path_buf(), "model/gltf-binary"));
-        Ok(Site { files })
+        let index = files.get("/index.html").cloned().ok_or_else(|| {
+            Error::input(
+                viewer_dir.join("index.html").display(),
+                "not a regular file (a built page's index.html is one)",
+            )
+        })?;
+        files.insert("/".into(), index);
+        Ok(Site { files, model })
     }
 
-    /// The file for a request target (its query string ignored), if it is in the table.
-    pub fn route(&self, target: &str) -> Option<&(PathBuf, &'static str)> {
-        let path = target.split(['?', '#']).next().unwrap_or("");
-        self.files.get(path)
+    /// The page file for a request target (its query string ignored), if it is in the table.
+    fn page(&self, target: &str) -> Option<&(Cow<'static, [u8]>, &'static str)> {
+        self.files.get(target.split(['?', '#']).next().unwrap_or(""))
+    }
+
+    fn is_model(target: &str) -> bool {
+        target.split(['?', '#']).next() == Some(MODEL_PATH)
     }
 }
 
-fn respond(stream: &mut TcpStream, status: &str, kind: &str, body: &[u8], head_only: bool) -> std::io::Result<()> {
-    write!(
-        stream,
-        "HTTP/1.1 {status}\r\nContent-Type: {kind}\r\nContent-Length: {}\r\nCache-Control: no-store\r\nX-Content-Type-Options: nosniff\r\nConnection: close\r\n\r\n",
-        body.len()
-    )?;
-    if !head_only {
-        stream.write_all(body)?;
+/// Writes `bytes`, each [`CHUNK`] of it within `timeout`: a client that takes less
+/// than that is dropped (however long it keeps reading a byte at a time).
+fn send(stream: &mut TcpStream, bytes: &[u8], timeout: Duration) -> std::io::Result<()> {
+    for chunk in bytes.chunks(CHUNK) {
+        let deadline = Instant::now() + timeout;
+        let mut rest = chunk;
+        while !rest.is_empty() {
+            let left = deadline.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                return Err(std::io::ErrorKind::TimedOut.into());
+            }
+            stream.set_write_timeout(Some(left))?;
+            match stream.write(rest) {
+                Ok(0) => return Err(std::io::ErrorKind::WriteZero.into()),
+                Ok(n) => rest = &rest[n..],
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(e),
+            }
+        }
     }
-    stream.flush()
+    Ok(())
+}
+
+fn response_head(status: &str, kind: &str, len: u64, extra: &str) -> String {
+    format!(
+        "HTTP/1.1 {status}\r\nContent-Type: {kind}\r\nContent-Length: {len}\r\nCache-Control: no-store\r\nX-Content-Type-Options: nosniff\r\n{extra}Connection: close\r\n\r\n"
+    )
+}
+
+fn respond(
+    stream: &mut TcpStream,
+    status: &str,
+    body: &[u8],
+    head_only: bool,
+    timeout: Duration,
+) -> std::io::Result<()> {
+    send(stream, response_head(status, TEXT, body.len() as u64, "").as_bytes(), timeout)?;
+    if !head_only {
+        send(stream, body, timeout)?;
+    }
+    Ok(())
+}
+
+/// Why a request head could not be read: the status to answer, or none (the
+/// connection failed).
+fn read_head(stream: &mut TcpStream, buf: &mut [u8], timeout: Duration) -> Result<usize, Option<&'static str>> {
+    let deadline = Instant::now() + timeout;
+    let mut filled = 0;
+    loop {
+        let left = deadline.saturating_duration_since(Instant::now());
+        if left.is_zero() {
+            return Err(Some("408 Request Timeout"));
+        }
+        stream.set_read_timeout(Some(left)).map_err(|_| None)?;
+        let n = match stream.read(&mut buf[filled..]) {
+            Ok(0) => return Err(None),
+            Ok(n) => n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => {
+                return Err(Some("408 Request Timeout"))
+            }
+            Err(_) => return Err(None),
+        };
+        let from = filled.saturating_sub(3);
+        filled += n;
+        if let Some(end) = buf[from..filled].windows(4).position(|w| w == b"\r\n\r\n") {
+            return Ok(from + end + 4);
+        }
+        if filled == buf.len() {
+            return Err(Some("431 Request Header Fields Too Large"));
+        }
+    }
+}
+
+/// Whether a Host header names this server: 127.0.0.1 or localhost, with the
+/// served port or none.
+pub fn host_allowed(host: &str, port: u16) -> bool {
+    let host = host.trim().to_ascii_lowercase();
+    let (name, given) = match host.rsplit_once(':') {
+        Some((name, p)) => (name, Some(p)),
+        None => (host.as_str(), None),
+    };
+    matches!(name, "127.0.0.1" | "localhost") && given.is_none_or(|p| p == port.to_string())
 }
 
 /// Answers one request on `stream`.
-pub fn handle(mut stream: TcpStream, site: &Site) -> std::io::Result<()> {
-    let mut reader = BufReader::new(stream.try_clone()?).take(MAX_HEAD as u64);
-    let mut line = String::new();
-    reader.read_line(&mut line)?;
-    // Drain the header lines (the request has no body we use).
-    let mut header = String::new();
-    while reader.read_line(&mut header)? > 2 {
-        header.clear();
-    }
-    let mut parts = line.split_whitespace();
+fn answer(stream: &mut TcpStream, site: &Site, port: u16, timeout: Duration) -> std::io::Result<()> {
+    let mut buf = [0u8; MAX_HEAD];
+    let len = match read_head(stream, &mut buf, timeout) {
+        Ok(len) => len,
+        Err(Some(status)) => return respond(stream, status, b"incomplete request\n", false, timeout),
+        Err(None) => return Ok(()),
+    };
+    let head = String::from_utf8_lossy(&buf[..len]);
+    let mut lines = head.split("\r\n");
+    let mut parts = lines.next().unwrap_or("").split(' ');
     let (method, target) = (parts.next().unwrap_or(""), parts.next().unwrap_or(""));
+    let hosts: Vec<&str> = lines
+        .filter_map(|l| l.split_once(':'))
+        .filter(|(name, _)| name.trim().eq_ignore_ascii_case("host"))
+        .map(|(_, value)| value)
+        .collect();
+    if !matches!(hosts.as_slice(), [host] if host_allowed(host, port)) {
+        let body = format!("this server answers only to 127.0.0.1:{port} and localhost:{port}\n");
+        return respond(stream, "403 Forbidden", body.as_bytes(), false, timeout);
+    }
     if !matches!(method, "GET" | "HEAD") {
-        return respond(&mut stream, "405 Method Not Allowed", "text/plain", b"only GET and HEAD\n", false);
+        return respond(stream, "405 Method Not Allowed", b"only GET and HEAD\n", false, timeout);
     }
     let head_only = method == "HEAD";
-    match site.route(target) {
-        Some((path, kind)) => match std::fs::read(path) {
-            Ok(body) => respond(&mut stream, "200 OK", kind, &body, head_only),
-            Err(_) => respond(&mut stream, "404 Not Found", "text/plain", b"gone\n", head_only),
-        },
-        None => respond(&mut stream, "404 Not Found", "text/plain", b"not found\n", head_only),
+    if Site::is_model(target) {
+        let model = &site.model;
+        let extra = format!("Content-Disposition: {}\r\n", model.disposition());
+        send(stream, response_head("200 OK", GLB, model.len, &extra).as_bytes(), timeout)?;
+        if head_only {
+            return Ok(());
+        }
+        let mut piece = vec![0u8; CHUNK];
+        let mut offset = 0u64;
+        while offset < model.len {
+            let n = (model.len - offset).min(CHUNK as u64) as usize;
+            // A file cut short after start ends the response early (the client sees
+            // fewer bytes than announced), never a different file.
+            read_at(&model.file, &mut piece[..n], offset)?;
+            send(stream, &piece[..n], timeout)?;
+            offset += n as u64;
+        }
+        return Ok(());
+    }
+    match site.page(target) {
+        Some((body, kind)) => {
+            send(stream, response_head("200 OK", kind, body.len() as u64, "").as_bytes(), timeout)?;
+            if head_only {
+                Ok(())
+            } else {
+                send(stream, body, timeout)
+            }
+        }
+        None => respond(stream, "404 Not Found", b"not found\n", head_only, timeout),
     }
 }
 
-/// Serves `site` on `listener` until the process ends, one thread per connection.
-/// Each connection is closed gracefully (write side first, then whatever the
-/// client still sends is read) so no reset cuts a response short.
-pub fn serve(listener: TcpListener, site: Arc<Site>) {
-    for stream in listener.incoming().flatten() {
-        let site = Arc::clone(&site);
-        std::thread::spawn(move || {
-            let Ok(closer) = stream.try_clone() else { return };
-            let _ = closer.set_read_timeout(Some(std::time::Duration::from_secs(2)));
-            if handle(stream, &site).is_ok() && closer.shutdown(std::net::Shutdown::Write).is_ok() {
-                let _ = std::io::copy(&mut (&closer).take(1 << 20), &mut std::io::sink());
+/// One connection: the answer, then a graceful close (write side first, then what
+/// the client still sends is read, within the timeout) so no reset cuts it short.
+fn connection(mut stream: TcpStream, site: &Site, port: u16, timeout: Duration) {
+    if answer(&mut stream, site, port, timeout).is_ok() && stream.shutdown(Shutdown::Write).is_ok() {
+        let _ = stream.set_read_timeout(Some(timeout));
+        let _ = std::io::copy(&mut (&stream).take(MAX_DRAIN), &mut std::io::sink());
+    }
+}
+
+/// A held connection slot, given back when its thread ends (or never starts).
+struct Slot(Arc<AtomicUsize>);
+
+impl Drop for Slot {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::SeqCst);
+    }
+}
+
+/// Serves `site` on `listener` until the process ends, one thread per connection,
+/// at most `limits.clients` at once: a connection past that is answered 503 without
+/// waiting (whatever the socket takes at once) and closed.
+pub fn serve(listener: TcpListener, site: Arc<Site>, limits: Limits) {
+    let port = listener.local_addr().map_or(0, |a| a.port());
+    let active = Arc::new(AtomicUsize::new(0));
+    loop {
+        let mut stream = match listener.accept() {
+            Ok((stream, _)) => stream,
+            // Out of descriptors or a connection reset before it was taken: wait a little.
+            Err(_) => {
+                std::thread::sleep(Duration::from_millis(10));
+                continue;
             }
+        };
+        if active.fetch_add(1, Ordering::SeqCst) >= limits.clients {
+            active.fetch_sub(1, Ordering::SeqCst);
+            let body = b"busy: too many connections, try again\n";
+            if stream.set_nonblocking(true).is_ok() {
+                let head = response_head("503 Service Unavailable", TEXT, body.len() as u64, "Retry-After: 1\r\n");
+                let _ = stream.write_all(&[head.as_bytes(), body].concat());
+            }
+            continue;
+        }
+        let slot = Slot(Arc::clone(&active));
+        let site = Arc::clone(&site);
+        // A thread that cannot start drops the connection and its slot.
+        let _ = std::thread::Builder::new().stack_size(THREAD_STACK).spawn(move || {
+            let _slot = slot;
+            connection(stream, &site, port, limits.timeout);
         });
     }
-}
-
-/// The built page: `--viewer-dir`, else `viewer/` beside the binary, else
-/// tools/viewer/dist of the repository the binary was built or sits in.
-fn viewer_dir(given: Option<&Path>) -> Result<PathBuf> {
-    if let Some(d) = given {
-        return Ok(d.to_path_buf());
-    }
-    let mut candidates = Vec::new();
-    if let Some(exe_dir) = std::env::current_exe().ok().as_deref().and_then(Path::parent) {
-        candidates.push(exe_dir.join("viewer"));
-        candidates.push(exe_dir.join("../../tools/viewer/dist"));
-    }
-    candidates.push(Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/viewer/dist"));
-    candidates.push(PathBuf::from("tools/viewer/dist"));
-    if let Some(found) = candidates.iter().find(|d| d.join("index.html").is_file()) {
-        return Ok(found.canonicalize().unwrap_or_else(|_| found.clone()));
-    }
-    let looked: Vec<String> = candidates.iter().map(|d| d.display().to_string()).collect();
-    Err(Error::input(
-        "--viewer-dir",
-        format!(
-            "the viewer page is not built (looked in {}): run `cd tools && npm ci && npm run build:viewer` in the repository, or give --viewer-dir",
-            looked.join(", ")
-        ),
-    ))
 }
 
 /// Serves the page and the file and prints the URL.
 pub fn run(a: &ViewArgs) -> Result<()> {
     let glb = a.file.clone().unwrap_or_else(|| PathBuf::from("out/facebake_head.glb"));
-    let dir = viewer_dir(a.viewer_dir.as_deref())?;
-    let site = Arc::new(Site::new(&dir, &glb)?);
+    let model = Model::open(&glb)?;
+    let site = match &a.viewer_dir {
+        Some(dir) => Site::from_dir(dir, model)?,
+        None => Site::embedded(model),
+    };
     let listener = TcpListener::bind(("127.0.0.1", a.port))
         .map_err(|e| Error::input("--port", format!("cannot listen on 127.0.0.1:{}: {e}", a.port)))?;
     let port = listener.local_addr().map_err(|e| Error::input("--port", e.to_string()))?.port();
     crate::say!("http://127.0.0.1:{port}/");
-    eprintln!("serving {} and the viewer in {} (Ctrl-C stops)", glb.display(), dir.display());
-    serve(listener, site);
+    let page =
+        a.viewer_dir.as_ref().map_or_else(|| "the viewer".to_string(), |d| format!("the viewer in {}", d.display()));
+    eprintln!("serving {} and {page} (Ctrl-C stops)", glb.display());
+    let limits = Limits { clients: usize::from(a.clients), timeout: Duration::from_secs(u64::from(a.timeout)) };
+    serve(listener, Arc::new(site), limits);
     Ok(())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A minimal GLB: the 12-byte header and `body`.
+    fn glb_bytes(body: &[u8]) -> Vec<u8> {
+        let len = (12 + body.len()) as u32;
+        [b"glTF".as_slice(), &2u32.to_le_bytes(), &len.to_le_bytes(), body].concat()
+    }
 
     fn fixture(name: &str) -> (PathBuf, PathBuf, PathBuf) {
         let root = std::env::temp_dir().join(format!("facebake-view-{}-{name}", std::process::id()));
@@ -213,7 +551,7 @@ mod tests {
         std::fs::write(page.join("three/build/three.module.js"), "export {};").unwrap();
         std::fs::write(root.join("secret.txt"), "secret").unwrap();
         let glb = root.join("head.glb");
-        std::fs::write(&glb, b"glTF model bytes").unwrap();
+        std::fs::write(&glb, glb_bytes(b"model bytes")).unwrap();
         #[cfg(unix)]
         std::os::unix::fs::symlink(root.join("secret.txt"), page.join("link.txt")).unwrap();
         (root, page, glb)
@@ -226,17 +564,22 @@ mod tests {
         s.read_to_end(&mut out).unwrap();
         let split = out.windows(4).position(|w| w == b"\r\n\r\n").expect("a response head");
         let head = String::from_utf8_lossy(&out[..split]).to_string();
-        (head.lines().next().unwrap_or("").to_string(), out[split + 4..].to_vec())
+        (head, out[split + 4..].to_vec())
+    }
+
+    fn start(site: Site) -> u16 {
+        let listener = TcpListener::bind(("127.0.0.1", 0)).unwrap();
+        let port = listener.local_addr().unwrap().port();
+        let limits = Limits { clients: 8, timeout: Duration::from_secs(5) };
+        std::thread::spawn(move || serve(listener, Arc::new(site), limits));
+        port
     }
 
     #[test]
     fn serves_only_the_page_and_the_model() {
         let (root, page, glb) = fixture("serve");
-        let site = Arc::new(Site::new(&page, &glb).unwrap());
-        let listener = TcpListener::bind(("127.0.0.1", 0)).unwrap();
-        let port = listener.local_addr().unwrap().port();
-        std::thread::spawn(move || serve(listener, site));
-        let req = |path: &str| get(port, &format!("GET {path} HTTP/1.1\r\nHost: x\r\n\r\n"));
+        let port = start(Site::from_dir(&page, Model::open(&glb).unwrap()).unwrap());
+        let req = |path: &str| get(port, &format!("GET {path} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\n\r\n"));
 
         for (path, file) in [
             ("/", page.join("index.html")),
@@ -244,11 +587,17 @@ mod tests {
             ("/?file=model.glb", page.join("index.html")),
             ("/three/build/three.module.js", page.join("three/build/three.module.js")),
             ("/model.glb", glb.clone()),
+            ("/model.glb?x=1", glb.clone()),
         ] {
-            let (status, body) = req(path);
-            assert_eq!(status, "HTTP/1.1 200 OK", "{path}");
+            let (head, body) = req(path);
+            assert!(head.starts_with("HTTP/1.1 200 OK\r\n"), "{path}: {head}");
             assert_eq!(body, std::fs::read(file).unwrap(), "{path}");
         }
+        let (head, _) = req("/model.glb");
+        assert!(
+            head.contains("\r\nContent-Disposition: inline; filename=\"head.glb\"; filename*=UTF-8''head.glb"),
+            "{head}"
+        );
         let secret = std::fs::read(root.join("secret.txt")).unwrap();
         for path in [
             "/../secret.txt",
@@ -263,25 +612,120 @@ mod tests {
             "/three",
             "",
         ] {
-            let (status, body) = req(path);
-            assert_eq!(status, "HTTP/1.1 404 Not Found", "{path}");
+            let (head, body) = req(path);
+            assert!(head.starts_with("HTTP/1.1 404 Not Found\r\n"), "{path}: {head}");
             assert_ne!(body, secret, "{path}");
         }
-        let (status, _) = get(port, "POST / HTTP/1.1\r\nContent-Length: 0\r\n\r\n");
-        assert_eq!(status, "HTTP/1.1 405 Method Not Allowed");
-        let (status, body) = get(port, "HEAD /model.glb HTTP/1.1\r\n\r\n");
-        assert_eq!((status.as_str(), body.len()), ("HTTP/1.1 200 OK", 0));
+        let (head, _) = get(port, &format!("POST / HTTP/1.1\r\nHost: localhost:{port}\r\nContent-Length: 0\r\n\r\n"));
+        assert!(head.starts_with("HTTP/1.1 405 Method Not Allowed\r\n"), "{head}");
+        let (head, body) = get(port, &format!("HEAD /model.glb HTTP/1.1\r\nHost: localhost:{port}\r\n\r\n"));
+        assert!(head.starts_with("HTTP/1.1 200 OK\r\n") && body.is_empty(), "{head}");
         let _ = std::fs::remove_dir_all(root);
     }
 
     #[test]
-    fn missing_page_or_model_is_an_input_error() {
+    fn embedded_pages_are_served_by_route() {
+        let (root, _, glb) = fixture("embedded");
+        let port = start(Site::embedded(Model::open(&glb).unwrap()));
+        for asset in PAGES {
+            let (head, body) = get(port, &format!("GET {} HTTP/1.1\r\nHost: localhost:{port}\r\n\r\n", asset.route));
+            assert!(head.starts_with("HTTP/1.1 200 OK\r\n"), "{}: {head}", asset.route);
+            assert!(head.contains(&format!("\r\nContent-Type: {}\r\n", asset.content_type)), "{head}");
+            assert_eq!(body, asset.bytes, "{}", asset.route);
+        }
+        let _ = std::fs::remove_dir_all(root);
+    }
+
+    /// Every file in the folders that PAGES serves from (assets/viewer, …) is a row,
+    /// once, with the bytes it has now (a rebuilt page needs a rebuilt binary), and
+    /// every route is distinct.
+    #[test]
+    fn pages_list_every_file_of_their_folders() {
+        let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
+        let mut folders: Vec<&str> = PAGES.iter().map(|a| a.file.split('/').next().unwrap()).collect();
+        folders.dedup();
+        let mut on_disk = Vec::new();
+        let mut stack: Vec<PathBuf> = folders.iter().map(|f| assets.join(f)).collect();
+        while let Some(dir) = stack.pop() {
+            for entry in std::fs::read_dir(&dir).unwrap() {
+                let path = entry.unwrap().path();
+                if path.is_dir() {
+                    stack.push(path);
+                } else {
+                    on_disk.push(path.strip_prefix(&assets).unwrap().to_string_lossy().replace('\\', "/"));
+                }
+            }
+        }
+        on_disk.sort();
+        let mut listed: Vec<String> = PAGES.iter().map(|a| a.file.to_string()).collect();
+        listed.sort();
+        assert_eq!(listed, on_disk);
+        for asset in PAGES {
+            assert_eq!(asset.bytes, std::fs::read(assets.join(asset.file)).unwrap(), "{}", asset.file);
+            assert_eq!(asset.content_type, content_type(Path::new(asset.file)), "{}", asset.file);
+        }
+        let mut routes: Vec<&str> = PAGES.iter().map(|a| a.route).collect();
+        routes.sort();
+        routes.dedup();
+        assert_eq!(routes.len(), PAGES.len());
+    }
+
+    #[test]
+    fn hosts_other_than_this_server_are_refused() {
+        for host in ["127.0.0.1:8123", "localhost:8123", "LocalHost:8123", " localhost ", "127.0.0.1"] {
+            assert!(host_allowed(host, 8123), "{host}");
+        }
+        for host in [
+            "evil.example:8123",
+            "127.0.0.1:8124",
+            "localhost:80",
+            "127.0.0.2:8123",
+            "localhost.evil:8123",
+            "",
+            ":8123",
+        ] {
+            assert!(!host_allowed(host, 8123), "{host}");
+        }
+    }
+
+    #[test]
+    fn missing_page_or_bad_model_is_an_input_error() {
         let (root, page, glb) = fixture("missing");
-        let no_page = Site::new(&root.join("nowhere"), &glb).err().expect("no page");
+        let model = || Model::open(&glb).unwrap();
+        let no_page = Site::from_dir(&root.join("nowhere"), model()).err().expect("no page");
         assert!(no_page.to_string().contains("npm run build:viewer"), "{no_page}");
         assert_eq!(no_page.exit_code(), 2);
-        let no_model = Site::new(&page, &root.join("none.glb")).err().expect("no model");
+        assert!(Site::from_dir(&page, model()).is_ok());
+        let no_model = Model::open(&root.join("none.glb")).err().expect("no model");
         assert!(no_model.to_string().contains("facebake bake"), "{no_model}");
+        let cases: [(&str, Vec<u8>, &str); 4] = [
+            ("short.glb", b"glTF".to_vec(), "shorter than its 12-byte header"),
+            ("magic.glb", [b"gltf".as_slice(), &glb_bytes(b"x")[4..]].concat(), "magic"),
+            (
+                "version.glb",
+                [&glb_bytes(b"x")[..4], &1u32.to_le_bytes(), &glb_bytes(b"x")[8..]].concat(),
+                "version is 1",
+            ),
+            (
+                "length.glb",
+                [glb_bytes(b"x"), b"tail".to_vec()].concat(),
+                "GLB header length is 13, the file has 17 bytes",
+            ),
+        ];
+        for (name, bytes, message) in cases {
+            std::fs::write(root.join(name), bytes).unwrap();
+            let e = Model::open(&root.join(name)).err().expect(name);
+            assert!(e.to_string().contains(message) && e.to_string().contains(name), "{e}");
+            assert_eq!(e.exit_code(), 2);
+        }
+        let folder = Model::open(&page).err().expect("a folder");
+        assert!(folder.to_string().contains("not a regular file"), "{folder}");
+        #[cfg(unix)]
+        {
+            std::os::unix::fs::symlink(&glb, root.join("link.glb")).unwrap();
+            let link = Model::open(&root.join("link.glb")).err().expect("a link");
+            assert!(link.to_string().contains("symbolic link"), "{link}");
+        }
         let _ = std::fs::remove_dir_all(root);
     }
 }

@@ -1,14 +1,16 @@
-// Builds the offline viewer into tools/viewer/dist/: the page, its script and
-// style, and the three.js modules it imports (copied from node_modules, following
-// their relative imports), resolved through an import map. No network at run time.
-//   node viewer/build.mjs            (from tools/, after `npm ci`)
+// Builds the offline viewer into assets/viewer/ (committed; `facebake view` embeds it,
+// src/cli/view.rs): the page, its script and style, and the three.js modules it imports
+// (copied from node_modules, following their relative imports, with three.js's
+// licence), resolved through an import map. No network at run time.
+//   node viewer/build.mjs [OUT_DIR]    (from tools/, after `npm ci`; default ../assets/viewer)
+// tools/test.sh builds into a temporary folder and compares it with assets/viewer.
 import { copyFileSync, mkdirSync, readFileSync, rmSync, writeFileSync } from "node:fs";
 import { dirname, join, relative, resolve } from "node:path";
 import { fileURLToPath } from "node:url";
 
 const here = dirname(fileURLToPath(import.meta.url));
 const three = resolve(here, "../node_modules/three");
-const dist = join(here, "dist");
+const dist = resolve(process.argv[2] || join(here, "../../assets/viewer"));
 const entries = ["build/three.module.js", "examples/jsm/loaders/GLTFLoader.js", "examples/jsm/controls/OrbitControls.js"];
 
 rmSync(dist, { recursive: true, force: true });
@@ -27,6 +29,7 @@ function copyModule(rel) {
   }
 }
 entries.forEach(copyModule);
+copyFileSync(join(three, "LICENSE"), join(dist, "three", "LICENSE"));
 const version = JSON.parse(readFileSync(join(three, "package.json"), "utf8")).version;
 const importMap = JSON.stringify({ imports: { three: "./three/build/three.module.js", "three/addons/": "./three/examples/jsm/" } });
 const html = readFileSync(join(here, "index.html"), "utf8")

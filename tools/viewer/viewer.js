@@ -63,7 +63,7 @@ const state = {
   heat: false,
   raking: false,
   dirty: true,
-  frame: { center: new THREE.Vector3(), size: 0.2 },
+  frame: { center: new THREE.Vector3(), size: 0.2, points: [] },
   root: null,
   frames: 0, // frames drawn
   redraw: true, // the view needs drawing (rendering is on demand)
@@ -75,6 +75,7 @@ const api = {
   ready: false,
   error: null,
   loadMs: null,
+  loads: 0, // files opened so far
   get targets() { return state.names.slice(); },
   get clips() { return state.clips.map((c) => c.name); },
   get groups() { return [...document.querySelectorAll("#groups details")].map((d) => ({ title: d.dataset.title, targets: [...d.querySelectorAll(".slider")].map((r) => r.dataset.name) })); },
@@ -137,6 +138,19 @@ const api = {
     }
     return [x0 - margin, y0 - margin, x1 + margin, y1 + margin];
   },
+  // The head's screen rectangle in canvas pixels (top-left origin), from its framing
+  // points, not clamped to the canvas; with the canvas size.
+  headRect() {
+    const w = canvas.width, h = canvas.height;
+    let x0 = Infinity, y0 = Infinity, x1 = -Infinity, y1 = -Infinity;
+    const p = new THREE.Vector3();
+    for (const q of state.frame.points) {
+      p.copy(q).project(camera);
+      const x = ((p.x + 1) / 2) * w, y = ((1 - p.y) / 2) * h;
+      x0 = Math.min(x0, x); x1 = Math.max(x1, x); y0 = Math.min(y0, y); y1 = Math.max(y1, y);
+    }
+    return { rect: [x0, y0, x1, y1], width: w, height: h };
+  },
   // The skin's screen rectangle in canvas pixels (top-left origin).
   faceRect() {
     const skin = state.meshes.find((m) => m.userData.group === "skin") || state.meshes[0];
@@ -167,7 +181,8 @@ function load(source, label) {
   const done = (gltf) => {
     try {
       setup(gltf, label);
-      api.loadMs = performance.now(); // since navigation start
+      if (!api.loads) api.loadMs = performance.now(); // since navigation start
+      api.loads++;
       api.ready = true;
     } catch (e) {
       fail(e);
@@ -179,11 +194,29 @@ function load(source, label) {
     showMessage(`${api.error} — drop a baked .glb on the page, or run \`facebake view FILE\`.`);
     api.ready = true;
   };
-  // The whole file first (one fetch read to its end), then the loader parses it.
+  // The whole file first (one fetch read to its end), then the loader parses it. The
+  // server names the file it serves in Content-Disposition (`facebake view FILE`).
   const bytes = typeof source === "string"
-    ? fetch(source).then((r) => { if (!r.ok) throw new Error(`${source}: HTTP ${r.status}`); return r.arrayBuffer(); })
+    ? fetch(source).then((r) => {
+      if (!r.ok) throw new Error(`${source}: HTTP ${r.status}`);
+      label = servedName(r.headers.get("Content-Disposition")) || label;
+      $("file").textContent = `loading ${label}…`;
+      return r.arrayBuffer();
+    })
     : Promise.resolve(source);
   bytes.then((b) => loader.parse(b, "", done, fail)).catch(fail);
+}
+
+// The file name in a Content-Disposition header: RFC 6266's filename*=UTF-8''…
+// (percent-encoded), else filename="…".
+function servedName(header) {
+  if (!header) return null;
+  const star = /filename\*\s*=\s*UTF-8''([^;]+)/i.exec(header);
+  if (star) {
+    try { return decodeURIComponent(star[1].trim()); } catch { /* fall through */ }
+  }
+  const plain = /filename\s*=\s*"([^"]*)"/i.exec(header);
+  return plain ? plain[1] : null;
 }
 
 function setup(gltf, label) {
@@ -591,28 +624,58 @@ $("heat").addEventListener("change", () => { state.heat = $("heat").checked; if 
 $("raking").addEventListener("change", () => { state.raking = $("raking").checked; placeLights(state.frame.center, state.frame.size, state.raking); state.redraw = true; });
 
 // ---------- camera ----------
+// Every camera preset frames the whole head: the skin's vertices at rest (at most
+// FRAME_POINTS of them, evenly strided) all fall inside the view with FRAME_MARGIN of
+// the frame's half-height (half-width) to spare on the tightest side.
+const FRAME_POINTS = 60000;
+const FRAME_MARGIN = 0.14;
 function frameFace() {
   const skin = state.meshes.find((m) => m.userData.group === "skin") || state.root;
   const box = new THREE.Box3().setFromObject(skin);
   const size = box.getSize(new THREE.Vector3());
-  // The face: the front of the head, a little above the middle.
-  state.frame.center.set((box.min.x + box.max.x) / 2, box.min.y + 0.5 * size.y, box.min.z + 0.6 * size.z);
+  box.getCenter(state.frame.center);
   state.frame.size = Math.max(size.x, size.y, size.z);
-  state.frame.height = size.y;
+  const meshes = [];
+  skin.traverse((o) => { if (o.isMesh) meshes.push(o); });
+  const total = meshes.reduce((n, m) => n + m.geometry.attributes.position.count, 0);
+  const stride = Math.max(1, Math.ceil(total / FRAME_POINTS));
+  const points = [];
+  for (const m of meshes) {
+    const pos = m.geometry.attributes.position;
+    for (let v = 0; v < pos.count; v += stride) points.push(new THREE.Vector3().fromBufferAttribute(pos, v).applyMatrix4(m.matrixWorld));
+  }
+  state.frame.points = points;
   camera.near = state.frame.size / 100;
   camera.far = state.frame.size * 50;
   camera.updateProjectionMatrix();
   placeLights(state.frame.center, state.frame.size, state.raking);
 }
 
+// The distance from the head's centre along `toCamera` (a unit vector) at which every
+// framing point fits the view with the margin: a point at lateral offsets (x, y) and
+// depth z towards the camera fits when |x| <= (d - z) tan(h/2) (1 - m), likewise y.
+function fitDistance(toCamera) {
+  const c = state.frame.center;
+  const right = new THREE.Vector3().crossVectors(camera.up, toCamera).normalize();
+  const up = new THREE.Vector3().crossVectors(toCamera, right);
+  const tanV = Math.tan(THREE.MathUtils.degToRad(camera.fov / 2)) * (1 - FRAME_MARGIN);
+  const tanH = tanV * Math.max(camera.aspect, 0.1);
+  const q = new THREE.Vector3();
+  let d = camera.near * 2;
+  for (const p of state.frame.points) {
+    q.subVectors(p, c);
+    const z = q.dot(toCamera);
+    d = Math.max(d, z + Math.abs(q.dot(right)) / tanH, z + Math.abs(q.dot(up)) / tanV);
+  }
+  return d;
+}
+
 const CAMERAS = { front: 0, "three-quarter": 35, profile: 90 };
 function setCamera(name) {
   const az = THREE.MathUtils.degToRad(CAMERAS[name] ?? 0);
-  // Fit the head's height (and its width at this aspect) with a little margin.
-  const tan = Math.tan(THREE.MathUtils.degToRad(camera.fov / 2));
-  const dist = Math.max((0.42 * state.frame.height) / tan, (0.42 * state.frame.size) / (tan * Math.max(camera.aspect, 0.1)));
+  const toCamera = new THREE.Vector3(Math.sin(az), 0.04, Math.cos(az)).normalize();
   const c = state.frame.center;
-  camera.position.set(c.x + dist * Math.sin(az), c.y + dist * 0.04, c.z + dist * Math.cos(az));
+  camera.position.copy(c).addScaledVector(toCamera, fitDistance(toCamera));
   controls.target.copy(c);
   controls.update();
   for (const b of document.querySelectorAll("[data-camera]")) b.classList.toggle("on", b.dataset.camera === name);

@@ -1,0 +1,274 @@
+//! `facebake view` as a user runs it: the binary, started in an empty folder (so
+//! the page can only come from inside it) on a free port of 127.0.0.1, under the
+//! clients a careless or hostile neighbour brings: 500 that never read, slowloris
+//! heads, a file swapped for a link after start, and pages from another host.
+//! Every loop is bounded and everything stays on 127.0.0.1.
+#![cfg(target_os = "linux")]
+
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::{SocketAddr, TcpStream};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+/// The server's peak memory may not pass this, whatever clients do.
+const MAX_RSS_KB: u64 = 200 * 1024;
+/// `--clients` of the load tests.
+const CLIENTS: usize = 64;
+/// `--timeout` of the load tests, seconds.
+const TIMEOUT: u64 = 2;
+
+struct Server {
+    child: Child,
+    port: u16,
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn folder(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("facebake-view-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("empty")).unwrap();
+    dir
+}
+
+/// A file with a valid GLB header, `len` bytes, filled with a pattern seeded by `seed`.
+fn glb(path: &Path, len: usize, seed: u8) -> Vec<u8> {
+    let mut bytes: Vec<u8> =
+        (0..len).map(|i| (i as u64 * 31 + u64::from(seed)).wrapping_mul(2654435761) as u8).collect();
+    bytes[..4].copy_from_slice(b"glTF");
+    bytes[4..8].copy_from_slice(&2u32.to_le_bytes());
+    bytes[8..12].copy_from_slice(&(len as u32).to_le_bytes());
+    std::fs::write(path, &bytes).unwrap();
+    bytes
+}
+
+fn view(dir: &Path, file: &Path, extra: &[&str]) -> std::process::Command {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_facebake"));
+    cmd.arg("view").arg(file).args(["--port", "0"]).args(extra).current_dir(dir.join("empty"));
+    cmd
+}
+
+fn start(dir: &Path, file: &Path) -> Server {
+    let timeout = TIMEOUT.to_string();
+    let clients = CLIENTS.to_string();
+    let mut child = view(dir, file, &["--timeout", &timeout, "--clients", &clients])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap()).read_line(&mut line).unwrap();
+    let port =
+        line.trim().strip_prefix("http://127.0.0.1:").and_then(|p| p.strip_suffix('/')).and_then(|p| p.parse().ok());
+    let Some(port) = port else {
+        let _ = child.kill();
+        panic!("facebake view printed {line:?}, not its URL");
+    };
+    Server { child, port }
+}
+
+impl Server {
+    fn addr(&self) -> SocketAddr {
+        SocketAddr::from(([127, 0, 0, 1], self.port))
+    }
+
+    fn connect(&self) -> TcpStream {
+        let s = TcpStream::connect_timeout(&self.addr(), Duration::from_secs(10)).unwrap();
+        s.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
+        s.set_write_timeout(Some(Duration::from_secs(30))).unwrap();
+        s
+    }
+
+    /// A whole response to `request`: its head and its body.
+    fn exchange(&self, request: &str) -> (String, Vec<u8>) {
+        let mut s = self.connect();
+        s.write_all(request.as_bytes()).unwrap();
+        let mut out = Vec::new();
+        s.read_to_end(&mut out).unwrap();
+        let split = out.windows(4).position(|w| w == b"\r\n\r\n").expect("a response head");
+        (String::from_utf8_lossy(&out[..split]).into_owned(), out[split + 4..].to_vec())
+    }
+
+    fn get(&self, path: &str) -> (String, Vec<u8>) {
+        self.exchange(&format!("GET {path} HTTP/1.1\r\nHost: 127.0.0.1:{}\r\n\r\n", self.port))
+    }
+
+    /// GET, asked again (at most 40 times, 250 ms apart) while the server says it is busy.
+    fn get_when_free(&self, path: &str) -> (String, Vec<u8>) {
+        for _ in 0..40 {
+            let (head, body) = self.get(path);
+            if !head.starts_with("HTTP/1.1 503 ") {
+                return (head, body);
+            }
+            std::thread::sleep(Duration::from_millis(250));
+        }
+        panic!("{path}: still busy after 10 s");
+    }
+
+    /// A field of /proc/PID/status, as its number (kB for memory).
+    fn status(&self, field: &str) -> u64 {
+        let text = std::fs::read_to_string(format!("/proc/{}/status", self.child.id())).unwrap();
+        let line = text.lines().find(|l| l.starts_with(&format!("{field}:"))).unwrap_or_else(|| panic!("no {field}"));
+        line.split_whitespace().nth(1).unwrap().parse().unwrap()
+    }
+}
+
+fn is_200(head: &str) -> bool {
+    head.starts_with("HTTP/1.1 200 OK\r\n")
+}
+
+#[test]
+fn five_hundred_clients_that_never_read_leave_memory_bounded() {
+    let dir = folder("idle");
+    let model = glb(&dir.join("head.glb"), 32 << 20, 1);
+    let server = start(&dir, &dir.join("head.glb"));
+    let rss_before = server.status("VmRSS");
+    let request = format!("GET /model.glb HTTP/1.1\r\nHost: 127.0.0.1:{}\r\n\r\n", server.port);
+    let idle: Vec<TcpStream> = (0..500)
+        .map(|_| {
+            let mut s = server.connect();
+            s.write_all(request.as_bytes()).unwrap();
+            s
+        })
+        .collect();
+    // The server fills the sockets it serves, then waits on them: watch it for 3 s.
+    let (mut peak, mut threads) = (0, 0);
+    for _ in 0..12 {
+        std::thread::sleep(Duration::from_millis(250));
+        peak = peak.max(server.status("VmHWM"));
+        threads = threads.max(server.status("Threads"));
+    }
+    eprintln!(
+        "500 idle clients of a 32 MiB file: VmRSS {rss_before} kB at start, VmHWM {peak} kB, at most {threads} threads"
+    );
+    assert!(peak <= MAX_RSS_KB, "peak RSS {peak} kB > {MAX_RSS_KB} kB");
+    assert!(threads <= CLIENTS as u64 + 2, "{threads} threads for at most {CLIENTS} connections");
+    // A reader is served in full once the idle clients go (or are timed out).
+    drop(idle);
+    let (head, body) = server.get_when_free("/model.glb");
+    assert!(is_200(&head), "{head}");
+    assert!(body == model, "the model came back changed ({} of {} bytes)", body.len(), model.len());
+    assert!(server.status("VmHWM") <= MAX_RSS_KB);
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn slowloris_heads_are_cut_off_and_the_server_recovers() {
+    let dir = folder("slow");
+    glb(&dir.join("head.glb"), 1 << 20, 2);
+    let server = start(&dir, &dir.join("head.glb"));
+    // 100 clients (more than --clients) each sending a header line that never ends,
+    // a byte every 250 ms, for at most 5 times the timeout.
+    let mut slow: Vec<Option<TcpStream>> = (0..100)
+        .map(|_| {
+            let mut s = server.connect();
+            write!(s, "GET / HTTP/1.1\r\nHost: 127.0.0.1:{}\r\nX-Slow: ", server.port).unwrap();
+            s.set_nonblocking(true).unwrap();
+            Some(s)
+        })
+        .collect();
+    let mut threads = 0;
+    let mut answers = Vec::new();
+    for _ in 0..(TIMEOUT * 20) {
+        for entry in slow.iter_mut() {
+            let Some(s) = entry else { continue };
+            let mut buf = [0u8; 256];
+            let closed = match s.read(&mut buf) {
+                Ok(0) => true,
+                Ok(n) => {
+                    answers.push(String::from_utf8_lossy(&buf[..n]).lines().next().unwrap_or("").to_string());
+                    false
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => s.write(b"a").is_err(),
+                Err(_) => true,
+            };
+            if closed {
+                *entry = None;
+            }
+        }
+        threads = threads.max(server.status("Threads"));
+        if slow.iter().all(Option::is_none) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(250));
+    }
+    let open = slow.iter().filter(|s| s.is_some()).count();
+    assert_eq!(open, 0, "{open} slowloris connections still open after {} s", TIMEOUT * 5);
+    assert!(threads <= CLIENTS as u64 + 2, "{threads} threads for at most {CLIENTS} connections");
+    let timed_out = answers.iter().filter(|a| a.starts_with("HTTP/1.1 408 ")).count();
+    let busy = answers.iter().filter(|a| a.starts_with("HTTP/1.1 503 ")).count();
+    eprintln!("slowloris: {timed_out} told 408, {busy} told 503, all closed; at most {threads} threads");
+    assert!(
+        timed_out > 0 && answers.iter().all(|a| a.starts_with("HTTP/1.1 408 ") || a.starts_with("HTTP/1.1 503 ")),
+        "{answers:?}"
+    );
+    let (head, body) = server.get_when_free("/");
+    assert!(is_200(&head) && body.starts_with(b"<!doctype html>"), "{head}");
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn a_file_swapped_for_a_link_after_start_is_not_served() {
+    let dir = folder("swap");
+    let model = glb(&dir.join("head.glb"), 300_000, 3);
+    let secret = glb(&dir.join("secret.glb"), 300_000, 4);
+    let server = start(&dir, &dir.join("head.glb"));
+    assert!(server.get("/model.glb").1 == model);
+    // A link to another file renamed over the served name, then a regular file.
+    std::os::unix::fs::symlink(dir.join("secret.glb"), dir.join("link.glb")).unwrap();
+    std::fs::rename(dir.join("link.glb"), dir.join("head.glb")).unwrap();
+    let (head, body) = server.get("/model.glb");
+    assert!(is_200(&head) && body == model && body != secret, "after the link swap: {head}");
+    std::fs::copy(dir.join("secret.glb"), dir.join("copy.glb")).unwrap();
+    std::fs::rename(dir.join("copy.glb"), dir.join("head.glb")).unwrap();
+    assert!(server.get("/model.glb").1 == model, "after a file swap");
+    drop(server);
+
+    // Given a link, a folder or a FIFO at start: refused with exit 2 (a FIFO without waiting for a writer).
+    std::os::unix::fs::symlink(dir.join("secret.glb"), dir.join("link.glb")).unwrap();
+    let fifo = std::ffi::CString::new(dir.join("pipe.glb").to_str().unwrap()).unwrap();
+    assert_eq!(unsafe { libc::mkfifo(fifo.as_ptr(), 0o600) }, 0);
+    for (name, message) in
+        [("link.glb", "symbolic link"), ("empty", "not a regular file"), ("pipe.glb", "not a regular file")]
+    {
+        let out = view(&dir, &dir.join(name), &[]).output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {stderr}");
+        assert!(stderr.contains(name) && stderr.contains(message), "{name}: {stderr}");
+    }
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn only_this_servers_host_is_answered_and_the_page_is_in_the_binary() {
+    let dir = folder("host");
+    let model = glb(&dir.join("my head é.glb"), 50_000, 5);
+    let server = start(&dir, &dir.join("my head é.glb"));
+    let port = server.port;
+    for host in [format!("127.0.0.1:{port}"), format!("localhost:{port}"), format!("LOCALHOST:{port}")] {
+        let (head, body) = server.exchange(&format!("GET /model.glb HTTP/1.1\r\nHost: {host}\r\n\r\n"));
+        assert!(is_200(&head) && body == model, "{host}: {head}");
+        assert!(head.contains("\r\nContent-Disposition: inline; filename=\"my_head__.glb\"; filename*=UTF-8''my%20head%20%C3%A9.glb\r\n"), "{head}");
+    }
+    for request in [
+        format!("GET /model.glb HTTP/1.1\r\nHost: evil.example:{port}\r\n\r\n"),
+        format!("GET /model.glb HTTP/1.1\r\nHost: 127.0.0.1:{}\r\n\r\n", port.wrapping_add(1)),
+        format!("GET /model.glb HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nHost: evil.example\r\n\r\n"),
+        "GET /model.glb HTTP/1.0\r\n\r\n".to_string(),
+        format!("GET / HTTP/1.1\r\nHost: evil.example:{port}\r\n\r\n"),
+    ] {
+        let (head, body) = server.exchange(&request);
+        assert!(head.starts_with("HTTP/1.1 403 Forbidden\r\n"), "{request:?}: {head}");
+        assert!(body.len() < 200 && !body.starts_with(b"glTF"), "{request:?}");
+    }
+    let page = std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/viewer/index.html")).unwrap();
+    let (head, body) = server.get("/");
+    assert!(is_200(&head) && body == page, "{head}");
+    let _ = std::fs::remove_dir_all(dir);
+}
