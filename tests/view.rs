@@ -133,7 +133,8 @@ fn five_hundred_clients_that_never_read_leave_memory_bounded() {
     let idle: Vec<TcpStream> = (0..500)
         .map(|_| {
             let mut s = server.connect();
-            s.write_all(request.as_bytes()).unwrap();
+            // One past --clients may be answered 503 and closed before this write.
+            let _ = s.write_all(request.as_bytes());
             s
         })
         .collect();
@@ -164,11 +165,13 @@ fn slowloris_heads_are_cut_off_and_the_server_recovers() {
     glb(&dir.join("head.glb"), 1 << 20, 2);
     let server = start(&dir, &dir.join("head.glb"));
     // 100 clients (more than --clients) each sending a header line that never ends,
-    // a byte every 250 ms, for at most 5 times the timeout.
+    // a byte every 250 ms (also after an answer), for at most 5 times the timeout: a
+    // connection counts as closed when the server no longer takes its bytes.
     let mut slow: Vec<Option<TcpStream>> = (0..100)
         .map(|_| {
+            // A connection past --clients may be answered 503 and closed before this write.
             let mut s = server.connect();
-            write!(s, "GET / HTTP/1.1\r\nHost: 127.0.0.1:{}\r\nX-Slow: ", server.port).unwrap();
+            write!(s, "GET / HTTP/1.1\r\nHost: 127.0.0.1:{}\r\nX-Slow: ", server.port).ok()?;
             s.set_nonblocking(true).unwrap();
             Some(s)
         })
@@ -180,11 +183,11 @@ fn slowloris_heads_are_cut_off_and_the_server_recovers() {
             let Some(s) = entry else { continue };
             let mut buf = [0u8; 256];
             let closed = match s.read(&mut buf) {
-                Ok(0) => true,
-                Ok(n) => {
+                Ok(n) if n > 0 => {
                     answers.push(String::from_utf8_lossy(&buf[..n]).lines().next().unwrap_or("").to_string());
                     false
                 }
+                Ok(_) => s.write(b"a").is_err(),
                 Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => s.write(b"a").is_err(),
                 Err(_) => true,
             };

@@ -47,8 +47,9 @@ const MAX_HEAD: usize = 8192;
 pub const CHUNK: usize = 64 * 1024;
 /// Stack of a connection's thread (it holds the request head; buffers are on the heap).
 const THREAD_STACK: usize = 256 * 1024;
-/// Most bytes read from a client after its response, before closing.
+/// Most bytes read from a client after its response, before closing, and for how long.
 const MAX_DRAIN: u64 = 1 << 20;
+const DRAIN_TIME: Duration = Duration::from_secs(1);
 
 const HTML: &str = "text/html; charset=utf-8";
 const JS: &str = "text/javascript; charset=utf-8";
@@ -461,11 +462,26 @@ fn answer(stream: &mut TcpStream, site: &Site, port: u16, timeout: Duration) -> 
 }
 
 /// One connection: the answer, then a graceful close (write side first, then what
-/// the client still sends is read, within the timeout) so no reset cuts it short.
+/// the client still sends is read, at most [`MAX_DRAIN`] bytes within [`DRAIN_TIME`]
+/// or the timeout, the shorter) so no reset cuts the answer short.
 fn connection(mut stream: TcpStream, site: &Site, port: u16, timeout: Duration) {
-    if answer(&mut stream, site, port, timeout).is_ok() && stream.shutdown(Shutdown::Write).is_ok() {
-        let _ = stream.set_read_timeout(Some(timeout));
-        let _ = std::io::copy(&mut (&stream).take(MAX_DRAIN), &mut std::io::sink());
+    if answer(&mut stream, site, port, timeout).is_err() || stream.shutdown(Shutdown::Write).is_err() {
+        return;
+    }
+    let deadline = Instant::now() + timeout.min(DRAIN_TIME);
+    let mut buf = [0u8; 4096];
+    let mut drained = 0u64;
+    while drained < MAX_DRAIN {
+        let left = deadline.saturating_duration_since(Instant::now());
+        if left.is_zero() || stream.set_read_timeout(Some(left)).is_err() {
+            return;
+        }
+        match stream.read(&mut buf) {
+            Ok(0) => return,
+            Ok(n) => drained += n as u64,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(_) => return,
+        }
     }
 }
 
