@@ -1,4 +1,4 @@
-//! `facebake inspect`: a quality report for a rig on a mesh (issue 7, part 1).
+//! `facebake inspect`: a quality report for a rig on a mesh.
 //!
 //! Every shape a user can get — the targets `bake` writes, the basic expressions,
 //! the Table 2 emotions, the worst sample of every clip — is measured on the skin
@@ -7,7 +7,7 @@
 //! corners; [`mouth`]: lips crossing, teeth in front of the lips) and, where an AU
 //! has a sculpted counterpart, compared with MakeHuman's units ([`sculpt`]). The
 //! sculpted units are measured the same way as the reference, and [`Gate`]s turn
-//! the figures into pass/fail. README.md, "Quality report: facebake inspect",
+//! the figures into pass/fail. docs/INSPECT.md,
 //! documents every figure and gate.
 
 pub mod eyes;
