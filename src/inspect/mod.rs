@@ -7,7 +7,7 @@
 //! corners; [`mouth`]: lips crossing, teeth in front of the lips) and, where an AU
 //! has a sculpted counterpart, compared with MakeHuman's units ([`sculpt`]). The
 //! sculpted units are measured the same way as the reference, and [`Gate`]s turn
-//! the figures into pass/fail. docs/INSPECT.md,
+//! the figures into pass/fail. docs/INSPECT.md
 //! documents every figure and gate.
 
 pub mod eyes;
