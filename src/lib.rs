@@ -52,6 +52,7 @@ macro_rules! say {
 
 pub mod bake;
 pub mod cli;
+pub mod decide;
 pub mod error;
 pub mod input;
 pub mod inspect;

@@ -218,9 +218,11 @@ impl<'a> ClipBuilder<'a> {
         Ok(())
     }
 
-    /// The Table 4 time of `expression` (as chosen).
-    pub fn appearance(&self, expression: &str) -> Result<f64> {
-        let a = self.facs.expression(expression)?.appearance_s;
+    /// The Table 4 time of `expression` (as chosen), or with `back` its time back to
+    /// neutral (the tables' `disappearance_s`; without one, the appearance time).
+    pub fn appearance(&self, expression: &str, back: bool) -> Result<f64> {
+        let e = self.facs.expression(expression)?;
+        let a = if back { e.disappearance_s.unwrap_or(e.appearance_s) } else { e.appearance_s };
         Ok(match self.time {
             TimeChoice::Shortest => a.shortest,
             TimeChoice::Representative => a.representative,
@@ -230,8 +232,8 @@ impl<'a> ClipBuilder<'a> {
 
     /// From `start`, moves each region to the given expression (`None` = neutral) at
     /// `intensity`. A region takes `duration` when given, else the Table 4 time of
-    /// the expression it goes to, or, going to neutral, of the one it leaves
-    /// (reconstruction: offset time = onset time). Returns when the last region
+    /// the expression it goes to, or, going to neutral, the way-back time of the one
+    /// it leaves (reconstruction without one: offset time = onset time). Returns when the last region
     /// arrives.
     pub fn go_to(
         &mut self,
@@ -248,7 +250,8 @@ impl<'a> ClipBuilder<'a> {
                 continue;
             }
             let pace = match (&next.expression, &self.regions[r].expression) {
-                (Some(e), _) | (None, Some(e)) => self.appearance(e)?,
+                (Some(e), _) => self.appearance(e, false)?,
+                (None, Some(e)) => self.appearance(e, true)?,
                 (None, None) => unreachable!("skipped above"),
             };
             let d = duration.unwrap_or(pace);

@@ -1,6 +1,7 @@
 //! The `facebake` command line: parses flags into checked inputs, then runs a stage.
 
 pub mod bake;
+pub mod decide;
 pub mod eval;
 pub mod inspect;
 pub mod list;
@@ -10,6 +11,7 @@ pub mod pose;
 pub mod render;
 pub mod rig;
 pub mod selection;
+pub mod solve;
 pub mod validate;
 pub mod vdm;
 pub mod view;
@@ -54,6 +56,10 @@ enum Command {
     View(view::ViewArgs),
     /// Quality report of every shape (inversions, creases, eyes, mouth, sculpt comparison) with gates.
     Inspect(inspect::InspectArgs),
+    /// Decide Tables 3 and 4 from the paper's two experiments' results, as a FACS file.
+    Decide(decide::DecideArgs),
+    /// The muscle rates and jaw angle that best match a target shape.
+    Solve(solve::SolveArgs),
     /// Merge the shard summaries of a `bake --manifest --shard K/N` run into one run summary.
     MergeReports(merge_reports::MergeReportsArgs),
 }
@@ -70,6 +76,8 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Vdm(a) => vdm::run(&a),
         Command::View(a) => view::run(&a),
         Command::Inspect(a) => inspect::run(&a),
+        Command::Decide(a) => decide::run(&a),
+        Command::Solve(a) => solve::run(&a),
         Command::MergeReports(a) => merge_reports::run(&a),
     }
 }

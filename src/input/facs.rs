@@ -125,6 +125,11 @@ pub struct Expression {
     pub rates: BTreeMap<String, f64>,
     /// Table 4.
     pub appearance_s: Appearance,
+    /// Times of the way back, expression → neutral (Table 4 has none; `facebake
+    /// decide` fills them from experiment 2). Absent: the way back takes the
+    /// appearance time (a reconstruction, docs/MODEL.md).
+    #[serde(default)]
+    pub disappearance_s: Option<Appearance>,
 }
 
 /// One row of Table 2.
@@ -187,6 +192,10 @@ pub struct Facs {
     /// Table 2.
     #[serde(rename = "emotion")]
     pub emotions: Vec<Emotion>,
+    /// How the tables were decided, when `facebake decide` wrote them (subjects,
+    /// date, rules, protocol); a record for people, not read by any command.
+    #[serde(default)]
+    pub provenance: Option<toml::Table>,
 }
 
 impl Facs {
@@ -226,20 +235,24 @@ impl Facs {
                 }
                 rate_in_range(kind, *rate).map_err(|m| format!("expression `{}`: {m}", e.id))?;
             }
-            let a = e.appearance_s;
-            for (field, t) in [("shortest", a.shortest), ("representative", a.representative), ("longest", a.longest)] {
-                if !(t.is_finite() && t > 0.0 && t <= MAX_SECONDS) {
+            let times = [("appearance_s", Some(e.appearance_s)), ("disappearance_s", e.disappearance_s)];
+            for (name, a) in times.into_iter().filter_map(|(n, a)| Some((n, a?))) {
+                for (field, t) in
+                    [("shortest", a.shortest), ("representative", a.representative), ("longest", a.longest)]
+                {
+                    if !(t.is_finite() && t > 0.0 && t <= MAX_SECONDS) {
+                        return Err(format!(
+                            "expression `{}`: {name}.{field} = {t}: expected a number above 0 and at most {MAX_SECONDS}",
+                            e.id
+                        ));
+                    }
+                }
+                if !(a.shortest <= a.representative && a.representative <= a.longest) {
                     return Err(format!(
-                        "expression `{}`: appearance_s.{field} = {t}: expected a number above 0 and at most {MAX_SECONDS}",
+                        "expression `{}`: {name} times must satisfy 0 < shortest <= representative <= longest",
                         e.id
                     ));
                 }
-            }
-            if !(a.shortest <= a.representative && a.representative <= a.longest) {
-                return Err(format!(
-                    "expression `{}`: appearance times must satisfy 0 < shortest <= representative <= longest",
-                    e.id
-                ));
             }
         }
         for em in &self.emotions {

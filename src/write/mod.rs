@@ -3,6 +3,7 @@
 
 pub mod atomic;
 pub mod exr;
+pub mod facs;
 pub mod gltf;
 pub mod obj;
 pub mod palette;

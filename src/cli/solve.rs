@@ -1,0 +1,335 @@
+//! `facebake solve`: the muscle rates and jaw angle whose displacement best matches
+//! a target shape (decide::solve), with the residual per face region and a recipe
+//! that `bake` takes.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use glam::DVec3;
+use serde::Serialize;
+
+use crate::decide::solve::{self, Problem, Solution};
+use crate::error::{Error, Result};
+use crate::input::{Inputs, Loaded};
+use crate::model::FaceModel;
+
+#[derive(Args, Debug)]
+#[command(
+    after_help = "Examples:\n  facebake solve happiness.obj                     rates of a shape of the same mesh\n  facebake solve out/facebake_head.glb --shape EXPR_anger\n  facebake solve faceunits:mouthSmileLeft --muscles zygomaticus_major,risorius --recipe smile.set.toml\n  facebake solve makehuman:eye-left-closure --muscles AU45\n\nThe method and its bounds: docs/DECIDE.md."
+)]
+pub struct SolveArgs {
+    #[command(flatten)]
+    pub inputs: Inputs,
+    /// The target: an OBJ of the same mesh (posed), a baked .glb/.gltf (with --shape),
+    /// `makehuman:NAME` (a sculpted expression unit) or `faceunits:NAME` (a Face Units
+    /// ARKit shape); the last two on the built-in head's vertices.
+    #[arg(value_name = "TARGET")]
+    pub target: String,
+    /// The morph target of a .glb/.gltf to solve for.
+    #[arg(long, value_name = "NAME")]
+    pub shape: Option<String>,
+    /// Metres per unit of an OBJ target (default: whichever of the mesh's unit and
+    /// metres puts it nearer the rest mesh).
+    #[arg(long, value_name = "M")]
+    pub target_unit: Option<f64>,
+    /// Solve only for these: muscle instances (`zygomaticus_major_L`), kinds (both
+    /// sides) or Action Units (`AU12`: the muscles of its recipe); comma-separated.
+    /// Default: every muscle of the rig.
+    #[arg(long, value_delimiter = ',', value_name = "LIST")]
+    pub muscles: Vec<String>,
+    /// The jaw angle's largest value, degrees (default: the largest any table gives).
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
+    pub max_jaw: Option<f64>,
+    /// Keep the jaw at rest.
+    #[arg(long)]
+    pub no_jaw: bool,
+    /// Write the rates as a face set (`facebake-set-1`, one shape) that `bake --sets` takes.
+    #[arg(long, value_name = "TOML")]
+    pub recipe: Option<PathBuf>,
+    /// The shape's name in the recipe (default: from the target).
+    #[arg(long, value_name = "NAME")]
+    pub name: Option<String>,
+    /// Also write the rates and residuals as JSON.
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
+}
+
+/// What `solve` reports.
+#[derive(Debug, Serialize)]
+pub struct Report {
+    /// The target as given.
+    pub target: String,
+    /// Muscle instance → rate (only those solved for).
+    pub rates: BTreeMap<String, f64>,
+    /// The jaw angle, degrees.
+    pub jaw_deg: f64,
+    /// Muscles left out because they move the skin as a mix of earlier ones.
+    pub dependent: Vec<String>,
+    /// RMS of the target's displacement over the vertices it moves, mm.
+    pub target_rms_mm: f64,
+    /// Per face region (and `all`): residual RMS and largest, mm, over its vertices.
+    pub residual: BTreeMap<String, Residual>,
+    /// Cosine of the solved shape with the target over every vertex.
+    pub cosine: f64,
+}
+
+/// One region's residual.
+#[derive(Debug, Serialize, Clone, Copy)]
+pub struct Residual {
+    /// Vertices in the region that the target or the solution moves.
+    pub vertices: usize,
+    /// RMS of the residual, mm.
+    pub rms_mm: f64,
+    /// Largest residual, mm.
+    pub max_mm: f64,
+}
+
+/// Solves and reports.
+pub fn run(a: &SolveArgs) -> Result<()> {
+    let l = a.inputs.load()?;
+    let target = read_target(a, &l)?;
+    let muscles = chosen_muscles(&l, &a.muscles)?;
+    let ranges = crate::bake::targets::rate_ranges(&l.facs, &l.model);
+    let bounds: Vec<(f64, f64)> = muscles
+        .iter()
+        .map(|&i| {
+            let (k_max, k_min) = ranges.get(&l.model.muscles[i].kind).copied().unwrap_or((1.0, 0.0));
+            (k_min, k_max)
+        })
+        .collect();
+    let names: Vec<&str> = muscles.iter().map(|&i| l.model.muscles[i].name.as_str()).collect();
+    let fields = l.model.unit_fields();
+    let keep = solve::independent(&muscles.iter().map(|&i| &fields[i]).collect::<Vec<_>>(), l.model.rest.len());
+    let dependent: Vec<String> =
+        (0..muscles.len()).filter(|i| !keep.contains(i)).map(|i| names[i].to_string()).collect();
+    let jaw_max = match a.max_jaw {
+        Some(d) => crate::input::limits::number("command line", "--max-jaw", d, 0.0..=crate::model::Pose::MAX_JAW_DEG)?,
+        None => ranges.get("jaw").map_or(0.0, |r| r.0),
+    };
+    let problem = Problem {
+        muscles: keep.iter().map(|&i| muscles[i]).collect(),
+        bounds: keep.iter().map(|&i| bounds[i]).collect(),
+        jaw: (!a.no_jaw && l.model.jaw.is_some()).then_some((0.0, jaw_max)),
+    };
+    let solution = solve::solve(&l.model, &target, &problem)?;
+    let report = report(a, &l, &target, &problem, &solution, dependent);
+    print(&report);
+    if let Some(p) = &a.recipe {
+        let name = a.name.clone().unwrap_or_else(|| default_name(a));
+        crate::write::atomic::write_bytes(p, recipe_toml(&name, &report).as_bytes())?;
+        crate::say!("wrote {} (bake --sets {})", p.display(), p.display());
+    }
+    if let Some(p) = &a.json {
+        crate::write::atomic::write_bytes(p, serde_json::to_string_pretty(&report).expect("serialises").as_bytes())?;
+    }
+    Ok(())
+}
+
+fn default_name(a: &SolveArgs) -> String {
+    a.shape.clone().unwrap_or_else(|| {
+        let t = a.target.rsplit(':').next().unwrap_or(&a.target);
+        Path::new(t).file_stem().map_or(t.to_string(), |s| s.to_string_lossy().to_string())
+    })
+}
+
+/// The muscles `--muscles` names (all when empty), in rig order.
+fn chosen_muscles(l: &Loaded, spec: &[String]) -> Result<Vec<usize>> {
+    let m = &l.model;
+    if spec.is_empty() {
+        return Ok((0..m.muscles.len()).collect());
+    }
+    let mut kinds: Vec<String> = Vec::new();
+    let mut instances: Vec<usize> = Vec::new();
+    for s in spec {
+        let s = s.trim();
+        if let Some(i) = m.muscle_index(s) {
+            instances.push(i);
+        } else if m.muscles.iter().any(|x| x.kind == s) {
+            kinds.push(s.to_string());
+        } else if let Some(n) = s.strip_prefix("AU").and_then(|n| n.parse::<u32>().ok()) {
+            let au = l.facs.action_unit(n)?;
+            kinds.extend(m.action_unit_rates(au).into_keys().filter(|k| k != "jaw"));
+        } else {
+            let known: Vec<&str> = m.muscles.iter().map(|x| x.name.as_str()).collect();
+            return Err(Error::input(
+                "command line",
+                format!("--muscles: `{s}` is no muscle, kind or AU of the rig; it has {}", known.join(", ")),
+            ));
+        }
+    }
+    Ok((0..m.muscles.len()).filter(|&i| instances.contains(&i) || kinds.contains(&m.muscles[i].kind)).collect())
+}
+
+/// The target as a displacement per mesh vertex, mesh units.
+fn read_target(a: &SolveArgs, l: &Loaded) -> Result<Vec<DVec3>> {
+    let mesh = &l.mesh;
+    let n = mesh.positions.len();
+    if let Some((pack, name)) = a.target.split_once(':').filter(|(p, _)| matches!(*p, "makehuman" | "faceunits")) {
+        let pairs = crate::inspect::sculpt::PairsFile::builtin();
+        let units = crate::inspect::sculpt::units_on(mesh, &pairs).ok_or_else(|| {
+            Error::input("command line", format!("{pack}:{name}: the sculpted packs are on the built-in head only"))
+        })?;
+        let units = if pack == "faceunits" { crate::inspect::sculpt::face_units_on(mesh, &pairs) } else { units };
+        let names: Vec<&str> = units.iter().map(|u| u.name.as_str()).collect();
+        return units.iter().find(|u| u.name == name).map(|u| u.displacement.clone()).ok_or_else(|| {
+            Error::input("command line", format!("{pack}:{name}: no such shape; the pack has {}", names.join(", ")))
+        });
+    }
+    let path = Path::new(&a.target);
+    let origin = path.display().to_string();
+    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    if matches!(ext.as_deref(), Some("glb" | "gltf")) {
+        let shape = a.shape.as_deref().ok_or_else(|| {
+            Error::input("command line", format!("{origin}: name the morph target to solve for with --shape"))
+        })?;
+        let imported = crate::validate::read::read(path)?;
+        let k = imported.target_names.iter().position(|t| t == shape).ok_or_else(|| {
+            Error::input(&origin, format!("no morph target `{shape}`; it has {}", imported.target_names.join(", ")))
+        })?;
+        let mut out = Vec::with_capacity(n);
+        let mut base = Vec::with_capacity(n);
+        for p in &imported.primitives {
+            let (dp, _) = p.targets.get(k).map(|t| t.dense(p.base.len())).unwrap_or_default();
+            out.extend(dp.iter().map(|d| DVec3::from_array(d.map(f64::from)) / mesh.unit_m));
+            base.extend(p.base.iter().map(|b| DVec3::from_array(b.map(f64::from))));
+        }
+        same_vertices(&origin, &base, mesh, 1.0)?;
+        return Ok(out);
+    }
+    let raw = crate::input::load_mesh(path, 1.0)?;
+    if raw.positions.len() != n {
+        return Err(Error::input(
+            &origin,
+            format!("{} vertices, the mesh has {n}: the target must be a posed copy of the mesh", raw.positions.len()),
+        ));
+    }
+    let unit = match a.target_unit {
+        Some(u) => crate::input::limits::number("command line", "--target-unit", u, crate::input::limits::UNIT_M)?,
+        None => {
+            let spread = |u: f64| -> f64 {
+                raw.positions
+                    .iter()
+                    .zip(&mesh.positions)
+                    .map(|(p, q)| (*p * u - *q * mesh.unit_m).length_squared())
+                    .sum()
+            };
+            if spread(1.0) < spread(mesh.unit_m) {
+                1.0
+            } else {
+                mesh.unit_m
+            }
+        }
+    };
+    Ok(raw.positions.iter().zip(&mesh.positions).map(|(p, q)| *p * (unit / mesh.unit_m) - *q).collect())
+}
+
+/// Checks that `base` (metres × `scale`) is the mesh's rest, vertex for vertex.
+fn same_vertices(origin: &str, base: &[DVec3], mesh: &crate::input::mesh::Mesh, scale: f64) -> Result<()> {
+    let tolerance = 1e-5 * mesh.head_height() * mesh.unit_m;
+    let same = base.len() == mesh.positions.len()
+        && base.iter().zip(&mesh.positions).all(|(b, q)| (*b * scale).distance(*q * mesh.unit_m) <= tolerance);
+    if same {
+        Ok(())
+    } else {
+        Err(Error::input(
+            origin,
+            format!(
+                "its base mesh ({} vertices) is not --mesh's ({} vertices) vertex for vertex: give the mesh it was baked from",
+                base.len(),
+                mesh.positions.len()
+            ),
+        ))
+    }
+}
+
+fn report(a: &SolveArgs, l: &Loaded, target: &[DVec3], p: &Problem, s: &Solution, dependent: Vec<String>) -> Report {
+    let mm = l.mesh.unit_m * 1000.0;
+    let model: &FaceModel = &l.model;
+    let region = vertex_regions(model);
+    let mut sums: BTreeMap<String, (usize, f64, f64)> = BTreeMap::new();
+    let (mut dot, mut tt, mut ss) = (0.0, 0.0, 0.0);
+    let mut moved = 0usize;
+    for (v, (t, r)) in target.iter().zip(&s.residual).enumerate() {
+        let solved = *t - *r;
+        dot += solved.dot(*t);
+        tt += t.length_squared();
+        ss += solved.length_squared();
+        if *t == DVec3::ZERO && solved == DVec3::ZERO {
+            continue;
+        }
+        moved += 1;
+        let d = r.length() * mm;
+        for key in [region[v].clone(), "all".to_string()] {
+            let e = sums.entry(key).or_default();
+            *e = (e.0 + 1, e.1 + d * d, e.2.max(d));
+        }
+    }
+    let residual = sums
+        .into_iter()
+        .map(|(k, (n, sq, max))| (k, Residual { vertices: n, rms_mm: (sq / n as f64).sqrt(), max_mm: max }))
+        .collect();
+    Report {
+        target: a.target.clone(),
+        rates: p.muscles.iter().zip(&s.rates).map(|(&i, &k)| (model.muscles[i].name.clone(), k)).collect(),
+        jaw_deg: s.jaw_deg,
+        dependent,
+        target_rms_mm: if moved > 0 { (tt / moved as f64).sqrt() * mm } else { 0.0 },
+        residual,
+        cosine: if tt > 0.0 && ss > 0.0 { dot / (tt * ss).sqrt() } else { 0.0 },
+    }
+}
+
+/// Per vertex, the Table 2 region of the muscle that moves it most at unit rate
+/// (`jaw` for the jaw's vertices no muscle moves, `other` for the rest).
+fn vertex_regions(model: &FaceModel) -> Vec<String> {
+    let mut best = vec![(0.0, "other".to_string()); model.rest.len()];
+    for v in model.jaw_vertices() {
+        best[v as usize].1 = "jaw".to_string();
+    }
+    for (m, f) in model.muscles.iter().zip(model.unit_fields()) {
+        for (v, d) in f.iter() {
+            let b = &mut best[v as usize];
+            if d.length() > b.0 {
+                *b = (d.length(), m.region.name().to_string());
+            }
+        }
+    }
+    best.into_iter().map(|b| b.1).collect()
+}
+
+fn print(r: &Report) {
+    crate::say!("{}: cosine {:.3} with the solved shape; target RMS {:.2} mm", r.target, r.cosine, r.target_rms_mm);
+    for (name, k) in r.rates.iter().filter(|(_, k)| k.abs() > 1e-9) {
+        crate::say!("  {name:<44} {k:>9.4}");
+    }
+    crate::say!("  {:<44} {:>9.3} deg", "jaw", r.jaw_deg);
+    crate::say!("residual per region (vertices, RMS mm, max mm):");
+    for (region, e) in &r.residual {
+        crate::say!("  {region:<10} {:>6} {:>8.3} {:>8.3}", e.vertices, e.rms_mm, e.max_mm);
+    }
+    if !r.dependent.is_empty() {
+        crate::say!("left out (they move the skin as a mix of the others): {}", r.dependent.join(", "));
+    }
+}
+
+/// A one-shape face set holding the solved rates (muscle instances and the jaw).
+fn recipe_toml(name: &str, r: &Report) -> String {
+    let mut terms: Vec<String> =
+        r.rates.iter().filter(|(_, k)| k.abs() > 1e-9).map(|(m, k)| format!("{m} = {k:.6}")).collect();
+    if r.jaw_deg.abs() > 1e-9 {
+        terms.push(format!("jaw = {:.6}", r.jaw_deg));
+    }
+    let quoted = serde_json::to_string(name).expect("a string serialises");
+    format!(
+        "# facebake face set: muscle rates solved by `facebake solve` for {}\n\
+         # (cosine {:.3}, residual RMS {:.3} mm over the moved vertices).\n\
+         format = \"facebake-set-1\"\nname = {quoted}\ntitle = {quoted}\nsources = [{}]\n\n\
+         [[shape]]\nname = {quoted}\nrecipe = {{ {} }}\nnote = \"solved by facebake solve\"\n",
+        r.target,
+        r.cosine,
+        r.residual.get("all").map_or(0.0, |e| e.rms_mm),
+        serde_json::to_string(&format!("facebake solve {}", r.target)).expect("serialises"),
+        terms.join(", ")
+    )
+}

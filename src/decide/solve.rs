@@ -1,0 +1,345 @@
+//! `solve`: the muscle rates and jaw angle whose displacement best matches a target
+//! shape, the paper's parameter decision done by least squares instead of sliders.
+//!
+//! Eqs. (1)–(4), and every extension of the default rig, are linear in the
+//! contraction k: a pose's muscle displacement is Σ kᵢ fᵢ, fᵢ muscle i's unit field
+//! ([`FaceModel::unit_fields`]). For a fixed jaw angle θ the best rates are a
+//! bounded linear least-squares problem,
+//!
+//! ```text
+//!   min ‖t − J(θ) − Σ kᵢ fᵢ‖²   subject to  lᵢ ≤ kᵢ ≤ uᵢ,
+//! ```
+//!
+//! t the target, J(θ) eq. (5)'s jaw field, solved on the normal equations by the
+//! bounded-variable active-set method of Stark and Parker ("Bounded-variable least
+//! squares: an algorithm and applications", Computational Statistics 10, 1995),
+//! which Lawson and Hanson's NNLS (Solving Least Squares Problems, 1974, ch. 23) is
+//! the lᵢ = 0, uᵢ = ∞ case of. Eq. (5) is a rotation, not linear in θ: θ is the one
+//! nonlinear unknown, found by a scan and a golden-section search (Kiefer 1953) on
+//! the residual of the linear solve.
+
+use glam::DVec3;
+
+use crate::error::{Error, Result};
+use crate::model::{FaceModel, SparseField};
+
+/// What to solve for.
+#[derive(Debug, Clone)]
+pub struct Problem {
+    /// The muscles (indices into the model's muscles) whose rates are unknown.
+    pub muscles: Vec<usize>,
+    /// Per unknown muscle, the smallest and largest rate allowed (`lower ≤ upper`).
+    pub bounds: Vec<(f64, f64)>,
+    /// The jaw angle's range, degrees; `None` keeps the jaw at rest.
+    pub jaw: Option<(f64, f64)>,
+}
+
+/// The best rates found.
+#[derive(Debug, Clone)]
+pub struct Solution {
+    /// Per unknown muscle (in [`Problem::muscles`]' order), its rate.
+    pub rates: Vec<f64>,
+    /// The jaw angle, degrees (0 without a jaw search).
+    pub jaw_deg: f64,
+    /// The target minus the solved shape, per mesh vertex, mesh units.
+    pub residual: Vec<DVec3>,
+}
+
+/// Largest active-set steps before giving up (each frees or binds one variable).
+const MAX_STEPS: usize = 1000;
+/// Jaw angles sampled before the golden-section search.
+const JAW_SCAN: usize = 24;
+/// Golden-section steps: the bracket shrinks to 0.618⁹⁰ ≈ 1e-19 of the scan step.
+const JAW_STEPS: usize = 90;
+
+/// Solves `problem` for `target` (a displacement per mesh vertex, mesh units).
+pub fn solve(model: &FaceModel, target: &[DVec3], problem: &Problem) -> Result<Solution> {
+    if target.len() != model.rest.len() {
+        return Err(Error::input(
+            "target",
+            format!("{} displacements for a mesh of {} vertices", target.len(), model.rest.len()),
+        ));
+    }
+    let all = model.unit_fields();
+    let fields: Vec<&SparseField> = problem.muscles.iter().map(|&i| &all[i]).collect();
+    let gram = gram(&fields, target.len());
+    let names: Vec<&str> = problem.muscles.iter().map(|&i| model.muscles[i].name.as_str()).collect();
+    let mut jaw_buf = Vec::new();
+    let mut at = |theta: f64| -> Result<(f64, Vec<f64>, Vec<DVec3>)> {
+        let mut t = target.to_vec();
+        if theta != 0.0 {
+            model.jaw_field(theta, &mut jaw_buf);
+            for &(v, d) in &jaw_buf {
+                t[v as usize] -= d;
+            }
+        }
+        let b: Vec<f64> = fields.iter().map(|f| f.iter().map(|(v, d)| d.dot(t[v as usize])).sum()).collect();
+        let k = bounded_least_squares(&gram, &b, &problem.bounds, &names)?;
+        for (f, &ki) in fields.iter().zip(&k) {
+            for (v, d) in f.iter() {
+                t[v as usize] -= ki * d;
+            }
+        }
+        let err = t.iter().map(|r| r.length_squared()).sum::<f64>();
+        Ok((err, k, t))
+    };
+    let theta = match problem.jaw {
+        Some((lo, hi)) if model.jaw.is_some() && hi > lo => {
+            let step = (hi - lo) / JAW_SCAN as f64;
+            let mut best = (f64::INFINITY, lo);
+            for i in 0..=JAW_SCAN {
+                let th = lo + step * i as f64;
+                let e = at(th)?.0;
+                if e < best.0 {
+                    best = (e, th);
+                }
+            }
+            golden_section((best.1 - step).max(lo), (best.1 + step).min(hi), |th| at(th).map(|r| r.0))?
+        }
+        _ => 0.0,
+    };
+    let (_, rates, residual) = at(theta)?;
+    Ok(Solution { rates, jaw_deg: theta, residual })
+}
+
+/// Of `fields`, the indices of those that are not (numerically) a mix of earlier
+/// ones: a column whose part orthogonal to the earlier kept ones is below 1e-5 of
+/// its length is left out (pivoted Gram–Schmidt on the Gram matrix, by Cholesky).
+pub fn independent(fields: &[&SparseField], vertices: usize) -> Vec<usize> {
+    let g = gram(fields, vertices);
+    let m = fields.len();
+    let mut keep: Vec<usize> = Vec::new();
+    // Rows of the Cholesky factor of the kept columns' Gram matrix.
+    let mut l: Vec<Vec<f64>> = Vec::new();
+    for i in 0..m {
+        let row: Vec<f64> = (0..keep.len())
+            .scan(Vec::new(), |done: &mut Vec<f64>, j| {
+                let s = g[i * m + keep[j]] - (0..j).map(|k| done[k] * l[j][k]).sum::<f64>();
+                done.push(s / l[j][j]);
+                Some(s / l[j][j])
+            })
+            .collect();
+        let pivot = g[i * m + i] - row.iter().map(|x| x * x).sum::<f64>();
+        if g[i * m + i] > 0.0 && pivot > 1e-10 * g[i * m + i] {
+            let mut r = row;
+            r.push(pivot.sqrt());
+            l.push(r);
+            keep.push(i);
+        }
+    }
+    keep
+}
+
+/// The minimum of `f` on [a, b] by golden-section search.
+fn golden_section(mut a: f64, mut b: f64, mut f: impl FnMut(f64) -> Result<f64>) -> Result<f64> {
+    let r = (5f64.sqrt() - 1.0) / 2.0;
+    let (mut c, mut d) = (b - r * (b - a), a + r * (b - a));
+    let (mut fc, mut fd) = (f(c)?, f(d)?);
+    for _ in 0..JAW_STEPS {
+        if fc <= fd {
+            (b, d, fd) = (d, c, fc);
+            c = b - r * (b - a);
+            fc = f(c)?;
+        } else {
+            (a, c, fc) = (c, d, fd);
+            d = a + r * (b - a);
+            fd = f(d)?;
+        }
+    }
+    Ok(if fc <= fd { c } else { d })
+}
+
+/// The Gram matrix Gᵢⱼ = Σ_v fᵢ(v)·fⱼ(v), row-major.
+fn gram(fields: &[&SparseField], vertices: usize) -> Vec<f64> {
+    let m = fields.len();
+    let mut g = vec![0.0; m * m];
+    let mut dense = vec![DVec3::ZERO; vertices];
+    for i in 0..m {
+        fields[i].iter().for_each(|(v, d)| dense[v as usize] = d);
+        for j in i..m {
+            let s: f64 = fields[j].iter().map(|(v, d)| d.dot(dense[v as usize])).sum();
+            g[i * m + j] = s;
+            g[j * m + i] = s;
+        }
+        fields[i].iter().for_each(|(v, _)| dense[v as usize] = DVec3::ZERO);
+    }
+    g
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Bound {
+    Lower,
+    Upper,
+    Free,
+}
+
+/// min ½ xᵀGx − bᵀx subject to the bounds, by the bounded-variable active-set
+/// method (Stark and Parker 1995) on the normal equations. `names` name the
+/// unknowns in the error raised when free ones are linearly dependent.
+pub fn bounded_least_squares(g: &[f64], b: &[f64], bounds: &[(f64, f64)], names: &[&str]) -> Result<Vec<f64>> {
+    let m = b.len();
+    let mut x: Vec<f64> = bounds.iter().map(|&(lo, hi)| 0f64.clamp(lo, hi)).collect();
+    let mut state: Vec<Bound> = bounds
+        .iter()
+        .zip(&x)
+        .map(|(&(lo, hi), &xi)| match () {
+            _ if xi == lo => Bound::Lower,
+            _ if xi == hi => Bound::Upper,
+            _ => Bound::Free,
+        })
+        .collect();
+    let scale = b.iter().fold(0f64, |s, v| s.max(v.abs())).max(f64::MIN_POSITIVE);
+    let tol = 1e-13 * scale;
+    for _ in 0..MAX_STEPS {
+        // Solve on the free set, stepping back to the box as often as it leaves it.
+        loop {
+            let free: Vec<usize> = (0..m).filter(|&i| state[i] == Bound::Free).collect();
+            if free.is_empty() {
+                break;
+            }
+            let z = free_solution(g, b, &x, &free, names)?;
+            let mut alpha = 1.0;
+            let mut hit = None;
+            for (&i, &zi) in free.iter().zip(&z) {
+                let (lo, hi) = bounds[i];
+                let (step, side) = match () {
+                    _ if zi < lo => ((x[i] - lo) / (x[i] - zi), Bound::Lower),
+                    _ if zi > hi => ((hi - x[i]) / (zi - x[i]), Bound::Upper),
+                    _ => continue,
+                };
+                if step < alpha {
+                    (alpha, hit) = (step.max(0.0), Some((i, side)));
+                }
+            }
+            for (&i, &zi) in free.iter().zip(&z) {
+                x[i] += alpha * (zi - x[i]);
+            }
+            let Some((i, side)) = hit else { break };
+            state[i] = side;
+            x[i] = if side == Bound::Lower { bounds[i].0 } else { bounds[i].1 };
+            for &i in &free {
+                let (lo, hi) = bounds[i];
+                let span = (hi - lo).abs().max(1.0);
+                if x[i] <= lo + 1e-14 * span {
+                    (x[i], state[i]) = (lo, Bound::Lower);
+                } else if x[i] >= hi - 1e-14 * span {
+                    (x[i], state[i]) = (hi, Bound::Upper);
+                }
+            }
+        }
+        // The bound variable whose gradient most wants it back inside, if any.
+        let w = |i: usize| b[i] - (0..m).map(|j| g[i * m + j] * x[j]).sum::<f64>();
+        let pick = (0..m)
+            .filter(|&i| bounds[i].0 < bounds[i].1)
+            .filter_map(|i| match state[i] {
+                Bound::Lower if w(i) > tol => Some((i, w(i))),
+                Bound::Upper if w(i) < -tol => Some((i, -w(i))),
+                _ => None,
+            })
+            .max_by(|a, b| a.1.total_cmp(&b.1));
+        match pick {
+            Some((i, _)) => state[i] = Bound::Free,
+            None => return Ok(x),
+        }
+    }
+    Err(Error::input("solve", format!("the bounded least squares did not settle in {MAX_STEPS} steps")))
+}
+
+/// The free variables' solution of G x = b with the bound ones held, by Cholesky
+/// with one step of iterative refinement.
+fn free_solution(g: &[f64], b: &[f64], x: &[f64], free: &[usize], names: &[&str]) -> Result<Vec<f64>> {
+    let m = b.len();
+    let n = free.len();
+    let rhs: Vec<f64> = free
+        .iter()
+        .map(|&i| b[i] - (0..m).filter(|j| !free.contains(j)).map(|j| g[i * m + j] * x[j]).sum::<f64>())
+        .collect();
+    let a: Vec<f64> = free.iter().flat_map(|&i| free.iter().map(move |&j| g[i * m + j])).collect();
+    let l = cholesky(&a, n).map_err(|k| {
+        Error::input(
+            "solve",
+            format!(
+                "muscle `{}` moves the skin as a mix of the others being solved for, so its rate is not \
+                 determined; leave it out (--muscles) or solve for fewer muscles",
+                names[free[k]]
+            ),
+        )
+    })?;
+    let mut z = cholesky_solve(&l, n, &rhs);
+    let r: Vec<f64> = (0..n).map(|i| rhs[i] - (0..n).map(|j| a[i * n + j] * z[j]).sum::<f64>()).collect();
+    let dz = cholesky_solve(&l, n, &r);
+    z.iter_mut().zip(dz).for_each(|(zi, d)| *zi += d);
+    Ok(z)
+}
+
+/// The lower-triangular Cholesky factor of the n×n matrix `a`; `Err(k)` when pivot
+/// k is not clearly positive (the matrix is singular or nearly so).
+fn cholesky(a: &[f64], n: usize) -> std::result::Result<Vec<f64>, usize> {
+    let largest = (0..n).map(|i| a[i * n + i]).fold(0f64, f64::max);
+    let mut l = vec![0.0; n * n];
+    for i in 0..n {
+        for j in 0..=i {
+            let s: f64 = a[i * n + j] - (0..j).map(|k| l[i * n + k] * l[j * n + k]).sum::<f64>();
+            if i == j {
+                if s <= 1e-12 * largest || s <= 0.0 {
+                    return Err(i);
+                }
+                l[i * n + i] = s.sqrt();
+            } else {
+                l[i * n + j] = s / l[j * n + j];
+            }
+        }
+    }
+    Ok(l)
+}
+
+fn cholesky_solve(l: &[f64], n: usize, b: &[f64]) -> Vec<f64> {
+    let mut y = vec![0.0; n];
+    for i in 0..n {
+        y[i] = (b[i] - (0..i).map(|k| l[i * n + k] * y[k]).sum::<f64>()) / l[i * n + i];
+    }
+    let mut x = vec![0.0; n];
+    for i in (0..n).rev() {
+        x[i] = (y[i] - (i + 1..n).map(|k| l[k * n + i] * x[k]).sum::<f64>()) / l[i * n + i];
+    }
+    x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_unbounded_solution_is_the_normal_equations() {
+        // G = [[2, 1], [1, 3]], b = [3, 5]: x = G⁻¹ b = [4/5, 7/5] (by hand: det 5).
+        let g = [2.0, 1.0, 1.0, 3.0];
+        let x = bounded_least_squares(&g, &[3.0, 5.0], &[(-10.0, 10.0); 2], &["a", "b"]).unwrap();
+        assert!((x[0] - 0.8).abs() < 1e-14 && (x[1] - 1.4).abs() < 1e-14, "{x:?}");
+    }
+
+    #[test]
+    fn bounds_bind_and_the_rest_re_solves() {
+        // Same G, b; x₁ ≤ 1 binds: x₀ = (3 − 1·1)/2 = 1; the gradient at x₁ wants more.
+        let g = [2.0, 1.0, 1.0, 3.0];
+        let x = bounded_least_squares(&g, &[3.0, 5.0], &[(-10.0, 10.0), (0.0, 1.0)], &["a", "b"]).unwrap();
+        assert!((x[0] - 1.0).abs() < 1e-14 && x[1] == 1.0, "{x:?}");
+        // Non-negative: b = [−1, 5] → unconstrained x₀ = (−3 − 5)/5 < 0 binds at 0,
+        // then x₁ = 5/3.
+        let x = bounded_least_squares(&g, &[-1.0, 5.0], &[(0.0, 10.0); 2], &["a", "b"]).unwrap();
+        assert!(x[0] == 0.0 && (x[1] - 5.0 / 3.0).abs() < 1e-14, "{x:?}");
+    }
+
+    #[test]
+    fn dependent_unknowns_are_named() {
+        // Two identical columns: G singular.
+        let g = [1.0, 1.0, 1.0, 1.0];
+        let err = bounded_least_squares(&g, &[1.0, 1.0], &[(-1.0, 1.0); 2], &["upper_lid", "levator"]).unwrap_err();
+        assert!(err.to_string().contains("`levator`"), "{err}");
+    }
+
+    #[test]
+    fn golden_section_finds_a_parabola_s_vertex() {
+        let x = golden_section(-1.0, 3.0, |t| Ok((t - 1.234_567).powi(2))).unwrap();
+        assert!((x - 1.234_567).abs() < 1e-7, "{x}");
+    }
+}
