@@ -19,6 +19,7 @@
 //!   the medians of the subjects' bounds; the representative time is the logarithmic
 //!   mean of the two medians, √(shortest · longest).
 
+pub mod protocol;
 pub mod solve;
 pub mod subject;
 
