@@ -12,7 +12,6 @@ use serde::Deserialize;
 
 use crate::error::{Error, Result};
 use crate::input::limits::MAX_SECONDS;
-use crate::model::Pose;
 
 /// The built-in tables, `assets/facs.toml`.
 pub const BUILTIN_TOML: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/facs.toml"));
@@ -156,13 +155,25 @@ impl Emotion {
     }
 }
 
-/// A contraction rate within ±[`Pose::MAX_CONTRACTION`], a jaw angle within
-/// ±[`Pose::MAX_JAW_DEG`] degrees, a motion within ±[`Pose::MAX_MOTION_DEG`].
+/// Largest |contraction rate| of a muscle (Table 3's largest is 0.65): beyond it
+/// the model would fold the face inside out.
+pub const MAX_CONTRACTION: f64 = 10.0;
+/// Largest |jaw angle|, degrees.
+pub const MAX_JAW_DEG: f64 = 90.0;
+/// Largest |angle| of a motion of the jaw or the eyes, degrees (and its largest
+/// |thrust|).
+pub const MAX_MOTION_DEG: f64 = 60.0;
+/// The kinds that are motions of the jaw and the eyes, not muscles: degrees, except
+/// `jaw_thrust` (a fraction of the jaw's L).
+pub const MOTION_KINDS: [&str; 5] = ["jaw_sideways", "jaw_thrust", "lips_sealed", "eye_yaw", "eye_pitch"];
+
+/// A contraction rate within ±[`MAX_CONTRACTION`], a jaw angle within
+/// ±[`MAX_JAW_DEG`] degrees, a motion within ±[`MAX_MOTION_DEG`].
 fn rate_in_range(kind: &str, rate: f64) -> std::result::Result<(), String> {
     let max = match kind {
-        "jaw" => Pose::MAX_JAW_DEG,
-        k if crate::model::pose::MOTION_KINDS.contains(&k) => Pose::MAX_MOTION_DEG,
-        _ => Pose::MAX_CONTRACTION,
+        "jaw" => MAX_JAW_DEG,
+        k if MOTION_KINDS.contains(&k) => MAX_MOTION_DEG,
+        _ => MAX_CONTRACTION,
     };
     if rate.is_finite() && rate.abs() <= max {
         Ok(())

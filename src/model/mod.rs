@@ -248,9 +248,9 @@ impl Pose {
     }
 
     /// Largest |contraction| a pose may use (Table 3's largest is 0.65).
-    pub const MAX_CONTRACTION: f64 = 10.0;
+    pub const MAX_CONTRACTION: f64 = crate::input::facs::MAX_CONTRACTION;
     /// Largest |jaw angle|, degrees.
-    pub const MAX_JAW_DEG: f64 = 90.0;
+    pub const MAX_JAW_DEG: f64 = crate::input::facs::MAX_JAW_DEG;
 
     /// `Err` with a reason when a rate or the jaw angle is not finite or beyond
     /// [`Pose::MAX_CONTRACTION`] / [`Pose::MAX_JAW_DEG`], where the model would fold
@@ -269,7 +269,7 @@ impl Pose {
     }
 
     /// Largest |angle| of a [`Motion`], degrees (and its largest |thrust|).
-    pub const MAX_MOTION_DEG: f64 = 60.0;
+    pub const MAX_MOTION_DEG: f64 = crate::input::facs::MAX_MOTION_DEG;
 
     /// The sum of two poses of the same model (displacements sum, seed section 2.3,
     /// except the jaw's and the eyes', which combine their angles).

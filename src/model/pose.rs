@@ -31,8 +31,8 @@ impl Sides {
 }
 
 /// The kinds that are motions of the jaw and the eyes ([`crate::model::Motion`]),
-/// not muscles: degrees, except `jaw_thrust` (a fraction of the jaw's L).
-pub const MOTION_KINDS: [&str; 5] = ["jaw_sideways", "jaw_thrust", "lips_sealed", "eye_yaw", "eye_pitch"];
+/// not muscles (the FACS tables' vocabulary).
+pub use crate::input::facs::MOTION_KINDS;
 
 /// Accumulates contributions into a [`Pose`].
 pub struct PoseBuilder<'a> {
