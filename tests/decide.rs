@@ -205,7 +205,8 @@ fn solve_recovers_every_expression_and_random_mixes() {
         })
         .collect();
     let jaw_max = ranges["jaw"].0;
-    let problem = Problem { muscles: muscles.clone(), bounds: bounds.clone(), jaw: Some((0.0, jaw_max)) };
+    let unknowns: Vec<Vec<usize>> = muscles.iter().map(|&i| vec![i]).collect();
+    let problem = Problem { unknowns, bounds: bounds.clone(), jaw: Some((0.0, jaw_max)) };
     let check = |pose: &Pose, what: &str| {
         let target = model.displacements(pose);
         let s = solve::solve(model, &target, &problem).unwrap();
@@ -289,4 +290,55 @@ fn solve_from_files_and_sculpts() {
         assert_eq!(run.status.code(), Some(2));
         assert!(String::from_utf8_lossy(&run.stderr).contains(expect), "{}", String::from_utf8_lossy(&run.stderr));
     }
+}
+
+#[test]
+fn solve_as_an_expression_writes_tables_that_bake() {
+    let dir = scratch("as-expression");
+    // Disgust at other rates within the tables' bounds, solved back into Table 3's disgust row.
+    let obj = dir.join("pose.obj");
+    let run = facebake(&[
+        "eval",
+        "--muscle",
+        "orbicularis_oculi_lower=0.3",
+        "--muscle",
+        "levator_labii_superioris=0.05",
+        "--jaw",
+        "2",
+        "-o",
+        obj.to_str().unwrap(),
+    ]);
+    assert!(run.status.success());
+    let facs_out = dir.join("disgust.facs.toml");
+    let run = facebake(&[
+        "solve",
+        obj.to_str().unwrap(),
+        "--muscles",
+        "orbicularis_oculi_upper,orbicularis_oculi_lower,levator_labii_superioris_alaeque_nasi,levator_labii_superioris",
+        "--as-expression",
+        "disgust",
+        "--facs-out",
+        facs_out.to_str().unwrap(),
+    ]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let facs = Facs::from_toml(&std::fs::read_to_string(&facs_out).unwrap(), "out").unwrap();
+    let rates = &facs.expression("disgust").unwrap().rates;
+    assert!((rates["orbicularis_oculi_lower"] - 0.3).abs() < 1e-3, "{rates:?}");
+    assert!((rates["levator_labii_superioris"] - 0.05).abs() < 1e-3, "{rates:?}");
+    assert!((rates["jaw"] - 2.0).abs() < 1e-2, "{rates:?}");
+    assert!(!rates.contains_key("orbicularis_oculi_upper"), "{rates:?}");
+    // The other expressions keep Table 3's rows.
+    assert_eq!(facs.expression("anger").unwrap().rates, Facs::builtin().expression("anger").unwrap().rates);
+    let run = facebake(&[
+        "bake",
+        "--facs",
+        facs_out.to_str().unwrap(),
+        "--sets",
+        "expressions",
+        "--clips",
+        "none",
+        "--out-dir",
+        dir.join("bake").to_str().unwrap(),
+    ]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
 }

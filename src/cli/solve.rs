@@ -44,6 +44,20 @@ pub struct SolveArgs {
     /// Keep the jaw at rest.
     #[arg(long)]
     pub no_jaw: bool,
+    /// Tie the two sides of each paired kind to one rate (as Table 3's rows do).
+    #[arg(long)]
+    pub symmetric: bool,
+    /// Bounds: the tables' range of each kind times this (default 1: from the most
+    /// negative to the largest rate the tables give it).
+    #[arg(long, value_name = "F", default_value_t = 1.0)]
+    pub rate_scale: f64,
+    /// Write the FACS tables with this expression's rates (Table 3's row) replaced by
+    /// the solved ones (per kind, both sides: implies --symmetric).
+    #[arg(long, value_name = "EXPRESSION")]
+    pub as_expression: Option<String>,
+    /// Where --as-expression writes the tables (default: out/EXPRESSION.facs.toml).
+    #[arg(long, value_name = "TOML")]
+    pub facs_out: Option<PathBuf>,
     /// Write the rates as a face set (`facebake-set-1`, one shape) that `bake --sets` takes.
     #[arg(long, value_name = "TOML")]
     pub recipe: Option<PathBuf>,
@@ -60,7 +74,7 @@ pub struct SolveArgs {
 pub struct Report {
     /// The target as given.
     pub target: String,
-    /// Muscle instance → rate (only those solved for).
+    /// Unknown (a muscle instance, or a kind with --symmetric) → rate.
     pub rates: BTreeMap<String, f64>,
     /// The jaw angle, degrees.
     pub jaw_deg: f64,
@@ -90,26 +104,34 @@ pub fn run(a: &SolveArgs) -> Result<()> {
     let l = a.inputs.load()?;
     let target = read_target(a, &l)?;
     let muscles = chosen_muscles(&l, &a.muscles)?;
+    let symmetric = a.symmetric || a.as_expression.is_some();
+    let mut unknowns: Vec<Vec<usize>> = Vec::new();
+    for &i in &muscles {
+        let kind = &l.model.muscles[i].kind;
+        match unknowns.iter_mut().find(|u| symmetric && &l.model.muscles[u[0]].kind == kind) {
+            Some(u) => u.push(i),
+            None => unknowns.push(vec![i]),
+        }
+    }
     let ranges = crate::bake::targets::rate_ranges(&l.facs, &l.model);
-    let bounds: Vec<(f64, f64)> = muscles
-        .iter()
-        .map(|&i| {
-            let (k_max, k_min) = ranges.get(&l.model.muscles[i].kind).copied().unwrap_or((1.0, 0.0));
-            (k_min, k_max)
-        })
+    let scale = crate::input::limits::positive("command line", "--rate-scale", a.rate_scale, 100.0)?;
+    let bound = |u: &Vec<usize>| {
+        let (k_max, k_min) = ranges.get(&l.model.muscles[u[0]].kind).copied().unwrap_or((1.0, 0.0));
+        (k_min * scale, k_max * scale)
+    };
+    let fields = solve::unknown_fields(&l.model, &unknowns);
+    let keep = solve::independent(&fields.iter().collect::<Vec<_>>(), l.model.rest.len());
+    let dependent: Vec<String> = (0..unknowns.len())
+        .filter(|i| !keep.contains(i))
+        .map(|i| solve::unknown_name(&l.model, &unknowns[i]))
         .collect();
-    let names: Vec<&str> = muscles.iter().map(|&i| l.model.muscles[i].name.as_str()).collect();
-    let fields = l.model.unit_fields();
-    let keep = solve::independent(&muscles.iter().map(|&i| &fields[i]).collect::<Vec<_>>(), l.model.rest.len());
-    let dependent: Vec<String> =
-        (0..muscles.len()).filter(|i| !keep.contains(i)).map(|i| names[i].to_string()).collect();
     let jaw_max = match a.max_jaw {
         Some(d) => crate::input::limits::number("command line", "--max-jaw", d, 0.0..=crate::model::Pose::MAX_JAW_DEG)?,
         None => ranges.get("jaw").map_or(0.0, |r| r.0),
     };
     let problem = Problem {
-        muscles: keep.iter().map(|&i| muscles[i]).collect(),
-        bounds: keep.iter().map(|&i| bounds[i]).collect(),
+        unknowns: keep.iter().map(|&i| unknowns[i].clone()).collect(),
+        bounds: keep.iter().map(|&i| bound(&unknowns[i])).collect(),
         jaw: (!a.no_jaw && l.model.jaw.is_some()).then_some((0.0, jaw_max)),
     };
     let solution = solve::solve(&l.model, &target, &problem)?;
@@ -120,10 +142,23 @@ pub fn run(a: &SolveArgs) -> Result<()> {
         crate::write::atomic::write_bytes(p, recipe_toml(&name, &report).as_bytes())?;
         crate::say!("wrote {} (bake --sets {})", p.display(), p.display());
     }
+    if let Some(id) = &a.as_expression {
+        let out = a.facs_out.clone().unwrap_or_else(|| PathBuf::from("out").join(format!("{id}.facs.toml")));
+        let mut rates: BTreeMap<String, f64> = report.rates.clone();
+        rates.insert("jaw".into(), report.jaw_deg);
+        let text = crate::write::facs::with_expression_rates(&l.facs_text, &inputs_origin(a), id, &rates)?;
+        crate::input::facs::Facs::from_toml(&text, &out.display().to_string())?;
+        crate::write::atomic::write_bytes(&out, text.as_bytes())?;
+        crate::say!("wrote {} (expression `{id}` with the solved rates: bake --facs {})", out.display(), out.display());
+    }
     if let Some(p) = &a.json {
         crate::write::atomic::write_bytes(p, serde_json::to_string_pretty(&report).expect("serialises").as_bytes())?;
     }
     Ok(())
+}
+
+fn inputs_origin(a: &SolveArgs) -> String {
+    a.inputs.facs.as_ref().map_or("assets/facs.toml".to_string(), |p| p.display().to_string())
 }
 
 fn default_name(a: &SolveArgs) -> String {
@@ -271,7 +306,7 @@ fn report(a: &SolveArgs, l: &Loaded, target: &[DVec3], p: &Problem, s: &Solution
         .collect();
     Report {
         target: a.target.clone(),
-        rates: p.muscles.iter().zip(&s.rates).map(|(&i, &k)| (model.muscles[i].name.clone(), k)).collect(),
+        rates: p.unknowns.iter().zip(&s.rates).map(|(u, &k)| (solve::unknown_name(model, u), k)).collect(),
         jaw_deg: s.jaw_deg,
         dependent,
         target_rms_mm: if moved > 0 { (tt / moved as f64).sqrt() * mm } else { 0.0 },

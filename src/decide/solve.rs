@@ -26,9 +26,10 @@ use crate::model::{FaceModel, SparseField};
 /// What to solve for.
 #[derive(Debug, Clone)]
 pub struct Problem {
-    /// The muscles (indices into the model's muscles) whose rates are unknown.
-    pub muscles: Vec<usize>,
-    /// Per unknown muscle, the smallest and largest rate allowed (`lower ≤ upper`).
+    /// The unknown rates: each the muscles (indices into the model's muscles) that
+    /// contract at it, one muscle or both sides of a kind.
+    pub unknowns: Vec<Vec<usize>>,
+    /// Per unknown, the smallest and largest rate allowed (`lower ≤ upper`).
     pub bounds: Vec<(f64, f64)>,
     /// The jaw angle's range, degrees; `None` keeps the jaw at rest.
     pub jaw: Option<(f64, f64)>,
@@ -37,7 +38,7 @@ pub struct Problem {
 /// The best rates found.
 #[derive(Debug, Clone)]
 pub struct Solution {
-    /// Per unknown muscle (in [`Problem::muscles`]' order), its rate.
+    /// Per unknown (in [`Problem::unknowns`]' order), its rate.
     pub rates: Vec<f64>,
     /// The jaw angle, degrees (0 without a jaw search).
     pub jaw_deg: f64,
@@ -60,10 +61,11 @@ pub fn solve(model: &FaceModel, target: &[DVec3], problem: &Problem) -> Result<S
             format!("{} displacements for a mesh of {} vertices", target.len(), model.rest.len()),
         ));
     }
-    let all = model.unit_fields();
-    let fields: Vec<&SparseField> = problem.muscles.iter().map(|&i| &all[i]).collect();
+    let fields = unknown_fields(model, &problem.unknowns);
+    let fields: Vec<&SparseField> = fields.iter().collect();
     let gram = gram(&fields, target.len());
-    let names: Vec<&str> = problem.muscles.iter().map(|&i| model.muscles[i].name.as_str()).collect();
+    let names: Vec<String> = problem.unknowns.iter().map(|u| unknown_name(model, u)).collect();
+    let names: Vec<&str> = names.iter().map(String::as_str).collect();
     let mut jaw_buf = Vec::new();
     let mut at = |theta: f64| -> Result<(f64, Vec<f64>, Vec<DVec3>)> {
         let mut t = target.to_vec();
@@ -100,6 +102,32 @@ pub fn solve(model: &FaceModel, target: &[DVec3], problem: &Problem) -> Result<S
     };
     let (_, rates, residual) = at(theta)?;
     Ok(Solution { rates, jaw_deg: theta, residual })
+}
+
+/// An unknown's name: its muscle's, or the kind of the muscles moving together.
+pub fn unknown_name(model: &FaceModel, muscles: &[usize]) -> String {
+    match muscles {
+        [one] => model.muscles[*one].name.clone(),
+        more => model.muscles[more[0]].kind.clone(),
+    }
+}
+
+/// Each unknown's field at rate 1: the sum of its muscles' unit fields.
+pub fn unknown_fields(model: &FaceModel, unknowns: &[Vec<usize>]) -> Vec<SparseField> {
+    let all = model.unit_fields();
+    unknowns
+        .iter()
+        .map(|muscles| {
+            let mut terms: Vec<(u32, DVec3)> = muscles.iter().flat_map(|&i| all[i].iter()).collect();
+            terms.sort_by_key(|t| t.0);
+            let mut field = SparseField::default();
+            for run in terms.chunk_by(|a, b| a.0 == b.0) {
+                field.vertices.push(run[0].0);
+                field.displacement.push(run.iter().fold(DVec3::ZERO, |s, t| s + t.1));
+            }
+            field
+        })
+        .collect()
 }
 
 /// Of `fields`, the indices of those that are not (numerically) a mix of earlier

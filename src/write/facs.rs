@@ -27,14 +27,7 @@ pub fn decided_facs(base: &str, origin: &str, decision: &Decision, rules: &Rules
     for table in expressions.iter_mut() {
         let id = table.get("id").and_then(Item::as_str).unwrap_or_default().to_string();
         if let Some(e) = decision.expressions.iter().find(|e| e.id == id) {
-            let mut rates = InlineTable::new();
-            for (kind, a) in &e.rates {
-                let v = rounded(a.value);
-                if v != 0.0 {
-                    rates.insert(kind, v.into());
-                }
-            }
-            table.insert("rates", value(rates));
+            table.insert("rates", rates_table(e.rates.iter().map(|(k, a)| (k, a.value))));
         }
         for t in decision.transitions.iter().filter(|t| t.expression == id) {
             let mut times = InlineTable::new();
@@ -46,6 +39,36 @@ pub fn decided_facs(base: &str, origin: &str, decision: &Decision, rules: &Rules
     }
     doc.insert("provenance", Item::Table(provenance(decision, rules, date)));
     Ok(doc.to_string())
+}
+
+/// The base tables `base` with expression `id`'s rates (Table 3's row) replaced by
+/// `rates` (muscle kind, and `jaw`, → rate).
+pub fn with_expression_rates(
+    base: &str,
+    origin: &str,
+    id: &str,
+    rates: &std::collections::BTreeMap<String, f64>,
+) -> Result<String> {
+    let mut doc: DocumentMut = base.parse().map_err(|e| Error::input(origin, format!("{e}")))?;
+    let table = doc
+        .get_mut("expression")
+        .and_then(Item::as_array_of_tables_mut)
+        .and_then(|a| a.iter_mut().find(|t| t.get("id").and_then(Item::as_str) == Some(id)))
+        .ok_or_else(|| Error::input(origin, format!("no expression `{id}`")))?;
+    table.insert("rates", rates_table(rates.iter().map(|(k, &v)| (k, v))));
+    Ok(doc.to_string())
+}
+
+/// An inline table of rates, rounded, without the zero ones (Table 3's blanks).
+fn rates_table<'a>(rates: impl Iterator<Item = (&'a String, f64)>) -> Item {
+    let mut t = InlineTable::new();
+    for (kind, v) in rates {
+        let v = rounded(v);
+        if v != 0.0 {
+            t.insert(kind, v.into());
+        }
+    }
+    value(t)
 }
 
 fn provenance(decision: &Decision, rules: &Rules, date: &str) -> Table {
