@@ -56,6 +56,7 @@ pub mod error;
 pub mod input;
 pub mod inspect;
 pub mod model;
+pub mod progress;
 pub mod render;
 pub mod validate;
 pub mod write;

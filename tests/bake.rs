@@ -489,3 +489,42 @@ fn readme_multi_obj_example_and_mesh_names_without_folders() {
     assert!(!text.contains(&dir.display().to_string()), "no local folder in the file");
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+/// `--origin`: the built-in head stands on the origin by default (its skin's lowest
+/// point at height 0, centred in x and z, by the node's translation alone); `keep`
+/// and a given mesh leave the file's frame.
+#[test]
+fn origin_base_puts_the_head_on_the_origin_and_keep_leaves_the_frame() {
+    let fast = ["--sets", "expressions", "--clips", "none", "--no-validate"];
+    let node_and_skin = |dir: &std::path::Path, stem: &str| {
+        let bytes = std::fs::read(dir.join(format!("{stem}.glb"))).unwrap();
+        let gltf = Gltf::from_slice(&bytes).unwrap();
+        let blob = gltf.blob.clone().unwrap();
+        let node = gltf.nodes().next().unwrap();
+        let (translation, rotation, scale) = node.transform().decomposed();
+        assert_eq!((rotation, scale), ([0.0, 0.0, 0.0, 1.0], [1.0; 3]));
+        let prim = gltf.meshes().next().unwrap().primitives().next().unwrap();
+        let group: serde_json::Value = serde_json::from_str(prim.extras().as_ref().unwrap().get()).unwrap();
+        assert_eq!(group["facebake"]["group"], "skin");
+        let skin: Vec<[f32; 3]> = prim.reader(|_| Some(&blob[..])).read_positions().unwrap().collect();
+        (translation, skin)
+    };
+    let (dir, _) = bake(&fast, "origin-default");
+    let (t, skin) = node_and_skin(&dir, "facebake_head");
+    let lo = (0..3).map(|k| skin.iter().map(|p| p[k]).fold(f32::INFINITY, f32::min)).collect::<Vec<_>>();
+    let hi = (0..3).map(|k| skin.iter().map(|p| p[k]).fold(f32::NEG_INFINITY, f32::max)).collect::<Vec<_>>();
+    assert!(lo[1] > 0.5, "the built-in head's skin starts {} m up in MakeHuman's frame", lo[1]);
+    assert!((lo[1] + t[1]).abs() < 1e-6, "lowest point at {} + {}", lo[1], t[1]);
+    for k in [0, 2] {
+        assert!(((lo[k] + hi[k]) / 2.0 + t[k]).abs() < 1e-6, "axis {k} centred: {t:?}");
+    }
+    let (dir, _) = bake(&[&fast[..], &["--origin", "keep"]].concat(), "origin-keep");
+    let (t, kept) = node_and_skin(&dir, "facebake_head");
+    assert_eq!((t, &kept), ([0.0; 3], &skin), "keep: no translation, the same vertices");
+    let obj = dir.join("head.obj");
+    let out =
+        Command::new(env!("CARGO_BIN_EXE_facebake")).args(["eval", "--au", "12=0", "-o"]).arg(&obj).output().unwrap();
+    assert!(out.status.success());
+    let (dir, _) = bake(&[&fast[..], &["--mesh", obj.to_str().unwrap()]].concat(), "origin-mesh");
+    assert_eq!(node_and_skin(&dir, "head").0, [0.0; 3], "a given mesh keeps its frame");
+}

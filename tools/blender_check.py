@@ -9,8 +9,9 @@ Tested with Debian's blender 3.4.1 (`apt-get install blender python3-numpy`: the
 importer needs numpy, which the package does not depend on) and with the PyPI wheel
 `bpy==5.0.1` run as `python3 tools/blender_check.py FILE.glb OUT.json`.
 
-Positions are the depsgraph-evaluated mesh in world space, converted back from
-Blender's +Z up to glTF's +Y up: glTF (x, y, z) = Blender (x, z, -y), which is exact
+Positions are the depsgraph-evaluated mesh in its object's space (glTF mesh space:
+the importer puts a node's transform, such as `bake --origin base`'s translation, on
+the object), converted back from Blender's +Z up to glTF's +Y up: glTF (x, y, z) = Blender (x, z, -y), which is exact
 in float32. The JSON has the layout of tools/threejs_check.mjs (`base` and
 `positions` per glTF primitive) when Blender kept every glTF vertex in order (its
 importer concatenates primitives into one mesh, dropping unused vertices; with
@@ -147,10 +148,9 @@ def assign_action(key, act):
         ad.action_slot = act.slots[0]
 
 
-def world_gltf(obj, co):
-    """(n, 3) Blender local coordinates -> world -> glTF axes (float32)."""
-    m = np.array(obj.matrix_world, dtype=np.float64)
-    w = co.astype(np.float64) @ m[:3, :3].T + m[:3, 3]
+def mesh_gltf(co):
+    """(n, 3) Blender mesh coordinates -> glTF axes (float32)."""
+    w = co.astype(np.float64)
     return np.stack([w[:, 0], w[:, 2], -w[:, 1]], axis=1).astype(np.float32) + np.float32(0.0)
 
 
@@ -238,7 +238,7 @@ def main(argv):
     gbase = [float_vec3(doc, buffers, p["attributes"]["POSITION"]) for p in prims]
     counts = [len(b) for b in gbase]
     concat = np.concatenate(gbase)
-    bbase = {o.name: world_gltf(o, mesh_co(o.data)) for o in keyed}
+    bbase = {o.name: mesh_gltf(mesh_co(o.data)) for o in keyed}
     if len(keyed) == 1 and np.array_equal(bbase[keyed[0].name], concat):
         layout = "primitives"
         bounds = np.cumsum([0] + counts)
@@ -296,7 +296,7 @@ def main(argv):
             for o in keyed:
                 ev = o.evaluated_get(dg)
                 me = ev.to_mesh()
-                per_obj.append(world_gltf(ev, mesh_co(me)))
+                per_obj.append(mesh_gltf(mesh_co(me)))
                 ev.to_mesh_clear()
             positions = split(per_obj[0]) if layout == "primitives" else per_obj
             samples.append({"clip": name, "t": t,

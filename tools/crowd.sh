@@ -33,9 +33,17 @@ target/release/facebake bake "${files[@]}" --out-dir "$dir/out"
 # STRICT=1 a character failing a gate fails the script; without, it is reported.
 gates=${GATES:-visible}
 failed=0
+done_n=0
+started=$SECONDS
 printf 'character\tgates\tinverted_visible\tinverted_inner\tcrease_max_deg\tlid_inside_mm\tcorner_max_mm\tdisplacement_mm\n' >"$dir/out/inspect.tsv"
 for f in "${files[@]}"; do
   name=$(basename "${f%.*}")
+  # Progress and the time left on a terminal only (nothing in logs).
+  if [ -t 2 ]; then
+    left=$((done_n > 0 ? (SECONDS - started) * (${#files[@]} - done_n) / done_n : 0))
+    printf '\rinspect %d/%d %-40s %d s left ' "$((done_n + 1))" "${#files[@]}" "$name" "$left" >&2
+  fi
+  done_n=$((done_n + 1))
   if target/release/facebake inspect --mesh "$f" --clips none --gates "$gates" --json "$dir/out/$name.inspect.json" >/dev/null; then
     verdict=pass
   else
@@ -59,6 +67,7 @@ print("\t".join([sys.argv[2], sys.argv[3],
     worst(f.get("max_displacement_mm") for f in figures)]))
 PY
 done
+[ ! -t 2 ] || printf '\r%80s\r' '' >&2
 column -t -s $'\t' "$dir/out/inspect.tsv"
 echo "inspect ($gates) on ${#files[@]} characters: $((${#files[@]} - failed)) passed, $failed failed"
 [ "${STRICT:-0}" != 1 ] || [ "$failed" -eq 0 ]

@@ -332,8 +332,9 @@ def main():
         n = gltf.accessors[p.indices].count if p.indices is not None else declared_v[len(declared_t)]
         declared_t.append(n // 3 if mode == 4 else -1)
     node = gltf.nodes[0]
-    check(node.matrix is None and node.translation is None and node.rotation is None
-          and node.scale is None, "pygltflib: node 0 has no transform (positions are mesh space)")
+    check(node.matrix is None and node.rotation is None and node.scale is None,
+          f"pygltflib: node 0 has no rotation, scale or matrix (positions are mesh space; translation "
+          f"{node.translation} from bake --origin)")
 
     # ---- trimesh: the glTF
     scene = trimesh.load(path, force="scene", process=False)

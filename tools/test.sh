@@ -79,8 +79,12 @@ if command -v blender >/dev/null; then
   step "Blender glTF importer" blender -b --factory-startup --python tools/blender_check.py -- "$glb" "$work/blender.json"
   step "facebake validate (Blender positions)" "$bin" validate "$glb" --external "$work/blender.json"
   step "Blender on the face sets (+ facebake validate of its positions)" bash -c "blender -b --factory-startup --python tools/blender_check.py -- '$sets' '$work/blender_sets.json' >/dev/null && '$bin' validate '$sets' --external '$work/blender_sets.json'"
+  # The add-on zip as `facebake blender-addon` writes it, installed by Blender's own
+  # installer into a scratch scripts folder; the first crowd OBJ and head .glb too.
+  crowd=$(grep -m1 -E "\.obj$" target/crowd-6.list 2>/dev/null; grep -m1 -E "\.glb$" target/crowd-6.list 2>/dev/null || true)
+  step "Blender add-on: Bake with facebake on the built-in head and crowd characters, File > Import of the bake (shape keys against eval, a slider after frame_set, muted NLA tracks, no active action)" bash -c "set -o pipefail; '$bin' blender-addon -o '$work/facebake_blender.zip' >/dev/null && python3 -m zipfile -t '$work/facebake_blender.zip' >/dev/null && '$bin' eval --au 12=0 -o '$work/neutral.obj' >/dev/null && BLENDER_USER_SCRIPTS='$work/blender-scripts' blender -b --factory-startup --python tools/blender_addon_check.py -- '$work/facebake_blender.zip' '$bin' '$work/neutral.obj' '$work/happiness.obj' '$glb' $(echo $crowd) | grep blender_addon_check"
 else
-  echo "== Blender not installed: skipping the Blender importer check (apt-get install blender python3-numpy)"
+  echo "== Blender not installed: skipping the Blender importer and add-on checks (apt-get install blender python3-numpy)"
 fi
 if command -v godot3-server >/dev/null; then
   step "Godot 3 glTF importer: blend shapes, AnimationPlayer, a sampled weight" tools/godot_check.sh "$glb"

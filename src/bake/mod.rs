@@ -307,6 +307,33 @@ pub struct WriteOptions {
     pub interpolation: Interpolation,
     /// Every target dense instead of sparse (for size comparisons).
     pub dense: bool,
+    /// Where the file's origin is.
+    pub origin: Origin,
+}
+
+/// Where a baked file puts the world origin (`bake --origin`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Origin {
+    /// The input file's own frame: a character's head stays where it sits on the body.
+    Keep,
+    /// The head's base at the origin: the node is moved so that the lowest point of
+    /// the skin is at height 0, centred left-right and front-back (the vertices keep
+    /// the input's coordinates).
+    Base,
+}
+
+impl Origin {
+    /// The node translation (metres, glTF axes) that puts `mesh` where `self` says.
+    pub fn translation(self, mesh: &Mesh) -> Option<[f64; 3]> {
+        match self {
+            Origin::Keep => None,
+            Origin::Base => {
+                let (lo, hi) = mesh.bounds(mesh.group("skin").map(|g| g.vertices.clone()));
+                let base = glam::DVec3::new((lo.x + hi.x) / 2.0, lo.y, (lo.z + hi.z) / 2.0);
+                Some((-base * mesh.unit_m).to_array())
+            }
+        }
+    }
 }
 
 /// The file name of a mesh origin, without its folder: a baked file never holds a
@@ -338,10 +365,13 @@ pub fn write(
     baked: &Baked,
     provenance: Value,
 ) -> Result<Vec<PathBuf>> {
-    let WriteOptions { format, interpolation, dense } = options;
+    let WriteOptions { format, interpolation, dense, origin } = options;
     let clips = baked.clips.iter().map(|(clip, keys)| SampledClip { clip, keys, interpolation }).collect();
     let asset = Asset { mesh, targets: &baked.targets, clips, provenance, dense };
     let (mut json, bin) = gltf::build(&asset);
+    if let Some(t) = origin.translation(mesh) {
+        json["nodes"][0]["translation"] = json!(t);
+    }
     match format {
         Format::Glb => {
             crate::write::atomic::write_file(path, |w| gltf::write_glb(w, &json, &bin))?;

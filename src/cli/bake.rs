@@ -1,12 +1,10 @@
 //! `facebake bake`: several inputs in parallel, with progress, a summary line and a
 //! JSON report beside each output.
 
-use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use clap::Args;
 
-use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde_json::{json, Value};
 
@@ -47,6 +45,11 @@ pub struct BakeArgs {
     /// Write every morph target densely instead of sparse (larger; for comparison).
     #[arg(long)]
     pub dense: bool,
+    /// Where the file's origin is: `keep` the input's frame, or put the head's `base`
+    /// at the origin (moves the glTF node, not the vertices). Default: base for the
+    /// built-in head, keep for a given mesh (a character's head stays on its body).
+    #[arg(long, value_enum, value_name = "WHERE")]
+    pub origin: Option<crate::bake::Origin>,
     /// Also write a vertex animation texture (EXR, row = frame) per clip at this rate,
     /// above 0 and at most 1000 frames per second.
     #[arg(long, value_name = "FPS", allow_negative_numbers = true)]
@@ -112,6 +115,7 @@ impl BakeArgs {
             exr: self.exr,
             vat_fps: self.vat_fps,
             dense: self.dense,
+            origin: self.origin,
         })
     }
 }
@@ -159,64 +163,8 @@ pub struct BakeJobs {
     pub vat_fps: Option<f64>,
     /// Write targets densely.
     pub dense: bool,
-}
-
-/// Progress: bars on a terminal, plain lines otherwise.
-enum Progress {
-    Bars(MultiProgress),
-    Lines,
-}
-
-impl Progress {
-    fn new() -> Progress {
-        if std::io::stderr().is_terminal() {
-            Progress::Bars(MultiProgress::new())
-        } else {
-            Progress::Lines
-        }
-    }
-
-    fn job(&self, name: &str, steps: u64) -> Step {
-        match self {
-            Progress::Bars(m) => {
-                let bar = m.add(ProgressBar::new(steps));
-                bar.set_style(
-                    ProgressStyle::with_template("{prefix:>24} [{bar:30}] {pos}/{len} {msg}")
-                        .expect("template")
-                        .progress_chars("=> "),
-                );
-                bar.set_prefix(name.to_string());
-                Step { name: name.to_string(), bar: Some(bar) }
-            }
-            Progress::Lines => Step { name: name.to_string(), bar: None },
-        }
-    }
-}
-
-struct Step {
-    name: String,
-    bar: Option<ProgressBar>,
-}
-
-impl Step {
-    fn next(&self, what: &str) {
-        match &self.bar {
-            Some(b) => {
-                b.inc(1);
-                b.set_message(what.to_string());
-            }
-            None => eprintln!("{}: {what}", self.name),
-        }
-    }
-}
-
-/// A finished or failed input clears its bar, so an error is not drawn over.
-impl Drop for Step {
-    fn drop(&mut self) {
-        if let Some(b) = &self.bar {
-            b.finish_and_clear();
-        }
-    }
+    /// `--origin`; `None`: base for the built-in head, keep for a given mesh.
+    pub origin: Option<crate::bake::Origin>,
 }
 
 /// Runs all jobs; the first failure is returned after every job has finished.
@@ -234,9 +182,18 @@ pub fn run(jobs: &BakeJobs) -> Result<()> {
         ));
     }
     std::fs::create_dir_all(&jobs.out_dir).map_err(|e| Error::io(&jobs.out_dir, e))?;
-    let progress = Progress::new();
+    let all = crate::progress::Bar::new("inputs", if jobs.entries.len() > 1 { jobs.entries.len() as u64 } else { 0 });
     let timer = Timer::start();
-    let results: Vec<Result<Outcome>> = jobs.entries.par_iter().map(|e| run_one(jobs, e, &progress)).collect();
+    let results: Vec<Result<Outcome>> = jobs
+        .entries
+        .par_iter()
+        .map(|e| {
+            let r = run_one(jobs, e);
+            all.inc();
+            r
+        })
+        .collect();
+    drop(all);
     let wall = timer.seconds();
     let mut failed = Vec::new();
     let mut entries = Vec::new();
@@ -369,20 +326,20 @@ fn batch_table(entries: &[Value], wall_s: f64) -> String {
     )
 }
 
-fn run_one(jobs: &BakeJobs, job: &Entry, progress: &Progress) -> Result<Outcome> {
+fn run_one(jobs: &BakeJobs, job: &Entry) -> Result<Outcome> {
     let timer = Timer::start();
     let stem = job.stem.clone();
     let ext = match jobs.format {
         Format::Glb => "glb",
         Format::Gltf => "gltf",
     };
-    let step = progress.job(&stem, 4 + jobs.validate as u64);
+    let step = crate::progress::Bar::new(&stem, 4 + jobs.validate as u64);
     step.next("loading mesh and rig");
     let l = job.inputs.load()?;
     let s = &job.settings;
     let settings_key = format!(
-        "{s:?} {:?} dense={} exr={} vat={:?} validate={}",
-        jobs.format, jobs.dense, jobs.exr, jobs.vat_fps, jobs.validate
+        "{s:?} {:?} dense={} exr={} vat={:?} validate={} origin={:?}",
+        jobs.format, jobs.dense, jobs.exr, jobs.vat_fps, jobs.validate, jobs.origin
     );
     let digests = manifest::input_digests(&l, &settings_key);
     if jobs.manifest.is_some() {
@@ -415,7 +372,8 @@ fn run_one(jobs: &BakeJobs, job: &Entry, progress: &Progress) -> Result<Outcome>
     let path = set.stage(&name)?;
     let final_path = set.final_path(&name);
     let provenance = bake::provenance(&l, &baked, s);
-    let options = bake::WriteOptions { format: jobs.format, interpolation: s.interpolation, dense: jobs.dense };
+    let origin = jobs.origin.unwrap_or(if job.inputs.mesh.is_none() { bake::Origin::Base } else { bake::Origin::Keep });
+    let options = bake::WriteOptions { format: jobs.format, interpolation: s.interpolation, dense: jobs.dense, origin };
     let gltf_files = bake::write(&path, options, &l.mesh, &baked, provenance)?;
     let bytes: u64 = gltf_files.iter().map(|p| std::fs::metadata(p).map(|m| m.len()).unwrap_or(0)).sum();
     if jobs.exr {

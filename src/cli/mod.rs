@@ -1,6 +1,7 @@
 //! The `facebake` command line: parses flags into checked inputs, then runs a stage.
 
 pub mod bake;
+pub mod blender_addon;
 pub mod eval;
 pub mod inspect;
 pub mod list;
@@ -56,6 +57,8 @@ enum Command {
     Inspect(inspect::InspectArgs),
     /// Merge the shard summaries of a `bake --manifest --shard K/N` run into one run summary.
     MergeReports(merge_reports::MergeReportsArgs),
+    /// Write the Blender add-on as a zip to install in Blender (docs/BLENDER.md).
+    BlenderAddon(blender_addon::BlenderAddonArgs),
 }
 
 /// Runs the command line.
@@ -71,5 +74,6 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::View(a) => view::run(&a),
         Command::Inspect(a) => inspect::run(&a),
         Command::MergeReports(a) => merge_reports::run(&a),
+        Command::BlenderAddon(a) => blender_addon::run(&a),
     }
 }

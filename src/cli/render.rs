@@ -261,14 +261,21 @@ fn clip_preview(
         ));
     }
     let times = frame_times(duration, a.clip.fps);
+    let st = strip_times(duration, a.clip.strip as usize);
+    let bar = crate::progress::Bar::new(&format!("{name} frames"), (times.len() + st.len()) as u64);
+    let render = |t: f64| {
+        let image = render(t);
+        bar.inc();
+        image
+    };
     let frames: Vec<Image> = times.par_iter().map(|&t| render(t)).collect();
     let path = a.output.join(format!("{name}.png"));
     crate::write::atomic::write_file(&path, |w| {
         write_apng(&frames, &times, a.clip.fps, w).map_err(std::io::Error::other)
     })?;
     crate::say!("wrote {} ({} frames at {} fps, {duration:.2} s)", path.display(), frames.len(), a.clip.fps);
-    let st = strip_times(duration, a.clip.strip as usize);
     let tiles: Vec<Image> = st.par_iter().map(|&t| render(t)).collect();
+    drop(bar);
     write_png(a, format!("{name}_strip.png"), &strip(&tiles, &st, title))
 }
 

@@ -138,8 +138,25 @@ impl Inputs {
                 }
             }
         };
-        let mesh = if self.subdivide > 0 { subdivide::subdivide(&mesh, self.subdivide)? } else { mesh };
+        // Each level has four times the faces of the one before; resolving the rig
+        // on the result takes about four times its last level (--subdivide 4: 3 s
+        // of levels, then 10 s of rig).
+        let cost = |level: u8| 4u64.pow(u32::from(level));
+        let rig_cost = 4 * cost(self.subdivide);
+        let total = (1..=self.subdivide).map(cost).sum::<u64>() + rig_cost;
+        let bar = crate::progress::Bar::new("--subdivide", if self.subdivide > 0 { total } else { 0 });
+        let mut mesh = mesh;
+        for level in 1..=self.subdivide {
+            bar.next(&format!("level {level} of {}", self.subdivide));
+            mesh = subdivide::subdivide(&mesh, 1)?;
+            bar.inc_by(cost(level) - 1);
+        }
+        if self.subdivide > 0 {
+            bar.next(&format!("resolving the rig on {} vertices", mesh.positions.len()));
+        }
         let model = rig::resolve(&file, &origin, &mesh, &facs)?;
+        bar.inc_by(rig_cost - 1);
+        drop(bar);
         Ok(Loaded { mesh, facs, rig_text, facs_text, model, recognition })
     }
 }

@@ -637,6 +637,9 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
     // Each planned shape is evaluated once: measured, and compared with the sculpts
     // of its pairs (a pair's shape is planned under its name with the pair's pose).
     let sculpts: Vec<&Unit> = units.iter().flatten().chain(&face_references).collect();
+    let samples: Vec<(usize, f64)> =
+        baked.clips.iter().enumerate().flat_map(|(i, (_, keys))| keys.times.iter().map(move |&t| (i, t))).collect();
+    let bar = crate::progress::Bar::new("inspect: shapes and clip samples", (planned.len() + samples.len()) as u64);
     let evaluated: Vec<(Figures, Vec<(usize, Similarity)>)> = planned
         .par_iter()
         .map(|p| {
@@ -650,7 +653,9 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
                     Some((i, sculpt::compare(&d, &unit.displacement)))
                 })
                 .collect();
-            (geo.measure(rest, &d), similarities)
+            let figures = geo.measure(rest, &d);
+            bar.inc();
+            (figures, similarities)
         })
         .collect();
     let mut similarity = vec![None; pairs.len()];
@@ -663,12 +668,15 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
             f
         })
         .collect();
-    let samples: Vec<(usize, f64)> =
-        baked.clips.iter().enumerate().flat_map(|(i, (_, keys))| keys.times.iter().map(move |&t| (i, t))).collect();
     let sampled: Vec<Figures> = samples
         .par_iter()
-        .map(|&(i, t)| geo.measure(rest, &model.displacements(&baked.clips[i].0.pose_at(model, t))))
+        .map(|&(i, t)| {
+            let figures = geo.measure(rest, &model.displacements(&baked.clips[i].0.pose_at(model, t)));
+            bar.inc();
+            figures
+        })
         .collect();
+    drop(bar);
 
     let region_at = |v: u32| regions.as_ref().and_then(|r| r[v as usize].clone());
     // A shape's region is its expression-unit pair's (a Face Unit does not move it).

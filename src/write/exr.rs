@@ -51,15 +51,18 @@ pub fn targets_rows(mesh: &Mesh, targets: &[Target]) -> Vec<Vec<[f32; 3]>> {
 /// last frame included).
 pub fn clip_rows(model: &FaceModel, mesh: &Mesh, clip: &Clip, fps: f64) -> Vec<Vec<[f32; 3]>> {
     let frames = (clip.duration * fps).ceil().max(1.0) as usize;
+    let bar = crate::progress::Bar::new(&format!("{} frames", clip.name), frames as u64 + 1);
     (0..=frames)
         .into_par_iter()
         .map(|f| {
             let t = (f as f64 / fps).min(clip.duration);
-            model
+            let row = model
                 .displacements(&clip.pose_at(model, t))
                 .iter()
                 .map(|d| (*d * mesh.unit_m).as_vec3().to_array())
-                .collect()
+                .collect();
+            bar.inc();
+            row
         })
         .collect()
 }
