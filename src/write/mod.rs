@@ -8,3 +8,4 @@ pub mod gltf;
 pub mod obj;
 pub mod palette;
 pub mod vdm;
+pub mod zip;
