@@ -52,10 +52,12 @@ macro_rules! say {
 
 pub mod bake;
 pub mod cli;
+pub mod decide;
 pub mod error;
 pub mod input;
 pub mod inspect;
 pub mod model;
+pub mod progress;
 pub mod render;
 pub mod validate;
 pub mod write;

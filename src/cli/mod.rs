@@ -1,6 +1,8 @@
 //! The `facebake` command line: parses flags into checked inputs, then runs a stage.
 
 pub mod bake;
+pub mod blender_addon;
+pub mod decide;
 pub mod eval;
 pub mod inspect;
 pub mod list;
@@ -10,6 +12,7 @@ pub mod pose;
 pub mod render;
 pub mod rig;
 pub mod selection;
+pub mod solve;
 pub mod validate;
 pub mod vdm;
 pub mod view;
@@ -54,8 +57,14 @@ enum Command {
     View(view::ViewArgs),
     /// Quality report of every shape (inversions, creases, eyes, mouth, sculpt comparison) with gates.
     Inspect(inspect::InspectArgs),
+    /// Decide Tables 3 and 4 from the paper's two experiments' results, as a FACS file.
+    Decide(decide::DecideArgs),
+    /// The muscle rates and jaw angle that best match a target shape.
+    Solve(solve::SolveArgs),
     /// Merge the shard summaries of a `bake --manifest --shard K/N` run into one run summary.
     MergeReports(merge_reports::MergeReportsArgs),
+    /// Write the Blender add-on as a zip to install in Blender (docs/BLENDER.md).
+    BlenderAddon(blender_addon::BlenderAddonArgs),
 }
 
 /// Runs the command line.
@@ -70,6 +79,9 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Vdm(a) => vdm::run(&a),
         Command::View(a) => view::run(&a),
         Command::Inspect(a) => inspect::run(&a),
+        Command::Decide(a) => decide::run(&a),
+        Command::Solve(a) => solve::run(&a),
         Command::MergeReports(a) => merge_reports::run(&a),
+        Command::BlenderAddon(a) => blender_addon::run(&a),
     }
 }

@@ -12,7 +12,6 @@ use serde::Deserialize;
 
 use crate::error::{Error, Result};
 use crate::input::limits::MAX_SECONDS;
-use crate::model::Pose;
 
 /// The built-in tables, `assets/facs.toml`.
 pub const BUILTIN_TOML: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/facs.toml"));
@@ -125,6 +124,11 @@ pub struct Expression {
     pub rates: BTreeMap<String, f64>,
     /// Table 4.
     pub appearance_s: Appearance,
+    /// Times of the way back, expression → neutral (Table 4 has none; `facebake
+    /// decide` fills them from experiment 2). Absent: the way back takes the
+    /// appearance time (a reconstruction, docs/MODEL.md).
+    #[serde(default)]
+    pub disappearance_s: Option<Appearance>,
 }
 
 /// One row of Table 2.
@@ -151,13 +155,25 @@ impl Emotion {
     }
 }
 
-/// A contraction rate within ±[`Pose::MAX_CONTRACTION`], a jaw angle within
-/// ±[`Pose::MAX_JAW_DEG`] degrees, a motion within ±[`Pose::MAX_MOTION_DEG`].
+/// Largest |contraction rate| of a muscle (Table 3's largest is 0.65): beyond it
+/// the model would fold the face inside out.
+pub const MAX_CONTRACTION: f64 = 10.0;
+/// Largest |jaw angle|, degrees.
+pub const MAX_JAW_DEG: f64 = 90.0;
+/// Largest |angle| of a motion of the jaw or the eyes, degrees (and its largest
+/// |thrust|).
+pub const MAX_MOTION_DEG: f64 = 60.0;
+/// The kinds that are motions of the jaw and the eyes, not muscles: degrees, except
+/// `jaw_thrust` (a fraction of the jaw's L).
+pub const MOTION_KINDS: [&str; 5] = ["jaw_sideways", "jaw_thrust", "lips_sealed", "eye_yaw", "eye_pitch"];
+
+/// A contraction rate within ±[`MAX_CONTRACTION`], a jaw angle within
+/// ±[`MAX_JAW_DEG`] degrees, a motion within ±[`MAX_MOTION_DEG`].
 fn rate_in_range(kind: &str, rate: f64) -> std::result::Result<(), String> {
     let max = match kind {
-        "jaw" => Pose::MAX_JAW_DEG,
-        k if crate::model::pose::MOTION_KINDS.contains(&k) => Pose::MAX_MOTION_DEG,
-        _ => Pose::MAX_CONTRACTION,
+        "jaw" => MAX_JAW_DEG,
+        k if MOTION_KINDS.contains(&k) => MAX_MOTION_DEG,
+        _ => MAX_CONTRACTION,
     };
     if rate.is_finite() && rate.abs() <= max {
         Ok(())
@@ -187,6 +203,10 @@ pub struct Facs {
     /// Table 2.
     #[serde(rename = "emotion")]
     pub emotions: Vec<Emotion>,
+    /// How the tables were decided, when `facebake decide` wrote them (subjects,
+    /// date, rules, protocol); a record for people, not read by any command.
+    #[serde(default)]
+    pub provenance: Option<toml::Table>,
 }
 
 impl Facs {
@@ -226,20 +246,24 @@ impl Facs {
                 }
                 rate_in_range(kind, *rate).map_err(|m| format!("expression `{}`: {m}", e.id))?;
             }
-            let a = e.appearance_s;
-            for (field, t) in [("shortest", a.shortest), ("representative", a.representative), ("longest", a.longest)] {
-                if !(t.is_finite() && t > 0.0 && t <= MAX_SECONDS) {
+            let times = [("appearance_s", Some(e.appearance_s)), ("disappearance_s", e.disappearance_s)];
+            for (name, a) in times.into_iter().filter_map(|(n, a)| Some((n, a?))) {
+                for (field, t) in
+                    [("shortest", a.shortest), ("representative", a.representative), ("longest", a.longest)]
+                {
+                    if !(t.is_finite() && t > 0.0 && t <= MAX_SECONDS) {
+                        return Err(format!(
+                            "expression `{}`: {name}.{field} = {t}: expected a number above 0 and at most {MAX_SECONDS}",
+                            e.id
+                        ));
+                    }
+                }
+                if !(a.shortest <= a.representative && a.representative <= a.longest) {
                     return Err(format!(
-                        "expression `{}`: appearance_s.{field} = {t}: expected a number above 0 and at most {MAX_SECONDS}",
+                        "expression `{}`: {name} times must satisfy 0 < shortest <= representative <= longest",
                         e.id
                     ));
                 }
-            }
-            if !(a.shortest <= a.representative && a.representative <= a.longest) {
-                return Err(format!(
-                    "expression `{}`: appearance times must satisfy 0 < shortest <= representative <= longest",
-                    e.id
-                ));
             }
         }
         for em in &self.emotions {

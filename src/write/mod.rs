@@ -3,7 +3,9 @@
 
 pub mod atomic;
 pub mod exr;
+pub mod facs;
 pub mod gltf;
 pub mod obj;
 pub mod palette;
 pub mod vdm;
+pub mod zip;
