@@ -75,6 +75,9 @@ if [ -x "${CHROMIUM:-/usr/bin/chromium}" ]; then
   # The page served from inside the binary. Screenshots and figures (page load time,
   # frame rate, the head's margins) stay in target/viewer-test/.
   step "viewer page in headless Chromium" node tools/viewer_check.mjs "$bin" "$glb" target/viewer-test
+  # A scripted subject runs the paper's two experiments on the page; the saved file goes
+  # through decide into bake --facs (the bake holds the muscle targets the sliders drive).
+  step "experiment page in headless Chromium: a scripted subject, decide, bake --facs" node tools/experiment_check.mjs "$bin" "$glb" target/experiment-test
 else
   echo "== Chromium not installed: skipping the viewer browser test (apt-get install chromium)"
 fi

@@ -88,6 +88,10 @@ pub const PAGES: &[Asset] = &[
     asset!("/", "viewer/index.html", HTML),
     asset!("/viewer.js", "viewer/viewer.js", JS),
     asset!("/viewer.css", "viewer/viewer.css", CSS),
+    asset!("/face.js", "viewer/face.js", JS),
+    asset!("/experiment.html", "viewer/experiment.html", HTML),
+    asset!("/experiment.js", "viewer/experiment.js", JS),
+    asset!("/experiment.css", "viewer/experiment.css", CSS),
     asset!("/three/LICENSE", "viewer/three/LICENSE", TEXT),
     asset!("/three/build/three.module.js", "viewer/three/build/three.module.js", JS),
     asset!("/three/build/three.core.js", "viewer/three/build/three.core.js", JS),
@@ -118,6 +122,19 @@ pub struct ViewArgs {
     /// response, 1-600; slower clients are dropped.
     #[arg(long, value_name = "SECONDS", default_value_t = 10, value_parser = clap::value_parser!(u16).range(1..=600))]
     pub timeout: u16,
+    /// Serve the experiment page instead of the viewer: one subject's session of the
+    /// paper's two subjective experiments on the file (baked with the muscles set),
+    /// saved as a subject file for `facebake decide` (docs/DECIDE.md).
+    #[arg(long)]
+    pub experiment: bool,
+    /// The experiment's protocol (JSON or TOML, `facebake-protocol-1`); default: the
+    /// paper's (Table 3's expressions and muscles, every transition, patterns I-V).
+    /// Implies --experiment.
+    #[arg(long, value_name = "FILE")]
+    pub protocol: Option<PathBuf>,
+    /// FACS tables for the experiment's protocol (TOML); default: the built-in tables.
+    #[arg(long, value_name = "TOML")]
+    pub facs: Option<PathBuf>,
     /// Serve the page from this folder (a build of tools/viewer: `cd tools && npm ci &&
     /// npm run build:viewer -- DIR`) instead of the one in the binary.
     #[arg(long, value_name = "DIR")]
@@ -307,6 +324,17 @@ impl Site {
         })?;
         files.insert("/".into(), index);
         Ok(Site { files, model })
+    }
+
+    /// The experiment page at `/`, and `protocol` at `/protocol.json`.
+    pub fn with_experiment(mut self, protocol: Vec<u8>) -> Result<Site> {
+        let page =
+            self.files.get("/experiment.html").cloned().ok_or_else(|| {
+                Error::input("--viewer-dir", "no experiment.html: not a build of this version's pages")
+            })?;
+        self.files.insert("/".into(), page);
+        self.files.insert("/protocol.json".into(), (Cow::Owned(protocol), "application/json"));
+        Ok(self)
     }
 
     /// The page file for a request target (its query string ignored), if it is in the table.
@@ -528,6 +556,21 @@ pub fn serve(listener: TcpListener, site: Arc<Site>, limits: Limits) {
     }
 }
 
+/// The experiment's protocol as the page reads it.
+fn protocol_json(a: &ViewArgs) -> Result<Vec<u8>> {
+    use crate::decide::protocol::Protocol;
+    let facs = match &a.facs {
+        Some(p) => crate::input::facs::Facs::from_toml(&crate::input::read_text(p)?, &p.display().to_string())?,
+        None => crate::input::facs::Facs::builtin(),
+    };
+    let rig = a.file.as_ref().map_or("out/facebake_head.glb".to_string(), |f| f.display().to_string());
+    let protocol = match &a.protocol {
+        Some(p) => Protocol::read(p, &facs, &rig)?,
+        None => Protocol::paper(&facs, &rig),
+    };
+    Ok(serde_json::to_vec(&protocol).expect("a protocol serialises"))
+}
+
 /// Serves the page and the file and prints the URL.
 pub fn run(a: &ViewArgs) -> Result<()> {
     let glb = a.file.clone().unwrap_or_else(|| PathBuf::from("out/facebake_head.glb"));
@@ -536,12 +579,14 @@ pub fn run(a: &ViewArgs) -> Result<()> {
         Some(dir) => Site::from_dir(dir, model)?,
         None => Site::embedded(model),
     };
+    let experiment = a.experiment || a.protocol.is_some();
+    let site = if experiment { site.with_experiment(protocol_json(a)?)? } else { site };
     let listener = TcpListener::bind(("127.0.0.1", a.port))
         .map_err(|e| Error::input("--port", format!("cannot listen on 127.0.0.1:{}: {e}", a.port)))?;
     let port = listener.local_addr().map_err(|e| Error::input("--port", e.to_string()))?.port();
     crate::say!("http://127.0.0.1:{port}/");
-    let page =
-        a.viewer_dir.as_ref().map_or_else(|| "the viewer".to_string(), |d| format!("the viewer in {}", d.display()));
+    let what = if experiment { "the experiment page" } else { "the viewer" };
+    let page = a.viewer_dir.as_ref().map_or_else(|| what.to_string(), |d| format!("{what} in {}", d.display()));
     eprintln!("serving {} and {page} (Ctrl-C stops)", glb.display());
     let limits = Limits { clients: usize::from(a.clients), timeout: Duration::from_secs(u64::from(a.timeout)) };
     serve(listener, Arc::new(site), limits);

@@ -206,7 +206,10 @@ function save() {
 }
 
 function apply(weights) {
-  for (const m of state.meshes) m.morphTargetInfluences.set(weights.subarray(0, m.morphTargetInfluences.length));
+  for (const m of state.meshes) {
+    const inf = m.morphTargetInfluences;
+    for (let i = 0; i < inf.length; i++) inf[i] = weights[i];
+  }
 }
 
 function expressionRates(id) {
