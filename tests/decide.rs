@@ -342,3 +342,37 @@ fn solve_as_an_expression_writes_tables_that_bake() {
     ]);
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
 }
+
+#[test]
+fn protocols_take_their_defaults_and_refuse_bad_fields() {
+    use facebake::decide::protocol::Protocol;
+    let dir = scratch("protocol");
+    let facs = Facs::builtin();
+    let paper = Protocol::paper(&facs, "rig");
+    assert_eq!((paper.expressions.len(), paper.transitions.len(), paper.patterns.len()), (6, 12, 5));
+    // Every Table 3 kind has a slider; the upper lid's reaches below 0 (surprise relaxes it).
+    let upper = paper.muscles.iter().find(|m| m.kind == "orbicularis_oculi_upper").unwrap();
+    assert!(upper.min < 0.0 && upper.max > 0.36);
+    assert_eq!(paper.muscles.len(), 15);
+    let toml = r#"format = "facebake-protocol-1"
+name = "smiles"
+expressions = [{ id = "happiness" }]
+muscles = [{ kind = "zygomaticus_major", min = 0, max = 1 }]
+transitions = [{ from = "neutral", to = "happiness" }]
+"#;
+    let path = dir.join("smiles.toml");
+    std::fs::write(&path, toml).unwrap();
+    let p = Protocol::read(&path, &facs, "rig").unwrap();
+    assert_eq!(p.expressions[0].rates, facs.expression("happiness").unwrap().rates, "Table 3's row by default");
+    assert_eq!(p.muscles[0].label, facs.muscle("zygomaticus_major").unwrap().name);
+    assert!(p.jaw.is_none() && p.patterns.len() == 5);
+    for (from, to, expect) in [
+        ("min = 0, max = 1", "min = 1, max = 0", "expected min < max"),
+        ("zygomaticus_major", "zygomatic", "unknown muscle kind `zygomatic`"),
+        ("from = \"neutral\"", "from = \"fear\"", "must be `neutral`"),
+    ] {
+        std::fs::write(&path, toml.replacen(from, to, 1)).unwrap();
+        let err = Protocol::read(&path, &facs, "rig").unwrap_err().to_string();
+        assert!(err.starts_with(&path.display().to_string()) && err.contains(expect), "{expect}: {err}");
+    }
+}
