@@ -208,8 +208,25 @@ def main(argv):
               f"built-in head: keys by set {counts}")
         for o in objs:
             against_eval(f"built-in head {o.name}", o, neutral, happy, o is head)
+        addon = sys.modules["facebake"]
+        scene = bpy.context.scene
+        scene.facebake_set, scene.facebake_search = "expressions", "happ"
+        found = [n for n in names if addon.shown(bpy.context, n, sets)]
+        scene.facebake_set, scene.facebake_search = "ALL", ""
+        check(found == ["EXPR_happiness"], f"built-in head: the panel's set Expressions and search `happ` show {found}")
         if "onset_happiness" in clips:
             play_and_stop("built-in head", head, "onset_happiness")
+        # Baking again replaces the keys and tracks instead of adding more.
+        ad = head.data.shape_keys.animation_data
+        ad.nla_tracks.new().name = "my own track"
+        select(objs)
+        again = bpy.ops.facebake.bake()
+        kept = [t.name for t in ad.nla_tracks if t.name == "my own track"]
+        check(again == {"FINISHED"} and len(head.data.shape_keys.key_blocks) == len(names) + 1
+              and len(ad.nla_tracks) == len(clips) + 1 and kept == ["my own track"],
+              f"built-in head: baking again keeps {len(head.data.shape_keys.key_blocks)} keys and "
+              f"{len(ad.nla_tracks)} tracks (the clips and the user's own track)")
+        ad.nla_tracks.remove(ad.nla_tracks["my own track"])
 
     # ---- a file made by `facebake bake`, through File > Import > facebake bake
     clear_scene()

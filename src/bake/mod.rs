@@ -330,7 +330,8 @@ impl Origin {
             Origin::Base => {
                 let (lo, hi) = mesh.bounds(mesh.group("skin").map(|g| g.vertices.clone()));
                 let base = glam::DVec3::new((lo.x + hi.x) / 2.0, lo.y, (lo.z + hi.z) / 2.0);
-                Some((-base * mesh.unit_m).to_array())
+                // `+ 0.0` writes a centred axis as 0, not -0.
+                Some((-base * mesh.unit_m).to_array().map(|v| v + 0.0))
             }
         }
     }

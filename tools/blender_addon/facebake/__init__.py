@@ -269,15 +269,17 @@ def new_fcurve(action, slot, data_path):
     return strip.channelbag(slot, ensure=True).fcurves.new(data_path)
 
 
-def clear_clips(key):
-    """Removes every NLA track and the active action of shape keys `key`, and the
-    actions nothing else uses."""
+def clear_clips(key, names):
+    """Clears the active action of shape keys `key` and removes the NLA tracks named
+    in `names` (the clips of a bake, or of the glTF importer), and the actions
+    nothing else uses; other tracks stay."""
     ad = key.animation_data
     if ad is None:
         return
-    actions = {ad.action} | {s.action for t in ad.nla_tracks for s in t.strips}
+    ours = [t for t in ad.nla_tracks if t.name in names]
+    actions = {ad.action} | {s.action for t in ours for s in t.strips}
     ad.action = None
-    for t in list(ad.nla_tracks):
+    for t in ours:
         ad.nla_tracks.remove(t)
     for a in actions:
         if a is not None and a.users == 0:
@@ -288,7 +290,8 @@ def put_clips(obj, bake, scene):
     """One action per clip, each on its own muted NLA track; no active action."""
     np = numpy()
     key = obj.data.shape_keys
-    clear_clips(key)
+    before = [c["name"] for c in json.loads(obj.get("facebake_clips", "[]"))]
+    clear_clips(key, set(before) | {c["name"] for c in bake.clips})
     ad = key.animation_data or key.animation_data_create()
     fps = scene.render.fps / scene.render.fps_base
     mode = {"STEP": "CONSTANT", "CUBICSPLINE": "BEZIER"}
@@ -415,7 +418,11 @@ class FACEBAKE_OT_bake(bpy.types.Operator):
         out = os.path.join(folder, "out")
         cmd = [binary, "bake", source, "--out-dir", out, "--origin", "keep"] + shlex.split(prefs.arguments)
         self.report({"INFO"}, "running " + " ".join(shlex.quote(c) for c in cmd))
-        run = subprocess.run(cmd, capture_output=True, text=True)
+        try:
+            run = subprocess.run(cmd, capture_output=True, text=True)
+        except OSError as e:
+            self.report({"ERROR"}, f"cannot run {binary}: {e}")
+            return {"CANCELLED"}
         if run.returncode != 0:
             lines = (run.stderr or run.stdout).strip().splitlines()
             self.report({"ERROR"}, "facebake bake failed: " + (lines[-1] if lines else f"exit {run.returncode}"))
