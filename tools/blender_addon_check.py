@@ -147,7 +147,8 @@ def slider_moves(label, obj, name, moves=True):
     moved = world(obj)
     largest = float(np.linalg.norm(moved - rest, axis=1).max())
     check(abs(kbs[name].value - 1.0) < 1e-6 and (largest > 1e-3 or not moves),
-          f"{label}: slider {name} = 1 holds after frame_set; the mesh moves up to {largest * 1e3:.2f} mm")
+          f"{label}: slider {name} = 1 holds after frame_set; the mesh moves up to {largest * 1e3:.2f} "
+          f"thousandths of a scene unit (mm in a scene in metres)")
     kbs[name].value = 0.0
     bpy.context.scene.frame_set(bpy.context.scene.frame_current + 1)
     return rest, moved
