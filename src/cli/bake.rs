@@ -57,6 +57,13 @@ pub struct BakeArgs {
     /// DIR/shard-K-of-N.summary.json.
     #[arg(long, value_name = "TOML", conflicts_with_all = ["meshes", "mesh"])]
     pub manifest: Option<PathBuf>,
+    /// Write the shapes into this glTF or VRM file (.glb, .gltf, .vrm) instead of a
+    /// new one: its head mesh (--mesh-node, else the meshes holding the head) gets the
+    /// targets on every primitive and the clips, in its own units and transform, and
+    /// everything else is kept (docs/INTO.md). A VRM's expression presets are bound
+    /// (the visemes set is added). Writes DIR/<its name>, never over the file itself.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["meshes", "mesh", "manifest"])]
+    pub into: Option<PathBuf>,
     /// Bake only shard K of N of the manifest (1 ≤ K ≤ N ≤ 10000): entry i, counted
     /// from 0, belongs to shard i mod N + 1. Default: 1/1.
     #[arg(long, value_name = "K/N", requires = "manifest")]
@@ -76,7 +83,32 @@ impl BakeArgs {
             ));
         }
         let check_rate = if self.no_validate { 0.0 } else { validate::SAMPLE_RATE } + self.vat_fps.unwrap_or(0.0);
-        let settings = self.selection.settings(self.interpolation, check_rate)?;
+        let mut settings = self.selection.settings(self.interpolation, check_rate)?;
+        let mut inputs = self.inputs.clone();
+        let mut format = self.format;
+        if let Some(into) = &self.into {
+            if !crate::input::is_gltf(into) {
+                return Err(Error::input(into.display(), "--into takes a .glb, .gltf or .vrm file"));
+            }
+            if self.inputs.subdivide > 0 {
+                return Err(Error::input("command line", "--into keeps the file's own vertices: drop --subdivide"));
+            }
+            let ext = extension(into);
+            if ext == "vrm" && !settings.sets.contains(&TargetSet::Visemes) {
+                eprintln!("{}: a VRM's expression presets are bound to the visemes set; baking it too", into.display());
+                settings.sets.push(TargetSet::Visemes);
+            }
+            format = if ext == "gltf" { Format::Gltf } else { Format::Glb };
+            inputs.mesh = Some(into.clone());
+            let name = into.file_name().expect("a file name");
+            let out = std::fs::canonicalize(&self.out_dir).map(|d| d.join(name));
+            if out.is_ok_and(|o| std::fs::canonicalize(into).is_ok_and(|i| i == o)) {
+                return Err(Error::input(
+                    into.display(),
+                    "bake --into would write over the file itself; choose another --out-dir",
+                ));
+            }
+        }
         let manifest_origin = self.manifest.as_ref().map_or("command line".into(), |p| p.display().to_string());
         let shard = match &self.shard {
             Some(s) => Shard::parse(s, &manifest_origin)?,
@@ -91,9 +123,9 @@ impl BakeArgs {
             }
             None => {
                 let inputs = if self.meshes.is_empty() {
-                    vec![self.inputs.clone()]
+                    vec![inputs]
                 } else {
-                    self.meshes.iter().map(|m| Inputs { mesh: Some(m.clone()), ..self.inputs.clone() }).collect()
+                    self.meshes.iter().map(|m| Inputs { mesh: Some(m.clone()), ..inputs.clone() }).collect()
                 };
                 let entries = inputs
                     .into_iter()
@@ -106,7 +138,8 @@ impl BakeArgs {
         Ok(BakeJobs {
             entries,
             manifest,
-            format: self.format,
+            into: self.into.clone(),
+            format,
             out_dir: self.out_dir.clone(),
             validate: !self.no_validate,
             exr: self.exr,
@@ -147,6 +180,8 @@ pub struct BakeJobs {
     pub entries: Vec<Entry>,
     /// The manifest and shard, when the entries come from one.
     pub manifest: Option<ManifestRun>,
+    /// The user's file the shapes are written into (`--into`), when one is given.
+    pub into: Option<PathBuf>,
     /// Output format.
     pub format: Format,
     /// Output folder.
@@ -372,9 +407,10 @@ fn batch_table(entries: &[Value], wall_s: f64) -> String {
 fn run_one(jobs: &BakeJobs, job: &Entry, progress: &Progress) -> Result<Outcome> {
     let timer = Timer::start();
     let stem = job.stem.clone();
-    let ext = match jobs.format {
-        Format::Glb => "glb",
-        Format::Gltf => "gltf",
+    let ext = match (&jobs.into, jobs.format) {
+        (Some(into), _) => extension(into),
+        (None, Format::Glb) => "glb".to_string(),
+        (None, Format::Gltf) => "gltf".to_string(),
     };
     let step = progress.job(&stem, 4 + jobs.validate as u64);
     step.next("loading mesh and rig");
@@ -416,7 +452,40 @@ fn run_one(jobs: &BakeJobs, job: &Entry, progress: &Progress) -> Result<Outcome>
     let final_path = set.final_path(&name);
     let provenance = bake::provenance(&l, &baked, s);
     let options = bake::WriteOptions { format: jobs.format, interpolation: s.interpolation, dense: jobs.dense };
-    let gltf_files = bake::write(&path, options, &l.mesh, &baked, provenance)?;
+    let (gltf_files, head) = match &jobs.into {
+        Some(into) => {
+            let user = crate::write::into::open(into)?;
+            let head = crate::write::into::locate(&user, &job.inputs, &l)?;
+            let into_options = crate::write::into::IntoOptions { interpolation: s.interpolation, dense: jobs.dense };
+            let bin_name = format!("{stem}.bin");
+            let (json, bin) = crate::write::into::build(&user, &head, &l, &baked, provenance, into_options, &bin_name)?;
+            let mut files = vec![path.clone()];
+            if user.glb {
+                crate::write::atomic::write_file(&path, |w| crate::write::gltf::write_glb(w, &json, &bin))?;
+            } else {
+                for (name, source) in crate::write::into::resources(&user)? {
+                    if name == bin_name {
+                        return Err(Error::input(
+                            into.display(),
+                            format!("a file it uses is called `{name}`, the name of the new buffer; rename it"),
+                        ));
+                    }
+                    let staged = set.stage(&name)?;
+                    std::fs::copy(&source, &staged).map_err(|e| Error::io(&source, e))?;
+                    files.push(staged);
+                }
+                let bin_path = path.with_file_name(&bin_name);
+                crate::write::atomic::write_bytes(&bin_path, &bin)?;
+                crate::write::atomic::write_bytes(
+                    &path,
+                    serde_json::to_string_pretty(&json).expect("JSON").as_bytes(),
+                )?;
+                files.push(bin_path);
+            }
+            (files, Some(head))
+        }
+        None => (bake::write(&path, options, &l.mesh, &baked, provenance)?, None),
+    };
     let bytes: u64 = gltf_files.iter().map(|p| std::fs::metadata(p).map(|m| m.len()).unwrap_or(0)).sum();
     if jobs.exr {
         crate::write::exr::write_rows(
@@ -468,7 +537,11 @@ fn run_one(jobs: &BakeJobs, job: &Entry, progress: &Progress) -> Result<Outcome>
     drop(baked);
     if jobs.validate {
         step.next("re-importing and validating");
-        let mut v = validate::validate_file(&path, &l).map_err(|e| renamed(e, &path, &final_path))?;
+        let v = match &head {
+            Some(head) => validate::into::validate_into(&path, head, &l),
+            None => validate::validate_file(&path, &l),
+        };
+        let mut v = v.map_err(|e| renamed(e, &path, &final_path))?;
         v.file = final_path.display().to_string();
         if !v.passed {
             return Err(Error::ValidationFailed(format!(
@@ -513,6 +586,11 @@ fn renamed(e: Error, staged: &std::path::Path, final_path: &std::path::Path) -> 
         Error::Input { origin, message } => Error::Input { origin: origin.replace(&staged, &to), message },
         other => other,
     }
+}
+
+/// A file's extension, lower case.
+fn extension(path: &std::path::Path) -> String {
+    path.extension().map_or(String::new(), |e| e.to_string_lossy().to_ascii_lowercase())
 }
 
 /// The output file stem of an input: its OBJ's stem, or `facebake_head`.

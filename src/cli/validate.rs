@@ -14,6 +14,9 @@ pub struct ValidateArgs {
     /// The mesh it was baked from (OBJ, .glb or .gltf; default: the built-in head).
     #[arg(long, value_name = "FILE")]
     pub mesh: Option<PathBuf>,
+    /// The node (or mesh) of a glTF --mesh it was baked from (`--mesh-node`).
+    #[arg(long, value_name = "NAME")]
+    pub mesh_node: Option<String>,
     /// Metres per unit of --mesh, from 1e-6 to 1000 (default: as `bake`).
     #[arg(long, value_name = "M")]
     pub unit: Option<f64>,
@@ -92,6 +95,7 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
     };
     let inputs = Inputs {
         mesh: a.mesh.clone(),
+        mesh_node: a.mesh_node.clone(),
         unit: a.unit,
         whole_mesh: a.whole_mesh,
         rig: a.rig.clone(),

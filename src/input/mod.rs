@@ -43,6 +43,10 @@ pub struct Inputs {
     /// topology: the whole base mesh, a body without helpers, or a head cut.
     #[arg(long, value_name = "FILE")]
     pub mesh: Option<PathBuf>,
+    /// With a .glb/.gltf/.vrm --mesh: read only the node (or mesh) of this name, to
+    /// choose the head among several meshes; default: every mesh of the scene.
+    #[arg(long, value_name = "NAME")]
+    pub mesh_node: Option<String>,
     /// Metres per unit of --mesh, from 1e-6 to 1000 (default: detected from the
     /// head's size for an hm08 character, else 1).
     #[arg(long, value_name = "M")]
@@ -90,12 +94,26 @@ pub fn read_text(path: &Path) -> Result<String> {
     limits::read_text(path, limits::MAX_TEXT_BYTES)
 }
 
-/// Loads an OBJ, .glb or .gltf file by its extension; `unit_m` is metres per unit.
+/// Loads an OBJ, .glb, .vrm or .gltf file by its extension; `unit_m` is metres per unit.
 pub fn load_mesh(path: &Path, unit_m: f64) -> Result<Mesh> {
+    load_mesh_node(path, unit_m, None)
+}
+
+/// Whether `path` names a glTF file (.glb, .gltf, .vrm) by its extension.
+pub fn is_gltf(path: &Path) -> bool {
     let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
-    match ext.as_deref() {
-        Some("glb" | "gltf") => gltf_mesh::from_gltf_file(path, unit_m),
-        _ => Mesh::from_obj_file(path, unit_m),
+    matches!(ext.as_deref(), Some("glb" | "gltf" | "vrm"))
+}
+
+/// [`load_mesh`] of only the glTF node (or mesh) `node` names, when given.
+pub fn load_mesh_node(path: &Path, unit_m: f64, node: Option<&str>) -> Result<Mesh> {
+    match (is_gltf(path), node) {
+        (true, _) => Ok(gltf_mesh::read(path, unit_m, node)?.0),
+        (false, None) => Mesh::from_obj_file(path, unit_m),
+        (false, Some(_)) => Err(crate::error::Error::input(
+            path.display(),
+            "--mesh-node names a node of a glTF file; this mesh is an OBJ (give its objects as separate files)",
+        )),
     }
 }
 
@@ -126,9 +144,15 @@ impl Inputs {
         };
         let file = RigFile::from_toml(&rig_text, &origin)?;
         let (mesh, recognition) = match &self.mesh {
+            None if self.mesh_node.is_some() => {
+                return Err(crate::error::Error::input(
+                    "command line",
+                    "--mesh-node chooses a node of --mesh: give the glTF file with --mesh",
+                ))
+            }
             None => (Mesh::builtin_head(), None),
             Some(p) => {
-                let raw = load_mesh(p, self.unit.unwrap_or(1.0))?;
+                let raw = load_mesh_node(p, self.unit.unwrap_or(1.0), self.mesh_node.as_deref())?;
                 if file.vertex_ids == rig::VertexIds::Hm08 {
                     let (mesh, r) = hm08::recognise(&raw, self.unit, self.whole_mesh)?;
                     eprintln!("{}", r.summary(&raw.origin));

@@ -6,6 +6,7 @@
 
 pub mod external;
 pub mod interp;
+pub mod into;
 pub mod read;
 pub mod reference;
 pub mod stripped;
@@ -234,6 +235,15 @@ pub fn validate_imported(imported: &Imported, path: &Path, l: &Loaded) -> Result
     let origin = path.display().to_string();
     check_digests(imported, l, &origin)?;
     let matching = match_vertices(imported, l, &origin)?;
+    validate_matched(imported, matching, path, l)
+}
+
+/// [`validate_imported`] with the mesh vertex of every glTF vertex given (per
+/// primitive), for a file whose positions are not the mesh's own in metres (a
+/// user's file baked `--into`, brought into the mesh's frame by [`into`]); the
+/// digests checked already.
+fn validate_matched(imported: &Imported, matching: Matching, path: &Path, l: &Loaded) -> Result<Report> {
+    let origin = path.display().to_string();
     let records: Vec<(String, TargetSet, PoseRecord)> = imported
         .target_records
         .clone()

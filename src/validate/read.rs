@@ -197,11 +197,25 @@ pub fn open(path: &Path) -> Result<(Gltf, Vec<Vec<u8>>, Vec<String>)> {
 
 /// Reads `path`; any problem is an input error naming the file.
 pub fn read(path: &Path) -> Result<Imported> {
+    read_meshes(path, None)
+}
+
+/// Reads the primitives of `meshes` in order (their first one's names and records)
+/// and the weight animations of the nodes that draw them; `None`: mesh 0 and every
+/// weight animation (a facebake file). Any problem is an input error naming the file.
+pub fn read_meshes(path: &Path, meshes: Option<&[usize]>) -> Result<Imported> {
     let origin = path.display().to_string();
     let bad = |m: String| Error::input(&origin, m);
     let (gltf, buffers, notes) = open(path)?;
     let get = |b: gltf::Buffer| buffers.get(b.index()).map(|v| v.as_slice());
-    let mesh = gltf.meshes().next().ok_or_else(|| bad("has no mesh".into()))?;
+    let chosen: Vec<gltf::Mesh> = match meshes {
+        None => vec![gltf.meshes().next().ok_or_else(|| bad("has no mesh".into()))?],
+        Some(list) => list
+            .iter()
+            .map(|&m| gltf.meshes().nth(m).ok_or_else(|| bad(format!("meshes[{m}] does not exist"))))
+            .collect::<Result<_>>()?,
+    };
+    let mesh = chosen.first().ok_or_else(|| bad("has no mesh".into()))?;
     let mesh_extras = extras(mesh.extras());
     let target_names = mesh_extras
         .as_ref()
@@ -209,8 +223,8 @@ pub fn read(path: &Path) -> Result<Imported> {
         .and_then(|n| serde_json::from_value::<Vec<String>>(n.clone()).ok())
         .unwrap_or_default();
     let mut primitives = Vec::new();
-    for (pi, prim) in mesh.primitives().enumerate() {
-        let at = format!("meshes[0].primitives[{pi}]");
+    for (mi, pi, prim) in chosen.iter().flat_map(|m| m.primitives().enumerate().map(|(pi, p)| (m.index(), pi, p))) {
+        let at = format!("meshes[{mi}].primitives[{pi}]");
         for (what, a) in
             [("POSITION", prim.get(&gltf::Semantic::Positions)), ("NORMAL", prim.get(&gltf::Semantic::Normals))]
         {
@@ -219,7 +233,7 @@ pub fn read(path: &Path) -> Result<Imported> {
         let reader = prim.reader(get);
         let base: Vec<[f32; 3]> = reader
             .read_positions()
-            .ok_or_else(|| bad(format!("meshes[0].primitives[{pi}]: POSITION missing or out of its buffer")))?
+            .ok_or_else(|| bad(format!("{at}: POSITION missing or out of its buffer")))?
             .collect();
         let normals: Vec<[f32; 3]> = reader.read_normals().map(|n| n.collect()).unwrap_or_default();
         // Targets decoded in parallel; the first bad one (in order) is reported.
@@ -228,7 +242,7 @@ pub fn read(path: &Path) -> Result<Imported> {
             .into_par_iter()
             .enumerate()
             .map(|(ti, (mt, (pos, nrm, _)))| {
-                let at = format!("meshes[0].primitives[{pi}].targets[{ti}]");
+                let at = format!("{at}.targets[{ti}]");
                 let p = read_vec3(mt.positions(), pos, base.len()).map_err(|m| bad(format!("{at}.POSITION: {m}")))?;
                 let n = read_vec3(mt.normals(), nrm, base.len()).map_err(|m| bad(format!("{at}.NORMAL: {m}")))?;
                 let sparse = |a: Option<gltf::Accessor>| a.map_or(Some(Vec::new()), |a| sparse_vec3(&a, &buffers));
@@ -299,8 +313,12 @@ pub fn read(path: &Path) -> Result<Imported> {
         }
     }
     for (ai, anim) in gltf.animations().enumerate() {
-        for channel in
-            anim.channels().filter(|c| c.target().property() == gltf::animation::Property::MorphTargetWeights)
+        let drawn = |c: &gltf::animation::Channel| {
+            meshes.is_none_or(|list| c.target().node().mesh().is_some_and(|m| list.contains(&m.index())))
+        };
+        for channel in anim
+            .channels()
+            .filter(|c| c.target().property() == gltf::animation::Property::MorphTargetWeights && drawn(c))
         {
             let at = format!("animations[{ai}]");
             let (input, output) = (channel.sampler().input(), channel.sampler().output());

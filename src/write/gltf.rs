@@ -56,11 +56,11 @@ pub struct Asset<'a> {
 
 /// The binary buffer and the JSON objects that point into it.
 #[derive(Default)]
-struct Builder {
-    dense: bool,
-    bin: Vec<u8>,
-    views: Vec<Value>,
-    accessors: Vec<Value>,
+pub(crate) struct Builder {
+    pub(crate) dense: bool,
+    pub(crate) bin: Vec<u8>,
+    pub(crate) views: Vec<Value>,
+    pub(crate) accessors: Vec<Value>,
 }
 
 impl Builder {
@@ -85,7 +85,7 @@ impl Builder {
         self.accessors.len() - 1
     }
 
-    fn floats(&mut self, data: &[f32], kind: &str, target: Option<u32>, min_max: bool) -> usize {
+    pub(crate) fn floats(&mut self, data: &[f32], kind: &str, target: Option<u32>, min_max: bool) -> usize {
         let width = components(kind);
         let view = self.view(target, |bin| put_f32(bin, data.iter().copied()));
         let mut a = json!({ "bufferView": view, "componentType": FLOAT, "count": data.len() / width, "type": kind });
@@ -105,7 +105,7 @@ impl Builder {
 
     /// A target attribute encoded by [`Delta::new`]: its bytes appended, its
     /// accessor made.
-    fn delta(&mut self, d: Delta) -> usize {
+    pub(crate) fn delta(&mut self, d: Delta) -> usize {
         let mut a = match d.sparse {
             None => {
                 let view = self.view(Some(ARRAY_BUFFER), |bin| bin.extend_from_slice(&d.values));
@@ -130,7 +130,7 @@ impl Builder {
 
 /// A VEC3 target attribute's bytes and bounds, encoded apart from the buffer (in
 /// parallel, target by target) and appended by [`Builder::delta`].
-struct Delta {
+pub(crate) struct Delta {
     /// Elements of the attribute.
     count: usize,
     /// Sparse: entries stored and the indices' component type; `None`: dense.
@@ -144,7 +144,7 @@ impl Delta {
     /// `count` elements given as `(element, value)` pairs, elements ascending (zero
     /// elsewhere): sparse when that is smaller than dense (one zero entry when
     /// nothing moves), dense always when `dense`.
-    fn new(count: usize, values: &[(u32, [f32; 3])], dense: bool, with_bounds: bool) -> Delta {
+    pub(crate) fn new(count: usize, values: &[(u32, [f32; 3])], dense: bool, with_bounds: bool) -> Delta {
         let moved = || values.iter().filter(|(_, d)| *d != [0.0; 3]);
         let moved_count = moved().count();
         let (mut indices, mut bytes) = (Vec::new(), Vec::new());
@@ -377,14 +377,7 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
     let mesh = asset.mesh;
     let unit = mesh.unit_m;
     let rest_normals = mesh.vertex_normals(&mesh.positions);
-    let faces = mesh.vertex_faces();
-    let scratch = PerThread::new();
-    let target_normals: Vec<NormalDeltas> = asset
-        .targets
-        .par_iter()
-        .map(|t| scratch.with(|| Scratch::new(mesh), |s| normal_deltas(mesh, &faces, &rest_normals, &t.field, s)))
-        .collect();
-    drop(scratch);
+    let target_normals = target_normals(mesh, asset.targets, &rest_normals);
     let mut b = Builder { dense: asset.dense, ..Builder::default() };
     let mut primitives = Vec::new();
     let painted_groups = crate::write::palette::painted_groups(mesh);
@@ -469,7 +462,7 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
     if !asset.targets.is_empty() {
         gltf_mesh["weights"] = json!(vec![0.0; asset.targets.len()]);
     }
-    let animations: Vec<Value> = asset.clips.iter().map(|c| animation(&mut b, c)).collect();
+    let animations: Vec<Value> = asset.clips.iter().map(|c| animation(&mut b, c, 0, 0)).collect();
     let mut root = json!({
         "asset": { "version": "2.0", "generator": concat!("facebake ", env!("CARGO_PKG_VERSION")),
             "copyright": "mesh: MakeHuman hm08 (CC0 1.0) unless a user mesh was baked",
@@ -505,9 +498,20 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
     (root, b.bin)
 }
 
+/// Every target's normal deltas on `mesh` (whose rest normals are `rest_normals`),
+/// targets in parallel.
+pub(crate) fn target_normals(mesh: &Mesh, targets: &[Target], rest_normals: &[DVec3]) -> Vec<NormalDeltas> {
+    let faces = mesh.vertex_faces();
+    let scratch = PerThread::new();
+    targets
+        .par_iter()
+        .map(|t| scratch.with(|| Scratch::new(mesh), |s| normal_deltas(mesh, &faces, rest_normals, &t.field, s)))
+        .collect()
+}
+
 /// A target's normal deltas as stored: `(mesh vertex, float32 delta)`, vertices
 /// ascending (16 bytes per entry).
-type NormalDeltas = Vec<(u32, [f32; 3])>;
+pub(crate) type NormalDeltas = Vec<(u32, [f32; 3])>;
 
 /// The normal at `field` minus the rest normal, sparse: recomputed only for the
 /// vertices that share a face with a moved one (the others' faces do not change,
@@ -564,18 +568,24 @@ fn normal_deltas(
     out
 }
 
-fn animation(b: &mut Builder, c: &SampledClip) -> Value {
+/// Clip `c` as an animation of node `node`'s weights, each key's values after
+/// `leading` zero weights (the node's mesh's own targets before facebake's).
+pub(crate) fn animation(b: &mut Builder, c: &SampledClip, node: usize, leading: usize) -> Value {
     let times: Vec<f32> = c.keys.times.iter().map(|&t| t as f32).collect();
     let input = b.floats(&times, "SCALAR", None, true);
     let mut out: Vec<f32> = Vec::new();
     for (i, values) in c.keys.values.iter().enumerate() {
         match &c.keys.tangents {
             Some(tangents) => {
-                out.extend(tangents[i].0.iter().map(|&x| x as f32));
-                out.extend(values.iter().map(|&x| x as f32));
-                out.extend(tangents[i].1.iter().map(|&x| x as f32));
+                for block in [&tangents[i].0, values, &tangents[i].1] {
+                    out.extend(std::iter::repeat_n(0.0, leading));
+                    out.extend(block.iter().map(|&x| x as f32));
+                }
             }
-            None => out.extend(values.iter().map(|&x| x as f32)),
+            None => {
+                out.extend(std::iter::repeat_n(0.0, leading));
+                out.extend(values.iter().map(|&x| x as f32));
+            }
         }
     }
     let output = b.floats(&out, "SCALAR", None, false);
@@ -585,7 +595,7 @@ fn animation(b: &mut Builder, c: &SampledClip) -> Value {
     };
     json!({ "name": c.clip.name,
         "samplers": [{ "input": input, "output": output, "interpolation": interpolation }],
-        "channels": [{ "sampler": 0, "target": { "node": 0, "path": "weights" } }],
+        "channels": [{ "sampler": 0, "target": { "node": node, "path": "weights" } }],
         "extras": { "facebake": { "clip": c.clip } } })
 }
 

@@ -4,6 +4,7 @@
 pub mod atomic;
 pub mod exr;
 pub mod gltf;
+pub mod into;
 pub mod obj;
 pub mod palette;
 pub mod vdm;
