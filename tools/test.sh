@@ -56,6 +56,7 @@ step "inspect: the seed rig's figures (gates off)" "$bin" inspect --rig seed --g
 step "eval OBJs" "$bin" eval --expression happiness -o "$work/happiness.obj"
 step "Khronos glTF Validator" node tools/gltf_validate.mjs "$glb" "$work/gltf/facebake_head.gltf" "$work/v/facebake_head.glb" "$sets"
 step "three.js GLTFLoader + AnimationMixer" node tools/threejs_check.mjs "$glb" "$work/threejs.json"
+step "bake --into (tests/into.rs's character and VRM 1.0/0.x avatars): Khronos validator, three.js positions against facebake eval, three-vrm presets" node tools/into_check.mjs target/into-check
 step "Babylon.js glTF loader (NullEngine): morph targets, animation groups, a sampled influence" node tools/babylon_check.mjs "$glb"
 step "three.js and Babylon.js on the face sets" bash -c "node tools/threejs_check.mjs '$sets' '$work/threejs_sets.json' && node tools/babylon_check.mjs '$sets'"
 step "facebake validate the face sets (+ three.js positions)" "$bin" validate "$sets" --external "$work/threejs_sets.json"
@@ -78,6 +79,7 @@ fi
 if command -v blender >/dev/null; then
   step "Blender glTF importer" blender -b --factory-startup --python tools/blender_check.py -- "$glb" "$work/blender.json"
   step "facebake validate (Blender positions)" "$bin" validate "$glb" --external "$work/blender.json"
+  step "Blender on the bake --into character: shape keys on the head only, positions against facebake eval" blender -b --factory-startup --python tools/blender_into_check.py -- target/into-check
   step "Blender on the face sets (+ facebake validate of its positions)" bash -c "blender -b --factory-startup --python tools/blender_check.py -- '$sets' '$work/blender_sets.json' >/dev/null && '$bin' validate '$sets' --external '$work/blender_sets.json'"
 else
   echo "== Blender not installed: skipping the Blender importer check (apt-get install blender python3-numpy)"
