@@ -484,3 +484,40 @@ fn hostile_fields_are_named() {
         assert!(!out.join(format!("{name}.glb")).exists(), "{name}: nothing written");
     }
 }
+
+#[test]
+fn validate_compares_in_the_files_space_and_catches_a_moved_head() {
+    let dir = check_dir().join("validate");
+    std::fs::create_dir_all(&dir).unwrap();
+    let input = dir.join("character.glb");
+    let (json, bin) = character(0);
+    write_glb(&input, &json, &bin);
+    let out = dir.join("out");
+    bake_into(&input, &out, &["--clips", "onsets", "--emotion", "1"]);
+    let baked = out.join("character.glb");
+    let validate = |file: &Path| {
+        facebake()
+            .args(["validate"])
+            .arg(file)
+            .arg("--mesh")
+            .arg(&input)
+            .arg("--json")
+            .arg(dir.join("v.json"))
+            .output()
+            .unwrap()
+    };
+    let o = validate(&baked);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("PASSED"));
+    // The head's targets written for another node transform: the head nodded by
+    // 0.05 rad, its targets now point the wrong way by that much.
+    let (mut after, bin_after) = read_glb(&baked);
+    let q = DQuat::from_rotation_x(-std::f64::consts::FRAC_PI_2 + 0.05);
+    after["nodes"][HEAD_NODE]["rotation"] = json!([q.x, q.y, q.z, q.w]);
+    let tampered = dir.join("tampered.glb");
+    write_glb(&tampered, &after, &bin_after);
+    let o = validate(&tampered);
+    let (stdout, stderr) = (String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert_eq!(o.status.code(), Some(1), "{stdout}\n{stderr}");
+    assert!(stderr.contains("validation failed") && stdout.contains("NO"), "{stdout}\n{stderr}");
+}

@@ -80,6 +80,11 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
         return finish(report.passed, &report.summary());
     }
     let json = json_path("validation.json")?;
+    let written = crate::write::into::open(&a.file)?;
+    if written.json["asset"]["extras"]["facebake"]["into"].is_object() {
+        return validate_into(a, &written, json);
+    }
+    drop(written);
     let mut imported = validate::read::read(&a.file)?;
     let stripped = imported.provenance.is_none();
     let rig = match (&a.rig, stripped) {
@@ -116,6 +121,43 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
         report.clips.push(validate::external::compare(ext, &l)?);
     }
     report.passed = report.targets.iter().chain(&report.clips).all(|r| r.passed);
+    crate::say!("{}", report.table().trim_end());
+    write_json(json, &report)?;
+    finish(report.passed, &report.summary())
+}
+
+/// A file baked `--into` the user's file given as --mesh: compared in that file's
+/// space, with the rig stored in it (or --rig).
+fn validate_into(a: &ValidateArgs, written: &crate::write::into::UserFile, json: (PathBuf, bool)) -> Result<()> {
+    let Some(user) = &a.mesh else {
+        return Err(Error::input(
+            a.file.display(),
+            "was baked --into a user's file: give that file with --mesh (and --mesh-node if it was baked with one)",
+        ));
+    };
+    let provenance = &written.json["asset"]["extras"]["facebake"];
+    let rig = match (&a.rig, provenance["rig"]["text"].as_str()) {
+        (Some(_), _) => None,
+        (None, Some(text)) => Some((format!("{} (stored rig)", a.file.display()), text.to_string())),
+        (None, None) => {
+            return Err(Error::input(
+                a.file.display(),
+                "asset.extras.facebake.rig.text is missing: give the rig with --rig",
+            ))
+        }
+    };
+    let inputs = Inputs {
+        mesh: Some(user.clone()),
+        mesh_node: a.mesh_node.clone(),
+        unit: a.unit,
+        whole_mesh: a.whole_mesh,
+        rig: a.rig.clone(),
+        facs: a.facs.clone(),
+        subdivide: a.subdivide,
+    };
+    let l = inputs.load_with_rig_text(rig)?;
+    let head = crate::write::into::locate(&crate::write::into::open(user)?, &inputs, &l)?;
+    let report = crate::validate::into::validate_into(&a.file, &head, &l)?;
     crate::say!("{}", report.table().trim_end());
     write_json(json, &report)?;
     finish(report.passed, &report.summary())

@@ -3,7 +3,7 @@
 //!
 //! Every primitive of every head mesh is read with facebake's targets (those after
 //! the mesh's own); each vertex's rest position and deltas are carried by its
-//! node's world transform and the file's unit into the model's frame, metres, and
+//! node's world transform (the written file's) and the file's unit into the model's frame, metres, and
 //! compared with direct evaluation as for any baked file ([`super::validate_matched`]),
 //! each file vertex paired with the mesh vertex found at its place. A vertex that
 //! is not the head's must not move in any of facebake's targets. Normals are the
@@ -31,9 +31,15 @@ pub fn validate_into(path: &Path, head: &Head, l: &Loaded) -> Result<Report> {
     let ours = imported.target_names.len();
     let mut read_primitives = std::mem::take(&mut imported.primitives).into_iter();
     let mut vertex = Vec::new();
+    // The written file's own node transforms place its head.
+    let nodes = crate::input::gltf_mesh::mesh_nodes(&read::open(path)?.0, &origin)?;
     for hm in &head.meshes {
-        let place = DMat3::from_mat4(hm.node.world) * head.file_unit_m;
-        let offset = hm.node.world.w_axis.truncate() * head.file_unit_m;
+        let world = nodes.iter().find(|n| n.node == hm.node.node && n.mesh == hm.node.mesh).map(|n| n.world);
+        let world = world.ok_or_else(|| {
+            Error::ValidationFailed(format!("{origin}: {} no longer draws the head", hm.node.describe()))
+        })?;
+        let place = DMat3::from_mat4(world) * head.file_unit_m;
+        let offset = world.w_axis.truncate() * head.file_unit_m;
         let to_model = |p: &[f32; 3]| (place * DVec3::from(p.map(f64::from))).as_vec3().to_array();
         for (p, map) in hm.vertex.iter().enumerate() {
             let at = format!("meshes[{}].primitives[{p}]", hm.node.mesh);
