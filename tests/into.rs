@@ -434,6 +434,24 @@ fn mesh_node_chooses_and_a_wrong_name_lists_the_nodes() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Two nodes of one name: ambiguous, both listed.
+    let mut twice = json.clone();
+    twice["nodes"][HAT_NODE]["name"] = json!("Head");
+    let ambiguous = dir.join("twice.glb");
+    write_glb(&ambiguous, &twice, &bin);
+    let o = facebake()
+        .args(["eval", "--mesh-node", "Head", "--mesh"])
+        .arg(&ambiguous)
+        .arg("-o")
+        .arg(dir.join("y.obj"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("ambiguous") && stderr.contains("mesh 1 `HeadMesh`") && stderr.contains("mesh 2 `HatMesh`"),
+        "{stderr}"
+    );
     // Writing over the input is refused, and nothing is written.
     let o = facebake().args(["bake", "--clips", "none", "--into"]).arg(&input).arg("-o").arg(&dir).output().unwrap();
     assert_eq!(o.status.code(), Some(2));
