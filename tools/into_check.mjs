@@ -1,6 +1,7 @@
 // Checks the files `cargo test --release --test into` leaves in DIR (default
 // target/into-check) with the readers users load them in, under Node:
-// * the Khronos glTF Validator: 0 errors on each output (warnings listed);
+// * the Khronos glTF Validator: 0 errors on each output (warnings listed), the
+//   .gltf with its buffers too;
 // * three.js GLTFLoader: out/character.glb has facebake's targets on both head
 //   primitives (and not on the body or hat), every clip and the user's own `Nod`;
 //   each checked target at weight 1, carried by the scene graph's world matrices,
@@ -29,7 +30,13 @@ function fail(message) {
 }
 
 async function validate(file) {
-  const report = await validator.validateBytes(new Uint8Array(fs.readFileSync(file)), { uri: file, maxIssues: 100 });
+  const report = await validator.validateBytes(new Uint8Array(fs.readFileSync(file)), {
+    uri: file,
+    maxIssues: 100,
+    externalResourceFunction: (uri) => new Promise((resolve, reject) => {
+      try { resolve(new Uint8Array(fs.readFileSync(path.join(path.dirname(file), decodeURIComponent(uri))))); } catch (e) { reject(e); }
+    }),
+  });
   const { numErrors, numWarnings } = report.issues;
   const codes = [...new Set(report.issues.messages.filter((m) => m.severity <= 1).map((m) => m.code))];
   console.log(`into_check: ${file}: Khronos validator ${numErrors} errors, ${numWarnings} warnings ${codes.length ? `(${codes.join(', ')})` : ''}`);
@@ -132,6 +139,7 @@ function againstEval(head, matched, name, obj) {
 const character = path.join(dir, 'out', 'character.glb');
 await validate(path.join(dir, 'character.glb'));
 await validate(character);
+await validate(path.join(dir, 'gltf', 'out', 'character.gltf'));
 {
   const gltf = await load(character, false);
   const { head, other } = split(gltf.scene);
