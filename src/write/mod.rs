@@ -5,6 +5,7 @@ pub mod atomic;
 pub mod exr;
 pub mod facs;
 pub mod gltf;
+pub mod into;
 pub mod obj;
 pub mod palette;
 pub mod vdm;
