@@ -250,8 +250,15 @@ pub fn print(r: &Report, all: bool) {
             let s = &p.similarity;
             let sculptors =
                 p.sculptors.as_ref().map_or(if face { String::new() } else { "-".into() }, |(_, c)| format!("{c:.2}"));
+            let mark = if p.another_action {
+                "  reference is another action (not gated)".to_string()
+            } else if p.min_cosine != inspect::limits::COSINE {
+                format!("  gated at cosine ≥ {}", p.min_cosine)
+            } else {
+                String::new()
+            };
             crate::say!(
-                "{:<44} {:<30} {:>7.2} {:>7.2} {:>9.2} {:>6.2} {:>9}",
+                "{:<44} {:<30} {:>7.2} {:>7.2} {:>9.2} {:>6.2} {:>9}{mark}",
                 p.shape,
                 p.unit,
                 s.cosine,

@@ -246,6 +246,11 @@ pub struct PairReport {
     /// Whether the unit is the Face Units pack's (an ARKit target's pair, gated by
     /// `faceunits`), not an expression unit (gated by `sculpt`).
     pub face_unit: bool,
+    /// The smallest cosine the `sculpt` gate takes for this pair.
+    pub min_cosine: f64,
+    /// The unit is another action than the AU (`sculpt_pairs.toml`'s
+    /// `another_action`): reported, marked so, and not gated.
+    pub another_action: bool,
     /// The figures.
     #[serde(flatten)]
     pub similarity: Similarity,
@@ -498,10 +503,14 @@ struct ResolvedPair {
     region: String,
     /// Whether the shape is an Action Unit (not the fallback muscle).
     is_au: bool,
-    /// Whether the unit is the Face Units pack's.
+    /// Whether the unit is the Face Units pack's sculpt of an ARKit target.
     face_unit: bool,
     /// The Face Units pack's sculpt of the same action (for an expression unit).
     counterpart: Option<String>,
+    /// The smallest cosine the `sculpt` gate takes.
+    min_cosine: f64,
+    /// The unit is another action: reported, not gated.
+    another_action: bool,
 }
 
 /// The pairs of `pairs` resolved against the tables and the targets `all`.
@@ -515,43 +524,34 @@ fn resolve_pairs(l: &Loaded, all: &[(String, targets::TargetSet, Pose)], pairs: 
             (None, Some(m)) => format!("M_{m}"),
             (None, None) => continue,
         };
-        let is_au = au.is_some();
         let base: Vec<&(String, targets::TargetSet, Pose)> =
             all.iter().filter(|(n, _, _)| n.starts_with(&prefix) && !n.ends_with("_relax")).collect();
         let left = base.iter().find(|(n, _, _)| n.ends_with("_L"));
         let right = base.iter().find(|(n, _, _)| n.ends_with("_R"));
         let both = base.iter().find(|(n, _, _)| !n.ends_with("_L") && !n.ends_with("_R"));
-        let counterpart = |side: &str| spec.face_unit.as_ref().map(|f| f.replace("{Side}", side));
-        if spec.unit.contains("{side}") {
+        // `{side}` / `{Side}`: the expression pack's and the Face Units pack's spelling.
+        let sided = |name: &str, side: &str, sculpted: &str| name.replace("{side}", side).replace("{Side}", sculpted);
+        let pair = |shape: String, pose: Pose, unit: String, sculpted: &str| ResolvedPair {
+            shape,
+            pose,
+            unit,
+            region: spec.region.clone(),
+            is_au: au.is_some(),
+            face_unit: false,
+            counterpart: spec.face_unit.as_ref().map(|f| f.replace("{Side}", sculpted)),
+            min_cosine: spec.cosine.unwrap_or(limits::COSINE),
+            another_action: spec.another_action,
+        };
+        if spec.unit.contains("{side}") || spec.unit.contains("{Side}") {
             for (t, side, sculpted) in [(left, "left", "Left"), (right, "right", "Right")] {
                 if let Some((n, _, p)) = t.or(both) {
-                    let unit = spec.unit.replace("{side}", side);
-                    out.push(ResolvedPair {
-                        shape: n.clone(),
-                        pose: p.clone(),
-                        unit,
-                        region: spec.region.clone(),
-                        is_au,
-                        face_unit: false,
-                        counterpart: counterpart(sculpted),
-                    });
+                    out.push(pair(n.clone(), p.clone(), sided(&spec.unit, side, sculpted), sculpted));
                 }
             }
         } else if let Some((n, _, p)) = both {
-            let (shape, pose, unit, region) = (n.clone(), p.clone(), spec.unit.clone(), spec.region.clone());
-            out.push(ResolvedPair { shape, pose, unit, region, is_au, face_unit: false, counterpart: counterpart("") });
+            out.push(pair(n.clone(), p.clone(), spec.unit.clone(), ""));
         } else if let (Some((ln, _, lp)), Some((_, _, rp))) = (left, right) {
-            let sum = lp.plus(rp);
-            let name = format!("{}_LR", ln.trim_end_matches("_L"));
-            out.push(ResolvedPair {
-                shape: name,
-                pose: sum,
-                unit: spec.unit.clone(),
-                region: spec.region.clone(),
-                is_au,
-                face_unit: false,
-                counterpart: counterpart(""),
-            });
+            out.push(pair(format!("{}_LR", ln.trim_end_matches("_L")), lp.plus(rp), spec.unit.clone(), ""));
         }
     }
     out
@@ -630,13 +630,15 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
             is_au: false,
             face_unit: true,
             counterpart: None,
+            min_cosine: limits::COSINE,
+            another_action: false,
         });
         face_references.push(reference);
     }
 
     // Each planned shape is evaluated once: measured, and compared with the sculpts
     // of its pairs (a pair's shape is planned under its name with the pair's pose).
-    let sculpts: Vec<&Unit> = units.iter().flatten().chain(&face_references).collect();
+    let sculpts: Vec<&Unit> = units.iter().flatten().chain(&face_references).chain(&face_units).collect();
     let evaluated: Vec<(Figures, Vec<(usize, Similarity)>)> = planned
         .par_iter()
         .map(|p| {
@@ -748,6 +750,8 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
                 unit: p.unit.clone(),
                 region: p.region.clone(),
                 face_unit: p.face_unit,
+                min_cosine: p.min_cosine,
+                another_action: p.another_action,
                 similarity: similarity?,
                 sculptors: sculptors(p),
             })
@@ -878,19 +882,19 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
             "crease max and p99.9 ≤ the paired unit's, else the largest of the region's units".to_string()
         }
         Gate::Sculpt => {
-            for p in r.pairs.iter().filter(|p| !p.face_unit) {
+            for p in r.pairs.iter().filter(|p| !p.face_unit && !p.another_action) {
                 checked += 1;
                 let s = &p.similarity;
-                if outside_similarity(s) {
+                if s.cosine < p.min_cosine || !(limits::RATIO.0..=limits::RATIO.1).contains(&s.ratio) {
                     failures.push((
-                        limits::COSINE - s.cosine,
+                        p.min_cosine - s.cosine,
                         format!(
                             "{} ~ {}: cosine {:.3}, ratio {:.2} (limits ≥ {}, {}–{}){}",
                             p.shape,
                             p.unit,
                             s.cosine,
                             s.ratio,
-                            limits::COSINE,
+                            p.min_cosine,
                             limits::RATIO.0,
                             limits::RATIO.1,
                             p.sculptors.as_ref().map_or(String::new(), |(name, c)| format!(
@@ -900,7 +904,21 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
                     ));
                 }
             }
-            "every AU–unit pair: cosine ≥ 0.7, magnitude ratio 0.67–1.5".to_string()
+            let own: Vec<String> = r
+                .pairs
+                .iter()
+                .filter(|p| !p.face_unit && !p.another_action && p.min_cosine != limits::COSINE)
+                .map(|p| format!("{} ≥ {}", p.shape, p.min_cosine))
+                .collect();
+            let others = r.pairs.iter().filter(|p| !p.face_unit && p.another_action).count();
+            let mut rule = format!("every AU–unit pair: cosine ≥ {}, magnitude ratio 0.67–1.5", limits::COSINE);
+            if !own.is_empty() {
+                rule += &format!(" ({})", own.join(", "));
+            }
+            if others > 0 {
+                rule += &format!("; {others} pair(s) whose reference is another action not gated");
+            }
+            rule
         }
         Gate::FaceUnits => {
             // Checks failed per criterion: similarity, inner inversions, crease.

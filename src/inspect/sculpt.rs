@@ -38,6 +38,14 @@ pub struct PairSpec {
     /// `a+b`: the sum), whose agreement with `unit` — two artists' sculpts of one
     /// action on the same mesh — the report gives beside the pair.
     pub face_unit: Option<String>,
+    /// The pair's smallest cosine for the `sculpt` gate, when it is not
+    /// [`limits::COSINE`](crate::inspect::limits::COSINE) (a bound the muscles of the
+    /// AU's recipe are measured to reach, docs/MODEL.md §2b).
+    pub cosine: Option<f64>,
+    /// The unit is another action than the AU: the pair is reported, marked "reference
+    /// is another action", and not gated.
+    #[serde(default)]
+    pub another_action: bool,
 }
 
 /// The pairs file.
@@ -63,6 +71,9 @@ impl PairsFile {
             }
             if p.aus.is_empty() && p.muscle.is_none() {
                 return Err(Error::input(origin, format!("pair {}: needs `aus` or `muscle`", i + 1)));
+            }
+            if let Some(c) = p.cosine.filter(|c| !(-1.0..=1.0).contains(c)) {
+                return Err(Error::input(origin, format!("pair {}: cosine {c} must be from -1 to 1", i + 1)));
             }
         }
         Ok(f)
