@@ -38,6 +38,8 @@ pub enum TargetSet {
     /// The 15 Oculus/Meta visemes and VRM 1.0's expression presets
     /// (`assets/sets/visemes.toml`).
     Visemes,
+    /// The basic emotions as FACS prototypes, `PROTO_*` (`assets/sets/prototypes.toml`).
+    Prototypes,
 }
 
 impl TargetSet {
@@ -49,16 +51,24 @@ impl TargetSet {
             TargetSet::Expressions => "expressions",
             TargetSet::Arkit => "arkit",
             TargetSet::Visemes => "visemes",
+            TargetSet::Prototypes => "prototypes",
         }
     }
 
     /// Every set, in target order.
-    pub const ALL: [TargetSet; 5] =
-        [TargetSet::Muscles, TargetSet::Facs, TargetSet::Expressions, TargetSet::Arkit, TargetSet::Visemes];
+    pub const ALL: [TargetSet; 6] = [
+        TargetSet::Muscles,
+        TargetSet::Facs,
+        TargetSet::Expressions,
+        TargetSet::Arkit,
+        TargetSet::Visemes,
+        TargetSet::Prototypes,
+    ];
 
-    /// The recipe table of a face set (ARKit, visemes); `None` for the others.
+    /// The recipe table of a face set (ARKit, visemes, prototypes); `None` for the others.
     pub fn recipes(self) -> Option<FaceSet> {
-        matches!(self, TargetSet::Arkit | TargetSet::Visemes).then(|| FaceSet::builtin(self.name()))
+        matches!(self, TargetSet::Arkit | TargetSet::Visemes | TargetSet::Prototypes)
+            .then(|| FaceSet::builtin(self.name()))
     }
 }
 

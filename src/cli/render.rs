@@ -38,6 +38,12 @@ pub struct RenderArgs {
     /// expressions, and the eye and lip AUs).
     #[arg(long)]
     pub closeups: bool,
+    /// Which expressions the sheets show: `table3`, the paper's six at Table 3's
+    /// rates (`expressions.png`), or `prototypes`, the FACS prototypes of the basic
+    /// emotions (assets/sets/prototypes.toml) beside Table 3's, front and
+    /// three-quarter (`prototypes.png`; in the close-up sheet they replace Table 3's).
+    #[arg(long, value_name = "SET", value_enum, default_value_t = ExpressionSheet::Table3)]
+    pub expressions: ExpressionSheet,
     /// Tint skin by how far it moved (red = the pose's largest displacement).
     #[arg(long)]
     pub heatmap: bool,
@@ -90,6 +96,25 @@ fn write_png(a: &RenderArgs, name: String, image: &Image) -> Result<()> {
 
 /// The Action Units the close-up sheet shows: the eyes' and the lips'.
 const CLOSEUP_AUS: [u32; 9] = [43, 5, 6, 7, 4, 9, 10, 15, 16];
+
+/// The expressions of the sheets.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ExpressionSheet {
+    /// Table 3's six basic expressions.
+    Table3,
+    /// The FACS prototypes of the basic emotions (`PROTO_*`).
+    Prototypes,
+}
+
+/// The prototypes of assets/sets/prototypes.toml at `intensity`: name without the
+/// `PROTO_` prefix, pose.
+fn prototypes(l: &crate::input::Loaded, intensity: f64) -> Result<Vec<(String, Pose)>> {
+    let steps = crate::bake::targets::JawSteps { max_deg: 0.0, count: 0 };
+    Ok(crate::bake::targets::plan(&l.model, &l.facs, &[TargetSet::Prototypes], steps)?
+        .into_iter()
+        .map(|(name, _, pose)| (name.trim_start_matches("PROTO_").to_string(), pose.scaled(intensity)))
+        .collect())
+}
 
 /// What a sheet's tile shows.
 #[derive(Clone, Copy)]
@@ -168,11 +193,22 @@ pub fn run(a: &RenderArgs) -> Result<()> {
             .collect();
         write_png(file.into(), &contact_sheet(&images, cols, &title))
     };
+    let table3 = || -> Result<Vec<(String, Pose)>> {
+        l.facs
+            .expressions
+            .iter()
+            .map(|e| {
+                Ok((e.id.clone(), PoseBuilder::new(&l.model, &l.facs).expression(&e.id, a.pose.intensity)?.build()))
+            })
+            .collect()
+    };
     if a.closeups && !posed {
         let mut tiles = vec![("neutral".to_string(), Pose::neutral(&l.model))];
-        for e in &l.facs.expressions {
-            tiles
-                .push((e.id.clone(), PoseBuilder::new(&l.model, &l.facs).expression(&e.id, a.pose.intensity)?.build()));
+        match a.expressions {
+            ExpressionSheet::Table3 => tiles.extend(table3()?),
+            ExpressionSheet::Prototypes => {
+                tiles.extend(prototypes(&l, a.pose.intensity)?.into_iter().map(|(n, p)| (format!("prototype {n}"), p)))
+            }
         }
         for unit in l.facs.action_units.iter().filter(|u| CLOSEUP_AUS.contains(&u.au)) {
             let pose = PoseBuilder::new(&l.model, &l.facs).action_unit(unit.au, Sides::Both, a.pose.intensity)?.build();
@@ -181,15 +217,34 @@ pub fn run(a: &RenderArgs) -> Result<()> {
         let title = format!("facebake: eyes and mouth close up (x {}), rig {}", a.pose.intensity, l.model.name);
         sheet(tiles, Tile::Closeups, 1, title, "closeups.png")?;
     }
-    if a.sheet || (!posed && !a.emotions && !a.closeups) {
+    if (a.sheet || (!posed && !a.emotions && !a.closeups)) && a.expressions == ExpressionSheet::Table3 {
         let mut tiles = vec![("neutral".to_string(), Pose::neutral(&l.model))];
-        for e in &l.facs.expressions {
-            tiles
-                .push((e.id.clone(), PoseBuilder::new(&l.model, &l.facs).expression(&e.id, a.pose.intensity)?.build()));
-        }
+        tiles.extend(table3()?);
         let title =
             format!("facebake: six basic expressions (Table 3 rates x {}), rig {}", a.pose.intensity, l.model.name);
         sheet(tiles, Tile::Pair, 2, title, "expressions.png")?;
+    }
+    if (a.sheet || (!posed && !a.emotions && !a.closeups)) && a.expressions == ExpressionSheet::Prototypes {
+        // Each Table 3 expression (left) beside its prototype (right); a prototype
+        // Table 3 has no expression of its name for (anger's open-mouthed variant)
+        // beside neutral.
+        let mut protos = prototypes(&l, a.pose.intensity)?;
+        let mut tiles = Vec::new();
+        for (id, pose) in table3()? {
+            let Some(i) = protos.iter().position(|(n, _)| *n == id) else { continue };
+            let (name, proto) = protos.remove(i);
+            tiles.push((format!("Table 3 {id}"), pose));
+            tiles.push((format!("prototype {name}"), proto));
+        }
+        for (name, proto) in protos {
+            tiles.push(("neutral".to_string(), Pose::neutral(&l.model)));
+            tiles.push((format!("prototype {name}"), proto));
+        }
+        let title = format!(
+            "facebake: Table 3's expressions (left) beside the FACS prototypes (right), x {}, rig {}",
+            a.pose.intensity, l.model.name
+        );
+        sheet(tiles, Tile::Pair, 2, title, "prototypes.png")?;
     }
     if a.emotions {
         let tiles = l

@@ -81,7 +81,7 @@ fn parse_target_set(s: &str) -> std::result::Result<Vec<TargetSet>, String> {
     }
     TargetSet::from_str(s, true)
         .map(|t| vec![t])
-        .map_err(|_| format!("`{s}`: expected muscles, facs, expressions, arkit, visemes or all"))
+        .map_err(|_| format!("`{s}`: expected muscles, facs, expressions, arkit, visemes, prototypes or all"))
 }
 
 fn parse_clip_set(s: &str) -> std::result::Result<Option<ClipSet>, String> {

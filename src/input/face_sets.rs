@@ -48,10 +48,11 @@ pub struct SetShape {
     pub with: Option<String>,
 }
 
-/// The built-in sets: ARKit and the visemes (Oculus and VRM).
-pub const BUILTIN: [(&str, &str); 2] = [
+/// The built-in sets: ARKit, the visemes (Oculus and VRM) and the emotions' prototypes.
+pub const BUILTIN: [(&str, &str); 3] = [
     ("assets/sets/arkit.toml", include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/sets/arkit.toml"))),
     ("assets/sets/visemes.toml", include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/sets/visemes.toml"))),
+    ("assets/sets/prototypes.toml", include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/sets/prototypes.toml"))),
 ];
 
 impl FaceSet {
