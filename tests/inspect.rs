@@ -272,10 +272,57 @@ fn a_pair_reports_how_far_two_sculptors_agree() {
     }
     let tightener = report.pairs.iter().find(|p| p.unit == "mouth-compression").unwrap();
     assert!(tightener.sculptors.is_none());
-    // The failure line of a pair that has one names it (AU6, the orbital ring,
+    // The failure line of a pair that has one names it (AU6, which raises the cheek,
     // against MakeHuman's eye-slit, which closes the lids: MODEL.md §2b).
     let line = report.gates[0].failures.iter().find(|f| f.contains("AU06_cheek_raiser_L")).unwrap();
     assert!(line.contains("cheekSquintLeft"), "{line}");
+}
+
+#[test]
+fn a_pair_can_be_another_action_take_its_own_cosine_or_name_a_face_unit() {
+    let l = Inputs::default().load().unwrap();
+    let gate = |pairs: &str| {
+        let text = format!(
+            "format = \"facebake-sculpt-pairs-1\"\n[regions]\nmouth = [\"mouth-\"]\neyes = [\"eye-\", \"cheekSquint\"]\n{pairs}"
+        );
+        inspect::inspect(&l, &options(PairsFile::from_toml(&text, "pairs.toml").unwrap(), vec![Gate::Sculpt])).unwrap()
+    };
+    // Another action: reported, not gated (AU23 against the pressed smile, below 0.7).
+    let (cos, _) = direct_similarity(23, "mouth-compression");
+    assert!(cos < 0.7);
+    let r = gate("[[pair]]\naus = [23]\nunit = \"mouth-compression\"\nregion = \"mouth\"\nanother_action = true\n");
+    assert_eq!(r.pairs.len(), 1);
+    assert!(r.pairs[0].another_action && (r.pairs[0].similarity.cosine - cos).abs() < 1e-9);
+    assert_eq!((r.gates[0].status.as_str(), r.gates[0].checked), ("n/a", 0));
+    // The pair's own cosine: just above the figure fails, just below passes.
+    let (cos, ratio) = direct_similarity(12, "mouth-corner-puller");
+    assert!((0.67..=1.5).contains(&ratio));
+    for (limit, status) in [(cos + 0.01, "fail"), (cos - 0.01, "pass")] {
+        let r = gate(&format!(
+            "[[pair]]\naus = [12]\nunit = \"mouth-corner-puller\"\nregion = \"mouth\"\ncosine = {limit}\n"
+        ));
+        assert_eq!((r.gates[0].status.as_str(), r.pairs[0].min_cosine), (status, limit));
+    }
+    assert!(PairsFile::from_toml(
+        "format = \"facebake-sculpt-pairs-1\"\n[regions]\nmouth = []\n[[pair]]\naus = [12]\nunit = \"x\"\nregion = \"mouth\"\ncosine = 2\n",
+        "pairs.toml"
+    )
+    .unwrap_err()
+    .to_string()
+    .contains("cosine 2"));
+    // A Face Units sculpt as the unit, `{Side}` per side: the cosine computed here.
+    let r = gate("[[pair]]\naus = [6]\nunit = \"cheekSquint{Side}\"\nregion = \"eyes\"\n");
+    let ours =
+        l.model.displacements(&PoseBuilder::new(&l.model, &l.facs).action_unit(6, Sides::Left, 1.0).unwrap().build());
+    let theirs = sculpt_field(include_str!("../assets/makehuman_faceunits.json"), "cheekSquintLeft");
+    let dot: f64 = ours.iter().zip(&theirs).map(|(a, b)| a.dot(*b)).sum();
+    let norms = (ours.iter().map(|a| a.length_squared()).sum::<f64>()
+        * theirs.iter().map(|b| b.length_squared()).sum::<f64>())
+    .sqrt();
+    let p = r.pairs.iter().find(|p| p.unit == "cheekSquintLeft").unwrap();
+    assert_eq!(p.shape, "AU06_cheek_raiser_L");
+    assert!((p.similarity.cosine - dot / norms).abs() < 1e-9, "{} against {}", p.similarity.cosine, dot / norms);
+    assert!(r.pairs.iter().any(|p| p.unit == "cheekSquintRight"));
 }
 
 #[test]

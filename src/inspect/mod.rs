@@ -831,7 +831,8 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
                 checked += 1;
                 let n = s.figures.surface.inverted_visible;
                 if n > 0 {
-                    failures.push((n as f64, format!("{}: {n} inverted visible triangles (limit 0)", s.name)));
+                    let at = s.figures.inverted_visible_hm08.map_or(String::new(), |v| format!(" at hm08 {v}"));
+                    failures.push((n as f64, format!("{}: {n} inverted visible triangles{at} (limit 0)", s.name)));
                 }
             }
             "every shape: inverted visible-skin triangles = 0".to_string()
