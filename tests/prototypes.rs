@@ -18,9 +18,12 @@ const UPPER_LIP: u32 = 468;
 const UPPER_LID: u32 = 6785;
 const LOWER_LID: u32 = 11479;
 
-/// Per prototype (name without `PROTO_`), a function from an hm08 vertex to its
-/// motion in mm, on the left side and, mirrored to the left, on the right.
-fn prototypes() -> Vec<(String, Box<dyn Fn(u32) -> [DVec3; 2]>)> {
+/// From an hm08 vertex of the left side to its motion in mm, and its twin's on the
+/// right mirrored to the left.
+type Motion = Box<dyn Fn(u32) -> [DVec3; 2]>;
+
+/// Per prototype (name without `PROTO_`), its [`Motion`].
+fn prototypes() -> Vec<(String, Motion)> {
     let mesh = Mesh::builtin_head();
     let facs = Facs::builtin();
     let model = rig::resolve(&RigFile::builtin(), "built-in rig", &mesh, &facs).unwrap();
@@ -39,7 +42,7 @@ fn prototypes() -> Vec<(String, Box<dyn Fn(u32) -> [DVec3; 2]>)> {
                 let r = d[twin[i] as usize] * mm;
                 [d[i] * mm, DVec3::new(-r.x, r.y, r.z)]
             };
-            (name.trim_start_matches("PROTO_").to_string(), Box::new(at) as Box<dyn Fn(u32) -> [DVec3; 2]>)
+            (name.trim_start_matches("PROTO_").to_string(), Box::new(at) as Motion)
         })
         .collect()
 }
