@@ -226,6 +226,41 @@ fn the_brow_lowerer_lowers_the_inner_brow_more_than_it_knits_it() {
 }
 
 #[test]
+fn the_cheek_raiser_lifts_the_cheek_towards_the_lower_lid_and_leaves_the_corners() {
+    // AU6 with the orbital part's cheek portion (MODEL.md §2e): a lower half ellipse
+    // centred 15 mm outside and 10 mm below the eye's joint, each point moving
+    // straight up (`vertical`) by 2·k·s·smoothstep(1 − ρ), within 20 mm of its line
+    // linearly less. Checked against that formula at a cheek vertex (hm08 11765, on
+    // the cheekbone), and the lid corners stay (the core keeps the motion off them).
+    let (mesh, facs, model) = setup();
+    let k = model.muscle_index("orbicularis_oculi_malar_L").unwrap();
+    let au6 = PoseBuilder::new(&model, &facs).action_unit(6, Sides::Left, 1.0).unwrap().build();
+    assert_eq!(au6.contraction[k], 1.0);
+    let mut alone = Pose::neutral(&model);
+    alone.contraction[k] = 1.0;
+    let d = model.displacements(&alone);
+    let eye = mesh.joints["eye_L"];
+    let centre = eye + DVec3::new(0.15, -0.1, 0.0);
+    let (lx, ly, scale, core) = (0.35, 0.8, 0.09 * 0.8, 0.2);
+    let cheek = head_index(&mesh, 11765);
+    let op = mesh.positions[cheek] - centre;
+    let t = 1.0 - ((op.x / lx).powi(2) + (op.y / ly).powi(2)).sqrt();
+    assert!(op.y < -core && t > 0.0, "the vertex lies in the lower half, past the core: {op}");
+    let expected = 2.0 * scale * t * t * (3.0 - 2.0 * t);
+    let got = d[cheek];
+    assert!((got - DVec3::new(0.0, expected, 0.0)).length() < 1e-12, "{got} against {expected} up");
+    assert!(expected * mesh.unit_m * 1000.0 > 3.0, "the cheek rises {} mm", expected * mesh.unit_m * 1000.0);
+    for corner in [7796, 7755] {
+        let m = d[head_index(&mesh, corner)].length() * mesh.unit_m * 1000.0;
+        assert!(m < 0.5, "corner {corner} moves {m} mm");
+    }
+    // Nothing above the line moves.
+    for (p, d) in mesh.positions.iter().zip(&d) {
+        assert!(p.y <= centre.y + 1e-12 || *d == DVec3::ZERO);
+    }
+}
+
+#[test]
 fn the_blink_closes_the_skin_in_front_of_the_inner_corner() {
     // The built-in rig's upper lid wraps round the eyeball on the inner corner's
     // side (`wrap = [0.8, 0.3]`: 0.8 there, MODEL.md §2c): the skin in front of the corner
@@ -330,10 +365,10 @@ fn a_mid_plane_muscle_added_to_a_paired_au_is_shared_by_its_sides() {
 
 #[test]
 fn additions_to_an_au_the_tables_lack_are_skipped_and_unpaired_aus_take_paired_ones() {
-    // The built-in rig adds to AU4, AU7, AU16, AU17, AU43 and AU45; tables without
-    // them (`--facs`) still resolve it.
+    // The built-in rig adds to AU4, AU6, AU7, AU16, AU17, AU43 and AU45; tables
+    // without them (`--facs`) still resolve it.
     let mut facs = Facs::builtin();
-    facs.action_units.retain(|a| ![4, 7, 16, 17, 43, 45].contains(&a.au));
+    facs.action_units.retain(|a| ![4, 6, 7, 16, 17, 43, 45].contains(&a.au));
     let model = rig::resolve(&RigFile::builtin(), "built-in rig", &Mesh::builtin_head(), &facs).unwrap();
     assert!(model.action_unit_additions.is_empty());
     // AU23 (orbicularis oris, a mid-plane muscle) may take a paired muscle: on both

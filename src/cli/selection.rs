@@ -16,7 +16,8 @@ use crate::model::timing::Pattern;
 #[derive(Args, Debug, Clone)]
 pub struct Selection {
     /// Target sets, comma-separated: muscles, facs, expressions, arkit (Apple's 52),
-    /// visemes (Oculus's 15 and VRM's 18 presets), or all (every set; over the
+    /// visemes (Oculus's 15 and VRM's 18 presets), prototypes (the basic emotions as
+    /// FACS prototypes, `PROTO_*`), or all (every set; over the
     /// 200-target limit with the default muscle basis, so name the ones you need).
     #[arg(long, value_delimiter = ',', default_value = "muscles,facs,expressions", value_parser = parse_target_set)]
     pub sets: Vec<Vec<TargetSet>>,
