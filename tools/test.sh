@@ -50,7 +50,8 @@ step "bake the face sets: ARKit 52, visemes + VRM presets, with the muscle basis
 sets="$work/sets/facebake_head.glb"
 step "face sets: the default rig passes the visible-skin, inner-surface, crease, blink and eye-corner gates (report with the Face Units comparison as JSON)" "$bin" inspect --sets arkit,visemes --clips none --gates visible,inner,crease,blink,corners --json "$work/inspect_sets.json"
 # The crowd's seed changes with the commit, so no single crowd can be tuned to.
-crowd_seed=$(( $(git rev-parse --short=6 HEAD 2>/dev/null | sed 's/^/0x/' || echo 1) % 100000 + 1 ))
+commit=$(git rev-parse --short=6 HEAD 2>/dev/null || echo 0)
+crowd_seed=$(( 0x$commit % 100000 + 1 ))
 step "crowd: 6 MakeHuman characters (base mesh, body, head .glb; seed $crowd_seed, from the commit) baked and validated in one batch, each passing the visible-skin and blink gates" env STRICT=1 GATES=visible,blink tools/crowd.sh 6 "$crowd_seed"
 step "Khronos glTF Validator on the crowd" bash -c 'node tools/gltf_validate.mjs target/crowd-6/out/*.glb'
 step "inspect: the default rig passes every default gate: visible-skin, inner-surface, crease, sculpt, blink, eye-corner and neck (full report as JSON)" "$bin" inspect --json "$work/inspect.json"
