@@ -620,8 +620,14 @@ fn the_crease_gate_follows_its_rule_and_regional_creases_cover_the_skin() {
         assert!(!by_region.is_empty(), "{}", s.name);
         let largest = by_region.values().map(|c| c.max_deg).fold(0.0, f64::max);
         assert_eq!(largest, s.figures.surface.crease_max_deg, "{}", s.name);
-        let refs: Vec<_> = match report.pairs.iter().find(|p| p.shape == s.name) {
-            Some(p) => report.references.iter().filter(|u| u.name == p.unit).collect(),
+        // Its own unit: the first pair of the same action whose unit is measured.
+        let own = report
+            .pairs
+            .iter()
+            .filter(|p| p.shape == s.name && !p.another_action)
+            .find_map(|p| report.references.iter().find(|u| u.name == p.unit));
+        let refs: Vec<_> = match own {
+            Some(u) => vec![u],
             None => report
                 .references
                 .iter()

@@ -817,11 +817,14 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
             .collect()
     };
     // An expression unit paired with the shape (a Face Unit is `faceunits`' reference).
+    // A shape's own limits come from its expression-unit pair of the same action (an
+    // expression unit or the Face Units sculpt it names is measured only as an ARKit
+    // target's reference; another action's sculpt sets no limit); else the region's.
     let paired_unit = |name: &str| {
         r.pairs
             .iter()
-            .find(|p| p.shape == name && !p.face_unit)
-            .and_then(|p| r.references.iter().find(|u| u.name == p.unit))
+            .filter(|p| p.shape == name && !p.face_unit && !p.another_action)
+            .find_map(|p| r.references.iter().find(|u| u.name == p.unit && u.kind != FACE_UNITS))
     };
     let outside_similarity =
         |s: &Similarity| s.cosine < limits::COSINE || !(limits::RATIO.0..=limits::RATIO.1).contains(&s.ratio);
