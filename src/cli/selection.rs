@@ -16,7 +16,8 @@ use crate::model::timing::Pattern;
 #[derive(Args, Debug, Clone)]
 pub struct Selection {
     /// Target sets, comma-separated: muscles, facs, expressions, arkit (Apple's 52),
-    /// visemes (Oculus's 15 and VRM's 18 presets), or all (every set; over the
+    /// visemes (Oculus's 15 and VRM's 18 presets), prototypes (the basic emotions as
+    /// FACS prototypes, `PROTO_*`), or all (every set; over the
     /// 200-target limit with the default muscle basis, so name the ones you need).
     #[arg(long, value_delimiter = ',', default_value = "muscles,facs,expressions", value_parser = parse_target_set)]
     pub sets: Vec<Vec<TargetSet>>,
@@ -81,7 +82,7 @@ fn parse_target_set(s: &str) -> std::result::Result<Vec<TargetSet>, String> {
     }
     TargetSet::from_str(s, true)
         .map(|t| vec![t])
-        .map_err(|_| format!("`{s}`: expected muscles, facs, expressions, arkit, visemes or all"))
+        .map_err(|_| format!("`{s}`: expected muscles, facs, expressions, arkit, visemes, prototypes or all"))
 }
 
 fn parse_clip_set(s: &str) -> std::result::Result<Option<ClipSet>, String> {
