@@ -27,6 +27,8 @@
 //! * [`inspect`] measures every shape a rig gives (inversions, creases, lids, lips,
 //!   MakeHuman's sculpted units) against quality gates.
 //! * [`render`] draws shaded previews; [`cli`] has one file per command.
+//! * [`fit`] registers the built-in head onto another head from landmarks and
+//!   carries the rig across (`facebake fit`), beside the pipeline before input.
 //!
 //! ```
 //! use facebake::input::{facs::Facs, mesh::Mesh, rig};
@@ -53,6 +55,7 @@ macro_rules! say {
 pub mod bake;
 pub mod cli;
 pub mod error;
+pub mod fit;
 pub mod input;
 pub mod inspect;
 pub mod model;

@@ -2,6 +2,7 @@
 
 pub mod bake;
 pub mod eval;
+pub mod fit;
 pub mod inspect;
 pub mod list;
 pub mod manifest;
@@ -42,6 +43,8 @@ enum Command {
     Eval(eval::EvalArgs),
     /// Print the resolved rig: every muscle with explicit points and vertices.
     Rig(rig::RigArgs),
+    /// Fit the built-in rig to another head from landmarks; writes a rig file and a registration report.
+    Fit(fit::FitArgs),
     /// Shaded PNG previews: a pose (front and three-quarter) or the six expressions.
     Render(render::RenderArgs),
     /// Bake morph targets and animations to glTF 2.0 (default: the built-in head into out/).
@@ -64,6 +67,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::List(a) => list::run(&a),
         Command::Eval(a) => eval::run(&a),
         Command::Rig(a) => rig::run(&a),
+        Command::Fit(a) => fit::run(&a),
         Command::Render(a) => render::run(&a),
         Command::Bake(a) => bake::run(&a.to_job_args()?),
         Command::Validate(a) => validate::run(&a),

@@ -128,7 +128,8 @@ impl Inputs {
         let (mesh, recognition) = match &self.mesh {
             None => (Mesh::builtin_head(), None),
             Some(p) => {
-                let raw = load_mesh(p, self.unit.unwrap_or(1.0))?;
+                let mut raw = load_mesh(p, self.unit.unwrap_or(1.0))?;
+                file.name_groups(&mut raw, &origin)?;
                 if file.vertex_ids == rig::VertexIds::Hm08 {
                     let (mesh, r) = hm08::recognise(&raw, self.unit, self.whole_mesh)?;
                     eprintln!("{}", r.summary(&raw.origin));

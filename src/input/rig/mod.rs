@@ -15,7 +15,7 @@ use serde::{Deserialize, Deserializer};
 use crate::error::{Error, Result};
 use crate::input::limits;
 use crate::model::{Part, Pose};
-pub use resolve::resolve;
+pub use resolve::{resolve, Points};
 
 /// The built-in rig for the hm08 head, `assets/hm08.rig.toml`: the default, with the
 /// documented extensions of docs/MODEL.md §2b, passing `facebake inspect`'s gates.
@@ -378,6 +378,38 @@ pub struct ActionUnitSpec {
     pub add: BTreeMap<String, f64>,
 }
 
+/// A per-vertex weight map given in the rig (a fitted rig carries MakeHuman's
+/// `jaw_region` this way, docs/FIT.md): `[vertex, weight]` pairs, every vertex not
+/// listed 0. A map of the rig wins over the mesh's map of the same name.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WeightMapSpec {
+    /// Name usable in `weight_map` fields.
+    pub name: String,
+    /// `[vertex, weight]` pairs (vertex ids as `vertex_ids`).
+    #[serde(deserialize_with = "weighted")]
+    pub values: Option<Vec<(u32, f64)>>,
+}
+
+/// How a fitted rig was registered onto its mesh (`facebake fit`, docs/FIT.md):
+/// shown by `inspect` beside its gates.
+#[derive(Debug, Clone, Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RegistrationSpec {
+    /// The mesh the rig was fitted to.
+    pub mesh: String,
+    /// Root mean square distance of the landmarks after the fit, mm.
+    pub landmark_rms_mm: f64,
+    /// Root mean square distance of the fitted template's face to the mesh, mm.
+    pub surface_rms_mm: f64,
+    /// Per face region, the root mean square distance to the mesh, mm.
+    pub regions_mm: BTreeMap<String, f64>,
+    /// Regions whose residual is over the report's bound.
+    pub poor_regions: Vec<String>,
+    /// Parts of the template the mesh has no counterpart for, and what was left out.
+    pub missing: Vec<String>,
+}
+
 /// A rig file.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -416,6 +448,21 @@ pub struct RigFile {
     /// Muscles added to Action Units' recipes. Default value: none.
     #[serde(default, rename = "action_unit")]
     pub action_units: Vec<ActionUnitSpec>,
+    /// `false`: every `L` or `R` entry places that side's instance only, nothing is
+    /// mirrored (a fitted rig on a mesh that is not symmetric). Default value: true.
+    #[serde(default = "yes")]
+    pub mirror: bool,
+    /// The mesh's groups under the names the rig uses, `{ skin = "Head", eye_L =
+    /// "EyeL" }`: each named mesh group is renamed before the rig resolves (and for
+    /// every command that reads parts by name). Default value: none.
+    #[serde(default)]
+    pub group_names: BTreeMap<String, String>,
+    /// Weight maps given in the rig. Default value: none.
+    #[serde(default, rename = "weight_map")]
+    pub weight_maps: Vec<WeightMapSpec>,
+    /// How a fitted rig was registered onto its mesh. Default value: none.
+    #[serde(default)]
+    pub registration: Option<RegistrationSpec>,
 }
 
 /// `[T; N]` from a list of exactly N items: serde's own arrays stop reading after N,
@@ -465,6 +512,9 @@ fn exactly_opt<'de, D: Deserializer<'de>, T: Deserialize<'de>, const N: usize>(
 
 fn one() -> f64 {
     1.0
+}
+fn yes() -> bool {
+    true
 }
 fn skin() -> Vec<String> {
     vec!["skin".into()]
@@ -576,6 +626,11 @@ impl RigFile {
             n("jaw.min_weight".into(), j.min_weight, -C..=C)?;
             coords("jaw.height_band".into(), j.height_band.as_ref().map_or(&[][..], |b| &b[..]))?;
         }
+        for (i, m) in self.weight_maps.iter().enumerate() {
+            for (j, (_, w)) in m.values.iter().flatten().enumerate() {
+                n(format!("weight_map[{i}] ({}).values[{j}] weight", m.name), *w, -C..=C)?;
+            }
+        }
         if let Some(by) = &self.size_by {
             limits::positive(origin, "size_by.reference", by.reference, C)?;
         }
@@ -583,6 +638,18 @@ impl RigFile {
             if m.min.is_nan() || m.max.is_nan() {
                 return Err(Error::input(origin, format!("mask[{i}] `{}`: min and max must be numbers", m.name)));
             }
+        }
+        Ok(())
+    }
+
+    /// Renames `mesh`'s groups by [`RigFile::group_names`] (read from `origin`); a
+    /// named group the mesh lacks is an error.
+    pub fn name_groups(&self, mesh: &mut crate::input::mesh::Mesh, origin: &str) -> Result<()> {
+        for (rig_name, mesh_name) in &self.group_names {
+            let g = mesh.groups.iter_mut().find(|g| &g.name == mesh_name).ok_or_else(|| {
+                Error::input(origin, format!("group_names.{rig_name}: the mesh has no group `{mesh_name}`"))
+            })?;
+            g.name = rig_name.clone();
         }
         Ok(())
     }

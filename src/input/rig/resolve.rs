@@ -75,6 +75,32 @@ pub fn resolve(rig: &RigFile, origin: &str, mesh: &Mesh, facs: &Facs) -> Result<
     Ok(FaceModel { name: rig.name.clone(), muscles, jaw, eyes, action_unit_additions, rest: mesh.positions.clone() })
 }
 
+/// Points and vertex ids of a rig read on a mesh as its muscles read them, for
+/// carrying the rig to another mesh (`facebake fit`, src/fit/).
+pub struct Points<'a>(Context<'a>);
+
+impl<'a> Points<'a> {
+    /// `rig` (read from `origin`) on `mesh`.
+    pub fn new(rig: &'a RigFile, origin: &'a str, mesh: &'a Mesh, facs: &'a Facs) -> Result<Points<'a>> {
+        Context::new(rig, origin, mesh, facs).map(Points)
+    }
+
+    /// A point of the rig, on the side it is written for or mirrored.
+    pub fn point(&self, at: &str, p: &PointSpec, mirrored: bool) -> Result<DVec3> {
+        self.0.point(at, p, mirrored)
+    }
+
+    /// A vertex id of the rig as an index of the mesh, on its side or mirrored.
+    pub fn vertex(&self, at: &str, v: u32, mirrored: bool) -> Result<u32> {
+        self.0.vertex(at, v, mirrored)
+    }
+
+    /// The factor on the rig's absolute lengths ([`RigFile::size_by`]).
+    pub fn size(&self) -> f64 {
+        self.0.size
+    }
+}
+
 /// One muscle spec of the rig file.
 #[derive(Clone, Copy)]
 enum Spec<'a> {
@@ -102,6 +128,10 @@ struct Context<'a> {
     normals: Vec<DVec3>,
     mirror: Option<Vec<u32>>,
     masks: &'a [MaskSpec],
+    /// Weight maps given in the rig, dense.
+    rig_maps: HashMap<String, Vec<f64>>,
+    /// Whether `L` / `R` entries make their mirror image too ([`RigFile::mirror`]).
+    mirrors: bool,
     mask_cache: std::sync::Mutex<HashMap<String, Vec<bool>>>,
     /// The factor on the rig's absolute lengths ([`RigFile::size_by`]; 1 without).
     size: f64,
@@ -120,7 +150,22 @@ impl<'a> Context<'a> {
             .chain(rig.sphincters.iter().map(|s| s.side))
             .chain(rig.bulges.iter().map(|s| s.side))
             .chain(rig.eyes.iter().map(|s| s.side))
-            .any(|s| s != Side::Mid);
+            .any(|s| s != Side::Mid)
+            && rig.mirror;
+        let mut rig_maps = HashMap::new();
+        for (i, m) in rig.weight_maps.iter().enumerate() {
+            let mut dense = vec![0.0; mesh.positions.len()];
+            for &(v, w) in m.values.iter().flatten() {
+                let n = dense.len();
+                *dense.get_mut(v as usize).ok_or_else(|| {
+                    Error::input(
+                        origin,
+                        format!("weight_map[{i}] ({}): vertex {v} out of range (mesh has {n} vertices)", m.name),
+                    )
+                })? = w;
+            }
+            rig_maps.insert(m.name.clone(), dense);
+        }
         let mirror = if needs_mirror { Some(mesh.mirror_table(1e-4 * mesh.head_height())?) } else { None };
         let size = match &rig.size_by {
             None => 1.0,
@@ -156,6 +201,8 @@ impl<'a> Context<'a> {
             normals: mesh.vertex_normals(&mesh.positions),
             mirror,
             masks: &rig.masks,
+            rig_maps,
+            mirrors: rig.mirror,
             mask_cache: Default::default(),
             size,
         })
@@ -183,6 +230,8 @@ impl<'a> Context<'a> {
         }
         match (k.paired, side) {
             (false, Side::Mid) => Ok(vec![(kind.to_string(), false)]),
+            (true, Side::L) if !self.mirrors => Ok(vec![(format!("{kind}_L"), false)]),
+            (true, Side::R) if !self.mirrors => Ok(vec![(format!("{kind}_R"), false)]),
             (true, Side::L) => Ok(vec![(format!("{kind}_L"), false), (format!("{kind}_R"), true)]),
             (true, Side::R) => Ok(vec![(format!("{kind}_R"), false), (format!("{kind}_L"), true)]),
             (true, Side::Mid) => {
@@ -375,8 +424,11 @@ impl<'a> Context<'a> {
         Ok(sel)
     }
 
-    fn weight_map(&self, at: &str, name: &str) -> Result<&'a Vec<f64>> {
-        self.mesh.weight_maps.get(name).ok_or_else(|| self.err(at, format!("the mesh has no weight map `{name}`")))
+    fn weight_map(&self, at: &str, name: &str) -> Result<&Vec<f64>> {
+        self.rig_maps
+            .get(name)
+            .or_else(|| self.mesh.weight_maps.get(name))
+            .ok_or_else(|| self.err(at, format!("the mesh has no weight map `{name}`")))
     }
 
     fn zone(&self, at: &str, groups: &[String], reaches: impl Fn(DVec3) -> bool) -> Result<Vec<u32>> {
@@ -538,8 +590,10 @@ impl<'a> Context<'a> {
             Side::R => 1,
             Side::Mid => return Err(self.err(at, "give side = \"L\" or \"R\"; the other eye is mirrored")),
         };
-        [(side, false), (1 - side, true)]
-            .into_iter()
+        let sides = if self.mirrors { &[(side, false), (1 - side, true)][..] } else { &[(side, false)][..] };
+        sides
+            .iter()
+            .copied()
             .map(|(side, mirrored)| {
                 let centre = self.point(&format!("{at}.centre"), &e.centre, mirrored)?;
                 let groups: Vec<String> =

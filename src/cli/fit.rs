@@ -1,0 +1,59 @@
+//! `facebake fit`: the built-in rig fitted to another head (src/fit/, docs/FIT.md).
+
+use std::path::PathBuf;
+
+use clap::Args;
+
+use crate::error::{Error, Result};
+use crate::fit::landmarks::LandmarkFile;
+use crate::input::facs::Facs;
+use crate::input::rig::RigFile;
+
+#[derive(Args, Debug)]
+pub struct FitArgs {
+    /// The head to rig: OBJ, .glb or .gltf, any scale, position and orientation.
+    #[arg(value_name = "HEAD")]
+    pub head: PathBuf,
+    /// Landmarks on HEAD (TOML, docs/FIT.md): vertex indices or positions of the
+    /// named set, and optionally which groups are the eyeballs, teeth and tongue.
+    #[arg(long, value_name = "LM.toml")]
+    pub landmarks: Option<PathBuf>,
+    /// Metres per unit of HEAD, from 1e-6 to 1000 (default 1); sets the report's millimetres.
+    #[arg(long, value_name = "M")]
+    pub unit: Option<f64>,
+    /// The rig to write (default: HEAD with `.rig.toml`); the registration report
+    /// goes beside it as `.fit.json`.
+    #[arg(short, long, value_name = "FILE")]
+    pub output: Option<PathBuf>,
+}
+
+/// Fits, checks that the carried rig resolves on the head, and writes it and the report.
+pub fn run(a: &FitArgs) -> Result<()> {
+    if let Some(unit) = a.unit {
+        crate::input::limits::number("command line", "--unit", unit, crate::input::limits::UNIT_M)?;
+    }
+    let mesh = crate::input::load_mesh(&a.head, a.unit.unwrap_or(1.0))?;
+    let lm_path = a.landmarks.as_ref().ok_or_else(|| {
+        Error::input(
+            "command line",
+            "give --landmarks LM.toml: at least 8 of the named points on the head (docs/FIT.md lists them, with an example)",
+        )
+    })?;
+    let file = LandmarkFile::read(lm_path)?;
+    let facs = Facs::builtin();
+    let fit = crate::fit::fit(&mesh, &file, &lm_path.display().to_string(), &facs)?;
+    let out = a.output.clone().unwrap_or_else(|| a.head.with_extension("rig.toml"));
+    let origin = out.display().to_string();
+    // The rig must load as any rig file does, on the head it was fitted to.
+    let rig = RigFile::from_toml(&fit.rig, &origin)?;
+    let mut named = mesh.clone();
+    rig.name_groups(&mut named, &origin)?;
+    crate::input::rig::resolve(&rig, &origin, &named, &facs)?;
+    let report_path = out.with_extension("").with_extension("fit.json");
+    let json = serde_json::to_string_pretty(&fit.report).expect("report serialises");
+    crate::write::atomic::write_bytes(&out, fit.rig.as_bytes())?;
+    crate::write::atomic::write_bytes(&report_path, json.as_bytes())?;
+    crate::say!("{}", fit.report.table());
+    crate::say!("{}: fitted rig; report {}", out.display(), report_path.display());
+    Ok(())
+}

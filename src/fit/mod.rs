@@ -1,0 +1,280 @@
+//! Fitting the built-in rig to another head (`facebake fit`, docs/FIT.md): the
+//! built-in head is registered onto the user's mesh and the rig is carried across.
+//! One file per step:
+//!
+//! 1. [`similarity`]: rotation, scale and translation from the landmarks (Horn 1987);
+//! 2. [`tps`]: a thin-plate spline through them (Bookstein 1989);
+//! 3. [`nicp`]: optimal-step non-rigid ICP of the whole surface (Amberg et al. 2007);
+//! 4. [`transfer`]: every point, direction, length, vertex id and weight of the rig
+//!    through the resulting warp.
+//!
+//! [`landmarks`] holds the landmark set and files, [`parts`] finds the eyeballs,
+//! teeth and tongue, [`closest`] answers closest-point queries, [`report`] measures
+//! the registration.
+
+pub mod closest;
+pub mod landmarks;
+pub mod nicp;
+pub mod parts;
+pub mod report;
+pub mod similarity;
+pub mod tps;
+pub mod transfer;
+
+use glam::{DMat3, DVec3};
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::input::facs::Facs;
+use crate::input::mesh::Mesh;
+use crate::input::rig::RigFile;
+use closest::Surface;
+use landmarks::LandmarkFile;
+use similarity::Similarity;
+use tps::ThinPlate;
+
+/// Template space → the mesh's: the similarity, the spline, then per template
+/// vertex the registration's affine map, blended over the nearest vertices.
+pub struct Warp {
+    similarity: Similarity,
+    spline: ThinPlate,
+    /// Template skin vertices (rest) and their affine maps.
+    rest: Vec<DVec3>,
+    affine: Vec<nicp::Affine>,
+    /// Finite-difference step and blending radius, template units.
+    step: f64,
+    blend: f64,
+}
+
+impl Warp {
+    /// Where `p` (template space) lands on the mesh.
+    pub fn apply(&self, p: DVec3) -> DVec3 {
+        let q = self.spline.apply(self.similarity.apply(p));
+        // The affine maps of the eight nearest template vertices, by inverse square distance.
+        let mut near: Vec<(f64, usize)> = Vec::with_capacity(9);
+        for (i, r) in self.rest.iter().enumerate() {
+            let d = r.distance_squared(p);
+            if near.len() < 8 || d < near[near.len() - 1].0 {
+                let at = near.partition_point(|n| n.0 <= d);
+                near.insert(at, (d, i));
+                near.truncate(8);
+            }
+        }
+        let (mut sum, mut total) = (DVec3::ZERO, 0.0);
+        for &(d, i) in &near {
+            let w = 1.0 / (d + self.blend * self.blend);
+            sum += nicp::apply(&self.affine[i], q) * w;
+            total += w;
+        }
+        sum / total
+    }
+
+    /// The warp's Jacobian at `p`, by central differences.
+    pub fn jacobian(&self, p: DVec3) -> DMat3 {
+        let h = self.step;
+        let d = |e: DVec3| (self.apply(p + e * h) - self.apply(p - e * h)) / (2.0 * h);
+        DMat3::from_cols(d(DVec3::X), d(DVec3::Y), d(DVec3::Z))
+    }
+}
+
+/// A finished fit: the rig's text and the registration report.
+pub struct Fit {
+    /// The carried rig, TOML (docs/RIG.md).
+    pub rig: String,
+    /// The registration report.
+    pub report: report::Report,
+}
+
+/// Skin triangles of `mesh`'s group `skin` (all faces when `None`).
+fn triangles_of(mesh: &Mesh, group: Option<&str>) -> Vec<[u32; 3]> {
+    let range = group.and_then(|g| mesh.group(g)).map(|g| g.faces.clone());
+    let faces = range.unwrap_or(0..mesh.face_count() as u32);
+    faces
+        .flat_map(|f| {
+            let c = mesh.face(f as usize);
+            (1..c.len().saturating_sub(1)).map(move |i| [c[0], c[i], c[i + 1]]).collect::<Vec<_>>()
+        })
+        .collect()
+}
+
+/// Per triangle, whether it touches the mesh's boundary (an edge of one face).
+fn touches_boundary(triangles: &[[u32; 3]], vertices: usize) -> Vec<bool> {
+    let mut count: ahash::AHashMap<(u32, u32), u32> = ahash::AHashMap::new();
+    for t in triangles {
+        for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+            *count.entry((a.min(b), a.max(b))).or_default() += 1;
+        }
+    }
+    let mut edge = vec![false; vertices];
+    for ((a, b), n) in count {
+        if n == 1 {
+            edge[a as usize] = true;
+            edge[b as usize] = true;
+        }
+    }
+    triangles.iter().map(|t| t.iter().any(|&v| edge[v as usize])).collect()
+}
+
+/// Fits the built-in rig to `mesh` (from `origin`) through the landmarks of `file`
+/// (read from `lm_origin`).
+pub fn fit(mesh: &Mesh, file: &LandmarkFile, lm_origin: &str, facs: &Facs) -> Result<Fit> {
+    let started = std::time::Instant::now();
+    let template = Mesh::builtin_head();
+    let skin_range = template.group("skin").expect("built-in skin").vertices.clone();
+    let n = skin_range.end as usize;
+    let rest: Vec<DVec3> = template.positions[..n].to_vec();
+    let t_tri: Vec<[u32; 3]> = triangles_of(&template, Some("skin"));
+    let t_height = template.head_height();
+    let hm08 = template.hm08_index.as_ref().expect("built-in hm08 table");
+    let head_index = |h: u32| hm08.iter().position(|&i| i == h).expect("landmark on the head") as u32;
+
+    // The mesh's skin and its surface.
+    let named = parts::find(mesh, &file.parts, |_| true);
+    let skin_group = named.get("skin").cloned();
+    let u_tri = triangles_of(mesh, skin_group.as_deref());
+    let (lo, hi) = mesh.bounds(skin_group.as_deref().and_then(|g| mesh.group(g)).map(|g| g.vertices.clone()));
+    let extent = (hi - lo).max_element();
+    let surface = Surface::new(mesh.positions.clone(), u_tri.clone());
+    let rejected = touches_boundary(&u_tri, mesh.positions.len());
+    let marks = file.positions(lm_origin, mesh, 0.02 * extent, |q| {
+        surface.closest(q, f64::INFINITY).map_or(f64::INFINITY, |h| h.distance)
+    })?;
+    let from: Vec<DVec3> = marks.iter().map(|(l, _)| rest[head_index(l.hm08) as usize]).collect();
+    let to: Vec<DVec3> = marks.iter().map(|(_, q)| *q).collect();
+
+    // 1. Similarity, with the checks that catch swapped sides and non-faces.
+    let rms = |s: &Similarity, to: &[DVec3]| {
+        (from.iter().zip(to).map(|(p, q)| s.apply(*p).distance_squared(*q)).sum::<f64>() / from.len() as f64).sqrt()
+    };
+    let bad = |m: String| Error::input(lm_origin, m);
+    let sim = Similarity::fit(&from, &to).ok_or_else(|| bad("the landmarks lie on one line".into()))?;
+    let height = sim.scale * t_height;
+    let off = rms(&sim, &to) / height;
+    if off > 0.05 {
+        let swapped: Vec<DVec3> = marks
+            .iter()
+            .map(|(l, q)| {
+                landmarks::mirror_name(l.name)
+                    .and_then(|m| marks.iter().find(|(k, _)| k.name == m))
+                    .map_or(*q, |(_, p)| *p)
+            })
+            .collect();
+        let better = Similarity::fit(&from, &swapped).map(|s| rms(&s, &swapped) / (s.scale * t_height));
+        if better.is_some_and(|b| b < 0.5 * off && b < 0.05) {
+            return Err(bad(format!(
+                "the landmarks' left and right are swapped: as given they are {:.1} % of the head's height off a face, with _L and _R exchanged {:.1} % (_L is the face's own left, the viewer's right when it faces you)",
+                100.0 * off,
+                100.0 * better.unwrap_or(0.0)
+            )));
+        }
+        let worst = marks
+            .iter()
+            .zip(&from)
+            .max_by(|a, b| sim.apply(*a.1).distance(a.0 .1).total_cmp(&sim.apply(*b.1).distance(b.0 .1)))
+            .map_or("", |m| m.0 .0.name);
+        return Err(bad(format!(
+            "the landmarks do not make a face: after the best rotation, scale and shift they are {:.1} % of the head's height off the built-in head's (at most 5 %; the worst is {worst})",
+            100.0 * off
+        )));
+    }
+
+    // 2. The spline through the landmarks.
+    let aligned: Vec<DVec3> = from.iter().map(|p| sim.apply(*p)).collect();
+    let spline = ThinPlate::fit(&aligned, &to, 0.0).ok_or_else(|| bad("the landmarks lie in one plane".into()))?;
+    let start: Vec<DVec3> = rest.par_iter().map(|p| spline.apply(sim.apply(*p))).collect();
+
+    // 3. Non-rigid ICP of the whole skin.
+    let pins: Vec<(u32, DVec3)> = marks.iter().map(|(l, q)| (head_index(l.hm08), *q)).collect();
+    let usable = vec![true; n];
+    let reg = nicp::register(&start, &t_tri, &surface, &rejected, &pins, &usable, &nicp::Schedule::default());
+    if reg.deformed.iter().any(|p| !p.is_finite()) {
+        return Err(Error::input(&mesh.origin, "the fit diverged: the registration left the template non-finite"));
+    }
+    let warp = Warp {
+        similarity: sim,
+        spline,
+        rest: rest.clone(),
+        affine: reg.affine.clone(),
+        step: 1e-4 * t_height,
+        blend: 0.01 * t_height,
+    };
+
+    // The report, and the verdict on divergence.
+    let regions = report::template_regions(&rest, |h| rest[head_index(h) as usize], t_height);
+    let lm_errors: Vec<(String, f64)> = marks
+        .iter()
+        .map(|(l, q)| (l.name.to_string(), warp.apply(rest[head_index(l.hm08) as usize]).distance(*q)))
+        .collect();
+    let found = parts::find(mesh, &file.parts, |c| {
+        // Left of the face: the template's +x, through the similarity's inverse.
+        (sim.rotation.inverse() * (c - sim.translation)).x > 0.0
+    });
+    let missing: Vec<String> =
+        landmarks::PARTS.iter().filter(|p| !found.contains_key(**p)).map(|p| p.to_string()).collect();
+    let mut report = report::Report::new(
+        &mesh.origin,
+        mesh.unit_m,
+        height,
+        &regions,
+        &reg.distance,
+        &lm_errors,
+        &found,
+        missing,
+        file,
+    );
+    if let Some(region) = report.diverged() {
+        return Err(Error::input(
+            &mesh.origin,
+            format!("the fit diverged in the {region}: the template does not find the mesh's surface there ({}); check the landmarks and that the mesh is a head", report.region_summary(&region)),
+        ));
+    }
+
+    // 4. The rig, carried.
+    let rig = RigFile::builtin();
+    let model = crate::input::rig::resolve(&rig, "built-in rig", &template, facs)?;
+    let fitted = Surface::new(reg.deformed.clone(), t_tri.clone());
+    let skin: Vec<u32> = match skin_group.as_deref().and_then(|g| mesh.group(g)) {
+        Some(g) => g.vertices.clone().collect(),
+        None => (0..mesh.positions.len() as u32).collect(),
+    };
+    let reach = 0.03 * height;
+    let hits: Vec<Option<closest::Hit>> = (0..mesh.positions.len())
+        .into_par_iter()
+        .map(|v| {
+            let in_skin =
+                skin_group.as_deref().and_then(|g| mesh.group(g)).is_none_or(|g| g.vertices.contains(&(v as u32)));
+            if in_skin {
+                fitted.closest(mesh.positions[v], reach)
+            } else {
+                None
+            }
+        })
+        .collect();
+    let sample = |values: &[f64]| -> Vec<Option<f64>> {
+        hits.iter()
+            .map(|h| {
+                h.map(|h| {
+                    let t = t_tri[h.triangle as usize];
+                    (0..3).map(|k| values[t[k] as usize] * h.bary[k]).sum()
+                })
+            })
+            .collect()
+    };
+    let has = |part: &str| found.contains_key(part);
+    let carry = transfer::Carry {
+        rig: &rig,
+        template: &template,
+        model: &model,
+        warp: &warp,
+        mesh,
+        has: &has,
+        sample: &sample,
+        skin: &skin,
+    };
+    let name = format!("hm08 default fitted to {}", mesh.origin);
+    let (body, notes) = carry.rig_text(facs, &name)?;
+    report.notes = notes;
+    report.seconds = started.elapsed().as_secs_f64();
+    let rig = format!("{body}{}", report.rig_table());
+    Ok(Fit { rig, report })
+}

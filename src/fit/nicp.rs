@@ -1,0 +1,300 @@
+//! Step 3: optimal-step non-rigid ICP (B. Amberg, S. Romdhani, T. Vetter, "Optimal
+//! Step Nonrigid ICP Algorithms for Surface Registration", CVPR 2007). Every
+//! template vertex vᵢ carries an affine map Xᵢ (4 × 3, acting on [x y z 1]); for a
+//! stiffness α taken down a schedule, the cost of their eq. (5)
+//!
+//!   E(X) = Σ_edges α² ‖G (Xᵢ − Xⱼ)‖²  +  Σᵢ wᵢ² ‖vᵢᵀ Xᵢ − uᵢ‖²  +  β² Σ_landmarks ‖vₗᵀ Xₗ − lₗ‖²,
+//!
+//! G = diag(1, 1, 1, γ), uᵢ the closest point of the mesh to the deformed vertex
+//! and wᵢ its reliability (0 past a reach, across a mesh boundary, or where the
+//! normals disagree by more than 60°, §4.1), is minimised exactly for fixed
+//! correspondences (their eq. 12, the normal equations here) and correspondences
+//! are found again until X settles (their Algorithm 1). The sparse symmetric
+//! positive definite system is solved by conjugate gradients with a 4 × 4 block
+//! Jacobi preconditioner (Saad, *Iterative Methods for Sparse Linear Systems*,
+//! 2003, Alg. 9.1), warm-started from the previous X.
+
+use glam::{DMat4, DVec3, DVec4};
+use rayon::prelude::*;
+
+use super::closest::Surface;
+
+/// Per vertex, the affine map's four rows: p ↦ x·r₀ + y·r₁ + z·r₂ + r₃.
+pub type Affine = [DVec3; 4];
+
+/// The identity affine map.
+pub const IDENTITY: Affine = [DVec3::X, DVec3::Y, DVec3::Z, DVec3::ZERO];
+
+/// Applies an affine map.
+pub fn apply(x: &Affine, p: DVec3) -> DVec3 {
+    x[0] * p.x + x[1] * p.y + x[2] * p.z + x[3]
+}
+
+/// The stiffness schedule and weights, for a template normalised to unit height.
+#[derive(Debug, Clone)]
+pub struct Schedule {
+    /// α, from stiff to loose.
+    pub stiffness: Vec<f64>,
+    /// β at each α (landmarks hold less as the surface takes over).
+    pub landmark: Vec<f64>,
+    /// γ: how much translation counts against rotation and skew.
+    pub gamma: f64,
+    /// Correspondence passes per α at most.
+    pub passes: usize,
+    /// Farthest a correspondence may be, in template heights, at the first and last α.
+    pub reach: [f64; 2],
+}
+
+impl Default for Schedule {
+    fn default() -> Schedule {
+        Schedule {
+            stiffness: vec![50.0, 20.0, 10.0, 5.0, 2.5, 1.5, 1.0],
+            landmark: vec![5.0, 3.0, 2.0, 1.0, 0.5, 0.3, 0.2],
+            gamma: 1.0,
+            passes: 4,
+            reach: [0.08, 0.025],
+        }
+    }
+}
+
+/// The registration's result.
+#[derive(Debug, Clone)]
+pub struct Registration {
+    /// Per template vertex, its affine map (in the caller's coordinates).
+    pub affine: Vec<Affine>,
+    /// Per template vertex, where it went.
+    pub deformed: Vec<DVec3>,
+    /// Per template vertex, whether it found the mesh in the last pass.
+    pub matched: Vec<bool>,
+    /// Per template vertex, its distance to the mesh in the last pass (∞ unmatched).
+    pub distance: Vec<f64>,
+}
+
+/// Registers `template` (positions and triangles, already roughly on the mesh)
+/// onto `target`. `landmarks` pins template vertices to target points;
+/// `usable` leaves template vertices out of the data term (e.g. inside the mouth);
+/// `rejected[t]` marks target triangles a correspondence may not land on (the
+/// mesh's boundary).
+pub fn register(
+    template: &[DVec3],
+    triangles: &[[u32; 3]],
+    target: &Surface,
+    rejected: &[bool],
+    landmarks: &[(u32, DVec3)],
+    usable: &[bool],
+    schedule: &Schedule,
+) -> Registration {
+    let n = template.len();
+    // Normalised coordinates: centred, unit height, so that γ = 1 weighs a unit of
+    // translation like a unit of the linear part across the head.
+    let (lo, hi) =
+        template.iter().fold((DVec3::splat(f64::MAX), DVec3::splat(f64::MIN)), |(a, b), p| (a.min(*p), b.max(*p)));
+    let (centre, h) = ((lo + hi) / 2.0, (hi - lo).max_element().max(1e-300));
+    let v: Vec<DVec4> = template.iter().map(|p| ((*p - centre) / h).extend(1.0)).collect();
+    let lm: Vec<(usize, DVec3)> = landmarks.iter().map(|&(i, q)| (i as usize, (q - centre) / h)).collect();
+    let neighbours = crate::input::mesh::vertex_neighbours(triangles, n, |_| true);
+    let mut x: Vec<Affine> = vec![IDENTITY; n];
+    let mut matched = vec![false; n];
+    let mut distance = vec![f64::INFINITY; n];
+    let stages = schedule.stiffness.len();
+    for (stage, (&alpha, &beta)) in schedule.stiffness.iter().zip(&schedule.landmark).enumerate() {
+        let t = if stages > 1 { stage as f64 / (stages - 1) as f64 } else { 1.0 };
+        let reach = schedule.reach[0] + (schedule.reach[1] - schedule.reach[0]) * t;
+        for _ in 0..schedule.passes {
+            let deformed: Vec<DVec3> = (0..n).map(|i| apply(&x[i], v[i].truncate())).collect();
+            let normals = normals(&deformed, triangles);
+            // Correspondences: closest points on the mesh (in the caller's units).
+            let found: Vec<Option<(DVec3, f64)>> = (0..n)
+                .into_par_iter()
+                .map(|i| {
+                    if !usable[i] {
+                        return None;
+                    }
+                    let q = deformed[i] * h + centre;
+                    let hit = target.closest(q, reach * h)?;
+                    let facing = normals[i].dot(target.normal(hit.triangle));
+                    (!rejected[hit.triangle as usize] && facing > 0.5).then(|| ((hit.point - centre) / h, hit.distance))
+                })
+                .collect();
+            for i in 0..n {
+                matched[i] = found[i].is_some();
+                distance[i] = found[i].map_or(f64::INFINITY, |f| f.1);
+            }
+            let data: Vec<(f64, DVec3)> =
+                (0..n).map(|i| found[i].map_or((0.0, DVec3::ZERO), |(u, _)| (1.0, u))).collect();
+            let mut weight: Vec<f64> = data.iter().map(|d| d.0).collect();
+            let mut goal: Vec<DVec3> = data.iter().map(|d| d.1).collect();
+            for &(i, q) in &lm {
+                // A landmark joins its vertex's data term: w u + β l over w + β.
+                let b2 = beta * beta;
+                goal[i] = (goal[i] * weight[i] + q * b2) / (weight[i] + b2);
+                weight[i] += b2;
+            }
+            let before = x.clone();
+            solve(&mut x, &v, &neighbours, &weight, &goal, alpha, schedule.gamma);
+            let change = (0..n)
+                .map(|i| (apply(&x[i], v[i].truncate()) - apply(&before[i], v[i].truncate())).length_squared())
+                .sum::<f64>()
+                / n as f64;
+            if change.sqrt() < 1e-4 {
+                break;
+            }
+        }
+    }
+    // Back to the caller's coordinates: p ↦ X(normalise(p)) h + c.
+    let affine: Vec<Affine> = x
+        .iter()
+        .map(|r| {
+            let m = [r[0], r[1], r[2]];
+            let t = r[3] * h + centre - (m[0] * centre.x + m[1] * centre.y + m[2] * centre.z);
+            [m[0], m[1], m[2], t]
+        })
+        .collect();
+    let deformed = (0..n).map(|i| apply(&affine[i], template[i])).collect();
+    Registration { affine, deformed, matched, distance }
+}
+
+/// Area-weighted vertex normals of a triangle mesh.
+pub fn normals(positions: &[DVec3], triangles: &[[u32; 3]]) -> Vec<DVec3> {
+    let mut out = vec![DVec3::ZERO; positions.len()];
+    for t in triangles {
+        let [a, b, c] = t.map(|v| positions[v as usize]);
+        let n = (b - a).cross(c - a);
+        for &v in t {
+            out[v as usize] += n;
+        }
+    }
+    out.iter().map(|n| n.normalize_or_zero()).collect()
+}
+
+/// The normal equations of E for fixed correspondences,
+/// (α² L ⊗ G² + Σ wᵢ vᵢ vᵢᵀ) X = Σ wᵢ vᵢ uᵢᵀ, by preconditioned conjugate gradients.
+#[allow(clippy::needless_range_loop)] // matrix index arithmetic
+fn solve(x: &mut [Affine], v: &[DVec4], nb: &[Vec<u32>], w: &[f64], u: &[DVec3], alpha: f64, gamma: f64) {
+    let n = x.len();
+    let a2 = alpha * alpha;
+    let g2 = DVec4::new(1.0, 1.0, 1.0, gamma * gamma);
+    // K applied to X, per vertex.
+    let apply_k = |x: &[Affine]| -> Vec<Affine> {
+        (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let mut out = [DVec3::ZERO; 4];
+                for &j in &nb[i] {
+                    for (k, o) in out.iter_mut().enumerate() {
+                        *o += (x[i][k] - x[j as usize][k]) * (a2 * g2[k]);
+                    }
+                }
+                if w[i] > 0.0 {
+                    let vx = x[i][0] * v[i].x + x[i][1] * v[i].y + x[i][2] * v[i].z + x[i][3] * v[i].w;
+                    for (k, o) in out.iter_mut().enumerate() {
+                        *o += vx * (w[i] * v[i][k]);
+                    }
+                }
+                out
+            })
+            .collect()
+    };
+    let b: Vec<Affine> = (0..n).map(|i| [0, 1, 2, 3].map(|k| u[i] * (w[i] * v[i][k]))).collect();
+    let precond: Vec<DMat4> = (0..n)
+        .map(|i| {
+            let d = DMat4::from_diagonal(g2 * (a2 * nb[i].len() as f64) + DVec4::splat(1e-12));
+            let vv = DMat4::from_cols(v[i] * v[i].x, v[i] * v[i].y, v[i] * v[i].z, v[i] * v[i].w) * w[i];
+            (d + vv).inverse()
+        })
+        .collect();
+    let precondition = |r: &[Affine]| -> Vec<Affine> {
+        (0..n)
+            .map(|i| {
+                let m = precond[i];
+                let mut out = [DVec3::ZERO; 4];
+                for (k, o) in out.iter_mut().enumerate() {
+                    for l in 0..4 {
+                        *o += r[i][l] * m.col(l)[k];
+                    }
+                }
+                out
+            })
+            .collect()
+    };
+    let dot = |a: &[Affine], b: &[Affine]| -> f64 {
+        a.iter().zip(b).map(|(p, q)| (0..4).map(|k| p[k].dot(q[k])).sum::<f64>()).sum()
+    };
+    let axpy = |y: &mut [Affine], s: f64, a: &[Affine]| {
+        for (p, q) in y.iter_mut().zip(a) {
+            for k in 0..4 {
+                p[k] += q[k] * s;
+            }
+        }
+    };
+    let kx = apply_k(x);
+    let mut r: Vec<Affine> = (0..n).map(|i| [0, 1, 2, 3].map(|k| b[i][k] - kx[i][k])).collect();
+    let mut z = precondition(&r);
+    let mut p = z.clone();
+    let mut rz = dot(&r, &z);
+    let norm_b = dot(&b, &b).sqrt().max(1e-300);
+    for _ in 0..2000 {
+        if dot(&r, &r).sqrt() <= 1e-9 * norm_b {
+            break;
+        }
+        let kp = apply_k(&p);
+        let step = rz / dot(&p, &kp);
+        axpy(x, step, &p);
+        axpy(&mut r, -step, &kp);
+        z = precondition(&r);
+        let rz_next = dot(&r, &z);
+        let beta = rz_next / rz;
+        rz = rz_next;
+        for (pi, zi) in p.iter_mut().zip(&z) {
+            for k in 0..4 {
+                pi[k] = zi[k] + pi[k] * beta;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sphere(n: usize, r: f64, centre: DVec3) -> (Vec<DVec3>, Vec<[u32; 3]>) {
+        let mut pos = Vec::new();
+        for i in 0..=n {
+            for j in 0..2 * n {
+                let (t, p) = (std::f64::consts::PI * i as f64 / n as f64, std::f64::consts::PI * j as f64 / n as f64);
+                pos.push(centre + r * DVec3::new(t.sin() * p.cos(), t.cos(), t.sin() * p.sin()));
+            }
+        }
+        let mut tri = Vec::new();
+        for i in 0..n {
+            for j in 0..2 * n {
+                let a = (i * 2 * n + j) as u32;
+                let b = (i * 2 * n + (j + 1) % (2 * n)) as u32;
+                let (c, d) = (a + 2 * n as u32, b + 2 * n as u32);
+                tri.push([a, c, b]);
+                tri.push([b, c, d]);
+            }
+        }
+        (pos, tri)
+    }
+
+    /// A sphere registered onto a larger, shifted sphere ends on it; on itself
+    /// every affine map stays the identity.
+    #[test]
+    fn registers_a_sphere_onto_another() {
+        let (pos, tri) = sphere(16, 1.0, DVec3::ZERO);
+        let (tpos, ttri) = sphere(24, 1.08, DVec3::new(0.03, 0.0, 0.0));
+        let rejected = vec![false; ttri.len()];
+        let target = Surface::new(tpos, ttri);
+        let usable = vec![true; pos.len()];
+        let reg = register(&pos, &tri, &target, &rejected, &[], &usable, &Schedule::default());
+        let worst =
+            reg.deformed.iter().map(|p| (p.distance(DVec3::new(0.03, 0.0, 0.0)) - 1.08).abs()).fold(0.0, f64::max);
+        assert!(worst < 0.01, "farthest from the target sphere {worst}");
+        let own = Surface::new(pos.clone(), tri.clone());
+        let same = register(&pos, &tri, &own, &vec![false; tri.len()], &[], &usable, &Schedule::default());
+        for (p, q) in pos.iter().zip(&same.deformed) {
+            assert!(p.distance(*q) < 1e-9, "{p:?} moved to {q:?}");
+        }
+    }
+}

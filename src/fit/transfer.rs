@@ -1,0 +1,317 @@
+//! Step 4: the rig carried through the registration. Every point of the built-in
+//! rig (muscle attachments, ellipse centres, the jaw's pivot, bulge centres) is
+//! resolved on the template as the rig reads it, mirrored instances included, and
+//! moved by the warp; every direction (ellipse axes, the jaw's axis, bulge axes) by
+//! the warp's Jacobian there, and every length by the Jacobian's stretch along it;
+//! vertex ids (a lid's corners and opening) become the mesh vertex nearest the
+//! carried template vertex; weight maps (the jaw region as resolved, the
+//! `jaw_region` map the masks threshold) are sampled at each mesh vertex's closest
+//! point on the fitted template. The result is written as an ordinary rig
+//! (docs/RIG.md) in the mesh's own ids, with `mirror = false`: one entry per
+//! instance, since the mesh need not be symmetric.
+
+use std::fmt::Write as _;
+
+use glam::{DMat3, DVec3};
+
+use super::Warp;
+use crate::error::Result;
+use crate::input::facs::Facs;
+use crate::input::mesh::Mesh;
+use crate::input::rig::{PointSpec, Points, RigFile, Side};
+use crate::model::FaceModel;
+
+/// What the carried rig needs from the fit.
+pub struct Carry<'a> {
+    /// The built-in rig and its resolution on the template.
+    pub rig: &'a RigFile,
+    /// The template (the built-in head).
+    pub template: &'a Mesh,
+    /// The built-in rig resolved on the template.
+    pub model: &'a FaceModel,
+    /// Template → mesh.
+    pub warp: &'a Warp,
+    /// The user's mesh.
+    pub mesh: &'a Mesh,
+    /// Template parts the mesh has (`eye_L`, `teeth_lower`, …).
+    pub has: &'a dyn Fn(&str) -> bool,
+    /// Per mesh vertex, the template's value of a per-vertex field at its closest
+    /// point on the fitted template (None off the template).
+    pub sample: &'a dyn Fn(&[f64]) -> Vec<Option<f64>>,
+    /// The mesh's skin vertices, for the nearest-vertex look-ups.
+    pub skin: &'a [u32],
+}
+
+fn f(x: f64) -> String {
+    format!("{x:?}")
+}
+fn v3(p: DVec3) -> String {
+    format!("[{}, {}, {}]", f(p.x), f(p.y), f(p.z))
+}
+fn xyz(p: DVec3) -> String {
+    format!("{{ xyz = {} }}", v3(p))
+}
+fn names(groups: &[String]) -> String {
+    format!("[{}]", groups.iter().map(|g| format!("\"{g}\"")).collect::<Vec<_>>().join(", "))
+}
+fn word<T: serde::Serialize>(x: &T) -> String {
+    serde_json::to_value(x).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default()
+}
+
+/// The sides an entry places and, per side, whether it is the mirror image.
+fn instances(side: Side, paired: bool) -> Vec<(&'static str, bool)> {
+    match (side, paired) {
+        (Side::L, true) => vec![("L", false), ("R", true)],
+        (Side::R, true) => vec![("R", false), ("L", true)],
+        _ => vec![("mid", false)],
+    }
+}
+
+fn mirror_axis(a: DVec3, which: char, mirrored: bool) -> DVec3 {
+    match (mirrored, which) {
+        (false, _) => a,
+        // As the rig mirrors sphincter axes (docs/RIG.md §7): x̂ reflected and negated, ŷ reflected.
+        (true, 'x') => DVec3::new(a.x, -a.y, -a.z),
+        (true, _) => DVec3::new(-a.x, a.y, a.z),
+    }
+}
+
+/// Side-suffixed names swap on the mirrored instance (`eye_L` ↔ `eye_R`).
+fn side_name(name: &str, mirrored: bool) -> String {
+    match (mirrored, super::landmarks::mirror_name(name)) {
+        (true, Some(m)) => m,
+        _ => name.to_string(),
+    }
+}
+
+impl Carry<'_> {
+    fn nearest_vertex(&self, p: DVec3) -> u32 {
+        *self
+            .skin
+            .iter()
+            .min_by(|&&a, &&b| {
+                self.mesh.positions[a as usize]
+                    .distance_squared(p)
+                    .total_cmp(&self.mesh.positions[b as usize].distance_squared(p))
+            })
+            .expect("the skin has vertices")
+    }
+
+    fn vertex(&self, points: &Points, at: &str, v: u32, mirrored: bool) -> Result<u32> {
+        let t = points.vertex(at, v, mirrored)?;
+        Ok(self.nearest_vertex(self.warp.apply(self.template.positions[t as usize])))
+    }
+
+    fn point(&self, points: &Points, at: &str, p: &PointSpec, mirrored: bool) -> Result<(DVec3, DMat3)> {
+        let q = points.point(at, p, mirrored)?;
+        Ok((self.warp.apply(q), self.warp.jacobian(q)))
+    }
+
+    /// A point as the carried rig writes it: the mesh's own eyeball sphere when
+    /// the template's is read and the mesh has that eye, else coordinates.
+    fn point_text(&self, points: &Points, at: &str, p: &PointSpec, mirrored: bool) -> Result<(String, DMat3)> {
+        let (q, j) = self.point(points, at, p, mirrored)?;
+        if let Some(s) = &p.sphere {
+            let name = side_name(s, mirrored);
+            if (self.has)(&name) && p.offset == [0.0; 3] {
+                return Ok((format!("{{ sphere = \"{name}\" }}"), j));
+            }
+        }
+        Ok((xyz(q), j))
+    }
+
+    /// The carried rig's text and the notes on what was left out.
+    pub fn rig_text(&self, facs: &Facs, name: &str) -> Result<(String, Vec<String>)> {
+        let rig = self.rig;
+        let points = Points::new(rig, "built-in rig", self.template, facs)?;
+        let size = points.size();
+        let paired = |kind: &str| facs.muscle(kind).is_some_and(|k| k.paired);
+        let mut notes = Vec::new();
+        let mut out = String::new();
+        let _ = writeln!(out, "# Fitted by `facebake fit` from the built-in rig ({}); docs/FIT.md.", rig.name);
+        let _ =
+            writeln!(out, "# Points in mesh units, vertex ids of the mesh; one entry per instance (mirror = false).");
+        let _ = writeln!(
+            out,
+            "format = \"facebake-rig-1\"\nname = \"{}\"\nvertex_ids = \"mesh\"\nmirror = false\n",
+            name.replace('"', "'")
+        );
+        for m in &rig.masks {
+            let _ = writeln!(
+                out,
+                "[[mask]]\nname = \"{}\"\ngroups = {}\nweight_map = \"{}\"",
+                m.name,
+                names(&m.groups),
+                m.weight_map
+            );
+            if m.min.is_finite() {
+                let _ = writeln!(out, "min = {}", f(m.min));
+            }
+            if m.max.is_finite() {
+                let _ = writeln!(out, "max = {}", f(m.max));
+            }
+            out.push('\n');
+        }
+        for (i, s) in rig.linear.iter().enumerate() {
+            for (side, mirrored) in instances(s.side, paired(&s.muscle)) {
+                let at = format!("linear[{i}] ({})", s.muscle);
+                let (v1, _) = self.point_text(&points, &format!("{at}.v1"), &s.v1, mirrored)?;
+                let (v2, _) = self.point_text(&points, &format!("{at}.v2"), &s.v2, mirrored)?;
+                let _ = writeln!(
+                    out,
+                    "[[linear]]\nmuscle = \"{}\"\nside = \"{side}\"\nv1 = {v1}\nv2 = {v2}\nhalf_angle_deg = {}\nrs = {}\nrf = {}\nscale = {}\nfalloff = \"{}\"\ngroups = {}\n",
+                    s.muscle, f(s.half_angle_deg), f(s.rs), f(s.rf), f(s.scale), word(&s.falloff), names(&s.groups)
+                );
+            }
+        }
+        for (i, s) in rig.sphincters.iter().enumerate() {
+            for (side, mirrored) in instances(s.side, paired(&s.muscle)) {
+                let at = format!("sphincter[{i}] ({})", s.muscle);
+                let (centre, j) = self.point_text(&points, &format!("{at}.centre"), &s.centre, mirrored)?;
+                let (x, y) = (
+                    mirror_axis(DVec3::from(s.x_axis).normalize(), 'x', mirrored),
+                    mirror_axis(DVec3::from(s.y_axis).normalize(), 'y', mirrored),
+                );
+                let n = x.cross(y);
+                let (jx, jy, jn) = (j * x, j * y, j * n);
+                let x2 = jx.normalize();
+                let y2 = (jy - x2 * jy.dot(x2)).normalize();
+                let (sx, sy, sn) = (jx.length(), jy.length(), jn.length());
+                let lx = if s.corners.is_some() { s.lx } else { s.lx * size * sx };
+                let ly = if s.opening.is_some() { s.ly } else { s.ly * size * sy };
+                let _ = writeln!(
+                    out,
+                    "[[sphincter]]\nmuscle = \"{}\"\nside = \"{side}\"\ncentre = {centre}\nx_axis = {}\ny_axis = {}\nlx = {}\nly = {}\npart = \"{}\"\ndepth = [{}, {}]\nscale = {}\ncore = {}\ndirection = \"{}\"\nfalloff = \"{}\"\nprotrude = {}\nopens = {}\ngroups = {}",
+                    s.muscle, v3(x2), v3(y2), f(lx), f(ly), word(&s.part), f(s.depth[0] * size * sn), f(s.depth[1] * size * sn),
+                    f(s.scale), f(s.core * size * (sx + sy) / 2.0), word(&s.direction), word(&s.falloff), f(s.protrude), s.opens, names(&s.groups)
+                );
+                if s.direction == crate::model::Direction::Lid {
+                    let _ = writeln!(
+                        out,
+                        "lid_line = {}\nlid_sag = {}\npress = {}\npress_fade = {}\npress_power = {}",
+                        f(s.lid_line * size * sy),
+                        f(s.lid_sag * size * sy),
+                        f(s.press * size * sy),
+                        f(s.press_fade),
+                        f(s.press_power)
+                    );
+                }
+                // On the mirrored side the corners' roles keep their order (inner, outer).
+                if let Some([a, b]) = s.corners {
+                    let (a, b) = (self.vertex(&points, &at, a, mirrored)?, self.vertex(&points, &at, b, mirrored)?);
+                    let _ = writeln!(out, "corners = [{a}, {b}]\nwrap = [{}, {}]", f(s.wrap[0]), f(s.wrap[1]));
+                }
+                if let Some([a, b]) = s.opening {
+                    let (a, b) = (self.vertex(&points, &at, a, mirrored)?, self.vertex(&points, &at, b, mirrored)?);
+                    let _ = writeln!(out, "opening = [{a}, {b}]");
+                }
+                out.push('\n');
+            }
+        }
+        for (i, b) in rig.bulges.iter().enumerate() {
+            if let Some(g) = b.groups.iter().find(|g| !(self.has)(g) && !rig.masks.iter().any(|m| &m.name == *g)) {
+                notes.push(format!("bulge `{}` left out: the mesh has no `{g}`", b.muscle));
+                continue;
+            }
+            for (side, mirrored) in instances(b.side, paired(&b.muscle)) {
+                let at = format!("bulge[{i}] ({})", b.muscle);
+                let (centre, j) = self.point_text(&points, &format!("{at}.centre"), &b.centre, mirrored)?;
+                let stretch = j.determinant().abs().cbrt();
+                let _ = writeln!(
+                    out,
+                    "[[bulge]]\nmuscle = \"{}\"\nside = \"{side}\"\ncentre = {centre}\nradius = {}\nscale = {}\ngroups = {}",
+                    b.muscle, f(b.radius * size * stretch), f(b.scale * size * stretch), names(&b.groups)
+                );
+                if let Some(a) = b.axis {
+                    let a = DVec3::from(a).normalize();
+                    let a = if mirrored { DVec3::new(-a.x, a.y, a.z) } else { a };
+                    let _ = writeln!(out, "axis = {}", v3((j * a).normalize()));
+                }
+                out.push('\n');
+            }
+        }
+        for a in &rig.action_units {
+            let adds: Vec<String> = a.add.iter().map(|(k, v)| format!("{k} = {}", f(*v))).collect();
+            let _ = writeln!(out, "[[action_unit]]\nau = {}\nadd = {{ {} }}\n", a.au, adds.join(", "));
+        }
+        for e in &rig.eyes {
+            for (side, mirrored) in instances(e.side, true) {
+                let groups: Vec<String> = e.groups.iter().map(|g| side_name(g, mirrored)).collect();
+                if let Some(g) = groups.iter().find(|g| !(self.has)(g)) {
+                    notes.push(format!("eye {side} (gaze) left out: the mesh has no `{g}`"));
+                    continue;
+                }
+                // The mesh's own eyeball centre, and the template's joint where it
+                // lies from the template's eyeball (0.01 mm on the built-in head).
+                let at = format!("eye ({side}).centre");
+                let (joint, _) = self.point(&points, &at, &e.centre, mirrored)?;
+                let ball = PointSpec { sphere: Some(groups[0].clone()), ..Default::default() };
+                let (ball, _) = self.point(&points, &at, &ball, false)?;
+                let offset = joint - ball;
+                let _ = writeln!(
+                    out,
+                    "[[eye]]\nside = \"{side}\"\ncentre = {{ sphere = \"{}\", offset = {} }}\ngroups = {}\n",
+                    groups[0],
+                    v3(offset),
+                    names(&groups)
+                );
+            }
+        }
+        if let (Some(j), Some(jaw)) = (&rig.jaw, &self.model.jaw) {
+            let (pivot, jac) = self.point(&points, "jaw.pivot", &j.pivot, false)?;
+            let axis = jac * DVec3::from(j.axis).normalize();
+            let stretch = axis.length();
+            let rigid: Vec<String> = j.rigid_groups.iter().filter(|g| (self.has)(g)).cloned().collect();
+            for g in j.rigid_groups.iter().filter(|g| !(self.has)(g)) {
+                notes.push(format!("jaw: the mesh has no `{g}` to turn with it"));
+            }
+            let _ = writeln!(
+                out,
+                "[jaw]\npivot = {}\naxis = {}\nl = {}\nL = {}\nweight_map = \"jaw_follow\"\ngroups = {}\nrigid_groups = {}",
+                xyz(pivot), v3(axis.normalize()), f(j.l * size * stretch), f(j.big_l * size * stretch), names(&j.groups), names(&rigid)
+            );
+            if let Some(d) = &j.d_origin {
+                let _ = writeln!(out, "d_origin = {}", xyz(self.point(&points, "jaw.d_origin", d, false)?.0));
+            }
+            if let Some(seal) = &j.seal {
+                let (c, jc) = self.point(&points, "jaw.seal.centre", &seal.centre, false)?;
+                let _ = writeln!(
+                    out,
+                    "seal = {{ centre = {}, lx = {}, ly = {} }}",
+                    xyz(c),
+                    f(seal.lx * size * (jc * DVec3::X).length()),
+                    f(seal.ly * size * (jc * DVec3::Y).length())
+                );
+            }
+            out.push('\n');
+            // The region as the template resolves it (weight map, still skin,
+            // smoothing, reach), carried whole: smoothing again on another mesh's
+            // edges would spread it by that mesh's density.
+            let mut follow = vec![0.0; self.template.positions.len()];
+            for &(v, w) in &jaw.region {
+                follow[v as usize] = w;
+            }
+            self.weight_map(&mut out, "jaw_follow", &follow);
+        }
+        for m in rig.masks.iter().map(|m| &m.weight_map).collect::<std::collections::BTreeSet<_>>() {
+            if let Some(w) = self.template.weight_maps.get(m) {
+                self.weight_map(&mut out, m, w);
+            }
+        }
+        Ok((out, notes))
+    }
+
+    fn weight_map(&self, out: &mut String, name: &str, template: &[f64]) {
+        let sampled = (self.sample)(template);
+        let pairs: Vec<String> = sampled
+            .iter()
+            .enumerate()
+            .filter_map(|(v, w)| w.filter(|w| *w != 0.0).map(|w| format!("[{v}, {}]", f((w * 1e6).round() / 1e6))))
+            .collect();
+        let _ = writeln!(out, "[[weight_map]]\nname = \"{name}\"\nvalues = [");
+        for chunk in pairs.chunks(8) {
+            let _ = writeln!(out, "  {},", chunk.join(", "));
+        }
+        let _ = writeln!(out, "]\n");
+    }
+}

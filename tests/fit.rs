@@ -1,0 +1,136 @@
+//! `facebake fit`: the built-in head fitted to itself gives the built-in rig's
+//! shapes; bad landmark files are refused with exit 2 and nothing written.
+
+use std::collections::BTreeMap;
+use std::process::Command;
+
+use facebake::bake::targets::{self, JawSteps, TargetSet};
+use facebake::fit::landmarks::{LandmarkFile, Point, SET};
+use facebake::input::facs::Facs;
+use facebake::input::mesh::{Mesh, BUILTIN_OBJ};
+use facebake::input::rig::{self, RigFile};
+use glam::DVec3;
+
+/// The built-in head read as a plain OBJ (no hm08 table, joints or weight maps).
+fn plain_head() -> Mesh {
+    Mesh::from_obj_text(BUILTIN_OBJ, "head.obj", 0.1).unwrap()
+}
+
+/// Every landmark of the set as its vertex of the built-in head.
+fn own_landmarks() -> LandmarkFile {
+    let head = Mesh::builtin_head();
+    let ids = head.hm08_index.unwrap();
+    let points: BTreeMap<String, Point> = SET
+        .iter()
+        .map(|l| (l.name.to_string(), Point::Vertex(ids.iter().position(|&i| i == l.hm08).unwrap() as u32)))
+        .collect();
+    LandmarkFile { format: "facebake-landmarks-1".into(), points, parts: BTreeMap::new() }
+}
+
+/// Fitting the built-in head to itself reproduces every shape of the built-in rig
+/// (every target set, the jaw's steps) within 1e-6 of the head's height.
+#[test]
+fn the_built_in_head_fitted_to_itself_gives_the_built_in_shapes() {
+    let facs = Facs::builtin();
+    let mut mesh = plain_head();
+    let fit = facebake::fit::fit(&mesh, &own_landmarks(), "landmarks", &facs).unwrap();
+    let file = RigFile::from_toml(&fit.rig, "fitted").unwrap();
+    assert!(!fit.rig.contains("hm08 = ") && file.vertex_ids == rig::VertexIds::Mesh && !file.mirror);
+    file.name_groups(&mut mesh, "fitted").unwrap();
+    let fitted = rig::resolve(&file, "fitted", &mesh, &facs).unwrap();
+    let head = Mesh::builtin_head();
+    let builtin = rig::resolve(&RigFile::builtin(), "built-in", &head, &facs).unwrap();
+    let names = |m: &facebake::model::FaceModel| m.muscles.iter().map(|m| m.name.clone()).collect::<Vec<_>>();
+    assert_eq!(names(&fitted), names(&builtin));
+    let jaw = JawSteps { max_deg: 20.0, count: 4 };
+    let planned = targets::plan(&builtin, &facs, &TargetSet::ALL, jaw).unwrap();
+    let again = targets::plan(&fitted, &facs, &TargetSet::ALL, jaw).unwrap();
+    assert_eq!(planned.len(), again.len());
+    let bound = 1e-6 * head.head_height();
+    let mut largest = 0.0f64;
+    for ((name, _, pose), (_, _, pose2)) in planned.iter().zip(&again) {
+        let (a, b) = (builtin.displacements(pose), fitted.displacements(pose2));
+        let worst = a.iter().zip(&b).map(|(p, q)| p.distance(*q)).fold(0.0, f64::max);
+        largest = largest.max(a.iter().map(|d| d.length()).fold(0.0, f64::max));
+        assert!(worst <= bound, "{name}: {worst} from the built-in shape (bound {bound})");
+    }
+    assert!(largest > 0.05, "the shapes move: {largest}");
+    assert!(fit.report.surface_rms_mm < 1e-6 && fit.report.landmark_rms_mm < 1e-6);
+}
+
+fn landmark_text(points: &[(&str, String)]) -> String {
+    let mut s = String::from("format = \"facebake-landmarks-1\"\n[points]\n");
+    for (n, p) in points {
+        s += &format!("{n} = {p}\n");
+    }
+    s
+}
+
+/// Off the mesh, swapped sides, a mesh that is not a face: exit 2, one message
+/// naming the file, no rig written.
+#[test]
+fn bad_landmarks_are_refused_and_nothing_is_written() {
+    let dir = std::env::temp_dir().join(format!("facebake-fit-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let head = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/head.obj");
+    let own = own_landmarks();
+    let index = |n: &str| match own.points[n] {
+        Point::Vertex(v) => v,
+        Point::Xyz(_) => unreachable!(),
+    };
+    let mesh = plain_head();
+    let all: Vec<(&str, String)> = SET.iter().map(|l| (l.name, index(l.name).to_string())).collect();
+    let swapped: Vec<(&str, String)> = SET
+        .iter()
+        .map(|l| {
+            let twin = facebake::fit::landmarks::mirror_name(l.name).unwrap_or(l.name.to_string());
+            (l.name, index(&twin).to_string())
+        })
+        .collect();
+    let mut off = all.clone();
+    let tip = mesh.positions[index("nose_tip") as usize] + DVec3::new(0.0, 0.0, 0.3);
+    off[2].1 = format!("[{}, {}, {}]", tip.x, tip.y, tip.z);
+    // A sphere the size of a head: a surface, but no face on it.
+    let mut sphere = String::new();
+    let (rings, segs) = (24, 48);
+    for i in 0..=rings {
+        for j in 0..segs {
+            let (t, p) =
+                (std::f64::consts::PI * i as f64 / rings as f64, 2.0 * std::f64::consts::PI * j as f64 / segs as f64);
+            sphere += &format!("v {} {} {}\n", 1.5 * t.sin() * p.cos(), 7.0 + 1.5 * t.cos(), 1.5 * t.sin() * p.sin());
+        }
+    }
+    sphere += "o skin\n";
+    for i in 0..rings {
+        for j in 0..segs {
+            let a = i * segs + j + 1;
+            let b = i * segs + (j + 1) % segs + 1;
+            sphere += &format!("f {a} {} {} {b}\n", a + segs, b + segs);
+        }
+    }
+    std::fs::write(dir.join("sphere.obj"), sphere).unwrap();
+    let ball: Vec<(&str, String)> =
+        all.iter().enumerate().map(|(i, (n, _))| (*n, ((i * 97) % 1200).to_string())).collect();
+    type Case<'a> = (&'a str, &'a std::path::Path, &'a [(&'a str, String)], &'a str);
+    let cases: [Case; 4] = [
+        ("off", &head, &off, "off the mesh"),
+        ("swapped", &head, &swapped, "left and right are swapped"),
+        ("few", &head, &all[..5], "at least 8"),
+        ("ball", &dir.join("sphere.obj"), &ball, "do not make a face"),
+    ];
+    for (name, mesh_path, points, expect) in cases {
+        let lm = dir.join(format!("{name}.toml"));
+        std::fs::write(&lm, landmark_text(points)).unwrap();
+        let out = dir.join(format!("{name}.rig.toml"));
+        let run = Command::new(env!("CARGO_BIN_EXE_facebake"))
+            .args(["fit", mesh_path.to_str().unwrap(), "--unit", "0.1", "--landmarks", lm.to_str().unwrap(), "-o"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&run.stderr);
+        assert_eq!(run.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(expect) && err.lines().count() == 1, "{name}: {err}");
+        assert!(!out.exists() && !dir.join(format!("{name}.fit.json")).exists(), "{name}: wrote a file");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
