@@ -49,9 +49,9 @@ impl Default for Schedule {
     fn default() -> Schedule {
         Schedule {
             stiffness: vec![50.0, 20.0, 10.0, 5.0, 2.5, 1.5, 1.0],
-            landmark: vec![5.0, 3.0, 2.0, 1.0, 0.5, 0.3, 0.2],
+            landmark: vec![10.0, 8.0, 6.0, 5.0, 4.0, 4.0, 4.0],
             gamma: 1.0,
-            passes: 4,
+            passes: 3,
             reach: [0.08, 0.025],
         }
     }
@@ -167,6 +167,11 @@ pub fn normals(positions: &[DVec3], triangles: &[[u32; 3]]) -> Vec<DVec3> {
     out.iter().map(|n| n.normalize_or_zero()).collect()
 }
 
+/// Conjugate gradient steps per solve at most, and the residual (relative to the
+/// right-hand side) at which a solve stops: warm-started, a pass moves X little.
+const MAX_ITERATIONS: usize = 100;
+const TOLERANCE: f64 = 1e-7;
+
 /// The normal equations of E for fixed correspondences,
 /// (α² L ⊗ G² + Σ wᵢ vᵢ vᵢᵀ) X = Σ wᵢ vᵢ uᵢᵀ, by preconditioned conjugate gradients.
 #[allow(clippy::needless_range_loop)] // matrix index arithmetic
@@ -233,8 +238,8 @@ fn solve(x: &mut [Affine], v: &[DVec4], nb: &[Vec<u32>], w: &[f64], u: &[DVec3],
     let mut p = z.clone();
     let mut rz = dot(&r, &z);
     let norm_b = dot(&b, &b).sqrt().max(1e-300);
-    for _ in 0..2000 {
-        if dot(&r, &r).sqrt() <= 1e-9 * norm_b {
+    for _ in 0..MAX_ITERATIONS {
+        if dot(&r, &r).sqrt() <= TOLERANCE * norm_b {
             break;
         }
         let kp = apply_k(&p);

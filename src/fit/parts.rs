@@ -1,6 +1,6 @@
 //! The mesh's parts: which group is the skin, which are the eyeballs, teeth and
 //! tongue. Named in the landmark file, else found: a group named as the template
-//! names it, the eyeballs as the groups that fit a sphere (within 3 % of its radius,
+//! names it, the eyeballs as the groups that fit a sphere (within 8 % of its radius,
 //! of 0.02-0.08 head heights) on either side of the face, the teeth and tongue by
 //! their names (`teeth`/`tooth` with `upper`/`lower`, `tongue`).
 
@@ -37,7 +37,7 @@ pub fn find(mesh: &Mesh, named: &Parts, left: impl Fn(DVec3) -> bool) -> Parts {
         let pts = &mesh.positions[g.vertices.start as usize..g.vertices.end as usize];
         let sphere = fit_sphere(pts).filter(|&(c, r)| {
             let worst = pts.iter().map(|p| (p.distance(c) - r).abs()).fold(0.0, f64::max);
-            worst <= 0.03 * r && (0.02 * height..=0.08 * height).contains(&r)
+            worst <= 0.08 * r && (0.02 * height..=0.08 * height).contains(&r)
         });
         let part = if let Some((c, _)) = sphere {
             if left(c) {

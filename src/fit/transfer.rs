@@ -2,7 +2,9 @@
 //! rig (muscle attachments, ellipse centres, the jaw's pivot, bulge centres) is
 //! resolved on the template as the rig reads it, mirrored instances included, and
 //! moved by the warp; every direction (ellipse axes, the jaw's axis, bulge axes) by
-//! the warp's Jacobian there, and every length by the Jacobian's stretch along it;
+//! the warp's Jacobian there; every absolute length is sized as the rig sizes a
+//! MakeHuman face (`size_by`: the distance of the carried eye joints over the
+//! reference);
 //! vertex ids (a lid's corners and opening) become the mesh vertex nearest the
 //! carried template vertex; weight maps (the jaw region as resolved, the
 //! `jaw_region` map the masks threshold) are sampled at each mesh vertex's closest
@@ -124,7 +126,18 @@ impl Carry<'_> {
     pub fn rig_text(&self, facs: &Facs, name: &str) -> Result<(String, Vec<String>)> {
         let rig = self.rig;
         let points = Points::new(rig, "built-in rig", self.template, facs)?;
-        let size = points.size();
+        // The rig's lengths are sized by its `size_by` joints (the eyes' distance),
+        // read where the warp takes them, as the rig sizes every MakeHuman face;
+        // without size_by, by the warp's mean stretch at the first joint.
+        let size = match &rig.size_by {
+            Some(by) => {
+                let joint = |name: &str| PointSpec { joint: Some(name.to_string()), ..Default::default() };
+                let (a, _) = self.point(&points, "size_by", &joint(&by.joints[0]), false)?;
+                let (b, _) = self.point(&points, "size_by", &joint(&by.joints[1]), false)?;
+                a.distance(b) / by.reference
+            }
+            None => points.size(),
+        };
         let paired = |kind: &str| facs.muscle(kind).is_some_and(|k| k.paired);
         let mut notes = Vec::new();
         let mut out = String::new();
@@ -172,26 +185,24 @@ impl Carry<'_> {
                     mirror_axis(DVec3::from(s.x_axis).normalize(), 'x', mirrored),
                     mirror_axis(DVec3::from(s.y_axis).normalize(), 'y', mirrored),
                 );
-                let n = x.cross(y);
-                let (jx, jy, jn) = (j * x, j * y, j * n);
+                let (jx, jy) = (j * x, j * y);
                 let x2 = jx.normalize();
                 let y2 = (jy - x2 * jy.dot(x2)).normalize();
-                let (sx, sy, sn) = (jx.length(), jy.length(), jn.length());
-                let lx = if s.corners.is_some() { s.lx } else { s.lx * size * sx };
-                let ly = if s.opening.is_some() { s.ly } else { s.ly * size * sy };
+                let lx = if s.corners.is_some() { s.lx } else { s.lx * size };
+                let ly = if s.opening.is_some() { s.ly } else { s.ly * size };
                 let _ = writeln!(
                     out,
                     "[[sphincter]]\nmuscle = \"{}\"\nside = \"{side}\"\ncentre = {centre}\nx_axis = {}\ny_axis = {}\nlx = {}\nly = {}\npart = \"{}\"\ndepth = [{}, {}]\nscale = {}\ncore = {}\ndirection = \"{}\"\nfalloff = \"{}\"\nprotrude = {}\nopens = {}\ngroups = {}",
-                    s.muscle, v3(x2), v3(y2), f(lx), f(ly), word(&s.part), f(s.depth[0] * size * sn), f(s.depth[1] * size * sn),
-                    f(s.scale), f(s.core * size * (sx + sy) / 2.0), word(&s.direction), word(&s.falloff), f(s.protrude), s.opens, names(&s.groups)
+                    s.muscle, v3(x2), v3(y2), f(lx), f(ly), word(&s.part), f(s.depth[0] * size), f(s.depth[1] * size),
+                    f(s.scale), f(s.core * size), word(&s.direction), word(&s.falloff), f(s.protrude), s.opens, names(&s.groups)
                 );
                 if s.direction == crate::model::Direction::Lid {
                     let _ = writeln!(
                         out,
                         "lid_line = {}\nlid_sag = {}\npress = {}\npress_fade = {}\npress_power = {}",
-                        f(s.lid_line * size * sy),
-                        f(s.lid_sag * size * sy),
-                        f(s.press * size * sy),
+                        f(s.lid_line * size),
+                        f(s.lid_sag * size),
+                        f(s.press * size),
                         f(s.press_fade),
                         f(s.press_power)
                     );
@@ -216,11 +227,10 @@ impl Carry<'_> {
             for (side, mirrored) in instances(b.side, paired(&b.muscle)) {
                 let at = format!("bulge[{i}] ({})", b.muscle);
                 let (centre, j) = self.point_text(&points, &format!("{at}.centre"), &b.centre, mirrored)?;
-                let stretch = j.determinant().abs().cbrt();
                 let _ = writeln!(
                     out,
                     "[[bulge]]\nmuscle = \"{}\"\nside = \"{side}\"\ncentre = {centre}\nradius = {}\nscale = {}\ngroups = {}",
-                    b.muscle, f(b.radius * size * stretch), f(b.scale * size * stretch), names(&b.groups)
+                    b.muscle, f(b.radius * size), f(b.scale * size), names(&b.groups)
                 );
                 if let Some(a) = b.axis {
                     let a = DVec3::from(a).normalize();
@@ -260,7 +270,6 @@ impl Carry<'_> {
         if let (Some(j), Some(jaw)) = (&rig.jaw, &self.model.jaw) {
             let (pivot, jac) = self.point(&points, "jaw.pivot", &j.pivot, false)?;
             let axis = jac * DVec3::from(j.axis).normalize();
-            let stretch = axis.length();
             let rigid: Vec<String> = j.rigid_groups.iter().filter(|g| (self.has)(g)).cloned().collect();
             for g in j.rigid_groups.iter().filter(|g| !(self.has)(g)) {
                 notes.push(format!("jaw: the mesh has no `{g}` to turn with it"));
@@ -268,19 +277,19 @@ impl Carry<'_> {
             let _ = writeln!(
                 out,
                 "[jaw]\npivot = {}\naxis = {}\nl = {}\nL = {}\nweight_map = \"jaw_follow\"\ngroups = {}\nrigid_groups = {}",
-                xyz(pivot), v3(axis.normalize()), f(j.l * size * stretch), f(j.big_l * size * stretch), names(&j.groups), names(&rigid)
+                xyz(pivot), v3(axis.normalize()), f(j.l * size), f(j.big_l * size), names(&j.groups), names(&rigid)
             );
             if let Some(d) = &j.d_origin {
                 let _ = writeln!(out, "d_origin = {}", xyz(self.point(&points, "jaw.d_origin", d, false)?.0));
             }
             if let Some(seal) = &j.seal {
-                let (c, jc) = self.point(&points, "jaw.seal.centre", &seal.centre, false)?;
+                let (c, _) = self.point(&points, "jaw.seal.centre", &seal.centre, false)?;
                 let _ = writeln!(
                     out,
                     "seal = {{ centre = {}, lx = {}, ly = {} }}",
                     xyz(c),
-                    f(seal.lx * size * (jc * DVec3::X).length()),
-                    f(seal.ly * size * (jc * DVec3::Y).length())
+                    f(seal.lx * size),
+                    f(seal.ly * size)
                 );
             }
             out.push('\n');
