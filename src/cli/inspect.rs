@@ -88,9 +88,27 @@ pub fn run(a: &InspectArgs) -> Result<()> {
     let options = a.options()?;
     let l = a.inputs.load()?;
     let report = inspect::inspect(&l, &options)?;
+    // A fitted rig (`facebake fit`) carries how it was registered: shown beside the gates.
+    let registration = crate::input::rig::RigFile::from_toml(&l.rig_text, "rig")?.registration;
     if let Some(path) = &a.json {
-        let text = serde_json::to_string_pretty(&report).expect("report serializes");
+        let mut json = serde_json::to_value(&report).expect("report serializes");
+        if let (Some(r), Some(map)) = (&registration, json.as_object_mut()) {
+            map.insert("registration".into(), serde_json::to_value(r).expect("registration serializes"));
+        }
+        let text = serde_json::to_string_pretty(&json).expect("report serializes");
         crate::write::atomic::write_bytes(path, text.as_bytes())?;
+    }
+    if let Some(r) = &registration {
+        let regions: Vec<String> = r.regions_mm.iter().map(|(k, v)| format!("{k} {v:.2}")).collect();
+        crate::say!(
+            "fitted to {}: landmarks rms {:.2} mm, surface rms {:.2} mm; per region (mm): {}; poor: {}; missing: {}",
+            r.mesh,
+            r.landmark_rms_mm,
+            r.surface_rms_mm,
+            regions.join(", "),
+            if r.poor_regions.is_empty() { "none".to_string() } else { r.poor_regions.join(", ") },
+            if r.missing.is_empty() { "none".to_string() } else { r.missing.join("; ") }
+        );
     }
     print(&report, a.all);
     if let Some(path) = &a.json {
