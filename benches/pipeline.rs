@@ -241,6 +241,7 @@ fn main() {
     }
     target_growth(&l, &planned, &baked.targets);
     subdivided_heads(&settings, &single, threads);
+    fit_head(threads);
 }
 
 /// Cost against the number of targets on the built-in head: evaluating the first
@@ -346,4 +347,34 @@ fn subdivided_heads(settings: &Settings, single: &rayon::ThreadPool, threads: us
     );
     println!("|---|---|---|---|---|---|---|---|---|");
     poses.iter().for_each(|r| println!("{r}"));
+}
+
+/// `facebake fit` (similarity, spline, non-rigid ICP, the rig carried) of the
+/// built-in head subdivided twice (~76 k vertices), landmarks given as positions.
+fn fit_head(threads: usize) {
+    use facebake::fit::landmarks::{LandmarkFile, Point, SET};
+    use facebake::input::mesh::Mesh;
+    let plain = Mesh::from_obj_text(facebake::input::mesh::BUILTIN_OBJ, "head.obj", 0.1).expect("head");
+    let head = Mesh::builtin_head();
+    let ids = head.hm08_index.as_ref().expect("hm08");
+    let points = SET
+        .iter()
+        .map(|l| {
+            let v = ids.iter().position(|&i| i == l.hm08).expect("landmark");
+            (l.name.to_string(), Point::Xyz(head.positions[v].to_array()))
+        })
+        .collect();
+    let file = LandmarkFile { format: "facebake-landmarks-1".into(), points, parts: Default::default() };
+    let fine = facebake::input::subdivide::subdivide(&plain, 2).expect("subdivides");
+    let facs = facebake::input::facs::Facs::builtin();
+    let ms = median_ms(3, || {
+        facebake::fit::fit(&fine, &file, "bench", &facs).expect("fits");
+    });
+    println!();
+    println!("| fit ({threads} threads) | vertices | ms |");
+    println!("|---|---|---|");
+    println!(
+        "| `facebake fit`: the built-in head subdivided twice, 30 landmarks | {} | {ms:.0} |",
+        fine.positions.len()
+    );
 }
