@@ -152,7 +152,8 @@ impl Inputs {
             }
             None => (Mesh::builtin_head(), None),
             Some(p) => {
-                let raw = load_mesh_node(p, self.unit.unwrap_or(1.0), self.mesh_node.as_deref())?;
+                let mut raw = load_mesh_node(p, self.unit.unwrap_or(1.0), self.mesh_node.as_deref())?;
+                file.name_groups(&mut raw, &origin)?;
                 if file.vertex_ids == rig::VertexIds::Hm08 {
                     let (mesh, r) = hm08::recognise(&raw, self.unit, self.whole_mesh)?;
                     eprintln!("{}", r.summary(&raw.origin));
