@@ -98,8 +98,8 @@ impl BakeArgs {
                 let entries = inputs
                     .into_iter()
                     .enumerate()
-                    .map(|(index, inputs)| Entry { index, stem: stem(&inputs), inputs, settings: settings.clone() })
-                    .collect();
+                    .map(|(index, inputs)| Ok(Entry { index, stem: stem(&inputs)?, inputs, settings: settings.clone() }))
+                    .collect::<Result<_>>()?;
                 (entries, None)
             }
         };
@@ -221,18 +221,20 @@ impl Drop for Step {
 
 /// Runs all jobs; the first failure is returned after every job has finished.
 pub fn run(jobs: &BakeJobs) -> Result<()> {
-    let mut stems: Vec<&String> = jobs.entries.iter().map(|e| &e.stem).collect();
+    let mut stems: Vec<String> = jobs.entries.iter().map(|e| e.stem.to_lowercase()).collect();
     stems.sort();
     if let Some(w) = stems.windows(2).find(|w| w[0] == w[1]) {
         return Err(Error::input(
             "command line",
             format!(
-                "two inputs would both write `{}` in {}; rename one or bake them separately",
+                "two inputs would both write `{}` in {} (names that differ only by case are one file on \
+                 case-insensitive file systems); rename one or bake them separately",
                 w[0],
                 jobs.out_dir.display()
             ),
         ));
     }
+    refuse_clobbering(jobs)?;
     std::fs::create_dir_all(&jobs.out_dir).map_err(|e| Error::io(&jobs.out_dir, e))?;
     let progress = Progress::new();
     let timer = Timer::start();
@@ -515,11 +517,59 @@ fn renamed(e: Error, staged: &std::path::Path, final_path: &std::path::Path) -> 
     }
 }
 
-/// The output file stem of an input: its OBJ's stem, or `facebake_head`.
-fn stem(inputs: &Inputs) -> String {
-    inputs
-        .mesh
-        .as_ref()
-        .and_then(|m| m.file_stem())
-        .map_or("facebake_head".to_string(), |s| s.to_string_lossy().to_string())
+/// The output file stem of an input: its mesh file's stem, or `facebake_head`.
+/// A stem that would make a hidden file or a name with control characters (`..obj`,
+/// `.obj`, a newline) is refused.
+fn stem(inputs: &Inputs) -> Result<String> {
+    let Some(mesh) = &inputs.mesh else { return Ok("facebake_head".to_string()) };
+    let stem = mesh.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
+    if stem.is_empty() || stem.starts_with('.') || stem.chars().any(char::is_control) {
+        return Err(Error::input(
+            mesh.display().to_string().escape_debug(),
+            format!(
+                "output stem `{}`: a stem may not be empty, start with `.` or hold control characters; rename \
+                 the file, or bake it through a manifest with `stem = \"...\"`",
+                stem.escape_debug()
+            ),
+        ));
+    }
+    Ok(stem)
+}
+
+/// Refuses a run whose outputs would replace one of its inputs (`bake --mesh
+/// out/head.glb -o out`), naming both.
+fn refuse_clobbering(jobs: &BakeJobs) -> Result<()> {
+    let inputs: Vec<&std::path::Path> = jobs
+        .entries
+        .iter()
+        .flat_map(|e| e.inputs.files().chain(e.settings.timelines.iter().map(|(p, _)| std::path::Path::new(p))))
+        .chain(jobs.manifest.as_ref().map(|m| m.path.as_path()))
+        .collect();
+    let Ok(out) = jobs.out_dir.canonicalize() else { return Ok(()) };
+    for input in inputs {
+        let (Ok(full), Some(name)) = (input.canonicalize(), input.file_name().and_then(|n| n.to_str())) else { continue };
+        if full.parent() != Some(out.as_path()) {
+            continue;
+        }
+        let summary = jobs.manifest.as_ref().map(|m| m.shard.summary_name());
+        let written = name == "batch.report.json"
+            || summary.as_deref() == Some(name)
+            || jobs.entries.iter().any(|e| {
+                let own = name.strip_prefix(&e.stem).and_then(|rest| rest.strip_prefix('.'));
+                own.is_some_and(|ext| {
+                    ["glb", "gltf", "bin", "report.json", "targets.exr"].contains(&ext) || ext.ends_with(".vat.exr")
+                })
+            });
+        if written {
+            return Err(Error::input(
+                "command line",
+                format!(
+                    "--out-dir {} would replace {}, an input of this run; bake into another folder",
+                    jobs.out_dir.display(),
+                    input.display()
+                ),
+            ));
+        }
+    }
+    Ok(())
 }

@@ -21,10 +21,11 @@ pub struct EvalArgs {
 
 /// Evaluates and writes the pose.
 pub fn run(a: &EvalArgs) -> Result<()> {
+    let path = a.output.clone().unwrap_or_else(|| PathBuf::from("out").join(format!("{}.obj", a.pose.label())));
+    crate::write::atomic::refuse_input("-o", &path, a.inputs.files())?;
     let l = a.inputs.load()?;
     let pose = a.pose.pose(&l.model, &l.facs)?;
     let positions = l.model.positions(&pose);
-    let path = a.output.clone().unwrap_or_else(|| PathBuf::from("out").join(format!("{}.obj", a.pose.label())));
     let max = l.model.displacements(&pose).iter().map(|d| d.length()).fold(0.0, f64::max);
     crate::write::obj::write(&path, &l.mesh, &positions, &format!("facebake eval: {}", a.pose.label()))?;
     crate::say!(

@@ -59,8 +59,14 @@ impl Shard {
                 format!("--shard {s}: expected K/N with whole numbers 1 ≤ K ≤ N ≤ {MAX_SHARDS}, e.g. 2/8"),
             )
         };
+        // Plain digits without a leading zero: one spelling per shard, as in the
+        // summary's name.
+        let number = |x: &str| -> Result<usize> {
+            let plain = !x.is_empty() && x.bytes().all(|b| b.is_ascii_digit()) && !x.starts_with('0');
+            plain.then(|| x.parse().ok()).flatten().ok_or_else(bad)
+        };
         let (k, n) = s.split_once('/').ok_or_else(bad)?;
-        let (k, n): (usize, usize) = (k.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
+        let (k, n) = (number(k)?, number(n)?);
         if k == 0 || n == 0 || k > n || n > MAX_SHARDS {
             return Err(bad());
         }
@@ -96,12 +102,13 @@ pub fn read(path: &Path, base: &Inputs, settings: &Settings) -> Result<(Vec<Entr
         let at = format!("{origin} entry {index}");
         let e = RawEntry::deserialize(value).map_err(|e| Error::input(&at, e.message().to_string()))?;
         let entry = resolve(e, index, &at, folder, base, settings)?;
-        if let Some(other) = out.iter().find(|o| o.stem == entry.stem) {
+        if let Some(other) = out.iter().find(|o| o.stem.eq_ignore_ascii_case(&entry.stem)) {
             return Err(Error::input(
                 &at,
                 format!(
-                    "stem `{}` is also the stem of entry {}; give one of them another `stem`",
-                    entry.stem, other.index
+                    "stem `{}` is also the stem of entry {} (`{}`; file names that differ only by case are one \
+                     file on case-insensitive file systems); give one of them another `stem`",
+                    entry.stem, other.index, other.stem
                 ),
             ));
         }

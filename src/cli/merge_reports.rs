@@ -152,6 +152,13 @@ pub fn run(a: &MergeReportsArgs) -> Result<()> {
     let n = check_complete(&shards, &a.dirs)?;
     let summary = merge(&shards, n)?;
     let out = a.out.clone().unwrap_or_else(|| a.dirs[0].join("run.summary.json"));
+    crate::write::atomic::refuse_input("-o", &out, shards.iter().map(|s| s.path.as_path()))?;
+    if out.file_name().and_then(|n| n.to_str()).and_then(shard_of).is_some() {
+        return Err(Error::input(
+            "command line",
+            format!("-o {}: named like a shard summary, which merges read as one; give another name", out.display()),
+        ));
+    }
     crate::write::atomic::write_bytes(&out, serde_json::to_string_pretty(&summary).expect("JSON").as_bytes())?;
     for f in summary["failures"].as_array().into_iter().flatten() {
         eprintln!("failed (shard {}): {}", f["shard"], f["failure"]["error"].as_str().unwrap_or("?"));

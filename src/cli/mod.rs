@@ -60,6 +60,18 @@ enum Command {
 
 /// Runs the command line.
 pub fn run(cli: Cli) -> Result<()> {
+    // An output file on standard output: messages go to standard error.
+    let to_stdout = match &cli.command {
+        Command::Eval(a) => a.output.as_deref(),
+        Command::Rig(a) => a.output.as_deref(),
+        Command::Validate(a) => a.json.as_deref(),
+        Command::Inspect(a) => a.json.as_deref(),
+        Command::MergeReports(a) => a.out.as_deref(),
+        _ => None,
+    };
+    if to_stdout.is_some_and(crate::write::atomic::is_stdout) {
+        crate::write::atomic::take_stdout();
+    }
     match cli.command {
         Command::List(a) => list::run(&a),
         Command::Eval(a) => eval::run(&a),

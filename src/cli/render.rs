@@ -340,11 +340,25 @@ fn target_sheets(a: &RenderArgs, face: &BlendFace, sets: &[(String, String)], so
 
 /// `render --from FILE`: sheets and clip previews of a baked file.
 fn run_from(a: &RenderArgs, file: &std::path::Path) -> Result<()> {
+    if !a.pose.is_rest() {
+        return Err(Error::input(
+            "command line",
+            "--from renders the file's own targets (--targets) and clips (--clip NAME); a pose of the model \
+             (--expression, --au, --emotion, ...) is rendered without --from",
+        ));
+    }
     let imported: Imported = crate::validate::read::read(file)?;
     if imported.primitives.iter().all(|p| p.triangles.is_empty()) {
         return Err(Error::input(file.display(), "meshes[0] has no triangles to render"));
     }
     let face = BlendFace::from_imported(&imported);
+    if face.names.is_empty() && (a.targets || a.clip.clip.is_none()) {
+        return Err(Error::input(
+            file.display(),
+            "meshes[0] has no morph targets: there is no target sheet to render (a facebake bake has them; \
+             --clip NAME previews an animation)",
+        ));
+    }
     let records = imported.target_records.as_ref().and_then(|r| r.as_array());
     let sets: Vec<(String, String)> = face
         .names

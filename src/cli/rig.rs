@@ -21,6 +21,9 @@ pub struct RigArgs {
 
 /// Prints or writes the resolved rig.
 pub fn run(a: &RigArgs) -> Result<()> {
+    if let Some(p) = &a.output {
+        crate::write::atomic::refuse_input("-o", p, a.inputs.files())?;
+    }
     let l = a.inputs.load()?;
     let json = serde_json::to_string_pretty(&l.model).expect("model serialises");
     match &a.output {

@@ -54,16 +54,8 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
     let json_path = |ext: &str| -> Result<(PathBuf, bool)> {
         match &a.json {
             Some(p) => {
-                if let Some(input) = inputs_given.iter().flatten().find(|i| same_file(p, i)) {
-                    return Err(Error::input(
-                        "command line",
-                        format!(
-                            "--json {} is an input of this run ({}); give another path",
-                            p.display(),
-                            input.display()
-                        ),
-                    ));
-                }
+                let inputs = inputs_given.into_iter().flatten().chain(&a.external).map(|p| p.as_path());
+                crate::write::atomic::refuse_input("--json", p, inputs)?;
                 Ok((p.clone(), true))
             }
             None => Ok((a.file.with_extension(ext), false)),
@@ -115,11 +107,6 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
     crate::say!("{}", report.table().trim_end());
     write_json(json, &report)?;
     finish(report.passed, &report.summary())
-}
-
-/// Whether `a` and `b` name the same existing file.
-fn same_file(a: &Path, b: &Path) -> bool {
-    matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
 }
 
 /// Writes the JSON report to `path`; a default path whose folder cannot be written

@@ -120,6 +120,34 @@ struct HeadMeta {
     joints: BTreeMap<String, [f64; 3]>,
 }
 
+/// The first `v` coordinate of `text` beyond ±[`MAX_COORDINATE`](crate::input::limits::MAX_COORDINATE)
+/// or not a finite number, told as written (the reader's float32 turns 1e308 into
+/// infinity).
+fn coordinate_as_written(text: &str) -> Option<String> {
+    use crate::input::limits::{show, MAX_COORDINATE};
+    let mut v = 0;
+    for (n, line) in text.lines().enumerate() {
+        let mut words = line.split_whitespace();
+        if words.next() != Some("v") {
+            continue;
+        }
+        v += 1;
+        for word in words.take(3) {
+            let x: f64 = word.parse().unwrap_or(f64::NAN);
+            let what = if !x.is_finite() {
+                "is a non-finite coordinate".to_string()
+            } else if x.abs() > MAX_COORDINATE {
+                format!("lies beyond ±{MAX_COORDINATE} units")
+            } else {
+                continue;
+            };
+            let value = if x.is_finite() { show(x) } else { word.to_string() };
+            return Some(format!("OBJ `v` line {v} (line {} of the file): {value} {what}", n + 1));
+        }
+    }
+    None
+}
+
 impl Mesh {
     /// Metres per unit of the built-in head and its assets (hm08 decimetres).
     pub const BUILTIN_UNIT_M: f64 = 0.1;
@@ -168,7 +196,7 @@ impl Mesh {
         for model in &models {
             mesh.append_model(model);
         }
-        mesh.check().map_err(|m| Error::input(origin, m))?;
+        mesh.check().map_err(|m| Error::input(origin, coordinate_as_written(text).unwrap_or(m)))?;
         Ok(mesh)
     }
 

@@ -100,6 +100,12 @@ pub fn load_mesh(path: &Path, unit_m: f64) -> Result<Mesh> {
 }
 
 impl Inputs {
+    /// The files named (mesh, rig, tables), for the check that no output replaces
+    /// one of them.
+    pub fn files(&self) -> impl Iterator<Item = &Path> {
+        [&self.mesh, &self.rig, &self.facs].into_iter().flatten().map(|p| p.as_path())
+    }
+
     /// Loads and resolves everything once.
     pub fn load(&self) -> Result<Loaded> {
         self.load_with_rig_text(None)
