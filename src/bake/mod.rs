@@ -60,8 +60,10 @@ pub struct Settings {
     pub key_tolerance: f64,
     /// Jaw in-between tolerance, fraction of head height.
     pub jaw_tolerance: f64,
-    /// Times per clip second every vertex is evaluated after the bake (the
-    /// validation grid plus vertex animation texture frames), for the work budget.
+    /// Times per clip second the vertices clips are validated at
+    /// ([`crate::validate::clip_vertices`]) are evaluated after the bake (the
+    /// validation grid plus vertex animation texture frames, which the texture's
+    /// memory limit bounds besides), for the work budget.
     pub check_rate: f64,
 }
 
@@ -259,7 +261,7 @@ fn check_clips(clips: &[Clip], mesh: &Mesh, s: &Settings) -> Result<()> {
             c.duration,
             s.check_rate,
             keys,
-            mesh.positions.len(),
+            crate::validate::clip_vertices(mesh.positions.len()),
         );
     }
     budget.check(

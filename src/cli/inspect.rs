@@ -90,6 +90,7 @@ pub fn run(a: &InspectArgs) -> Result<()> {
         crate::write::atomic::refuse_input("--json", p, inputs)?;
     }
     let options = a.options()?;
+    check_budget(&a.inputs)?;
     let l = a.inputs.load()?;
     let report = inspect::inspect(&l, &options)?;
     if let Some(path) = &a.json {
@@ -107,6 +108,34 @@ pub fn run(a: &InspectArgs) -> Result<()> {
         let names: Vec<&str> = failed.iter().map(|g| g.name()).collect();
         Err(Error::ValidationFailed(format!("inspect: {} gate(s) failed: {}", failed.len(), names.join(", "))))
     }
+}
+
+/// Most mesh vertices `inspect` measures (its figures are per triangle and per
+/// pixel of its eye and mouth views, for every shape): the built-in head at
+/// `--subdivide 2` (76 k).
+pub const MAX_INSPECT_VERTICES: usize = 1 << 17;
+
+/// Refuses, before anything is built, a mesh that `--subdivide` would take past
+/// [`MAX_INSPECT_VERTICES`] (each level about 4× the vertices).
+fn check_budget(inputs: &Inputs) -> Result<()> {
+    if inputs.subdivide == 0 {
+        return Ok(());
+    }
+    let base = Inputs { subdivide: 0, ..inputs.clone() }.load()?.mesh.positions.len();
+    let estimate = base.saturating_mul(1 << (2 * inputs.subdivide as usize));
+    if estimate <= MAX_INSPECT_VERTICES {
+        return Ok(());
+    }
+    let fits = (0..inputs.subdivide).rev().find(|&n| base << (2 * n as usize) <= MAX_INSPECT_VERTICES).unwrap_or(0);
+    Err(Error::input(
+        "command line",
+        format!(
+            "--subdivide {} makes about {estimate} vertices from {base}, over inspect's limit of \
+             {MAX_INSPECT_VERTICES}; inspect with --subdivide {fits} (the figures are per triangle: the finer levels \
+             only refine them)",
+            inputs.subdivide
+        ),
+    ))
 }
 
 fn opt(v: Option<f64>) -> String {

@@ -88,6 +88,18 @@ fn write_png(a: &RenderArgs, name: String, image: &Image) -> Result<()> {
     Ok(())
 }
 
+/// Refuses, before rendering, `images` pictures of `px` × `px` held at once (a
+/// clip's frames, a sheet's tiles) over the memory limit, or `images` × `work`
+/// (model evaluations per picture, in vertex poses) over the work limit; `hint`
+/// names the options that lower them.
+fn check_budget(what: &str, images: f64, px: u32, work: f64, hint: &str) -> Result<()> {
+    use crate::input::limits::Budget;
+    Budget::memory("command line", what, images * (px as f64).powi(2) * 3.0, hint)?;
+    let mut budget = Budget::default();
+    budget.add(what, 0.0, 0.0, images as usize, work as usize);
+    budget.check("command line", hint)
+}
+
 /// The Action Units the close-up sheet shows: the eyes' and the lips'.
 const CLOSEUP_AUS: [u32; 9] = [43, 5, 6, 7, 4, 9, 10, 15, 16];
 
@@ -133,7 +145,8 @@ pub fn run(a: &RenderArgs) -> Result<()> {
             preview.render(&l.model.positions(&clip.pose_at(&l.model, t)), View::Front, clip_size(a), a.heatmap)
         };
         let title = format!("{} pattern {} ({}), direct evaluation", clip.name, a.clip.pattern.name(), clip.info.time);
-        clip_preview(a, &clip.name, clip.duration, &title, render)?;
+        let work = (l.mesh.positions.len() * (l.model.muscles.len() + 1)) as f64;
+        clip_preview(a, &clip.name, clip.duration, &title, work, render)?;
     }
     if a.targets || a.clip.clip.is_some() {
         return Ok(());
@@ -149,6 +162,13 @@ pub fn run(a: &RenderArgs) -> Result<()> {
         }
     }
     let sheet = |tiles: Vec<(String, Pose)>, tile: Tile, cols: usize, title: String, file: &str| -> Result<()> {
+        // Every tile held at once, and the sheet: about twice the tiles' pixels.
+        let views = match tile {
+            Tile::Pair | Tile::Closeups => 4.0,
+            Tile::Front => 2.0,
+        };
+        let work = (l.mesh.positions.len() * (l.model.muscles.len() + 1)) as f64;
+        check_budget(file, tiles.len() as f64 * views, a.size / 2 + a.size / 4, work, "lower --size")?;
         for (name, pose) in &tiles {
             pose.check_range().map_err(|m| {
                 Error::input("command line", format!("{name} at --intensity {}: {m}", a.pose.intensity))
@@ -250,6 +270,7 @@ fn clip_preview(
     name: &str,
     duration: f64,
     title: &str,
+    frame_work: f64,
     render: impl Fn(f64) -> Image + Sync,
 ) -> Result<()> {
     use crate::render::clip::{frame_times, strip, strip_times, write_apng};
@@ -261,6 +282,13 @@ fn clip_preview(
         ));
     }
     let times = frame_times(duration, a.clip.fps);
+    check_budget(
+        &format!("the {} frames of clip `{name}` at {} px", times.len() + a.clip.strip as usize, clip_size(a)),
+        (times.len() + a.clip.strip as usize) as f64,
+        clip_size(a),
+        frame_work,
+        "lower --fps or --size, or preview a shorter --clip",
+    )?;
     let frames: Vec<Image> = times.par_iter().map(|&t| render(t)).collect();
     let path = a.output.join(format!("{name}.png"));
     crate::write::atomic::write_file(&path, |w| {
@@ -377,7 +405,8 @@ fn run_from(a: &RenderArgs, file: &std::path::Path) -> Result<()> {
         })?;
         let duration = anim.sampler.times.last().copied().unwrap_or(0.0) as f64;
         let render = |t: f64| face.render(&anim.sampler.sample(t), View::Front, clip_size(a));
-        clip_preview(a, name, duration, &format!("{name}, {source}"), render)?;
+        let work = (imported.primitives.iter().map(|p| p.base.len()).sum::<usize>() * (face.names.len() + 1)) as f64;
+        clip_preview(a, name, duration, &format!("{name}, {source}"), work, render)?;
     }
     if a.targets || a.clip.clip.is_none() {
         target_sheets(a, &face, &sets, &source)?;
@@ -393,6 +422,9 @@ fn crowd(a: &RenderArgs) -> Result<()> {
     use crate::render::{contact_sheet, FacePreview, View};
     use rayon::prelude::*;
     let size = a.size / 2;
+    // Every tile of every row held at once, and the sheet (twice the tiles).
+    let tiles = (a.meshes.len() * (7 + CROWD_EMOTIONS.len())) as f64;
+    check_budget("crowd.png", 2.0 * tiles, size, 0.0, "render fewer meshes per sheet, or lower --size")?;
     let rows: Vec<Vec<(String, crate::render::Image)>> = a
         .meshes
         .par_iter()

@@ -44,6 +44,15 @@ pub struct VdmArgs {
 
 /// Writes one EXR and one sidecar per target.
 pub fn run(a: &VdmArgs) -> Result<()> {
+    // One map at a time: per texel three f32 values and a coverage flag, and the
+    // copy dilation makes.
+    let texels = (a.resolution as f64).powi(2);
+    crate::input::limits::Budget::memory(
+        "command line",
+        &format!("a {0} x {0} map", a.resolution),
+        texels * (3.0 * 4.0 + 1.0) * 2.0,
+        "lower --resolution",
+    )?;
     let l = a.inputs.load()?;
     vdm::check_uvs(&l.mesh)?;
     let group = l.mesh.group(&a.group).ok_or_else(|| {

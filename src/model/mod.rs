@@ -169,6 +169,27 @@ impl JawLevers {
             (v, (cos - 1.0) * radial + sin * tangent)
         }));
     }
+
+    /// The same levers at the vertices `keep` holds only (a validation that
+    /// compares clips at a subset of a large mesh).
+    pub fn restricted(&self, keep: impl Fn(u32) -> bool) -> JawLevers {
+        let mut ratios = Vec::new();
+        let mut index = vec![u32::MAX; self.ratios.len()];
+        let levers = self
+            .levers
+            .iter()
+            .filter(|l| keep(l.0))
+            .map(|&(v, ratio, radial, tangent)| {
+                let Some(slot) = index.get_mut(ratio as usize) else { return (v, ratio, radial, tangent) };
+                if *slot == u32::MAX {
+                    *slot = ratios.len() as u32;
+                    ratios.push(self.ratios[ratio as usize]);
+                }
+                (v, *slot, radial, tangent)
+            })
+            .collect();
+        JawLevers { levers, ratios }
+    }
 }
 
 /// The model's input: contraction rates and a jaw angle.

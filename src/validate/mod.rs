@@ -34,6 +34,28 @@ pub const CLIP_TOLERANCE: f64 = 1e-3;
 pub const NORMAL_TOLERANCE_DEG: f64 = 0.05;
 /// Samples per second along a clip, at least.
 pub const SAMPLE_RATE: f64 = 120.0;
+/// Most mesh vertices at which clip samples are compared; larger meshes (a
+/// `--subdivide 3` or 4 head) are compared at every s-th mesh vertex, s =
+/// ⌈vertices / CLIP_VERTICES⌉, and at the largest vertex of every unit field. The
+/// targets, which the clips blend, are compared at every vertex (docs/ERRORS.md
+/// states what this bounds).
+pub const CLIP_VERTICES: usize = 1 << 15;
+
+/// The stride of the mesh vertices at which clips are compared (1: every vertex).
+pub fn clip_stride(mesh_vertices: usize) -> usize {
+    mesh_vertices.div_ceil(CLIP_VERTICES).max(1)
+}
+
+/// At most how many vertices clips are compared at on a mesh of `vertices`, for
+/// the work budget (the stride's share plus one per unit field, which is at most
+/// one per muscle: counted as the stride's share again).
+pub fn clip_vertices(vertices: usize) -> usize {
+    if clip_stride(vertices) == 1 {
+        vertices
+    } else {
+        2 * vertices.div_ceil(clip_stride(vertices))
+    }
+}
 
 /// Where the largest error sits.
 #[derive(Debug, Clone, Serialize, Default)]
@@ -226,7 +248,10 @@ impl Errors {
 /// Validates `path` against the model in `l`; fails (as input) when the file's
 /// digests do not match it.
 pub fn validate_file(path: &Path, l: &Loaded) -> Result<Report> {
-    validate_imported(&read::read(path)?, path, l)
+    let t0 = std::time::Instant::now();
+    let i = read::read(path)?;
+    eprintln!("TIMING read {:?}", t0.elapsed());
+    validate_imported(&i, path, l)
 }
 
 /// [`validate_file`] for a file already read from `path`.
@@ -260,9 +285,13 @@ pub fn validate_imported(imported: &Imported, path: &Path, l: &Loaded) -> Result
     }
     check_target_names(&imported.target_names, &records, &origin)?;
     check_recipes(&records, l, &origin)?;
+    let t0 = std::time::Instant::now();
     let context = Context::new(imported, &matching, l);
+    eprintln!("TIMING context {:?}", t0.elapsed());
     let targets = compare_targets(&context, &records, &origin)?;
+    eprintln!("TIMING targets {:?}", t0.elapsed());
     let clips = compare_clips(&context, imported, &origin)?;
+    eprintln!("TIMING clips {:?}", t0.elapsed());
     let passed = targets.iter().chain(&clips).all(|r| r.passed);
     Ok(Report { file: origin, head_height_mm: l.mesh.head_height() * l.mesh.unit_m * 1e3, targets, clips, passed })
 }
@@ -381,7 +410,8 @@ struct FileVertices {
     by_rest_angle: Vec<u32>,
     /// Per primitive, its first file vertex.
     primitive_start: Vec<u32>,
-    /// Per target: (file vertex, position delta), non-zero.
+    /// Per target: (file vertex, position delta), non-zero, at the vertices clips
+    /// are compared at.
     position_deltas: Vec<Vec<(u32, [f32; 3])>>,
     /// Per file vertex: some target of the file or some muscle or the jaw of the
     /// model moves it ("active").
@@ -390,6 +420,9 @@ struct FileVertices {
     /// outside every unit field and the jaw): their largest rest error (the lowest
     /// file vertex among equals) and sum of squares.
     still: SampleErrors,
+    /// On a large mesh, the file vertices at which clips are compared (see
+    /// [`CLIP_VERTICES`]), ascending; `None`: every vertex.
+    clip_subset: Option<Vec<u32>>,
 }
 
 fn largest_first(values: &[f64], keep: impl Fn(usize) -> bool) -> Vec<u32> {
@@ -451,11 +484,31 @@ impl FileVertices {
             still.sum_sq += rest_err[g as usize] * rest_err[g as usize];
             still.offer(rest_err[g as usize], g);
         }
+        let stride = clip_stride(l.model.rest.len());
+        let clip_subset = (stride > 1).then(|| {
+            let mut chosen = vec![false; l.model.rest.len()];
+            for v in (0..chosen.len()).step_by(stride) {
+                chosen[v] = true;
+            }
+            for field in fields {
+                let largest = field.vertices.iter().zip(&field.displacement).max_by(|a, b| {
+                    a.1.length_squared().total_cmp(&b.1.length_squared()).then(b.0.cmp(a.0))
+                });
+                if let Some((&v, _)) = largest {
+                    chosen[v as usize] = true;
+                }
+            }
+            (0..mesh_vertex.len() as u32).filter(|&g| chosen[mesh_vertex[g as usize] as usize]).collect::<Vec<u32>>()
+        });
+        let in_subset = |g: u32| clip_subset.as_ref().is_none_or(|s| s.binary_search(&g).is_ok());
         let position_deltas = (0..width)
             .into_par_iter()
-            .map(|j| deltas(j).filter(|x| x.1 != [0.0; 3]).map(|(g, dp, _)| (g, dp)).collect())
+            .map(|j| {
+                deltas(j).filter(|x| x.1 != [0.0; 3] && in_subset(x.0)).map(|(g, dp, _)| (g, dp)).collect()
+            })
             .collect();
         FileVertices {
+            clip_subset,
             position_deltas,
             by_rest_err: largest_first(&rest_err, |g| active_file[g]),
             active_rest_sum_sq: (0..rest_err.len())
@@ -523,6 +576,14 @@ struct NonLinear {
 impl NonLinear {
     fn new(l: &Loaded) -> NonLinear {
         NonLinear { jaw: l.model.jaw_levers(), vertices: l.model.rigid_vertices().collect() }
+    }
+
+    /// The same terms at the mesh vertices `keep` marks only (clips on a subset).
+    fn restricted(&self, keep: &[bool]) -> NonLinear {
+        NonLinear {
+            jaw: self.jaw.as_ref().map(|j| j.restricted(|v| keep[v as usize])),
+            vertices: self.vertices.iter().copied().filter(|&v| keep[v as usize]).collect(),
+        }
     }
 
     /// Whether they move anything in `pose`.
@@ -797,6 +858,12 @@ struct Context<'a> {
     file: FileVertices,
     fields: Vec<SparseField>,
     nonlinear: NonLinear,
+    /// Per unit field, at the file vertices clips are compared at: (file vertex,
+    /// −unit field in metres); and the file vertices the non-linear terms may move.
+    clip_fields: Vec<Vec<(u32, DVec3)>>,
+    clip_nonlinear: Vec<u32>,
+    /// On a subset, the non-linear terms at its mesh vertices only.
+    clip_nonlinear_terms: Option<NonLinear>,
     rest_normals: Vec<DVec3>,
     faces: VertexFaces,
     pool: Pool,
@@ -807,13 +874,44 @@ impl<'a> Context<'a> {
         let (rest_normals, fields) = rayon::join(|| l.mesh.vertex_normals(&l.model.rest), || l.model.unit_fields());
         let nonlinear = NonLinear::new(l);
         let file = FileVertices::new(imported, m, l, &rest_normals, &fields, &nonlinear);
+        let kept = |g: &u32| file.clip_subset.as_ref().is_none_or(|s| s.binary_search(g).is_ok());
+        let unit = l.mesh.unit_m;
+        let clip_fields = fields
+            .par_iter()
+            .map(|field| {
+                let each = field.vertices.iter().zip(&field.displacement);
+                each.flat_map(|(&v, &u)| file.copies(v).iter().filter(|g| kept(g)).map(move |&g| (g, -u * unit)))
+                    .collect()
+            })
+            .collect();
+        let clip_nonlinear =
+            nonlinear.vertices.iter().flat_map(|&v| file.copies(v).iter().copied().filter(|g| kept(g))).collect();
+        let clip_nonlinear_terms = file.clip_subset.as_ref().map(|subset| {
+            let mut keep = vec![false; l.model.rest.len()];
+            for &g in subset {
+                keep[file.mesh_vertex[g as usize] as usize] = true;
+            }
+            nonlinear.restricted(&keep)
+        });
         let pool = Pool {
             free: std::sync::Mutex::new(Vec::new()),
             mesh_vertices: l.model.rest.len(),
             file_vertices: file.len(),
             faces: l.mesh.face_count(),
         };
-        Context { l, imported, fields, nonlinear, faces: l.mesh.vertex_faces(), rest_normals, file, pool }
+        Context {
+            l,
+            imported,
+            fields,
+            nonlinear,
+            clip_fields,
+            clip_nonlinear,
+            clip_nonlinear_terms,
+            faces: l.mesh.vertex_faces(),
+            rest_normals,
+            file,
+            pool,
+        }
     }
 }
 
@@ -914,13 +1012,12 @@ struct ClipPlan {
 
 impl ClipPlan {
     fn new(c: &Context, s: &mut Scratch, (driven, nonlinear): (&[u32], bool)) -> ClipPlan {
-        let (l, f) = (c.l, &c.file);
+        let f = &c.file;
         let width = f.position_deltas.len();
         let targets: Vec<usize> = driven.iter().map(|&i| i as usize).filter(|&j| j < width).collect();
         let muscles: Vec<usize> = driven.iter().map(|&i| i as usize).filter_map(|i| i.checked_sub(width)).collect();
-        let unit = l.mesh.unit_m;
         // Every term as (file vertex, coefficient, vector): the targets', then the
-        // muscles'.
+        // muscles'; at the vertices clips are compared at.
         let each_term = |add: &mut dyn FnMut(u32, u32, DVec3)| {
             for (a, &j) in targets.iter().enumerate() {
                 for &(g, dp) in &f.position_deltas[j] {
@@ -928,21 +1025,16 @@ impl ClipPlan {
                 }
             }
             for (b, &m) in muscles.iter().enumerate() {
-                let field = &c.fields[m];
-                for (&v, &u) in field.vertices.iter().zip(&field.displacement) {
-                    for &g in f.copies(v) {
-                        add(g, (targets.len() + b) as u32, -u * unit);
-                    }
+                for &(g, x) in &c.clip_fields[m] {
+                    add(g, (targets.len() + b) as u32, x);
                 }
             }
         };
         s.begin();
         each_term(&mut |g, _, _| s.touch(g));
         if nonlinear {
-            for &v in &c.nonlinear.vertices {
-                for &g in f.copies(v) {
-                    s.touch(g);
-                }
+            for &g in &c.clip_nonlinear {
+                s.touch(g);
             }
         }
         let mut touched = s.touched.clone();
@@ -963,12 +1055,26 @@ impl ClipPlan {
             terms[fill[r] as usize] = (a, x);
             fill[r] += 1;
         });
-        let mut untouched = SampleErrors { sum_sq: f.still.sum_sq + f.active_rest_sum_sq, ..f.still };
-        untouched.sum_sq -= touched.iter().map(|&g| f.rest_err[g as usize] * f.rest_err[g as usize]).sum::<f64>();
-        untouched.sum_sq = untouched.sum_sq.max(0.0);
-        if let Some(&g) = f.by_rest_err.iter().find(|&&g| !s.is_touched(g)) {
-            untouched.offer(f.rest_err[g as usize], g);
-        }
+        let untouched = match &f.clip_subset {
+            None => {
+                let mut u = SampleErrors { sum_sq: f.still.sum_sq + f.active_rest_sum_sq, ..f.still };
+                u.sum_sq -= touched.iter().map(|&g| f.rest_err[g as usize] * f.rest_err[g as usize]).sum::<f64>();
+                u.sum_sq = u.sum_sq.max(0.0);
+                if let Some(&g) = f.by_rest_err.iter().find(|&&g| !s.is_touched(g)) {
+                    u.offer(f.rest_err[g as usize], g);
+                }
+                u
+            }
+            Some(subset) => {
+                // The subset's vertices that no term of the plan moves, at rest.
+                let mut u = SampleErrors { max: -1.0, worst: 0, sum_sq: 0.0 };
+                for &g in subset.iter().filter(|g| touched.binary_search(g).is_err()) {
+                    u.sum_sq += f.rest_err[g as usize] * f.rest_err[g as usize];
+                    u.offer(f.rest_err[g as usize], g);
+                }
+                u
+            }
+        };
         let vertex = touched.iter().map(|&g| f.mesh_vertex[g as usize]).collect();
         let offset = touched.iter().map(|&g| f.rest_offset[g as usize]).collect();
         ClipPlan { touched, vertex, offset, term_start, terms, untouched }
@@ -978,7 +1084,7 @@ impl ClipPlan {
     /// The errors of one sample of the plan: per touched vertex, rest offset − the
     /// model's non-linear terms + Σ coefficient · vector.
     fn errors(&self, c: &Context, s: &mut Scratch, sample: &Sample) -> SampleErrors {
-        c.nonlinear.evaluate(&c.l.model, &sample.nonlinear, &mut s.nonlinear);
+        c.clip_nonlinear_terms.as_ref().unwrap_or(&c.nonlinear).evaluate(&c.l.model, &sample.nonlinear, &mut s.nonlinear);
         let (coefficient, nonlinear) = (&sample.values, &s.nonlinear.dense);
         let unit = c.l.mesh.unit_m;
         // The largest squared error, at the lowest vertex among equals (ascending).
@@ -1083,6 +1189,9 @@ fn compare_clips(c: &Context, imported: &Imported, origin: &str) -> Result<Vec<R
         for &t in times {
             e.add_sample(&errors[distinct_of[next]], f, || format!("t = {t:.4} s"));
             next += 1;
+        }
+        if let Some(subset) = &f.clip_subset {
+            e.n = times.len() * subset.len();
         }
         rows.push(e.row(format!("clip: {}", imported.animations[ci].name), times.len(), l, CLIP_TOLERANCE, false));
     }

@@ -482,7 +482,8 @@ fn gltf_element_size(kind: &Value) -> Option<u64> {
 /// Refuses files whose clips would take too long to compare: every stored clip
 /// `duration` must be a positive number of seconds up to [`limits::MAX_SECONDS`],
 /// and the samples of all clips (keys, their midpoints, and the validation grid)
-/// times the vertices within [`limits::WORK_BUDGET`].
+/// times the vertices they are compared at ([`super::clip_vertices`]) within
+/// [`limits::WORK_BUDGET`].
 fn check_work(animations: &[Animation], vertices: usize) -> std::result::Result<(), String> {
     let mut budget = limits::Budget::default();
     for (i, a) in animations.iter().enumerate() {
@@ -504,7 +505,7 @@ fn check_work(animations: &[Animation], vertices: usize) -> std::result::Result<
             }
             seconds = seconds.max(d);
         }
-        budget.add(at, seconds, super::SAMPLE_RATE, 2 * a.sampler.times.len(), vertices);
+        budget.add(at, seconds, super::SAMPLE_RATE, 2 * a.sampler.times.len(), super::clip_vertices(vertices));
     }
     budget.check("", "the file's clips are too long to compare").map_err(|e| e.message())
 }
