@@ -98,7 +98,9 @@ impl BakeArgs {
                 let entries = inputs
                     .into_iter()
                     .enumerate()
-                    .map(|(index, inputs)| Ok(Entry { index, stem: stem(&inputs)?, inputs, settings: settings.clone() }))
+                    .map(|(index, inputs)| {
+                        Ok(Entry { index, stem: stem(&inputs)?, inputs, settings: settings.clone() })
+                    })
                     .collect::<Result<_>>()?;
                 (entries, None)
             }
@@ -547,7 +549,9 @@ fn refuse_clobbering(jobs: &BakeJobs) -> Result<()> {
         .collect();
     let Ok(out) = jobs.out_dir.canonicalize() else { return Ok(()) };
     for input in inputs {
-        let (Ok(full), Some(name)) = (input.canonicalize(), input.file_name().and_then(|n| n.to_str())) else { continue };
+        let (Ok(full), Some(name)) = (input.canonicalize(), input.file_name().and_then(|n| n.to_str())) else {
+            continue;
+        };
         if full.parent() != Some(out.as_path()) {
             continue;
         }

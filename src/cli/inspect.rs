@@ -86,7 +86,8 @@ impl InspectArgs {
 /// Runs the report.
 pub fn run(a: &InspectArgs) -> Result<()> {
     if let Some(p) = &a.json {
-        let inputs = a.inputs.files().chain(a.pairs.as_deref()).chain(a.selection.timelines.iter().map(|t| t.as_path()));
+        let inputs =
+            a.inputs.files().chain(a.pairs.as_deref()).chain(a.selection.timelines.iter().map(|t| t.as_path()));
         crate::write::atomic::refuse_input("--json", p, inputs)?;
     }
     let options = a.options()?;

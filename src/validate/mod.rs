@@ -248,10 +248,7 @@ impl Errors {
 /// Validates `path` against the model in `l`; fails (as input) when the file's
 /// digests do not match it.
 pub fn validate_file(path: &Path, l: &Loaded) -> Result<Report> {
-    let t0 = std::time::Instant::now();
-    let i = read::read(path)?;
-    eprintln!("TIMING read {:?}", t0.elapsed());
-    validate_imported(&i, path, l)
+    validate_imported(&read::read(path)?, path, l)
 }
 
 /// [`validate_file`] for a file already read from `path`.
@@ -285,13 +282,9 @@ pub fn validate_imported(imported: &Imported, path: &Path, l: &Loaded) -> Result
     }
     check_target_names(&imported.target_names, &records, &origin)?;
     check_recipes(&records, l, &origin)?;
-    let t0 = std::time::Instant::now();
     let context = Context::new(imported, &matching, l);
-    eprintln!("TIMING context {:?}", t0.elapsed());
     let targets = compare_targets(&context, &records, &origin)?;
-    eprintln!("TIMING targets {:?}", t0.elapsed());
     let clips = compare_clips(&context, imported, &origin)?;
-    eprintln!("TIMING clips {:?}", t0.elapsed());
     let passed = targets.iter().chain(&clips).all(|r| r.passed);
     Ok(Report { file: origin, head_height_mm: l.mesh.head_height() * l.mesh.unit_m * 1e3, targets, clips, passed })
 }
@@ -491,9 +484,11 @@ impl FileVertices {
                 chosen[v] = true;
             }
             for field in fields {
-                let largest = field.vertices.iter().zip(&field.displacement).max_by(|a, b| {
-                    a.1.length_squared().total_cmp(&b.1.length_squared()).then(b.0.cmp(a.0))
-                });
+                let largest = field
+                    .vertices
+                    .iter()
+                    .zip(&field.displacement)
+                    .max_by(|a, b| a.1.length_squared().total_cmp(&b.1.length_squared()).then(b.0.cmp(a.0)));
                 if let Some((&v, _)) = largest {
                     chosen[v as usize] = true;
                 }
@@ -503,9 +498,7 @@ impl FileVertices {
         let in_subset = |g: u32| clip_subset.as_ref().is_none_or(|s| s.binary_search(&g).is_ok());
         let position_deltas = (0..width)
             .into_par_iter()
-            .map(|j| {
-                deltas(j).filter(|x| x.1 != [0.0; 3] && in_subset(x.0)).map(|(g, dp, _)| (g, dp)).collect()
-            })
+            .map(|j| deltas(j).filter(|x| x.1 != [0.0; 3] && in_subset(x.0)).map(|(g, dp, _)| (g, dp)).collect())
             .collect();
         FileVertices {
             clip_subset,
@@ -1084,7 +1077,11 @@ impl ClipPlan {
     /// The errors of one sample of the plan: per touched vertex, rest offset − the
     /// model's non-linear terms + Σ coefficient · vector.
     fn errors(&self, c: &Context, s: &mut Scratch, sample: &Sample) -> SampleErrors {
-        c.clip_nonlinear_terms.as_ref().unwrap_or(&c.nonlinear).evaluate(&c.l.model, &sample.nonlinear, &mut s.nonlinear);
+        c.clip_nonlinear_terms.as_ref().unwrap_or(&c.nonlinear).evaluate(
+            &c.l.model,
+            &sample.nonlinear,
+            &mut s.nonlinear,
+        );
         let (coefficient, nonlinear) = (&sample.values, &s.nonlinear.dense);
         let unit = c.l.mesh.unit_m;
         // The largest squared error, at the lowest vertex among equals (ascending).

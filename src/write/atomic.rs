@@ -204,11 +204,7 @@ pub fn refuse_input<'p>(flag: &str, output: &Path, inputs: impl IntoIterator<Ite
         if same_file(output, input) {
             return Err(Error::input(
                 "command line",
-                format!(
-                    "{flag} {} is an input of this run ({}); give another path",
-                    output.display(),
-                    input.display()
-                ),
+                format!("{flag} {} is an input of this run ({}); give another path", output.display(), input.display()),
             ));
         }
     }
