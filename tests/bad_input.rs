@@ -323,8 +323,8 @@ fn failed_output_sets_leave_nothing_and_stale_temporaries_are_cleaned() {
     let long = "x".repeat(240);
     let t = write(&dir, "long.toml", &STORY.replace("name = \"story\"", &format!("name = \"{long}\"")));
     bake_fails(&dir, &["--timeline", &t, "--clips", "timelines", "--vat-fps", "1", "--no-validate"], &["long"], 60);
-    // A killed run's temporaries (a process id that cannot be running) are removed by
-    // the next run in that folder; others' files are kept.
+    // Files named like temporaries but without facebake's marker (the removal of a
+    // killed run's own is tested in tests/outputs.rs) are kept, as are others' files.
     let out = dir.join("out");
     std::fs::create_dir_all(out.join(".facebake_head.tmp-4000000000")).unwrap();
     std::fs::write(out.join(".facebake_head.glb.tmp-4000000001"), b"partial").unwrap();
@@ -335,7 +335,16 @@ fn failed_output_sets_leave_nothing_and_stale_temporaries_are_cleaned() {
         .output()
         .unwrap();
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
-    assert_eq!(listing(&out), ["facebake_head.glb", "facebake_head.report.json", "notes.txt"]);
+    assert_eq!(
+        listing(&out),
+        [
+            ".facebake_head.glb.tmp-4000000001",
+            ".facebake_head.tmp-4000000000",
+            "facebake_head.glb",
+            "facebake_head.report.json",
+            "notes.txt"
+        ]
+    );
 }
 
 #[test]

@@ -845,9 +845,16 @@ fn fuzzed_gltf_never_crashes_the_reader() {
         };
         let path = dir.join("case.glb");
         std::fs::write(&path, &bytes).unwrap();
+        // What validate, render --from, and inspect/bake --mesh (every 8th case:
+        // loading the rig is the slow part) do with it.
         let outcome = std::panic::catch_unwind(|| {
             if let Ok(imported) = facebake::validate::read::read(&path) {
                 let _ = facebake::validate::validate_imported(&imported, &path, &l);
+                let face = facebake::render::from_gltf::BlendFace::from_imported(&imported);
+                let _ = face.render(&vec![1.0; face.names.len()], facebake::render::View::Front, 32);
+            }
+            if case % 8 == 0 {
+                let _ = Inputs { mesh: Some(path.clone()), ..Inputs::default() }.load();
             }
         });
         if outcome.is_err() {
