@@ -184,15 +184,22 @@ fn shards_in_separate_pid_namespaces_keep_each_others_work() {
         return;
     }
     let dir = scratch("namespaces");
-    let entries: String = (0..6)
-        .map(|i| format!("[[entry]]\nmesh = \"builtin\"\nstem = \"n{i}\"\nintensity = {}\n\n", 0.5 + 0.1 * i as f64))
+    let entries: String = (0..8)
+        .map(|i| format!("[[entry]]\nmesh = \"builtin\"\nstem = \"n{i}\"\nintensity = {}\n\n", 0.2 + 0.1 * i as f64))
         .collect();
     std::fs::write(dir.join("m.toml"), entries).unwrap();
+    // Each shard under a shell, shard 1 after three short processes: its process
+    // id in its namespace (5) is one the other namespace does not have, and the
+    // other's (2) one it does not have, as on two nodes.
     let shard = |k: u32| {
+        let before = if k == 1 { "/bin/true; /bin/true; /bin/true; " } else { "" };
+        let bake = format!(
+            "{before}{} bake --manifest m.toml --shard {k}/2 --sets muscles --clips onsets -o out; exit $?",
+            env!("CARGO_BIN_EXE_facebake")
+        );
         Command::new("unshare")
             .current_dir(&dir)
-            .args(["-pf", "--mount-proc", env!("CARGO_BIN_EXE_facebake"), "bake", "--manifest", "m.toml"])
-            .args(["--shard", &format!("{k}/2"), "--sets", "muscles", "--clips", "onsets", "-o", "out"])
+            .args(["-pf", "--mount-proc", "sh", "-c", &bake])
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()
@@ -204,7 +211,7 @@ fn shards_in_separate_pid_namespaces_keep_each_others_work() {
         assert!(out.status.success(), "shard {k}/2: {}", String::from_utf8_lossy(&out.stderr));
     }
     let names = listing(&dir.join("out"));
-    for i in 0..6 {
+    for i in 0..8 {
         assert!(names.contains(&format!("n{i}.glb")) && names.contains(&format!("n{i}.report.json")), "{names:?}");
     }
     assert!(staging(&dir.join("out")).is_empty(), "{names:?}");
