@@ -41,7 +41,8 @@
 
 /// `println!` that ignores a closed standard output (for example
 /// `facebake validate FILE | head`) instead of panicking; the command still runs
-/// to the end and exits with its own code.
+/// to the end and exits with its own code. Once an output file goes to standard
+/// output (`-o -`), messages go to standard error.
 #[macro_export]
 macro_rules! say {
     ($($arg:tt)*) => {{
