@@ -28,8 +28,10 @@ pub struct BlendFace {
     /// The teeth, painted per pixel as their texture paints them.
     painted: Vec<Painted>,
     triangles: Vec<[u32; 3]>,
-    /// Per target: position and normal deltas per vertex.
-    deltas: Vec<(Vec<Vec3>, Vec<Vec3>)>,
+    /// Per target: (vertex, position delta, normal delta) where either is not zero
+    /// (sparse: a `--subdivide 4` bake's 147 targets over 1.2 M vertices would take
+    /// 4 GB dense).
+    deltas: Vec<Vec<(u32, Vec3, Vec3)>>,
     frame: Vec<Vec3>,
     /// Target names, in order.
     pub names: Vec<String>,
@@ -68,9 +70,8 @@ impl BlendFace {
             }
             f.triangles.extend(p.triangles.iter().map(|t| t.map(|i| i + offset)));
             for (d, t) in f.deltas.iter_mut().zip(&p.targets) {
-                let (dp, dn) = t.dense(p.base.len());
-                d.0.extend(dp.iter().map(v3));
-                d.1.extend(dn.iter().map(v3));
+                let each = t.vertices.iter().zip(&t.positions).zip(&t.normals);
+                d.extend(each.map(|((&v, dp), dn)| (v + offset, v3(dp), v3(dn))));
             }
             if part == Part::Skin {
                 for q in p.base.iter().map(v3) {
@@ -102,9 +103,11 @@ impl BlendFace {
             .map(|t| {
                 let displacement = t.field.dense(mesh.positions.len());
                 let posed: Vec<DVec3> = mesh.positions.iter().zip(&displacement).map(|(p, d)| *p + *d).collect();
-                let dn =
-                    mesh.vertex_normals(&posed).iter().zip(&rest_normals).map(|(n, r)| (*n - *r).as_vec3()).collect();
-                (displacement.iter().map(|d| d.as_vec3()).collect(), dn)
+                let normals = mesh.vertex_normals(&posed);
+                let each = displacement.iter().zip(normals.iter().zip(&rest_normals)).enumerate();
+                each.map(|(v, (d, (n, r)))| (v as u32, d.as_vec3(), (*n - *r).as_vec3()))
+                    .filter(|(_, dp, dn)| *dp != Vec3::ZERO || *dn != Vec3::ZERO)
+                    .collect()
             })
             .collect();
         let (lo, hi) = mesh.bounds(mesh.group("skin").map(|g| g.vertices.clone()));
@@ -121,7 +124,7 @@ impl BlendFace {
             eyeballs: Vec::new(),
             painted: Vec::new(),
             triangles: Vec::new(),
-            deltas: vec![(Vec::new(), Vec::new()); width],
+            deltas: vec![Vec::new(); width],
             frame: Vec::new(),
             names,
         }
@@ -136,16 +139,14 @@ impl BlendFace {
     pub fn blend(&self, weights: &[f64]) -> (Vec<Vec3>, Vec<Vec3>) {
         let mut p = self.positions.clone();
         let mut n = self.normals.clone();
-        for (w, (dp, dn)) in weights.iter().zip(&self.deltas) {
+        for (w, deltas) in weights.iter().zip(&self.deltas) {
             if *w == 0.0 {
                 continue;
             }
             let w = *w as f32;
-            for (a, d) in p.iter_mut().zip(dp) {
-                *a += w * *d;
-            }
-            for (a, d) in n.iter_mut().zip(dn) {
-                *a += w * *d;
+            for &(v, dp, dn) in deltas {
+                p[v as usize] += w * dp;
+                n[v as usize] += w * dn;
             }
         }
         for x in &mut n {
