@@ -43,12 +43,17 @@
 
 /// `println!` that ignores a closed standard output (for example
 /// `facebake validate FILE | head`) instead of panicking; the command still runs
-/// to the end and exits with its own code.
+/// to the end and exits with its own code. Once an output file goes to standard
+/// output (`-o -`), messages go to standard error.
 #[macro_export]
 macro_rules! say {
     ($($arg:tt)*) => {{
         use std::io::Write as _;
-        let _ = writeln!(std::io::stdout(), $($arg)*);
+        if $crate::write::atomic::stdout_taken() {
+            let _ = writeln!(std::io::stderr(), $($arg)*);
+        } else {
+            let _ = writeln!(std::io::stdout(), $($arg)*);
+        }
     }};
 }
 
