@@ -5,7 +5,9 @@
 // no animations, one sampled weight vector: the LINEAR weights channel and key interval
 // where some target's weight changes most, at 37 % of that interval (between keys,
 // away from the midpoint), interpolated as glTF 2.0 §3.11 defines LINEAR.
-// tools/babylon_check.mjs imports it; tools/godot_check.sh runs it as
+// `positionTargets` names the few targets whose morphed positions at weight 1 every
+// engine check writes for `facebake validate --external` (pickTargets).
+// tools/babylon_check.mjs and tools/threejs_check.mjs import it; tools/godot_check.sh runs it as
 //   node tools/gltf_expect.mjs FILE.glb OUT.json
 import fs from 'fs';
 import { fileURLToPath } from 'url';
@@ -14,6 +16,15 @@ import { fileURLToPath } from 'url';
 export const SAMPLE_FRACTION = 0.37;
 
 export class ExpectError extends Error {}
+
+// The targets whose positions at weight 1 the engine checks compare with the model:
+// EXPR_happiness when the file has it, and the first, a third of the way, two thirds
+// and the last target (tools/blender_check.py picks the same).
+export function pickTargets(names) {
+  const n = names.length;
+  const at = [names.indexOf('EXPR_happiness'), 0, Math.floor(n / 3), Math.floor((2 * n) / 3), n - 1];
+  return [...new Set(at.filter((i) => i >= 0 && i < n))].map((i) => names[i]);
+}
 
 function glbChunks(file, bytes) {
   const view = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
@@ -134,7 +145,8 @@ export function expectations(file) {
       }
     }
   });
-  if (!animations.length) return { file, meshes, animations, sample: null };
+  const positionTargets = pickTargets(meshes[0].targetNames);
+  if (!animations.length) return { file, meshes, animations, sample: null, positionTargets };
   if (!best || best.change === 0) throw new ExpectError(`${file}: no LINEAR weights channel whose weights change between keys (the sampled influence is checked on LINEAR channels only)`);
   const { ai, owner, times, values, k, j } = best;
   const t = times[k] + SAMPLE_FRACTION * (times[k + 1] - times[k]);
@@ -146,7 +158,7 @@ export function expectations(file) {
     target: owner.targetNames[j],
     weights: linearWeights(times, values, owner.targetNames.length, t),
   };
-  return { file, meshes, animations, sample };
+  return { file, meshes, animations, sample, positionTargets };
 }
 
 if (process.argv[1] === fileURLToPath(import.meta.url)) {

@@ -4,8 +4,10 @@
 # every blend shape name exactly once, in file order; the AnimationPlayer has every
 # animation by name, one value track per target, ending at the file's last key; and
 # after AnimationPlayer.seek(t, true) between two keys, every
-# get("blend_shapes/NAME") equals the glTF LINEAR weight. Exit 0 pass, 1 mismatch,
-# 2 unreadable input.
+# get("blend_shapes/NAME") equals the glTF LINEAR weight. Writes res://positions.bin
+# for tools/godot_positions.mjs: each surface's rest positions and, for every target
+# in expect.json's positionTargets, its positions at weight 1 (the others at 0), in
+# world space, float32 as Godot holds them. Exit 0 pass, 1 mismatch, 2 unreadable input.
 extends SceneTree
 
 # float32 key times and weights (Godot 3 stores animation times as float).
@@ -62,12 +64,15 @@ func _initialize():
 	var meshes = PoolStringArray()
 	for m in expect["meshes"]:
 		meshes.append("%s (%d blend shapes in order, %d surfaces)" % [m["nodeName"], m["targetNames"].size(), m["primitives"]])
+	var written = _positions(instances[expect["meshes"][0]["nodeName"]], expect["positionTargets"])
+	if finished:
+		return
 	var report = "no animations: no weight sampled"
 	if expect["animations"].size() > 0:
 		report = _animations(scene, instances, expect)
 		if finished:
 			return
-	print("godot_check: %s: MeshInstance %s; %s" % [expect_file, meshes.join(", "), report])
+	print("godot_check: %s: MeshInstance %s; %s; %s" % [expect_file, meshes.join(", "), report, written])
 	finished = true
 	quit(0)
 
@@ -117,6 +122,55 @@ func _animations(scene, instances, expect):
 		order = "sorted by name, not in file order" if _sorted(listed) else "not in file order"
 	return ("%d animations (%s, tracks %s:blend_shapes/NAME); %s at %.4f s: %d weights match the LINEAR weights (max error %.9f)"
 			% [listed.size(), order, scene.get_path_to(mi), sample["clip"], sample["t"], shape_count, worst])
+
+
+# Writes res://positions.bin: the target count, then per surface its vertex count and
+# rest positions, then per target its name and every surface's positions at weight 1.
+# Godot's blend shape arrays are absolute in BLEND_SHAPE_MODE_NORMALIZED (Godot 3's
+# import) and deltas in RELATIVE.
+func _positions(mi, targets):
+	var mesh = mi.mesh
+	var xf = mi.global_transform
+	var out = File.new()
+	if out.open("res://positions.bin", File.WRITE) != OK:
+		return _fail(2, "cannot write res://positions.bin")
+	var relative = mesh.blend_shape_mode == Mesh.BLEND_SHAPE_MODE_RELATIVE
+	var bases = []
+	out.store_32(targets.size())
+	out.store_32(mesh.get_surface_count())
+	for s in range(mesh.get_surface_count()):
+		var base = mesh.surface_get_arrays(s)[Mesh.ARRAY_VERTEX]
+		bases.append(base)
+		out.store_32(base.size())
+		for v in base:
+			var p = xf.xform(v)
+			out.store_float(p.x)
+			out.store_float(p.y)
+			out.store_float(p.z)
+	for name in targets:
+		var k = -1
+		for i in range(mesh.get_blend_shape_count()):
+			if mesh.get_blend_shape_name(i) == name:
+				k = i
+		if k < 0:
+			return _fail(1, "no blend shape %s" % name)
+		var utf8 = name.to_utf8()
+		out.store_32(utf8.size())
+		out.store_buffer(utf8)
+		for s in range(mesh.get_surface_count()):
+			var shape = mesh.surface_get_blend_shape_arrays(s)[k][Mesh.ARRAY_VERTEX]
+			if shape.size() != bases[s].size():
+				return _fail(1, "%s: surface %d has %d blend shape vertices for %d" % [name, s, shape.size(), bases[s].size()])
+			for i in range(shape.size()):
+				var v = shape[i]
+				if relative:
+					v = bases[s][i] + v
+				var p = xf.xform(v)
+				out.store_float(p.x)
+				out.store_float(p.y)
+				out.store_float(p.z)
+	out.close()
+	return "positions of %d targets at weight 1 written (%s)" % [targets.size(), "relative" if relative else "normalized"]
 
 
 func _sorted(names):

@@ -2,17 +2,20 @@
 # Imports a baked .glb with Godot 3's glTF importer (Debian godot3-server, headless)
 # and checks it against the file's own glTF JSON (tools/gltf_expect.mjs) with
 # tools/godot_check.gd: blend shape names and order on the MeshInstance, the
-# AnimationPlayer's animations, and one sampled weight after seek(t, true).
-#   tools/godot_check.sh out/facebake_head.glb
+# AnimationPlayer's animations, and one sampled weight after seek(t, true); writes
+# the positions of a few targets at weight 1 as Godot imported them (OUT.json, for
+# `facebake validate FILE --external OUT.json`, which compares them with the model).
+#   tools/godot_check.sh out/facebake_head.glb out/godot.json
 # The editor's importer (`--editor --quit`) never exits on its own: an export of
 # a resource pack (--export-pack) runs the import and exits. Exit 0 pass, 1 mismatch,
 # 2 bad input or no Godot.
 set -euo pipefail
-if [ $# -ne 1 ]; then
-  echo "usage: tools/godot_check.sh FILE.glb" >&2
+if [ $# -ne 2 ]; then
+  echo "usage: tools/godot_check.sh FILE.glb OUT.json" >&2
   exit 2
 fi
 file=$1
+out=$2
 tools=$(cd "$(dirname "$0")" && pwd)
 godot=${GODOT:-godot3-server}
 if ! command -v "$godot" >/dev/null; then
@@ -45,3 +48,4 @@ timeout 120 "$godot" --path "$project" -s res://godot_check.gd >"$project/check.
 grep -E '^godot_check|SCRIPT ERROR|Parse Error|At: res://' "$project/check.log" || true
 if [ "$status" -ne 0 ]; then exit "$status"; fi
 grep -q '^godot_check: .*: MeshInstance ' "$project/check.log" || { echo "godot_check: $file: the Godot script printed no result" >&2; tail -20 "$project/check.log" >&2; exit 1; }
+node "$tools/godot_positions.mjs" "$project/positions.bin" "$file" "Godot $("$godot" --version 2>/dev/null | head -1)" "$out"

@@ -109,7 +109,7 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
     }
     let mut report = validate::validate_imported(&imported, &a.file, &l)?;
     for ext in &a.external {
-        report.clips.push(validate::external::compare(ext, &l)?);
+        report.clips.extend(validate::external::compare(ext, &l)?);
     }
     report.passed = report.targets.iter().chain(&report.clips).all(|r| r.passed);
     crate::say!("{}", report.table().trim_end());

@@ -58,6 +58,10 @@ pub struct Asset<'a> {
 #[derive(Default)]
 struct Builder {
     dense: bool,
+    /// Elements of the largest primitive: the length of the zero base view.
+    largest: usize,
+    /// The zero-filled base view shared by every sparse target, once made.
+    zeros: Option<usize>,
     bin: Vec<u8>,
     views: Vec<Value>,
     accessors: Vec<Value>,
@@ -103,6 +107,23 @@ impl Builder {
         (view, component)
     }
 
+    /// The view of zeros that sparse targets start from, made on first use for the
+    /// largest primitive and shared by all. glTF allows a sparse accessor without
+    /// a bufferView (zeros implied), but Godot 3 then reads the unlisted vertices
+    /// at twice their rest position (docs/ENGINES.md).
+    fn zeros(&mut self, count: usize) -> usize {
+        debug_assert!(count <= self.largest, "the zero view covers every primitive");
+        if let Some(view) = self.zeros {
+            return view;
+        }
+        let bytes = self.largest * 12;
+        let view = self.view(Some(ARRAY_BUFFER), |bin| bin.resize(bin.len() + bytes, 0));
+        // Several accessors read it: the specification then asks for a stride.
+        self.views[view]["byteStride"] = json!(12);
+        self.zeros = Some(view);
+        view
+    }
+
     /// A target attribute encoded by [`Delta::new`]: its bytes appended, its
     /// accessor made.
     fn delta(&mut self, d: Delta) -> usize {
@@ -112,9 +133,10 @@ impl Builder {
                 json!({ "bufferView": view, "componentType": FLOAT, "count": d.count, "type": "VEC3" })
             }
             Some((entries, component)) => {
+                let base = self.zeros(d.count);
                 let iv = self.view(None, |bin| bin.extend_from_slice(&d.indices));
                 let vv = self.view(None, |bin| bin.extend_from_slice(&d.values));
-                json!({ "componentType": FLOAT, "count": d.count, "type": "VEC3", "sparse": {
+                json!({ "bufferView": base, "componentType": FLOAT, "count": d.count, "type": "VEC3", "sparse": {
                     "count": entries,
                     "indices": { "bufferView": iv, "componentType": component },
                     "values": { "bufferView": vv } } })
@@ -385,19 +407,20 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
         .map(|t| scratch.with(|| Scratch::new(mesh), |s| normal_deltas(mesh, &faces, &rest_normals, &t.field, s)))
         .collect();
     drop(scratch);
-    let mut b = Builder { dense: asset.dense, ..Builder::default() };
-    let mut primitives = Vec::new();
     let painted_groups = crate::write::palette::painted_groups(mesh);
     let drawn = || mesh.groups.iter().zip(&painted_groups).filter(|(g, _)| !g.faces.is_empty());
+    let splits: Vec<Split> = drawn().map(|(group, own)| split(mesh, group, own.is_some())).collect();
+    let largest = splits.iter().map(|s| s.vertex.len()).max().unwrap_or(0);
+    let mut b = Builder { dense: asset.dense, largest, ..Builder::default() };
+    let mut primitives = Vec::new();
     // The parts with a texture, in material order: each one's index is its texture's.
     let painted: Vec<(Part, (Albedo, u32, u32))> = Part::ALL
         .into_iter()
         .filter(|p| drawn().any(|(g, uv)| uv.is_some() && Part::of_group(&g.name) == *p))
         .filter_map(|p| Some((p, p.texture()?)))
         .collect();
-    for (group, own) in drawn() {
+    for ((group, own), s) in drawn().zip(splits) {
         let part = Part::of_group(&group.name);
-        let s = split(mesh, group, own.is_some());
         let pos: Vec<f32> =
             s.vertex.iter().flat_map(|&v| (mesh.positions[v as usize] * unit).as_vec3().to_array()).collect();
         let nrm: Vec<f32> = s.vertex.iter().flat_map(|&v| rest_normals[v as usize].as_vec3().to_array()).collect();
