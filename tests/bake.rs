@@ -47,6 +47,7 @@ fn default_bake_follows_the_conventions() {
     }
     assert!(mesh.weights().unwrap().iter().all(|w| *w == 0.0));
     let mut sparse = 0;
+    let mut zero_views = std::collections::BTreeSet::new();
     for prim in mesh.primitives() {
         assert_eq!(prim.morph_targets().count(), names.len(), "every primitive has every target");
         let reader = prim.reader(|_| Some(&blob[..]));
@@ -62,6 +63,15 @@ fn default_bake_follows_the_conventions() {
         for (p, (dp, _, _)) in prim.morph_targets().zip(reader.read_morph_targets()) {
             let a = p.positions().unwrap();
             sparse += a.sparse().is_some() as usize;
+            for a in [Some(a.clone()), p.normals()].into_iter().flatten().filter(|a| a.sparse().is_some()) {
+                // Godot 3 reads a sparse accessor without a bufferView at twice the
+                // rest position; Babylon.js writes sparse values into a packed
+                // (12-byte stride) float view in place, for all who share it.
+                let v = a.view().expect("a sparse target starts from a bufferView of zeros");
+                assert!(v.stride().is_some_and(|s| s > 12), "stride {:?}", v.stride());
+                assert!(blob[v.offset()..v.offset() + v.length()].iter().all(|&b| b == 0));
+                zero_views.insert(v.index());
+            }
             let d: Vec<[f32; 3]> = dp.unwrap().collect();
             let lo: Vec<f32> = serde_json::from_value(a.min().unwrap()).unwrap();
             for k in 0..3 {
@@ -70,6 +80,7 @@ fn default_bake_follows_the_conventions() {
         }
     }
     assert!(sparse > names.len() * 3, "most targets are sparse ({sparse})");
+    assert_eq!(zero_views.len(), 1, "one zero view shared by every sparse target");
     // Metres, +Y up, face to +Z: a head 0.2-0.3 m tall whose nose points to +Z.
     let (lo, hi) = {
         let prim = mesh.primitives().next().unwrap();

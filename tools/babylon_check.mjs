@@ -4,19 +4,21 @@
 // target name exactly once, in file order; every animation is one AnimationGroup of
 // the same length;
 // and after seeking one group between two keys, every target's influence on every
-// manager equals the glTF LINEAR weight.
-//   node tools/babylon_check.mjs out/facebake_head.glb
+// manager equals the glTF LINEAR weight. With OUT.json, also writes the positions of a
+// few targets at weight 1 (pickTargets; Babylon stores a morph target's absolute
+// positions) for `facebake validate FILE --external OUT.json`.
+//   node tools/babylon_check.mjs out/facebake_head.glb [out/babylon.json]
 import fs from 'fs';
-import { NullEngine, Scene, LoadAssetContainerAsync, Logger } from '@babylonjs/core';
+import { NullEngine, Scene, LoadAssetContainerAsync, Logger, VertexBuffer, Engine } from '@babylonjs/core';
 import '@babylonjs/loaders/glTF/index.js';
 import { expectations, ExpectError } from './gltf_expect.mjs';
 
 // float32 key times and weights, interpolated in float64 by both sides.
 const TOLERANCE = 1e-5;
 
-const file = process.argv[2];
-if (!file || process.argv.length > 3) {
-  console.error('usage: node tools/babylon_check.mjs FILE.glb');
+const [file, outPath] = process.argv.slice(2);
+if (!file || process.argv.length > 4) {
+  console.error('usage: node tools/babylon_check.mjs FILE.glb [OUT.json]');
   process.exit(2);
 }
 function fail(message) {
@@ -93,10 +95,38 @@ function sampledInfluences(sample) {
     `${sample.weights.length} influences × ${managers.length} managers match the LINEAR weights (max error ${worst.toExponential(1)})`
   );
 }
+// A primitive's vertex data as Babylon holds it, in the glTF node's frame (the loader
+// converts to its left-handed frame on the __root__ node above it; facebake's head
+// node has no transform of its own).
+function positionsReport() {
+  const node = expect.meshes[0];
+  const own = scene.meshes.filter((b) => b.name === node.nodeName || b.name.startsWith(`${node.nodeName}_primitive`));
+  const identity = (n) => n.position.equalsToFloats(0, 0, 0) && n.scaling.equalsToFloats(1, 1, 1)
+    && n.rotation.equalsToFloats(0, 0, 0) && (!n.rotationQuaternion || n.rotationQuaternion.equalsToFloats(0, 0, 0, 1));
+  for (const b of own) {
+    for (let n = b; n.name !== '__root__'; n = n.parent) {
+      if (!n.parent) fail(`mesh ${b.name}: not under the loader's __root__ node`);
+      if (!identity(n)) fail(`mesh ${b.name}: node ${n.name} has a transform; positions are read without one`);
+    }
+  }
+  const base = own.map((b) => Array.from(b.getVerticesData(VertexBuffer.PositionKind)));
+  const samples = expect.positionTargets.map((target) => ({
+    target,
+    positions: own.map((b) => {
+      const mtm = b.morphTargetManager;
+      const t = mtm.getTarget(node.targetNames.indexOf(target));
+      if (t.name !== target) fail(`mesh ${b.name}: no morph target ${target}`);
+      return Array.from(t.getPositions());
+    }),
+  }));
+  fs.writeFileSync(outPath, JSON.stringify({ reader: `Babylon.js ${Engine.Version}`, file, base, samples }));
+  return `; ${samples.length} targets' positions at weight 1 -> ${outPath}`;
+}
+
 const animationReport = expect.sample ? sampledInfluences(expect.sample) : 'no animations: no influence sampled';
 const meshCount = expect.meshes.reduce((s, m) => s + m.primitives, 0);
 const targetCount = expect.meshes.map((m) => m.targetNames.length).join('+');
 console.log(
-  `babylon_check: ${file}: ${meshCount} meshes (one per primitive), ${targetCount} targets in order in every MorphTargetManager, ${animationReport}`,
+  `babylon_check: ${file}: ${meshCount} meshes (one per primitive), ${targetCount} targets in order in every MorphTargetManager, ${animationReport}${outPath ? positionsReport() : ''}`,
 );
 engine.dispose();

@@ -1,6 +1,7 @@
 """Imports a baked file with Blender's glTF importer (headless), checks that every
-target name is a shape key and every animation an action, then plays 2-3 actions and
-writes the evaluated vertex positions for `facebake validate FILE --external OUT.json`
+target name is a shape key and every animation an action, then sets a few shape keys
+to 1 one at a time (the targets tools/gltf_expect.mjs's pickTargets names) and plays
+2-3 actions, and writes the evaluated vertex positions for `facebake validate FILE --external OUT.json`
 to compare with direct evaluation of the model.
 
   blender -b --factory-startup --python tools/blender_check.py -- FILE.glb OUT.json
@@ -54,6 +55,14 @@ FRACTIONS = [0.13, 0.37, 0.5, 0.71, 0.94]
 SNAP_M = 1e-6
 
 failures = []
+
+
+def pick_targets(names):
+    """tools/gltf_expect.mjs's pickTargets: EXPR_happiness when present, and the first, a
+    third of the way, two thirds and the last target."""
+    n = len(names)
+    at = [names.index("EXPR_happiness") if "EXPR_happiness" in names else -1, 0, n // 3, (2 * n) // 3, n - 1]
+    return [names[i] for i in dict.fromkeys(i for i in at if 0 <= i < n)]
 
 
 def say(kind, message):
@@ -275,6 +284,26 @@ def main(argv):
         say("note", f"{', '.join(cubic)}: CUBICSPLINE; Blender's importer drops the tangents (Bezier, "
             "automatic handles), so these positions are not expected to match")
     samples = []
+
+    def evaluated():
+        dg = bpy.context.evaluated_depsgraph_get()
+        per_obj = []
+        for o in keyed:
+            ev = o.evaluated_get(dg)
+            me = ev.to_mesh()
+            per_obj.append(world_gltf(ev, mesh_co(me)))
+            ev.to_mesh_clear()
+        return split(per_obj[0]) if layout == "primitives" else per_obj
+
+    for o in keyed:
+        assign_action(o.data.shape_keys, None)
+    for target in pick_targets(names):
+        for o in keyed:
+            for kb in o.data.shape_keys.key_blocks[1:]:
+                kb.value = 1.0 if kb.name == target else 0.0
+        scene.frame_set(scene.frame_current)
+        samples.append({"target": target,
+                        "positions": [p.astype(np.float64).ravel().tolist() for p in evaluated()]})
     for name in picks:
         a = next(x for x in anims if x["name"] == name)
         duration = max(doc["accessors"][s["input"]]["max"][0] for s in a["samplers"])
@@ -291,22 +320,14 @@ def main(argv):
             frame = t * fps
             whole = math.floor(frame)
             scene.frame_set(int(whole), subframe=frame - whole)
-            dg = bpy.context.evaluated_depsgraph_get()
-            per_obj = []
-            for o in keyed:
-                ev = o.evaluated_get(dg)
-                me = ev.to_mesh()
-                per_obj.append(world_gltf(ev, mesh_co(me)))
-                ev.to_mesh_clear()
-            positions = split(per_obj[0]) if layout == "primitives" else per_obj
             samples.append({"clip": name, "t": t,
-                            "positions": [p.astype(np.float64).ravel().tolist() for p in positions]})
+                            "positions": [p.astype(np.float64).ravel().tolist() for p in evaluated()]})
     for o in keyed:
         assign_action(o.data.shape_keys, None)
     rest = np.concatenate([b.astype(np.float64).ravel() for b in base])
     moved = max((float(np.abs(np.concatenate(s["positions"]) - rest).max()) for s in samples), default=0.0)
     check(len(samples) > 0 and moved > 0,
-          f"{len(samples)} samples of {len(picks)} actions ({', '.join(picks)}) at {fps:g} fps, "
+          f"{len(samples)} samples: {len(pick_targets(names))} shape keys at 1, {len(picks)} actions ({', '.join(picks)}) at {fps:g} fps, "
           f"subframes; largest displacement from rest {moved * 1e3:.2f} mm")
 
     addon = next((m for m in __import__("addon_utils").modules() if m.__name__ == "io_scene_gltf2"), None)

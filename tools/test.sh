@@ -56,9 +56,10 @@ step "inspect: the seed rig's figures (gates off)" "$bin" inspect --rig seed --g
 step "eval OBJs" "$bin" eval --expression happiness -o "$work/happiness.obj"
 step "Khronos glTF Validator" node tools/gltf_validate.mjs "$glb" "$work/gltf/facebake_head.gltf" "$work/v/facebake_head.glb" "$sets"
 step "three.js GLTFLoader + AnimationMixer" node tools/threejs_check.mjs "$glb" "$work/threejs.json"
-step "Babylon.js glTF loader (NullEngine): morph targets, animation groups, a sampled influence" node tools/babylon_check.mjs "$glb"
-step "three.js and Babylon.js on the face sets" bash -c "node tools/threejs_check.mjs '$sets' '$work/threejs_sets.json' && node tools/babylon_check.mjs '$sets'"
-step "facebake validate the face sets (+ three.js positions)" "$bin" validate "$sets" --external "$work/threejs_sets.json"
+step "Babylon.js glTF loader (NullEngine): morph targets, animation groups, a sampled influence, positions of 5 targets" node tools/babylon_check.mjs "$glb" "$work/babylon.json"
+step "facebake validate (Babylon.js positions)" "$bin" validate "$glb" --external "$work/babylon.json"
+step "three.js and Babylon.js on the face sets" bash -c "node tools/threejs_check.mjs '$sets' '$work/threejs_sets.json' && node tools/babylon_check.mjs '$sets' '$work/babylon_sets.json'"
+step "facebake validate the face sets (+ three.js, Babylon.js positions)" "$bin" validate "$sets" --external "$work/threejs_sets.json" --external "$work/babylon_sets.json"
 step "pygltflib, trimesh, pymeshlab" "$py" tools/python_check.py "$glb" "$work/happiness.obj" --positions "$work/pygltflib.json"
 step "facebake validate (+ three.js, pygltflib positions)" "$bin" validate "$glb" --external "$work/threejs.json" --external "$work/pygltflib.json"
 step "pygltflib, trimesh, pymeshlab (CUBICSPLINE .gltf)" "$py" tools/python_check.py "$work/gltf/facebake_head.gltf" "$work/happiness.obj" --positions "$work/pygltflib_cubic.json"
@@ -83,8 +84,9 @@ else
   echo "== Blender not installed: skipping the Blender importer check (apt-get install blender python3-numpy)"
 fi
 if command -v godot3-server >/dev/null; then
-  step "Godot 3 glTF importer: blend shapes, AnimationPlayer, a sampled weight" tools/godot_check.sh "$glb"
-  step "Godot 3 on the face sets" tools/godot_check.sh "$sets"
+  step "Godot 3 glTF importer: blend shapes, AnimationPlayer, a sampled weight, positions of 5 targets" tools/godot_check.sh "$glb" "$work/godot.json"
+  step "facebake validate (Godot positions)" "$bin" validate "$glb" --external "$work/godot.json"
+  step "Godot 3 on the face sets (+ facebake validate of its positions)" bash -c "tools/godot_check.sh '$sets' '$work/godot_sets.json' && '$bin' validate '$sets' --external '$work/godot_sets.json'"
 else
   echo "== Godot not installed: skipping the Godot importer check (apt-get install godot3-server)"
 fi

@@ -1,13 +1,15 @@
 // Loads a baked file with three.js's GLTFLoader in Node (no browser), checks that
 // every target name is in each mesh's morphTargetDictionary, every clip is an
 // AnimationClip and every textured material gets its map (the eyes' iris: a PNG,
-// read on texture coordinates), then plays clips with an AnimationMixer and writes the resulting
-// vertex positions for `facebake validate FILE --external OUT.json` to compare with
-// direct evaluation of the model.
+// read on texture coordinates), then sets a few targets to weight 1 (pickTargets) and
+// plays clips with an AnimationMixer, and writes the resulting vertex positions for
+// `facebake validate FILE --external OUT.json` to compare with direct evaluation of
+// the model.
 //   node tools/threejs_check.mjs out/facebake_head.glb out/threejs_positions.json
 import fs from 'fs';
 import * as THREE from 'three';
 import { GLTFLoader } from 'three/examples/jsm/loaders/GLTFLoader.js';
+import { pickTargets } from './gltf_expect.mjs';
 
 const [file, outPath] = process.argv.slice(2);
 if (!file || !outPath) {
@@ -86,7 +88,26 @@ loader.parse(data, '', async (gltf) => {
   const base = live.map((m) => Array.from(m.geometry.attributes.position.array));
   const picks = ['onset_happiness', 'offset_surprise', 'emotion_01_surprise', 'emotion_33_determination', 'timeline_story']
     .filter((n) => clipNames.includes(n));
+  // Vertex positions of every live mesh with its current morphTargetInfluences.
+  const morphed = () => live.map((m) => {
+    const pos = m.geometry.attributes.position.array;
+    const morphs = m.geometry.morphAttributes.position;
+    const w = m.morphTargetInfluences;
+    const out = Float32Array.from(pos);
+    if (!m.geometry.morphTargetsRelative) fail('expected relative morph targets');
+    for (let j = 0; j < w.length; j++) {
+      if (w[j] === 0) continue;
+      const d = morphs[j].array;
+      for (let i = 0; i < out.length; i++) out[i] += w[j] * d[i];
+    }
+    return Array.from(out);
+  });
   const samples = [];
+  for (const target of pickTargets(names)) {
+    for (const m of live) m.morphTargetInfluences.fill(0)[m.morphTargetDictionary[target]] = 1;
+    samples.push({ target, positions: morphed() });
+  }
+  for (const m of live) m.morphTargetInfluences.fill(0);
   for (const name of picks) {
     const clip = THREE.AnimationClip.findByName(gltf.animations, name);
     const times = [0.13, 0.37, 0.5, 0.71, 0.94].map((f) => f * clip.duration);
@@ -97,23 +118,10 @@ loader.parse(data, '', async (gltf) => {
       action.clampWhenFinished = true;
       action.play();
       mixer.setTime(t);
-      const positions = live.map((m) => {
-        const pos = m.geometry.attributes.position.array;
-        const morphs = m.geometry.morphAttributes.position;
-        const w = m.morphTargetInfluences;
-        const out = Float32Array.from(pos);
-        if (!m.geometry.morphTargetsRelative) fail('expected relative morph targets');
-        for (let j = 0; j < w.length; j++) {
-          if (w[j] === 0) continue;
-          const d = morphs[j].array;
-          for (let i = 0; i < out.length; i++) out[i] += w[j] * d[i];
-        }
-        return Array.from(out);
-      });
-      samples.push({ clip: name, t, positions });
+      samples.push({ clip: name, t, positions: morphed() });
       mixer.stopAllAction();
     }
   }
   fs.writeFileSync(outPath, JSON.stringify({ reader: `three.js ${THREE.REVISION}`, file, base, samples }));
-  console.log(`threejs_check: ${file}: ${meshes.length} meshes, ${names.length} targets in every morphTargetDictionary, ${clipNames.length} clips; ${textured} textured meshes (${textureNote || 'no textures'}); ${samples.length} mixer samples -> ${outPath}`);
+  console.log(`threejs_check: ${file}: ${meshes.length} meshes, ${names.length} targets in every morphTargetDictionary, ${clipNames.length} clips; ${textured} textured meshes (${textureNote || 'no textures'}); ${samples.length} position samples (targets at weight 1, mixer times) -> ${outPath}`);
 }, (err) => fail(String(err)));

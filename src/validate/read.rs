@@ -572,17 +572,24 @@ fn read_vec3<I: Iterator<Item = [f32; 3]>>(
     }
 }
 
-/// The `(element, value)` pairs of a VEC3 FLOAT accessor that has sparse data and
-/// no bufferView (as `bake` writes targets), read from the buffers as stored;
-/// `None` for any other accessor, or sparse indices that do not ascend strictly
-/// within the count (those are read by walking every element). The accessor's
-/// type and every byte's place in its buffer were checked before
+/// The `(element, value)` pairs of a VEC3 FLOAT accessor that has sparse data on
+/// zeros (no bufferView, or one of zeros, as `bake` writes targets), read from the
+/// buffers as stored; `None` for any other accessor, or sparse indices that do not
+/// ascend strictly within the count (those are read by walking every element). The
+/// accessor's type and every byte's place in its buffer were checked before
 /// ([`float_vec3`], [`check_accessors`]).
 fn sparse_vec3(accessor: &gltf::Accessor, buffers: &[Vec<u8>]) -> Option<Vec<(u32, [f32; 3])>> {
-    let s = accessor.sparse().filter(|_| accessor.view().is_none())?;
+    let s = accessor.sparse()?;
     let bytes = |view: gltf::buffer::View, offset: usize| {
         &buffers[view.buffer().index()][view.offset() + offset..view.offset() + view.length()]
     };
+    if let Some(view) = accessor.view() {
+        let stride = view.stride().unwrap_or(12);
+        let used = stride * (accessor.count() - 1) + 12;
+        if bytes(view, accessor.offset())[..used].iter().any(|&b| b != 0) {
+            return None;
+        }
+    }
     let (ib, vb) = (bytes(s.indices().view(), s.indices().offset()), bytes(s.values().view(), s.values().offset()));
     let width = s.indices().index_type().size();
     let mut out: Vec<(u32, [f32; 3])> = Vec::with_capacity(s.count());

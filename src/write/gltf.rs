@@ -29,6 +29,8 @@ const ELEMENT_ARRAY_BUFFER: u32 = 34963;
 const FLOAT: u32 = 5126;
 const UNSIGNED_SHORT: u32 = 5123;
 const UNSIGNED_INT: u32 = 5125;
+/// Byte stride of the zero base view of sparse targets (see [`Builder::zeros`]).
+const ZERO_STRIDE: usize = 16;
 
 /// A clip with its sampled keys.
 pub struct SampledClip<'a> {
@@ -110,16 +112,18 @@ impl Builder {
     /// The view of zeros that sparse targets start from, made on first use for the
     /// largest primitive and shared by all. glTF allows a sparse accessor without
     /// a bufferView (zeros implied), but Godot 3 then reads the unlisted vertices
-    /// at twice their rest position (docs/ENGINES.md).
+    /// at twice their rest position. Its stride is 16 bytes, not the 12 of a VEC3:
+    /// Babylon.js writes sparse values into a tightly packed float view in place,
+    /// so every target sharing it would get the others' values; with a wider
+    /// stride it copies (docs/ENGINES.md).
     fn zeros(&mut self, count: usize) -> usize {
         debug_assert!(count <= self.largest, "the zero view covers every primitive");
         if let Some(view) = self.zeros {
             return view;
         }
-        let bytes = self.largest * 12;
+        let bytes = self.largest * ZERO_STRIDE;
         let view = self.view(Some(ARRAY_BUFFER), |bin| bin.resize(bin.len() + bytes, 0));
-        // Several accessors read it: the specification then asks for a stride.
-        self.views[view]["byteStride"] = json!(12);
+        self.views[view]["byteStride"] = json!(ZERO_STRIDE);
         self.zeros = Some(view);
         view
     }
