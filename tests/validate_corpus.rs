@@ -438,10 +438,9 @@ fn at(v: &Value, key: &str) -> usize {
     v[key].as_u64().unwrap_or(0) as usize
 }
 
-/// One millimetre added to one sparse POSITION delta: the muscle row fails at that
-/// vertex, under that target's name.
-#[test]
-fn tampered_target_delta_names_the_vertex() {
+/// `add` added to the x of one sparse `attribute` delta (POSITION or NORMAL) of
+/// primitive 0, written as `file`: the path, the mesh vertex and the target's name.
+fn tampered_target(attribute: &str, add: f32, file: &str) -> (PathBuf, usize, String) {
     let v = valid();
     let Glb { json, mut bin, bin_at: _ } = split(&v.bytes);
     let prim = 0;
@@ -449,9 +448,9 @@ fn tampered_target_delta_names_the_vertex() {
     let (t, accessor) = targets
         .iter()
         .enumerate()
-        .map(|(t, tg)| (t, &json["accessors"][at(tg, "POSITION")]))
+        .map(|(t, tg)| (t, &json["accessors"][at(tg, attribute)]))
         .find(|(_, a)| a["sparse"]["count"].as_u64().unwrap_or(0) >= 16)
-        .expect("a sparse POSITION target");
+        .expect("a sparse target");
     let sparse = &accessor["sparse"];
     let k = at(sparse, "count") / 2;
     let iv = &json["bufferViews"][at(&sparse["indices"], "bufferView")];
@@ -465,9 +464,9 @@ fn tampered_target_delta_names_the_vertex() {
         read_index(&bin, at(iv, "byteOffset") + at(&sparse["indices"], "byteOffset") + k * isize, component);
     let vv = &json["bufferViews"][at(&sparse["values"], "bufferView")];
     let value_at = at(vv, "byteOffset") + at(&sparse["values"], "byteOffset") + k * 12;
-    let x = f32::from_le_bytes(bin[value_at..value_at + 4].try_into().unwrap()) + 1e-3;
+    let x = f32::from_le_bytes(bin[value_at..value_at + 4].try_into().unwrap()) + add;
     bin[value_at..value_at + 4].copy_from_slice(&x.to_le_bytes());
-    let path = scratch("tampered").join("tampered_target.glb");
+    let path = scratch("tampered").join(file);
     std::fs::write(&path, glb(&json, &bin)).unwrap();
 
     // Which mesh vertex that glTF vertex is, by its rest position.
@@ -478,8 +477,15 @@ fn tampered_target_delta_names_the_vertex() {
         .iter()
         .position(|p| p.map(f32::to_bits) == base.map(f32::to_bits))
         .expect("the vertex is on the mesh");
-    let name = json["meshes"][0]["extras"]["targetNames"][t].as_str().unwrap();
+    let name = json["meshes"][0]["extras"]["targetNames"][t].as_str().unwrap().to_string();
+    (path, mesh_vertex, name)
+}
 
+/// One millimetre added to one sparse POSITION delta: the muscle row fails at that
+/// vertex, under that target's name, and the message says it is the position.
+#[test]
+fn tampered_target_delta_names_the_vertex() {
+    let (path, mesh_vertex, name) = tampered_target("POSITION", 1e-3, "tampered_target.glb");
     let r = validate(&path, FULL_LIMIT);
     assert_eq!(r.code, Some(1), "stdout: {}\nstderr: {}", r.stdout, r.stderr);
     assert!(!r.stderr.contains("panicked"), "{}", r.stderr);
@@ -489,12 +495,26 @@ fn tampered_target_delta_names_the_vertex() {
         .find(|l| l.starts_with("targets: muscles"))
         .unwrap_or_else(|| panic!("no muscle row in {}", r.stdout));
     assert!(row.contains(" NO "), "{row}");
-    assert!(
-        row.contains(&format!("vertex {mesh_vertex} ")),
-        "expected vertex {mesh_vertex} (glTF vertex {gltf_vertex} of primitive {prim}): {row}"
-    );
-    assert!(row.contains(name), "expected target {name}: {row}");
-    assert!(r.stderr.contains(&format!("at vertex {mesh_vertex}")), "{}", r.stderr);
+    assert!(row.contains(&format!("vertex {mesh_vertex} ")), "expected vertex {mesh_vertex}: {row}");
+    assert!(row.contains(&name), "expected target {name}: {row}");
+    // 1 mm on x, less the small error the vertex had.
+    assert!(r.stderr.contains("targets: muscles: position off by 1.00"), "{}", r.stderr);
+    assert!(r.stderr.contains(&format!("at vertex {mesh_vertex},")), "{}", r.stderr);
+    assert!(r.stderr.contains(&name) && !r.stderr.contains("normal off"), "{}", r.stderr);
+}
+
+/// One sparse NORMAL delta turned by adding 1 to its x: the positions are right,
+/// the message names the normal, in degrees, at that vertex and target.
+#[test]
+fn tampered_normal_delta_names_the_normal() {
+    let (path, mesh_vertex, name) = tampered_target("NORMAL", 1.0, "tampered_normal.glb");
+    let r = validate(&path, FULL_LIMIT);
+    assert_eq!(r.code, Some(1), "stdout: {}\nstderr: {}", r.stdout, r.stderr);
+    let line = r.stderr.lines().find(|l| l.contains("outside tolerance")).unwrap_or_else(|| panic!("{}", r.stderr));
+    assert!(line.contains("targets: muscles: normal off by "), "{line}");
+    assert!(line.contains("° (limit 0.05°)"), "{line}");
+    assert!(line.contains(&format!("at vertex {mesh_vertex},")) && line.contains(&name), "{line}");
+    assert!(!line.contains("position off"), "{line}");
 }
 
 /// One weight key of one clip raised by 1: that clip fails, the others pass.
@@ -534,7 +554,8 @@ fn tampered_weight_key_names_the_clip() {
             "only clip {name} should fail: {line}"
         );
     }
-    assert!(r.stderr.contains(&format!("clip: {name} (")), "{}", r.stderr);
+    assert!(r.stderr.contains(&format!("clip: {name}: position off by ")), "{}", r.stderr);
+    assert!(r.stderr.contains(" t = "), "the sample time: {}", r.stderr);
 }
 
 // ---- issue 8: files from other tools, read per the spec -------------------------

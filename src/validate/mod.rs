@@ -69,6 +69,8 @@ pub struct Row {
     pub passed: bool,
     /// Where the largest error sits.
     pub worst: Worst,
+    /// Where the largest normal error sits (targets only).
+    pub worst_normal: Option<Worst>,
 }
 
 /// The validation report.
@@ -87,14 +89,16 @@ pub struct Report {
 }
 
 impl Report {
-    /// One line naming the failures.
+    /// One line naming the failures: each failing row's quantity (position in mm,
+    /// normal in degrees), its value and limit, and where (vertex, target or time).
     pub fn summary(&self) -> String {
+        let height_mm = self.head_height_mm;
         let failed: Vec<String> = self
             .targets
             .iter()
             .chain(&self.clips)
             .filter(|r| !r.passed)
-            .map(|r| format!("{} ({:.4} mm at vertex {})", r.name, r.max_mm, r.worst.vertex))
+            .flat_map(|r| r.failures(height_mm).into_iter().map(move |f| format!("{}: {f}", r.name)))
             .collect();
         if failed.is_empty() {
             "all within tolerance".into()
@@ -128,6 +132,34 @@ impl Report {
             );
         }
         s
+    }
+}
+
+impl Row {
+    /// What is outside tolerance in this row, one phrase per quantity.
+    fn failures(&self, head_height_mm: f64) -> Vec<String> {
+        let place = |w: &Worst| {
+            let hm = w.hm08.map_or(String::new(), |h| format!(", hm08 {h}"));
+            format!("vertex {}{hm}, {}", w.vertex, w.at)
+        };
+        let mut out = Vec::new();
+        if self.max_of_height > self.tolerance {
+            out.push(format!(
+                "position off by {:.4} mm (limit {:.4} mm) at {}",
+                self.max_mm,
+                self.tolerance * head_height_mm,
+                place(&self.worst)
+            ));
+        }
+        if let (Some(deg), Some(w)) = (self.max_normal_deg, &self.worst_normal) {
+            if deg > NORMAL_TOLERANCE_DEG {
+                out.push(format!("normal off by {deg:.2}° (limit {NORMAL_TOLERANCE_DEG}°) at {}", place(w)));
+            }
+        }
+        if out.is_empty() {
+            out.push(format!("outside tolerance ({:.4} mm at {})", self.max_mm, place(&self.worst)));
+        }
+        out
     }
 }
 
@@ -175,6 +207,8 @@ struct Errors {
     n: usize,
     worst: (u32, String),
     max_normal: f64,
+    /// The mesh vertex and target of `max_normal`.
+    worst_normal: (u32, String),
 }
 
 impl Errors {
@@ -190,7 +224,10 @@ impl Errors {
     fn merge(mut self, o: Errors) -> Errors {
         self.sum_sq += o.sum_sq;
         self.n += o.n;
-        self.max_normal = self.max_normal.max(o.max_normal);
+        if o.max_normal > self.max_normal {
+            self.max_normal = o.max_normal;
+            self.worst_normal = o.worst_normal;
+        }
         if o.max > self.max {
             self.max = o.max;
             self.worst = o.worst;
@@ -200,13 +237,13 @@ impl Errors {
 
     fn row(&self, name: String, items: usize, l: &Loaded, tolerance: f64, normals: bool) -> Row {
         let height_m = l.mesh.head_height() * l.mesh.unit_m;
-        let v = self.worst.0;
-        let worst = Worst {
-            vertex: v,
-            hm08: l.mesh.hm08_index.as_ref().map(|h| h[v as usize]).filter(|&h| h != crate::input::hm08::NOT_HM08),
-            group: l.mesh.group_of(v).map_or(String::new(), |g| g.name.clone()),
-            at: self.worst.1.clone(),
+        let place = |(v, at): &(u32, String)| Worst {
+            vertex: *v,
+            hm08: l.mesh.hm08_index.as_ref().map(|h| h[*v as usize]).filter(|&h| h != crate::input::hm08::NOT_HM08),
+            group: l.mesh.group_of(*v).map_or(String::new(), |g| g.name.clone()),
+            at: at.clone(),
         };
+        let worst = place(&self.worst);
         let max_of_height = self.max / height_m;
         let normal_ok = !normals || self.max_normal <= NORMAL_TOLERANCE_DEG;
         Row {
@@ -219,6 +256,7 @@ impl Errors {
             tolerance,
             passed: max_of_height <= tolerance && normal_ok,
             worst,
+            worst_normal: normals.then(|| place(&self.worst_normal)),
         }
     }
 }
@@ -727,14 +765,22 @@ impl Scratch {
         s
     }
 
-    /// Largest normal error of this sample, degrees.
-    fn normal_error(&self, f: &FileVertices, rest_normals: &[DVec3]) -> f64 {
-        let mut max = f.by_rest_angle.iter().find(|&&g| !self.is_touched(g)).map_or(0.0, |&g| f.rest_angle[g as usize]);
+    /// Largest normal error of this sample, degrees, and its mesh vertex.
+    fn normal_error(&self, f: &FileVertices, rest_normals: &[DVec3]) -> (f64, u32) {
+        let still = f.by_rest_angle.iter().find(|&&g| !self.is_touched(g));
+        let mut max = still.map_or((0.0, 0), |&g| (f.rest_angle[g as usize], f.mesh_vertex[g as usize]));
         for &g in &self.touched {
             if let Some(n0) = f.base_normal[g as usize] {
-                let v = f.mesh_vertex[g as usize] as usize;
-                let want = if self.near_mark[v] == self.epoch { self.normal[v] } else { rest_normals[v] };
-                max = f64::max(max, angle_deg(n0 + self.got_normal[g as usize], want));
+                let v = f.mesh_vertex[g as usize];
+                let want = if self.near_mark[v as usize] == self.epoch {
+                    self.normal[v as usize]
+                } else {
+                    rest_normals[v as usize]
+                };
+                let angle = angle_deg(n0 + self.got_normal[g as usize], want);
+                if angle > max.0 {
+                    max = (angle, v);
+                }
             }
         }
         max
@@ -836,7 +882,9 @@ fn compare_targets(c: &Context, records: &[(String, TargetSet, PoseRecord)], ori
                 s.near_normals(l, &c.faces, f);
                 let mut e = Errors::default();
                 e.add_sample(&s.position_errors(f, l.mesh.unit_m), f, || name.clone());
-                e.max_normal = s.normal_error(f, &c.rest_normals);
+                let (max_normal, vertex) = s.normal_error(f, &c.rest_normals);
+                e.max_normal = max_normal;
+                e.worst_normal = (vertex, name.clone());
                 e
             });
             Ok((*set, e))
