@@ -138,7 +138,12 @@ fn main() {
     let dir = std::env::temp_dir().join(format!("facebake-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("bench.glb");
-    let options = bake::WriteOptions { format: bake::Format::Glb, interpolation: Interpolation::Linear, dense: false };
+    let options = bake::WriteOptions {
+        format: bake::Format::Glb,
+        interpolation: Interpolation::Linear,
+        dense: false,
+        compress: None,
+    };
     let write = || drop(bake::write(&path, options, &l.mesh, &baked, bake::provenance(&l, &baked, &settings)).unwrap());
     both("bake: glTF build + write .glb", 5, &write);
     let file_bytes = std::fs::metadata(&path).unwrap().len();

@@ -59,7 +59,8 @@ fn valid() -> &'static Valid {
         let baked = bake::bake(&l.model, &l.facs, &l.mesh, &s).expect("bake");
         let provenance = bake::provenance(&l, &baked, &s);
         let path = scratch("valid").join("valid.glb");
-        let options = bake::WriteOptions { format: Format::Glb, interpolation: s.interpolation, dense: false };
+        let options =
+            bake::WriteOptions { format: Format::Glb, interpolation: s.interpolation, dense: false, compress: None };
         bake::write(&path, options, &l.mesh, &baked, provenance).expect("write");
         let mesh_positions = l.mesh.positions.iter().map(|p| (*p * l.mesh.unit_m).as_vec3().to_array()).collect();
         Valid { bytes: std::fs::read(&path).unwrap(), path, mesh_positions }

@@ -9,8 +9,9 @@
 // positions) for `facebake validate FILE --external OUT.json`.
 //   node tools/babylon_check.mjs out/facebake_head.glb [out/babylon.json]
 import fs from 'fs';
-import { NullEngine, Scene, LoadAssetContainerAsync, Logger, VertexBuffer, Engine } from '@babylonjs/core';
+import { NullEngine, Scene, LoadAssetContainerAsync, Logger, VertexBuffer, Engine, MeshoptCompression } from '@babylonjs/core';
 import '@babylonjs/loaders/glTF/index.js';
+import { MeshoptDecoder } from 'three/examples/jsm/libs/meshopt_decoder.module.js';
 import { expectations, ExpectError } from './gltf_expect.mjs';
 
 // float32 key times and weights, interpolated in float64 by both sides.
@@ -36,6 +37,17 @@ try {
 }
 
 Logger.LogLevels = Logger.WarningLogLevel | Logger.ErrorLogLevel;
+// Babylon loads its meshopt decoder as a script from its CDN; in Node the same
+// decoder (meshoptimizer's, as three.js ships it) is handed to it instead.
+await MeshoptDecoder.ready;
+MeshoptCompression._Default = {
+  async decodeGltfBufferAsync(source, count, stride, mode, filter) {
+    const out = new Uint8Array(count * stride);
+    MeshoptDecoder.decodeGltfBuffer(out, count, stride, source, mode, filter);
+    return out;
+  },
+  dispose() {},
+};
 const engine = new NullEngine();
 const scene = new Scene(engine);
 // Babylon reads URLs through XMLHttpRequest, which Node lacks: hand it the bytes.

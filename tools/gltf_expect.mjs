@@ -11,6 +11,10 @@
 //   node tools/gltf_expect.mjs FILE.glb OUT.json
 import fs from 'fs';
 import { fileURLToPath } from 'url';
+import { MeshoptDecoder } from 'three/examples/jsm/libs/meshopt_decoder.module.js';
+
+// EXT_meshopt_compression views are decoded with meshoptimizer's decoder.
+await MeshoptDecoder.ready;
 
 // Position of the sample inside its key interval (0 = left key, 1 = right key).
 export const SAMPLE_FRACTION = 0.37;
@@ -62,7 +66,8 @@ const COMPONENTS = {
   5126: { size: 4, get: (v, o) => v.getFloat32(o, true), norm: (x) => x },
 };
 
-function readScalars(file, json, bin, index) {
+function readScalars(file, json, chunk, index) {
+  let bin = chunk;
   const where = `${file}: accessors[${index}]`;
   const a = json.accessors?.[index];
   if (!a) throw new ExpectError(`${where}: missing`);
@@ -72,7 +77,15 @@ function readScalars(file, json, bin, index) {
   if (!c || (a.componentType !== 5126 && !a.normalized)) {
     throw new ExpectError(`${where}.componentType: ${a.componentType}, expected FLOAT or a normalized integer`);
   }
-  const bv = json.bufferViews?.[a.bufferView];
+  let bv = json.bufferViews?.[a.bufferView];
+  const meshopt = bv?.extensions?.EXT_meshopt_compression;
+  if (meshopt && bin && meshopt.buffer === 0) {
+    const out = new Uint8Array(meshopt.count * meshopt.byteStride);
+    const source = bin.subarray(meshopt.byteOffset || 0, (meshopt.byteOffset || 0) + meshopt.byteLength);
+    MeshoptDecoder.decodeGltfBuffer(out, meshopt.count, meshopt.byteStride, source, meshopt.mode, meshopt.filter);
+    bin = out;
+    bv = { buffer: 0, byteOffset: 0, byteLength: out.length, byteStride: bv.byteStride };
+  }
   if (!bv || bv.buffer !== 0 || !bin) throw new ExpectError(`${where}.bufferView: not in the GLB binary chunk`);
   const stride = bv.byteStride || c.size;
   const start = (bv.byteOffset || 0) + (a.byteOffset || 0);

@@ -9,6 +9,7 @@
 import fs from 'fs';
 import * as THREE from 'three';
 import { GLTFLoader } from 'three/examples/jsm/loaders/GLTFLoader.js';
+import { MeshoptDecoder } from 'three/examples/jsm/libs/meshopt_decoder.module.js';
 import { pickTargets } from './gltf_expect.mjs';
 
 const [file, outPath] = process.argv.slice(2);
@@ -27,7 +28,7 @@ function fail(message) {
 // Node has no image decoder: textures come through this plugin, which records the
 // image bytes GLTFLoader resolves for each texture and hands back a 1×1 texture.
 const images = [];
-const loader = new GLTFLoader().register((parser) => ({
+const loader = new GLTFLoader().setMeshoptDecoder(MeshoptDecoder).register((parser) => ({
   name: 'facebake_image_bytes',
   async loadTexture(index) {
     const image = parser.json.images[parser.json.textures[index].source];

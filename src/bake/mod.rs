@@ -298,6 +298,14 @@ pub enum Format {
     Gltf,
 }
 
+/// Compression of the glTF's buffers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Compression {
+    /// EXT_meshopt_compression (meshoptimizer's codecs; target deltas through its
+    /// exponential filter, within validation's tolerances).
+    Meshopt,
+}
+
 /// How to write a baked asset.
 #[derive(Debug, Clone, Copy)]
 pub struct WriteOptions {
@@ -307,6 +315,8 @@ pub struct WriteOptions {
     pub interpolation: Interpolation,
     /// Every target dense instead of sparse (for size comparisons).
     pub dense: bool,
+    /// Compress the buffers.
+    pub compress: Option<Compression>,
 }
 
 /// The file name of a mesh origin, without its folder: a baked file never holds a
@@ -338,10 +348,13 @@ pub fn write(
     baked: &Baked,
     provenance: Value,
 ) -> Result<Vec<PathBuf>> {
-    let WriteOptions { format, interpolation, dense } = options;
+    let WriteOptions { format, interpolation, dense, compress } = options;
     let clips = baked.clips.iter().map(|(clip, keys)| SampledClip { clip, keys, interpolation }).collect();
     let asset = Asset { mesh, targets: &baked.targets, clips, provenance, dense };
-    let (mut json, bin) = gltf::build(&asset);
+    let (mut json, mut bin) = gltf::build(&asset);
+    if compress == Some(Compression::Meshopt) {
+        bin = crate::write::meshopt::compress(&mut json, &bin);
+    }
     match format {
         Format::Glb => {
             crate::write::atomic::write_file(path, |w| gltf::write_glb(w, &json, &bin))?;

@@ -47,6 +47,10 @@ pub struct BakeArgs {
     /// Write every morph target densely instead of sparse (larger; for comparison).
     #[arg(long)]
     pub dense: bool,
+    /// Compress the file: `meshopt` writes EXT_meshopt_compression (about a fifth of
+    /// the size; readers need meshoptimizer's decoder, docs/ENGINES.md).
+    #[arg(long, value_enum, value_name = "CODEC")]
+    pub compress: Option<crate::bake::Compression>,
     /// Also write a vertex animation texture (EXR, row = frame) per clip at this rate,
     /// above 0 and at most 1000 frames per second.
     #[arg(long, value_name = "FPS", allow_negative_numbers = true)]
@@ -112,6 +116,7 @@ impl BakeArgs {
             exr: self.exr,
             vat_fps: self.vat_fps,
             dense: self.dense,
+            compress: self.compress,
         })
     }
 }
@@ -159,6 +164,8 @@ pub struct BakeJobs {
     pub vat_fps: Option<f64>,
     /// Write targets densely.
     pub dense: bool,
+    /// Compress the buffers.
+    pub compress: Option<crate::bake::Compression>,
 }
 
 /// Progress: bars on a terminal, plain lines otherwise.
@@ -415,7 +422,12 @@ fn run_one(jobs: &BakeJobs, job: &Entry, progress: &Progress) -> Result<Outcome>
     let path = set.stage(&name)?;
     let final_path = set.final_path(&name);
     let provenance = bake::provenance(&l, &baked, s);
-    let options = bake::WriteOptions { format: jobs.format, interpolation: s.interpolation, dense: jobs.dense };
+    let options = bake::WriteOptions {
+        format: jobs.format,
+        interpolation: s.interpolation,
+        dense: jobs.dense,
+        compress: jobs.compress,
+    };
     let gltf_files = bake::write(&path, options, &l.mesh, &baked, provenance)?;
     let bytes: u64 = gltf_files.iter().map(|p| std::fs::metadata(p).map(|m| m.len()).unwrap_or(0)).sum();
     if jobs.exr {

@@ -22,10 +22,20 @@ const MAX_FILE: u64 = limits::MAX_GLTF_BYTES;
 const MAX_ZEROS: u64 = 1 << 28;
 /// Animation channel paths of glTF 2.0 itself.
 const CHANNEL_PATHS: [&str; 4] = ["translation", "rotation", "scale", "weights"];
-/// Required extensions that change how geometry is stored: files using them
-/// cannot be compared.
-const UNREADABLE_EXTENSIONS: [&str; 3] =
-    ["KHR_draco_mesh_compression", "EXT_meshopt_compression", "KHR_mesh_quantization"];
+/// Required extensions that change how geometry is stored and that facebake does
+/// not decode, with what to do instead.
+const UNREADABLE_EXTENSIONS: [(&str, &str); 2] = [
+    (
+        "KHR_draco_mesh_compression",
+        "Draco-compressed geometry, which facebake cannot decode; re-save it with meshopt compression (gltf-transform meshopt) or none",
+    ),
+    (
+        "KHR_mesh_quantization",
+        "integer (quantized) positions, normals or deltas, which facebake cannot compare with the model's float32 vertices; re-save it without quantization",
+    ),
+];
+/// The extension whose bufferViews are decoded before reading.
+const MESHOPT: &str = "EXT_meshopt_compression";
 
 /// One target's position and normal deltas on a primitive, sparse as glTF stores
 /// them: the vertices where either is non-zero, ascending, and both there.
@@ -179,7 +189,7 @@ pub fn open(path: &Path) -> Result<(Gltf, Vec<Vec<u8>>, Vec<String>)> {
     // Straight to gltf-json's types when nothing needs patching (the usual case:
     // one parse instead of two); otherwise through `patch`.
     let (root, patched) = match serde_json::from_slice::<gltf::json::Root>(&json) {
-        Ok(root) if !needs_patch(&root) => (root, Patched { zeros: None, notes: Vec::new() }),
+        Ok(root) if !needs_patch(&root) => (root, Patched::default()),
         _ => {
             let mut json: Value = serde_json::from_slice(&json).map_err(|e| not_gltf(e.to_string()))?;
             let patched = patch(&mut json).map_err(bad)?;
@@ -190,7 +200,12 @@ pub fn open(path: &Path) -> Result<(Gltf, Vec<Vec<u8>>, Vec<String>)> {
     // checking that index, so it is checked first here.
     check_position_indices(&root).map_err(bad)?;
     let gltf = Gltf { document: gltf::Document::from_json(root).map_err(|e| not_gltf(e.to_string()))?, blob: None };
-    let buffers = load_buffers(&gltf, path, patched.zeros, blob).map_err(bad)?;
+    let mut zeros = patched.fallbacks.clone();
+    zeros.extend(patched.zeros);
+    let mut buffers = load_buffers(&gltf, path, &zeros, blob).map_err(bad)?;
+    for c in &patched.compressed {
+        c.decode(&mut buffers).map_err(bad)?;
+    }
     check_accessors(&gltf, &buffers).map_err(bad)?;
     Ok((gltf, buffers, patched.notes))
 }
@@ -357,12 +372,158 @@ pub fn read(path: &Path) -> Result<Imported> {
 }
 
 /// What [`patch`] changed.
+#[derive(Default)]
 struct Patched {
     /// `(buffer index, byte length)` of a zero-filled buffer added for accessors
     /// without data.
     zeros: Option<(usize, usize)>,
+    /// `(buffer index, byte length)` of EXT_meshopt_compression fallback buffers,
+    /// zero-filled, where their views are decoded into.
+    fallbacks: Vec<(usize, usize)>,
+    /// The compressed bufferViews.
+    compressed: Vec<Compressed>,
     /// One line per change, for the report.
     notes: Vec<String>,
+}
+
+/// meshoptimizer's codecs (EXT_meshopt_compression's `mode`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Mode {
+    Attributes,
+    Triangles,
+    Indices,
+}
+
+/// One bufferView stored with EXT_meshopt_compression: where its encoded bytes are
+/// and how to decode them into the view.
+#[derive(Debug)]
+struct Compressed {
+    view: usize,
+    /// The view's own buffer and byte range, decoded into.
+    into: (usize, usize, usize),
+    /// The encoded bytes: buffer, offset, length.
+    from: (usize, usize, usize),
+    stride: usize,
+    count: usize,
+    mode: Mode,
+    filter: Option<String>,
+}
+
+impl Compressed {
+    /// The view's `extensions.EXT_meshopt_compression`, checked for what the
+    /// extension allows (modes, strides, filters, byteLength = count × byteStride).
+    fn parse(view: usize, v: &Value) -> std::result::Result<Compressed, String> {
+        let at = format!("bufferViews[{view}].extensions.{MESHOPT}");
+        let e = &v["extensions"][MESHOPT];
+        let int = |x: &Value, name: &str| {
+            x[name].as_u64().map(|n| n as usize).ok_or_else(|| format!("{at}.{name}: missing or not an integer"))
+        };
+        let mode = match e["mode"].as_str() {
+            Some("ATTRIBUTES") => Mode::Attributes,
+            Some("TRIANGLES") => Mode::Triangles,
+            Some("INDICES") => Mode::Indices,
+            other => return Err(format!("{at}.mode: {other:?}, expected ATTRIBUTES, TRIANGLES or INDICES")),
+        };
+        let filter = match e["filter"].as_str() {
+            None | Some("NONE") => None,
+            Some(f @ ("OCTAHEDRAL" | "QUATERNION" | "EXPONENTIAL")) if mode == Mode::Attributes => Some(f.to_string()),
+            Some(f) => return Err(format!("{at}.filter: `{f}` is not a filter of {mode:?} mode")),
+        };
+        let (stride, count) = (int(e, "byteStride")?, int(e, "count")?);
+        let stride_ok = match (mode, filter.as_deref()) {
+            (Mode::Attributes, Some("OCTAHEDRAL")) => stride == 4 || stride == 8,
+            (Mode::Attributes, Some("QUATERNION")) => stride == 8,
+            (Mode::Attributes, _) => stride > 0 && stride <= 256 && stride.is_multiple_of(4),
+            _ => stride == 2 || stride == 4,
+        };
+        if !stride_ok {
+            return Err(format!("{at}.byteStride: {stride} is not allowed for {mode:?} mode"));
+        }
+        if count == 0 || count > MAX_COUNT || (mode == Mode::Triangles && !count.is_multiple_of(3)) {
+            return Err(format!("{at}.count: {count} outside 1..={MAX_COUNT} (a multiple of 3 for TRIANGLES)"));
+        }
+        let length = int(v, "byteLength")?;
+        if count * stride != length {
+            return Err(format!("{at}: count {count} × byteStride {stride} is not the view's byteLength {length}"));
+        }
+        Ok(Compressed {
+            view,
+            into: (int(v, "buffer")?, v["byteOffset"].as_u64().unwrap_or(0) as usize, length),
+            from: (int(e, "buffer")?, e["byteOffset"].as_u64().unwrap_or(0) as usize, int(e, "byteLength")?),
+            stride,
+            count,
+            mode,
+            filter,
+        })
+    }
+
+    /// Decodes the view into its place in `buffers`, with meshoptimizer's decoders
+    /// (safe on untrusted input; their error codes are reported).
+    fn decode(&self, buffers: &mut [Vec<u8>]) -> std::result::Result<(), String> {
+        let at = format!("bufferViews[{}].extensions.{MESHOPT}", self.view);
+        let range = |(b, offset, length): (usize, usize, usize), what: &str| {
+            let end = offset.saturating_add(length);
+            match buffers.get(b) {
+                Some(buffer) if end <= buffer.len() => Ok(offset..end),
+                _ => Err(format!("{at}: {what} bytes {offset}..{end} lie outside buffers[{b}]")),
+            }
+        };
+        let (from, into) = (range(self.from, "the encoded")?, range(self.into, "the decoded")?);
+        let source = buffers[self.from.0][from].to_vec();
+        let mut out = vec![0u8; self.count * self.stride];
+        // SAFETY: `out` holds count × stride bytes, what each decoder writes; the
+        // decoders read only `source` and check it.
+        let rc = unsafe {
+            let (dst, src, len) = (out.as_mut_ptr().cast(), source.as_ptr(), source.len());
+            match self.mode {
+                Mode::Attributes => meshopt::ffi::meshopt_decodeVertexBuffer(dst, self.count, self.stride, src, len),
+                Mode::Triangles => meshopt::ffi::meshopt_decodeIndexBuffer(dst, self.count, self.stride, src, len),
+                Mode::Indices => meshopt::ffi::meshopt_decodeIndexSequence(dst, self.count, self.stride, src, len),
+            }
+        };
+        if rc != 0 {
+            return Err(format!(
+                "{at}: meshoptimizer could not decode it ({:?} mode, error {rc}): damaged data",
+                self.mode
+            ));
+        }
+        // SAFETY: as above; each filter works in place on count elements of stride
+        // bytes (strides checked in `parse`).
+        unsafe {
+            let (dst, n, stride) = (out.as_mut_ptr().cast(), self.count, self.stride);
+            match self.filter.as_deref() {
+                Some("OCTAHEDRAL") => meshopt::ffi::meshopt_decodeFilterOct(dst, n, stride),
+                Some("QUATERNION") => meshopt::ffi::meshopt_decodeFilterQuat(dst, n, stride),
+                Some("EXPONENTIAL") => meshopt::ffi::meshopt_decodeFilterExp(dst, n, stride),
+                _ => {}
+            }
+        }
+        buffers[self.into.0][into].copy_from_slice(&out);
+        Ok(())
+    }
+}
+
+/// `(buffer index, byte length)` of buffers made of zeros.
+type ZeroBuffers = Vec<(usize, usize)>;
+
+/// The EXT_meshopt_compression views and fallback buffers of `json`.
+fn meshopt_views(json: &Value) -> std::result::Result<(Vec<Compressed>, ZeroBuffers), String> {
+    let mut compressed = Vec::new();
+    for (i, v) in json["bufferViews"].as_array().into_iter().flatten().enumerate() {
+        if v["extensions"].get(MESHOPT).is_some() {
+            compressed.push(Compressed::parse(i, v)?);
+        }
+    }
+    let mut fallbacks = Vec::new();
+    for (i, b) in json["buffers"].as_array().into_iter().flatten().enumerate() {
+        if b["extensions"][MESHOPT]["fallback"].as_bool() == Some(true) && b.get("uri").is_none() {
+            let length = b["byteLength"].as_u64().filter(|&l| l <= MAX_ZEROS).ok_or_else(|| {
+                format!("buffers[{i}].byteLength: a fallback buffer of more than {MAX_ZEROS} bytes, or none")
+            })?;
+            fallbacks.push((i, length as usize));
+        }
+    }
+    Ok((compressed, fallbacks))
 }
 
 /// Rewrites the parts of a spec-valid glTF that the `gltf` crate refuses or
@@ -370,6 +531,8 @@ struct Patched {
 /// * animation channels whose `target.path` is not one of glTF 2.0's own (e.g.
 ///   `pointer` from KHR_animation_pointer) are removed, with a note: the crate
 ///   panics on them, and only `weights` is compared;
+/// * EXT_meshopt_compression's views are listed to be decoded into their fallback
+///   buffers (zero-filled when they have no data) after loading;
 /// * required extensions the crate does not know are dropped (none of them changes
 ///   the positions and weights compared), except those that compress geometry,
 ///   which are refused by name;
@@ -377,12 +540,17 @@ struct Patched {
 ///   section 3.6.2.3): they get a view of one shared zero-filled buffer.
 fn patch(json: &mut Value) -> std::result::Result<Patched, String> {
     let mut notes = Vec::new();
+    let (compressed, fallbacks) = meshopt_views(json)?;
+    if !compressed.is_empty() {
+        notes.push(format!("{MESHOPT}: {} bufferViews decoded with meshoptimizer", compressed.len()));
+    }
     if let Some(required) = json.get_mut("extensionsRequired").and_then(Value::as_array_mut) {
-        if let Some(x) = required.iter().filter_map(Value::as_str).find(|x| UNREADABLE_EXTENSIONS.contains(x)) {
-            return Err(format!(
-                "extensionsRequired names `{x}`, which stores geometry in a form facebake cannot compare; re-save the file without it"
-            ));
+        for (x, why) in UNREADABLE_EXTENSIONS {
+            if required.iter().any(|r| r == x) {
+                return Err(format!("extensionsRequired names `{x}`: {why}"));
+            }
         }
+        required.retain(|x| x != MESHOPT);
         let supported = gltf::json::extensions::ENABLED_EXTENSIONS;
         let before = required.len();
         required.retain(|x| x.as_str().is_some_and(|x| supported.contains(&x)));
@@ -411,7 +579,7 @@ fn patch(json: &mut Value) -> std::result::Result<Patched, String> {
         }
     }
     let zeros = zero_views(json)?;
-    Ok(Patched { zeros, notes })
+    Ok(Patched { zeros, fallbacks, compressed, notes })
 }
 
 /// Whether [`patch`] would change `root`: a required extension the crate does not
@@ -422,7 +590,8 @@ fn needs_patch(root: &gltf::json::Root) -> bool {
     let supported = gltf::json::extensions::ENABLED_EXTENSIONS;
     root.extensions_required
         .iter()
-        .any(|x| !supported.contains(&x.as_str()) || UNREADABLE_EXTENSIONS.contains(&x.as_str()))
+        .any(|x| !supported.contains(&x.as_str()) || UNREADABLE_EXTENSIONS.iter().any(|(u, _)| u == x))
+        || root.extensions_used.iter().any(|x| x == MESHOPT)
         || root.animations.iter().flat_map(|a| &a.channels).any(|c| matches!(c.target.path, Checked::Invalid))
         || root.accessors.iter().any(|a| a.buffer_view.is_none() && a.sparse.is_none())
 }
@@ -666,14 +835,16 @@ fn check_position_indices(root: &gltf::json::Root) -> std::result::Result<(), St
 fn load_buffers(
     gltf: &Gltf,
     path: &Path,
-    zeros: Option<(usize, usize)>,
+    zeros: &[(usize, usize)],
     mut blob: Option<Vec<u8>>,
 ) -> std::result::Result<Vec<Vec<u8>>, String> {
     let dir = path.parent().unwrap_or(Path::new("."));
     gltf.buffers()
         .map(|b| {
             let data = match b.source() {
-                _ if zeros.is_some_and(|z| z.0 == b.index()) => vec![0; zeros.map_or(0, |z| z.1)],
+                _ if zeros.iter().any(|z| z.0 == b.index()) => {
+                    vec![0; zeros.iter().find(|z| z.0 == b.index()).map_or(0, |z| z.1)]
+                }
                 gltf::buffer::Source::Uri(uri) if uri.starts_with("data:") => {
                     data_uri(uri).map_err(|m| format!("buffers[{}].uri: {m}", b.index()))?
                 }

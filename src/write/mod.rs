@@ -4,6 +4,7 @@
 pub mod atomic;
 pub mod exr;
 pub mod gltf;
+pub mod meshopt;
 pub mod obj;
 pub mod palette;
 pub mod vdm;

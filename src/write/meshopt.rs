@@ -1,0 +1,312 @@
+//! EXT_meshopt_compression for a built asset (meshoptimizer's codecs through the
+//! `meshopt` crate): every vertex, index, sparse and animation bufferView is stored
+//! encoded in buffer 0, and the views themselves point into a fallback buffer
+//! without data (extensionsRequired), which a reader fills by decoding.
+//!
+//! Lossless except the morph target deltas: those go through the EXPONENTIAL filter
+//! (float32 with a shorter mantissa, [`POSITION_BITS`], [`NORMAL_BITS`]), which
+//! keeps them within validation's target tolerances. The rest positions stay exact
+//! float32, so `validate` still matches every vertex to the mesh by its bits.
+//! Images are kept as they are (PNG is compressed already).
+
+use serde_json::{json, Value};
+
+/// Mantissa bits of position deltas: a relative error of at most 2^-16 of each
+/// component (0.3 µm on a 20 mm delta; the target tolerance is 1e-5 of the head's
+/// height, about 2.5 µm).
+pub const POSITION_BITS: i32 = 16;
+/// Mantissa bits of normal deltas: at most 2^-14 of each component (0.004°,
+/// against 0.05°).
+pub const NORMAL_BITS: i32 = 14;
+
+const EXTENSION: &str = "EXT_meshopt_compression";
+
+/// How one bufferView is encoded.
+#[derive(Clone, Copy, PartialEq, Debug)]
+enum Use {
+    /// Vertex data, `stride` bytes an element, optionally through the EXPONENTIAL
+    /// filter with this many mantissa bits.
+    Attributes { stride: usize, exp_bits: Option<i32> },
+    /// A triangle list's indices, 2 or 4 bytes each.
+    Triangles { size: usize },
+    /// Any other index sequence (sparse indices), 2 or 4 bytes each.
+    Indices { size: usize },
+}
+
+fn element_size(accessor: &Value) -> Option<usize> {
+    let component = match accessor["componentType"].as_u64()? {
+        5120 | 5121 => 1,
+        5122 | 5123 => 2,
+        5125 | 5126 => 4,
+        _ => return None,
+    };
+    let n = match accessor["type"].as_str()? {
+        "SCALAR" => 1,
+        "VEC2" => 2,
+        "VEC3" => 3,
+        "VEC4" => 4,
+        _ => return None,
+    };
+    Some(component * n)
+}
+
+fn index(v: &Value) -> Option<usize> {
+    v.as_u64().map(|i| i as usize)
+}
+
+/// What each bufferView holds, from the accessors and meshes that use it; `None`
+/// for views used in ways that disagree, or not by accessors (images).
+fn uses(json: &Value) -> Vec<Option<Use>> {
+    let views = json["bufferViews"].as_array().map_or(0, Vec::len);
+    let mut uses: Vec<Option<Option<Use>>> = vec![None; views];
+    let mut offer = |view: Option<usize>, u: Option<Use>| {
+        if let Some(slot) = view.and_then(|v| uses.get_mut(v)) {
+            *slot = match *slot {
+                None => Some(u),
+                Some(old) if old == u => Some(u),
+                Some(_) => Some(None),
+            };
+        }
+    };
+    let accessors = json["accessors"].as_array().cloned().unwrap_or_default();
+    // The accessors of morph target deltas, with their filter's mantissa bits.
+    let mut filtered = vec![None; accessors.len()];
+    let mut triangles = vec![false; accessors.len()];
+    for prim in json["meshes"].as_array().into_iter().flatten().flat_map(|m| m["primitives"].as_array()).flatten() {
+        if prim["mode"].as_u64().unwrap_or(4) == 4 {
+            if let Some(i) = index(&prim["indices"]).filter(|&i| i < triangles.len()) {
+                triangles[i] = true;
+            }
+        }
+        for target in prim["targets"].as_array().into_iter().flatten() {
+            for (attribute, bits) in [("POSITION", POSITION_BITS), ("NORMAL", NORMAL_BITS)] {
+                if let Some(i) = index(&target[attribute]).filter(|&i| i < filtered.len()) {
+                    filtered[i] = Some(bits);
+                }
+            }
+        }
+    }
+    for (i, a) in accessors.iter().enumerate() {
+        let float = a["componentType"].as_u64() == Some(5126);
+        let size = element_size(a);
+        if let Some(size) = size {
+            let stride = index(&json["bufferViews"][index(&a["bufferView"]).unwrap_or(usize::MAX)]["byteStride"]);
+            let u = if triangles[i] {
+                Use::Triangles { size }
+            } else {
+                let stride = stride.unwrap_or(size);
+                // A sparse target's base (zeros) needs no filter: it is shared.
+                let bits = filtered[i].filter(|_| float && a.get("sparse").is_none());
+                Use::Attributes { stride, exp_bits: bits }
+            };
+            offer(index(&a["bufferView"]), Some(u));
+        }
+        if let Some(s) = a.get("sparse") {
+            let isize = match s["indices"]["componentType"].as_u64() {
+                Some(5123) => Some(2),
+                Some(5125) => Some(4),
+                _ => None,
+            };
+            offer(index(&s["indices"]["bufferView"]), isize.map(|size| Use::Indices { size }));
+            let bits = filtered[i].filter(|_| float);
+            offer(index(&s["values"]["bufferView"]), size.map(|stride| Use::Attributes { stride, exp_bits: bits }));
+        }
+    }
+    uses.into_iter().map(Option::flatten).collect()
+}
+
+/// The EXPONENTIAL filter's encoding of the float32 `bytes` (`stride` bytes a
+/// vector, `bits` of mantissa, an exponent per component), and the float32 values
+/// a reader decodes from it.
+fn exp_filter(bytes: &[u8], stride: usize, bits: i32) -> (Vec<u8>, Vec<u8>) {
+    let floats: Vec<f32> = bytes.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
+    let count = bytes.len() / stride;
+    let mut encoded = vec![0u8; bytes.len()];
+    // SAFETY: `encoded` holds count × stride bytes and `floats` count × stride / 4
+    // floats, what meshopt_encodeFilterExp writes and reads (stride checked by the
+    // caller: a multiple of 4 up to 256).
+    unsafe {
+        meshopt::ffi::meshopt_encodeFilterExp(
+            encoded.as_mut_ptr().cast(),
+            count,
+            stride,
+            bits,
+            floats.as_ptr(),
+            meshopt::ffi::meshopt_EncodeExpMode_meshopt_EncodeExpSeparate,
+        );
+    }
+    let mut decoded = encoded.clone();
+    // SAFETY: the same count × stride bytes, decoded in place.
+    unsafe { meshopt::ffi::meshopt_decodeFilterExp(decoded.as_mut_ptr().cast(), count, stride) };
+    (encoded, decoded)
+}
+
+/// A view's encoded bytes, element count, byte stride, mode and filter.
+type Encoded = (Vec<u8>, usize, usize, &'static str, Option<&'static str>);
+
+/// Encodes `bytes` as `u` says; `None` when the codec cannot take them (a stride
+/// outside 4..=256 or not a multiple of 4, a count that does not divide).
+fn encode(bytes: &[u8], u: Use) -> Option<Encoded> {
+    match u {
+        Use::Attributes { stride, exp_bits } => {
+            if stride == 0 || stride > 256 || !stride.is_multiple_of(4) || !bytes.len().is_multiple_of(stride) {
+                return None;
+            }
+            let count = bytes.len() / stride;
+            let filtered = exp_bits.map(|bits| exp_filter(bytes, stride, bits));
+            let filter = filtered.as_ref().map(|_| "EXPONENTIAL");
+            let data = filtered.as_ref().map_or(bytes, |(f, _)| f.as_slice());
+            // SAFETY: the bound is meshoptimizer's for count elements of stride
+            // bytes; the encoder writes at most that many.
+            let encoded = unsafe {
+                let bound = meshopt::ffi::meshopt_encodeVertexBufferBound(count, stride);
+                let mut out = vec![0u8; bound];
+                // Version 0: the bitstream EXT_meshopt_compression defines.
+                let n = meshopt::ffi::meshopt_encodeVertexBufferLevel(
+                    out.as_mut_ptr(),
+                    out.len(),
+                    data.as_ptr().cast(),
+                    count,
+                    stride,
+                    3,
+                    0,
+                );
+                out.truncate(n);
+                out
+            };
+            (!encoded.is_empty()).then_some((encoded, count, stride, "ATTRIBUTES", filter))
+        }
+        Use::Triangles { size } | Use::Indices { size } => {
+            let indices: Vec<u32> = match size {
+                2 => bytes.chunks_exact(2).map(|b| u32::from(u16::from_le_bytes([b[0], b[1]]))).collect(),
+                4 => bytes.chunks_exact(4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect(),
+                _ => return None,
+            };
+            let vertices = indices.iter().max().map_or(0, |m| *m as usize + 1);
+            let triangles = matches!(u, Use::Triangles { .. });
+            if bytes.len() != indices.len() * size || (triangles && !indices.len().is_multiple_of(3)) {
+                return None;
+            }
+            let encoded = if triangles {
+                meshopt::encoding::encode_index_buffer(&indices, vertices).ok()?
+            } else {
+                meshopt::encoding::encode_index_sequence(&indices, vertices).ok()?
+            };
+            Some((encoded, indices.len(), size, if triangles { "TRIANGLES" } else { "INDICES" }, None))
+        }
+    }
+}
+
+/// Rewrites `json` and `bin` (as [`super::gltf::build`] made them) with
+/// EXT_meshopt_compression: the encoded views in buffer 0, the decoded layout in a
+/// fallback buffer 1 without data. Returns the new buffer 0.
+pub fn compress(json: &mut Value, bin: &[u8]) -> Vec<u8> {
+    let uses = uses(json);
+    // The filtered views hold what readers will decode: the bounds of the
+    // accessors on them are those values'.
+    let mut decoded = bin.to_vec();
+    for (view, u) in json["bufferViews"].as_array().into_iter().flatten().zip(&uses) {
+        if let Some(Use::Attributes { stride, exp_bits: Some(bits) }) = *u {
+            let (offset, length) = (index(&view["byteOffset"]).unwrap_or(0), index(&view["byteLength"]).unwrap_or(0));
+            if stride <= 256 && stride.is_multiple_of(4) && length.is_multiple_of(stride) {
+                let (_, d) = exp_filter(&bin[offset..offset + length], stride, bits);
+                decoded[offset..offset + length].copy_from_slice(&d);
+            }
+        }
+    }
+    rebound(json, &decoded);
+    let bin = &decoded[..];
+    let mut out = Vec::with_capacity(bin.len() / 4);
+    let Some(views) = json["bufferViews"].as_array_mut() else { return bin.to_vec() };
+    let mut compressed = 0;
+    for (view, u) in views.iter_mut().zip(uses) {
+        while !out.len().is_multiple_of(4) {
+            out.push(0);
+        }
+        let (offset, length) = (index(&view["byteOffset"]).unwrap_or(0), index(&view["byteLength"]).unwrap_or(0));
+        let bytes = &bin[offset..offset + length];
+        match u.and_then(|u| encode(bytes, u)) {
+            Some((encoded, count, stride, mode, filter)) => {
+                let mut ext = json!({ "buffer": 0, "byteOffset": out.len(), "byteLength": encoded.len(), "byteStride": stride,
+                        "count": count, "mode": mode });
+                if let Some(f) = filter {
+                    ext["filter"] = json!(f);
+                }
+                out.extend_from_slice(&encoded);
+                view["buffer"] = json!(1);
+                view["extensions"] = json!({ EXTENSION: ext });
+                compressed += 1;
+            }
+            None => {
+                // Kept as it is, moved into buffer 0.
+                view["byteOffset"] = json!(out.len());
+                out.extend_from_slice(bytes);
+            }
+        }
+    }
+    if compressed == 0 {
+        return bin.to_vec();
+    }
+    json["buffers"] = json!([
+        { "byteLength": out.len() },
+        { "byteLength": bin.len(), "extensions": { EXTENSION: { "fallback": true } } }
+    ]);
+    for list in ["extensionsUsed", "extensionsRequired"] {
+        let l = json.as_object_mut().expect("object").entry(list).or_insert(json!([]));
+        if let Some(a) = l.as_array_mut() {
+            a.push(json!(EXTENSION));
+        }
+    }
+    out
+}
+
+/// Recomputes `min` and `max` of every FLOAT accessor that has them from `bin`
+/// (sparse values over the zeros they start from).
+fn rebound(json: &mut Value, bin: &[u8]) {
+    let views = json["bufferViews"].clone();
+    let float_at = |view: &Value, offset: usize, i: usize, stride: usize| {
+        let at = index(&view["byteOffset"]).unwrap_or(0) + offset + i * stride;
+        f32::from_le_bytes([bin[at], bin[at + 1], bin[at + 2], bin[at + 3]])
+    };
+    for a in json["accessors"].as_array_mut().into_iter().flatten() {
+        let (Some(min), Some(size)) = (a.get("min").and_then(Value::as_array).map(Vec::len), element_size(a)) else {
+            continue;
+        };
+        if a["componentType"].as_u64() != Some(5126) || size != 4 * min {
+            continue;
+        }
+        let count = index(&a["count"]).unwrap_or(0);
+        let (mut lo, mut hi) = (vec![f32::INFINITY; min], vec![f32::NEG_INFINITY; min]);
+        let mut offer = |k: usize, x: f32| {
+            lo[k] = lo[k].min(x);
+            hi[k] = hi[k].max(x);
+        };
+        match a.get("sparse") {
+            Some(s) => {
+                let n = index(&s["count"]).unwrap_or(0);
+                let view = &views[index(&s["values"]["bufferView"]).unwrap_or(usize::MAX)];
+                let offset = index(&s["values"]["byteOffset"]).unwrap_or(0);
+                for i in 0..n {
+                    for k in 0..min {
+                        offer(k, float_at(view, offset + 4 * k, i, size));
+                    }
+                }
+                if n < count {
+                    (0..min).for_each(|k| offer(k, 0.0));
+                }
+            }
+            None => {
+                let Some(view) = index(&a["bufferView"]).map(|v| &views[v]) else { continue };
+                let stride = index(&view["byteStride"]).unwrap_or(size);
+                let offset = index(&a["byteOffset"]).unwrap_or(0);
+                for i in 0..count {
+                    for k in 0..min {
+                        offer(k, float_at(view, offset + 4 * k, i, stride));
+                    }
+                }
+            }
+        }
+        a["min"] = json!(lo);
+        a["max"] = json!(hi);
+    }
+}
