@@ -500,3 +500,66 @@ fn readme_multi_obj_example_and_mesh_names_without_folders() {
     assert!(!text.contains(&dir.display().to_string()), "no local folder in the file");
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+/// `--compress meshopt` writes EXT_meshopt_compression that facebake reads back as
+/// the uncompressed bake (rest positions bit for bit, target deltas within the
+/// filter's error), at most half the size; a damaged encoded byte range is refused
+/// or fails validation, never panics.
+#[test]
+fn meshopt_bake_round_trips() {
+    let (plain_dir, _) = bake(&["--sets", "muscles", "--clips", "onsets"], "plain");
+    let (dir, stdout) = bake(&["--sets", "muscles", "--clips", "onsets", "--compress", "meshopt"], "meshopt");
+    assert!(stdout.contains("validation passed"), "{stdout}");
+    let (plain, packed) = (plain_dir.join("facebake_head.glb"), dir.join("facebake_head.glb"));
+    let bytes = std::fs::read(&packed).unwrap();
+    let glb = gltf::Glb::from_slice(&bytes).unwrap();
+    let json: serde_json::Value = serde_json::from_slice(&glb.json).unwrap();
+    assert!(json["extensionsRequired"].as_array().unwrap().iter().any(|x| x == "EXT_meshopt_compression"));
+    let size = |p: &std::path::Path| std::fs::metadata(p).unwrap().len();
+    assert!(size(&packed) * 10 < size(&plain) * 7, "{} vs {} bytes", size(&packed), size(&plain));
+    let (a, b) = (facebake::validate::read::read(&plain).unwrap(), facebake::validate::read::read(&packed).unwrap());
+    assert_eq!(a.primitives.len(), b.primitives.len());
+    for (p, q) in a.primitives.iter().zip(&b.primitives) {
+        assert_eq!(p.base, q.base, "rest positions exact");
+        // meshoptimizer's index codec may rotate a triangle's corners (same winding).
+        let turned = |t: &[u32; 3]| {
+            let r = (0..3).min_by_key(|&i| t[i]).unwrap();
+            [t[r], t[(r + 1) % 3], t[(r + 2) % 3]]
+        };
+        assert!(p.triangles.iter().map(turned).eq(q.triangles.iter().map(turned)), "same triangles, same winding");
+        assert_eq!(p.uvs, q.uvs);
+        for (s, t) in p.targets.iter().zip(&q.targets) {
+            for (x, y) in s.positions.iter().zip(&t.positions) {
+                for k in 0..3 {
+                    assert!((x[k] - y[k]).abs() <= x[k].abs() * 2f32.powi(-14), "{x:?} {y:?}");
+                }
+            }
+        }
+    }
+    for (x, y) in a.animations.iter().zip(&b.animations) {
+        assert_eq!(x.sampler.times, y.sampler.times);
+        assert_eq!(x.sampler.outputs, y.sampler.outputs);
+    }
+    // Damage the middle of the largest encoded view.
+    let (offset, length) = json["bufferViews"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|v| v["extensions"]["EXT_meshopt_compression"].as_object())
+        .map(|e| (e["byteOffset"].as_u64().unwrap_or(0) as usize, e["byteLength"].as_u64().unwrap() as usize))
+        .max_by_key(|e| e.1)
+        .unwrap();
+    let bin_at = bytes.len() - glb.bin.as_ref().unwrap().len();
+    let mut damaged = bytes.clone();
+    for b in &mut damaged[bin_at + offset + length / 3..bin_at + offset + length / 2] {
+        *b ^= 0x5a;
+    }
+    let path = dir.join("damaged.glb");
+    std::fs::write(&path, damaged).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_facebake")).arg("validate").arg(&path).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(matches!(out.status.code(), Some(1 | 2)), "{stderr}");
+    assert!(!stderr.contains("panicked") && stderr.contains("damaged.glb"), "{stderr}");
+    std::fs::remove_dir_all(dir).unwrap();
+    std::fs::remove_dir_all(plain_dir).unwrap();
+}

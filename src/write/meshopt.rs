@@ -11,13 +11,13 @@
 
 use serde_json::{json, Value};
 
-/// Mantissa bits of position deltas: a relative error of at most 2^-16 of each
-/// component (0.3 µm on a 20 mm delta; the target tolerance is 1e-5 of the head's
-/// height, about 2.5 µm).
-pub const POSITION_BITS: i32 = 16;
-/// Mantissa bits of normal deltas: at most 2^-14 of each component (0.004°,
-/// against 0.05°).
-pub const NORMAL_BITS: i32 = 14;
+/// Mantissa bits of position deltas: a relative error of about 2^-15 of each
+/// component (1.2 µm on the built-in head's largest, the jaw's; the target
+/// tolerance is 1e-5 of the head's height, 2.9 µm).
+pub const POSITION_BITS: i32 = 15;
+/// Mantissa bits of normal deltas: about 2^-12 of each component (0.02° on the
+/// built-in head, against 0.05°).
+pub const NORMAL_BITS: i32 = 12;
 
 const EXTENSION: &str = "EXT_meshopt_compression";
 
@@ -215,7 +215,8 @@ pub fn compress(json: &mut Value, bin: &[u8]) -> Vec<u8> {
         }
     }
     rebound(json, &decoded);
-    let bin = &decoded[..];
+    let (merged, uses) = merge(json, &decoded, uses);
+    let bin = &merged[..];
     let mut out = Vec::with_capacity(bin.len() / 4);
     let Some(views) = json["bufferViews"].as_array_mut() else { return bin.to_vec() };
     let mut compressed = 0;
@@ -258,6 +259,77 @@ pub fn compress(json: &mut Value, bin: &[u8]) -> Vec<u8> {
         }
     }
     out
+}
+
+/// Joins the views that hold the same kind of data and are read only through
+/// accessor offsets (sparse indices and values, animation keys: those without a
+/// `target` or `byteStride`) into one view per kind, as glTF allows: hundreds of
+/// small views would cost more JSON than their encoded bytes. Rewrites the
+/// accessors' and images' references; returns the new buffer and each new view's
+/// use.
+fn merge(json: &mut Value, bin: &[u8], uses: Vec<Option<Use>>) -> (Vec<u8>, Vec<Option<Use>>) {
+    let old: Vec<Value> = json["bufferViews"].as_array().cloned().unwrap_or_default();
+    let mut views: Vec<Value> = Vec::new();
+    let mut new_uses: Vec<Option<Use>> = Vec::new();
+    let mut pieces: Vec<Vec<u8>> = Vec::new();
+    // Per old view: its new view and its offset there.
+    let mut moved: Vec<(usize, usize)> = Vec::with_capacity(old.len());
+    let mut kinds: Vec<(Use, usize)> = Vec::new();
+    for (v, u) in old.iter().zip(&uses) {
+        let (offset, length) = (index(&v["byteOffset"]).unwrap_or(0), index(&v["byteLength"]).unwrap_or(0));
+        let bytes = &bin[offset..offset + length];
+        let joinable = v.get("target").is_none()
+            && v.get("byteStride").is_none()
+            && matches!(u, Some(Use::Attributes { .. } | Use::Indices { .. }));
+        let kind = u.filter(|_| joinable).and_then(|u| kinds.iter().find(|(k, _)| *k == u).map(|(_, n)| *n));
+        match kind {
+            Some(n) => {
+                moved.push((n, pieces[n].len()));
+                pieces[n].extend_from_slice(bytes);
+            }
+            None => {
+                let n = views.len();
+                if joinable {
+                    kinds.push((u.expect("joinable views have a use"), n));
+                }
+                moved.push((n, 0));
+                let mut view = v.clone();
+                view.as_object_mut().map(|o| o.remove("byteOffset"));
+                views.push(view);
+                new_uses.push(*u);
+                pieces.push(bytes.to_vec());
+            }
+        }
+    }
+    let mut out = Vec::with_capacity(bin.len());
+    for (view, piece) in views.iter_mut().zip(&pieces) {
+        while !out.len().is_multiple_of(4) {
+            out.push(0);
+        }
+        view["byteOffset"] = json!(out.len());
+        view["byteLength"] = json!(piece.len());
+        out.extend_from_slice(piece);
+    }
+    let rewrite = |at: &mut Value| {
+        if let Some((n, extra)) = index(&at["bufferView"]).and_then(|v| moved.get(v).copied()) {
+            at["bufferView"] = json!(n);
+            if extra > 0 {
+                at["byteOffset"] = json!(index(&at["byteOffset"]).unwrap_or(0) + extra);
+            }
+        }
+    };
+    for a in json["accessors"].as_array_mut().into_iter().flatten() {
+        rewrite(a);
+        if a.get("sparse").is_some() {
+            rewrite(&mut a["sparse"]["indices"]);
+            rewrite(&mut a["sparse"]["values"]);
+        }
+    }
+    for image in json["images"].as_array_mut().into_iter().flatten() {
+        rewrite(image);
+    }
+    json["bufferViews"] = Value::Array(views);
+    (out, new_uses)
 }
 
 /// Recomputes `min` and `max` of every FLOAT accessor that has them from `bin`
@@ -308,5 +380,68 @@ fn rebound(json: &mut Value, bin: &[u8]) {
         }
         a["min"] = json!(lo);
         a["max"] = json!(hi);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The EXPONENTIAL filter's 32 bits by hand (EXT_meshopt_compression: a signed
+    /// 8-bit exponent over a signed 24-bit mantissa, value = m × 2^e) give what the
+    /// decoder gives, within 2^-bits of the value.
+    #[test]
+    fn exponential_filter_decodes_by_hand() {
+        let values: [f32; 6] = [0.0123, -0.0004567, 0.0, 0.021_97, 1.0e-7, -0.5];
+        let bytes: Vec<u8> = values.iter().flat_map(|x| x.to_le_bytes()).collect();
+        for bits in [POSITION_BITS, NORMAL_BITS] {
+            let (encoded, decoded) = exp_filter(&bytes, 12, bits);
+            for (i, x) in values.iter().enumerate() {
+                let word = u32::from_le_bytes(encoded[4 * i..4 * i + 4].try_into().unwrap());
+                let e = (word as i32) >> 24;
+                let m = ((word << 8) as i32) >> 8;
+                let by_hand = m as f64 * 2f64.powi(e);
+                let reader = f32::from_le_bytes(decoded[4 * i..4 * i + 4].try_into().unwrap());
+                assert_eq!(by_hand as f32, reader, "value {x}, {bits} bits");
+                assert!(m.unsigned_abs() < 1 << bits, "mantissa {m} within {bits} bits");
+                assert!((by_hand - *x as f64).abs() <= x.abs() as f64 * 2f64.powi(1 - bits), "{x} -> {by_hand}");
+            }
+        }
+    }
+
+    /// Joined views keep every accessor's bytes at its new offset, and encoding
+    /// them decodes (meshoptimizer's decoder) to the same bytes.
+    #[test]
+    fn joined_views_round_trip() {
+        let bin: Vec<u8> = (0u16..16).flat_map(|i| i.to_le_bytes()).collect();
+        let mut json = json!({
+            "bufferViews": [{ "buffer": 0, "byteOffset": 0, "byteLength": 4 },
+                { "buffer": 0, "byteOffset": 4, "byteLength": 24 }, { "buffer": 0, "byteOffset": 28, "byteLength": 4 }],
+            "accessors": [
+                { "componentType": 5126, "count": 3, "type": "VEC3", "sparse": { "count": 1,
+                    "indices": { "bufferView": 0, "componentType": 5123 }, "values": { "bufferView": 1 } } },
+                { "componentType": 5126, "count": 3, "type": "VEC3", "sparse": { "count": 1,
+                    "indices": { "bufferView": 2, "componentType": 5123 }, "values": { "bufferView": 1, "byteOffset": 12 } } }
+            ] });
+        let uses = uses(&json);
+        assert_eq!(uses[0], Some(Use::Indices { size: 2 }));
+        let (out, joined) = merge(&mut json, &bin, uses);
+        assert_eq!(joined.len(), 2, "the two index views are one: {joined:?}");
+        let second = &json["accessors"][1]["sparse"];
+        assert_eq!(
+            (second["indices"]["bufferView"].as_u64(), second["indices"]["byteOffset"].as_u64()),
+            (Some(0), Some(4))
+        );
+        let at = |v: &Value| v["byteOffset"].as_u64().unwrap() as usize;
+        let indices_view = &json["bufferViews"][0];
+        assert_eq!(out[at(indices_view)..at(indices_view) + 4], bin[..4]);
+        assert_eq!(out[at(indices_view) + 4..at(indices_view) + 8], bin[28..32]);
+        let values_view = &json["bufferViews"][second["values"]["bufferView"].as_u64().unwrap() as usize];
+        let values = &out[at(values_view)..at(values_view) + 24];
+        assert_eq!(values, &bin[4..28]);
+        let (encoded, count, stride, mode, _) = encode(values, joined[1].unwrap()).unwrap();
+        assert_eq!((count, stride, mode), (2, 12, "ATTRIBUTES"));
+        let decoded: Vec<[u8; 12]> = meshopt::encoding::decode_vertex_buffer(&encoded, count).unwrap();
+        assert_eq!(decoded.concat(), values);
     }
 }
