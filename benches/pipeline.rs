@@ -143,6 +143,7 @@ fn main() {
         interpolation: Interpolation::Linear,
         dense: false,
         origin: bake::Origin::Keep,
+        compress: None,
     };
     let write = || drop(bake::write(&path, options, &l.mesh, &baked, bake::provenance(&l, &baked, &settings)).unwrap());
     both("bake: glTF build + write .glb", 5, &write);

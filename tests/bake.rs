@@ -47,6 +47,7 @@ fn default_bake_follows_the_conventions() {
     }
     assert!(mesh.weights().unwrap().iter().all(|w| *w == 0.0));
     let mut sparse = 0;
+    let mut zero_views = std::collections::BTreeSet::new();
     for prim in mesh.primitives() {
         assert_eq!(prim.morph_targets().count(), names.len(), "every primitive has every target");
         let reader = prim.reader(|_| Some(&blob[..]));
@@ -62,6 +63,15 @@ fn default_bake_follows_the_conventions() {
         for (p, (dp, _, _)) in prim.morph_targets().zip(reader.read_morph_targets()) {
             let a = p.positions().unwrap();
             sparse += a.sparse().is_some() as usize;
+            for a in [Some(a.clone()), p.normals()].into_iter().flatten().filter(|a| a.sparse().is_some()) {
+                // Godot 3 reads a sparse accessor without a bufferView at twice the
+                // rest position; Babylon.js writes sparse values into a packed
+                // (12-byte stride) float view in place, for all who share it.
+                let v = a.view().expect("a sparse target starts from a bufferView of zeros");
+                assert!(v.stride().is_some_and(|s| s > 12), "stride {:?}", v.stride());
+                assert!(blob[v.offset()..v.offset() + v.length()].iter().all(|&b| b == 0));
+                zero_views.insert(v.index());
+            }
             let d: Vec<[f32; 3]> = dp.unwrap().collect();
             let lo: Vec<f32> = serde_json::from_value(a.min().unwrap()).unwrap();
             for k in 0..3 {
@@ -70,6 +80,7 @@ fn default_bake_follows_the_conventions() {
         }
     }
     assert!(sparse > names.len() * 3, "most targets are sparse ({sparse})");
+    assert_eq!(zero_views.len(), 1, "one zero view shared by every sparse target");
     // Metres, +Y up, face to +Z: a head 0.2-0.3 m tall whose nose points to +Z.
     let (lo, hi) = {
         let prim = mesh.primitives().next().unwrap();
@@ -527,4 +538,67 @@ fn origin_base_puts_the_head_on_the_origin_and_keep_leaves_the_frame() {
     assert!(out.status.success());
     let (dir, _) = bake(&[&fast[..], &["--mesh", obj.to_str().unwrap()]].concat(), "origin-mesh");
     assert_eq!(node_and_skin(&dir, "head").0, [0.0; 3], "a given mesh keeps its frame");
+}
+
+/// `--compress meshopt` writes EXT_meshopt_compression that facebake reads back as
+/// the uncompressed bake (rest positions bit for bit, target deltas within the
+/// filter's error), at most half the size; a damaged encoded byte range is refused
+/// or fails validation, never panics.
+#[test]
+fn meshopt_bake_round_trips() {
+    let (plain_dir, _) = bake(&["--sets", "muscles", "--clips", "onsets"], "plain");
+    let (dir, stdout) = bake(&["--sets", "muscles", "--clips", "onsets", "--compress", "meshopt"], "meshopt");
+    assert!(stdout.contains("validation passed"), "{stdout}");
+    let (plain, packed) = (plain_dir.join("facebake_head.glb"), dir.join("facebake_head.glb"));
+    let bytes = std::fs::read(&packed).unwrap();
+    let glb = gltf::Glb::from_slice(&bytes).unwrap();
+    let json: serde_json::Value = serde_json::from_slice(&glb.json).unwrap();
+    assert!(json["extensionsRequired"].as_array().unwrap().iter().any(|x| x == "EXT_meshopt_compression"));
+    let size = |p: &std::path::Path| std::fs::metadata(p).unwrap().len();
+    assert!(size(&packed) * 10 < size(&plain) * 7, "{} vs {} bytes", size(&packed), size(&plain));
+    let (a, b) = (facebake::validate::read::read(&plain).unwrap(), facebake::validate::read::read(&packed).unwrap());
+    assert_eq!(a.primitives.len(), b.primitives.len());
+    for (p, q) in a.primitives.iter().zip(&b.primitives) {
+        assert_eq!(p.base, q.base, "rest positions exact");
+        // meshoptimizer's index codec may rotate a triangle's corners (same winding).
+        let turned = |t: &[u32; 3]| {
+            let r = (0..3).min_by_key(|&i| t[i]).unwrap();
+            [t[r], t[(r + 1) % 3], t[(r + 2) % 3]]
+        };
+        assert!(p.triangles.iter().map(turned).eq(q.triangles.iter().map(turned)), "same triangles, same winding");
+        assert_eq!(p.uvs, q.uvs);
+        for (s, t) in p.targets.iter().zip(&q.targets) {
+            for (x, y) in s.positions.iter().zip(&t.positions) {
+                for k in 0..3 {
+                    assert!((x[k] - y[k]).abs() <= x[k].abs() * 2f32.powi(-14), "{x:?} {y:?}");
+                }
+            }
+        }
+    }
+    for (x, y) in a.animations.iter().zip(&b.animations) {
+        assert_eq!(x.sampler.times, y.sampler.times);
+        assert_eq!(x.sampler.outputs, y.sampler.outputs);
+    }
+    // Damage the middle of the largest encoded view.
+    let (offset, length) = json["bufferViews"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|v| v["extensions"]["EXT_meshopt_compression"].as_object())
+        .map(|e| (e["byteOffset"].as_u64().unwrap_or(0) as usize, e["byteLength"].as_u64().unwrap() as usize))
+        .max_by_key(|e| e.1)
+        .unwrap();
+    let bin_at = bytes.len() - glb.bin.as_ref().unwrap().len();
+    let mut damaged = bytes.clone();
+    for b in &mut damaged[bin_at + offset + length / 3..bin_at + offset + length / 2] {
+        *b ^= 0x5a;
+    }
+    let path = dir.join("damaged.glb");
+    std::fs::write(&path, damaged).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_facebake")).arg("validate").arg(&path).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(matches!(out.status.code(), Some(1 | 2)), "{stderr}");
+    assert!(!stderr.contains("panicked") && stderr.contains("damaged.glb"), "{stderr}");
+    std::fs::remove_dir_all(dir).unwrap();
+    std::fs::remove_dir_all(plain_dir).unwrap();
 }

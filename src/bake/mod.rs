@@ -300,6 +300,14 @@ pub enum Format {
     Gltf,
 }
 
+/// Compression of the glTF's buffers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Compression {
+    /// EXT_meshopt_compression (meshoptimizer's codecs; target deltas through its
+    /// exponential filter, within validation's tolerances).
+    Meshopt,
+}
+
 /// How to write a baked asset.
 #[derive(Debug, Clone, Copy)]
 pub struct WriteOptions {
@@ -311,6 +319,8 @@ pub struct WriteOptions {
     pub dense: bool,
     /// Where the file's origin is.
     pub origin: Origin,
+    /// Compress the buffers.
+    pub compress: Option<Compression>,
 }
 
 /// Where a baked file puts the world origin (`bake --origin`).
@@ -368,12 +378,15 @@ pub fn write(
     baked: &Baked,
     provenance: Value,
 ) -> Result<Vec<PathBuf>> {
-    let WriteOptions { format, interpolation, dense, origin } = options;
+    let WriteOptions { format, interpolation, dense, origin, compress } = options;
     let clips = baked.clips.iter().map(|(clip, keys)| SampledClip { clip, keys, interpolation }).collect();
     let asset = Asset { mesh, targets: &baked.targets, clips, provenance, dense };
-    let (mut json, bin) = gltf::build(&asset);
+    let (mut json, mut bin) = gltf::build(&asset);
     if let Some(t) = origin.translation(mesh) {
         json["nodes"][0]["translation"] = json!(t);
+    }
+    if compress == Some(Compression::Meshopt) {
+        bin = crate::write::meshopt::compress(&mut json, &bin);
     }
     match format {
         Format::Glb => {

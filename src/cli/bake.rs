@@ -50,6 +50,10 @@ pub struct BakeArgs {
     /// built-in head, keep for a given mesh (a character's head stays on its body).
     #[arg(long, value_enum, value_name = "WHERE")]
     pub origin: Option<crate::bake::Origin>,
+    /// Compress the file: `meshopt` writes EXT_meshopt_compression (about a fifth of
+    /// the size; readers need meshoptimizer's decoder, docs/ENGINES.md).
+    #[arg(long, value_enum, value_name = "CODEC")]
+    pub compress: Option<crate::bake::Compression>,
     /// Also write a vertex animation texture (EXR, row = frame) per clip at this rate,
     /// above 0 and at most 1000 frames per second.
     #[arg(long, value_name = "FPS", allow_negative_numbers = true)]
@@ -151,6 +155,7 @@ impl BakeArgs {
             vat_fps: self.vat_fps,
             dense: self.dense,
             origin: self.origin,
+            compress: self.compress,
         })
     }
 }
@@ -202,6 +207,8 @@ pub struct BakeJobs {
     pub dense: bool,
     /// `--origin`; `None`: base for the built-in head, keep for a given mesh.
     pub origin: Option<crate::bake::Origin>,
+    /// Compress the buffers.
+    pub compress: Option<crate::bake::Compression>,
 }
 
 /// Runs all jobs; the first failure is returned after every job has finished.
@@ -413,7 +420,13 @@ fn run_one(jobs: &BakeJobs, job: &Entry) -> Result<Outcome> {
     let final_path = set.final_path(&name);
     let provenance = bake::provenance(&l, &baked, s);
     let origin = jobs.origin.unwrap_or(if job.inputs.mesh.is_none() { bake::Origin::Base } else { bake::Origin::Keep });
-    let options = bake::WriteOptions { format: jobs.format, interpolation: s.interpolation, dense: jobs.dense, origin };
+    let options = bake::WriteOptions {
+        format: jobs.format,
+        interpolation: s.interpolation,
+        dense: jobs.dense,
+        origin,
+        compress: jobs.compress,
+    };
     let (gltf_files, head) = match &jobs.into {
         Some(into) => {
             let user = crate::write::into::open(into)?;

@@ -29,6 +29,8 @@ const ELEMENT_ARRAY_BUFFER: u32 = 34963;
 const FLOAT: u32 = 5126;
 const UNSIGNED_SHORT: u32 = 5123;
 const UNSIGNED_INT: u32 = 5125;
+/// Byte stride of the zero base view of sparse targets (see [`Builder::zeros`]).
+const ZERO_STRIDE: usize = 16;
 
 /// A clip with its sampled keys.
 pub struct SampledClip<'a> {
@@ -58,12 +60,21 @@ pub struct Asset<'a> {
 #[derive(Default)]
 pub(crate) struct Builder {
     pub(crate) dense: bool,
+    /// Elements of the largest primitive: the length of the zero base view.
+    largest: usize,
+    /// The zero-filled base views shared by the sparse targets, with their lengths.
+    zeros: Vec<(usize, usize)>,
     pub(crate) bin: Vec<u8>,
     pub(crate) views: Vec<Value>,
     pub(crate) accessors: Vec<Value>,
 }
 
 impl Builder {
+    /// An empty builder; `largest` is the most vertices of any primitive it writes.
+    pub(crate) fn new(dense: bool, largest: usize) -> Builder {
+        Builder { dense, largest, ..Builder::default() }
+    }
+
     /// A buffer view of the bytes `write` appends to the buffer (straight into it,
     /// no copy), 4-byte aligned.
     fn view(&mut self, target: Option<u32>, write: impl FnOnce(&mut Vec<u8>)) -> usize {
@@ -103,6 +114,26 @@ impl Builder {
         (view, component)
     }
 
+    /// The view of zeros that sparse targets start from, made on first use for the
+    /// largest primitive and shared by all (another is made only for a primitive
+    /// longer than `largest`). glTF allows a sparse accessor without a bufferView
+    /// (zeros implied), but Godot 3 then reads the unlisted vertices at twice their
+    /// rest position. Its stride is 16 bytes, not the 12 of a VEC3: Babylon.js
+    /// writes sparse values into a tightly packed float view in place, so every
+    /// target sharing it would get the others' values; with a wider stride it
+    /// copies (docs/ENGINES.md).
+    fn zeros(&mut self, count: usize) -> usize {
+        if let Some(&(view, _)) = self.zeros.iter().find(|z| z.1 >= count) {
+            return view;
+        }
+        let elements = self.largest.max(count);
+        let bytes = elements * ZERO_STRIDE;
+        let view = self.view(Some(ARRAY_BUFFER), |bin| bin.resize(bin.len() + bytes, 0));
+        self.views[view]["byteStride"] = json!(ZERO_STRIDE);
+        self.zeros.push((view, elements));
+        view
+    }
+
     /// A target attribute encoded by [`Delta::new`]: its bytes appended, its
     /// accessor made.
     pub(crate) fn delta(&mut self, d: Delta) -> usize {
@@ -112,9 +143,10 @@ impl Builder {
                 json!({ "bufferView": view, "componentType": FLOAT, "count": d.count, "type": "VEC3" })
             }
             Some((entries, component)) => {
+                let base = self.zeros(d.count);
                 let iv = self.view(None, |bin| bin.extend_from_slice(&d.indices));
                 let vv = self.view(None, |bin| bin.extend_from_slice(&d.values));
-                json!({ "componentType": FLOAT, "count": d.count, "type": "VEC3", "sparse": {
+                json!({ "bufferView": base, "componentType": FLOAT, "count": d.count, "type": "VEC3", "sparse": {
                     "count": entries,
                     "indices": { "bufferView": iv, "componentType": component },
                     "values": { "bufferView": vv } } })
@@ -378,19 +410,20 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
     let unit = mesh.unit_m;
     let rest_normals = mesh.vertex_normals(&mesh.positions);
     let target_normals = target_normals(mesh, asset.targets, &rest_normals);
-    let mut b = Builder { dense: asset.dense, ..Builder::default() };
-    let mut primitives = Vec::new();
     let painted_groups = crate::write::palette::painted_groups(mesh);
     let drawn = || mesh.groups.iter().zip(&painted_groups).filter(|(g, _)| !g.faces.is_empty());
+    let splits: Vec<Split> = drawn().map(|(group, own)| split(mesh, group, own.is_some())).collect();
+    let largest = splits.iter().map(|s| s.vertex.len()).max().unwrap_or(0);
+    let mut b = Builder::new(asset.dense, largest);
+    let mut primitives = Vec::new();
     // The parts with a texture, in material order: each one's index is its texture's.
     let painted: Vec<(Part, (Albedo, u32, u32))> = Part::ALL
         .into_iter()
         .filter(|p| drawn().any(|(g, uv)| uv.is_some() && Part::of_group(&g.name) == *p))
         .filter_map(|p| Some((p, p.texture()?)))
         .collect();
-    for (group, own) in drawn() {
+    for ((group, own), s) in drawn().zip(splits) {
         let part = Part::of_group(&group.name);
-        let s = split(mesh, group, own.is_some());
         let pos: Vec<f32> =
             s.vertex.iter().flat_map(|&v| (mesh.positions[v as usize] * unit).as_vec3().to_array()).collect();
         let nrm: Vec<f32> = s.vertex.iter().flat_map(|&v| rest_normals[v as usize].as_vec3().to_array()).collect();

@@ -288,7 +288,8 @@ pub fn build(
 ) -> Result<(Value, Vec<u8>)> {
     let origin = user.path.display().to_string();
     let mut json = user.json.clone();
-    let mut b = Builder { dense: options.dense, ..Builder::default() };
+    let largest = head.meshes.iter().flat_map(|hm| hm.vertex.iter().map(Vec::len)).max().unwrap_or(0);
+    let mut b = Builder::new(options.dense, largest);
     let rest_normals = l.mesh.vertex_normals(&l.mesh.positions);
     let normals = gltf::target_normals(&l.mesh, &baked.targets, &rest_normals);
     let accessor_count = array_len(&json, "accessors", &origin)?;

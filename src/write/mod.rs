@@ -6,6 +6,7 @@ pub mod exr;
 pub mod facs;
 pub mod gltf;
 pub mod into;
+pub mod meshopt;
 pub mod obj;
 pub mod palette;
 pub mod vdm;
