@@ -123,7 +123,7 @@ fn line(s: &ShapeReport) -> String {
         .mouth
         .map_or(("-".into(), "-".into()), |m| (format!("{:.1}", m.lip_overlap_mm), m.teeth_in_front.to_string()));
     format!(
-        "{:<44} {:<7} {:>4} {:>5} {:>6.1} {:>6.1} {:>6.1} {:>6} {:>5}/{:<5} {:>4} {:>5} {:>5} {:>5}",
+        "{:<44} {:<7} {:>4} {:>5} {:>6.1} {:>6.1} {:>6.1} {:>6} {:>5}/{:<5} {:>4} {:>5} {:>5} {:>5} {:>17}",
         truncate(&s.name, 44),
         s.region.as_deref().unwrap_or("-"),
         f.surface.inverted_visible,
@@ -137,8 +137,19 @@ fn line(s: &ShapeReport) -> String {
         inside,
         opt(corner),
         cross,
-        teeth
+        teeth,
+        f.mouth.map_or("-".into(), |m| interior(&m.interior))
     )
+}
+
+/// The mouth's opening in the front view: mm², and the shares of upper teeth, lower
+/// teeth, tongue and cavity in percent.
+fn interior(i: &inspect::mouth::Interior) -> String {
+    if i.opening_mm2 < 0.5 {
+        return "0".into();
+    }
+    let pct = |x: f64| (100.0 * x).round();
+    format!("{:.0} {}/{}/{}/{}", i.opening_mm2, pct(i.upper_teeth), pct(i.lower_teeth), pct(i.tongue), pct(i.cavity))
 }
 
 fn truncate(s: &str, n: usize) -> String {
@@ -177,7 +188,7 @@ pub fn print(r: &Report, all: bool) {
         if a.sculpt { "yes" } else { "n/a (not the built-in head's vertices)" }
     );
     let header = format!(
-        "{:<44} {:<7} {:>4} {:>5} {:>6} {:>6} {:>6} {:>6} {:>11} {:>4} {:>5} {:>5} {:>5}",
+        "{:<44} {:<7} {:>4} {:>5} {:>6} {:>6} {:>6} {:>6} {:>11} {:>4} {:>5} {:>5} {:>5} {:>17}",
         "shape",
         "region",
         "inv",
@@ -190,9 +201,10 @@ pub fn print(r: &Report, all: bool) {
         "eyeb",
         "cornr",
         "lipX",
-        "teeth"
+        "teeth",
+        "mouth u/l/t/c"
     );
-    let units = "  (inv/inner: inverted visible/inner-surface triangles; crease, p99.9: degrees; disp: largest displacement mm at hm08 vertex; lid gap: largest mm; eyeb: lid vertices inside the eyeball; cornr: eye-corner motion mm; lipX: lips overlap mm; teeth: teeth/tongue vertices in front of the lips)";
+    let units = "  (inv/inner: inverted visible/inner-surface triangles; crease, p99.9: degrees; disp: largest displacement mm at hm08 vertex; lid gap: largest mm; eyeb: lid vertices inside the eyeball; cornr: eye-corner motion mm; lipX: lips overlap mm; teeth: teeth/tongue vertices in front of the lips; mouth: the opening seen from the front, mm², and its shares in % of upper teeth / lower teeth / tongue / cavity)";
     let failing: Vec<&str> =
         r.gates.iter().flat_map(|g| g.failures.iter()).filter_map(|f| f.split(':').next()).collect();
     let mut shapes: Vec<&ShapeReport> = r.shapes.iter().collect();
@@ -211,6 +223,40 @@ pub fn print(r: &Report, all: bool) {
         crate::say!("  … {hidden} more shapes (--all prints them)");
     }
     crate::say!("{units}");
+    let mouths: Vec<&ShapeReport> = r
+        .shapes
+        .iter()
+        .filter(|s| s.name.starts_with("EXPR_") || inspect::OPEN_SMILES.contains(&s.name.as_str()))
+        .filter(|s| s.figures.mouth.is_some())
+        .collect();
+    if !mouths.is_empty() {
+        crate::say!("\nThe mouth's interior from the front (expressions and open smiles):");
+        crate::say!(
+            "{:<44} {:>8} {:>6} {:>6} {:>6} {:>6} {:>10}",
+            "shape",
+            "open mm²",
+            "upper",
+            "lower",
+            "tongue",
+            "cavity",
+            "tongue top"
+        );
+        for s in mouths {
+            let i = s.figures.mouth.map(|m| m.interior).unwrap_or_default();
+            let pct = |x: f64| format!("{:.0} %", 100.0 * x);
+            crate::say!(
+                "{:<44} {:>8.0} {:>6} {:>6} {:>6} {:>6} {:>10}",
+                s.name,
+                i.opening_mm2,
+                pct(i.upper_teeth),
+                pct(i.lower_teeth),
+                pct(i.tongue),
+                pct(i.cavity),
+                opt(i.tongue_above_teeth_mm)
+            );
+        }
+        crate::say!("  (tongue top: the tongue's top above the lower teeth's top in the columns showing both, mm; negative = below)");
+    }
     for (face, title) in
         [(false, "MakeHuman's sculpted units"), (true, "MakeHuman's Face Units pack (the ARKit shapes)")]
     {

@@ -7,6 +7,7 @@ pub mod gltf_mesh;
 pub mod hm08;
 pub mod limits;
 pub mod mesh;
+pub mod mouth_interior;
 pub mod rig;
 pub mod subdivide;
 pub mod timeline;
@@ -138,6 +139,8 @@ impl Inputs {
                 }
             }
         };
+        let mut mesh = mesh;
+        mouth_interior::place(&file, &origin, &mut mesh, &facs)?;
         let mesh = if self.subdivide > 0 { subdivide::subdivide(&mesh, self.subdivide)? } else { mesh };
         let model = rig::resolve(&file, &origin, &mesh, &facs)?;
         Ok(Loaded { mesh, facs, rig_text, facs_text, model, recognition })

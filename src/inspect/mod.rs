@@ -56,11 +56,14 @@ pub enum Gate {
     #[value(name = "faceunits")]
     #[serde(rename = "faceunits")]
     FaceUnits,
+    /// The open smiles show upper teeth over ≥ 25 % of the mouth's opening and
+    /// tongue over ≤ 20 %; no shape but the tongue's shows tongue over more than half.
+    Mouth,
 }
 
 impl Gate {
     /// Every gate.
-    pub const ALL: [Gate; 8] = [
+    pub const ALL: [Gate; 9] = [
         Gate::Visible,
         Gate::Inner,
         Gate::Crease,
@@ -69,6 +72,7 @@ impl Gate {
         Gate::Corners,
         Gate::Neck,
         Gate::FaceUnits,
+        Gate::Mouth,
     ];
 
     /// Lower-case name.
@@ -82,6 +86,7 @@ impl Gate {
             Gate::Corners => "corners",
             Gate::Neck => "neck",
             Gate::FaceUnits => "faceunits",
+            Gate::Mouth => "mouth",
         }
     }
 }
@@ -102,7 +107,19 @@ pub mod limits {
     /// hm08's own edge loops round the neck, smooth but curved, step 0.9–1.3 mm in
     /// height; the old cut across them stepped 10 mm.
     pub const NECK_STEP_MM: f64 = 1.5;
+    /// Smallest share of an open smile's opening showing the upper teeth.
+    pub const SMILE_UPPER_TEETH: f64 = 0.25;
+    /// Largest share of an open smile's opening showing the tongue.
+    pub const SMILE_TONGUE: f64 = 0.20;
+    /// Largest share of any other shape's opening showing the tongue.
+    pub const TONGUE: f64 = 0.5;
+    /// Openings smaller than this (mm²) are too small for shares.
+    pub const OPENING_MM2: f64 = 20.0;
 }
+
+/// The open smiles the `mouth` gate reads: Table 3's happiness, AU12 with AU25, and
+/// ARKit's smile on a third of its jaw opening (planned by [`inspect`] under these names).
+pub const OPEN_SMILES: [&str; 3] = ["EXPR_happiness", "AU12+AU25", "mouthSmile+jawOpen_0.3"];
 
 /// What to inspect.
 #[derive(Debug, Clone)]
@@ -208,6 +225,9 @@ impl Figures {
             m.lip_overlap_mm = m.lip_overlap_mm.max(o.lip_overlap_mm);
             m.lip_crossings = m.lip_crossings.max(o.lip_crossings);
             m.teeth_in_front = m.teeth_in_front.max(o.teeth_in_front);
+            if o.interior.tongue > m.interior.tongue {
+                m.interior = o.interior;
+            }
         }
     }
 }
@@ -601,6 +621,9 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
     for p in &pairs {
         push(&p.shape, "pair", &p.pose);
     }
+    for (name, pose) in open_smiles(model, facs, baked.jaw)? {
+        push(name, "mouth", &pose);
+    }
     for e in &facs.emotions {
         push(&format!("EMO_{}", e.id), "emotion", &PoseBuilder::new(model, facs).emotion(&e.id, 1.0)?.build());
     }
@@ -784,6 +807,35 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
         pairs.iter().filter(|p| p.is_au && p.unit.contains("closure")).map(|p| p.shape.clone()).collect();
     report.gates = o.gates.iter().map(|&g| evaluate_gate(g, &report, &blink)).collect();
     Ok(report)
+}
+
+/// The poses of [`OPEN_SMILES`] past Table 3's happiness (a target of its own):
+/// AU12 + AU25, and `mouthSmileLeft` + `mouthSmileRight` + 0.3 `jawOpen` when the
+/// ARKit set has them.
+fn open_smiles(
+    model: &crate::model::FaceModel,
+    facs: &crate::input::facs::Facs,
+    jaw: targets::JawSteps,
+) -> Result<Vec<(&'static str, Pose)>> {
+    use crate::model::pose::Sides;
+    let mut out = Vec::new();
+    if facs.action_unit(12).is_ok() && facs.action_unit(25).is_ok() {
+        let pose =
+            PoseBuilder::new(model, facs).action_unit(12, Sides::Both, 1.0)?.action_unit(25, Sides::Both, 1.0)?;
+        out.push((OPEN_SMILES[1], pose.build()));
+    }
+    let arkit = targets::plan(model, facs, &[targets::TargetSet::Arkit], jaw)?;
+    let pose = |name: &str| arkit.iter().find(|(n, _, _)| n == name).map(|(_, _, p)| p.clone());
+    if let (Some(l), Some(r), Some(open)) = (pose("mouthSmileLeft"), pose("mouthSmileRight"), pose("jawOpen")) {
+        out.push((OPEN_SMILES[2], l.plus(&r).plus(&open.scaled(0.3))));
+    }
+    Ok(out)
+}
+
+/// Whether shape `name` is meant to show the tongue (AU19, ARKit's `tongueOut`, the
+/// tongue-out shape).
+fn shows_tongue(name: &str) -> bool {
+    name.starts_with("AU19") || name.to_ascii_lowercase().contains("tongue")
 }
 
 fn gate_report(gate: Gate, checked: usize, mut failures: Vec<(f64, String)>, note: String) -> GateReport {
@@ -1004,6 +1056,62 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
             }
             "rest mesh: the boundary loop turns ≤ 30° at every vertex, steps out of its plane ≤ 1.5 mm".to_string()
         }
+        Gate::Mouth => {
+            for s in r.shapes.iter().filter(|s| s.kind != "clip") {
+                let Some(m) = &s.figures.mouth else { continue };
+                let f = &m.interior;
+                if f.opening_mm2 < limits::OPENING_MM2 {
+                    if OPEN_SMILES.contains(&s.name.as_str()) {
+                        checked += 1;
+                        failures.push((
+                            1.0,
+                            format!("{}: the mouth opens {:.0} mm² (an open smile)", s.name, f.opening_mm2),
+                        ));
+                    }
+                    continue;
+                }
+                let pct = |x: f64| 100.0 * x;
+                if OPEN_SMILES.contains(&s.name.as_str()) {
+                    checked += 1;
+                    if f.upper_teeth < limits::SMILE_UPPER_TEETH || f.tongue > limits::SMILE_TONGUE {
+                        failures.push((
+                            1.0 - f.upper_teeth + f.tongue,
+                            format!(
+                                "{}: upper teeth {:.0} % (at least {:.0} %), tongue {:.0} % (at most {:.0} %) of {:.0} mm²",
+                                s.name,
+                                pct(f.upper_teeth),
+                                pct(limits::SMILE_UPPER_TEETH),
+                                pct(f.tongue),
+                                pct(limits::SMILE_TONGUE),
+                                f.opening_mm2
+                            ),
+                        ));
+                    }
+                } else if !shows_tongue(&s.name) {
+                    checked += 1;
+                    if f.tongue > limits::TONGUE {
+                        failures.push((
+                            f.tongue,
+                            format!(
+                                "{}: tongue {:.0} % of {:.0} mm² (at most {:.0} %)",
+                                s.name,
+                                pct(f.tongue),
+                                f.opening_mm2,
+                                pct(limits::TONGUE)
+                            ),
+                        ));
+                    }
+                }
+            }
+            format!(
+                "front view: {} show upper teeth over ≥ {:.0} % of the mouth's opening and tongue over ≤ {:.0} %; every other shape but the tongue's (AU19, tongueOut) opening ≥ {} mm² shows tongue over ≤ {:.0} %",
+                OPEN_SMILES.join(", "),
+                100.0 * limits::SMILE_UPPER_TEETH,
+                100.0 * limits::SMILE_TONGUE,
+                limits::OPENING_MM2,
+                100.0 * limits::TONGUE
+            )
+        }
     };
     let why = match gate {
         Gate::Inner | Gate::Crease | Gate::Sculpt | Gate::FaceUnits if !r.anatomy.sculpt => {
@@ -1012,6 +1120,7 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
         Gate::FaceUnits => "no ARKit target (`--sets arkit`)",
         Gate::Corners if r.anatomy.eyes.is_empty() => "the mesh has no eye_L/eye_R part",
         Gate::Neck => "the skin has no open boundary",
+        Gate::Mouth => "the mesh has no teeth or tongue part",
         _ => "nothing to check",
     };
     let note = if checked == 0 && gate != Gate::Blink { format!("n/a: {why} ({note})") } else { note };

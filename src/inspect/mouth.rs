@@ -1,6 +1,7 @@
 //! Mouth figures: the lip margin (the visible/inner margin nearest to the teeth and
-//! tongue), lips crossing each other along it, and teeth or tongue vertices that
-//! come out in front of the lip surface.
+//! tongue), lips crossing each other along it, teeth or tongue vertices that come
+//! out in front of the lip surface, and what the front camera sees through the
+//! lips' opening ([`Interior`]: upper teeth, lower teeth, tongue, cavity).
 
 use glam::DVec3;
 use serde::Serialize;
@@ -8,11 +9,67 @@ use serde::Serialize;
 use super::margin::{self, Margin};
 use super::surface::Surface;
 use crate::input::mesh::Mesh;
+use crate::render::ortho::OrthoView;
 
 /// Lips overlapping by more than this (metres) cross.
 const CROSSING_M: f64 = 1e-4;
 /// A tooth this far (metres) in front of the lip surface has come through it.
 const IN_FRONT_M: f64 = 5e-5;
+
+/// Pixels per side of the front view of the mouth (0.2 mm on the built-in head).
+const VIEW_PIXELS: usize = 320;
+/// The view's half-side, in mouth widths (corner to corner), about a centre
+/// [`VIEW_DROP`] widths below the lips' centre: room for the jaw's widest opening.
+const VIEW_HALF: f64 = 0.65;
+const VIEW_DROP: f64 = 0.15;
+/// The opening is read between the corners and [`OPENING_ABOVE`] widths above the
+/// upper lip's highest margin point (the upper lip's rise, not the nostrils).
+const OPENING_ABOVE: f64 = 0.25;
+
+/// What a front-view pixel shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Seen {
+    /// Skin seen from outside at rest: the lips and the face round them.
+    Skin,
+    /// Skin not seen from outside at rest (the mouth's lining), or nothing.
+    Cavity,
+    UpperTeeth,
+    LowerTeeth,
+    Tongue,
+}
+
+/// The front camera's view of the mouth's opening in one shape: the pixels where
+/// the first surface hit is not the outer skin, and their shares by what they show.
+#[derive(Debug, Clone, Copy, Default, Serialize, PartialEq)]
+pub struct Interior {
+    /// Area of the opening, mm² (front view, orthographic).
+    pub opening_mm2: f64,
+    /// Share of the opening showing the upper teeth, 0–1.
+    pub upper_teeth: f64,
+    /// Share showing the lower teeth.
+    pub lower_teeth: f64,
+    /// Share showing the tongue.
+    pub tongue: f64,
+    /// Share showing the mouth's lining or nothing (the dark of the mouth).
+    pub cavity: f64,
+    /// Over the pixel columns that show both the tongue and the lower teeth, the
+    /// largest height of the tongue's top above the lower teeth's top, mm (negative:
+    /// the tongue stays below the teeth's edge; none: no such column).
+    pub tongue_above_teeth_mm: Option<f64>,
+}
+
+/// The front view of the mouth: its triangles with what each shows, and the pixel
+/// rectangle where the opening is read.
+#[derive(Debug, Clone)]
+struct FrontView {
+    triangles: Vec<[u32; 3]>,
+    seen: Vec<Seen>,
+    centre: DVec3,
+    radius: f64,
+    /// Pixel columns and rows (rows up) of the opening's window.
+    columns: std::ops::Range<usize>,
+    rows: std::ops::Range<usize>,
+}
 
 /// The mouth, found on the rest mesh.
 #[derive(Debug, Clone)]
@@ -24,6 +81,8 @@ pub struct Mouth {
     lips: Vec<[u32; 3]>,
     /// Teeth and tongue vertices, and whether each is in front of the lips at rest.
     inside: Vec<(u32, bool)>,
+    /// The front camera's view of the opening.
+    front: FrontView,
 }
 
 /// Figures of the mouth in one shape.
@@ -35,6 +94,8 @@ pub struct MouthFigures {
     pub lip_crossings: usize,
     /// Teeth or tongue vertices in front of the lip surface (not so at rest).
     pub teeth_in_front: usize,
+    /// What the front camera sees through the opening.
+    pub interior: Interior,
 }
 
 /// The mouth of `mesh`: needs a `teeth_upper`, `teeth_lower` or `tongue` group.
@@ -75,10 +136,41 @@ pub fn find(mesh: &Mesh, surface: &Surface, margins: &[Vec<(u32, u32)>]) -> Opti
         })
         .map(|(t, _)| *t)
         .collect();
-    let mut mouth = Mouth { margin, lips, inside: inner_parts.iter().map(|&v| (v, false)).collect() };
+    let front = FrontView::of(mesh, surface, &margin, centre, width);
+    let mut mouth = Mouth { margin, lips, inside: inner_parts.iter().map(|&v| (v, false)).collect(), front };
     let at_rest = mouth.in_front(rest, IN_FRONT_M / mesh.unit_m);
     mouth.inside.iter_mut().zip(at_rest).for_each(|(entry, r)| entry.1 = r);
     Some(mouth)
+}
+
+/// The skin vertices of the mouth's lining in `mesh`: those whose every skin
+/// triangle is hidden at rest (not seen from outside) within two mouth widths of
+/// the lips' margin, and below the top of the upper lip's reach; empty without a
+/// mouth. The previews colour them as the mouth's dark inside.
+pub fn lining(mesh: &Mesh) -> Vec<u32> {
+    let surface = Surface::of_skin(mesh);
+    let margins = margin::components(&surface.margin_edges());
+    let Some(mouth) = find(mesh, &surface, &margins) else { return Vec::new() };
+    let rest = &mesh.positions;
+    let m = &mouth.margin;
+    let width = rest[m.corners[0] as usize].distance(rest[m.corners[1] as usize]);
+    let centre = m.upper.iter().chain(&m.lower).map(|&v| rest[v as usize]).sum::<DVec3>()
+        / (m.upper.len() + m.lower.len()).max(1) as f64;
+    let top = m.upper.iter().map(|&v| rest[v as usize].y).fold(f64::MIN, f64::max) + OPENING_ABOVE * width;
+    // 0: no skin triangle, 1: only hidden ones, 2: a visible one.
+    let mut state = vec![0u8; rest.len()];
+    for (t, hidden) in surface.triangles.iter().zip(&surface.hidden) {
+        for &v in t {
+            let s = &mut state[v as usize];
+            *s = if !*hidden { 2 } else { (*s).max(1) };
+        }
+    }
+    (0..rest.len() as u32)
+        .filter(|&v| {
+            let p = rest[v as usize];
+            state[v as usize] == 1 && p.distance(centre) < 2.0 * width && p.y < top
+        })
+        .collect()
 }
 
 impl Mouth {
@@ -131,6 +223,7 @@ impl Mouth {
                 }
             }
         }
+        f.interior = self.front.interior(positions, unit_m);
         f.teeth_in_front = self
             .in_front(positions, IN_FRONT_M / unit_m)
             .iter()
@@ -138,5 +231,170 @@ impl Mouth {
             .filter(|(now, (_, at_rest))| **now && !at_rest)
             .count();
         f
+    }
+}
+
+impl FrontView {
+    /// The view of the mouth whose lip margin is `margin` (centre `centre`, corners
+    /// `width` apart) on the rest mesh: the skin (outer, or lining) within a
+    /// view's reach of the centre, and every tooth and tongue triangle.
+    fn of(mesh: &Mesh, surface: &Surface, margin: &Margin, centre: DVec3, width: f64) -> FrontView {
+        let rest = &mesh.positions;
+        let centre = centre - DVec3::Y * VIEW_DROP * width;
+        let radius = VIEW_HALF * width;
+        let near = |v: u32| {
+            let p = rest[v as usize];
+            (p.x - centre.x).abs() < 2.0 * radius && (p.y - centre.y).abs() < 2.0 * radius
+        };
+        let mut triangles = Vec::new();
+        let mut seen = Vec::new();
+        for (t, hidden) in surface.triangles.iter().zip(&surface.hidden) {
+            if t.iter().any(|&v| near(v)) {
+                triangles.push(*t);
+                seen.push(if *hidden { Seen::Cavity } else { Seen::Skin });
+            }
+        }
+        let all = mesh.triangles();
+        for (group, part) in
+            [("teeth_upper", Seen::UpperTeeth), ("teeth_lower", Seen::LowerTeeth), ("tongue", Seen::Tongue)]
+        {
+            let Some(g) = mesh.group(group) else { continue };
+            for t in all.iter().filter(|t| g.vertices.contains(&t[0])) {
+                triangles.push(*t);
+                seen.push(part);
+            }
+        }
+        let view = OrthoView::new(DVec3::Z, centre, radius, VIEW_PIXELS);
+        let pixel = |p: DVec3| view.project(p);
+        let (x0, x1) = (rest[margin.corners[0] as usize], rest[margin.corners[1] as usize]);
+        let top = margin.upper.iter().map(|&v| rest[v as usize].y).fold(f64::MIN, f64::max) + OPENING_ABOVE * width;
+        let clamp = |c: f64| (c.max(0.0) as usize).min(VIEW_PIXELS);
+        let (left, right) = (pixel(x0).0.min(pixel(x1).0), pixel(x0).0.max(pixel(x1).0));
+        let columns = clamp(left.ceil())..clamp(right.floor());
+        let rows = 0..clamp(pixel(DVec3::new(centre.x, top, centre.z)).1.floor());
+        FrontView { triangles, seen, centre, radius, columns, rows }
+    }
+
+    /// The front camera's view of the opening in `positions`.
+    fn interior(&self, positions: &[DVec3], unit_m: f64) -> Interior {
+        let view = OrthoView::new(DVec3::Z, self.centre, self.radius, VIEW_PIXELS);
+        let owner = view.rasterize(positions, &self.triangles).owner;
+        let at = |col: usize, row: usize| match owner[row * VIEW_PIXELS + col] {
+            u32::MAX => Seen::Cavity,
+            t => self.seen[t as usize],
+        };
+        let mm = view.pixel_size() * unit_m * 1000.0;
+        tally(self.columns.clone(), self.rows.clone(), at, mm)
+    }
+}
+
+/// The [`Interior`] of a front view whose pixel (column, row; rows up) shows
+/// `at(column, row)`, over `columns` × `rows`, pixels `mm` wide.
+fn tally(
+    columns: std::ops::Range<usize>,
+    rows: std::ops::Range<usize>,
+    at: impl Fn(usize, usize) -> Seen,
+    mm: f64,
+) -> Interior {
+    let mut count = [0usize; 4];
+    let mut above: Option<f64> = None;
+    for col in columns {
+        let (mut tongue_top, mut teeth_top) = (None, None);
+        for row in rows.clone() {
+            let k = match at(col, row) {
+                Seen::Skin => continue,
+                Seen::UpperTeeth => 0,
+                Seen::LowerTeeth => {
+                    teeth_top = Some(row);
+                    1
+                }
+                Seen::Tongue => {
+                    tongue_top = Some(row);
+                    2
+                }
+                Seen::Cavity => 3,
+            };
+            count[k] += 1;
+        }
+        if let (Some(t), Some(l)) = (tongue_top, teeth_top) {
+            let h = (t as f64 - l as f64) * mm;
+            above = Some(above.map_or(h, |a| a.max(h)));
+        }
+    }
+    let total = count.iter().sum::<usize>();
+    let share = |k: usize| if total > 0 { count[k] as f64 / total as f64 } else { 0.0 };
+    Interior {
+        opening_mm2: total as f64 * mm * mm,
+        upper_teeth: share(0),
+        lower_teeth: share(1),
+        tongue: share(2),
+        cavity: share(3),
+        tongue_above_teeth_mm: above,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_opening_of_known_bands_tallies_its_shares() {
+        // A 40 × 30 pixel window, 0.5 mm pixels: rows 0-9 skin (the lower lip),
+        // 10-13 lower teeth, 10-11 tongue in the middle 20 columns instead (its top
+        // two rows below the teeth's top), 14-21 cavity, 22-25 upper teeth, 26-29
+        // skin (the upper lip).
+        let at = |col: usize, row: usize| match row {
+            0..=9 | 26.. => Seen::Skin,
+            10..=11 if (10..30).contains(&col) => Seen::Tongue,
+            10..=13 => Seen::LowerTeeth,
+            14..=21 => Seen::Cavity,
+            _ => Seen::UpperTeeth,
+        };
+        let f = tally(0..40, 0..30, at, 0.5);
+        let open = 40.0 * 16.0;
+        assert!((f.opening_mm2 - open * 0.25).abs() < 1e-9, "{}", f.opening_mm2);
+        assert!((f.upper_teeth - 4.0 * 40.0 / open).abs() < 1e-12);
+        assert!((f.tongue - 2.0 * 20.0 / open).abs() < 1e-12);
+        assert!((f.lower_teeth - (4.0 * 20.0 + 2.0 * 20.0) / open).abs() < 1e-12);
+        assert!((f.cavity - 8.0 * 40.0 / open).abs() < 1e-12);
+        // In the middle columns the teeth show at rows 12-13 above the tongue's 11:
+        // the tongue's top is 2 rows (1 mm) below the teeth's.
+        assert_eq!(f.tongue_above_teeth_mm, Some(-1.0));
+        // No column with both: none.
+        assert_eq!(
+            tally(0..4, 0..30, |_, r| if r < 5 { Seen::Tongue } else { Seen::Skin }, 1.0).tongue_above_teeth_mm,
+            None
+        );
+    }
+
+    #[test]
+    fn a_front_view_of_a_slot_sees_what_lies_behind_it() {
+        use crate::input::mesh::Mesh;
+        // A plate (the lips) 40 × 30 mm at z = 0 with a 20 × 10 mm slot, and behind
+        // it (z = -5 mm) a plate of tongue covering the slot's lower 4 mm: seen from
+        // the front, the slot is 200 mm², 40 % tongue, 60 % nothing (cavity).
+        let obj = "o skin\n\
+            v -20 -15 0\nv 20 -15 0\nv 20 15 0\nv -20 15 0\n\
+            v -10 -5 0\nv 10 -5 0\nv 10 5 0\nv -10 5 0\n\
+            f 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n\
+            o tongue\nv -15 -8 -5\nv 15 -8 -5\nv 15 -1 -5\nv -15 -1 -5\nf 9 10 11 12\n";
+        let mesh = Mesh::from_obj_text(obj, "slot", 0.001).unwrap();
+        let triangles = mesh.triangles();
+        let skin = triangles.iter().filter(|t| t[0] < 8).count();
+        let seen: Vec<Seen> = (0..triangles.len()).map(|i| if i < skin { Seen::Skin } else { Seen::Tongue }).collect();
+        let view = FrontView {
+            triangles,
+            seen,
+            centre: DVec3::ZERO,
+            radius: 16.0,
+            columns: 0..VIEW_PIXELS,
+            rows: 0..VIEW_PIXELS,
+        };
+        let f = view.interior(&mesh.positions, mesh.unit_m);
+        // One pixel is 0.1 mm: the slot's edges are resolved to a pixel row each side.
+        assert!((f.opening_mm2 - 200.0).abs() < 200.0 * 0.03, "{}", f.opening_mm2);
+        assert!((f.tongue - 0.4).abs() < 0.02, "{}", f.tongue);
+        assert!((f.cavity - 0.6).abs() < 0.02, "{}", f.cavity);
+        assert_eq!(f.upper_teeth + f.lower_teeth, 0.0);
     }
 }

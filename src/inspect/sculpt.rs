@@ -104,14 +104,17 @@ impl Unit {
 }
 
 /// Loads the expression units onto `mesh`; `None` when the mesh is not the built-in
-/// head's vertex layout (same vertex count, rest positions within 0.01 mm).
+/// head's vertex layout (same vertex count, the skin's rest positions within 0.01 mm).
 pub fn units_on(mesh: &Mesh, pairs: &PairsFile) -> Option<Vec<Unit>> {
+    // The skin decides: the sculpts move only skin, and a rig may place the teeth
+    // and tongue (docs/MODEL.md "The mouth's interior").
     let head = Mesh::builtin_head();
+    let skin =
+        head.group("skin").map_or(0..head.positions.len(), |g| g.vertices.start as usize..g.vertices.end as usize);
     let same = head.positions.len() == mesh.positions.len()
-        && head
-            .positions
+        && head.positions[skin.clone()]
             .iter()
-            .zip(&mesh.positions)
+            .zip(&mesh.positions[skin])
             .all(|(a, b)| (*a * head.unit_m).distance(*b * mesh.unit_m) <= 1e-5);
     same.then(|| pack_on(UNITS_JSON, mesh, pairs))
 }

@@ -42,7 +42,7 @@ struct Posed {
 pub struct FacePreview<'a> {
     mesh: &'a Mesh,
     colors: Vec<[f32; 3]>,
-    /// The eyeballs' vertices (no ambient occlusion).
+    /// The eyeballs' and the teeth's vertices (no ambient occlusion).
     eyes: Vec<bool>,
     /// The eyeballs, drawn with a round iris.
     eyeballs: Vec<Eyeball>,
@@ -56,7 +56,10 @@ pub struct FacePreview<'a> {
 impl<'a> FacePreview<'a> {
     /// Prepares colours and framing from the rest pose.
     pub fn new(mesh: &'a Mesh) -> FacePreview<'a> {
-        let colors = crate::write::palette::vertex_albedo(mesh);
+        let mut colors = crate::write::palette::vertex_albedo(mesh);
+        for v in crate::inspect::mouth::lining(mesh) {
+            colors[v as usize] = crate::write::palette::CAVITY;
+        }
         let (lo, hi) = mesh.bounds(mesh.group("skin").map(|g| g.vertices.clone()));
         let h = hi.y - lo.y;
         let depth_cut = lo.z + 0.62 * (hi.z - lo.z);
@@ -86,7 +89,16 @@ impl<'a> FacePreview<'a> {
             pick(&|p| (p.y - eye.1).abs() <= 0.035 * h && (p.x - eye.0).abs() <= 0.07 * h),
             pick(&|p| (p.y - mouth.1).abs() <= 0.06 * h && (p.x - mouth.0).abs() <= 0.10 * h),
         ];
-        let eyes = crate::write::palette::eye_vertices(mesh);
+        // The eyeballs and the teeth keep their light: the previews have no specular
+        // light, and an occluded enamel reads as grey stone.
+        let mut eyes = crate::write::palette::eye_vertices(mesh);
+        for g in mesh
+            .groups
+            .iter()
+            .filter(|g| crate::write::palette::Part::of_group(&g.name) == crate::write::palette::Part::Teeth)
+        {
+            eyes[g.vertices.start as usize..g.vertices.end as usize].fill(true);
+        }
         let (eyeballs, painted) = (Eyeball::of_mesh(mesh), Painted::of_mesh(mesh));
         FacePreview { mesh, colors, eyes, eyeballs, painted, triangles: mesh.triangles(), frames }
     }

@@ -21,6 +21,9 @@ pub enum Part {
     Tongue,
 }
 
+/// The mouth's lining, in the previews: a dark red, darker than the tongue, so that
+/// the inside of an open mouth reads as a cavity behind the teeth.
+pub const CAVITY: [f32; 3] = [0.16, 0.045, 0.045];
 /// White of the eye.
 pub const SCLERA: [f32; 3] = [0.86, 0.85, 0.82];
 /// Iris and pupil.
@@ -75,7 +78,7 @@ impl Part {
             Part::Skin => [0.70, 0.42, 0.31],
             Part::Eye => [1.0, 1.0, 1.0],
             Part::Teeth => [0.86, 0.82, 0.70],
-            Part::Tongue => [0.55, 0.16, 0.16],
+            Part::Tongue => [0.58, 0.24, 0.23],
         }
     }
 
@@ -96,7 +99,7 @@ impl Part {
             Part::Skin => 0.6,
             Part::Eye => 0.2,
             Part::Teeth => 0.4,
-            Part::Tongue => 0.5,
+            Part::Tongue => 0.35,
         }
     }
 }

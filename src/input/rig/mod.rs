@@ -16,6 +16,7 @@ use crate::error::{Error, Result};
 use crate::input::limits;
 use crate::model::{Part, Pose};
 pub use resolve::resolve;
+pub(crate) use resolve::sized_point;
 
 /// The built-in rig for the hm08 head, `assets/hm08.rig.toml`: the default, with the
 /// documented extensions of docs/MODEL.md §2b, passing `facebake inspect`'s gates.
@@ -416,6 +417,32 @@ pub struct RigFile {
     /// Muscles added to Action Units' recipes. Default value: none.
     #[serde(default, rename = "action_unit")]
     pub action_units: Vec<ActionUnitSpec>,
+    /// Where the teeth and tongue are placed against the lips before the rig is
+    /// resolved (docs/MODEL.md "The mouth's interior"). Default value: none (as in
+    /// the mesh).
+    pub mouth_interior: Option<MouthInteriorSpec>,
+}
+
+/// The placement of the teeth (`teeth_upper`, `teeth_lower`) and the tongue
+/// (`tongue`) against the lips ([`RigFile::mouth_interior`]); lengths in mesh
+/// units, sized like the other lengths. A part the mesh lacks is left out.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MouthInteriorSpec {
+    /// The lips' meeting point on the mid-plane.
+    pub lips: PointSpec,
+    /// The upper incisors' edge this far below `lips` (the incisors the lips show
+    /// when they part), ≥ 0.
+    pub incisal_display: f64,
+    /// The lower incisors' edge this far above the upper incisors' edge, ≥ 0.
+    pub overbite: f64,
+    /// The lower incisors' edge this far behind the upper incisors' edge, ≥ 0.
+    pub overjet: f64,
+    /// The tongue's tip this far behind the lower incisors' edge, ≥ 0.
+    pub tongue_behind: f64,
+    /// The tongue's top this far below the lower incisors' edge: its height is
+    /// scaled about its lowest point to fit (never stretched), ≥ 0.
+    pub tongue_below: f64,
 }
 
 /// `[T; N]` from a list of exactly N items: serde's own arrays stop reading after N,
@@ -575,6 +602,18 @@ impl RigFile {
             limits::positive(origin, "jaw.L", j.big_l, C)?;
             n("jaw.min_weight".into(), j.min_weight, -C..=C)?;
             coords("jaw.height_band".into(), j.height_band.as_ref().map_or(&[][..], |b| &b[..]))?;
+        }
+        if let Some(m) = &self.mouth_interior {
+            point("mouth_interior.lips".into(), &m.lips)?;
+            for (f, v) in [
+                ("incisal_display", m.incisal_display),
+                ("overbite", m.overbite),
+                ("overjet", m.overjet),
+                ("tongue_behind", m.tongue_behind),
+                ("tongue_below", m.tongue_below),
+            ] {
+                n(format!("mouth_interior.{f}"), v, 0.0..=C)?;
+            }
         }
         if let Some(by) = &self.size_by {
             limits::positive(origin, "size_by.reference", by.reference, C)?;

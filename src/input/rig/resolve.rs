@@ -14,6 +14,20 @@ use crate::input::mesh::{fit_sphere, vertex_neighbours, Mesh};
 use crate::model::jaw::Seal;
 use crate::model::{Bulge, Direction, Eye, FaceModel, Jaw, LinearMuscle, Muscle, Pose, Shape, Sphincter};
 
+/// The point `p` of `rig` (read from `origin`, the field `at`) on `mesh`, and the
+/// factor on the rig's absolute lengths ([`RigFile::size_by`]).
+pub(crate) fn sized_point(
+    rig: &RigFile,
+    origin: &str,
+    mesh: &Mesh,
+    facs: &Facs,
+    at: &str,
+    p: &PointSpec,
+) -> Result<(DVec3, f64)> {
+    let ctx = Context::new(rig, origin, mesh, facs)?;
+    Ok((ctx.point(at, p, false)?, ctx.size))
+}
+
 /// Resolves `rig` (read from `origin`) on `mesh`, checking every reference and
 /// parameter; muscle kinds come from `facs`.
 pub fn resolve(rig: &RigFile, origin: &str, mesh: &Mesh, facs: &Facs) -> Result<FaceModel> {
