@@ -382,8 +382,10 @@ fn on_a_mesh_without_eyes_teeth_or_hm08_order_those_figures_are_na() {
     assert!(report.anatomy.eyes.is_empty() && !report.anatomy.mouth && !report.anatomy.sculpt);
     assert!(report.pairs.is_empty() && report.references.is_empty());
     for g in &report.gates {
-        let na =
-            matches!(g.gate, Gate::Inner | Gate::Crease | Gate::Sculpt | Gate::Blink | Gate::Corners | Gate::FaceUnits);
+        let na = matches!(
+            g.gate,
+            Gate::Inner | Gate::Crease | Gate::Sculpt | Gate::Blink | Gate::Corners | Gate::FaceUnits | Gate::Mouth
+        );
         assert_eq!(g.status == "n/a", na, "{g:?}");
     }
     let jaw = report.shapes.iter().find(|s| s.name == "AU26_jaw_drop").unwrap();

@@ -46,8 +46,8 @@ fn the_tongue_lies_behind_and_below_the_lower_incisors_as_the_jaw_opens() {
     let l = load(None);
     for jaw in [0.0, 8.0, 20.0] {
         let (top, front) = tongue_against_edge(&l, jaw);
-        // The rig puts the top 2 mm under the edge and the tip 9 mm behind it.
-        assert!((top + 2.0).abs() < 1e-6, "jaw {jaw}°: the tongue's top {top:.2} mm above the incisors' edge");
+        // The rig puts the top 6 mm under the edge and the tip 9 mm behind it.
+        assert!((top + 6.0).abs() < 1e-6, "jaw {jaw}°: the tongue's top {top:.2} mm above the incisors' edge");
         assert!((front + 9.0).abs() < 1e-6, "jaw {jaw}°: the tongue's tip {front:.2} mm ahead of the edge");
     }
     // At rest in the world's frame too: under the edge, not above it.

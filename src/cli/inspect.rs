@@ -24,7 +24,9 @@ pub struct InspectArgs {
     pub pairs: Option<PathBuf>,
     /// Gates to check: `all`, `none` or a list of visible, inner, crease, sculpt,
     /// blink, corners, neck, faceunits (the ARKit targets against MakeHuman's Face
-    /// Units pack; n/a without `--sets arkit`). Exit 1 when one fails.
+    /// Units pack; n/a without `--sets arkit`), mouth (what the front view shows
+    /// through the lips: teeth in the open smiles, no shape but the tongue's mostly
+    /// tongue). Exit 1 when one fails.
     #[arg(long, default_value = "all", value_delimiter = ',', value_parser = parse_gate)]
     pub gates: Vec<GateChoice>,
     /// Also write the whole report as JSON to this file.
@@ -52,7 +54,9 @@ fn parse_gate(s: &str) -> std::result::Result<GateChoice, String> {
         "all" => Ok(GateChoice::All),
         "none" => Ok(GateChoice::None),
         _ => Gate::from_str(s, true).map(GateChoice::One).map_err(|_| {
-            format!("`{s}`: expected all, none or visible, inner, crease, sculpt, blink, corners, neck, faceunits")
+            format!(
+                "`{s}`: expected all, none or visible, inner, crease, sculpt, blink, corners, neck, faceunits, mouth"
+            )
         }),
     }
 }

@@ -117,6 +117,10 @@ pub mod limits {
     pub const OPENING_MM2: f64 = 20.0;
 }
 
+/// The kind of the shapes planned for the `mouth` gate alone ([`OPEN_SMILES`] past
+/// happiness).
+pub const MOUTH_ONLY: &str = "mouth";
+
 /// The open smiles the `mouth` gate reads: Table 3's happiness, AU12 with AU25, and
 /// ARKit's smile on a third of its jaw opening (planned by [`inspect`] under these names).
 pub const OPEN_SMILES: [&str; 3] = ["EXPR_happiness", "AU12+AU25", "mouthSmile+jawOpen_0.3"];
@@ -239,7 +243,8 @@ pub struct ShapeReport {
     /// the sculpted unit's name.
     pub name: String,
     /// `muscles`, `facs`, `expressions` (bake's sets), `pair` (made only for a
-    /// sculpt pair), `emotion`, `clip` or `sculpt`.
+    /// sculpt pair), `mouth` (made only for the `mouth` gate), `emotion`, `clip` or
+    /// `sculpt`.
     pub kind: String,
     /// The face region the shape is judged in (see [`sculpt::vertex_regions`]).
     pub region: Option<String>,
@@ -622,7 +627,7 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
         push(&p.shape, "pair", &p.pose);
     }
     for (name, pose) in open_smiles(model, facs, baked.jaw)? {
-        push(name, "mouth", &pose);
+        push(name, MOUTH_ONLY, &pose);
     }
     for e in &facs.emotions {
         push(&format!("EMO_{}", e.id), "emotion", &PoseBuilder::new(model, facs).emotion(&e.id, 1.0)?.build());
@@ -854,6 +859,9 @@ fn gate_report(gate: Gate, checked: usize, mut failures: Vec<(f64, String)>, not
 fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
     let mut failures: Vec<(f64, String)> = Vec::new();
     let mut checked = 0;
+    // The shapes made for the mouth's gate (combinations no target set holds) are
+    // judged by it alone.
+    let shapes: Vec<&ShapeReport> = r.shapes.iter().filter(|s| gate == Gate::Mouth || s.kind != MOUTH_ONLY).collect();
     // An unpaired shape's references: the units of its region, and for a shape that
     // moves both sides also the left + right sums.
     let refs_in = |s: &ShapeReport| -> Vec<&ShapeReport> {
@@ -875,7 +883,7 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
         |s: &Similarity| s.cosine < limits::COSINE || !(limits::RATIO.0..=limits::RATIO.1).contains(&s.ratio);
     let note = match gate {
         Gate::Visible => {
-            for s in &r.shapes {
+            for s in shapes.iter().copied() {
                 checked += 1;
                 let n = s.figures.surface.inverted_visible;
                 if n > 0 {
@@ -886,7 +894,7 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
         }
         Gate::Inner => {
             if r.anatomy.sculpt {
-                for s in &r.shapes {
+                for s in shapes.iter().copied() {
                     let limit = match paired_unit(&s.name) {
                         Some(u) => u.figures.surface.inverted_inner,
                         None => refs_in(s).iter().map(|u| u.figures.surface.inverted_inner).max().unwrap_or(0),
@@ -905,7 +913,7 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
         }
         Gate::Crease => {
             if r.anatomy.sculpt {
-                for s in &r.shapes {
+                for s in shapes.iter().copied() {
                     // The paired unit, else every unit of the shape's region.
                     let (refs, region) = match paired_unit(&s.name) {
                         Some(u) => (vec![u], Some(u.name.clone())),
@@ -1023,7 +1031,7 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
             }
         }
         Gate::Corners => {
-            for s in &r.shapes {
+            for s in shapes.iter().copied() {
                 for (side, e) in &s.figures.eyes {
                     let Some(m) = e.corner_motion_mm else { continue };
                     checked += 1;
@@ -1104,12 +1112,12 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
                 }
             }
             format!(
-                "front view: {} show upper teeth over ≥ {:.0} % of the mouth's opening and tongue over ≤ {:.0} %; every other shape but the tongue's (AU19, tongueOut) opening ≥ {} mm² shows tongue over ≤ {:.0} %",
+                "front view: {} show upper teeth over ≥ {:.0} % of the mouth's opening and tongue over ≤ {:.0} %; every other shape but the tongue's (AU19, tongueOut) shows tongue over ≤ {:.0} % (openings ≥ {} mm²)",
                 OPEN_SMILES.join(", "),
                 100.0 * limits::SMILE_UPPER_TEETH,
                 100.0 * limits::SMILE_TONGUE,
-                limits::OPENING_MM2,
-                100.0 * limits::TONGUE
+                100.0 * limits::TONGUE,
+                limits::OPENING_MM2
             )
         }
     };

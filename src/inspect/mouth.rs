@@ -386,12 +386,12 @@ mod tests {
             triangles,
             seen,
             centre: DVec3::ZERO,
-            radius: 16.0,
+            radius: 14.0,
             columns: 0..VIEW_PIXELS,
             rows: 0..VIEW_PIXELS,
         };
         let f = view.interior(&mesh.positions, mesh.unit_m);
-        // One pixel is 0.1 mm: the slot's edges are resolved to a pixel row each side.
+        // One pixel is 0.09 mm: the slot's edges are resolved to a pixel row each side.
         assert!((f.opening_mm2 - 200.0).abs() < 200.0 * 0.03, "{}", f.opening_mm2);
         assert!((f.tongue - 0.4).abs() < 0.02, "{}", f.tongue);
         assert!((f.cavity - 0.6).abs() < 0.02, "{}", f.cavity);

@@ -6,6 +6,7 @@ use glam::{DVec3, Vec3};
 use crate::input::mesh::Mesh;
 use crate::render::ortho::{occluded_colors, occlusion_pixels};
 use crate::render::{draw, Camera, Eyeball, Image, Iris, Painted, RenderMesh, View};
+use crate::write::palette::Part;
 
 const HEAT: [f32; 3] = [0.95, 0.05, 0.02];
 /// Background of face previews.
@@ -42,8 +43,11 @@ struct Posed {
 pub struct FacePreview<'a> {
     mesh: &'a Mesh,
     colors: Vec<[f32; 3]>,
-    /// The eyeballs' and the teeth's vertices (no ambient occlusion).
+    /// The eyeballs' vertices (no ambient occlusion).
     eyes: Vec<bool>,
+    /// The teeth's vertices (half the ambient occlusion: the previews have no
+    /// specular light, and fully occluded enamel reads as grey stone).
+    teeth: Vec<bool>,
     /// The eyeballs, drawn with a round iris.
     eyeballs: Vec<Eyeball>,
     /// The teeth, painted per pixel.
@@ -89,18 +93,13 @@ impl<'a> FacePreview<'a> {
             pick(&|p| (p.y - eye.1).abs() <= 0.035 * h && (p.x - eye.0).abs() <= 0.07 * h),
             pick(&|p| (p.y - mouth.1).abs() <= 0.06 * h && (p.x - mouth.0).abs() <= 0.10 * h),
         ];
-        // The eyeballs and the teeth keep their light: the previews have no specular
-        // light, and an occluded enamel reads as grey stone.
-        let mut eyes = crate::write::palette::eye_vertices(mesh);
-        for g in mesh
-            .groups
-            .iter()
-            .filter(|g| crate::write::palette::Part::of_group(&g.name) == crate::write::palette::Part::Teeth)
-        {
-            eyes[g.vertices.start as usize..g.vertices.end as usize].fill(true);
+        let eyes = crate::write::palette::eye_vertices(mesh);
+        let mut teeth = vec![false; mesh.positions.len()];
+        for g in mesh.groups.iter().filter(|g| Part::of_group(&g.name) == Part::Teeth) {
+            teeth[g.vertices.start as usize..g.vertices.end as usize].fill(true);
         }
         let (eyeballs, painted) = (Eyeball::of_mesh(mesh), Painted::of_mesh(mesh));
-        FacePreview { mesh, colors, eyes, eyeballs, painted, triangles: mesh.triangles(), frames }
+        FacePreview { mesh, colors, eyes, teeth, eyeballs, painted, triangles: mesh.triangles(), frames }
     }
 
     /// Renders `positions` from `view` into a `size` × `size` image. With `heat`,
@@ -129,7 +128,11 @@ impl<'a> FacePreview<'a> {
         let normals: Vec<Vec3> = self.mesh.vertex_normals(positions).iter().map(|n| n.as_vec3()).collect();
         let points: Vec<Vec3> = positions.iter().map(|p| p.as_vec3()).collect();
         let albedo = if heat { self.heat_colors(positions) } else { self.colors.clone() };
-        let colors = occluded_colors(&points, &normals, &self.triangles, &albedo, &self.eyes, occlusion_pixels(size));
+        let mut colors =
+            occluded_colors(&points, &normals, &self.triangles, &albedo, &self.eyes, occlusion_pixels(size));
+        for ((c, a), _) in colors.iter_mut().zip(&albedo).zip(&self.teeth).filter(|(_, t)| **t) {
+            *c = [0, 1, 2].map(|k| 0.5 * (c[k] + a[k]));
+        }
         let irises = if heat { Vec::new() } else { self.eyeballs.iter().filter_map(|e| e.posed(&points)).collect() };
         Posed { points, normals, colors, irises }
     }

@@ -188,7 +188,7 @@ const ENAMEL: [f32; 3] = [0.88, 0.85, 0.76];
 /// Enamel by the gum (the cervical third is yellower).
 const CERVICAL: [f32; 3] = [0.76, 0.68, 0.53];
 /// The translucent biting edge.
-const INCISAL: [f32; 3] = [0.60, 0.60, 0.58];
+const INCISAL: [f32; 3] = [0.70, 0.70, 0.68];
 /// Shadow between neighbouring teeth.
 const EMBRASURE: [f32; 3] = [0.42, 0.33, 0.28];
 /// The gum.
@@ -252,9 +252,9 @@ pub fn teeth_albedo([u, v]: [f32; 2]) -> Vec3 {
         return Vec3::from(GUM);
     }
     let crown = Vec3::from(CERVICAL).lerp(Vec3::from(ENAMEL), smooth(gum_line, gum_line + 0.3, v));
-    let crown = crown.lerp(Vec3::from(INCISAL), smooth(0.86, 1.0, v));
-    // The shadow between teeth: a narrow line, widening over the last fifth.
-    let gap = 0.045 + 0.25 * smooth(0.8, 1.0, v).powi(2);
+    let crown = crown.lerp(Vec3::from(INCISAL), smooth(0.94, 1.0, v));
+    // The shadow between teeth: a narrow line, widening over the last tenth.
+    let gap = 0.045 + 0.25 * smooth(0.9, 1.0, v).powi(2);
     crown.lerp(Vec3::from(EMBRASURE), 1.0 - smooth(0.0, gap, across))
 }
 
