@@ -218,7 +218,8 @@ fn a_recognised_character_bakes_validates_and_round_trips_through_gltf() {
     let mesh = facebake::input::load_mesh(&glb, 1.0).unwrap();
     let (again, r) = recognise(&mesh, None, false).unwrap();
     assert_eq!((r.layout, r.unit_m), (Layout::HeadOnly, 1.0));
-    let head = Mesh::builtin_head();
+    // The built-in head as the built-in rig loads it: its teeth and tongue placed.
+    let head = facebake::input::Inputs::default().load().unwrap().mesh;
     for (v, p) in head.positions.iter().enumerate() {
         assert!(close(again.positions[v], *p, 1e-5), "vertex {v}");
     }
