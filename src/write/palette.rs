@@ -223,7 +223,9 @@ impl Arch {
         let slope = if sxx > 1e-12 { sxy / sxx } else { 0.0 };
         let line = (my - slope * ma, slope);
         let half = points.iter().map(|p| (p.y - line.0 - line.1 * angle(p)).abs()).fold(0.0, f64::max);
-        (points.len() >= 3 && half > 0.0 && half.is_finite()).then_some(Arch { centre, line, half, upper })
+        // A band a millionth of the arch's radius high is flat (rounding, not height).
+        let radius = points.iter().map(|p| (p.x - centre.0).hypot(p.z - centre.1)).fold(0.0, f64::max);
+        (points.len() >= 3 && half > 1e-6 * radius && half.is_finite()).then_some(Arch { centre, line, half, upper })
     }
 
     /// The texture coordinates of point `p` of the arch at rest.
