@@ -7,6 +7,7 @@ pub mod gltf_mesh;
 pub mod hm08;
 pub mod limits;
 pub mod mesh;
+pub mod mouth_interior;
 pub mod rig;
 pub mod subdivide;
 pub mod timeline;
@@ -169,6 +170,8 @@ impl Inputs {
                 }
             }
         };
+        let mut mesh = mesh;
+        mouth_interior::place(&file, &origin, &mut mesh, &facs)?;
         // Each level has four times the faces of the one before; resolving the rig
         // on the result takes about four times its last level (--subdivide 4: 3 s
         // of levels, then 10 s of rig).
@@ -176,7 +179,6 @@ impl Inputs {
         let rig_cost = 4 * cost(self.subdivide);
         let total = (1..=self.subdivide).map(cost).sum::<u64>() + rig_cost;
         let bar = crate::progress::Bar::new("--subdivide", if self.subdivide > 0 { total } else { 0 });
-        let mut mesh = mesh;
         for level in 1..=self.subdivide {
             bar.next(&format!("level {level} of {}", self.subdivide));
             mesh = subdivide::subdivide(&mesh, 1)?;

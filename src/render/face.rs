@@ -6,6 +6,7 @@ use glam::{DVec3, Vec3};
 use crate::input::mesh::Mesh;
 use crate::render::ortho::{occluded_colors, occlusion_pixels};
 use crate::render::{draw, Camera, Eyeball, Image, Iris, Painted, RenderMesh, View};
+use crate::write::palette::Part;
 
 const HEAT: [f32; 3] = [0.95, 0.05, 0.02];
 /// Background of face previews.
@@ -44,6 +45,9 @@ pub struct FacePreview<'a> {
     colors: Vec<[f32; 3]>,
     /// The eyeballs' vertices (no ambient occlusion).
     eyes: Vec<bool>,
+    /// The teeth's vertices (half the ambient occlusion: the previews have no
+    /// specular light, and fully occluded enamel reads as grey stone).
+    teeth: Vec<bool>,
     /// The eyeballs, drawn with a round iris.
     eyeballs: Vec<Eyeball>,
     /// The teeth, painted per pixel.
@@ -56,7 +60,10 @@ pub struct FacePreview<'a> {
 impl<'a> FacePreview<'a> {
     /// Prepares colours and framing from the rest pose.
     pub fn new(mesh: &'a Mesh) -> FacePreview<'a> {
-        let colors = crate::write::palette::vertex_albedo(mesh);
+        let mut colors = crate::write::palette::vertex_albedo(mesh);
+        for v in crate::inspect::mouth::lining(mesh) {
+            colors[v as usize] = crate::write::palette::CAVITY;
+        }
         let (lo, hi) = mesh.bounds(mesh.group("skin").map(|g| g.vertices.clone()));
         let h = hi.y - lo.y;
         let depth_cut = lo.z + 0.62 * (hi.z - lo.z);
@@ -87,8 +94,12 @@ impl<'a> FacePreview<'a> {
             pick(&|p| (p.y - mouth.1).abs() <= 0.06 * h && (p.x - mouth.0).abs() <= 0.10 * h),
         ];
         let eyes = crate::write::palette::eye_vertices(mesh);
+        let mut teeth = vec![false; mesh.positions.len()];
+        for g in mesh.groups.iter().filter(|g| Part::of_group(&g.name) == Part::Teeth) {
+            teeth[g.vertices.start as usize..g.vertices.end as usize].fill(true);
+        }
         let (eyeballs, painted) = (Eyeball::of_mesh(mesh), Painted::of_mesh(mesh));
-        FacePreview { mesh, colors, eyes, eyeballs, painted, triangles: mesh.triangles(), frames }
+        FacePreview { mesh, colors, eyes, teeth, eyeballs, painted, triangles: mesh.triangles(), frames }
     }
 
     /// Renders `positions` from `view` into a `size` × `size` image. With `heat`,
@@ -117,7 +128,11 @@ impl<'a> FacePreview<'a> {
         let normals: Vec<Vec3> = self.mesh.vertex_normals(positions).iter().map(|n| n.as_vec3()).collect();
         let points: Vec<Vec3> = positions.iter().map(|p| p.as_vec3()).collect();
         let albedo = if heat { self.heat_colors(positions) } else { self.colors.clone() };
-        let colors = occluded_colors(&points, &normals, &self.triangles, &albedo, &self.eyes, occlusion_pixels(size));
+        let mut colors =
+            occluded_colors(&points, &normals, &self.triangles, &albedo, &self.eyes, occlusion_pixels(size));
+        for ((c, a), _) in colors.iter_mut().zip(&albedo).zip(&self.teeth).filter(|(_, t)| **t) {
+            *c = [0, 1, 2].map(|k| 0.5 * (c[k] + a[k]));
+        }
         let irises = if heat { Vec::new() } else { self.eyeballs.iter().filter_map(|e| e.posed(&points)).collect() };
         Posed { points, normals, colors, irises }
     }

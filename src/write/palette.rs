@@ -21,6 +21,9 @@ pub enum Part {
     Tongue,
 }
 
+/// The mouth's lining, in the previews: a dark red, darker than the tongue, so that
+/// the inside of an open mouth reads as a cavity behind the teeth.
+pub const CAVITY: [f32; 3] = [0.16, 0.045, 0.045];
 /// White of the eye.
 pub const SCLERA: [f32; 3] = [0.86, 0.85, 0.82];
 /// Iris and pupil.
@@ -75,7 +78,7 @@ impl Part {
             Part::Skin => [0.70, 0.42, 0.31],
             Part::Eye => [1.0, 1.0, 1.0],
             Part::Teeth => [0.86, 0.82, 0.70],
-            Part::Tongue => [0.55, 0.16, 0.16],
+            Part::Tongue => [0.58, 0.24, 0.23],
         }
     }
 
@@ -96,7 +99,7 @@ impl Part {
             Part::Skin => 0.6,
             Part::Eye => 0.2,
             Part::Teeth => 0.4,
-            Part::Tongue => 0.5,
+            Part::Tongue => 0.35,
         }
     }
 }
@@ -185,7 +188,7 @@ const ENAMEL: [f32; 3] = [0.88, 0.85, 0.76];
 /// Enamel by the gum (the cervical third is yellower).
 const CERVICAL: [f32; 3] = [0.76, 0.68, 0.53];
 /// The translucent biting edge.
-const INCISAL: [f32; 3] = [0.60, 0.60, 0.58];
+const INCISAL: [f32; 3] = [0.70, 0.70, 0.68];
 /// Shadow between neighbouring teeth.
 const EMBRASURE: [f32; 3] = [0.42, 0.33, 0.28];
 /// The gum.
@@ -220,7 +223,9 @@ impl Arch {
         let slope = if sxx > 1e-12 { sxy / sxx } else { 0.0 };
         let line = (my - slope * ma, slope);
         let half = points.iter().map(|p| (p.y - line.0 - line.1 * angle(p)).abs()).fold(0.0, f64::max);
-        (points.len() >= 3 && half > 0.0 && half.is_finite()).then_some(Arch { centre, line, half, upper })
+        // A band a millionth of the arch's radius high is flat (rounding, not height).
+        let radius = points.iter().map(|p| (p.x - centre.0).hypot(p.z - centre.1)).fold(0.0, f64::max);
+        (points.len() >= 3 && half > 1e-6 * radius && half.is_finite()).then_some(Arch { centre, line, half, upper })
     }
 
     /// The texture coordinates of point `p` of the arch at rest.
@@ -249,9 +254,9 @@ pub fn teeth_albedo([u, v]: [f32; 2]) -> Vec3 {
         return Vec3::from(GUM);
     }
     let crown = Vec3::from(CERVICAL).lerp(Vec3::from(ENAMEL), smooth(gum_line, gum_line + 0.3, v));
-    let crown = crown.lerp(Vec3::from(INCISAL), smooth(0.86, 1.0, v));
-    // The shadow between teeth: a narrow line, widening over the last fifth.
-    let gap = 0.045 + 0.25 * smooth(0.8, 1.0, v).powi(2);
+    let crown = crown.lerp(Vec3::from(INCISAL), smooth(0.94, 1.0, v));
+    // The shadow between teeth: a narrow line, widening over the last tenth.
+    let gap = 0.045 + 0.25 * smooth(0.9, 1.0, v).powi(2);
     crown.lerp(Vec3::from(EMBRASURE), 1.0 - smooth(0.0, gap, across))
 }
 
