@@ -608,7 +608,7 @@ fn the_built_in_heads_neck_cut_is_one_smooth_edge_loop() {
     assert!((neck.max_turn_deg - turn).abs() < 1e-3 && (neck.max_step_mm - step).abs() < 1e-3, "{neck:?}");
 }
 
-/// The crease gate as README states it, recomputed from the report's figures: a
+/// The crease gate as docs/INSPECT.md states it, recomputed from the report's figures: a
 /// paired shape against its unit, any other shape against the largest crease of its
 /// region's units (whole skin). Every edge lies in a region, so a shape's largest
 /// regional crease (a figure of the report) is its whole-skin crease.
@@ -617,7 +617,9 @@ fn the_crease_gate_follows_its_rule_and_regional_creases_cover_the_skin() {
     let l = Inputs::default().load().unwrap();
     let report = inspect::inspect(&l, &options(PairsFile::builtin(), vec![Gate::Crease])).unwrap();
     let mut failing = Vec::new();
-    for s in &report.shapes {
+    // The open smiles planned for the mouth gate alone are not the crease gate's.
+    let judged: Vec<_> = report.shapes.iter().filter(|s| s.kind != inspect::MOUTH_ONLY).collect();
+    for s in &judged {
         let by_region = &s.figures.crease_by_region;
         assert!(!by_region.is_empty(), "{}", s.name);
         let largest = by_region.values().map(|c| c.max_deg).fold(0.0, f64::max);
@@ -644,7 +646,7 @@ fn the_crease_gate_follows_its_rule_and_regional_creases_cover_the_skin() {
         }
     }
     let gate = &report.gates[0];
-    assert_eq!(gate.checked, report.shapes.len());
+    assert_eq!(gate.checked, judged.len());
     assert_eq!(gate.failures.len(), failing.len(), "{:?} vs {failing:?}", gate.failures);
     for name in &failing {
         assert!(gate.failures.iter().any(|f| f.starts_with(&format!("{name}:"))), "{name} not reported");

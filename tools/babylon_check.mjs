@@ -107,19 +107,16 @@ function sampledInfluences(sample) {
     `${sample.weights.length} influences × ${managers.length} managers match the LINEAR weights (max error ${worst.toExponential(1)})`
   );
 }
-// A primitive's vertex data as Babylon holds it, in the glTF node's frame (the loader
-// converts to its left-handed frame on the __root__ node above it; facebake's head
-// node has no transform of its own).
+// A primitive's vertex data as Babylon holds it: in the glTF mesh's own frame, as
+// facebake validate compares it (the node's transform, such as `bake --origin
+// base`'s translation, and the loader's left-handed __root__ are not applied).
 function positionsReport() {
   const node = expect.meshes[0];
   const own = scene.meshes.filter((b) => b.name === node.nodeName || b.name.startsWith(`${node.nodeName}_primitive`));
-  const identity = (n) => n.position.equalsToFloats(0, 0, 0) && n.scaling.equalsToFloats(1, 1, 1)
-    && n.rotation.equalsToFloats(0, 0, 0) && (!n.rotationQuaternion || n.rotationQuaternion.equalsToFloats(0, 0, 0, 1));
   for (const b of own) {
-    for (let n = b; n.name !== '__root__'; n = n.parent) {
-      if (!n.parent) fail(`mesh ${b.name}: not under the loader's __root__ node`);
-      if (!identity(n)) fail(`mesh ${b.name}: node ${n.name} has a transform; positions are read without one`);
-    }
+    let n = b;
+    while (n.parent && n.name !== '__root__') n = n.parent;
+    if (n.name !== '__root__') fail(`mesh ${b.name}: not under the loader's __root__ node`);
   }
   const base = own.map((b) => Array.from(b.getVerticesData(VertexBuffer.PositionKind)));
   const samples = expect.positionTargets.map((target) => ({
