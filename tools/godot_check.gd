@@ -125,12 +125,13 @@ func _animations(scene, instances, expect):
 
 
 # Writes res://positions.bin: the target count, then per surface its vertex count and
-# rest positions, then per target its name and every surface's positions at weight 1.
+# rest positions, then per target its name and every surface's positions at weight 1,
+# in the mesh's own frame (the node's transform, e.g. `bake --origin base`'s
+# translation, left out), as facebake validate compares them.
 # Godot's blend shape arrays are absolute in BLEND_SHAPE_MODE_NORMALIZED (Godot 3's
 # import) and deltas in RELATIVE.
 func _positions(mi, targets):
 	var mesh = mi.mesh
-	var xf = mi.global_transform
 	var out = File.new()
 	if out.open("res://positions.bin", File.WRITE) != OK:
 		return _fail(2, "cannot write res://positions.bin")
@@ -143,10 +144,9 @@ func _positions(mi, targets):
 		bases.append(base)
 		out.store_32(base.size())
 		for v in base:
-			var p = xf.xform(v)
-			out.store_float(p.x)
-			out.store_float(p.y)
-			out.store_float(p.z)
+			out.store_float(v.x)
+			out.store_float(v.y)
+			out.store_float(v.z)
 	for name in targets:
 		var k = -1
 		for i in range(mesh.get_blend_shape_count()):
@@ -165,10 +165,9 @@ func _positions(mi, targets):
 				var v = shape[i]
 				if relative:
 					v = bases[s][i] + v
-				var p = xf.xform(v)
-				out.store_float(p.x)
-				out.store_float(p.y)
-				out.store_float(p.z)
+				out.store_float(v.x)
+				out.store_float(v.y)
+				out.store_float(v.z)
 	out.close()
 	return "positions of %d targets at weight 1 written (%s)" % [targets.size(), "relative" if relative else "normalized"]
 

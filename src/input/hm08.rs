@@ -672,11 +672,18 @@ fn joints(
         let joints = cubes.into_iter().map(|(j, p)| (j.to_string(), p * to_dm)).collect();
         return (joints, "from MakeHuman's joint cubes".into());
     }
+    // The teeth and tongue are left out: a rig may place them against the lips
+    // (`[mouth_interior]`), so a file facebake wrote holds them elsewhere than the
+    // built-in head, while the skin and eyes are where MakeHuman puts them.
+    let interior = |v: usize| {
+        head.group_of(v as u32).is_some_and(|g| matches!(g.name.as_str(), "teeth_upper" | "teeth_lower" | "tongue"))
+    };
+    let found: Vec<usize> = found.iter().copied().filter(|&v| !interior(v)).collect();
     let joints = head
         .joints
         .iter()
         .map(|(name, &p)| {
-            let map = local_map(head, ut, vmap, found, p).unwrap_or(skin);
+            let map = local_map(head, ut, vmap, &found, p).unwrap_or(skin);
             (name.clone(), map.apply(p) * to_dm)
         })
         .collect();
