@@ -376,3 +376,32 @@ transitions = [{ from = "neutral", to = "happiness" }]
         assert!(err.starts_with(&path.display().to_string()) && err.contains(expect), "{expect}: {err}");
     }
 }
+
+#[test]
+fn solve_reads_a_morph_target_of_a_baked_file() {
+    let dir = scratch("glb");
+    let run = facebake(&["bake", "--sets", "expressions", "--clips", "none", "--out-dir", dir.to_str().unwrap()]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let json = dir.join("anger.json");
+    let glb = dir.join("facebake_head.glb");
+    let kinds = "orbicularis_oculi_upper,depressor_labii_inferioris,risorius,orbicularis_oris";
+    let run = facebake(&[
+        "solve",
+        glb.to_str().unwrap(),
+        "--shape",
+        "EXPR_anger",
+        "--muscles",
+        kinds,
+        "--symmetric",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    // The file's float32 deltas hold Table 3's anger row to about 1e-5.
+    for (kind, v) in &Facs::builtin().expression("anger").unwrap().rates {
+        let got =
+            if kind == "jaw" { report["jaw_deg"].as_f64().unwrap() } else { report["rates"][kind].as_f64().unwrap() };
+        assert!((got - v).abs() < 1e-4, "{kind}: {got} vs {v}");
+    }
+}

@@ -370,8 +370,8 @@ fn a_gltf_with_its_files_beside_it_is_written_with_them() {
     let after: Value = serde_json::from_slice(&std::fs::read(out.join("character.gltf")).unwrap()).unwrap();
     assert_eq!(std::fs::read(out.join("character_data.bin")).unwrap(), bin, "the user's buffer copied as it is");
     assert_eq!(after["buffers"][0], json["buffers"][0]);
-    assert_eq!(after["buffers"][1]["uri"], "character.bin");
-    assert!(out.join("character.bin").exists());
+    assert_eq!(after["buffers"][1]["uri"], "character.facebake.bin");
+    assert!(out.join("character.facebake.bin").exists());
 }
 
 #[test]

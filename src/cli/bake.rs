@@ -50,7 +50,7 @@ pub struct BakeArgs {
     /// built-in head, keep for a given mesh (a character's head stays on its body).
     #[arg(long, value_enum, value_name = "WHERE")]
     pub origin: Option<crate::bake::Origin>,
-    /// Compress the file: `meshopt` writes EXT_meshopt_compression (about a fifth of
+    /// Compress the file: `meshopt` writes EXT_meshopt_compression (about half
     /// the size; readers need meshoptimizer's decoder, docs/ENGINES.md).
     #[arg(long, value_enum, value_name = "CODEC")]
     pub compress: Option<crate::bake::Compression>,
@@ -59,7 +59,7 @@ pub struct BakeArgs {
     #[arg(long, value_name = "FPS", allow_negative_numbers = true)]
     pub vat_fps: Option<f64>,
     /// A manifest of heads to bake (TOML: `[[entry]]` with mesh, rig, unit, stem,
-    /// intensity, hold, pattern; README "Batch at scale"). Entries whose outputs and
+    /// intensity, hold, pattern; docs/BATCH.md). Entries whose outputs and
     /// report already exist with the same input digests are skipped. Writes
     /// DIR/shard-K-of-N.summary.json.
     #[arg(long, value_name = "TOML", conflicts_with_all = ["meshes", "mesh"])]
@@ -412,7 +412,7 @@ fn run_one(jobs: &BakeJobs, job: &Entry) -> Result<Outcome> {
     // Every file goes to a staging folder first and is renamed into place only
     // when the whole set (and its validation) succeeded.
     let mut set = crate::write::atomic::OutputSet::new(&jobs.out_dir, &stem)?;
-    if jobs.format == Format::Gltf {
+    if jobs.format == Format::Gltf && jobs.into.is_none() {
         set.stage(&format!("{stem}.bin"))?;
     }
     let name = format!("{stem}.{ext}");
@@ -432,7 +432,7 @@ fn run_one(jobs: &BakeJobs, job: &Entry) -> Result<Outcome> {
             let user = crate::write::into::open(into)?;
             let head = crate::write::into::locate(&user, &job.inputs, &l)?;
             let into_options = crate::write::into::IntoOptions { interpolation: s.interpolation, dense: jobs.dense };
-            let bin_name = format!("{stem}.bin");
+            let bin_name = format!("{stem}.facebake.bin");
             let (json, bin) = crate::write::into::build(&user, &head, &l, &baked, provenance, into_options, &bin_name)?;
             let mut files = vec![path.clone()];
             if user.glb {
@@ -449,7 +449,7 @@ fn run_one(jobs: &BakeJobs, job: &Entry) -> Result<Outcome> {
                     std::fs::copy(&source, &staged).map_err(|e| Error::io(&source, e))?;
                     files.push(staged);
                 }
-                let bin_path = path.with_file_name(&bin_name);
+                let bin_path = set.stage(&bin_name)?;
                 crate::write::atomic::write_bytes(&bin_path, &bin)?;
                 crate::write::atomic::write_bytes(
                     &path,

@@ -1,7 +1,7 @@
 //! `bake --manifest FILE [--shard K/N]`: a TOML list of heads to bake, split
 //! deterministically into N shards (entry i, counted from 0, goes to shard
 //! `i mod N + 1`), resumable from the reports already written, with one summary per
-//! shard for `facebake merge-reports`. README.md "Batch at scale".
+//! shard for `facebake merge-reports`. docs/BATCH.md.
 
 use std::path::{Path, PathBuf};
 

@@ -58,7 +58,8 @@ pub struct SolveArgs {
     /// Where --as-expression writes the tables (default: out/EXPRESSION.facs.toml).
     #[arg(long, value_name = "TOML")]
     pub facs_out: Option<PathBuf>,
-    /// Write the rates as a face set (`facebake-set-1`, one shape) that `bake --sets` takes.
+    /// Write the rates as a face set (`facebake-set-1`, one shape: the recipe format of
+    /// assets/sets/); to bake solved rates, use --as-expression.
     #[arg(long, value_name = "TOML")]
     pub recipe: Option<PathBuf>,
     /// The shape's name in the recipe (default: from the target).
@@ -140,7 +141,7 @@ pub fn run(a: &SolveArgs) -> Result<()> {
     if let Some(p) = &a.recipe {
         let name = a.name.clone().unwrap_or_else(|| default_name(a));
         crate::write::atomic::write_bytes(p, recipe_toml(&name, &report).as_bytes())?;
-        crate::say!("wrote {} (bake --sets {})", p.display(), p.display());
+        crate::say!("wrote {} (a face-set recipe; bake solved rates with --as-expression)", p.display());
     }
     if let Some(id) = &a.as_expression {
         let out = a.facs_out.clone().unwrap_or_else(|| PathBuf::from("out").join(format!("{id}.facs.toml")));
@@ -222,14 +223,32 @@ fn read_target(a: &SolveArgs, l: &Loaded) -> Result<Vec<DVec3>> {
         let k = imported.target_names.iter().position(|t| t == shape).ok_or_else(|| {
             Error::input(&origin, format!("no morph target `{shape}`; it has {}", imported.target_names.join(", ")))
         })?;
-        let mut out = Vec::with_capacity(n);
-        let mut base = Vec::with_capacity(n);
+        // The file splits vertices at UV seams: each file vertex is matched to the
+        // mesh vertex at its exact position (float32 metres).
+        let key = |p: [f32; 3]| p.map(f32::to_bits);
+        let index: std::collections::HashMap<[u32; 3], usize> =
+            mesh.positions.iter().enumerate().map(|(v, q)| (key((*q * mesh.unit_m).as_vec3().to_array()), v)).collect();
+        let mut out = vec![DVec3::ZERO; n];
+        let mut seen = vec![false; n];
         for p in &imported.primitives {
             let (dp, _) = p.targets.get(k).map(|t| t.dense(p.base.len())).unwrap_or_default();
-            out.extend(dp.iter().map(|d| DVec3::from_array(d.map(f64::from)) / mesh.unit_m));
-            base.extend(p.base.iter().map(|b| DVec3::from_array(b.map(f64::from))));
+            for (b, d) in p.base.iter().zip(&dp) {
+                let v = *index.get(&key(*b)).ok_or_else(|| {
+                    Error::input(
+                        &origin,
+                        format!("base vertex {b:?} is no vertex of --mesh: give the mesh it was baked from"),
+                    )
+                })?;
+                out[v] = DVec3::from_array(d.map(f64::from)) / mesh.unit_m;
+                seen[v] = true;
+            }
         }
-        same_vertices(&origin, &base, mesh, 1.0)?;
+        if let Some(v) = seen.iter().position(|s| !s) {
+            return Err(Error::input(
+                &origin,
+                format!("vertex {v} of --mesh is not in the file: give the mesh it was baked from"),
+            ));
+        }
         return Ok(out);
     }
     let raw = crate::input::load_mesh(path, 1.0)?;
@@ -257,25 +276,6 @@ fn read_target(a: &SolveArgs, l: &Loaded) -> Result<Vec<DVec3>> {
         }
     };
     Ok(raw.positions.iter().zip(&mesh.positions).map(|(p, q)| *p * (unit / mesh.unit_m) - *q).collect())
-}
-
-/// Checks that `base` (metres × `scale`) is the mesh's rest, vertex for vertex.
-fn same_vertices(origin: &str, base: &[DVec3], mesh: &crate::input::mesh::Mesh, scale: f64) -> Result<()> {
-    let tolerance = 1e-5 * mesh.head_height() * mesh.unit_m;
-    let same = base.len() == mesh.positions.len()
-        && base.iter().zip(&mesh.positions).all(|(b, q)| (*b * scale).distance(*q * mesh.unit_m) <= tolerance);
-    if same {
-        Ok(())
-    } else {
-        Err(Error::input(
-            origin,
-            format!(
-                "its base mesh ({} vertices) is not --mesh's ({} vertices) vertex for vertex: give the mesh it was baked from",
-                base.len(),
-                mesh.positions.len()
-            ),
-        ))
-    }
 }
 
 fn report(a: &SolveArgs, l: &Loaded, target: &[DVec3], p: &Problem, s: &Solution, dependent: Vec<String>) -> Report {
