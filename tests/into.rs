@@ -345,7 +345,7 @@ fn a_skinned_character_gets_the_shapes_on_its_head_and_keeps_the_rest() {
         ("aa", vec!["--jaw", "14", "--au", "25=0.3"]),
     ] {
         let o = facebake()
-            .args(["eval", "--mesh"])
+            .args(["eval", "--keep-interior", "--mesh"])
             .arg(&input)
             .args(&pose)
             .arg("-o")
@@ -427,7 +427,7 @@ fn mesh_node_chooses_and_a_wrong_name_lists_the_nodes() {
         assert!(stderr.contains(name), "{name}: {stderr}");
     }
     let o = facebake()
-        .args(["eval", "--mesh-node", "HeadMesh", "--mesh"])
+        .args(["eval", "--keep-interior", "--mesh-node", "HeadMesh", "--mesh"])
         .arg(&input)
         .arg("-o")
         .arg(dir.join("x.obj"))
@@ -440,7 +440,7 @@ fn mesh_node_chooses_and_a_wrong_name_lists_the_nodes() {
     let ambiguous = dir.join("twice.glb");
     write_glb(&ambiguous, &twice, &bin);
     let o = facebake()
-        .args(["eval", "--mesh-node", "Head", "--mesh"])
+        .args(["eval", "--keep-interior", "--mesh-node", "Head", "--mesh"])
         .arg(&ambiguous)
         .arg("-o")
         .arg(dir.join("y.obj"))

@@ -87,18 +87,23 @@ try {
     const t = protocol.transitions[i];
     if (i === 0) {
       await page.evaluate(() => window.experiment.setDuration(3));
-      await page.waitForTimeout(1200);
-      const shot = await pixels(page);
-      const w = (await page.evaluate(() => document.getElementById("view").width));
-      const h = shot.length / 4 / w;
-      // Five viewports: compare the middle rows of the first and fourth fifth (I and IV differ mid-way).
-      const fifth = Math.floor(w / 5);
+      // Five viewports, I to V: I (u) and II (1 - (1 - u)^2) differ at every moment of
+      // the change; the largest difference of the first two fifths over a few snapshots.
       let d = 0;
-      for (let y = Math.floor(h * 0.3); y < Math.floor(h * 0.7); y++) {
-        const row = y * w * 4;
-        for (let x = 0; x < fifth; x++) for (let c = 0; c < 3; c++) d += Math.abs(shot[row + x * 4 + c] - shot[row + (x + 3 * fifth) * 4 + c]);
+      for (let shot = 0; shot < 6; shot++) {
+        await page.waitForTimeout(400);
+        const px = await pixels(page);
+        const w = (await page.evaluate(() => document.getElementById("view").width));
+        const h = px.length / 4 / w;
+        const fifth = Math.floor(w / 5);
+        let s = 0;
+        for (let y = Math.floor(h * 0.3); y < Math.floor(h * 0.7); y++) {
+          const row = y * w * 4;
+          for (let x = 0; x < fifth; x++) for (let c = 0; c < 3; c++) s += Math.abs(px[row + x * 4 + c] - px[row + (x + fifth) * 4 + c]);
+        }
+        d = Math.max(d, s);
       }
-      check(d > 1000, `${t.from} -> ${t.to}: the five patterns play side by side (I and IV differ mid-way)`);
+      check(d > 1000, `${t.from} -> ${t.to}: the five patterns play side by side (I and II differ during the change)`);
       await page.screenshot({ path: join(outDir, "experiment_2.png") });
       await page.evaluate(() => { window.experiment.tick("I"); window.experiment.tick("V"); });
     }

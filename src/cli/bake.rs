@@ -382,7 +382,8 @@ fn run_one(jobs: &BakeJobs, job: &Entry) -> Result<Outcome> {
     };
     let step = crate::progress::Bar::new(&stem, 4 + jobs.validate as u64);
     step.next("loading mesh and rig");
-    let l = job.inputs.load()?;
+    // Baked --into a user's file, the shapes are made on its own teeth and tongue.
+    let l = Inputs { keep_interior: jobs.into.is_some(), ..job.inputs.clone() }.load()?;
     let s = &job.settings;
     let settings_key = format!(
         "{s:?} {:?} dense={} exr={} vat={:?} validate={} origin={:?}",

@@ -98,6 +98,7 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
         rig: a.rig.clone(),
         facs: a.facs.clone(),
         subdivide: a.subdivide,
+        keep_interior: false,
     };
     let l = inputs.load_with_rig_text(rig)?;
     let origin = a.file.display().to_string();
@@ -146,6 +147,7 @@ fn validate_into(a: &ValidateArgs, written: &crate::write::into::UserFile, json:
         rig: a.rig.clone(),
         facs: a.facs.clone(),
         subdivide: a.subdivide,
+        keep_interior: true,
     };
     let l = inputs.load_with_rig_text(rig)?;
     let head = crate::write::into::locate(&crate::write::into::open(user)?, &inputs, &l)?;

@@ -71,6 +71,11 @@ pub struct Inputs {
     #[arg(long, value_name = "N", default_value_t = 0,
           value_parser = clap::value_parser!(u8).range(0..=subdivide::MAX_LEVELS as i64))]
     pub subdivide: u8,
+    /// Keep the mesh's teeth and tongue where they are, without the rig's
+    /// `[mouth_interior]` placement (`bake --into` does so: it writes the user's file
+    /// back as it is, so its shapes are made on its own parts).
+    #[arg(long)]
+    pub keep_interior: bool,
 }
 
 /// The loaded, checked inputs.
@@ -171,7 +176,9 @@ impl Inputs {
             }
         };
         let mut mesh = mesh;
-        mouth_interior::place(&file, &origin, &mut mesh, &facs)?;
+        if !self.keep_interior {
+            mouth_interior::place(&file, &origin, &mut mesh, &facs)?;
+        }
         // Each level has four times the faces of the one before; resolving the rig
         // on the result takes about four times its last level (--subdivide 4: 3 s
         // of levels, then 10 s of rig).
