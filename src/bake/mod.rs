@@ -61,7 +61,7 @@ pub struct Settings {
     /// Jaw in-between tolerance, fraction of head height.
     pub jaw_tolerance: f64,
     /// Times per clip second the vertices clips are validated at
-    /// ([`crate::validate::clip_vertices`]) are evaluated after the bake (the
+    /// ([`crate::input::limits::clip_vertices`]) are evaluated after the bake (the
     /// validation grid plus vertex animation texture frames, which the texture's
     /// memory limit bounds besides), for the work budget.
     pub check_rate: f64,
@@ -83,7 +83,7 @@ impl Default for Settings {
             interpolation: Interpolation::Linear,
             key_tolerance: 2e-3,
             jaw_tolerance: 2.5e-4,
-            check_rate: crate::validate::SAMPLE_RATE,
+            check_rate: crate::input::limits::VALIDATION_SAMPLE_RATE,
         }
     }
 }
@@ -261,7 +261,7 @@ fn check_clips(clips: &[Clip], mesh: &Mesh, s: &Settings) -> Result<()> {
             c.duration,
             s.check_rate,
             keys,
-            crate::validate::clip_vertices(mesh.positions.len()),
+            crate::input::limits::clip_vertices(mesh.positions.len()),
         );
     }
     budget.check(

@@ -8,9 +8,9 @@ use clap::Args;
 use rayon::prelude::*;
 use serde_json::{json, Value};
 
-use super::manifest::{self, Shard};
+use super::manifest::{self, Entry, Shard};
 use crate::bake::targets::TargetSet;
-use crate::bake::{self, Format, Settings, Timer};
+use crate::bake::{self, Format, Timer};
 use crate::error::{Error, Result};
 use crate::input::Inputs;
 use crate::validate;
@@ -158,19 +158,6 @@ impl BakeArgs {
             compress: self.compress,
         })
     }
-}
-
-/// One head to bake: its index in the batch or manifest, inputs, output stem and
-/// settings.
-pub struct Entry {
-    /// Index in the batch or manifest, from 0.
-    pub index: usize,
-    /// Mesh, rig and tables.
-    pub inputs: Inputs,
-    /// Output file stem.
-    pub stem: String,
-    /// Bake settings (a manifest entry's options applied).
-    pub settings: Settings,
 }
 
 /// A manifest run: which manifest, which shard, how many entries in all.

@@ -8,7 +8,6 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 use serde_json::{json, Value};
 
-use super::bake::Entry;
 use crate::bake::Settings;
 use crate::error::{Error, Result};
 use crate::input::limits::{self, MAX_INTENSITY, MAX_SECONDS};
@@ -23,6 +22,19 @@ pub const MAX_SHARDS: usize = 10_000;
 pub const BUILTIN_MESH: &str = "builtin";
 
 /// One `[[entry]]` of a manifest as written.
+/// One head to bake: its index in the batch or manifest, inputs, output stem and
+/// settings.
+pub struct Entry {
+    /// Index in the batch or manifest, from 0.
+    pub index: usize,
+    /// Mesh, rig and tables.
+    pub inputs: Inputs,
+    /// Output file stem.
+    pub stem: String,
+    /// Bake settings (a manifest entry's options applied).
+    pub settings: Settings,
+}
+
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawEntry {

@@ -46,6 +46,32 @@ pub const MAX_GLTF_BYTES: u64 = 1 << 31;
 /// Largest amount of work of one run, in vertex evaluations (a vertex posed at
 /// one time): about half a minute on two cores.
 pub const WORK_BUDGET: f64 = 2e9;
+/// Samples per second at which validation compares a clip, at least (a run's work
+/// budget counts them).
+pub const VALIDATION_SAMPLE_RATE: f64 = 120.0;
+/// Most mesh vertices at which clip samples are compared; larger meshes (a
+/// `--subdivide 3` or 4 head) are compared at every s-th mesh vertex, s =
+/// ⌈vertices / CLIP_VERTICES⌉, and at the largest vertex of every unit field. The
+/// targets, which the clips blend, are compared at every vertex (docs/ERRORS.md
+/// states what this bounds).
+pub const CLIP_VERTICES: usize = 1 << 15;
+
+/// The stride of the mesh vertices at which clips are compared (1: every vertex).
+pub fn clip_stride(mesh_vertices: usize) -> usize {
+    mesh_vertices.div_ceil(CLIP_VERTICES).max(1)
+}
+
+/// At most how many vertices clips are compared at on a mesh of `vertices`, for
+/// the work budget (the stride's share plus one per unit field, which is at most
+/// one per muscle: counted as the stride's share again).
+pub fn clip_vertices(vertices: usize) -> usize {
+    if clip_stride(vertices) == 1 {
+        vertices
+    } else {
+        2 * vertices.div_ceil(clip_stride(vertices))
+    }
+}
+
 /// Largest memory one output may take while it is built, bytes.
 pub const MEMORY_BUDGET: f64 = 2.0 * (1u64 << 30) as f64;
 

@@ -34,29 +34,8 @@ pub const CLIP_TOLERANCE: f64 = 1e-3;
 /// Tolerance for target normals, degrees.
 pub const NORMAL_TOLERANCE_DEG: f64 = 0.05;
 /// Samples per second along a clip, at least.
-pub const SAMPLE_RATE: f64 = 120.0;
-/// Most mesh vertices at which clip samples are compared; larger meshes (a
-/// `--subdivide 3` or 4 head) are compared at every s-th mesh vertex, s =
-/// ⌈vertices / CLIP_VERTICES⌉, and at the largest vertex of every unit field. The
-/// targets, which the clips blend, are compared at every vertex (docs/ERRORS.md
-/// states what this bounds).
-pub const CLIP_VERTICES: usize = 1 << 15;
-
-/// The stride of the mesh vertices at which clips are compared (1: every vertex).
-pub fn clip_stride(mesh_vertices: usize) -> usize {
-    mesh_vertices.div_ceil(CLIP_VERTICES).max(1)
-}
-
-/// At most how many vertices clips are compared at on a mesh of `vertices`, for
-/// the work budget (the stride's share plus one per unit field, which is at most
-/// one per muscle: counted as the stride's share again).
-pub fn clip_vertices(vertices: usize) -> usize {
-    if clip_stride(vertices) == 1 {
-        vertices
-    } else {
-        2 * vertices.div_ceil(clip_stride(vertices))
-    }
-}
+pub use crate::input::limits::VALIDATION_SAMPLE_RATE as SAMPLE_RATE;
+pub use crate::input::limits::{clip_stride, clip_vertices, CLIP_VERTICES};
 
 /// Where the largest error sits.
 #[derive(Debug, Clone, Serialize, Default)]
