@@ -7,6 +7,7 @@
 import * as THREE from "three";
 import { GLTFLoader } from "three/addons/loaders/GLTFLoader.js";
 import { OrbitControls } from "three/addons/controls/OrbitControls.js";
+import { jawInBetweens, jawWeights } from "./face.js";
 
 const $ = (id) => document.getElementById(id);
 const HEAT = new THREE.Color(0.95, 0.05, 0.02);
@@ -253,37 +254,6 @@ function setup(gltf, label) {
   $("file").textContent = `${label} · ${names.length} targets · ${state.clips.length} clips${prov?.mesh?.origin ? " · " + prov.mesh.origin : ""}`;
   showMessage("");
   state.dirty = true;
-}
-
-// The jaw in-betweens JAW_<i>of<n> and their angles: from each target's stored pose
-// (pose.jaw_deg), else from asset.extras.facebake.jaw_steps (i/n of max_deg).
-function jawInBetweens(names, records, steps) {
-  const list = [];
-  names.forEach((name, index) => {
-    const m = /^JAW_(\d+)of(\d+)$/.exec(name);
-    if (!m) return;
-    const rec = records.find((r) => r.name === name);
-    let deg = rec?.pose?.jaw_deg;
-    if (typeof deg !== "number" && steps) deg = (steps.max_deg * Number(m[1])) / Number(m[2]);
-    if (typeof deg === "number" && deg > 0) list.push({ index, deg });
-  });
-  if (!list.length) return null;
-  list.sort((a, b) => a.deg - b.deg);
-  return { index: list.map((l) => l.index), angles: list.map((l) => l.deg), max: list[list.length - 1].deg };
-}
-
-// In-between weights for a jaw angle, as the clips blend them (src/bake/targets.rs
-// JawSteps::weights): piecewise-linear between neighbouring in-betweens, rest = 0°.
-function jawWeights(jaw, deg) {
-  const w = new Array(jaw.angles.length).fill(0);
-  if (deg <= 0) return w;
-  const a = [0, ...jaw.angles];
-  let k = 1;
-  while (k < a.length - 1 && deg > a[k]) k++;
-  const t = (deg - a[k - 1]) / (a[k] - a[k - 1]);
-  if (k > 1) w[k - 2] = 1 - t;
-  w[k - 1] = t;
-  return w;
 }
 
 // The angle a blend of in-betweens stands for (exact for neighbour blends).
