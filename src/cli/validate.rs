@@ -90,16 +90,7 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
             ))
         }
     };
-    let inputs = Inputs {
-        mesh: a.mesh.clone(),
-        mesh_node: a.mesh_node.clone(),
-        unit: a.unit,
-        whole_mesh: a.whole_mesh,
-        rig: a.rig.clone(),
-        facs: a.facs.clone(),
-        subdivide: a.subdivide,
-        keep_interior: false,
-    };
+    let inputs = inputs_of(a, a.mesh.clone(), false);
     let l = inputs.load_with_rig_text(rig)?;
     let origin = a.file.display().to_string();
     if stripped {
@@ -117,6 +108,21 @@ pub fn run(a: &ValidateArgs) -> Result<()> {
     crate::say!("{}", report.table().trim_end());
     write_json(json, &report)?;
     finish(report.passed, &report.summary())
+}
+
+/// The inputs the file is compared against: `mesh`, and the rest from the flags
+/// (`keep_interior` for a file baked `--into`, made on the user's own parts).
+fn inputs_of(a: &ValidateArgs, mesh: Option<PathBuf>, keep_interior: bool) -> Inputs {
+    Inputs {
+        mesh,
+        mesh_node: a.mesh_node.clone(),
+        unit: a.unit,
+        whole_mesh: a.whole_mesh,
+        rig: a.rig.clone(),
+        facs: a.facs.clone(),
+        subdivide: a.subdivide,
+        keep_interior,
+    }
 }
 
 /// A file baked `--into` the user's file given as --mesh: compared in that file's
@@ -139,16 +145,7 @@ fn validate_into(a: &ValidateArgs, written: &crate::write::into::UserFile, json:
             ))
         }
     };
-    let inputs = Inputs {
-        mesh: Some(user.clone()),
-        mesh_node: a.mesh_node.clone(),
-        unit: a.unit,
-        whole_mesh: a.whole_mesh,
-        rig: a.rig.clone(),
-        facs: a.facs.clone(),
-        subdivide: a.subdivide,
-        keep_interior: true,
-    };
+    let inputs = inputs_of(a, Some(user.clone()), true);
     let l = inputs.load_with_rig_text(rig)?;
     let head = crate::write::into::locate(&crate::write::into::open(user)?, &inputs, &l)?;
     let report = crate::validate::into::validate_into(&a.file, &head, &l)?;

@@ -31,6 +31,18 @@ use crate::error::{Error, Result};
 use crate::model::timing::Pattern;
 use subject::Subject;
 
+/// Reads a study file (subject results, a protocol): TOML by its `.toml` extension,
+/// else JSON, within the text size limit; errors name the file.
+fn read_study_file<T: serde::de::DeserializeOwned>(path: &std::path::Path) -> Result<T> {
+    let origin = path.display().to_string();
+    let text = crate::input::limits::read_text(path, crate::input::limits::MAX_TEXT_BYTES)?;
+    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("toml")) {
+        toml::from_str(&text).map_err(|e| Error::input(&origin, e.to_string()))
+    } else {
+        serde_json::from_str(&text).map_err(|e| Error::input(&origin, e.to_string()))
+    }
+}
+
 /// How the subjects' values of one slider become the table's value.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub enum RateRule {

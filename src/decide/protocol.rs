@@ -157,12 +157,7 @@ impl Protocol {
     /// get their Table 3 rates, sliders and expressions without labels their names.
     pub fn read(path: &Path, facs: &Facs, rig: &str) -> Result<Protocol> {
         let origin = path.display().to_string();
-        let text = limits::read_text(path, limits::MAX_TEXT_BYTES)?;
-        let mut p: Protocol = if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("toml")) {
-            toml::from_str(&text).map_err(|e| Error::input(&origin, e.to_string()))?
-        } else {
-            serde_json::from_str(&text).map_err(|e| Error::input(&origin, e.to_string()))?
-        };
+        let mut p: Protocol = super::read_study_file(path)?;
         p.check(facs).map_err(|m| Error::input(&origin, m))?;
         for a in &mut p.expressions {
             let e = facs.expression(&a.id)?;

@@ -101,12 +101,7 @@ impl Subject {
     /// against the tables `facs`.
     pub fn read(path: &Path, facs: &Facs) -> Result<Subject> {
         let origin = path.display().to_string();
-        let text = limits::read_text(path, limits::MAX_TEXT_BYTES)?;
-        let subject: Subject = if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("toml")) {
-            toml::from_str(&text).map_err(|e| Error::input(&origin, e.to_string()))?
-        } else {
-            serde_json::from_str(&text).map_err(|e| Error::input(&origin, e.to_string()))?
-        };
+        let subject: Subject = super::read_study_file(path)?;
         subject.check(facs).map_err(|m| Error::input(&origin, m))?;
         Ok(subject)
     }
