@@ -58,6 +58,49 @@ fn the_built_in_head_fitted_to_itself_gives_the_built_in_shapes() {
     assert!(fit.report.surface_rms_mm < 1e-6 && fit.report.landmark_rms_mm < 1e-6);
 }
 
+/// A rotated, scaled and moved copy of the built-in head, fitted from its
+/// landmarks, moves as the built-in head moves, turned the same way: every shape
+/// (the jaw's thrust and sideways turn and gaze included) is the built-in shape
+/// rotated and scaled, within 1e-6 of the head's height.
+#[test]
+fn a_rotated_head_gives_the_rotated_shapes() {
+    let facs = Facs::builtin();
+    let turn = glam::DQuat::from_euler(glam::EulerRot::YXZ, 2.1, -0.7, 0.4);
+    let (scale, shift) = (10.0, DVec3::new(3.0, -40.0, 12.0));
+    let moved = |p: DVec3| turn * p * scale + shift;
+    let text: String = BUILTIN_OBJ
+        .lines()
+        .map(|l| match l.strip_prefix("v ") {
+            Some(xyz) => {
+                let c: Vec<f64> = xyz.split_whitespace().map(|x| x.parse().unwrap()).collect();
+                let q = moved(DVec3::new(c[0], c[1], c[2]));
+                format!("v {:?} {:?} {:?}\n", q.x, q.y, q.z)
+            }
+            None => format!("{l}\n"),
+        })
+        .collect();
+    let mut mesh = Mesh::from_obj_text(&text, "turned.obj", 0.01).unwrap();
+    let fit = facebake::fit::fit(&mesh, &own_landmarks(), "landmarks", &facs).unwrap();
+    let file = RigFile::from_toml(&fit.rig, "fitted").unwrap();
+    file.name_groups(&mut mesh, "fitted").unwrap();
+    let fitted = rig::resolve(&file, "fitted", &mesh, &facs).unwrap();
+    let head = Mesh::builtin_head();
+    let builtin = rig::resolve(&RigFile::builtin(), "built-in", &head, &facs).unwrap();
+    let jaw = JawSteps { max_deg: 20.0, count: 4 };
+    let planned = targets::plan(&builtin, &facs, &TargetSet::ALL, jaw).unwrap();
+    let again = targets::plan(&fitted, &facs, &TargetSet::ALL, jaw).unwrap();
+    assert_eq!(planned.len(), again.len());
+    let bound = 1e-6 * head.head_height() * scale;
+    for ((name, _, pose), (_, _, pose2)) in planned.iter().zip(&again) {
+        let (a, b) = (builtin.displacements(pose), fitted.displacements(pose2));
+        let worst = a.iter().zip(&b).map(|(p, q)| (turn * *p * scale).distance(*q)).fold(0.0, f64::max);
+        assert!(worst <= bound, "{name}: {worst} from the built-in shape turned (bound {bound})");
+    }
+    assert!(
+        planned.iter().any(|(n, _, _)| n == "AU29_jaw_thrust") && planned.iter().any(|(n, _, _)| n == "eyeLookUpLeft")
+    );
+}
+
 fn landmark_text(points: &[(&str, String)]) -> String {
     let mut s = String::from("format = \"facebake-landmarks-1\"\n[points]\n");
     for (n, p) in points {

@@ -37,6 +37,11 @@ use tps::ThinPlate;
 /// vertex the registration's affine map, blended over the nearest vertices.
 pub struct Warp {
     similarity: Similarity,
+    /// The template's skin at rest, and where the registration took each vertex.
+    surface: Surface,
+    deformed: Vec<DVec3>,
+    /// How far from the template's surface a point follows it, template units.
+    reach: f64,
     spline: ThinPlate,
     /// Template skin vertices (rest) and their affine maps.
     rest: Vec<DVec3>,
@@ -47,8 +52,25 @@ pub struct Warp {
 }
 
 impl Warp {
-    /// Where `p` (template space) lands on the mesh.
+    /// Where `p` (template space) lands on the mesh: the smooth warp, corrected by
+    /// where the registration took the nearest point of the template's surface
+    /// (its triangle's corners at the same barycentric coordinates), the correction
+    /// fading to nothing at the reach. A template vertex lands where the
+    /// registration put it.
     pub fn apply(&self, p: DVec3) -> DVec3 {
+        let smooth = self.smooth(p);
+        match self.surface.closest(p, self.reach) {
+            Some(hit) => {
+                let t = self.surface.triangles[hit.triangle as usize];
+                let on: DVec3 = (0..3).map(|k| self.deformed[t[k] as usize] * hit.bary[k]).sum();
+                smooth + (on - self.smooth(hit.point)) * (1.0 - hit.distance / self.reach)
+            }
+            None => smooth,
+        }
+    }
+
+    /// The smooth part of the warp at `p`.
+    fn smooth(&self, p: DVec3) -> DVec3 {
         let q = self.spline.apply(self.similarity.apply(p));
         // The affine maps of the eight nearest template vertices, by inverse square distance.
         let mut near: Vec<(f64, usize)> = Vec::with_capacity(9);
@@ -69,10 +91,10 @@ impl Warp {
         sum / total
     }
 
-    /// The warp's Jacobian at `p`, by central differences.
+    /// The smooth warp's Jacobian at `p`, by central differences.
     pub fn jacobian(&self, p: DVec3) -> DMat3 {
         let h = self.step;
-        let d = |e: DVec3| (self.apply(p + e * h) - self.apply(p - e * h)) / (2.0 * h);
+        let d = |e: DVec3| (self.smooth(p + e * h) - self.smooth(p - e * h)) / (2.0 * h);
         DMat3::from_cols(d(DVec3::X), d(DVec3::Y), d(DVec3::Z))
     }
 }
@@ -191,6 +213,9 @@ pub fn fit(mesh: &Mesh, file: &LandmarkFile, lm_origin: &str, facs: &Facs) -> Re
         return Err(Error::input(&mesh.origin, "the fit diverged: the registration left the template non-finite"));
     }
     let warp = Warp {
+        surface: Surface::new(rest.clone(), t_tri.clone()),
+        deformed: reg.deformed.clone(),
+        reach: 0.03 * t_height,
         similarity: sim,
         spline,
         rest: rest.clone(),

@@ -149,6 +149,9 @@ impl Carry<'_> {
             "format = \"facebake-rig-1\"\nname = \"{}\"\nvertex_ids = \"mesh\"\nmirror = false\n",
             name.replace('"', "'")
         );
+        // The head's directions: the template's +Y and +Z through the landmarks' rotation.
+        let turn = self.warp.similarity.rotation;
+        let _ = writeln!(out, "frame = {{ up = {}, front = {} }}\n", v3(turn * DVec3::Y), v3(turn * DVec3::Z));
         for m in &rig.masks {
             let _ = writeln!(
                 out,

@@ -19,12 +19,16 @@ pub struct Eye {
     pub centre: DVec3,
     /// The vertices that turn with it (the eyeball, cornea, iris).
     pub vertices: Vec<u32>,
+    /// The head's directions: yaw is about its up, pitch about its left.
+    #[serde(skip)]
+    pub frame: super::Frame,
 }
 
 impl Eye {
     /// The rotation for `yaw_deg` and `pitch_deg`.
     pub fn rotation(&self, yaw_deg: f64, pitch_deg: f64) -> DQuat {
-        DQuat::from_rotation_y(yaw_deg.to_radians()) * DQuat::from_rotation_x(-pitch_deg.to_radians())
+        DQuat::from_axis_angle(self.frame.up, yaw_deg.to_radians())
+            * DQuat::from_axis_angle(self.frame.left, -pitch_deg.to_radians())
     }
 
     /// Displacement of `p` turned by `rotation` about the centre.
@@ -39,7 +43,7 @@ mod tests {
 
     #[test]
     fn looking_up_and_left_moves_the_front_of_the_eye_up_and_left() {
-        let eye = Eye { centre: DVec3::new(0.3, 7.3, 1.2), vertices: vec![] };
+        let eye = Eye { centre: DVec3::new(0.3, 7.3, 1.2), vertices: vec![], frame: Default::default() };
         let front = eye.centre + DVec3::Z * 0.12;
         let up = front + eye.turned(front, eye.rotation(0.0, 20.0));
         let left = front + eye.turned(front, eye.rotation(20.0, 0.0));
@@ -55,7 +59,7 @@ mod tests {
 
     #[test]
     fn the_chord_error_bound_holds() {
-        let eye = Eye { centre: DVec3::ZERO, vertices: vec![] };
+        let eye = Eye { centre: DVec3::ZERO, vertices: vec![], frame: Default::default() };
         let (r, phi) = (1.2f64, 25f64);
         let p = DVec3::Z * r;
         let mid_chord = p + 0.5 * eye.turned(p, eye.rotation(phi, 0.0));

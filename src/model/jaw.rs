@@ -37,10 +37,13 @@ pub struct Jaw {
     pub d_origin: Option<DVec3>,
     /// Where the lips can hold together while the jaw opens (`mouthClose`).
     pub seal: Option<Seal>,
+    /// The head's directions (the sideways turn is about its up).
+    #[serde(skip)]
+    pub frame: super::Frame,
 }
 
 /// The lips' seal: weight `h(|Δx|/lx) · h(|Δy|/ly)` about `centre` in the frontal
-/// plane, where `h(u)` is 1 up to u = 1/2 (the whole width of the lips, the whole
+/// plane (x the head's left, y its up), where `h(u)` is 1 up to u = 1/2 (the whole width of the lips, the whole
 /// height of the lower lip) and falls smoothly (smoothstep) to 0 at u = 1. Lengths
 /// in mesh units.
 #[derive(Debug, Clone, Copy, Serialize)]
@@ -51,6 +54,9 @@ pub struct Seal {
     pub lx: f64,
     /// Half-height.
     pub ly: f64,
+    /// The head's directions.
+    #[serde(skip)]
+    pub frame: super::Frame,
 }
 
 impl Seal {
@@ -61,7 +67,7 @@ impl Seal {
             t * t * (3.0 - 2.0 * t)
         };
         let d = p - self.centre;
-        h(d.x / self.lx) * h(d.y / self.ly)
+        h(d.dot(self.frame.left) / self.lx) * h(d.dot(self.frame.up) / self.ly)
     }
 }
 
@@ -98,10 +104,11 @@ impl Jaw {
         self.rotate(p, alpha) - p
     }
 
-    /// The vertical axis through the pivot: the mesh's +Y made orthogonal to the
+    /// The vertical axis through the pivot: the head's up made orthogonal to the
     /// rotation axis (a sideways turn, AU30).
     pub fn up(&self) -> DVec3 {
-        (DVec3::Y - DVec3::Y.dot(self.axis) * self.axis).normalize()
+        let up = self.frame.up;
+        (up - up.dot(self.axis) * self.axis).normalize()
     }
 
     /// Displacement of a point that takes `share` of the jaw's motion (eq. (5)'s
@@ -165,6 +172,7 @@ mod tests {
             rigid: vec![],
             d_origin: None,
             seal: None,
+            frame: Default::default(),
         }
     }
 

@@ -84,6 +84,25 @@ impl Muscle {
     }
 }
 
+/// The head's directions in mesh space (a rig's `frame`): the character's left,
+/// up and front, orthonormal and right-handed (left = up × front).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Frame {
+    /// The character's left.
+    pub left: DVec3,
+    /// Up.
+    pub up: DVec3,
+    /// Front, the way the face looks.
+    pub front: DVec3,
+}
+
+impl Default for Frame {
+    /// +X left, +Y up, +Z front (MakeHuman's, and the default of every rig).
+    fn default() -> Frame {
+        Frame { left: DVec3::X, up: DVec3::Y, front: DVec3::Z }
+    }
+}
+
 /// A resolved rig on a mesh.
 #[derive(Debug, Clone, Serialize)]
 pub struct FaceModel {
@@ -99,6 +118,8 @@ pub struct FaceModel {
     /// Muscle kinds the rig adds to Action Units' recipes, by AU: kind → the
     /// contraction at the AU's weight 1 (rig files' `[[action_unit]]`).
     pub action_unit_additions: BTreeMap<u32, BTreeMap<String, f64>>,
+    /// The head's directions in mesh space.
+    pub frame: Frame,
     /// Rest positions of the mesh the rig was resolved on, mesh units.
     #[serde(skip)]
     pub rest: Vec<DVec3>,

@@ -468,6 +468,23 @@ pub struct RigFile {
     /// resolved (docs/MODEL.md "The mouth's interior"). Default value: none (as in
     /// the mesh).
     pub mouth_interior: Option<MouthInteriorSpec>,
+    /// The head's up and front in mesh space, for the motions the model takes along
+    /// them (the jaw's sideways turn and thrust, gaze, the lips' seal). Default
+    /// value: +Y up, +Z front.
+    pub frame: Option<FrameSpec>,
+}
+
+/// The head's directions in mesh space ([`RigFile::frame`]); the character's left
+/// is up × front.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrameSpec {
+    /// Up, towards the top of the head.
+    #[serde(deserialize_with = "exactly")]
+    pub up: [f64; 3],
+    /// Front, the way the face looks.
+    #[serde(deserialize_with = "exactly")]
+    pub front: [f64; 3],
 }
 
 /// The placement of the teeth (`teeth_upper`, `teeth_lower`) and the tongue

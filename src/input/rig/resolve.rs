@@ -12,7 +12,7 @@ use crate::error::{Error, Result};
 use crate::input::facs::{Facs, MuscleModel};
 use crate::input::mesh::{fit_sphere, vertex_neighbours, Mesh};
 use crate::model::jaw::Seal;
-use crate::model::{Bulge, Direction, Eye, FaceModel, Jaw, LinearMuscle, Muscle, Pose, Shape, Sphincter};
+use crate::model::{Bulge, Direction, Eye, FaceModel, Frame, Jaw, LinearMuscle, Muscle, Pose, Shape, Sphincter};
 
 /// The point `p` of `rig` (read from `origin`, the field `at`) on `mesh`, and the
 /// factor on the rig's absolute lengths ([`RigFile::size_by`]).
@@ -86,7 +86,15 @@ pub fn resolve(rig: &RigFile, origin: &str, mesh: &Mesh, facs: &Facs) -> Result<
         }
     }
     let action_unit_additions = ctx.action_unit_additions(&rig.action_units, &muscles)?;
-    Ok(FaceModel { name: rig.name.clone(), muscles, jaw, eyes, action_unit_additions, rest: mesh.positions.clone() })
+    Ok(FaceModel {
+        name: rig.name.clone(),
+        muscles,
+        jaw,
+        eyes,
+        action_unit_additions,
+        frame: ctx.frame,
+        rest: mesh.positions.clone(),
+    })
 }
 
 /// Points and vertex ids of a rig read on a mesh as its muscles read them, for
@@ -149,6 +157,8 @@ struct Context<'a> {
     mask_cache: std::sync::Mutex<HashMap<String, Vec<bool>>>,
     /// The factor on the rig's absolute lengths ([`RigFile::size_by`]; 1 without).
     size: f64,
+    /// The head's directions ([`RigFile::frame`]).
+    frame: Frame,
 }
 
 impl<'a> Context<'a> {
@@ -206,7 +216,20 @@ impl<'a> Context<'a> {
                 size
             }
         };
+        let frame = match &rig.frame {
+            None => Frame::default(),
+            Some(f) => {
+                let bad = |m: &str| Error::input(origin, format!("frame: {m}"));
+                let up = DVec3::from(f.up).try_normalize().ok_or_else(|| bad("up is a zero vector"))?;
+                let front = DVec3::from(f.front).try_normalize().ok_or_else(|| bad("front is a zero vector"))?;
+                if up.dot(front).abs() > 1e-6 {
+                    return Err(bad("up and front must be orthogonal"));
+                }
+                Frame { left: up.cross(front), up, front }
+            }
+        };
         Ok(Context {
+            frame,
             origin,
             mesh,
             facs,
@@ -617,7 +640,7 @@ impl<'a> Context<'a> {
                 if vertices.is_empty() {
                     return Err(self.err(at, format!("groups {groups:?} hold no vertex")));
                 }
-                Ok((side, Eye { centre, vertices }))
+                Ok((side, Eye { centre, vertices, frame: self.frame }))
             })
             .collect()
     }
@@ -672,10 +695,20 @@ impl<'a> Context<'a> {
             .as_ref()
             .map(|s| {
                 let centre = self.point("jaw.seal.centre", &s.centre, false)?;
-                Ok(Seal { centre, lx: s.lx * self.size, ly: s.ly * self.size })
+                Ok(Seal { centre, lx: s.lx * self.size, ly: s.ly * self.size, frame: self.frame })
             })
             .transpose()?;
-        Ok(Jaw { pivot, axis, l: j.l * self.size, big_l: j.big_l * self.size, region, rigid, d_origin, seal })
+        Ok(Jaw {
+            pivot,
+            axis,
+            l: j.l * self.size,
+            big_l: j.big_l * self.size,
+            region,
+            rigid,
+            d_origin,
+            seal,
+            frame: self.frame,
+        })
     }
 }
 
