@@ -88,9 +88,13 @@ fn numpy_peer(l: &Loaded, dir: &Path) -> Result<serde_json::Value, String> {
 }
 
 fn main() {
+    let threads = rayon::current_num_threads();
+    if std::env::args().any(|a| a == "fit") {
+        fit_head(threads);
+        return;
+    }
     let l = facebake::input::Inputs::default().load().expect("built-in inputs");
     let settings = Settings::default();
-    let threads = rayon::current_num_threads();
     let single = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
     // (stage, wall ms with 1 thread, with all threads, CPU ms per run with all).
     let mut rows: Vec<(String, f64, f64, f64)> = Vec::new();
@@ -356,7 +360,10 @@ fn subdivided_heads(settings: &Settings, single: &rayon::ThreadPool, threads: us
 }
 
 /// `facebake fit` (similarity, spline, non-rigid ICP, the rig carried) of the
-/// built-in head subdivided twice (~76 k vertices), landmarks given as positions.
+/// built-in head subdivided once and twice (~19 k and ~76 k vertices), landmarks
+/// given as positions, with the growth exponent against the vertex count (log time
+/// ratio / log vertex ratio). `cargo bench --bench pipeline -- fit` runs this table
+/// alone.
 fn fit_head(threads: usize) {
     use facebake::fit::landmarks::{LandmarkFile, Point, SET};
     use facebake::input::mesh::Mesh;
@@ -371,16 +378,23 @@ fn fit_head(threads: usize) {
         })
         .collect();
     let file = LandmarkFile { format: "facebake-landmarks-1".into(), points, parts: Default::default() };
-    let fine = facebake::input::subdivide::subdivide(&plain, 2).expect("subdivides");
     let facs = facebake::input::facs::Facs::builtin();
-    let ms = median_ms(3, || {
-        facebake::fit::fit(&fine, &file, "bench", &facs).expect("fits");
-    });
     println!();
-    println!("| fit ({threads} threads) | vertices | ms |");
-    println!("|---|---|---|");
-    println!(
-        "| `facebake fit`: the built-in head subdivided twice, 30 landmarks | {} | {ms:.0} |",
-        fine.positions.len()
-    );
+    println!("| fit ({threads} threads) | vertices | ms | CPU ms | exponent (per vertex) |");
+    println!("|---|---|---|---|---|");
+    let mut before: Option<(f64, f64)> = None;
+    for level in [1, 2] {
+        let fine = facebake::input::subdivide::subdivide(&plain, level).expect("subdivides");
+        let cpu = cpu_ms();
+        let ms = median_ms(3, || {
+            facebake::fit::fit(&fine, &file, "bench", &facs).expect("fits");
+        });
+        let cpu = (cpu_ms() - cpu) / 3.0;
+        let n = fine.positions.len() as f64;
+        let exponent = before.map_or(String::new(), |(t0, n0)| format!("{:.2}", (ms / t0).ln() / (n / n0).ln()));
+        println!(
+            "| `facebake fit`: the built-in head subdivided {level}×, 30 landmarks | {n} | {ms:.0} | {cpu:.0} | {exponent} |"
+        );
+        before = Some((ms, n));
+    }
 }

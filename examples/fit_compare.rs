@@ -3,9 +3,10 @@
 //! at each remeshed skin vertex's closest point on the native head (moved by the
 //! remesh's transform). Prints one line per character: per target RMS and max
 //! difference as a share of that target's largest displacement, and how many
-//! targets pass (RMS ≤ 5 %, max ≤ 15 %); exit 1 if any fails.
+//! targets pass (RMS ≤ 5 %, max ≤ 15 %); exit 1 if any fails, or, with MEDIAN
+//! (a share, e.g. 0.12), if the median per-target RMS is over it.
 //!
-//!   cargo run --release --example fit_compare -- NATIVE.obj HEAD.obj HEAD.rig.toml HEAD.json
+//!   cargo run --release --example fit_compare -- NATIVE.obj HEAD.obj HEAD.rig.toml HEAD.json [MEDIAN]
 
 use std::path::PathBuf;
 
@@ -17,10 +18,11 @@ use glam::{DMat3, DVec3};
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    if args.len() != 4 {
-        eprintln!("usage: fit_compare NATIVE.obj HEAD.obj HEAD.rig.toml HEAD.json");
+    if !(4..=5).contains(&args.len()) {
+        eprintln!("usage: fit_compare NATIVE.obj HEAD.obj HEAD.rig.toml HEAD.json [MEDIAN]");
         std::process::exit(2);
     }
+    let median_bound: Option<f64> = args.get(4).map(|m| m.parse().expect("MEDIAN is a number"));
     let t: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&args[3]).unwrap()).unwrap();
     let scale = t["scale"].as_f64().unwrap();
     let r: Vec<Vec<f64>> = serde_json::from_value(t["rotation"].clone()).unwrap();
@@ -144,6 +146,12 @@ fn main() {
     );
     if !failures.is_empty() {
         println!("  failing (rms %/max %): {}", failures.join(", "));
+    }
+    let failed = match median_bound {
+        Some(bound) => median > bound,
+        None => !failures.is_empty(),
+    };
+    if failed {
         std::process::exit(1);
     }
 }

@@ -6,8 +6,9 @@ chosen far apart: child, old, heavy, thin, each sex) this writes
   NAME-native.obj   the body without helpers, with eyes, teeth and tongue
                     (facebake recognises it by topology: the native hm08 rig)
   NAME-TOPO.obj     its head (faces above the neck) remeshed with pymeshlab:
-                    `iso` isotropic remeshing, `dec` quadric decimation to ~2 k
-                    vertices, `fine` remeshing to ~100 k; vertex and face order
+                    `iso` isotropic remeshing (~3.5 k vertices), `mid` the same
+                    to ~15 k, `dec` quadric decimation to ~2.5 k, `fine`
+                    remeshing to ~100 k; vertex and face order
                     shuffled; then rotated, scaled (mm, cm or m) and moved. The eyes,
                     teeth and tongue follow as objects EyeL, EyeR, TeethUpper,
                     TeethLower, Tongue (moved the same way, not remeshed).
@@ -69,6 +70,8 @@ def remesh(verts, tris, topo, edge):
     ms.add_mesh(pymeshlab.Mesh(vertex_matrix=verts, face_matrix=tris))
     if topo == "iso":
         ms.meshing_isotropic_explicit_remeshing(iterations=6, targetlen=pymeshlab.PureValue(edge * 1.3))
+    elif topo == "mid":
+        ms.meshing_isotropic_explicit_remeshing(iterations=6, targetlen=pymeshlab.PureValue(edge * 0.6))
     elif topo == "dec":
         ms.meshing_decimation_quadric_edge_collapse(targetfacenum=4000, preserveboundary=True, preservenormal=True)
     else:
@@ -85,6 +88,7 @@ def main():
     ap.add_argument("--topologies", default="iso,dec,fine")
     ap.add_argument("--upright", action="store_true", help="scale and move only: keep +Y up, +Z front")
     ap.add_argument("--cast", type=int, default=len(CAST), help="how many of the cast (default all)")
+    ap.add_argument("--only", help="these of the cast, by name (e.g. child-f,old-m)")
     a = ap.parse_args()
     source, _ = ch.open_source(a.anny or ch.default_anny(), None)
     text = source.read("3dobjs/base.obj").decode("utf-8")
@@ -96,6 +100,8 @@ def main():
     os.makedirs(a.out, exist_ok=True)
     marks = landmarks()
     for k, (stem, gender, age, weight, muscle) in enumerate(CAST[: a.cast]):
+        if a.only and stem not in a.only.split(","):
+            continue
         p = ch.character(rng, k)
         p.update(gender=gender, age=age, weight=weight, muscle=muscle)
         pos = ch.morph(base, targets, p)
@@ -106,6 +112,14 @@ def main():
         top = max(pos[v][1] for f in body for v, _ in f)
         cut = eye[1] - 1.5 * (top - eye[1])
         head = [f for f in body if all(pos[v][1] > cut for v, _ in f)]
+        # The mouth's cavity behind the lips goes: the lips meet within a fraction of
+        # a millimetre, and a remesh coarser than that would close the slit over it.
+        at = {n: pos[h] for n, h in marks}
+        half = 0.9 * abs(at["mouth_corner_L"][0] - at["mouth_corner_R"][0]) / 2
+        behind = min(at["upper_lip"][2], at["lower_lip"][2]) - 0.06
+        inside = lambda q: (abs(q[0] - at["upper_lip"][0]) < half and at["chin"][1] < q[1] < at["subnasale"][1]  # noqa: E731
+                            and q[2] < behind)
+        head = [f for f in head if not inside(np.mean([pos[v] for v, _ in f], axis=0))]
         used = sorted({v for f in head for v, _ in f})
         index = {v: i for i, v in enumerate(used)}
         verts = pos[used]

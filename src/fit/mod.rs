@@ -258,10 +258,6 @@ pub fn fit(mesh: &Mesh, file: &LandmarkFile, lm_origin: &str, facs: &Facs) -> Re
     let rig = RigFile::builtin();
     let model = crate::input::rig::resolve(&rig, "built-in rig", &template, facs)?;
     let fitted = Surface::new(reg.deformed.clone(), t_tri.clone());
-    let skin: Vec<u32> = match skin_group.as_deref().and_then(|g| mesh.group(g)) {
-        Some(g) => g.vertices.clone().collect(),
-        None => (0..mesh.positions.len() as u32).collect(),
-    };
     let reach = 0.03 * height;
     let hits: Vec<Option<closest::Hit>> = (0..mesh.positions.len())
         .into_par_iter()
@@ -294,7 +290,6 @@ pub fn fit(mesh: &Mesh, file: &LandmarkFile, lm_origin: &str, facs: &Facs) -> Re
         mesh,
         has: &has,
         sample: &sample,
-        skin: &skin,
     };
     let name = format!("hm08 default fitted to {}", mesh.origin);
     let (body, notes) = carry.rig_text(facs, &name)?;

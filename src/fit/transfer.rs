@@ -5,8 +5,8 @@
 //! the warp's Jacobian there; every absolute length is sized as the rig sizes a
 //! MakeHuman face (`size_by`: the distance of the carried eye joints over the
 //! reference);
-//! vertex ids (a lid's corners and opening) become the mesh vertex nearest the
-//! carried template vertex; weight maps (the jaw region as resolved, the
+//! a lid's corners and opening are written as the points where the registration
+//! took the template's vertices, on the mesh's surface between its vertices; weight maps (the jaw region as resolved, the
 //! `jaw_region` map the masks threshold) are sampled at each mesh vertex's closest
 //! point on the fitted template. The result is written as an ordinary rig
 //! (docs/RIG.md) in the mesh's own ids, with `mirror = false`: one entry per
@@ -20,7 +20,7 @@ use super::Warp;
 use crate::error::Result;
 use crate::input::facs::Facs;
 use crate::input::mesh::Mesh;
-use crate::input::rig::{PointSpec, Points, RigFile, Side};
+use crate::input::rig::{LidPoint, PointSpec, Points, RigFile, Side};
 use crate::model::FaceModel;
 
 /// What the carried rig needs from the fit.
@@ -40,8 +40,6 @@ pub struct Carry<'a> {
     /// Per mesh vertex, the template's value of a per-vertex field at its closest
     /// point on the fitted template (None off the template).
     pub sample: &'a dyn Fn(&[f64]) -> Vec<Option<f64>>,
-    /// The mesh's skin vertices, for the nearest-vertex look-ups.
-    pub skin: &'a [u32],
 }
 
 fn f(x: f64) -> String {
@@ -87,21 +85,13 @@ fn side_name(name: &str, mirrored: bool) -> String {
 }
 
 impl Carry<'_> {
-    fn nearest_vertex(&self, p: DVec3) -> u32 {
-        *self
-            .skin
-            .iter()
-            .min_by(|&&a, &&b| {
-                self.mesh.positions[a as usize]
-                    .distance_squared(p)
-                    .total_cmp(&self.mesh.positions[b as usize].distance_squared(p))
-            })
-            .expect("the skin has vertices")
-    }
-
-    fn vertex(&self, points: &Points, at: &str, v: u32, mirrored: bool) -> Result<u32> {
-        let t = points.vertex(at, v, mirrored)?;
-        Ok(self.nearest_vertex(self.warp.apply(self.template.positions[t as usize])))
+    /// One of a lid's pair, as a point on the mesh.
+    fn lid_point(&self, points: &Points, at: &str, p: LidPoint, mirrored: bool) -> Result<String> {
+        let spec = match p {
+            LidPoint::Vertex(v) => PointSpec { vertex: Some(v), ..Default::default() },
+            LidPoint::Xyz(xyz) => PointSpec { xyz: Some(xyz), ..Default::default() },
+        };
+        Ok(v3(self.point(points, at, &spec, mirrored)?.0))
     }
 
     fn point(&self, points: &Points, at: &str, p: &PointSpec, mirrored: bool) -> Result<(DVec3, DMat3)> {
@@ -212,11 +202,13 @@ impl Carry<'_> {
                 }
                 // On the mirrored side the corners' roles keep their order (inner, outer).
                 if let Some([a, b]) = s.corners {
-                    let (a, b) = (self.vertex(&points, &at, a, mirrored)?, self.vertex(&points, &at, b, mirrored)?);
+                    let (a, b) =
+                        (self.lid_point(&points, &at, a, mirrored)?, self.lid_point(&points, &at, b, mirrored)?);
                     let _ = writeln!(out, "corners = [{a}, {b}]\nwrap = [{}, {}]", f(s.wrap[0]), f(s.wrap[1]));
                 }
                 if let Some([a, b]) = s.opening {
-                    let (a, b) = (self.vertex(&points, &at, a, mirrored)?, self.vertex(&points, &at, b, mirrored)?);
+                    let (a, b) =
+                        (self.lid_point(&points, &at, a, mirrored)?, self.lid_point(&points, &at, b, mirrored)?);
                     let _ = writeln!(out, "opening = [{a}, {b}]");
                 }
                 out.push('\n');

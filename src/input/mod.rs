@@ -92,6 +92,9 @@ pub struct Loaded {
     pub model: FaceModel,
     /// How an hm08 character was recognised in --mesh, when it was.
     pub recognition: Option<hm08::Recognition>,
+    /// Whether the rig's `[mouth_interior]` placed the teeth and tongue (false: they
+    /// are the mesh's own, as a fitted rig or `--keep-interior` leaves them).
+    pub interior_placed: bool,
 }
 
 /// Reads a rig, FACS or timeline file (a regular file of at most
@@ -176,7 +179,8 @@ impl Inputs {
             }
         };
         let mut mesh = mesh;
-        if !self.keep_interior {
+        let interior_placed = !self.keep_interior && file.mouth_interior.is_some();
+        if interior_placed {
             mouth_interior::place(&file, &origin, &mut mesh, &facs)?;
         }
         // Each level has four times the faces of the one before; resolving the rig
@@ -197,6 +201,6 @@ impl Inputs {
         let model = rig::resolve(&file, &origin, &mesh, &facs)?;
         bar.inc_by(rig_cost - 1);
         drop(bar);
-        Ok(Loaded { mesh, facs, rig_text, facs_text, model, recognition })
+        Ok(Loaded { mesh, facs, rig_text, facs_text, model, recognition, interior_placed })
     }
 }

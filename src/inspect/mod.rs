@@ -330,6 +330,9 @@ pub struct Anatomy {
     pub mouth: bool,
     /// Whether the sculpted units apply (the built-in head's layout).
     pub sculpt: bool,
+    /// Whether the rig placed the teeth and tongue (`[mouth_interior]`), which the
+    /// mouth gate judges.
+    pub interior_placed: bool,
 }
 
 /// The whole report.
@@ -809,6 +812,7 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
             .collect(),
         mouth: geo.mouth.is_some(),
         sculpt: units.is_some(),
+        interior_placed: l.interior_placed,
     };
     let mut report = Report {
         mesh: mesh.origin.clone(),
@@ -1096,7 +1100,7 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
             "rest mesh: the boundary loop turns ≤ 30° at every vertex, steps out of its plane ≤ 1.5 mm".to_string()
         }
         Gate::Mouth => {
-            for s in r.shapes.iter().filter(|s| s.kind != "clip") {
+            for s in r.shapes.iter().filter(|s| s.kind != "clip" && r.anatomy.interior_placed) {
                 let Some(m) = &s.figures.mouth else { continue };
                 let f = &m.interior;
                 if f.opening_mm2 < limits::OPENING_MM2 {
@@ -1152,6 +1156,9 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
         Gate::FaceUnits => "no ARKit target (`--sets arkit`)",
         Gate::Corners if r.anatomy.eyes.is_empty() => "the mesh has no eye_L/eye_R part",
         Gate::Neck => "the skin has no open boundary",
+        Gate::Mouth if !r.anatomy.interior_placed => {
+            "the teeth and tongue are the mesh's own, which the rig does not place (no [mouth_interior], as in a fitted rig, or --keep-interior)"
+        }
         Gate::Mouth => "the mesh has no teeth or tongue part",
         _ => "nothing to check",
     };

@@ -137,18 +137,20 @@ pub struct SphincterSpec {
     pub lx: f64,
     /// Semi-axis ly, mesh units, > 0.
     pub ly: f64,
-    /// With `direction = "lid"`: two vertices, the eye's inner and outer corners,
-    /// that fit the ellipse to each character's own eye opening: the centre slides
-    /// along `x_axis` to their midpoint, `lx` is taken in half their distance and
-    /// `lid_line` from their mean height (docs/RIG.md). Default value: none.
+    /// With `direction = "lid"`: two vertices (or points), the eye's inner and
+    /// outer corners, that fit the ellipse to each character's own eye opening: the
+    /// centre slides along `x_axis` to their midpoint, `lx` is taken in half their
+    /// distance and `lid_line` from their mean height (docs/RIG.md). Default value:
+    /// none.
     #[serde(default, deserialize_with = "exactly_opt")]
-    pub corners: Option<[u32; 2]>,
-    /// With `direction = "lid"`: two vertices, the middle of the upper and the lower
-    /// lid margin; `ly` and `scale` are then multiples of the opening's height
-    /// between them (along `y_axis`), so every character's lids reach and travel as
-    /// far as its own eye is open (docs/RIG.md). Default value: none.
+    pub corners: Option<[LidPoint; 2]>,
+    /// With `direction = "lid"`: two vertices (or points), the middle of the upper
+    /// and the lower lid margin; `ly` and `scale` are then multiples of the
+    /// opening's height between them (along `y_axis`), so every character's lids
+    /// reach and travel as far as its own eye is open (docs/RIG.md). Default value:
+    /// none.
     #[serde(default, deserialize_with = "exactly_opt")]
-    pub opening: Option<[u32; 2]>,
+    pub opening: Option<[LidPoint; 2]>,
     /// `whole`, `upper` or `lower` half. Default value: `whole`.
     #[serde(default = "whole")]
     pub part: Part,
@@ -409,6 +411,35 @@ pub struct RegistrationSpec {
     pub poor_regions: Vec<String>,
     /// Parts of the template the mesh has no counterpart for, and what was left out.
     pub missing: Vec<String>,
+}
+
+/// One of a lid's pair (`corners`, `opening`): a vertex id (as `vertex_ids`), or a
+/// point `[x, y, z]` in mesh units (a fitted rig's, on the surface between vertices).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LidPoint {
+    /// A vertex.
+    Vertex(u32),
+    /// A point.
+    Xyz([f64; 3]),
+}
+
+impl<'de> Deserialize<'de> for LidPoint {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<LidPoint, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Raw {
+            Vertex(u32),
+            Xyz(Vec<f64>),
+        }
+        match Raw::deserialize(d)? {
+            Raw::Vertex(v) => Ok(LidPoint::Vertex(v)),
+            Raw::Xyz(p) => {
+                let len = p.len();
+                let p: [f64; 3] = p.try_into().map_err(|_| serde::de::Error::invalid_length(len, &"3 coordinates"))?;
+                Ok(LidPoint::Xyz(p))
+            }
+        }
+    }
 }
 
 /// A rig file.

@@ -5,8 +5,8 @@ use std::collections::{BTreeMap, HashMap};
 use glam::DVec3;
 
 use super::{
-    ActionUnitSpec, BulgeSpec, EyeSpec, JawSpec, LinearSpec, MaskSpec, PointSpec, RigFile, Side, SphincterSpec,
-    VertexIds,
+    ActionUnitSpec, BulgeSpec, EyeSpec, JawSpec, LidPoint, LinearSpec, MaskSpec, PointSpec, RigFile, Side,
+    SphincterSpec, VertexIds,
 };
 use crate::error::{Error, Result};
 use crate::input::facs::{Facs, MuscleModel};
@@ -541,12 +541,18 @@ impl<'a> Context<'a> {
         // A lid's vertex pair (`corners`, `opening`): rest positions from O, and how
         // far apart they are along `axis` (which must be more than nothing, else
         // the error says `fails`).
-        let lid_pair = |field: &str, pair: [u32; 2], axis: DVec3, fails: &str| -> Result<([DVec3; 2], f64)> {
+        let lid_pair = |field: &str, pair: [LidPoint; 2], axis: DVec3, fails: &str| -> Result<([DVec3; 2], f64)> {
             if s.direction != Direction::Lid {
                 return Err(self.err(at, format!("{field} needs direction = \"lid\"")));
             }
-            let [a, b] = pair.map(|v| self.vertex(&format!("{at}.{field}"), v, mirrored));
-            let [a, b] = [a?, b?].map(|v| self.mesh.positions[v as usize] - centre);
+            let [a, b] = pair.map(|p| {
+                let spec = match p {
+                    LidPoint::Vertex(v) => PointSpec { vertex: Some(v), ..Default::default() },
+                    LidPoint::Xyz(xyz) => PointSpec { xyz: Some(xyz), ..Default::default() },
+                };
+                self.point(&format!("{at}.{field}"), &spec, mirrored)
+            });
+            let [a, b] = [a?, b?].map(|p| p - centre);
             let apart = (b - a).dot(axis).abs();
             if !(apart > 0.0 && apart.is_finite()) {
                 return Err(self.err(at, format!("{field} {pair:?} {fails}")));

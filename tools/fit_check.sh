@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# `facebake fit` on MakeHuman characters with their topology taken away (docs/FIT.md
+# "What was measured"): two of tools/fit_crowd.py's cast far apart (a girl, an old
+# man), each remeshed by pymeshlab isotropic remeshing and quadric decimation,
+# shuffled, rotated, in mm, cm or m and moved, fitted from its landmarks, baked, and
+# its shapes compared with the native hm08 rig's on the same character
+# (examples/fit_compare: median per-target RMS at most MEDIAN of the target's
+# largest displacement). An upright copy of each isotropic remesh passes inspect's
+# visible-skin and blink gates.
+#
+#   tools/fit_check.sh [OUT] [MEDIAN]       (default target/fit-check, 0.12)
+#
+# Needs target/venv with tools/requirements.txt (tools/test.sh makes it) and the
+# release binary and example (cargo build --release --example fit_compare).
+set -euo pipefail
+out=${1:-target/fit-check}
+median=${2:-0.12}
+py=target/venv/bin/python
+bin=target/release/facebake
+compare=target/release/examples/fit_compare
+cast=child-f,old-m
+rm -rf "$out"
+mkdir -p "$out"
+"$py" tools/fit_crowd.py --out "$out/turned" --only "$cast" --topologies iso,dec >"$out/turned.list"
+"$py" tools/fit_crowd.py --out "$out/upright" --only "$cast" --topologies iso --upright >"$out/upright.list"
+fit() { # HEAD LM UNIT: fit and bake; prints the fit's wall seconds
+  local head=$1 lm=$2 unit=$3 stem=${1%.obj}
+  local t0 t1
+  t0=$(date +%s.%N)
+  "$bin" fit "$head" --unit "$unit" --landmarks "$lm" -o "$stem.rig.toml" >"$stem.fit.txt"
+  t1=$(date +%s.%N)
+  "$bin" bake --mesh "$head" --unit "$unit" --rig "$stem.rig.toml" --out-dir "$stem.out" --clips none >"$stem.bake.txt" 2>&1
+  echo "$t1 - $t0" | bc
+}
+status=0
+while read -r native head lm json unit vertices; do
+  seconds=$(fit "$head" "$lm" "$unit")
+  printf '%s (%s vertices, fit %.1f s): ' "$(basename "$head")" "$vertices" "$seconds"
+  "$compare" "$native" "$head" "${head%.obj}.rig.toml" "$json" "$median" >"${head%.obj}.compare.txt" 2>&1 || status=1
+  grep -v "^  failing\|skin vertices on\|rig points" "${head%.obj}.compare.txt" | cut -f3-6
+done <"$out/turned.list"
+while read -r native head lm json unit vertices; do
+  fit "$head" "$lm" "$unit" >/dev/null
+  echo "inspect $(basename "$head") (upright):"
+  report=${head%.obj}.inspect.txt
+  "$bin" inspect --mesh "$head" --unit "$unit" --rig "${head%.obj}.rig.toml" --gates visible,blink --clips none >"$report" 2>&1 || status=1
+  grep -E "^  (visible|blink) |^             AU45" "$report" || true
+done <"$out/upright.list"
+exit $status
