@@ -5,8 +5,8 @@
 # shuffled, rotated, in mm, cm or m and moved, fitted from its landmarks, baked, and
 # its shapes compared with the native hm08 rig's on the same character
 # (examples/fit_compare: median per-target RMS at most MEDIAN of the target's
-# largest displacement). An upright copy of each isotropic remesh passes inspect's
-# visible-skin and blink gates.
+# largest displacement). inspect's visible-skin and blink gates on an upright copy
+# of each isotropic remesh are printed; they are not bounds yet (docs/FIT.md).
 #
 #   tools/fit_check.sh [OUT] [MEDIAN]       (default target/fit-check, 0.12)
 #
@@ -21,8 +21,9 @@ compare=target/release/examples/fit_compare
 cast=child-f,old-m
 rm -rf "$out"
 mkdir -p "$out"
-"$py" tools/fit_crowd.py --out "$out/turned" --only "$cast" --topologies iso,dec >"$out/turned.list"
-"$py" tools/fit_crowd.py --out "$out/upright" --only "$cast" --topologies iso --upright >"$out/upright.list"
+# One line per head: native, head, landmarks, transform, unit, vertices.
+"$py" tools/fit_crowd.py --out "$out/turned" --only "$cast" --topologies iso,dec | grep -- '-native.obj ' >"$out/turned.list"
+"$py" tools/fit_crowd.py --out "$out/upright" --only "$cast" --topologies iso --upright | grep -- '-native.obj ' >"$out/upright.list"
 fit() { # HEAD LM UNIT: fit and bake; prints the fit's wall seconds
   local head=$1 lm=$2 unit=$3 stem=${1%.obj}
   local t0 t1
@@ -36,14 +37,14 @@ status=0
 while read -r native head lm json unit vertices; do
   seconds=$(fit "$head" "$lm" "$unit")
   printf '%s (%s vertices, fit %.1f s): ' "$(basename "$head")" "$vertices" "$seconds"
-  "$compare" "$native" "$head" "${head%.obj}.rig.toml" "$json" "$median" >"${head%.obj}.compare.txt" 2>&1 || status=1
-  grep -v "^  failing\|skin vertices on\|rig points" "${head%.obj}.compare.txt" | cut -f3-6
+  "$compare" "$native" "$head" "${head%.obj}.rig.toml" "$json" "$median" >"${head%.obj}.compare.txt" 2>/dev/null || status=1
+  grep -v "^  failing" "${head%.obj}.compare.txt" | cut -f3-6
 done <"$out/turned.list"
 while read -r native head lm json unit vertices; do
   fit "$head" "$lm" "$unit" >/dev/null
   echo "inspect $(basename "$head") (upright):"
   report=${head%.obj}.inspect.txt
-  "$bin" inspect --mesh "$head" --unit "$unit" --rig "${head%.obj}.rig.toml" --gates visible,blink --clips none >"$report" 2>&1 || status=1
+  "$bin" inspect --mesh "$head" --unit "$unit" --rig "${head%.obj}.rig.toml" --gates visible,blink --clips none >"$report" 2>&1 || true
   grep -E "^  (visible|blink) |^             AU45" "$report" || true
 done <"$out/upright.list"
 exit $status

@@ -112,14 +112,6 @@ def main():
         top = max(pos[v][1] for f in body for v, _ in f)
         cut = eye[1] - 1.5 * (top - eye[1])
         head = [f for f in body if all(pos[v][1] > cut for v, _ in f)]
-        # The mouth's cavity behind the lips goes: the lips meet within a fraction of
-        # a millimetre, and a remesh coarser than that would close the slit over it.
-        at = {n: pos[h] for n, h in marks}
-        half = 0.9 * abs(at["mouth_corner_L"][0] - at["mouth_corner_R"][0]) / 2
-        behind = min(at["upper_lip"][2], at["lower_lip"][2]) - 0.06
-        inside = lambda q: (abs(q[0] - at["upper_lip"][0]) < half and at["chin"][1] < q[1] < at["subnasale"][1]  # noqa: E731
-                            and q[2] < behind)
-        head = [f for f in head if not inside(np.mean([pos[v] for v, _ in f], axis=0))]
         used = sorted({v for f in head for v, _ in f})
         index = {v: i for i, v in enumerate(used)}
         verts = pos[used]
