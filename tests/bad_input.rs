@@ -72,6 +72,26 @@ fn unknown_muscle_kind_and_group() {
     bad_rig("group", "groups = [\"lower_face\"]", "groups = [\"chin\"]", &["unknown group `chin`"]);
 }
 
+/// A head frame that is not one: a zero vector, up and front not at right angles.
+#[test]
+fn bad_head_frame() {
+    let with = |frame: &str| format!("format = \"facebake-rig-1\"\nframe = {frame}");
+    let format = "format = \"facebake-rig-1\"";
+    bad_rig(
+        "frame0",
+        format,
+        &with("{ up = [0.0, 0.0, 0.0], front = [0.0, 0.0, 1.0] }"),
+        &["frame: up is a zero vector"],
+    );
+    bad_rig(
+        "frame1",
+        format,
+        &with("{ up = [0.0, 1.0, 0.0], front = [0.0, 1.0, 1.0] }"),
+        &["up and front must be orthogonal"],
+    );
+    bad_rig("frame2", format, &with("{ up = [0.0, 1.0], front = [0.0, 0.0, 1.0] }"), &["rig.toml", "3 items"]);
+}
+
 #[test]
 fn malformed_rig_toml() {
     bad_rig("toml", "format = \"facebake-rig-1\"", "format = facebake", &["rig.toml"]);
