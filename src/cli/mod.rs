@@ -9,6 +9,7 @@ pub mod inspect;
 pub mod list;
 pub mod manifest;
 pub mod merge_reports;
+pub mod pick;
 pub mod pose;
 pub mod render;
 pub mod rig;

@@ -30,6 +30,7 @@ use std::time::{Duration, Instant};
 
 use clap::Args;
 
+use super::pick::{self, Picker};
 use crate::error::{Error, Result};
 
 /// Where the page asks for the model.
@@ -92,6 +93,9 @@ pub const PAGES: &[Asset] = &[
     asset!("/experiment.html", "viewer/experiment.html", HTML),
     asset!("/experiment.js", "viewer/experiment.js", JS),
     asset!("/experiment.css", "viewer/experiment.css", CSS),
+    asset!("/pick.html", "viewer/pick.html", HTML),
+    asset!("/pick.js", "viewer/pick.js", JS),
+    asset!("/pick.css", "viewer/pick.css", CSS),
     asset!("/three/LICENSE", "viewer/three/LICENSE", TEXT),
     asset!("/three/build/three.module.js", "viewer/three/build/three.module.js", JS),
     asset!("/three/build/three.core.js", "viewer/three/build/three.core.js", JS),
@@ -107,7 +111,7 @@ pub const PAGES: &[Asset] = &[
 
 #[derive(Args, Debug)]
 #[command(
-    after_help = "Examples:\n  facebake view                              the default bake, out/facebake_head.glb\n  facebake view out/other.glb --port 8080\n\nThe page is inside the binary. The file is opened once at start: after a new bake, restart view."
+    after_help = "Examples:\n  facebake view                              the default bake, out/facebake_head.glb\n  facebake view out/other.glb --port 8080\n  facebake view --pick head.obj --unit 0.01   click landmarks on a head; saves head.lm.toml for `fit`\n\nThe page is inside the binary. The file is opened once at start: after a new bake, restart view."
 )]
 pub struct ViewArgs {
     /// The baked .glb to show (default: out/facebake_head.glb, made by `facebake bake`).
@@ -135,6 +139,24 @@ pub struct ViewArgs {
     /// FACS tables for the experiment's protocol (TOML); default: the built-in tables.
     #[arg(long, value_name = "TOML")]
     pub facs: Option<PathBuf>,
+    /// Pick landmarks on this head (OBJ, .glb, .gltf or .vrm, loaded as `fit` loads
+    /// it) instead of viewing a bake: the page saves the landmark file that `fit
+    /// --landmarks` takes (docs/FIT.md).
+    #[arg(long, value_name = "HEAD", conflicts_with_all = ["file", "experiment", "protocol", "facs"])]
+    pub pick: Option<PathBuf>,
+    /// With --pick: the landmark file the page saves (default: HEAD with
+    /// `.lm.toml`). When it exists, picking starts from its points.
+    #[arg(short, long, value_name = "LM.toml", requires = "pick")]
+    pub output: Option<PathBuf>,
+    /// With --pick: the landmark file to start from (default: the output, if it exists).
+    #[arg(long, value_name = "LM.toml", requires = "pick")]
+    pub landmarks: Option<PathBuf>,
+    /// With --pick: metres per unit of HEAD, as `fit` takes it.
+    #[arg(long, value_name = "M", requires = "pick")]
+    pub unit: Option<f64>,
+    /// With --pick and a glTF HEAD: read only the node (or mesh) of this name.
+    #[arg(long, value_name = "NAME", requires = "pick")]
+    pub mesh_node: Option<String>,
     /// Serve the page from this folder (a build of tools/viewer: `cd tools && npm ci &&
     /// npm run build:viewer -- DIR`) instead of the one in the binary.
     #[arg(long, value_name = "DIR")]
@@ -248,10 +270,15 @@ impl Model {
     }
 }
 
-/// What the server may send: the page's files by route, and the model.
+/// The page's files: route → bytes and content type.
+type Files = HashMap<String, (Cow<'static, [u8]>, &'static str)>;
+
+/// What the server may send: the page's files by route, and the model (or, when
+/// picking, the head and its landmarks).
 pub struct Site {
-    files: HashMap<String, (Cow<'static, [u8]>, &'static str)>,
-    model: Model,
+    files: Files,
+    model: Option<Model>,
+    pick: Option<Picker>,
 }
 
 fn content_type(path: &Path) -> &'static str {
@@ -271,61 +298,77 @@ fn content_type(path: &Path) -> &'static str {
 impl Site {
     /// The embedded pages ([`PAGES`]) and the model.
     pub fn embedded(model: Model) -> Site {
-        let files = PAGES.iter().map(|a| (a.route.to_string(), (Cow::Borrowed(a.bytes), a.content_type))).collect();
-        Site { files, model }
+        Site { files: embedded_files(), model: Some(model), pick: None }
     }
 
-    /// The page's files under `viewer_dir` (which must hold `index.html`; regular
-    /// files only, symbolic links skipped), read now, by their relative paths, with
-    /// `/` for `index.html`; and the model.
+    /// The page's files under `viewer_dir` ([`dir_files`]) and the model.
     pub fn from_dir(viewer_dir: &Path, model: Model) -> Result<Site> {
-        if !viewer_dir.join("index.html").is_file() {
-            return Err(Error::input(
-                viewer_dir.display(),
-                "no index.html: not a built viewer page (build one with `cd tools && npm ci && npm run build:viewer -- DIR`)",
-            ));
-        }
-        let mut files = HashMap::new();
-        let mut total = 0u64;
-        let mut stack = vec![(viewer_dir.to_path_buf(), String::new(), 0usize)];
-        while let Some((dir, prefix, depth)) = stack.pop() {
-            let entries = std::fs::read_dir(&dir).map_err(|e| Error::io(&dir, e))?;
-            for entry in entries {
-                let entry = entry.map_err(|e| Error::io(&dir, e))?;
-                let kind = entry.file_type().map_err(|e| Error::io(&entry.path(), e))?;
-                let Some(name) = entry.file_name().to_str().map(str::to_string) else { continue };
-                let url = format!("{prefix}/{name}");
-                if kind.is_dir() && depth < MAX_DEPTH {
-                    stack.push((entry.path(), url, depth + 1));
-                } else if kind.is_file() {
-                    let path = entry.path();
-                    let mut bytes = Vec::new();
-                    let budget = MAX_DIR_BYTES - total;
-                    open_regular(&path)?.take(budget + 1).read_to_end(&mut bytes).map_err(|e| Error::io(&path, e))?;
-                    total += bytes.len() as u64;
-                    if files.len() >= MAX_FILES || total > MAX_DIR_BYTES {
-                        return Err(Error::input(
-                            viewer_dir.display(),
-                            format!(
-                                "more than {MAX_FILES} files or {} MiB: not a built viewer page",
-                                MAX_DIR_BYTES >> 20
-                            ),
-                        ));
-                    }
-                    files.insert(url, (Cow::Owned(bytes), content_type(&path)));
+        Ok(Site { files: dir_files(viewer_dir)?, model: Some(model), pick: None })
+    }
+
+    /// The picking page at `/` (from `files`, the embedded pages or a folder's), and
+    /// the session's head and landmarks; no model.
+    pub fn picking(mut files: Files, picker: Picker) -> Result<Site> {
+        let page = files
+            .get("/pick.html")
+            .cloned()
+            .ok_or_else(|| Error::input("--viewer-dir", "no pick.html: not a build of this version's pages"))?;
+        files.insert("/".into(), page);
+        Ok(Site { files, model: None, pick: Some(picker) })
+    }
+}
+
+/// The embedded pages ([`PAGES`]) by route.
+pub fn embedded_files() -> Files {
+    PAGES.iter().map(|a| (a.route.to_string(), (Cow::Borrowed(a.bytes), a.content_type))).collect()
+}
+
+/// The page's files under `viewer_dir` (which must hold `index.html`; regular files
+/// only, symbolic links skipped), read now, by their relative paths, with `/` for
+/// `index.html`.
+pub fn dir_files(viewer_dir: &Path) -> Result<Files> {
+    if !viewer_dir.join("index.html").is_file() {
+        return Err(Error::input(
+            viewer_dir.display(),
+            "no index.html: not a built viewer page (build one with `cd tools && npm ci && npm run build:viewer -- DIR`)",
+        ));
+    }
+    let mut files = HashMap::new();
+    let mut total = 0u64;
+    let mut stack = vec![(viewer_dir.to_path_buf(), String::new(), 0usize)];
+    while let Some((dir, prefix, depth)) = stack.pop() {
+        let entries = std::fs::read_dir(&dir).map_err(|e| Error::io(&dir, e))?;
+        for entry in entries {
+            let entry = entry.map_err(|e| Error::io(&dir, e))?;
+            let kind = entry.file_type().map_err(|e| Error::io(&entry.path(), e))?;
+            let Some(name) = entry.file_name().to_str().map(str::to_string) else { continue };
+            let url = format!("{prefix}/{name}");
+            if kind.is_dir() && depth < MAX_DEPTH {
+                stack.push((entry.path(), url, depth + 1));
+            } else if kind.is_file() {
+                let path = entry.path();
+                let mut bytes = Vec::new();
+                let budget = MAX_DIR_BYTES - total;
+                open_regular(&path)?.take(budget + 1).read_to_end(&mut bytes).map_err(|e| Error::io(&path, e))?;
+                total += bytes.len() as u64;
+                if files.len() >= MAX_FILES || total > MAX_DIR_BYTES {
+                    return Err(Error::input(
+                        viewer_dir.display(),
+                        format!("more than {MAX_FILES} files or {} MiB: not a built viewer page", MAX_DIR_BYTES >> 20),
+                    ));
                 }
+                files.insert(url, (Cow::Owned(bytes), content_type(&path)));
             }
         }
-        let index = files.get("/index.html").cloned().ok_or_else(|| {
-            Error::input(
-                viewer_dir.join("index.html").display(),
-                "not a regular file (a built page's index.html is one)",
-            )
-        })?;
-        files.insert("/".into(), index);
-        Ok(Site { files, model })
     }
+    let index = files.get("/index.html").cloned().ok_or_else(|| {
+        Error::input(viewer_dir.join("index.html").display(), "not a regular file (a built page's index.html is one)")
+    })?;
+    files.insert("/".into(), index);
+    Ok(files)
+}
 
+impl Site {
     /// The experiment page at `/`, and `protocol` at `/protocol.json`.
     pub fn with_experiment(mut self, protocol: Vec<u8>) -> Result<Site> {
         let page =
@@ -390,9 +433,14 @@ fn respond(
     Ok(())
 }
 
-/// Why a request head could not be read: the status to answer, or none (the
+/// The request head's length and the bytes read (the head and what followed it);
+/// or why a request head could not be read: the status to answer, or none (the
 /// connection failed).
-fn read_head(stream: &mut TcpStream, buf: &mut [u8], timeout: Duration) -> Result<usize, Option<&'static str>> {
+fn read_head(
+    stream: &mut TcpStream,
+    buf: &mut [u8],
+    timeout: Duration,
+) -> Result<(usize, usize), Option<&'static str>> {
     let deadline = Instant::now() + timeout;
     let mut filled = 0;
     loop {
@@ -413,7 +461,7 @@ fn read_head(stream: &mut TcpStream, buf: &mut [u8], timeout: Duration) -> Resul
         let from = filled.saturating_sub(3);
         filled += n;
         if let Some(end) = buf[from..filled].windows(4).position(|w| w == b"\r\n\r\n") {
-            return Ok(from + end + 4);
+            return Ok((from + end + 4, filled));
         }
         if filled == buf.len() {
             return Err(Some("431 Request Header Fields Too Large"));
@@ -432,11 +480,90 @@ pub fn host_allowed(host: &str, port: u16) -> bool {
     matches!(name, "127.0.0.1" | "localhost") && given.is_none_or(|p| p == port.to_string())
 }
 
+/// The values of the header fields named `name` (any case).
+fn field<'a>(fields: &[(&'a str, &'a str)], name: &str) -> Vec<&'a str> {
+    fields.iter().filter(|(n, _)| n.trim().eq_ignore_ascii_case(name)).map(|(_, v)| v.trim()).collect()
+}
+
+/// A save from the picking page: the request is checked (POST; this server's
+/// Origin; the page's token; a JSON body of a stated length, at most
+/// [`pick::MAX_BODY`], arriving within the timeout), then handed to the picker,
+/// which checks the points and writes the file. Its JSON answer, or the status and
+/// why.
+fn save(
+    stream: &mut TcpStream,
+    picker: &Picker,
+    method: &str,
+    fields: &[(&str, &str)],
+    read: &[u8],
+    port: u16,
+    timeout: Duration,
+) -> Result<String, (&'static str, String)> {
+    let refuse = |status: &'static str, why: &str| Err((status, why.to_string()));
+    if method != "POST" {
+        return refuse("405 Method Not Allowed", "a save is a POST");
+    }
+    let origin_ok = |o: &&str| {
+        let o = o.to_ascii_lowercase();
+        o == format!("http://127.0.0.1:{port}") || o == format!("http://localhost:{port}")
+    };
+    if !matches!(field(fields, "origin").as_slice(), [o] if origin_ok(o)) {
+        return refuse("403 Forbidden", "a save must come from this server's page (Origin)");
+    }
+    if !matches!(field(fields, pick::TOKEN_HEADER).as_slice(), [t] if *t == picker.token()) {
+        return refuse("403 Forbidden", "a save must carry the page's token");
+    }
+    let json = |t: &&str| t.split(';').next().is_some_and(|m| m.trim().eq_ignore_ascii_case("application/json"));
+    if !matches!(field(fields, "content-type").as_slice(), [t] if json(t)) {
+        return refuse("415 Unsupported Media Type", "a save is application/json");
+    }
+    if !field(fields, "transfer-encoding").is_empty() {
+        return refuse("411 Length Required", "give the body's Content-Length, not a transfer encoding");
+    }
+    let length = match field(fields, "content-length").as_slice() {
+        [n] if !n.is_empty() && n.len() <= 9 && n.bytes().all(|b| b.is_ascii_digit()) => {
+            n.parse::<usize>().unwrap_or(usize::MAX)
+        }
+        [] => return refuse("411 Length Required", "give the body's Content-Length"),
+        _ => return refuse("400 Bad Request", "one Content-Length, a number of bytes"),
+    };
+    if length > pick::MAX_BODY {
+        return Err(("413 Content Too Large", format!("a save is at most {} bytes", pick::MAX_BODY)));
+    }
+    let body = read_body(stream, read, length, timeout).map_err(|status| (status, "the body did not arrive".into()))?;
+    picker.save(&body)
+}
+
+/// `len` bytes of a request body: what was read with the head, then the rest,
+/// all within `timeout` (`len` is checked by the caller).
+fn read_body(stream: &mut TcpStream, read: &[u8], len: usize, timeout: Duration) -> Result<Vec<u8>, &'static str> {
+    let deadline = Instant::now() + timeout;
+    let mut body = read[..read.len().min(len)].to_vec();
+    let mut piece = [0u8; 4096];
+    while body.len() < len {
+        let left = deadline.saturating_duration_since(Instant::now());
+        if left.is_zero() || stream.set_read_timeout(Some(left)).is_err() {
+            return Err("408 Request Timeout");
+        }
+        let want = (len - body.len()).min(piece.len());
+        match stream.read(&mut piece[..want]) {
+            Ok(0) => return Err("400 Bad Request"),
+            Ok(n) => body.extend_from_slice(&piece[..n]),
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => {
+                return Err("408 Request Timeout")
+            }
+            Err(_) => return Err("400 Bad Request"),
+        }
+    }
+    Ok(body)
+}
+
 /// Answers one request on `stream`.
 fn answer(stream: &mut TcpStream, site: &Site, port: u16, timeout: Duration) -> std::io::Result<()> {
     let mut buf = [0u8; MAX_HEAD];
-    let len = match read_head(stream, &mut buf, timeout) {
-        Ok(len) => len,
+    let (len, filled) = match read_head(stream, &mut buf, timeout) {
+        Ok(read) => read,
         Err(Some(status)) => return respond(stream, status, b"incomplete request\n", false, timeout),
         Err(None) => return Ok(()),
     };
@@ -444,21 +571,35 @@ fn answer(stream: &mut TcpStream, site: &Site, port: u16, timeout: Duration) -> 
     let mut lines = head.split("\r\n");
     let mut parts = lines.next().unwrap_or("").split(' ');
     let (method, target) = (parts.next().unwrap_or(""), parts.next().unwrap_or(""));
-    let hosts: Vec<&str> = lines
-        .filter_map(|l| l.split_once(':'))
-        .filter(|(name, _)| name.trim().eq_ignore_ascii_case("host"))
-        .map(|(_, value)| value)
-        .collect();
-    if !matches!(hosts.as_slice(), [host] if host_allowed(host, port)) {
+    let fields: Vec<(&str, &str)> = lines.filter_map(|l| l.split_once(':')).collect();
+    if !matches!(field(&fields, "host").as_slice(), [host] if host_allowed(host, port)) {
         let body = format!("this server answers only to 127.0.0.1:{port} and localhost:{port}\n");
         return respond(stream, "403 Forbidden", body.as_bytes(), false, timeout);
+    }
+    let path = target.split(['?', '#']).next().unwrap_or("");
+    if let Some(picker) = site.pick.as_ref().filter(|_| path == pick::SAVE_PATH) {
+        let (status, kind, body) = match save(stream, picker, method, &fields, &buf[len..filled], port, timeout) {
+            Ok(json) => ("200 OK", "application/json", json),
+            Err((status, message)) => (status, TEXT, message + "\n"),
+        };
+        send(stream, response_head(status, kind, body.len() as u64, "").as_bytes(), timeout)?;
+        return send(stream, body.as_bytes(), timeout);
     }
     if !matches!(method, "GET" | "HEAD") {
         return respond(stream, "405 Method Not Allowed", b"only GET and HEAD\n", false, timeout);
     }
     let head_only = method == "HEAD";
-    if Site::is_model(target) {
-        let model = &site.model;
+    let dynamic = site.pick.as_ref().and_then(|p| match path {
+        pick::MESH_PATH => Some((Cow::Borrowed(p.mesh()), "application/octet-stream")),
+        pick::REFERENCE_PATH => Some((Cow::Borrowed(p.reference()), "application/octet-stream")),
+        pick::STATE_PATH => Some((Cow::Owned(p.state_json()), "application/json")),
+        _ => None,
+    });
+    if let Some((body, kind)) = dynamic {
+        send(stream, response_head("200 OK", kind, body.len() as u64, "").as_bytes(), timeout)?;
+        return if head_only { Ok(()) } else { send(stream, &body, timeout) };
+    }
+    if let Some(model) = site.model.as_ref().filter(|_| Site::is_model(target)) {
         let extra = format!("Content-Disposition: {}\r\n", model.disposition());
         send(stream, response_head("200 OK", GLB, model.len, &extra).as_bytes(), timeout)?;
         if head_only {
@@ -573,24 +714,47 @@ fn protocol_json(a: &ViewArgs) -> Result<Vec<u8>> {
 
 /// Serves the page and the file and prints the URL.
 pub fn run(a: &ViewArgs) -> Result<()> {
-    let glb = a.file.clone().unwrap_or_else(|| PathBuf::from("out/facebake_head.glb"));
-    let model = Model::open(&glb)?;
-    let site = match &a.viewer_dir {
-        Some(dir) => Site::from_dir(dir, model)?,
-        None => Site::embedded(model),
-    };
     let experiment = a.experiment || a.protocol.is_some();
-    let site = if experiment { site.with_experiment(protocol_json(a)?)? } else { site };
+    let (site, served, what) = match &a.pick {
+        Some(head) => (picking(a, head)?, head.clone(), "the landmark picking page"),
+        None => {
+            let glb = a.file.clone().unwrap_or_else(|| PathBuf::from("out/facebake_head.glb"));
+            let model = Model::open(&glb)?;
+            let site = match &a.viewer_dir {
+                Some(dir) => Site::from_dir(dir, model)?,
+                None => Site::embedded(model),
+            };
+            let site = if experiment { site.with_experiment(protocol_json(a)?)? } else { site };
+            (site, glb, if experiment { "the experiment page" } else { "the viewer" })
+        }
+    };
     let listener = TcpListener::bind(("127.0.0.1", a.port))
         .map_err(|e| Error::input("--port", format!("cannot listen on 127.0.0.1:{}: {e}", a.port)))?;
     let port = listener.local_addr().map_err(|e| Error::input("--port", e.to_string()))?.port();
     crate::say!("http://127.0.0.1:{port}/");
-    let what = if experiment { "the experiment page" } else { "the viewer" };
     let page = a.viewer_dir.as_ref().map_or_else(|| what.to_string(), |d| format!("{what} in {}", d.display()));
-    eprintln!("serving {} and {page} (Ctrl-C stops)", glb.display());
+    eprintln!("serving {} and {page} (Ctrl-C stops)", served.display());
     let limits = Limits { clients: usize::from(a.clients), timeout: Duration::from_secs(u64::from(a.timeout)) };
     serve(listener, Arc::new(site), limits);
     Ok(())
+}
+
+/// The picking page's site: `head` loaded as `fit` loads it, the landmarks to
+/// start from (`--landmarks`, else the output when it exists), the output.
+fn picking(a: &ViewArgs, head: &Path) -> Result<Site> {
+    if let Some(unit) = a.unit {
+        crate::input::limits::number("command line", "--unit", unit, crate::input::limits::UNIT_M)?;
+    }
+    let mesh = crate::input::load_mesh_node(head, a.unit.unwrap_or(1.0), a.mesh_node.as_deref())?;
+    let output = a.output.clone().unwrap_or_else(|| head.with_extension("lm.toml"));
+    crate::write::atomic::refuse_input("-o", &output, [head])?;
+    let start = a.landmarks.clone().or_else(|| output.is_file().then(|| output.clone()));
+    let picker = Picker::new(head, mesh, output, start.as_deref())?;
+    let files = match &a.viewer_dir {
+        Some(dir) => dir_files(dir)?,
+        None => embedded_files(),
+    };
+    Site::picking(files, picker)
 }
 
 #[cfg(test)]

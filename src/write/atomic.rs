@@ -57,7 +57,7 @@ pub fn stdout_taken() -> bool {
 
 /// 64 unpredictable bits as hex: std's randomly keyed SipHash over the time, the
 /// process id and a counter.
-fn random_suffix() -> String {
+pub(crate) fn random_suffix() -> String {
     use std::hash::{BuildHasher, Hasher};
     static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
     let mut h = std::collections::hash_map::RandomState::new().build_hasher();

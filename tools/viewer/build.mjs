@@ -32,11 +32,11 @@ entries.forEach(copyModule);
 copyFileSync(join(three, "LICENSE"), join(dist, "three", "LICENSE"));
 const version = JSON.parse(readFileSync(join(three, "package.json"), "utf8")).version;
 const importMap = JSON.stringify({ imports: { three: "./three/build/three.module.js", "three/addons/": "./three/examples/jsm/" } });
-for (const page of ["index.html", "experiment.html"]) {
+for (const page of ["index.html", "experiment.html", "pick.html"]) {
   const html = readFileSync(join(here, page), "utf8")
     .replace("<!-- importmap -->", `<script type="importmap">${importMap}</script>`)
     .replace("{{THREE_VERSION}}", version);
   writeFileSync(join(dist, page), html);
 }
-for (const f of ["viewer.js", "viewer.css", "face.js", "experiment.js", "experiment.css"]) copyFileSync(join(here, f), join(dist, f));
+for (const f of ["viewer.js", "viewer.css", "face.js", "experiment.js", "experiment.css", "pick.js", "pick.css"]) copyFileSync(join(here, f), join(dist, f));
 console.log(`viewer built: ${relative(process.cwd(), dist)} (three ${version}, ${copied.size} modules)`);
