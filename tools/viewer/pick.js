@@ -121,7 +121,15 @@ async function fetchMesh(url) {
   if (skinBox.isEmpty()) geometry.computeBoundingBox(), skinBox.copy(geometry.boundingBox);
   const center = skinBox.getCenter(new THREE.Vector3());
   const radius = Math.max(1e-9, skinBox.getSize(new THREE.Vector3()).length() / 2);
-  return { positions, index, skinTriangles: ns, mesh, center, radius };
+  // +1 when the triangles wind counter-clockwise seen from outside (the normals
+  // point away from the centre on the whole), else -1.
+  const normals = geometry.attributes.normal;
+  let out = 0;
+  for (let t = 0; t < ns * 3; t++) {
+    const v = index[t];
+    out += p.fromArray(positions, 3 * v).sub(center).dot(new THREE.Vector3().fromBufferAttribute(normals, v));
+  }
+  return { positions, index, skinTriangles: ns, mesh, center, radius, outward: out < 0 ? -1 : 1 };
 }
 
 const vertex = (m, v) => new THREE.Vector3().fromArray(m.positions, 3 * v);
@@ -288,8 +296,12 @@ function placeLabels() {
     seen.add(name);
     let el = box.querySelector(`[data-name="${name}"]`);
     if (!el) { el = document.createElement("div"); el.className = "label3d"; el.dataset.name = name; el.textContent = name; box.append(el); }
+    // A name shows while its vertex faces the camera (its marker is depth-tested).
+    const v = state.points.get(name);
+    const normal = new THREE.Vector3().fromBufferAttribute(state.head.mesh.geometry.attributes.normal, v);
+    const facing = state.head.outward * normal.dot(new THREE.Vector3().subVectors(camera.position, m.position)) > 0;
     const q = m.position.clone().project(camera);
-    el.hidden = q.z > 1 || q.z < -1;
+    el.hidden = !facing || q.z > 1 || q.z < -1;
     el.style.left = `${((q.x + 1) / 2) * r.width}px`;
     el.style.top = `${((1 - q.y) / 2) * r.height}px`;
     el.classList.toggle("current", name === current);
