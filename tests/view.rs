@@ -6,7 +6,7 @@
 #![cfg(target_os = "linux")]
 
 use std::io::{BufRead, BufReader, Read, Write};
-use std::net::{SocketAddr, TcpStream};
+use std::net::{Shutdown, SocketAddr, TcpStream};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
@@ -57,11 +57,12 @@ fn view(dir: &Path, file: &Path, extra: &[&str]) -> std::process::Command {
 fn start(dir: &Path, file: &Path) -> Server {
     let timeout = TIMEOUT.to_string();
     let clients = CLIENTS.to_string();
-    let mut child = view(dir, file, &["--timeout", &timeout, "--clients", &clients])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    serving(view(dir, file, &["--timeout", &timeout, "--clients", &clients]))
+}
+
+/// The server `cmd` starts, once it has printed its URL.
+fn serving(mut cmd: Command) -> Server {
+    let mut child = cmd.stdout(Stdio::piped()).stderr(Stdio::null()).spawn().unwrap();
     let mut line = String::new();
     BufReader::new(child.stdout.take().unwrap()).read_line(&mut line).unwrap();
     let port =
@@ -273,5 +274,212 @@ fn only_this_servers_host_is_answered_and_the_page_is_in_the_binary() {
     let page = std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/viewer/index.html")).unwrap();
     let (head, body) = server.get("/");
     assert!(is_200(&head) && body == page, "{head}");
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+/// `view --pick` on the built-in head as a plain OBJ, writing `dir/out/head.lm.toml`.
+fn pick(dir: &Path, extra: &[&str]) -> Command {
+    let head = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/head.obj");
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_facebake"));
+    cmd.arg("view").arg("--pick").arg(head).args(["--unit", "0.1", "--port", "0", "--timeout", "2", "-o"]);
+    cmd.arg(dir.join("out/head.lm.toml")).args(extra).current_dir(dir.join("empty"));
+    cmd
+}
+
+/// Each landmark of the set as its vertex of the built-in head (in head.obj's order).
+fn own_landmarks() -> Vec<(&'static str, u32)> {
+    let head = facebake::input::mesh::Mesh::builtin_head();
+    let ids = head.hm08_index.unwrap();
+    facebake::fit::landmarks::SET
+        .iter()
+        .map(|l| (l.name, ids.iter().position(|&i| i == l.hm08).unwrap() as u32))
+        .collect()
+}
+
+impl Server {
+    /// POST /pick/save: `headers` (each ending in CRLF) and `body` as given, with no
+    /// Content-Length added. The status line of the answer and its body.
+    fn save(&self, headers: &str, body: &[u8]) -> (String, String) {
+        let mut s = self.connect();
+        let head = format!("POST /pick/save HTTP/1.1\r\nHost: 127.0.0.1:{}\r\n{headers}\r\n", self.port);
+        s.write_all(&[head.as_bytes(), body].concat()).unwrap();
+        s.shutdown(Shutdown::Write).unwrap();
+        let mut out = Vec::new();
+        let _ = s.read_to_end(&mut out);
+        let text = String::from_utf8_lossy(&out).into_owned();
+        let status = text.lines().next().unwrap_or("").to_string();
+        let body = text.split_once("\r\n\r\n").map_or("", |p| p.1).to_string();
+        (status, body)
+    }
+}
+
+/// The picking page's save takes only a request from its own page (Origin, token,
+/// JSON, a stated length within the limit, arriving in time) whose every name is of
+/// the set, given once, and whose every vertex is on the head's skin; anything else
+/// is refused with its reason and nothing is written. A good save is written
+/// atomically, read back by `fit`'s reader, and is where the next session starts.
+#[test]
+fn pick_saves_only_checked_landmarks_from_its_own_page() {
+    let dir = folder("pick");
+    let out = dir.join("out/head.lm.toml");
+    let server = serving(pick(&dir, &[]));
+    let port = server.port;
+    let (head, page) = server.get("/");
+    let pick_html = std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/viewer/pick.html")).unwrap();
+    assert!(is_200(&head) && page == pick_html, "{head}");
+    assert!(server.get("/model.glb").0.starts_with("HTTP/1.1 404 "), "no model while picking");
+    let (head, body) = server.get("/pick/state.json");
+    assert!(is_200(&head), "{head}");
+    let state: serde_json::Value = serde_json::from_slice(&body).unwrap();
+    let token = state["token"].as_str().unwrap().to_string();
+    assert!(token.len() == 32 && state["points"].as_object().unwrap().is_empty(), "{state}");
+    let (head, mesh) = server.get("/pick/mesh.bin");
+    assert!(is_200(&head) && mesh.starts_with(b"FBPK"), "{head}");
+    assert_eq!(u32::from_le_bytes(mesh[4..8].try_into().unwrap()), 4832, "the head's vertices");
+
+    let origin = format!("Origin: http://127.0.0.1:{port}\r\n");
+    let ok_head = |len: usize| {
+        format!("{origin}X-Facebake-Token: {token}\r\nContent-Type: application/json\r\nContent-Length: {len}\r\n")
+    };
+    let json = |b: &str| (ok_head(b.len()), b.as_bytes().to_vec());
+    let good = r#"{"points": [["nose_tip", 357], ["chin", 1699]]}"#;
+    let eye = 4330; // eye_L's vertices are 4326..4398 (assets/head.json)
+    let deep = format!(r#"{{"points": {}{}}}"#, "[".repeat(5000), "]".repeat(5000));
+    let cases: Vec<(&str, String, Vec<u8>, &str)> = vec![
+        (
+            "no Origin",
+            format!(
+                "X-Facebake-Token: {token}\r\nContent-Type: application/json\r\nContent-Length: {}\r\n",
+                good.len()
+            ),
+            good.into(),
+            "403",
+        ),
+        ("foreign Origin", ok_head(good.len()).replace(&origin, "Origin: http://evil.example\r\n"), good.into(), "403"),
+        (
+            "another port",
+            ok_head(good.len()).replace(&origin, &format!("Origin: http://127.0.0.1:{}\r\n", port.wrapping_add(1))),
+            good.into(),
+            "403",
+        ),
+        ("two Origins", format!("Origin: http://evil.example\r\n{}", ok_head(good.len())), good.into(), "403"),
+        ("no token", ok_head(good.len()).replace(&format!("X-Facebake-Token: {token}\r\n"), ""), good.into(), "403"),
+        ("wrong token", ok_head(good.len()).replace(&token, &"0".repeat(32)), good.into(), "403"),
+        ("a form post", ok_head(good.len()).replace("application/json", "text/plain"), good.into(), "415"),
+        (
+            "no length",
+            ok_head(good.len()).replace(&format!("Content-Length: {}\r\n", good.len()), ""),
+            good.into(),
+            "411",
+        ),
+        ("chunked", format!("{}Transfer-Encoding: chunked\r\n", ok_head(good.len())), good.into(), "411"),
+        ("too long", ok_head(99_999_999), good.into(), "413"),
+        (
+            "length past usize",
+            ok_head(good.len()).replace(&format!("Length: {}", good.len()), "Length: 99999999999999999999999"),
+            good.into(),
+            "400",
+        ),
+        (
+            "negative length",
+            ok_head(good.len()).replace(&format!("Length: {}", good.len()), "Length: -1"),
+            good.into(),
+            "400",
+        ),
+        ("two lengths", format!("{}Content-Length: 3\r\n", ok_head(good.len())), good.into(), "400"),
+        ("cut short", ok_head(good.len() + 10), good.into(), "400"),
+        ("not UTF-8", ok_head(4), vec![0xff, 0xfe, b'{', b'}'], "400"),
+        ("not JSON", json("points = 3").0, b"points = 3".to_vec(), "400"),
+        ("deep nesting", json(&deep).0, deep.clone().into_bytes(), "400"),
+        (
+            "unknown field",
+            json(r#"{"points": [["chin", 1699]], "path": "/etc/passwd"}"#).0,
+            br#"{"points": [["chin", 1699]], "path": "/etc/passwd"}"#.to_vec(),
+            "400",
+        ),
+        ("none", json(r#"{"points": []}"#).0, br#"{"points": []}"#.to_vec(), "400"),
+    ];
+    let named = [
+        (r#"[["chin", 1699], ["evil\"\n[x]", 1]]"#, "not a landmark"),
+        (r#"[["nose_tip", 4832]]"#, "out of range"),
+        (r#"[["nose_tip", 18446744073709551616]]"#, ""),
+        (r#"[["nose_tip", -1]]"#, ""),
+        (r#"[["nose_tip", 1.5]]"#, ""),
+        (r#"[["nose_tip", "357"]]"#, ""),
+        (&format!(r#"[["upper_lid_L", {eye}]]"#), "not on the skin"),
+        (r#"[["nose_tip", 357], ["nose_tip", 358]]"#, "given twice"),
+    ];
+    let named: Vec<(String, &str)> = named.iter().map(|(p, m)| (format!(r#"{{"points": {p}}}"#), *m)).collect();
+    for (what, headers, body, status) in &cases {
+        let (line, why) = server.save(headers, body);
+        assert!(line.starts_with(&format!("HTTP/1.1 {status} ")), "{what}: {line} {why}");
+        assert!(!out.exists(), "{what}: a file was written");
+    }
+    for (body, message) in &named {
+        let (headers, bytes) = json(body);
+        let (line, why) = server.save(&headers, &bytes);
+        assert!(line.starts_with("HTTP/1.1 400 ") && why.contains(message), "{body}: {line} {why}");
+        assert_eq!(why.trim_end().lines().count(), 1, "{body}: one line: {why:?}");
+        assert!(!out.exists(), "{body}: a file was written");
+    }
+    // A GET of the save, and a body that never comes (the timeout is 2 s).
+    assert!(server.get("/pick/save").0.starts_with("HTTP/1.1 405 "));
+    let mut slow = server.connect();
+    write!(slow, "POST /pick/save HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\n{}\r\n{{", ok_head(good.len())).unwrap();
+    let mut answer = String::new();
+    let _ = slow.read_to_string(&mut answer);
+    assert!(answer.starts_with("HTTP/1.1 408 "), "{answer}");
+    assert!(!out.exists());
+
+    // Every landmark at its vertex: written, read back by fit's reader, held by the server.
+    let all = own_landmarks();
+    let points: Vec<String> = all.iter().map(|(n, v)| format!(r#"["{n}", {v}]"#)).collect();
+    let body = format!(r#"{{"points": [{}]}}"#, points.join(", "));
+    let (headers, bytes) = json(&body);
+    let (line, why) = server.save(&headers, &bytes);
+    assert!(line.starts_with("HTTP/1.1 200 ") && why.contains("\"points\":30"), "{line} {why}");
+    let file = facebake::fit::landmarks::LandmarkFile::read(&out).unwrap();
+    for (n, v) in &all {
+        assert!(matches!(file.points[*n], facebake::fit::landmarks::Point::Vertex(x) if x == *v), "{n}");
+    }
+    let state: serde_json::Value = serde_json::from_slice(&server.get("/pick/state.json").1).unwrap();
+    assert_eq!(state["points"].as_object().unwrap().len(), 30);
+    drop(server);
+
+    // The next session starts from the file, keeps the parts it names (quoted as
+    // TOML strings, whatever they hold) and writes them back.
+    let text = std::fs::read_to_string(&out).unwrap() + "\n[parts]\ntongue = \"x\\\"\\n[points]\\nevil = 1\"\n";
+    std::fs::write(&out, text).unwrap();
+    let server = serving(pick(&dir, &[]));
+    let state: serde_json::Value = serde_json::from_slice(&server.get("/pick/state.json").1).unwrap();
+    assert_eq!(state["points"].as_object().unwrap().len(), 30, "{state}");
+    let (headers, bytes) = (
+        format!("Origin: http://localhost:{}\r\nX-Facebake-Token: {}\r\nContent-Type: application/json; charset=utf-8\r\nContent-Length: {}\r\n", server.port, state["token"].as_str().unwrap(), good.len()),
+        good.as_bytes().to_vec(),
+    );
+    let (line, why) = server.save(&headers, &bytes);
+    assert!(line.starts_with("HTTP/1.1 200 "), "{line} {why}");
+    let file = facebake::fit::landmarks::LandmarkFile::read(&out).expect_err("two points are fewer than fit takes");
+    assert!(file.to_string().contains("at least 8"), "{file}");
+    let saved = std::fs::read_to_string(&out).unwrap();
+    let parsed: toml::Value = toml::from_str(&saved).unwrap();
+    assert_eq!(parsed["parts"]["tongue"].as_str(), Some("x\"\n[points]\nevil = 1"), "{saved}");
+    assert_eq!(parsed["points"].as_table().unwrap().len(), 2, "{saved}");
+    drop(server);
+
+    // Bad starts: exit 2 naming the file, nothing served.
+    std::fs::write(dir.join("bad.lm.toml"), "format = \"facebake-landmarks-1\"\n[points]\nnose_tip = 99999\n").unwrap();
+    for (extra, message) in [
+        (
+            vec!["--landmarks".to_string(), dir.join("bad.lm.toml").display().to_string()],
+            "points.nose_tip: vertex 99999 out of range",
+        ),
+        (vec!["--mesh-node".to_string(), "Head".to_string()], "this mesh is an OBJ"),
+    ] {
+        let out = pick(&dir, &extra.iter().map(String::as_str).collect::<Vec<_>>()).output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{extra:?}: {stderr}");
+        assert!(stderr.contains(message), "{extra:?}: {stderr}");
+    }
     let _ = std::fs::remove_dir_all(dir);
 }
