@@ -86,6 +86,8 @@ if [ -x "${CHROMIUM:-/usr/bin/chromium}" ]; then
   # A scripted subject runs the paper's two experiments on the page; the saved file goes
   # through decide into bake --facs (the bake holds the muscle targets the sliders drive).
   step "experiment page in headless Chromium: a scripted subject, decide, bake --facs" node tools/experiment_check.mjs "$bin" "$glb" target/experiment-test
+  # Landmarks clicked on the built-in head as an OBJ, saved through the server, fitted.
+  step "landmark picking page in headless Chromium: clicks, save, fit" node tools/pick_check.mjs "$bin" target/pick-test
 else
   echo "== Chromium not installed: skipping the viewer browser test (apt-get install chromium)"
 fi
