@@ -17,6 +17,11 @@
 //! within `--timeout`, and requests whose Host is not 127.0.0.1 or localhost (with
 //! the served port) are refused, so a page on another site that rebinds its name to
 //! 127.0.0.1 cannot read the model.
+//!
+//! `--pick HEAD` serves the landmark picking page instead, with the head and the
+//! landmark set from src/cli/pick.rs; its one `POST` route, the save, is checked here
+//! (this server's Origin, the page's token, JSON of a stated, bounded length arriving
+//! in time) and there (names, indices, the skin) before the file is written.
 
 use std::borrow::Cow;
 use std::collections::HashMap;
@@ -298,12 +303,12 @@ fn content_type(path: &Path) -> &'static str {
 impl Site {
     /// The embedded pages ([`PAGES`]) and the model.
     pub fn embedded(model: Model) -> Site {
-        Site { files: embedded_files(), model: Some(model), pick: None }
+        Site { files: Site::embedded_files(), model: Some(model), pick: None }
     }
 
-    /// The page's files under `viewer_dir` ([`dir_files`]) and the model.
+    /// The page's files under `viewer_dir` ([`Site::dir_files`]) and the model.
     pub fn from_dir(viewer_dir: &Path, model: Model) -> Result<Site> {
-        Ok(Site { files: dir_files(viewer_dir)?, model: Some(model), pick: None })
+        Ok(Site { files: Site::dir_files(viewer_dir)?, model: Some(model), pick: None })
     }
 
     /// The picking page at `/` (from `files`, the embedded pages or a folder's), and
@@ -316,59 +321,63 @@ impl Site {
         files.insert("/".into(), page);
         Ok(Site { files, model: None, pick: Some(picker) })
     }
-}
 
-/// The embedded pages ([`PAGES`]) by route.
-pub fn embedded_files() -> Files {
-    PAGES.iter().map(|a| (a.route.to_string(), (Cow::Borrowed(a.bytes), a.content_type))).collect()
-}
-
-/// The page's files under `viewer_dir` (which must hold `index.html`; regular files
-/// only, symbolic links skipped), read now, by their relative paths, with `/` for
-/// `index.html`.
-pub fn dir_files(viewer_dir: &Path) -> Result<Files> {
-    if !viewer_dir.join("index.html").is_file() {
-        return Err(Error::input(
-            viewer_dir.display(),
-            "no index.html: not a built viewer page (build one with `cd tools && npm ci && npm run build:viewer -- DIR`)",
-        ));
+    /// The embedded pages ([`PAGES`]) by route.
+    pub fn embedded_files() -> Files {
+        PAGES.iter().map(|a| (a.route.to_string(), (Cow::Borrowed(a.bytes), a.content_type))).collect()
     }
-    let mut files = HashMap::new();
-    let mut total = 0u64;
-    let mut stack = vec![(viewer_dir.to_path_buf(), String::new(), 0usize)];
-    while let Some((dir, prefix, depth)) = stack.pop() {
-        let entries = std::fs::read_dir(&dir).map_err(|e| Error::io(&dir, e))?;
-        for entry in entries {
-            let entry = entry.map_err(|e| Error::io(&dir, e))?;
-            let kind = entry.file_type().map_err(|e| Error::io(&entry.path(), e))?;
-            let Some(name) = entry.file_name().to_str().map(str::to_string) else { continue };
-            let url = format!("{prefix}/{name}");
-            if kind.is_dir() && depth < MAX_DEPTH {
-                stack.push((entry.path(), url, depth + 1));
-            } else if kind.is_file() {
-                let path = entry.path();
-                let mut bytes = Vec::new();
-                let budget = MAX_DIR_BYTES - total;
-                open_regular(&path)?.take(budget + 1).read_to_end(&mut bytes).map_err(|e| Error::io(&path, e))?;
-                total += bytes.len() as u64;
-                if files.len() >= MAX_FILES || total > MAX_DIR_BYTES {
-                    return Err(Error::input(
-                        viewer_dir.display(),
-                        format!("more than {MAX_FILES} files or {} MiB: not a built viewer page", MAX_DIR_BYTES >> 20),
-                    ));
+
+    /// The page's files under `viewer_dir` (which must hold `index.html`; regular files
+    /// only, symbolic links skipped), read now, by their relative paths, with `/` for
+    /// `index.html`.
+    pub fn dir_files(viewer_dir: &Path) -> Result<Files> {
+        if !viewer_dir.join("index.html").is_file() {
+            return Err(Error::input(
+                viewer_dir.display(),
+                "no index.html: not a built viewer page (build one with `cd tools && npm ci && npm run build:viewer -- DIR`)",
+            ));
+        }
+        let mut files = HashMap::new();
+        let mut total = 0u64;
+        let mut stack = vec![(viewer_dir.to_path_buf(), String::new(), 0usize)];
+        while let Some((dir, prefix, depth)) = stack.pop() {
+            let entries = std::fs::read_dir(&dir).map_err(|e| Error::io(&dir, e))?;
+            for entry in entries {
+                let entry = entry.map_err(|e| Error::io(&dir, e))?;
+                let kind = entry.file_type().map_err(|e| Error::io(&entry.path(), e))?;
+                let Some(name) = entry.file_name().to_str().map(str::to_string) else { continue };
+                let url = format!("{prefix}/{name}");
+                if kind.is_dir() && depth < MAX_DEPTH {
+                    stack.push((entry.path(), url, depth + 1));
+                } else if kind.is_file() {
+                    let path = entry.path();
+                    let mut bytes = Vec::new();
+                    let budget = MAX_DIR_BYTES - total;
+                    open_regular(&path)?.take(budget + 1).read_to_end(&mut bytes).map_err(|e| Error::io(&path, e))?;
+                    total += bytes.len() as u64;
+                    if files.len() >= MAX_FILES || total > MAX_DIR_BYTES {
+                        return Err(Error::input(
+                            viewer_dir.display(),
+                            format!(
+                                "more than {MAX_FILES} files or {} MiB: not a built viewer page",
+                                MAX_DIR_BYTES >> 20
+                            ),
+                        ));
+                    }
+                    files.insert(url, (Cow::Owned(bytes), content_type(&path)));
                 }
-                files.insert(url, (Cow::Owned(bytes), content_type(&path)));
             }
         }
+        let index = files.get("/index.html").cloned().ok_or_else(|| {
+            Error::input(
+                viewer_dir.join("index.html").display(),
+                "not a regular file (a built page's index.html is one)",
+            )
+        })?;
+        files.insert("/".into(), index);
+        Ok(files)
     }
-    let index = files.get("/index.html").cloned().ok_or_else(|| {
-        Error::input(viewer_dir.join("index.html").display(), "not a regular file (a built page's index.html is one)")
-    })?;
-    files.insert("/".into(), index);
-    Ok(files)
-}
 
-impl Site {
     /// The experiment page at `/`, and `protocol` at `/protocol.json`.
     pub fn with_experiment(mut self, protocol: Vec<u8>) -> Result<Site> {
         let page =
@@ -751,8 +760,8 @@ fn picking(a: &ViewArgs, head: &Path) -> Result<Site> {
     let start = a.landmarks.clone().or_else(|| output.is_file().then(|| output.clone()));
     let picker = Picker::new(head, mesh, output, start.as_deref())?;
     let files = match &a.viewer_dir {
-        Some(dir) => dir_files(dir)?,
-        None => embedded_files(),
+        Some(dir) => Site::dir_files(dir)?,
+        None => Site::embedded_files(),
     };
     Site::picking(files, picker)
 }
