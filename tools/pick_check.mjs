@@ -8,7 +8,8 @@
 //    OBJ's own normals) and the mouse clicks where the OBJ's vertex projects
 //    (through the page's camera): the landmark lands on that vertex;
 //  - a click on an eyeball places nothing; undo, redo and clear do what they say;
-//  - save writes the file through the server, download gives the same points;
+//  - save writes the file through the server, download gives the same points, and
+//    that file opened in the cleared page and saved again is the same;
 //    `facebake fit` takes it and its landmark errors are small;
 //  - started again, the page starts from the saved file.
 //   node tools/pick_check.mjs BIN OUT_DIR
@@ -252,6 +253,14 @@ for (const l of set) {
   const downloaded = join(outDir, "downloaded.lm.toml");
   await download.saveAs(downloaded);
   check(JSON.stringify(parse(readFileSync(downloaded, "utf8"))) === JSON.stringify(file), `download (${download.suggestedFilename()}) gives the same points`);
+  // Cleared, then the downloaded file opened in the page and saved again: the same file.
+  await page.click("#clearall");
+  check(Object.keys(await points(page)).length === 0, "clear all removes every landmark");
+  await page.setInputFiles("#open", downloaded);
+  await page.waitForFunction((n) => Object.keys(window.facebakePick.points).length === n, set.length, { timeout: 10000 });
+  await page.click("#save");
+  await page.waitForFunction(() => /saved 30/.test(document.getElementById("saved").textContent) && !/not saved/.test(document.getElementById("count").textContent), null, { timeout: 20000 });
+  check(JSON.stringify(parse(readFileSync(lmPath, "utf8"))) === JSON.stringify(file), "open LM.toml loads the file into the page; saved again, it is the same");
   check(errors.length === 0, `no page errors${errors.length ? ": " + errors.join("; ") : ""}`);
 
   // fit takes it.
