@@ -311,7 +311,7 @@ pub fn print(r: &Report, all: bool) {
                 opt(i.tongue_above_teeth_mm)
             );
         }
-        crate::say!("  (tongue top: the tongue's top above the lower teeth's top in the columns showing both, mm; negative = below)");
+        crate::say!("  (tongue top: the highest tongue seen above the lower incisors' edge, mm; negative = below)");
     }
     for (face, title) in
         [(false, "MakeHuman's sculpted units"), (true, "MakeHuman's Face Units pack (the ARKit shapes)")]

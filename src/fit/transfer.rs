@@ -244,6 +244,10 @@ impl Carry<'_> {
             let adds: Vec<String> = a.add.iter().map(|(k, v)| format!("{k} = {}", f(*v))).collect();
             let _ = writeln!(out, "[[action_unit]]\nau = {}\nadd = {{ {} }}\n", a.au, adds.join(", "));
         }
+        for r in &rig.recruits {
+            let adds: Vec<String> = r.add.iter().map(|(k, v)| format!("{k} = {}", f(*v))).collect();
+            let _ = writeln!(out, "[[recruit]]\nmuscle = \"{}\"\nadd = {{ {} }}\n", r.muscle, adds.join(", "));
+        }
         for e in &rig.eyes {
             for (side, mirrored) in instances(e.side, true) {
                 let groups: Vec<String> = e.groups.iter().map(|g| side_name(g, mirrored)).collect();
@@ -279,6 +283,10 @@ impl Carry<'_> {
                 "[jaw]\npivot = {}\naxis = {}\nl = {}\nL = {}\nweight_map = \"jaw_follow\"\ngroups = {}\nrigid_groups = {}",
                 xyz(pivot), v3(axis.normalize()), f(j.l * size), f(j.big_l * size), names(&j.groups), names(&rigid)
             );
+            let level: Vec<String> = j.level_groups.iter().filter(|g| rigid.contains(g)).cloned().collect();
+            if !level.is_empty() {
+                let _ = writeln!(out, "level_groups = {}\nlevel = {}", names(&level), f(j.level));
+            }
             if let Some(d) = &j.d_origin {
                 let _ = writeln!(out, "d_origin = {}", xyz(self.point(&points, "jaw.d_origin", d, false)?.0));
             }

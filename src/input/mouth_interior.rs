@@ -37,7 +37,7 @@ const MIN_TONGUE_SCALE: f64 = 0.4;
 
 /// Which way an arch's incisal edge faces.
 #[derive(Clone, Copy)]
-enum Edge {
+pub enum Edge {
     /// The lowest front point (the upper teeth).
     Down,
     /// The highest front point (the lower teeth).
@@ -47,7 +47,7 @@ enum Edge {
 /// The incisal edge of the arch `points`: among the points within the front
 /// [`FRONT`] of its depth and the middle [`MIDDLE`] of its width, the lowest
 /// (`Down`) or highest (`Up`).
-fn incisal_edge(points: &[DVec3], edge: Edge) -> Option<DVec3> {
+pub fn incisal_edge(points: &[DVec3], edge: Edge) -> Option<DVec3> {
     let (lo, hi) = bounds(points)?;
     let mid_x = 0.5 * (lo.x + hi.x);
     let front = points

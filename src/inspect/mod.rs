@@ -57,7 +57,8 @@ pub enum Gate {
     #[serde(rename = "faceunits")]
     FaceUnits,
     /// The open smiles show upper teeth over ≥ 25 % of the mouth's opening and
-    /// tongue over ≤ 20 %; no shape but the tongue's shows tongue over more than half.
+    /// tongue over ≤ 20 %; no shape but the tongue's shows tongue over more than half,
+    /// or the tongue's top above the lower incisors' edge.
     Mouth,
 }
 
@@ -113,6 +114,9 @@ pub mod limits {
     pub const SMILE_TONGUE: f64 = 0.20;
     /// Largest share of any other shape's opening showing the tongue.
     pub const TONGUE: f64 = 0.5;
+    /// Largest height of the tongue seen above the lower incisors' edge in any
+    /// shape but the tongue's, mm.
+    pub const TONGUE_ABOVE_TEETH_MM: f64 = 0.0;
     /// Openings smaller than this (mm²) are too small for shares.
     pub const OPENING_MM2: f64 = 20.0;
 }
@@ -1119,7 +1123,21 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
                             ),
                         ));
                     }
-                } else if !shows_tongue(&s.name) {
+                }
+                if shows_tongue(&s.name) {
+                    continue;
+                }
+                if let Some(above) = f.tongue_above_teeth_mm.filter(|&a| a > limits::TONGUE_ABOVE_TEETH_MM) {
+                    failures.push((
+                        above,
+                        format!(
+                            "{}: the tongue's top {above:.1} mm above the lower incisors' edge (at most {})",
+                            s.name,
+                            limits::TONGUE_ABOVE_TEETH_MM
+                        ),
+                    ));
+                }
+                if !OPEN_SMILES.contains(&s.name.as_str()) {
                     checked += 1;
                     if f.tongue > limits::TONGUE {
                         failures.push((
@@ -1136,7 +1154,7 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
                 }
             }
             format!(
-                "front view: {} show upper teeth over ≥ {:.0} % of the mouth's opening and tongue over ≤ {:.0} %; every other shape but the tongue's (AU19, tongueOut) shows tongue over ≤ {:.0} % (openings ≥ {} mm²)",
+                "front view: {} show upper teeth over ≥ {:.0} % of the mouth's opening and tongue over ≤ {:.0} %; every other shape but the tongue's (AU19, tongueOut) shows tongue over ≤ {:.0} %, and none of them the tongue's top above the lower incisors' edge (openings ≥ {} mm²)",
                 OPEN_SMILES.join(", "),
                 100.0 * limits::SMILE_UPPER_TEETH,
                 100.0 * limits::SMILE_TONGUE,

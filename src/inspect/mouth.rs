@@ -52,9 +52,10 @@ pub struct Interior {
     pub tongue: f64,
     /// Share showing the mouth's lining or nothing (the dark of the mouth).
     pub cavity: f64,
-    /// Over the pixel columns that show both the tongue and the lower teeth, the
-    /// largest height of the tongue's top above the lower teeth's top, mm (negative:
-    /// the tongue stays below the teeth's edge; none: no such column).
+    /// The height of the highest pixel of the opening showing the tongue above the
+    /// lower incisors' edge (the highest front point of `teeth_lower` in this
+    /// shape), mm (negative: the tongue stays below the edge; none: no tongue seen
+    /// or no lower teeth).
     pub tongue_above_teeth_mm: Option<f64>,
 }
 
@@ -69,6 +70,9 @@ struct FrontView {
     /// Pixel columns and rows (rows up) of the opening's window.
     columns: std::ops::Range<usize>,
     rows: std::ops::Range<usize>,
+    /// The lower teeth's vertices (`teeth_lower`), whose incisal edge the tongue's
+    /// top is measured against.
+    lower_teeth: std::ops::Range<usize>,
 }
 
 /// The mouth, found on the rest mesh.
@@ -272,7 +276,9 @@ impl FrontView {
         let (left, right) = (pixel(x0).0.min(pixel(x1).0), pixel(x0).0.max(pixel(x1).0));
         let columns = clamp(left.ceil())..clamp(right.floor());
         let rows = 0..clamp(pixel(DVec3::new(centre.x, top, centre.z)).1.floor());
-        FrontView { triangles, seen, centre, radius, columns, rows }
+        let lower_teeth =
+            mesh.group("teeth_lower").map_or(0..0, |g| g.vertices.start as usize..g.vertices.end as usize);
+        FrontView { triangles, seen, centre, radius, columns, rows, lower_teeth }
     }
 
     /// The front camera's view of the opening in `positions`.
@@ -284,43 +290,44 @@ impl FrontView {
             t => self.seen[t as usize],
         };
         let mm = view.pixel_size() * unit_m * 1000.0;
-        tally(self.columns.clone(), self.rows.clone(), at, mm)
+        // The edge's height in pixel rows (rows up, fractional).
+        let edge = positions
+            .get(self.lower_teeth.clone())
+            .and_then(|teeth| crate::input::mouth_interior::incisal_edge(teeth, crate::input::mouth_interior::Edge::Up))
+            .map(|e| view.project(e).1);
+        tally(self.columns.clone(), self.rows.clone(), at, edge, mm)
     }
 }
 
 /// The [`Interior`] of a front view whose pixel (column, row; rows up) shows
-/// `at(column, row)`, over `columns` × `rows`, pixels `mm` wide.
+/// `at(column, row)`, over `columns` × `rows`, pixels `mm` wide, with the lower
+/// incisors' edge at pixel row `edge` (fractional: a pixel's centre is its row + ½).
 fn tally(
     columns: std::ops::Range<usize>,
     rows: std::ops::Range<usize>,
     at: impl Fn(usize, usize) -> Seen,
+    edge: Option<f64>,
     mm: f64,
 ) -> Interior {
     let mut count = [0usize; 4];
-    let mut above: Option<f64> = None;
+    let mut tongue_top: Option<usize> = None;
     for col in columns {
-        let (mut tongue_top, mut teeth_top) = (None, None);
         for row in rows.clone() {
             let k = match at(col, row) {
                 Seen::Skin => continue,
                 Seen::UpperTeeth => 0,
-                Seen::LowerTeeth => {
-                    teeth_top = Some(row);
-                    1
-                }
+                Seen::LowerTeeth => 1,
                 Seen::Tongue => {
-                    tongue_top = Some(row);
+                    tongue_top = tongue_top.max(Some(row));
                     2
                 }
                 Seen::Cavity => 3,
             };
             count[k] += 1;
         }
-        if let (Some(t), Some(l)) = (tongue_top, teeth_top) {
-            let h = (t as f64 - l as f64) * mm;
-            above = Some(above.map_or(h, |a| a.max(h)));
-        }
     }
+    // The top of the highest tongue pixel.
+    let above = tongue_top.zip(edge).map(|(t, e)| (t as f64 + 1.0 - e) * mm);
     let total = count.iter().sum::<usize>();
     let share = |k: usize| if total > 0 { count[k] as f64 / total as f64 } else { 0.0 };
     Interior {
@@ -350,21 +357,24 @@ mod tests {
             14..=21 => Seen::Cavity,
             _ => Seen::UpperTeeth,
         };
-        let f = tally(0..40, 0..30, at, 0.5);
+        // The lower incisors' edge at the top of row 13.
+        let f = tally(0..40, 0..30, at, Some(14.0), 0.5);
         let open = 40.0 * 16.0;
         assert!((f.opening_mm2 - open * 0.25).abs() < 1e-9, "{}", f.opening_mm2);
         assert!((f.upper_teeth - 4.0 * 40.0 / open).abs() < 1e-12);
         assert!((f.tongue - 2.0 * 20.0 / open).abs() < 1e-12);
         assert!((f.lower_teeth - (4.0 * 20.0 + 2.0 * 20.0) / open).abs() < 1e-12);
         assert!((f.cavity - 8.0 * 40.0 / open).abs() < 1e-12);
-        // In the middle columns the teeth show at rows 12-13 above the tongue's 11:
-        // the tongue's top is 2 rows (1 mm) below the teeth's.
+        // The tongue's top (the top of row 11) is 2 rows (1 mm) below the edge.
         assert_eq!(f.tongue_above_teeth_mm, Some(-1.0));
-        // No column with both: none.
-        assert_eq!(
-            tally(0..4, 0..30, |_, r| if r < 5 { Seen::Tongue } else { Seen::Skin }, 1.0).tongue_above_teeth_mm,
-            None
-        );
+        // A tongue lifted to row 16, over the teeth in the middle columns: 1.5 mm above.
+        let lifted =
+            |col: usize, row: usize| if (10..30).contains(&col) && row == 16 { Seen::Tongue } else { at(col, row) };
+        assert_eq!(tally(0..40, 0..30, lifted, Some(14.0), 0.5).tongue_above_teeth_mm, Some(1.5));
+        // No lower teeth, or no tongue seen: none.
+        let tongue_low = |_: usize, r: usize| if r < 5 { Seen::Tongue } else { Seen::Skin };
+        assert_eq!(tally(0..4, 0..30, tongue_low, None, 1.0).tongue_above_teeth_mm, None);
+        assert_eq!(tally(0..4, 0..30, |_, _| Seen::Cavity, Some(3.0), 1.0).tongue_above_teeth_mm, None);
     }
 
     #[test]
@@ -389,6 +399,7 @@ mod tests {
             radius: 14.0,
             columns: 0..VIEW_PIXELS,
             rows: 0..VIEW_PIXELS,
+            lower_teeth: 0..0,
         };
         let f = view.interior(&mesh.positions, mesh.unit_m);
         // One pixel is 0.09 mm: the slot's edges are resolved to a pixel row each side.

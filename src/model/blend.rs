@@ -27,8 +27,9 @@ struct Block {
     /// Entries: vertex offset in the block and unit displacement (mesh units).
     offsets: Vec<u16>,
     units: Vec<Vec3>,
-    /// Jaw vertices here: offset, ratio index (`u32::MAX`: rigid, ratio 1) and r⊥
-    /// (see [`super::JawLevers`]; axis × r⊥ is computed, not stored).
+    /// Jaw vertices here: offset, ratio index (`u32::MAX`: rigid, ratio 1; one
+    /// less: levelled) and r⊥ (see [`super::JawLevers`]; axis × r⊥ is computed,
+    /// not stored).
     jaw: Vec<(u16, u32, Vec3)>,
 }
 
@@ -43,6 +44,9 @@ pub struct Blend {
     /// The jaw's axis (unit) and distinct skin ratios α/θ.
     axis: Vec3,
     ratios: Vec<f64>,
+    /// The jaw's level ([`super::jaw::Level`]): the ratio its vertices turn by
+    /// about its tip, and the tip's r⊥.
+    level: Option<(f64, Vec3)>,
     /// (sin, cos) of each ratio at the last jaw angle; reused.
     turns: Vec<(f32, f32)>,
 }
@@ -77,7 +81,7 @@ impl Blend {
                 let mut ratios = Vec::with_capacity(levers.ratios.len());
                 for block in &mut blocks {
                     block.jaw.sort_unstable_by_key(|j| j.0);
-                    for (_, ratio, _) in block.jaw.iter_mut().filter(|j| j.1 != u32::MAX) {
+                    for (_, ratio, _) in block.jaw.iter_mut().filter(|j| (j.1 as usize) < levers.ratios.len()) {
                         let new = &mut renumbered[*ratio as usize];
                         if *new == u32::MAX {
                             *new = ratios.len() as u32;
@@ -86,12 +90,13 @@ impl Blend {
                         *ratio = *new;
                     }
                 }
-                ratios
+                (ratios, levers.level.map(|(ratio, radial, _)| (ratio, radial.as_vec3())))
             }
-            None => Vec::new(),
+            None => (Vec::new(), None),
         };
+        let (ratios, level) = ratios;
         let axis = model.jaw.as_ref().map_or(Vec3::ZERO, |j| j.axis.as_vec3());
-        Some(Blend { count, muscles: model.muscles.len(), blocks, axis, ratios, turns: Vec::new() })
+        Some(Blend { count, muscles: model.muscles.len(), blocks, axis, ratios, level, turns: Vec::new() })
     }
 
     /// The displacement of every vertex (mesh units) at one contraction per muscle
@@ -116,6 +121,11 @@ impl Blend {
         let whole = theta.sin_cos();
         let whole = (whole.0 as f32, whole.1 as f32);
         let (turns, axis) = (&self.turns, self.axis);
+        // A levelled vertex moves with the tip (turned by θ) and turns about it.
+        let level = self.level.map(|(ratio, tip)| {
+            let (sin, cos) = (theta * ratio).sin_cos();
+            ((sin as f32, cos as f32), (whole.1 - 1.0) * tip + whole.0 * axis.cross(tip))
+        });
         out.par_chunks_mut(BLOCK).zip(&self.blocks).for_each(|(out, block)| {
             out.fill(Vec3::ZERO);
             let mut start = 0;
@@ -131,8 +141,11 @@ impl Blend {
             }
             if jaw_deg != 0.0 {
                 for &(i, ratio, radial) in &block.jaw {
-                    let (sin, cos) = turns.get(ratio as usize).copied().unwrap_or(whole);
-                    out[i as usize] += (cos - 1.0) * radial + sin * axis.cross(radial);
+                    let ((sin, cos), moved) = match level {
+                        Some(l) if ratio == super::LEVELLED => l,
+                        _ => (turns.get(ratio as usize).copied().unwrap_or(whole), Vec3::ZERO),
+                    };
+                    out[i as usize] += moved + (cos - 1.0) * radial + sin * axis.cross(radial);
                 }
             }
         });

@@ -32,11 +32,27 @@ pub struct Jaw {
     pub region: Vec<(u32, f64)>,
     /// Vertices that rotate rigidly by θ (lower teeth, tongue).
     pub rigid: Vec<u32>,
+    /// Rigid vertices that keep level as the jaw opens (the tongue), when any.
+    pub level: Option<Level>,
     /// When set, d is the distance from this point (e.g. the mouth's centre) instead
     /// of the lateral distance from the mid-plane.
     pub d_origin: Option<DVec3>,
     /// Where the lips can hold together while the jaw opens (`mouthClose`).
     pub seal: Option<Seal>,
+}
+
+/// Rigid parts that keep level as the jaw opens (extension, docs/MODEL.md §3c):
+/// before the jaw turns them by θ they turn back by `share` · θ about the axis
+/// through `tip`, parallel to the jaw's. With share 1 they keep their rest
+/// orientation and move as their tip does; the lower teeth turn with the jaw.
+#[derive(Debug, Clone, Serialize)]
+pub struct Level {
+    /// The vertices, ascending (a subset of [`Jaw::rigid`]).
+    pub vertices: Vec<u32>,
+    /// The point they turn back about (the tongue's frontmost point at rest).
+    pub tip: DVec3,
+    /// Share of the jaw's angle they turn back by, 0–1.
+    pub share: f64,
 }
 
 /// The lips' seal: weight `h(|Δx|/lx) · h(|Δy|/ly)` about `centre` in the frontal
@@ -134,6 +150,18 @@ impl Jaw {
     pub fn rigid_displacement(&self, p: DVec3, theta_deg: f64) -> DVec3 {
         self.rotate(p, theta_deg.to_radians()) - p
     }
+
+    /// Where rigid vertex `v` at `p` lies, before the jaw turns it by `theta_deg`:
+    /// `p` itself, or for a [`Level`] vertex `p` turned back by its share of the
+    /// angle about the level's tip.
+    pub fn levelled(&self, v: u32, p: DVec3, theta_deg: f64) -> DVec3 {
+        match &self.level {
+            Some(l) if theta_deg != 0.0 && l.vertices.binary_search(&v).is_ok() => {
+                l.tip + DQuat::from_axis_angle(self.axis, -l.share * theta_deg.to_radians()) * (p - l.tip)
+            }
+            _ => p,
+        }
+    }
 }
 
 #[cfg(test)]
@@ -163,6 +191,7 @@ mod tests {
             big_l: 0.8,
             region: vec![],
             rigid: vec![],
+            level: None,
             d_origin: None,
             seal: None,
         }

@@ -99,9 +99,27 @@ pub struct FaceModel {
     /// Muscle kinds the rig adds to Action Units' recipes, by AU: kind → the
     /// contraction at the AU's weight 1 (rig files' `[[action_unit]]`).
     pub action_unit_additions: BTreeMap<u32, BTreeMap<String, f64>>,
+    /// Muscles that other muscles recruit (rig files' `[[recruit]]`).
+    pub recruits: Vec<Recruit>,
     /// Rest positions of the mesh the rig was resolved on, mesh units.
     #[serde(skip)]
     pub rest: Vec<DVec3>,
+}
+
+/// A muscle another recruits (extension, docs/MODEL.md §2f): muscle `by`
+/// contracted by k also contracts muscle `muscle` by `share` · k, so its field is
+/// its own plus `share` times the recruited one's (still linear in k).
+#[derive(Debug, Clone, Serialize)]
+pub struct Recruit {
+    /// The recruiting muscle's instance name.
+    pub by: String,
+    /// The recruited muscle's instance name.
+    pub muscle: String,
+    /// Its share of the recruiting muscle's contraction, 0–1.
+    pub share: f64,
+    /// Indices of `by` and `muscle` in [`FaceModel::muscles`].
+    #[serde(skip)]
+    pub indices: (usize, usize),
 }
 
 /// A displacement field, sparse: the vertices it moves and how far (28 bytes per
@@ -132,6 +150,22 @@ impl SparseField {
         out
     }
 
+    /// This field plus `factor` times `other`, vertices ascending (a vertex whose
+    /// sum is zero left out).
+    pub fn plus(&self, other: &SparseField, factor: f64) -> SparseField {
+        let mut terms: Vec<(u32, DVec3)> = self.iter().chain(other.iter().map(|(v, d)| (v, factor * d))).collect();
+        terms.sort_by_key(|t| t.0);
+        let mut out = SparseField::default();
+        for run in terms.chunk_by(|a, b| a.0 == b.0) {
+            let d = run.iter().fold(DVec3::ZERO, |sum, t| sum + t.1);
+            if d != DVec3::ZERO {
+                out.vertices.push(run[0].0);
+                out.displacement.push(d);
+            }
+        }
+        out
+    }
+
     /// The largest displacement, mesh units (0 for an empty field).
     pub fn largest(&self) -> f64 {
         self.displacement.iter().map(|d| d.length()).fold(0.0, f64::max)
@@ -148,11 +182,20 @@ impl SparseField {
 #[derive(Debug, Clone)]
 pub struct JawLevers {
     /// Per vertex (skin region, then rigid parts): the vertex, its ratio α/θ (an
-    /// index of `ratios`; `u32::MAX` for rigid: 1), r⊥ (mesh units) and axis × r⊥.
+    /// index of `ratios`; [`RIGID`] for rigid: 1), r⊥ (mesh units) and axis × r⊥;
+    /// for a vertex that keeps level ([`LEVELLED`]) r⊥ is taken from the level's tip.
     levers: Vec<(u32, u32, DVec3, DVec3)>,
     /// The skin's distinct ratios.
     ratios: Vec<f64>,
+    /// The jaw's [`jaw::Level`]: 1 − its share (the ratio its vertices turn by
+    /// about the tip), and the tip's r⊥ and axis × r⊥ (it turns by θ).
+    level: Option<(f64, DVec3, DVec3)>,
 }
+
+/// The ratio index of a rigid part's lever ([`JawLevers`]).
+const RIGID: u32 = u32::MAX;
+/// The ratio index of a lever that keeps level ([`JawLevers`]).
+const LEVELLED: u32 = u32::MAX - 1;
 
 impl JawLevers {
     /// [`FaceModel::jaw_field`] at `jaw_deg`, in the same order.
@@ -164,9 +207,17 @@ impl JawLevers {
         let theta = jaw_deg.to_radians();
         let turns: Vec<(f64, f64)> = self.ratios.iter().map(|r| (theta * r).sin_cos()).collect();
         let whole = theta.sin_cos();
-        out.extend(self.levers.iter().map(|&(v, ratio, radial, tangent)| {
-            let (sin, cos) = turns.get(ratio as usize).copied().unwrap_or(whole);
-            (v, (cos - 1.0) * radial + sin * tangent)
+        // A levelled vertex moves with its tip (turned by θ) and turns about it by
+        // (1 − share) θ.
+        let level = self
+            .level
+            .map(|(ratio, radial, tangent)| ((theta * ratio).sin_cos(), (whole.1 - 1.0) * radial + whole.0 * tangent));
+        out.extend(self.levers.iter().map(|&(v, ratio, radial, tangent)| match (ratio, level) {
+            (LEVELLED, Some(((sin, cos), tip))) => (v, tip + (cos - 1.0) * radial + sin * tangent),
+            _ => {
+                let (sin, cos) = turns.get(ratio as usize).copied().unwrap_or(whole);
+                (v, (cos - 1.0) * radial + sin * tangent)
+            }
         }));
     }
 
@@ -188,7 +239,7 @@ impl JawLevers {
                 (v, *slot, radial, tangent)
             })
             .collect();
-        JawLevers { levers, ratios }
+        JawLevers { levers, ratios, level: self.level }
     }
 }
 
@@ -341,11 +392,25 @@ impl FaceModel {
         self.field(pose).dense(self.rest.len())
     }
 
+    /// Each muscle's contraction in `pose` with what the muscles that recruit it
+    /// add ([`Recruit`]).
+    pub fn recruited<'a>(&self, pose: &'a Pose) -> std::borrow::Cow<'a, [f64]> {
+        if self.recruits.iter().all(|r| pose.contraction.get(r.indices.0).is_none_or(|k| *k == 0.0)) {
+            return std::borrow::Cow::Borrowed(&pose.contraction);
+        }
+        let mut k = pose.contraction.clone();
+        for r in &self.recruits {
+            k[r.indices.1] += r.share * pose.contraction[r.indices.0];
+        }
+        std::borrow::Cow::Owned(k)
+    }
+
     /// The displacement of `pose` from the rest positions, sparse: each moved
     /// vertex's terms summed in rig order (the muscles', then the jaw's and eyes'),
-    /// vertices whose sum is zero left out.
+    /// vertices whose sum is zero left out. Muscles contract as [`FaceModel::recruited`] says.
     pub fn field(&self, pose: &Pose) -> SparseField {
-        let active = || self.muscles.iter().zip(&pose.contraction).filter(|(_, k)| **k != 0.0);
+        let contraction = self.recruited(pose);
+        let active = || self.muscles.iter().zip(contraction.iter()).filter(|(_, k)| **k != 0.0);
         let mut rigid = Vec::new();
         self.rigid_field(pose, &mut rigid);
         let count = active().map(|(m, _)| m.vertices.len()).sum::<usize>() + rigid.len();
@@ -384,11 +449,13 @@ impl FaceModel {
 
     /// Every muscle's unit field ([`SparseField`] at k = 1), in rig order, evaluated once by
     /// [`Muscle::displacement`] at k = 1 (in parallel over muscles). A pose's muscle
-    /// displacement is then `Σ k · field`; the jaw (eq. 5, not linear in θ) is
+    /// displacement is then `Σ k · field` (a recruiting muscle's field holds its
+    /// recruits' shares, [`Recruit`]); the jaw (eq. 5, not linear in θ) is
     /// [`FaceModel::jaw_field`].
     pub fn unit_fields(&self) -> Vec<SparseField> {
         use rayon::prelude::*;
-        self.muscles
+        let own: Vec<SparseField> = self
+            .muscles
             .par_iter()
             .map(|m| {
                 let mut field = SparseField::default();
@@ -400,7 +467,13 @@ impl FaceModel {
                 });
                 field
             })
-            .collect()
+            .collect();
+        let mut fields = own.clone();
+        for r in &self.recruits {
+            let by = &mut fields[r.indices.0];
+            *by = by.plus(&own[r.indices.1], r.share);
+        }
+        fields
     }
 
     /// The jaw's displacement at `jaw_deg` (skin region and rigid parts), sparse as
@@ -430,12 +503,18 @@ impl FaceModel {
                     };
                     out.push((v, jaw.moved(rest(v), share, pose.jaw_deg, m) + sealed));
                 }
-                out.extend(jaw.rigid.iter().map(|&v| (v, jaw.moved(rest(v), 1.0, pose.jaw_deg, m))));
+                out.extend(jaw.rigid.iter().map(|&v| {
+                    let q = jaw.levelled(v, rest(v), pose.jaw_deg);
+                    (v, jaw.moved(q, 1.0, pose.jaw_deg, m) + q - rest(v))
+                }));
             } else {
                 for &(v, w) in &jaw.region {
                     out.push((v, jaw.skin_displacement(rest(v), w, pose.jaw_deg)));
                 }
-                out.extend(jaw.rigid.iter().map(|&v| (v, jaw.rigid_displacement(rest(v), pose.jaw_deg))));
+                out.extend(jaw.rigid.iter().map(|&v| {
+                    let q = jaw.levelled(v, rest(v), pose.jaw_deg);
+                    (v, jaw.rigid_displacement(q, pose.jaw_deg) + q - rest(v))
+                }));
             }
         }
         for (i, eye) in self.eyes.iter().enumerate() {
@@ -451,10 +530,14 @@ impl FaceModel {
     /// without a jaw.
     pub fn jaw_levers(&self) -> Option<JawLevers> {
         let jaw = self.jaw.as_ref()?;
+        // r⊥ of offset r from the axis, and axis × r⊥.
+        let perpendicular = |r: DVec3| {
+            let radial = r - r.dot(jaw.axis) * jaw.axis;
+            (radial, jaw.axis.cross(radial))
+        };
         let lever = |v: u32, ratio: f64| {
-            let p = self.rest[v as usize] - jaw.pivot;
-            let radial = p - p.dot(jaw.axis) * jaw.axis;
-            (v, ratio, radial, jaw.axis.cross(radial))
+            let (radial, tangent) = perpendicular(self.rest[v as usize] - jaw.pivot);
+            (v, ratio, radial, tangent)
         };
         let skin: Vec<_> = jaw
             .region
@@ -466,15 +549,26 @@ impl FaceModel {
         ratios.sort_by(f64::total_cmp);
         ratios.dedup_by(|a, b| a.total_cmp(b).is_eq());
         let index = |r: f64| ratios.binary_search_by(|x| x.total_cmp(&r)).expect("a ratio of the list") as u32;
+        let levelled = |v: u32| jaw.level.as_ref().filter(|l| l.vertices.binary_search(&v).is_ok());
         let levers = skin
             .iter()
             .map(|&(v, r, radial, tangent)| (v, index(r), radial, tangent))
-            .chain(jaw.rigid.iter().map(|&v| {
-                let (v, _, radial, tangent) = lever(v, 1.0);
-                (v, u32::MAX, radial, tangent)
+            .chain(jaw.rigid.iter().map(|&v| match levelled(v) {
+                Some(l) => {
+                    let (radial, tangent) = perpendicular(self.rest[v as usize] - l.tip);
+                    (v, LEVELLED, radial, tangent)
+                }
+                None => {
+                    let (v, _, radial, tangent) = lever(v, 1.0);
+                    (v, RIGID, radial, tangent)
+                }
             }))
             .collect();
-        Some(JawLevers { levers, ratios })
+        let level = jaw.level.as_ref().map(|l| {
+            let (radial, tangent) = perpendicular(l.tip - jaw.pivot);
+            (1.0 - l.share, radial, tangent)
+        });
+        Some(JawLevers { levers, ratios, level })
     }
 
     /// The vertices the jaw may move at some angle (its skin region and rigid
@@ -537,7 +631,7 @@ mod tests {
         // Every muscle's displacement by its equation, then the jaw's, summed per
         // vertex in that order (seed section 2.3).
         let mut sum = vec![DVec3::ZERO; model.rest.len()];
-        for (m, &k) in model.muscles.iter().zip(&pose.contraction) {
+        for (m, &k) in model.muscles.iter().zip(model.recruited(&pose).iter()) {
             for &v in &m.vertices {
                 sum[v as usize] += m.displacement(model.rest[v as usize], k);
             }
@@ -554,6 +648,33 @@ mod tests {
         assert_eq!(field.dense(model.rest.len()), sum);
         assert_eq!(model.displacements(&pose), sum);
         assert_eq!(field.largest(), sum.iter().map(|d| d.length()).fold(0.0, f64::max));
+    }
+
+    #[test]
+    fn a_recruiting_muscle_moves_as_it_and_its_recruits_together() {
+        let model = builtin();
+        let mut bare = model.clone();
+        bare.recruits.clear();
+        let zyg = model.muscle_index("zygomaticus_major_L").unwrap();
+        let mut pose = Pose::neutral(&model);
+        pose.contraction[zyg] = 0.19;
+        // The same side's levator and zygomaticus minor at 0.3 of it, by hand.
+        let mut by_hand = pose.clone();
+        for name in ["levator_labii_superioris_L", "zygomaticus_minor_L"] {
+            by_hand.contraction[model.muscle_index(name).unwrap()] = 0.3 * 0.19;
+        }
+        let (ours, theirs) = (model.displacements(&pose), bare.displacements(&by_hand));
+        assert!(ours.iter().zip(&theirs).all(|(a, b)| a.distance(*b) < 1e-15));
+        // The unit field holds them too.
+        let unit = &model.unit_fields()[zyg];
+        for (v, d) in unit.iter() {
+            assert!((0.19 * d).distance(theirs[v as usize]) < 1e-15);
+        }
+        assert!(unit.vertices.len() > bare.unit_fields()[zyg].vertices.len());
+        // Each side recruits its own side's muscles.
+        for r in &model.recruits {
+            assert_eq!(r.by.rsplit('_').next(), r.muscle.rsplit('_').next(), "{r:?}");
+        }
     }
 
     #[test]

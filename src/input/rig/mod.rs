@@ -248,6 +248,14 @@ pub struct JawSpec {
     /// Groups that rotate rigidly by θ. Default value: `[]`.
     #[serde(default)]
     pub rigid_groups: Vec<String>,
+    /// Rigid groups (the tongue) that keep level as the jaw opens: before the jaw
+    /// turns them they turn back by `level` · θ about the axis through their
+    /// frontmost point (docs/MODEL.md §3c). Default value: `[]`.
+    #[serde(default)]
+    pub level_groups: Vec<String>,
+    /// The share of the jaw's turn `level_groups` turn back by, 0–1. Default value: 0.
+    #[serde(default)]
+    pub level: f64,
     /// For meshes without a weight map: `[full, none]` heights (mesh-unit y); skin at
     /// or below `full` follows the jaw fully, at or above `none` not at all, linearly
     /// between (e.g. `full` just under the lower lip, `none` at the mouth line).
@@ -379,6 +387,18 @@ pub struct ActionUnitSpec {
     pub add: BTreeMap<String, f64>,
 }
 
+/// A muscle that recruits others (docs/RIG.md "Recruited muscles"): each instance
+/// of `muscle` contracted by k also contracts the same side's instance of every
+/// kind in `add` (or its one mid-plane instance) by share · k.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RecruitSpec {
+    /// The recruiting muscle kind.
+    pub muscle: String,
+    /// Recruited muscle kind → its share of the recruiting muscle's contraction, 0–1.
+    pub add: BTreeMap<String, f64>,
+}
+
 /// A per-vertex weight map given in the rig (a fitted rig carries MakeHuman's
 /// `jaw_region` this way, docs/FIT.md): `[vertex, weight]` pairs, every vertex not
 /// listed 0. A map of the rig wins over the mesh's map of the same name.
@@ -449,6 +469,9 @@ pub struct RigFile {
     /// Muscles added to Action Units' recipes. Default value: none.
     #[serde(default, rename = "action_unit")]
     pub action_units: Vec<ActionUnitSpec>,
+    /// Muscles that recruit others as they contract. Default value: none.
+    #[serde(default, rename = "recruit")]
+    pub recruits: Vec<RecruitSpec>,
     /// `false`: every `L` or `R` entry places that side's instance only, nothing is
     /// mirrored (a fitted rig on a mesh that is not symmetric). Default value: true.
     #[serde(default = "yes")]

@@ -5,14 +5,14 @@ use std::collections::{BTreeMap, HashMap};
 use glam::DVec3;
 
 use super::{
-    ActionUnitSpec, BulgeSpec, EyeSpec, JawSpec, LinearSpec, MaskSpec, PointSpec, RigFile, Side, SphincterSpec,
-    VertexIds,
+    ActionUnitSpec, BulgeSpec, EyeSpec, JawSpec, LinearSpec, MaskSpec, PointSpec, RecruitSpec, RigFile, Side,
+    SphincterSpec, VertexIds,
 };
 use crate::error::{Error, Result};
 use crate::input::facs::{Facs, MuscleModel};
 use crate::input::mesh::{fit_sphere, vertex_neighbours, Mesh};
-use crate::model::jaw::Seal;
-use crate::model::{Bulge, Direction, Eye, FaceModel, Jaw, LinearMuscle, Muscle, Pose, Shape, Sphincter};
+use crate::model::jaw::{Level, Seal};
+use crate::model::{Bulge, Direction, Eye, FaceModel, Jaw, LinearMuscle, Muscle, Pose, Recruit, Shape, Sphincter};
 
 /// The point `p` of `rig` (read from `origin`, the field `at`) on `mesh`, and the
 /// factor on the rig's absolute lengths ([`RigFile::size_by`]).
@@ -86,7 +86,16 @@ pub fn resolve(rig: &RigFile, origin: &str, mesh: &Mesh, facs: &Facs) -> Result<
         }
     }
     let action_unit_additions = ctx.action_unit_additions(&rig.action_units, &muscles)?;
-    Ok(FaceModel { name: rig.name.clone(), muscles, jaw, eyes, action_unit_additions, rest: mesh.positions.clone() })
+    let recruits = ctx.recruits(&rig.recruits, &muscles)?;
+    Ok(FaceModel {
+        name: rig.name.clone(),
+        muscles,
+        jaw,
+        eyes,
+        action_unit_additions,
+        recruits,
+        rest: mesh.positions.clone(),
+    })
 }
 
 /// Points and vertex ids of a rig read on a mesh as its muscles read them, for
@@ -253,6 +262,52 @@ impl<'a> Context<'a> {
             }
             (false, _) => Err(self.err(at, format!("`{kind}` is a single mid-plane muscle: give side = \"mid\""))),
         }
+    }
+
+    /// The rig's recruited muscles, checked: each recruiting kind given once, a
+    /// muscle the rig places; each recruited kind another placed muscle that
+    /// recruits none itself, its share within 0–1. A paired kind recruits the same
+    /// side's instance, or the one mid-plane instance of an unpaired kind.
+    fn recruits(&self, specs: &[RecruitSpec], muscles: &[Muscle]) -> Result<Vec<Recruit>> {
+        let mut out = Vec::new();
+        for (i, spec) in specs.iter().enumerate() {
+            let at = format!("recruit[{i}] ({})", spec.muscle);
+            if specs[..i].iter().any(|s| s.muscle == spec.muscle) {
+                return Err(self.err(&at, "the muscle is given twice"));
+            }
+            let by: Vec<usize> = (0..muscles.len()).filter(|&m| muscles[m].kind == spec.muscle).collect();
+            if by.is_empty() {
+                return Err(self.err(&at, format!("`{}`: not a muscle this rig places", spec.muscle)));
+            }
+            for (kind, &share) in &spec.add {
+                let field = format!("{at}.add.{kind}");
+                if !(0.0..=1.0).contains(&share) {
+                    return Err(self.err(&field, format!("share {share}: expected 0 to 1")));
+                }
+                if kind == &spec.muscle || specs.iter().any(|s| &s.muscle == kind) {
+                    return Err(self.err(&field, format!("`{kind}` recruits muscles itself: recruits do not chain")));
+                }
+                for &b in &by {
+                    let suffix = muscles[b].name.strip_prefix(spec.muscle.as_str()).unwrap_or("");
+                    let found = muscles
+                        .iter()
+                        .position(|m| &m.kind == kind && (m.name == format!("{kind}{suffix}") || m.name == *kind));
+                    let Some(m) = found else {
+                        return Err(self.err(
+                            &field,
+                            format!("`{kind}`: the rig places no instance of it beside `{}`", muscles[b].name),
+                        ));
+                    };
+                    out.push(Recruit {
+                        by: muscles[b].name.clone(),
+                        muscle: muscles[m].name.clone(),
+                        share,
+                        indices: (b, m),
+                    });
+                }
+            }
+        }
+        Ok(out)
     }
 
     /// The rig's additions to Action Units' recipes, checked: each AU given once;
@@ -665,7 +720,7 @@ impl<'a> Context<'a> {
             .filter(|&(v, w)| w > 0.0 && w >= j.min_weight && d(self.mesh.positions[v as usize]) <= j.big_l * self.size)
             .collect();
         let rigid_sel = self.selection(at, &j.rigid_groups)?;
-        let rigid =
+        let rigid: Vec<u32> =
             (0..self.mesh.positions.len() as u32).filter(|&v| rigid_sel[v as usize] && !sel[v as usize]).collect();
         let seal = j
             .seal
@@ -675,7 +730,29 @@ impl<'a> Context<'a> {
                 Ok(Seal { centre, lx: s.lx * self.size, ly: s.ly * self.size })
             })
             .transpose()?;
-        Ok(Jaw { pivot, axis, l: j.l * self.size, big_l: j.big_l * self.size, region, rigid, d_origin, seal })
+        let level = self.level(j, &rigid, axis)?;
+        Ok(Jaw { pivot, axis, l: j.l * self.size, big_l: j.big_l * self.size, region, rigid, level, d_origin, seal })
+    }
+
+    /// The jaw's rigid parts that keep level ([`JawSpec::level_groups`]): their
+    /// vertices among `rigid` and their frontmost point (along `axis` × up).
+    fn level(&self, j: &JawSpec, rigid: &[u32], axis: DVec3) -> Result<Option<Level>> {
+        let at = "jaw.level";
+        if !(0.0..=1.0).contains(&j.level) {
+            return Err(self.err(at, format!("{} is not a share from 0 to 1", j.level)));
+        }
+        if j.level_groups.is_empty() {
+            return Ok(None);
+        }
+        let sel = self.selection("jaw.level_groups", &j.level_groups)?;
+        let vertices: Vec<u32> = rigid.iter().copied().filter(|&v| sel[v as usize]).collect();
+        if vertices.is_empty() {
+            return Err(self.err("jaw.level_groups", "selects no vertex of rigid_groups"));
+        }
+        let forward = axis.cross((DVec3::Y - DVec3::Y.dot(axis) * axis).normalize_or_zero());
+        let at_rest = |v: &u32| self.mesh.positions[*v as usize];
+        let tip = vertices.iter().map(at_rest).max_by(|a, b| a.dot(forward).total_cmp(&b.dot(forward)));
+        Ok(tip.map(|tip| Level { vertices, tip, share: j.level }))
     }
 }
 
