@@ -233,6 +233,46 @@ fn the_eyes_and_teeth_carry_their_textures() {
 }
 
 #[test]
+fn the_mouths_lining_is_tinted_dark_by_color_0() {
+    use facebake::write::palette::{Part, CAVITY};
+    let (dir, _) = bake(&["--sets", "facs", "--clips", "none"], "lining");
+    let bytes = std::fs::read(dir.join("facebake_head.glb")).unwrap();
+    let gltf = Gltf::from_slice(&bytes).unwrap();
+    let blob = gltf.blob.clone().unwrap();
+    let skin = Part::Skin.albedo();
+    for prim in gltf.meshes().next().unwrap().primitives() {
+        let reader = prim.reader(|_| Some(&blob[..]));
+        let colors = reader.read_colors(0).map(|c| c.into_rgb_f32().collect::<Vec<_>>());
+        if prim.material().name() != Some("skin") {
+            assert!(colors.is_none(), "only the skin carries COLOR_0");
+            continue;
+        }
+        let colors = colors.expect("the skin carries COLOR_0");
+        let positions: Vec<[f32; 3]> = reader.read_positions().unwrap().collect();
+        let front = positions.iter().map(|p| p[2]).fold(f32::MIN, f32::max);
+        let (mut dark, mut plain) = (0, 0);
+        for (c, p) in colors.iter().zip(&positions) {
+            if *c == [1.0; 3] {
+                plain += 1;
+                continue;
+            }
+            dark += 1;
+            // Skin × tint = the cavity's colour, on skin inside the mouth: behind
+            // the nose's tip (the face's front) by more than 1 cm, within 5 cm of
+            // the mid-plane.
+            for k in 0..3 {
+                assert!((skin[k] * c[k] - CAVITY[k]).abs() < 1e-6, "{c:?}");
+            }
+            assert!(
+                p[2] < front - 0.01 && p[0].abs() < 0.05,
+                "a tinted vertex at {p:?}, the face's front at z {front}"
+            );
+        }
+        assert!(dark > 20 && plain > 5 * dark, "{dark} dark, {plain} plain");
+    }
+}
+
+#[test]
 fn teeth_that_fit_no_arch_keep_a_plain_material() {
     // The built-in head with its lower teeth flattened onto one plane: no arch fits
     // them, and the two arches share the teeth's material, so it is plain (ivory, no

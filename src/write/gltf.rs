@@ -422,6 +422,12 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
         .filter(|p| drawn().any(|(g, uv)| uv.is_some() && Part::of_group(&g.name) == *p))
         .filter_map(|p| Some((p, p.texture()?)))
         .collect();
+    // The mouth's lining (skin hidden at rest round the lips) darkened to the
+    // cavity's colour by COLOR_0, which glTF multiplies into the base colour: the
+    // inside of an open mouth reads dark behind the teeth in every engine.
+    let mut lining = vec![false; mesh.positions.len()];
+    crate::inspect::mouth::lining(mesh).into_iter().for_each(|v| lining[v as usize] = true);
+    let cavity = crate::write::palette::cavity_tint();
     for ((group, own), s) in drawn().zip(splits) {
         let part = Part::of_group(&group.name);
         let pos: Vec<f32> =
@@ -446,6 +452,11 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
                     })
                     .collect();
             attributes["TEXCOORD_0"] = json!(b.floats(&uv, "VEC2", Some(ARRAY_BUFFER), false));
+        }
+        if part == Part::Skin && s.vertex.iter().any(|&v| lining[v as usize]) {
+            let tint: Vec<f32> =
+                s.vertex.iter().flat_map(|&v| if lining[v as usize] { cavity } else { [1.0; 3] }).collect();
+            attributes["COLOR_0"] = json!(b.floats(&tint, "VEC3", Some(ARRAY_BUFFER), false));
         }
         let (iview, itype) = b.indices(s.triangles.iter().copied(), Some(ELEMENT_ARRAY_BUFFER));
         let indices = b.accessor(

@@ -24,6 +24,13 @@ pub enum Part {
 /// The mouth's lining, in the previews: a dark red, darker than the tongue, so that
 /// the inside of an open mouth reads as a cavity behind the teeth.
 pub const CAVITY: [f32; 3] = [0.16, 0.045, 0.045];
+/// The factor that turns the skin's base colour into [`CAVITY`] (the baked file's
+/// `COLOR_0` on the mouth's lining).
+pub fn cavity_tint() -> [f32; 3] {
+    let skin = Part::Skin.albedo();
+    [0, 1, 2].map(|k| (CAVITY[k] / skin[k]).min(1.0))
+}
+
 /// White of the eye.
 pub const SCLERA: [f32; 3] = [0.86, 0.85, 0.82];
 /// Iris and pupil.
