@@ -420,6 +420,38 @@ fn lid_wrap_out_of_range_or_without_corners() {
 }
 
 #[test]
+fn recruits_and_the_tongues_level_name_their_field() {
+    let last = "rigid_groups = [\"teeth_lower\", \"tongue\"]";
+    let jaw = |name: &str, lines: &str, expect: &[&str]| bad_rig(name, last, &format!("{last}\n{lines}"), expect);
+    jaw("level_range", "level_groups = [\"tongue\"]\nlevel = 1.5", &["jaw.level", "1.5 is not a share from 0 to 1"]);
+    jaw("level_nan", "level_groups = [\"tongue\"]\nlevel = nan", &["jaw.level", "NaN"]);
+    jaw(
+        "level_none",
+        "level_groups = [\"eye_L\"]\nlevel = 0.5",
+        &["jaw.level_groups", "selects no vertex of rigid_groups"],
+    );
+    let recruit = |name: &str, table: &str, expect: &[&str]| {
+        bad_rig(name, last, &format!("{last}\n\n[[recruit]]\n{table}\n"), expect)
+    };
+    recruit(
+        "recruit_share",
+        "muscle = \"zygomaticus_major\"\nadd = { levator_labii_superioris = 1.5 }",
+        &["recruit[0] (zygomaticus_major).add.levator_labii_superioris", "share 1.5: expected 0 to 1"],
+    );
+    recruit(
+        "recruit_unplaced",
+        "muscle = \"mentalis\"\nadd = { levator_labii_superioris = 0.3 }",
+        &["recruit[0] (mentalis)", "not a muscle this rig places"],
+    );
+    recruit(
+        "recruit_chain",
+        "muscle = \"zygomaticus_major\"\nadd = { zygomaticus_major = 0.3 }",
+        &["recruit[0] (zygomaticus_major).add.zygomaticus_major", "recruits do not chain"],
+    );
+    recruit("recruit_field", "muscle = \"zygomaticus_major\"\nadd = {}\nwhy = 1", &["unknown field `why`"]);
+}
+
+#[test]
 fn action_unit_additions_name_their_field() {
     let last = "rigid_groups = [\"teeth_lower\", \"tongue\"]";
     let add = |name: &str, table: &str, expect: &[&str]| {
