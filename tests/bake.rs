@@ -540,10 +540,12 @@ fn origin_base_puts_the_head_on_the_origin_and_keep_leaves_the_frame() {
     assert_eq!(node_and_skin(&dir, "head").0, [0.0; 3], "a given mesh keeps its frame");
 }
 
-/// `--compress meshopt` writes EXT_meshopt_compression that facebake reads back as
-/// the uncompressed bake (rest positions bit for bit, target deltas within the
-/// filter's error), at most half the size; a damaged encoded byte range is refused
-/// or fails validation, never panics.
+/// `--compress meshopt` writes EXT_meshopt_compression and KHR_mesh_quantization
+/// that facebake reads back as the uncompressed bake (rest positions bit for bit
+/// through the node's power-of-two scale, position deltas within half the scale a
+/// component, texture coordinates and weights within half a step of 1/65535),
+/// under a third of the size; a damaged encoded byte range is refused or fails
+/// validation, never panics.
 #[test]
 fn meshopt_bake_round_trips() {
     let (plain_dir, _) = bake(&["--sets", "muscles", "--clips", "onsets"], "plain");
@@ -553,9 +555,13 @@ fn meshopt_bake_round_trips() {
     let bytes = std::fs::read(&packed).unwrap();
     let glb = gltf::Glb::from_slice(&bytes).unwrap();
     let json: serde_json::Value = serde_json::from_slice(&glb.json).unwrap();
-    assert!(json["extensionsRequired"].as_array().unwrap().iter().any(|x| x == "EXT_meshopt_compression"));
+    for ext in ["EXT_meshopt_compression", "KHR_mesh_quantization"] {
+        assert!(json["extensionsRequired"].as_array().unwrap().iter().any(|x| x == ext), "{ext}");
+    }
+    let scale = json["nodes"][0]["scale"][0].as_f64().unwrap() as f32;
+    assert_eq!(scale.to_bits() & 0x007f_ffff, 0, "the node's scale {scale} is a power of two");
     let size = |p: &std::path::Path| std::fs::metadata(p).unwrap().len();
-    assert!(size(&packed) * 10 < size(&plain) * 7, "{} vs {} bytes", size(&packed), size(&plain));
+    assert!(size(&packed) * 3 < size(&plain), "{} vs {} bytes", size(&packed), size(&plain));
     let (a, b) = (facebake::validate::read::read(&plain).unwrap(), facebake::validate::read::read(&packed).unwrap());
     assert_eq!(a.primitives.len(), b.primitives.len());
     for (p, q) in a.primitives.iter().zip(&b.primitives) {
@@ -566,18 +572,21 @@ fn meshopt_bake_round_trips() {
             [t[r], t[(r + 1) % 3], t[(r + 2) % 3]]
         };
         assert!(p.triangles.iter().map(turned).eq(q.triangles.iter().map(turned)), "same triangles, same winding");
-        assert_eq!(p.uvs, q.uvs);
+        let unit_step = 0.5 / 65535.0 + f32::EPSILON;
+        assert!(p.uvs.iter().flatten().zip(q.uvs.iter().flatten()).all(|(x, y)| (x - y).abs() <= unit_step));
         for (s, t) in p.targets.iter().zip(&q.targets) {
-            for (x, y) in s.positions.iter().zip(&t.positions) {
+            let (dense_s, dense_t) = (s.dense(p.base.len()).0, t.dense(q.base.len()).0);
+            for (x, y) in dense_s.iter().zip(&dense_t) {
                 for k in 0..3 {
-                    assert!((x[k] - y[k]).abs() <= x[k].abs() * 2f32.powi(-14), "{x:?} {y:?}");
+                    assert!((x[k] - y[k]).abs() <= 0.5 * scale * (1.0 + 1e-6), "{x:?} {y:?} (unit {scale} m)");
                 }
             }
         }
     }
     for (x, y) in a.animations.iter().zip(&b.animations) {
         assert_eq!(x.sampler.times, y.sampler.times);
-        assert_eq!(x.sampler.outputs, y.sampler.outputs);
+        let step = 0.5 / 65535.0 + f32::EPSILON;
+        assert!(x.sampler.outputs.iter().zip(&y.sampler.outputs).all(|(u, v)| (u - v).abs() <= step), "{}", x.name);
     }
     // Damage the middle of the largest encoded view.
     let (offset, length) = json["bufferViews"]

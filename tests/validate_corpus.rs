@@ -960,3 +960,113 @@ fn sparse_targets_read_as_the_gltf_crate_and_the_dense_file_give_them() {
         assert_eq!(a.targets, b.targets, "{}", a.group);
     }
 }
+
+// ---- compressed files: EXT_meshopt_compression with KHR_mesh_quantization ------
+
+/// The valid baked file as `bake --compress meshopt` stores it, with one change
+/// to its JSON or buffer, written as `name`.
+fn compressed_variant(name: &str, f: &dyn Fn(&mut Value, &mut Vec<u8>)) -> PathBuf {
+    let Glb { mut json, bin, .. } = split(&valid().bytes);
+    let mut bin = facebake::write::meshopt::compress(&mut json, &bin);
+    f(&mut json, &mut bin);
+    let path = scratch("compressed").join(name);
+    std::fs::write(&path, glb(&json, &bin)).unwrap();
+    path
+}
+
+/// The first bufferView whose EXT_meshopt_compression is in `mode`.
+fn meshopt_view(json: &Value, mode: &str) -> usize {
+    json["bufferViews"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .position(|v| v["extensions"]["EXT_meshopt_compression"]["mode"] == mode)
+        .unwrap_or_else(|| panic!("a {mode} view"))
+}
+
+#[test]
+fn compressed_and_quantized_files_read_or_fail_naming_the_field() {
+    let ok = compressed_variant("compressed.glb", &|_, _| {});
+    let r = validate(&ok, FULL_LIMIT);
+    passes(&r);
+    assert!(r.stdout.contains("note: KHR_mesh_quantization:"), "{}", r.stdout);
+    assert!(r.stdout.contains("note: EXT_meshopt_compression:"), "{}", r.stdout);
+    let ext = "EXT_meshopt_compression";
+    let cases: Vec<(&str, Box<dyn Fn(&mut Value, &mut Vec<u8>)>, Vec<&str>)> = vec![
+        (
+            "meshopt_count.glb",
+            Box::new(move |j, _| {
+                let v = meshopt_view(j, "ATTRIBUTES");
+                let c = j["bufferViews"][v]["extensions"][ext]["count"].as_u64().unwrap();
+                j["bufferViews"][v]["extensions"][ext]["count"] = json!(c + 1);
+            }),
+            vec![".count", "byteLength"],
+        ),
+        (
+            "meshopt_filter.glb",
+            Box::new(move |j, _| {
+                let v = meshopt_view(j, "ATTRIBUTES");
+                j["bufferViews"][v]["extensions"][ext]["filter"] = json!("SPHERICAL");
+            }),
+            vec![".filter", "SPHERICAL"],
+        ),
+        (
+            "meshopt_filter_stride.glb",
+            Box::new(move |j, _| {
+                let v = meshopt_view(j, "ATTRIBUTES");
+                j["bufferViews"][v]["extensions"][ext]["filter"] = json!("QUATERNION");
+            }),
+            vec![".byteStride", "not allowed"],
+        ),
+        (
+            "meshopt_stride.glb",
+            Box::new(move |j, _| {
+                let v = meshopt_view(j, "TRIANGLES");
+                j["bufferViews"][v]["extensions"][ext]["byteStride"] = json!(3);
+            }),
+            vec![".byteStride: 3"],
+        ),
+        (
+            "meshopt_truncated.glb",
+            Box::new(move |j, b| {
+                let v = meshopt_view(j, "ATTRIBUTES");
+                let e = &j["bufferViews"][v]["extensions"][ext];
+                let end = (e["byteOffset"].as_u64().unwrap() + e["byteLength"].as_u64().unwrap()) as usize;
+                b.truncate(end - 1);
+                j["buffers"][0]["byteLength"] = json!(b.len());
+            }),
+            vec!["lie outside buffers[0]"],
+        ),
+        (
+            "meshopt_damaged.glb",
+            Box::new(move |j, b| {
+                let v = meshopt_view(j, "ATTRIBUTES");
+                let e = &j["bufferViews"][v]["extensions"][ext];
+                let at = e["byteOffset"].as_u64().unwrap() as usize;
+                b[at] = 0;
+            }),
+            vec!["could not decode", "damaged"],
+        ),
+        (
+            "quantized_type.glb",
+            Box::new(|j, _| {
+                let t = j["meshes"][0]["primitives"][0]["targets"][0]["POSITION"].as_u64().unwrap() as usize;
+                j["accessors"][t]["componentType"] = json!(5125);
+            }),
+            vec!["accessors[", "KHR_mesh_quantization allows"],
+        ),
+        (
+            "quantized_view_stride.glb",
+            Box::new(|j, _| {
+                let n = j["meshes"][0]["primitives"][0]["attributes"]["POSITION"].as_u64().unwrap() as usize;
+                let v = j["accessors"][n]["bufferView"].as_u64().unwrap() as usize;
+                j["bufferViews"][v]["byteStride"] = json!(4);
+            }),
+            vec!["bufferViews["],
+        ),
+    ];
+    for (name, f, expect) in &cases {
+        let path = compressed_variant(name, f.as_ref());
+        refused(&validate(&path, LIMIT), 2, name, expect);
+    }
+}

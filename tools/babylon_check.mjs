@@ -12,7 +12,7 @@ import fs from 'fs';
 import { NullEngine, Scene, LoadAssetContainerAsync, Logger, VertexBuffer, Engine, MeshoptCompression } from '@babylonjs/core';
 import '@babylonjs/loaders/glTF/index.js';
 import { MeshoptDecoder } from 'three/examples/jsm/libs/meshopt_decoder.module.js';
-import { expectations, ExpectError } from './gltf_expect.mjs';
+import { expectations, ExpectError, meshFrame } from './gltf_expect.mjs';
 
 // float32 key times and weights, interpolated in float64 by both sides.
 const TOLERANCE = 1e-5;
@@ -118,14 +118,15 @@ function positionsReport() {
     while (n.parent && n.name !== '__root__') n = n.parent;
     if (n.name !== '__root__') fail(`mesh ${b.name}: not under the loader's __root__ node`);
   }
-  const base = own.map((b) => Array.from(b.getVerticesData(VertexBuffer.PositionKind)));
+  const frame = meshFrame(expect.json, node.mesh);
+  const base = own.map((b) => frame(Array.from(b.getVerticesData(VertexBuffer.PositionKind))));
   const samples = expect.positionTargets.map((target) => ({
     target,
     positions: own.map((b) => {
       const mtm = b.morphTargetManager;
       const t = mtm.getTarget(node.targetNames.indexOf(target));
       if (t.name !== target) fail(`mesh ${b.name}: no morph target ${target}`);
-      return Array.from(t.getPositions());
+      return frame(Array.from(t.getPositions()));
     }),
   }));
   fs.writeFileSync(outPath, JSON.stringify({ reader: `Babylon.js ${Engine.Version}`, file, base, samples }));

@@ -131,7 +131,7 @@ export function expectations(file) {
       if (seen.has(n)) throw new ExpectError(`${file}: meshes[${node.mesh}].extras.targetNames: '${n}' twice`);
       seen.add(n);
     }
-    meshes.push({ node: i, nodeName: node.name ?? `node${i}`, primitives: mesh.primitives.length, targetNames: names });
+    meshes.push({ node: i, mesh: node.mesh, nodeName: node.name ?? `node${i}`, primitives: mesh.primitives.length, targetNames: names });
   });
   if (!meshes.length) throw new ExpectError(`${file}: no node has a mesh with morph targets`);
   const animations = (json.animations || []).map((a, i) => ({ name: a.name ?? `animation_${i}`, duration: 0 }));
@@ -159,7 +159,7 @@ export function expectations(file) {
     }
   });
   const positionTargets = pickTargets(meshes[0].targetNames);
-  if (!animations.length) return { file, meshes, animations, sample: null, positionTargets };
+  if (!animations.length) return { file, json, meshes, animations, sample: null, positionTargets };
   if (!best || best.change === 0) throw new ExpectError(`${file}: no LINEAR weights channel whose weights change between keys (the sampled influence is checked on LINEAR channels only)`);
   const { ai, owner, times, values, k, j } = best;
   const t = times[k] + SAMPLE_FRACTION * (times[k + 1] - times[k]);
@@ -171,7 +171,7 @@ export function expectations(file) {
     target: owner.targetNames[j],
     weights: linearWeights(times, values, owner.targetNames.length, t),
   };
-  return { file, meshes, animations, sample, positionTargets };
+  return { file, json, meshes, animations, sample, positionTargets };
 }
 
 if (process.argv[1] === fileURLToPath(import.meta.url)) {
@@ -187,4 +187,38 @@ if (process.argv[1] === fileURLToPath(import.meta.url)) {
     console.error(`gltf_expect: ${e.message}`);
     process.exit(2);
   }
+}
+
+// KHR_mesh_quantization's dequantization is the node's transform: the positions of
+// a quantized file's mesh are compared after its node's transform less the
+// translation `bake --origin` placed it by (asset.extras.facebake.placement), as
+// facebake validate reads them; other files in the mesh's own frame. Returns a
+// function of a flat xyz array.
+export function meshFrame(json, mesh) {
+  const node = (json.nodes || []).find((n) => n.mesh === mesh);
+  if (!node || !(json.extensionsUsed || []).includes('KHR_mesh_quantization')) return (flat) => flat;
+  const placed = json.asset?.extras?.facebake?.placement ?? [0, 0, 0];
+  const m = node.matrix;
+  const place = m
+    ? (p) => [0, 1, 2].map((r) => m[r] * p[0] + m[4 + r] * p[1] + m[8 + r] * p[2] + m[12 + r] - placed[r])
+    : (p) => {
+      const s = node.scale ?? [1, 1, 1];
+      const [x, y, z, w] = node.rotation ?? [0, 0, 0, 1];
+      const t = (node.translation ?? [0, 0, 0]).map((x, i) => x - placed[i]);
+      const v = [p[0] * s[0], p[1] * s[1], p[2] * s[2]];
+      const c = [2 * (y * v[2] - z * v[1]), 2 * (z * v[0] - x * v[2]), 2 * (x * v[1] - y * v[0])];
+      return [
+        v[0] + w * c[0] + (y * c[2] - z * c[1]) + t[0],
+        v[1] + w * c[1] + (z * c[0] - x * c[2]) + t[1],
+        v[2] + w * c[2] + (x * c[1] - y * c[0]) + t[2],
+      ];
+    };
+  return (flat) => {
+    const out = new Array(flat.length);
+    for (let i = 0; i + 2 < flat.length; i += 3) {
+      const p = place([flat[i], flat[i + 1], flat[i + 2]]);
+      out[i] = p[0]; out[i + 1] = p[1]; out[i + 2] = p[2];
+    }
+    return out;
+  };
 }

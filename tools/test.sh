@@ -57,9 +57,10 @@ step "Khronos glTF Validator on the crowd" bash -c 'node tools/gltf_validate.mjs
 step "inspect: the default rig passes every default gate: visible-skin, inner-surface, crease, sculpt, blink, eye-corner and neck (full report as JSON)" "$bin" inspect --json "$work/inspect.json"
 step "inspect: the seed rig's figures (gates off)" "$bin" inspect --rig seed --gates none --clips none --json "$work/inspect_seed.json"
 step "eval OBJs" "$bin" eval --expression happiness -o "$work/happiness.obj"
-step "bake --compress meshopt (EXT_meshopt_compression), validated" "$bin" bake --compress meshopt --out-dir "$work/meshopt"
+step "bake --compress meshopt (EXT_meshopt_compression, KHR_mesh_quantization), validated" "$bin" bake --compress meshopt --out-dir "$work/meshopt"
 packed="$work/meshopt/facebake_head.glb"
 step "meshopt bake: Khronos glTF Validator, three.js (MeshoptDecoder) and Babylon.js positions, facebake validate of both" bash -c "node tools/gltf_validate.mjs '$packed' && node tools/threejs_check.mjs '$packed' '$work/threejs_meshopt.json' && node tools/babylon_check.mjs '$packed' '$work/babylon_meshopt.json' && '$bin' validate '$packed' --external '$work/threejs_meshopt.json' --external '$work/babylon_meshopt.json'"
+step "gltf-transform 4.5 quantize, meshopt and optimize re-saves of the default bake: facebake validate reads each (KHR_mesh_quantization, EXT_meshopt_compression)" bash -c "for c in quantize meshopt optimize; do tools/node_modules/.bin/gltf-transform \$c '$glb' '$work/gltf_transform_\$c.glb' >/dev/null && '$bin' validate '$work/gltf_transform_\$c.glb' --json '$work/gltf_transform_\$c.json' || exit 1; done"
 step "Khronos glTF Validator" node tools/gltf_validate.mjs "$glb" "$work/gltf/facebake_head.gltf" "$work/v/facebake_head.glb" "$sets"
 step "three.js GLTFLoader + AnimationMixer" node tools/threejs_check.mjs "$glb" "$work/threejs.json"
 step "bake --into (tests/into.rs's character and VRM 1.0/0.x avatars): Khronos validator, three.js positions against facebake eval, three-vrm presets" node tools/into_check.mjs target/into-check

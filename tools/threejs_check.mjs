@@ -10,7 +10,7 @@ import fs from 'fs';
 import * as THREE from 'three';
 import { GLTFLoader } from 'three/examples/jsm/loaders/GLTFLoader.js';
 import { MeshoptDecoder } from 'three/examples/jsm/libs/meshopt_decoder.module.js';
-import { pickTargets } from './gltf_expect.mjs';
+import { pickTargets, meshFrame } from './gltf_expect.mjs';
 
 const [file, outPath] = process.argv.slice(2);
 if (!file || !outPath) {
@@ -86,22 +86,31 @@ loader.parse(data, '', async (gltf) => {
   const scene = gltf.scene;
   const live = [];
   scene.traverse((o) => { if (o.isMesh) live.push(o); });
-  const base = live.map((m) => Array.from(m.geometry.attributes.position.array));
+  // Values as glTF defines them (normalized integers of a quantized file divided
+  // out), in the frame facebake validate compares (meshFrame).
+  const frame = meshFrame(json, 0);
+  const values = (a) => {
+    const out = new Float64Array(a.count * 3);
+    for (let i = 0; i < a.count; i++) {
+      out[3 * i] = a.getX(i); out[3 * i + 1] = a.getY(i); out[3 * i + 2] = a.getZ(i);
+    }
+    return out;
+  };
+  const base = live.map((m) => frame(Array.from(values(m.geometry.attributes.position))));
   const picks = ['onset_happiness', 'offset_surprise', 'emotion_01_surprise', 'emotion_33_determination', 'timeline_story']
     .filter((n) => clipNames.includes(n));
   // Vertex positions of every live mesh with its current morphTargetInfluences.
   const morphed = () => live.map((m) => {
-    const pos = m.geometry.attributes.position.array;
     const morphs = m.geometry.morphAttributes.position;
     const w = m.morphTargetInfluences;
-    const out = Float32Array.from(pos);
+    const out = values(m.geometry.attributes.position);
     if (!m.geometry.morphTargetsRelative) fail('expected relative morph targets');
     for (let j = 0; j < w.length; j++) {
       if (w[j] === 0) continue;
-      const d = morphs[j].array;
+      const d = values(morphs[j]);
       for (let i = 0; i < out.length; i++) out[i] += w[j] * d[i];
     }
-    return Array.from(out);
+    return frame(Array.from(out));
   });
   const samples = [];
   for (const target of pickTargets(names)) {

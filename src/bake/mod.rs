@@ -384,6 +384,9 @@ pub fn write(
     let (mut json, mut bin) = gltf::build(&asset);
     if let Some(t) = origin.translation(mesh) {
         json["nodes"][0]["translation"] = json!(t);
+        // For readers of a quantized re-save, whose node's transform merges this
+        // placement with the dequantization (validate takes it off).
+        json["asset"]["extras"]["facebake"]["placement"] = json!(t);
     }
     if compress == Some(Compression::Meshopt) {
         bin = crate::write::meshopt::compress(&mut json, &bin);

@@ -22,7 +22,7 @@ use std::path::Path;
 use glam::DVec3;
 use serde::Deserialize;
 
-use super::{key, Errors, Row, CLIP_TOLERANCE, TARGET_TOLERANCE};
+use super::{Errors, Row, CLIP_TOLERANCE};
 use crate::bake::clips::Clip;
 use crate::bake::targets::PoseRecord;
 use crate::error::{Error, Result};
@@ -78,16 +78,14 @@ pub fn compare(path: &Path, l: &Loaded) -> Result<Vec<Row>> {
             .map_err(|e| Error::input(&ext.file, format!("mesh.extras.facebake.targets: {e}")))?,
         None => Vec::new(),
     };
-    let by_pos = super::rest_index(l);
+    let find = super::vertex_finder(l, imported.quantization.position);
     let vertex: Vec<Vec<u32>> = ext
         .base
         .iter()
         .map(|prim| {
             prim.chunks_exact(3)
                 .map(|p| {
-                    by_pos
-                        .get(&key([p[0], p[1], p[2]]))
-                        .copied()
+                    find(&[p[0], p[1], p[2]])
                         .ok_or_else(|| Error::input(&origin, format!("base vertex {p:?} matches no mesh vertex")))
                 })
                 .collect()
@@ -138,13 +136,20 @@ pub fn compare(path: &Path, l: &Loaded) -> Result<Vec<Row>> {
     if ext.samples.is_empty() {
         return Err(Error::input(&origin, "has no samples"));
     }
+    // The file's quantization rounding widens both, as in its own validation.
+    let (target_tolerance, _) = super::target_tolerances(&imported.quantization, l);
+    let clip_tolerance = imported
+        .animations
+        .iter()
+        .map(|a| super::clip_tolerance(&imported.quantization, &a.sampler, l))
+        .fold(CLIP_TOLERANCE, f64::max);
     let mut rows = Vec::new();
     if target_count > 0 {
         let name = format!("{}: {target_count} targets at 1", ext.reader);
-        rows.push(on_targets.row(name, target_count, l, TARGET_TOLERANCE, false));
+        rows.push(on_targets.row(name, target_count, l, target_tolerance, None));
     }
     if clip_count > 0 {
-        rows.push(on_clips.row(format!("{}: {clip_count} samples", ext.reader), clip_count, l, CLIP_TOLERANCE, false));
+        rows.push(on_clips.row(format!("{}: {clip_count} samples", ext.reader), clip_count, l, clip_tolerance, None));
     }
     Ok(rows)
 }

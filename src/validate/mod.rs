@@ -67,6 +67,8 @@ pub struct Row {
     pub max_normal_deg: Option<f64>,
     /// Allowed fraction of head height.
     pub tolerance: f64,
+    /// Allowed normal error, degrees (targets only).
+    pub normal_tolerance_deg: Option<f64>,
     /// Within tolerance.
     pub passed: bool,
     /// Where the largest error sits.
@@ -153,9 +155,10 @@ impl Row {
                 place(&self.worst)
             ));
         }
-        if let (Some(deg), Some(w)) = (self.max_normal_deg, &self.worst_normal) {
-            if deg > NORMAL_TOLERANCE_DEG {
-                out.push(format!("normal off by {deg:.2}° (limit {NORMAL_TOLERANCE_DEG}°) at {}", place(w)));
+        if let (Some(deg), Some(limit), Some(w)) = (self.max_normal_deg, self.normal_tolerance_deg, &self.worst_normal)
+        {
+            if deg > limit {
+                out.push(format!("normal off by {deg:.2}° (limit {limit:.3}°) at {}", place(w)));
             }
         }
         if out.is_empty() {
@@ -185,8 +188,77 @@ fn rest_index(l: &Loaded) -> HashMap<[u32; 3], u32> {
     by_pos
 }
 
-fn match_vertices(imported: &Imported, l: &Loaded, origin: &str) -> Result<Matching> {
+/// The target tolerances for a file whose attributes carry `q`'s rounding: the
+/// fraction of head height [`TARGET_TOLERANCE`] plus the largest rounding of a rest
+/// position and of a delta, and [`NORMAL_TOLERANCE_DEG`] plus the angle of the
+/// largest rounding of a rest normal and of its delta (docs/VALIDATION.md).
+pub(crate) fn target_tolerances(q: &read::Quantization, l: &Loaded) -> (f64, f64) {
+    let height_m = l.mesh.head_height() * l.mesh.unit_m;
+    (TARGET_TOLERANCE + (q.position + q.delta) / height_m, NORMAL_TOLERANCE_DEG + (2.0 * q.normal).to_degrees())
+}
+
+/// The tolerance of a clip: [`CLIP_TOLERANCE`] plus the largest rounding of a rest
+/// position and of the deltas, weighted by the largest sum of weights of a key.
+pub(crate) fn clip_tolerance(q: &read::Quantization, sampler: &interp::Sampler, l: &Loaded) -> f64 {
+    let height_m = l.mesh.head_height() * l.mesh.unit_m;
+    let weights = sampler
+        .outputs
+        .chunks(sampler.width.max(1))
+        .map(|key| key.iter().map(|w| f64::from(w.abs())).sum::<f64>())
+        .fold(0.0, f64::max);
+    CLIP_TOLERANCE + (q.position + q.delta * weights) / height_m
+}
+
+/// Mesh vertices by rest position within a distance: a grid of cells that wide,
+/// each vertex in its cell; a query looks at the 27 cells around its own.
+struct NearIndex {
+    cell: f64,
+    grid: HashMap<[i64; 3], Vec<u32>>,
+    points: Vec<DVec3>,
+}
+
+impl NearIndex {
+    fn new(l: &Loaded, radius: f64) -> NearIndex {
+        let points: Vec<DVec3> = l.mesh.positions.iter().map(|p| *p * l.mesh.unit_m).collect();
+        let cell = radius.max(1e-9);
+        let mut grid: HashMap<[i64; 3], Vec<u32>> = HashMap::new();
+        for (i, p) in points.iter().enumerate() {
+            grid.entry(Self::cell_of(*p, cell)).or_default().push(i as u32);
+        }
+        NearIndex { cell, grid, points }
+    }
+
+    fn cell_of(p: DVec3, cell: f64) -> [i64; 3] {
+        (p / cell).floor().as_i64vec3().to_array()
+    }
+
+    /// The nearest mesh vertex to `p` within the radius (the lowest index of equals).
+    fn nearest(&self, p: DVec3) -> Option<u32> {
+        let [x, y, z] = Self::cell_of(p, self.cell);
+        let mut best: Option<(f64, u32)> = None;
+        for c in (-1..=1).flat_map(|i| (-1..=1).flat_map(move |j| (-1..=1).map(move |k| [x + i, y + j, z + k]))) {
+            for &v in self.grid.get(&c).into_iter().flatten() {
+                let d = self.points[v as usize].distance(p);
+                if d <= self.cell && best.is_none_or(|(bd, bv)| d < bd || (d == bd && v < bv)) {
+                    best = Some((d, v));
+                }
+            }
+        }
+        best.map(|b| b.1)
+    }
+}
+
+/// The mesh vertex of a file's rest position (metres): the one at the same float32
+/// position, or when `radius` (the rounding of a quantized file) is above zero the
+/// nearest within it.
+fn vertex_finder(l: &Loaded, radius: f64) -> impl Fn(&[f32; 3]) -> Option<u32> {
     let by_pos = rest_index(l);
+    let near = (radius > 0.0).then(|| NearIndex::new(l, radius));
+    move |p: &[f32; 3]| by_pos.get(&key(*p)).copied().or_else(|| near.as_ref()?.nearest(f64s(p)))
+}
+
+fn match_vertices(imported: &Imported, l: &Loaded, origin: &str) -> Result<Matching> {
+    let find = vertex_finder(l, imported.quantization.position);
     let vertex = imported
         .primitives
         .iter()
@@ -194,7 +266,7 @@ fn match_vertices(imported: &Imported, l: &Loaded, origin: &str) -> Result<Match
             prim.base
                 .iter()
                 .enumerate()
-                .map(|(i, p)| by_pos.get(&key(*p)).copied().ok_or_else(|| Error::input(origin, format!("{} vertex {i} at {p:?} m matches no vertex of the mesh {}; give the mesh it was baked from with --mesh", prim.group, l.mesh.origin))))
+                .map(|(i, p)| find(p).ok_or_else(|| Error::input(origin, format!("{} vertex {i} at {p:?} m matches no vertex of the mesh {}; give the mesh it was baked from with --mesh", prim.group, l.mesh.origin))))
                 .collect::<Result<Vec<u32>>>()
         })
         .collect::<Result<_>>()?;
@@ -237,7 +309,11 @@ impl Errors {
         self
     }
 
-    fn row(&self, name: String, items: usize, l: &Loaded, tolerance: f64, normals: bool) -> Row {
+    /// The row of these errors; `normals`: the normal tolerance, when normals are
+    /// compared.
+    fn row(&self, name: String, items: usize, l: &Loaded, tolerance: f64, normals: Option<f64>) -> Row {
+        let normal_tolerance_deg = normals;
+        let normals = normals.is_some();
         let height_m = l.mesh.head_height() * l.mesh.unit_m;
         let place = |(v, at): &(u32, String)| Worst {
             vertex: *v,
@@ -247,7 +323,7 @@ impl Errors {
         };
         let worst = place(&self.worst);
         let max_of_height = self.max / height_m;
-        let normal_ok = !normals || self.max_normal <= NORMAL_TOLERANCE_DEG;
+        let normal_ok = normal_tolerance_deg.is_none_or(|limit| self.max_normal <= limit);
         Row {
             name,
             items,
@@ -256,6 +332,7 @@ impl Errors {
             max_of_height,
             max_normal_deg: normals.then_some(self.max_normal),
             tolerance,
+            normal_tolerance_deg,
             passed: max_of_height <= tolerance && normal_ok,
             worst,
             worst_normal: normals.then(|| place(&self.worst_normal)),
@@ -978,7 +1055,8 @@ fn compare_targets(c: &Context, records: &[(String, TargetSet, PoseRecord)], ori
         }
         let n = of_set.len();
         let e = of_set.into_iter().fold(Errors::default(), Errors::merge);
-        rows.push(e.row(format!("targets: {}", set.name()), n, l, TARGET_TOLERANCE, true));
+        let (tolerance, normals) = target_tolerances(&c.imported.quantization, l);
+        rows.push(e.row(format!("targets: {}", set.name()), n, l, tolerance, Some(normals)));
     }
     Ok(rows)
 }
@@ -1227,7 +1305,8 @@ fn compare_clips(c: &Context, imported: &Imported, origin: &str) -> Result<Vec<R
         if let Some(subset) = &f.clip_subset {
             e.n = times.len() * subset.len();
         }
-        rows.push(e.row(format!("clip: {}", imported.animations[ci].name), times.len(), l, CLIP_TOLERANCE, false));
+        let tolerance = clip_tolerance(&imported.quantization, &imported.animations[ci].sampler, l);
+        rows.push(e.row(format!("clip: {}", imported.animations[ci].name), times.len(), l, tolerance, None));
     }
     Ok(rows)
 }

@@ -5,6 +5,7 @@
 
 use std::path::Path;
 
+use glam::{DMat3, DMat4, DVec3};
 use gltf::accessor::{DataType, Dimensions};
 use gltf::Gltf;
 use rayon::prelude::*;
@@ -24,18 +25,14 @@ const MAX_ZEROS: u64 = 1 << 28;
 const CHANNEL_PATHS: [&str; 4] = ["translation", "rotation", "scale", "weights"];
 /// Required extensions that change how geometry is stored and that facebake does
 /// not decode, with what to do instead.
-const UNREADABLE_EXTENSIONS: [(&str, &str); 2] = [
-    (
-        "KHR_draco_mesh_compression",
-        "Draco-compressed geometry, which facebake cannot decode; re-save it with meshopt compression (gltf-transform meshopt) or none",
-    ),
-    (
-        "KHR_mesh_quantization",
-        "integer (quantized) positions, normals or deltas, which facebake cannot compare with the model's float32 vertices; re-save it without quantization",
-    ),
-];
+const UNREADABLE_EXTENSIONS: [(&str, &str); 1] = [(
+    "KHR_draco_mesh_compression",
+    "Draco-compressed geometry, which facebake cannot decode; re-save it with meshopt compression (gltf-transform meshopt) or none",
+)];
 /// The extension whose bufferViews are decoded before reading.
 const MESHOPT: &str = "EXT_meshopt_compression";
+/// The extension whose integer attributes are converted to float32 after reading.
+const QUANTIZATION: &str = "KHR_mesh_quantization";
 
 /// One target's position and normal deltas on a primitive, sparse as glTF stores
 /// them: the vertices where either is non-zero, ascending, and both there.
@@ -138,6 +135,22 @@ pub struct Imported {
     pub animations: Vec<Animation>,
     /// What was read differently from the file or skipped (one line each).
     pub notes: Vec<String>,
+    /// The rounding of its quantized attributes (zero when it has none), in metres
+    /// of the mesh's frame.
+    pub quantization: Quantization,
+}
+
+/// The largest error a file's quantized attributes (KHR_mesh_quantization) can
+/// carry, read from the stored integers: per component half the grid step the
+/// values of that kind of attribute lie on, as a vector length (√3 / 2 steps).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Quantization {
+    /// Of a rest position (file units before the node's transform, metres after).
+    pub position: f64,
+    /// Of a target's position delta (as `position`).
+    pub delta: f64,
+    /// Of a rest normal plus a target's normal delta (a unit vector's length).
+    pub normal: f64,
 }
 
 fn extras(raw: &gltf::json::Extras) -> Option<Value> {
@@ -165,6 +178,16 @@ pub fn stored_rig(imported: &Imported, path: &Path) -> Result<(String, String)> 
 /// crate would refuse or panic: see `patch`; the notes say what was read so. The
 /// GLB's BIN chunk is in the buffers (the returned `blob` is `None`).
 pub fn open(path: &Path) -> Result<(Gltf, Vec<Vec<u8>>, Vec<String>)> {
+    load(path).map(|(gltf, buffers, notes, _)| (gltf, buffers, notes))
+}
+
+/// A file's document, its buffers, notes and the rounding of its quantized
+/// attributes.
+type Opened = (Gltf, Vec<Vec<u8>>, Vec<String>, Quantization);
+
+/// [`open`], and the rounding of the file's quantized attributes, which are read
+/// as float32 (KHR_mesh_quantization; see [`dequantize`]).
+fn load(path: &Path) -> Result<Opened> {
     let origin = path.display().to_string();
     let bad = |m: String| Error::input(&origin, m);
     let bytes = limits::read_bytes(path, MAX_FILE)?;
@@ -207,7 +230,14 @@ pub fn open(path: &Path) -> Result<(Gltf, Vec<Vec<u8>>, Vec<String>)> {
         c.decode(&mut buffers).map_err(bad)?;
     }
     check_accessors(&gltf, &buffers).map_err(bad)?;
-    Ok((gltf, buffers, patched.notes))
+    let mut notes = patched.notes;
+    if gltf.extensions_used().any(|x| x == QUANTIZATION) {
+        let (gltf, buffers, q, converted) = dequantize(&gltf, buffers).map_err(bad)?;
+        check_accessors(&gltf, &buffers).map_err(bad)?;
+        notes.push(format!("{QUANTIZATION}: {converted} integer accessors read as float32"));
+        return Ok((gltf, buffers, notes, q));
+    }
+    Ok((gltf, buffers, notes, Quantization::default()))
 }
 
 /// Reads `path`; any problem is an input error naming the file.
@@ -221,7 +251,7 @@ pub fn read(path: &Path) -> Result<Imported> {
 pub fn read_meshes(path: &Path, meshes: Option<&[usize]>) -> Result<Imported> {
     let origin = path.display().to_string();
     let bad = |m: String| Error::input(&origin, m);
-    let (gltf, buffers, notes) = open(path)?;
+    let (gltf, buffers, notes, mut quantization) = load(path)?;
     let get = |b: gltf::Buffer| buffers.get(b.index()).map(|v| v.as_slice());
     let chosen: Vec<gltf::Mesh> = match meshes {
         None => vec![gltf.meshes().next().ok_or_else(|| bad("has no mesh".into()))?],
@@ -305,6 +335,9 @@ pub fn read_meshes(path: &Path, meshes: Option<&[usize]>) -> Result<Imported> {
         let textured = prim.material().pbr_metallic_roughness().base_color_texture().is_some();
         primitives.push(Primitive { group, base, normals, targets, triangles, colors, uvs, textured });
     }
+    if meshes.is_none() && gltf.extensions_used().any(|x| x == QUANTIZATION) {
+        quantization = place_quantized(&gltf, &origin, &mut primitives, quantization).map_err(bad)?;
+    }
     let counts: Vec<usize> = primitives.iter().map(|p| p.targets.len()).collect();
     if counts.windows(2).any(|w| w[0] != w[1]) {
         return Err(bad(format!(
@@ -386,7 +419,298 @@ pub fn read_meshes(path: &Path, meshes: Option<&[usize]>) -> Result<Imported> {
         target_records: mesh_extras.and_then(|e| e.get("facebake").and_then(|f| f.get("targets")).cloned()),
         primitives,
         animations,
+        quantization,
     })
+}
+
+/// A quantized file's mesh 0 in its node's frame: KHR_mesh_quantization stores the
+/// dequantization as the node's transform, so the positions are carried by it (a
+/// rotation, a uniform scale and a translation, the same for every node drawing
+/// the mesh) less the translation `bake --origin` placed it by
+/// (`asset.extras.facebake.placement`), the normals by its rotation, and the
+/// rounding by its scale.
+fn place_quantized(
+    gltf: &Gltf,
+    origin: &str,
+    primitives: &mut [Primitive],
+    q: Quantization,
+) -> std::result::Result<Quantization, String> {
+    let nodes = crate::input::gltf_mesh::mesh_nodes(gltf, origin).map_err(|e| e.message())?;
+    let placement = extras(&gltf.document.as_json().asset.extras)
+        .and_then(|e| serde_json::from_value::<[f32; 3]>(e["facebake"]["placement"].clone()).ok())
+        // As float32, as the node's translation is read: the two cancel exactly.
+        .map_or(DVec3::ZERO, |t| DVec3::from(t.map(f64::from)));
+    let unplace = DMat4::from_translation(-placement);
+    let worlds: Vec<DMat4> = nodes.iter().filter(|n| n.mesh == 0).map(|n| unplace * n.world).collect();
+    let Some(&world) = worlds.first() else { return Ok(q) };
+    if worlds.iter().any(|w| !w.abs_diff_eq(world, 1e-12)) {
+        return Err(format!("{QUANTIZATION}: meshes[0] is drawn by nodes with different transforms; a quantized mesh is compared in its one node's frame"));
+    }
+    let linear = DMat3::from_mat4(world);
+    let scale = linear.determinant().cbrt();
+    let rotation = linear * (1.0 / scale);
+    if !(scale > 0.0 && (rotation.transpose() * rotation).abs_diff_eq(DMat3::IDENTITY, 1e-9)) {
+        return Err(format!("{QUANTIZATION}: the transform of the node drawing meshes[0] is not a rotation, a uniform scale and a translation, so its quantized positions cannot be compared"));
+    }
+    let f = |p: &[f32; 3]| DVec3::from(p.map(f64::from));
+    for prim in primitives {
+        for p in &mut prim.base {
+            *p = world.transform_point3(f(p)).as_vec3().to_array();
+        }
+        for n in &mut prim.normals {
+            *n = (rotation * f(n)).as_vec3().to_array();
+        }
+        for t in &mut prim.targets {
+            for d in &mut t.positions {
+                *d = (linear * f(d)).as_vec3().to_array();
+            }
+            for d in &mut t.normals {
+                *d = (rotation * f(d)).as_vec3().to_array();
+            }
+        }
+    }
+    Ok(Quantization { position: q.position * scale, delta: q.delta * scale, normal: q.normal })
+}
+
+/// [`dequantize`]'s document, buffers, rounding and count of accessors converted.
+type Dequantized = (Gltf, Vec<Vec<u8>>, Quantization, usize);
+
+/// What a quantized accessor holds, for its rounding.
+#[derive(Clone, Copy, PartialEq)]
+enum Role {
+    Position,
+    Delta,
+    Normal,
+    Other,
+}
+
+/// KHR_mesh_quantization: every integer attribute of a mesh primitive or morph
+/// target is rewritten as float32 into a new buffer (normalized integers as glTF
+/// 2.0 section 3.11 defines them; sparse accessors stay sparse, on zeros when
+/// their base is zeros), so it is read as any other file. Returns the new
+/// document, its buffers, the largest rounding of each kind ([`Quantization`],
+/// before the node's transform) and how many accessors were converted.
+fn dequantize(gltf: &Gltf, mut buffers: Vec<Vec<u8>>) -> std::result::Result<Dequantized, String> {
+    let mut json = serde_json::to_value(gltf.document.as_json()).map_err(|e| e.to_string())?;
+    let mut roles: Vec<Option<Role>> = vec![None; gltf.accessors().len()];
+    for mesh in gltf.meshes() {
+        for prim in mesh.primitives() {
+            let base = prim.attributes().map(|(s, a)| (s, a, false));
+            let targets = prim.morph_targets().flat_map(|t| {
+                [(gltf::Semantic::Positions, t.positions()), (gltf::Semantic::Normals, t.normals())]
+                    .into_iter()
+                    .filter_map(|(s, a)| Some((s, a?, true)))
+            });
+            for (semantic, a, target) in base.chain(targets) {
+                let role = match (semantic, target) {
+                    (gltf::Semantic::Positions, false) => Role::Position,
+                    (gltf::Semantic::Positions, true) => Role::Delta,
+                    (gltf::Semantic::Normals, _) => Role::Normal,
+                    (gltf::Semantic::TexCoords(_), _) => Role::Other,
+                    _ => continue,
+                };
+                roles[a.index()] = Some(role);
+            }
+        }
+    }
+    let new_buffer = buffers.len();
+    let first_view = gltf.views().len();
+    let mut out: Vec<u8> = Vec::new();
+    let mut views: Vec<Value> = Vec::new();
+    // Per kind of attribute and integer type: the smallest gap between two distinct
+    // stored values of a component, over its accessors.
+    let mut grids: Vec<(Role, Integer, i32)> = Vec::new();
+    let mut converted = 0;
+    let put = |values: &[f32], out: &mut Vec<u8>, views: &mut Vec<Value>| {
+        while !out.len().is_multiple_of(4) {
+            out.push(0);
+        }
+        views
+            .push(serde_json::json!({ "buffer": new_buffer, "byteOffset": out.len(), "byteLength": values.len() * 4 }));
+        values.iter().for_each(|x| out.extend_from_slice(&x.to_le_bytes()));
+        first_view + views.len() - 1
+    };
+    for a in gltf.accessors() {
+        let Some(role) = roles[a.index()] else { continue };
+        if a.data_type() == DataType::F32 {
+            continue;
+        }
+        let at = format!("accessors[{}]", a.index());
+        let n = a.dimensions().multiplicity();
+        let kind = Integer::of(a.data_type(), a.normalized())
+            .filter(|_| matches!(a.dimensions(), Dimensions::Vec2 | Dimensions::Vec3 | Dimensions::Vec4))
+            .ok_or_else(|| {
+                format!("{at}: {:?} {:?} is not an attribute type {QUANTIZATION} allows", a.dimensions(), a.data_type())
+            })?;
+        let size = kind.size();
+        // Stored integers per component, for the grid step.
+        let mut stored: Vec<Vec<i32>> = vec![Vec::new(); n];
+        let mut read = |bytes: &[u8], values: &mut Vec<f32>| {
+            for (k, c) in bytes.chunks_exact(size).take(n).enumerate() {
+                let i = kind.integer(c);
+                stored[k].push(i);
+                values.push(kind.value(i));
+            }
+        };
+        let mut accessor = json["accessors"][a.index()].take();
+        let base_zero = a.view().is_none_or(|v| {
+            let stride = v.stride().unwrap_or(a.size());
+            let start = v.offset() + a.offset();
+            let bytes = &buffers[v.buffer().index()][start..start + stride * (a.count() - 1) + a.size()];
+            a.sparse().is_some() && bytes.iter().all(|&b| b == 0)
+        });
+        let mut floats: Vec<f32> = Vec::new();
+        match a.view() {
+            Some(_) if base_zero => {
+                accessor.as_object_mut().map(|o| o.remove("bufferView"));
+            }
+            Some(v) => {
+                let stride = v.stride().unwrap_or(a.size());
+                let buffer = &buffers[v.buffer().index()];
+                let mut values = Vec::with_capacity(a.count() * n);
+                for e in 0..a.count() {
+                    let start = v.offset() + a.offset() + e * stride;
+                    read(&buffer[start..start + a.size()], &mut values);
+                }
+                accessor["bufferView"] = Value::from(put(&values, &mut out, &mut views));
+                floats = values;
+            }
+            None => {}
+        }
+        accessor.as_object_mut().map(|o| o.remove("byteOffset"));
+        if let Some(s) = a.sparse() {
+            let v = s.values().view();
+            let start = v.offset() + s.values().offset();
+            let bytes = &buffers[v.buffer().index()][start..start + s.count() * a.size()];
+            let mut values = Vec::with_capacity(s.count() * n);
+            bytes.chunks_exact(a.size()).for_each(|e| read(e, &mut values));
+            accessor["sparse"]["values"] = serde_json::json!({ "bufferView": put(&values, &mut out, &mut views) });
+            if base_zero || floats.is_empty() {
+                floats.extend(std::iter::repeat_n(0.0, n));
+            }
+            floats.extend(values);
+        }
+        if accessor.get("min").is_some() || role == Role::Position {
+            let (lo, hi) = bounds_of(&floats, n);
+            accessor["min"] = serde_json::json!(lo);
+            accessor["max"] = serde_json::json!(hi);
+        }
+        accessor["componentType"] = Value::from(5126);
+        accessor.as_object_mut().map(|o| o.remove("normalized"));
+        json["accessors"][a.index()] = accessor;
+        if role != Role::Other {
+            let gap = stored.iter_mut().take(3).filter_map(|s| Integer::gap(s)).min();
+            match grids.iter_mut().find(|g| g.0 == role && g.1 == kind) {
+                Some(g) => g.2 = g.2.min(gap.unwrap_or(i32::MAX)),
+                None => grids.push((role, kind, gap.unwrap_or(i32::MAX))),
+            }
+        }
+        converted += 1;
+    }
+    let mut q = Quantization::default();
+    for (role, kind, gap) in grids {
+        let slot = match role {
+            Role::Position => &mut q.position,
+            Role::Delta => &mut q.delta,
+            Role::Normal => &mut q.normal,
+            Role::Other => continue,
+        };
+        *slot = slot.max(0.5 * 3f64.sqrt() * kind.step(gap));
+    }
+    if let Some(v) = json["bufferViews"].as_array_mut() {
+        v.extend(views);
+    }
+    if let Some(b) = json["buffers"].as_array_mut() {
+        b.push(serde_json::json!({ "byteLength": out.len().max(1) }));
+    }
+    out.resize(out.len().max(1), 0);
+    buffers.push(out);
+    let root: gltf::json::Root = serde_json::from_value(json).map_err(|e| e.to_string())?;
+    let document = gltf::Document::from_json(root).map_err(|e| format!("not a valid glTF 2.0 file: {e}"))?;
+    Ok((Gltf { document, blob: None }, buffers, q, converted))
+}
+
+/// Per-component min and max of `values`, `n` a vector.
+fn bounds_of(values: &[f32], n: usize) -> (Vec<f32>, Vec<f32>) {
+    let mut lo = vec![f32::INFINITY; n];
+    let mut hi = vec![f32::NEG_INFINITY; n];
+    for e in values.chunks_exact(n) {
+        for (k, &x) in e.iter().enumerate() {
+            lo[k] = lo[k].min(x);
+            hi[k] = hi[k].max(x);
+        }
+    }
+    (lo, hi)
+}
+
+/// An integer component type of an attribute, and whether it is normalized.
+#[derive(Clone, Copy, PartialEq)]
+struct Integer {
+    size: usize,
+    signed: bool,
+    normalized: bool,
+}
+
+impl Integer {
+    fn of(t: DataType, normalized: bool) -> Option<Integer> {
+        let (size, signed) = match t {
+            DataType::I8 => (1, true),
+            DataType::U8 => (1, false),
+            DataType::I16 => (2, true),
+            DataType::U16 => (2, false),
+            _ => return None,
+        };
+        Some(Integer { size, signed, normalized })
+    }
+
+    fn size(self) -> usize {
+        self.size
+    }
+
+    fn integer(self, b: &[u8]) -> i32 {
+        match (self.size, self.signed) {
+            (1, true) => i32::from(b[0] as i8),
+            (1, false) => i32::from(b[0]),
+            (_, true) => i32::from(i16::from_le_bytes([b[0], b[1]])),
+            (_, false) => i32::from(u16::from_le_bytes([b[0], b[1]])),
+        }
+    }
+
+    /// The largest integer: what a normalized value divides by (glTF 2.0 section 3.11).
+    fn scale(self) -> f64 {
+        if !self.normalized {
+            return 1.0;
+        }
+        let bits = 8 * self.size as i32 - i32::from(self.signed);
+        f64::from((1u32 << bits) - 1)
+    }
+
+    fn value(self, i: i32) -> f32 {
+        let x = f64::from(i) / self.scale();
+        if self.normalized {
+            x.max(-1.0) as f32
+        } else {
+            x as f32
+        }
+    }
+
+    /// The smallest difference between two distinct stored integers `values` of
+    /// one component; `None` when they are all equal.
+    fn gap(values: &mut [i32]) -> Option<i32> {
+        values.sort_unstable();
+        values.windows(2).map(|w| w[1] - w[0]).filter(|&d| d > 0).min()
+    }
+
+    /// The grid step of values whose smallest gap is `gap`, as a value: the gap
+    /// (one more when above one: a grid of fewer bits stretched over this type's
+    /// range is not evenly spaced), one unit when no two values differ.
+    fn step(self, gap: i32) -> f64 {
+        let units = match gap {
+            i32::MAX | ..=1 => 1,
+            g => g + 1,
+        };
+        f64::from(units) / self.scale()
+    }
 }
 
 /// What [`patch`] changed.
@@ -568,7 +892,7 @@ fn patch(json: &mut Value) -> std::result::Result<Patched, String> {
                 return Err(format!("extensionsRequired names `{x}`: {why}"));
             }
         }
-        required.retain(|x| x != MESHOPT);
+        required.retain(|x| x != MESHOPT && x != QUANTIZATION);
         let supported = gltf::json::extensions::ENABLED_EXTENSIONS;
         let before = required.len();
         required.retain(|x| x.as_str().is_some_and(|x| supported.contains(&x)));

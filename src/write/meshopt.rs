@@ -3,21 +3,36 @@
 //! encoded in buffer 0, and the views themselves point into a fallback buffer
 //! without data (extensionsRequired), which a reader fills by decoding.
 //!
-//! Lossless except the morph target deltas: those go through the EXPONENTIAL filter
-//! (float32 with a shorter mantissa, [`POSITION_BITS`], [`NORMAL_BITS`]), which
-//! keeps them within validation's target tolerances. The rest positions stay exact
-//! float32, so `validate` still matches every vertex to the mesh by its bits.
-//! Images are kept as they are (PNG is compressed already).
+//! First the asset is quantized ([`super::quantize`]: KHR_mesh_quantization,
+//! position deltas as integers). The codecs are lossless; the float32 morph target
+//! deltas left go through the EXPONENTIAL filter (a shorter mantissa,
+//! [`POSITION_FILTER`], [`NORMAL_FILTER`]), which keeps them within validation's
+//! target tolerances. The rest positions stay exact float32, so `validate` still
+//! matches every vertex to the mesh by its bits. Images are kept as they are (PNG
+//! is compressed already).
 
 use serde_json::{json, Value};
 
-/// Mantissa bits of position deltas: a relative error of about 2^-15 of each
-/// component (1.2 µm on the built-in head's largest, the jaw's; the target
+/// The EXPONENTIAL filter's settings for one view.
+#[derive(Clone, Copy, PartialEq, Debug)]
+pub struct Exponential {
+    /// Mantissa bits.
+    pub bits: i32,
+    /// One exponent per component over the whole view (meshoptimizer's
+    /// SharedComponent mode: an absolute step of 2^(1 - bits) of the largest
+    /// value), else one per value (a relative step).
+    pub shared: bool,
+}
+
+/// Position deltas left float32 (not quantized): a relative error of about 2^-15
+/// of each component (1.2 µm on the built-in head's largest, the jaw's; the target
 /// tolerance is 1e-5 of the head's height, 2.9 µm).
-pub const POSITION_BITS: i32 = 15;
-/// Mantissa bits of normal deltas: about 2^-12 of each component (0.02° on the
-/// built-in head, against 0.05°).
-pub const NORMAL_BITS: i32 = 12;
+pub const POSITION_FILTER: Exponential = Exponential { bits: 15, shared: false };
+/// Normal deltas: 13 bits over the largest component of any target (at most 1 on
+/// the built-in head): a step of at most 2^-12, a rounding of 1.2e-4 a component,
+/// 0.012° on a normal, against validation's 0.05°. Small deltas get small
+/// mantissas, which the vertex codec stores in few bits.
+pub const NORMAL_FILTER: Exponential = Exponential { bits: 13, shared: true };
 
 const EXTENSION: &str = "EXT_meshopt_compression";
 
@@ -25,8 +40,8 @@ const EXTENSION: &str = "EXT_meshopt_compression";
 #[derive(Clone, Copy, PartialEq, Debug)]
 enum Use {
     /// Vertex data, `stride` bytes an element, optionally through the EXPONENTIAL
-    /// filter with this many mantissa bits.
-    Attributes { stride: usize, exp_bits: Option<i32> },
+    /// filter.
+    Attributes { stride: usize, exp: Option<Exponential> },
     /// A triangle list's indices, 2 or 4 bytes each.
     Triangles { size: usize },
     /// Any other index sequence (sparse indices), 2 or 4 bytes each.
@@ -79,7 +94,7 @@ fn uses(json: &Value) -> Vec<Option<Use>> {
             }
         }
         for target in prim["targets"].as_array().into_iter().flatten() {
-            for (attribute, bits) in [("POSITION", POSITION_BITS), ("NORMAL", NORMAL_BITS)] {
+            for (attribute, bits) in [("POSITION", POSITION_FILTER), ("NORMAL", NORMAL_FILTER)] {
                 if let Some(i) = index(&target[attribute]).filter(|&i| i < filtered.len()) {
                     filtered[i] = Some(bits);
                 }
@@ -97,7 +112,7 @@ fn uses(json: &Value) -> Vec<Option<Use>> {
                 let stride = stride.unwrap_or(size);
                 // A sparse target's base (zeros) needs no filter: it is shared.
                 let bits = filtered[i].filter(|_| float && a.get("sparse").is_none());
-                Use::Attributes { stride, exp_bits: bits }
+                Use::Attributes { stride, exp: bits }
             };
             offer(index(&a["bufferView"]), Some(u));
         }
@@ -109,16 +124,15 @@ fn uses(json: &Value) -> Vec<Option<Use>> {
             };
             offer(index(&s["indices"]["bufferView"]), isize.map(|size| Use::Indices { size }));
             let bits = filtered[i].filter(|_| float);
-            offer(index(&s["values"]["bufferView"]), size.map(|stride| Use::Attributes { stride, exp_bits: bits }));
+            offer(index(&s["values"]["bufferView"]), size.map(|stride| Use::Attributes { stride, exp: bits }));
         }
     }
     uses.into_iter().map(Option::flatten).collect()
 }
 
 /// The EXPONENTIAL filter's encoding of the float32 `bytes` (`stride` bytes a
-/// vector, `bits` of mantissa, an exponent per component), and the float32 values
-/// a reader decodes from it.
-fn exp_filter(bytes: &[u8], stride: usize, bits: i32) -> (Vec<u8>, Vec<u8>) {
+/// vector), and the float32 values a reader decodes from it.
+fn exp_filter(bytes: &[u8], stride: usize, exp: Exponential) -> (Vec<u8>, Vec<u8>) {
     let floats: Vec<f32> = bytes.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
     let count = bytes.len() / stride;
     let mut encoded = vec![0u8; bytes.len()];
@@ -130,15 +144,25 @@ fn exp_filter(bytes: &[u8], stride: usize, bits: i32) -> (Vec<u8>, Vec<u8>) {
             encoded.as_mut_ptr().cast(),
             count,
             stride,
-            bits,
+            exp.bits,
             floats.as_ptr(),
-            meshopt::ffi::meshopt_EncodeExpMode_meshopt_EncodeExpSeparate,
+            if exp.shared {
+                meshopt::ffi::meshopt_EncodeExpMode_meshopt_EncodeExpSharedComponent
+            } else {
+                meshopt::ffi::meshopt_EncodeExpMode_meshopt_EncodeExpSeparate
+            },
         );
     }
     let mut decoded = encoded.clone();
     // SAFETY: the same count × stride bytes, decoded in place.
     unsafe { meshopt::ffi::meshopt_decodeFilterExp(decoded.as_mut_ptr().cast(), count, stride) };
     (encoded, decoded)
+}
+
+/// The stride the vertex codec encodes elements of `stride` bytes with: the least
+/// multiple of 4 (a view of them is padded to a multiple of it, see [`merge`]).
+fn codec_stride(stride: usize) -> Option<usize> {
+    (stride > 0).then(|| (1..=4).map(|n| n * stride).find(|s| s.is_multiple_of(4)).expect("4 × stride is"))
 }
 
 /// A view's encoded bytes, element count, byte stride, mode and filter.
@@ -148,12 +172,15 @@ type Encoded = (Vec<u8>, usize, usize, &'static str, Option<&'static str>);
 /// outside 4..=256 or not a multiple of 4, a count that does not divide).
 fn encode(bytes: &[u8], u: Use) -> Option<Encoded> {
     match u {
-        Use::Attributes { stride, exp_bits } => {
-            if stride == 0 || stride > 256 || !stride.is_multiple_of(4) || !bytes.len().is_multiple_of(stride) {
+        Use::Attributes { stride, exp } => {
+            // Elements of 2 or 6 bytes (quantized scalars, VEC3s in sparse values)
+            // are encoded two or four at a time: the codec takes multiples of 4.
+            let stride = codec_stride(stride)?;
+            if stride > 256 || !bytes.len().is_multiple_of(stride) {
                 return None;
             }
             let count = bytes.len() / stride;
-            let filtered = exp_bits.map(|bits| exp_filter(bytes, stride, bits));
+            let filtered = exp.map(|e| exp_filter(bytes, stride, e));
             let filter = filtered.as_ref().map(|_| "EXPONENTIAL");
             let data = filtered.as_ref().map_or(bytes, |(f, _)| f.as_slice());
             // SAFETY: the bound is meshoptimizer's for count elements of stride
@@ -201,12 +228,17 @@ fn encode(bytes: &[u8], u: Use) -> Option<Encoded> {
 /// EXT_meshopt_compression: the encoded views in buffer 0, the decoded layout in a
 /// fallback buffer 1 without data. Returns the new buffer 0.
 pub fn compress(json: &mut Value, bin: &[u8]) -> Vec<u8> {
+    let bin = &super::quantize::quantize(json, bin)[..];
     let uses = uses(json);
     // The filtered views hold what readers will decode: the bounds of the
-    // accessors on them are those values'.
+    // accessors on them are those values' (a shared exponent is the joined view's,
+    // known after `merge`; those views, normal deltas, have no bounds).
     let mut decoded = bin.to_vec();
     for (view, u) in json["bufferViews"].as_array().into_iter().flatten().zip(&uses) {
-        if let Some(Use::Attributes { stride, exp_bits: Some(bits) }) = *u {
+        if let Some(Use::Attributes { stride, exp: Some(bits) }) = *u {
+            if bits.shared {
+                continue;
+            }
             let (offset, length) = (index(&view["byteOffset"]).unwrap_or(0), index(&view["byteLength"]).unwrap_or(0));
             if stride <= 256 && stride.is_multiple_of(4) && length.is_multiple_of(stride) {
                 let (_, d) = exp_filter(&bin[offset..offset + length], stride, bits);
@@ -302,9 +334,14 @@ fn merge(json: &mut Value, bin: &[u8], uses: Vec<Option<Use>>) -> (Vec<u8>, Vec<
         }
     }
     let mut out = Vec::with_capacity(bin.len());
-    for (view, piece) in views.iter_mut().zip(&pieces) {
+    for ((view, piece), u) in views.iter_mut().zip(&mut pieces).zip(&new_uses) {
         while !out.len().is_multiple_of(4) {
             out.push(0);
+        }
+        if let Some(Use::Attributes { stride, .. }) = u {
+            if let Some(s) = codec_stride(*stride) {
+                piece.resize(piece.len().next_multiple_of(s), 0);
+            }
         }
         view["byteOffset"] = json!(out.len());
         view["byteLength"] = json!(piece.len());
@@ -389,13 +426,15 @@ mod tests {
 
     /// The EXPONENTIAL filter's 32 bits by hand (EXT_meshopt_compression: a signed
     /// 8-bit exponent over a signed 24-bit mantissa, value = m × 2^e) give what the
-    /// decoder gives, within 2^-bits of the value.
+    /// decoder gives, within 2^-bits of the value (of the largest value of its
+    /// component with a shared exponent).
     #[test]
     fn exponential_filter_decodes_by_hand() {
         let values: [f32; 6] = [0.0123, -0.0004567, 0.0, 0.021_97, 1.0e-7, -0.5];
         let bytes: Vec<u8> = values.iter().flat_map(|x| x.to_le_bytes()).collect();
-        for bits in [POSITION_BITS, NORMAL_BITS] {
-            let (encoded, decoded) = exp_filter(&bytes, 12, bits);
+        for filter in [POSITION_FILTER, NORMAL_FILTER] {
+            let bits = filter.bits;
+            let (encoded, decoded) = exp_filter(&bytes, 12, filter);
             for (i, x) in values.iter().enumerate() {
                 let word = u32::from_le_bytes(encoded[4 * i..4 * i + 4].try_into().unwrap());
                 let e = (word as i32) >> 24;
@@ -404,7 +443,8 @@ mod tests {
                 let reader = f32::from_le_bytes(decoded[4 * i..4 * i + 4].try_into().unwrap());
                 assert_eq!(by_hand as f32, reader, "value {x}, {bits} bits");
                 assert!(m.unsigned_abs() < 1 << bits, "mantissa {m} within {bits} bits");
-                assert!((by_hand - *x as f64).abs() <= x.abs() as f64 * 2f64.powi(1 - bits), "{x} -> {by_hand}");
+                let of = if filter.shared { values[i % 3].abs().max(values[i % 3 + 3].abs()) } else { x.abs() };
+                assert!((by_hand - *x as f64).abs() <= of as f64 * 2f64.powi(1 - bits), "{x} -> {by_hand}");
             }
         }
     }

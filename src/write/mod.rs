@@ -9,5 +9,6 @@ pub mod into;
 pub mod meshopt;
 pub mod obj;
 pub mod palette;
+pub mod quantize;
 pub mod vdm;
 pub mod zip;
