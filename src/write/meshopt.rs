@@ -28,9 +28,9 @@ pub struct Exponential {
 /// of each component (1.2 µm on the built-in head's largest, the jaw's; the target
 /// tolerance is 1e-5 of the head's height, 2.9 µm).
 pub const POSITION_FILTER: Exponential = Exponential { bits: 15, shared: false };
-/// Normal deltas: 13 bits over the largest component of any target (at most 1 on
-/// the built-in head): a step of at most 2^-12, a rounding of 1.2e-4 a component,
-/// 0.012° on a normal, against validation's 0.05°. Small deltas get small
+/// Normal deltas: 13 bits over the largest component of any target (1.88 on the
+/// built-in head: a step of 2^-11, a rounding of at most 2.4e-4 a component,
+/// 0.024° on a normal, against validation's 0.05°). Small deltas get small
 /// mantissas, which the vertex codec stores in few bits.
 pub const NORMAL_FILTER: Exponential = Exponential { bits: 13, shared: true };
 
