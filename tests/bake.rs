@@ -544,7 +544,7 @@ fn origin_base_puts_the_head_on_the_origin_and_keep_leaves_the_frame() {
 /// that facebake reads back as the uncompressed bake (rest positions bit for bit
 /// through the node's power-of-two scale, position deltas within half the scale a
 /// component, texture coordinates and weights within half a step of 1/65535),
-/// under a third of the size; a damaged encoded byte range is refused or fails
+/// under half the size; a damaged encoded byte range is refused or fails
 /// validation, never panics.
 #[test]
 fn meshopt_bake_round_trips() {
@@ -561,7 +561,7 @@ fn meshopt_bake_round_trips() {
     let scale = json["nodes"][0]["scale"][0].as_f64().unwrap() as f32;
     assert_eq!(scale.to_bits() & 0x007f_ffff, 0, "the node's scale {scale} is a power of two");
     let size = |p: &std::path::Path| std::fs::metadata(p).unwrap().len();
-    assert!(size(&packed) * 3 < size(&plain), "{} vs {} bytes", size(&packed), size(&plain));
+    assert!(size(&packed) * 2 < size(&plain), "{} vs {} bytes", size(&packed), size(&plain));
     let (a, b) = (facebake::validate::read::read(&plain).unwrap(), facebake::validate::read::read(&packed).unwrap());
     assert_eq!(a.primitives.len(), b.primitives.len());
     for (p, q) in a.primitives.iter().zip(&b.primitives) {

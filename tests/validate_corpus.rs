@@ -1000,7 +1000,7 @@ fn compressed_and_quantized_files_read_or_fail_naming_the_field() {
                 let c = j["bufferViews"][v]["extensions"][ext]["count"].as_u64().unwrap();
                 j["bufferViews"][v]["extensions"][ext]["count"] = json!(c + 1);
             }),
-            vec![".count", "byteLength"],
+            vec!["count", "is not the view's byteLength"],
         ),
         (
             "meshopt_filter.glb",

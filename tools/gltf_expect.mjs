@@ -66,18 +66,11 @@ const COMPONENTS = {
   5126: { size: 4, get: (v, o) => v.getFloat32(o, true), norm: (x) => x },
 };
 
-function readScalars(file, json, chunk, index) {
+// The bytes of bufferView `index` (decoded when it is EXT_meshopt_compression's)
+// as { bin, start, end, stride }, inside the GLB binary chunk.
+function viewBytes(where, json, chunk, index) {
+  let bv = json.bufferViews?.[index];
   let bin = chunk;
-  const where = `${file}: accessors[${index}]`;
-  const a = json.accessors?.[index];
-  if (!a) throw new ExpectError(`${where}: missing`);
-  if (a.type !== 'SCALAR') throw new ExpectError(`${where}.type: ${a.type}, expected SCALAR`);
-  if (a.sparse) throw new ExpectError(`${where}.sparse: sparse accessors are not read by this check`);
-  const c = COMPONENTS[a.componentType];
-  if (!c || (a.componentType !== 5126 && !a.normalized)) {
-    throw new ExpectError(`${where}.componentType: ${a.componentType}, expected FLOAT or a normalized integer`);
-  }
-  let bv = json.bufferViews?.[a.bufferView];
   const meshopt = bv?.extensions?.EXT_meshopt_compression;
   if (meshopt && bin && meshopt.buffer === 0) {
     const out = new Uint8Array(meshopt.count * meshopt.byteStride);
@@ -87,14 +80,49 @@ function readScalars(file, json, chunk, index) {
     bv = { buffer: 0, byteOffset: 0, byteLength: out.length, byteStride: bv.byteStride };
   }
   if (!bv || bv.buffer !== 0 || !bin) throw new ExpectError(`${where}.bufferView: not in the GLB binary chunk`);
-  const stride = bv.byteStride || c.size;
-  const start = (bv.byteOffset || 0) + (a.byteOffset || 0);
-  if (a.count < 1 || start + stride * (a.count - 1) + c.size > Math.min(bin.byteLength, (bv.byteOffset || 0) + bv.byteLength)) {
-    throw new ExpectError(`${where}.count: ${a.count} values do not fit bufferViews[${a.bufferView}]`);
+  const start = bv.byteOffset || 0;
+  return { view: new DataView(bin.buffer, bin.byteOffset, bin.byteLength), start, end: Math.min(bin.byteLength, start + bv.byteLength), stride: bv.byteStride };
+}
+
+// A SCALAR accessor's values as glTF defines them: its bufferView (zeros without
+// one), then its sparse entries.
+function readScalars(file, json, chunk, index) {
+  const where = `${file}: accessors[${index}]`;
+  const a = json.accessors?.[index];
+  if (!a) throw new ExpectError(`${where}: missing`);
+  if (a.type !== 'SCALAR') throw new ExpectError(`${where}.type: ${a.type}, expected SCALAR`);
+  const c = COMPONENTS[a.componentType];
+  if (!c || (a.componentType !== 5126 && !a.normalized)) {
+    throw new ExpectError(`${where}.componentType: ${a.componentType}, expected FLOAT or a normalized integer`);
   }
-  const view = new DataView(bin.buffer, bin.byteOffset, bin.byteLength);
+  if (!(a.count >= 1)) throw new ExpectError(`${where}.count: ${a.count}`);
   const out = new Float64Array(a.count);
-  for (let i = 0; i < a.count; i++) out[i] = c.norm(c.get(view, start + i * stride));
+  if (a.bufferView !== undefined) {
+    const v = viewBytes(where, json, chunk, a.bufferView);
+    const stride = v.stride || c.size;
+    const start = v.start + (a.byteOffset || 0);
+    if (start + stride * (a.count - 1) + c.size > v.end) {
+      throw new ExpectError(`${where}.count: ${a.count} values do not fit bufferViews[${a.bufferView}]`);
+    }
+    for (let i = 0; i < a.count; i++) out[i] = c.norm(c.get(v.view, start + i * stride));
+  } else if (!a.sparse) {
+    throw new ExpectError(`${where}: neither a bufferView nor sparse values`);
+  }
+  if (a.sparse) {
+    const s = a.sparse;
+    const ic = COMPONENTS[s.indices?.componentType] ?? (s.indices?.componentType === 5125 ? { size: 4, get: (v, o) => v.getUint32(o, true) } : null);
+    if (!ic || !(s.count >= 1 && s.count <= a.count)) throw new ExpectError(`${where}.sparse: count ${s.count} or indices componentType ${s.indices?.componentType}`);
+    const iv = viewBytes(`${where}.sparse.indices`, json, chunk, s.indices.bufferView);
+    const vv = viewBytes(`${where}.sparse.values`, json, chunk, s.values.bufferView);
+    const i0 = iv.start + (s.indices.byteOffset || 0);
+    const v0 = vv.start + (s.values.byteOffset || 0);
+    if (i0 + ic.size * s.count > iv.end || v0 + c.size * s.count > vv.end) throw new ExpectError(`${where}.sparse: entries do not fit their bufferViews`);
+    for (let k = 0; k < s.count; k++) {
+      const i = ic.get(iv.view, i0 + k * ic.size);
+      if (i >= a.count) throw new ExpectError(`${where}.sparse: index ${i} beyond count ${a.count}`);
+      out[i] = c.norm(c.get(vv.view, v0 + k * c.size));
+    }
+  }
   return out;
 }
 

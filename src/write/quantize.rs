@@ -15,7 +15,10 @@
 //! stores them more compactly than normalized integers at the precision the
 //! normal tolerance needs ([`super::meshopt`]).
 //! * Morph weights of the animations become normalized UNSIGNED_SHORT (steps of
-//!   1/65535) where they lie in [0, 1] (glTF 2.0 allows it without the extension).
+//!   1/65535) where they lie in [0, 1] (glTF 2.0 allows it without the extension),
+//!   stored sparse (the non-zero weights and their places, on zeros): a clip drives
+//!   a few of the targets, and scattered non-zero values cost the vertex codec a
+//!   whole group of 16 each.
 //!
 //! Every other accessor is kept as it is. A reader places the mesh by the node's
 //! whole transform; `validate` compares in the mesh's own frame, so it takes off
@@ -216,7 +219,7 @@ pub fn quantize(json: &mut Value, bin: &[u8]) -> Vec<u8> {
                 .filter_map(move |c| index(&samplers[index(&c["sampler"])?]["output"]))
         })
         .collect();
-    for i in weights {
+    for &i in &weights {
         let mut a = accessors[i].clone();
         let within = values(json, &a, bin).is_some_and(|(_, b)| {
             b.chunks_exact(4).all(|c| (0.0..=1.0).contains(&f32::from_le_bytes([c[0], c[1], c[2], c[3]])))
@@ -249,6 +252,7 @@ pub fn quantize(json: &mut Value, bin: &[u8]) -> Vec<u8> {
         view["byteLength"] = json!(stored.len());
         out.extend_from_slice(&stored);
     }
+    sparse_weights(json, &mut out, &weights);
     json["buffers"][0]["byteLength"] = json!(out.len());
     share_empty(json, &out);
     prune(json);
@@ -260,6 +264,56 @@ pub fn quantize(json: &mut Value, bin: &[u8]) -> Vec<u8> {
         }
     }
     out
+}
+
+/// Rewrites each UNSIGNED_SHORT accessor of `weights` as a sparse accessor on
+/// zeros (no bufferView): its non-zero values and their indices (ascending, one
+/// zero entry when all are zero), in two new views appended to `bin`.
+fn sparse_weights(json: &mut Value, bin: &mut Vec<u8>, weights: &[usize]) {
+    for &i in weights {
+        let a = &json["accessors"][i];
+        if a["componentType"].as_i64() != Some(UNSIGNED_SHORT) || a.get("sparse").is_some() {
+            continue;
+        }
+        let Some(view) = index(&a["bufferView"]) else { continue };
+        let v = &json["bufferViews"][view];
+        let (offset, count) = (
+            index(&v["byteOffset"]).unwrap_or(0) + index(&a["byteOffset"]).unwrap_or(0),
+            index(&a["count"]).unwrap_or(0),
+        );
+        let Some(bytes) = bin.get(offset..offset + 2 * count) else { continue };
+        let mut entries: Vec<(u32, [u8; 2])> = bytes
+            .chunks_exact(2)
+            .enumerate()
+            .filter(|(_, b)| b != &[0, 0])
+            .map(|(k, b)| (k as u32, [b[0], b[1]]))
+            .collect();
+        if entries.is_empty() {
+            entries.push((0, [0, 0]));
+        }
+        let wide = count > usize::from(u16::MAX);
+        let mut put = |bin: &mut Vec<u8>, bytes: Vec<u8>| {
+            while !bin.len().is_multiple_of(4) {
+                bin.push(0);
+            }
+            let views = json["bufferViews"].as_array_mut().expect("views");
+            views.push(json!({ "buffer": 0, "byteOffset": bin.len(), "byteLength": bytes.len() }));
+            bin.extend_from_slice(&bytes);
+            views.len() - 1
+        };
+        let indices: Vec<u8> = entries
+            .iter()
+            .flat_map(|(k, _)| if wide { k.to_le_bytes().to_vec() } else { (*k as u16).to_le_bytes().to_vec() })
+            .collect();
+        let iv = put(bin, indices);
+        let vv = put(bin, entries.iter().flat_map(|(_, b)| *b).collect());
+        let a = &mut json["accessors"][i];
+        a.as_object_mut().map(|o| o.remove("bufferView"));
+        a.as_object_mut().map(|o| o.remove("byteOffset"));
+        a["sparse"] = json!({ "count": entries.len(),
+            "indices": { "bufferView": iv, "componentType": if wide { 5125 } else { UNSIGNED_SHORT } },
+            "values": { "bufferView": vv } });
+    }
 }
 
 /// Points every target attribute that is zero everywhere (a sparse accessor with
