@@ -303,8 +303,9 @@ pub enum Format {
 /// Compression of the glTF's buffers.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Compression {
-    /// EXT_meshopt_compression (meshoptimizer's codecs; target deltas through its
-    /// exponential filter, within validation's tolerances).
+    /// EXT_meshopt_compression (meshoptimizer's codecs) over KHR_mesh_quantization
+    /// (integer position deltas, weights and UVs; normal deltas through the
+    /// exponential filter), within validation's tolerances.
     Meshopt,
 }
 

@@ -50,8 +50,9 @@ pub struct BakeArgs {
     /// built-in head, keep for a given mesh (a character's head stays on its body).
     #[arg(long, value_enum, value_name = "WHERE")]
     pub origin: Option<crate::bake::Origin>,
-    /// Compress the file: `meshopt` writes EXT_meshopt_compression (about half
-    /// the size; readers need meshoptimizer's decoder, docs/ENGINES.md).
+    /// Compress the file: `meshopt` writes EXT_meshopt_compression over
+    /// KHR_mesh_quantization (about 28 % of the size; readers need meshoptimizer's
+    /// decoder: three.js, Babylon.js, not Blender or Godot 3; docs/ENGINES.md).
     #[arg(long, value_enum, value_name = "CODEC")]
     pub compress: Option<crate::bake::Compression>,
     /// Also write a vertex animation texture (EXR, row = frame) per clip at this rate,
