@@ -984,6 +984,9 @@ fn meshopt_view(json: &Value, mode: &str) -> usize {
         .unwrap_or_else(|| panic!("a {mode} view"))
 }
 
+/// A change to a file's JSON and buffer.
+type Change = dyn Fn(&mut Value, &mut Vec<u8>);
+
 #[test]
 fn compressed_and_quantized_files_read_or_fail_naming_the_field() {
     let ok = compressed_variant("compressed.glb", &|_, _| {});
@@ -992,7 +995,7 @@ fn compressed_and_quantized_files_read_or_fail_naming_the_field() {
     assert!(r.stdout.contains("note: KHR_mesh_quantization:"), "{}", r.stdout);
     assert!(r.stdout.contains("note: EXT_meshopt_compression:"), "{}", r.stdout);
     let ext = "EXT_meshopt_compression";
-    let cases: Vec<(&str, Box<dyn Fn(&mut Value, &mut Vec<u8>)>, Vec<&str>)> = vec![
+    let cases: Vec<(&str, Box<Change>, Vec<&str>)> = vec![
         (
             "meshopt_count.glb",
             Box::new(move |j, _| {

@@ -158,7 +158,8 @@ impl Row {
         if let (Some(deg), Some(limit), Some(w)) = (self.max_normal_deg, self.normal_tolerance_deg, &self.worst_normal)
         {
             if deg > limit {
-                out.push(format!("normal off by {deg:.2}° (limit {limit:.3}°) at {}", place(w)));
+                let limit = (limit * 1e3).round() / 1e3;
+                out.push(format!("normal off by {deg:.2}° (limit {limit}°) at {}", place(w)));
             }
         }
         if out.is_empty() {
