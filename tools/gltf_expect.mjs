@@ -66,18 +66,11 @@ const COMPONENTS = {
   5126: { size: 4, get: (v, o) => v.getFloat32(o, true), norm: (x) => x },
 };
 
-function readScalars(file, json, chunk, index) {
+// The bytes of bufferView `index` (decoded when it is EXT_meshopt_compression's)
+// as { bin, start, end, stride }, inside the GLB binary chunk.
+function viewBytes(where, json, chunk, index) {
+  let bv = json.bufferViews?.[index];
   let bin = chunk;
-  const where = `${file}: accessors[${index}]`;
-  const a = json.accessors?.[index];
-  if (!a) throw new ExpectError(`${where}: missing`);
-  if (a.type !== 'SCALAR') throw new ExpectError(`${where}.type: ${a.type}, expected SCALAR`);
-  if (a.sparse) throw new ExpectError(`${where}.sparse: sparse accessors are not read by this check`);
-  const c = COMPONENTS[a.componentType];
-  if (!c || (a.componentType !== 5126 && !a.normalized)) {
-    throw new ExpectError(`${where}.componentType: ${a.componentType}, expected FLOAT or a normalized integer`);
-  }
-  let bv = json.bufferViews?.[a.bufferView];
   const meshopt = bv?.extensions?.EXT_meshopt_compression;
   if (meshopt && bin && meshopt.buffer === 0) {
     const out = new Uint8Array(meshopt.count * meshopt.byteStride);
@@ -87,14 +80,49 @@ function readScalars(file, json, chunk, index) {
     bv = { buffer: 0, byteOffset: 0, byteLength: out.length, byteStride: bv.byteStride };
   }
   if (!bv || bv.buffer !== 0 || !bin) throw new ExpectError(`${where}.bufferView: not in the GLB binary chunk`);
-  const stride = bv.byteStride || c.size;
-  const start = (bv.byteOffset || 0) + (a.byteOffset || 0);
-  if (a.count < 1 || start + stride * (a.count - 1) + c.size > Math.min(bin.byteLength, (bv.byteOffset || 0) + bv.byteLength)) {
-    throw new ExpectError(`${where}.count: ${a.count} values do not fit bufferViews[${a.bufferView}]`);
+  const start = bv.byteOffset || 0;
+  return { view: new DataView(bin.buffer, bin.byteOffset, bin.byteLength), start, end: Math.min(bin.byteLength, start + bv.byteLength), stride: bv.byteStride };
+}
+
+// A SCALAR accessor's values as glTF defines them: its bufferView (zeros without
+// one), then its sparse entries.
+function readScalars(file, json, chunk, index) {
+  const where = `${file}: accessors[${index}]`;
+  const a = json.accessors?.[index];
+  if (!a) throw new ExpectError(`${where}: missing`);
+  if (a.type !== 'SCALAR') throw new ExpectError(`${where}.type: ${a.type}, expected SCALAR`);
+  const c = COMPONENTS[a.componentType];
+  if (!c || (a.componentType !== 5126 && !a.normalized)) {
+    throw new ExpectError(`${where}.componentType: ${a.componentType}, expected FLOAT or a normalized integer`);
   }
-  const view = new DataView(bin.buffer, bin.byteOffset, bin.byteLength);
+  if (!(a.count >= 1)) throw new ExpectError(`${where}.count: ${a.count}`);
   const out = new Float64Array(a.count);
-  for (let i = 0; i < a.count; i++) out[i] = c.norm(c.get(view, start + i * stride));
+  if (a.bufferView !== undefined) {
+    const v = viewBytes(where, json, chunk, a.bufferView);
+    const stride = v.stride || c.size;
+    const start = v.start + (a.byteOffset || 0);
+    if (start + stride * (a.count - 1) + c.size > v.end) {
+      throw new ExpectError(`${where}.count: ${a.count} values do not fit bufferViews[${a.bufferView}]`);
+    }
+    for (let i = 0; i < a.count; i++) out[i] = c.norm(c.get(v.view, start + i * stride));
+  } else if (!a.sparse) {
+    throw new ExpectError(`${where}: neither a bufferView nor sparse values`);
+  }
+  if (a.sparse) {
+    const s = a.sparse;
+    const ic = COMPONENTS[s.indices?.componentType] ?? (s.indices?.componentType === 5125 ? { size: 4, get: (v, o) => v.getUint32(o, true) } : null);
+    if (!ic || !(s.count >= 1 && s.count <= a.count)) throw new ExpectError(`${where}.sparse: count ${s.count} or indices componentType ${s.indices?.componentType}`);
+    const iv = viewBytes(`${where}.sparse.indices`, json, chunk, s.indices.bufferView);
+    const vv = viewBytes(`${where}.sparse.values`, json, chunk, s.values.bufferView);
+    const i0 = iv.start + (s.indices.byteOffset || 0);
+    const v0 = vv.start + (s.values.byteOffset || 0);
+    if (i0 + ic.size * s.count > iv.end || v0 + c.size * s.count > vv.end) throw new ExpectError(`${where}.sparse: entries do not fit their bufferViews`);
+    for (let k = 0; k < s.count; k++) {
+      const i = ic.get(iv.view, i0 + k * ic.size);
+      if (i >= a.count) throw new ExpectError(`${where}.sparse: index ${i} beyond count ${a.count}`);
+      out[i] = c.norm(c.get(vv.view, v0 + k * c.size));
+    }
+  }
   return out;
 }
 
@@ -131,7 +159,7 @@ export function expectations(file) {
       if (seen.has(n)) throw new ExpectError(`${file}: meshes[${node.mesh}].extras.targetNames: '${n}' twice`);
       seen.add(n);
     }
-    meshes.push({ node: i, nodeName: node.name ?? `node${i}`, primitives: mesh.primitives.length, targetNames: names });
+    meshes.push({ node: i, mesh: node.mesh, nodeName: node.name ?? `node${i}`, primitives: mesh.primitives.length, targetNames: names });
   });
   if (!meshes.length) throw new ExpectError(`${file}: no node has a mesh with morph targets`);
   const animations = (json.animations || []).map((a, i) => ({ name: a.name ?? `animation_${i}`, duration: 0 }));
@@ -159,7 +187,7 @@ export function expectations(file) {
     }
   });
   const positionTargets = pickTargets(meshes[0].targetNames);
-  if (!animations.length) return { file, meshes, animations, sample: null, positionTargets };
+  if (!animations.length) return { file, json, meshes, animations, sample: null, positionTargets };
   if (!best || best.change === 0) throw new ExpectError(`${file}: no LINEAR weights channel whose weights change between keys (the sampled influence is checked on LINEAR channels only)`);
   const { ai, owner, times, values, k, j } = best;
   const t = times[k] + SAMPLE_FRACTION * (times[k + 1] - times[k]);
@@ -171,7 +199,7 @@ export function expectations(file) {
     target: owner.targetNames[j],
     weights: linearWeights(times, values, owner.targetNames.length, t),
   };
-  return { file, meshes, animations, sample, positionTargets };
+  return { file, json, meshes, animations, sample, positionTargets };
 }
 
 if (process.argv[1] === fileURLToPath(import.meta.url)) {
@@ -187,4 +215,38 @@ if (process.argv[1] === fileURLToPath(import.meta.url)) {
     console.error(`gltf_expect: ${e.message}`);
     process.exit(2);
   }
+}
+
+// KHR_mesh_quantization's dequantization is the node's transform: the positions of
+// a quantized file's mesh are compared after its node's transform less the
+// translation `bake --origin` placed it by (asset.extras.facebake.placement), as
+// facebake validate reads them; other files in the mesh's own frame. Returns a
+// function of a flat xyz array.
+export function meshFrame(json, mesh) {
+  const node = (json.nodes || []).find((n) => n.mesh === mesh);
+  if (!node || !(json.extensionsUsed || []).includes('KHR_mesh_quantization')) return (flat) => flat;
+  const placed = json.asset?.extras?.facebake?.placement ?? [0, 0, 0];
+  const m = node.matrix;
+  const place = m
+    ? (p) => [0, 1, 2].map((r) => m[r] * p[0] + m[4 + r] * p[1] + m[8 + r] * p[2] + m[12 + r] - placed[r])
+    : (p) => {
+      const s = node.scale ?? [1, 1, 1];
+      const [x, y, z, w] = node.rotation ?? [0, 0, 0, 1];
+      const t = (node.translation ?? [0, 0, 0]).map((x, i) => x - placed[i]);
+      const v = [p[0] * s[0], p[1] * s[1], p[2] * s[2]];
+      const c = [2 * (y * v[2] - z * v[1]), 2 * (z * v[0] - x * v[2]), 2 * (x * v[1] - y * v[0])];
+      return [
+        v[0] + w * c[0] + (y * c[2] - z * c[1]) + t[0],
+        v[1] + w * c[1] + (z * c[0] - x * c[2]) + t[1],
+        v[2] + w * c[2] + (x * c[1] - y * c[0]) + t[2],
+      ];
+    };
+  return (flat) => {
+    const out = new Array(flat.length);
+    for (let i = 0; i + 2 < flat.length; i += 3) {
+      const p = place([flat[i], flat[i + 1], flat[i + 2]]);
+      out[i] = p[0]; out[i + 1] = p[1]; out[i + 2] = p[2];
+    }
+    return out;
+  };
 }

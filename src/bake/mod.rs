@@ -303,8 +303,9 @@ pub enum Format {
 /// Compression of the glTF's buffers.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Compression {
-    /// EXT_meshopt_compression (meshoptimizer's codecs; target deltas through its
-    /// exponential filter, within validation's tolerances).
+    /// EXT_meshopt_compression (meshoptimizer's codecs) over KHR_mesh_quantization
+    /// (integer position deltas, weights and UVs; normal deltas through the
+    /// exponential filter), within validation's tolerances.
     Meshopt,
 }
 
@@ -384,6 +385,9 @@ pub fn write(
     let (mut json, mut bin) = gltf::build(&asset);
     if let Some(t) = origin.translation(mesh) {
         json["nodes"][0]["translation"] = json!(t);
+        // For readers of a quantized re-save, whose node's transform merges this
+        // placement with the dequantization (validate takes it off).
+        json["asset"]["extras"]["facebake"]["placement"] = json!(t);
     }
     if compress == Some(Compression::Meshopt) {
         bin = crate::write::meshopt::compress(&mut json, &bin);
