@@ -206,7 +206,7 @@ fn solve_recovers_every_expression_and_random_mixes() {
         .collect();
     let jaw_max = ranges["jaw"].0;
     let unknowns: Vec<Vec<usize>> = muscles.iter().map(|&i| vec![i]).collect();
-    let problem = Problem { unknowns, bounds: bounds.clone(), jaw: Some((0.0, jaw_max)) };
+    let problem = Problem { unknowns, bounds: bounds.clone(), jaw: Some((0.0, jaw_max)), gaze: [false; 2] };
     let check = |pose: &Pose, what: &str| {
         let target = model.displacements(pose);
         let s = solve::solve(model, &target, &problem).unwrap();
@@ -237,6 +237,62 @@ fn solve_recovers_every_expression_and_random_mixes() {
         pose.jaw_deg = jaw_max * next();
         check(&pose, &format!("mix {n}"));
     }
+}
+
+#[test]
+fn solve_recovers_gaze_with_the_lids_and_the_jaw() {
+    let l = Inputs::default().load().unwrap();
+    let model = &l.model;
+    let lid = |name: &str| model.muscle_index(name).unwrap();
+    let muscles = [
+        lid("orbicularis_oculi_upper_L"),
+        lid("orbicularis_oculi_upper_R"),
+        lid("orbicularis_oculi_lower_L"),
+        lid("zygomaticus_major_R"),
+    ];
+    let problem = Problem {
+        unknowns: muscles.iter().map(|&i| vec![i]).collect(),
+        bounds: vec![(-0.5, 0.5); muscles.len()],
+        jaw: Some((0.0, 14.4)),
+        gaze: [true, true],
+    };
+    // Known gaze, off the scan's 10° grid, each eye its own way (a vergence too).
+    for (n, (gaze, rates, jaw)) in [
+        ([[17.3, -8.2], [-3.7, 21.9]], [0.21, -0.13, 0.07, 0.16], 5.3),
+        ([[-24.0, 0.0], [-19.5, -25.0]], [0.3, 0.3, 0.0, 0.0], 0.0),
+        ([[0.4, 0.6], [-0.3, -0.2]], [-0.2, 0.1, 0.45, 0.05], 11.1),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let mut pose = Pose::neutral(model);
+        for (&i, k) in muscles.iter().zip(rates) {
+            pose.contraction[i] = k;
+        }
+        pose.jaw_deg = jaw;
+        pose.motion.eye_yaw_deg = [gaze[0][0], gaze[1][0]];
+        pose.motion.eye_pitch_deg = [gaze[0][1], gaze[1][1]];
+        let target = model.displacements(&pose);
+        let s = solve::solve(model, &target, &problem).unwrap();
+        let worst = (0..4).map(|a| (s.gaze_deg[a / 2][a % 2] - gaze[a / 2][a % 2]).abs()).fold(0.0, f64::max);
+        eprintln!("case {n}: gaze recovered to {worst:.1e} degrees");
+        assert!(worst < 1e-6, "case {n}: gaze {:?} vs {gaze:?}", s.gaze_deg);
+        for (k, want) in s.rates.iter().zip(rates) {
+            assert!((k - want).abs() < 1e-6, "case {n}: rates {:?} vs {rates:?}", s.rates);
+        }
+        assert!((s.jaw_deg - jaw).abs() < 1e-6, "case {n}: jaw {} vs {jaw}", s.jaw_deg);
+        let left = s.residual.iter().map(|r| r.length()).fold(0.0, f64::max);
+        assert!(left < 1e-9, "case {n}: residual {left}");
+    }
+    // An eye not solved for stays ahead, and its turn is left in the residual.
+    let mut pose = Pose::neutral(model);
+    pose.motion.eye_yaw_deg = [10.0, 10.0];
+    let target = model.displacements(&pose);
+    let s = solve::solve(model, &target, &Problem { gaze: [true, false], ..problem.clone() }).unwrap();
+    assert!((s.gaze_deg[0][0] - 10.0).abs() < 1e-6 && s.gaze_deg[1] == [0.0, 0.0], "{:?}", s.gaze_deg);
+    let eye_r = model.eyes[1].as_ref().unwrap();
+    let moved: f64 = eye_r.vertices.iter().map(|&v| s.residual[v as usize].length()).fold(0.0, f64::max);
+    assert!(moved > 1e-3, "the right eye's turn is the residual: {moved}");
 }
 
 #[test]

@@ -24,8 +24,8 @@ pub struct SolveArgs {
     /// The target: an OBJ of the same mesh (posed), a baked .glb/.gltf (with --shape),
     /// `makehuman:NAME` (a sculpted expression unit) or `faceunits:NAME` (a Face Units
     /// ARKit shape); the last two on the built-in head's vertices.
-    #[arg(value_name = "TARGET")]
-    pub target: String,
+    #[arg(value_name = "TARGET", required_unless_present = "derive")]
+    pub target: Option<String>,
     /// The morph target of a .glb/.gltf to solve for.
     #[arg(long, value_name = "NAME")]
     pub shape: Option<String>,
@@ -44,6 +44,10 @@ pub struct SolveArgs {
     /// Keep the jaw at rest.
     #[arg(long)]
     pub no_jaw: bool,
+    /// Solve for these eyes' yaw and pitch too (`L`, `R` or `L,R`: the eye joints'
+    /// rotation, gaze); default: the eyes look ahead.
+    #[arg(long, value_delimiter = ',', value_name = "EYES")]
+    pub gaze: Vec<String>,
     /// Tie the two sides of each paired kind to one rate (as Table 3's rows do).
     #[arg(long)]
     pub symmetric: bool,
@@ -68,6 +72,11 @@ pub struct SolveArgs {
     /// Also write the rates and residuals as JSON.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
+    /// Solve a whole face set instead: every shape of this spec
+    /// (`facebake-solve-set-1`, e.g. assets/sets/arkit.solve.toml) solved over the
+    /// muscles it names, written as one face set to --recipe.
+    #[arg(long, value_name = "TOML", requires = "recipe", conflicts_with_all = ["target", "as_expression"])]
+    pub derive: Option<PathBuf>,
 }
 
 /// What `solve` reports.
@@ -79,6 +88,8 @@ pub struct Report {
     pub rates: BTreeMap<String, f64>,
     /// The jaw angle, degrees.
     pub jaw_deg: f64,
+    /// The solved eyes' angles, degrees: `eye_yaw_L`, `eye_pitch_L`, … (recipe terms).
+    pub gaze_deg: BTreeMap<String, f64>,
     /// Muscles left out because they move the skin as a mix of earlier ones.
     pub dependent: Vec<String>,
     /// RMS of the target's displacement over the vertices it moves, mm.
@@ -87,6 +98,8 @@ pub struct Report {
     pub residual: BTreeMap<String, Residual>,
     /// Cosine of the solved shape with the target over every vertex.
     pub cosine: f64,
+    /// RMS magnitude of the solved shape over the target's (over every vertex).
+    pub ratio: f64,
 }
 
 /// One region's residual.
@@ -100,43 +113,40 @@ pub struct Residual {
     pub max_mm: f64,
 }
 
+/// How one shape is solved: [`SolveArgs`]' options, or a spec entry's.
+pub struct Options<'a> {
+    /// `--muscles`; `None`: every muscle of the rig.
+    pub muscles: Option<&'a [String]>,
+    /// `--symmetric`.
+    pub symmetric: bool,
+    /// `--rate-scale`.
+    pub rate_scale: f64,
+    /// `--max-jaw`; `None`: the tables' largest.
+    pub max_jaw: Option<f64>,
+    /// `--no-jaw`.
+    pub no_jaw: bool,
+    /// `--gaze`: per eye (left, right), whether it turns.
+    pub gaze: [bool; 2],
+}
+
 /// Solves and reports.
 pub fn run(a: &SolveArgs) -> Result<()> {
     let l = a.inputs.load()?;
-    let target = read_target(a, &l)?;
-    let muscles = chosen_muscles(&l, &a.muscles)?;
-    let symmetric = a.symmetric || a.as_expression.is_some();
-    let mut unknowns: Vec<Vec<usize>> = Vec::new();
-    for &i in &muscles {
-        let kind = &l.model.muscles[i].kind;
-        match unknowns.iter_mut().find(|u| symmetric && &l.model.muscles[u[0]].kind == kind) {
-            Some(u) => u.push(i),
-            None => unknowns.push(vec![i]),
-        }
+    if let Some(spec) = &a.derive {
+        let out = a.recipe.as_ref().expect("clap: --derive requires --recipe");
+        return crate::decide::set_spec::derive(&l, spec, out);
     }
-    let ranges = crate::bake::targets::rate_ranges(&l.facs, &l.model);
-    let scale = crate::input::limits::positive("command line", "--rate-scale", a.rate_scale, 100.0)?;
-    let bound = |u: &Vec<usize>| {
-        let (k_max, k_min) = ranges.get(&l.model.muscles[u[0]].kind).copied().unwrap_or((1.0, 0.0));
-        (k_min * scale, k_max * scale)
+    let target_spec = a.target.as_deref().expect("clap: TARGET unless --derive");
+    let target = read_target(target_spec, a.shape.as_deref(), a.target_unit, &l)?;
+    let options = Options {
+        muscles: (!a.muscles.is_empty()).then_some(&a.muscles[..]),
+        symmetric: a.symmetric || a.as_expression.is_some(),
+        rate_scale: a.rate_scale,
+        max_jaw: a.max_jaw,
+        no_jaw: a.no_jaw,
+        gaze: eyes("command line", "--gaze", &a.gaze)?,
     };
-    let fields = solve::unknown_fields(&l.model, &unknowns);
-    let keep = solve::independent(&fields.iter().collect::<Vec<_>>(), l.model.rest.len());
-    let dependent: Vec<String> = (0..unknowns.len())
-        .filter(|i| !keep.contains(i))
-        .map(|i| solve::unknown_name(&l.model, &unknowns[i]))
-        .collect();
-    let jaw_max = match a.max_jaw {
-        Some(d) => crate::input::limits::number("command line", "--max-jaw", d, 0.0..=crate::model::Pose::MAX_JAW_DEG)?,
-        None => ranges.get("jaw").map_or(0.0, |r| r.0),
-    };
-    let problem = Problem {
-        unknowns: keep.iter().map(|&i| unknowns[i].clone()).collect(),
-        bounds: keep.iter().map(|&i| bound(&unknowns[i])).collect(),
-        jaw: (!a.no_jaw && l.model.jaw.is_some()).then_some((0.0, jaw_max)),
-    };
-    let solution = solve::solve(&l.model, &target, &problem)?;
-    let report = report(a, &l, &target, &problem, &solution, dependent);
+    let report = solve_shape(&l, target_spec, &target, &options)?;
     print(&report);
     if let Some(p) = &a.recipe {
         let name = a.name.clone().unwrap_or_else(|| default_name(a));
@@ -158,23 +168,77 @@ pub fn run(a: &SolveArgs) -> Result<()> {
     Ok(())
 }
 
+/// `L`, `R` (either case) → which eyes turn; `origin` and `field` name the input.
+pub fn eyes(origin: &str, field: &str, spec: &[String]) -> Result<[bool; 2]> {
+    let mut on = [false; 2];
+    for s in spec {
+        match s.trim() {
+            "L" | "l" => on[0] = true,
+            "R" | "r" => on[1] = true,
+            other => return Err(Error::input(origin, format!("{field}: `{other}` is no eye; give L, R or L,R"))),
+        }
+    }
+    Ok(on)
+}
+
+/// Solves `target` (named `target_spec`) under `o` and reports.
+pub fn solve_shape(l: &Loaded, target_spec: &str, target: &[DVec3], o: &Options) -> Result<Report> {
+    let muscles = chosen_muscles(l, o.muscles)?;
+    let mut unknowns: Vec<Vec<usize>> = Vec::new();
+    for &i in &muscles {
+        let kind = &l.model.muscles[i].kind;
+        match unknowns.iter_mut().find(|u| o.symmetric && &l.model.muscles[u[0]].kind == kind) {
+            Some(u) => u.push(i),
+            None => unknowns.push(vec![i]),
+        }
+    }
+    let ranges = crate::bake::targets::rate_ranges(&l.facs, &l.model);
+    let scale = crate::input::limits::positive("command line", "--rate-scale", o.rate_scale, 100.0)?;
+    let bound = |u: &Vec<usize>| {
+        let (k_max, k_min) = ranges.get(&l.model.muscles[u[0]].kind).copied().unwrap_or((1.0, 0.0));
+        (k_min * scale, k_max * scale)
+    };
+    let fields = solve::unknown_fields(&l.model, &unknowns);
+    let keep = solve::independent(&fields.iter().collect::<Vec<_>>(), l.model.rest.len());
+    let dependent: Vec<String> = (0..unknowns.len())
+        .filter(|i| !keep.contains(i))
+        .map(|i| solve::unknown_name(&l.model, &unknowns[i]))
+        .collect();
+    let jaw_max = match o.max_jaw {
+        Some(d) => crate::input::limits::number("command line", "--max-jaw", d, 0.0..=crate::model::Pose::MAX_JAW_DEG)?,
+        None => ranges.get("jaw").map_or(0.0, |r| r.0),
+    };
+    if o.gaze.iter().zip(&l.model.eyes).any(|(on, eye)| *on && eye.is_none()) {
+        return Err(Error::input("command line", "--gaze: the rig has no eye joints to turn"));
+    }
+    let problem = Problem {
+        unknowns: keep.iter().map(|&i| unknowns[i].clone()).collect(),
+        bounds: keep.iter().map(|&i| bound(&unknowns[i])).collect(),
+        jaw: (!o.no_jaw && l.model.jaw.is_some()).then_some((0.0, jaw_max)),
+        gaze: o.gaze,
+    };
+    let solution = solve::solve(&l.model, target, &problem)?;
+    Ok(report(target_spec, l, target, &problem, &solution, dependent))
+}
+
 fn inputs_origin(a: &SolveArgs) -> String {
     a.inputs.facs.as_ref().map_or("assets/facs.toml".to_string(), |p| p.display().to_string())
 }
 
 fn default_name(a: &SolveArgs) -> String {
     a.shape.clone().unwrap_or_else(|| {
-        let t = a.target.rsplit(':').next().unwrap_or(&a.target);
+        let target = a.target.as_deref().unwrap_or_default();
+        let t = target.rsplit(':').next().unwrap_or(target);
         Path::new(t).file_stem().map_or(t.to_string(), |s| s.to_string_lossy().to_string())
     })
 }
 
-/// The muscles `--muscles` names (all when empty), in rig order.
-fn chosen_muscles(l: &Loaded, spec: &[String]) -> Result<Vec<usize>> {
+/// The muscles `--muscles` names (all when `None`), in rig order.
+fn chosen_muscles(l: &Loaded, spec: Option<&[String]>) -> Result<Vec<usize>> {
     let m = &l.model;
-    if spec.is_empty() {
+    let Some(spec) = spec else {
         return Ok((0..m.muscles.len()).collect());
-    }
+    };
     let mut kinds: Vec<String> = Vec::new();
     let mut instances: Vec<usize> = Vec::new();
     for s in spec {
@@ -197,11 +261,13 @@ fn chosen_muscles(l: &Loaded, spec: &[String]) -> Result<Vec<usize>> {
     Ok((0..m.muscles.len()).filter(|&i| instances.contains(&i) || kinds.contains(&m.muscles[i].kind)).collect())
 }
 
-/// The target as a displacement per mesh vertex, mesh units.
-fn read_target(a: &SolveArgs, l: &Loaded) -> Result<Vec<DVec3>> {
+/// The target `spec` (a file, `makehuman:NAME`, `faceunits:NAME`; `shape` its
+/// morph target in a glTF, `target_unit` an OBJ's metres per unit) as a
+/// displacement per mesh vertex, mesh units.
+pub fn read_target(spec: &str, shape: Option<&str>, target_unit: Option<f64>, l: &Loaded) -> Result<Vec<DVec3>> {
     let mesh = &l.mesh;
     let n = mesh.positions.len();
-    if let Some((pack, name)) = a.target.split_once(':').filter(|(p, _)| matches!(*p, "makehuman" | "faceunits")) {
+    if let Some((pack, name)) = spec.split_once(':').filter(|(p, _)| matches!(*p, "makehuman" | "faceunits")) {
         let pairs = crate::inspect::sculpt::PairsFile::builtin();
         let units = crate::inspect::sculpt::units_on(mesh, &pairs).ok_or_else(|| {
             Error::input("command line", format!("{pack}:{name}: the sculpted packs are on the built-in head only"))
@@ -212,11 +278,11 @@ fn read_target(a: &SolveArgs, l: &Loaded) -> Result<Vec<DVec3>> {
             Error::input("command line", format!("{pack}:{name}: no such shape; the pack has {}", names.join(", ")))
         });
     }
-    let path = Path::new(&a.target);
+    let path = Path::new(spec);
     let origin = path.display().to_string();
     let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     if matches!(ext.as_deref(), Some("glb" | "gltf")) {
-        let shape = a.shape.as_deref().ok_or_else(|| {
+        let shape = shape.ok_or_else(|| {
             Error::input("command line", format!("{origin}: name the morph target to solve for with --shape"))
         })?;
         let imported = crate::validate::read::read(path)?;
@@ -258,7 +324,7 @@ fn read_target(a: &SolveArgs, l: &Loaded) -> Result<Vec<DVec3>> {
             format!("{} vertices, the mesh has {n}: the target must be a posed copy of the mesh", raw.positions.len()),
         ));
     }
-    let unit = match a.target_unit {
+    let unit = match target_unit {
         Some(u) => crate::input::limits::number("command line", "--target-unit", u, crate::input::limits::UNIT_M)?,
         None => {
             let spread = |u: f64| -> f64 {
@@ -278,7 +344,14 @@ fn read_target(a: &SolveArgs, l: &Loaded) -> Result<Vec<DVec3>> {
     Ok(raw.positions.iter().zip(&mesh.positions).map(|(p, q)| *p * (unit / mesh.unit_m) - *q).collect())
 }
 
-fn report(a: &SolveArgs, l: &Loaded, target: &[DVec3], p: &Problem, s: &Solution, dependent: Vec<String>) -> Report {
+fn report(
+    target_spec: &str,
+    l: &Loaded,
+    target: &[DVec3],
+    p: &Problem,
+    s: &Solution,
+    dependent: Vec<String>,
+) -> Report {
     let mm = l.mesh.unit_m * 1000.0;
     let model: &FaceModel = &l.model;
     let region = vertex_regions(model);
@@ -304,14 +377,23 @@ fn report(a: &SolveArgs, l: &Loaded, target: &[DVec3], p: &Problem, s: &Solution
         .into_iter()
         .map(|(k, (n, sq, max))| (k, Residual { vertices: n, rms_mm: (sq / n as f64).sqrt(), max_mm: max }))
         .collect();
+    let gaze_deg = (0..2)
+        .filter(|&i| p.gaze[i])
+        .flat_map(|i| {
+            let side = ["L", "R"][i];
+            [(format!("eye_yaw_{side}"), s.gaze_deg[i][0]), (format!("eye_pitch_{side}"), s.gaze_deg[i][1])]
+        })
+        .collect();
     Report {
-        target: a.target.clone(),
+        target: target_spec.to_string(),
         rates: p.unknowns.iter().zip(&s.rates).map(|(u, &k)| (solve::unknown_name(model, u), k)).collect(),
         jaw_deg: s.jaw_deg,
+        gaze_deg,
         dependent,
         target_rms_mm: if moved > 0 { (tt / moved as f64).sqrt() * mm } else { 0.0 },
         residual,
         cosine: if tt > 0.0 && ss > 0.0 { dot / (tt * ss).sqrt() } else { 0.0 },
+        ratio: if tt > 0.0 { (ss / tt).sqrt() } else { 0.0 },
     }
 }
 
@@ -334,11 +416,20 @@ fn vertex_regions(model: &FaceModel) -> Vec<String> {
 }
 
 fn print(r: &Report) {
-    crate::say!("{}: cosine {:.3} with the solved shape; target RMS {:.2} mm", r.target, r.cosine, r.target_rms_mm);
+    crate::say!(
+        "{}: cosine {:.3} with the solved shape, ratio {:.2}; target RMS {:.2} mm",
+        r.target,
+        r.cosine,
+        r.ratio,
+        r.target_rms_mm
+    );
     for (name, k) in r.rates.iter().filter(|(_, k)| k.abs() > 1e-9) {
         crate::say!("  {name:<44} {k:>9.4}");
     }
     crate::say!("  {:<44} {:>9.3} deg", "jaw", r.jaw_deg);
+    for (name, a) in &r.gaze_deg {
+        crate::say!("  {name:<44} {a:>9.3} deg");
+    }
     crate::say!("residual per region (vertices, RMS mm, max mm):");
     for (region, e) in &r.residual {
         crate::say!("  {region:<10} {:>6} {:>8.3} {:>8.3}", e.vertices, e.rms_mm, e.max_mm);
@@ -348,13 +439,20 @@ fn print(r: &Report) {
     }
 }
 
+/// The solved recipe's terms: the rates (muscle instances or kinds), the jaw and
+/// the eyes' angles, those not 0 at six decimals, as a TOML inline table's body.
+pub fn recipe_terms(r: &Report) -> String {
+    let jaw = ("jaw".to_string(), r.jaw_deg);
+    let terms = r.rates.iter().map(|(m, k)| (m.clone(), *k)).chain([jaw]).chain(r.gaze_deg.clone());
+    let terms: Vec<String> = terms
+        .filter(|(_, k)| format!("{k:.6}").trim_start_matches('-') != "0.000000")
+        .map(|(m, k)| format!("{m} = {k:.6}"))
+        .collect();
+    terms.join(", ")
+}
+
 /// A one-shape face set holding the solved rates (muscle instances and the jaw).
 fn recipe_toml(name: &str, r: &Report) -> String {
-    let mut terms: Vec<String> =
-        r.rates.iter().filter(|(_, k)| k.abs() > 1e-9).map(|(m, k)| format!("{m} = {k:.6}")).collect();
-    if r.jaw_deg.abs() > 1e-9 {
-        terms.push(format!("jaw = {:.6}", r.jaw_deg));
-    }
     let quoted = serde_json::to_string(name).expect("a string serialises");
     format!(
         "# facebake face set: muscle rates solved by `facebake solve` for {}\n\
@@ -365,6 +463,6 @@ fn recipe_toml(name: &str, r: &Report) -> String {
         r.cosine,
         r.residual.get("all").map_or(0.0, |e| e.rms_mm),
         serde_json::to_string(&format!("facebake solve {}", r.target)).expect("serialises"),
-        terms.join(", ")
+        recipe_terms(r)
     )
 }

@@ -20,6 +20,7 @@
 //!   mean of the two medians, √(shortest · longest).
 
 pub mod protocol;
+pub mod set_spec;
 pub mod solve;
 pub mod subject;
 

@@ -17,11 +17,19 @@
 //! the lᵢ = 0, uᵢ = ∞ case of. Eq. (5) is a rotation, not linear in θ: θ is the one
 //! nonlinear unknown, found by a scan and a golden-section search (Kiefer 1953) on
 //! the residual of the linear solve.
+//!
+//! Gaze (the eyes' yaw and pitch, [`crate::model::Eye`]) is a rotation too, and
+//! not linear in its angles even when small: a point at r from the eye's centre
+//! turned by φ moves by r·sin φ across and r·(1 − cos φ) back. Each eye turns only
+//! its own vertices, so its two angles are fitted to what the rest of the solve
+//! leaves there, by a scan and Gauss–Newton steps on the rotation's exact
+//! derivatives; the two parts alternate until the angles stop changing (one round
+//! when, as on every rig, no muscle moves an eyeball).
 
-use glam::DVec3;
+use glam::{DQuat, DVec3};
 
 use crate::error::{Error, Result};
-use crate::model::{FaceModel, SparseField};
+use crate::model::{Eye, FaceModel, Pose, SparseField};
 
 /// What to solve for.
 #[derive(Debug, Clone)]
@@ -33,6 +41,9 @@ pub struct Problem {
     pub bounds: Vec<(f64, f64)>,
     /// The jaw angle's range, degrees; `None` keeps the jaw at rest.
     pub jaw: Option<(f64, f64)>,
+    /// Per eye (the character's left, right): whether its yaw and pitch are
+    /// unknowns (within ±[`Pose::MAX_MOTION_DEG`]); `false` keeps it looking ahead.
+    pub gaze: [bool; 2],
 }
 
 /// The best rates found.
@@ -42,6 +53,8 @@ pub struct Solution {
     pub rates: Vec<f64>,
     /// The jaw angle, degrees (0 without a jaw search).
     pub jaw_deg: f64,
+    /// Per eye (left, right), its yaw and pitch, degrees (0 for an eye not solved).
+    pub gaze_deg: [[f64; 2]; 2],
     /// The target minus the solved shape, per mesh vertex, mesh units.
     pub residual: Vec<DVec3>,
 }
@@ -52,6 +65,12 @@ const MAX_STEPS: usize = 1000;
 const JAW_SCAN: usize = 24;
 /// Golden-section steps: the bracket shrinks to 0.618⁹⁰ ≈ 1e-19 of the scan step.
 const JAW_STEPS: usize = 90;
+/// Most rounds of the gaze and the rest of the solve, alternating.
+const GAZE_ROUNDS: usize = 20;
+/// Gaze angles sampled per axis before the Gauss–Newton steps (every 10°).
+const GAZE_SCAN: usize = 12;
+/// Most Gauss–Newton steps of one eye's angles.
+const GAZE_STEPS: usize = 100;
 
 /// Solves `problem` for `target` (a displacement per mesh vertex, mesh units).
 pub fn solve(model: &FaceModel, target: &[DVec3], problem: &Problem) -> Result<Solution> {
@@ -66,6 +85,49 @@ pub fn solve(model: &FaceModel, target: &[DVec3], problem: &Problem) -> Result<S
     let gram = gram(&fields, target.len());
     let names: Vec<String> = problem.unknowns.iter().map(|u| unknown_name(model, u)).collect();
     let names: Vec<&str> = names.iter().map(String::as_str).collect();
+    let eyes: Vec<(usize, &Eye)> =
+        (0..2).filter(|&i| problem.gaze[i]).filter_map(|i| model.eyes[i].as_ref().map(|e| (i, e))).collect();
+    let mut gaze_deg = [[0.0; 2]; 2];
+    // What the muscles and the jaw move, per vertex (none before the first round).
+    let mut rest_of_solve = vec![DVec3::ZERO; target.len()];
+    for _ in 0..GAZE_ROUNDS {
+        let mut changed = false;
+        for &(i, eye) in &eyes {
+            let left: Vec<(DVec3, DVec3)> = eye
+                .vertices
+                .iter()
+                .map(|&v| (model.rest[v as usize], target[v as usize] - rest_of_solve[v as usize]))
+                .collect();
+            let angles = fit_gaze(eye, &left);
+            changed |= angles.iter().zip(gaze_deg[i]).any(|(a, b)| (a - b).abs() > 1e-13);
+            gaze_deg[i] = angles;
+        }
+        let mut t = target.to_vec();
+        for &(i, eye) in &eyes {
+            let turn = eye.rotation(gaze_deg[i][0], gaze_deg[i][1]);
+            for &v in &eye.vertices {
+                t[v as usize] -= eye.turned(model.rest[v as usize], turn);
+            }
+        }
+        let (theta, rates, residual) = solve_rates(model, &t, problem, &fields, &gram, &names)?;
+        if !changed || eyes.is_empty() {
+            return Ok(Solution { rates, jaw_deg: theta, gaze_deg, residual });
+        }
+        rest_of_solve = t.iter().zip(&residual).map(|(a, b)| *a - *b).collect();
+    }
+    Err(Error::input("solve", format!("the gaze did not settle in {GAZE_ROUNDS} rounds")))
+}
+
+/// The rates and jaw angle for `target` (the gaze already taken off): a scan and a
+/// golden-section search of the jaw angle over the bounded linear solve.
+fn solve_rates(
+    model: &FaceModel,
+    target: &[DVec3],
+    problem: &Problem,
+    fields: &[&SparseField],
+    gram: &[f64],
+    names: &[&str],
+) -> Result<(f64, Vec<f64>, Vec<DVec3>)> {
     let mut jaw_buf = Vec::new();
     let mut at = |theta: f64| -> Result<(f64, Vec<f64>, Vec<DVec3>)> {
         let mut t = target.to_vec();
@@ -76,7 +138,7 @@ pub fn solve(model: &FaceModel, target: &[DVec3], problem: &Problem) -> Result<S
             }
         }
         let b: Vec<f64> = fields.iter().map(|f| f.iter().map(|(v, d)| d.dot(t[v as usize])).sum()).collect();
-        let k = bounded_least_squares(&gram, &b, &problem.bounds, &names)?;
+        let k = bounded_least_squares(gram, &b, &problem.bounds, names)?;
         for (f, &ki) in fields.iter().zip(&k) {
             for (v, d) in f.iter() {
                 t[v as usize] -= ki * d;
@@ -101,7 +163,72 @@ pub fn solve(model: &FaceModel, target: &[DVec3], problem: &Problem) -> Result<S
         _ => 0.0,
     };
     let (_, rates, residual) = at(theta)?;
-    Ok(Solution { rates, jaw_deg: theta, residual })
+    Ok((theta, rates, residual))
+}
+
+/// The yaw and pitch (degrees, within ±[`Pose::MAX_MOTION_DEG`]) that turn `eye`'s
+/// vertices (rest position, wanted displacement) nearest to their displacements:
+/// the best of a 10° grid, then Gauss–Newton steps with the rotation's derivatives
+/// (∂/∂yaw R q = ŷ × R q; ∂/∂pitch R q = −R_y (x̂ × R_x q)), halved while they do
+/// not lower the error.
+fn fit_gaze(eye: &Eye, points: &[(DVec3, DVec3)]) -> [f64; 2] {
+    let limit = Pose::MAX_MOTION_DEG;
+    let err = |a: [f64; 2]| -> f64 {
+        let turn = eye.rotation(a[0], a[1]);
+        points.iter().map(|&(p, d)| (d - eye.turned(p, turn)).length_squared()).sum()
+    };
+    let step = 2.0 * limit / GAZE_SCAN as f64;
+    let grid = (0..=GAZE_SCAN).map(|i| -limit + step * i as f64);
+    let mut best = ([0.0, 0.0], err([0.0, 0.0]));
+    for yaw in grid.clone() {
+        for pitch in grid.clone() {
+            let e = err([yaw, pitch]);
+            if e < best.1 {
+                best = ([yaw, pitch], e);
+            }
+        }
+    }
+    let (mut a, mut e) = best;
+    let deg = 1f64.to_radians();
+    for _ in 0..GAZE_STEPS {
+        let (yaw_turn, pitch_turn) =
+            (DQuat::from_rotation_y(a[0].to_radians()), DQuat::from_rotation_x(-a[1].to_radians()));
+        let turn = yaw_turn * pitch_turn;
+        // Normal equations of the linearised residual, 2×2.
+        let (mut jtj, mut jtr) = ([0.0; 3], [0.0; 2]);
+        for &(p, d) in points {
+            let q = p - eye.centre;
+            let r = d - eye.turned(p, turn);
+            let dy = DVec3::Y.cross(turn * q) * deg;
+            let dp = -(yaw_turn * DVec3::X.cross(pitch_turn * q)) * deg;
+            jtj = [jtj[0] + dy.dot(dy), jtj[1] + dy.dot(dp), jtj[2] + dp.dot(dp)];
+            jtr = [jtr[0] + dy.dot(r), jtr[1] + dp.dot(r)];
+        }
+        let det = jtj[0] * jtj[2] - jtj[1] * jtj[1];
+        if det <= 0.0 {
+            break;
+        }
+        let delta = [(jtj[2] * jtr[0] - jtj[1] * jtr[1]) / det, (jtj[0] * jtr[1] - jtj[1] * jtr[0]) / det];
+        let mut scale = 1.0;
+        let moved = loop {
+            let next = [(a[0] + scale * delta[0]).clamp(-limit, limit), (a[1] + scale * delta[1]).clamp(-limit, limit)];
+            let en = err(next);
+            if en <= e {
+                break Some((next, en));
+            }
+            scale /= 2.0;
+            if scale < 1e-6 {
+                break None;
+            }
+        };
+        let Some((next, en)) = moved else { break };
+        let size = (next[0] - a[0]).abs().max((next[1] - a[1]).abs());
+        (a, e) = (next, en);
+        if size < 1e-13 {
+            break;
+        }
+    }
+    a
 }
 
 /// An unknown's name: its muscle's, or the kind of the muscles moving together.
