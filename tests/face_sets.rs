@@ -232,12 +232,14 @@ fn validate_replans_every_recipe() {
     ]);
     assert!(out.status.success());
     let glb = std::fs::read(dir.join("facebake_head.glb")).unwrap();
-    // The record of eyeLookUpLeft says 10° instead of its recipe's 20°.
+    // The record of eyeLookUpLeft says 10° more than its recipe's pitch.
+    let arkit = facebake::input::face_sets::FaceSet::builtin("arkit");
+    let pitch = arkit.shapes.iter().find(|s| s.name == "eyeLookUpLeft").unwrap().recipe["eye_pitch_L"];
     let tampered = with_json(&glb, |j| {
         let targets = j["meshes"][0]["extras"]["facebake"]["targets"].as_array_mut().unwrap();
         let up = targets.iter_mut().find(|t| t["name"] == "eyeLookUpLeft").unwrap();
-        assert_eq!(up["pose"]["motion"]["eye_pitch_deg"][0], 20.0);
-        up["pose"]["motion"]["eye_pitch_deg"][0] = 10.0.into();
+        assert_eq!(up["pose"]["motion"]["eye_pitch_deg"][0].as_f64(), Some(pitch));
+        up["pose"]["motion"]["eye_pitch_deg"][0] = (pitch + 10.0).into();
     });
     let path = dir.join("tampered.glb");
     std::fs::write(&path, tampered).unwrap();
@@ -277,4 +279,50 @@ fn au5_by_the_levator_is_the_seeds_relaxed_upper_lid() {
         assert_eq!(au5, relaxed, "{rig}: AU5 differs from the upper-lid part at -0.48");
         assert_ne!(au5, rest, "{rig}: AU5 moves nothing");
     }
+}
+
+#[test]
+fn the_arkit_set_is_what_its_spec_solves_to() {
+    use facebake::input::face_sets::FaceSet;
+    let dir = std::env::temp_dir().join(format!("facebake-derive-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("arkit.toml");
+    let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/sets/arkit.solve.toml");
+    let run = Command::new(env!("CARGO_BIN_EXE_facebake"))
+        .args(["solve", "--derive", spec, "--recipe", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let derived = FaceSet::from_toml(&std::fs::read_to_string(&out).unwrap(), "derived").unwrap();
+    let committed = FaceSet::builtin("arkit");
+    assert_eq!(derived.shapes.len(), committed.shapes.len());
+    for (d, c) in derived.shapes.iter().zip(&committed.shapes) {
+        assert_eq!((&d.name, &d.with), (&c.name, &c.with), "run tools/derive_arkit.sh");
+        let keys = |s: &facebake::input::face_sets::SetShape| s.recipe.keys().cloned().collect::<Vec<_>>();
+        assert_eq!(keys(d), keys(c), "{}: the committed recipe is stale: run tools/derive_arkit.sh", d.name);
+        for (term, v) in &d.recipe {
+            let w = c.recipe[term];
+            assert!(
+                (v - w).abs() <= 1e-5,
+                "{} {term}: solves to {v}, committed {w}: run tools/derive_arkit.sh",
+                d.name
+            );
+        }
+    }
+    // A spec giving a shape both muscles to solve and a recipe is refused, naming it.
+    let bad = dir.join("bad.solve.toml");
+    let text = std::fs::read_to_string(spec).unwrap().replacen(
+        "recipe = { AU45L = 1.0 }",
+        "recipe = { AU45L = 1.0 }\nmuscles = [\"procerus\"]",
+        1,
+    );
+    std::fs::write(&bad, text).unwrap();
+    let run = Command::new(env!("CARGO_BIN_EXE_facebake"))
+        .args(["solve", "--derive", bad.to_str().unwrap(), "--recipe", dir.join("never.toml").to_str().unwrap()])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("bad.solve.toml") && stderr.contains("eyeBlinkLeft"), "{stderr}");
+    assert!(!dir.join("never.toml").exists());
 }

@@ -31,6 +31,7 @@ cargo build --release --quiet
 # default visible: no inverted visible-skin triangle in any target, expression or
 # emotion); the worst figures of every character go to out/inspect.tsv. With
 # STRICT=1 a character failing a gate fails the script; without, it is reported.
+# SETS (e.g. arkit,visemes) inspects those face sets' targets too.
 gates=${GATES:-visible}
 failed=0
 dirs=()
@@ -53,7 +54,7 @@ for seed in "${seeds[@]}"; do
       printf '\rinspect %d/%d %-40s %d s left ' "$((done_n + 1))" "${#files[@]}" "$name" "$left" >&2
     fi
     done_n=$((done_n + 1))
-    if target/release/facebake inspect --mesh "$f" --clips none --gates "$gates" --json "$dir/out/$name.inspect.json" >/dev/null; then
+    if target/release/facebake inspect --mesh "$f" ${SETS:+--sets "$SETS"} --clips none --gates "$gates" --json "$dir/out/$name.inspect.json" >/dev/null; then
       verdict=pass
     else
       verdict=fail
