@@ -337,10 +337,32 @@ fn solve_from_files_and_sculpts() {
     let cos = report["cosine"].as_f64().unwrap();
     let rms = report["residual"]["all"]["rms_mm"].as_f64().unwrap();
     assert!(cos > 0.3 && cos < 0.99 && rms > 0.1, "cosine {cos}, residual {rms} mm");
+    // The pack's eyeLookUpLeft turns the left eye up, the right one stays ahead.
+    let json = dir.join("look.json");
+    let run = facebake(&[
+        "solve",
+        "faceunits:eyeLookUpLeft",
+        "--muscles",
+        "orbicularis_oculi_upper_L,orbicularis_oculi_lower_L",
+        "--gaze",
+        "L",
+        "--no-jaw",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let (pitch, yaw) =
+        (report["gaze_deg"]["eye_pitch_L"].as_f64().unwrap(), report["gaze_deg"]["eye_yaw_L"].as_f64().unwrap());
+    assert!(pitch > 5.0 && pitch < 25.0 && yaw.abs() < 2.0, "pitch {pitch}, yaw {yaw}");
+    assert!(report["gaze_deg"].get("eye_pitch_R").is_none());
+    let ratio = report["ratio"].as_f64().unwrap();
+    assert!(ratio > 0.0 && ratio <= 1.0 + 1e-9, "least squares never overshoots: {ratio}");
     // Bad targets: exit 2 with the reason.
     for (args, expect) in [
         (vec!["solve", "makehuman:no-such-unit"], "no such shape"),
         (vec!["solve", obj.to_str().unwrap(), "--muscles", "AU12,bogus"], "`bogus` is no muscle"),
+        (vec!["solve", obj.to_str().unwrap(), "--gaze", "L,X"], "--gaze: `X` is no eye"),
     ] {
         let run = facebake(&args);
         assert_eq!(run.status.code(), Some(2));
