@@ -417,6 +417,12 @@ fn lid_wrap_out_of_range_or_without_corners() {
     bad_rig("wrap_range", "lx = 0.42", "lx = 0.42\nwrap = [2.0, 0.0]", &["wrap (inner corner)", "2"]);
     bad_rig("wrap_nan", "lx = 0.42", "lx = 0.42\nwrap = [0.5, nan]", &["wrap (outer corner)", "NaN"]);
     bad_rig("wrap_corners", "lx = 0.42", "lx = 0.42\nwrap = [0.5, 0.0]", &["orbicularis_oris", "wrap needs corners"]);
+    bad_rig(
+        "tilt_corners",
+        "lx = 0.42",
+        "lx = 0.42\ncorner_tilt = true",
+        &["orbicularis_oris", "corner_tilt needs corners"],
+    );
 }
 
 #[test]

@@ -576,6 +576,55 @@ depth = [0.0, 0.5]
 }
 
 #[test]
+fn corner_tilt_runs_the_lid_line_through_both_corners() {
+    // With `corner_tilt`, x̂ turns about n̂ (here ẑ: the axes as written lie in the
+    // xy plane, 36.9° off the eye's line) until it runs along the corners' line in
+    // the plane: x̂ is then ±(b − a) without its ẑ part, normalised, and both corners lie
+    // at the lid line's height along the turned ŷ (less `lid_line`). Left and right.
+    let mesh = Mesh::builtin_head();
+    let rig = r#"
+[[sphincter]]
+muscle = "orbicularis_oculi_upper"
+side = "L"
+centre = { joint = "eye_L" }
+x_axis = [0.8, 0.6, 0.0]
+y_axis = [-0.6, 0.8, 0.0]
+corners = [7796, 7755]
+corner_tilt = true
+lx = 1.25
+ly = 0.2
+part = "upper"
+direction = "lid"
+lid_line = -0.01
+depth = [0.0, 0.5]
+"#;
+    let model = resolve_on_head(rig).unwrap();
+    for (name, mirrored) in [("orbicularis_oculi_upper_L", false), ("orbicularis_oculi_upper_R", true)] {
+        let m = &model.muscles[model.muscle_index(name).unwrap()];
+        let facebake::model::Shape::Sphincter(s) = &m.shape else { panic!("{name} is not a sphincter") };
+        let side = |v: u32| {
+            let i = head_index(&mesh, v);
+            if mirrored {
+                mesh.mirror.as_ref().unwrap()[i] as usize
+            } else {
+                i
+            }
+        };
+        let [a, b] = [7796, 7755].map(|v| mesh.positions[side(v)]);
+        // On the right the written x̂ is mirrored and flipped (so x̂ × ŷ points out of
+        // the face): it runs from the outer corner to the inner one.
+        let along = DVec3::new((b - a).x, (b - a).y, 0.0).normalize() * if mirrored { -1.0 } else { 1.0 };
+        assert!((s.normal() - DVec3::Z).length() < 1e-12, "{name}: normal {}", s.normal());
+        assert!((s.x_axis - along).length() < 1e-12, "{name}: x̂ {} against {along}", s.x_axis);
+        let (ha, hb) = ((a - s.centre).dot(s.y_axis), (b - s.centre).dot(s.y_axis));
+        assert!((ha - hb).abs() < 1e-12, "{name}: corners at {ha} and {hb}");
+        assert!((s.lid_line - (ha - 0.01)).abs() < 1e-12, "{name}: lid line {} against {}", s.lid_line, ha - 0.01);
+    }
+    let err = resolve_on_head(&rig.replace("corners = [7796, 7755]\n", "")).unwrap_err();
+    assert!(err.to_string().contains("corner_tilt needs corners"), "{err}");
+}
+
+#[test]
 fn jaw_smoothing_fills_dips_and_never_lowers_a_weight() {
     // The built-in rig's `smooth = 40` against its raw `jaw_region` weights: no weight
     // falls, the core (weight 1) stays, and the sculpt's dips are filled.

@@ -215,6 +215,12 @@ pub struct SphincterSpec {
     /// plane).
     #[serde(default, deserialize_with = "exactly")]
     pub wrap: [f64; 2],
+    /// With `direction = "lid"` and `corners`: x̂ and ŷ turn about x̂ × ŷ until the
+    /// corners lie on one line along x̂, so the lid line runs through both corners
+    /// of each character's eye whatever its canthal tilt (docs/MODEL.md §2d).
+    /// Default value: false (the axes as written).
+    #[serde(default)]
+    pub corner_tilt: bool,
     /// Vertex groups or masks the sphincter may move. Default value: `["skin"]`.
     #[serde(default = "skin")]
     pub groups: Vec<String>,

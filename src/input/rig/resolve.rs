@@ -530,6 +530,17 @@ impl<'a> Context<'a> {
             }
             Ok(([a, b], apart))
         };
+        if s.corner_tilt {
+            let Some(pair) = s.corners else { return Err(self.err(at, "corner_tilt needs corners")) };
+            // The corners' tilt in the plane: x̂ turns by it about n̂, so both corners
+            // have the same height along the turned ŷ.
+            let [a, b] = pair.map(|v| self.vertex(&format!("{at}.corners"), v, mirrored));
+            let along = self.mesh.positions[b? as usize] - self.mesh.positions[a? as usize];
+            if along.dot(x) != 0.0 {
+                let (sin, cos) = (along.dot(y) / along.dot(x)).atan().sin_cos();
+                (x, y) = (x * cos + y * sin, y * cos - x * sin);
+            }
+        }
         let n = x.cross(y);
         let (centre, lx, lid_line, wrap) = match s.corners {
             None if s.wrap != [0.0; 2] => return Err(self.err(at, "wrap needs corners")),
