@@ -482,11 +482,13 @@ fn default_rig_closes_the_eye_at_au43_and_keeps_its_corners() {
     // Upper and lower lid margins in the middle of the left eye (hm08 6785 / 11479,
     // 9.8 mm apart at rest, where MakeHuman's sculpted closure brings them together).
     // They are 0.6 mm apart across the eye, so the lids meet when their heights do.
+    // The lids press (MODEL.md §2d): the upper margin lands where the lower one lay
+    // and the lower lid rises past it, so they overlap by about 1 mm in height.
     let (upper, lower) = (head_index(&mesh, 6785), head_index(&mesh, 11479));
     let height = |a: DVec3, b: DVec3| (a.y - b.y) * mesh.unit_m * 1000.0;
     assert!(height(mesh.positions[upper], mesh.positions[lower]) > 9.0);
     let closed = height(p[upper], p[lower]);
-    assert!(closed.abs() < 1.0, "lids meet: {closed} mm apart in height");
+    assert!(closed.abs() < 1.1, "lids meet: {closed} mm apart in height");
     // The eye's corners (hm08 7796 inner, 7755 outer, which MakeHuman's sculpted
     // closure leaves still) stay within 1 mm; the lid skin in front of the inner
     // corner (6886), which both sculpts of the closure bring 2.5–3.6 mm down, comes
