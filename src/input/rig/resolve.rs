@@ -5,8 +5,7 @@ use std::collections::{BTreeMap, HashMap};
 use glam::DVec3;
 
 use super::{
-    ActionUnitSpec, BulgeSpec, EyeSpec, JawSpec, LidPoint, LinearSpec, MaskSpec, PointSpec, RecruitSpec, RigFile,
-    Side,
+    ActionUnitSpec, BulgeSpec, EyeSpec, JawSpec, LidPoint, LinearSpec, MaskSpec, PointSpec, RecruitSpec, RigFile, Side,
     SphincterSpec, VertexIds,
 };
 use crate::error::{Error, Result};
@@ -592,10 +591,7 @@ impl<'a> Context<'a> {
         // A lid's vertex pair (`corners`, `opening`): rest positions from O, and how
         // far apart they are along `axis` (which must be more than nothing, else
         // the error says `fails`).
-        let lid_pair = |field: &str, pair: [LidPoint; 2], axis: DVec3, fails: &str| -> Result<([DVec3; 2], f64)> {
-            if s.direction != Direction::Lid {
-                return Err(self.err(at, format!("{field} needs direction = \"lid\"")));
-            }
+        let lid_points = |field: &str, pair: [LidPoint; 2]| -> Result<[DVec3; 2]> {
             let [a, b] = pair.map(|p| {
                 let spec = match p {
                     LidPoint::Vertex(v) => PointSpec { vertex: Some(v), ..Default::default() },
@@ -603,13 +599,30 @@ impl<'a> Context<'a> {
                 };
                 self.point(&format!("{at}.{field}"), &spec, mirrored)
             });
-            let [a, b] = [a?, b?].map(|p| p - centre);
+            Ok([a?, b?])
+        };
+        let lid_pair = |field: &str, pair: [LidPoint; 2], axis: DVec3, fails: &str| -> Result<([DVec3; 2], f64)> {
+            if s.direction != Direction::Lid {
+                return Err(self.err(at, format!("{field} needs direction = \"lid\"")));
+            }
+            let [a, b] = lid_points(field, pair)?.map(|p| p - centre);
             let apart = (b - a).dot(axis).abs();
             if !(apart > 0.0 && apart.is_finite()) {
                 return Err(self.err(at, format!("{field} {pair:?} {fails}")));
             }
             Ok(([a, b], apart))
         };
+        if s.corner_tilt {
+            let Some(pair) = s.corners else { return Err(self.err(at, "corner_tilt needs corners")) };
+            // The corners' tilt in the plane: x̂ turns by it about n̂, so both corners
+            // have the same height along the turned ŷ.
+            let [a, b] = lid_points("corners", pair)?;
+            let along = b - a;
+            if along.dot(x) != 0.0 {
+                let (sin, cos) = (along.dot(y) / along.dot(x)).atan().sin_cos();
+                (x, y) = (x * cos + y * sin, y * cos - x * sin);
+            }
+        }
         let n = x.cross(y);
         let (centre, lx, lid_line, wrap) = match s.corners {
             None if s.wrap != [0.0; 2] => return Err(self.err(at, "wrap needs corners")),
