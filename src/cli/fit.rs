@@ -4,8 +4,9 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use crate::error::{Error, Result};
-use crate::fit::landmarks::LandmarkFile;
+use crate::error::Result;
+use crate::fit::autolandmarks;
+use crate::fit::landmarks::{LandmarkFile, MIN_POINTS};
 use crate::input::facs::Facs;
 use crate::input::rig::RigFile;
 
@@ -16,8 +17,13 @@ pub struct FitArgs {
     pub head: PathBuf,
     /// Landmarks on HEAD (TOML, docs/FIT.md): vertex indices or positions of the
     /// named set, and optionally which groups are the eyeballs, teeth and tongue.
+    /// Without it, or with fewer than 8 points, the rest are found on the surface.
     #[arg(long, value_name = "LM.toml")]
     pub landmarks: Option<PathBuf>,
+    /// Write the landmarks the fit used (those given and those found on the
+    /// surface) as a landmark file, to check or correct and give back with --landmarks.
+    #[arg(long, value_name = "LM.toml")]
+    pub save_landmarks: Option<PathBuf>,
     /// Metres per unit of HEAD, from 1e-6 to 1000 (default 1); sets the report's millimetres.
     #[arg(long, value_name = "M")]
     pub unit: Option<f64>,
@@ -33,15 +39,19 @@ pub fn run(a: &FitArgs) -> Result<()> {
         crate::input::limits::number("command line", "--unit", unit, crate::input::limits::UNIT_M)?;
     }
     let mesh = crate::input::load_mesh(&a.head, a.unit.unwrap_or(1.0))?;
-    let lm_path = a.landmarks.as_ref().ok_or_else(|| {
-        Error::input(
-            "command line",
-            "give --landmarks LM.toml: at least 8 of the named points on the head (docs/FIT.md lists them, with an example)",
-        )
-    })?;
-    let file = LandmarkFile::read(lm_path)?;
+    let given = a.landmarks.as_ref().map(|p| LandmarkFile::read_some(p)).transpose()?;
+    let lm_origin =
+        a.landmarks.as_ref().map_or(format!("landmarks found on {}", a.head.display()), |p| p.display().to_string());
+    let file = match given {
+        Some(file) if file.points.len() >= MIN_POINTS => file,
+        given => {
+            let (file, finding) = autolandmarks::complete(&mesh, given.as_ref(), &lm_origin)?;
+            crate::say!("{}", finding.table());
+            file
+        }
+    };
     let facs = Facs::builtin();
-    let fit = crate::fit::fit(&mesh, &file, &lm_path.display().to_string(), &facs)?;
+    let fit = crate::fit::fit(&mesh, &file, &lm_origin, &facs)?;
     let out = a.output.clone().unwrap_or_else(|| a.head.with_extension("rig.toml"));
     let origin = out.display().to_string();
     // The rig must load as any rig file does, on the head it was fitted to.
@@ -51,6 +61,9 @@ pub fn run(a: &FitArgs) -> Result<()> {
     crate::input::rig::resolve(&rig, &origin, &named, &facs)?;
     let report_path = out.with_extension("").with_extension("fit.json");
     let json = serde_json::to_string_pretty(&fit.report).expect("report serialises");
+    if let Some(path) = &a.save_landmarks {
+        crate::write::atomic::write_bytes(path, autolandmarks::to_toml(&file).as_bytes())?;
+    }
     crate::write::atomic::write_bytes(&out, fit.rig.as_bytes())?;
     crate::write::atomic::write_bytes(&report_path, json.as_bytes())?;
     crate::say!("{}", fit.report.table());

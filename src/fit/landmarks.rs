@@ -111,6 +111,22 @@ impl LandmarkFile {
     /// Reads and checks a landmark file against the set (names, at least
     /// [`MIN_POINTS`]).
     pub fn read(path: &Path) -> Result<LandmarkFile> {
+        let file = Self::read_some(path)?;
+        if file.points.len() < MIN_POINTS {
+            return Err(Error::input(
+                path.display().to_string(),
+                format!(
+                    "{} landmarks given: a fit needs at least {MIN_POINTS} of the set (docs/FIT.md)",
+                    file.points.len()
+                ),
+            ));
+        }
+        Ok(file)
+    }
+
+    /// Reads and checks a landmark file's names, however few points it gives
+    /// (the rest are found on the mesh: src/fit/autolandmarks.rs).
+    pub fn read_some(path: &Path) -> Result<LandmarkFile> {
         let origin = path.display().to_string();
         let text = crate::input::read_text(path)?;
         let file: LandmarkFile =
@@ -131,15 +147,6 @@ impl LandmarkFile {
                     format!("parts.{part}: not a part; expected one of {}", PARTS.join(", ")),
                 ));
             }
-        }
-        if file.points.len() < MIN_POINTS {
-            return Err(Error::input(
-                &origin,
-                format!(
-                    "{} landmarks given: a fit needs at least {MIN_POINTS} of the set (docs/FIT.md)",
-                    file.points.len()
-                ),
-            ));
         }
         Ok(file)
     }

@@ -8,10 +8,12 @@
 //! 4. [`transfer`]: every point, direction, length, vertex id and weight of the rig
 //!    through the resulting warp.
 //!
-//! [`landmarks`] holds the landmark set and files, [`parts`] finds the eyeballs,
+//! [`landmarks`] holds the landmark set and files, [`autolandmarks`] finds them on
+//! the surface when they are not given, [`parts`] finds the eyeballs,
 //! teeth and tongue, [`closest`] answers closest-point queries, [`report`] measures
 //! the registration.
 
+pub mod autolandmarks;
 pub mod closest;
 pub mod landmarks;
 pub mod nicp;
@@ -201,6 +203,17 @@ pub fn fit(mesh: &Mesh, file: &LandmarkFile, lm_origin: &str, facs: &Facs) -> Re
 
     // The report, and the verdict on divergence.
     let regions = report::template_regions(&rest, |h| rest[head_index(h) as usize], t_height);
+    // Template vertices the landmarks placed past the mesh's edge or far from its
+    // surface (a face mask ends in front of the ears) count with the head's rest: a region the
+    // mesh does not have is absent, not diverged.
+    let regions: Vec<&str> = regions
+        .iter()
+        .zip(&start)
+        .map(|(r, p)| match surface.closest(*p, 0.05 * height) {
+            Some(h) if !rejected[h.triangle as usize] => *r,
+            _ => "head",
+        })
+        .collect();
     let lm_errors: Vec<(String, f64)> = marks
         .iter()
         .map(|(l, q)| (l.name.to_string(), warp.apply(rest[head_index(l.hm08) as usize]).distance(*q)))

@@ -1,0 +1,399 @@
+//! Landmarks found from the surface alone, for `facebake fit` without (or with only
+//! some) `--landmarks` (docs/FIT.md).
+//!
+//! 1. **Pose.** The mesh's skin is aligned to the built-in head by a similarity
+//!    (rotation, scale, translation) found by trimmed closest-point iterations (ICP,
+//!    Besl and McKay 1992, each step solved in closed form by Horn 1987) from many
+//!    starts: the template's front turned towards 48 directions spread over the
+//!    sphere (a Fibonacci lattice), each with 8 rolls, and placed on the mesh's
+//!    centre as a whole head or as a face seen from the front. A pair counts only
+//!    where the normals agree, so the face cannot land inside out. The start
+//!    with the lowest capped residual is refined. Given landmarks (three or more)
+//!    replace the search. A mesh the template does not fit (a sphere, a box) stops
+//!    here.
+//! 2. **Surface.** The aligned template is registered onto the mesh by the same
+//!    optimal-step non-rigid ICP as the fit (src/fit/nicp.rs), pinned only to the
+//!    landmarks given.
+//! 3. **Points.** Each landmark is its template vertex's registered position, taken
+//!    to the mesh's surface. Where the mesh has a feature of its own the point is
+//!    moved onto it: the nose tip to the frontmost point near it, nasion and
+//!    subnasale to the deepest point of the mid-line above and below the nose.
+//!    A landmark's confidence is how well the registration holds around it (the
+//!    share of template vertices near it that found the mesh, and their distance);
+//!    one with no surface near it is not found.
+
+use glam::{DQuat, DVec3};
+use rayon::prelude::*;
+
+use super::closest::Surface;
+use super::landmarks::{Landmark, LandmarkFile, Point, SET};
+use super::similarity::Similarity;
+use crate::error::{Error, Result};
+use crate::input::mesh::Mesh;
+
+/// A landmark found on the mesh.
+#[derive(Debug, Clone)]
+pub struct Found {
+    /// The landmark.
+    pub landmark: &'static Landmark,
+    /// Its position on the mesh (mesh units).
+    pub position: DVec3,
+    /// From 0 (a guess) to 1 (the registration holds all around it).
+    pub confidence: f64,
+    /// How it was found.
+    pub how: &'static str,
+}
+
+/// What the search found.
+#[derive(Debug, Clone)]
+pub struct Finding {
+    /// The landmarks found (not those given).
+    pub found: Vec<Found>,
+    /// The landmarks not found, with the reason.
+    pub missing: Vec<(&'static str, String)>,
+    /// The pose's capped residual, in template heights.
+    pub residual: f64,
+}
+
+/// Below this confidence a landmark is reported as one that would help if given.
+pub const CONFIDENT: f64 = 0.6;
+/// The largest capped residual (template heights) of a pose that makes a face.
+pub const FACE_RESIDUAL: f64 = 0.012;
+
+impl Finding {
+    /// The table `fit` prints: each landmark found, how and how confidently, and
+    /// which would help if given.
+    pub fn table(&self) -> String {
+        let mut s = format!(
+            "landmarks found from the surface (pose residual {:.2} % of the head's height):\n",
+            100.0 * self.residual
+        );
+        s += &format!("  {:<16} {:>10}  {}\n", "landmark", "confidence", "how");
+        for f in &self.found {
+            s += &format!("  {:<16} {:>9.0} %  {}\n", f.landmark.name, 100.0 * f.confidence, f.how);
+        }
+        for (name, why) in &self.missing {
+            s += &format!("  {name:<16} {:>10}  {why}\n", "not found");
+        }
+        let help: Vec<&str> = self
+            .found
+            .iter()
+            .filter(|f| f.confidence < CONFIDENT)
+            .map(|f| f.landmark.name)
+            .chain(self.missing.iter().map(|m| m.0))
+            .collect();
+        if !help.is_empty() {
+            s += &format!("  would help if given (--landmarks): {}\n", help.join(", "));
+        }
+        s
+    }
+}
+
+/// Points with normals, for the pose search.
+struct Side<'a> {
+    /// Sample points and their normals.
+    samples: &'a [(DVec3, DVec3)],
+    /// The other side's surface.
+    surface: &'a Surface,
+}
+
+/// Mesh → template similarity by trimmed ICP from `start`, matching both ways:
+/// mesh points on the template's surface and the template's face on the mesh's.
+/// Returns it and its capped residual (template units).
+fn icp(start: Similarity, mesh: &Side, template: &Side, height: f64, iterations: usize) -> (Similarity, f64) {
+    let cap = 0.05 * height;
+    let scale_range = (0.5 * start.scale, 2.0 * start.scale);
+    let mut m = start;
+    let mut score = f64::INFINITY;
+    for it in 0..=iterations {
+        let reach = if it < 4 { 0.15 * height } else { 0.08 * height };
+        let back = inverse(&m);
+        let mut total = 0.0;
+        let mut sides: [Vec<(f64, DVec3, DVec3)>; 2] = [Vec::new(), Vec::new()];
+        for &(p, n) in mesh.samples {
+            let hit = mesh
+                .surface
+                .closest(m.apply(p), reach)
+                .filter(|h| mesh.surface.normal(h.triangle).dot(m.rotation * n) > 0.3);
+            total += hit.map_or(cap, |h| h.distance.min(cap)).powi(2) / mesh.samples.len() as f64;
+            sides[0].extend(hit.map(|h| (h.distance, p, h.point)));
+        }
+        for &(t, n) in template.samples {
+            let hit = template
+                .surface
+                .closest(back.apply(t), reach * back.scale)
+                .filter(|h| template.surface.normal(h.triangle).dot(back.rotation * n) > 0.3);
+            let d = hit.map(|h| h.distance * m.scale);
+            total += d.map_or(cap, |d| d.min(cap)).powi(2) / template.samples.len() as f64;
+            sides[1].extend(hit.zip(d).map(|(h, d)| (d, h.point, t)));
+        }
+        score = (total / 2.0).sqrt();
+        if it == iterations {
+            break;
+        }
+        let mut pairs = Vec::new();
+        for mut side in sides {
+            side.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let keep = side.len() * 4 / 5;
+            pairs.extend(side.into_iter().take(keep));
+        }
+        if pairs.len() < 8 {
+            break;
+        }
+        let (from, to): (Vec<DVec3>, Vec<DVec3>) = pairs.iter().map(|p| (p.1, p.2)).unzip();
+        match Similarity::fit(&from, &to) {
+            Some(mut next) => {
+                next.scale = next.scale.clamp(scale_range.0, scale_range.1);
+                // The translation for the clamped scale: the pairs' centroids meet.
+                let (cf, ct) =
+                    (from.iter().sum::<DVec3>() / from.len() as f64, to.iter().sum::<DVec3>() / to.len() as f64);
+                next.translation = ct - next.rotation * cf * next.scale;
+                m = next;
+            }
+            None => break,
+        }
+    }
+    (m, score)
+}
+
+/// The inverse of a similarity.
+fn inverse(m: &Similarity) -> Similarity {
+    let rotation = m.rotation.inverse();
+    let scale = 1.0 / m.scale;
+    Similarity { rotation, scale, translation: -(rotation * m.translation) * scale }
+}
+
+/// Finds the landmarks of the set on `mesh`'s skin (`skin_triangles`) that are
+/// not in `given` (landmark, position on the mesh). Errors when the template does
+/// not fit the mesh (not a face).
+pub fn find(mesh: &Mesh, skin_triangles: &[[u32; 3]], given: &[(&'static Landmark, DVec3)]) -> Result<Finding> {
+    let template = Mesh::builtin_head();
+    let n = template.group("skin").expect("built-in skin").vertices.end as usize;
+    let rest: Vec<DVec3> = template.positions[..n].to_vec();
+    let t_tri = super::triangles_of(&template, Some("skin"));
+    let t_height = template.head_height();
+    let hm08 = template.hm08_index.as_ref().expect("built-in hm08 table");
+    let index_of = |l: &Landmark| hm08.iter().position(|&i| i == l.hm08).expect("landmark on the head");
+    let t_surface = Surface::new(rest.clone(), t_tri.clone());
+
+    // The mesh's skin vertices, with normals, evenly thinned.
+    let normals = super::nicp::normals(&mesh.positions, skin_triangles);
+    let mut used = vec![false; mesh.positions.len()];
+    skin_triangles.iter().flatten().for_each(|&v| used[v as usize] = true);
+    let skin: Vec<u32> = (0..mesh.positions.len() as u32).filter(|&v| used[v as usize]).collect();
+    let not_face = |why: String| {
+        Error::input(&mesh.origin, format!("does not look like a face: {why}; give --landmarks LM.toml (docs/FIT.md)"))
+    };
+    if skin.len() < 50 {
+        return Err(not_face(format!("its skin has {} vertices", skin.len())));
+    }
+    let thin = |count: usize| -> Vec<(DVec3, DVec3)> {
+        let stride = (skin.len() / count).max(1);
+        skin.iter().step_by(stride).map(|&v| (mesh.positions[v as usize], normals[v as usize])).collect()
+    };
+    let coarse = thin(150);
+    let fine = thin(2000);
+    let centre_rms = |pts: &mut dyn Iterator<Item = DVec3>| {
+        let pts: Vec<DVec3> = pts.collect();
+        let c = pts.iter().sum::<DVec3>() / pts.len().max(1) as f64;
+        (c, (pts.iter().map(|p| p.distance_squared(c)).sum::<f64>() / pts.len().max(1) as f64).sqrt())
+    };
+    let (m_centre, m_rms) = centre_rms(&mut fine.iter().map(|s| s.0));
+    if !(m_rms.is_finite() && m_rms > 0.0) {
+        return Err(not_face("its skin has no extent".into()));
+    }
+    let surface = Surface::new(mesh.positions.clone(), skin_triangles.to_vec());
+    // The template's face: the skin in front of the tragi, between menton and the
+    // forehead landmark, which every head and face mask has.
+    let at = |name: &str| rest[index_of(SET.iter().find(|l| l.name == name).expect("in the set"))];
+    let (front, low, high) = (at("tragus_L").z, at("menton").y, at("forehead").y);
+    let t_normals = super::nicp::normals(&rest, &t_tri);
+    let face: Vec<(DVec3, DVec3)> = (0..n)
+        .filter(|&i| rest[i].z > front && rest[i].y > low && rest[i].y < high)
+        .map(|i| (rest[i], t_normals[i]))
+        .collect();
+    let thin_face =
+        |count: usize| -> Vec<(DVec3, DVec3)> { face.iter().step_by((face.len() / count).max(1)).copied().collect() };
+    let (face_coarse, face_fine) = (thin_face(150), thin_face(1500));
+    let (mesh_coarse, template_coarse) =
+        (Side { samples: &coarse, surface: &t_surface }, Side { samples: &face_coarse, surface: &surface });
+    let (mesh_fine, template_fine) =
+        (Side { samples: &fine, surface: &t_surface }, Side { samples: &face_fine, surface: &surface });
+
+    // 1. The pose.
+    let pose = if given.len() >= 3 {
+        let (from, to): (Vec<DVec3>, Vec<DVec3>) = given.iter().map(|(l, q)| (*q, rest[index_of(l)])).unzip();
+        let start =
+            Similarity::fit(&from, &to).ok_or_else(|| not_face("the landmarks given lie on one line".into()))?;
+        icp(start, &mesh_fine, &template_fine, t_height, 20)
+    } else {
+        // The template placed as a whole head, and as the face seen from the front.
+        let whole = centre_rms(&mut rest.iter().copied());
+        let front_face = centre_rms(&mut face.iter().map(|f| f.0));
+        let directions = 32;
+        let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+        let starts: Vec<Similarity> = (0..directions)
+            .flat_map(|i| {
+                let z = 1.0 - 2.0 * (i as f64 + 0.5) / directions as f64;
+                let r = (1.0 - z * z).sqrt();
+                let d = DVec3::new(r * (golden * i as f64).cos(), r * (golden * i as f64).sin(), z);
+                (0..6).flat_map(move |k| {
+                    // Template → mesh: the front (+z) turned to d, rolled about it.
+                    let q = DQuat::from_axis_angle(d, k as f64 * std::f64::consts::FRAC_PI_3)
+                        * DQuat::from_rotation_arc(DVec3::Z, d);
+                    [whole, front_face].map(|(c, rms)| {
+                        let rotation = q.inverse();
+                        let scale = rms / m_rms;
+                        Similarity { rotation, scale, translation: c - rotation * m_centre * scale }
+                    })
+                })
+            })
+            .collect();
+        let tried: Vec<(Similarity, f64)> =
+            starts.par_iter().map(|s| icp(*s, &mesh_coarse, &template_coarse, t_height, 6)).collect();
+        let mut order: Vec<usize> = (0..tried.len()).collect();
+        order.sort_by(|&a, &b| tried[a].1.total_cmp(&tried[b].1));
+        order
+            .par_iter()
+            .take(4)
+            .map(|&i| icp(tried[i].0, &mesh_fine, &template_fine, t_height, 25))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .expect("starts")
+    };
+    let (to_template, residual) = (pose.0, pose.1 / t_height);
+    if residual > FACE_RESIDUAL {
+        return Err(not_face(format!(
+            "the built-in head fits its surface no closer than {:.1} % of the head's height (a face fits within {:.1} %)",
+            100.0 * residual,
+            100.0 * FACE_RESIDUAL
+        )));
+    }
+    let to_mesh = inverse(&to_template);
+
+    // 2. The surface: the aligned template registered onto the mesh.
+    let start: Vec<DVec3> = rest.iter().map(|p| to_mesh.apply(*p)).collect();
+    let rejected = super::touches_boundary(skin_triangles, mesh.positions.len());
+    let pins: Vec<(u32, DVec3)> = given.iter().map(|(l, q)| (index_of(l) as u32, *q)).collect();
+    let reg = super::nicp::register(
+        &start,
+        &t_tri,
+        &surface,
+        &rejected,
+        &pins,
+        &vec![true; n],
+        &super::nicp::Schedule::default(),
+    );
+
+    // 3. The points.
+    let height = to_mesh.scale * t_height;
+    let axis = |v: DVec3| (to_mesh.rotation * v).normalize();
+    let (left, up, forward) = (axis(DVec3::X), axis(DVec3::Y), axis(DVec3::Z));
+    let mut found: Vec<Found> = Vec::new();
+    let mut missing = Vec::new();
+    let near = 0.03 * t_height;
+    for l in SET.iter().filter(|l| !given.iter().any(|g| g.0.name == l.name)) {
+        let v = index_of(l);
+        let around: Vec<usize> = (0..n).filter(|&i| rest[i].distance(rest[v]) < near).collect();
+        let hit: Vec<f64> = around.iter().filter(|&&i| reg.matched[i]).map(|&i| reg.distance[i]).collect();
+        let share = hit.len() as f64 / around.len().max(1) as f64;
+        let Some(on) = surface.closest(reg.deformed[v], 0.03 * height) else {
+            missing.push((l.name, "no surface of the mesh near where it belongs".to_string()));
+            continue;
+        };
+        if share < 0.5 {
+            missing.push((
+                l.name,
+                format!("the mesh has little surface there ({:.0} % of the template found it)", 100.0 * share),
+            ));
+            continue;
+        }
+        let off = hit.iter().sum::<f64>() / hit.len().max(1) as f64 / height;
+        let confidence = share * (-off / 0.005).exp();
+        found.push(Found { landmark: l, position: on.point, confidence, how: "registration" });
+    }
+    // The mesh's own features, where it has them.
+    let mid = |f: &Found| f.position;
+    let nose = found.iter().position(|f| f.landmark.name == "nose_tip");
+    if let Some(k) = nose {
+        let at = mid(&found[k]);
+        if let Some(&v) =
+            skin.iter().filter(|&&v| mesh.positions[v as usize].distance(at) < 0.04 * height).max_by(|&&a, &&b| {
+                mesh.positions[a as usize].dot(forward).total_cmp(&mesh.positions[b as usize].dot(forward))
+            })
+        {
+            found[k].position = mesh.positions[v as usize];
+            found[k].how = "frontmost point of the nose";
+        }
+    }
+    let tip = found
+        .iter()
+        .find(|f| f.landmark.name == "nose_tip")
+        .map(mid)
+        .or_else(|| given.iter().find(|g| g.0.name == "nose_tip").map(|g| g.1));
+    if let Some(tip) = tip {
+        for (name, above, how) in [
+            ("nasion", true, "deepest mid-line point above the nose"),
+            ("subnasale", false, "deepest mid-line point below the nose tip"),
+        ] {
+            let Some(k) = found.iter().position(|f| f.landmark.name == name) else { continue };
+            let at = found[k].position;
+            let plane = tip.dot(left);
+            let deepest = skin
+                .iter()
+                .map(|&v| mesh.positions[v as usize])
+                .filter(|p| p.distance(at) < 0.03 * height && (p.dot(left) - plane).abs() < 0.006 * height)
+                .filter(|p| if above { p.dot(up) > tip.dot(up) } else { p.dot(up) < tip.dot(up) })
+                .min_by(|a, b| a.dot(forward).total_cmp(&b.dot(forward)));
+            if let Some(p) = deepest {
+                found[k].position = p;
+                found[k].how = how;
+            }
+        }
+    }
+    Ok(Finding { found, missing, residual })
+}
+
+/// `file`'s landmarks completed by those found on `mesh` (`origin` names the
+/// landmark file in errors), and what was found. With no file, every landmark is
+/// found.
+pub fn complete(mesh: &Mesh, file: Option<&LandmarkFile>, origin: &str) -> Result<(LandmarkFile, Finding)> {
+    let empty =
+        LandmarkFile { format: "facebake-landmarks-1".into(), points: Default::default(), parts: Default::default() };
+    let file = file.unwrap_or(&empty);
+    let named = super::parts::find(mesh, &file.parts, |_| true);
+    let skin_group = named.get("skin").cloned();
+    let triangles = super::triangles_of(mesh, skin_group.as_deref());
+    let surface = Surface::new(mesh.positions.clone(), triangles.clone());
+    let extent = {
+        let (lo, hi) = mesh.bounds(skin_group.as_deref().and_then(|g| mesh.group(g)).map(|g| g.vertices.clone()));
+        (hi - lo).max_element()
+    };
+    let given = file.positions(origin, mesh, 0.02 * extent, |q| {
+        surface.closest(q, f64::INFINITY).map_or(f64::INFINITY, |h| h.distance)
+    })?;
+    let finding = find(mesh, &triangles, &given)?;
+    let mut points = file.points.clone();
+    for f in &finding.found {
+        points.insert(f.landmark.name.to_string(), Point::Xyz(f.position.to_array()));
+    }
+    Ok((LandmarkFile { format: file.format.clone(), points, parts: file.parts.clone() }, finding))
+}
+
+/// A landmark file's text (docs/FIT.md): its points as written, positions as exact decimals.
+pub fn to_toml(file: &LandmarkFile) -> String {
+    let mut s = "format = \"facebake-landmarks-1\"\n\n[points]\n".to_string();
+    for l in &SET {
+        match file.points.get(l.name) {
+            Some(Point::Vertex(v)) => s += &format!("{} = {v}\n", l.name),
+            Some(Point::Xyz([x, y, z])) => s += &format!("{} = [{x:?}, {y:?}, {z:?}]\n", l.name),
+            None => {}
+        }
+    }
+    if !file.parts.is_empty() {
+        s += "\n[parts]\n";
+        for (k, v) in &file.parts {
+            s += &format!("{k} = {}\n", toml::Value::String(v.clone()));
+        }
+    }
+    s
+}
