@@ -58,7 +58,7 @@ pub struct Finding {
 /// Below this confidence a landmark is reported as one that would help if given.
 pub const CONFIDENT: f64 = 0.6;
 /// The largest capped residual (template heights) of a pose that makes a face.
-pub const FACE_RESIDUAL: f64 = 0.012;
+pub const FACE_RESIDUAL: f64 = 0.025;
 
 impl Finding {
     /// The table `fit` prints: each landmark found, how and how confidently, and
