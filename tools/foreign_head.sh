@@ -4,7 +4,7 @@
 # @mediapipe/face_mesh, fetched into target/foreign (never committed), fitted from
 # tools/foreign_head.lm.toml, baked (facebake validates the bake), read by the
 # Khronos glTF Validator, and held to inspect's visible gate.
-#   tools/foreign_head.sh [OUT_DIR]          (default target/foreign)
+#   [GATES=visible] tools/foreign_head.sh [OUT_DIR]     (default target/foreign)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-target/foreign}
@@ -21,4 +21,4 @@ fi
 "$bin" fit "$out/face.obj" --unit 0.01 --landmarks tools/foreign_head.lm.toml -o "$out/face.rig.toml"
 "$bin" bake --mesh "$out/face.obj" --unit 0.01 --rig "$out/face.rig.toml" --out-dir "$out/bake"
 node tools/gltf_validate.mjs "$out/bake/face.glb"
-"$bin" inspect --mesh "$out/face.obj" --unit 0.01 --rig "$out/face.rig.toml" --gates visible --json "$out/inspect.json"
+"$bin" inspect --mesh "$out/face.obj" --unit 0.01 --rig "$out/face.rig.toml" --gates "${GATES:-visible}" --json "$out/inspect.json"
