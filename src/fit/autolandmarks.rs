@@ -182,7 +182,7 @@ pub fn find(mesh: &Mesh, skin_triangles: &[[u32; 3]], given: &[(&'static Landmar
     skin_triangles.iter().flatten().for_each(|&v| used[v as usize] = true);
     let skin: Vec<u32> = (0..mesh.positions.len() as u32).filter(|&v| used[v as usize]).collect();
     let not_face = |why: String| {
-        Error::input(&mesh.origin, format!("does not look like a face: {why}; give --landmarks LM.toml (docs/FIT.md)"))
+        Error::input(&mesh.origin, format!("the built-in head could not be placed on it (it may not be a face): {why}; give --landmarks LM.toml with at least nose_tip, eye_inner_L, eye_inner_R and menton (docs/FIT.md)"))
     };
     if skin.len() < 50 {
         return Err(not_face(format!("its skin has {} vertices", skin.len())));
