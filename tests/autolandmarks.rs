@@ -77,6 +77,6 @@ fn a_sphere_is_not_a_face() {
         }
     }
     let mesh = Mesh::from_obj_text(&text, "sphere.obj", 0.001).unwrap();
-    let err = autolandmarks::complete(&mesh, None, "none").err().expect("a sphere is refused").to_string();
+    let err = autolandmarks::complete(&mesh, None, "none").expect_err("a sphere is refused").to_string();
     assert!(err.contains("sphere.obj") && err.contains("could not be placed"), "{err}");
 }
