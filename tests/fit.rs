@@ -115,7 +115,7 @@ fn bad_landmarks_are_refused_and_nothing_is_written() {
     let cases: [Case; 4] = [
         ("off", &head, &off, "off the mesh"),
         ("swapped", &head, &swapped, "left and right are swapped"),
-        ("few", &head, &all[..5], "at least 8"),
+        ("few", &dir.join("sphere.obj"), &ball[..5], "could not be placed"),
         ("ball", &dir.join("sphere.obj"), &ball, "do not make a face"),
     ];
     for (name, mesh_path, points, expect) in cases {
