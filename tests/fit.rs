@@ -177,3 +177,33 @@ fn bad_landmarks_are_refused_and_nothing_is_written() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn mesh_node_is_for_gltf_heads_only() {
+    // `fit --mesh-node` chooses a glTF node; on an OBJ it is refused before any work,
+    // naming the file, and nothing is written.
+    let dir = std::env::temp_dir().join(format!("facebake-fit-node-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let head = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/head.obj");
+    let lm = dir.join("all.toml");
+    let own = own_landmarks();
+    let points: Vec<(&str, String)> = SET
+        .iter()
+        .map(|l| match own.points[l.name] {
+            Point::Vertex(v) => (l.name, v.to_string()),
+            Point::Xyz(_) => unreachable!(),
+        })
+        .collect();
+    std::fs::write(&lm, landmark_text(&points)).unwrap();
+    let out = dir.join("head.rig.toml");
+    let run = Command::new(env!("CARGO_BIN_EXE_facebake"))
+        .args(["fit", head.to_str().unwrap(), "--mesh-node", "Head", "--landmarks", lm.to_str().unwrap(), "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{err}");
+    assert!(err.contains("head.obj") && err.contains("--mesh-node"), "{err}");
+    assert!(!out.exists(), "wrote a rig");
+    let _ = std::fs::remove_dir_all(&dir);
+}

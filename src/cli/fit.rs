@@ -27,6 +27,10 @@ pub struct FitArgs {
     /// Metres per unit of HEAD, from 1e-6 to 1000 (default 1); sets the report's millimetres.
     #[arg(long, value_name = "M")]
     pub unit: Option<f64>,
+    /// With a glTF HEAD: rig only the node (or mesh) of this name; `bake --mesh-node`
+    /// then bakes it with the rig.
+    #[arg(long, value_name = "NAME")]
+    pub mesh_node: Option<String>,
     /// The rig to write (default: HEAD with `.rig.toml`); the registration report
     /// goes beside it as `.fit.json`.
     #[arg(short, long, value_name = "FILE")]
@@ -38,7 +42,7 @@ pub fn run(a: &FitArgs) -> Result<()> {
     if let Some(unit) = a.unit {
         crate::input::limits::number("command line", "--unit", unit, crate::input::limits::UNIT_M)?;
     }
-    let mesh = crate::input::load_mesh(&a.head, a.unit.unwrap_or(1.0))?;
+    let mesh = crate::input::load_mesh_node(&a.head, a.unit.unwrap_or(1.0), a.mesh_node.as_deref())?;
     let given = a.landmarks.as_ref().map(|p| LandmarkFile::read_some(p)).transpose()?;
     let lm_origin =
         a.landmarks.as_ref().map_or(format!("landmarks found on {}", a.head.display()), |p| p.display().to_string());

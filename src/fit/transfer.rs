@@ -205,6 +205,9 @@ impl Carry<'_> {
                     let (a, b) =
                         (self.lid_point(&points, &at, a, mirrored)?, self.lid_point(&points, &at, b, mirrored)?);
                     let _ = writeln!(out, "corners = [{a}, {b}]\nwrap = [{}, {}]", f(s.wrap[0]), f(s.wrap[1]));
+                    if s.corner_tilt {
+                        out.push_str("corner_tilt = true\n");
+                    }
                 }
                 if let Some([a, b]) = s.opening {
                     let (a, b) =

@@ -401,25 +401,13 @@ fn prune(json: &mut Value) {
             *u = true;
         }
     }
-    let renumber: Vec<usize> = used
-        .iter()
-        .scan(0, |n, &u| {
-            *n += usize::from(u);
-            Some(*n - 1)
-        })
-        .collect();
+    let renumber = renumbering(&used);
     for r in refs(json) {
         if let Some(&n) = index(r).and_then(|i| renumber.get(i)) {
             *r = json!(n);
         }
     }
-    if let Some(a) = json["accessors"].as_array_mut() {
-        let mut i = 0;
-        a.retain(|_| {
-            i += 1;
-            used[i - 1]
-        });
-    }
+    keep_used(&mut json["accessors"], &used);
     // The views of the accessors kept, and of the images.
     let views = json["bufferViews"].as_array().map_or(0, Vec::len);
     let mut used = vec![false; views];
@@ -444,21 +432,31 @@ fn prune(json: &mut Value) {
             *u = true;
         }
     });
-    let renumber: Vec<usize> = used
-        .iter()
-        .scan(0, |n, &u| {
-            *n += usize::from(u);
-            Some(*n - 1)
-        })
-        .collect();
+    let renumber = renumbering(&used);
     view_refs(json, &mut |v| {
         if let Some(&n) = index(v).and_then(|i| renumber.get(i)) {
             *v = json!(n);
         }
     });
-    if let Some(v) = json["bufferViews"].as_array_mut() {
+    keep_used(&mut json["bufferViews"], &used);
+}
+
+/// The new index of each kept entry of a list, given which are kept (`used`):
+/// kept entries keep their order.
+fn renumbering(used: &[bool]) -> Vec<usize> {
+    used.iter()
+        .scan(0, |n, &u| {
+            *n += usize::from(u);
+            Some(n.saturating_sub(1))
+        })
+        .collect()
+}
+
+/// Drops the entries of the JSON array `list` that `used` does not keep.
+fn keep_used(list: &mut Value, used: &[bool]) {
+    if let Some(items) = list.as_array_mut() {
         let mut i = 0;
-        v.retain(|_| {
+        items.retain(|_| {
             i += 1;
             used[i - 1]
         });
