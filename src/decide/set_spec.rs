@@ -9,10 +9,7 @@ use std::path::Path;
 
 use serde::Deserialize;
 
-use crate::cli::solve::{eyes, read_target, recipe_terms, solve_shape, Options};
 use crate::error::{Error, Result};
-use crate::input::face_sets::FaceSet;
-use crate::input::Loaded;
 
 /// A set's spec.
 #[derive(Debug, Clone, Deserialize)]
@@ -106,62 +103,15 @@ impl SetSpec {
     }
 }
 
-/// Solves every shape of the spec at `spec_path` on `l` and writes the set to `out`
-/// (checked by the set reader before it is written).
-pub fn derive(l: &Loaded, spec_path: &Path, out: &Path) -> Result<()> {
-    let spec = SetSpec::read(spec_path)?;
-    let origin = spec_path.display().to_string();
-    let quote = |s: &str| serde_json::to_string(s).expect("a string serialises");
-    let mut text = String::new();
-    for line in spec.comment.lines() {
-        text += &format!("# {line}\n").replace("# \n", "#\n");
-    }
-    text += &format!(
-        "# Made by `facebake solve --derive {origin}` (tools/derive_arkit.sh): edit the spec\n\
-         # and derive again, not this file.\n\
-         format = \"facebake-set-1\"\nname = {}\ntitle = {}\nsources = [\n{}]\n",
-        quote(&spec.name),
-        quote(&spec.title),
-        spec.sources.iter().map(|s| format!("    {},\n", quote(s))).collect::<String>()
-    );
-    for (i, s) in spec.shapes.iter().enumerate() {
-        let (terms, note) = match &s.recipe {
-            Some(recipe) => {
-                let terms: Vec<String> = recipe.iter().map(|(k, v)| format!("{k} = {v:?}")).collect();
-                (terms.join(", "), s.note.clone())
-            }
-            None => {
-                let target_spec = s.target.clone().unwrap_or_else(|| format!("faceunits:{}", s.name));
-                let target = read_target(&target_spec, None, None, l)
-                    .map_err(|e| Error::input(&origin, format!("shape[{i}] ({}).target: {e}", s.name)))?;
-                let options = Options {
-                    muscles: Some(&s.muscles),
-                    symmetric: s.symmetric,
-                    rate_scale: s.rate_scale.unwrap_or(spec.rate_scale),
-                    max_jaw: s.max_jaw,
-                    no_jaw: s.max_jaw.is_none(),
-                    gaze: eyes(&origin, "gaze", &s.gaze)?,
-                };
-                let r = solve_shape(l, &target_spec, &target, &options)
-                    .map_err(|e| Error::input(&origin, format!("shape[{i}] ({}): {e}", s.name)))?;
-                crate::say!("{:<22} cosine {:.3} ratio {:.2}", s.name, r.cosine, r.ratio);
-                let note = format!(
-                    "{} Solved from {target_spec} over {}: cosine {:.2}, ratio {:.2}.",
-                    s.note,
-                    s.muscles.join(", "),
-                    r.cosine,
-                    r.ratio
-                );
-                (recipe_terms(&r), note)
-            }
-        };
-        text += &format!("\n[[shape]]\nname = {}\nrecipe = {{ {terms} }}\nnote = {}\n", quote(&s.name), quote(&note));
-        if let Some(base) = &s.with {
-            text += &format!("with = {}\n", quote(base));
+/// `L`, `R` (either case) → which eyes turn; `origin` and `field` name the input.
+pub fn eyes(origin: &str, field: &str, spec: &[String]) -> Result<[bool; 2]> {
+    let mut on = [false; 2];
+    for s in spec {
+        match s.trim() {
+            "L" | "l" => on[0] = true,
+            "R" | "r" => on[1] = true,
+            other => return Err(Error::input(origin, format!("{field}: `{other}` is no eye; give L, R or L,R"))),
         }
     }
-    FaceSet::from_toml(&text, &out.display().to_string())?;
-    crate::write::atomic::write_bytes(out, text.as_bytes())?;
-    crate::say!("wrote {} ({} shapes)", out.display(), spec.shapes.len());
-    Ok(())
+    Ok(on)
 }
