@@ -111,7 +111,7 @@ pub fn from_gltf_file(path: &Path, unit_m: f64) -> Result<Mesh> {
 /// group's placement.
 pub fn read(path: &Path, unit_m: f64, node: Option<&str>) -> Result<(Mesh, Vec<Placement>)> {
     let origin = path.display().to_string();
-    let (gltf, buffers, _) = crate::validate::read::open(path)?;
+    let (gltf, buffers, _) = crate::input::gltf_file::open(path)?;
     let get = |b: gltf::Buffer| buffers.get(b.index()).map(|v| v.as_slice());
     let mut mesh = Mesh::empty(&origin, unit_m);
     let all = mesh_nodes(&gltf, &origin)?;

@@ -3,6 +3,7 @@
 
 pub mod face_sets;
 pub mod facs;
+pub mod gltf_file;
 pub mod gltf_mesh;
 pub mod hm08;
 pub mod limits;

@@ -104,7 +104,7 @@ fn object<'a>(v: &'a mut Value, key: &str, origin: &str, at: &str) -> Result<&'a
 /// JSON and binary chunk.
 pub fn open(path: &Path) -> Result<UserFile> {
     let origin = path.display().to_string();
-    crate::validate::read::open(path)?;
+    crate::input::gltf_file::open(path)?;
     let bytes = limits::read_bytes(path, limits::MAX_GLTF_BYTES)?;
     let bad = |e: String| Error::input(&origin, format!("not a valid glTF 2.0 file: {e}"));
     let (json, bin, glb) = if bytes.starts_with(b"glTF") {
