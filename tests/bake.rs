@@ -583,7 +583,8 @@ fn origin_base_puts_the_head_on_the_origin_and_keep_leaves_the_frame() {
 /// `--compress meshopt` writes EXT_meshopt_compression and KHR_mesh_quantization
 /// that facebake reads back as the uncompressed bake (rest positions bit for bit
 /// through the node's power-of-two scale, position deltas within half the scale a
-/// component, texture coordinates and weights within half a step of 1/65535),
+/// component, normal deltas within half a step of 1/127, texture coordinates and
+/// weights within half a step of 1/65535),
 /// under half the size; a damaged encoded byte range is refused or fails
 /// validation, never panics.
 #[test]
@@ -615,11 +616,17 @@ fn meshopt_bake_round_trips() {
         let unit_step = 0.5 / 65535.0 + f32::EPSILON;
         assert!(p.uvs.iter().flatten().zip(q.uvs.iter().flatten()).all(|(x, y)| (x - y).abs() <= unit_step));
         for (s, t) in p.targets.iter().zip(&q.targets) {
-            let (dense_s, dense_t) = (s.dense(p.base.len()).0, t.dense(q.base.len()).0);
+            let ((dense_s, normals_s), (dense_t, normals_t)) = (s.dense(p.base.len()), t.dense(q.base.len()));
             for (x, y) in dense_s.iter().zip(&dense_t) {
                 for k in 0..3 {
                     assert!((x[k] - y[k]).abs() <= 0.5 * scale * (1.0 + 1e-6), "{x:?} {y:?} (unit {scale} m)");
                 }
+            }
+            // Normal deltas as normalized bytes (or finer, through the exponential
+            // filter), entries that round to zero left out: within half of 1/127.
+            let byte_step = 0.5 / 127.0 + 1e-6;
+            for (x, y) in normals_s.iter().zip(&normals_t) {
+                assert!((0..3).all(|k| (x[k] - y[k]).abs() <= byte_step), "normal delta {x:?} read as {y:?}");
             }
         }
     }

@@ -304,8 +304,9 @@ pub enum Format {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Compression {
     /// EXT_meshopt_compression (meshoptimizer's codecs) over KHR_mesh_quantization
-    /// (integer position deltas, weights and UVs; normal deltas through the
-    /// exponential filter), within validation's tolerances.
+    /// (integer position deltas, weights and UVs; 8-bit normals and normal deltas,
+    /// the few beyond [-1, 1] through the exponential filter), within validation's
+    /// tolerances widened by that rounding.
     Meshopt,
 }
 

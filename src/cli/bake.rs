@@ -51,7 +51,7 @@ pub struct BakeArgs {
     #[arg(long, value_enum, value_name = "WHERE")]
     pub origin: Option<crate::bake::Origin>,
     /// Compress the file: `meshopt` writes EXT_meshopt_compression over
-    /// KHR_mesh_quantization (about 28 % of the size; readers need meshoptimizer's
+    /// KHR_mesh_quantization (about 23 % of the size; readers need meshoptimizer's
     /// decoder: three.js, Babylon.js, not Blender or Godot 3; docs/ENGINES.md).
     #[arg(long, value_enum, value_name = "CODEC")]
     pub compress: Option<crate::bake::Compression>,

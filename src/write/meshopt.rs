@@ -4,8 +4,8 @@
 //! without data (extensionsRequired), which a reader fills by decoding.
 //!
 //! First the asset is quantized ([`super::quantize`]: KHR_mesh_quantization,
-//! position deltas as integers). The codecs are lossless; the float32 morph target
-//! deltas left go through the EXPONENTIAL filter (a shorter mantissa,
+//! position deltas, normals and normal deltas as integers). The codecs are
+//! lossless; the float32 morph target deltas left go through the EXPONENTIAL filter (a shorter mantissa,
 //! [`POSITION_FILTER`], [`NORMAL_FILTER`]), which keeps them within validation's
 //! target tolerances. The rest positions stay exact float32, so `validate` still
 //! matches every vertex to the mesh by its bits. Images are kept as they are (PNG

@@ -7,13 +7,18 @@
 //!   (the extension's dequantization transform). The rest positions stay float32,
 //!   multiplied by 2^k: exact, so a reader's rest positions are the mesh's to the
 //!   bit. A delta is rounded by at most half a unit a component.
+//! * Rest normals, and target normal deltas whose components lie in [-1, 1],
+//!   become normalized BYTE (steps of 1/127, gltfpack's default 8 bits for
+//!   normals): a rounding of at most 1/254 a component, which `validate` adds to
+//!   its normal tolerance as for any quantized file. Deltas beyond [-1, 1] (a normal turned past a right
+//!   angle) stay float32, for EXT_meshopt_compression's exponential filter
+//!   ([`super::meshopt`]).
+//! * Sparse target entries that round to zero are left out: their vertices read
+//!   the zero they round to.
 //! * Texture coordinates in [0, 1] become normalized UNSIGNED_SHORT (steps of
 //!   1/65535).
 //! * Targets that move nothing on a primitive share one accessor there.
 //!
-//! Normal deltas stay float32: EXT_meshopt_compression's exponential filter
-//! stores them more compactly than normalized integers at the precision the
-//! normal tolerance needs ([`super::meshopt`]).
 //! * Morph weights of the animations become normalized UNSIGNED_SHORT (steps of
 //!   1/65535) where they lie in [0, 1] (glTF 2.0 allows it without the extension),
 //!   stored sparse (the non-zero weights and their places, on zeros): a clip drives
@@ -28,6 +33,7 @@ use serde_json::{json, Value};
 
 const EXTENSION: &str = "KHR_mesh_quantization";
 const FLOAT: u64 = 5126;
+const BYTE: i64 = 5120;
 const SHORT: i64 = 5122;
 const UNSIGNED_SHORT: i64 = 5123;
 /// The finest unit of a position delta: 2^-19 m (1.9 µm). A delta is rounded by
@@ -43,6 +49,8 @@ enum Store {
     /// VEC3 as SHORT, `round(x × scale)`; `padded` with two bytes an element (a
     /// vertex attribute's 4-byte alignment).
     Short { scale: f32, padded: bool },
+    /// VEC3 in [-1, 1] as normalized BYTE; `padded` with one byte an element.
+    UnitByte { padded: bool },
     /// Values in [0, 1] as normalized UNSIGNED_SHORT.
     UnitShort,
 }
@@ -53,21 +61,38 @@ impl Store {
         match self {
             Store::Scaled(s) => floats.flat_map(|x| (x * s).to_le_bytes()).collect(),
             Store::Short { scale, padded } => {
-                let shorts: Vec<i16> = floats.map(|x| (x * scale).round() as i16).collect();
-                let mut out = Vec::with_capacity(shorts.len() * 8 / 3);
-                for v in shorts.chunks_exact(3) {
-                    v.iter().for_each(|c| out.extend_from_slice(&c.to_le_bytes()));
-                    if padded {
-                        out.extend_from_slice(&[0, 0]);
-                    }
-                }
-                out
+                vec3_integers(floats.map(|x| (x * scale).round() as i16).map(i16::to_le_bytes), padded)
             }
+            Store::UnitByte { padded } => vec3_integers(floats.map(|x| [unit_byte(x) as u8]), padded),
             Store::UnitShort => {
                 floats.flat_map(|x| ((x.clamp(0.0, 1.0) * 65535.0).round() as u16).to_le_bytes()).collect()
             }
         }
     }
+
+    /// Whether the float32 `element` is stored as zeros.
+    fn rounds_to_zero(self, element: &[u8]) -> bool {
+        self.apply(element).iter().all(|&b| b == 0)
+    }
+}
+
+/// A component as a normalized signed byte: `round(x × 127)`.
+fn unit_byte(x: f32) -> i8 {
+    (x.clamp(-1.0, 1.0) * 127.0).round() as i8
+}
+
+/// Integer VEC3 components, each `N` bytes, three an element; `padded` to a
+/// multiple of 4 bytes an element (a vertex attribute's alignment).
+fn vec3_integers<const N: usize>(components: impl Iterator<Item = [u8; N]>, padded: bool) -> Vec<u8> {
+    let components: Vec<[u8; N]> = components.collect();
+    let mut out = Vec::with_capacity(components.len() * (N + 1));
+    for v in components.chunks_exact(3) {
+        v.iter().for_each(|c| out.extend_from_slice(c));
+        if padded {
+            out.resize(out.len().next_multiple_of(4), 0);
+        }
+    }
+    out
 }
 
 fn index(v: &Value) -> Option<usize> {
@@ -87,6 +112,12 @@ fn values<'b>(json: &Value, a: &Value, bin: &'b [u8]) -> Option<(usize, &'b [u8]
     let v = &json["bufferViews"][view];
     let (offset, length) = (index(&v["byteOffset"]).unwrap_or(0), index(&v["byteLength"])?);
     Some((view, bin.get(offset..offset + length)?))
+}
+
+/// Whether every float32 value of accessor `a`'s own data lies in `range`.
+fn all_within(json: &Value, a: &Value, bin: &[u8], range: std::ops::RangeInclusive<f32>) -> bool {
+    values(json, a, bin)
+        .is_some_and(|(_, b)| b.chunks_exact(4).all(|c| range.contains(&f32::from_le_bytes([c[0], c[1], c[2], c[3]]))))
 }
 
 /// Rewrites `json` and `bin` with KHR_mesh_quantization as the module says;
@@ -180,9 +211,7 @@ pub fn quantize(json: &mut Value, bin: &[u8]) -> Vec<u8> {
             .filter_map(|(_, v)| index(v))
     }) {
         let mut a = accessors[i].clone();
-        let within = values(json, &a, bin).is_some_and(|(_, b)| {
-            b.chunks_exact(4).all(|c| (0.0..=1.0).contains(&f32::from_le_bytes([c[0], c[1], c[2], c[3]])))
-        });
+        let within = all_within(json, &a, bin, 0.0..=1.0);
         if within && a.get("sparse").is_none() {
             a["componentType"] = json!(UNSIGNED_SHORT);
             a["normalized"] = json!(true);
@@ -204,6 +233,16 @@ pub fn quantize(json: &mut Value, bin: &[u8]) -> Vec<u8> {
         a["componentType"] = json!(SHORT);
         plan(i, Store::Short { scale: unit, padded: dense }, a, &mut stores);
     }
+    // Rest normals and normal deltas.
+    for i in prims.iter().filter_map(|p| of(p, "NORMAL")).chain(targets("NORMAL")) {
+        let mut a = accessors[i].clone();
+        if all_within(json, &a, bin, -1.0..=1.0) {
+            let dense = a.get("sparse").is_none();
+            a["componentType"] = json!(BYTE);
+            a["normalized"] = json!(true);
+            plan(i, Store::UnitByte { padded: dense }, a, &mut stores);
+        }
+    }
     let weights: Vec<usize> = json["animations"]
         .as_array()
         .into_iter()
@@ -221,9 +260,7 @@ pub fn quantize(json: &mut Value, bin: &[u8]) -> Vec<u8> {
         .collect();
     for &i in &weights {
         let mut a = accessors[i].clone();
-        let within = values(json, &a, bin).is_some_and(|(_, b)| {
-            b.chunks_exact(4).all(|c| (0.0..=1.0).contains(&f32::from_le_bytes([c[0], c[1], c[2], c[3]])))
-        });
+        let within = all_within(json, &a, bin, 0.0..=1.0);
         if within && a["type"] == "SCALAR" && a.get("sparse").is_none() {
             a["componentType"] = json!(UNSIGNED_SHORT);
             a["normalized"] = json!(true);
@@ -236,17 +273,20 @@ pub fn quantize(json: &mut Value, bin: &[u8]) -> Vec<u8> {
     for (i, a) in changed {
         json["accessors"][i] = a;
     }
+    let replaced = drop_zero_entries(json, bin, &stores, &users);
     // The buffer again, view by view, each changed one as it is now stored.
     let mut out = Vec::with_capacity(bin.len());
-    for (view, store) in json["bufferViews"].as_array_mut().into_iter().flatten().zip(&stores) {
+    for (i, (view, store)) in json["bufferViews"].as_array_mut().into_iter().flatten().zip(&stores).enumerate() {
         while !out.len().is_multiple_of(4) {
             out.push(0);
         }
         let (offset, length) = (index(&view["byteOffset"]).unwrap_or(0), index(&view["byteLength"]).unwrap_or(0));
-        let bytes = &bin[offset..offset + length];
+        let bytes = replaced[i].as_deref().unwrap_or(&bin[offset..offset + length]);
         let stored = store.map_or_else(|| bytes.to_vec(), |s| s.apply(bytes));
-        if let Some(Store::Short { padded: true, .. }) = store {
-            view["byteStride"] = json!(8);
+        match store {
+            Some(Store::Short { padded: true, .. }) => view["byteStride"] = json!(8),
+            Some(Store::UnitByte { padded: true }) => view["byteStride"] = json!(4),
+            _ => {}
         }
         view["byteOffset"] = json!(out.len());
         view["byteLength"] = json!(stored.len());
@@ -264,6 +304,54 @@ pub fn quantize(json: &mut Value, bin: &[u8]) -> Vec<u8> {
         }
     }
     out
+}
+
+/// Leaves out of every sparse target accessor stored as integers (`stores`, per
+/// view) the entries whose value rounds to zero, keeping one when all do (a
+/// sparse accessor has at least one); returns, per view, the bytes of the entries
+/// kept (indices, and float32 values still to be stored), for views that lose any.
+fn drop_zero_entries(json: &mut Value, bin: &[u8], stores: &[Option<Store>], users: &[usize]) -> Vec<Option<Vec<u8>>> {
+    let mut replaced = vec![None; stores.len()];
+    let views = json["bufferViews"].clone();
+    let bytes = |v: usize| {
+        let view = &views[v];
+        let (offset, length) = (index(&view["byteOffset"]).unwrap_or(0), index(&view["byteLength"])?);
+        bin.get(offset..offset + length)
+    };
+    for a in json["accessors"].as_array_mut().into_iter().flatten() {
+        let Some(s) = a.get("sparse") else { continue };
+        let (Some(iv), Some(vv)) = (index(&s["indices"]["bufferView"]), index(&s["values"]["bufferView"])) else {
+            continue;
+        };
+        let Some(store @ (Store::Short { .. } | Store::UnitByte { .. })) = stores.get(vv).copied().flatten() else {
+            continue;
+        };
+        let size = match s["indices"]["componentType"].as_i64() {
+            Some(UNSIGNED_SHORT) => 2,
+            Some(5125) => 4,
+            _ => continue,
+        };
+        let count = index(&s["count"]).unwrap_or(0);
+        let (Some(ib), Some(vb)) = (bytes(iv), bytes(vv)) else { continue };
+        if users.get(iv) != Some(&1)
+            || s["indices"].get("byteOffset").is_some()
+            || ib.len() != count * size
+            || vb.len() != count * 12
+        {
+            continue;
+        }
+        let mut keep: Vec<usize> = (0..count).filter(|&e| !store.rounds_to_zero(&vb[12 * e..12 * e + 12])).collect();
+        if keep.len() == count {
+            continue;
+        }
+        if keep.is_empty() {
+            keep.push(0);
+        }
+        replaced[iv] = Some(keep.iter().flat_map(|&e| &ib[size * e..size * (e + 1)]).copied().collect());
+        replaced[vv] = Some(keep.iter().flat_map(|&e| &vb[12 * e..12 * (e + 1)]).copied().collect());
+        a["sparse"]["count"] = json!(keep.len());
+    }
+    replaced
 }
 
 /// Rewrites each UNSIGNED_SHORT accessor of `weights` as a sparse accessor on
@@ -324,7 +412,11 @@ fn share_empty(json: &mut Value, bin: &[u8]) {
         let s = &a["sparse"];
         let v = &views[index(&s["values"]["bufferView"]).unwrap_or(usize::MAX)];
         let at = index(&v["byteOffset"]).unwrap_or(0) + index(&s["values"]["byteOffset"]).unwrap_or(0);
-        let size = if a["componentType"].as_u64() == Some(FLOAT) { 12 } else { 6 };
+        let size = match a["componentType"].as_i64() {
+            Some(BYTE) => 3,
+            Some(SHORT) => 6,
+            _ => 12,
+        };
         s["count"].as_u64() == Some(1) && bin.get(at..at + size).is_some_and(|b| b.iter().all(|&x| x == 0))
     };
     let accessors = json["accessors"].clone();
@@ -506,5 +598,57 @@ mod tests {
         }
         assert_eq!(json["accessors"][1]["max"][0], (0.00456f32 * 524288.0).round() as i64);
         assert!(json["extensionsRequired"].as_array().unwrap().iter().any(|x| x == EXTENSION));
+    }
+
+    /// Sparse normal deltas in [-1, 1] become normalized bytes, `round(x × 127)` by
+    /// hand, and an entry that rounds to zero is left out with its index; a
+    /// target whose normal delta leaves [-1, 1] keeps float32.
+    #[test]
+    fn normal_deltas_become_bytes_and_zeros_leave() {
+        let floats = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+        let rest = [0.0f32, 0.0, 0.0, 0.1, 0.0, 0.0, 0.0, 0.1, 0.0];
+        let position = [0.001f32, 0.0, 0.0];
+        // Vertex 0: (0.5, -0.25, 1.0); vertex 2: a delta of 0.003 a component, under
+        // half of 1/127.
+        let small = [0.5f32, -0.25, 1.0, 0.003, -0.003, 0.0];
+        let large = [1.5f32, -0.5, 0.0];
+        let mut bin = floats(&rest);
+        for part in [floats(&position), [0u8, 0, 2, 0].to_vec(), floats(&small), [1u8, 0].to_vec(), floats(&large)] {
+            bin.resize(bin.len().next_multiple_of(4), 0);
+            bin.extend(part);
+        }
+        let view = |o: usize, l: usize| json!({ "buffer": 0, "byteOffset": o, "byteLength": l });
+        let sparse = |n: usize, iv: usize, vv: usize| {
+            json!({ "count": n,
+            "indices": { "bufferView": iv, "componentType": 5123 }, "values": { "bufferView": vv } })
+        };
+        let mut json = json!({
+            "nodes": [{ "mesh": 0 }],
+            "meshes": [{ "primitives": [{ "attributes": { "POSITION": 0 },
+                "targets": [{ "POSITION": 1, "NORMAL": 2 }, { "POSITION": 1, "NORMAL": 3 }] }] }],
+            "accessors": [
+                { "bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0.0, 0.0, 0.0], "max": [0.1, 0.1, 0.0] },
+                { "bufferView": 1, "componentType": 5126, "count": 1, "type": "VEC3", "min": position, "max": position },
+                { "componentType": 5126, "count": 3, "type": "VEC3", "sparse": sparse(2, 2, 3) },
+                { "componentType": 5126, "count": 3, "type": "VEC3", "sparse": sparse(1, 4, 5) }],
+            "bufferViews": [view(0, 36), view(36, 12), view(48, 4), view(52, 24), view(76, 2), view(80, 12)],
+            "buffers": [{ "byteLength": bin.len() }] });
+        let out = quantize(&mut json, &bin);
+        let bytes_of = |json: &Value, v: &Value| {
+            let v = &json["bufferViews"][v.as_u64().unwrap() as usize];
+            let o = v["byteOffset"].as_u64().unwrap() as usize;
+            out[o..o + v["byteLength"].as_u64().unwrap() as usize].to_vec()
+        };
+        let normal = json["meshes"][0]["primitives"][0]["targets"][0]["NORMAL"].clone();
+        let a = json["accessors"][normal.as_u64().unwrap() as usize].clone();
+        assert_eq!((a["componentType"].as_i64(), a["normalized"].as_bool()), (Some(BYTE), Some(true)));
+        assert_eq!(a["sparse"]["count"], 1, "the entry that rounds to zero is left out");
+        assert_eq!(bytes_of(&json, &a["sparse"]["indices"]["bufferView"]), [0, 0]);
+        let by_hand = [64i8, -32, 127].map(|b| b as u8);
+        assert_eq!(bytes_of(&json, &a["sparse"]["values"]["bufferView"]), by_hand);
+        let normal = json["meshes"][0]["primitives"][0]["targets"][1]["NORMAL"].clone();
+        let b = &json["accessors"][normal.as_u64().unwrap() as usize];
+        assert_eq!(b["componentType"].as_u64(), Some(FLOAT), "a delta beyond [-1, 1] stays float32");
+        assert_eq!(b["sparse"]["count"], 1);
     }
 }
