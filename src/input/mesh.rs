@@ -33,6 +33,15 @@ pub struct Group {
     pub faces: Range<u32>,
 }
 
+/// The share of a tooth's normal's vertical component its vertex normal keeps
+/// ([`Mesh::along_crowns`]).
+pub const TEETH_TILT: f64 = 0.25;
+
+/// `n` with [`TEETH_TILT`] of its vertical part, unit length.
+fn crown_normal(n: DVec3) -> DVec3 {
+    DVec3::new(n.x, TEETH_TILT * n.y, n.z).try_normalize().unwrap_or(n)
+}
+
 /// A polygon mesh with UVs and groups. Coordinates in mesh units (see `unit_m`).
 #[derive(Debug, Clone)]
 pub struct Mesh {
@@ -336,7 +345,8 @@ impl Mesh {
             .collect()
     }
 
-    /// Area-weighted vertex normals of the polygon faces at `positions`.
+    /// Area-weighted vertex normals of the polygon faces at `positions`, the teeth's
+    /// along their crowns ([`Mesh::along_crowns`]).
     pub fn vertex_normals(&self, positions: &[DVec3]) -> Vec<DVec3> {
         let mut n = vec![DVec3::ZERO; positions.len()];
         for f in 0..self.face_count() {
@@ -345,7 +355,29 @@ impl Mesh {
                 n[v as usize] += fnorm;
             }
         }
-        n.iter().map(|v| v.try_normalize().unwrap_or(DVec3::Y)).collect()
+        let mut n: Vec<DVec3> = n.iter().map(|v| v.try_normalize().unwrap_or(DVec3::Y)).collect();
+        for g in self.groups.iter().filter(|g| g.name.starts_with("teeth")) {
+            for v in g.vertices.clone() {
+                if let Some(x) = n.get_mut(v as usize) {
+                    *x = crown_normal(*x);
+                }
+            }
+        }
+        n
+    }
+
+    /// The normal `n` of vertex `v` as [`Mesh::vertex_normals`] gives it: a tooth's
+    /// along its crown. hm08's arches are slabs about 3 mm thick whose smooth
+    /// normals turn down (upper) or up (lower) over the rounded biting edge, so lit
+    /// from above the visible face of the upper incisors goes dark and the lower
+    /// teeth flare white; a crown's edge is a millimetre, its face looks out along
+    /// the arch: a tooth keeps [`TEETH_TILT`] of its normal's vertical part.
+    pub fn along_crowns(&self, v: u32, n: DVec3) -> DVec3 {
+        if self.groups.iter().any(|g| g.name.starts_with("teeth") && g.vertices.contains(&v)) {
+            crown_normal(n)
+        } else {
+            n
+        }
     }
 
     /// The area-weighted normal of face `f` (not normalised), Newell's method:
@@ -372,12 +404,12 @@ impl Mesh {
     /// order): where a pose moves a few vertices, only the normals of the vertices
     /// sharing a face with them change.
     pub fn vertex_normal(&self, faces: &VertexFaces, v: u32, position: impl Fn(u32) -> DVec3) -> DVec3 {
-        Mesh::vertex_normal_of(faces, v, |f| self.face_normal(f as usize, &position))
+        self.along_crowns(v, Mesh::vertex_normal_of(faces, v, |f| self.face_normal(f as usize, &position)))
     }
 
     /// [`Mesh::vertex_normal`] from the normals of the faces around `v`
     /// ([`Mesh::face_normal`] of each, by face index), for callers that compute
-    /// each face's normal once for all its vertices.
+    /// each face's normal once for all its vertices (then [`Mesh::along_crowns`]).
     pub fn vertex_normal_of(faces: &VertexFaces, v: u32, mut face_normal: impl FnMut(u32) -> DVec3) -> DVec3 {
         let mut n = DVec3::ZERO;
         for &f in faces.of(v) {

@@ -106,6 +106,12 @@ fn shortest(
 }
 
 /// Splits a margin at its corners; `None` when it is not a loop through both corners.
+///
+/// A margin may touch itself: where a few visible triangles reach into a mouth's
+/// corner, the line round them meets the lip line at a vertex (four margin edges
+/// there), and every path between the corners passes that vertex. The two paths then
+/// share those vertices (never an edge), and between two shared vertices the higher
+/// stretch goes to the upper path.
 pub fn split(rest: &[DVec3], edges: &[(u32, u32)]) -> Option<Margin> {
     let mut adj: BTreeMap<u32, Vec<u32>> = BTreeMap::new();
     for &(a, b) in edges {
@@ -125,9 +131,42 @@ pub fn split(rest: &[DVec3], edges: &[(u32, u32)]) -> Option<Margin> {
     if first.len() == 2 {
         adj2.entry(c0).or_default().retain(|&w| w != c1);
     }
-    let second = shortest(rest, &adj2, c0, c1, &interior)?;
     let mean_y = |p: &[u32]| p.iter().map(|&v| rest[v as usize].y).sum::<f64>() / p.len() as f64;
-    let (upper, lower) = if mean_y(&first) >= mean_y(&second) { (first, second) } else { (second, first) };
+    if let Some(second) = shortest(rest, &adj2, c0, c1, &interior) {
+        let (upper, lower) = if mean_y(&first) >= mean_y(&second) { (first, second) } else { (second, first) };
+        return Some(Margin { corners: [c0, c1], upper, lower });
+    }
+    // The margin touches itself: a second path without the first one's edges.
+    for w in first.windows(2) {
+        adj2.entry(w[0]).or_default().retain(|&v| v != w[1]);
+        adj2.entry(w[1]).or_default().retain(|&v| v != w[0]);
+    }
+    let second = shortest(rest, &adj2, c0, c1, &BTreeSet::new())?;
+    // The vertices both paths pass, in the first one's order; the second must pass
+    // them in the same order for its stretches to pair with the first one's.
+    let on_second: BTreeSet<u32> = second.iter().copied().collect();
+    let shared: Vec<u32> = first.iter().copied().filter(|v| on_second.contains(v)).collect();
+    let on_first: BTreeSet<u32> = first.iter().copied().collect();
+    if second.iter().copied().filter(|v| on_first.contains(v)).ne(shared.iter().copied()) {
+        return None;
+    }
+    let stretches = |path: &[u32]| -> Vec<Vec<u32>> {
+        let mut out = Vec::new();
+        let mut start = 0;
+        for (i, v) in path.iter().enumerate().skip(1) {
+            if on_second.contains(v) && on_first.contains(v) {
+                out.push(path[start..=i].to_vec());
+                start = i;
+            }
+        }
+        out
+    };
+    let (mut upper, mut lower) = (vec![c0], vec![c0]);
+    for (a, b) in stretches(&first).into_iter().zip(stretches(&second)) {
+        let (u, l) = if mean_y(&a) >= mean_y(&b) { (a, b) } else { (b, a) };
+        upper.extend_from_slice(&u[1..]);
+        lower.extend_from_slice(&l[1..]);
+    }
     Some(Margin { corners: [c0, c1], upper, lower })
 }
 
@@ -176,5 +215,39 @@ mod tests {
         let mid = STATIONS / 2;
         assert!((up[mid].unwrap() - DVec3::new(0.0, 1.0, 0.0)).length() < 1e-12);
         assert!((lo[mid].unwrap() - DVec3::new(0.0, -1.0, 0.0)).length() < 1e-12);
+    }
+
+    #[test]
+    fn a_margin_touching_itself_at_a_corner_splits_through_the_touch() {
+        // A lip line 0 (x = -3) … 5 (x = 2) whose left end is a lobe round a few
+        // visible triangles: 0-1-3 above and 0-2-3 below meet the main loop at 3
+        // (four margin edges there), so every path between the corners passes 3.
+        // Above: 3-4-5; below: 3-6-7-5. Listed with the lobe's halves swapped
+        // against the main loop's, to be paired by height.
+        let rest = vec![
+            DVec3::new(-3.0, 0.0, 0.0),
+            DVec3::new(-2.5, 0.3, 0.0),
+            DVec3::new(-2.5, -0.3, 0.0),
+            DVec3::new(-2.0, 0.0, 0.0),
+            DVec3::new(0.0, 1.0, 0.0),
+            DVec3::new(2.0, 0.0, 0.0),
+            DVec3::new(1.0, -1.0, 0.0),
+            DVec3::new(-1.0, -1.0, 0.0),
+        ];
+        let edges = [(0, 2), (2, 3), (0, 1), (1, 3), (3, 4), (4, 5), (5, 6), (6, 7), (7, 3)];
+        assert_eq!(components(&edges).len(), 1);
+        let m = split(&rest, &edges).expect("a loop through both corners");
+        assert_eq!(m.corners, [0, 5]);
+        assert_eq!(m.upper, [0, 1, 3, 4, 5]);
+        assert_eq!(m.lower, [0, 2, 3, 7, 6, 5]);
+        // Every station has the upper path above the lower one.
+        let up = stations(&rest, &rest, &m.upper, -3.0, 2.0);
+        let lo = stations(&rest, &rest, &m.lower, -3.0, 2.0);
+        for (a, b) in up.iter().zip(&lo) {
+            let (a, b) = (a.unwrap(), b.unwrap());
+            assert!(a.y >= b.y, "{a} {b}");
+        }
+        // A line with a dead end is no margin.
+        assert!(split(&rest, &[(0, 1), (1, 3), (3, 4), (4, 5)]).is_none());
     }
 }

@@ -332,6 +332,8 @@ pub struct Anatomy {
     pub eyes: Vec<(String, [f64; 3], f64, bool)>,
     /// Whether a lip margin was found.
     pub mouth: bool,
+    /// Whether the mesh has teeth or a tongue (`teeth_upper`, `teeth_lower`, `tongue`).
+    pub interior: bool,
     /// Whether the sculpted units apply (the built-in head's layout).
     pub sculpt: bool,
     /// Whether the rig placed the teeth and tongue (`[mouth_interior]`), which the
@@ -815,6 +817,7 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
             })
             .collect(),
         mouth: geo.mouth.is_some(),
+        interior: ["teeth_upper", "teeth_lower", "tongue"].iter().any(|g| mesh.group(g).is_some()),
         sculpt: units.is_some(),
         interior_placed: l.interior_placed,
     };
@@ -1104,6 +1107,15 @@ fn evaluate_gate(gate: Gate, r: &Report, blink: &[String]) -> GateReport {
             "rest mesh: the boundary loop turns ≤ 30° at every vertex, steps out of its plane ≤ 1.5 mm".to_string()
         }
         Gate::Mouth => {
+            // Placed teeth and tongue are measured through the lips' opening: a mouth
+            // whose lip line is not found fails rather than going unmeasured.
+            if r.anatomy.interior_placed && r.anatomy.interior && !r.anatomy.mouth {
+                checked += 1;
+                failures.push((
+                    1.0,
+                    "the lip line was not found (no margin between visible skin and the mouth's lining runs round the teeth from corner to corner)".to_string(),
+                ));
+            }
             for s in r.shapes.iter().filter(|s| s.kind != "clip" && r.anatomy.interior_placed) {
                 let Some(m) = &s.figures.mouth else { continue };
                 let f = &m.interior;

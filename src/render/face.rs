@@ -9,8 +9,6 @@ use crate::render::{draw, Camera, Eyeball, Image, Iris, Painted, RenderMesh, Vie
 use crate::write::palette::Part;
 
 const HEAT: [f32; 3] = [0.95, 0.05, 0.02];
-/// The share of the teeth's normals' vertical component the previews keep.
-const TEETH_TILT: f32 = 0.25;
 /// Background of face previews.
 pub const BACKGROUND: [u8; 3] = [58, 62, 70];
 
@@ -48,8 +46,8 @@ pub struct FacePreview<'a> {
     /// The eyeballs' vertices (no ambient occlusion).
     eyes: Vec<bool>,
     /// The teeth's vertices (half the ambient occlusion: the previews have no
-    /// specular light, and fully occluded enamel reads as grey stone; normals
-    /// along the crowns' faces, [`TEETH_TILT`]).
+    /// specular light, and fully occluded enamel reads as grey stone; their
+    /// normals are along the crowns' faces, [`Mesh::along_crowns`]).
     teeth: Vec<bool>,
     /// The eyeballs, drawn with a round iris.
     eyeballs: Vec<Eyeball>,
@@ -128,15 +126,7 @@ impl<'a> FacePreview<'a> {
     /// `positions` ready to draw from any view: normals, and colours (the heat tint
     /// with `heat`) darkened by ambient occlusion.
     fn posed(&self, positions: &[DVec3], heat: bool, size: u32) -> Posed {
-        let mut normals: Vec<Vec3> = self.mesh.vertex_normals(positions).iter().map(|n| n.as_vec3()).collect();
-        // The crowns' faces: hm08's arches are slabs about 3 mm thick whose smooth
-        // normals turn down (upper) or up (lower) over the rounded biting edge, so
-        // the visible face of the upper incisors darkens towards the edge and the
-        // lower ones flare white; a crown's edge is a millimetre, its face looks
-        // out along the arch.
-        for (n, _) in normals.iter_mut().zip(&self.teeth).filter(|(_, t)| **t) {
-            *n = Vec3::new(n.x, TEETH_TILT * n.y, n.z).normalize_or(*n);
-        }
+        let normals: Vec<Vec3> = self.mesh.vertex_normals(positions).iter().map(|n| n.as_vec3()).collect();
         let points: Vec<Vec3> = positions.iter().map(|p| p.as_vec3()).collect();
         let albedo = if heat { self.heat_colors(positions) } else { self.colors.clone() };
         let mut colors =

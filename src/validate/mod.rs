@@ -852,7 +852,7 @@ impl Scratch {
             let (disp, epoch) = (&self.disp, self.epoch);
             let (face_mark, face_normal) = (&mut self.face_mark, &mut self.face_normal);
             // Each face's normal once per sample, for all of its vertices.
-            self.normal[v as usize] = Mesh::vertex_normal_of(faces, v, |face| {
+            let normal = Mesh::vertex_normal_of(faces, v, |face| {
                 if face_mark[face as usize] != epoch {
                     face_mark[face as usize] = epoch;
                     face_normal[face as usize] =
@@ -860,6 +860,7 @@ impl Scratch {
                 }
                 face_normal[face as usize]
             });
+            self.normal[v as usize] = l.mesh.along_crowns(v, normal);
             for &g in f.copies(v) {
                 self.touch(g);
             }

@@ -595,6 +595,7 @@ fn normal_deltas(
             }
             face_normal[f as usize]
         });
+        let normal = mesh.along_crowns(v, normal);
         let delta = normal - rest_normals[v as usize];
         if delta != DVec3::ZERO {
             out.push((v, delta.as_vec3().to_array()));

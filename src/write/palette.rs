@@ -200,6 +200,10 @@ const INCISAL: [f32; 3] = [0.70, 0.70, 0.68];
 const EMBRASURE: [f32; 3] = [0.42, 0.33, 0.28];
 /// The gum.
 const GUM: [f32; 3] = [0.50, 0.20, 0.19];
+/// The crowns' shade behind the canines, in the cheeks' shadow (the buccal
+/// corridor of a smile): full from the mid-plane to the canine's middle, falling to
+/// this share by the first molar's.
+const BUCCAL_SHADE: f32 = 0.45;
 
 /// A dental arch at rest, for its texture coordinates: `u` = 0.5 + the angle about
 /// the arch's centre (the mean of its points in the horizontal plane) from the
@@ -247,7 +251,10 @@ impl Arch {
 /// The teeth's albedo at texture coordinates `uv` ([`Arch::uv`]): per tooth (central
 /// and lateral incisor, canine, two premolars, three molars) a crown, yellower by the gum and translucent at the biting
 /// edge, a shadow between neighbours that widens towards the edge (rounded
-/// corners), and the gum's scalloped line, lower between the teeth.
+/// corners), and the gum's scalloped line, lower between the teeth; the crowns
+/// behind the canines darken towards the molars ([`BUCCAL_SHADE`]: the lit
+/// previews and engines have no cheek to shade them, so at the corners of an open
+/// mouth the back teeth would shine as brightly as the incisors).
 pub fn teeth_albedo([u, v]: [f32; 2]) -> Vec3 {
     let deg = ((u - 0.5) * 360.0).abs();
     let Some(k) = TOOTH_EDGES_DEG.windows(2).position(|e| deg < e[1]) else {
@@ -264,7 +271,8 @@ pub fn teeth_albedo([u, v]: [f32; 2]) -> Vec3 {
     let crown = crown.lerp(Vec3::from(INCISAL), smooth(0.94, 1.0, v));
     // The shadow between teeth: a narrow line, widening over the last tenth.
     let gap = 0.045 + 0.25 * smooth(0.9, 1.0, v).powi(2);
-    crown.lerp(Vec3::from(EMBRASURE), 1.0 - smooth(0.0, gap, across))
+    let shade = 1.0 - (1.0 - BUCCAL_SHADE) * smooth(33.5, 99.0, deg);
+    shade * crown.lerp(Vec3::from(EMBRASURE), 1.0 - smooth(0.0, gap, across))
 }
 
 /// The texture coordinates of a painted part's vertices from their rest positions
@@ -387,6 +395,13 @@ mod tests {
         assert!(gum(0.5 + 15.0 / 360.0).unwrap() > gum(0.5 + 7.5 / 360.0).unwrap());
         // Past the last molar: gum.
         assert_eq!(teeth_albedo([0.5 + 150.0 / 360.0, 0.5]), Vec3::from(GUM));
+        // The same place on a crown (its middle, mid-height) is as bright on the
+        // central incisor as on the canine's middle, and the shade's share on the
+        // first molar's middle (the buccal corridor).
+        let crown = |a: f32, b: f32| teeth_albedo([0.5 + 0.5 * (a + b) / 360.0, 0.6]);
+        let (incisor, canine, molar) = (crown(0.0, 15.0), crown(27.0, 40.0), crown(88.0, 112.0));
+        assert!((canine - incisor).length() < 1e-6, "{canine} {incisor}");
+        assert!((molar - BUCCAL_SHADE * incisor).length() < 1e-6, "{molar} {incisor}");
     }
 
     #[test]
