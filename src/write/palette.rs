@@ -203,7 +203,7 @@ const GUM: [f32; 3] = [0.50, 0.20, 0.19];
 /// The crowns' shade behind the canines, in the cheeks' shadow (the buccal
 /// corridor of a smile): full from the mid-plane to the canine's middle, falling to
 /// this share by the first molar's.
-const BUCCAL_SHADE: f32 = 0.45;
+const BUCCAL_SHADE: f32 = 0.4;
 
 /// A dental arch at rest, for its texture coordinates: `u` = 0.5 + the angle about
 /// the arch's centre (the mean of its points in the horizontal plane) from the
@@ -271,7 +271,7 @@ pub fn teeth_albedo([u, v]: [f32; 2]) -> Vec3 {
     let crown = crown.lerp(Vec3::from(INCISAL), smooth(0.94, 1.0, v));
     // The shadow between teeth: a narrow line, widening over the last tenth.
     let gap = 0.045 + 0.25 * smooth(0.9, 1.0, v).powi(2);
-    let shade = 1.0 - (1.0 - BUCCAL_SHADE) * smooth(33.5, 99.0, deg);
+    let shade = 1.0 - (1.0 - BUCCAL_SHADE) * smooth(33.5, 77.0, deg);
     shade * crown.lerp(Vec3::from(EMBRASURE), 1.0 - smooth(0.0, gap, across))
 }
 
@@ -399,7 +399,7 @@ mod tests {
         // central incisor as on the canine's middle, and the shade's share on the
         // first molar's middle (the buccal corridor).
         let crown = |a: f32, b: f32| teeth_albedo([0.5 + 0.5 * (a + b) / 360.0, 0.6]);
-        let (incisor, canine, molar) = (crown(0.0, 15.0), crown(27.0, 40.0), crown(88.0, 112.0));
+        let (incisor, canine, molar) = (crown(0.0, 15.0), crown(27.0, 40.0), crown(66.0, 88.0));
         assert!((canine - incisor).length() < 1e-6, "{canine} {incisor}");
         assert!((molar - BUCCAL_SHADE * incisor).length() < 1e-6, "{molar} {incisor}");
     }
