@@ -243,8 +243,15 @@ fn the_mouths_lining_is_tinted_dark_by_color_0() {
     for prim in gltf.meshes().next().unwrap().primitives() {
         let reader = prim.reader(|_| Some(&blob[..]));
         let colors = reader.read_colors(0).map(|c| c.into_rgb_f32().collect::<Vec<_>>());
+        if prim.material().name() == Some("teeth") {
+            // The teeth's: their inner faces' shade, 0.5 to 1 (palette::lingual_shade).
+            let colors = colors.expect("the painted teeth carry COLOR_0");
+            assert!(colors.iter().all(|c| c[0] == c[1] && c[1] == c[2] && (0.5..=1.0).contains(&c[0])));
+            assert!(colors.iter().any(|c| c[0] < 0.6) && colors.iter().any(|c| c[0] == 1.0));
+            continue;
+        }
         if prim.material().name() != Some("skin") {
-            assert!(colors.is_none(), "only the skin carries COLOR_0");
+            assert!(colors.is_none(), "only the skin and the teeth carry COLOR_0");
             continue;
         }
         let colors = colors.expect("the skin carries COLOR_0");

@@ -111,12 +111,14 @@ impl Part {
     }
 }
 
-/// Every vertex's albedo: its part's colour, white on painted teeth (the previews
-/// multiply their texture by it, which carries the occlusion), and on eyes the iris
+/// Every vertex's albedo: its part's colour, on painted teeth their
+/// [`lingual_shade`] (the previews multiply their texture by it, which carries the
+/// occlusion; the baked file's `COLOR_0` on the teeth), and on eyes the iris
 /// where the eyeball faces +Z (more than [`IRIS_COS`] of its radius direction),
 /// sclera elsewhere.
 pub fn vertex_albedo(mesh: &Mesh) -> Vec<[f32; 3]> {
     let mut colors = vec![Part::Skin.albedo(); mesh.positions.len()];
+    let normals = std::cell::OnceCell::new();
     for (g, uv) in mesh.groups.iter().zip(painted_groups(mesh)) {
         let range = g.vertices.start as usize..g.vertices.end as usize;
         let colored = &mut colors[range.clone()];
@@ -126,7 +128,12 @@ pub fn vertex_albedo(mesh: &Mesh) -> Vec<[f32; 3]> {
                     *c = if in_rest_iris(d.z) { IRIS } else { SCLERA };
                 }
             }
-            Part::Teeth if uv.is_some() => colored.fill([1.0; 3]),
+            Part::Teeth if uv.is_some() => {
+                let normals = normals.get_or_init(|| mesh.vertex_normals(&mesh.positions));
+                for (c, s) in colored.iter_mut().zip(lingual_shade(&mesh.positions[range.clone()], &normals[range])) {
+                    *c = [s; 3];
+                }
+            }
             p => colored.fill(p.albedo()),
         }
     }
@@ -204,6 +211,28 @@ const GUM: [f32; 3] = [0.50, 0.20, 0.19];
 /// corridor of a smile): full from the mid-plane to the canine's middle, falling to
 /// this share by the first molar's.
 const BUCCAL_SHADE: f32 = 0.4;
+
+/// The crowns' inner faces' shade: they face the tongue and the mouth's cavity,
+/// which neither the previews' occlusion (the lips close over them at rest) nor an
+/// engine's lights darken, so through an open mouth's far corner the lower arch's
+/// inner face would shine like the incisors' front.
+const LINGUAL_SHADE: f32 = 0.5;
+
+/// Per vertex of a dental arch at rest `rest` with vertex normals `normals`: 1 where
+/// the normal looks out of the arch (horizontally, from its centre: the mean of its
+/// points), falling to [`LINGUAL_SHADE`] where it looks in by half or more.
+pub fn lingual_shade(rest: &[DVec3], normals: &[DVec3]) -> Vec<f32> {
+    let n = rest.len().max(1) as f64;
+    let (cx, cz) = (rest.iter().map(|p| p.x).sum::<f64>() / n, rest.iter().map(|p| p.z).sum::<f64>() / n);
+    rest.iter()
+        .zip(normals)
+        .map(|(p, normal)| {
+            let out = glam::DVec2::new(p.x - cx, p.z - cz).normalize_or_zero();
+            let facing = out.dot(glam::DVec2::new(normal.x, normal.z)) as f32;
+            1.0 - (1.0 - LINGUAL_SHADE) * smooth(0.0, -0.5, facing)
+        })
+        .collect()
+}
 
 /// A dental arch at rest, for its texture coordinates: `u` = 0.5 + the angle about
 /// the arch's centre (the mean of its points in the horizontal plane) from the
@@ -374,6 +403,25 @@ mod tests {
         let ring = |col: u32, row: u32| tex[(row * size + col) as usize];
         assert_eq!(ring(size / 2 + 10, size / 2), ring(size / 2 - 11, size / 2 - 1));
         assert_eq!(ring(size / 2, size / 2 + 10), ring(size / 2 - 1, size / 2 - 11));
+    }
+
+    #[test]
+    fn an_arch_shades_its_inner_face() {
+        // A ring of radius 2 about (1, 5) in the horizontal plane: normals out of
+        // the ring keep their albedo, normals into it take the lingual shade, a
+        // normal along the ring (a quarter turn) keeps it.
+        let rest: Vec<DVec3> = (0..8)
+            .map(|i| {
+                let a = i as f64 * std::f64::consts::TAU / 8.0;
+                DVec3::new(1.0 + 2.0 * a.sin(), 0.0, 5.0 + 2.0 * a.cos())
+            })
+            .collect();
+        let out: Vec<DVec3> = rest.iter().map(|p| DVec3::new(p.x - 1.0, 0.0, p.z - 5.0).normalize()).collect();
+        let inward: Vec<DVec3> = out.iter().map(|n| -*n).collect();
+        let along: Vec<DVec3> = out.iter().map(|n| DVec3::new(n.z, 0.3, -n.x).normalize()).collect();
+        assert!(lingual_shade(&rest, &out).iter().all(|&s| s == 1.0));
+        assert!(lingual_shade(&rest, &inward).iter().all(|&s| (s - LINGUAL_SHADE).abs() < 1e-6));
+        assert!(lingual_shade(&rest, &along).iter().all(|&s| (s - 1.0).abs() < 1e-6));
     }
 
     #[test]
