@@ -111,12 +111,14 @@ impl Part {
     }
 }
 
-/// Every vertex's albedo: its part's colour, white on painted teeth (the previews
-/// multiply their texture by it, which carries the occlusion), and on eyes the iris
+/// Every vertex's albedo: its part's colour, on painted teeth their
+/// [`lingual_shade`] (the previews multiply their texture by it, which carries the
+/// occlusion; the baked file's `COLOR_0` on the teeth), and on eyes the iris
 /// where the eyeball faces +Z (more than [`IRIS_COS`] of its radius direction),
 /// sclera elsewhere.
 pub fn vertex_albedo(mesh: &Mesh) -> Vec<[f32; 3]> {
     let mut colors = vec![Part::Skin.albedo(); mesh.positions.len()];
+    let normals = std::cell::OnceCell::new();
     for (g, uv) in mesh.groups.iter().zip(painted_groups(mesh)) {
         let range = g.vertices.start as usize..g.vertices.end as usize;
         let colored = &mut colors[range.clone()];
@@ -126,7 +128,12 @@ pub fn vertex_albedo(mesh: &Mesh) -> Vec<[f32; 3]> {
                     *c = if in_rest_iris(d.z) { IRIS } else { SCLERA };
                 }
             }
-            Part::Teeth if uv.is_some() => colored.fill([1.0; 3]),
+            Part::Teeth if uv.is_some() => {
+                let normals = normals.get_or_init(|| mesh.vertex_normals(&mesh.positions));
+                for (c, s) in colored.iter_mut().zip(lingual_shade(&mesh.positions[range.clone()], &normals[range])) {
+                    *c = [s; 3];
+                }
+            }
             p => colored.fill(p.albedo()),
         }
     }
@@ -200,6 +207,32 @@ const INCISAL: [f32; 3] = [0.70, 0.70, 0.68];
 const EMBRASURE: [f32; 3] = [0.42, 0.33, 0.28];
 /// The gum.
 const GUM: [f32; 3] = [0.50, 0.20, 0.19];
+/// The crowns' shade behind the canines, in the cheeks' shadow (the buccal
+/// corridor of a smile): full from the mid-plane to the canine's middle, falling to
+/// this share by the first molar's.
+const BUCCAL_SHADE: f32 = 0.4;
+
+/// The crowns' inner faces' shade: they face the tongue and the mouth's cavity,
+/// which neither the previews' occlusion (the lips close over them at rest) nor an
+/// engine's lights darken, so through an open mouth's far corner the lower arch's
+/// inner face would shine like the incisors' front.
+const LINGUAL_SHADE: f32 = 0.5;
+
+/// Per vertex of a dental arch at rest `rest` with vertex normals `normals`: 1 where
+/// the normal looks out of the arch (horizontally, from its centre: the mean of its
+/// points), falling to [`LINGUAL_SHADE`] where it looks in by half or more.
+pub fn lingual_shade(rest: &[DVec3], normals: &[DVec3]) -> Vec<f32> {
+    let n = rest.len().max(1) as f64;
+    let (cx, cz) = (rest.iter().map(|p| p.x).sum::<f64>() / n, rest.iter().map(|p| p.z).sum::<f64>() / n);
+    rest.iter()
+        .zip(normals)
+        .map(|(p, normal)| {
+            let out = glam::DVec2::new(p.x - cx, p.z - cz).normalize_or_zero();
+            let facing = out.dot(glam::DVec2::new(normal.x, normal.z)) as f32;
+            1.0 - (1.0 - LINGUAL_SHADE) * smooth(0.0, -0.5, facing)
+        })
+        .collect()
+}
 
 /// A dental arch at rest, for its texture coordinates: `u` = 0.5 + the angle about
 /// the arch's centre (the mean of its points in the horizontal plane) from the
@@ -247,7 +280,10 @@ impl Arch {
 /// The teeth's albedo at texture coordinates `uv` ([`Arch::uv`]): per tooth (central
 /// and lateral incisor, canine, two premolars, three molars) a crown, yellower by the gum and translucent at the biting
 /// edge, a shadow between neighbours that widens towards the edge (rounded
-/// corners), and the gum's scalloped line, lower between the teeth.
+/// corners), and the gum's scalloped line, lower between the teeth; the crowns
+/// behind the canines darken towards the molars ([`BUCCAL_SHADE`]: the lit
+/// previews and engines have no cheek to shade them, so at the corners of an open
+/// mouth the back teeth would shine as brightly as the incisors).
 pub fn teeth_albedo([u, v]: [f32; 2]) -> Vec3 {
     let deg = ((u - 0.5) * 360.0).abs();
     let Some(k) = TOOTH_EDGES_DEG.windows(2).position(|e| deg < e[1]) else {
@@ -264,7 +300,8 @@ pub fn teeth_albedo([u, v]: [f32; 2]) -> Vec3 {
     let crown = crown.lerp(Vec3::from(INCISAL), smooth(0.94, 1.0, v));
     // The shadow between teeth: a narrow line, widening over the last tenth.
     let gap = 0.045 + 0.25 * smooth(0.9, 1.0, v).powi(2);
-    crown.lerp(Vec3::from(EMBRASURE), 1.0 - smooth(0.0, gap, across))
+    let shade = 1.0 - (1.0 - BUCCAL_SHADE) * smooth(33.5, 77.0, deg);
+    shade * crown.lerp(Vec3::from(EMBRASURE), 1.0 - smooth(0.0, gap, across))
 }
 
 /// The texture coordinates of a painted part's vertices from their rest positions
@@ -369,6 +406,25 @@ mod tests {
     }
 
     #[test]
+    fn an_arch_shades_its_inner_face() {
+        // A ring of radius 2 about (1, 5) in the horizontal plane: normals out of
+        // the ring keep their albedo, normals into it take the lingual shade, a
+        // normal along the ring (a quarter turn) keeps it.
+        let rest: Vec<DVec3> = (0..8)
+            .map(|i| {
+                let a = i as f64 * std::f64::consts::TAU / 8.0;
+                DVec3::new(1.0 + 2.0 * a.sin(), 0.0, 5.0 + 2.0 * a.cos())
+            })
+            .collect();
+        let out: Vec<DVec3> = rest.iter().map(|p| DVec3::new(p.x - 1.0, 0.0, p.z - 5.0).normalize()).collect();
+        let inward: Vec<DVec3> = out.iter().map(|n| -*n).collect();
+        let along: Vec<DVec3> = out.iter().map(|n| DVec3::new(n.z, 0.3, -n.x).normalize()).collect();
+        assert!(lingual_shade(&rest, &out).iter().all(|&s| s == 1.0));
+        assert!(lingual_shade(&rest, &inward).iter().all(|&s| (s - LINGUAL_SHADE).abs() < 1e-6));
+        assert!(lingual_shade(&rest, &along).iter().all(|&s| (s - 1.0).abs() < 1e-6));
+    }
+
+    #[test]
     fn teeth_by_arch_coordinates() {
         // Mirror images across the mid-plane (u ↔ 1 - u) look alike.
         for (u, v) in [(0.52, 0.5), (0.57, 0.3), (0.63, 0.95), (0.8, 0.6)] {
@@ -387,6 +443,13 @@ mod tests {
         assert!(gum(0.5 + 15.0 / 360.0).unwrap() > gum(0.5 + 7.5 / 360.0).unwrap());
         // Past the last molar: gum.
         assert_eq!(teeth_albedo([0.5 + 150.0 / 360.0, 0.5]), Vec3::from(GUM));
+        // The same place on a crown (its middle, mid-height) is as bright on the
+        // central incisor as on the canine's middle, and the shade's share on the
+        // first molar's middle (the buccal corridor).
+        let crown = |a: f32, b: f32| teeth_albedo([0.5 + 0.5 * (a + b) / 360.0, 0.6]);
+        let (incisor, canine, molar) = (crown(0.0, 15.0), crown(27.0, 40.0), crown(66.0, 88.0));
+        assert!((canine - incisor).length() < 1e-6, "{canine} {incisor}");
+        assert!((molar - BUCCAL_SHADE * incisor).length() < 1e-6, "{molar} {incisor}");
     }
 
     #[test]
