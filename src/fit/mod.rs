@@ -295,6 +295,28 @@ pub fn fit(mesh: &Mesh, file: &LandmarkFile, lm_origin: &str, facs: &Facs) -> Re
             .collect()
     };
     let has = |part: &str| found.contains_key(part);
+    // Eyes without an eyeball whose opening is skin drawn across (no edge of the
+    // skin between the lids): their lids have nothing to close over, and fold.
+    let on_mesh = |name: &str| {
+        let l = landmarks::SET.iter().find(|l| l.name == name).expect("in the set");
+        let p = warp.apply(rest[head_index(l.hm08) as usize]);
+        surface.closest(p, f64::INFINITY).map_or(p, |h| h.point)
+    };
+    let closed: Vec<&str> = ["L", "R"]
+        .into_iter()
+        .filter(|side| {
+            let at = |what: &str| on_mesh(&format!("{what}_{side}"));
+            !has(&format!("eye_{side}"))
+                && parts::eye_opening_closed(
+                    &mesh.positions,
+                    &u_tri,
+                    &rejected,
+                    [at("eye_inner"), at("eye_outer")],
+                    [at("upper_lid"), at("lower_lid")],
+                )
+        })
+        .collect();
+    let lids_closed = |side: &str| closed.contains(&side);
     let carry = transfer::Carry {
         rig: &rig,
         template: &template,
@@ -302,6 +324,7 @@ pub fn fit(mesh: &Mesh, file: &LandmarkFile, lm_origin: &str, facs: &Facs) -> Re
         warp: &warp,
         mesh,
         has: &has,
+        lids_closed: &lids_closed,
         sample: &sample,
     };
     let name = format!("hm08 default fitted to {}", mesh.origin);

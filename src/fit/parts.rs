@@ -58,3 +58,61 @@ pub fn find(mesh: &Mesh, named: &Parts, left: impl Fn(DVec3) -> bool) -> Parts {
     }
     parts
 }
+
+/// Whether an eye's opening is closed skin: the skin has no edge of its own
+/// (a triangle at its boundary) within half the eye's half-width of the opening's
+/// centre, the middle of `corners` (inner, outer) and `lids` (upper and lower
+/// margin's midpoints), all on the mesh. An eye cut out of the skin has its lid
+/// margins as the skin's edge there; a face mask whose eyes are skin drawn across
+/// the opening (a scan, a tracking mesh) has none, and its lids have nothing to
+/// close over.
+pub fn eye_opening_closed(
+    positions: &[DVec3],
+    triangles: &[[u32; 3]],
+    at_boundary: &[bool],
+    corners: [DVec3; 2],
+    lids: [DVec3; 2],
+) -> bool {
+    let centre = (corners[0] + corners[1] + lids[0] + lids[1]) / 4.0;
+    let reach = 0.25 * corners[0].distance(corners[1]);
+    !triangles
+        .iter()
+        .zip(at_boundary)
+        .any(|(t, &edge)| edge && t.iter().any(|&v| positions[v as usize].distance(centre) < reach))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A grid of the plane z = 0 over [-2, 2]² (cells 0.25 wide), split into
+    /// triangles; with `hole`, the four cells round the origin left out.
+    fn grid(hole: bool) -> (Vec<DVec3>, Vec<[u32; 3]>) {
+        let n = 17u32;
+        let positions = (0..n * n).map(|i| DVec3::new((i % n) as f64 * 0.25 - 2.0, (i / n) as f64 * 0.25 - 2.0, 0.0));
+        let mut triangles = Vec::new();
+        for y in 0..n - 1 {
+            for x in 0..n - 1 {
+                if hole && (7..9).contains(&x) && (7..9).contains(&y) {
+                    continue;
+                }
+                let a = y * n + x;
+                triangles.push([a, a + 1, a + n + 1]);
+                triangles.push([a, a + n + 1, a + n]);
+            }
+        }
+        (positions.collect(), triangles)
+    }
+
+    #[test]
+    fn an_eye_is_closed_only_where_the_skin_has_no_edge_inside_it() {
+        let corners = [DVec3::new(-1.0, 0.0, 0.0), DVec3::new(1.0, 0.0, 0.0)];
+        let lids = [DVec3::new(0.0, 0.25, 0.0), DVec3::new(0.0, -0.25, 0.0)];
+        for hole in [false, true] {
+            let (positions, triangles) = grid(hole);
+            let edge = super::super::touches_boundary(&triangles, positions.len());
+            // The grid's own outer edge lies 2 from the centre, past the reach (0.5).
+            assert_eq!(eye_opening_closed(&positions, &triangles, &edge, corners, lids), !hole, "hole = {hole}");
+        }
+    }
+}

@@ -37,6 +37,9 @@ pub struct Carry<'a> {
     pub mesh: &'a Mesh,
     /// Template parts the mesh has (`eye_L`, `teeth_lower`, …).
     pub has: &'a dyn Fn(&str) -> bool,
+    /// Per side (`L`, `R`), whether the eye's opening is closed skin with no
+    /// eyeball behind it: its lid parts are left out.
+    pub lids_closed: &'a dyn Fn(&str) -> bool,
     /// Per mesh vertex, the template's value of a per-vertex field at its closest
     /// point on the fitted template (None off the template).
     pub sample: &'a dyn Fn(&[f64]) -> Vec<Option<f64>>,
@@ -170,8 +173,19 @@ impl Carry<'_> {
                 );
             }
         }
+        // Muscles with an instance left out, and those placed.
+        let (mut left_out, mut placed) = (std::collections::BTreeSet::new(), std::collections::BTreeSet::new());
         for (i, s) in rig.sphincters.iter().enumerate() {
             for (side, mirrored) in instances(s.side, paired(&s.muscle)) {
+                if s.direction == crate::model::Direction::Lid && (self.lids_closed)(side) {
+                    left_out.insert(s.muscle.as_str());
+                    notes.push(format!(
+                        "lid `{}` {side} left out: the eye's opening is closed skin, with no eyeball behind it",
+                        s.muscle
+                    ));
+                    continue;
+                }
+                placed.insert(s.muscle.as_str());
                 let at = format!("sphincter[{i}] ({})", s.muscle);
                 let (centre, j) = self.point_text(&points, &format!("{at}.centre"), &s.centre, mirrored)?;
                 let (x, y) = (
@@ -238,12 +252,16 @@ impl Carry<'_> {
                 out.push('\n');
             }
         }
+        // Additions and recruits name a muscle left out on every side no more.
+        let gone = |m: &str| left_out.contains(m) && !placed.contains(m);
         for a in &rig.action_units {
-            let adds: Vec<String> = a.add.iter().map(|(k, v)| format!("{k} = {}", f(*v))).collect();
+            let adds: Vec<String> =
+                a.add.iter().filter(|(k, _)| !gone(k)).map(|(k, v)| format!("{k} = {}", f(*v))).collect();
             let _ = writeln!(out, "[[action_unit]]\nau = {}\nadd = {{ {} }}\n", a.au, adds.join(", "));
         }
-        for r in &rig.recruits {
-            let adds: Vec<String> = r.add.iter().map(|(k, v)| format!("{k} = {}", f(*v))).collect();
+        for r in rig.recruits.iter().filter(|r| !gone(&r.muscle)) {
+            let adds: Vec<String> =
+                r.add.iter().filter(|(k, _)| !gone(k)).map(|(k, v)| format!("{k} = {}", f(*v))).collect();
             let _ = writeln!(out, "[[recruit]]\nmuscle = \"{}\"\nadd = {{ {} }}\n", r.muscle, adds.join(", "));
         }
         for e in &rig.eyes {
