@@ -80,3 +80,28 @@ fn a_sphere_is_not_a_face() {
     let err = autolandmarks::complete(&mesh, None, "none").expect_err("a sphere is refused").to_string();
     assert!(err.contains("sphere.obj") && err.contains("could not be placed"), "{err}");
 }
+
+/// With no landmarks at all, the pose comes from the surface: the built-in head,
+/// widened by 8 % and made 5 % shallower (not the template's own shape), turned
+/// far (upside down and facing away) and in millimetres, gets every found
+/// landmark where the same transform takes the true one: a wrong pose (a turned
+/// or mirrored face) puts the eyes, nose and mouth centimetres off.
+#[test]
+fn without_landmarks_the_pose_is_found_on_a_turned_rescaled_head() {
+    let turn = DQuat::from_axis_angle(DVec3::new(-0.5, 0.2, 1.0).normalize(), 2.6);
+    let (mesh, truth) = moved_head(|p| {
+        let shaped = DVec3::new(p.x * 1.08, p.y, p.z * 0.95);
+        turn * shaped * 100.0 + DVec3::new(-30.0, 250.0, 60.0)
+    });
+    let (done, finding) = autolandmarks::complete(&mesh, None, "none").unwrap();
+    assert_eq!(done.points.len(), SET.len(), "{}", finding.table());
+    let error = |name: &str| {
+        let f = finding.found.iter().find(|f| f.landmark.name == name).expect(name);
+        f.position.distance(truth.iter().find(|t| t.0 == name).unwrap().1)
+    };
+    // The face's own features, where a wrong pose cannot put them: within 5 mm.
+    for name in ["nose_tip", "eye_inner_L", "eye_inner_R", "eye_outer_L", "mouth_corner_L", "mouth_corner_R", "menton"]
+    {
+        assert!(error(name) < 5.0, "{name}: {:.1} mm\n{}", error(name), finding.table());
+    }
+}

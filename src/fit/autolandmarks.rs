@@ -3,14 +3,16 @@
 //!
 //! 1. **Pose.** The mesh's skin is aligned to the built-in head by a similarity
 //!    (rotation, scale, translation) found by trimmed closest-point iterations (ICP,
-//!    Besl and McKay 1992, each step solved in closed form by Horn 1987) from many
-//!    starts: the template's front turned towards 48 directions spread over the
-//!    sphere (a Fibonacci lattice), each with 8 rolls, and placed on the mesh's
-//!    centre as a whole head or as a face seen from the front. A pair counts only
-//!    where the normals agree, so the face cannot land inside out. The start
-//!    with the lowest capped residual is refined. Given landmarks (three or more)
-//!    replace the search. A mesh the template does not fit (a sphere, a box) stops
-//!    here.
+//!    Besl and McKay 1992, each step solved in closed form by Horn 1987). A pair
+//!    counts only where the normals agree, so the face cannot land inside out.
+//!    Given landmarks (three or more) place the start. Without them, the mesh's
+//!    plane of mirror symmetry is found first (the plane that mirrors its surface
+//!    onto itself best), and the template's mid-plane is laid on it, its front
+//!    turned about the plane's normal in 30° steps, either way up, placed as a whole
+//!    head or as a face: 48 starts per plane. The start with the lowest capped
+//!    residual is refined. When a second pose far from the best fits nearly as well,
+//!    the fit stops and asks for landmarks. A mesh the template does not fit (a
+//!    sphere, a box) stops here.
 //! 2. **Surface.** The aligned template is registered onto the mesh by the same
 //!    optimal-step non-rigid ICP as the fit (src/fit/nicp.rs), pinned only to the
 //!    landmarks given.
@@ -22,7 +24,7 @@
 //!    share of template vertices near it that found the mesh, and their distance);
 //!    one with no surface near it is not found.
 
-use glam::{DQuat, DVec3};
+use glam::{DMat3, DQuat, DVec3};
 use rayon::prelude::*;
 
 use super::closest::Surface;
@@ -59,6 +61,12 @@ pub struct Finding {
 pub const CONFIDENT: f64 = 0.6;
 /// The largest capped residual (template heights) of a pose that makes a face.
 pub const FACE_RESIDUAL: f64 = 0.025;
+/// Without landmarks, a second pose turned more than this (degrees) from the best
+/// whose residual is within [`AMBIGUOUS_RATIO`] of the best's makes the pose
+/// ambiguous, and the fit asks for landmarks.
+pub const AMBIGUOUS_TURN: f64 = 30.0;
+/// See [`AMBIGUOUS_TURN`].
+pub const AMBIGUOUS_RATIO: f64 = 1.15;
 
 impl Finding {
     /// The table `fit` prints: each landmark found, how and how confidently, and
@@ -156,6 +164,71 @@ fn icp(start: Similarity, mesh: &Side, template: &Side, height: f64, iterations:
     (m, score)
 }
 
+/// The mesh's planes of near mirror symmetry through `centre`, best first: their
+/// normals and residuals (the mean distance, capped at a tenth of `size`, of the
+/// `samples` mirrored in the plane from the mesh's surface). Normals are searched
+/// over 400 directions of a hemisphere (a Fibonacci lattice), then refined in
+/// shrinking steps; the planes kept lie 30° or more apart, with a residual under
+/// twice the best's.
+fn symmetry_planes(samples: &[(DVec3, DVec3)], surface: &Surface, centre: DVec3, size: f64) -> Vec<(DVec3, f64)> {
+    let cap = 0.1 * size;
+    let score = |n: DVec3| {
+        samples
+            .iter()
+            .map(|&(p, _)| {
+                let q = p - n * (2.0 * (p - centre).dot(n));
+                surface.closest(q, cap).map_or(cap, |h| h.distance)
+            })
+            .sum::<f64>()
+            / samples.len().max(1) as f64
+    };
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    let count = 400;
+    let mut scored: Vec<(DVec3, f64)> = (0..count)
+        .into_par_iter()
+        .map(|i| {
+            let z = 1.0 - (i as f64 + 0.5) / count as f64;
+            let r = (1.0 - z * z).sqrt();
+            let n = DVec3::new(r * (golden * i as f64).cos(), r * (golden * i as f64).sin(), z);
+            (n, score(n))
+        })
+        .collect();
+    scored.sort_by(|a, b| a.1.total_cmp(&b.1));
+    let mut planes: Vec<(DVec3, f64)> = Vec::new();
+    for &(n, e) in &scored {
+        let far = planes.iter().all(|p| p.0.dot(n).abs() < 30f64.to_radians().cos());
+        if far && planes.len() < 3 && planes.first().is_none_or(|b| e < 2.0 * b.1) {
+            planes.push((n, e));
+        }
+    }
+    // Each refined by steps about two axes across it, halving from 4°.
+    planes
+        .into_par_iter()
+        .map(|(mut n, mut e)| {
+            let mut step = 4f64.to_radians();
+            for _ in 0..64 {
+                if step < 0.1f64.to_radians() {
+                    break;
+                }
+                let u = n.any_orthonormal_vector();
+                let v = n.cross(u);
+                let mut moved = false;
+                for axis in [u, v, -u, -v] {
+                    let m = DQuat::from_axis_angle(axis, step) * n;
+                    let f = score(m);
+                    if f < e {
+                        (n, e, moved) = (m, f, true);
+                    }
+                }
+                if !moved {
+                    step *= 0.5;
+                }
+            }
+            (n, e)
+        })
+        .collect()
+}
+
 /// The inverse of a similarity.
 fn inverse(m: &Similarity) -> Similarity {
     let rotation = m.rotation.inverse();
@@ -227,24 +300,30 @@ pub fn find(mesh: &Mesh, skin_triangles: &[[u32; 3]], given: &[(&'static Landmar
             Similarity::fit(&from, &to).ok_or_else(|| not_face("the landmarks given lie on one line".into()))?;
         icp(start, &mesh_fine, &template_fine, t_height, 20)
     } else {
-        // The template placed as a whole head, and as the face seen from the front.
+        // The template placed as a whole head, and as the face seen from the front,
+        // its mid-plane on the mesh's plane of symmetry, turned about that plane's
+        // normal in 30° steps, either way up.
         let whole = centre_rms(&mut rest.iter().copied());
         let front_face = centre_rms(&mut face.iter().map(|f| f.0));
-        let directions = 32;
-        let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
-        let starts: Vec<Similarity> = (0..directions)
-            .flat_map(|i| {
-                let z = 1.0 - 2.0 * (i as f64 + 0.5) / directions as f64;
-                let r = (1.0 - z * z).sqrt();
-                let d = DVec3::new(r * (golden * i as f64).cos(), r * (golden * i as f64).sin(), z);
-                (0..6).flat_map(move |k| {
-                    // Template → mesh: the front (+z) turned to d, rolled about it.
-                    let q = DQuat::from_axis_angle(d, k as f64 * std::f64::consts::FRAC_PI_3)
-                        * DQuat::from_rotation_arc(DVec3::Z, d);
-                    [whole, front_face].map(|(c, rms)| {
-                        let rotation = q.inverse();
-                        let scale = rms / m_rms;
-                        Similarity { rotation, scale, translation: c - rotation * m_centre * scale }
+        let planes = symmetry_planes(&coarse, &surface, m_centre, m_rms);
+        if planes.is_empty() {
+            return Err(not_face("it has no plane of symmetry".into()));
+        }
+        let starts: Vec<Similarity> = planes
+            .iter()
+            .flat_map(|&(normal, _)| {
+                let across = normal.any_orthonormal_vector();
+                [normal, -normal].into_iter().flat_map(move |left| {
+                    (0..12).flat_map(move |k| {
+                        let turn = DQuat::from_axis_angle(normal, k as f64 * std::f64::consts::PI / 6.0);
+                        let front = turn * across;
+                        // Template → mesh: +x to `left`, +z to `front`.
+                        let q = DQuat::from_mat3(&DMat3::from_cols(left, front.cross(left), front));
+                        [whole, front_face].map(|(c, rms)| {
+                            let rotation = q.inverse();
+                            let scale = rms / m_rms;
+                            Similarity { rotation, scale, translation: c - rotation * m_centre * scale }
+                        })
                     })
                 })
             })
@@ -253,12 +332,29 @@ pub fn find(mesh: &Mesh, skin_triangles: &[[u32; 3]], given: &[(&'static Landmar
             starts.par_iter().map(|s| icp(*s, &mesh_coarse, &template_coarse, t_height, 6)).collect();
         let mut order: Vec<usize> = (0..tried.len()).collect();
         order.sort_by(|&a, &b| tried[a].1.total_cmp(&tried[b].1));
-        order
-            .par_iter()
-            .take(4)
-            .map(|&i| icp(tried[i].0, &mesh_fine, &template_fine, t_height, 25))
-            .min_by(|a, b| a.1.total_cmp(&b.1))
-            .expect("starts")
+        let mut refined: Vec<(Similarity, f64)> =
+            order.par_iter().take(6).map(|&i| icp(tried[i].0, &mesh_fine, &template_fine, t_height, 25)).collect();
+        refined.sort_by(|a, b| a.1.total_cmp(&b.1));
+        let best = refined[0];
+        // Another pose, turned far from the best, that fits nearly as well: the
+        // surface alone cannot tell them apart.
+        if let Some(other) =
+            refined.iter().find(|r| r.0.rotation.angle_between(best.0.rotation) > AMBIGUOUS_TURN.to_radians())
+        {
+            if other.1 < AMBIGUOUS_RATIO * best.1 && best.1 / t_height <= 1.5 * FACE_RESIDUAL {
+                return Err(Error::input(
+                    &mesh.origin,
+                    format!(
+                        "the built-in head fits it in two poses {:.0}° apart about as well ({:.2} % and {:.2} % of the head's height): the surface alone does not say which way the face looks; give --landmarks LM.toml with nose_tip, eye_inner_L, eye_inner_R and menton (docs/FIT.md)",
+                        other.0.rotation.angle_between(best.0.rotation).to_degrees(),
+                        100.0 * best.1 / t_height,
+                        100.0 * other.1 / t_height
+                    ),
+                ));
+            }
+        }
+        // The best, taken further down its basin.
+        icp(best.0, &mesh_fine, &template_fine, t_height, 40)
     };
     let (to_template, residual) = (pose.0, pose.1 / t_height);
     if residual > FACE_RESIDUAL {
