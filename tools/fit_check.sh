@@ -5,7 +5,9 @@
 # shuffled, rotated, in mm, cm or m and moved, fitted from its landmarks, baked, and
 # its shapes compared with the native hm08 rig's on the same character
 # (examples/fit_compare: median per-target RMS at most MEDIAN of the target's
-# largest displacement). inspect's visible-skin and blink gates on an upright copy
+# largest displacement). Each turned isotropic remesh is also fitted with no
+# landmarks at all, and the pose found must be within 5° and 5 mm of the true one
+# (tools/pose_check.py). inspect's visible-skin and blink gates on an upright copy
 # of each isotropic remesh are printed; they are not bounds yet (docs/FIT.md).
 #
 #   tools/fit_check.sh [OUT] [MEDIAN]       (default target/fit-check, 0.12)
@@ -40,6 +42,16 @@ while read -r native head lm json unit vertices; do
   "$compare" "$native" "$head" "${head%.obj}.rig.toml" "$json" "$median" >"${head%.obj}.compare.txt" 2>/dev/null || status=1
   grep -v "^  failing" "${head%.obj}.compare.txt" | cut -f3-6
 done <"$out/turned.list"
+grep -- '-iso.obj ' "$out/turned.list" | while read -r native head lm json unit vertices; do
+  stem=${head%.obj}
+  printf '%s with no landmarks: ' "$(basename "$head")"
+  if "$bin" fit "$head" --unit "$unit" --save-landmarks "$stem.found.lm.toml" -o "$stem.found.rig.toml" >"$stem.found.txt" 2>&1; then
+    "$py" tools/pose_check.py "$stem.found.lm.toml" "$lm" "$json" 5 5 || exit 1
+  else
+    grep -m1 error "$stem.found.txt"
+    exit 1
+  fi
+done || status=1
 while read -r native head lm json unit vertices; do
   fit "$head" "$lm" "$unit" >/dev/null
   echo "inspect $(basename "$head") (upright):"
