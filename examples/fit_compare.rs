@@ -4,7 +4,10 @@
 //! remesh's transform). Prints one line per character: per target RMS and max
 //! difference as a share of that target's largest displacement, and how many
 //! targets pass (RMS ≤ 5 %, max ≤ 15 %); exit 1 if any fails, or, with MEDIAN
-//! (a share, e.g. 0.12), if the median per-target RMS is over it.
+//! (a share, e.g. 0.12), if the median per-target RMS is over it. With
+//! `FIT_CORRESPONDENCE` set, it also fits HEAD again from HEAD.lm.toml and prints how
+//! far the built-in head's registered skin vertices lie from the character's own
+//! vertices of the same hm08 ids (median and 90th percentile, mm).
 //!
 //!   cargo run --release --example fit_compare -- NATIVE.obj HEAD.obj HEAD.rig.toml HEAD.json [MEDIAN]
 
@@ -52,6 +55,39 @@ fn main() {
         mesh.group("skin").unwrap().vertices.len(),
         height
     );
+    if std::env::var_os("FIT_CORRESPONDENCE").is_some() {
+        let lm = std::path::Path::new(&args[1]).with_extension("lm.toml");
+        let marks = facebake::fit::landmarks::LandmarkFile::read(&lm).unwrap();
+        let registered = facebake::fit::fit(&mesh, &marks, &lm.display().to_string(), facs).unwrap().registered;
+        let template = facebake::input::mesh::Mesh::builtin_head();
+        let (ids, own_ids) = (template.hm08_index.as_ref().unwrap(), native.mesh.hm08_index.as_ref().unwrap());
+        let at: std::collections::HashMap<u32, usize> = own_ids.iter().enumerate().map(|(i, &h)| (h, i)).collect();
+        let remeshed = Surface::new(mesh.positions.clone(), {
+            let g = mesh.group("skin").unwrap().faces.clone();
+            g.flat_map(|f| {
+                let c = mesh.face(f as usize).to_vec();
+                (1..c.len() - 1).map(move |i| [c[0], c[i], c[i + 1]])
+            })
+            .collect()
+        });
+        // Only where the remesh has the character's surface (it ends at the neck).
+        let mut errors: Vec<f64> = registered
+            .iter()
+            .enumerate()
+            .filter_map(|(i, p)| {
+                let truth = move_point(native.mesh.positions[*at.get(&ids[i])?]);
+                remeshed.closest(truth, 0.01 * height)?;
+                Some(p.distance(truth) * unit * 1000.0)
+            })
+            .collect();
+        errors.sort_by(f64::total_cmp);
+        eprintln!(
+            "correspondence: {} vertices, median {:.2} mm, 90th percentile {:.2} mm",
+            errors.len(),
+            errors[errors.len() / 2],
+            errors[errors.len() * 9 / 10]
+        );
+    }
     // Where the rig's points landed: each muscle's points against the native rig's, moved.
     let mut point_errors = Vec::new();
     for (m, n) in fitted.muscles.iter().zip(&native.model.muscles) {

@@ -42,6 +42,8 @@ pub struct Warp {
     /// The template's skin at rest, and where the registration took each vertex.
     surface: Surface,
     deformed: Vec<DVec3>,
+    /// Their vertex normals as the rig reads normals, on the registered skin.
+    normals: Vec<DVec3>,
     /// How far from the template's surface a point follows it, template units.
     reach: f64,
     spline: ThinPlate,
@@ -107,6 +109,8 @@ pub struct Fit {
     pub rig: String,
     /// The registration report.
     pub report: report::Report,
+    /// Where the registration took each of the built-in head's skin vertices, mesh units.
+    pub registered: Vec<DVec3>,
 }
 
 /// Skin triangles of `mesh`'s group `skin` (all faces when `None`).
@@ -214,9 +218,12 @@ pub fn fit(mesh: &Mesh, file: &LandmarkFile, lm_origin: &str, facs: &Facs) -> Re
     if reg.deformed.iter().any(|p| !p.is_finite()) {
         return Err(Error::input(&mesh.origin, "the fit diverged: the registration left the template non-finite"));
     }
+    let mut registered = template.positions.clone();
+    registered[..n].copy_from_slice(&reg.deformed);
     let warp = Warp {
         surface: Surface::new(rest.clone(), t_tri.clone()),
         deformed: reg.deformed.clone(),
+        normals: template.vertex_normals(&registered)[..n].to_vec(),
         reach: 0.03 * t_height,
         similarity: sim,
         spline,
@@ -309,5 +316,5 @@ pub fn fit(mesh: &Mesh, file: &LandmarkFile, lm_origin: &str, facs: &Facs) -> Re
     report.notes = notes;
     report.seconds = started.elapsed().as_secs_f64();
     let rig = format!("{body}{}", report.rig_table());
-    Ok(Fit { rig, report })
+    Ok(Fit { rig, report, registered: reg.deformed })
 }

@@ -96,7 +96,47 @@ impl Carry<'_> {
 
     fn point(&self, points: &Points, at: &str, p: &PointSpec, mirrored: bool) -> Result<(DVec3, DMat3)> {
         let q = points.point(at, p, mirrored)?;
-        Ok((self.warp.apply(q), self.warp.jacobian(q)))
+        let j = self.warp.jacobian(q);
+        let offset = p.normal_offset != 0.0 || p.offset != [0.0; 3];
+        let blend = match (p.vertex, &p.vertices) {
+            (Some(v), _) => vec![(v, 1.0)],
+            (_, Some(list)) => list.clone(),
+            _ => Vec::new(),
+        };
+        let ids = blend
+            .iter()
+            .map(|&(v, w)| Ok((points.vertex(at, v, mirrored)? as usize, w)))
+            .collect::<Result<Vec<_>>>()?;
+        let total: f64 = ids.iter().map(|b| b.1).sum();
+        if !offset || ids.is_empty() || ids.iter().any(|&(v, _)| v >= self.warp.deformed.len()) || total <= 0.0 {
+            return Ok((self.warp.apply(q), j));
+        }
+        // Off the surface by the rig's offsets: as the rig reads them on any head, from
+        // where the registration took the vertices, along its normal there, and the
+        // fixed offset turned with the head, both sized as the rig sizes the face.
+        let on = ids.iter().map(|&(v, w)| self.warp.deformed[v] * w).sum::<DVec3>() / total;
+        let normal = ids.iter().map(|&(v, w)| self.warp.normals[v] * w).sum::<DVec3>().normalize_or_zero();
+        let bare = PointSpec { vertex: p.vertex, vertices: p.vertices.clone(), ..Default::default() };
+        let fixed = PointSpec { offset: p.offset, ..bare.clone() };
+        let shift = points.point(at, &fixed, mirrored)? - points.point(at, &bare, mirrored)?;
+        let size = self.size(points)?;
+        let turned = self.warp.similarity.rotation * shift * (size / points.size());
+        Ok((on + normal * (p.normal_offset * size) + turned, j))
+    }
+
+    /// The factor on the rig's absolute lengths: its `size_by` joints (the eyes'
+    /// distance), read where the warp takes them, as the rig sizes every MakeHuman
+    /// face; without size_by, the template's.
+    fn size(&self, points: &Points) -> Result<f64> {
+        Ok(match &self.rig.size_by {
+            Some(by) => {
+                let joint = |name: &str| PointSpec { joint: Some(name.to_string()), ..Default::default() };
+                let (a, _) = self.point(points, "size_by", &joint(&by.joints[0]), false)?;
+                let (b, _) = self.point(points, "size_by", &joint(&by.joints[1]), false)?;
+                a.distance(b) / by.reference
+            }
+            None => points.size(),
+        })
     }
 
     /// A point as the carried rig writes it: the mesh's own eyeball sphere when
@@ -116,18 +156,7 @@ impl Carry<'_> {
     pub fn rig_text(&self, facs: &Facs, name: &str) -> Result<(String, Vec<String>)> {
         let rig = self.rig;
         let points = Points::new(rig, "built-in rig", self.template, facs)?;
-        // The rig's lengths are sized by its `size_by` joints (the eyes' distance),
-        // read where the warp takes them, as the rig sizes every MakeHuman face;
-        // without size_by, by the warp's mean stretch at the first joint.
-        let size = match &rig.size_by {
-            Some(by) => {
-                let joint = |name: &str| PointSpec { joint: Some(name.to_string()), ..Default::default() };
-                let (a, _) = self.point(&points, "size_by", &joint(&by.joints[0]), false)?;
-                let (b, _) = self.point(&points, "size_by", &joint(&by.joints[1]), false)?;
-                a.distance(b) / by.reference
-            }
-            None => points.size(),
-        };
+        let size = self.size(&points)?;
         let paired = |kind: &str| facs.muscle(kind).is_some_and(|k| k.paired);
         let mut notes = Vec::new();
         let mut out = String::new();
