@@ -87,6 +87,11 @@ impl Surface {
 
     /// The surface point nearest `q`, if any lies within `reach`.
     pub fn closest(&self, q: DVec3, reach: f64) -> Option<Hit> {
+        self.closest_where(q, reach, |_| true)
+    }
+
+    /// The point nearest `q` within `reach` on the triangles `allowed` accepts.
+    pub fn closest_where(&self, q: DVec3, reach: f64, allowed: impl Fn(u32) -> bool) -> Option<Hit> {
         let c = Self::cell_of(self.lo, self.cell, self.dims, q);
         let mut best: Option<Hit> = None;
         // Distance from q to the grid's box: shells nearer than that hold nothing.
@@ -111,6 +116,9 @@ impl Surface {
                         }
                         let cell = (z as usize * self.dims[1] + y as usize) * self.dims[0] + x as usize;
                         for &t in &self.items[self.start[cell] as usize..self.start[cell + 1] as usize] {
+                            if !allowed(t) {
+                                continue;
+                            }
                             let tri = self.triangles[t as usize].map(|v| self.positions[v as usize]);
                             let (point, bary) = closest_on_triangle(q, tri);
                             let distance = point.distance(q);
@@ -173,7 +181,8 @@ pub fn closest_on_triangle(p: DVec3, [a, b, c]: [DVec3; 3]) -> (DVec3, [f64; 3])
 mod tests {
     use super::*;
 
-    /// Against a brute-force search over every triangle of a bumpy sheet.
+    /// Against a brute-force search over every triangle of a bumpy sheet, and over
+    /// the triangles a filter allows.
     #[test]
     fn grid_search_matches_brute_force() {
         let n = 20;
@@ -201,6 +210,14 @@ mod tests {
                 .fold(f64::MAX, f64::min);
             let hit = s.closest(q, 10.0).unwrap();
             assert!((hit.distance - brute).abs() < 1e-12, "query {k}: grid {} brute {brute}", hit.distance);
+            // Only the triangles a filter allows (every third left out).
+            let allowed = |t: u32| t % 3 != 0;
+            let brute = (0..triangles.len() as u32)
+                .filter(|&t| allowed(t))
+                .map(|t| closest_on_triangle(q, triangles[t as usize].map(|v| positions[v as usize])).0.distance(q))
+                .fold(f64::MAX, f64::min);
+            let some = s.closest_where(q, 10.0, allowed).unwrap();
+            assert!(allowed(some.triangle) && (some.distance - brute).abs() < 1e-12, "query {k}: filtered");
             let t = triangles[hit.triangle as usize].map(|v| positions[v as usize]);
             let p = t[0] * hit.bary[0] + t[1] * hit.bary[1] + t[2] * hit.bary[2];
             assert!(p.distance(hit.point) < 1e-12);

@@ -6,10 +6,15 @@
 //!   E(X) = Σ_edges α² ‖G (Xᵢ − Xⱼ)‖²  +  Σᵢ wᵢ² ‖vᵢᵀ Xᵢ − uᵢ‖²  +  β² Σ_landmarks ‖vₗᵀ Xₗ − lₗ‖²,
 //!
 //! G = diag(1, 1, 1, γ), uᵢ the closest point of the mesh to the deformed vertex
-//! and wᵢ its reliability (0 past a reach, across a mesh boundary, or where the
-//! normals disagree by more than 60°, §4.1), is minimised exactly for fixed
+//! among the triangles whose normals agree with the vertex's within 45° (at most
+//! twice as far as the nearest), and wᵢ its reliability (0 past a reach, across a
+//! mesh boundary, or with no such triangle, §4.1), is minimised exactly for fixed
 //! correspondences (their eq. 12, the normal equations here) and correspondences
-//! are found again until X settles (their Algorithm 1). The sparse symmetric
+//! are found again until X settles (their Algorithm 1). The data term also holds
+//! the reverse matches: each mesh vertex's closest point on the deformed template
+//! (normals within 45°, off both boundaries) pulls that triangle's corners by the gap, shared by their
+//! barycentric weights, so that the template fills the mesh's creases (lids, the
+//! mouth's corners, the nostrils) instead of bridging them. The sparse symmetric
 //! positive definite system is solved by conjugate gradients with a 4 × 4 block
 //! Jacobi preconditioner (Saad, *Iterative Methods for Sparse Linear Systems*,
 //! 2003, Alg. 9.1), warm-started from the previous X.
@@ -43,6 +48,10 @@ pub struct Schedule {
     pub passes: usize,
     /// Farthest a correspondence may be, in template heights, at the first and last α.
     pub reach: [f64; 2],
+    /// Least cosine between the normals of a template vertex and the triangle it matches.
+    pub facing: f64,
+    /// The reverse matches' total weight against the template's matches.
+    pub reverse: f64,
 }
 
 impl Default for Schedule {
@@ -53,6 +62,8 @@ impl Default for Schedule {
             gamma: 1.0,
             passes: 3,
             reach: [0.08, 0.025],
+            facing: std::f64::consts::FRAC_1_SQRT_2,
+            reverse: 1.0,
         }
     }
 }
@@ -97,6 +108,26 @@ pub fn register(
     let mut matched = vec![false; n];
     let mut distance = vec![f64::INFINITY; n];
     let stages = schedule.stiffness.len();
+    let facing = schedule.facing;
+    let target_normals: Vec<DVec3> = (0..target.triangles.len() as u32).map(|t| target.normal(t)).collect();
+    // The mesh's vertices for the reverse matches (off its boundary; at most two per
+    // template vertex), with their normals, and the template's boundary, where a
+    // reverse match may not land.
+    let mut mesh_normal = vec![DVec3::ZERO; target.positions.len()];
+    for (t, tri) in target.triangles.iter().enumerate().filter(|(t, _)| !rejected[*t]) {
+        for &k in tri {
+            mesh_normal[k as usize] += target_normals[t];
+        }
+    }
+    let mesh_vertices: Vec<usize> = (0..target.positions.len()).filter(|&k| mesh_normal[k] != DVec3::ZERO).collect();
+    let stride = mesh_vertices.len().div_ceil(2 * n).max(1);
+    let mesh_vertices: Vec<(DVec3, DVec3)> = mesh_vertices
+        .iter()
+        .step_by(stride)
+        .map(|&k| ((target.positions[k] - centre) / h, mesh_normal[k].normalize()))
+        .collect();
+    let template_edge = super::touches_boundary(triangles, n);
+    let reverse = schedule.reverse * usable.iter().filter(|u| **u).count() as f64 / mesh_vertices.len().max(1) as f64;
     for (stage, (&alpha, &beta)) in schedule.stiffness.iter().zip(&schedule.landmark).enumerate() {
         let t = if stages > 1 { stage as f64 / (stages - 1) as f64 } else { 1.0 };
         let reach = schedule.reach[0] + (schedule.reach[1] - schedule.reach[0]) * t;
@@ -111,9 +142,8 @@ pub fn register(
                         return None;
                     }
                     let q = deformed[i] * h + centre;
-                    let hit = target.closest(q, reach * h)?;
-                    let facing = normals[i].dot(target.normal(hit.triangle));
-                    (!rejected[hit.triangle as usize] && facing > 0.5).then(|| ((hit.point - centre) / h, hit.distance))
+                    let hit = facing_closest(target, &target_normals, q, normals[i], reach * h, facing)?;
+                    (!rejected[hit.triangle as usize]).then(|| ((hit.point - centre) / h, hit.distance))
                 })
                 .collect();
             for i in 0..n {
@@ -124,6 +154,28 @@ pub fn register(
                 (0..n).map(|i| found[i].map_or((0.0, DVec3::ZERO), |(u, _)| (1.0, u))).collect();
             let mut weight: Vec<f64> = data.iter().map(|d| d.0).collect();
             let mut goal: Vec<DVec3> = data.iter().map(|d| d.1).collect();
+            if reverse > 0.0 {
+                let fitted = Surface::new(deformed.clone(), triangles.to_vec());
+                let fitted_normals: Vec<DVec3> = (0..triangles.len() as u32).map(|t| fitted.normal(t)).collect();
+                let hits: Vec<Option<(usize, [f64; 3], DVec3)>> = mesh_vertices
+                    .par_iter()
+                    .map(|&(p, normal)| {
+                        let hit = facing_closest(&fitted, &fitted_normals, p, normal, reach, facing)?;
+                        let t = hit.triangle as usize;
+                        let inside = !template_edge[t] && triangles[t].iter().all(|&k| usable[k as usize]);
+                        inside.then_some((t, hit.bary, p - hit.point))
+                    })
+                    .collect();
+                for (t, bary, gap) in hits.into_iter().flatten() {
+                    for (&k, b) in triangles[t].iter().zip(bary) {
+                        let (i, w) = (k as usize, b * reverse);
+                        if w > 0.0 {
+                            goal[i] = (goal[i] * weight[i] + (deformed[i] + gap) * w) / (weight[i] + w);
+                            weight[i] += w;
+                        }
+                    }
+                }
+            }
             for &(i, q) in &lm {
                 // A landmark joins its vertex's data term: w u + β l over w + β.
                 let b2 = beta * beta;
@@ -152,6 +204,25 @@ pub fn register(
         .collect();
     let deformed = (0..n).map(|i| apply(&affine[i], template[i])).collect();
     Registration { affine, deformed, matched, distance }
+}
+
+/// The point of `surface` nearest `q` on a triangle whose normal (of `normals`)
+/// agrees with `normal` (cosine over `facing`), within `reach`; when the nearest
+/// triangle faces away, the nearest that faces the same way, if it lies at most
+/// twice as far (the same sheet across a crease, not another part of the head).
+fn facing_closest(
+    surface: &Surface,
+    normals: &[DVec3],
+    q: DVec3,
+    normal: DVec3,
+    reach: f64,
+    facing: f64,
+) -> Option<super::closest::Hit> {
+    let near = surface.closest(q, reach)?;
+    if normal.dot(normals[near.triangle as usize]) > facing {
+        return Some(near);
+    }
+    surface.closest_where(q, (2.0 * near.distance).min(reach), |t| normal.dot(normals[t as usize]) > facing)
 }
 
 /// Area-weighted vertex normals of a triangle mesh.
