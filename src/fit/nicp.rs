@@ -7,7 +7,7 @@
 //!
 //! G = diag(1, 1, 1, γ), uᵢ the closest point of the mesh to the deformed vertex
 //! among the triangles whose normals agree with the vertex's within 45° (at most
-//! twice as far as the nearest), and wᵢ its reliability (0 past a reach, across a
+//! five times as far as the nearest), and wᵢ its reliability (0 past a reach, across a
 //! mesh boundary, or with no such triangle, §4.1), is minimised exactly for fixed
 //! correspondences (their eq. 12, the normal equations here) and correspondences
 //! are found again until X settles (their Algorithm 1). The data term also holds
@@ -209,7 +209,7 @@ pub fn register(
 /// The point of `surface` nearest `q` on a triangle whose normal (of `normals`)
 /// agrees with `normal` (cosine over `facing`), within `reach`; when the nearest
 /// triangle faces away, the nearest that faces the same way, if it lies at most
-/// twice as far (the same sheet across a crease, not another part of the head).
+/// five times as far (the same sheet across a crease, not another part of the head).
 fn facing_closest(
     surface: &Surface,
     normals: &[DVec3],
@@ -222,7 +222,7 @@ fn facing_closest(
     if normal.dot(normals[near.triangle as usize]) > facing {
         return Some(near);
     }
-    surface.closest_where(q, (2.0 * near.distance).min(reach), |t| normal.dot(normals[t as usize]) > facing)
+    surface.closest_where(q, (5.0 * near.distance).min(reach), |t| normal.dot(normals[t as usize]) > facing)
 }
 
 /// Area-weighted vertex normals of a triangle mesh.
