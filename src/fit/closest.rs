@@ -211,7 +211,7 @@ mod tests {
             let hit = s.closest(q, 10.0).unwrap();
             assert!((hit.distance - brute).abs() < 1e-12, "query {k}: grid {} brute {brute}", hit.distance);
             // Only the triangles a filter allows (every third left out).
-            let allowed = |t: u32| t % 3 != 0;
+            let allowed = |t: u32| !t.is_multiple_of(3);
             let brute = (0..triangles.len() as u32)
                 .filter(|&t| allowed(t))
                 .map(|t| closest_on_triangle(q, triangles[t as usize].map(|v| positions[v as usize])).0.distance(q))
