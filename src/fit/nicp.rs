@@ -110,7 +110,7 @@ pub fn register(
     let stages = schedule.stiffness.len();
     let facing = schedule.facing;
     let target_normals: Vec<DVec3> = (0..target.triangles.len() as u32).map(|t| target.normal(t)).collect();
-    // The mesh's vertices for the reverse matches (off its boundary; at most two per
+    // The mesh's vertices for the reverse matches (off its boundary; at most one per
     // template vertex), with their normals, and the template's boundary, where a
     // reverse match may not land.
     let mut mesh_normal = vec![DVec3::ZERO; target.positions.len()];
@@ -120,7 +120,7 @@ pub fn register(
         }
     }
     let mesh_vertices: Vec<usize> = (0..target.positions.len()).filter(|&k| mesh_normal[k] != DVec3::ZERO).collect();
-    let stride = mesh_vertices.len().div_ceil(2 * n).max(1);
+    let stride = mesh_vertices.len().div_ceil(n).max(1);
     let mesh_vertices: Vec<(DVec3, DVec3)> = mesh_vertices
         .iter()
         .step_by(stride)
