@@ -652,6 +652,55 @@ fn jaw_smoothing_fills_dips_and_never_lowers_a_weight() {
 }
 
 #[test]
+fn the_jaw_region_spreads_three_rings_into_the_skin_below_the_lips() {
+    // The built-in rig's `spread`: weights 0 below the lips' meeting point within 3
+    // edges of the given region join the smoothing, so the falloff under the chin is
+    // longer; above the lips the region keeps the given edge.
+    let (mesh, _, model) = setup();
+    let raw = &mesh.weight_maps["jaw_region"];
+    let region = &model.jaw.as_ref().unwrap().region;
+    let at = |v: u32| mesh.positions[head_index(&mesh, v)];
+    let lips = (at(523) + at(474)) / 2.0;
+    // Rings of the given region, counted by hand over the mesh's edges.
+    let edges = mesh.triangles();
+    let mut ring = vec![u32::MAX; mesh.positions.len()];
+    for (v, r) in ring.iter_mut().enumerate() {
+        if raw[v] > 0.0 {
+            *r = 0;
+        }
+    }
+    for step in 1..=4 {
+        for t in &edges {
+            for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+                for (a, b) in [(a, b), (b, a)] {
+                    if ring[a as usize] == step - 1 && ring[b as usize] == u32::MAX {
+                        ring[b as usize] = step;
+                    }
+                }
+            }
+        }
+    }
+    let mut spread = 0;
+    for &(v, w) in region {
+        if raw[v as usize] == 0.0 {
+            let p = mesh.positions[v as usize];
+            assert!(p.y < lips.y, "vertex {v} above the lips joined the region ({w})");
+            assert!((1..=3).contains(&ring[v as usize]), "vertex {v}: ring {}", ring[v as usize]);
+            spread += 1;
+        }
+    }
+    assert!(spread > 60, "only {spread} vertices spread into");
+    // Under the chin (hm08 790 has weight 0 in the map, beside 789 at 0.05) the
+    // region now reaches on, and the weights still fall away from the chin.
+    let weight = |hm: u32| {
+        let i = head_index(&mesh, hm) as u32;
+        region.iter().find(|r| r.0 == i).map_or(0.0, |r| r.1)
+    };
+    assert!(raw[head_index(&mesh, 790)] == 0.0 && weight(790) > 0.0, "hm08 790: {}", weight(790));
+    assert!(weight(786) > weight(789) && weight(789) > weight(790), "{} {} {}", weight(786), weight(789), weight(790));
+}
+
+#[test]
 fn the_skin_above_the_lips_keeps_still_as_the_jaw_opens() {
     // The built-in rig's `still_above`: MakeHuman's map gives the upper lip's lining
     // (hm08 588) and the skin under the nose (hm08 307) jaw weights; within 20 mm

@@ -206,7 +206,7 @@ impl Carry<'_> {
                         (self.lid_point(&points, &at, a, mirrored)?, self.lid_point(&points, &at, b, mirrored)?);
                     let _ = writeln!(out, "corners = [{a}, {b}]\nwrap = [{}, {}]", f(s.wrap[0]), f(s.wrap[1]));
                     if s.corner_tilt {
-                        out.push_str("corner_tilt = true\n");
+                        let _ = writeln!(out, "corner_tilt = true\ntilt_share = {}", f(s.tilt_share));
                     }
                 }
                 if let Some([a, b]) = s.opening {

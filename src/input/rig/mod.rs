@@ -223,6 +223,10 @@ pub struct SphincterSpec {
     /// Default value: false (the axes as written).
     #[serde(default)]
     pub corner_tilt: bool,
+    /// With `corner_tilt`: the share of the corners' tilt the axes turn by, 0–1
+    /// (docs/MODEL.md §2d "The lower lid takes half the tilt"). Default value: 1.
+    #[serde(default = "one")]
+    pub tilt_share: f64,
     /// Vertex groups or masks the sphincter may move. Default value: `["skin"]`.
     #[serde(default = "skin")]
     pub groups: Vec<String>,
@@ -288,6 +292,21 @@ pub struct JawSpec {
     /// region leaves out every vertex within `lx` across of `centre` and more than
     /// `dy` above it, before smoothing. Default value: none.
     pub still_above: Option<StillAboveSpec>,
+    /// The region's edge below a point spreads over more of the mesh before
+    /// smoothing (docs/MODEL.md §3b "Under the chin"): weights 0 below `below`
+    /// within `rings` edges of the region take part in the smoothing, so the falloff
+    /// into the neck is that many rings longer. Default value: none.
+    pub spread: Option<SpreadSpec>,
+}
+
+/// Where the jaw's region spreads into the skin round it ([`JawSpec::spread`]).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpreadSpec {
+    /// Only skin lower than this point (along the frame's up) spreads.
+    pub below: PointSpec,
+    /// How many edge rings past the region's edge, 1 to 20.
+    pub rings: u32,
 }
 
 /// Where the skin above the lips stays out of the jaw's region
@@ -685,6 +704,7 @@ impl RigFile {
             n(format!("{at}.press"), m.press, 0.0..=C)?;
             n(format!("{at}.press_fade"), m.press_fade, 0.0..=1.0)?;
             n(format!("{at}.press_power"), m.press_power, 1.0..=4.0)?;
+            n(format!("{at}.tilt_share"), m.tilt_share, 0.0..=1.0)?;
             for (corner, w) in ["inner", "outer"].iter().zip(m.wrap) {
                 n(format!("{at}.wrap ({corner} corner)"), w, 0.0..=1.0)?;
             }
@@ -723,6 +743,9 @@ impl RigFile {
                 point("jaw.still_above.centre".into(), &still.centre)?;
                 limits::positive(origin, "jaw.still_above.lx", still.lx, C)?;
                 n("jaw.still_above.dy".into(), still.dy, 0.0..=C)?;
+            }
+            if let Some(spread) = &j.spread {
+                point("jaw.spread.below".into(), &spread.below)?;
             }
             coords("jaw.axis".into(), &j.axis)?;
             limits::positive(origin, "jaw.l", j.l, C)?;

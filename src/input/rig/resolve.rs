@@ -614,12 +614,12 @@ impl<'a> Context<'a> {
         };
         if s.corner_tilt {
             let Some(pair) = s.corners else { return Err(self.err(at, "corner_tilt needs corners")) };
-            // The corners' tilt in the plane: x̂ turns by it about n̂, so both corners
-            // have the same height along the turned ŷ.
+            // The corners' tilt in the plane: x̂ turns by it (its `tilt_share`) about
+            // n̂, so both corners have the same height along the turned ŷ.
             let [a, b] = lid_points("corners", pair)?;
             let along = b - a;
             if along.dot(x) != 0.0 {
-                let (sin, cos) = (along.dot(y) / along.dot(x)).atan().sin_cos();
+                let (sin, cos) = (s.tilt_share * (along.dot(y) / along.dot(x)).atan()).sin_cos();
                 (x, y) = (x * cos + y * sin, y * cos - x * sin);
             }
         }
@@ -732,6 +732,11 @@ impl<'a> Context<'a> {
         let band = |y: f64| j.height_band.map_or(1.0, |[full, none]| ((none - y) / (none - full)).clamp(0.0, 1.0));
         let d_origin = j.d_origin.as_ref().map(|p| self.point("jaw.d_origin", p, false)).transpose()?;
         let d = |p: DVec3| d_origin.map_or((p - pivot).dot(axis).abs(), |o| p.distance(o));
+        if let Some(spread) = &j.spread {
+            if !(1..=MAX_SPREAD).contains(&spread.rings) {
+                return Err(self.err(at, format!("spread.rings {} is not from 1 to {MAX_SPREAD}", spread.rings)));
+            }
+        }
         if j.smooth > MAX_SMOOTH {
             return Err(self.err(at, format!("smooth {} is more than {MAX_SMOOTH} passes", j.smooth)));
         }
@@ -751,7 +756,8 @@ impl<'a> Context<'a> {
                 }
             })
             .collect();
-        let smoothed = self.smoothed(raw, &sel, j.smooth);
+        let spread = self.spread(j, &raw, &sel, &moves)?;
+        let smoothed = self.smoothed(raw, &sel, &spread, j.smooth);
         let region = (0..self.mesh.positions.len())
             .filter(|&v| sel[v])
             .map(|v| (v as u32, smoothed[v]))
@@ -808,24 +814,57 @@ impl<'a> Context<'a> {
 
 /// The most smoothing passes a jaw may ask for.
 const MAX_SMOOTH: u32 = 200;
+/// The most rings a jaw's region may spread by.
+const MAX_SPREAD: u32 = 20;
 
 impl Context<'_> {
+    /// The vertices of weight 0 that the region spreads into ([`JawSpec::spread`]):
+    /// selected, moving (not kept still), lower than `spread.below` and within
+    /// `spread.rings` edges of a vertex of positive weight.
+    fn spread(&self, j: &JawSpec, raw: &[f64], sel: &[bool], moves: &dyn Fn(DVec3) -> bool) -> Result<Vec<bool>> {
+        let mut free = vec![false; raw.len()];
+        let Some(spread) = &j.spread else { return Ok(free) };
+        let below = self.point("jaw.spread.below", &spread.below, false)?;
+        let up = self.frame.up;
+        let open = |v: usize| {
+            let p = self.mesh.positions[v];
+            sel[v] && raw[v] <= 0.0 && moves(p) && (p - below).dot(up) < 0.0
+        };
+        let neighbours = vertex_neighbours(&self.mesh.triangles(), raw.len(), |v| sel[v as usize]);
+        let mut ring: Vec<usize> = (0..raw.len()).filter(|&v| raw[v] > 0.0).collect();
+        for _ in 0..spread.rings {
+            let mut next = Vec::new();
+            for &v in &ring {
+                for &n in &neighbours[v] {
+                    let n = n as usize;
+                    if !free[n] && open(n) {
+                        free[n] = true;
+                        next.push(n);
+                    }
+                }
+            }
+            ring = next;
+        }
+        Ok(free)
+    }
+
     /// `w` smoothed `passes` times over the edges between selected vertices: each
-    /// pass sets every weight strictly between 0 and 1 to the mean of itself and its
-    /// selected neighbours. Weights 0 and 1 stay, so the region does not grow and
-    /// its core still follows the jaw fully; the band between relaxes towards the
-    /// harmonic, hence monotone, blend of the two. The result never lowers a given
-    /// weight: smoothing fills the sculpt's dips (inside the mouth, at the lip
-    /// corners) but keeps its gentle slopes, which a pinned core would steepen
-    /// (under the chin, MODEL.md §3b).
-    fn smoothed(&self, given: Vec<f64>, sel: &[bool], passes: u32) -> Vec<f64> {
+    /// pass sets every weight strictly between 0 and 1, and every weight 0 that is
+    /// `free` (the region's spread), to the mean of itself and its selected
+    /// neighbours. The other weights 0 and 1 stay, so the region grows only by its
+    /// spread and its core still follows the jaw fully; the band between relaxes
+    /// towards the harmonic, hence monotone, blend of the two. The result never
+    /// lowers a given weight: smoothing fills the sculpt's dips (inside the mouth,
+    /// at the lip corners) but keeps its gentle slopes, which a pinned core would
+    /// steepen (under the chin, MODEL.md §3b).
+    fn smoothed(&self, given: Vec<f64>, sel: &[bool], free: &[bool], passes: u32) -> Vec<f64> {
         use rayon::prelude::*;
         if passes == 0 {
             return given;
         }
         let mut w = given.clone();
         let neighbours = vertex_neighbours(&self.mesh.triangles(), w.len(), |v| sel[v as usize]);
-        let fixed: Vec<bool> = w.iter().map(|&x| x <= 0.0 || x >= 1.0).collect();
+        let fixed: Vec<bool> = w.iter().zip(free).map(|(&x, &f)| !f && (x <= 0.0 || x >= 1.0)).collect();
         // Each pass reads the previous one only: its vertices in parallel.
         for _ in 0..passes {
             w = (0..w.len())
