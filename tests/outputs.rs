@@ -158,10 +158,12 @@ fn a_killed_runs_temporaries_are_removed_by_the_next_run() {
         .spawn()
         .unwrap();
     // Wait (without a deadline: the bake is minutes long on a loaded machine) for
-    // its staging folder, then kill it as a node would.
+    // its staging folder and the lock file in it, then kill it as a node would.
     let left = loop {
-        if out.is_dir() && !staging(&out).is_empty() {
-            break staging(&out);
+        let found = if out.is_dir() { staging(&out) } else { Vec::new() };
+        let lock = |s: &String| std::fs::read_to_string(out.join(s).join(".facebake-lock")).unwrap_or_default();
+        if found.first().is_some_and(|s| lock(s).contains("pid ")) {
+            break found;
         }
         if child.try_wait().unwrap().is_some() {
             panic!("the bake ended before its staging folder was seen");
