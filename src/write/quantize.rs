@@ -114,6 +114,13 @@ fn values<'b>(json: &Value, a: &Value, bin: &'b [u8]) -> Option<(usize, &'b [u8]
     Some((view, bin.get(offset..offset + length)?))
 }
 
+/// Rewrites each component of accessor `a`'s `min` and `max` through `f`.
+fn map_bounds(a: &mut Value, f: impl Fn(f64) -> Value) {
+    for key in ["min", "max"] {
+        a[key] = Value::Array(a[key].as_array().into_iter().flatten().filter_map(Value::as_f64).map(&f).collect());
+    }
+}
+
 /// Whether every float32 value of accessor `a`'s own data lies in `range`.
 fn all_within(json: &Value, a: &Value, bin: &[u8], range: std::ops::RangeInclusive<f32>) -> bool {
     values(json, a, bin)
@@ -191,15 +198,7 @@ pub fn quantize(json: &mut Value, bin: &[u8]) -> Vec<u8> {
     };
     for &i in &rest {
         let mut a = accessors[i].clone();
-        for key in ["min", "max"] {
-            a[key] = json!(a[key]
-                .as_array()
-                .into_iter()
-                .flatten()
-                .filter_map(Value::as_f64)
-                .map(|x| x as f32 * unit)
-                .collect::<Vec<_>>());
-        }
+        map_bounds(&mut a, |x| json!(x as f32 * unit));
         plan(i, Store::Scaled(unit), a, &mut stores);
     }
     for i in prims.iter().flat_map(|p| {
@@ -221,15 +220,7 @@ pub fn quantize(json: &mut Value, bin: &[u8]) -> Vec<u8> {
     for &i in &deltas {
         let mut a = accessors[i].clone();
         let dense = a.get("sparse").is_none();
-        for key in ["min", "max"] {
-            a[key] = json!(a[key]
-                .as_array()
-                .into_iter()
-                .flatten()
-                .filter_map(Value::as_f64)
-                .map(|x| (x as f32 * unit).round() as i64)
-                .collect::<Vec<_>>());
-        }
+        map_bounds(&mut a, |x| json!((x as f32 * unit).round() as i64));
         a["componentType"] = json!(SHORT);
         plan(i, Store::Short { scale: unit, padded: dense }, a, &mut stores);
     }
