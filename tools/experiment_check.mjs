@@ -70,13 +70,15 @@ try {
   for (const e of protocol.expressions) {
     check((await page.evaluate(() => window.experiment.step)) === e.id, `experiment 1 asks for ${e.id}`);
     const before = await pixels(page);
+    const drawn = await page.evaluate(() => window.experiment.frames);
     settings[e.id] = {};
     for (const [kind, k] of Object.entries(e.rates)) {
       const v = Math.round(k * 1.1 * 100) / 100;
       settings[e.id][kind] = v;
       await page.evaluate(([kind, v]) => window.experiment.setSlider(kind, v), [kind, v]);
     }
-    await page.waitForTimeout(150);
+    // Two frames drawn after the sliders moved, however slow the software renderer is.
+    await page.waitForFunction((f) => window.experiment.frames >= f + 2, drawn, { timeout: 60000 });
     const after = await pixels(page);
     check(differ(before, after) > 1000, `${e.id}: the sliders change the face`);
     if (e.id === "happiness") await page.screenshot({ path: join(outDir, "experiment_1.png") });

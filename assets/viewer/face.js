@@ -1,3 +1,18 @@
+import * as THREE from "three";
+
+// A canvas's renderer, scene and camera as every page draws them: sRGB output at one
+// pixel per CSS pixel, a flat background colour, a perspective camera with near 0.01.
+// `keep` preserves the drawing buffer, so that tests can read the pixels.
+export function sceneFor(canvas, { fov, far, background, aspect = 1, keep = true }) {
+  const renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: keep });
+  renderer.setPixelRatio(1);
+  renderer.outputColorSpace = THREE.SRGBColorSpace;
+  const scene = new THREE.Scene();
+  scene.background = new THREE.Color(background);
+  const camera = new THREE.PerspectiveCamera(fov, aspect, 0.01, far);
+  return { renderer, scene, camera };
+}
+
 // What a facebake bake says about its targets, for the pages that drive them: the
 // jaw in-betweens (JAW_<i>of<n>) and the muscle basis (M_<muscle>, M_<muscle>_relax),
 // read from mesh.extras.facebake.targets[].pose and asset.extras.facebake.jaw_steps

@@ -9,16 +9,11 @@
 // the machine and the server keeps no state.
 import * as THREE from "three";
 import { GLTFLoader } from "three/addons/loaders/GLTFLoader.js";
-import { jawInBetweens, muscleBasis, poseWeights, PATTERNS } from "./face.js";
+import { jawInBetweens, muscleBasis, poseWeights, sceneFor, PATTERNS } from "./face.js";
 
 const $ = (id) => document.getElementById(id);
 const canvas = $("view");
-const renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
-renderer.setPixelRatio(1);
-renderer.outputColorSpace = THREE.SRGBColorSpace;
-const scene = new THREE.Scene();
-scene.background = new THREE.Color(0x3a3e46);
-const camera = new THREE.PerspectiveCamera(22, 1, 0.01, 20);
+const { renderer, scene, camera } = sceneFor(canvas, { fov: 22, far: 20, background: 0x3a3e46 });
 const key = new THREE.DirectionalLight(0xfff2e2, 2.4);
 scene.add(new THREE.HemisphereLight(0xdde6ff, 0x40362e, 0.6), key, key.target);
 

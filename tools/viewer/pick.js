@@ -6,6 +6,7 @@
 // same file through the browser.
 import * as THREE from "three";
 import { OrbitControls } from "three/addons/controls/OrbitControls.js";
+import { sceneFor } from "./face.js";
 
 const $ = (id) => document.getElementById(id);
 const SKIN = new THREE.Color(0xc9a58e);
@@ -33,12 +34,7 @@ const state = {
 
 // ---------- the main view ----------
 const canvas = $("view");
-const renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
-renderer.setPixelRatio(1);
-renderer.outputColorSpace = THREE.SRGBColorSpace;
-const scene = new THREE.Scene();
-scene.background = new THREE.Color(0x3a3e46);
-const camera = new THREE.PerspectiveCamera(30, 1, 0.01, 100);
+const { renderer, scene, camera } = sceneFor(canvas, { fov: 30, far: 100, background: 0x3a3e46 });
 const controls = new OrbitControls(camera, canvas);
 controls.enableDamping = false;
 controls.zoomToCursor = true;
@@ -48,12 +44,9 @@ scene.add(new THREE.HemisphereLight(0xe8eeff, 0x403830, 0.9), headLight, headLig
 
 // ---------- the reference view (built-in head) ----------
 const refCanvas = $("reference");
-const refRenderer = new THREE.WebGLRenderer({ canvas: refCanvas, antialias: true });
-refRenderer.setPixelRatio(1);
-refRenderer.outputColorSpace = THREE.SRGBColorSpace;
-const refScene = new THREE.Scene();
-refScene.background = new THREE.Color(0x2e323a);
-const refCamera = new THREE.PerspectiveCamera(30, refCanvas.width / refCanvas.height, 0.01, 100);
+const { renderer: refRenderer, scene: refScene, camera: refCamera } = sceneFor(refCanvas, {
+  fov: 30, far: 100, background: 0x2e323a, aspect: refCanvas.width / refCanvas.height, keep: false,
+});
 const refLight = new THREE.DirectionalLight(0xffffff, 2.2);
 refScene.add(new THREE.HemisphereLight(0xe8eeff, 0x403830, 0.9), refLight, refLight.target);
 const refMarker = new THREE.Mesh(new THREE.SphereGeometry(1, 16, 12), new THREE.MeshBasicMaterial({ color: CURRENT }));

@@ -7,7 +7,7 @@
 import * as THREE from "three";
 import { GLTFLoader } from "three/addons/loaders/GLTFLoader.js";
 import { OrbitControls } from "three/addons/controls/OrbitControls.js";
-import { jawInBetweens, jawWeights } from "./face.js";
+import { jawInBetweens, jawWeights, sceneFor } from "./face.js";
 
 const $ = (id) => document.getElementById(id);
 const HEAT = new THREE.Color(0.95, 0.05, 0.02);
@@ -16,13 +16,8 @@ const PLOT_COLORS = ["#f6c445", "#5ec2f0", "#f27c7c", "#8be08b", "#c59af7", "#f5
 
 // ---------- renderer, scene, lights ----------
 const canvas = $("view");
-const renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
-renderer.setPixelRatio(1);
-renderer.outputColorSpace = THREE.SRGBColorSpace;
+const { renderer, scene, camera } = sceneFor(canvas, { fov: 24, far: 20, background: 0x3a3e46 });
 renderer.toneMapping = THREE.NeutralToneMapping;
-const scene = new THREE.Scene();
-scene.background = new THREE.Color(0x3a3e46);
-const camera = new THREE.PerspectiveCamera(24, 1, 0.01, 20);
 const controls = new OrbitControls(camera, canvas);
 controls.enableDamping = false;
 controls.addEventListener("change", () => { state.redraw = true; });
