@@ -71,15 +71,42 @@ fn main() {
             .collect()
         });
         // Only where the remesh has the character's surface (it ends at the neck).
-        let mut errors: Vec<f64> = registered
+        let rest = &template.positions[..registered.len()];
+        let regions = facebake::fit::report::template_regions(
+            rest,
+            |h| rest[ids.iter().position(|&i| i == h).unwrap()],
+            template.head_height(),
+        );
+        let pairs: Vec<(f64, &str)> = registered
             .iter()
             .enumerate()
             .filter_map(|(i, p)| {
                 let truth = move_point(native.mesh.positions[*at.get(&ids[i])?]);
                 remeshed.closest(truth, 0.01 * height)?;
-                Some(p.distance(truth) * unit * 1000.0)
+                if let Some(path) = std::env::var_os("FIT_DUMP") {
+                    use std::io::Write;
+                    let mut f = std::fs::OpenOptions::new().append(true).create(true).open(path).unwrap();
+                    let r = rest[i];
+                    let e = (p - truth) * unit * 1000.0;
+                    writeln!(f, "{i} {} {} {} {} {} {} {}", r.x, r.y, r.z, e.x, e.y, e.z, regions[i]).unwrap();
+                }
+                Some((p.distance(truth) * unit * 1000.0, regions[i]))
             })
             .collect();
+        let mut names: Vec<&str> = pairs.iter().map(|p| p.1).collect();
+        names.sort();
+        names.dedup();
+        for name in names {
+            let mut e: Vec<f64> = pairs.iter().filter(|p| p.1 == name).map(|p| p.0).collect();
+            e.sort_by(f64::total_cmp);
+            eprintln!(
+                "correspondence in the {name}: {} vertices, median {:.2} mm, 90th percentile {:.2} mm",
+                e.len(),
+                e[e.len() / 2],
+                e[e.len() * 9 / 10]
+            );
+        }
+        let mut errors: Vec<f64> = pairs.iter().map(|p| p.0).collect();
         errors.sort_by(f64::total_cmp);
         eprintln!(
             "correspondence: {} vertices, median {:.2} mm, 90th percentile {:.2} mm",

@@ -52,18 +52,23 @@ pub struct Schedule {
     pub facing: f64,
     /// The reverse matches' total weight against the template's matches.
     pub reverse: f64,
+    /// Share of a template vertex's match that counts only along the mesh's normal
+    /// there (point to plane), at each α: the vertex may slide along the surface
+    /// as the stiffness asks, instead of being held to its closest point.
+    pub plane: Vec<f64>,
 }
 
 impl Default for Schedule {
     fn default() -> Schedule {
         Schedule {
-            stiffness: vec![50.0, 20.0, 10.0, 5.0, 2.5, 1.5, 1.0],
-            landmark: vec![10.0, 8.0, 6.0, 5.0, 4.0, 4.0, 4.0],
+            stiffness: vec![50.0, 20.0, 10.0, 5.0, 2.5, 1.5, 1.0, 0.7, 0.5],
+            landmark: vec![30.0; 9],
             gamma: 1.0,
             passes: 3,
-            reach: [0.08, 0.025],
+            reach: [0.04, 0.015],
             facing: std::f64::consts::FRAC_1_SQRT_2,
             reverse: 1.0,
+            plane: vec![0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.7, 0.8, 0.8],
         }
     }
 }
@@ -135,7 +140,7 @@ pub fn register(
             let deformed: Vec<DVec3> = (0..n).map(|i| apply(&x[i], v[i].truncate())).collect();
             let normals = normals(&deformed, triangles);
             // Correspondences: closest points on the mesh (in the caller's units).
-            let found: Vec<Option<(DVec3, f64)>> = (0..n)
+            let found: Vec<Option<(DVec3, f64, DVec3)>> = (0..n)
                 .into_par_iter()
                 .map(|i| {
                     if !usable[i] {
@@ -143,15 +148,20 @@ pub fn register(
                     }
                     let q = deformed[i] * h + centre;
                     let hit = facing_closest(target, &target_normals, q, normals[i], reach * h, facing)?;
-                    (!rejected[hit.triangle as usize]).then(|| ((hit.point - centre) / h, hit.distance))
+                    let t = hit.triangle as usize;
+                    (!rejected[t]).then(|| ((hit.point - centre) / h, hit.distance, target_normals[t]))
                 })
                 .collect();
             for i in 0..n {
                 matched[i] = found[i].is_some();
                 distance[i] = found[i].map_or(f64::INFINITY, |f| f.1);
             }
+            let plane = schedule.plane.get(stage).copied().unwrap_or(0.0);
             let data: Vec<(f64, DVec3)> =
-                (0..n).map(|i| found[i].map_or((0.0, DVec3::ZERO), |(u, _)| (1.0, u))).collect();
+                (0..n).map(|i| found[i].map_or((0.0, DVec3::ZERO), |(u, _, _)| (1.0 - plane, u))).collect();
+            let along: Vec<(f64, DVec3, f64)> = (0..n)
+                .map(|i| found[i].map_or((0.0, DVec3::ZERO, 0.0), |(u, _, normal)| (plane, normal, normal.dot(u))))
+                .collect();
             let mut weight: Vec<f64> = data.iter().map(|d| d.0).collect();
             let mut goal: Vec<DVec3> = data.iter().map(|d| d.1).collect();
             if reverse > 0.0 {
@@ -183,7 +193,7 @@ pub fn register(
                 weight[i] += b2;
             }
             let before = x.clone();
-            solve(&mut x, &v, &neighbours, &weight, &goal, alpha, schedule.gamma);
+            solve(&mut x, &v, &neighbours, &weight, &goal, &along, alpha, schedule.gamma);
             let change = (0..n)
                 .map(|i| (apply(&x[i], v[i].truncate()) - apply(&before[i], v[i].truncate())).length_squared())
                 .sum::<f64>()
@@ -244,9 +254,20 @@ const MAX_ITERATIONS: usize = 100;
 const TOLERANCE: f64 = 1e-7;
 
 /// The normal equations of E for fixed correspondences,
-/// (α² L ⊗ G² + Σ wᵢ vᵢ vᵢᵀ) X = Σ wᵢ vᵢ uᵢᵀ, by preconditioned conjugate gradients.
-#[allow(clippy::needless_range_loop)] // matrix index arithmetic
-fn solve(x: &mut [Affine], v: &[DVec4], nb: &[Vec<u32>], w: &[f64], u: &[DVec3], alpha: f64, gamma: f64) {
+/// (α² L ⊗ G² + Σ wᵢ vᵢ vᵢᵀ + Σ pᵢ vᵢ vᵢᵀ ⊗ nᵢ nᵢᵀ) X = Σ wᵢ vᵢ uᵢᵀ + Σ pᵢ dᵢ vᵢ nᵢᵀ, by
+/// preconditioned conjugate gradients; `along[i]` = (pᵢ, nᵢ, dᵢ) is the point-to-plane
+/// term pᵢ (nᵢ · Xᵢᵀvᵢ − dᵢ)².
+#[allow(clippy::needless_range_loop, clippy::too_many_arguments)] // matrix index arithmetic
+fn solve(
+    x: &mut [Affine],
+    v: &[DVec4],
+    nb: &[Vec<u32>],
+    w: &[f64],
+    u: &[DVec3],
+    along: &[(f64, DVec3, f64)],
+    alpha: f64,
+    gamma: f64,
+) {
     let n = x.len();
     let a2 = alpha * alpha;
     let g2 = DVec4::new(1.0, 1.0, 1.0, gamma * gamma);
@@ -261,21 +282,31 @@ fn solve(x: &mut [Affine], v: &[DVec4], nb: &[Vec<u32>], w: &[f64], u: &[DVec3],
                         *o += (x[i][k] - x[j as usize][k]) * (a2 * g2[k]);
                     }
                 }
-                if w[i] > 0.0 {
+                let (p, normal, _) = along[i];
+                if w[i] > 0.0 || p > 0.0 {
                     let vx = x[i][0] * v[i].x + x[i][1] * v[i].y + x[i][2] * v[i].z + x[i][3] * v[i].w;
+                    let pull = vx * w[i] + normal * (p * normal.dot(vx));
                     for (k, o) in out.iter_mut().enumerate() {
-                        *o += vx * (w[i] * v[i][k]);
+                        *o += pull * v[i][k];
                     }
                 }
                 out
             })
             .collect()
     };
-    let b: Vec<Affine> = (0..n).map(|i| [0, 1, 2, 3].map(|k| u[i] * (w[i] * v[i][k]))).collect();
+    let b: Vec<Affine> = (0..n)
+        .map(|i| {
+            let (p, normal, d) = along[i];
+            let goal = u[i] * w[i] + normal * (p * d);
+            [0, 1, 2, 3].map(|k| goal * v[i][k])
+        })
+        .collect();
     let precond: Vec<DMat4> = (0..n)
         .map(|i| {
             let d = DMat4::from_diagonal(g2 * (a2 * nb[i].len() as f64) + DVec4::splat(1e-12));
-            let vv = DMat4::from_cols(v[i] * v[i].x, v[i] * v[i].y, v[i] * v[i].z, v[i] * v[i].w) * w[i];
+            // The plane term's block, nᵢnᵢᵀ averaged over the three axes.
+            let wi = w[i] + along[i].0 / 3.0;
+            let vv = DMat4::from_cols(v[i] * v[i].x, v[i] * v[i].y, v[i] * v[i].z, v[i] * v[i].w) * wi;
             (d + vv).inverse()
         })
         .collect();
