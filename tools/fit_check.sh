@@ -10,13 +10,13 @@
 # (tools/pose_check.py). inspect's visible-skin and blink gates on an upright copy
 # of each isotropic remesh are printed; they are not bounds yet (docs/FIT.md).
 #
-#   tools/fit_check.sh [OUT] [MEDIAN]       (default target/fit-check, 0.095)
+#   tools/fit_check.sh [OUT] [MEDIAN]       (default target/fit-check, 0.09)
 #
 # Needs target/venv with tools/requirements.txt (tools/test.sh makes it) and the
 # release binary and example (cargo build --release --example fit_compare).
 set -euo pipefail
 out=${1:-target/fit-check}
-median=${2:-0.095}
+median=${2:-0.09}
 py=target/venv/bin/python
 bin=target/release/facebake
 compare=target/release/examples/fit_compare

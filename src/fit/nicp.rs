@@ -10,7 +10,10 @@
 //! five times as far as the nearest), and wᵢ its reliability (0 past a reach, across a
 //! mesh boundary, or with no such triangle, §4.1), is minimised exactly for fixed
 //! correspondences (their eq. 12, the normal equations here) and correspondences
-//! are found again until X settles (their Algorithm 1). The data term also holds
+//! are found again until X settles (their Algorithm 1). In the loosest stages a
+//! share of each match counts only along the mesh's normal (point to plane, Chen and
+//! Medioni 1992), so that the stiffness, not the closest point, decides where along
+//! the surface a vertex sits. The data term also holds
 //! the reverse matches: each mesh vertex's closest point on the deformed template
 //! (normals within 45°, off both boundaries) pulls that triangle's corners by the gap, shared by their
 //! barycentric weights, so that the template fills the mesh's creases (lids, the
@@ -40,7 +43,8 @@ pub fn apply(x: &Affine, p: DVec3) -> DVec3 {
 pub struct Schedule {
     /// α, from stiff to loose.
     pub stiffness: Vec<f64>,
-    /// β at each α (landmarks hold less as the surface takes over).
+    /// β at each α (held as the template loosens, so that it does not slide along
+    /// the surface away from the landmarks).
     pub landmark: Vec<f64>,
     /// γ: how much translation counts against rotation and skew.
     pub gamma: f64,
