@@ -726,6 +726,35 @@ fn the_skin_above_the_lips_keeps_still_as_the_jaw_opens() {
 }
 
 #[test]
+fn the_jaw_turned_sideways_shears_the_skin_beside_the_still_upper_lip_gently() {
+    // AU30 turns the lower lip with the jaw (8°) while the upper lip keeps still
+    // (`still_above`). With the box's edge sharp, a vertex 2 mm below it moved 2 mm
+    // sideways beside a still one and turned a thin triangle over on two girls of the
+    // crowd (hm08 377); the built-in head moved a vertex 0.50 of its edge's length
+    // beside a still one. `feather` fades the weights to 0 over 8 mm towards the box:
+    // no vertex moves more than 0.35 of the length of an edge to a still vertex.
+    let (mesh, _, model) = setup();
+    let mut pose = Pose::neutral(&model);
+    pose.motion.jaw_sideways_deg = 8.0;
+    let posed = model.positions(&pose);
+    let moved = |v: u32| posed[v as usize].distance(mesh.positions[v as usize]);
+    let mut worst = (0.0, 0, 0);
+    for t in mesh.triangles() {
+        for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+            let (still, moving) = if moved(a) == 0.0 { (a, b) } else { (b, a) };
+            if moved(still) == 0.0 && moved(moving) > 0.0 {
+                let ratio = moved(moving) / mesh.positions[a as usize].distance(mesh.positions[b as usize]);
+                if ratio > worst.0 {
+                    worst = (ratio, still, moving);
+                }
+            }
+        }
+    }
+    assert!(worst.0 > 0.0, "the turn moves the region");
+    assert!(worst.0 <= 0.35, "vertex {} moves {:.2} of its edge to still vertex {}", worst.2, worst.0, worst.1);
+}
+
+#[test]
 fn a_sphere_point_is_the_centre_of_its_group() {
     // `centre = { sphere = "eye_L" }`: the least-squares sphere of the group's
     // vertices, `eye_R` on the mirrored side; on the built-in head that is the eye

@@ -320,6 +320,11 @@ pub struct StillAboveSpec {
     pub lx: f64,
     /// Height above `centre` where the still skin begins, ≥ 0.
     pub dy: f64,
+    /// Distance over which the region's weights fade to 0 towards the still skin
+    /// (a smoothstep in the distance from the box, after smoothing), ≥ 0; 0 keeps
+    /// the box's edge sharp. Default value: 0.
+    #[serde(default)]
+    pub feather: f64,
 }
 
 /// Where the lips hold together against the jaw ([`JawSpec::seal`]): weight 1
@@ -743,6 +748,7 @@ impl RigFile {
                 point("jaw.still_above.centre".into(), &still.centre)?;
                 limits::positive(origin, "jaw.still_above.lx", still.lx, C)?;
                 n("jaw.still_above.dy".into(), still.dy, 0.0..=C)?;
+                n("jaw.still_above.feather".into(), still.feather, 0.0..=C)?;
             }
             if let Some(spread) = &j.spread {
                 point("jaw.spread.below".into(), &spread.below)?;

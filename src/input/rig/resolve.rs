@@ -743,9 +743,25 @@ impl<'a> Context<'a> {
         let still = j
             .still_above
             .as_ref()
-            .map(|s| Ok((self.point("jaw.still_above.centre", &s.centre, false)?, s.lx * self.size, s.dy * self.size)))
+            .map(|s| {
+                let centre = self.point("jaw.still_above.centre", &s.centre, false)?;
+                Ok((centre, s.lx * self.size, s.dy * self.size, s.feather * self.size))
+            })
             .transpose()?;
-        let moves = |p: DVec3| still.is_none_or(|(c, lx, dy)| (p.x - c.x).abs() >= lx || p.y - c.y <= dy);
+        let moves = |p: DVec3| still.is_none_or(|(c, lx, dy, _)| (p.x - c.x).abs() >= lx || p.y - c.y <= dy);
+        // The share of its weight a vertex keeps beside the still skin: a smoothstep
+        // from 0 at the box to 1 at `feather` from it (MODEL.md §3b).
+        let feathered = |p: DVec3| {
+            still.map_or(1.0, |(c, lx, dy, feather)| {
+                if feather <= 0.0 {
+                    return 1.0;
+                }
+                let across = ((p.x - c.x).abs() - lx).max(0.0);
+                let below = (dy - (p.y - c.y)).max(0.0);
+                let t = (across.hypot(below) / feather).min(1.0);
+                t * t * (3.0 - 2.0 * t)
+            })
+        };
         let raw: Vec<f64> = (0..self.mesh.positions.len())
             .map(|v| {
                 let p = self.mesh.positions[v];
@@ -760,7 +776,7 @@ impl<'a> Context<'a> {
         let smoothed = self.smoothed(raw, &sel, &spread, j.smooth);
         let region = (0..self.mesh.positions.len())
             .filter(|&v| sel[v])
-            .map(|v| (v as u32, smoothed[v]))
+            .map(|v| (v as u32, smoothed[v] * feathered(self.mesh.positions[v])))
             .filter(|&(v, w)| w > 0.0 && w >= j.min_weight && d(self.mesh.positions[v as usize]) <= j.big_l * self.size)
             .collect();
         let rigid_sel = self.selection(at, &j.rigid_groups)?;
