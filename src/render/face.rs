@@ -6,7 +6,6 @@ use glam::{DVec3, Vec3};
 use crate::input::mesh::Mesh;
 use crate::render::ortho::{occluded_colors, occlusion_pixels};
 use crate::render::{draw, Camera, Eyeball, Image, Iris, Painted, RenderMesh, View};
-use crate::write::palette::Part;
 
 const HEAT: [f32; 3] = [0.95, 0.05, 0.02];
 /// Background of face previews.
@@ -43,12 +42,11 @@ struct Posed {
 pub struct FacePreview<'a> {
     mesh: &'a Mesh,
     colors: Vec<[f32; 3]>,
-    /// The eyeballs' vertices (no ambient occlusion).
-    eyes: Vec<bool>,
-    /// The teeth's vertices (half the ambient occlusion: the previews have no
-    /// specular light, and fully occluded enamel reads as grey stone; their
-    /// normals are along the crowns' faces, [`Mesh::along_crowns`]).
-    teeth: Vec<bool>,
+    /// The vertices without ambient occlusion
+    /// ([`crate::write::palette::unoccluded_vertices`]): the eyeballs, and the teeth,
+    /// shaded as the baked file shades them (the crowns behind the canines and the
+    /// inner faces darkened by its texture and `COLOR_0`).
+    unoccluded: Vec<bool>,
     /// The eyeballs, drawn with a round iris.
     eyeballs: Vec<Eyeball>,
     /// The teeth, painted per pixel.
@@ -94,13 +92,9 @@ impl<'a> FacePreview<'a> {
             pick(&|p| (p.y - eye.1).abs() <= 0.035 * h && (p.x - eye.0).abs() <= 0.07 * h),
             pick(&|p| (p.y - mouth.1).abs() <= 0.06 * h && (p.x - mouth.0).abs() <= 0.10 * h),
         ];
-        let eyes = crate::write::palette::eye_vertices(mesh);
-        let mut teeth = vec![false; mesh.positions.len()];
-        for g in mesh.groups.iter().filter(|g| Part::of_group(&g.name) == Part::Teeth) {
-            teeth[g.vertices.start as usize..g.vertices.end as usize].fill(true);
-        }
+        let unoccluded = crate::write::palette::unoccluded_vertices(mesh);
         let (eyeballs, painted) = (Eyeball::of_mesh(mesh), Painted::of_mesh(mesh));
-        FacePreview { mesh, colors, eyes, teeth, eyeballs, painted, triangles: mesh.triangles(), frames }
+        FacePreview { mesh, colors, unoccluded, eyeballs, painted, triangles: mesh.triangles(), frames }
     }
 
     /// Renders `positions` from `view` into a `size` × `size` image. With `heat`,
@@ -124,16 +118,13 @@ impl<'a> FacePreview<'a> {
     }
 
     /// `positions` ready to draw from any view: normals, and colours (the heat tint
-    /// with `heat`) darkened by ambient occlusion.
+    /// with `heat`) darkened by ambient occlusion but on the eyes and teeth.
     fn posed(&self, positions: &[DVec3], heat: bool, size: u32) -> Posed {
         let normals: Vec<Vec3> = self.mesh.vertex_normals(positions).iter().map(|n| n.as_vec3()).collect();
         let points: Vec<Vec3> = positions.iter().map(|p| p.as_vec3()).collect();
         let albedo = if heat { self.heat_colors(positions) } else { self.colors.clone() };
-        let mut colors =
-            occluded_colors(&points, &normals, &self.triangles, &albedo, &self.eyes, occlusion_pixels(size));
-        for ((c, a), _) in colors.iter_mut().zip(&albedo).zip(&self.teeth).filter(|(_, t)| **t) {
-            *c = [0, 1, 2].map(|k| 0.5 * (c[k] + a[k]));
-        }
+        let colors =
+            occluded_colors(&points, &normals, &self.triangles, &albedo, &self.unoccluded, occlusion_pixels(size));
         let irises = if heat { Vec::new() } else { self.eyeballs.iter().filter_map(|e| e.posed(&points)).collect() };
         Posed { points, normals, colors, irises }
     }
@@ -198,6 +189,34 @@ mod tests {
     use super::*;
     use crate::input::Inputs;
     use crate::model::pose::PoseBuilder;
+
+    #[test]
+    fn the_teeth_are_shaded_as_the_baked_file_shades_them() {
+        // In an open smile the back teeth sit deep in the mouth, where ambient
+        // occlusion darkens the lining; the teeth keep the baked file's colour (their
+        // COLOR_0, palette::vertex_albedo: 0.5 on the inner faces), which their
+        // texture multiplies, as in an engine.
+        let l = Inputs::default().load().unwrap();
+        let preview = FacePreview::new(&l.mesh);
+        let pose = PoseBuilder::new(&l.model, &l.facs).expression("happiness", 1.0).unwrap().build();
+        let posed = preview.posed(&l.model.positions(&pose), false, 256);
+        let baked = crate::write::palette::vertex_albedo(&l.mesh);
+        let teeth: Vec<usize> = l
+            .mesh
+            .groups
+            .iter()
+            .filter(|g| g.name.starts_with("teeth"))
+            .flat_map(|g| g.vertices.start as usize..g.vertices.end as usize)
+            .collect();
+        assert!(teeth.len() > 100);
+        for &v in &teeth {
+            assert_eq!(posed.colors[v], baked[v], "tooth vertex {v}");
+        }
+        assert!(teeth.iter().any(|&v| baked[v][0] < 0.6), "inner faces at half albedo");
+        let lining = crate::inspect::mouth::lining(&l.mesh);
+        let darkened = lining.iter().filter(|&&v| posed.colors[v as usize][0] < preview.colors[v as usize][0]).count();
+        assert!(darkened > 0, "the mouth's lining is occluded");
+    }
 
     #[test]
     fn an_eyeball_follows_the_gaze() {

@@ -21,8 +21,9 @@ pub struct BlendFace {
     positions: Vec<Vec3>,
     normals: Vec<Vec3>,
     colors: Vec<[f32; 3]>,
-    /// The eyeballs' vertices (no ambient occlusion).
-    eyes: Vec<bool>,
+    /// The eyeballs' and teeth's vertices (no ambient occlusion,
+    /// [`crate::write::palette::unoccluded_vertices`]).
+    unoccluded: Vec<bool>,
     /// The eyeballs, drawn with the round iris their texture carries.
     eyeballs: Vec<Eyeball>,
     /// The teeth, painted per pixel as their texture paints them.
@@ -64,7 +65,7 @@ impl BlendFace {
             } else {
                 f.colors.extend(std::iter::repeat_n(albedo, p.base.len()));
             }
-            f.eyes.extend(std::iter::repeat_n(part == Part::Eye, p.base.len()));
+            f.unoccluded.extend(std::iter::repeat_n(matches!(part, Part::Eye | Part::Teeth), p.base.len()));
             if part == Part::Eye {
                 f.eyeballs.extend(Eyeball::at_rest(vertices, &f.positions));
             }
@@ -94,7 +95,7 @@ impl BlendFace {
         f.positions = mesh.positions.iter().map(|p| p.as_vec3()).collect();
         f.normals = rest_normals.iter().map(|n| n.as_vec3()).collect();
         f.colors = crate::write::palette::vertex_albedo(mesh);
-        f.eyes = crate::write::palette::eye_vertices(mesh);
+        f.unoccluded = crate::write::palette::unoccluded_vertices(mesh);
         f.eyeballs = Eyeball::of_mesh(mesh);
         f.painted = Painted::of_mesh(mesh);
         f.triangles = mesh.triangles();
@@ -120,7 +121,7 @@ impl BlendFace {
             positions: Vec::new(),
             normals: Vec::new(),
             colors: Vec::new(),
-            eyes: Vec::new(),
+            unoccluded: Vec::new(),
             eyeballs: Vec::new(),
             painted: Vec::new(),
             triangles: Vec::new(),
@@ -159,7 +160,7 @@ impl BlendFace {
     pub fn render(&self, weights: &[f64], view: View, size: u32) -> Image {
         let (positions, normals) = self.blend(weights);
         let pixels = occlusion_pixels(size);
-        let colors = occluded_colors(&positions, &normals, &self.triangles, &self.colors, &self.eyes, pixels);
+        let colors = occluded_colors(&positions, &normals, &self.triangles, &self.colors, &self.unoccluded, pixels);
         let irises: Vec<_> = self.eyeballs.iter().filter_map(|e| e.posed(&positions)).collect();
         let mesh = RenderMesh {
             positions: &positions,

@@ -178,8 +178,8 @@ const OCCLUSION_FLOOR: f32 = 0.15;
 const OPEN: f32 = 0.8;
 
 /// `colors` (linear albedo per vertex) darkened by [`ambient_occlusion`] of the
-/// posed `positions`, except where `exempt` (the eyeballs, which engines shade with
-/// their own materials): the previews have no shadows, so the inside of an open
+/// posed `positions`, except where `exempt` (the eyeballs and teeth,
+/// [`crate::write::palette::unoccluded_vertices`]): the previews have no shadows, so the inside of an open
 /// mouth, lit like the cheeks, read as a flat pink slab; engines darken it by
 /// shadowing or their own ambient occlusion.
 pub fn occluded_colors(

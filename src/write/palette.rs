@@ -366,14 +366,16 @@ pub fn in_rest_iris(z: f64) -> bool {
     z > f64::from(IRIS_COS)
 }
 
-/// Per vertex of `mesh`, whether it is an eyeball's (`eye_L`, `eye_R`): the
-/// previews leave the eyes out of ambient occlusion.
-pub fn eye_vertices(mesh: &Mesh) -> Vec<bool> {
-    let mut eyes = vec![false; mesh.positions.len()];
-    for g in mesh.groups.iter().filter(|g| Part::of_group(&g.name) == Part::Eye) {
-        eyes[g.vertices.start as usize..g.vertices.end as usize].fill(true);
+/// Per vertex of `mesh`, whether it is an eyeball's (`eye_L`, `eye_R`) or a
+/// tooth's: the previews leave them out of ambient occlusion, as engines shade the
+/// eyes with their own materials and the teeth by what the baked file carries (their
+/// texture times their `COLOR_0`, [`vertex_albedo`]).
+pub fn unoccluded_vertices(mesh: &Mesh) -> Vec<bool> {
+    let mut out = vec![false; mesh.positions.len()];
+    for g in mesh.groups.iter().filter(|g| matches!(Part::of_group(&g.name), Part::Eye | Part::Teeth)) {
+        out[g.vertices.start as usize..g.vertices.end as usize].fill(true);
     }
-    eyes
+    out
 }
 
 #[cfg(test)]
