@@ -629,13 +629,22 @@ depth = [0.0, 0.5]
 #[test]
 fn jaw_smoothing_fills_dips_and_never_lowers_a_weight() {
     // The built-in rig's `smooth = 40` against its raw `jaw_region` weights: no weight
-    // falls, the core (weight 1) stays, and the sculpt's dips are filled.
+    // falls, the core (weight 1) stays, and the sculpt's dips are filled — beyond
+    // 8 mm of the still box above the lips, within which `still_above.feather`
+    // fades the weights (it lowers some there).
     let (mesh, _, model) = setup();
     let raw = &mesh.weight_maps["jaw_region"];
     let region = &model.jaw.as_ref().unwrap().region;
-    let mut raised = 0;
+    let at = |v: u32| mesh.positions[head_index(&mesh, v)];
+    let lips = (at(523) + at(474)) / 2.0;
+    let from_box = |p: DVec3| ((p.x - lips.x).abs() - 0.2).max(0.0).hypot((0.054 - (p.y - lips.y)).max(0.0));
+    let (mut raised, mut feathered) = (0, 0);
     for &(v, w) in region {
         let given = raw[v as usize];
+        if from_box(mesh.positions[v as usize]) < 0.08 {
+            feathered += usize::from(w < given - 0.01);
+            continue;
+        }
         assert!(w >= given - 1e-15, "vertex {v}: {w} < given {given}");
         if given >= 1.0 {
             assert_eq!(w, 1.0, "vertex {v}: the core moved");
@@ -643,6 +652,7 @@ fn jaw_smoothing_fills_dips_and_never_lowers_a_weight() {
         raised += usize::from(w > given + 0.05);
     }
     assert!(raised > 20, "only {raised} weights raised by more than 0.05");
+    assert!(feathered > 10, "only {feathered} weights faded beside the still box");
     // The under-chin slope beside the core keeps its sculpted weights (hm08 920, 913).
     for v in [920, 913] {
         let i = head_index(&mesh, v) as u32;
