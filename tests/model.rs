@@ -629,13 +629,22 @@ depth = [0.0, 0.5]
 #[test]
 fn jaw_smoothing_fills_dips_and_never_lowers_a_weight() {
     // The built-in rig's `smooth = 40` against its raw `jaw_region` weights: no weight
-    // falls, the core (weight 1) stays, and the sculpt's dips are filled.
+    // falls, the core (weight 1) stays, and the sculpt's dips are filled — beyond
+    // 8 mm of the still box above the lips, within which `still_above.feather`
+    // fades the weights (it lowers some there).
     let (mesh, _, model) = setup();
     let raw = &mesh.weight_maps["jaw_region"];
     let region = &model.jaw.as_ref().unwrap().region;
-    let mut raised = 0;
+    let at = |v: u32| mesh.positions[head_index(&mesh, v)];
+    let lips = (at(523) + at(474)) / 2.0;
+    let from_box = |p: DVec3| ((p.x - lips.x).abs() - 0.2).max(0.0).hypot((0.054 - (p.y - lips.y)).max(0.0));
+    let (mut raised, mut feathered) = (0, 0);
     for &(v, w) in region {
         let given = raw[v as usize];
+        if from_box(mesh.positions[v as usize]) < 0.08 {
+            feathered += usize::from(w < given - 0.01);
+            continue;
+        }
         assert!(w >= given - 1e-15, "vertex {v}: {w} < given {given}");
         if given >= 1.0 {
             assert_eq!(w, 1.0, "vertex {v}: the core moved");
@@ -643,6 +652,7 @@ fn jaw_smoothing_fills_dips_and_never_lowers_a_weight() {
         raised += usize::from(w > given + 0.05);
     }
     assert!(raised > 20, "only {raised} weights raised by more than 0.05");
+    assert!(feathered > 10, "only {feathered} weights faded beside the still box");
     // The under-chin slope beside the core keeps its sculpted weights (hm08 920, 913).
     for v in [920, 913] {
         let i = head_index(&mesh, v) as u32;
@@ -723,6 +733,35 @@ fn the_skin_above_the_lips_keeps_still_as_the_jaw_opens() {
         assert_eq!(moved(v), 0.0, "hm08 {v} moved");
     }
     assert!(moved(523) > 5.0 && moved(407) > 0.5, "{} {}", moved(523), moved(407));
+}
+
+#[test]
+fn the_jaw_turned_sideways_shears_the_skin_beside_the_still_upper_lip_gently() {
+    // AU30 turns the lower lip with the jaw (8°) while the upper lip keeps still
+    // (`still_above`). With the box's edge sharp, a vertex 2 mm below it moved 2 mm
+    // sideways beside a still one and turned a thin triangle over on two girls of the
+    // crowd (hm08 377); the built-in head moved a vertex 0.50 of its edge's length
+    // beside a still one. `feather` fades the weights to 0 over 8 mm towards the box:
+    // no vertex moves more than 0.35 of the length of an edge to a still vertex.
+    let (mesh, _, model) = setup();
+    let mut pose = Pose::neutral(&model);
+    pose.motion.jaw_sideways_deg = 8.0;
+    let posed = model.positions(&pose);
+    let moved = |v: u32| posed[v as usize].distance(mesh.positions[v as usize]);
+    let mut worst = (0.0, 0, 0);
+    for t in mesh.triangles() {
+        for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+            let (still, moving) = if moved(a) == 0.0 { (a, b) } else { (b, a) };
+            if moved(still) == 0.0 && moved(moving) > 0.0 {
+                let ratio = moved(moving) / mesh.positions[a as usize].distance(mesh.positions[b as usize]);
+                if ratio > worst.0 {
+                    worst = (ratio, still, moving);
+                }
+            }
+        }
+    }
+    assert!(worst.0 > 0.0, "the turn moves the region");
+    assert!(worst.0 <= 0.35, "vertex {} moves {:.2} of its edge to still vertex {}", worst.2, worst.0, worst.1);
 }
 
 #[test]
