@@ -6,7 +6,8 @@
 //    and shows it on the built-in head;
 //  - for each landmark the camera takes the axis view that faces the vertex (by the
 //    OBJ's own normals) and the mouse clicks where the OBJ's vertex projects
-//    (through the page's camera): the landmark lands on that vertex;
+//    (through the page's camera): the landmark lands on that vertex, the subnasale
+//    in the fold under the nose (which no ray reaches) too;
 //  - a click on an eyeball places nothing; undo, redo and clear do what they say;
 //  - save writes the file through the server, download gives the same points, and
 //    that file opened in the cleared page and saved again is the same;
@@ -168,20 +169,20 @@ try {
   check(Object.keys(await points(page)).length === 0 && /not the skin/.test(await page.textContent("#message")), "a click on an eyeball places nothing and says why");
 
   // A landmark whose vertex no ray from outside reaches (in a fold) is clicked as a
-// person would: at the nearest vertex of the skin that a ray reaches.
-const [s0, s1] = meta.groups.skin;
-for (const l of set) {
-  if (visibleFrom(l.vertex)) continue;
-  const dist = (v) => Math.hypot(...sub(V[v], V[l.vertex]));
-  const near = [];
-  for (let v = s0; v < s1; v++) if (v !== l.vertex && dist(v) < 0.1) near.push(v);
-  near.sort((a, b) => dist(a) - dist(b));
-  const seen = near.find((v) => visibleFrom(v));
-  figures.hidden[l.name] = { vertex: l.vertex, clicked: seen, mm: seen === undefined ? null : dist(seen) * 100 };
-  console.log(`note ${l.name}: vertex ${l.vertex} is in a fold no ray reaches; clicking the nearest visible skin vertex ${seen}, ${figures.hidden[l.name].mm?.toFixed(1)} mm from it`);
-  if (seen !== undefined) l.vertex = seen;
-}
-// Each landmark from the axis view that faces it most, among those that show it.
+  // person would, where it shows in an axis view: the page takes it to the fold's
+  // deepest vertex near the click, which must be the landmark's own.
+  const [s0, s1] = meta.groups.skin;
+  for (const l of set) {
+    if (visibleFrom(l.vertex)) continue;
+    const dist = (v) => Math.hypot(...sub(V[v], V[l.vertex]));
+    const near = [];
+    for (let v = s0; v < s1; v++) if (v !== l.vertex && dist(v) < 0.1) near.push(v);
+    near.sort((a, b) => dist(a) - dist(b));
+    const seen = near.find((v) => visibleFrom(v));
+    figures.hidden[l.name] = { vertex: l.vertex, nearest_reachable: seen, mm: seen === undefined ? null : dist(seen) * 100 };
+    console.log(`note ${l.name}: vertex ${l.vertex} is in a fold no ray reaches (the nearest vertex a ray reaches, ${seen}, is ${figures.hidden[l.name].mm?.toFixed(1)} mm from it); clicked where it shows`);
+  }
+  // Each landmark from the axis view that faces it most, among those that show it.
   for (const l of set) {
     await page.click(`#list li[data-name="${l.name}"]`);
     const ok = (await page.$eval("#list li.current", (e) => e.dataset.name)) === l.name && !(await page.isHidden("#mirror")) === /_[LR]$/.test(l.name);
@@ -195,6 +196,10 @@ for (const l of set) {
       const p = await projected(page, l.vertex);
       const probe = await page.evaluate(([x, y]) => window.facebakePick.probe(x, y), [p.x, p.y]);
       if (probe && probe.vertex === l.vertex) { at = { axis, p }; found = true; break; }
+    }
+    if (!found && figures.hidden[l.name]) {
+      check(false, `${l.name}: no axis view's click where it shows places it on its vertex ${l.vertex}`);
+      continue;
     }
     if (!found) {
       // Not shown at that zoom in any axis view: closer in, centred on it, from a
@@ -269,9 +274,8 @@ for (const l of set) {
   check(fit.status === 0, `facebake fit takes the saved file${fit.status ? ": " + fit.stderr : ""}`);
   if (fit.status === 0) {
     const report = JSON.parse(readFileSync(join(outDir, "head.fit.json"), "utf8"));
-    // On its own vertex a landmark is fitted within 1 mm; one clicked beside a
-    // vertex in a fold, within its distance from it.
-    const bound = (name) => (figures.hidden[name]?.mm ?? 0) + 1;
+    // On its own vertex (a landmark in a fold too) a landmark is fitted within 1 mm.
+    const bound = () => 1;
     const worst = report.landmarks.reduce((w, l) => (l.error_mm / bound(l.name) > w.error_mm / bound(w.name) ? l : w));
     figures.fit = { landmark_rms_mm: report.landmark_rms_mm, landmarks: report.landmarks, surface_rms_mm: report.surface_rms_mm };
     check(report.landmarks.length === set.length && report.landmarks.every((l) => l.error_mm < bound(l.name)) && report.landmark_rms_mm < 1,

@@ -1,7 +1,8 @@
 // facebake landmark picking (`facebake view --pick HEAD`): the head as `fit` loads it,
 // the landmark set (src/fit/landmarks.rs) with where each one is, the current one
 // shown on the built-in head; a click on the skin places the current landmark at the
-// nearest vertex of the triangle hit. Save posts the points to the server, which
+// nearest vertex of the triangle hit (a landmark in a fold, at the fold's deepest
+// vertex near the click). Save posts the points to the server, which
 // checks them and writes the landmark file (src/cli/pick.rs); download writes the
 // same file through the browser.
 import * as THREE from "three";
@@ -14,6 +15,13 @@ const PLACED = 0xf5c542;
 const CURRENT = 0x3fd8ff;
 // A click is a press and release within this many pixels (more is an orbit).
 const CLICK_PX = 5;
+// Landmarks that lie in a fold no ray reaches (subnasale, where the columella meets
+// the lip, deep under the nose): a click near one places it at the deepest skin
+// vertex as seen from the camera, within DEEP_REACH of the head's radius from the
+// point hit and DEEP_STRIP of it across the screen's vertical through that point.
+const DEEPEST = new Set(["subnasale"]);
+const DEEP_REACH = 0.08;
+const DEEP_STRIP = 0.02;
 
 const state = {
   info: null, // /pick/state.json
@@ -152,7 +160,9 @@ for (const b of document.querySelectorAll("[data-view]")) b.addEventListener("cl
 // ---------- picking ----------
 const raycaster = new THREE.Raycaster();
 // The vertex a click at client (x, y) places: the nearest corner of the first
-// triangle the ray meets; null off the head, { part: true } on a part that is not skin.
+// triangle the ray meets (for a landmark in a fold, the fold's deepest vertex near
+// it: `deep` is how far behind the point hit, mesh units); null off the head,
+// { part: true } on a part that is not skin.
 function hit(x, y) {
   const r = canvas.getBoundingClientRect();
   const ndc = new THREE.Vector2(((x - r.left) / r.width) * 2 - 1, -((y - r.top) / r.height) * 2 + 1);
@@ -162,7 +172,29 @@ function hit(x, y) {
   if (first.faceIndex >= state.head.skinTriangles) return { part: true };
   const corners = [first.face.a, first.face.b, first.face.c];
   const d = corners.map((v) => vertex(state.head, v).distanceToSquared(first.point));
-  return { vertex: corners[d.indexOf(Math.min(...d))] };
+  const nearest = corners[d.indexOf(Math.min(...d))];
+  if (!DEEPEST.has(state.set[state.current]?.name)) return { vertex: nearest };
+  const deep = deepest(first.point, raycaster.ray.direction);
+  return deep ?? { vertex: nearest };
+}
+
+// The skin vertex farthest along the view direction `view` within DEEP_REACH of the
+// head's radius from `at` and DEEP_STRIP of it across the screen's vertical through
+// `at`, with how far behind `at` it is; null when none lies behind it.
+function deepest(at, view) {
+  const h = state.head;
+  const across = new THREE.Vector3(1, 0, 0).applyQuaternion(camera.quaternion);
+  const reach = DEEP_REACH * h.radius, strip = DEEP_STRIP * h.radius;
+  const p = new THREE.Vector3(), off = new THREE.Vector3();
+  let best = null, depth = 0;
+  for (let k = 0; k < 3 * h.skinTriangles; k++) {
+    const v = h.index[k];
+    p.fromArray(h.positions, 3 * v);
+    off.subVectors(p, at);
+    const behind = off.dot(view);
+    if (behind > depth && off.length() < reach && Math.abs(off.dot(across)) < strip) [best, depth] = [v, behind];
+  }
+  return best === null ? null : { vertex: best, deep: depth };
 }
 
 let press = null;
@@ -175,7 +207,7 @@ canvas.addEventListener("pointerup", (e) => {
   if (h.part) return message(`That is not the skin${state.info.skin ? ` (${state.info.skin})` : ""}: landmarks go on the skin.`);
   const name = state.set[state.current].name;
   change(new Map(state.points).set(name, h.vertex));
-  message("");
+  message(h.deep ? `${name}: placed at the deepest point of the fold, ${(h.deep * 1000 * state.info.unit_m).toFixed(1)} mm behind the point clicked.` : "");
   const next = nextUnset(state.current);
   if (next !== null) select(next);
 });
