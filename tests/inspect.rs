@@ -13,6 +13,7 @@ use facebake::inspect::sculpt::{self, PairsFile};
 use facebake::inspect::surface::Surface;
 use facebake::inspect::{self, Gate, Geometry, InspectOptions};
 use facebake::model::pose::{PoseBuilder, Sides};
+use facebake::model::Frame;
 use glam::{DQuat, DVec3};
 
 /// A grid of `nx` × `ny` unit quads in the plane z = 0, facing +z.
@@ -858,4 +859,48 @@ fn the_lid_gap_is_read_in_front_and_from_the_eyes_outer_side() {
     assert!(side > 0.3 && side <= straight + 1.5 * pixel, "three-quarter {side} (straight margins: {straight})");
     // The same on the inner half: the fin hides it from the outer side.
     assert_eq!(gaps(true, 4.0, false), (0.0, Some(0.0)));
+}
+
+/// A head turned and moved is measured in its rig's frame (a fitted rig's `frame`)
+/// as the upright head is: the eyes' front and three-quarter views find the same
+/// openings, and a shape of the face's left alone is one-sided. Measured as if it
+/// were upright, its eye views miss the openings.
+#[test]
+fn a_turned_head_is_measured_in_its_frame() {
+    let mesh = Mesh::builtin_head();
+    let upright = Geometry::of(&mesh);
+    let q = DQuat::from_axis_angle(DVec3::new(0.3, 1.0, -0.4).normalize(), 2.2);
+    let t = DVec3::new(5.0, -3.0, 2.0);
+    let mut turned = mesh.clone();
+    turned.positions.iter_mut().for_each(|p| *p = q * *p + t);
+    let frame = Frame { left: q * DVec3::X, up: q * DVec3::Y, front: q * DVec3::Z };
+    let geo = Geometry::in_frame(&turned, &frame, t);
+    assert_eq!(geo.eyes.len(), 2);
+    let zero = vec![DVec3::ZERO; mesh.positions.len()];
+    let (a, b) = (upright.measure(&mesh.positions, &zero), geo.measure(&turned.positions, &zero));
+    for side in ["L", "R"] {
+        let (a, b) = (a.eyes[side], b.eyes[side]);
+        assert!(a.gap_max_mm.unwrap() > 3.0, "{a:?}");
+        // (The three-quarter gap is read only when the front one is nearly shut.)
+        for (x, y) in [(a.gap_max_mm, b.gap_max_mm), (a.gap_three_quarter_mm, b.gap_three_quarter_mm)] {
+            let same = match (x, y) {
+                (Some(x), Some(y)) => (x - y).abs() < 1e-9,
+                (x, y) => x == y,
+            };
+            assert!(same, "eye {side}: upright {x:?}, turned {y:?}");
+        }
+        assert_eq!(a.corner_motion_mm, b.corner_motion_mm, "eye {side}: the corners are found alike");
+    }
+    // The face's left (upright +x) pushed forward: one-sided in both.
+    let left: Vec<DVec3> =
+        mesh.positions.iter().map(|p| if p.x > 0.01 { DVec3::Z * 0.05 } else { DVec3::ZERO }).collect();
+    let left_turned: Vec<DVec3> = left.iter().map(|d| q * *d).collect();
+    assert!(!upright.measure(&mesh.positions, &left).bilateral);
+    assert!(!geo.measure(&turned.positions, &left_turned).bilateral);
+    let naive = Geometry::of(&turned).measure(&turned.positions, &zero);
+    assert!(
+        ["L", "R"].iter().any(|s| naive.eyes.get(*s).is_none_or(|e| e.gap_max_mm != a.eyes[*s].gap_max_mm)),
+        "measured as if upright, the turned head's eyes read as the upright's: {:?}",
+        naive.eyes
+    );
 }

@@ -16,9 +16,10 @@ pub mod mouth;
 pub mod sculpt;
 pub mod surface;
 
+use std::borrow::Cow;
 use std::collections::BTreeMap;
 
-use glam::DVec3;
+use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -27,7 +28,7 @@ use crate::error::Result;
 use crate::input::mesh::Mesh;
 use crate::input::Loaded;
 use crate::model::pose::PoseBuilder;
-use crate::model::Pose;
+use crate::model::{Frame, Pose};
 use eyes::{Eye, EyeFigures};
 use mouth::{Mouth, MouthFigures};
 use sculpt::{PairsFile, Similarity, Unit};
@@ -383,18 +384,66 @@ pub struct Geometry {
     hm08: Option<Vec<u32>>,
     /// Region names, and per interior edge the regions of its two ends.
     regions: Option<(Vec<String>, Vec<[u8; 2]>)>,
+    /// For a head whose frame is not +X left, +Y up, +Z front: the rotation taking
+    /// its frame to that one, and the point of its mid-plane that goes to the origin.
+    /// Everything is measured on the head so turned (the eye views look from +Z with
+    /// +Y up, left is +X).
+    upright: Option<(DMat3, DVec3)>,
 }
 
 impl Geometry {
-    /// Analyses the rest mesh.
+    /// Analyses the rest mesh of an upright head (+X left, +Y up, +Z front).
     pub fn of(mesh: &Mesh) -> Geometry {
+        Geometry::in_frame(mesh, &Frame::default(), DVec3::ZERO)
+    }
+
+    /// Analyses the rest mesh of a head whose rig has `frame`, with `middle` a point
+    /// of its mid-plane.
+    pub fn in_frame(mesh: &Mesh, frame: &Frame, middle: DVec3) -> Geometry {
+        let upright = (*frame != Frame::default())
+            .then(|| (DMat3::from_cols(frame.left, frame.up, frame.front).transpose(), middle));
+        let turned;
+        let mesh = match upright {
+            Some((turn, middle)) => {
+                let mut m = mesh.clone();
+                m.positions.iter_mut().for_each(|p| *p = turn * (*p - middle));
+                turned = m;
+                &turned
+            }
+            None => mesh,
+        };
         let surface = Surface::of_skin(mesh);
         let skin: Vec<u32> =
             mesh.group("skin").map_or((0..mesh.positions.len() as u32).collect(), |g| g.vertices.clone().collect());
         let margins = margin::components(&surface.margin_edges());
         let eyes = eyes::find(mesh, &surface.triangles, &skin);
         let mouth = mouth::find(mesh, &surface, &margins);
-        Geometry { surface, skin, eyes, mouth, unit_m: mesh.unit_m, hm08: mesh.hm08_index.clone(), regions: None }
+        Geometry {
+            surface,
+            skin,
+            eyes,
+            mouth,
+            unit_m: mesh.unit_m,
+            hm08: mesh.hm08_index.clone(),
+            regions: None,
+            upright,
+        }
+    }
+
+    /// Rest positions and displacements as measured: turned upright (see `upright`).
+    fn turned<'a>(&self, rest: &'a [DVec3], d: &'a [DVec3]) -> (Cow<'a, [DVec3]>, Cow<'a, [DVec3]>) {
+        match self.upright {
+            Some((turn, middle)) => (
+                Cow::Owned(rest.iter().map(|p| turn * (*p - middle)).collect()),
+                Cow::Owned(d.iter().map(|v| turn * *v).collect()),
+            ),
+            None => (Cow::Borrowed(rest), Cow::Borrowed(d)),
+        }
+    }
+
+    /// A point measured upright, back in the mesh's own space.
+    fn in_mesh(&self, p: DVec3) -> DVec3 {
+        self.upright.map_or(p, |(turn, middle)| turn.transpose() * p + middle)
     }
 
     /// Measures creases per face region from now on (a figure of the report, not a
@@ -434,6 +483,8 @@ impl Geometry {
 
     /// Measures the displacement field `d` on rest positions `rest`.
     pub fn measure(&self, rest: &[DVec3], d: &[DVec3]) -> Figures {
+        let (rest, d) = self.turned(rest, d);
+        let (rest, d) = (&rest[..], &d[..]);
         let p: Vec<DVec3> = rest.iter().zip(d).map(|(a, b)| *a + *b).collect();
         let (names, edge_region) = self.regions.as_ref().map_or((&[][..], &[][..]), |(n, e)| (&n[..], &e[..]));
         let (surface, by_region) = self.surface.figures_by_group(rest, &p, &self.skin, edge_region, names.len());
@@ -595,7 +646,15 @@ fn resolve_pairs(l: &Loaded, all: &[(String, targets::TargetSet, Pose)], pairs: 
 pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
     let (model, facs, mesh) = (&l.model, &l.facs, &l.mesh);
     let rest = &model.rest;
-    let mut geo = Geometry::of(mesh);
+    // The mid-plane: between the eye joints, or the middle of the mesh.
+    let middle = match &model.eyes {
+        [Some(l), Some(r)] => 0.5 * (l.centre + r.centre),
+        _ => {
+            let (lo, hi) = mesh.bounds(None);
+            0.5 * (lo + hi)
+        }
+    };
+    let mut geo = Geometry::in_frame(mesh, &model.frame, middle);
     let units = sculpt::units_on(mesh, &o.pairs);
     let regions = units.as_ref().map(|u| sculpt::vertex_regions(u, mesh.unit_m));
     if let Some(r) = &regions {
@@ -813,7 +872,7 @@ pub fn inspect(l: &Loaded, o: &InspectOptions) -> Result<Report> {
             .iter()
             .map(|e| {
                 let mm = mesh.unit_m * 1000.0;
-                (e.side.to_string(), (e.centre * mm).to_array(), e.radius * mm, e.corners.is_some())
+                (e.side.to_string(), (geo.in_mesh(e.centre) * mm).to_array(), e.radius * mm, e.corners.is_some())
             })
             .collect(),
         mouth: geo.mouth.is_some(),
