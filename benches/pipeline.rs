@@ -361,7 +361,8 @@ fn subdivided_heads(settings: &Settings, single: &rayon::ThreadPool, threads: us
 
 /// `facebake fit` (similarity, spline, non-rigid ICP, the rig carried) of the
 /// built-in head subdivided once and twice (~19 k and ~76 k vertices), landmarks
-/// given as positions, with the growth exponent against the vertex count (log time
+/// given as positions, and turned with no landmarks (the pose found from the
+/// surface, then the fit), with the growth exponent against the vertex count (log time
 /// ratio / log vertex ratio). `cargo bench --bench pipeline -- fit` runs this table
 /// alone.
 fn fit_head(threads: usize) {
@@ -394,6 +395,26 @@ fn fit_head(threads: usize) {
         let exponent = before.map_or(String::new(), |(t0, n0)| format!("{:.2}", (ms / t0).ln() / (n / n0).ln()));
         println!(
             "| `facebake fit`: the built-in head subdivided {level}×, 30 landmarks | {n} | {ms:.0} | {cpu:.0} | {exponent} |"
+        );
+        before = Some((ms, n));
+    }
+    // With no landmarks: the pose from the surface (autolandmarks), on the head
+    // turned and moved so that it starts from none of the search's starts.
+    let turn = glam::DQuat::from_axis_angle(glam::DVec3::new(-0.5, 0.2, 1.0).normalize(), 2.6);
+    let mut before: Option<(f64, f64)> = None;
+    for level in [1, 2] {
+        let mut fine = facebake::input::subdivide::subdivide(&plain, level).expect("subdivides");
+        fine.positions.iter_mut().for_each(|p| *p = turn * *p + glam::DVec3::new(-3.0, 25.0, 6.0));
+        let cpu = cpu_ms();
+        let ms = median_ms(3, || {
+            let (found, _) = facebake::fit::autolandmarks::complete(&fine, None, "bench").expect("finds the pose");
+            facebake::fit::fit(&fine, &found, "bench", &facs).expect("fits");
+        });
+        let cpu = (cpu_ms() - cpu) / 3.0;
+        let n = fine.positions.len() as f64;
+        let exponent = before.map_or(String::new(), |(t0, n0)| format!("{:.2}", (ms / t0).ln() / (n / n0).ln()));
+        println!(
+            "| `facebake fit`: the built-in head subdivided {level}×, turned, no landmarks | {n} | {ms:.0} | {cpu:.0} | {exponent} |"
         );
         before = Some((ms, n));
     }

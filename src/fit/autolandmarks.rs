@@ -9,13 +9,16 @@
 //!    plane of mirror symmetry is found first (the plane that mirrors its surface
 //!    onto itself best), and the template's mid-plane is laid on it, its front
 //!    turned about the plane's normal in 30° steps, either way up, placed as a whole
-//!    head or as a face: 48 starts per plane. The start with the lowest capped
-//!    residual is refined. When a second pose far from the best fits nearly as well,
-//!    the fit stops and asks for landmarks. A mesh the template does not fit (a
+//!    head or as a face: 48 starts per plane. Coarse to fine: every start takes
+//!    three steps on 150 points a side, the 16 with the lowest capped residual three
+//!    more, the six lowest of those go on with 600 points, and the best of those is
+//!    refined with 2000; each stops once its steps no longer move it. When a second
+//!    pose far from the best fits nearly as well, the fit stops and asks for
+//!    landmarks. A mesh the template does not fit (a
 //!    sphere, a box) stops here.
 //! 2. **Surface.** The aligned template is registered onto the mesh by the same
-//!    optimal-step non-rigid ICP as the fit (src/fit/nicp.rs), pinned only to the
-//!    landmarks given.
+//!    optimal-step non-rigid ICP as the fit (src/fit/nicp.rs), one correspondence
+//!    pass per stiffness, pinned only to the landmarks given.
 //! 3. **Points.** Each landmark is its template vertex's registered position, taken
 //!    to the mesh's surface. Where the mesh has a feature of its own the point is
 //!    moved onto it: the nose tip to the frontmost point near it, nasion and
@@ -67,6 +70,13 @@ pub const FACE_RESIDUAL: f64 = 0.025;
 pub const AMBIGUOUS_TURN: f64 = 30.0;
 /// See [`AMBIGUOUS_TURN`].
 pub const AMBIGUOUS_RATIO: f64 = 1.15;
+/// A pose search step that turns the pose by less than this (degrees), and moves
+/// and scales it by less than [`SETTLED_SHIFT`] of the head's height, ends it.
+const SETTLED_TURN: f64 = 0.005;
+/// See [`SETTLED_TURN`].
+const SETTLED_SHIFT: f64 = 2e-5;
+/// Of the pose search's starts, how many go on after their first steps.
+const COARSE_KEPT: usize = 16;
 
 impl Finding {
     /// The table `fit` prints: each landmark found, how and how confidently, and
@@ -105,42 +115,58 @@ struct Side<'a> {
     surface: &'a Surface,
 }
 
+/// One sample's capped squared distance, and its pair (distance, mesh point,
+/// template point) when it found the other surface facing it.
+type Matched = (f64, Option<(f64, DVec3, DVec3)>);
+
 /// Mesh → template similarity by trimmed ICP from `start`, matching both ways:
 /// mesh points on the template's surface and the template's face on the mesh's.
-/// Returns it and its capped residual (template units).
+/// Stops early once a step turns the pose by less than [`SETTLED_TURN`] and moves
+/// and scales it by less than [`SETTLED_SHIFT`] of the head's height. Returns it and
+/// its capped residual (template units).
 fn icp(start: Similarity, mesh: &Side, template: &Side, height: f64, iterations: usize) -> (Similarity, f64) {
     let cap = 0.05 * height;
     let scale_range = (0.5 * start.scale, 2.0 * start.scale);
+    let centre = mesh.samples.iter().map(|s| s.0).sum::<DVec3>() / mesh.samples.len().max(1) as f64;
     let mut m = start;
     let mut score = f64::INFINITY;
+    let mut settled = false;
     for it in 0..=iterations {
         let reach = if it < 4 { 0.15 * height } else { 0.08 * height };
         let back = inverse(&m);
-        let mut total = 0.0;
-        let mut sides: [Vec<(f64, DVec3, DVec3)>; 2] = [Vec::new(), Vec::new()];
-        for &(p, n) in mesh.samples {
-            let hit = mesh
-                .surface
-                .closest(m.apply(p), reach)
-                .filter(|h| mesh.surface.normal(h.triangle).dot(m.rotation * n) > 0.3);
-            total += hit.map_or(cap, |h| h.distance.min(cap)).powi(2) / mesh.samples.len() as f64;
-            sides[0].extend(hit.map(|h| (h.distance, p, h.point)));
-        }
-        for &(t, n) in template.samples {
-            let hit = template
-                .surface
-                .closest(back.apply(t), reach * back.scale)
-                .filter(|h| template.surface.normal(h.triangle).dot(back.rotation * n) > 0.3);
-            let d = hit.map(|h| h.distance * m.scale);
-            total += d.map_or(cap, |d| d.min(cap)).powi(2) / template.samples.len() as f64;
-            sides[1].extend(hit.zip(d).map(|(h, d)| (d, h.point, t)));
-        }
-        score = (total / 2.0).sqrt();
-        if it == iterations {
+        let forward: Vec<Matched> = mesh
+            .samples
+            .par_iter()
+            .with_min_len(64)
+            .map(|&(p, n)| {
+                let hit = mesh
+                    .surface
+                    .closest(m.apply(p), reach)
+                    .filter(|h| mesh.surface.normal(h.triangle).dot(m.rotation * n) > 0.3);
+                (hit.map_or(cap, |h| h.distance.min(cap)).powi(2), hit.map(|h| (h.distance, p, h.point)))
+            })
+            .collect();
+        let reverse: Vec<Matched> = template
+            .samples
+            .par_iter()
+            .with_min_len(64)
+            .map(|&(t, n)| {
+                let hit = template
+                    .surface
+                    .closest(back.apply(t), reach * back.scale)
+                    .filter(|h| template.surface.normal(h.triangle).dot(back.rotation * n) > 0.3);
+                let d = hit.map(|h| h.distance * m.scale);
+                (d.map_or(cap, |d| d.min(cap)).powi(2), hit.zip(d).map(|(h, d)| (d, h.point, t)))
+            })
+            .collect();
+        let mean = |side: &[Matched]| side.iter().map(|s| s.0).sum::<f64>() / side.len().max(1) as f64;
+        score = ((mean(&forward) + mean(&reverse)) / 2.0).sqrt();
+        if it == iterations || settled {
             break;
         }
         let mut pairs = Vec::new();
-        for mut side in sides {
+        for side in [forward, reverse] {
+            let mut side: Vec<(f64, DVec3, DVec3)> = side.into_iter().filter_map(|s| s.1).collect();
             side.sort_by(|a, b| a.0.total_cmp(&b.0));
             let keep = side.len() * 4 / 5;
             pairs.extend(side.into_iter().take(keep));
@@ -156,6 +182,9 @@ fn icp(start: Similarity, mesh: &Side, template: &Side, height: f64, iterations:
                 let (cf, ct) =
                     (from.iter().sum::<DVec3>() / from.len() as f64, to.iter().sum::<DVec3>() / to.len() as f64);
                 next.translation = ct - next.rotation * cf * next.scale;
+                settled = next.rotation.angle_between(m.rotation) < SETTLED_TURN.to_radians()
+                    && next.apply(centre).distance(m.apply(centre)) < SETTLED_SHIFT * height
+                    && (next.scale / m.scale - 1.0).abs() < SETTLED_SHIFT;
                 m = next;
             }
             None => break,
@@ -264,8 +293,7 @@ pub fn find(mesh: &Mesh, skin_triangles: &[[u32; 3]], given: &[(&'static Landmar
         let stride = (skin.len() / count).max(1);
         skin.iter().step_by(stride).map(|&v| (mesh.positions[v as usize], normals[v as usize])).collect()
     };
-    let coarse = thin(150);
-    let fine = thin(2000);
+    let (coarse, medium, fine) = (thin(150), thin(600), thin(2000));
     let centre_rms = |pts: &mut dyn Iterator<Item = DVec3>| {
         let pts: Vec<DVec3> = pts.collect();
         let c = pts.iter().sum::<DVec3>() / pts.len().max(1) as f64;
@@ -287,9 +315,11 @@ pub fn find(mesh: &Mesh, skin_triangles: &[[u32; 3]], given: &[(&'static Landmar
         .collect();
     let thin_face =
         |count: usize| -> Vec<(DVec3, DVec3)> { face.iter().step_by((face.len() / count).max(1)).copied().collect() };
-    let (face_coarse, face_fine) = (thin_face(150), thin_face(1500));
+    let (face_coarse, face_medium, face_fine) = (thin_face(150), thin_face(500), thin_face(1500));
     let (mesh_coarse, template_coarse) =
         (Side { samples: &coarse, surface: &t_surface }, Side { samples: &face_coarse, surface: &surface });
+    let (mesh_medium, template_medium) =
+        (Side { samples: &medium, surface: &t_surface }, Side { samples: &face_medium, surface: &surface });
     let (mesh_fine, template_fine) =
         (Side { samples: &fine, surface: &t_surface }, Side { samples: &face_fine, surface: &surface });
 
@@ -328,12 +358,20 @@ pub fn find(mesh: &Mesh, skin_triangles: &[[u32; 3]], given: &[(&'static Landmar
                 })
             })
             .collect();
-        let tried: Vec<(Similarity, f64)> =
-            starts.par_iter().map(|s| icp(*s, &mesh_coarse, &template_coarse, t_height, 6)).collect();
+        // Every start a few steps, the best [`COARSE_KEPT`] a few more.
+        let first: Vec<(Similarity, f64)> =
+            starts.par_iter().map(|s| icp(*s, &mesh_coarse, &template_coarse, t_height, 3)).collect();
+        let mut order: Vec<usize> = (0..first.len()).collect();
+        order.sort_by(|&a, &b| first[a].1.total_cmp(&first[b].1));
+        let tried: Vec<(Similarity, f64)> = order
+            .par_iter()
+            .take(COARSE_KEPT)
+            .map(|&i| icp(first[i].0, &mesh_coarse, &template_coarse, t_height, 3))
+            .collect();
         let mut order: Vec<usize> = (0..tried.len()).collect();
         order.sort_by(|&a, &b| tried[a].1.total_cmp(&tried[b].1));
         let mut refined: Vec<(Similarity, f64)> =
-            order.par_iter().take(6).map(|&i| icp(tried[i].0, &mesh_fine, &template_fine, t_height, 25)).collect();
+            order.par_iter().take(6).map(|&i| icp(tried[i].0, &mesh_medium, &template_medium, t_height, 25)).collect();
         refined.sort_by(|a, b| a.1.total_cmp(&b.1));
         let best = refined[0];
         // Another pose, turned far from the best, that fits nearly as well: the
@@ -370,15 +408,10 @@ pub fn find(mesh: &Mesh, skin_triangles: &[[u32; 3]], given: &[(&'static Landmar
     let start: Vec<DVec3> = rest.iter().map(|p| to_mesh.apply(*p)).collect();
     let rejected = super::touches_boundary(skin_triangles, mesh.positions.len());
     let pins: Vec<(u32, DVec3)> = given.iter().map(|(l, q)| (index_of(l) as u32, *q)).collect();
-    let reg = super::nicp::register(
-        &start,
-        &t_tri,
-        &surface,
-        &rejected,
-        &pins,
-        &vec![true; n],
-        &super::nicp::Schedule::default(),
-    );
+    // One correspondence pass per stiffness: the points need the registration near
+    // them, and the fit registers again, pinned to them.
+    let schedule = super::nicp::Schedule { passes: 1, ..Default::default() };
+    let reg = super::nicp::register(&start, &t_tri, &surface, &rejected, &pins, &vec![true; n], &schedule);
 
     // 3. The points.
     let height = to_mesh.scale * t_height;

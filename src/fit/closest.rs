@@ -109,9 +109,21 @@ impl Surface {
             let hi = c.map(|x| x as i64 + shell as i64);
             for z in lo[2].max(0)..=hi[2].min(self.dims[2] as i64 - 1) {
                 for y in lo[1].max(0)..=hi[1].min(self.dims[1] as i64 - 1) {
-                    for x in lo[0].max(0)..=hi[0].min(self.dims[0] as i64 - 1) {
+                    // Off the shell's faces in y and z, only its two ends in x.
+                    let ends_only = y != lo[1] && y != hi[1] && z != lo[2] && z != hi[2];
+                    let (x0, x1) = (lo[0].max(0), hi[0].min(self.dims[0] as i64 - 1));
+                    let mut next = x0;
+                    while next <= x1 {
+                        let x = next;
+                        next = if ends_only && x < hi[0] { (x + 1).max(hi[0]) } else { x + 1 };
                         let on_shell = [x, y, z].iter().zip(lo.iter().zip(&hi)).any(|(v, (a, b))| v == a || v == b);
                         if !on_shell {
+                            continue;
+                        }
+                        // Nothing in a cell is nearer than its box.
+                        let corner = self.lo + DVec3::new(x as f64, y as f64, z as f64) * self.cell;
+                        let gap = (corner - q).max(q - corner - self.cell).max(DVec3::ZERO).length();
+                        if gap > reach || best.is_some_and(|b| gap >= b.distance) {
                             continue;
                         }
                         let cell = (z as usize * self.dims[1] + y as usize) * self.dims[0] + x as usize;
