@@ -119,6 +119,27 @@ struct Side<'a> {
 /// template point) when it found the other surface facing it.
 type Matched = (f64, Option<(f64, DVec3, DVec3)>);
 
+impl Side<'_> {
+    /// Each sample moved by `pose` to its closest point on the other surface within
+    /// `reach`, kept when that surface faces the sample's normal: the distance times
+    /// `to_template` (template units), squared and capped at `cap`, and the pair
+    /// (distance, sample, closest point).
+    fn matched(&self, pose: &Similarity, reach: f64, cap: f64, to_template: f64) -> Vec<Matched> {
+        self.samples
+            .par_iter()
+            .with_min_len(64)
+            .map(|&(p, n)| {
+                let hit = self
+                    .surface
+                    .closest(pose.apply(p), reach)
+                    .filter(|h| self.surface.normal(h.triangle).dot(pose.rotation * n) > 0.3);
+                let d = hit.map(|h| h.distance * to_template);
+                (d.map_or(cap, |d| d.min(cap)).powi(2), hit.zip(d).map(|(h, d)| (d, p, h.point)))
+            })
+            .collect()
+    }
+}
+
 /// Mesh → template similarity by trimmed ICP from `start`, matching both ways:
 /// mesh points on the template's surface and the template's face on the mesh's.
 /// Stops early once a step turns the pose by less than [`SETTLED_TURN`] and moves
@@ -134,30 +155,12 @@ fn icp(start: Similarity, mesh: &Side, template: &Side, height: f64, iterations:
     for it in 0..=iterations {
         let reach = if it < 4 { 0.15 * height } else { 0.08 * height };
         let back = inverse(&m);
-        let forward: Vec<Matched> = mesh
-            .samples
-            .par_iter()
-            .with_min_len(64)
-            .map(|&(p, n)| {
-                let hit = mesh
-                    .surface
-                    .closest(m.apply(p), reach)
-                    .filter(|h| mesh.surface.normal(h.triangle).dot(m.rotation * n) > 0.3);
-                (hit.map_or(cap, |h| h.distance.min(cap)).powi(2), hit.map(|h| (h.distance, p, h.point)))
-            })
-            .collect();
+        let forward = mesh.matched(&m, reach, cap, 1.0);
+        // The template's pairs put the mesh point first, as the forward ones do.
         let reverse: Vec<Matched> = template
-            .samples
-            .par_iter()
-            .with_min_len(64)
-            .map(|&(t, n)| {
-                let hit = template
-                    .surface
-                    .closest(back.apply(t), reach * back.scale)
-                    .filter(|h| template.surface.normal(h.triangle).dot(back.rotation * n) > 0.3);
-                let d = hit.map(|h| h.distance * m.scale);
-                (d.map_or(cap, |d| d.min(cap)).powi(2), hit.zip(d).map(|(h, d)| (d, h.point, t)))
-            })
+            .matched(&back, reach * back.scale, cap, m.scale)
+            .into_iter()
+            .map(|(d2, pair)| (d2, pair.map(|(d, t, hit)| (d, hit, t))))
             .collect();
         let mean = |side: &[Matched]| side.iter().map(|s| s.0).sum::<f64>() / side.len().max(1) as f64;
         score = ((mean(&forward) + mean(&reverse)) / 2.0).sqrt();
