@@ -32,12 +32,7 @@ pub struct Bulge {
 impl Bulge {
     /// The falloff at `p`: smoothstep(1 − |CP|/radius), 0 outside.
     pub fn weight(&self, p: DVec3) -> f64 {
-        let t = 1.0 - p.distance(self.centre) / self.radius;
-        if t <= 0.0 {
-            0.0
-        } else {
-            t * t * (3.0 - 2.0 * t)
-        }
+        super::smoothstep(1.0 - p.distance(self.centre) / self.radius)
     }
 
     /// Displacement of `p` at `k`.

@@ -78,10 +78,7 @@ pub struct Seal {
 impl Seal {
     /// The weight at `p`.
     pub fn weight(&self, p: DVec3) -> f64 {
-        let h = |u: f64| {
-            let t = (2.0 * (1.0 - u.abs())).clamp(0.0, 1.0);
-            t * t * (3.0 - 2.0 * t)
-        };
+        let h = |u: f64| super::smoothstep(2.0 * (1.0 - u.abs()));
         let d = p - self.centre;
         h(d.dot(self.frame.left) / self.lx) * h(d.dot(self.frame.up) / self.ly)
     }

@@ -23,6 +23,13 @@ use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use crate::input::facs::{ActionUnit, Region};
+
+/// The smoothstep 3t² − 2t³ of `t` clamped to [0, 1]: 0 at 0 and 1 at 1, with zero
+/// slope at both ends, for the feathered edges of zones and regions.
+pub fn smoothstep(t: f64) -> f64 {
+    let t = t.clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
+}
 pub use blend::Blend;
 pub use bulge::Bulge;
 pub use eye::Eye;

@@ -242,7 +242,7 @@ impl Sphincter {
         }
         match self.falloff {
             Falloff::Seed => t,
-            Falloff::Feathered => t * t * (3.0 - 2.0 * t),
+            Falloff::Feathered => super::smoothstep(t),
         }
     }
 

@@ -758,8 +758,7 @@ impl<'a> Context<'a> {
                 }
                 let across = ((p.x - c.x).abs() - lx).max(0.0);
                 let below = (dy - (p.y - c.y)).max(0.0);
-                let t = (across.hypot(below) / feather).min(1.0);
-                t * t * (3.0 - 2.0 * t)
+                crate::model::smoothstep(across.hypot(below) / feather)
             })
         };
         let raw: Vec<f64> = (0..self.mesh.positions.len())
