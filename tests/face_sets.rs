@@ -256,7 +256,9 @@ fn validate_replans_every_recipe() {
 }
 
 /// AU5 through the levator palpebrae superioris is exactly the seed's reading, the
-/// upper-lid part relaxed to −0.48 (Table 3's surprise), on both built-in rigs.
+/// upper-lid part relaxed to −0.48 (Table 3's surprise), on the seed rig; the
+/// default rig's levator slides the lid up over the eyeball instead (MODEL.md §2d),
+/// so there it moves the lid and differs from the relaxed part.
 #[test]
 fn au5_by_the_levator_is_the_seeds_relaxed_upper_lid() {
     for rig in ["default", "seed"] {
@@ -276,7 +278,11 @@ fn au5_by_the_levator_is_the_seeds_relaxed_upper_lid() {
         let au5 = eval(&["--au", "5"], "au5");
         let relaxed = eval(&["--muscle", "orbicularis_oculi_upper=-0.48"], "relaxed");
         let rest = eval(&[], "rest");
-        assert_eq!(au5, relaxed, "{rig}: AU5 differs from the upper-lid part at -0.48");
+        if rig == "seed" {
+            assert_eq!(au5, relaxed, "{rig}: AU5 differs from the upper-lid part at -0.48");
+        } else {
+            assert_ne!(au5, relaxed, "{rig}: AU5 is the upper-lid part's reversed chord");
+        }
         assert_ne!(au5, rest, "{rig}: AU5 moves nothing");
     }
 }

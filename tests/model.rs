@@ -2,7 +2,7 @@
 //! expressions moving the vertices they should.
 
 use facebake::input::facs::Facs;
-use facebake::input::mesh::Mesh;
+use facebake::input::mesh::{fit_sphere, Mesh};
 use facebake::input::rig::{self, RigFile};
 use facebake::model::pose::{PoseBuilder, Sides};
 use facebake::model::{FaceModel, Pose};
@@ -503,6 +503,43 @@ fn default_rig_closes_the_eye_at_au43_and_keeps_its_corners() {
     let right = head_index(&mesh, 6785);
     let twin = mesh.mirror.as_ref().unwrap()[right] as usize;
     assert_eq!(p[twin], mesh.positions[twin]);
+}
+
+#[test]
+fn the_raised_upper_lid_slides_on_the_eyeball() {
+    // AU5 (levator 0.48) lifts the upper lid's margin over the eyeball: each margin
+    // vertex (in front of the eyeball's centre, 0–1.2 mm off its sphere at rest,
+    // moved ≥ 1 mm) keeps its offset from the sphere within 0.2 mm. The upper-lid
+    // part relaxed to −0.48 (Table 3's surprise) moves along its closing chord
+    // reversed, which leaves the circle: it lifts some margin vertex more than 1 mm
+    // off the eyeball (the shelf over a dark gap, MODEL.md §2d).
+    let (mesh, facs, model) = setup();
+    let g = mesh.group("eye_L").unwrap();
+    let (centre, radius) = fit_sphere(&mesh.positions[g.vertices.start as usize..g.vertices.end as usize]).unwrap();
+    let mm = mesh.unit_m * 1000.0;
+    let levator = &model.muscles[model.muscle_index("levator_palpebrae_superioris_L").unwrap()];
+    let off = |q: DVec3| (q.distance(centre) - radius) * mm;
+    let margin_shift = |pose: &Pose| {
+        let p = model.positions(pose);
+        let shifts: Vec<f64> = levator
+            .vertices
+            .iter()
+            .map(|&v| (mesh.positions[v as usize], p[v as usize]))
+            .filter(|(q, l)| q.z > centre.z && (0.0..1.2).contains(&off(*q)) && q.distance(*l) * mm >= 1.0)
+            .map(|(q, l)| off(l) - off(q))
+            .collect();
+        assert!(shifts.len() >= 8, "{} margin vertices", shifts.len());
+        shifts.iter().fold(0.0f64, |m, s| m.max(s.abs()))
+    };
+    let au5 = PoseBuilder::new(&model, &facs).action_unit(5, Sides::Left, 1.0).unwrap().build();
+    let relaxed = PoseBuilder::new(&model, &facs).muscle("orbicularis_oculi_upper_L", -0.48).unwrap().build();
+    let (slid, reversed) = (margin_shift(&au5), margin_shift(&relaxed));
+    assert!(slid < 0.2, "AU5: a margin vertex leaves its rest offset from the eyeball by {slid} mm");
+    assert!(reversed > 1.0, "the relaxed upper lid's reversed chord: {reversed} mm");
+    // It still opens the eye: the margin's middle (hm08 6785) rises 3-6 mm.
+    let mid = head_index(&mesh, 6785);
+    let rise = (model.positions(&au5)[mid].y - mesh.positions[mid].y) * mm;
+    assert!((3.0..6.0).contains(&rise), "AU5 raises the margin's middle {rise} mm");
 }
 
 #[test]

@@ -91,9 +91,12 @@ pub struct Sphincter {
     /// with a negative value (suck). 0 = off.
     pub protrude: f64,
     /// The motion reversed (an extension, docs/MODEL.md §11a): contraction k moves
-    /// a point as −k would, away from O or the lid line — the levator palpebrae
-    /// superioris lifting the upper lid back over the eyeball, on the lid part's
-    /// own surface.
+    /// a point away from O or the lid line — the levator palpebrae superioris
+    /// lifting the upper lid back over the eyeball, on the lid part's own surface.
+    /// For the plane, centre and vertical directions it moves as −k would; for
+    /// [`Direction::Lid`] the point turns about x̂ through O by the angle the
+    /// closing would turn it, the other way, so it slides up its own circle over
+    /// the eyeball (docs/MODEL.md §2d), with `protrude` out of the face at k > 0.
     pub opens: bool,
     /// For [`Direction::Lid`] (an extension, docs/MODEL.md §2c): the lid's stations
     /// wrap round the eyeball. Per side of O (`[Px < 0, Px ≥ 0]`), the radius ρ of
@@ -299,7 +302,14 @@ impl Sphincter {
                 // Soft landing: the turn approaches the way to the line, α·tanh(β/α),
                 // so rows of the lid keep their order and none passes the line.
                 let turn = if to_line == 0.0 { 0.0 } else { to_line.abs() * (chord_angle / to_line.abs()).tanh() };
-                let end = angle - to_line.signum() * turn;
+                // An opening lid (`opens`) turns the same angle the other way, away
+                // from the line: it slides up its own circle, over the eyeball, where
+                // the closing chord reversed would leave the circle (docs/MODEL.md §2d).
+                let (end, k) = if self.opens {
+                    (angle + to_line.signum() * turn, -k)
+                } else {
+                    (angle - to_line.signum() * turn, k)
+                };
                 // The chord itself, its length the travel or the shorter way to the
                 // line: linear in k, and at k = 1 P lands where the chord ends.
                 let chord = (r * end.sin() - py) * self.y_axis + (r * end.cos() - pz) * self.normal();
@@ -475,9 +485,9 @@ mod tests {
         assert_eq!(low.displacement(DVec3::new(-2.0, 0.0, 0.4), 1.0), DVec3::ZERO);
         let one = s.displacement(p, 1.0);
         assert!((s.displacement(p, -0.48) + 0.48 * one).length() < 1e-15);
-        // `opens` is the same motion with the sign of k reversed.
+        // `opens` turns the same angle the other way (below).
         let levator = Sphincter { opens: true, ..s.clone() };
-        assert_eq!(levator.displacement(p, 0.48), s.displacement(p, -0.48));
+        assert!(levator.displacement(p, 0.48).y > 0.0);
         // Rows nearer the line than their travel (up to 5 ×): no point passes the line
         // and the rows keep their order — a column of points on P's circle stays above
         // the line, in order, at k = 1.
@@ -535,6 +545,42 @@ mod tests {
         let cored = Sphincter { core: 0.2, ..gentle };
         let near = DVec3::new(0.5, h + 0.05, 0.4);
         assert!(cored.displacement(near, 1.0).length() < 0.5 * gentle.displacement(near, 1.0).length());
+    }
+
+    #[test]
+    fn an_opening_lid_slides_up_its_circle_and_lands_on_it() {
+        // The closing lid of the test above turns P = (0.5, 0.3, 0.4), at angle
+        // α = atan2(0.3, 0.4) on its circle of radius 0.5 about x̂, down by
+        // θ = α·tanh(β/α); the opening lid turns it up by the same θ.
+        let closing = Sphincter { direction: Direction::Lid, ..eye(Part::Upper) };
+        let opening = Sphincter { opens: true, ..closing.clone() };
+        let p = DVec3::new(0.5, 0.3, 0.4);
+        let t = 0.9375f64.sqrt() - 0.3;
+        let (alpha, beta) = (0.3f64.atan2(0.4), 2.0 * (2.0 * 0.1 * t).asin());
+        let end = alpha + alpha * (beta / alpha).tanh();
+        let chord = DVec3::new(0.0, 0.5 * end.sin() - 0.3, 0.5 * end.cos() - 0.4);
+        assert!((opening.displacement(p, 0.48) - 0.48 * chord).length() < 1e-15);
+        // At k = 1 P lands on its own circle, higher up: the margin keeps its distance
+        // from the eyeball's centre (and so its offset from the eyeball).
+        let landed = p + opening.displacement(p, 1.0);
+        assert!((landed.y.hypot(landed.z) - 0.5).abs() < 1e-15 && landed.y > p.y && landed.x == p.x);
+        // The same length c as the closing chord (the same angle, the other way); the
+        // closing chord reversed would leave the circle, for √(r² + 2c²) ≈ r + c²/r.
+        let closed = closing.displacement(p, 1.0);
+        assert!((chord.length() - closed.length()).abs() < 1e-15);
+        let reversed = p - closed;
+        assert!(reversed.y.hypot(reversed.z) > 0.5 + chord.length().powi(2));
+        // Linear in k, with `protrude` out of the face at a positive rate.
+        for k in [-0.3, 0.2, 0.7] {
+            assert!((opening.displacement(p, k) - k * opening.displacement(p, 1.0)).length() < 1e-15);
+        }
+        let pushed = Sphincter { protrude: 0.15, ..opening.clone() };
+        let out = pushed.displacement(p, 0.48) - opening.displacement(p, 0.48);
+        assert!((out - 0.48 * 0.15 * chord.length() * DVec3::Z).length() < 1e-15);
+        // The other directions still reverse the motion: the seed's levator.
+        let plane = eye(Part::Upper);
+        let plane_levator = Sphincter { opens: true, ..plane.clone() };
+        assert_eq!(plane_levator.displacement(p, 0.48), plane.displacement(p, -0.48));
     }
 
     #[test]
