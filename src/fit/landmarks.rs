@@ -9,8 +9,9 @@
 //! (cheek), gonion (the jaw's angle) and tragion. Each is an hm08 vertex of the
 //! built-in head, picked with tools/pick_vertex.py (the frontmost skin vertex at
 //! the point; the mid-line ones as extremes of the mid-line: the nose tip the
-//! frontmost, nasion and subnasale the deepest above and below it); the right side's
-//! are the left's mirror twins in hm08's mirror table.
+//! frontmost, nasion and subnasale the deepest above and below it; gonion the corner
+//! of the jaw, where the skin turns from the jaw's side to under its lower border);
+//! the right side's are the left's mirror twins in hm08's mirror table.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -64,8 +65,8 @@ pub const SET: [Landmark; 30] = [
     lm("mouth_corner_R", 424, "mouth"),
     lm("cheek_L", 11812, "cheeks"),
     lm("cheek_R", 5201, "cheeks"),
-    lm("jaw_angle_L", 7529, "jaw"),
-    lm("jaw_angle_R", 818, "jaw"),
+    lm("jaw_angle_L", 7481, "jaw"),
+    lm("jaw_angle_R", 762, "jaw"),
     lm("tragus_L", 7572, "ears"),
     lm("tragus_R", 867, "ears"),
 ];
