@@ -438,6 +438,18 @@ fn lid_wrap_out_of_range_or_without_corners() {
     bad_rig("wrap_nan", "lx = 0.42", "lx = 0.42\nwrap = [0.5, nan]", &["wrap (outer corner)", "NaN"]);
     bad_rig("wrap_corners", "lx = 0.42", "lx = 0.42\nwrap = [0.5, 0.0]", &["orbicularis_oris", "wrap needs corners"]);
     bad_rig(
+        "edge_rings_corners",
+        "lx = 0.42",
+        "lx = 0.42\nedge_rings = 3",
+        &["orbicularis_oris", "edge_rings needs corners"],
+    );
+    bad_rig(
+        "edge_rings_many",
+        "lx = 0.42",
+        "lx = 0.42\nedge_rings = 21",
+        &["orbicularis_oris", "edge_rings 21 is more than 20"],
+    );
+    bad_rig(
         "tilt_corners",
         "lx = 0.42",
         "lx = 0.42\ncorner_tilt = true",

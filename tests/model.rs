@@ -302,6 +302,89 @@ fn the_blink_closes_with_the_upper_lid() {
 }
 
 #[test]
+fn the_upper_lid_fades_out_over_edge_rings_past_its_outer_edge() {
+    // `edge_rings = 5` on the built-in rig's upper-eyelid part and the levator
+    // (MODEL.md §2d "The hood beside the outer corner"): on the outer corner's side
+    // the lid's falloff is measured on the mesh. No weight falls below the
+    // ellipse's own; a weight raised past the zone's edge lies on the outer
+    // corner's side within 5 edges of the zone (counted by hand over the mesh's
+    // edges); the inner corner's side keeps the ellipse's falloff; the levator
+    // shares the surface.
+    use facebake::model::Shape;
+    let (mesh, facs, plain) = setup();
+    let mut faded = RigFile::builtin();
+    for s in faded.sphincters.iter_mut().filter(|s| s.wrap != [0.0; 2]) {
+        s.edge_rings = 5;
+    }
+    let model = rig::resolve(&faded, "built-in rig, 5 edge rings", &mesh, &facs).unwrap();
+    let muscle = |name: &str| &model.muscles[model.muscle_index(name).unwrap()];
+    let (lid, levator) = (muscle("orbicularis_oculi_upper_L"), muscle("levator_palpebrae_superioris_L"));
+    let Shape::Sphincter(s) = &lid.shape else { panic!("the upper lid is a sphincter") };
+    assert_eq!(lid.weights.len(), lid.vertices.len());
+    assert_eq!((&levator.vertices, &levator.weights), (&lid.vertices, &lid.weights));
+    let own: Vec<f64> = mesh.positions.iter().map(|&p| s.weight(p)).collect();
+    let mut ring = vec![u32::MAX; mesh.positions.len()];
+    for &v in &lid.vertices {
+        if own[v as usize] > 0.0 {
+            ring[v as usize] = 0;
+        }
+    }
+    let edges = mesh.triangles();
+    for step in 1..=5 {
+        for t in &edges {
+            for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+                for (a, b) in [(a, b), (b, a)] {
+                    if ring[a as usize] == step - 1 && ring[b as usize] == u32::MAX {
+                        ring[b as usize] = step;
+                    }
+                }
+            }
+        }
+    }
+    let outer = (mesh.positions[head_index(&mesh, 7755)] - s.centre).dot(s.x_axis);
+    let (mut past, mut raised) = (0, 0);
+    for (&v, &w) in lid.vertices.iter().zip(&lid.weights) {
+        let (p, own) = (mesh.positions[v as usize], own[v as usize]);
+        assert!(w >= own && w <= 1.0, "vertex {v}: {w} against its own {own}");
+        if w > own {
+            assert!((p - s.centre).dot(s.x_axis) * outer > 0.0, "vertex {v} raised on the inner corner's side");
+            raised += 1;
+        }
+        if own == 0.0 {
+            assert!((1..=5).contains(&ring[v as usize]), "vertex {v} past the edge: ring {}", ring[v as usize]);
+            past += 1;
+        }
+    }
+    assert!(past > 20 && raised > past, "{past} vertices past the edge, {raised} raised");
+    // Every skin vertex the ellipse reaches is in the zone (none left out by the fade).
+    let zone: std::collections::BTreeSet<u32> = lid.vertices.iter().copied().collect();
+    let skin = mesh.group("skin").unwrap().vertices.clone();
+    assert!(skin.filter(|&v| own[v as usize] > 0.0).all(|v| zone.contains(&v)));
+    // The right lid's weights are the left's at the mirror vertices.
+    let twin = mesh.mirror.clone().unwrap();
+    let right = muscle("orbicularis_oculi_upper_R");
+    let right: std::collections::BTreeMap<u32, f64> =
+        right.vertices.iter().copied().zip(right.weights.clone()).collect();
+    for (&v, &w) in lid.vertices.iter().zip(&lid.weights) {
+        let r = right.get(&twin[v as usize]).copied().unwrap_or(0.0);
+        assert!((r - w).abs() < 1e-9, "vertex {v}: {w}, its twin {r}");
+    }
+    // The blink moves the skin past the edge: without the fade (the built-in rig's
+    // 0 rings) it keeps still.
+    let blink = |m: &FaceModel| model_blink(m, &facs);
+    let (faded, sharp) = (blink(&model), blink(&plain));
+    let beyond: Vec<u32> = lid.vertices.iter().copied().filter(|&v| own[v as usize] == 0.0).collect();
+    assert!(beyond.iter().all(|&v| sharp[v as usize].length() == 0.0));
+    assert!(beyond.iter().any(|&v| faded[v as usize].length() > 1e-3), "the fade moves nothing past the edge");
+    assert!(plain.muscles.iter().all(|m| m.weights.is_empty()));
+}
+
+/// The left blink's displacement (AU45) on `model`.
+fn model_blink(model: &FaceModel, facs: &Facs) -> Vec<DVec3> {
+    model.displacements(&PoseBuilder::new(model, facs).action_unit(45, Sides::Left, 1.0).unwrap().build())
+}
+
+#[test]
 fn the_chin_raiser_pushes_the_lower_lip_up_and_out() {
     // AU17: the mentalis pulls the chin's skin up towards its origin under the lower
     // lip, and the pad it bunches (a bulge along (0, 1, 1)/√2, MODEL.md §6a) pushes

@@ -251,6 +251,9 @@ impl Carry<'_> {
                     if s.corner_tilt {
                         let _ = writeln!(out, "corner_tilt = true\ntilt_share = {}", f(s.tilt_share));
                     }
+                    if s.edge_rings > 0 {
+                        let _ = writeln!(out, "edge_rings = {}", s.edge_rings);
+                    }
                 }
                 if let Some([a, b]) = s.opening {
                     let (a, b) =

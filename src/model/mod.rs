@@ -63,14 +63,20 @@ pub struct Muscle {
     pub shape: Shape,
     /// The vertices inside the zone, the only ones it can move.
     pub vertices: Vec<u32>,
+    /// Per vertex of `vertices`, the falloff measured on the mesh that replaces
+    /// the shape's own: a lid's beside its outer corner (`edge_rings`, docs/MODEL.md
+    /// §2d). Empty: the shape's own falloff everywhere.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub weights: Vec<f64>,
 }
 
 impl Muscle {
-    /// Displacement of a point at contraction `k`.
-    pub fn displacement(&self, p: DVec3, k: f64) -> DVec3 {
+    /// Displacement at contraction `k` of its `i`-th vertex (of `vertices`), at rest
+    /// at `p`: its shape's equation, with the falloff [`Muscle::weights`] gives.
+    pub fn displacement(&self, i: usize, p: DVec3, k: f64) -> DVec3 {
         match &self.shape {
             Shape::Linear(m) => m.displacement(p, k),
-            Shape::Sphincter(s) => s.displacement(p, k),
+            Shape::Sphincter(s) => s.displacement_weighted(p, k, self.weights.get(i).copied()),
             Shape::Bulge(b) => b.displacement(p, k),
         }
     }
@@ -85,7 +91,11 @@ impl Muscle {
                 let axis = m.axis();
                 self.vertices.iter().for_each(|&v| each(v, m.displacement_along(axis, at(v), k)));
             }
-            Shape::Sphincter(s) => self.vertices.iter().for_each(|&v| each(v, s.displacement(at(v), k))),
+            Shape::Sphincter(s) => self
+                .vertices
+                .iter()
+                .enumerate()
+                .for_each(|(i, &v)| each(v, s.displacement_weighted(at(v), k, self.weights.get(i).copied()))),
             Shape::Bulge(b) => self.vertices.iter().for_each(|&v| each(v, b.displacement(at(v), k))),
         }
     }
@@ -660,8 +670,8 @@ mod tests {
         // vertex in that order (seed section 2.3).
         let mut sum = vec![DVec3::ZERO; model.rest.len()];
         for (m, &k) in model.muscles.iter().zip(model.recruited(&pose).iter()) {
-            for &v in &m.vertices {
-                sum[v as usize] += m.displacement(model.rest[v as usize], k);
+            for (i, &v) in m.vertices.iter().enumerate() {
+                sum[v as usize] += m.displacement(i, model.rest[v as usize], k);
             }
         }
         let mut rigid = Vec::new();

@@ -215,22 +215,32 @@ impl Sphincter {
         self.weight_at(op, self.px_of(op))
     }
 
-    /// [`Sphincter::weight`] of the point at `op` from O, whose Px is `px`.
-    fn weight_at(&self, op: DVec3, px: f64) -> f64 {
+    /// Whether `p` lies within the depth range and in the active half, where the
+    /// sphincter may move it (its falloff may still be 0 there: outside the ellipse).
+    pub fn spans(&self, p: DVec3) -> bool {
+        let op = p - self.centre;
+        self.py_within(op, self.px_of(op)).is_some()
+    }
+
+    /// Py of the point at `op` from O, whose Px is `px` (for a lid, from the lid
+    /// line), when it lies within the depth range and in the active half.
+    fn py_within(&self, op: DVec3, px: f64) -> Option<f64> {
         let depth = op.dot(self.normal());
         if depth < self.depth[0] || depth > self.depth[1] {
-            return 0.0;
+            return None;
         }
-        // For a lid, Py is measured from the lid line.
         let py = op.dot(self.y_axis) - self.lid_line_at(px);
         let inside_half = match self.part {
             Part::Whole => true,
             Part::Upper => py >= 0.0,
             Part::Lower => py <= 0.0,
         };
-        if !inside_half {
-            return 0.0;
-        }
+        inside_half.then_some(py)
+    }
+
+    /// [`Sphincter::weight`] of the point at `op` from O, whose Px is `px`.
+    fn weight_at(&self, op: DVec3, px: f64) -> f64 {
+        let Some(py) = self.py_within(op, px) else { return 0.0 };
         let t = match self.direction {
             Direction::Lid => (1.0 - (px / self.lx).powi(2)).max(0.0).sqrt() - py.abs() / self.ly,
             Direction::Plane | Direction::Centre | Direction::Vertical => {
@@ -249,10 +259,16 @@ impl Sphincter {
     /// Displacement P' − P of eq. (4) at contraction `k`; zero where the direction is
     /// undefined (on the centre's own axis; on the lid line for [`Direction::Lid`]).
     pub fn displacement(&self, p: DVec3, k: f64) -> DVec3 {
+        self.displacement_weighted(p, k, None)
+    }
+
+    /// [`Sphincter::displacement`] with the falloff `weight` in place of its own
+    /// where given (a lid's falloff measured on the mesh, [`crate::model::Muscle::weights`]).
+    pub fn displacement_weighted(&self, p: DVec3, k: f64, weight: Option<f64>) -> DVec3 {
         let k = if self.opens { -k } else { k };
         let op = p - self.centre;
         let px = self.px_of(op);
-        let w = self.weight_at(op, px);
+        let w = weight.unwrap_or_else(|| self.weight_at(op, px));
         if w == 0.0 {
             return DVec3::ZERO;
         }

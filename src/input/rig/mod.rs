@@ -227,6 +227,15 @@ pub struct SphincterSpec {
     /// (docs/MODEL.md §2d "The lower lid takes half the tilt"). Default value: 1.
     #[serde(default = "one")]
     pub tilt_share: f64,
+    /// With `direction = "lid"` and `corners`: the falloff beside the outer corner
+    /// measured on the mesh, in edge rings from the zone's edge, 0 to 20 (docs/MODEL.md
+    /// §2d "The hood beside the outer corner"): on the outer corner's side, the
+    /// vertices within that many edges of the zone's edge, inside it and past it,
+    /// relax to the harmonic blend of the weights round them (never below their
+    /// own), so the lid's motion fades out over that many rings past the edge.
+    /// Default value: 0 (the ellipse's falloff alone).
+    #[serde(default)]
+    pub edge_rings: u32,
     /// Vertex groups or masks the sphincter may move. Default value: `["skin"]`.
     #[serde(default = "skin")]
     pub groups: Vec<String>,

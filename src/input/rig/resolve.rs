@@ -624,9 +624,13 @@ impl<'a> Context<'a> {
             }
         }
         let n = x.cross(y);
-        let (centre, lx, lid_line, wrap) = match s.corners {
+        if s.edge_rings > MAX_SPREAD {
+            return Err(self.err(at, format!("edge_rings {} is more than {MAX_SPREAD}", s.edge_rings)));
+        }
+        let (centre, lx, lid_line, wrap, outer) = match s.corners {
             None if s.wrap != [0.0; 2] => return Err(self.err(at, "wrap needs corners")),
-            None => (centre, s.lx * self.size, s.lid_line * self.size, None),
+            None if s.edge_rings > 0 => return Err(self.err(at, "edge_rings needs corners")),
+            None => (centre, s.lx * self.size, s.lid_line * self.size, None, 0.0),
             Some(pair) => {
                 let ([a, b], width) = lid_pair("corners", pair, x, "are not apart along x_axis")?;
                 let shift = (a + b).dot(x) / 2.0;
@@ -636,7 +640,10 @@ impl<'a> Context<'a> {
                 let side = |c: DVec3, wrap: f64| ((c.dot(x) - shift).hypot(c.dot(n)), wrap);
                 let (sa, sb) = (side(a, s.wrap[0]), side(b, s.wrap[1]));
                 let wrap = (s.wrap != [0.0; 2]).then_some(if a.dot(x) < b.dot(x) { [sa, sb] } else { [sb, sa] });
-                (centre + shift * x, s.lx * width / 2.0, (a + b).dot(y) / 2.0 + s.lid_line * self.size, wrap)
+                let centre = centre + shift * x;
+                // The outer corner's side of the shifted centre along x̂ (its sign).
+                let outer = (b.dot(x) - shift).signum();
+                (centre, s.lx * width / 2.0, (a + b).dot(y) / 2.0 + s.lid_line * self.size, wrap, outer)
             }
         };
         let (scale, ly) = match s.opening {
@@ -667,8 +674,37 @@ impl<'a> Context<'a> {
             opens: s.opens,
             wrap,
         };
-        let vertices = self.zone(at, &s.groups, |p| sp.weight(p) > 0.0)?;
-        Ok(self.muscle(name, &s.muscle, Shape::Sphincter(sp), vertices))
+        if s.edge_rings == 0 {
+            let vertices = self.zone(at, &s.groups, |p| sp.weight(p) > 0.0)?;
+            return Ok(self.muscle(name, &s.muscle, Shape::Sphincter(sp), vertices));
+        }
+        let (vertices, weights) = self.edge_faded(at, s, &sp, outer)?;
+        Ok(Muscle { weights, ..self.muscle(name, &s.muscle, Shape::Sphincter(sp), vertices) })
+    }
+
+    /// A lid's zone with its falloff beside the outer corner measured on the mesh
+    /// ([`SphincterSpec::edge_rings`], MODEL.md §2d): on the side of the centre
+    /// where the outer corner lies (`outer`, the sign of its Px), the vertices
+    /// within `edge_rings` edges of the zone's edge (where the sphincter spans, in
+    /// its depth range and above the lid line, but the ellipse does not reach),
+    /// inside it and past it, relax
+    /// (2 · rings)² times to the mean of their neighbours, never below their own
+    /// falloff. The zone's vertices and their weights, in vertex order.
+    fn edge_faded(&self, at: &str, s: &SphincterSpec, sp: &Sphincter, outer: f64) -> Result<(Vec<u32>, Vec<f64>)> {
+        let sel = self.selection(at, &s.groups)?;
+        let rest = &self.mesh.positions;
+        let raw: Vec<f64> = (0..rest.len()).map(|v| if sel[v] { sp.weight(rest[v]) } else { 0.0 }).collect();
+        let outer_side = |v: usize| (rest[v] - sp.centre).dot(sp.x_axis) * outer > 0.0;
+        let zone = |v: usize| raw[v] > 0.0;
+        // Past the edge: where the sphincter spans but its ellipse does not reach
+        // (not the lid's lining behind its depth range, nor the skin below the line).
+        let beyond = |v: usize| !zone(v) && sp.spans(rest[v]);
+        let past = self.rings((0..rest.len()).filter(|&v| zone(v)), s.edge_rings, &sel, |v| outer_side(v) && beyond(v));
+        let inside = self
+            .rings((0..rest.len()).filter(|&v| sel[v] && beyond(v)), s.edge_rings, &sel, |v| outer_side(v) && zone(v));
+        let band: Vec<bool> = past.iter().zip(&inside).map(|(&a, &b)| a || b).collect();
+        let w = self.smoothed(raw, &sel, &band, (2 * s.edge_rings).pow(2));
+        Ok((0..rest.len()).filter(|&v| w[v] > 0.0).map(|v| (v as u32, w[v])).unzip())
     }
 
     fn bulge(&self, at: &str, name: String, s: &BulgeSpec, mirrored: bool) -> Result<Muscle> {
@@ -687,7 +723,7 @@ impl<'a> Context<'a> {
 
     fn muscle(&self, name: String, kind: &str, shape: Shape, vertices: Vec<u32>) -> Muscle {
         let region = self.facs.muscle(kind).expect("kind checked").region;
-        Muscle { name, kind: kind.to_string(), region, shape, vertices }
+        Muscle { name, kind: kind.to_string(), region, shape, vertices, weights: Vec::new() }
     }
 
     /// The eye an entry describes and its mirror image, each with its side (0 = L).
@@ -772,7 +808,8 @@ impl<'a> Context<'a> {
             })
             .collect();
         let spread = self.spread(j, &raw, &sel, &moves)?;
-        let smoothed = self.smoothed(raw, &sel, &spread, j.smooth);
+        let relaxes: Vec<bool> = raw.iter().zip(&spread).map(|(&x, &free)| free || (x > 0.0 && x < 1.0)).collect();
+        let smoothed = self.smoothed(raw, &sel, &relaxes, j.smooth);
         let region = (0..self.mesh.positions.len())
             .filter(|&v| sel[v])
             .map(|v| (v as u32, smoothed[v] * feathered(self.mesh.positions[v])))
@@ -837,55 +874,67 @@ impl Context<'_> {
     /// selected, moving (not kept still), lower than `spread.below` and within
     /// `spread.rings` edges of a vertex of positive weight.
     fn spread(&self, j: &JawSpec, raw: &[f64], sel: &[bool], moves: &dyn Fn(DVec3) -> bool) -> Result<Vec<bool>> {
-        let mut free = vec![false; raw.len()];
-        let Some(spread) = &j.spread else { return Ok(free) };
+        let Some(spread) = &j.spread else { return Ok(vec![false; raw.len()]) };
         let below = self.point("jaw.spread.below", &spread.below, false)?;
         let up = self.frame.up;
         let open = |v: usize| {
             let p = self.mesh.positions[v];
-            sel[v] && raw[v] <= 0.0 && moves(p) && (p - below).dot(up) < 0.0
+            raw[v] <= 0.0 && moves(p) && (p - below).dot(up) < 0.0
         };
-        let neighbours = vertex_neighbours(&self.mesh.triangles(), raw.len(), |v| sel[v as usize]);
-        let mut ring: Vec<usize> = (0..raw.len()).filter(|&v| raw[v] > 0.0).collect();
-        for _ in 0..spread.rings {
+        Ok(self.rings((0..raw.len()).filter(|&v| raw[v] > 0.0), spread.rings, sel, open))
+    }
+
+    /// The selected vertices that `open` admits within `rings` edges of a vertex of
+    /// `seeds`, over edges between selected vertices and through admitted vertices
+    /// only (the seeds themselves unless admitted).
+    fn rings(
+        &self,
+        seeds: impl Iterator<Item = usize>,
+        rings: u32,
+        sel: &[bool],
+        open: impl Fn(usize) -> bool,
+    ) -> Vec<bool> {
+        let mut reached = vec![false; sel.len()];
+        let neighbours = vertex_neighbours(&self.mesh.triangles(), sel.len(), |v| sel[v as usize]);
+        let mut ring: Vec<usize> = seeds.collect();
+        for _ in 0..rings {
             let mut next = Vec::new();
             for &v in &ring {
                 for &n in &neighbours[v] {
                     let n = n as usize;
-                    if !free[n] && open(n) {
-                        free[n] = true;
+                    if !reached[n] && sel[n] && open(n) {
+                        reached[n] = true;
                         next.push(n);
                     }
                 }
             }
             ring = next;
         }
-        Ok(free)
+        reached
     }
 
     /// `w` smoothed `passes` times over the edges between selected vertices: each
-    /// pass sets every weight strictly between 0 and 1, and every weight 0 that is
-    /// `free` (the region's spread), to the mean of itself and its selected
-    /// neighbours. The other weights 0 and 1 stay, so the region grows only by its
+    /// pass sets every weight that `relaxes` to the mean of itself and its selected
+    /// neighbours; the others stay. The jaw relaxes every weight strictly between
+    /// 0 and 1 and every weight 0 of its spread, so the region grows only by its
     /// spread and its core still follows the jaw fully; the band between relaxes
     /// towards the harmonic, hence monotone, blend of the two. The result never
     /// lowers a given weight: smoothing fills the sculpt's dips (inside the mouth,
     /// at the lip corners) but keeps its gentle slopes, which a pinned core would
     /// steepen (under the chin, MODEL.md §3b).
-    fn smoothed(&self, given: Vec<f64>, sel: &[bool], free: &[bool], passes: u32) -> Vec<f64> {
+    fn smoothed(&self, given: Vec<f64>, sel: &[bool], relaxes: &[bool], passes: u32) -> Vec<f64> {
         use rayon::prelude::*;
         if passes == 0 {
             return given;
         }
         let mut w = given.clone();
         let neighbours = vertex_neighbours(&self.mesh.triangles(), w.len(), |v| sel[v as usize]);
-        let fixed: Vec<bool> = w.iter().zip(free).map(|(&x, &f)| !f && (x <= 0.0 || x >= 1.0)).collect();
         // Each pass reads the previous one only: its vertices in parallel.
         for _ in 0..passes {
             w = (0..w.len())
                 .into_par_iter()
                 .map(|v| {
-                    if !(fixed[v] || neighbours[v].is_empty()) {
+                    if relaxes[v] && !neighbours[v].is_empty() {
                         let sum: f64 = neighbours[v].iter().map(|&n| w[n as usize]).sum();
                         (w[v] + sum) / (1 + neighbours[v].len()) as f64
                     } else {
