@@ -687,9 +687,9 @@ impl<'a> Context<'a> {
     /// where the outer corner lies (`outer`, the sign of its Px), the vertices
     /// within `edge_rings` edges of the zone's edge (where the sphincter spans, in
     /// its depth range and above the lid line, but the ellipse does not reach),
-    /// inside it and past it, relax
-    /// (2 · rings)² times to the mean of their neighbours, never below their own
-    /// falloff. The zone's vertices and their weights, in vertex order.
+    /// inside it and past it, relax (2 · rings)² times to the mean of their
+    /// neighbours, never below their own falloff. The zone's vertices and their
+    /// weights, in vertex order.
     fn edge_faded(&self, at: &str, s: &SphincterSpec, sp: &Sphincter, outer: f64) -> Result<(Vec<u32>, Vec<f64>)> {
         let sel = self.selection(at, &s.groups)?;
         let rest = &self.mesh.positions;
