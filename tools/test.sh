@@ -112,9 +112,7 @@ if command -v godot3-server >/dev/null; then
 else
   echo "== Godot not installed: skipping the Godot importer check (apt-get install godot3-server)"
 fi
-# The mesh's eyes are closed surfaces without eyeballs, so its lid closures fold
-# (docs/FIT.md): inspect reports the gates without holding them.
-step "a head no one here made: MediaPipe's canonical face (npm @mediapipe/face_mesh, Apache-2.0) fetched, fitted, baked, Khronos-validated, inspected" env GATES=none tools/foreign_head.sh "$work/foreign"
+step "a head no one here made: MediaPipe's canonical face (npm @mediapipe/face_mesh, Apache-2.0) fetched, fitted, baked, Khronos-validated, held to inspect's visible gate" tools/foreign_head.sh "$work/foreign"
 commit=$(git rev-parse --short=6 HEAD 2>/dev/null || echo 0)
 crowd_seed=$(( 0x$commit % 100000 + 1 ))
 step "crowd of 6 unseen characters (seed $crowd_seed, from the commit): baked and validated; visible, inner and blink reported" env GATES=visible,inner,blink tools/crowd.sh 6 "$crowd_seed"

@@ -15,6 +15,7 @@
 
 pub mod autolandmarks;
 pub mod closest;
+pub mod joins;
 pub mod landmarks;
 pub mod nicp;
 pub mod parts;
@@ -291,15 +292,20 @@ pub fn fit(mesh: &Mesh, file: &LandmarkFile, lm_origin: &str, facs: &Facs) -> Re
             }
         })
         .collect();
+    // Where the mesh joins what the template keeps apart (closed lips over the
+    // mouth's slit), the sampled weights are relaxed into a slope.
+    let joined = joins::Joins::new(&hits, &reg.deformed, &t_tri, &mesh.positions, &u_tri, joins::JOIN_REACH * height);
     let sample = |values: &[f64]| -> Vec<Option<f64>> {
-        hits.iter()
-            .map(|h| {
-                h.map(|h| {
-                    let t = t_tri[h.triangle as usize];
-                    (0..3).map(|k| values[t[k] as usize] * h.bary[k]).sum()
+        joined.relax(
+            hits.iter()
+                .map(|h| {
+                    h.map(|h| {
+                        let t = t_tri[h.triangle as usize];
+                        (0..3).map(|k| values[t[k] as usize] * h.bary[k]).sum()
+                    })
                 })
-            })
-            .collect()
+                .collect(),
+        )
     };
     let has = |part: &str| found.contains_key(part);
     // Eyes without an eyeball whose opening is skin drawn across (no edge of the

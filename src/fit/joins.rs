@@ -1,0 +1,265 @@
+//! Where the mesh joins what the template keeps apart, and the weight maps relaxed
+//! across it. The built-in head's lips are two surfaces with the mouth's slit
+//! between them, and its jaw region steps from the upper lip (0) to the lower lip
+//! (1) across the slit. A mesh whose lips are one surface (a closed mouth, as
+//! MediaPipe's face mesh) carries that step across one row of triangles: the jaw's
+//! thrust and sideways turn shear the row by the jaw's whole motion, and the
+//! corners' triangles turn over. An edge of the mesh *joins* when its two ends land
+//! on the fitted template farther apart along the template's surface than
+//! [`JOIN_RATIO`] times the edge; the weights within a reach of a joining edge are
+//! replaced by the harmonic blend of the weights around them, so the step becomes
+//! a slope over that reach. On a mesh that joins nothing (the built-in head, any
+//! mesh that keeps the slit open) the weights stay as sampled.
+
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use super::closest::Hit;
+use crate::input::mesh::vertex_neighbours;
+
+/// An edge joins when its ends lie farther apart along the template than this many
+/// times its length.
+pub const JOIN_RATIO: f64 = 3.0;
+/// The reach of the relaxation about a joining edge, as a share of the head's
+/// height (8 mm on a 315 mm head).
+pub const JOIN_REACH: f64 = 0.025;
+/// The most Gauss–Seidel passes of the relaxation; it stops sooner when no weight
+/// changes by more than [`SETTLED`].
+const MAX_PASSES: usize = 20_000;
+const SETTLED: f64 = 1e-9;
+
+/// Distances for the priority queue (non-negative, finite).
+struct Far(f64);
+impl PartialEq for Far {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other).is_eq()
+    }
+}
+impl Eq for Far {}
+impl PartialOrd for Far {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for Far {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.0.total_cmp(&other.0)
+    }
+}
+
+/// Shortest paths over the edges of `neighbours` (lengths between `positions`)
+/// from the `starts` (vertex, initial distance), no farther than `bound`.
+fn paths(
+    neighbours: &[Vec<u32>],
+    positions: &[DVec3],
+    starts: &[(u32, f64)],
+    bound: f64,
+    mut reached: impl FnMut(u32, f64) -> bool,
+) {
+    let mut best: ahash::AHashMap<u32, f64> = ahash::AHashMap::new();
+    let mut queue = BinaryHeap::new();
+    for &(v, d) in starts {
+        if d <= bound && best.get(&v).is_none_or(|&b| d < b) {
+            best.insert(v, d);
+            queue.push(Reverse((Far(d), v)));
+        }
+    }
+    while let Some(Reverse((Far(d), v))) = queue.pop() {
+        if best.get(&v).is_some_and(|&b| d > b) {
+            continue;
+        }
+        if reached(v, d) {
+            return;
+        }
+        for &n in &neighbours[v as usize] {
+            let e = d + positions[v as usize].distance(positions[n as usize]);
+            if e <= bound && best.get(&n).is_none_or(|&b| e < b) {
+                best.insert(n, e);
+                queue.push(Reverse((Far(e), n)));
+            }
+        }
+    }
+}
+
+/// The mesh's vertices whose weights are relaxed, and its edges.
+pub struct Joins {
+    /// Per mesh vertex, whether it lies within the reach of a joining edge.
+    pub free: Vec<bool>,
+    neighbours: Vec<Vec<u32>>,
+}
+
+impl Joins {
+    /// The joins of the mesh (`positions`, skin `triangles`, each vertex's `hits` on
+    /// the fitted template: `fitted` positions, `template` triangles), relaxed
+    /// within `reach` (mesh units).
+    pub fn new(
+        hits: &[Option<Hit>],
+        fitted: &[DVec3],
+        template: &[[u32; 3]],
+        positions: &[DVec3],
+        triangles: &[[u32; 3]],
+        reach: f64,
+    ) -> Joins {
+        let t_neighbours = vertex_neighbours(template, fitted.len(), |_| true);
+        let neighbours = vertex_neighbours(triangles, positions.len(), |v| hits[v as usize].is_some());
+        let corners = |h: &Hit| template[h.triangle as usize].map(|c| (c, fitted[c as usize].distance(h.point)));
+        // Each edge once (from its lower end), the ends of those that join.
+        let apart = |a: usize, b: u32| {
+            let (Some(ha), Some(hb)) = (hits[a], hits[b as usize]) else { return false };
+            if ha.triangle == hb.triangle {
+                return false;
+            }
+            let bound = JOIN_RATIO * positions[a].distance(positions[b as usize]);
+            let goal = corners(&hb);
+            let mut apart = true;
+            paths(&t_neighbours, fitted, &corners(&ha), bound, |v, d| {
+                let met = goal.iter().any(|&(c, to)| c == v && d + to <= bound);
+                apart &= !met;
+                met
+            });
+            apart
+        };
+        let ends: Vec<(u32, f64)> = (0..positions.len())
+            .into_par_iter()
+            .flat_map_iter(|a| {
+                neighbours[a]
+                    .iter()
+                    .filter(move |&&b| b as usize > a)
+                    .filter(move |&&b| apart(a, b))
+                    .flat_map(move |&b| [(a as u32, 0.0), (b, 0.0)])
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        let mut free = vec![false; positions.len()];
+        paths(&neighbours, positions, &ends, reach, |v, _| {
+            free[v as usize] = true;
+            false
+        });
+        Joins { free, neighbours }
+    }
+
+    /// `values` (one per mesh vertex, None off the template) with each free vertex's
+    /// value the mean of its neighbours' (Gauss–Seidel to convergence), the others
+    /// kept: the harmonic blend across the joins.
+    pub fn relax(&self, mut values: Vec<Option<f64>>) -> Vec<Option<f64>> {
+        let free: Vec<usize> = (0..values.len()).filter(|&v| self.free[v] && values[v].is_some()).collect();
+        for _ in 0..MAX_PASSES {
+            let mut change = 0.0f64;
+            for &v in &free {
+                let near: Vec<f64> = self.neighbours[v].iter().filter_map(|&n| values[n as usize]).collect();
+                if near.is_empty() {
+                    continue;
+                }
+                let mean = near.iter().sum::<f64>() / near.len() as f64;
+                change = change.max((mean - values[v].unwrap_or(mean)).abs());
+                values[v] = Some(mean);
+            }
+            if change <= SETTLED {
+                break;
+            }
+        }
+        values
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fit::closest::Surface;
+
+    /// A strip of `n` × 3 vertices, 1 apart in x and y, at height z.
+    fn grid(n: u32, rows: u32, y0: f64, z: f64) -> Sheet {
+        let p = (0..rows).flat_map(|j| (0..n).map(move |i| DVec3::new(i as f64, y0 + j as f64, z))).collect();
+        let mut t = Vec::new();
+        for j in 0..rows - 1 {
+            for i in 0..n - 1 {
+                let v = j * n + i;
+                t.extend([[v, v + 1, v + n], [v + 1, v + n + 1, v + n]]);
+            }
+        }
+        (p, t)
+    }
+
+    /// The template: two sheets, y 0..2 (weight 0) and y 3..5 (weight 1), apart
+    /// along a slit, joined far away by a wall down at z = -20. The mesh: one sheet
+    /// y 0..5 across the slit.
+    /// Positions and triangles.
+    type Sheet = (Vec<DVec3>, Vec<[u32; 3]>);
+
+    fn slit() -> (Sheet, Vec<f64>, Sheet) {
+        let n = 12;
+        let (mut tp, mut tt) = grid(n, 3, 0.0, 0.0);
+        let (up, ut) = grid(n, 3, 3.0, 0.0);
+        let off = tp.len() as u32;
+        tp.extend(up);
+        tt.extend(ut.iter().map(|t| t.map(|v| v + off)));
+        // The wall: from the lower sheet's row y = 2 down and back up to y = 3.
+        let wall: Vec<DVec3> = (0..n).map(|i| DVec3::new(i as f64, 2.5, -20.0)).collect();
+        let w0 = tp.len() as u32;
+        tp.extend(wall);
+        for i in 0..n - 1 {
+            let (a, b) = (2 * n + i, off + i);
+            tt.extend([
+                [a, a + 1, w0 + i],
+                [a + 1, w0 + i + 1, w0 + i],
+                [w0 + i, w0 + i + 1, b],
+                [w0 + i + 1, b + 1, b],
+            ]);
+        }
+        let weight: Vec<f64> = (0..tp.len() as u32).map(|v| if v >= off && v < w0 { 1.0 } else { 0.0 }).collect();
+        ((tp, tt), weight, grid(n, 6, 0.0, 0.0))
+    }
+
+    fn carried(
+        template: &[DVec3],
+        tt: &[[u32; 3]],
+        weight: &[f64],
+        mesh: &[DVec3],
+        mt: &[[u32; 3]],
+    ) -> (Joins, Vec<f64>) {
+        let surface = Surface::new(template.to_vec(), tt.to_vec());
+        let hits: Vec<Option<Hit>> = mesh.iter().map(|&p| surface.closest(p, 10.0)).collect();
+        let sampled = hits
+            .iter()
+            .map(|h| h.map(|h| (0..3).map(|k| weight[tt[h.triangle as usize][k] as usize] * h.bary[k]).sum()))
+            .collect();
+        let joins = Joins::new(&hits, template, tt, mesh, mt, 1.5);
+        let relaxed = joins.relax(sampled).into_iter().map(|w| w.expect("on the template")).collect();
+        (joins, relaxed)
+    }
+
+    #[test]
+    fn a_mesh_across_the_slit_gets_a_slope_not_a_step() {
+        let ((tp, tt), weight, (mp, mt)) = slit();
+        let (joins, w) = carried(&tp, &tt, &weight, &mp, &mt);
+        let n = 12;
+        // Sampled, the rows y = 2 and y = 3 carry 0 and 1: a step of 1 across an
+        // edge of 1. Relaxed, the column's weights rise monotonically from 0 to 1
+        // and no edge steps by more than half of it.
+        for i in 0..n {
+            let column: Vec<f64> = (0..6).map(|j| w[(j * n + i) as usize]).collect();
+            assert_eq!(column[0], 0.0, "outside the reach, kept: {column:?}");
+            assert_eq!(column[5], 1.0, "{column:?}");
+            assert!(column.windows(2).all(|p| p[1] >= p[0] - 1e-9), "monotone: {column:?}");
+            assert!(column.windows(2).all(|p| p[1] - p[0] <= 0.5), "no step over 1/2: {column:?}");
+        }
+        // Rows 1..4 are free, rows 0 and 5 kept at 0 and 1; away from the strip's
+        // ends the harmonic blend is close to linear across it: row j near j / 5.
+        for j in 1..5 {
+            let mid = w[(j * n + 5) as usize];
+            assert!((mid - j as f64 / 5.0).abs() < 0.05, "row {j}: {mid}");
+        }
+        assert!(joins.free.iter().filter(|&&f| f).count() == 4 * n as usize);
+    }
+
+    #[test]
+    fn the_template_on_itself_joins_nothing() {
+        let ((tp, tt), weight, _) = slit();
+        let (joins, w) = carried(&tp, &tt, &weight, &tp, &tt);
+        assert!(joins.free.iter().all(|&f| !f));
+        assert_eq!(w, weight);
+    }
+}
