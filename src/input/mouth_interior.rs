@@ -13,8 +13,9 @@
 //!   `overjet` behind the upper one, inside the upper arch;
 //! * the tongue moves down with the lower teeth and back or forth so that its tip
 //!   is `tongue_behind` behind the lower incisors' edge, and its height is scaled about its lowest point so that its top is `tongue_below`
-//!   under the lower incisors' edge: it lies in the floor of the mouth, inside the
-//!   lower arch. The jaw turns the lower teeth and the tongue rigidly together
+//!   under the lower incisors' edge (a tongue too tall to flatten to
+//!   [`MIN_TONGUE_SCALE`] of its height sinks by the rest): it lies in the floor
+//!   of the mouth, inside the lower arch. The jaw turns the lower teeth and the tongue rigidly together
 //!   (eq. 5), so the tongue stays under the incisors' edge as the jaw opens.
 //!
 //! Each part moves rigidly (the tongue also scaled in height), so the meshes keep
@@ -121,8 +122,11 @@ fn place_at(mesh: &mut Mesh, spec: &MouthInteriorSpec, lips: DVec3, size: f64) {
     let top = edge.y - spec.tongue_below * size;
     if hi.y > top && hi.y > lo.y {
         let scale = ((top - lo.y) / (hi.y - lo.y)).max(MIN_TONGUE_SCALE);
+        // A tongue too tall to flatten that far sinks by the rest, so that its top
+        // is `tongue_below` under the edge on every character.
+        let sink = (lo.y + scale * (hi.y - lo.y) - top).max(0.0);
         for p in &mut mesh.positions[range] {
-            p.y = lo.y + scale * (p.y - lo.y);
+            p.y = lo.y + scale * (p.y - lo.y) - sink;
         }
     }
 }
@@ -158,6 +162,29 @@ mod tests {
         let (a, b) = (g.start as usize, g.end as usize - 1);
         let d = |m: &Mesh| m.positions[a].distance(m.positions[b]);
         assert!((d(&mesh) - d(&rest)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_tongue_too_tall_to_flatten_sinks_to_its_place() {
+        // The built-in tongue stretched to 4× its height about its lowest point:
+        // flattening it to the least share leaves its top above the place, so it sinks.
+        let rig = RigFile::builtin();
+        let spec = rig.mouth_interior.clone().unwrap();
+        let mut mesh = Mesh::builtin_head();
+        let range = {
+            let g = mesh.group("tongue").unwrap();
+            g.vertices.start as usize..g.vertices.end as usize
+        };
+        let (lo, hi) = bounds(&mesh.positions[range.clone()]).unwrap();
+        for p in &mut mesh.positions[range.clone()] {
+            p.y = lo.y + 4.0 * (p.y - lo.y);
+        }
+        let tall = 4.0 * (hi.y - lo.y);
+        place(&rig, "built-in rig", &mut mesh, &Facs::builtin()).unwrap();
+        let edge = lower_edge(&mesh, &mesh.positions).unwrap();
+        let (lo2, hi2) = bounds(&mesh.positions[range]).unwrap();
+        assert!((hi2.y - (edge.y - spec.tongue_below)).abs() < 1e-12, "top {} edge {}", hi2.y, edge.y);
+        assert!((hi2.y - lo2.y - MIN_TONGUE_SCALE * tall).abs() < 1e-12, "flattened to the least share only");
     }
 
     #[test]
