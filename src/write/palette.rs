@@ -199,6 +199,9 @@ pub fn texture(width: u32, height: u32, albedo: impl Fn([f32; 2]) -> Vec3) -> Ve
 const TOOTH_EDGES_DEG: [f32; 9] = [0.0, 15.0, 27.0, 40.0, 53.0, 66.0, 88.0, 112.0, 141.0];
 /// Enamel, at the middle of a tooth's crown.
 const ENAMEL: [f32; 3] = [0.88, 0.85, 0.76];
+/// The back teeth's enamel (premolars and molars are more chromatic than the
+/// incisors: in the buccal corridor's shade a grey enamel reads as a grey band).
+const BACK_ENAMEL: [f32; 3] = [0.86, 0.78, 0.62];
 /// Enamel by the gum (the cervical third is yellower).
 const CERVICAL: [f32; 3] = [0.76, 0.68, 0.53];
 /// The translucent biting edge.
@@ -278,9 +281,10 @@ impl Arch {
 }
 
 /// The teeth's albedo at texture coordinates `uv` ([`Arch::uv`]): per tooth (central
-/// and lateral incisor, canine, two premolars, three molars) a crown, yellower by the gum and translucent at the biting
-/// edge, a shadow between neighbours that widens towards the edge (rounded
-/// corners), and the gum's scalloped line, lower between the teeth; the crowns
+/// and lateral incisor, canine, two premolars, three molars) a crown, yellower by the gum; on the incisors (fading over the canine)
+/// translucent at the biting edge, with a shadow between neighbours that widens
+/// towards the edge (rounded corners), the back teeth enamel up to their biting
+/// surface; and the gum's scalloped line, lower between the teeth; the crowns
 /// behind the canines darken towards the molars ([`BUCCAL_SHADE`]: the lit
 /// previews and engines have no cheek to shade them, so at the corners of an open
 /// mouth the back teeth would shine as brightly as the incisors).
@@ -296,10 +300,16 @@ pub fn teeth_albedo([u, v]: [f32; 2]) -> Vec3 {
     if v < gum_line {
         return Vec3::from(GUM);
     }
-    let crown = Vec3::from(CERVICAL).lerp(Vec3::from(ENAMEL), smooth(gum_line, gum_line + 0.3, v));
-    let crown = crown.lerp(Vec3::from(INCISAL), smooth(0.94, 1.0, v));
+    // The translucent edge and the rounded corners are the front teeth's: the
+    // incisors fully, fading over the canine. Behind it the top of the band is the
+    // premolars' and molars' biting surface: enamel, yellower than the incisors'
+    // (thicker, less translucent: [`BACK_ENAMEL`]).
+    let front = 1.0 - smooth(TOOTH_EDGES_DEG[2], TOOTH_EDGES_DEG[3], deg);
+    let enamel = Vec3::from(BACK_ENAMEL).lerp(Vec3::from(ENAMEL), front);
+    let crown = Vec3::from(CERVICAL).lerp(enamel, smooth(gum_line, gum_line + 0.3, v));
+    let crown = crown.lerp(Vec3::from(INCISAL), front * smooth(0.94, 1.0, v));
     // The shadow between teeth: a narrow line, widening over the last tenth.
-    let gap = 0.045 + 0.25 * smooth(0.9, 1.0, v).powi(2);
+    let gap = 0.045 + 0.25 * front * smooth(0.9, 1.0, v).powi(2);
     let shade = 1.0 - (1.0 - BUCCAL_SHADE) * smooth(33.5, 77.0, deg);
     shade * crown.lerp(Vec3::from(EMBRASURE), 1.0 - smooth(0.0, gap, across))
 }
@@ -445,13 +455,32 @@ mod tests {
         assert!(gum(0.5 + 15.0 / 360.0).unwrap() > gum(0.5 + 7.5 / 360.0).unwrap());
         // Past the last molar: gum.
         assert_eq!(teeth_albedo([0.5 + 150.0 / 360.0, 0.5]), Vec3::from(GUM));
-        // The same place on a crown (its middle, mid-height) is as bright on the
-        // central incisor as on the canine's middle, and the shade's share on the
-        // first molar's middle (the buccal corridor).
+        // The same place on a crown (its middle, mid-height): the incisors'
+        // enamel, the canine's halfway to the back teeth's and as bright, and on
+        // the first molar the back teeth's in the shade's share (the buccal corridor).
         let crown = |a: f32, b: f32| teeth_albedo([0.5 + 0.5 * (a + b) / 360.0, 0.6]);
         let (incisor, canine, molar) = (crown(0.0, 15.0), crown(27.0, 40.0), crown(66.0, 88.0));
-        assert!((canine - incisor).length() < 1e-6, "{canine} {incisor}");
-        assert!((molar - BUCCAL_SHADE * incisor).length() < 1e-6, "{molar} {incisor}");
+        assert!((incisor - Vec3::from(ENAMEL)).length() < 1e-6, "{incisor}");
+        let half = Vec3::from(BACK_ENAMEL).lerp(Vec3::from(ENAMEL), 0.5);
+        assert!((canine - half).length() < 1e-6, "{canine} {half}");
+        assert!((molar - BUCCAL_SHADE * Vec3::from(BACK_ENAMEL)).length() < 1e-6, "{molar}");
+    }
+
+    #[test]
+    fn the_back_teeth_are_enamel_up_to_their_biting_surface() {
+        // Over each back tooth's middle, up to the band's top: the back teeth's
+        // enamel in the buccal corridor's shade, not the incisors' grey edge.
+        for (a, b) in [(40.0f32, 53.0f32), (53.0, 66.0), (66.0, 88.0), (88.0, 112.0), (112.0, 141.0)] {
+            let mid = 0.5 * (a + b);
+            let shade = 1.0 - (1.0 - BUCCAL_SHADE) * smooth(33.5, 77.0, mid);
+            for v in [0.6, 0.95, 1.0] {
+                let top = teeth_albedo([0.5 + mid / 360.0, v]);
+                assert!((top - shade * Vec3::from(BACK_ENAMEL)).length() < 1e-6, "{mid}° v {v}: {top}");
+            }
+        }
+        // The central incisor's edge keeps its translucence, its crown the enamel.
+        assert!((teeth_albedo([0.5 + 7.5 / 360.0, 1.0]) - Vec3::from(INCISAL)).length() < 1e-6);
+        assert!((teeth_albedo([0.5 + 7.5 / 360.0, 0.6]) - Vec3::from(ENAMEL)).length() < 1e-6);
     }
 
     #[test]
