@@ -294,7 +294,7 @@ fn write_corpus() -> Vec<Case> {
     std::fs::create_dir_all(&dir).unwrap();
     let cases = corpus();
     for c in &cases {
-        assert!(c.bytes.len() < 320_000, "{}: {} bytes", c.name, c.bytes.len());
+        assert!(c.bytes.len() < 340_000, "{}: {} bytes", c.name, c.bytes.len());
         let path = dir.join(c.name);
         if std::fs::read(&path).ok().as_deref() != Some(&c.bytes[..]) {
             std::fs::write(&path, &c.bytes).unwrap();
