@@ -55,19 +55,29 @@ fn left_and_right_muscles_give_mirror_image_displacements() {
 
 #[test]
 fn displacement_is_linear_in_contraction_for_every_muscle() {
+    // Linear in k on each sign: k times the field at k = 1, or −k times the field at
+    // k = −1, which is minus the first for every muscle odd in k (all but the lids).
     let (_, _, model) = setup();
     for i in 0..model.muscles.len() {
-        let mut one = Pose::neutral(&model);
-        one.contraction[i] = 1.0;
-        let base = model.displacements(&one);
-        for k in [-0.48, 0.19, 0.65] {
+        let at = |k: f64| {
             let mut p = Pose::neutral(&model);
             p.contraction[i] = k;
-            for (a, b) in model.displacements(&p).iter().zip(&base) {
-                assert!((*a - k * *b).length() < 1e-12);
+            model.displacements(&p)
+        };
+        let (base, relax) = (at(1.0), at(-1.0));
+        if model.muscles[i].is_odd() {
+            assert!(base.iter().zip(&relax).all(|(a, b)| *a == -*b), "{}", model.muscles[i].name);
+        }
+        for k in [-0.48, -0.18, 0.19, 0.65] {
+            let (unit, factor) = if k < 0.0 { (&relax, -k) } else { (&base, k) };
+            for (a, b) in at(k).iter().zip(unit) {
+                assert!((*a - factor * *b).length() < 1e-12);
             }
         }
     }
+    // The lids are not: the upper-lid part relaxed slides up its circle.
+    let upper = model.muscle_index("orbicularis_oculi_upper_L").unwrap();
+    assert!(!model.muscles[upper].is_odd());
 }
 
 #[test]
@@ -590,39 +600,69 @@ fn default_rig_closes_the_eye_at_au43_and_keeps_its_corners() {
 
 #[test]
 fn the_raised_upper_lid_slides_on_the_eyeball() {
-    // AU5 (levator 0.48) lifts the upper lid's margin over the eyeball: each margin
-    // vertex (in front of the eyeball's centre, 0–1.2 mm off its sphere at rest,
-    // moved ≥ 1 mm) keeps its offset from the sphere within 0.2 mm. The upper-lid
-    // part relaxed to −0.48 (Table 3's surprise) moves along its closing chord
-    // reversed, which leaves the circle: it lifts some margin vertex more than 1 mm
-    // off the eyeball (the shelf over a dark gap, MODEL.md §2d).
+    // AU5 (levator 0.48) lifts the upper lid's margin over the eyeball, and so does
+    // the upper-lid part relaxed (−0.48: the relax target and Table 3's surprise;
+    // −0.18: fear's): each margin vertex (in front of the eyeball's centre, 0–1.2 mm
+    // off its sphere at rest, moved ≥ 0.3 mm) keeps its offset from the sphere within
+    // 0.2 mm lifted by the levator, 0.45 mm relaxed (the part's smaller `protrude`
+    // leaves its chord's middle inside the circle), and no lid vertex off the sphere
+    // at rest goes inside it. Its closing chord reversed, −(its displacement at
+    // +0.48), would leave the circle: it lifts some margin vertex more than 1 mm off
+    // the eyeball (a shelf, MODEL.md §2d).
     let (mesh, facs, model) = setup();
     let g = mesh.group("eye_L").unwrap();
     let (centre, radius) = fit_sphere(&mesh.positions[g.vertices.start as usize..g.vertices.end as usize]).unwrap();
     let mm = mesh.unit_m * 1000.0;
-    let levator = &model.muscles[model.muscle_index("levator_palpebrae_superioris_L").unwrap()];
+    let lid = |name: &str| &model.muscles[model.muscle_index(name).unwrap()];
+    let (levator, upper) = (lid("levator_palpebrae_superioris_L"), lid("orbicularis_oculi_upper_L"));
     let off = |q: DVec3| (q.distance(centre) - radius) * mm;
-    let margin_shift = |pose: &Pose| {
-        let p = model.positions(pose);
+    let margin_shift = |p: &[DVec3]| {
         let shifts: Vec<f64> = levator
             .vertices
             .iter()
             .map(|&v| (mesh.positions[v as usize], p[v as usize]))
-            .filter(|(q, l)| q.z > centre.z && (0.0..1.2).contains(&off(*q)) && q.distance(*l) * mm >= 1.0)
+            .filter(|(q, l)| q.z > centre.z && (0.0..1.2).contains(&off(*q)) && q.distance(*l) * mm >= 0.3)
             .map(|(q, l)| off(l) - off(q))
             .collect();
         assert!(shifts.len() >= 8, "{} margin vertices", shifts.len());
         shifts.iter().fold(0.0f64, |m, s| m.max(s.abs()))
     };
+    let inside = |p: &[DVec3]| {
+        let lids = levator.vertices.iter().chain(&upper.vertices);
+        lids.filter(|&&v| off(mesh.positions[v as usize]) >= 0.0 && off(p[v as usize]) < 0.0).count()
+    };
     let au5 = PoseBuilder::new(&model, &facs).action_unit(5, Sides::Left, 1.0).unwrap().build();
     let relaxed = PoseBuilder::new(&model, &facs).muscle("orbicularis_oculi_upper_L", -0.48).unwrap().build();
-    let (slid, reversed) = (margin_shift(&au5), margin_shift(&relaxed));
-    assert!(slid < 0.2, "AU5: a margin vertex leaves its rest offset from the eyeball by {slid} mm");
-    assert!(reversed > 1.0, "the relaxed upper lid's reversed chord: {reversed} mm");
-    // It still opens the eye: the margin's middle (hm08 6785) rises 3-6 mm.
+    let surprise = PoseBuilder::new(&model, &facs).expression("surprise", 1.0).unwrap().build();
+    let fears = PoseBuilder::new(&model, &facs).muscle("orbicularis_oculi_upper_L", -0.18).unwrap().build();
+    for (name, pose) in [("AU5", &au5), ("relax", &relaxed), ("surprise", &surprise), ("fear's", &fears)] {
+        let p = model.positions(pose);
+        let slid = margin_shift(&p);
+        let within = if name == "AU5" { 0.2 } else { 0.45 };
+        assert!(slid < within, "{name}: a margin vertex leaves its rest offset from the eyeball by {slid} mm");
+        assert_eq!(inside(&p), 0, "{name}: lid vertices inside the eyeball");
+    }
+    let mut reversed = model.positions(&Pose::neutral(&model));
+    for (i, &v) in upper.vertices.iter().enumerate() {
+        reversed[v as usize] -= upper.displacement(i, mesh.positions[v as usize], 0.48);
+    }
+    let shelf = margin_shift(&reversed);
+    assert!(shelf > 1.0, "the upper lid's closing chord reversed: {shelf} mm");
+    // It still opens the eye: the margin's middle (hm08 6785) rises 3-6 mm, as
+    // much relaxed as lifted by the levator at the same rate (the same slide).
     let mid = head_index(&mesh, 6785);
-    let rise = (model.positions(&au5)[mid].y - mesh.positions[mid].y) * mm;
-    assert!((3.0..6.0).contains(&rise), "AU5 raises the margin's middle {rise} mm");
+    let rise = |pose: &Pose| (model.positions(pose)[mid].y - mesh.positions[mid].y) * mm;
+    assert!((3.0..6.0).contains(&rise(&au5)), "AU5 raises the margin's middle {} mm", rise(&au5));
+    assert!((3.0..6.0).contains(&rise(&relaxed)), "relaxed, the margin's middle rises {} mm", rise(&relaxed));
+    // The seed rig's upper part (the plane direction) is one linear field: at −k it
+    // moves exactly as minus its motion at +k.
+    let seed = rig::resolve(&RigFile::seed(), "seed rig", &mesh, &facs).unwrap();
+    let seed_upper = &seed.muscles[seed.muscle_index("orbicularis_oculi_upper_L").unwrap()];
+    assert!(seed_upper.is_odd());
+    for (i, &v) in seed_upper.vertices.iter().enumerate() {
+        let q = mesh.positions[v as usize];
+        assert_eq!(seed_upper.displacement(i, q, -0.48), -seed_upper.displacement(i, q, 0.48));
+    }
 }
 
 #[test]

@@ -183,9 +183,12 @@ pub fn solve_shape(l: &Loaded, target_spec: &str, target: &[DVec3], o: &Options)
     }
     let ranges = crate::bake::targets::rate_ranges(&l.facs, &l.model);
     let scale = crate::input::limits::positive("command line", "--rate-scale", o.rate_scale, 100.0)?;
+    // A lid part's field is linear on each sign of k only: its rates stay ≥ 0 (the
+    // levator raises the lid, docs/DECIDE.md).
     let bound = |u: &Vec<usize>| {
         let (k_max, k_min) = ranges.get(&l.model.muscles[u[0]].kind).copied().unwrap_or((1.0, 0.0));
-        (k_min * scale, k_max * scale)
+        let odd = u.iter().all(|&m| l.model.muscles[m].is_odd());
+        (if odd { k_min * scale } else { (k_min * scale).max(0.0) }, k_max * scale)
     };
     let fields = solve::unknown_fields(&l.model, &unknowns);
     let keep = solve::independent(&fields.iter().collect::<Vec<_>>(), l.model.rest.len());

@@ -37,7 +37,9 @@ pub struct Problem {
     /// The unknown rates: each the muscles (indices into the model's muscles) that
     /// contract at it, one muscle or both sides of a kind.
     pub unknowns: Vec<Vec<usize>>,
-    /// Per unknown, the smallest and largest rate allowed (`lower ≤ upper`).
+    /// Per unknown, the smallest and largest rate allowed (`lower ≤ upper`); the
+    /// lower ≥ 0 for an unknown with a muscle not odd in k ([`crate::model::Muscle::is_odd`]),
+    /// whose unit field gives its displacement at k ≥ 0 only.
     pub bounds: Vec<(f64, f64)>,
     /// The jaw angle's range, degrees; `None` keeps the jaw at rest.
     pub jaw: Option<(f64, f64)>,
@@ -78,6 +80,17 @@ pub fn solve(model: &FaceModel, target: &[DVec3], problem: &Problem) -> Result<S
         return Err(Error::input(
             "target",
             format!("{} displacements for a mesh of {} vertices", target.len(), model.rest.len()),
+        ));
+    }
+    if let Some((u, _)) = problem
+        .unknowns
+        .iter()
+        .zip(&problem.bounds)
+        .find(|(u, b)| b.0 < 0.0 && u.iter().any(|&m| !model.muscles[m].is_odd()))
+    {
+        return Err(Error::input(
+            "solve",
+            format!("`{}` moves as one field at rates ≥ 0 only: its lower bound must be ≥ 0", unknown_name(model, u)),
         ));
     }
     let fields = unknown_fields(model, &problem.unknowns);

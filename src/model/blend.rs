@@ -1,8 +1,10 @@
 //! A pose combined as a real-time engine would: Σ k · unit field for the muscles
-//! (eqs. 1–4 are linear in k) plus the jaw of eq. (5) by its levers, in float32,
-//! in parallel over blocks of vertices.
+//! (eqs. 1–4 are linear in k; a lid, linear on each sign of k, by its relax field
+//! at k < 0) plus the jaw of eq. (5) by its levers, in float32, in parallel over
+//! blocks of vertices.
 //!
-//! [`Blend`] keeps each muscle's unit field ([`FaceModel::unit_fields`]) and the
+//! [`Blend`] keeps each muscle's unit field ([`FaceModel::unit_fields`]), the
+//! relax fields of those not odd in k ([`FaceModel::relax_fields`]) and the
 //! jaw's levers ([`FaceModel::jaw_levers`]) cut into blocks of [`BLOCK`]
 //! consecutive vertices: within a block, each muscle's entries as a 16-bit vertex
 //! offset and a float32 displacement (14 bytes an entry), and each jaw vertex's
@@ -22,7 +24,7 @@ pub const BLOCK: usize = 4096;
 /// One block of [`BLOCK`] vertices (fewer in the last).
 #[derive(Debug, Clone, Default)]
 struct Block {
-    /// Per muscle with entries here: its index and the end of its entries.
+    /// Per field with entries here: its index and the end of its entries.
     muscles: Vec<(u16, u32)>,
     /// Entries: vertex offset in the block and unit displacement (mesh units).
     offsets: Vec<u16>,
@@ -40,6 +42,10 @@ pub struct Blend {
     count: usize,
     /// Muscles of the model (a pose's contraction count).
     muscles: usize,
+    /// Per muscle, the index of its relax field (after the unit fields), if any.
+    relax: Vec<Option<usize>>,
+    /// Per field, its coefficient in the last pose; reused.
+    coefficients: Vec<f32>,
     blocks: Vec<Block>,
     /// The jaw's axis (unit) and distinct skin ratios α/θ.
     axis: Vec3,
@@ -52,13 +58,24 @@ pub struct Blend {
 }
 
 impl Blend {
-    /// `model`'s unit fields and jaw levers, cut into blocks. `None` when a
-    /// model has more muscles than a 16-bit index holds.
+    /// `model`'s unit and relax fields and jaw levers, cut into blocks. `None`
+    /// when a model has more fields than a 16-bit index holds.
     pub fn new(model: &FaceModel) -> Option<Blend> {
-        u16::try_from(model.muscles.len()).ok()?;
+        let mut fields = model.unit_fields();
+        let relax: Vec<Option<usize>> = model
+            .relax_fields()
+            .into_iter()
+            .map(|field| {
+                field.map(|f| {
+                    fields.push(f);
+                    fields.len() - 1
+                })
+            })
+            .collect();
+        u16::try_from(fields.len()).ok()?;
         let count = model.rest.len();
         let mut blocks = vec![Block::default(); count.div_ceil(BLOCK)];
-        for (m, field) in model.unit_fields().iter().enumerate() {
+        for (m, field) in fields.iter().enumerate() {
             for (v, d) in field.iter() {
                 let block = &mut blocks[v as usize / BLOCK];
                 block.offsets.push((v as usize % BLOCK) as u16);
@@ -96,7 +113,8 @@ impl Blend {
         };
         let (ratios, level) = ratios;
         let axis = model.jaw.as_ref().map_or(Vec3::ZERO, |j| j.axis.as_vec3());
-        Some(Blend { count, muscles: model.muscles.len(), blocks, axis, ratios, level, turns: Vec::new() })
+        let (muscles, coefficients) = (model.muscles.len(), vec![0.0; fields.len()]);
+        Some(Blend { count, muscles, relax, coefficients, blocks, axis, ratios, level, turns: Vec::new() })
     }
 
     /// The displacement of every vertex (mesh units) at one contraction per muscle
@@ -108,6 +126,14 @@ impl Blend {
     pub fn displacements(&mut self, contraction: &[f64], jaw_deg: f64, out: &mut [Vec3]) {
         assert_eq!(contraction.len(), self.muscles, "one contraction per muscle");
         assert_eq!(out.len(), self.count, "one displacement per vertex");
+        self.coefficients.fill(0.0);
+        for (m, &k) in contraction.iter().enumerate() {
+            let (i, k) = match self.relax[m] {
+                Some(i) if k < 0.0 => (i, -k),
+                _ => (m, k),
+            };
+            self.coefficients[i] = k as f32;
+        }
         let theta = jaw_deg.to_radians();
         if jaw_deg != 0.0 {
             self.ratios
@@ -120,7 +146,7 @@ impl Blend {
         }
         let whole = theta.sin_cos();
         let whole = (whole.0 as f32, whole.1 as f32);
-        let (turns, axis) = (&self.turns, self.axis);
+        let (turns, axis, coefficients) = (&self.turns, self.axis, &self.coefficients);
         // A levelled vertex moves with the tip (turned by θ) and turns about it.
         let level = self.level.map(|(ratio, tip)| {
             let (sin, cos) = (theta * ratio).sin_cos();
@@ -132,7 +158,7 @@ impl Blend {
             for &(m, end) in &block.muscles {
                 let range = start..end as usize;
                 start = end as usize;
-                let k = contraction[m as usize] as f32;
+                let k = coefficients[m as usize];
                 if k != 0.0 {
                     for (&i, &u) in block.offsets[range.clone()].iter().zip(&block.units[range]) {
                         out[i as usize] += k * u;

@@ -81,6 +81,16 @@ impl Muscle {
         }
     }
 
+    /// Whether its displacement at −k is minus that at k, so that one unit field
+    /// gives every rate ([`FaceModel::unit_fields`]); a lid's is linear on each
+    /// sign of k only ([`Sphincter::is_odd`], [`FaceModel::relax_fields`]).
+    pub fn is_odd(&self) -> bool {
+        match &self.shape {
+            Shape::Sphincter(s) => s.is_odd(),
+            Shape::Linear(_) | Shape::Bulge(_) => true,
+        }
+    }
+
     /// [`Muscle::displacement`] at contraction `k` of each of its vertices (rest
     /// positions `rest`), in their order, given to `each` as (vertex, displacement);
     /// the muscle's constants (a linear muscle's axis) computed once.
@@ -164,7 +174,8 @@ pub struct Recruit {
 /// moved vertex, none for the others). A pose's ([`FaceModel::field`], a morph
 /// target's) or one muscle's at unit contraction k = 1: eqs. (1)–(4) are linear in
 /// k, so the muscle's displacement at any k is k times that field
-/// ([`FaceModel::unit_fields`]).
+/// ([`FaceModel::unit_fields`]), or at k < 0 −k times its field at k = −1 for a
+/// muscle that is not odd in k ([`FaceModel::relax_fields`]).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct SparseField {
     /// Mesh vertices with a non-zero displacement, ascending.
@@ -488,30 +499,54 @@ impl FaceModel {
     /// Every muscle's unit field ([`SparseField`] at k = 1), in rig order, evaluated once by
     /// [`Muscle::displacement`] at k = 1 (in parallel over muscles). A pose's muscle
     /// displacement is then `Σ k · field` (a recruiting muscle's field holds its
-    /// recruits' shares, [`Recruit`]); the jaw (eq. 5, not linear in θ) is
-    /// [`FaceModel::jaw_field`].
+    /// recruits' shares, [`Recruit`]) where its rates are ≥ 0 or its muscles odd in
+    /// k ([`FaceModel::relax_fields`] for the others); the jaw (eq. 5, not linear
+    /// in θ) is [`FaceModel::jaw_field`].
     pub fn unit_fields(&self) -> Vec<SparseField> {
         use rayon::prelude::*;
-        let own: Vec<SparseField> = self
-            .muscles
-            .par_iter()
-            .map(|m| {
-                let mut field = SparseField::default();
-                m.each_displacement(&self.rest, 1.0, |v, d| {
-                    if d != DVec3::ZERO {
-                        field.vertices.push(v);
-                        field.displacement.push(d);
-                    }
-                });
-                field
-            })
-            .collect();
+        let own: Vec<SparseField> = self.muscles.par_iter().map(|m| self.own_field(m, 1.0)).collect();
         let mut fields = own.clone();
         for r in &self.recruits {
             let by = &mut fields[r.indices.0];
             *by = by.plus(&own[r.indices.1], r.share);
         }
         fields
+    }
+
+    /// Per muscle, its field at k = −1 where that is not minus its unit field (it
+    /// or a muscle it recruits is not odd in k, [`Muscle::is_odd`]; `None` for the
+    /// others, which share their unit field): its displacement at k < 0 is −k
+    /// times that field.
+    pub fn relax_fields(&self) -> Vec<Option<SparseField>> {
+        use rayon::prelude::*;
+        let odd = |m: usize| {
+            self.muscles[m].is_odd()
+                && self.recruits.iter().filter(|r| r.indices.0 == m).all(|r| self.muscles[r.indices.1].is_odd())
+        };
+        (0..self.muscles.len())
+            .into_par_iter()
+            .map(|m| {
+                (!odd(m)).then(|| {
+                    let field = self.own_field(&self.muscles[m], -1.0);
+                    self.recruits
+                        .iter()
+                        .filter(|r| r.indices.0 == m)
+                        .fold(field, |field, r| field.plus(&self.own_field(&self.muscles[r.indices.1], -1.0), r.share))
+                })
+            })
+            .collect()
+    }
+
+    /// One muscle's own field at contraction `k` (its recruits' not included).
+    fn own_field(&self, m: &Muscle, k: f64) -> SparseField {
+        let mut field = SparseField::default();
+        m.each_displacement(&self.rest, k, |v, d| {
+            if d != DVec3::ZERO {
+                field.vertices.push(v);
+                field.displacement.push(d);
+            }
+        });
+        field
     }
 
     /// The jaw's displacement at `jaw_deg` (skin region and rigid parts), sparse as
@@ -638,18 +673,25 @@ mod tests {
     #[test]
     fn unit_fields_scaled_by_k_are_each_muscles_direct_displacement() {
         let model = builtin();
-        let fields = model.unit_fields();
+        let (fields, relax) = (model.unit_fields(), model.relax_fields());
         assert_eq!(fields.len(), model.muscles.len());
-        for (m, (muscle, field)) in model.muscles.iter().zip(&fields).enumerate() {
-            assert!(!field.vertices.is_empty(), "{} moves nothing", muscle.name);
-            assert!(field.vertices.windows(2).all(|w| w[0] < w[1]));
-            for k in [-1.0, 0.37, 0.65] {
+        assert_eq!(relax.len(), model.muscles.len());
+        for (m, (muscle, unit)) in model.muscles.iter().zip(&fields).enumerate() {
+            assert!(!unit.vertices.is_empty(), "{} moves nothing", muscle.name);
+            assert!(unit.vertices.windows(2).all(|w| w[0] < w[1]));
+            // A relax field where, and only where, the muscle is not odd in k.
+            assert_eq!(relax[m].is_some(), !muscle.is_odd(), "{}", muscle.name);
+            for k in [-1.0, -0.48, 0.37, 0.65] {
                 let mut pose = Pose::neutral(&model);
                 pose.contraction[m] = k;
                 let direct = model.displacements(&pose);
+                let (field, factor) = match &relax[m] {
+                    Some(relaxed) if k < 0.0 => (relaxed, -k),
+                    _ => (unit, k),
+                };
                 let mut combined = vec![DVec3::ZERO; direct.len()];
                 for (&v, &u) in field.vertices.iter().zip(&field.displacement) {
-                    combined[v as usize] = k * u;
+                    combined[v as usize] = factor * u;
                 }
                 for (v, (a, b)) in direct.iter().zip(&combined).enumerate() {
                     assert!((*a - *b).length() <= 1e-15 * (1.0 + a.length()), "{} k={k} vertex {v}", muscle.name);

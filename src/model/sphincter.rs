@@ -15,7 +15,8 @@
 //!
 //! Extensions beside the seed (docs/MODEL.md §2b), each chosen per muscle in the rig
 //! and each still linear in k: [`Direction::Lid`] closes an eyelid towards the lid
-//! line over the eyeball instead of pulling it towards O, and [`Falloff::Feathered`]
+//! line over the eyeball instead of pulling it towards O (linear on each sign of k:
+//! at k < 0 it moves as its opening twin, [`Sphincter::is_odd`]), and [`Falloff::Feathered`]
 //! replaces the falloff t = 1 − ρ by smoothstep(t) so the zone's edge leaves no
 //! crease.
 
@@ -96,7 +97,9 @@ pub struct Sphincter {
     /// For the plane, centre and vertical directions it moves as −k would; for
     /// [`Direction::Lid`] the point turns about x̂ through O by the angle the
     /// closing would turn it, the other way, so it slides up its own circle over
-    /// the eyeball (docs/MODEL.md §2d), with `protrude` out of the face at k > 0.
+    /// the eyeball (docs/MODEL.md §2d), with `protrude` out of the face; at k < 0
+    /// it moves as the closing lid at |k| (and a closing lid at k < 0 as the
+    /// opening one).
     pub opens: bool,
     /// For [`Direction::Lid`] (an extension, docs/MODEL.md §2c): the lid's stations
     /// wrap round the eyeball. Per side of O (`[Px < 0, Px ≥ 0]`), the radius ρ of
@@ -153,6 +156,13 @@ pub enum Direction {
 }
 
 impl Sphincter {
+    /// Whether its displacement at −k is minus that at k (one linear field for
+    /// every rate): every direction but [`Direction::Lid`], whose lid at k < 0
+    /// slides the other way round its circle at |k| instead.
+    pub fn is_odd(&self) -> bool {
+        self.direction != Direction::Lid
+    }
+
     /// Py of the lid line at `px`: `lid_line − lid_sag·√(1 − (px/lx)²)`, an arc
     /// through the eye's corners (Px = ±lx) that sags by `lid_sag` in the middle.
     pub fn lid_line_at(&self, px: f64) -> f64 {
@@ -318,18 +328,17 @@ impl Sphincter {
                 // Soft landing: the turn approaches the way to the line, α·tanh(β/α),
                 // so rows of the lid keep their order and none passes the line.
                 let turn = if to_line == 0.0 { 0.0 } else { to_line.abs() * (chord_angle / to_line.abs()).tanh() };
-                // An opening lid (`opens`) turns the same angle the other way, away
-                // from the line: it slides up its own circle, over the eyeball, where
-                // the closing chord reversed would leave the circle (docs/MODEL.md §2d).
-                let (end, k) = if self.opens {
-                    (angle + to_line.signum() * turn, -k)
-                } else {
-                    (angle - to_line.signum() * turn, k)
-                };
+                // An opening lid turns the same angle the other way, away from the
+                // line: it slides up its own circle, over the eyeball, where the
+                // closing chord reversed would leave the circle (docs/MODEL.md §2d).
+                // It opens when `opens` is set at k > 0 (the levator) or is not at
+                // k < 0 (a lid part relaxed): here k < 0 (k is negated above for
+                // `opens`), and both move |k| along their chord, linear on each sign.
+                let end = if k < 0.0 { angle + to_line.signum() * turn } else { angle - to_line.signum() * turn };
                 // The chord itself, its length the travel or the shorter way to the
-                // line: linear in k, and at k = 1 P lands where the chord ends.
+                // line, and at |k| = 1 P lands where the chord ends.
                 let chord = (r * end.sin() - py) * self.y_axis + (r * end.cos() - pz) * self.normal();
-                return k * (chord + chord.length() * self.protrude * self.normal());
+                return k.abs() * (chord + chord.length() * self.protrude * self.normal());
             }
         };
         towards
@@ -500,8 +509,8 @@ mod tests {
         assert_eq!(s.displacement(DVec3::new(2.0, 0.0, 0.4), 1.0), DVec3::ZERO);
         assert_eq!(low.displacement(DVec3::new(-2.0, 0.0, 0.4), 1.0), DVec3::ZERO);
         let one = s.displacement(p, 1.0);
-        assert!((s.displacement(p, -0.48) + 0.48 * one).length() < 1e-15);
-        // `opens` turns the same angle the other way (below).
+        assert!((s.displacement(p, 0.48) - 0.48 * one).length() < 1e-15);
+        // `opens` turns the same angle the other way (below), as does k < 0.
         let levator = Sphincter { opens: true, ..s.clone() };
         assert!(levator.displacement(p, 0.48).y > 0.0);
         // Rows nearer the line than their travel (up to 5 ×): no point passes the line
@@ -586,13 +595,23 @@ mod tests {
         assert!((chord.length() - closed.length()).abs() < 1e-15);
         let reversed = p - closed;
         assert!(reversed.y.hypot(reversed.z) > 0.5 + chord.length().powi(2));
-        // Linear in k, with `protrude` out of the face at a positive rate.
-        for k in [-0.3, 0.2, 0.7] {
+        // Linear in k on each sign: at k < 0 each moves as the other at |k| (the
+        // relaxed lid part slides up its circle too), with `protrude` out of the face.
+        for k in [0.2, 0.7] {
             assert!((opening.displacement(p, k) - k * opening.displacement(p, 1.0)).length() < 1e-15);
+            assert_eq!(opening.displacement(p, -k), closing.displacement(p, k));
+            assert_eq!(closing.displacement(p, -k), opening.displacement(p, k));
         }
+        assert!(!closing.is_odd() && !opening.is_odd() && eye(Part::Upper).is_odd());
+        let relaxed = closing.displacement(p, -1.0);
+        assert!(((p + relaxed).y.hypot((p + relaxed).z) - 0.5).abs() < 1e-15);
         let pushed = Sphincter { protrude: 0.15, ..opening.clone() };
-        let out = pushed.displacement(p, 0.48) - opening.displacement(p, 0.48);
-        assert!((out - 0.48 * 0.15 * chord.length() * DVec3::Z).length() < 1e-15);
+        for k in [0.48, -0.48] {
+            let out = pushed.displacement(p, k) - opening.displacement(p, k);
+            let length = opening.displacement(p, k).length();
+            assert!((out - 0.15 * length * DVec3::Z).length() < 1e-15);
+        }
+        assert!((opening.displacement(p, 0.48).length() - 0.48 * chord.length()).abs() < 1e-15);
         // The other directions still reverse the motion: the seed's levator.
         let plane = eye(Part::Upper);
         let plane_levator = Sphincter { opens: true, ..plane.clone() };

@@ -812,7 +812,9 @@ impl Scratch {
     /// The model's displacement of `pose`: Σ k · unit field, plus the non-linear
     /// terms.
     fn pose(&mut self, c: &Context, pose: &Pose) {
-        for (f, &k) in c.fields.iter().zip(&pose.contraction).filter(|(_, k)| **k != 0.0) {
+        for (m, &k) in pose.contraction.iter().enumerate().filter(|(_, k)| **k != 0.0) {
+            let (i, k) = c.term(m, k);
+            let f = &c.fields[i];
             for (&v, &u) in f.vertices.iter().zip(&f.displacement) {
                 self.move_by(v, k * u);
             }
@@ -963,7 +965,11 @@ struct Context<'a> {
     l: &'a Loaded,
     imported: &'a Imported,
     file: FileVertices,
+    /// The model's unit fields, one per muscle in rig order, then the relax fields
+    /// of the muscles that are not odd in k ([`crate::model::FaceModel::relax_fields`]).
     fields: Vec<SparseField>,
+    /// Per muscle, the index in `fields` of its relax field, if it has one.
+    relax: Vec<Option<usize>>,
     nonlinear: NonLinear,
     /// Per unit field, at the file vertices clips are compared at: (file vertex,
     /// −unit field in metres); and the file vertices the non-linear terms may move.
@@ -977,8 +983,28 @@ struct Context<'a> {
 }
 
 impl<'a> Context<'a> {
+    /// The field of `fields` that muscle `m` at rate `k` moves by, and its
+    /// coefficient: its relax field times −k at k < 0 where it has one, else its
+    /// unit field times k.
+    fn term(&self, m: usize, k: f64) -> (usize, f64) {
+        match self.relax[m] {
+            Some(i) if k < 0.0 => (i, -k),
+            _ => (m, k),
+        }
+    }
+
     fn new(imported: &'a Imported, m: &Matching, l: &'a Loaded) -> Context<'a> {
-        let (rest_normals, fields) = rayon::join(|| l.mesh.vertex_normals(&l.model.rest), || l.model.unit_fields());
+        let (rest_normals, (mut fields, relaxed)) = rayon::join(
+            || l.mesh.vertex_normals(&l.model.rest),
+            || rayon::join(|| l.model.unit_fields(), || l.model.relax_fields()),
+        );
+        let mut relax = Vec::with_capacity(relaxed.len());
+        for field in relaxed {
+            relax.push(field.map(|f| {
+                fields.push(f);
+                fields.len() - 1
+            }));
+        }
         let nonlinear = NonLinear::new(l);
         let file = FileVertices::new(imported, m, l, &rest_normals, &fields, &nonlinear);
         let kept = |g: &u32| file.clip_subset.as_ref().is_none_or(|s| s.binary_search(g).is_ok());
@@ -1010,6 +1036,7 @@ impl<'a> Context<'a> {
             l,
             imported,
             fields,
+            relax,
             nonlinear,
             clip_fields,
             clip_nonlinear,
@@ -1087,11 +1114,18 @@ struct Sample {
 }
 
 impl Sample {
-    fn new(weights: Vec<f64>, pose: Pose) -> Sample {
+    /// A sample of the file's `weights` and the model's `pose`; a muscle drives
+    /// its field in `c.fields` ([`Context::term`]), numbered after the targets.
+    fn new(c: &Context, weights: Vec<f64>, pose: Pose) -> Sample {
         let (mut driven, mut values) = (Vec::new(), Vec::new());
-        for (i, &x) in weights.iter().chain(&pose.contraction).enumerate().filter(|(_, x)| **x != 0.0) {
+        for (i, &x) in weights.iter().enumerate().filter(|(_, x)| **x != 0.0) {
             driven.push(i as u32);
             values.push(x);
+        }
+        for (m, &k) in pose.contraction.iter().enumerate().filter(|(_, k)| **k != 0.0) {
+            let (i, k) = c.term(m, k);
+            driven.push((weights.len() + i) as u32);
+            values.push(k);
         }
         Sample { driven, values, nonlinear: Pose { contraction: Vec::new(), ..pose } }
     }
@@ -1255,7 +1289,7 @@ fn compare_clips(c: &Context, imported: &Imported, origin: &str) -> Result<Vec<R
         clips.iter().enumerate().flat_map(|(ci, (_, times))| times.iter().map(move |&t| (ci, t))).collect();
     let samples: Vec<Sample> = at
         .par_iter()
-        .map(|&(ci, t)| Sample::new(imported.animations[ci].sampler.sample(t), clips[ci].0.pose_at(&l.model, t)))
+        .map(|&(ci, t)| Sample::new(c, imported.animations[ci].sampler.sample(t), clips[ci].0.pose_at(&l.model, t)))
         .collect();
     // One plan per set of targets and muscles driven (and non-linear terms active
     // or not), shared by every sample that drives that set.
