@@ -197,11 +197,13 @@ fn solve_recovers_every_expression_and_random_mixes() {
     let model = &l.model;
     let muscles = table_3_muscles(&l.facs, model);
     let ranges = facebake::bake::targets::rate_ranges(&l.facs, model);
+    // A lid part's rates ≥ 0 (its field is linear on each sign of k only): the
+    // expressions that relax the upper lid (surprise, fear) are left out below.
     let bounds: Vec<(f64, f64)> = muscles
         .iter()
         .map(|&i| {
             let (hi, lo) = ranges[&model.muscles[i].kind];
-            (lo, hi)
+            (if model.muscles[i].is_odd() { lo } else { lo.max(0.0) }, hi)
         })
         .collect();
     let jaw_max = ranges["jaw"].0;
@@ -220,9 +222,22 @@ fn solve_recovers_every_expression_and_random_mixes() {
         }
         assert!((s.jaw_deg - pose.jaw_deg).abs() < 1e-9, "{what}: jaw {} vs {}", s.jaw_deg, pose.jaw_deg);
     };
+    let mut relaxing = Vec::new();
     for e in &l.facs.expressions {
-        check(&PoseBuilder::new(model, &l.facs).expression(&e.id, 1.0).unwrap().build(), &e.id);
+        let pose = PoseBuilder::new(model, &l.facs).expression(&e.id, 1.0).unwrap().build();
+        if muscles.iter().any(|&i| pose.contraction[i] < 0.0 && !model.muscles[i].is_odd()) {
+            relaxing.push(e.id.as_str());
+            continue;
+        }
+        check(&pose, &e.id);
     }
+    assert_eq!(relaxing, ["surprise", "fear"]);
+    // Solving a lid part's negative rates with its unit field is refused.
+    let mut relaxed = problem.clone();
+    let upper = muscles.iter().position(|&i| model.muscles[i].name == "orbicularis_oculi_upper_L").unwrap();
+    relaxed.bounds[upper].0 = -0.48;
+    let err = solve::solve(model, &model.displacements(&Pose::neutral(model)), &relaxed).unwrap_err();
+    assert!(err.to_string().contains("orbicularis_oculi_upper_L"), "{err}");
     // Random mixes inside the bounds (a fixed linear congruential sequence).
     let mut seed: u64 = 12345;
     let mut next = || {
@@ -252,15 +267,15 @@ fn solve_recovers_gaze_with_the_lids_and_the_jaw() {
     ];
     let problem = Problem {
         unknowns: muscles.iter().map(|&i| vec![i]).collect(),
-        bounds: vec![(-0.5, 0.5); muscles.len()],
+        bounds: vec![(0.0, 0.5), (0.0, 0.5), (0.0, 0.5), (-0.5, 0.5)],
         jaw: Some((0.0, 14.4)),
         gaze: [true, true],
     };
     // Known gaze, off the scan's 10° grid, each eye its own way (a vergence too).
     for (n, (gaze, rates, jaw)) in [
-        ([[17.3, -8.2], [-3.7, 21.9]], [0.21, -0.13, 0.07, 0.16], 5.3),
+        ([[17.3, -8.2], [-3.7, 21.9]], [0.21, 0.13, 0.07, 0.16], 5.3),
         ([[-24.0, 0.0], [-19.5, -25.0]], [0.3, 0.3, 0.0, 0.0], 0.0),
-        ([[0.4, 0.6], [-0.3, -0.2]], [-0.2, 0.1, 0.45, 0.05], 11.1),
+        ([[0.4, 0.6], [-0.3, -0.2]], [0.2, 0.1, 0.45, -0.05], 11.1),
     ]
     .into_iter()
     .enumerate()

@@ -2,7 +2,8 @@
 //! shape, the paper's parameter decision done by least squares instead of sliders.
 //!
 //! Eqs. (1)–(4), and every extension of the default rig, are linear in the
-//! contraction k: a pose's muscle displacement is Σ kᵢ fᵢ, fᵢ muscle i's unit field
+//! contraction k (a lid part on each sign of k: its rates are bounded below by 0):
+//! a pose's muscle displacement is Σ kᵢ fᵢ, fᵢ muscle i's unit field
 //! ([`FaceModel::unit_fields`]). For a fixed jaw angle θ the best rates are a
 //! bounded linear least-squares problem,
 //!
