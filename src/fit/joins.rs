@@ -11,14 +11,11 @@
 //! a slope over that reach. On a mesh that joins nothing (the built-in head, any
 //! mesh that keeps the slit open) the weights stay as sampled.
 
-use std::cmp::Reverse;
-use std::collections::BinaryHeap;
-
 use glam::DVec3;
 use rayon::prelude::*;
 
 use super::closest::Hit;
-use crate::input::mesh::vertex_neighbours;
+use crate::input::mesh::{shortest_paths, vertex_neighbours};
 
 /// An edge joins when its ends lie farther apart along the template than this many
 /// times its length.
@@ -30,59 +27,6 @@ pub const JOIN_REACH: f64 = 0.025;
 /// changes by more than [`SETTLED`].
 const MAX_PASSES: usize = 20_000;
 const SETTLED: f64 = 1e-9;
-
-/// Distances for the priority queue (non-negative, finite).
-struct Far(f64);
-impl PartialEq for Far {
-    fn eq(&self, other: &Self) -> bool {
-        self.cmp(other).is_eq()
-    }
-}
-impl Eq for Far {}
-impl PartialOrd for Far {
-    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
-        Some(self.cmp(other))
-    }
-}
-impl Ord for Far {
-    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
-        self.0.total_cmp(&other.0)
-    }
-}
-
-/// Shortest paths over the edges of `neighbours` (lengths between `positions`)
-/// from the `starts` (vertex, initial distance), no farther than `bound`.
-fn paths(
-    neighbours: &[Vec<u32>],
-    positions: &[DVec3],
-    starts: &[(u32, f64)],
-    bound: f64,
-    mut reached: impl FnMut(u32, f64) -> bool,
-) {
-    let mut best: ahash::AHashMap<u32, f64> = ahash::AHashMap::new();
-    let mut queue = BinaryHeap::new();
-    for &(v, d) in starts {
-        if d <= bound && best.get(&v).is_none_or(|&b| d < b) {
-            best.insert(v, d);
-            queue.push(Reverse((Far(d), v)));
-        }
-    }
-    while let Some(Reverse((Far(d), v))) = queue.pop() {
-        if best.get(&v).is_some_and(|&b| d > b) {
-            continue;
-        }
-        if reached(v, d) {
-            return;
-        }
-        for &n in &neighbours[v as usize] {
-            let e = d + positions[v as usize].distance(positions[n as usize]);
-            if e <= bound && best.get(&n).is_none_or(|&b| e < b) {
-                best.insert(n, e);
-                queue.push(Reverse((Far(e), n)));
-            }
-        }
-    }
-}
 
 /// The mesh's vertices whose weights are relaxed, and its edges.
 pub struct Joins {
@@ -115,7 +59,8 @@ impl Joins {
             let bound = JOIN_RATIO * positions[a].distance(positions[b as usize]);
             let goal = corners(&hb);
             let mut apart = true;
-            paths(&t_neighbours, fitted, &corners(&ha), bound, |v, d| {
+            let edges = |v: u32| t_neighbours[v as usize].iter().copied();
+            shortest_paths(fitted, edges, &corners(&ha), bound, |v, d, _| {
                 let met = goal.iter().any(|&(c, to)| c == v && d + to <= bound);
                 apart &= !met;
                 met
@@ -134,7 +79,8 @@ impl Joins {
             })
             .collect();
         let mut free = vec![false; positions.len()];
-        paths(&neighbours, positions, &ends, reach, |v, _| {
+        let edges = |v: u32| neighbours[v as usize].iter().copied();
+        shortest_paths(positions, edges, &ends, reach, |v, _, _| {
             free[v as usize] = true;
             false
         });

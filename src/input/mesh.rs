@@ -483,6 +483,63 @@ pub fn vertex_neighbours(triangles: &[[u32; 3]], vertices: usize, keep: impl Fn(
     out
 }
 
+/// Shortest paths along edges (Dijkstra; each edge as long as the distance between
+/// its ends' `positions`) from the `starts` (vertex, initial distance), no farther
+/// than `bound`. `neighbours` gives a vertex's edges. Each vertex is settled once, in
+/// order of distance (ties by vertex id), and `settled(vertex, distance, previous)`
+/// is called with the vertex it was reached from (`None` for a start); returning true
+/// stops the search.
+pub fn shortest_paths<I: IntoIterator<Item = u32>>(
+    positions: &[DVec3],
+    neighbours: impl Fn(u32) -> I,
+    starts: &[(u32, f64)],
+    bound: f64,
+    mut settled: impl FnMut(u32, f64, Option<u32>) -> bool,
+) {
+    /// A queue entry: least distance first, then least vertex.
+    struct Entry(f64, u32);
+    impl PartialEq for Entry {
+        fn eq(&self, other: &Self) -> bool {
+            self.cmp(other).is_eq()
+        }
+    }
+    impl Eq for Entry {}
+    impl PartialOrd for Entry {
+        fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+            Some(self.cmp(other))
+        }
+    }
+    impl Ord for Entry {
+        fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+            other.0.total_cmp(&self.0).then(other.1.cmp(&self.1))
+        }
+    }
+    let mut best: ahash::AHashMap<u32, (f64, Option<u32>)> = ahash::AHashMap::new();
+    let mut queue = std::collections::BinaryHeap::new();
+    for &(v, d) in starts {
+        if d <= bound && best.get(&v).is_none_or(|&(b, _)| d < b) {
+            best.insert(v, (d, None));
+            queue.push(Entry(d, v));
+        }
+    }
+    while let Some(Entry(d, v)) = queue.pop() {
+        let (b, previous) = best[&v];
+        if d > b {
+            continue;
+        }
+        if settled(v, d, previous) {
+            return;
+        }
+        for n in neighbours(v) {
+            let e = d + positions[v as usize].distance(positions[n as usize]);
+            if e <= bound && best.get(&n).is_none_or(|&(b, _)| e < b) {
+                best.insert(n, (e, Some(v)));
+                queue.push(Entry(e, n));
+            }
+        }
+    }
+}
+
 /// Least-squares sphere through `points` (algebraic fit: |p|² = 2c·p + d, about
 /// the points' mean for conditioning).
 pub fn fit_sphere(points: &[DVec3]) -> Option<(DVec3, f64)> {
@@ -506,6 +563,50 @@ pub fn fit_sphere(points: &[DVec3]) -> Option<(DVec3, f64)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn shortest_paths_on_a_grid_are_manhattan_and_stop_at_the_bound() {
+        // A 5 × 5 grid of unit squares, each split by one diagonal edge of length √2.
+        let n = 5u32;
+        let positions: Vec<DVec3> = (0..n * n).map(|i| DVec3::new((i % n) as f64, (i / n) as f64, 0.0)).collect();
+        let triangles: Vec<[u32; 3]> = (0..n - 1)
+            .flat_map(|y| (0..n - 1).map(move |x| (x, y)))
+            .flat_map(|(x, y)| {
+                let v = y * n + x;
+                [[v, v + 1, v + n + 1], [v, v + n + 1, v + n]]
+            })
+            .collect();
+        let neighbours = vertex_neighbours(&triangles, positions.len(), |_| true);
+        let edges = |v: u32| neighbours[v as usize].iter().copied();
+        let mut reached = vec![None; positions.len()];
+        shortest_paths(&positions, edges, &[(0, 0.0)], 3.0, |v, d, p| {
+            reached[v as usize] = Some((d, p));
+            false
+        });
+        for (v, r) in reached.iter().enumerate() {
+            let (x, y) = ((v as u32 % n) as f64, (v as u32 / n) as f64);
+            // Along the diagonal then straight: min(x,y)·√2 + |x − y|.
+            let exact = x.min(y) * 2f64.sqrt() + (x - y).abs();
+            match r {
+                Some((d, _)) => assert!((d - exact).abs() < 1e-12 && exact <= 3.0, "vertex {v}: {d} vs {exact}"),
+                None => assert!(exact > 3.0, "vertex {v} at {exact} not reached"),
+            }
+        }
+        // Each vertex's predecessor is one edge nearer the start.
+        for (v, r) in reached.iter().enumerate() {
+            if let Some((d, Some(p))) = r {
+                let (dp, _) = reached[*p as usize].expect("the predecessor was settled");
+                assert!((dp + positions[v].distance(positions[*p as usize]) - d).abs() < 1e-12);
+            }
+        }
+        // Stopping at a vertex settles nothing farther.
+        let mut last = 0.0;
+        shortest_paths(&positions, edges, &[(0, 0.0)], f64::INFINITY, |v, d, _| {
+            last = d;
+            v == 6
+        });
+        assert!((last - 2f64.sqrt()).abs() < 1e-12);
+    }
 
     #[test]
     fn sphere_fit_recovers_centre_and_radius() {

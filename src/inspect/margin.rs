@@ -3,9 +3,11 @@
 //! (the vertices of least and greatest x) into an upper and a lower path, and
 //! sampled at stations along x.
 
-use std::collections::{BTreeMap, BTreeSet, BinaryHeap};
+use std::collections::{BTreeMap, BTreeSet};
 
 use glam::DVec3;
+
+use crate::input::mesh::shortest_paths;
 
 /// A margin split into two paths between its corners.
 #[derive(Debug, Clone, PartialEq)]
@@ -62,47 +64,25 @@ fn shortest(
     to: u32,
     banned: &BTreeSet<u32>,
 ) -> Option<Vec<u32>> {
-    #[derive(PartialEq)]
-    struct Item(f64, u32);
-    impl Eq for Item {}
-    impl PartialOrd for Item {
-        fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
-            Some(self.cmp(o))
+    let mut previous: BTreeMap<u32, u32> = BTreeMap::new();
+    let mut found = false;
+    let edges = |v: u32| adj.get(&v).into_iter().flatten().copied().filter(|w| !banned.contains(w));
+    shortest_paths(rest, edges, &[(from, 0.0)], f64::INFINITY, |v, _, p| {
+        if let Some(p) = p {
+            previous.insert(v, p);
         }
+        found = v == to;
+        found
+    });
+    if !found {
+        return None;
     }
-    impl Ord for Item {
-        fn cmp(&self, o: &Self) -> std::cmp::Ordering {
-            o.0.total_cmp(&self.0).then(o.1.cmp(&self.1))
-        }
+    let mut path = vec![to];
+    while let Some(&p) = previous.get(path.last().expect("non-empty")) {
+        path.push(p);
     }
-    let mut dist: BTreeMap<u32, f64> = BTreeMap::from([(from, 0.0)]);
-    let mut prev: BTreeMap<u32, u32> = BTreeMap::new();
-    let mut heap = BinaryHeap::from([Item(0.0, from)]);
-    while let Some(Item(d, v)) = heap.pop() {
-        if v == to {
-            let mut path = vec![to];
-            while let Some(&p) = prev.get(path.last().expect("non-empty")) {
-                path.push(p);
-            }
-            path.reverse();
-            return Some(path);
-        }
-        if d > dist[&v] {
-            continue;
-        }
-        for &w in adj.get(&v).into_iter().flatten() {
-            if banned.contains(&w) {
-                continue;
-            }
-            let nd = d + rest[v as usize].distance(rest[w as usize]);
-            if dist.get(&w).is_none_or(|&old| nd < old) {
-                dist.insert(w, nd);
-                prev.insert(w, v);
-                heap.push(Item(nd, w));
-            }
-        }
-    }
-    None
+    path.reverse();
+    Some(path)
 }
 
 /// Splits a margin at its corners; `None` when it is not a loop through both corners.
