@@ -8,8 +8,14 @@
 //! on the fitted template farther apart along the template's surface than
 //! [`JOIN_RATIO`] times the edge; the weights within a reach of a joining edge are
 //! replaced by the harmonic blend of the weights around them, so the step becomes
-//! a slope over that reach. On a mesh that joins nothing (the built-in head, any
-//! mesh that keeps the slit open) the weights stay as sampled.
+//! a slope over that reach. The template's own edge is a join too: where the mesh
+//! goes on past it (a neck cut lower than the template's, under a chin where the
+//! jaw region is still 0.5–0.7), the mesh's vertices beyond the template's reach
+//! carry nothing (0), and the weights step from the template's edge to 0 across one
+//! row of triangles, which the jaw's drop turns over; relaxed, the weights fall to
+//! 0 over the reach on either side of that edge. On a mesh that joins nothing and
+//! lies within the template (the built-in head, any mesh that keeps the slit open)
+//! the weights stay as sampled.
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
@@ -104,11 +110,16 @@ impl Joins {
         reach: f64,
     ) -> Joins {
         let t_neighbours = vertex_neighbours(template, fitted.len(), |_| true);
-        let neighbours = vertex_neighbours(triangles, positions.len(), |v| hits[v as usize].is_some());
+        let neighbours = vertex_neighbours(triangles, positions.len(), |_| true);
         let corners = |h: &Hit| template[h.triangle as usize].map(|c| (c, fitted[c as usize].distance(h.point)));
         // Each edge once (from its lower end), the ends of those that join.
         let apart = |a: usize, b: u32| {
-            let (Some(ha), Some(hb)) = (hits[a], hits[b as usize]) else { return false };
+            let (ha, hb) = match (hits[a], hits[b as usize]) {
+                (Some(ha), Some(hb)) => (ha, hb),
+                // One end on the template, the other past its edge.
+                (None, None) => return false,
+                _ => return true,
+            };
             if ha.triangle == hb.triangle {
                 return false;
             }
@@ -143,17 +154,22 @@ impl Joins {
 
     /// `values` (one per mesh vertex, None off the template) with each free vertex's
     /// value the mean of its neighbours' (Gauss–Seidel to convergence), the others
-    /// kept: the harmonic blend across the joins.
+    /// kept: the harmonic blend across the joins. A vertex off the template counts
+    /// as 0, as the rig reads a vertex a weight map does not list; within the reach
+    /// of the template's edge it takes the blend.
     pub fn relax(&self, mut values: Vec<Option<f64>>) -> Vec<Option<f64>> {
-        let free: Vec<usize> = (0..values.len()).filter(|&v| self.free[v] && values[v].is_some()).collect();
+        let free: Vec<usize> = (0..values.len()).filter(|&v| self.free[v]).collect();
+        for &v in &free {
+            values[v] = Some(values[v].unwrap_or(0.0));
+        }
         for _ in 0..MAX_PASSES {
             let mut change = 0.0f64;
             for &v in &free {
-                let near: Vec<f64> = self.neighbours[v].iter().filter_map(|&n| values[n as usize]).collect();
+                let near = &self.neighbours[v];
                 if near.is_empty() {
                     continue;
                 }
-                let mean = near.iter().sum::<f64>() / near.len() as f64;
+                let mean = near.iter().map(|&n| values[n as usize].unwrap_or(0.0)).sum::<f64>() / near.len() as f64;
                 change = change.max((mean - values[v].unwrap_or(mean)).abs());
                 values[v] = Some(mean);
             }
@@ -220,15 +236,55 @@ mod tests {
         mesh: &[DVec3],
         mt: &[[u32; 3]],
     ) -> (Joins, Vec<f64>) {
+        let (joins, relaxed) = carried_within(template, tt, weight, mesh, mt, 10.0);
+        (joins, relaxed.into_iter().map(|w| w.expect("on the template")).collect())
+    }
+
+    /// [`carried`] with the mesh's vertices matched within `reach` of the template.
+    fn carried_within(
+        template: &[DVec3],
+        tt: &[[u32; 3]],
+        weight: &[f64],
+        mesh: &[DVec3],
+        mt: &[[u32; 3]],
+        reach: f64,
+    ) -> (Joins, Vec<Option<f64>>) {
         let surface = Surface::new(template.to_vec(), tt.to_vec());
-        let hits: Vec<Option<Hit>> = mesh.iter().map(|&p| surface.closest(p, 10.0)).collect();
+        let hits: Vec<Option<Hit>> = mesh.iter().map(|&p| surface.closest(p, reach)).collect();
         let sampled = hits
             .iter()
             .map(|h| h.map(|h| (0..3).map(|k| weight[tt[h.triangle as usize][k] as usize] * h.bary[k]).sum()))
             .collect();
         let joins = Joins::new(&hits, template, tt, mesh, mt, 1.5);
-        let relaxed = joins.relax(sampled).into_iter().map(|w| w.expect("on the template")).collect();
+        let relaxed = joins.relax(sampled);
         (joins, relaxed)
+    }
+
+    #[test]
+    fn a_mesh_past_the_templates_edge_gets_a_slope_to_nothing() {
+        // The template: a sheet y 0..2 with weight 1 up to its edge. The mesh goes
+        // on to y = 7; its rows past y = 2 lie beyond the reach (0.5) and carry 0.
+        let n = 12;
+        let (tp, tt) = grid(n, 3, 0.0, 0.0);
+        let weight = vec![1.0; tp.len()];
+        let (mp, mt) = grid(n, 8, 0.0, 0.0);
+        let (joins, w) = carried_within(&tp, &tt, &weight, &mp, &mt, 0.5);
+        let at = |i: u32, j: u32| w[(j * n + i) as usize];
+        for i in 0..n {
+            let column: Vec<f64> = (0..8).map(|j| at(i, j).unwrap_or(0.0)).collect();
+            // Row 0 (1.5 from the edge's row 2) kept at 1; rows 1–4 free; row 5 on,
+            // past the reach and off the template, listed as nothing.
+            assert_eq!(at(i, 0), Some(1.0), "{column:?}");
+            assert!((5..8).all(|j| at(i, j).is_none()), "{column:?}");
+            assert!(column.windows(2).all(|p| p[1] <= p[0] + 1e-9), "monotone: {column:?}");
+            assert!(column.windows(2).all(|p| p[0] - p[1] <= 0.5), "no step over 1/2: {column:?}");
+        }
+        // Away from the strip's ends, close to linear from 1 (row 0) to 0 (row 5).
+        for j in 1..5 {
+            let mid = at(5, j).expect("free");
+            assert!((mid - (1.0 - j as f64 / 5.0)).abs() < 0.05, "row {j}: {mid}");
+        }
+        assert_eq!(joins.free.iter().filter(|&&f| f).count(), 4 * n as usize);
     }
 
     #[test]
