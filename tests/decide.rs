@@ -197,15 +197,17 @@ fn solve_recovers_every_expression_and_random_mixes() {
     let model = &l.model;
     let muscles = table_3_muscles(&l.facs, model);
     let ranges = facebake::bake::targets::rate_ranges(&l.facs, model);
-    // A lid part's rates ≥ 0 (its field is linear on each sign of k only): the
-    // expressions that relax the upper lid (surprise, fear) are left out below.
+    // The tables' ranges: the upper lid's from −0.48 (surprise relaxes it, fear
+    // by −0.18), solved on its field at k = −1.
     let bounds: Vec<(f64, f64)> = muscles
         .iter()
         .map(|&i| {
             let (hi, lo) = ranges[&model.muscles[i].kind];
-            (if model.muscles[i].is_odd() { lo } else { lo.max(0.0) }, hi)
+            (lo, hi)
         })
         .collect();
+    let upper = muscles.iter().position(|&i| model.muscles[i].name == "orbicularis_oculi_upper_L").unwrap();
+    assert_eq!(bounds[upper].0, -0.48);
     let jaw_max = ranges["jaw"].0;
     let unknowns: Vec<Vec<usize>> = muscles.iter().map(|&i| vec![i]).collect();
     let problem = Problem { unknowns, bounds: bounds.clone(), jaw: Some((0.0, jaw_max)), gaze: [false; 2] };
@@ -227,17 +229,11 @@ fn solve_recovers_every_expression_and_random_mixes() {
         let pose = PoseBuilder::new(model, &l.facs).expression(&e.id, 1.0).unwrap().build();
         if muscles.iter().any(|&i| pose.contraction[i] < 0.0 && !model.muscles[i].is_odd()) {
             relaxing.push(e.id.as_str());
-            continue;
         }
         check(&pose, &e.id);
     }
+    // The two that relax a lid part are among those recovered.
     assert_eq!(relaxing, ["surprise", "fear"]);
-    // Solving a lid part's negative rates with its unit field is refused.
-    let mut relaxed = problem.clone();
-    let upper = muscles.iter().position(|&i| model.muscles[i].name == "orbicularis_oculi_upper_L").unwrap();
-    relaxed.bounds[upper].0 = -0.48;
-    let err = solve::solve(model, &model.displacements(&Pose::neutral(model)), &relaxed).unwrap_err();
-    assert!(err.to_string().contains("orbicularis_oculi_upper_L"), "{err}");
     // Random mixes inside the bounds (a fixed linear congruential sequence).
     let mut seed: u64 = 12345;
     let mut next = || {
@@ -383,6 +379,48 @@ fn solve_from_files_and_sculpts() {
         assert_eq!(run.status.code(), Some(2));
         assert!(String::from_utf8_lossy(&run.stderr).contains(expect), "{}", String::from_utf8_lossy(&run.stderr));
     }
+}
+
+#[test]
+fn solve_relaxes_a_lid_unless_its_levator_moves_the_same() {
+    let dir = scratch("relaxed-lid");
+    let obj = dir.join("relaxed.obj");
+    let eval = facebake(&["eval", "--muscle", "orbicularis_oculi_upper_L=-0.3", "-o", obj.to_str().unwrap()]);
+    assert!(eval.status.success(), "{}", String::from_utf8_lossy(&eval.stderr));
+    let solved = |rig: &str| -> serde_json::Value {
+        let json = dir.join("relaxed.json");
+        let muscles = "orbicularis_oculi_upper_L,levator_palpebrae_superioris_L";
+        let run = facebake(&[
+            "solve",
+            obj.to_str().unwrap(),
+            "--rig",
+            rig,
+            "--muscles",
+            muscles,
+            "--no-jaw",
+            "--json",
+            json.to_str().unwrap(),
+        ]);
+        assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap()
+    };
+    // The built-in rig's levator pushes out of the face three times as far as the
+    // relaxed lid: the lid's negative rate comes back (the OBJ's 6 decimals: 1e-3).
+    let r = solved("default");
+    let rate = |r: &serde_json::Value, m: &str| r["rates"][m].as_f64().unwrap();
+    assert!((rate(&r, "orbicularis_oculi_upper_L") + 0.3).abs() < 1e-3, "{r}");
+    assert!(rate(&r, "levator_palpebrae_superioris_L").abs() < 1e-3, "{r}");
+    assert!(r["dependent"].as_array().unwrap().is_empty(), "{r}");
+    // With the levator's push the lid's, the relaxed lid's field is the levator's at
+    // k = 0.3: the lid keeps rates ≥ 0, named, and the levator lifts it.
+    let rig = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/hm08.rig.toml")).unwrap();
+    let twin = dir.join("twin.rig.toml");
+    assert_eq!(rig.matches("protrude = 0.15 ").count(), 1, "the levator's push");
+    std::fs::write(&twin, rig.replacen("protrude = 0.15 ", "protrude = 0.05 ", 1)).unwrap();
+    let r = solved(twin.to_str().unwrap());
+    assert!(rate(&r, "orbicularis_oculi_upper_L").abs() < 1e-9, "{r}");
+    assert!((rate(&r, "levator_palpebrae_superioris_L") - 0.3).abs() < 1e-3, "{r}");
+    assert_eq!(r["dependent"], serde_json::json!(["orbicularis_oculi_upper_L at k < 0"]));
 }
 
 #[test]

@@ -92,7 +92,8 @@ pub struct Report {
     pub jaw_deg: f64,
     /// The solved eyes' angles, degrees: `eye_yaw_L`, `eye_pitch_L`, … (recipe terms).
     pub gaze_deg: BTreeMap<String, f64>,
-    /// Muscles left out because they move the skin as a mix of earlier ones.
+    /// Muscles left out because they move the skin as a mix of earlier ones, and
+    /// (`NAME at k < 0`) lid parts kept at rates ≥ 0 because their field at k = −1 is.
     pub dependent: Vec<String>,
     /// RMS of the target's displacement over the vertices it moves, mm.
     pub target_rms_mm: f64,
@@ -183,19 +184,33 @@ pub fn solve_shape(l: &Loaded, target_spec: &str, target: &[DVec3], o: &Options)
     }
     let ranges = crate::bake::targets::rate_ranges(&l.facs, &l.model);
     let scale = crate::input::limits::positive("command line", "--rate-scale", o.rate_scale, 100.0)?;
-    // A lid part's field is linear on each sign of k only: its rates stay ≥ 0 (the
-    // levator raises the lid, docs/DECIDE.md).
     let bound = |u: &Vec<usize>| {
         let (k_max, k_min) = ranges.get(&l.model.muscles[u[0]].kind).copied().unwrap_or((1.0, 0.0));
-        let odd = u.iter().all(|&m| l.model.muscles[m].is_odd());
-        (if odd { k_min * scale } else { (k_min * scale).max(0.0) }, k_max * scale)
+        (k_min * scale, k_max * scale)
     };
     let fields = solve::unknown_fields(&l.model, &unknowns);
     let keep = solve::independent(&fields.iter().collect::<Vec<_>>(), l.model.rest.len());
-    let dependent: Vec<String> = (0..unknowns.len())
+    let mut dependent: Vec<String> = (0..unknowns.len())
         .filter(|i| !keep.contains(i))
         .map(|i| solve::unknown_name(&l.model, &unknowns[i]))
         .collect();
+    let unknowns: Vec<Vec<usize>> = keep.iter().map(|&i| unknowns[i].clone()).collect();
+    let mut bounds: Vec<(f64, f64)> = unknowns.iter().map(bound).collect();
+    // A lid part at k < 0 moves by its field at k = −1: where that is a mix of the
+    // kept unit fields (a levator on its surface), its rates stay ≥ 0.
+    let relaxing: Vec<(usize, crate::model::SparseField)> = solve::unknown_relax_fields(&l.model, &unknowns)
+        .into_iter()
+        .enumerate()
+        .filter_map(|(u, f)| f.filter(|_| bounds[u].0 < 0.0).map(|f| (u, f)))
+        .collect();
+    let kept = keep.iter().map(|&i| &fields[i]).chain(relaxing.iter().map(|r| &r.1)).collect::<Vec<_>>();
+    let independent = solve::independent(&kept, l.model.rest.len());
+    for (n, (u, _)) in relaxing.iter().enumerate() {
+        if !independent.contains(&(keep.len() + n)) {
+            bounds[*u].0 = 0.0;
+            dependent.push(format!("{} at k < 0", solve::unknown_name(&l.model, &unknowns[*u])));
+        }
+    }
     let jaw_max = match o.max_jaw {
         Some(d) => crate::input::limits::number("command line", "--max-jaw", d, 0.0..=crate::model::Pose::MAX_JAW_DEG)?,
         None => ranges.get("jaw").map_or(0.0, |r| r.0),
@@ -203,12 +218,8 @@ pub fn solve_shape(l: &Loaded, target_spec: &str, target: &[DVec3], o: &Options)
     if o.gaze.iter().zip(&l.model.eyes).any(|(on, eye)| *on && eye.is_none()) {
         return Err(Error::input("command line", "--gaze: the rig has no eye joints to turn"));
     }
-    let problem = Problem {
-        unknowns: keep.iter().map(|&i| unknowns[i].clone()).collect(),
-        bounds: keep.iter().map(|&i| bound(&unknowns[i])).collect(),
-        jaw: (!o.no_jaw && l.model.jaw.is_some()).then_some((0.0, jaw_max)),
-        gaze: o.gaze,
-    };
+    let problem =
+        Problem { unknowns, bounds, jaw: (!o.no_jaw && l.model.jaw.is_some()).then_some((0.0, jaw_max)), gaze: o.gaze };
     let solution = solve::solve(&l.model, target, &problem)?;
     Ok(report(target_spec, l, target, &problem, &solution, dependent))
 }

@@ -2,20 +2,28 @@
 //! shape, the paper's parameter decision done by least squares instead of sliders.
 //!
 //! Eqs. (1)–(4), and every extension of the default rig, are linear in the
-//! contraction k (a lid part on each sign of k: its rates are bounded below by 0):
-//! a pose's muscle displacement is Σ kᵢ fᵢ, fᵢ muscle i's unit field
-//! ([`FaceModel::unit_fields`]). For a fixed jaw angle θ the best rates are a
-//! bounded linear least-squares problem,
+//! contraction k: a pose's muscle displacement is Σ kᵢ fᵢ, fᵢ muscle i's unit field
+//! ([`FaceModel::unit_fields`]). A lid part is linear on each sign of k only: at
+//! k < 0 it moves −k times its field at k = −1 ([`FaceModel::relax_fields`]), so
+//! its rate is two unknowns, a contracting part cᵢ ≥ 0 on the unit field and a
+//! relaxing part rᵢ ≥ 0 on that field, kᵢ = cᵢ − rᵢ with at most one of them
+//! non-zero (a bound kᵢ ≥ lᵢ with lᵢ < 0 bounds rᵢ ≤ −lᵢ, kᵢ ≤ uᵢ bounds cᵢ).
+//! For a fixed jaw angle θ the best rates are a bounded linear least-squares
+//! problem,
 //!
 //! ```text
 //!   min ‖t − J(θ) − Σ kᵢ fᵢ‖²   subject to  lᵢ ≤ kᵢ ≤ uᵢ,
 //! ```
 //!
-//! t the target, J(θ) eq. (5)'s jaw field, solved on the normal equations by the
+//! (a lid's kᵢ fᵢ being cᵢ fᵢ + rᵢ gᵢ, gᵢ its field at k = −1), t the target, J(θ)
+//! eq. (5)'s jaw field, solved on the normal equations by the
 //! bounded-variable active-set method of Stark and Parker ("Bounded-variable least
 //! squares: an algorithm and applications", Computational Statistics 10, 1995),
 //! which Lawson and Hanson's NNLS (Solving Least Squares Problems, 1974, ch. 23) is
-//! the lᵢ = 0, uᵢ = ∞ case of. Eq. (5) is a rotation, not linear in θ: θ is the one
+//! the lᵢ = 0, uᵢ = ∞ case of. Where the box's solution has a lid's cᵢ and rᵢ both
+//! non-zero (a pose no rate gives), the problem is solved again with each held at 0
+//! in turn and the better kept, by branch and bound ([`one_sign_least_squares`]); on
+//! a tie the contracting part is kept. Eq. (5) is a rotation, not linear in θ: θ is the one
 //! nonlinear unknown, found by a scan and a golden-section search (Kiefer 1953) on
 //! the residual of the linear solve.
 //!
@@ -38,9 +46,10 @@ pub struct Problem {
     /// The unknown rates: each the muscles (indices into the model's muscles) that
     /// contract at it, one muscle or both sides of a kind.
     pub unknowns: Vec<Vec<usize>>,
-    /// Per unknown, the smallest and largest rate allowed (`lower ≤ upper`); the
-    /// lower ≥ 0 for an unknown with a muscle not odd in k ([`crate::model::Muscle::is_odd`]),
-    /// whose unit field gives its displacement at k ≥ 0 only.
+    /// Per unknown, the smallest and largest rate allowed (`lower ≤ upper`). For an
+    /// unknown with a muscle not odd in k ([`crate::model::Muscle::is_odd`]) a lower
+    /// bound < 0 bounds its relaxing part (its field at k = −1), an upper bound > 0
+    /// its contracting part (its unit field).
     pub bounds: Vec<(f64, f64)>,
     /// The jaw angle's range, degrees; `None` keeps the jaw at rest.
     pub jaw: Option<(f64, f64)>,
@@ -74,6 +83,24 @@ const GAZE_ROUNDS: usize = 20;
 const GAZE_SCAN: usize = 12;
 /// Most Gauss–Newton steps of one eye's angles.
 const GAZE_STEPS: usize = 100;
+/// Most bounded solves of one branch and bound over the lid parts' signs.
+const SIGN_SOLVES: usize = 4096;
+
+/// One variable of the linear solve: an unknown's rate, or one sign of it for an
+/// unknown with a muscle not odd in k (a lid part).
+struct Part {
+    /// Its unknown (index into [`Problem::unknowns`]).
+    unknown: usize,
+    /// The unknown's rate is Σ `sign` · value over its parts: 1 for a rate or a
+    /// contracting part, −1 for a relaxing part (its value −k).
+    sign: f64,
+    /// Its field at value 1.
+    field: SparseField,
+    /// Its value's bounds.
+    bounds: (f64, f64),
+    /// Its name in errors.
+    name: String,
+}
 
 /// Solves `problem` for `target` (a displacement per mesh vertex, mesh units).
 pub fn solve(model: &FaceModel, target: &[DVec3], problem: &Problem) -> Result<Solution> {
@@ -83,22 +110,14 @@ pub fn solve(model: &FaceModel, target: &[DVec3], problem: &Problem) -> Result<S
             format!("{} displacements for a mesh of {} vertices", target.len(), model.rest.len()),
         ));
     }
-    if let Some((u, _)) = problem
-        .unknowns
-        .iter()
-        .zip(&problem.bounds)
-        .find(|(u, b)| b.0 < 0.0 && u.iter().any(|&m| !model.muscles[m].is_odd()))
-    {
-        return Err(Error::input(
-            "solve",
-            format!("`{}` moves as one field at rates ≥ 0 only: its lower bound must be ≥ 0", unknown_name(model, u)),
-        ));
-    }
-    let fields = unknown_fields(model, &problem.unknowns);
-    let fields: Vec<&SparseField> = fields.iter().collect();
-    let gram = gram(&fields, target.len());
-    let names: Vec<String> = problem.unknowns.iter().map(|u| unknown_name(model, u)).collect();
-    let names: Vec<&str> = names.iter().map(String::as_str).collect();
+    let parts = parts(model, problem);
+    let gram = gram(&parts.iter().map(|p| &p.field).collect::<Vec<_>>(), target.len());
+    let pairs: Vec<(usize, usize)> = (0..parts.len())
+        .filter_map(|c| {
+            let r = c + 1;
+            (r < parts.len() && parts[r].unknown == parts[c].unknown).then_some((c, r))
+        })
+        .collect();
     let eyes: Vec<(usize, &Eye)> =
         (0..2).filter(|&i| problem.gaze[i]).filter_map(|i| model.eyes[i].as_ref().map(|e| (i, e))).collect();
     let mut gaze_deg = [[0.0; 2]; 2];
@@ -123,7 +142,7 @@ pub fn solve(model: &FaceModel, target: &[DVec3], problem: &Problem) -> Result<S
                 t[v as usize] -= eye.turned(model.rest[v as usize], turn);
             }
         }
-        let (theta, rates, residual) = solve_rates(model, &t, problem, &fields, &gram, &names)?;
+        let (theta, rates, residual) = solve_rates(model, &t, problem, &parts, &gram, &pairs)?;
         if !changed || eyes.is_empty() {
             return Ok(Solution { rates, jaw_deg: theta, gaze_deg, residual });
         }
@@ -132,16 +151,44 @@ pub fn solve(model: &FaceModel, target: &[DVec3], problem: &Problem) -> Result<S
     Err(Error::input("solve", format!("the gaze did not settle in {GAZE_ROUNDS} rounds")))
 }
 
+/// The linear solve's variables for `problem`, in unknowns' order: one per unknown,
+/// or for an unknown with a muscle not odd in k its contracting part (where its
+/// upper bound is > 0 or its lower ≥ 0) then its relaxing part (where its lower
+/// bound is < 0), the two of one unknown next to each other.
+fn parts(model: &FaceModel, problem: &Problem) -> Vec<Part> {
+    let units = unknown_fields(model, &problem.unknowns);
+    let relaxed = unknown_relax_fields(model, &problem.unknowns);
+    let mut parts = Vec::new();
+    for (u, ((field, relax), &(lo, hi))) in units.into_iter().zip(relaxed).zip(&problem.bounds).enumerate() {
+        let name = unknown_name(model, &problem.unknowns[u]);
+        let Some(relax) = relax else {
+            parts.push(Part { unknown: u, sign: 1.0, field, bounds: (lo, hi), name });
+            continue;
+        };
+        if hi > 0.0 || lo >= 0.0 {
+            parts.push(Part { unknown: u, sign: 1.0, field, bounds: (lo.max(0.0), hi), name: name.clone() });
+        }
+        if lo < 0.0 {
+            let bounds = ((-hi).max(0.0), -lo);
+            parts.push(Part { unknown: u, sign: -1.0, field: relax, bounds, name: format!("{name} (k < 0)") });
+        }
+    }
+    parts
+}
+
 /// The rates and jaw angle for `target` (the gaze already taken off): a scan and a
-/// golden-section search of the jaw angle over the bounded linear solve.
+/// golden-section search of the jaw angle over the bounded linear solve of `parts`
+/// (Gram matrix `gram`; `pairs` the contracting and relaxing parts of one unknown).
 fn solve_rates(
     model: &FaceModel,
     target: &[DVec3],
     problem: &Problem,
-    fields: &[&SparseField],
+    parts: &[Part],
     gram: &[f64],
-    names: &[&str],
+    pairs: &[(usize, usize)],
 ) -> Result<(f64, Vec<f64>, Vec<DVec3>)> {
+    let bounds: Vec<(f64, f64)> = parts.iter().map(|p| p.bounds).collect();
+    let names: Vec<&str> = parts.iter().map(|p| p.name.as_str()).collect();
     let mut jaw_buf = Vec::new();
     let mut at = |theta: f64| -> Result<(f64, Vec<f64>, Vec<DVec3>)> {
         let mut t = target.to_vec();
@@ -151,12 +198,14 @@ fn solve_rates(
                 t[v as usize] -= d;
             }
         }
-        let b: Vec<f64> = fields.iter().map(|f| f.iter().map(|(v, d)| d.dot(t[v as usize])).sum()).collect();
-        let k = bounded_least_squares(gram, &b, &problem.bounds, names)?;
-        for (f, &ki) in fields.iter().zip(&k) {
-            for (v, d) in f.iter() {
-                t[v as usize] -= ki * d;
+        let b: Vec<f64> = parts.iter().map(|p| p.field.iter().map(|(v, d)| d.dot(t[v as usize])).sum()).collect();
+        let x = one_sign_least_squares(gram, &b, &bounds, pairs, &names)?;
+        let mut k = vec![0.0; problem.unknowns.len()];
+        for (p, &xi) in parts.iter().zip(&x) {
+            for (v, d) in p.field.iter() {
+                t[v as usize] -= xi * d;
             }
+            k[p.unknown] += p.sign * xi;
         }
         let err = t.iter().map(|r| r.length_squared()).sum::<f64>();
         Ok((err, k, t))
@@ -256,19 +305,41 @@ pub fn unknown_name(model: &FaceModel, muscles: &[usize]) -> String {
 /// Each unknown's field at rate 1: the sum of its muscles' unit fields.
 pub fn unknown_fields(model: &FaceModel, unknowns: &[Vec<usize>]) -> Vec<SparseField> {
     let all = model.unit_fields();
+    unknowns.iter().map(|muscles| summed(muscles.iter().flat_map(|&i| all[i].iter()))).collect()
+}
+
+/// Each unknown's field at rate −1 where that is not minus its unit field (it has a
+/// muscle not odd in k, [`FaceModel::relax_fields`]; `None` for the others): the sum
+/// of its muscles' fields at k = −1.
+pub fn unknown_relax_fields(model: &FaceModel, unknowns: &[Vec<usize>]) -> Vec<Option<SparseField>> {
+    let relax = model.relax_fields();
+    if relax.iter().all(Option::is_none) {
+        return vec![None; unknowns.len()];
+    }
+    let all = model.unit_fields();
     unknowns
         .iter()
         .map(|muscles| {
-            let mut terms: Vec<(u32, DVec3)> = muscles.iter().flat_map(|&i| all[i].iter()).collect();
-            terms.sort_by_key(|t| t.0);
-            let mut field = SparseField::default();
-            for run in terms.chunk_by(|a, b| a.0 == b.0) {
-                field.vertices.push(run[0].0);
-                field.displacement.push(run.iter().fold(DVec3::ZERO, |s, t| s + t.1));
-            }
-            field
+            muscles.iter().any(|&i| relax[i].is_some()).then(|| {
+                summed(muscles.iter().flat_map(|&i| match &relax[i] {
+                    Some(field) => field.iter().collect::<Vec<_>>(),
+                    None => all[i].iter().map(|(v, d)| (v, -d)).collect(),
+                }))
+            })
         })
         .collect()
+}
+
+/// The field of `terms` (vertex, displacement), summed per vertex.
+fn summed(terms: impl Iterator<Item = (u32, DVec3)>) -> SparseField {
+    let mut terms: Vec<(u32, DVec3)> = terms.collect();
+    terms.sort_by_key(|t| t.0);
+    let mut field = SparseField::default();
+    for run in terms.chunk_by(|a, b| a.0 == b.0) {
+        field.vertices.push(run[0].0);
+        field.displacement.push(run.iter().fold(DVec3::ZERO, |s, t| s + t.1));
+    }
+    field
 }
 
 /// Of `fields`, the indices of those that are not (numerically) a mix of earlier
@@ -414,6 +485,53 @@ pub fn bounded_least_squares(g: &[f64], b: &[f64], bounds: &[(f64, f64)], names:
     Err(Error::input("solve", format!("the bounded least squares did not settle in {MAX_STEPS} steps")))
 }
 
+/// [`bounded_least_squares`] with, for each of `pairs` (a lid unknown's contracting
+/// and relaxing parts, both bounded below by 0), at most one of the two non-zero.
+/// Where the box's solution has both, the problem is solved again with the relaxing
+/// part held at 0, then with the contracting part held at 0 (depth first, branch and
+/// bound: a box solution is a lower bound on its branches' objective, so a branch
+/// whose box solution is no better than the best found is not followed). A solution
+/// replaces the best found only when its objective is lower by more than 1e-12 of
+/// it, so on a tie the contracting part is kept.
+pub fn one_sign_least_squares(
+    g: &[f64],
+    b: &[f64],
+    bounds: &[(f64, f64)],
+    pairs: &[(usize, usize)],
+    names: &[&str],
+) -> Result<Vec<f64>> {
+    let mut best: Option<(f64, Vec<f64>)> = None;
+    let mut solves = 0;
+    let mut open = vec![bounds.to_vec()];
+    // A stack: the branch holding the relaxing part is pushed last, so taken first.
+    while let Some(bounds) = open.pop() {
+        solves += 1;
+        if solves > SIGN_SOLVES {
+            return Err(Error::input(
+                "solve",
+                format!("the lid parts' signs did not settle in {SIGN_SOLVES} bounded solves"),
+            ));
+        }
+        let x = bounded_least_squares(g, b, &bounds, names)?;
+        let m = b.len();
+        let f: f64 = (0..m).map(|i| x[i] * (0.5 * (0..m).map(|j| g[i * m + j] * x[j]).sum::<f64>() - b[i])).sum();
+        if best.as_ref().is_some_and(|(fb, _)| f >= fb - 1e-12 * fb.abs()) {
+            continue;
+        }
+        match pairs.iter().find(|&&(c, r)| x[c] > 0.0 && x[r] > 0.0) {
+            None => best = Some((f, x)),
+            Some(&(c, r)) => {
+                for held in [c, r] {
+                    let mut branch = bounds.clone();
+                    branch[held] = (0.0, 0.0);
+                    open.push(branch);
+                }
+            }
+        }
+    }
+    Ok(best.expect("the first box solution is a branch or the best").1)
+}
+
 /// The free variables' solution of G x = b with the bound ones held, by Cholesky
 /// with one step of iterative refinement.
 fn free_solution(g: &[f64], b: &[f64], x: &[f64], free: &[usize], names: &[&str]) -> Result<Vec<f64>> {
@@ -504,6 +622,56 @@ mod tests {
         let g = [1.0, 1.0, 1.0, 1.0];
         let err = bounded_least_squares(&g, &[1.0, 1.0], &[(-1.0, 1.0); 2], &["upper_lid", "levator"]).unwrap_err();
         assert!(err.to_string().contains("`levator`"), "{err}");
+    }
+
+    #[test]
+    fn a_lid_rate_is_one_sign_of_two_parts() {
+        // Two parts of one lid unknown in the plane: contracting f₊ = (1, 0), relaxing
+        // f₋ = (−1, 1); G = [[1, −1], [−1, 2]], b = (f₊·t, f₋·t), G⁻¹ = [[2, 1], [1, 1]].
+        let (g, pair, names) = ([1.0, -1.0, -1.0, 2.0], [(0, 1)], ["lid", "lid (k < 0)"]);
+        let solve = |g: &[f64], b: [f64; 2], want: [f64; 2]| {
+            let x = one_sign_least_squares(g, &b, &[(0.0, 1.0); 2], &pair, &names).unwrap();
+            // One part exactly 0, the other the hand-computed value.
+            assert!(x.iter().zip(want).all(|(x, w)| if w == 0.0 { *x == 0.0 } else { (x - w).abs() < 1e-15 }), "{x:?}");
+        };
+        // t = 0.4 f₋, a rate of −0.4: the box's solution G⁻¹ b = (0, 0.4) already.
+        solve(&g, [-0.4, 0.8], [0.0, 0.4]);
+        // t = (0, 1): the box's solution (1, 1) is both at once; held to one sign,
+        // c = 0 leaves |t|² = 1, r = (f₋·t)/|f₋|² = 1/2 leaves 1/2: the relaxing wins.
+        solve(&g, [0.0, 1.0], [0.0, 0.5]);
+        // f₊ = (1, 1), f₋ = (−1, 1), t = (0, 1): box (1/2, 1/2); each sign alone
+        // leaves 1/2 (c = r = 1/2): a tie keeps the contracting part.
+        solve(&[2.0, 0.0, 0.0, 2.0], [1.0, 1.0], [0.5, 0.0]);
+    }
+
+    #[test]
+    fn a_negative_lid_rate_is_recovered_exactly() {
+        use crate::input::{facs::Facs, mesh::Mesh, rig};
+        let model =
+            rig::resolve(&rig::RigFile::builtin(), "built-in rig", &Mesh::builtin_head(), &Facs::builtin()).unwrap();
+        let at = |name: &str| model.muscle_index(name).unwrap();
+        // The upper lid relaxed beside the levator (the two lift the lid along one
+        // surface, with another push out of the face), the lower lid and a cheek.
+        let truth = [
+            (at("orbicularis_oculi_upper_L"), -0.3, (-0.5, 1.0)),
+            (at("levator_palpebrae_superioris_L"), 0.1, (0.0, 0.5)),
+            (at("orbicularis_oculi_lower_L"), 0.2, (-0.5, 1.0)),
+            (at("zygomaticus_major_L"), -0.15, (-0.2, 0.3)),
+        ];
+        let mut pose = Pose::neutral(&model);
+        truth.iter().for_each(|&(m, k, _)| pose.contraction[m] = k);
+        let problem = Problem {
+            unknowns: truth.iter().map(|t| vec![t.0]).collect(),
+            bounds: truth.iter().map(|t| t.2).collect(),
+            jaw: None,
+            gaze: [false; 2],
+        };
+        let s = solve(&model, &model.displacements(&pose), &problem).unwrap();
+        for (&(m, k, _), got) in truth.iter().zip(&s.rates) {
+            assert!((got - k).abs() < 1e-9, "{}: {got} vs {k}", model.muscles[m].name);
+        }
+        let left = s.residual.iter().map(|r| r.length()).fold(0.0, f64::max);
+        assert!(left < 1e-12, "residual {left}");
     }
 
     #[test]
