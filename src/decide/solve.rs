@@ -110,6 +110,12 @@ pub fn solve(model: &FaceModel, target: &[DVec3], problem: &Problem) -> Result<S
             format!("{} displacements for a mesh of {} vertices", target.len(), model.rest.len()),
         ));
     }
+    if problem.bounds.len() != problem.unknowns.len() {
+        return Err(Error::input(
+            "solve",
+            format!("{} bounds for {} unknowns", problem.bounds.len(), problem.unknowns.len()),
+        ));
+    }
     let parts = parts(model, problem);
     let gram = gram(&parts.iter().map(|p| &p.field).collect::<Vec<_>>(), target.len());
     let pairs: Vec<(usize, usize)> = (0..parts.len())
