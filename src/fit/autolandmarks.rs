@@ -411,9 +411,9 @@ pub fn find(mesh: &Mesh, skin_triangles: &[[u32; 3]], given: &[(&'static Landmar
     let start: Vec<DVec3> = rest.iter().map(|p| to_mesh.apply(*p)).collect();
     let rejected = super::touches_boundary(skin_triangles, mesh.positions.len());
     let pins: Vec<(u32, DVec3)> = given.iter().map(|(l, q)| (index_of(l) as u32, *q)).collect();
-    // One correspondence pass per stiffness, down to 0.5: the points need the
-    // registration near them, and the fit registers again, pinned to them.
-    let schedule = super::nicp::Schedule { passes: 1, ..Default::default() }.down_to(0.5);
+    // One correspondence pass per stiffness: the points need the registration near
+    // them, and the fit registers again, pinned to them.
+    let schedule = super::nicp::Schedule { passes: 1, ..Default::default() };
     let reg = super::nicp::register(&start, &t_tri, &surface, &rejected, &pins, &vec![true; n], &schedule);
 
     // 3. The points.

@@ -65,26 +65,15 @@ pub struct Schedule {
 impl Default for Schedule {
     fn default() -> Schedule {
         Schedule {
-            stiffness: vec![50.0, 20.0, 10.0, 5.0, 2.5, 1.5, 1.0, 0.7, 0.5, 0.35, 0.25, 0.15],
-            landmark: vec![30.0; 12],
+            stiffness: vec![50.0, 20.0, 10.0, 5.0, 2.5, 1.5, 1.0, 0.7, 0.5],
+            landmark: vec![30.0; 9],
             gamma: 1.0,
             passes: 3,
             reach: [0.04, 0.015],
             facing: std::f64::consts::FRAC_1_SQRT_2,
             reverse: 1.0,
-            plane: vec![0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.7, 0.8, 0.8, 0.8, 0.8, 0.8],
+            plane: vec![0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.7, 0.8, 0.8],
         }
-    }
-}
-
-impl Schedule {
-    /// The schedule without its stages looser than `alpha`.
-    pub fn down_to(mut self, alpha: f64) -> Schedule {
-        let stages = self.stiffness.iter().take_while(|&&a| a >= alpha).count();
-        self.stiffness.truncate(stages);
-        self.landmark.truncate(stages);
-        self.plane.truncate(stages);
-        self
     }
 }
 
