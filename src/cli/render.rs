@@ -151,7 +151,7 @@ pub fn run(a: &RenderArgs) -> Result<()> {
         return crowd(a);
     }
     let l = a.inputs.load()?;
-    let preview = FacePreview::new(&l.mesh);
+    let preview = FacePreview::new(&l.mesh, &l.model);
     let write_png = |name: String, image: &Image| write_png(a, name, image);
     if a.targets {
         let settings = bake_settings(a, crate::bake::Settings::default().sets);
@@ -501,7 +501,7 @@ fn crowd(a: &RenderArgs) -> Result<()> {
             for e in CROWD_EMOTIONS {
                 poses.push((e.to_string(), build().emotion(e, a.pose.intensity)?.build()));
             }
-            let preview = FacePreview::new(&l.mesh);
+            let preview = FacePreview::new(&l.mesh, &l.model);
             Ok(poses
                 .into_iter()
                 .enumerate()
