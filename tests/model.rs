@@ -314,19 +314,22 @@ fn the_blink_closes_with_the_upper_lid() {
 #[test]
 fn the_upper_lid_fades_out_over_edge_rings_past_its_outer_edge() {
     // `edge_rings = 5` on the built-in rig's upper-eyelid part and the levator
-    // (MODEL.md §2d "The hood beside the outer corner"): on the outer corner's side
+    // (MODEL.md §2d "The fade measured on the mesh"): on the outer corner's side
     // the lid's falloff is measured on the mesh. No weight falls below the
     // ellipse's own; a weight raised past the zone's edge lies on the outer
     // corner's side within 5 edges of the zone (counted by hand over the mesh's
     // edges); the inner corner's side keeps the ellipse's falloff; the levator
     // shares the surface.
     use facebake::model::Shape;
-    let (mesh, facs, plain) = setup();
-    let mut faded = RigFile::builtin();
-    for s in faded.sphincters.iter_mut().filter(|s| s.wrap != [0.0; 2]) {
-        s.edge_rings = 5;
+    let (mesh, facs, model) = setup();
+    let mut sharp = RigFile::builtin();
+    let faded: Vec<&str> = sharp.sphincters.iter().filter(|s| s.edge_rings > 0).map(|s| s.muscle.as_str()).collect();
+    assert_eq!(faded, ["orbicularis_oculi_upper", "levator_palpebrae_superioris"]);
+    for s in sharp.sphincters.iter_mut() {
+        assert!(s.edge_rings == 0 || s.edge_rings == 5, "{}: {} rings", s.muscle, s.edge_rings);
+        s.edge_rings = 0;
     }
-    let model = rig::resolve(&faded, "built-in rig, 5 edge rings", &mesh, &facs).unwrap();
+    let plain = rig::resolve(&sharp, "built-in rig, 0 edge rings", &mesh, &facs).unwrap();
     let muscle = |name: &str| &model.muscles[model.muscle_index(name).unwrap()];
     let (lid, levator) = (muscle("orbicularis_oculi_upper_L"), muscle("levator_palpebrae_superioris_L"));
     let Shape::Sphincter(s) = &lid.shape else { panic!("the upper lid is a sphincter") };
@@ -379,8 +382,8 @@ fn the_upper_lid_fades_out_over_edge_rings_past_its_outer_edge() {
         let r = right.get(&twin[v as usize]).copied().unwrap_or(0.0);
         assert!((r - w).abs() < 1e-9, "vertex {v}: {w}, its twin {r}");
     }
-    // The blink moves the skin past the edge: without the fade (the built-in rig's
-    // 0 rings) it keeps still.
+    // The blink moves the skin past the edge: without the fade (0 rings) it keeps
+    // still.
     let blink = |m: &FaceModel| model_blink(m, &facs);
     let (faded, sharp) = (blink(&model), blink(&plain));
     let beyond: Vec<u32> = lid.vertices.iter().copied().filter(|&v| own[v as usize] == 0.0).collect();
@@ -605,7 +608,10 @@ fn the_raised_upper_lid_slides_on_the_eyeball() {
     // −0.18: fear's): each margin vertex (in front of the eyeball's centre, 0–1.2 mm
     // off its sphere at rest, moved ≥ 0.3 mm) keeps its offset from the sphere within
     // 0.2 mm lifted by the levator, 0.45 mm relaxed (the part's smaller `protrude`
-    // leaves its chord's middle inside the circle), and no lid vertex off the sphere
+    // leaves its chord's middle inside the circle; the margin is where the part's
+    // ellipse reaches: the skin past its edge, which the fade over `edge_rings`
+    // adds, lies under the brow, and surprise's frontalis lifts it off the
+    // eyeball's sphere with the brow), and no lid vertex off the sphere
     // at rest goes inside it. Its closing chord reversed, −(its displacement at
     // +0.48), would leave the circle: it lifts some margin vertex more than 1 mm off
     // the eyeball (a shelf, MODEL.md §2d).
@@ -615,6 +621,7 @@ fn the_raised_upper_lid_slides_on_the_eyeball() {
     let mm = mesh.unit_m * 1000.0;
     let lid = |name: &str| &model.muscles[model.muscle_index(name).unwrap()];
     let (levator, upper) = (lid("levator_palpebrae_superioris_L"), lid("orbicularis_oculi_upper_L"));
+    let facebake::model::Shape::Sphincter(ellipse) = &upper.shape else { panic!("the upper lid is a sphincter") };
     let off = |q: DVec3| (q.distance(centre) - radius) * mm;
     let margin_shift = |p: &[DVec3]| {
         let shifts: Vec<f64> = levator
@@ -622,6 +629,7 @@ fn the_raised_upper_lid_slides_on_the_eyeball() {
             .iter()
             .map(|&v| (mesh.positions[v as usize], p[v as usize]))
             .filter(|(q, l)| q.z > centre.z && (0.0..1.2).contains(&off(*q)) && q.distance(*l) * mm >= 0.3)
+            .filter(|(q, _)| ellipse.weight(*q) > 0.0)
             .map(|(q, l)| off(l) - off(q))
             .collect();
         assert!(shifts.len() >= 8, "{} margin vertices", shifts.len());
