@@ -189,7 +189,7 @@ pub fn solve_shape(l: &Loaded, target_spec: &str, target: &[DVec3], o: &Options)
         (k_min * scale, k_max * scale)
     };
     let fields = solve::unknown_fields(&l.model, &unknowns);
-    let keep = solve::independent(&fields.iter().collect::<Vec<_>>(), l.model.rest.len());
+    let keep = solve::independent(&fields.iter().map(|f| &f.0).collect::<Vec<_>>(), l.model.rest.len());
     let mut dependent: Vec<String> = (0..unknowns.len())
         .filter(|i| !keep.contains(i))
         .map(|i| solve::unknown_name(&l.model, &unknowns[i]))
@@ -198,12 +198,12 @@ pub fn solve_shape(l: &Loaded, target_spec: &str, target: &[DVec3], o: &Options)
     let mut bounds: Vec<(f64, f64)> = unknowns.iter().map(bound).collect();
     // A lid part at k < 0 moves by its field at k = −1: where that is a mix of the
     // kept unit fields (a levator on its surface), its rates stay ≥ 0.
-    let relaxing: Vec<(usize, crate::model::SparseField)> = solve::unknown_relax_fields(&l.model, &unknowns)
-        .into_iter()
+    let relaxing: Vec<(usize, &crate::model::SparseField)> = keep
+        .iter()
         .enumerate()
-        .filter_map(|(u, f)| f.filter(|_| bounds[u].0 < 0.0).map(|f| (u, f)))
+        .filter_map(|(u, &i)| fields[i].1.as_ref().filter(|_| bounds[u].0 < 0.0).map(|f| (u, f)))
         .collect();
-    let kept = keep.iter().map(|&i| &fields[i]).chain(relaxing.iter().map(|r| &r.1)).collect::<Vec<_>>();
+    let kept = keep.iter().map(|&i| &fields[i].0).chain(relaxing.iter().map(|r| r.1)).collect::<Vec<_>>();
     let independent = solve::independent(&kept, l.model.rest.len());
     for (n, (u, _)) in relaxing.iter().enumerate() {
         if !independent.contains(&(keep.len() + n)) {

@@ -162,10 +162,10 @@ pub fn solve(model: &FaceModel, target: &[DVec3], problem: &Problem) -> Result<S
 /// upper bound is > 0 or its lower ≥ 0) then its relaxing part (where its lower
 /// bound is < 0), the two of one unknown next to each other.
 fn parts(model: &FaceModel, problem: &Problem) -> Vec<Part> {
-    let units = unknown_fields(model, &problem.unknowns);
-    let relaxed = unknown_relax_fields(model, &problem.unknowns);
     let mut parts = Vec::new();
-    for (u, ((field, relax), &(lo, hi))) in units.into_iter().zip(relaxed).zip(&problem.bounds).enumerate() {
+    for (u, ((field, relax), &(lo, hi))) in
+        unknown_fields(model, &problem.unknowns).into_iter().zip(&problem.bounds).enumerate()
+    {
         let name = unknown_name(model, &problem.unknowns[u]);
         let Some(relax) = relax else {
             parts.push(Part { unknown: u, sign: 1.0, field, bounds: (lo, hi), name });
@@ -308,30 +308,24 @@ pub fn unknown_name(model: &FaceModel, muscles: &[usize]) -> String {
     }
 }
 
-/// Each unknown's field at rate 1: the sum of its muscles' unit fields.
-pub fn unknown_fields(model: &FaceModel, unknowns: &[Vec<usize>]) -> Vec<SparseField> {
+/// Each unknown's fields: at rate 1, the sum of its muscles' unit fields; and at
+/// rate −1 where that is not minus the first (it has a muscle not odd in k,
+/// [`FaceModel::relax_fields`]; `None` for the others), the sum of its muscles'
+/// fields at k = −1.
+pub fn unknown_fields(model: &FaceModel, unknowns: &[Vec<usize>]) -> Vec<(SparseField, Option<SparseField>)> {
     let all = model.unit_fields();
-    unknowns.iter().map(|muscles| summed(muscles.iter().flat_map(|&i| all[i].iter()))).collect()
-}
-
-/// Each unknown's field at rate −1 where that is not minus its unit field (it has a
-/// muscle not odd in k, [`FaceModel::relax_fields`]; `None` for the others): the sum
-/// of its muscles' fields at k = −1.
-pub fn unknown_relax_fields(model: &FaceModel, unknowns: &[Vec<usize>]) -> Vec<Option<SparseField>> {
     let relax = model.relax_fields();
-    if relax.iter().all(Option::is_none) {
-        return vec![None; unknowns.len()];
-    }
-    let all = model.unit_fields();
     unknowns
         .iter()
         .map(|muscles| {
-            muscles.iter().any(|&i| relax[i].is_some()).then(|| {
+            let unit = summed(muscles.iter().flat_map(|&i| all[i].iter()));
+            let relaxed = muscles.iter().any(|&i| relax[i].is_some()).then(|| {
                 summed(muscles.iter().flat_map(|&i| match &relax[i] {
                     Some(field) => field.iter().collect::<Vec<_>>(),
                     None => all[i].iter().map(|(v, d)| (v, -d)).collect(),
                 }))
-            })
+            });
+            (unit, relaxed)
         })
         .collect()
 }
