@@ -1,0 +1,54 @@
+#!/usr/bin/env bash
+# The fit's shapes against the native rig over the cast (docs/FIT.md "What was
+# measured"): six of tools/fit_crowd.py's characters (child, heavy, old, each sex),
+# each remeshed isotropically and decimated, shuffled, turned and in mm, cm or m;
+# each fitted from its landmarks, baked and compared with examples/fit_compare as
+# tools/fit_check.sh does. Prints one line per head, then the cast's three figures:
+# the mean of the heads' median per-target RMS, the mean of their worst target's
+# RMS, and how many targets are within both bounds (RMS ≤ 5 %, max ≤ 15 %).
+# With FIT_CORRESPONDENCE=1 each head's correspondence against the true hm08 ids
+# is printed too (a second fit per head).
+#
+#   tools/fit_cast.sh [OUT]        (default target/fit-cast; its heads are made
+#                                   once and kept, its fits made again each run)
+#
+# Needs target/venv with tools/requirements.txt, the release binary and example
+# (cargo build --release --example fit_compare).
+set -euo pipefail
+out=${1:-target/fit-cast}
+py=target/venv/bin/python
+bin=target/release/facebake
+compare=target/release/examples/fit_compare
+mkdir -p "$out"
+if [ ! -s "$out/heads.list" ]; then
+  "$py" tools/fit_crowd.py --out "$out/heads" --only child-f,child-m,heavy-f,heavy-m,old-f,old-m \
+    --topologies iso,dec | grep -- '-native.obj ' >"$out/heads.list.part"
+  mv "$out/heads.list.part" "$out/heads.list"
+fi
+rm -f "$out/summary.txt"
+while read -r native head lm json unit vertices; do
+  stem=${head%.obj}
+  t0=$(date +%s.%N)
+  "$bin" fit "$head" --unit "$unit" --landmarks "$lm" -o "$stem.rig.toml" >"$stem.fit.txt"
+  t1=$(date +%s.%N)
+  rm -rf "$stem.out"
+  "$bin" bake --mesh "$head" --unit "$unit" --rig "$stem.rig.toml" --out-dir "$stem.out" --clips none >"$stem.bake.txt" 2>&1
+  # A median bound of 1 (100 %): the exit status says only whether it ran.
+  "$compare" "$native" "$head" "$stem.rig.toml" "$json" 1 >"$stem.compare.txt" 2>"$stem.compare.err" || {
+    echo "fit_compare failed on $head (see $stem.compare.err)" >&2
+    exit 1
+  }
+  line=$(grep -v "^  failing" "$stem.compare.txt")
+  printf '%s (%s vertices, fit %.1f s): %s\n' "$(basename "$head")" "$vertices" "$(echo "$t1 - $t0" | bc)" \
+    "$(echo "$line" | cut -f3-5)"
+  grep '^correspondence: ' "$stem.compare.err" | sed 's/^/  /' || true
+  echo "$line" >>"$out/summary.txt"
+done <"$out/heads.list"
+awk -F'\t' '{
+    split($3, p, "[/ ]"); pass += p[1]; all += p[2];
+    m = $4; sub(/median rms /, "", m); sub(/ %.*/, "", m); median += m;
+    w = $5; sub(/worst rms /, "", w); sub(/ %.*/, "", w); worst += w; n++
+  } END {
+    printf "cast of %d heads: mean median RMS %.2f %%, mean worst RMS %.1f %%, %d of %d targets within both bounds\n",
+      n, median / n, worst / n, pass, all
+  }' "$out/summary.txt"
