@@ -174,19 +174,24 @@ fn the_eyes_and_teeth_carry_their_textures() {
         assert!(front.0 > 0.95 && r < 150 && g < 150 && r > b + 20, "{:?} at {:?}", [r, g, b], front);
     }
     assert_eq!(eyes, 2);
-    // The teeth: texture 1, 512 × 128, on coordinates of their own.
+    // The teeth: texture 1, 512 × 160, on coordinates of their own.
     let teeth = gltf.materials().find(|m| m.name() == Some("teeth")).unwrap();
     let info = teeth.pbr_metallic_roughness().base_color_texture().expect("the teeth are textured");
     assert_eq!(info.texture().index(), 1);
     assert_eq!(teeth.pbr_metallic_roughness().base_color_factor(), [1.0; 4], "the texture is the colour");
     let gltf::image::Source::View { view, mime_type } = info.texture().source().source() else { panic!("embedded") };
     assert_eq!(mime_type, "image/png");
-    let info = png::Decoder::new(std::io::Cursor::new(&blob[view.offset()..view.offset() + view.length()]))
+    let mut reader = png::Decoder::new(std::io::Cursor::new(&blob[view.offset()..view.offset() + view.length()]))
         .read_info()
-        .unwrap()
-        .info()
-        .clone();
-    assert_eq!((info.width, info.height), (512, 128));
+        .unwrap();
+    let mut teeth_texels = vec![0; reader.output_buffer_size()];
+    let frame = reader.next_frame(&mut teeth_texels).unwrap();
+    assert_eq!((frame.width, frame.height, frame.color_type), (512, 160, png::ColorType::Rgb));
+    let teeth_texel = |[u, v]: [f32; 2]| {
+        let (x, y) = (((u * 512.0) as usize).min(511), ((v * 160.0) as usize).min(159));
+        let i = (y * 512 + x) * 3;
+        teeth_texels[i..i + 3].iter().map(|&c| u32::from(c)).sum::<u32>()
+    };
     let mut arches = 0;
     for prim in gltf.meshes().next().unwrap().primitives() {
         let extras: serde_json::Value =
@@ -200,6 +205,9 @@ fn the_eyes_and_teeth_carry_their_textures() {
         let reader = prim.reader(|_| Some(&blob[..]));
         let pos: Vec<[f32; 3]> = reader.read_positions().unwrap().collect();
         let uv: Vec<[f32; 2]> = reader.read_tex_coords(0).unwrap().into_f32().collect();
+        let indices: Vec<u32> = reader.read_indices().unwrap().into_u32().collect();
+        let triangles: Vec<[u32; 3]> = indices.chunks(3).map(|t| [t[0], t[1], t[2]]).collect();
+        assert!(prim.get(&gltf::Semantic::Colors(0)).is_none(), "the texture carries the teeth's shade");
         // Mirror images (x ↔ -x) get mirrored coordinates (u ↔ 1 - u, the same v).
         let mut pairs = 0;
         for (i, p) in pos.iter().enumerate() {
@@ -210,21 +218,42 @@ fn the_eyes_and_teeth_carry_their_textures() {
         }
         assert!(pairs > pos.len() / 2, "{group}: {pairs} mirrored of {}", pos.len());
         // On the mid-plane's front, the vertex nearest the biting edge (the lowest
-        // of the upper arch, the highest of the lower) is near v = 1, and the one
-        // nearest the gum near v = 0, both at u = 0.5.
+        // of the upper arch, the highest of the lower) is at the edge's v, and the
+        // one nearest the gum near v = 0, both at u = 0.5.
         let front = pos.iter().map(|p| p[2]).fold(f32::NEG_INFINITY, f32::max);
         let middle: Vec<usize> =
             (0..pos.len()).filter(|&i| pos[i][0].abs() < 1e-4 && pos[i][2] > front - 0.012).collect();
         let height = |i: &usize| if upper { pos[*i][1] } else { -pos[*i][1] };
         let edge = *middle.iter().min_by(|a, b| height(a).total_cmp(&height(b))).unwrap();
         let gum = *middle.iter().max_by(|a, b| height(a).total_cmp(&height(b))).unwrap();
-        assert!(uv[edge][1] > 0.8 && uv[gum][1] < 0.2, "{group}: edge {:?}, gum {:?}", uv[edge], uv[gum]);
+        let edge_v = facebake::write::palette::EDGE_V;
+        assert!(uv[edge][1] == edge_v && uv[gum][1] < 0.2, "{group}: edge {:?}, gum {:?}", uv[edge], uv[gum]);
         assert!((uv[edge][0] - 0.5).abs() < 1e-4 && (uv[gum][0] - 0.5).abs() < 1e-4);
         // The coordinates the previews paint (facebake's own function of the rest
         // positions) are the file's.
         let rest: Vec<glam::DVec3> = pos.iter().map(|p| glam::Vec3::from_array(*p).as_dvec3()).collect();
-        let ours = facebake::write::palette::painted_uvs(&group, &rest).unwrap();
+        let ours = facebake::write::palette::painted_uvs(&group, &rest, &triangles).unwrap();
         assert!(ours.iter().zip(&uv).all(|(a, b)| (a[0] - b[0]).abs() < 1e-4 && (a[1] - b[1]).abs() < 1e-4));
+        // The triangles facing into the arch (their normal, by winding, towards the
+        // arch's centre, horizontally): the file's texture at their centroid is
+        // under a third as bright as the same tooth's outer face at mid height.
+        let n = pos.len() as f32;
+        let (cx, cz) = (pos.iter().map(|p| p[0]).sum::<f32>() / n, pos.iter().map(|p| p[2]).sum::<f32>() / n);
+        let mut inward = 0;
+        for t in &triangles {
+            let [a, b, c] = t.map(|i| glam::Vec3::from_array(pos[i as usize]));
+            let normal = (b - a).cross(c - a);
+            let mid = (a + b + c) / 3.0;
+            if (mid.x - cx) * normal.x + (mid.z - cz) * normal.z >= 0.0 {
+                continue;
+            }
+            inward += 1;
+            let at =
+                t.iter().fold([0.0f32; 2], |s, &i| [s[0] + uv[i as usize][0] / 3.0, s[1] + uv[i as usize][1] / 3.0]);
+            let (inner, outer) = (teeth_texel(at), teeth_texel([at[0], 0.6 * edge_v]));
+            assert!(3 * inner < outer, "{group}: {t:?} at {at:?}: {inner} against {outer}");
+        }
+        assert!(inward >= 32, "{group}: {inward} inner triangles");
         // Everything on the arch's front half lies on the texture's middle half.
         assert!(uv.iter().zip(&pos).filter(|(_, p)| p[2] > front - 0.01).all(|(t, _)| (0.25..0.75).contains(&t[0])));
     }
@@ -243,15 +272,8 @@ fn the_mouths_lining_is_tinted_dark_by_color_0() {
     for prim in gltf.meshes().next().unwrap().primitives() {
         let reader = prim.reader(|_| Some(&blob[..]));
         let colors = reader.read_colors(0).map(|c| c.into_rgb_f32().collect::<Vec<_>>());
-        if prim.material().name() == Some("teeth") {
-            // The teeth's: their inner faces' shade, 0.5 to 1 (palette::lingual_shade).
-            let colors = colors.expect("the painted teeth carry COLOR_0");
-            assert!(colors.iter().all(|c| c[0] == c[1] && c[1] == c[2] && (0.5..=1.0).contains(&c[0])));
-            assert!(colors.iter().any(|c| c[0] < 0.6) && colors.iter().any(|c| c[0] == 1.0));
-            continue;
-        }
         if prim.material().name() != Some("skin") {
-            assert!(colors.is_none(), "only the skin and the teeth carry COLOR_0");
+            assert!(colors.is_none(), "only the skin carries COLOR_0");
             continue;
         }
         let colors = colors.expect("the skin carries COLOR_0");

@@ -98,7 +98,7 @@ pub struct FacePreview<'a> {
     /// The vertices without ambient occlusion
     /// ([`crate::write::palette::unoccluded_vertices`]): the eyeballs, and the teeth,
     /// shaded as the baked file shades them (the crowns behind the canines and the
-    /// inner faces darkened by its texture and `COLOR_0`).
+    /// inner faces darkened by its texture).
     unoccluded: Vec<bool>,
     /// The eyeballs, drawn with a round iris.
     eyeballs: Vec<Eyeball>,
@@ -237,9 +237,8 @@ mod tests {
     #[test]
     fn the_teeth_are_shaded_as_the_baked_file_shades_them() {
         // In an open smile the back teeth sit deep in the mouth, where ambient
-        // occlusion darkens the lining; the teeth keep the baked file's colour (their
-        // COLOR_0, palette::vertex_albedo: 0.5 on the inner faces), which their
-        // texture multiplies, as in an engine.
+        // occlusion darkens the lining; the teeth keep the baked file's colour (white
+        // on painted teeth: their texture is their colour and shade, as in an engine).
         let l = Inputs::default().load().unwrap();
         let preview = FacePreview::new(&l.mesh, &l.model);
         let pose = PoseBuilder::new(&l.model, &l.facs).expression("happiness", 1.0).unwrap().build();
@@ -256,7 +255,7 @@ mod tests {
         for &v in &teeth {
             assert_eq!(posed.colors[v], baked[v], "tooth vertex {v}");
         }
-        assert!(teeth.iter().any(|&v| baked[v][0] < 0.6), "inner faces at half albedo");
+        assert!(teeth.iter().all(|&v| baked[v] == [1.0; 3]), "the texture carries the teeth's shade");
         let lining = crate::inspect::mouth::lining(&l.mesh);
         let darkened = lining.iter().filter(|&&v| posed.colors[v as usize][0] < preview.colors[v as usize][0]).count();
         assert!(darkened > 0, "the mouth's lining is occluded");

@@ -428,8 +428,6 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
     let mut lining = vec![false; mesh.positions.len()];
     crate::inspect::mouth::lining(mesh).into_iter().for_each(|v| lining[v as usize] = true);
     let cavity = crate::write::palette::cavity_tint();
-    // The painted teeth's inner faces shaded (palette::lingual_shade) by COLOR_0.
-    let albedo = painted.iter().any(|(p, _)| *p == Part::Teeth).then(|| crate::write::palette::vertex_albedo(mesh));
     for ((group, own), s) in drawn().zip(splits) {
         let part = Part::of_group(&group.name);
         let pos: Vec<f32> =
@@ -454,10 +452,6 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
                     })
                     .collect();
             attributes["TEXCOORD_0"] = json!(b.floats(&uv, "VEC2", Some(ARRAY_BUFFER), false));
-        }
-        if let (Part::Teeth, Some(_), Some(albedo)) = (part, own, &albedo) {
-            let tint: Vec<f32> = s.vertex.iter().flat_map(|&v| albedo[v as usize]).collect();
-            attributes["COLOR_0"] = json!(b.floats(&tint, "VEC3", Some(ARRAY_BUFFER), false));
         }
         if part == Part::Skin && s.vertex.iter().any(|&v| lining[v as usize]) {
             let tint: Vec<f32> =

@@ -95,7 +95,8 @@ impl Part {
         match self {
             // The iris 48 texels in radius; a tooth 17–41 texels wide.
             Part::Eye => Some((eye_albedo_at, 256, 256)),
-            Part::Teeth => Some((teeth_albedo, 512, 128)),
+            // 128 rows for the outer faces ([`EDGE_V`]), 32 for the inner ones.
+            Part::Teeth => Some((teeth_albedo, 512, 160)),
             _ => None,
         }
     }
@@ -111,14 +112,12 @@ impl Part {
     }
 }
 
-/// Every vertex's albedo: its part's colour, on painted teeth their
-/// [`lingual_shade`] (the previews multiply their texture by it, which carries the
-/// occlusion; the baked file's `COLOR_0` on the teeth), and on eyes the iris
-/// where the eyeball faces +Z (more than [`IRIS_COS`] of its radius direction),
-/// sclera elsewhere.
+/// Every vertex's albedo: its part's colour, white on painted teeth (their texture
+/// carries their colour and shade, as a painted part's base colour is white), and
+/// on eyes the iris where the eyeball faces +Z (more than [`IRIS_COS`] of its
+/// radius direction), sclera elsewhere.
 pub fn vertex_albedo(mesh: &Mesh) -> Vec<[f32; 3]> {
     let mut colors = vec![Part::Skin.albedo(); mesh.positions.len()];
-    let normals = std::cell::OnceCell::new();
     for (g, uv) in mesh.groups.iter().zip(painted_groups(mesh)) {
         let range = g.vertices.start as usize..g.vertices.end as usize;
         let colored = &mut colors[range.clone()];
@@ -128,12 +127,7 @@ pub fn vertex_albedo(mesh: &Mesh) -> Vec<[f32; 3]> {
                     *c = if in_rest_iris(d.z) { IRIS } else { SCLERA };
                 }
             }
-            Part::Teeth if uv.is_some() => {
-                let normals = normals.get_or_init(|| mesh.vertex_normals(&mesh.positions));
-                for (c, s) in colored.iter_mut().zip(lingual_shade(&mesh.positions[range.clone()], &normals[range])) {
-                    *c = [s; 3];
-                }
-            }
+            Part::Teeth if uv.is_some() => colored.fill([1.0; 3]),
             p => colored.fill(p.albedo()),
         }
     }
@@ -215,33 +209,33 @@ const GUM: [f32; 3] = [0.50, 0.20, 0.19];
 /// this share by the first molar's.
 const BUCCAL_SHADE: f32 = 0.4;
 
-/// The crowns' inner faces' shade: they face the tongue and the mouth's cavity,
-/// which neither the previews' occlusion (the lips close over them at rest) nor an
-/// engine's lights darken, so through an open mouth's far corner the lower arch's
-/// inner face would shine like the incisors' front.
+/// The texture's `v` of the biting edge: from 0 (the gum) to here the crowns'
+/// outer (labial and buccal) faces, from here to 1 their inner (lingual) faces,
+/// from the edge down to the gum behind it. hm08's arches are slabs whose rim
+/// vertices are shared by both faces, so a colour per vertex cannot tell them
+/// apart; their own rows of the texture can.
+pub const EDGE_V: f32 = 0.8;
+/// The inner faces' colour deep in the mouth, as a share of [`CAVITY`]: the
+/// incisors' enamel there is this share of the cavity's colour (the crown's albedo
+/// times `LINGUAL_SHADE` × [`CAVITY`] / [`ENAMEL`]; the back teeth's darker by
+/// their [`BUCCAL_SHADE`]). They face the tongue and the cavity, lit by what its
+/// lining reflects, which neither the previews' occlusion (the lips close over
+/// them at rest, so the teeth are left out of it) nor an engine's lights darken;
+/// on hm08's slabs they are ramps 10–14 mm wide (a crown's edge is 1–2 mm thick),
+/// so lit like the incisors' front they read as a grey block through an open
+/// mouth's far side.
 const LINGUAL_SHADE: f32 = 0.5;
-
-/// Per vertex of a dental arch at rest `rest` with vertex normals `normals`: 1 where
-/// the normal looks out of the arch (horizontally, from its centre: the mean of its
-/// points), falling to [`LINGUAL_SHADE`] where it looks in by half or more.
-pub fn lingual_shade(rest: &[DVec3], normals: &[DVec3]) -> Vec<f32> {
-    let n = rest.len().max(1) as f64;
-    let (cx, cz) = (rest.iter().map(|p| p.x).sum::<f64>() / n, rest.iter().map(|p| p.z).sum::<f64>() / n);
-    rest.iter()
-        .zip(normals)
-        .map(|(p, normal)| {
-            let out = glam::DVec2::new(p.x - cx, p.z - cz).normalize_or_zero();
-            let facing = out.dot(glam::DVec2::new(normal.x, normal.z)) as f32;
-            1.0 - (1.0 - LINGUAL_SHADE) * smooth(0.0, -0.5, facing)
-        })
-        .collect()
-}
+/// Depth below the biting edge, as a share of the crown's height, by which the
+/// inner faces are in the cavity's shade (the edge itself keeps its light).
+const LINGUAL_FALL: f32 = 0.05;
 
 /// A dental arch at rest, for its texture coordinates: `u` = 0.5 + the angle about
 /// the arch's centre (the mean of its points in the horizontal plane) from the
-/// mid-plane's forward direction over 360°, `v` from 0 at the gum to 1 at the
-/// biting edge, measured from the arch's centre line (its height fitted as a line
-/// in the angle's magnitude: the molars sit higher than the incisors on hm08).
+/// mid-plane's forward direction over 360°, `v` by the crown's height `h` from 0 at
+/// the gum to 1 at the biting edge, measured from the arch's centre line (its
+/// height fitted as a line in the angle's magnitude: the molars sit higher than the
+/// incisors on hm08): [`EDGE_V`] × `h` on the outer faces, from [`EDGE_V`] at the
+/// edge to 1 at the gum on the inner ones ([`Side`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Arch {
     centre: (f64, f64),
@@ -271,24 +265,95 @@ impl Arch {
         (points.len() >= 3 && half > 1e-6 * radius && half.is_finite()).then_some(Arch { centre, line, half, upper })
     }
 
-    /// The texture coordinates of point `p` of the arch at rest.
-    pub fn uv(&self, p: DVec3) -> [f32; 2] {
+    /// The texture coordinates of point `p` of the arch at rest, on side `side`.
+    pub fn uv(&self, p: DVec3, side: Side) -> [f32; 2] {
         let angle = (p.x - self.centre.0).atan2(p.z - self.centre.1);
         let above = (p.y - self.line.0 - self.line.1 * angle.abs()) / (2.0 * self.half);
-        let v = if self.upper { 0.5 - above } else { 0.5 + above };
-        [(0.5 + angle.to_degrees() / 360.0) as f32, v.clamp(0.0, 1.0) as f32]
+        let h = (if self.upper { 0.5 - above } else { 0.5 + above }).clamp(0.0, 1.0) as f32;
+        let v = match side {
+            Side::Outer => EDGE_V * h,
+            // Where the outer faces meet the inner ones on the biting half.
+            Side::Edge if h >= 0.5 => EDGE_V,
+            Side::Edge => EDGE_V * h,
+            Side::Inner => EDGE_V + (1.0 - EDGE_V) * (1.0 - h),
+        };
+        [(0.5 + angle.to_degrees() / 360.0) as f32, v]
+    }
+
+    /// Per point of the arch at rest `rest` with `triangles` (indices into `rest`;
+    /// any out of range are left out), its [`Side`]: a triangle faces in when its
+    /// normal (by its winding) points, horizontally, towards the arch's centre.
+    pub fn sides(&self, rest: &[DVec3], triangles: &[[u32; 3]]) -> Vec<Side> {
+        // Per point: round it, triangles facing out and facing in.
+        let mut count = vec![(0u32, 0u32); rest.len()];
+        for t in triangles {
+            let at = |k: usize| rest.get(t[k] as usize).copied();
+            let (Some(a), Some(b), Some(c)) = (at(0), at(1), at(2)) else { continue };
+            let normal = (b - a).cross(c - a);
+            let mid = (a + b + c) / 3.0;
+            let facing = (mid.x - self.centre.0) * normal.x + (mid.z - self.centre.1) * normal.z;
+            if !(facing.is_finite() && facing != 0.0) {
+                continue;
+            }
+            for &i in t {
+                let k = &mut count[i as usize];
+                if facing > 0.0 {
+                    k.0 += 1;
+                } else {
+                    k.1 += 1;
+                }
+            }
+        }
+        count
+            .into_iter()
+            .map(|(out, inward)| match (out, inward) {
+                (0, 1..) => Side::Inner,
+                (1.., 1..) => Side::Edge,
+                _ => Side::Outer,
+            })
+            .collect()
     }
 }
 
-/// The teeth's albedo at texture coordinates `uv` ([`Arch::uv`]): per tooth (central
-/// and lateral incisor, canine, two premolars, three molars) a crown, yellower by the gum; on the incisors (fading over the canine)
+/// Which of a dental arch's faces a point lies on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Side {
+    /// Every face round it looks out of the arch (labial, buccal), or none is known.
+    Outer,
+    /// Faces round it look out and in: where the outer and inner faces meet.
+    Edge,
+    /// Every face round it looks into the arch (lingual, palatal).
+    Inner,
+}
+
+/// The teeth's albedo at texture coordinates `uv` ([`Arch::uv`]): on the outer
+/// faces ([`EDGE_V`] and below) the [`crown`] at its height; on the inner faces the
+/// crown at the same depth below the edge in the cavity's shade
+/// ([`lingual_tint`], reached [`LINGUAL_FALL`] below the edge).
+pub fn teeth_albedo([u, v]: [f32; 2]) -> Vec3 {
+    if v <= EDGE_V {
+        return crown(u, v / EDGE_V);
+    }
+    let depth = (v - EDGE_V) / (1.0 - EDGE_V);
+    crown(u, 1.0 - depth) * Vec3::ONE.lerp(lingual_tint(), smooth(0.0, LINGUAL_FALL, depth))
+}
+
+/// The factor that turns the incisors' [`ENAMEL`] into [`LINGUAL_SHADE`] of
+/// [`CAVITY`]: the inner faces' tint deep in the mouth.
+fn lingual_tint() -> Vec3 {
+    LINGUAL_SHADE * Vec3::from(CAVITY) / Vec3::from(ENAMEL)
+}
+
+/// A crown's albedo at `u` of the teeth's texture and height `v` (0 at the gum, 1
+/// at the biting edge): per tooth (central and lateral incisor, canine, two
+/// premolars, three molars) a crown, yellower by the gum; on the incisors (fading over the canine)
 /// translucent at the biting edge, with a shadow between neighbours that widens
 /// towards the edge (rounded corners), the back teeth enamel up to their biting
 /// surface; and the gum's scalloped line, lower between the teeth; the crowns
 /// behind the canines darken towards the molars ([`BUCCAL_SHADE`]: the lit
 /// previews and engines have no cheek to shade them, so at the corners of an open
 /// mouth the back teeth would shine as brightly as the incisors).
-pub fn teeth_albedo([u, v]: [f32; 2]) -> Vec3 {
+fn crown(u: f32, v: f32) -> Vec3 {
     let deg = ((u - 0.5) * 360.0).abs();
     let Some(k) = TOOTH_EDGES_DEG.windows(2).position(|e| deg < e[1]) else {
         return Vec3::from(GUM);
@@ -315,16 +380,17 @@ pub fn teeth_albedo([u, v]: [f32; 2]) -> Vec3 {
 }
 
 /// The texture coordinates of a painted part's vertices from their rest positions
-/// `rest` (group `group`: `eye_*` by [`eye_uv`] about the eyeball's centre, the
-/// mean of `rest`; `teeth*` by the [`Arch`] through them, the lower one when the
-/// name says `lower` in any case, else the upper), or `None` for other parts and
-/// for points that fit no arch.
-pub fn painted_uvs(group: &str, rest: &[DVec3]) -> Option<Vec<[f32; 2]>> {
+/// `rest` and its `triangles` (indices into `rest`) (group `group`: `eye_*` by
+/// [`eye_uv`] about the eyeball's centre, the mean of `rest`; `teeth*` by the
+/// [`Arch`] through them, the lower one when the name says `lower` in any case,
+/// else the upper, on the [`Side`] its triangles give each), or `None` for other
+/// parts and for points that fit no arch.
+pub fn painted_uvs(group: &str, rest: &[DVec3], triangles: &[[u32; 3]]) -> Option<Vec<[f32; 2]>> {
     match Part::of_group(group) {
         Part::Eye => Some(eye_directions(rest).into_iter().map(eye_uv).collect()),
         Part::Teeth => {
             let arch = Arch::fit(rest, !group.to_ascii_lowercase().contains("lower"))?;
-            Some(rest.iter().map(|p| arch.uv(*p)).collect())
+            Some(rest.iter().zip(arch.sides(rest, triangles)).map(|(p, side)| arch.uv(*p, side)).collect())
         }
         _ => None,
     }
@@ -348,7 +414,17 @@ pub fn painted_groups(mesh: &Mesh) -> Vec<Option<Vec<[f32; 2]>>> {
         .iter()
         .map(|g| {
             let rest = mesh.positions.get(g.vertices.start as usize..g.vertices.end as usize)?;
-            painted_uvs(&g.name, rest).filter(|_| own_faces(g))
+            if !own_faces(g) {
+                return None;
+            }
+            // The group's triangles (fans of its faces), by index into `rest`.
+            let triangles: Vec<[u32; 3]> = (g.faces.start as usize..g.faces.end as usize)
+                .flat_map(|f| {
+                    let c = mesh.face(f);
+                    (1..c.len().saturating_sub(1)).map(move |i| [c[0], c[i], c[i + 1]].map(|v| v - g.vertices.start))
+                })
+                .collect();
+            painted_uvs(&g.name, rest, &triangles)
         })
         .collect();
     let part = |g: &crate::input::mesh::Group| Part::of_group(&g.name);
@@ -379,7 +455,7 @@ pub fn in_rest_iris(z: f64) -> bool {
 /// Per vertex of `mesh`, whether it is an eyeball's (`eye_L`, `eye_R`) or a
 /// tooth's: the previews leave them out of ambient occlusion, as engines shade the
 /// eyes with their own materials and the teeth by what the baked file carries (their
-/// texture times their `COLOR_0`, [`vertex_albedo`]).
+/// texture, [`teeth_albedo`], which shades their inner faces).
 pub fn unoccluded_vertices(mesh: &Mesh) -> Vec<bool> {
     let mut out = vec![false; mesh.positions.len()];
     for g in mesh.groups.iter().filter(|g| matches!(Part::of_group(&g.name), Part::Eye | Part::Teeth)) {
@@ -417,49 +493,148 @@ mod tests {
         assert_eq!(ring(size / 2, size / 2 + 10), ring(size / 2 - 1, size / 2 - 11));
     }
 
-    #[test]
-    fn an_arch_shades_its_inner_face() {
-        // A ring of radius 2 about (1, 5) in the horizontal plane: normals out of
-        // the ring keep their albedo, normals into it take the lingual shade, a
-        // normal along the ring (a quarter turn) keeps it.
-        let rest: Vec<DVec3> = (0..8)
-            .map(|i| {
-                let a = i as f64 * std::f64::consts::TAU / 8.0;
-                DVec3::new(1.0 + 2.0 * a.sin(), 0.0, 5.0 + 2.0 * a.cos())
+    /// A lower arch like hm08's, all round a circle about (1, 5): 24 cross-sections
+    /// of four points (outer face's bottom at radius 2, height 0; its top at 2,
+    /// 0.5; the biting edge at 1.9, 1; the inner face's bottom at 1.4, 0.4), and
+    /// three strips of quads between them wound outwards (a quad's normal by its
+    /// winding points out of the slab), as triangle fans.
+    fn slab() -> (Vec<DVec3>, Vec<[u32; 3]>) {
+        let ring = [(2.0, 0.0), (2.0, 0.5), (1.9, 1.0), (1.4, 0.4)];
+        let rest: Vec<DVec3> = (0..24)
+            .flat_map(|i| {
+                let a = f64::from(i) * std::f64::consts::TAU / 24.0;
+                ring.map(|(r, y)| DVec3::new(1.0 + r * a.sin(), y, 5.0 + r * a.cos()))
             })
             .collect();
-        let out: Vec<DVec3> = rest.iter().map(|p| DVec3::new(p.x - 1.0, 0.0, p.z - 5.0).normalize()).collect();
-        let inward: Vec<DVec3> = out.iter().map(|n| -*n).collect();
-        let along: Vec<DVec3> = out.iter().map(|n| DVec3::new(n.z, 0.3, -n.x).normalize()).collect();
-        assert!(lingual_shade(&rest, &out).iter().all(|&s| s == 1.0));
-        assert!(lingual_shade(&rest, &inward).iter().all(|&s| (s - LINGUAL_SHADE).abs() < 1e-6));
-        assert!(lingual_shade(&rest, &along).iter().all(|&s| (s - 1.0).abs() < 1e-6));
+        let at = |i: u32, k: u32| (i % 24) * 4 + k;
+        let triangles = (0..24u32)
+            .flat_map(|i| {
+                (0..3).flat_map(move |k| {
+                    let q = [at(i, k), at(i + 1, k), at(i + 1, k + 1), at(i, k + 1)];
+                    [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]
+                })
+            })
+            .collect();
+        (rest, triangles)
+    }
+
+    #[test]
+    fn an_arch_tells_its_inner_faces_from_its_outer_ones() {
+        let (rest, triangles) = slab();
+        let arch = Arch::fit(&rest, false).unwrap();
+        let sides = arch.sides(&rest, &triangles);
+        let expect = [Side::Outer, Side::Outer, Side::Edge, Side::Inner];
+        assert!(sides.iter().enumerate().all(|(v, s)| *s == expect[v % 4]), "{sides:?}");
+        // Wound the other way, the outer faces look in and the inner ones out.
+        let flipped: Vec<[u32; 3]> = triangles.iter().map(|&[a, b, c]| [a, c, b]).collect();
+        let expect = [Side::Inner, Side::Inner, Side::Edge, Side::Outer];
+        assert!(arch.sides(&rest, &flipped).iter().enumerate().all(|(v, s)| *s == expect[v % 4]));
+        // Indices past the points are left out; with no triangles every point is outer.
+        assert_eq!(arch.sides(&rest, &[[0, 1, 999]]), vec![Side::Outer; rest.len()]);
+        // The band: centre line at the mean height 0.475, half its height 0.525 (the
+        // edge's distance from it), so the crown's height is h = 0.5 + (y − 0.475) /
+        // 1.05: the outer face from the gum to EDGE_V × h, the edge at EDGE_V, the
+        // inner face's bottom (h = 3 / 7) at EDGE_V + (1 − EDGE_V) × 4 / 7.
+        let h = |y: f64| (0.5 + (y - 0.475) / 1.05) as f32;
+        let want = [EDGE_V * h(0.0), EDGE_V * h(0.5), EDGE_V, EDGE_V + (1.0 - EDGE_V) * (1.0 - h(0.4))];
+        for (v, (p, s)) in rest.iter().zip(&sides).enumerate() {
+            let [_, tv] = arch.uv(*p, *s);
+            assert!((tv - want[v % 4]).abs() < 1e-5, "point {v}: v {tv}, not {}", want[v % 4]);
+        }
+        assert!((want[3] - (EDGE_V + (1.0 - EDGE_V) * 4.0 / 7.0)).abs() < 1e-5);
+    }
+
+    #[test]
+    fn the_inner_faces_are_the_crowns_in_the_cavitys_shade() {
+        for deg in [3.0f32, 7.5, 20.0, 33.0, 60.0, 100.0, 130.0] {
+            let u = 0.5 + deg / 360.0;
+            // The outer faces: the crown from the gum to the edge.
+            for h in [0.0, 0.3, 0.6, 0.95, 1.0] {
+                assert_eq!(teeth_albedo([u, EDGE_V * h]), crown(u, h), "{deg}° h {h}");
+            }
+            // Just past the edge, the edge's colour; from LINGUAL_FALL below it,
+            // the crown at that depth in the shade.
+            let past = teeth_albedo([u, EDGE_V + 1e-4]);
+            assert!((past - crown(u, 1.0)).length() < 1e-3, "{deg}°: {past}");
+            for depth in [LINGUAL_FALL, 0.3, 0.6, 1.0] {
+                let inner = teeth_albedo([u, EDGE_V + (1.0 - EDGE_V) * depth]);
+                let want = lingual_tint() * crown(u, 1.0 - depth);
+                assert!((inner - want).length() < 1e-5, "{deg}° depth {depth}: {inner} {want}");
+            }
+        }
+        // The central incisor's inner face at mid height: the enamel turned into
+        // LINGUAL_SHADE of the cavity's colour; darker than the outer face in each
+        // channel.
+        let inner = teeth_albedo([0.5 + 7.5 / 360.0, EDGE_V + (1.0 - EDGE_V) * 0.4]);
+        assert!((inner - LINGUAL_SHADE * Vec3::from(CAVITY)).length() < 1e-6, "{inner}");
+        assert!(inner.cmplt(crown(0.5 + 7.5 / 360.0, 0.6) / 4.0).all());
+    }
+
+    #[test]
+    fn the_built_in_teeth_face_into_the_arch_in_the_dark() {
+        // Every triangle of hm08's arches whose own normal (by its winding)
+        // points into the arch, horizontally from its centre: the ramp behind the
+        // biting edge, seen through an open mouth's far side. At its centroid's
+        // coordinates the texture is under a third of the same tooth's outer face
+        // at mid height; the triangles facing out sample the crown unshaded.
+        let mesh = Mesh::builtin_head();
+        let (mut inward, mut outward) = (0, 0);
+        for (g, uv) in mesh.groups.iter().zip(painted_groups(&mesh)) {
+            if Part::of_group(&g.name) != Part::Teeth {
+                continue;
+            }
+            let uv = uv.expect("the built-in teeth are painted");
+            let rest = &mesh.positions[g.vertices.start as usize..g.vertices.end as usize];
+            let n = rest.len() as f64;
+            let centre = rest.iter().sum::<DVec3>() / n;
+            for f in g.faces.start as usize..g.faces.end as usize {
+                let c = mesh.face(f);
+                for i in 1..c.len() - 1 {
+                    let t = [c[0], c[i], c[i + 1]].map(|v| (v - g.vertices.start) as usize);
+                    let [a, b, d] = t.map(|k| rest[k]);
+                    let normal = (b - a).cross(d - a);
+                    let mid = (a + b + d) / 3.0;
+                    let facing = (mid.x - centre.x) * normal.x + (mid.z - centre.z) * normal.z;
+                    let at = t.iter().fold([0.0f32; 2], |s, &k| [s[0] + uv[k][0] / 3.0, s[1] + uv[k][1] / 3.0]);
+                    let albedo = teeth_albedo(at).length();
+                    let face = crown(at[0], 0.6).length();
+                    if facing < 0.0 {
+                        inward += 1;
+                        assert!(albedo < face / 3.0, "{} face {f}: {albedo} against {face}", g.name);
+                    } else {
+                        outward += 1;
+                        assert!(at[1] <= EDGE_V && albedo > 0.0, "{} face {f} at {at:?}", g.name);
+                    }
+                }
+            }
+        }
+        assert!(inward >= 32 && outward >= 64, "{inward} in, {outward} out");
     }
 
     #[test]
     fn teeth_by_arch_coordinates() {
         // Mirror images across the mid-plane (u ↔ 1 - u) look alike.
         for (u, v) in [(0.52, 0.5), (0.57, 0.3), (0.63, 0.95), (0.8, 0.6)] {
-            assert_eq!(teeth_albedo([u, v]), teeth_albedo([1.0 - u, v]), "{u} {v}");
+            assert_eq!(crown(u, v), crown(1.0 - u, v), "{u} {v}");
         }
         // The gum at the root, the crown below it, the shadow at the tooth's edge
         // (the mid-plane, between the central incisors), the edge's translucence.
-        let middle = |v: f32| teeth_albedo([0.5 + 7.5 / 360.0, v]);
+        let middle = |v: f32| crown(0.5 + 7.5 / 360.0, v);
         assert_eq!(middle(0.05), Vec3::from(GUM));
         assert!(middle(0.6).x > 0.75 && middle(0.6).z > 0.6, "{}", middle(0.6));
-        let between = teeth_albedo([0.5001, 0.6]);
+        let between = crown(0.5001, 0.6);
         assert!(between.x < middle(0.6).x - 0.3, "{between}");
         assert!((middle(0.999) - Vec3::from(INCISAL)).length() < 0.02);
         // The gum line is lower between the teeth than over their middle.
-        let gum = |u: f32| (0..100).map(|i| i as f32 / 100.0).find(|&v| teeth_albedo([u, v]) != Vec3::from(GUM));
+        let gum = |u: f32| (0..100).map(|i| i as f32 / 100.0).find(|&v| crown(u, v) != Vec3::from(GUM));
         assert!(gum(0.5 + 15.0 / 360.0).unwrap() > gum(0.5 + 7.5 / 360.0).unwrap());
         // Past the last molar: gum.
-        assert_eq!(teeth_albedo([0.5 + 150.0 / 360.0, 0.5]), Vec3::from(GUM));
+        assert_eq!(crown(0.5 + 150.0 / 360.0, 0.5), Vec3::from(GUM));
         // The same place on a crown (its middle, mid-height): the incisors'
         // enamel, the canine's halfway to the back teeth's and as bright, and on
         // the first molar the back teeth's in the shade's share (the buccal corridor).
-        let crown = |a: f32, b: f32| teeth_albedo([0.5 + 0.5 * (a + b) / 360.0, 0.6]);
-        let (incisor, canine, molar) = (crown(0.0, 15.0), crown(27.0, 40.0), crown(66.0, 88.0));
+        let middle_of = |a: f32, b: f32| crown(0.5 + 0.5 * (a + b) / 360.0, 0.6);
+        let (incisor, canine, molar) = (middle_of(0.0, 15.0), middle_of(27.0, 40.0), middle_of(66.0, 88.0));
         assert!((incisor - Vec3::from(ENAMEL)).length() < 1e-6, "{incisor}");
         let half = Vec3::from(BACK_ENAMEL).lerp(Vec3::from(ENAMEL), 0.5);
         assert!((canine - half).length() < 1e-6, "{canine} {half}");
@@ -474,13 +649,13 @@ mod tests {
             let mid = 0.5 * (a + b);
             let shade = 1.0 - (1.0 - BUCCAL_SHADE) * smooth(33.5, 77.0, mid);
             for v in [0.6, 0.95, 1.0] {
-                let top = teeth_albedo([0.5 + mid / 360.0, v]);
+                let top = crown(0.5 + mid / 360.0, v);
                 assert!((top - shade * Vec3::from(BACK_ENAMEL)).length() < 1e-6, "{mid}° v {v}: {top}");
             }
         }
         // The central incisor's edge keeps its translucence, its crown the enamel.
-        assert!((teeth_albedo([0.5 + 7.5 / 360.0, 1.0]) - Vec3::from(INCISAL)).length() < 1e-6);
-        assert!((teeth_albedo([0.5 + 7.5 / 360.0, 0.6]) - Vec3::from(ENAMEL)).length() < 1e-6);
+        assert!((crown(0.5 + 7.5 / 360.0, 1.0) - Vec3::from(INCISAL)).length() < 1e-6);
+        assert!((crown(0.5 + 7.5 / 360.0, 0.6) - Vec3::from(ENAMEL)).length() < 1e-6);
     }
 
     #[test]
@@ -497,13 +672,14 @@ mod tests {
         let upper = Arch::fit(&band, true).unwrap();
         let lower = Arch::fit(&band, false).unwrap();
         let close = |a: [f32; 2], b: [f32; 2]| (a[0] - b[0]).abs() < 1e-4 && (a[1] - b[1]).abs() < 1e-4;
-        // The front, at the top and the bottom of the band.
-        assert!(close(upper.uv(DVec3::new(1.0, 0.5, 7.0)), [0.5, 0.0]));
-        assert!(close(upper.uv(DVec3::new(1.0, -0.5, 7.0)), [0.5, 1.0]));
-        assert!(close(lower.uv(DVec3::new(1.0, -0.5, 7.0)), [0.5, 0.0]));
+        // The front, at the top and the bottom of the band (its outer face: the
+        // biting edge at EDGE_V).
+        assert!(close(upper.uv(DVec3::new(1.0, 0.5, 7.0), Side::Outer), [0.5, 0.0]));
+        assert!(close(upper.uv(DVec3::new(1.0, -0.5, 7.0), Side::Outer), [0.5, EDGE_V]));
+        assert!(close(lower.uv(DVec3::new(1.0, -0.5, 7.0), Side::Outer), [0.5, 0.0]));
         // 0.9 rad to the character's left (+X), on the centre line.
         let p = DVec3::new(1.0 + 2.0 * 0.9f64.sin(), 0.9, 5.0 + 2.0 * 0.9f64.cos());
-        assert!(close(upper.uv(p), [0.5 + 0.9f32.to_degrees() / 360.0, 0.5]), "{:?}", upper.uv(p));
+        assert!(close(upper.uv(p, Side::Outer), [0.5 + 0.9f32.to_degrees() / 360.0, 0.5 * EDGE_V]));
         // Too few points, or no height: none.
         assert!(Arch::fit(&band[..2], true).is_none());
         assert!(Arch::fit(&band.iter().map(|p| DVec3::new(p.x, 0.0, p.z)).collect::<Vec<_>>(), true).is_none());
