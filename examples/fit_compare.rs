@@ -7,7 +7,11 @@
 //! (a share, e.g. 0.12), if the median per-target RMS is over it. With
 //! `FIT_CORRESPONDENCE` set, it also fits HEAD again from HEAD.lm.toml and prints how
 //! far the built-in head's registered skin vertices lie from the character's own
-//! vertices of the same hm08 ids (median and 90th percentile, mm).
+//! vertices of the same hm08 ids (median and 90th percentile, mm). With `FIT_OWN`
+//! set, it compares instead a rig fitted with those own vertices in place of the
+//! registration (perfect correspondence: what carrying the rig loses by itself),
+//! and writes that rig to the path `FIT_OWN` names, if any. `FIT_WHERE=FILE` appends
+//! every target's per-vertex native and fitted displacements to FILE.
 //!
 //!   cargo run --release --example fit_compare -- NATIVE.obj HEAD.obj HEAD.rig.toml HEAD.json [MEDIAN]
 
@@ -37,10 +41,29 @@ fn main() {
     let native = Inputs { mesh: Some(PathBuf::from(&args[0])), ..Default::default() }.load().unwrap();
     let facs = &native.facs;
     let mut mesh = facebake::input::load_mesh(std::path::Path::new(&args[1]), unit).unwrap();
-    let file = RigFile::from_toml(&std::fs::read_to_string(&args[2]).unwrap(), &args[2]).unwrap();
+    let move_point = |p: DVec3| rot * p * scale + shift;
+    let text = if std::env::var_os("FIT_OWN").is_some() {
+        // The character's own vertices of the same hm08 ids, moved, in place of the registration.
+        let lm = std::path::Path::new(&args[1]).with_extension("lm.toml");
+        let marks = facebake::fit::landmarks::LandmarkFile::read(&lm).unwrap();
+        let template = facebake::input::mesh::Mesh::builtin_head();
+        let (ids, own_ids) = (template.hm08_index.as_ref().unwrap(), native.mesh.hm08_index.as_ref().unwrap());
+        let at: std::collections::HashMap<u32, usize> = own_ids.iter().enumerate().map(|(i, &h)| (h, i)).collect();
+        let known: Vec<Option<DVec3>> =
+            ids.iter().map(|h| at.get(h).map(|&i| move_point(native.mesh.positions[i]))).collect();
+        let fit = facebake::fit::fit_with(&mesh, &marks, &lm.display().to_string(), facs, Some(&known)).unwrap();
+        if let Some(path) = std::env::var_os("FIT_OWN") {
+            if !path.is_empty() {
+                std::fs::write(path, &fit.rig).unwrap();
+            }
+        }
+        fit.rig
+    } else {
+        std::fs::read_to_string(&args[2]).unwrap()
+    };
+    let file = RigFile::from_toml(&text, &args[2]).unwrap();
     file.name_groups(&mut mesh, &args[2]).unwrap();
     let fitted = rig::resolve(&file, &args[2], &mesh, facs).unwrap();
-    let move_point = |p: DVec3| rot * p * scale + shift;
     let skin = native.mesh.group("skin").unwrap().clone();
     let tri: Vec<[u32; 3]> =
         native.mesh.triangles().into_iter().filter(|t| t.iter().all(|v| skin.vertices.contains(v))).collect();
@@ -143,6 +166,23 @@ fn main() {
             }
         }
     }
+    if let (Some(a), Some(b), true) = (&fitted.jaw, &native.model.jaw, std::env::var_os("FIT_POINTS").is_some()) {
+        let mm = unit * 1000.0;
+        eprintln!(
+            "jaw pivot {:.2} mm off, axis {:.2}° off, l {:.3} vs {:.3}, L {:.3} vs {:.3} mm",
+            a.pivot.distance(move_point(b.pivot)) * mm,
+            a.axis.angle_between(rot * b.axis).to_degrees(),
+            a.l * mm,
+            b.l * scale * mm,
+            a.big_l * mm,
+            b.big_l * scale * mm
+        );
+        for (e, n) in fitted.eyes.iter().zip(&native.model.eyes) {
+            if let (Some(e), Some(n)) = (e, n) {
+                eprintln!("eye centre {:.2} mm off", e.centre.distance(move_point(n.centre)) * mm);
+            }
+        }
+    }
     point_errors.sort_by(|a, b| a.0.total_cmp(&b.0));
     if std::env::var_os("FIT_POINTS").is_some() {
         for (e, n) in &point_errors {
@@ -157,10 +197,11 @@ fn main() {
     );
     let jaw = JawSteps { max_deg: 20.0, count: 4 };
     let a = targets::plan(&native.model, facs, &TargetSet::ALL, jaw).unwrap();
+    let field = at_points(&native.model, &tri, &hits, |u| rot.inverse() * (mesh.positions[u as usize] - shift) / scale);
     let b = targets::plan(&fitted, facs, &TargetSet::ALL, jaw).unwrap();
-    let (mut pass, mut worst_rms, mut worst_max, mut rows) =
-        (0, (0.0, String::new()), (0.0, String::new()), Vec::new());
-    let mut failures = Vec::new();
+    // Per target, against the native rig's equations at the remesh's points (the
+    // field), and against its vertices' displacements interpolated there (sampled).
+    let mut scores = [Score::default(), Score::default()];
     for ((name, _, pa), (name_b, _, pb)) in a.iter().zip(&b) {
         assert_eq!(name, name_b);
         let (dn, df) = (native.model.displacements(pa), fitted.displacements(pb));
@@ -168,53 +209,198 @@ fn main() {
         if largest < 1e-4 * height {
             continue;
         }
-        let diffs: Vec<(f64, f64)> = hits
-            .iter()
-            .map(|(u, h)| {
+        let dp = field.displacements(pa);
+        let interpolated = |h: &facebake::fit::closest::Hit| {
+            let t = tri[h.triangle as usize];
+            (0..3).map(|k| dn[t[k] as usize] * h.bary[k]).sum::<DVec3>()
+        };
+        // Of the field's two readings at a point on a triangle the native rig's zones
+        // cross, the one nearer the fitted rig's.
+        let nearer = |j: usize, u: u32| {
+            let both = [dp[native.model.rest.len() + 2 * j], dp[native.model.rest.len() + 2 * j + 1]];
+            let f = rot.inverse() * df[u as usize] / scale;
+            if both[0].distance(f) <= both[1].distance(f) {
+                both[0]
+            } else {
+                both[1]
+            }
+        };
+        let truths: [Vec<DVec3>; 2] = [
+            hits.iter().enumerate().map(|(j, (u, _))| nearer(j, *u)).collect(),
+            hits.iter().map(|(_, h)| interpolated(h)).collect(),
+        ];
+        for (score, truth) in scores.iter_mut().zip(&truths) {
+            let diffs: Vec<(f64, f64)> = hits
+                .iter()
+                .zip(truth)
+                .map(|((u, _), d)| {
+                    let d = rot * *d * scale;
+                    let f = df[*u as usize];
+                    (d.distance(f), d.length().max(f.length()))
+                })
+                .collect();
+            score.add(name, &diffs, largest);
+        }
+        if let Some(path) = std::env::var_os("FIT_WHERE") {
+            // Per remesh vertex: where it lies on the native head (its units), the
+            // native vertex nearest its closest point, its distance from the head, the
+            // field's, the fitted and the interpolated displacements (shares of the
+            // largest), and the farthest corner of its native triangle.
+            use std::io::Write;
+            let mut out = std::fs::OpenOptions::new().append(true).create(true).open(path).unwrap();
+            let back = rot.inverse();
+            for (j, &(u, h)) in hits.iter().enumerate() {
                 let t = tri[h.triangle as usize];
-                let d = (0..3).map(|k| dn[t[k] as usize] * h.bary[k]).sum::<DVec3>();
-                let d = rot * d * scale;
-                let f = df[*u as usize];
-                (d.distance(f), d.length().max(f.length()))
-            })
-            .collect();
-        let moving: Vec<f64> = diffs.iter().filter(|d| d.1 > 0.01 * largest).map(|d| d.0).collect();
-        let rms = (moving.iter().map(|d| d * d).sum::<f64>() / moving.len().max(1) as f64).sqrt() / largest;
-        let max = diffs.iter().map(|d| d.0).fold(0.0, f64::max) / largest;
-        if rms <= 0.05 && max <= 0.15 {
-            pass += 1;
-        } else {
-            failures.push(format!("{name} {:.1}/{:.1}", 100.0 * rms, 100.0 * max));
+                let k = (0..3).max_by(|&a, &b| h.bary[a].total_cmp(&h.bary[b])).unwrap();
+                let p = back * (mesh.positions[u as usize] - shift) / scale;
+                let reach = (0..3).map(|k| native.mesh.positions[t[k] as usize].distance(p)).fold(0.0, f64::max);
+                let unit = largest / scale;
+                let (d, f, i) = (truths[0][j] / unit, back * df[u as usize] / scale / unit, truths[1][j] / unit);
+                writeln!(
+                    out,
+                    "{name} {u} {} {} {} {} {} {} {} {} {} {} {} {} {} {} {reach}",
+                    p.x,
+                    p.y,
+                    p.z,
+                    t[k],
+                    h.distance / scale,
+                    d.x,
+                    d.y,
+                    d.z,
+                    f.x,
+                    f.y,
+                    f.z,
+                    i.x,
+                    i.y,
+                    i.z
+                )
+                .unwrap();
+            }
         }
-        if rms > worst_rms.0 {
-            worst_rms = (rms, name.clone());
-        }
-        if max > worst_max.0 {
-            worst_max = (max, name.clone());
-        }
-        rows.push(rms);
     }
-    rows.sort_by(f64::total_cmp);
-    let median = rows.get(rows.len() / 2).copied().unwrap_or(0.0);
+    let sampled = std::env::var_os("FIT_SAMPLED").is_some();
+    let [main, other] = if sampled { [&scores[1], &scores[0]] } else { [&scores[0], &scores[1]] };
     println!(
-        "{}\t{} vertices\t{pass}/{} targets pass\tmedian rms {:.2} %\tworst rms {:.2} % ({})\tworst max {:.2} % ({})",
+        "{}\t{} vertices\t{}\t({} {})",
         args[1],
         mesh.positions.len(),
-        rows.len(),
-        100.0 * median,
-        100.0 * worst_rms.0,
-        worst_rms.1,
-        100.0 * worst_max.0,
-        worst_max.1
+        main.line(),
+        if sampled { "against the field:" } else { "interpolated:" },
+        other.line().replace('\t', ", ")
     );
-    if !failures.is_empty() {
-        println!("  failing (rms %/max %): {}", failures.join(", "));
+    if !main.failures.is_empty() {
+        println!("  failing (rms %/max %): {}", main.failures.join(", "));
     }
     let failed = match median_bound {
-        Some(bound) => median > bound,
-        None => !failures.is_empty(),
+        Some(bound) => main.median() > bound,
+        None => !main.failures.is_empty(),
     };
     if failed {
         std::process::exit(1);
     }
+}
+
+/// Per-target scores: RMS over the moving vertices and the largest difference,
+/// as shares of the target's largest displacement.
+#[derive(Default)]
+struct Score {
+    rows: Vec<f64>,
+    pass: usize,
+    worst_rms: (f64, String),
+    worst_max: (f64, String),
+    failures: Vec<String>,
+}
+
+impl Score {
+    /// One target's differences (distance, larger of the two displacements' lengths).
+    fn add(&mut self, name: &str, diffs: &[(f64, f64)], largest: f64) {
+        let moving: Vec<f64> = diffs.iter().filter(|d| d.1 > 0.01 * largest).map(|d| d.0).collect();
+        let rms = (moving.iter().map(|d| d * d).sum::<f64>() / moving.len().max(1) as f64).sqrt() / largest;
+        let max = diffs.iter().map(|d| d.0).fold(0.0, f64::max) / largest;
+        if rms <= 0.05 && max <= 0.15 {
+            self.pass += 1;
+        } else {
+            self.failures.push(format!("{name} {:.1}/{:.1}", 100.0 * rms, 100.0 * max));
+        }
+        if rms > self.worst_rms.0 {
+            self.worst_rms = (rms, name.to_string());
+        }
+        if max > self.worst_max.0 {
+            self.worst_max = (max, name.to_string());
+        }
+        self.rows.push(rms);
+    }
+
+    fn median(&self) -> f64 {
+        let mut rows = self.rows.clone();
+        rows.sort_by(f64::total_cmp);
+        rows.get(rows.len() / 2).copied().unwrap_or(0.0)
+    }
+
+    fn line(&self) -> String {
+        format!(
+            "{}/{} targets pass\tmedian rms {:.2} %\tworst rms {:.2} % ({})\tworst max {:.2} % ({})",
+            self.pass,
+            self.rows.len(),
+            100.0 * self.median(),
+            100.0 * self.worst_rms.0,
+            self.worst_rms.1,
+            100.0 * self.worst_max.0,
+            self.worst_max.1
+        )
+    }
+}
+
+/// The native model with the remesh's points added as vertices past its own
+/// (`points(u)`, native units), two per hit: each evaluates the rig's equations at
+/// that point. Which muscles a point belongs to (masks, groups and zones as the
+/// native rig resolved them) the native rig says only at its vertices: the first
+/// of the two belongs where any corner of its native triangle does, the second
+/// where all do. A lid's mesh-measured falloff and the jaw region's weight are
+/// interpolated over the corners.
+fn at_points(
+    model: &facebake::model::FaceModel,
+    tri: &[[u32; 3]],
+    hits: &[(u32, facebake::fit::closest::Hit)],
+    points: impl Fn(u32) -> DVec3,
+) -> facebake::model::FaceModel {
+    let mut out = model.clone();
+    let n = model.rest.len() as u32;
+    out.rest.extend(hits.iter().flat_map(|(u, _)| [points(*u); 2]));
+    for m in &mut out.muscles {
+        let index: std::collections::HashMap<u32, usize> =
+            m.vertices.iter().enumerate().map(|(i, &v)| (v, i)).collect();
+        let weighted = !m.weights.is_empty();
+        for (j, (_, h)) in hits.iter().enumerate() {
+            let t = tri[h.triangle as usize];
+            let inside = t.iter().filter(|v| index.contains_key(v)).count();
+            let (mut w, mut total) = (0.0, 0.0);
+            for (c, b) in t.iter().zip(h.bary) {
+                if let Some(&i) = index.get(c) {
+                    w += b * m.weights.get(i).copied().unwrap_or(0.0);
+                    total += b;
+                }
+            }
+            for (second, belongs) in [(0, inside > 0), (1, inside == 3)] {
+                if belongs {
+                    m.vertices.push(n + 2 * j as u32 + second);
+                    if weighted {
+                        m.weights.push(if total > 0.0 { w / total } else { w });
+                    }
+                }
+            }
+        }
+    }
+    if let Some(jaw) = &mut out.jaw {
+        let region: std::collections::HashMap<u32, f64> = jaw.region.iter().copied().collect();
+        for (j, (_, h)) in hits.iter().enumerate() {
+            let t = tri[h.triangle as usize];
+            let w: f64 = (0..3).map(|c| h.bary[c] * region.get(&t[c]).copied().unwrap_or(0.0)).sum();
+            if w > 0.0 {
+                jaw.region.push((n + 2 * j as u32, w));
+                jaw.region.push((n + 2 * j as u32 + 1, w));
+            }
+        }
+    }
+    out
 }

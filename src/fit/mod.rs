@@ -24,7 +24,7 @@ pub mod similarity;
 pub mod tps;
 pub mod transfer;
 
-use glam::{DMat3, DVec3};
+use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
@@ -51,8 +51,7 @@ pub struct Warp {
     /// Template skin vertices (rest) and their affine maps.
     rest: Vec<DVec3>,
     affine: Vec<nicp::Affine>,
-    /// Finite-difference step and blending radius, template units.
-    step: f64,
+    /// Blending radius, template units.
     blend: f64,
 }
 
@@ -96,11 +95,13 @@ impl Warp {
         sum / total
     }
 
-    /// The smooth warp's Jacobian at `p`, by central differences.
-    pub fn jacobian(&self, p: DVec3) -> DMat3 {
-        let h = self.step;
-        let d = |e: DVec3| (self.smooth(p + e * h) - self.smooth(p - e * h)) / (2.0 * h);
-        DMat3::from_cols(d(DVec3::X), d(DVec3::Y), d(DVec3::Z))
+    /// Where a joint `p` (template space, off the skin) lands: by the least-squares
+    /// affine map of the template skin vertices nearest it, from rest to where the
+    /// registration took them, as a MakeHuman character's joints are carried from
+    /// the built-in head (src/input/hm08.rs).
+    pub fn joint(&self, p: DVec3) -> DVec3 {
+        let pairs = self.rest.iter().copied().zip(self.deformed.iter().copied()).collect();
+        crate::input::hm08::carry_point(pairs, p).unwrap_or_else(|| self.apply(p))
     }
 }
 
@@ -147,6 +148,21 @@ fn touches_boundary(triangles: &[[u32; 3]], vertices: usize) -> Vec<bool> {
 /// Fits the built-in rig to `mesh` (from `origin`) through the landmarks of `file`
 /// (read from `lm_origin`).
 pub fn fit(mesh: &Mesh, file: &LandmarkFile, lm_origin: &str, facs: &Facs) -> Result<Fit> {
+    fit_with(mesh, file, lm_origin, facs, None)
+}
+
+/// As [`fit`], with a correspondence known beforehand in place of where the
+/// registration took the template's skin vertices: `known[i]` is template skin
+/// vertex `i`'s position on the mesh (mesh units), None where it is not known.
+/// It measures what carrying the rig loses by itself, with the registration's
+/// error taken away (`examples/fit_compare`, docs/FIT.md).
+pub fn fit_with(
+    mesh: &Mesh,
+    file: &LandmarkFile,
+    lm_origin: &str,
+    facs: &Facs,
+    known: Option<&[Option<DVec3>]>,
+) -> Result<Fit> {
     let started = std::time::Instant::now();
     let template = Mesh::builtin_head();
     let skin_range = template.group("skin").expect("built-in skin").vertices.clone();
@@ -215,7 +231,10 @@ pub fn fit(mesh: &Mesh, file: &LandmarkFile, lm_origin: &str, facs: &Facs) -> Re
     // 3. Non-rigid ICP of the whole skin.
     let pins: Vec<(u32, DVec3)> = marks.iter().map(|(l, q)| (head_index(l.hm08), *q)).collect();
     let usable = vec![true; n];
-    let reg = nicp::register(&start, &t_tri, &surface, &rejected, &pins, &usable, &nicp::Schedule::default());
+    let mut reg = nicp::register(&start, &t_tri, &surface, &rejected, &pins, &usable, &nicp::Schedule::default());
+    for (p, k) in reg.deformed.iter_mut().zip(known.unwrap_or_default()) {
+        *p = k.unwrap_or(*p);
+    }
     if reg.deformed.iter().any(|p| !p.is_finite()) {
         return Err(Error::input(&mesh.origin, "the fit diverged: the registration left the template non-finite"));
     }
@@ -230,7 +249,6 @@ pub fn fit(mesh: &Mesh, file: &LandmarkFile, lm_origin: &str, facs: &Facs) -> Re
         spline,
         rest: rest.clone(),
         affine: reg.affine.clone(),
-        step: 1e-4 * t_height,
         blend: 0.01 * t_height,
     };
 

@@ -1,8 +1,9 @@
 //! Step 4: the rig carried through the registration. Every point of the built-in
 //! rig (muscle attachments, ellipse centres, the jaw's pivot, bulge centres) is
 //! resolved on the template as the rig reads it, mirrored instances included, and
-//! moved by the warp; every direction (ellipse axes, the jaw's axis, bulge axes) by
-//! the warp's Jacobian there; every absolute length is sized as the rig sizes a
+//! moved by the warp, the joints (eyes, the jaw's pivot) as a MakeHuman character's
+//! are carried; every direction (ellipse axes, the jaw's axis, bulge axes) turned
+//! with the head, as the rig reads it in every face's frame; every absolute length is sized as the rig sizes a
 //! MakeHuman face (`size_by`: the distance of the carried eye joints over the
 //! reference);
 //! a lid's corners and opening are written as the points where the registration
@@ -99,7 +100,21 @@ impl Carry<'_> {
 
     fn point(&self, points: &Points, at: &str, p: &PointSpec, mirrored: bool) -> Result<(DVec3, DMat3)> {
         let q = points.point(at, p, mirrored)?;
-        let j = self.warp.jacobian(q);
+        // Directions are the rig's in the head's frame, as on every MakeHuman face:
+        // turned with the head.
+        let turn = self.warp.similarity.rotation;
+        let j = DMat3::from_quat(turn);
+        if let Some(joint) = &p.joint {
+            // Off the skin: carried as a MakeHuman character's joints are, its offset
+            // turned with the head and sized as the rig sizes the face.
+            let bare = PointSpec { joint: Some(joint.clone()), ..Default::default() };
+            let at_joint = points.point(at, &bare, mirrored)?;
+            let on = self.warp.joint(at_joint);
+            if p.offset == [0.0; 3] {
+                return Ok((on, j));
+            }
+            return Ok((on + turn * (q - at_joint) * (self.size(points)? / points.size()), j));
+        }
         let offset = p.normal_offset != 0.0 || p.offset != [0.0; 3];
         let blend = match (p.vertex, &p.vertices) {
             (Some(v), _) => vec![(v, 1.0)],
@@ -123,7 +138,7 @@ impl Carry<'_> {
         let fixed = PointSpec { offset: p.offset, ..bare.clone() };
         let shift = points.point(at, &fixed, mirrored)? - points.point(at, &bare, mirrored)?;
         let size = self.size(points)?;
-        let turned = self.warp.similarity.rotation * shift * (size / points.size());
+        let turned = turn * shift * (size / points.size());
         Ok((on + normal * (p.normal_offset * size) + turned, j))
     }
 
@@ -308,7 +323,7 @@ impl Carry<'_> {
                 let at = format!("eye ({side}).centre");
                 let (joint, _) = self.point(&points, &at, &e.centre, mirrored)?;
                 let ball = PointSpec { sphere: Some(groups[0].clone()), ..Default::default() };
-                let (ball, _) = self.point(&points, &at, &ball, false)?;
+                let ball = self.warp.joint(points.point(&at, &ball, false)?);
                 let offset = joint - ball;
                 let _ = writeln!(
                     out,

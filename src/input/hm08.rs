@@ -643,15 +643,27 @@ fn choose(
 
 /// The affine map of the matched vertices nearest `centre` (reference positions).
 fn local_map(head: &Mesh, ut: &UserTopo, vmap: &[u32], found: &[usize], centre: DVec3) -> Option<Affine> {
-    let mut near: Vec<(f64, usize)> = found.iter().map(|&v| (head.positions[v].distance_squared(centre), v)).collect();
+    nearest_map(found.iter().map(|&v| (head.positions[v], ut.position[vmap[v] as usize])).collect(), centre)
+}
+
+/// The least-squares affine map of the [`NEIGHBOURS`] pairs (from, to) whose `from`
+/// lies nearest `centre`; None with fewer than 8 or a degenerate set.
+fn nearest_map(pairs: Vec<(DVec3, DVec3)>, centre: DVec3) -> Option<Affine> {
+    let mut near: Vec<(f64, (DVec3, DVec3))> = pairs.into_iter().map(|p| (p.0.distance_squared(centre), p)).collect();
     let k = NEIGHBOURS.min(near.len());
     if k < 8 {
         return None;
     }
     near.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0));
-    let pairs: Vec<(DVec3, DVec3)> =
-        near[..k].iter().map(|&(_, v)| (head.positions[v], ut.position[vmap[v] as usize])).collect();
+    let pairs: Vec<(DVec3, DVec3)> = near[..k].iter().map(|n| n.1).collect();
     Affine::fit(&pairs)
+}
+
+/// Where `centre` lands, carried as a character's joints are carried from the
+/// built-in head: by the least-squares affine map of the [`NEIGHBOURS`] pairs
+/// (from, to) nearest it. None with fewer than 8 pairs or a degenerate set.
+pub fn carry_point(pairs: Vec<(DVec3, DVec3)>, centre: DVec3) -> Option<DVec3> {
+    nearest_map(pairs, centre).map(|m| m.apply(centre))
 }
 
 fn joints(
