@@ -40,6 +40,9 @@ use tps::ThinPlate;
 /// vertex the registration's affine map, blended over the nearest vertices.
 pub struct Warp {
     similarity: Similarity,
+    /// The head's rotation: the similarity's that best takes the template's skin
+    /// onto where the registration took it (the vertices that found the mesh).
+    turn: glam::DQuat,
     /// The template's skin at rest, and where the registration took each vertex.
     surface: Surface,
     deformed: Vec<DVec3>,
@@ -240,7 +243,11 @@ pub fn fit_with(
     }
     let mut registered = template.positions.clone();
     registered[..n].copy_from_slice(&reg.deformed);
+    let (kept, moved): (Vec<DVec3>, Vec<DVec3>) =
+        rest.iter().zip(&reg.deformed).zip(&reg.matched).filter(|p| *p.1).map(|((a, b), _)| (*a, *b)).unzip();
+    let turn = Similarity::fit(&kept, &moved).map_or(sim.rotation, |s| s.rotation);
     let warp = Warp {
+        turn,
         surface: Surface::new(rest.clone(), t_tri.clone()),
         deformed: reg.deformed.clone(),
         normals: template.vertex_normals(&registered)[..n].to_vec(),

@@ -102,7 +102,7 @@ impl Carry<'_> {
         let q = points.point(at, p, mirrored)?;
         // Directions are the rig's in the head's frame, as on every MakeHuman face:
         // turned with the head.
-        let turn = self.warp.similarity.rotation;
+        let turn = self.warp.turn;
         let j = DMat3::from_quat(turn);
         if let Some(joint) = &p.joint {
             // Off the skin: carried as a MakeHuman character's joints are, its offset
@@ -186,8 +186,8 @@ impl Carry<'_> {
             "format = \"facebake-rig-1\"\nname = \"{}\"\nvertex_ids = \"mesh\"\nmirror = false\n",
             name.replace('"', "'")
         );
-        // The head's directions: the template's +Y and +Z through the landmarks' rotation.
-        let turn = self.warp.similarity.rotation;
+        // The head's directions: the template's +Y and +Z turned with the head.
+        let turn = self.warp.turn;
         let _ = writeln!(out, "frame = {{ up = {}, front = {} }}\n", v3(turn * DVec3::Y), v3(turn * DVec3::Z));
         for m in &rig.masks {
             let _ = writeln!(
