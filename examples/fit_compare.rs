@@ -197,7 +197,38 @@ fn main() {
     );
     let jaw = JawSteps { max_deg: 20.0, count: 4 };
     let a = targets::plan(&native.model, facs, &TargetSet::ALL, jaw).unwrap();
-    let field = at_points(&native.model, &tri, &hits, |u| rot.inverse() * (mesh.positions[u as usize] - shift) / scale);
+    // Where the native lips touch (the jaw region steps from the upper lip's 0 to
+    // the lower lip's 1 across the slit), a remesh vertex on the lips' line lies
+    // on both: the other lip's closest point within 0.25 % of the head's height
+    // is read too (`others`: hit index, that point).
+    let region: std::collections::HashMap<u32, f64> =
+        native.model.jaw.iter().flat_map(|j| j.region.iter().copied()).collect();
+    let follows = |t: &[u32; 3]| t.iter().any(|v| region.get(v).is_some_and(|w| *w >= 0.5));
+    let sides: Vec<(Surface, Vec<usize>)> = [true, false]
+        .into_iter()
+        .map(|side| {
+            let ids: Vec<usize> = (0..tri.len()).filter(|&i| follows(&tri[i]) == side).collect();
+            (Surface::new(surface.positions.clone(), ids.iter().map(|&i| tri[i]).collect()), ids)
+        })
+        .collect();
+    let others: Vec<(usize, facebake::fit::closest::Hit)> = hits
+        .iter()
+        .enumerate()
+        .filter_map(|(j, (u, h))| {
+            let (other, ids) = &sides[usize::from(follows(&tri[h.triangle as usize]))];
+            let mut o = other.closest(mesh.positions[*u as usize], 0.0025 * height)?;
+            o.triangle = ids[o.triangle as usize] as u32;
+            Some((j, o))
+        })
+        .collect();
+    let points: Vec<(u32, facebake::fit::closest::Hit)> =
+        hits.iter().copied().chain(others.iter().map(|&(j, o)| (hits[j].0, o))).collect();
+    let field =
+        at_points(&native.model, &tri, &points, |u| rot.inverse() * (mesh.positions[u as usize] - shift) / scale);
+    let mut readings: Vec<Vec<usize>> = (0..hits.len()).map(|j| vec![2 * j, 2 * j + 1]).collect();
+    for (k, &(j, _)) in others.iter().enumerate() {
+        readings[j].extend([2 * (hits.len() + k), 2 * (hits.len() + k) + 1]);
+    }
     let b = targets::plan(&fitted, facs, &TargetSet::ALL, jaw).unwrap();
     // Per target, against the native rig's equations at the remesh's points (the
     // field), and against its vertices' displacements interpolated there (sampled).
@@ -214,16 +245,12 @@ fn main() {
             let t = tri[h.triangle as usize];
             (0..3).map(|k| dn[t[k] as usize] * h.bary[k]).sum::<DVec3>()
         };
-        // Of the field's two readings at a point on a triangle the native rig's zones
-        // cross, the one nearer the fitted rig's.
+        // Of the field's readings at a point on a triangle the native rig's zones
+        // cross, or on the lips' line, the one nearer the fitted rig's.
         let nearer = |j: usize, u: u32| {
-            let both = [dp[native.model.rest.len() + 2 * j], dp[native.model.rest.len() + 2 * j + 1]];
             let f = rot.inverse() * df[u as usize] / scale;
-            if both[0].distance(f) <= both[1].distance(f) {
-                both[0]
-            } else {
-                both[1]
-            }
+            let read = |r: &usize| dp[native.model.rest.len() + r];
+            readings[j].iter().map(read).min_by(|a, b| a.distance(f).total_cmp(&b.distance(f))).unwrap_or_default()
         };
         let truths: [Vec<DVec3>; 2] = [
             hits.iter().enumerate().map(|(j, (u, _))| nearer(j, *u)).collect(),
