@@ -1,17 +1,21 @@
 //! Compares a fitted rig's shapes with the native hm08 rig's on the same
-//! MakeHuman character (tools/fit_crowd.sh): every target of every set, sampled
-//! at each remeshed skin vertex's closest point on the native head (moved by the
-//! remesh's transform). Prints one line per character: per target RMS and max
-//! difference as a share of that target's largest displacement, and how many
+//! MakeHuman character (tools/fit_crowd.py): every target of every set, at each
+//! remeshed skin vertex, against the native rig read at that vertex's closest
+//! point on the native head (moved by the remesh's transform): its equations
+//! evaluated there (first), and its vertices' displacements interpolated there
+//! (in brackets; `FIT_SAMPLED` set makes that the first). docs/FIT.md says how
+//! each reads the native rig. Prints one line per character: per target RMS and
+//! max difference as a share of that target's largest displacement, and how many
 //! targets pass (RMS ≤ 5 %, max ≤ 15 %); exit 1 if any fails, or, with MEDIAN
 //! (a share, e.g. 0.12), if the median per-target RMS is over it. With
 //! `FIT_CORRESPONDENCE` set, it also fits HEAD again from HEAD.lm.toml and prints how
 //! far the built-in head's registered skin vertices lie from the character's own
 //! vertices of the same hm08 ids (median and 90th percentile, mm). With `FIT_OWN`
-//! set, it compares instead a rig fitted with those own vertices in place of the
-//! registration (perfect correspondence: what carrying the rig loses by itself),
-//! and writes that rig to the path `FIT_OWN` names, if any. `FIT_WHERE=FILE` appends
-//! every target's per-vertex native and fitted displacements to FILE.
+//! set, it compares instead the rig fitted from HEAD.lm.toml with those own
+//! vertices in place of the registration (what carrying the rig loses by
+//! itself), and writes that rig to the path `FIT_OWN` names, if any. `FIT_POINTS`
+//! prints where the rig's points, the jaw and the eyes landed against the native
+//! rig's; `FIT_WHERE=FILE` appends every target's per-vertex readings to FILE.
 //!
 //!   cargo run --release --example fit_compare -- NATIVE.obj HEAD.obj HEAD.rig.toml HEAD.json [MEDIAN]
 
