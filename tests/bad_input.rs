@@ -444,6 +444,18 @@ fn lid_wrap_out_of_range_or_without_corners() {
         &["orbicularis_oris", "edge_rings needs corners"],
     );
     bad_rig(
+        "margin_reach_range",
+        "lx = 0.42",
+        "lx = 0.42\nmargin_reach = 5.0",
+        &["orbicularis_oris", "margin_reach 5 is not from 0 to 4"],
+    );
+    bad_rig(
+        "margin_reach_rings",
+        "lx = 0.42",
+        "lx = 0.42\nmargin_reach = 1.0",
+        &["orbicularis_oris", "margin_reach needs edge_rings"],
+    );
+    bad_rig(
         "edge_rings_many",
         "lx = 0.42",
         "lx = 0.42\nedge_rings = 21",

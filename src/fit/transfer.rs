@@ -254,6 +254,9 @@ impl Carry<'_> {
                     if s.edge_rings > 0 {
                         let _ = writeln!(out, "edge_rings = {}", s.edge_rings);
                     }
+                    if s.margin_reach > 0.0 {
+                        let _ = writeln!(out, "margin_reach = {}", f(s.margin_reach));
+                    }
                 }
                 if let Some([a, b]) = s.opening {
                     let (a, b) =

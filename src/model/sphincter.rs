@@ -191,6 +191,46 @@ impl Sphincter {
         }
     }
 
+    /// For [`Direction::Lid`], at station `px` and plane coordinates `py`, `pz`
+    /// (from O): the angle about x̂ from the point to where its circle meets the
+    /// part's aim (the lid line, past it by the press; positive above it), the
+    /// circle's radius, and the core factor. None on the axis (radius 0).
+    fn way_to_aim(&self, px: f64, py: f64, pz: f64) -> Option<(f64, f64, f64)> {
+        let arc = self.lid_arc(px);
+        let split = self.line_at_arc(arc);
+        let from_line = (py - split).abs();
+        let press = self.press * self.press_share(arc);
+        let h = match self.part {
+            Part::Upper => split - press,
+            Part::Lower => split + press,
+            Part::Whole => split,
+        };
+        let core = if from_line < self.core { from_line / self.core } else { 1.0 };
+        let r = (py * py + pz * pz).sqrt();
+        (r > 0.0).then(|| (py.atan2(pz) - (h / r).clamp(-1.0, 1.0).asin(), r, core))
+    }
+
+    /// For [`Direction::Lid`]: the falloff at which the point `p`, at k = 1,
+    /// travels `reach` times the chord of its circle to the part's aim (the lid
+    /// line, past it by the press), at most 1; 0 where it is at or past the aim,
+    /// on the axis or in the core's line. With the soft landing a point at that
+    /// falloff closes all but 1 − tanh(`reach`) of its way (nearly: the chord is
+    /// a little shorter than its arc).
+    pub fn weight_to_reach(&self, p: DVec3, reach: f64) -> f64 {
+        let op = p - self.centre;
+        let (py, pz) = (op.dot(self.y_axis), op.dot(self.normal()));
+        let Some((to_line, r, core)) = self.way_to_aim(self.px_of(op), py, pz) else { return 0.0 };
+        let way = match self.part {
+            Part::Upper => to_line,
+            Part::Lower => -to_line,
+            Part::Whole => to_line.abs(),
+        };
+        if way <= 0.0 || core == 0.0 {
+            return 0.0;
+        }
+        (reach * 2.0 * r * (way / 2.0).sin() / (2.0 * self.scale * core)).min(1.0)
+    }
+
     /// The plane normal x̂ × ŷ.
     pub fn normal(&self) -> DVec3 {
         self.x_axis.cross(self.y_axis)
@@ -307,22 +347,8 @@ impl Sphincter {
                 // Within `core` of the lid line the motion shrinks linearly to 0, so the
                 // two halves meet there without a step.
                 let (py, pz) = (op.dot(self.y_axis), op.dot(self.normal()));
-                let arc = self.lid_arc(px);
-                let split = self.line_at_arc(arc);
-                let from_line = (py - split).abs();
-                let press = self.press * self.press_share(arc);
-                let h = match self.part {
-                    Part::Upper => split - press,
-                    Part::Lower => split + press,
-                    Part::Whole => split,
-                };
-                let core = if from_line < self.core { from_line / self.core } else { 1.0 };
-                let r = (py * py + pz * pz).sqrt();
-                if r == 0.0 {
-                    return DVec3::ZERO;
-                }
+                let Some((to_line, r, core)) = self.way_to_aim(px, py, pz) else { return DVec3::ZERO };
                 let angle = py.atan2(pz);
-                let to_line = angle - (h / r).clamp(-1.0, 1.0).asin();
                 let travel = 2.0 * self.scale * w * core;
                 let chord_angle = 2.0 * (travel / (2.0 * r)).min(1.0).asin();
                 // Soft landing: the turn approaches the way to the line, α·tanh(β/α),
@@ -616,6 +642,35 @@ mod tests {
         let plane = eye(Part::Upper);
         let plane_levator = Sphincter { opens: true, ..plane.clone() };
         assert_eq!(plane_levator.displacement(p, 0.48), plane.displacement(p, -0.48));
+    }
+
+    #[test]
+    fn the_weight_to_reach_moves_a_lid_point_its_share_of_the_way() {
+        // An upper lid with its line at Py = 0 and no press: P = (0.5, 0.3, 0.4) is
+        // at α = atan2(0.3, 0.4) above the line on its circle of radius 0.5, its way
+        // the chord 2·0.5·sin(α/2). At the weight to reach 1.2 times it, k = 1 moves
+        // it 1.2 chords (2·s·w, s = 0.5), so the chord's angle is β = 2·asin(1.2·sin(α/2)) and
+        // the soft landing turns it α·tanh(β/α): all but 1 − tanh(1.2) of its way,
+        // or less.
+        let s = Sphincter { direction: Direction::Lid, scale: 0.5, ..eye(Part::Upper) };
+        let p = DVec3::new(0.5, 0.3, 0.4);
+        let alpha = 0.3f64.atan2(0.4);
+        let chord = 2.0 * 0.5 * (alpha / 2.0).sin();
+        let w = s.weight_to_reach(p, 1.2);
+        assert!((w - 1.2 * chord / (2.0 * 0.5)).abs() < 1e-15 && w < 1.0, "{w}");
+        let landed = p + s.displacement_weighted(p, 1.0, Some(w));
+        let left = landed.y.atan2(landed.z);
+        let beta = 2.0 * (1.2 * (alpha / 2.0).sin()).asin();
+        assert!((left - alpha * (1.0 - (beta / alpha).tanh())).abs() < 1e-12, "{left}");
+        assert!(left <= alpha * (1.0 - 1.2f64.tanh()));
+        // Capped at 1; nothing to reach at or below the line, nor for the lower
+        // lid above it; the lower lid's way is measured up to the line.
+        assert_eq!(Sphincter { scale: 0.01, ..s.clone() }.weight_to_reach(p, 1.2), 1.0);
+        assert_eq!(s.weight_to_reach(DVec3::new(0.5, -0.1, 0.4), 1.2), 0.0);
+        let low = Sphincter { part: Part::Lower, ..s.clone() };
+        assert_eq!(low.weight_to_reach(p, 1.2), 0.0);
+        let under = DVec3::new(0.5, -0.3, 0.4);
+        assert!((low.weight_to_reach(under, 1.2) - w).abs() < 1e-15);
     }
 
     #[test]

@@ -627,6 +627,12 @@ impl<'a> Context<'a> {
         if s.edge_rings > MAX_SPREAD {
             return Err(self.err(at, format!("edge_rings {} is more than {MAX_SPREAD}", s.edge_rings)));
         }
+        if !(0.0..=4.0).contains(&s.margin_reach) {
+            return Err(self.err(at, format!("margin_reach {} is not from 0 to 4", s.margin_reach)));
+        }
+        if s.margin_reach > 0.0 && s.edge_rings == 0 {
+            return Err(self.err(at, "margin_reach needs edge_rings"));
+        }
         let (centre, lx, lid_line, wrap, outer) = match s.corners {
             None if s.wrap != [0.0; 2] => return Err(self.err(at, "wrap needs corners")),
             None if s.edge_rings > 0 => return Err(self.err(at, "edge_rings needs corners")),
@@ -678,7 +684,11 @@ impl<'a> Context<'a> {
             let vertices = self.zone(at, &s.groups, |p| sp.weight(p) > 0.0)?;
             return Ok(self.muscle(name, &s.muscle, Shape::Sphincter(sp), vertices));
         }
-        let (vertices, weights) = self.edge_faded(at, s, &sp, outer)?;
+        let corners = match s.corners {
+            Some(pair) if s.margin_reach > 0.0 => Some(lid_points("corners", pair)?),
+            _ => None,
+        };
+        let (vertices, weights) = self.edge_faded(at, s, &sp, outer, corners)?;
         Ok(Muscle { weights, ..self.muscle(name, &s.muscle, Shape::Sphincter(sp), vertices) })
     }
 
@@ -688,9 +698,20 @@ impl<'a> Context<'a> {
     /// within `edge_rings` edges of the zone's edge (where the sphincter spans, in
     /// its depth range and above the lid line, but the ellipse does not reach),
     /// inside it and past it, relax (2 · rings)² times to the mean of their
-    /// neighbours, never below their own falloff. The zone's vertices and their
-    /// weights, in vertex order.
-    fn edge_faded(&self, at: &str, s: &SphincterSpec, sp: &Sphincter, outer: f64) -> Result<(Vec<u32>, Vec<f64>)> {
+    /// neighbours, never below their own falloff. Then, with `margin_reach` and
+    /// the `corners` (rest positions), the margin's vertices ([`Points::lid_margin`])
+    /// on the other side of the centre whose weight falls short of it are raised
+    /// to the falloff that reaches ([`Sphincter::weight_to_reach`]), and the
+    /// vertices within `edge_rings` of them relax again. The zone's vertices and
+    /// their weights, in vertex order.
+    fn edge_faded(
+        &self,
+        at: &str,
+        s: &SphincterSpec,
+        sp: &Sphincter,
+        outer: f64,
+        corners: Option<[DVec3; 2]>,
+    ) -> Result<(Vec<u32>, Vec<f64>)> {
         let sel = self.selection(at, &s.groups)?;
         let rest = &self.mesh.positions;
         let raw: Vec<f64> = (0..rest.len()).map(|v| if sel[v] { sp.weight(rest[v]) } else { 0.0 }).collect();
@@ -703,8 +724,71 @@ impl<'a> Context<'a> {
         let inside = self
             .rings((0..rest.len()).filter(|&v| sel[v] && beyond(v)), s.edge_rings, &sel, |v| outer_side(v) && zone(v));
         let band: Vec<bool> = past.iter().zip(&inside).map(|(&a, &b)| a || b).collect();
-        let w = self.smoothed(raw, &sel, &band, (2 * s.edge_rings).pow(2));
+        let mut w = self.smoothed(raw, &sel, &band, (2 * s.edge_rings).pow(2));
+        // The margin's vertices that fall short, raised; the lid round them (its own
+        // half, in its depth range) relaxes again, never below what it has.
+        let short: Vec<usize> = corners
+            .map(|c| self.lid_margin(sp, &sel, c))
+            .unwrap_or_default()
+            .into_iter()
+            .filter(|&v| {
+                if outer_side(v) {
+                    return false;
+                }
+                let reach = sp.weight_to_reach(rest[v], s.margin_reach);
+                let short = reach > w[v];
+                w[v] = w[v].max(reach);
+                short
+            })
+            .collect();
+        if !short.is_empty() {
+            let around = self.rings(short.iter().copied(), s.edge_rings, &sel, |v| sp.spans(rest[v]));
+            w = self.smoothed(w, &sel, &around, (2 * s.edge_rings).pow(2));
+        }
         Ok((0..rest.len()).filter(|&v| w[v] > 0.0).map(|v| (v as u32, w[v])).unzip())
+    }
+
+    /// A lid part's margin on the mesh: the shortest path between the vertices
+    /// nearest the two `corners` (rest positions) over the selected vertices the
+    /// part spans (its half, in its depth range), each edge as long as it is seen
+    /// along the plane's normal. The eye's opening is the gap the path goes round,
+    /// and the lid's lining behind its margin is seen above it, so the path runs
+    /// along the margin's row (its first vertex after a corner and its last before
+    /// the other). The corners themselves are left out; empty when no path joins
+    /// them.
+    fn lid_margin(&self, sp: &Sphincter, sel: &[bool], corners: [DVec3; 2]) -> Vec<usize> {
+        let rest = &self.mesh.positions;
+        let n = sp.normal();
+        let seen: Vec<DVec3> = rest.iter().map(|&p| p - n * (p - sp.centre).dot(n)).collect();
+        let nearest = |c: DVec3| {
+            (0..rest.len()).filter(|&v| sel[v]).min_by(|&a, &b| rest[a].distance(c).total_cmp(&rest[b].distance(c)))
+        };
+        let (Some(from), Some(to)) = (nearest(corners[0]), nearest(corners[1])) else { return Vec::new() };
+        let open = |v: usize| sel[v] && (v == from || v == to || sp.spans(rest[v]));
+        let neighbours = vertex_neighbours(&self.mesh.triangles(), rest.len(), |v| open(v as usize));
+        let mut previous = HashMap::new();
+        crate::input::mesh::shortest_paths(
+            &seen,
+            |v| neighbours[v as usize].iter().copied(),
+            &[(from as u32, 0.0)],
+            f64::INFINITY,
+            |v, _, prev| {
+                if let Some(p) = prev {
+                    previous.insert(v, p);
+                }
+                v as usize == to
+            },
+        );
+        let mut path = Vec::new();
+        let mut v = to as u32;
+        while let Some(&p) = previous.get(&v) {
+            if p as usize == from {
+                return path;
+            }
+            path.push(p as usize);
+            v = p;
+        }
+        Vec::new()
     }
 
     fn bulge(&self, at: &str, name: String, s: &BulgeSpec, mirrored: bool) -> Result<Muscle> {
