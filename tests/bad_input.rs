@@ -450,10 +450,10 @@ fn lid_wrap_out_of_range_or_without_corners() {
         &["orbicularis_oris", "margin_reach 5 is not from 0 to 4"],
     );
     bad_rig(
-        "margin_reach_rings",
+        "margin_reach_corners",
         "lx = 0.42",
         "lx = 0.42\nmargin_reach = 1.0",
-        &["orbicularis_oris", "margin_reach needs edge_rings"],
+        &["orbicularis_oris", "margin_reach needs corners"],
     );
     bad_rig(
         "edge_rings_many",

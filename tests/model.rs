@@ -395,40 +395,47 @@ fn the_upper_lid_fades_out_over_edge_rings_past_its_outer_edge() {
 
 #[test]
 fn a_margin_that_does_not_taper_into_the_inner_corner_still_closes() {
-    // `margin_reach = 1.2` on the built-in rig's upper-eyelid part (MODEL.md §2d "A
-    // margin that does not taper into the corner"). The built-in head's own margin
-    // already travels more than 1.2 times its way beside the inner corner: no weight
-    // changes. With a shorter zone it falls short there: a margin vertex (hm08
-    // MARGIN, at 0.7 of the half-width from the centre) has its falloff raised to
-    // the weight that reaches (the sphincter's own `weight_to_reach`) and comes
-    // down further in the blink than without the reach; the raise fades over 5
-    // rings round the raised margin, on the inner corner's side only.
+    // `margin_reach = 1.2` on the upper-eyelid part (MODEL.md §2d "A margin that
+    // does not taper into the corner"). The built-in head's own margin already
+    // travels more than 1.2 times its way beside the inner corner: nothing changes.
+    // With a shorter zone it falls short there: a margin vertex (hm08 MARGIN, at
+    // 0.7 of the half-width from the centre) has its closing falloff raised to the
+    // weight that reaches (the sphincter's own `weight_to_reach`) and comes down
+    // further in the blink than without the reach; the raise fades over 2 rings
+    // round the raised margin, on the inner corner's side only, and the falloff
+    // the lid opens with stays.
     use facebake::model::Shape;
-    let (mesh, facs, model) = setup();
-    let mut off = RigFile::builtin();
-    let reaching: Vec<(&str, f64)> =
-        off.sphincters.iter().filter(|s| s.margin_reach > 0.0).map(|s| (s.muscle.as_str(), s.margin_reach)).collect();
-    assert_eq!(reaching, [("orbicularis_oculi_upper", 1.2)]);
-    off.sphincters.iter_mut().for_each(|s| s.margin_reach = 0.0);
-    let name = "orbicularis_oculi_upper_L";
-    let lid = |m: &FaceModel| m.muscles[m.muscle_index(name).unwrap()].clone();
-    let plain = rig::resolve(&off, "built-in rig, no margin reach", &mesh, &facs).unwrap();
-    assert_eq!((lid(&model).vertices, lid(&model).weights), (lid(&plain).vertices, lid(&plain).weights));
-    // A shorter zone (ly 1.2 openings, not 1.5): the margin beside the inner
-    // corner then falls short, as a remesh's that stands above the line does.
-    let short = |rig: &RigFile| {
+    let (mesh, facs, _) = setup();
+    let reach = |rig: &RigFile, ly: f64| {
         let mut rig = rig.clone();
-        rig.sphincters.iter_mut().filter(|s| s.muscle == "orbicularis_oculi_upper").for_each(|s| s.ly = 1.2);
+        for s in rig.sphincters.iter_mut().filter(|s| s.muscle == "orbicularis_oculi_upper") {
+            (s.margin_reach, s.ly) = (1.2, ly);
+        }
         rig
     };
-    let on = rig::resolve(&short(&RigFile::builtin()), "built-in rig, a short lid zone", &mesh, &facs).unwrap();
-    let plain = rig::resolve(&short(&off), "built-in rig, a short lid zone, no reach", &mesh, &facs).unwrap();
+    let off = RigFile::builtin();
+    assert!(off.sphincters.iter().all(|s| s.margin_reach == 0.0));
+    let name = "orbicularis_oculi_upper_L";
+    let lid = |m: &FaceModel| m.muscles[m.muscle_index(name).unwrap()].clone();
+    let plain = rig::resolve(&off, "built-in rig", &mesh, &facs).unwrap();
+    let on = rig::resolve(&reach(&off, 1.5), "built-in rig with margin_reach", &mesh, &facs).unwrap();
+    assert_eq!((lid(&on).vertices, lid(&on).weights), (lid(&plain).vertices, lid(&plain).weights));
+    assert!(on.muscles.iter().all(|m| m.closing.is_empty()));
+    // A shorter zone (ly 1.2 openings, not 1.5): the margin beside the inner
+    // corner then falls short, as a remesh's that stands above the line does.
+    let mut short = off.clone();
+    short.sphincters.iter_mut().filter(|s| s.muscle == "orbicularis_oculi_upper").for_each(|s| s.ly = 1.2);
+    let on = rig::resolve(&reach(&off, 1.2), "built-in rig, a short lid zone", &mesh, &facs).unwrap();
+    let plain = rig::resolve(&short, "built-in rig, a short lid zone, no reach", &mesh, &facs).unwrap();
     let v = head_index(&mesh, MARGIN);
     let (on_lid, plain_lid) = (lid(&on), lid(&plain));
     let Shape::Sphincter(s) = &on_lid.shape else { panic!("the upper lid is a sphincter") };
-    let weight = |m: &facebake::model::Muscle, v: usize| {
-        m.vertices.iter().position(|&u| u as usize == v).map_or(0.0, |i| m.weights[i])
+    let falloff = |m: &facebake::model::Muscle, v: usize, closing: bool| {
+        let w = if closing && !m.closing.is_empty() { &m.closing } else { &m.weights };
+        m.vertices.iter().position(|&u| u as usize == v).map_or(0.0, |i| w[i])
     };
+    let weight = |m: &facebake::model::Muscle, v: usize| falloff(m, v, true);
+    assert!((0..mesh.positions.len()).all(|u| falloff(&on_lid, u, false) == falloff(&plain_lid, u, false)));
     let p = mesh.positions[v];
     let station = (p - s.centre).dot(s.x_axis) / s.lx;
     let outer = (mesh.positions[head_index(&mesh, 7755)] - s.centre).dot(s.x_axis);
@@ -437,14 +444,14 @@ fn a_margin_that_does_not_taper_into_the_inner_corner_still_closes() {
     assert!(own < 0.9 * raised && raised == s.weight_to_reach(p, 1.2), "{own} raised to {raised}");
     let blink = |m: &FaceModel| model_blink(m, &facs)[v].y;
     assert!(blink(&on) < blink(&plain) - 0.002, "{} against {} dm", blink(&on), blink(&plain));
-    // Raised only within 5 rings (counted by hand over the mesh's edges) of the
+    // Raised only within 2 rings (counted by hand over the mesh's edges) of the
     // margin vertices raised to their reach, on the inner side, never lowered.
     let raised_to_reach = |u: usize| {
         weight(&on_lid, u) > weight(&plain_lid, u) && weight(&on_lid, u) == s.weight_to_reach(mesh.positions[u], 1.2)
     };
     let mut ring: Vec<u32> = (0..mesh.positions.len()).map(|u| if raised_to_reach(u) { 0 } else { u32::MAX }).collect();
     let edges = mesh.triangles();
-    for step in 1..=5 {
+    for step in 1..=2 {
         for t in &edges {
             for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
                 for (a, b) in [(a, b), (b, a)] {
@@ -460,7 +467,7 @@ fn a_margin_that_does_not_taper_into_the_inner_corner_still_closes() {
         let (a, b) = (weight(&on_lid, u), weight(&plain_lid, u));
         assert!(a >= b, "vertex {u}: {a} below {b}");
         if a > b {
-            assert!(ring <= 5, "vertex {u} raised {ring} rings away");
+            assert!(ring <= 2, "vertex {u} raised {ring} rings away");
             assert!((mesh.positions[u] - s.centre).dot(s.x_axis) * outer < 0.0, "vertex {u} on the outer side");
             changed += 1;
         }

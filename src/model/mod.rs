@@ -68,6 +68,11 @@ pub struct Muscle {
     /// §2d). Empty: the shape's own falloff everywhere.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub weights: Vec<f64>,
+    /// Per vertex of `vertices`, the falloff that replaces [`Muscle::weights`] while a
+    /// lid closes (k > 0, or k < 0 for one that `opens`): its margin raised to reach
+    /// the aim (`margin_reach`, docs/MODEL.md §2d). Empty: `weights` either way.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub closing: Vec<f64>,
 }
 
 impl Muscle {
@@ -76,8 +81,19 @@ impl Muscle {
     pub fn displacement(&self, i: usize, p: DVec3, k: f64) -> DVec3 {
         match &self.shape {
             Shape::Linear(m) => m.displacement(p, k),
-            Shape::Sphincter(s) => s.displacement_weighted(p, k, self.weights.get(i).copied()),
+            Shape::Sphincter(s) => s.displacement_weighted(p, k, self.weights_at(s, k).get(i).copied()),
             Shape::Bulge(b) => b.displacement(p, k),
+        }
+    }
+
+    /// The falloff measured on the mesh that sphincter `s` moves its vertices with
+    /// at contraction `k`: [`Muscle::closing`] while it closes, if any, else
+    /// [`Muscle::weights`].
+    fn weights_at(&self, s: &Sphincter, k: f64) -> &[f64] {
+        if !self.closing.is_empty() && (k > 0.0) != s.opens {
+            &self.closing
+        } else {
+            &self.weights
         }
     }
 
@@ -101,11 +117,13 @@ impl Muscle {
                 let axis = m.axis();
                 self.vertices.iter().for_each(|&v| each(v, m.displacement_along(axis, at(v), k)));
             }
-            Shape::Sphincter(s) => self
-                .vertices
-                .iter()
-                .enumerate()
-                .for_each(|(i, &v)| each(v, s.displacement_weighted(at(v), k, self.weights.get(i).copied()))),
+            Shape::Sphincter(s) => {
+                let weights = self.weights_at(s, k);
+                self.vertices
+                    .iter()
+                    .enumerate()
+                    .for_each(|(i, &v)| each(v, s.displacement_weighted(at(v), k, weights.get(i).copied())))
+            }
             Shape::Bulge(b) => self.vertices.iter().for_each(|&v| each(v, b.displacement(at(v), k))),
         }
     }

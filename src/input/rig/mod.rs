@@ -240,8 +240,8 @@ pub struct SphincterSpec {
     /// row nearest the lid line, from corner to corner) reaches the aim beside the
     /// inner corner (the side of the centre away from the outer corner): each
     /// margin vertex there whose falloff would move it, at k = 1, less than
-    /// `margin_reach` times its way to the aim gets the falloff that does, and the
-    /// lid round it follows over `edge_rings` rings (which it needs); within 0–4
+    /// `margin_reach` times its way to the aim gets the falloff that does while the
+    /// lid closes, and the lid within 2 edge rings of it follows; within 0–4
     /// (docs/MODEL.md §2d "A margin that does not taper into the corner").
     /// Default value: 0 (the ellipse's falloff alone).
     #[serde(default)]

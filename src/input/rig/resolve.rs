@@ -630,12 +630,10 @@ impl<'a> Context<'a> {
         if !(0.0..=4.0).contains(&s.margin_reach) {
             return Err(self.err(at, format!("margin_reach {} is not from 0 to 4", s.margin_reach)));
         }
-        if s.margin_reach > 0.0 && s.edge_rings == 0 {
-            return Err(self.err(at, "margin_reach needs edge_rings"));
-        }
         let (centre, lx, lid_line, wrap, outer) = match s.corners {
             None if s.wrap != [0.0; 2] => return Err(self.err(at, "wrap needs corners")),
             None if s.edge_rings > 0 => return Err(self.err(at, "edge_rings needs corners")),
+            None if s.margin_reach > 0.0 => return Err(self.err(at, "margin_reach needs corners")),
             None => (centre, s.lx * self.size, s.lid_line * self.size, None, 0.0),
             Some(pair) => {
                 let ([a, b], width) = lid_pair("corners", pair, x, "are not apart along x_axis")?;
@@ -680,7 +678,7 @@ impl<'a> Context<'a> {
             opens: s.opens,
             wrap,
         };
-        if s.edge_rings == 0 {
+        if s.edge_rings == 0 && s.margin_reach == 0.0 {
             let vertices = self.zone(at, &s.groups, |p| sp.weight(p) > 0.0)?;
             return Ok(self.muscle(name, &s.muscle, Shape::Sphincter(sp), vertices));
         }
@@ -688,8 +686,8 @@ impl<'a> Context<'a> {
             Some(pair) if s.margin_reach > 0.0 => Some(lid_points("corners", pair)?),
             _ => None,
         };
-        let (vertices, weights) = self.edge_faded(at, s, &sp, outer, corners)?;
-        Ok(Muscle { weights, ..self.muscle(name, &s.muscle, Shape::Sphincter(sp), vertices) })
+        let (vertices, weights, closing) = self.edge_faded(at, s, &sp, outer, corners)?;
+        Ok(Muscle { weights, closing, ..self.muscle(name, &s.muscle, Shape::Sphincter(sp), vertices) })
     }
 
     /// A lid's zone with its falloff beside the outer corner measured on the mesh
@@ -702,8 +700,9 @@ impl<'a> Context<'a> {
     /// the `corners` (rest positions), the margin's vertices ([`Points::lid_margin`])
     /// on the other side of the centre whose weight falls short of it are raised
     /// to the falloff that reaches ([`Sphincter::weight_to_reach`]), and the
-    /// vertices within `edge_rings` of them relax again. The zone's vertices and
-    /// their weights, in vertex order.
+    /// vertices within [`MARGIN_RINGS`] of them relax again: the falloff while the lid
+    /// closes. The zone's vertices, their weights and (empty when no margin vertex
+    /// is raised) their closing weights, in vertex order.
     fn edge_faded(
         &self,
         at: &str,
@@ -711,7 +710,7 @@ impl<'a> Context<'a> {
         sp: &Sphincter,
         outer: f64,
         corners: Option<[DVec3; 2]>,
-    ) -> Result<(Vec<u32>, Vec<f64>)> {
+    ) -> Result<(Vec<u32>, Vec<f64>, Vec<f64>)> {
         let sel = self.selection(at, &s.groups)?;
         let rest = &self.mesh.positions;
         let raw: Vec<f64> = (0..rest.len()).map(|v| if sel[v] { sp.weight(rest[v]) } else { 0.0 }).collect();
@@ -724,7 +723,8 @@ impl<'a> Context<'a> {
         let inside = self
             .rings((0..rest.len()).filter(|&v| sel[v] && beyond(v)), s.edge_rings, &sel, |v| outer_side(v) && zone(v));
         let band: Vec<bool> = past.iter().zip(&inside).map(|(&a, &b)| a || b).collect();
-        let mut w = self.smoothed(raw, &sel, &band, (2 * s.edge_rings).pow(2));
+        let w = self.smoothed(raw, &sel, &band, (2 * s.edge_rings).pow(2));
+        let mut closing = w.clone();
         // The margin's vertices that fall short, raised; the lid round them (its own
         // half, in its depth range) relaxes again, never below what it has.
         let short: Vec<usize> = corners
@@ -736,16 +736,20 @@ impl<'a> Context<'a> {
                     return false;
                 }
                 let reach = sp.weight_to_reach(rest[v], s.margin_reach);
-                let short = reach > w[v];
-                w[v] = w[v].max(reach);
+                let short = reach > closing[v];
+                closing[v] = closing[v].max(reach);
                 short
             })
             .collect();
-        if !short.is_empty() {
-            let around = self.rings(short.iter().copied(), s.edge_rings, &sel, |v| sp.spans(rest[v]));
-            w = self.smoothed(w, &sel, &around, (2 * s.edge_rings).pow(2));
+        let keep = |w: &[f64], zone: &[usize]| zone.iter().map(|&v| w[v]).collect::<Vec<f64>>();
+        if short.is_empty() {
+            let zone: Vec<usize> = (0..rest.len()).filter(|&v| w[v] > 0.0).collect();
+            return Ok((zone.iter().map(|&v| v as u32).collect(), keep(&w, &zone), Vec::new()));
         }
-        Ok((0..rest.len()).filter(|&v| w[v] > 0.0).map(|v| (v as u32, w[v])).unzip())
+        let around = self.rings(short.iter().copied(), MARGIN_RINGS, &sel, |v| sp.spans(rest[v]));
+        let closing = self.smoothed(closing, &sel, &around, (2 * MARGIN_RINGS).pow(2));
+        let zone: Vec<usize> = (0..rest.len()).filter(|&v| closing[v] > 0.0).collect();
+        Ok((zone.iter().map(|&v| v as u32).collect(), keep(&w, &zone), keep(&closing, &zone)))
     }
 
     /// A lid part's margin on the mesh: the shortest path between the vertices
@@ -807,7 +811,7 @@ impl<'a> Context<'a> {
 
     fn muscle(&self, name: String, kind: &str, shape: Shape, vertices: Vec<u32>) -> Muscle {
         let region = self.facs.muscle(kind).expect("kind checked").region;
-        Muscle { name, kind: kind.to_string(), region, shape, vertices, weights: Vec::new() }
+        Muscle { name, kind: kind.to_string(), region, shape, vertices, weights: Vec::new(), closing: Vec::new() }
     }
 
     /// The eye an entry describes and its mirror image, each with its side (0 = L).
@@ -952,6 +956,10 @@ impl<'a> Context<'a> {
 const MAX_SMOOTH: u32 = 200;
 /// The most rings a jaw's region may spread by.
 const MAX_SPREAD: u32 = 20;
+
+/// How many edge rings round a lid's raised margin relax with it (`margin_reach`):
+/// on a coarse remesh 5 rings cover most of the lid, and 1–3 close it alike.
+const MARGIN_RINGS: u32 = 2;
 
 impl Context<'_> {
     /// The vertices of weight 0 that the region spreads into ([`JawSpec::spread`]):
