@@ -627,9 +627,13 @@ impl<'a> Context<'a> {
         if s.edge_rings > MAX_SPREAD {
             return Err(self.err(at, format!("edge_rings {} is more than {MAX_SPREAD}", s.edge_rings)));
         }
+        if !(0.0..=4.0).contains(&s.margin_reach) {
+            return Err(self.err(at, format!("margin_reach {} is not from 0 to 4", s.margin_reach)));
+        }
         let (centre, lx, lid_line, wrap, outer) = match s.corners {
             None if s.wrap != [0.0; 2] => return Err(self.err(at, "wrap needs corners")),
             None if s.edge_rings > 0 => return Err(self.err(at, "edge_rings needs corners")),
+            None if s.margin_reach > 0.0 => return Err(self.err(at, "margin_reach needs corners")),
             None => (centre, s.lx * self.size, s.lid_line * self.size, None, 0.0),
             Some(pair) => {
                 let ([a, b], width) = lid_pair("corners", pair, x, "are not apart along x_axis")?;
@@ -674,12 +678,16 @@ impl<'a> Context<'a> {
             opens: s.opens,
             wrap,
         };
-        if s.edge_rings == 0 {
+        if s.edge_rings == 0 && s.margin_reach == 0.0 {
             let vertices = self.zone(at, &s.groups, |p| sp.weight(p) > 0.0)?;
             return Ok(self.muscle(name, &s.muscle, Shape::Sphincter(sp), vertices));
         }
-        let (vertices, weights) = self.edge_faded(at, s, &sp, outer)?;
-        Ok(Muscle { weights, ..self.muscle(name, &s.muscle, Shape::Sphincter(sp), vertices) })
+        let corners = match s.corners {
+            Some(pair) if s.margin_reach > 0.0 => Some(lid_points("corners", pair)?),
+            _ => None,
+        };
+        let (vertices, weights, closing) = self.edge_faded(at, s, &sp, outer, corners)?;
+        Ok(Muscle { weights, closing, ..self.muscle(name, &s.muscle, Shape::Sphincter(sp), vertices) })
     }
 
     /// A lid's zone with its falloff beside the outer corner measured on the mesh
@@ -688,9 +696,21 @@ impl<'a> Context<'a> {
     /// within `edge_rings` edges of the zone's edge (where the sphincter spans, in
     /// its depth range and above the lid line, but the ellipse does not reach),
     /// inside it and past it, relax (2 · rings)² times to the mean of their
-    /// neighbours, never below their own falloff. The zone's vertices and their
-    /// weights, in vertex order.
-    fn edge_faded(&self, at: &str, s: &SphincterSpec, sp: &Sphincter, outer: f64) -> Result<(Vec<u32>, Vec<f64>)> {
+    /// neighbours, never below their own falloff. Then, with `margin_reach` and
+    /// the `corners` (rest positions), the margin's vertices ([`Points::lid_margin`])
+    /// on the other side of the centre whose weight falls short of it are raised
+    /// to the falloff that reaches ([`Sphincter::weight_to_reach`]), and the
+    /// vertices within [`MARGIN_RINGS`] of them relax again: the falloff while the lid
+    /// closes. The zone's vertices, their weights and (empty when no margin vertex
+    /// is raised) their closing weights, in vertex order.
+    fn edge_faded(
+        &self,
+        at: &str,
+        s: &SphincterSpec,
+        sp: &Sphincter,
+        outer: f64,
+        corners: Option<[DVec3; 2]>,
+    ) -> Result<(Vec<u32>, Vec<f64>, Vec<f64>)> {
         let sel = self.selection(at, &s.groups)?;
         let rest = &self.mesh.positions;
         let raw: Vec<f64> = (0..rest.len()).map(|v| if sel[v] { sp.weight(rest[v]) } else { 0.0 }).collect();
@@ -704,7 +724,75 @@ impl<'a> Context<'a> {
             .rings((0..rest.len()).filter(|&v| sel[v] && beyond(v)), s.edge_rings, &sel, |v| outer_side(v) && zone(v));
         let band: Vec<bool> = past.iter().zip(&inside).map(|(&a, &b)| a || b).collect();
         let w = self.smoothed(raw, &sel, &band, (2 * s.edge_rings).pow(2));
-        Ok((0..rest.len()).filter(|&v| w[v] > 0.0).map(|v| (v as u32, w[v])).unzip())
+        let mut closing = w.clone();
+        // The margin's vertices that fall short, raised; the lid round them (its own
+        // half, in its depth range) relaxes again, never below what it has.
+        let short: Vec<usize> = corners
+            .map(|c| self.lid_margin(sp, &sel, c))
+            .unwrap_or_default()
+            .into_iter()
+            .filter(|&v| {
+                if outer_side(v) {
+                    return false;
+                }
+                let reach = sp.weight_to_reach(rest[v], s.margin_reach);
+                let short = reach > closing[v];
+                closing[v] = closing[v].max(reach);
+                short
+            })
+            .collect();
+        let keep = |w: &[f64], zone: &[usize]| zone.iter().map(|&v| w[v]).collect::<Vec<f64>>();
+        if short.is_empty() {
+            let zone: Vec<usize> = (0..rest.len()).filter(|&v| w[v] > 0.0).collect();
+            return Ok((zone.iter().map(|&v| v as u32).collect(), keep(&w, &zone), Vec::new()));
+        }
+        let around = self.rings(short.iter().copied(), MARGIN_RINGS, &sel, |v| sp.spans(rest[v]));
+        let closing = self.smoothed(closing, &sel, &around, (2 * MARGIN_RINGS).pow(2));
+        let zone: Vec<usize> = (0..rest.len()).filter(|&v| closing[v] > 0.0).collect();
+        Ok((zone.iter().map(|&v| v as u32).collect(), keep(&w, &zone), keep(&closing, &zone)))
+    }
+
+    /// A lid part's margin on the mesh: the shortest path between the vertices
+    /// nearest the two `corners` (rest positions) over the selected vertices the
+    /// part spans (its half, in its depth range), each edge as long as it is seen
+    /// along the plane's normal. The eye's opening is the gap the path goes round,
+    /// and the lid's lining behind its margin is seen above it, so the path runs
+    /// along the margin's row (its first vertex after a corner and its last before
+    /// the other). The corners themselves are left out; empty when no path joins
+    /// them.
+    fn lid_margin(&self, sp: &Sphincter, sel: &[bool], corners: [DVec3; 2]) -> Vec<usize> {
+        let rest = &self.mesh.positions;
+        let n = sp.normal();
+        let seen: Vec<DVec3> = rest.iter().map(|&p| p - n * (p - sp.centre).dot(n)).collect();
+        let nearest = |c: DVec3| {
+            (0..rest.len()).filter(|&v| sel[v]).min_by(|&a, &b| rest[a].distance(c).total_cmp(&rest[b].distance(c)))
+        };
+        let (Some(from), Some(to)) = (nearest(corners[0]), nearest(corners[1])) else { return Vec::new() };
+        let open = |v: usize| sel[v] && (v == from || v == to || sp.spans(rest[v]));
+        let neighbours = vertex_neighbours(&self.mesh.triangles(), rest.len(), |v| open(v as usize));
+        let mut previous = HashMap::new();
+        crate::input::mesh::shortest_paths(
+            &seen,
+            |v| neighbours[v as usize].iter().copied(),
+            &[(from as u32, 0.0)],
+            f64::INFINITY,
+            |v, _, prev| {
+                if let Some(p) = prev {
+                    previous.insert(v, p);
+                }
+                v as usize == to
+            },
+        );
+        let mut path = Vec::new();
+        let mut v = to as u32;
+        while let Some(&p) = previous.get(&v) {
+            if p as usize == from {
+                return path;
+            }
+            path.push(p as usize);
+            v = p;
+        }
+        Vec::new()
     }
 
     fn bulge(&self, at: &str, name: String, s: &BulgeSpec, mirrored: bool) -> Result<Muscle> {
@@ -723,7 +811,7 @@ impl<'a> Context<'a> {
 
     fn muscle(&self, name: String, kind: &str, shape: Shape, vertices: Vec<u32>) -> Muscle {
         let region = self.facs.muscle(kind).expect("kind checked").region;
-        Muscle { name, kind: kind.to_string(), region, shape, vertices, weights: Vec::new() }
+        Muscle { name, kind: kind.to_string(), region, shape, vertices, weights: Vec::new(), closing: Vec::new() }
     }
 
     /// The eye an entry describes and its mirror image, each with its side (0 = L).
@@ -868,6 +956,10 @@ impl<'a> Context<'a> {
 const MAX_SMOOTH: u32 = 200;
 /// The most rings a jaw's region may spread by.
 const MAX_SPREAD: u32 = 20;
+
+/// How many edge rings round a lid's raised margin relax with it (`margin_reach`):
+/// on a coarse remesh 5 rings cover most of the lid, and 1–3 close it alike.
+const MARGIN_RINGS: u32 = 2;
 
 impl Context<'_> {
     /// The vertices of weight 0 that the region spreads into ([`JawSpec::spread`]):
