@@ -7,16 +7,16 @@
 # (examples/fit_compare: median per-target RMS at most MEDIAN of the target's
 # largest displacement). Each turned isotropic remesh is also fitted with no
 # landmarks at all, and the pose found must be within 5° and 5 mm of the true one
-# (tools/pose_check.py). inspect's visible-skin and blink gates on an upright copy
-# of each isotropic remesh are printed; they are not bounds yet (docs/FIT.md).
+# (tools/pose_check.py). inspect's visible-skin and blink gates must pass on an
+# upright copy of each isotropic remesh (docs/FIT.md).
 #
-#   tools/fit_check.sh [OUT] [MEDIAN]       (default target/fit-check, 0.09)
+#   tools/fit_check.sh [OUT] [MEDIAN]       (default target/fit-check, 0.07)
 #
 # Needs target/venv with tools/requirements.txt (tools/test.sh makes it) and the
 # release binary and example (cargo build --release --example fit_compare).
 set -euo pipefail
 out=${1:-target/fit-check}
-median=${2:-0.09}
+median=${2:-0.07}
 py=target/venv/bin/python
 bin=target/release/facebake
 compare=target/release/examples/fit_compare
@@ -56,7 +56,7 @@ while read -r native head lm json unit vertices; do
   fit "$head" "$lm" "$unit" >/dev/null
   echo "inspect $(basename "$head") (upright):"
   report=${head%.obj}.inspect.txt
-  "$bin" inspect --mesh "$head" --unit "$unit" --rig "${head%.obj}.rig.toml" --gates visible,blink --clips none >"$report" 2>&1 || true
+  "$bin" inspect --mesh "$head" --unit "$unit" --rig "${head%.obj}.rig.toml" --gates visible,blink --clips none >"$report" 2>&1 || status=1
   grep -E "^  (visible|blink) |^             AU45" "$report" || true
 done <"$out/upright.list"
 exit $status

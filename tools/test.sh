@@ -54,7 +54,7 @@ step "face sets: the default rig passes the visible-skin, inner-surface, crease,
 # characters pass visible, inner and blink, so six at once would fail every other run).
 step "crowd: 6 MakeHuman characters (base mesh, body, head .glb; seed 1) baked and validated in one batch, each passing the visible-skin, blink and mouth gates (a lip line not found fails the mouth gate)" env STRICT=1 GATES=visible,blink,mouth tools/crowd.sh 6 1
 step "Khronos glTF Validator on the crowd" bash -c 'node tools/gltf_validate.mjs target/crowd-6/out/*.glb'
-step "fit crowd: 2 MakeHuman characters remeshed (pymeshlab isotropic, quadric decimation), shuffled, rotated, in mm/cm/m, fitted, baked and compared with the native rig (median per-target RMS ≤ 9 %); the isotropic ones fitted with no landmarks (pose within 5° and 5 mm)" bash -c 'cargo build --release --quiet --example fit_compare && tools/fit_check.sh target/fit-check 0.09'
+step "fit crowd: 2 MakeHuman characters remeshed (pymeshlab isotropic, quadric decimation), shuffled, rotated, in mm/cm/m, fitted, baked and compared with the native rig (median per-target RMS ≤ 7 %); the isotropic ones fitted with no landmarks (pose within 5° and 5 mm) and, upright, through inspect's visible and blink gates" bash -c 'cargo build --release --quiet --example fit_compare && tools/fit_check.sh target/fit-check 0.07'
 step "inspect: the default rig passes every default gate: visible-skin, inner-surface, crease, sculpt, blink, eye-corner and neck (full report as JSON)" "$bin" inspect --json "$work/inspect.json"
 step "inspect: the seed rig's figures (gates off)" "$bin" inspect --rig seed --gates none --clips none --json "$work/inspect_seed.json"
 step "eval OBJs" "$bin" eval --expression happiness -o "$work/happiness.obj"
