@@ -395,8 +395,9 @@ fn the_upper_lid_fades_out_over_edge_rings_past_its_outer_edge() {
 
 #[test]
 fn a_margin_that_does_not_taper_into_the_inner_corner_still_closes() {
-    // `margin_reach = 1.2` on the upper-eyelid part (MODEL.md §2d "A margin that
-    // does not taper into the corner"). The built-in head's own margin already
+    // `margin_reach = 1.2` on the upper-eyelid part, as the built-in rig has it
+    // (MODEL.md §2d "A margin that does not taper into the corner"). The built-in
+    // head's own margin already
     // travels more than 1.2 times its way beside the inner corner: nothing changes.
     // With a shorter zone it falls short there: a margin vertex (hm08 MARGIN, at
     // 0.7 of the half-width from the centre) has its closing falloff raised to the
@@ -413,8 +414,12 @@ fn a_margin_that_does_not_taper_into_the_inner_corner_still_closes() {
         }
         rig
     };
-    let off = RigFile::builtin();
-    assert!(off.sphincters.iter().all(|s| s.margin_reach == 0.0));
+    let builtin = RigFile::builtin();
+    let upper: Vec<f64> =
+        builtin.sphincters.iter().filter(|s| s.muscle == "orbicularis_oculi_upper").map(|s| s.margin_reach).collect();
+    assert!(!upper.is_empty() && upper.iter().all(|&r| r == 1.2), "{upper:?}");
+    let mut off = builtin.clone();
+    off.sphincters.iter_mut().for_each(|s| s.margin_reach = 0.0);
     let name = "orbicularis_oculi_upper_L";
     let lid = |m: &FaceModel| m.muscles[m.muscle_index(name).unwrap()].clone();
     let plain = rig::resolve(&off, "built-in rig", &mesh, &facs).unwrap();
