@@ -114,7 +114,7 @@ impl<'a> FacePreview<'a> {
     /// rig resolved on it (the close-ups' centres).
     pub fn new(mesh: &'a Mesh, model: &FaceModel) -> FacePreview<'a> {
         let mut colors = crate::write::palette::vertex_albedo(mesh);
-        for v in crate::inspect::mouth::lining(mesh) {
+        for v in crate::write::palette::cavity_vertices(mesh) {
             colors[v as usize] = crate::write::palette::CAVITY;
         }
         let (lo, hi) = mesh.bounds(mesh.group("skin").map(|g| g.vertices.clone()));

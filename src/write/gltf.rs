@@ -422,11 +422,12 @@ pub fn build(asset: &Asset) -> (Value, Vec<u8>) {
         .filter(|p| drawn().any(|(g, uv)| uv.is_some() && Part::of_group(&g.name) == *p))
         .filter_map(|p| Some((p, p.texture()?)))
         .collect();
-    // The mouth's lining (skin hidden at rest round the lips) darkened to the
-    // cavity's colour by COLOR_0, which glTF multiplies into the base colour: the
-    // inside of an open mouth reads dark behind the teeth in every engine.
+    // The mouth's lining (skin hidden at rest round the lips: cavity_vertices)
+    // darkened to the cavity's colour by COLOR_0, which glTF multiplies into the
+    // base colour: the inside of an open mouth reads dark behind the teeth in every
+    // engine.
     let mut lining = vec![false; mesh.positions.len()];
-    crate::inspect::mouth::lining(mesh).into_iter().for_each(|v| lining[v as usize] = true);
+    crate::write::palette::cavity_vertices(mesh).into_iter().for_each(|v| lining[v as usize] = true);
     let cavity = crate::write::palette::cavity_tint();
     for ((group, own), s) in drawn().zip(splits) {
         let part = Part::of_group(&group.name);

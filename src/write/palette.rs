@@ -31,6 +31,80 @@ pub fn cavity_tint() -> [f32; 3] {
     [0, 1, 2].map(|k| (CAVITY[k] / skin[k]).min(1.0))
 }
 
+/// Pixels per side of the views of the mouth that tell its lining from the outer
+/// skin ([`cavity_vertices`]): across the lining only, fine enough for the fan of
+/// small triangles at the lips' corners.
+const CAVITY_VIEW_PIXELS: usize = 1024;
+/// A skin triangle is outer skin when a view it faces sees at least this share of
+/// its projected area.
+const OUTER_SHARE: f64 = 0.5;
+
+/// The skin vertices painted as the mouth's dark inside ([`CAVITY`]): the mouth's
+/// lining ([`crate::inspect::mouth::lining`]: skin hidden at rest in views of the
+/// whole head) less every vertex of a skin triangle that one of 26 views of the
+/// mouth alone (orthographic, [`CAVITY_VIEW_PIXELS`] across the lining, every part
+/// an occluder) sees from its outer side, at least [`OUTER_SHARE`] of it. The whole
+/// head's views miss the small triangles round the lips' corners, whose vertices
+/// would otherwise carry the cavity's colour onto the skin there; the lining seen
+/// only through the lips' slit stays dark.
+pub fn cavity_vertices(mesh: &Mesh) -> Vec<u32> {
+    use crate::render::ortho::{cube_directions, OrthoView};
+    use rayon::prelude::*;
+    let lining = crate::inspect::mouth::lining(mesh);
+    let p = &mesh.positions;
+    let mut in_lining = vec![false; p.len()];
+    lining.iter().for_each(|&v| in_lining[v as usize] = true);
+    let centre = lining.iter().map(|&v| p[v as usize]).sum::<DVec3>() / lining.len().max(1) as f64;
+    let radius = lining.iter().map(|&v| p[v as usize].distance(centre)).fold(0.0, f64::max);
+    if !(radius > 0.0 && radius.is_finite()) {
+        return lining;
+    }
+    let skin = mesh.group("skin").map(|g| g.vertices.clone());
+    let on_lining =
+        |t: &[u32; 3]| skin.as_ref().is_none_or(|s| s.contains(&t[0])) && t.iter().any(|&v| in_lining[v as usize]);
+    // The lining's skin triangles first (ids below `near`), then every other one.
+    let all = mesh.triangles();
+    let mut tris: Vec<[u32; 3]> = all.iter().copied().filter(on_lining).collect();
+    let near = tris.len();
+    tris.extend(all.iter().copied().filter(|t| !on_lining(t)));
+    // Which way the skin winds outwards: the sign of the volume it encloses.
+    let volume: f64 = all
+        .iter()
+        .filter(|t| skin.as_ref().is_none_or(|s| s.contains(&t[0])))
+        .map(|t| {
+            let [a, b, c] = t.map(|i| p[i as usize] - centre);
+            a.dot(b.cross(c))
+        })
+        .sum();
+    let outward = if volume < 0.0 { -1.0 } else { 1.0 };
+    let outer: Vec<bool> = cube_directions()
+        .par_iter()
+        .map(|&dir| {
+            let view = OrthoView::new(dir, centre, radius, CAVITY_VIEW_PIXELS);
+            let mut count = vec![0usize; near];
+            for &o in &view.rasterize(p, &tris).owner {
+                if (o as usize) < near {
+                    count[o as usize] += 1;
+                }
+            }
+            let px = view.pixel_size();
+            (0..near)
+                .map(|i| {
+                    let [a, b, c] = tris[i].map(|v| p[v as usize]);
+                    // Projected area in pixels, positive when the outer side faces the view.
+                    let area = 0.5 * outward * (b - a).cross(c - a).dot(dir) / (px * px);
+                    area > 0.0 && count[i] as f64 >= OUTER_SHARE * area
+                })
+                .collect::<Vec<bool>>()
+        })
+        .reduce(|| vec![false; near], |a, b| a.iter().zip(&b).map(|(x, y)| *x || *y).collect());
+    let mut seen = vec![false; p.len()];
+    for (t, _) in tris.iter().zip(&outer).filter(|(_, o)| **o) {
+        t.iter().for_each(|&v| seen[v as usize] = true);
+    }
+    lining.into_iter().filter(|&v| !seen[v as usize]).collect()
+}
+
 /// White of the eye.
 pub const SCLERA: [f32; 3] = [0.86, 0.85, 0.82];
 /// Iris and pupil.
@@ -713,6 +787,54 @@ mod tests {
                 assert!(uv.iter().flatten().all(|t| (0.0..=1.0).contains(t)), "{}", g.name);
             }
         }
+    }
+
+    /// Whether the ray from `origin` along `dir` meets triangle `abc` (Möller–Trumbore).
+    fn ray_meets(origin: DVec3, dir: DVec3, [a, b, c]: [DVec3; 3]) -> bool {
+        let (e1, e2) = (b - a, c - a);
+        let h = dir.cross(e2);
+        let det = e1.dot(h);
+        if det.abs() < 1e-15 {
+            return false;
+        }
+        let s = origin - a;
+        let (u, q) = (s.dot(h) / det, s.cross(e1));
+        let v = dir.dot(q) / det;
+        u >= 0.0 && v >= 0.0 && u + v <= 1.0 && e2.dot(q) / det > 0.0
+    }
+
+    #[test]
+    fn the_cavity_colour_stays_off_the_outer_skin() {
+        // A vertex is on the outer skin when a ray from it along its normal, or
+        // straight forward (+Z), leaves the head without meeting any triangle of
+        // the mesh (teeth, tongue and eyes included). No vertex painted as the
+        // cavity is; the whole head's lining has such vertices within 6 mm of the
+        // lips' corners (the small triangles there), so the check can tell.
+        let mesh = Mesh::builtin_head();
+        let p = &mesh.positions;
+        let triangles = mesh.triangles();
+        let normals = mesh.vertex_normals(p);
+        let mm = 1e-3 / mesh.unit_m;
+        let outer = |v: u32| {
+            let q = p[v as usize];
+            [normals[v as usize], DVec3::Z].into_iter().any(|d| {
+                let origin = q + 1e-3 * mm * d;
+                !triangles.iter().any(|t| !t.contains(&v) && ray_meets(origin, d, t.map(|i| p[i as usize])))
+            })
+        };
+        let surface = crate::inspect::surface::Surface::of_skin(&mesh);
+        let margins = crate::inspect::margin::components(&surface.margin_edges());
+        let corners = crate::inspect::mouth::find(&mesh, &surface, &margins).expect("a mouth").margin.corners;
+        let by_corner = |v: u32| corners.iter().any(|&c| p[c as usize].distance(p[v as usize]) < 6.0 * mm);
+        let lining = crate::inspect::mouth::lining(&mesh);
+        let cavity = cavity_vertices(&mesh);
+        let outer_lining = lining.iter().filter(|&&v| by_corner(v) && outer(v)).count();
+        assert!(outer_lining >= 4, "{outer_lining} outer vertices of the lining by the corners");
+        let painted_outer: Vec<u32> = cavity.iter().copied().filter(|&v| outer(v)).collect();
+        assert!(painted_outer.is_empty(), "painted as the cavity on the outer skin: {painted_outer:?}");
+        // The lining behind the lips keeps the cavity's colour.
+        assert!(cavity.iter().all(|v| lining.contains(v)));
+        assert!(cavity.len() * 4 > lining.len() * 3, "{} of {}", cavity.len(), lining.len());
     }
 
     #[test]
