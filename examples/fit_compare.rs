@@ -401,22 +401,35 @@ fn at_points(
     for m in &mut out.muscles {
         let index: std::collections::HashMap<u32, usize> =
             m.vertices.iter().enumerate().map(|(i, &v)| (v, i)).collect();
-        let weighted = !m.weights.is_empty();
+        let (weighted, closing) = (!m.weights.is_empty(), !m.closing.is_empty());
         for (j, (_, h)) in hits.iter().enumerate() {
             let t = tri[h.triangle as usize];
             let inside = t.iter().filter(|v| index.contains_key(v)).count();
-            let (mut w, mut total) = (0.0, 0.0);
-            for (c, b) in t.iter().zip(h.bary) {
-                if let Some(&i) = index.get(c) {
-                    w += b * m.weights.get(i).copied().unwrap_or(0.0);
-                    total += b;
+            // A per-vertex falloff (the lid's, and its closing one) interpolated
+            // over the corners the muscle takes.
+            let at = |falloff: &[f64]| {
+                let (mut w, mut total) = (0.0, 0.0);
+                for (c, b) in t.iter().zip(h.bary) {
+                    if let Some(&i) = index.get(c) {
+                        w += b * falloff.get(i).copied().unwrap_or(0.0);
+                        total += b;
+                    }
                 }
-            }
+                if total > 0.0 {
+                    w / total
+                } else {
+                    w
+                }
+            };
+            let (w, wc) = (at(&m.weights), at(&m.closing));
             for (second, belongs) in [(0, inside > 0), (1, inside == 3)] {
                 if belongs {
                     m.vertices.push(n + 2 * j as u32 + second);
                     if weighted {
-                        m.weights.push(if total > 0.0 { w / total } else { w });
+                        m.weights.push(w);
+                    }
+                    if closing {
+                        m.closing.push(wc);
                     }
                 }
             }
