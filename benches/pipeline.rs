@@ -136,6 +136,9 @@ fn main() {
             .collect();
         gltf::build(&Asset { mesh: &l.mesh, targets: &baked.targets, clips, provenance: serde_json::json!({}), dense })
     };
+    both("bake: the mouth's cavity colour (palette::cavity_vertices, 26 views)", 5, &|| {
+        drop(facebake::write::palette::cavity_vertices(&l.mesh))
+    });
     both("bake: glTF build, sparse targets", 5, &|| drop(build(false)));
     both("bake: glTF build, dense targets", 5, &|| drop(build(true)));
     let (sparse_bytes, dense_bytes) = (build(false).1.len(), build(true).1.len());

@@ -74,30 +74,132 @@ impl OrthoView {
         let mut depth = vec![f64::NEG_INFINITY; n * n];
         let mut owner = vec![u32::MAX; n * n];
         for (id, t) in triangles.iter().enumerate() {
-            let [a, b, c] = t.map(|i| self.project(positions[i as usize]));
-            let area = (b.0 - a.0) * (c.1 - a.1) - (b.1 - a.1) * (c.0 - a.0);
-            if !area.is_finite() || area.abs() < 1e-12 {
-                continue;
-            }
-            let x0 = a.0.min(b.0).min(c.0).floor().max(0.0) as usize;
-            let x1 = (a.0.max(b.0).max(c.0).ceil().max(0.0) as usize).min(n - 1);
-            let y0 = a.1.min(b.1).min(c.1).floor().max(0.0) as usize;
-            let y1 = (a.1.max(b.1).max(c.1).ceil().max(0.0) as usize).min(n - 1);
-            for y in y0..=y1 {
-                for x in x0..=x1 {
-                    let Some(z) = depth_at(a, b, c, area, x as f64 + 0.5, y as f64 + 0.5) else {
-                        continue;
-                    };
-                    let k = y * n + x;
+            let corners = t.map(|i| self.project(positions[i as usize]));
+            self.cover(
+                corners,
+                [0, n - 1, 0, n - 1],
+                |_| true,
+                |k, z| {
                     if z > depth[k] {
                         depth[k] = z;
                         owner[k] = id as u32;
                     }
-                }
-            }
+                },
+            );
         }
         Buffers { depth, owner }
     }
+
+    /// Per triangle among the first `counted.len()` of `triangles`, the number of
+    /// pixels it owns in [`OrthoView::rasterize`] of all `triangles`, where
+    /// `counted` is set (0 elsewhere). The same counts for less work: the first
+    /// triangles are drawn, then each later one only at the pixels a counted
+    /// triangle still owns, and not at all when it lies wholly behind the farthest
+    /// of them (a pixel goes to a later triangle when it is nearer than what the
+    /// first ones put there).
+    pub fn owned_pixels(&self, positions: &[DVec3], triangles: &[[u32; 3]], counted: &[bool]) -> Vec<usize> {
+        let n = self.n;
+        let first = counted.len().min(triangles.len());
+        let Buffers { depth, owner } = self.rasterize(positions, &triangles[..first]);
+        let mut live: Vec<bool> = owner.iter().map(|&o| counted.get(o as usize) == Some(&true)).collect();
+        // The live pixels' window [x0, x1, y0, y1] and their farthest depth.
+        let (mut window, mut farthest) = ([n, 0, n, 0], f64::INFINITY);
+        for k in (0..n * n).filter(|&k| live[k]) {
+            let (x, y) = (k % n, k / n);
+            window = [window[0].min(x), window[1].max(x), window[2].min(y), window[3].max(y)];
+            farthest = farthest.min(depth[k]);
+        }
+        if window[0] <= window[1] {
+            let mut hidden = Vec::new();
+            for t in &triangles[first..] {
+                let corners = t.map(|i| self.project(positions[i as usize]));
+                // Inside a triangle the depth is a weighted mean of its corners'
+                // (up to rounding, well within the slack).
+                let top = corners.iter().map(|c| c.2).fold(f64::NEG_INFINITY, f64::max);
+                let slack = 1e-9 * corners.iter().map(|c| c.2.abs()).fold(0.0, f64::max);
+                if top + slack < farthest {
+                    continue;
+                }
+                self.cover(
+                    corners,
+                    window,
+                    |k| live[k],
+                    |k, z| {
+                        if z > depth[k] {
+                            hidden.push(k);
+                        }
+                    },
+                );
+                hidden.drain(..).for_each(|k| live[k] = false);
+            }
+        }
+        let mut count = vec![0usize; first];
+        for k in (0..n * n).filter(|&k| live[k]) {
+            count[owner[k] as usize] += 1;
+        }
+        count
+    }
+
+    /// Calls `hit(k, z)` at every pixel `k` in `window` (columns `x0..=x1`, rows
+    /// `y0..=y1`) that is `wanted` and whose centre the screen triangle `corners`
+    /// (x, y, depth) covers, with the depth `z` there ([`depth_at`]). Each row is
+    /// scanned over the triangle's span on it, a pixel wider each side, where its
+    /// edges give one ([`row_span`]), else over the triangle's bounding box.
+    fn cover(
+        &self,
+        corners: [(f64, f64, f64); 3],
+        window: [usize; 4],
+        wanted: impl Fn(usize) -> bool,
+        mut hit: impl FnMut(usize, f64),
+    ) {
+        let n = self.n;
+        let [a, b, c] = corners;
+        let area = (b.0 - a.0) * (c.1 - a.1) - (b.1 - a.1) * (c.0 - a.0);
+        if !area.is_finite() || area.abs() < 1e-12 {
+            return;
+        }
+        let x0 = (a.0.min(b.0).min(c.0).floor().max(0.0) as usize).max(window[0]);
+        let x1 = (a.0.max(b.0).max(c.0).ceil().max(0.0) as usize).min(n - 1).min(window[1]);
+        let y0 = (a.1.min(b.1).min(c.1).floor().max(0.0) as usize).max(window[2]);
+        let y1 = (a.1.max(b.1).max(c.1).ceil().max(0.0) as usize).min(n - 1).min(window[3]);
+        for y in y0..=y1 {
+            let py = y as f64 + 0.5;
+            let (from, to) = row_span(corners, py).map_or((x0, x1), |(lo, hi)| {
+                (((lo - 1.0).floor().max(0.0) as usize).max(x0), ((hi + 1.0).ceil().max(0.0) as usize).min(x1))
+            });
+            for x in from..=to {
+                let k = y * n + x;
+                if wanted(k) {
+                    if let Some(z) = depth_at(a, b, c, area, x as f64 + 0.5, py) {
+                        hit(k, z);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Where the row y = `py` crosses the screen triangle `corners`: the least and
+/// greatest x of its crossings with the edges whose height range holds `py`
+/// (within 1e-6 px), or `None` when fewer than two do or one of them is within
+/// 1e-3 px of level (a pixel [`depth_at`] finds inside is then at most rounding
+/// outside the span: a pixel further out is on the far side of an edge by its
+/// distance times the edge's rise, far above the rounding).
+fn row_span(corners: [(f64, f64, f64); 3], py: f64) -> Option<(f64, f64)> {
+    let (mut lo, mut hi, mut crossings) = (f64::INFINITY, f64::NEG_INFINITY, 0);
+    for i in 0..3 {
+        let (p, q) = (corners[i], corners[(i + 1) % 3]);
+        if py < p.1.min(q.1) - 1e-6 || py > p.1.max(q.1) + 1e-6 {
+            continue;
+        }
+        let rise = q.1 - p.1;
+        if rise.is_nan() || rise.abs() < 1e-3 {
+            return None;
+        }
+        let x = p.0 + (py - p.1) * (q.0 - p.0) / rise;
+        (lo, hi, crossings) = (lo.min(x), hi.max(x), crossings + 1);
+    }
+    (crossings >= 2 && lo.is_finite() && hi.is_finite()).then_some((lo, hi))
 }
 
 /// The depth at pixel centre (px, py) of the screen triangle a, b, c (x, y, z; twice
@@ -240,6 +342,82 @@ mod tests {
             }
         }
         (p, t)
+    }
+
+    /// A scene to rasterize: the cube of side 2 with 5 × 5 quads a face, a fan of
+    /// slivers (23 px long and a third of a pixel wide at 64 px) and triangles with
+    /// edges level to within 1e-4 px, over the cube's front.
+    fn scene() -> (Vec<DVec3>, Vec<[u32; 3]>) {
+        let (mut p, mut t) = cube(5);
+        let mut add = |corners: [DVec3; 3]| {
+            let base = p.len() as u32;
+            p.extend(corners);
+            t.push([base, base + 1, base + 2]);
+        };
+        for i in 0..12 {
+            let a = f64::from(i) * 0.5;
+            let (c, s) = (a.cos(), a.sin());
+            add([
+                DVec3::new(0.0, 0.0, 1.5),
+                DVec3::new(1.4 * c, 1.4 * s, 1.2),
+                DVec3::new(1.4 * c - 0.02 * s, 1.4 * s + 0.02 * c, 1.2),
+            ]);
+        }
+        for y in [-0.7, 0.013, 0.5] {
+            add([DVec3::new(-1.3, y, 1.3), DVec3::new(1.1, y + 3e-6, 1.1), DVec3::new(0.2, y + 0.4, 1.4)]);
+            add([DVec3::new(-0.9, y, 1.3), DVec3::new(1.2, y - 2e-6, 1.1), DVec3::new(0.1, y - 0.3, 1.25)]);
+        }
+        (p, t)
+    }
+
+    #[test]
+    fn rasterizing_row_spans_misses_no_pixel() {
+        // Every pixel centre tested against every triangle ([`depth_at`], nearest
+        // kept, the first on ties) gives the same buffers as the row spans.
+        let (p, t) = scene();
+        for (dir, n) in
+            [(DVec3::Z, 64), (DVec3::new(1.0, 1.0, 1.0).normalize(), 61), (DVec3::new(0.3, -0.2, 1.0).normalize(), 97)]
+        {
+            let view = OrthoView::new(dir, DVec3::new(0.1, 0.0, 0.2), 1.9, n);
+            let fast = view.rasterize(&p, &t);
+            let corners: Vec<[(f64, f64, f64); 3]> = t.iter().map(|t| t.map(|i| view.project(p[i as usize]))).collect();
+            for k in 0..n * n {
+                let (px, py) = ((k % n) as f64 + 0.5, (k / n) as f64 + 0.5);
+                let (mut depth, mut owner) = (f64::NEG_INFINITY, u32::MAX);
+                for (id, &[a, b, c]) in corners.iter().enumerate() {
+                    let area = (b.0 - a.0) * (c.1 - a.1) - (b.1 - a.1) * (c.0 - a.0);
+                    if !area.is_finite() || area.abs() < 1e-12 {
+                        continue;
+                    }
+                    if let Some(z) = depth_at(a, b, c, area, px, py).filter(|&z| z > depth) {
+                        (depth, owner) = (z, id as u32);
+                    }
+                }
+                assert_eq!((fast.owner[k], fast.depth[k]), (owner, depth), "{dir} {n} px: pixel {k}");
+            }
+            // The slivers and level edges are drawn: they own pixels.
+            let extra = (t.len() - 18)..t.len();
+            assert!(extra.filter(|&i| fast.owner.contains(&(i as u32))).count() >= 14, "{dir}");
+        }
+    }
+
+    #[test]
+    fn owned_pixels_are_the_pixels_the_whole_raster_gives_them() {
+        // The cube's front faces and the slivers counted, the rest occluding.
+        let (p, t) = scene();
+        let mut order: Vec<usize> = (0..t.len()).collect();
+        order.rotate_left(50);
+        let t: Vec<[u32; 3]> = order.iter().map(|&i| t[i]).collect();
+        for dir in [DVec3::Z, DVec3::new(-1.0, 1.0, 1.0).normalize(), DVec3::X] {
+            let view = OrthoView::new(dir, DVec3::ZERO, 2.0, 80);
+            let counted: Vec<bool> = (0..t.len() - 30).map(|i| i % 3 != 1).collect();
+            let owner = view.rasterize(&p, &t).owner;
+            let want: Vec<usize> = (0..counted.len())
+                .map(|i| if counted[i] { owner.iter().filter(|&&o| o == i as u32).count() } else { 0 })
+                .collect();
+            assert_eq!(view.owned_pixels(&p, &t, &counted), want, "{dir}");
+            assert!(want.iter().sum::<usize>() > 400, "{dir}: {}", want.iter().sum::<usize>());
+        }
     }
 
     #[test]

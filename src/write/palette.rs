@@ -81,20 +81,21 @@ pub fn cavity_vertices(mesh: &Mesh) -> Vec<u32> {
         .par_iter()
         .map(|&dir| {
             let view = OrthoView::new(dir, centre, radius, CAVITY_VIEW_PIXELS);
-            let mut count = vec![0usize; near];
-            for &o in &view.rasterize(p, &tris).owner {
-                if (o as usize) < near {
-                    count[o as usize] += 1;
-                }
-            }
             let px = view.pixel_size();
-            (0..near)
-                .map(|i| {
-                    let [a, b, c] = tris[i].map(|v| p[v as usize]);
-                    // Projected area in pixels, positive when the outer side faces the view.
-                    let area = 0.5 * outward * (b - a).cross(c - a).dot(dir) / (px * px);
-                    area > 0.0 && count[i] as f64 >= OUTER_SHARE * area
+            // Projected areas in pixels, positive when the outer side faces the view.
+            let areas: Vec<f64> = tris[..near]
+                .iter()
+                .map(|t| {
+                    let [a, b, c] = t.map(|v| p[v as usize]);
+                    0.5 * outward * (b - a).cross(c - a).dot(dir) / (px * px)
                 })
+                .collect();
+            let facing: Vec<bool> = areas.iter().map(|&a| a > 0.0).collect();
+            let count = view.owned_pixels(p, &tris, &facing);
+            areas
+                .iter()
+                .zip(count)
+                .map(|(&area, count)| area > 0.0 && count as f64 >= OUTER_SHARE * area)
                 .collect::<Vec<bool>>()
         })
         .reduce(|| vec![false; near], |a, b| a.iter().zip(&b).map(|(x, y)| *x || *y).collect());
