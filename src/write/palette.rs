@@ -608,15 +608,15 @@ mod tests {
         assert_eq!(arch.sides(&rest, &[[0, 1, 999]]), vec![Side::Outer; rest.len()]);
         // The band: centre line at the mean height 0.475, half its height 0.525 (the
         // edge's distance from it), so the crown's height is h = 0.5 + (y − 0.475) /
-        // 1.05: the outer face from the gum to EDGE_V × h, the edge at EDGE_V, the
-        // inner face's bottom (h = 3 / 7) at EDGE_V + (1 − EDGE_V) × 4 / 7.
-        let h = |y: f64| (0.5 + (y - 0.475) / 1.05) as f32;
-        let want = [EDGE_V * h(0.0), EDGE_V * h(0.5), EDGE_V, EDGE_V + (1.0 - EDGE_V) * (1.0 - h(0.4))];
+        // 1.05: 1 / 21 at the outer face's bottom (y = 0), 11 / 21 at its top (0.5),
+        // 3 / 7 at the inner face's bottom (0.4). The outer face from the gum to
+        // EDGE_V × h, the edge at EDGE_V, the inner face's bottom at EDGE_V + (1 −
+        // EDGE_V) × (1 − 3 / 7).
+        let want = [EDGE_V / 21.0, EDGE_V * 11.0 / 21.0, EDGE_V, EDGE_V + (1.0 - EDGE_V) * 4.0 / 7.0];
         for (v, (p, s)) in rest.iter().zip(&sides).enumerate() {
             let [_, tv] = arch.uv(*p, *s);
             assert!((tv - want[v % 4]).abs() < 1e-5, "point {v}: v {tv}, not {}", want[v % 4]);
         }
-        assert!((want[3] - (EDGE_V + (1.0 - EDGE_V) * 4.0 / 7.0)).abs() < 1e-5);
     }
 
     #[test]
@@ -833,8 +833,13 @@ mod tests {
         assert!(outer_lining >= 4, "{outer_lining} outer vertices of the lining by the corners");
         let painted_outer: Vec<u32> = cavity.iter().copied().filter(|&v| outer(v)).collect();
         assert!(painted_outer.is_empty(), "painted as the cavity on the outer skin: {painted_outer:?}");
-        // The lining behind the lips keeps the cavity's colour.
-        assert!(cavity.iter().all(|v| lining.contains(v)));
+        // The lining behind the lips keeps the cavity's colour: nearly all of its
+        // vertices further than 6 mm from the corners that neither ray leaves the
+        // head from (272 of 276 on hm08; a view of the mouth sees the others from
+        // outside).
+        let deep: Vec<u32> = lining.iter().copied().filter(|&v| !by_corner(v) && !outer(v)).collect();
+        let kept = deep.iter().filter(|v| cavity.contains(v)).count();
+        assert!(deep.len() >= 200 && kept * 100 >= deep.len() * 97, "{kept} of {} deep vertices", deep.len());
         assert!(cavity.len() * 4 > lining.len() * 3, "{} of {}", cavity.len(), lining.len());
     }
 
