@@ -1,7 +1,8 @@
 # Renders the character's left eye (or the mouth) of a baked file in Blender
 # (Cycles on the CPU, the imported materials as they are, a sun and a grey sky;
 # orthographic, 6 cm across, 7 cm for the mouth), optionally with shape keys at 1
-# (`A+B` for several), as a user sees the asset after a plain import. Made docs/images/eye_texture.png
+# (`A+B` for several), as a user sees the asset after a plain import; framed from
+# the eyeball's and the teeth's world positions. Made docs/images/eye_texture.png
 # and (with `mouth`, EXPR_anger) docs/images/teeth.png. SHAPE_KEY `-` for none.
 #   blender -b --factory-startup --python tools/blender_eye_shot.py -- FILE.glb OUT.png [SHAPE_KEY[+KEY…]] [eye|mouth]
 import sys
@@ -36,11 +37,7 @@ camera.type, camera.ortho_scale = "ORTHO", 0.07 if mouth else 0.06
 rig = bpy.data.objects.new("eye", camera)
 scene.collection.objects.link(rig)
 scene.camera = rig
-# On the built-in head the left eyeball's centre, glTF (0.031, 0.728, 0.125) m, is
-# Blender (0.031, -0.125, 0.728), and the mouth is at height 0.655; the camera
-# looks along +Y at the face.
-rig.location = (0.0, -1.0, 0.655) if mouth else (0.031, -1.0, 0.728)
-rig.rotation_euler = (1.5708, 0.0, 0.0)
+
 for ob in scene.objects:
     keys = ob.data.shape_keys if ob.type == "MESH" else None
     if keys:
@@ -51,5 +48,46 @@ for ob in scene.objects:
             if key not in keys.key_blocks:
                 sys.exit(f"{glb}: no shape key {key}")
             keys.key_blocks[key].value = 1.0
+
+
+def world_points(material):
+    """Every vertex of a face with `material` (the importer's name, maybe with a
+    `.001` suffix), posed by the shape keys, in world coordinates: with the node's
+    transform (a bake with `--origin base`, the default for the built-in head,
+    moves the node)."""
+    points = []
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    for ob in scene.objects:
+        if ob.type != "MESH":
+            continue
+        posed = ob.evaluated_get(depsgraph)
+        data = posed.to_mesh()
+        slots = {i for i, m in enumerate(ob.data.materials) if m and m.name.split(".")[0] == material}
+        used = {v for f in data.polygons if f.material_index in slots for v in f.vertices}
+        points += [posed.matrix_world @ data.vertices[v].co for v in used]
+        posed.to_mesh_clear()
+    if not points:
+        sys.exit(f"{glb}: no faces with the material `{material}` to frame")
+    return points
+
+
+def middle(points):
+    lo = [min(p[k] for p in points) for k in range(3)]
+    hi = [max(p[k] for p in points) for k in range(3)]
+    return [(a + b) / 2 for a, b in zip(lo, hi)]
+
+
+# Blender's axes: the face looks along -Y, up is +Z, the character's left +X. The
+# eye: the middle of the eyeball on the character's left; the mouth: the middle of
+# the teeth in the pose (both arches: between the lips). The camera looks
+# along +Y from a metre in front.
+if mouth:
+    centre = middle(world_points("teeth"))
+else:
+    eyes = world_points("eye")
+    mid_x = middle(eyes)[0]
+    centre = middle([p for p in eyes if p.x > mid_x])
+rig.location = (centre[0], centre[1] - 1.0, centre[2])
+rig.rotation_euler = (1.5708, 0.0, 0.0)
 scene.render.filepath = out
 bpy.ops.render.render(write_still=True)
