@@ -192,6 +192,19 @@ fn the_eyes_and_teeth_carry_their_textures() {
         let i = (y * 512 + x) * 3;
         teeth_texels[i..i + 3].iter().map(|&c| u32::from(c)).sum::<u32>()
     };
+    // Dark from the first row of the inner faces (the biting edge falls between
+    // rows 127 and 128): in every column, each channel of row 128 under half of
+    // row 127's (in sRGB; a quarter in linear light), so no lit band runs along
+    // the inner side of the edge.
+    let edge_row = (facebake::write::palette::EDGE_V * 160.0).round() as usize;
+    for x in 0..512 {
+        let at = |y: usize| &teeth_texels[(y * 512 + x) * 3..][..3];
+        let (outer, inner) = (at(edge_row - 1), at(edge_row));
+        assert!(
+            (0..3).all(|k| 2 * u32::from(inner[k]) < u32::from(outer[k])),
+            "column {x}: {inner:?} against {outer:?}"
+        );
+    }
     let mut arches = 0;
     for prim in gltf.meshes().next().unwrap().primitives() {
         let extras: serde_json::Value =

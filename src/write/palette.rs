@@ -298,11 +298,10 @@ pub const EDGE_V: f32 = 0.8;
 /// them at rest, so the teeth are left out of it) nor an engine's lights darken;
 /// on hm08's slabs they are ramps 10–14 mm wide (a crown's edge is 1–2 mm thick),
 /// so lit like the incisors' front they read as a grey block through an open
-/// mouth's far side.
+/// mouth's far side. The shade starts at the edge: the edge's light is the outer
+/// faces' top rows, and a lit band on the inner side, however narrow, shows as a
+/// bright line where a far arch's edge is seen end-on (three-quarter views).
 const LINGUAL_SHADE: f32 = 0.5;
-/// Depth below the biting edge, as a share of the crown's height, by which the
-/// inner faces are in the cavity's shade (the edge itself keeps its light).
-const LINGUAL_FALL: f32 = 0.05;
 
 /// A dental arch at rest, for its texture coordinates: `u` = 0.5 + the angle about
 /// the arch's centre (the mean of its points in the horizontal plane) from the
@@ -402,15 +401,15 @@ pub enum Side {
 }
 
 /// The teeth's albedo at texture coordinates `uv` ([`Arch::uv`]): on the outer
-/// faces ([`EDGE_V`] and below) the [`crown`] at its height; on the inner faces the
-/// crown at the same depth below the edge in the cavity's shade
-/// ([`lingual_tint`], reached [`LINGUAL_FALL`] below the edge).
+/// faces ([`EDGE_V`] and below) the [`crown`] at its height; on the inner faces,
+/// from the edge on, the crown at the same depth below the edge in the cavity's
+/// shade ([`lingual_tint`]).
 pub fn teeth_albedo([u, v]: [f32; 2]) -> Vec3 {
     if v <= EDGE_V {
         return crown(u, v / EDGE_V);
     }
     let depth = (v - EDGE_V) / (1.0 - EDGE_V);
-    crown(u, 1.0 - depth) * Vec3::ONE.lerp(lingual_tint(), smooth(0.0, LINGUAL_FALL, depth))
+    crown(u, 1.0 - depth) * lingual_tint()
 }
 
 /// The factor that turns the incisors' [`ENAMEL`] into [`LINGUAL_SHADE`] of
@@ -627,13 +626,13 @@ mod tests {
             for h in [0.0, 0.3, 0.6, 0.95, 1.0] {
                 assert_eq!(teeth_albedo([u, EDGE_V * h]), crown(u, h), "{deg}° h {h}");
             }
-            // Just past the edge, the edge's colour; from LINGUAL_FALL below it,
-            // the crown at that depth in the shade.
+            // From just past the edge, the crown at that depth in the shade: the
+            // first inner row under a tenth of the edge's colour in each channel.
             let past = teeth_albedo([u, EDGE_V + 1e-4]);
-            assert!((past - crown(u, 1.0)).length() < 1e-3, "{deg}°: {past}");
-            for depth in [LINGUAL_FALL, 0.3, 0.6, 1.0] {
+            assert!(past.cmplt(crown(u, 1.0) / 10.0).all(), "{deg}°: {past} against {}", crown(u, 1.0));
+            for depth in [1e-3, 0.05, 0.3, 0.6, 1.0] {
                 let inner = teeth_albedo([u, EDGE_V + (1.0 - EDGE_V) * depth]);
-                let want = lingual_tint() * crown(u, 1.0 - depth);
+                let want = LINGUAL_SHADE * Vec3::from(CAVITY) / Vec3::from(ENAMEL) * crown(u, 1.0 - depth);
                 assert!((inner - want).length() < 1e-5, "{deg}° depth {depth}: {inner} {want}");
             }
         }
@@ -676,6 +675,19 @@ mod tests {
                     if facing < 0.0 {
                         inward += 1;
                         assert!(albedo < face / 3.0, "{} face {f}: {albedo} against {face}", g.name);
+                        // Dark right up to its corners (0.5 % of the way in from
+                        // each): at the biting edge too, where it meets the outer face.
+                        for corner in 0..3 {
+                            let w = |k: usize| if k == corner { 0.995f32 } else { 0.0025 };
+                            let at =
+                                (0..3).fold([0.0f32; 2], |s, k| [s[0] + w(k) * uv[t[k]][0], s[1] + w(k) * uv[t[k]][1]]);
+                            let (albedo, face) = (teeth_albedo(at).length(), crown(at[0], 0.6).length());
+                            assert!(
+                                albedo < face / 3.0,
+                                "{} face {f} by corner {corner}: {albedo} against {face}",
+                                g.name
+                            );
+                        }
                     } else {
                         outward += 1;
                         assert!(at[1] <= EDGE_V && albedo > 0.0, "{} face {f} at {at:?}", g.name);
