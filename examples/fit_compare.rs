@@ -53,8 +53,9 @@ fn main() {
         let template = facebake::input::mesh::Mesh::builtin_head();
         let (ids, own_ids) = (template.hm08_index.as_ref().unwrap(), native.mesh.hm08_index.as_ref().unwrap());
         let at: std::collections::HashMap<u32, usize> = own_ids.iter().enumerate().map(|(i, &h)| (h, i)).collect();
+        let skin = template.group("skin").unwrap().vertices.end as usize;
         let known: Vec<Option<DVec3>> =
-            ids.iter().map(|h| at.get(h).map(|&i| move_point(native.mesh.positions[i]))).collect();
+            ids[..skin].iter().map(|h| at.get(h).map(|&i| move_point(native.mesh.positions[i]))).collect();
         let fit = facebake::fit::fit_with(&mesh, &marks, &lm.display().to_string(), facs, Some(&known)).unwrap();
         if let Some(path) = std::env::var_os("FIT_OWN") {
             if !path.is_empty() {

@@ -27,6 +27,15 @@ fn own_landmarks() -> LandmarkFile {
     LandmarkFile { format: "facebake-landmarks-1".into(), points, parts: BTreeMap::new() }
 }
 
+/// A correspondence given beforehand needs one position per template skin vertex.
+#[test]
+fn a_known_correspondence_of_the_wrong_length_is_refused() {
+    let known = vec![None; 3];
+    let fit = facebake::fit::fit_with(&plain_head(), &own_landmarks(), "landmarks", &Facs::builtin(), Some(&known));
+    let message = fit.err().expect("refused").message();
+    assert!(message.contains("has 3 positions"), "{message}");
+}
+
 /// Fitting the built-in head to itself reproduces every shape of the built-in rig
 /// (every target set, the jaw's steps) within 1e-6 of the head's height.
 #[test]

@@ -7,7 +7,10 @@
 # the mean of the heads' median per-target RMS, the mean of their worst target's
 # RMS, and how many targets are within both bounds (RMS ≤ 5 %, max ≤ 15 %).
 # With FIT_CORRESPONDENCE=1 each head's correspondence against the true hm08 ids
-# is printed too (a second fit per head).
+# is printed too (a second fit per head). With FIT_OWN=1 each head is compared at
+# perfect correspondence instead: the fit run with the character's own vertices of
+# the same hm08 ids in place of the registration (what carrying the rig loses by
+# itself; examples/fit_compare's FIT_OWN), that rig written as HEAD.own.rig.toml.
 #
 #   tools/fit_cast.sh [OUT]        (default target/fit-cast; its heads are made
 #                                   once and kept, its fits made again each run)
@@ -29,19 +32,27 @@ rm -f "$out/summary.txt"
 while read -r native head lm json unit vertices; do
   stem=${head%.obj}
   t0=$(date +%s.%N)
-  "$bin" fit "$head" --unit "$unit" --landmarks "$lm" -o "$stem.rig.toml" >"$stem.fit.txt"
-  t1=$(date +%s.%N)
-  rm -rf "$stem.out"
-  "$bin" bake --mesh "$head" --unit "$unit" --rig "$stem.rig.toml" --out-dir "$stem.out" --clips none >"$stem.bake.txt" 2>&1
+  if [ -n "${FIT_OWN:-}" ]; then
+    rig=$stem.own.rig.toml
+    t1=$t0
+    report=$stem.own
+  else
+    rig=$stem.rig.toml
+    report=$stem
+    "$bin" fit "$head" --unit "$unit" --landmarks "$lm" -o "$rig" >"$stem.fit.txt"
+    t1=$(date +%s.%N)
+    rm -rf "$stem.out"
+    "$bin" bake --mesh "$head" --unit "$unit" --rig "$rig" --out-dir "$stem.out" --clips none >"$stem.bake.txt" 2>&1
+  fi
   # A median bound of 1 (100 %): the exit status says only whether it ran.
-  "$compare" "$native" "$head" "$stem.rig.toml" "$json" 1 >"$stem.compare.txt" 2>"$stem.compare.err" || {
-    echo "fit_compare failed on $head (see $stem.compare.err)" >&2
+  env ${FIT_OWN:+FIT_OWN=$rig} "$compare" "$native" "$head" "$rig" "$json" 1 >"$report.compare.txt" 2>"$report.compare.err" || {
+    echo "fit_compare failed on $head (see $report.compare.err)" >&2
     exit 1
   }
-  line=$(grep -v "^  failing" "$stem.compare.txt")
+  line=$(grep -v "^  failing" "$report.compare.txt")
   printf '%s (%s vertices, fit %.1f s): %s\n' "$(basename "$head")" "$vertices" "$(echo "$t1 - $t0" | bc)" \
     "$(echo "$line" | cut -f3-5)"
-  grep '^correspondence: ' "$stem.compare.err" | sed 's/^/  /' || true
+  grep '^correspondence: ' "$report.compare.err" | sed 's/^/  /' || true
   echo "$line" >>"$out/summary.txt"
 done <"$out/heads.list"
 awk -F'\t' '{

@@ -24,8 +24,10 @@ use super::closest::Hit;
 use crate::input::mesh::{shortest_paths, vertex_neighbours};
 
 /// An edge joins when its ends lie farther apart along the template than this many
-/// times its length.
-pub const JOIN_RATIO: f64 = 3.0;
+/// times its length. A coarse mesh's edge across a fold the template resolves (the
+/// lips' roll, a nostril's rim, the lid's crease) lands up to about 4 times its
+/// length apart along the template and joins nothing; closed lips land farther.
+pub const JOIN_RATIO: f64 = 4.0;
 /// The reach of the relaxation about a joining edge, as a share of the head's
 /// height (8 mm on a 315 mm head).
 pub const JOIN_REACH: f64 = 0.025;

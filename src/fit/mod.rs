@@ -56,6 +56,9 @@ pub struct Warp {
     affine: Vec<nicp::Affine>,
     /// Blending radius, template units.
     blend: f64,
+    /// The template skin vertices the registration matched to the mesh: (rest,
+    /// where it took them), the pairs the joints are carried by.
+    matched: Vec<(DVec3, DVec3)>,
 }
 
 impl Warp {
@@ -99,12 +102,11 @@ impl Warp {
     }
 
     /// Where a joint `p` (template space, off the skin) lands: by the least-squares
-    /// affine map of the template skin vertices nearest it, from rest to where the
-    /// registration took them, as a MakeHuman character's joints are carried from
-    /// the built-in head (src/input/hm08.rs).
+    /// affine map of the matched template skin vertices nearest it, from rest to
+    /// where the registration took them, as a MakeHuman character's joints are
+    /// carried from the built-in head by its matched vertices (src/input/hm08.rs).
     pub fn joint(&self, p: DVec3) -> DVec3 {
-        let pairs = self.rest.iter().copied().zip(self.deformed.iter().copied()).collect();
-        crate::input::hm08::carry_point(pairs, p).unwrap_or_else(|| self.apply(p))
+        crate::input::hm08::carry_point(&self.matched, p).unwrap_or_else(|| self.apply(p))
     }
 }
 
@@ -156,7 +158,8 @@ pub fn fit(mesh: &Mesh, file: &LandmarkFile, lm_origin: &str, facs: &Facs) -> Re
 
 /// As [`fit`], with a correspondence known beforehand in place of where the
 /// registration took the template's skin vertices: `known[i]` is template skin
-/// vertex `i`'s position on the mesh (mesh units), None where it is not known.
+/// vertex `i`'s position on the mesh (mesh units), None where it is not known
+/// (an error unless there is one entry per template skin vertex).
 /// It measures what carrying the rig loses by itself, with the registration's
 /// error taken away (`examples/fit_compare`, docs/FIT.md).
 pub fn fit_with(
@@ -173,6 +176,12 @@ pub fn fit_with(
     let rest: Vec<DVec3> = template.positions[..n].to_vec();
     let t_tri: Vec<[u32; 3]> = triangles_of(&template, Some("skin"));
     let t_height = template.head_height();
+    if let Some(known) = known.filter(|k| k.len() != n) {
+        return Err(Error::input(
+            &mesh.origin,
+            format!("the known correspondence has {} positions, the built-in head's skin {n} vertices", known.len()),
+        ));
+    }
     let hm08 = template.hm08_index.as_ref().expect("built-in hm08 table");
     let head_index = |h: u32| hm08.iter().position(|&i| i == h).expect("landmark on the head") as u32;
 
@@ -235,16 +244,19 @@ pub fn fit_with(
     let pins: Vec<(u32, DVec3)> = marks.iter().map(|(l, q)| (head_index(l.hm08), *q)).collect();
     let usable = vec![true; n];
     let mut reg = nicp::register(&start, &t_tri, &surface, &rejected, &pins, &usable, &nicp::Schedule::default());
-    for (p, k) in reg.deformed.iter_mut().zip(known.unwrap_or_default()) {
+    for ((p, m), k) in reg.deformed.iter_mut().zip(&mut reg.matched).zip(known.unwrap_or_default()) {
+        // A known position counts as matched; one not known stays the registration's.
         *p = k.unwrap_or(*p);
+        *m |= k.is_some();
     }
     if reg.deformed.iter().any(|p| !p.is_finite()) {
         return Err(Error::input(&mesh.origin, "the fit diverged: the registration left the template non-finite"));
     }
     let mut registered = template.positions.clone();
     registered[..n].copy_from_slice(&reg.deformed);
-    let (kept, moved): (Vec<DVec3>, Vec<DVec3>) =
-        rest.iter().zip(&reg.deformed).zip(&reg.matched).filter(|p| *p.1).map(|((a, b), _)| (*a, *b)).unzip();
+    let matched: Vec<(DVec3, DVec3)> =
+        rest.iter().zip(&reg.deformed).zip(&reg.matched).filter(|p| *p.1).map(|((a, b), _)| (*a, *b)).collect();
+    let (kept, moved): (Vec<DVec3>, Vec<DVec3>) = matched.iter().copied().unzip();
     let turn = Similarity::fit(&kept, &moved).map_or(sim.rotation, |s| s.rotation);
     let warp = Warp {
         turn,
@@ -257,6 +269,7 @@ pub fn fit_with(
         rest: rest.clone(),
         affine: reg.affine.clone(),
         blend: 0.01 * t_height,
+        matched,
     };
 
     // The report, and the verdict on divergence.

@@ -104,10 +104,11 @@ impl Carry<'_> {
         // turned with the head.
         let turn = self.warp.turn;
         let j = DMat3::from_quat(turn);
-        if let Some(joint) = &p.joint {
-            // Off the skin: carried as a MakeHuman character's joints are, its offset
-            // turned with the head and sized as the rig sizes the face.
-            let bare = PointSpec { joint: Some(joint.clone()), ..Default::default() };
+        if p.joint.is_some() || p.sphere.is_some() {
+            // Off the skin (a joint, an eyeball's centre): carried as a MakeHuman
+            // character's joints are, as the eyes' joints are, its offset turned with
+            // the head and sized as the rig sizes the face.
+            let bare = PointSpec { joint: p.joint.clone(), sphere: p.sphere.clone(), ..Default::default() };
             let at_joint = points.point(at, &bare, mirrored)?;
             let on = self.warp.joint(at_joint);
             if p.offset == [0.0; 3] {

@@ -662,8 +662,8 @@ fn nearest_map(pairs: Vec<(DVec3, DVec3)>, centre: DVec3) -> Option<Affine> {
 /// Where `centre` lands, carried as a character's joints are carried from the
 /// built-in head: by the least-squares affine map of the [`NEIGHBOURS`] pairs
 /// (from, to) nearest it. None with fewer than 8 pairs or a degenerate set.
-pub fn carry_point(pairs: Vec<(DVec3, DVec3)>, centre: DVec3) -> Option<DVec3> {
-    nearest_map(pairs, centre).map(|m| m.apply(centre))
+pub fn carry_point(pairs: &[(DVec3, DVec3)], centre: DVec3) -> Option<DVec3> {
+    nearest_map(pairs.to_vec(), centre).map(|m| m.apply(centre))
 }
 
 fn joints(
