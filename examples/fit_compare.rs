@@ -55,7 +55,9 @@ fn main() {
         let at: std::collections::HashMap<u32, usize> = own_ids.iter().enumerate().map(|(i, &h)| (h, i)).collect();
         let known: Vec<Option<DVec3>> =
             ids.iter().map(|h| at.get(h).map(|&i| move_point(native.mesh.positions[i]))).collect();
-        let fit = facebake::fit::fit_with(&mesh, &marks, &lm.display().to_string(), facs, Some(&known)).unwrap();
+        let prior = facebake::fit::prior::ShapePrior::builtin().unwrap();
+        let fit = facebake::fit::fit_with(&mesh, &marks, &lm.display().to_string(), facs, Some(&known), Some(&prior))
+            .unwrap();
         if let Some(path) = std::env::var_os("FIT_OWN") {
             if !path.is_empty() {
                 std::fs::write(path, &fit.rig).unwrap();

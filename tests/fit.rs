@@ -207,3 +207,67 @@ fn mesh_node_is_for_gltf_heads_only() {
     assert!(!out.exists(), "wrote a rig");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The built-in head reshaped along the shape prior's own directions: fitted with
+/// the prior, the registration finds each skin vertex where it went (the shape is
+/// one the prior knows); without it, farther off. The command runs either way.
+#[test]
+fn the_shape_prior_finds_a_reshaped_head() {
+    let facs = Facs::builtin();
+    let prior = facebake::fit::prior::ShapePrior::builtin().unwrap();
+    let c: Vec<f64> = (0..prior.components()).map(|k| if k < 4 { [2.0, -1.5, 1.5, -1.0][k] } else { 0.0 }).collect();
+    let mut mesh = plain_head();
+    let skin = mesh.group("skin").unwrap().vertices.clone();
+    for i in skin.clone() {
+        mesh.positions[i as usize] += prior.displacement(i as usize, &c);
+    }
+    let truth = mesh.positions[..skin.end as usize].to_vec();
+    let height = mesh.head_height();
+    let off = |registered: &[DVec3]| {
+        registered.iter().zip(&truth).map(|(p, q)| p.distance(*q)).sum::<f64>() / truth.len() as f64 / height
+    };
+    let with = facebake::fit::fit_with(&mesh, &own_landmarks(), "landmarks", &facs, None, Some(&prior)).unwrap();
+    let without = facebake::fit::fit_with(&mesh, &own_landmarks(), "landmarks", &facs, None, None).unwrap();
+    let (a, b) = (off(&with.registered), off(&without.registered));
+    assert!(a < 1e-3 && a < 0.5 * b, "mean correspondence error with the prior {a}, without {b} (head heights)");
+
+    let dir = std::env::temp_dir().join(format!("facebake-fit-prior-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut text = String::new();
+    let mut v = 0;
+    for line in BUILTIN_OBJ.lines() {
+        if line.starts_with("v ") {
+            let p = mesh.positions[v];
+            text += &format!("v {} {} {}\n", p.x, p.y, p.z);
+            v += 1;
+        } else {
+            text += line;
+            text.push('\n');
+        }
+    }
+    let head = dir.join("reshaped.obj");
+    std::fs::write(&head, text).unwrap();
+    let own = own_landmarks();
+    let points: Vec<(&str, String)> = SET
+        .iter()
+        .map(|l| match own.points[l.name] {
+            Point::Vertex(v) => (l.name, v.to_string()),
+            Point::Xyz(_) => unreachable!(),
+        })
+        .collect();
+    let lm = dir.join("all.toml");
+    std::fs::write(&lm, landmark_text(&points)).unwrap();
+    for (choice, code) in [("human", 0), ("none", 0), ("sculpted", 2)] {
+        let out = dir.join(format!("{choice}.rig.toml"));
+        let run = Command::new(env!("CARGO_BIN_EXE_facebake"))
+            .args(["fit", head.to_str().unwrap(), "--unit", "0.1", "--landmarks", lm.to_str().unwrap()])
+            .args(["--shape-prior", choice, "-o"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&run.stderr);
+        assert_eq!(run.status.code(), Some(code), "{choice}: {err}");
+        assert_eq!(out.exists(), code == 0, "{choice}: {err}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

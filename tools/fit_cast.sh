@@ -7,7 +7,8 @@
 # the mean of the heads' median per-target RMS, the mean of their worst target's
 # RMS, and how many targets are within both bounds (RMS ≤ 5 %, max ≤ 15 %).
 # With FIT_CORRESPONDENCE=1 each head's correspondence against the true hm08 ids
-# is printed too (a second fit per head).
+# is printed too (a second fit per head). FIT_ARGS are passed to each `facebake
+# fit` (e.g. FIT_ARGS="--shape-prior none").
 #
 #   tools/fit_cast.sh [OUT]        (default target/fit-cast; its heads are made
 #                                   once and kept, its fits made again each run)
@@ -29,7 +30,7 @@ rm -f "$out/summary.txt"
 while read -r native head lm json unit vertices; do
   stem=${head%.obj}
   t0=$(date +%s.%N)
-  "$bin" fit "$head" --unit "$unit" --landmarks "$lm" -o "$stem.rig.toml" >"$stem.fit.txt"
+  "$bin" fit "$head" --unit "$unit" --landmarks "$lm" ${FIT_ARGS:-} -o "$stem.rig.toml" >"$stem.fit.txt"
   t1=$(date +%s.%N)
   rm -rf "$stem.out"
   "$bin" bake --mesh "$head" --unit "$unit" --rig "$stem.rig.toml" --out-dir "$stem.out" --clips none >"$stem.bake.txt" 2>&1

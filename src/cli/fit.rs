@@ -2,11 +2,12 @@
 
 use std::path::PathBuf;
 
-use clap::Args;
+use clap::{Args, ValueEnum};
 
 use crate::error::Result;
 use crate::fit::autolandmarks;
 use crate::fit::landmarks::{LandmarkFile, MIN_POINTS};
+use crate::fit::prior::ShapePrior;
 use crate::input::facs::Facs;
 use crate::input::rig::RigFile;
 
@@ -31,10 +32,25 @@ pub struct FitArgs {
     /// then bakes it with the rig.
     #[arg(long, value_name = "NAME")]
     pub mesh_node: Option<String>,
+    /// The shape the registration starts from: `human` reshapes the built-in head
+    /// within the range of human head shapes (a morphable model of MakeHuman's
+    /// identity targets) to fit the landmarks and the surface best; `none` starts
+    /// from the built-in head as it is, for heads not human-proportioned (stylised).
+    #[arg(long, value_enum, default_value_t = ShapePriorArg::Human, value_name = "PRIOR")]
+    pub shape_prior: ShapePriorArg,
     /// The rig to write (default: HEAD with `.rig.toml`); the registration report
     /// goes beside it as `.fit.json`.
     #[arg(short, long, value_name = "FILE")]
     pub output: Option<PathBuf>,
+}
+
+/// `--shape-prior`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ShapePriorArg {
+    /// Human head shapes (the built-in prior).
+    Human,
+    /// None: the built-in head's own shape.
+    None,
 }
 
 /// Fits, checks that the carried rig resolves on the head, and writes it and the report.
@@ -55,7 +71,11 @@ pub fn run(a: &FitArgs) -> Result<()> {
         }
     };
     let facs = Facs::builtin();
-    let fit = crate::fit::fit(&mesh, &file, &lm_origin, &facs)?;
+    let prior = match a.shape_prior {
+        ShapePriorArg::Human => Some(ShapePrior::builtin()?),
+        ShapePriorArg::None => None,
+    };
+    let fit = crate::fit::fit_with(&mesh, &file, &lm_origin, &facs, None, prior.as_ref())?;
     let out = a.output.clone().unwrap_or_else(|| a.head.with_extension("rig.toml"));
     let origin = out.display().to_string();
     // The rig must load as any rig file does, on the head it was fitted to.

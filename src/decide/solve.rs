@@ -561,7 +561,7 @@ fn free_solution(g: &[f64], b: &[f64], x: &[f64], free: &[usize], names: &[&str]
 
 /// The lower-triangular Cholesky factor of the n×n matrix `a`; `Err(k)` when pivot
 /// k is not clearly positive (the matrix is singular or nearly so).
-fn cholesky(a: &[f64], n: usize) -> std::result::Result<Vec<f64>, usize> {
+pub(crate) fn cholesky(a: &[f64], n: usize) -> std::result::Result<Vec<f64>, usize> {
     let largest = (0..n).map(|i| a[i * n + i]).fold(0f64, f64::max);
     let mut l = vec![0.0; n * n];
     for i in 0..n {
@@ -580,7 +580,7 @@ fn cholesky(a: &[f64], n: usize) -> std::result::Result<Vec<f64>, usize> {
     Ok(l)
 }
 
-fn cholesky_solve(l: &[f64], n: usize, b: &[f64]) -> Vec<f64> {
+pub(crate) fn cholesky_solve(l: &[f64], n: usize, b: &[f64]) -> Vec<f64> {
     let mut y = vec![0.0; n];
     for i in 0..n {
         y[i] = (b[i] - (0..i).map(|k| l[i * n + k] * y[k]).sum::<f64>()) / l[i * n + i];

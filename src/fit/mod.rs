@@ -3,6 +3,8 @@
 //! One file per step:
 //!
 //! 1. [`similarity`]: rotation, scale and translation from the landmarks (Horn 1987);
+//!    then [`prior`]: the most likely human head shape for the landmarks and the
+//!    surface, a morphable model of MakeHuman's identity targets (Blanz & Vetter 1999);
 //! 2. [`tps`]: a thin-plate spline through them (Bookstein 1989);
 //! 3. [`nicp`]: optimal-step non-rigid ICP of the whole surface (Amberg et al. 2007);
 //! 4. [`transfer`]: every point, direction, length, vertex id and weight of the rig
@@ -19,6 +21,7 @@ pub mod joins;
 pub mod landmarks;
 pub mod nicp;
 pub mod parts;
+pub mod prior;
 pub mod report;
 pub mod similarity;
 pub mod tps;
@@ -51,6 +54,8 @@ pub struct Warp {
     /// How far from the template's surface a point follows it, template units.
     reach: f64,
     spline: ThinPlate,
+    /// Per template skin vertex, the shape prior's displacement from rest.
+    shape: Vec<DVec3>,
     /// Template skin vertices (rest) and their affine maps.
     rest: Vec<DVec3>,
     affine: Vec<nicp::Affine>,
@@ -76,10 +81,10 @@ impl Warp {
         }
     }
 
-    /// The smooth part of the warp at `p`.
+    /// The smooth part of the warp at `p`: the shape prior's displacement, the
+    /// similarity and the spline, then the registration's affine maps, each blended
+    /// over the eight nearest template vertices by inverse square distance.
     fn smooth(&self, p: DVec3) -> DVec3 {
-        let q = self.spline.apply(self.similarity.apply(p));
-        // The affine maps of the eight nearest template vertices, by inverse square distance.
         let mut near: Vec<(f64, usize)> = Vec::with_capacity(9);
         for (i, r) in self.rest.iter().enumerate() {
             let d = r.distance_squared(p);
@@ -89,13 +94,11 @@ impl Warp {
                 near.truncate(8);
             }
         }
-        let (mut sum, mut total) = (DVec3::ZERO, 0.0);
-        for &(d, i) in &near {
-            let w = 1.0 / (d + self.blend * self.blend);
-            sum += nicp::apply(&self.affine[i], q) * w;
-            total += w;
-        }
-        sum / total
+        let weights: Vec<(f64, usize)> = near.iter().map(|&(d, i)| (1.0 / (d + self.blend * self.blend), i)).collect();
+        let total: f64 = weights.iter().map(|w| w.0).sum();
+        let shaped = p + weights.iter().map(|&(w, i)| self.shape[i] * w).sum::<DVec3>() / total;
+        let q = self.spline.apply(self.similarity.apply(shaped));
+        weights.iter().map(|&(w, i)| nicp::apply(&self.affine[i], q) * w).sum::<DVec3>() / total
     }
 
     /// Where a joint `p` (template space, off the skin) lands: by the least-squares
@@ -149,22 +152,26 @@ fn touches_boundary(triangles: &[[u32; 3]], vertices: usize) -> Vec<bool> {
 }
 
 /// Fits the built-in rig to `mesh` (from `origin`) through the landmarks of `file`
-/// (read from `lm_origin`).
+/// (read from `lm_origin`), starting from the built-in shape prior.
 pub fn fit(mesh: &Mesh, file: &LandmarkFile, lm_origin: &str, facs: &Facs) -> Result<Fit> {
-    fit_with(mesh, file, lm_origin, facs, None)
+    let prior = prior::ShapePrior::builtin()?;
+    fit_with(mesh, file, lm_origin, facs, None, Some(&prior))
 }
 
 /// As [`fit`], with a correspondence known beforehand in place of where the
 /// registration took the template's skin vertices: `known[i]` is template skin
 /// vertex `i`'s position on the mesh (mesh units), None where it is not known.
 /// It measures what carrying the rig loses by itself, with the registration's
-/// error taken away (`examples/fit_compare`, docs/FIT.md).
+/// error taken away (`examples/fit_compare`, docs/FIT.md). Without `prior` the
+/// registration starts from the built-in head's own shape (for heads that are not
+/// human-proportioned).
 pub fn fit_with(
     mesh: &Mesh,
     file: &LandmarkFile,
     lm_origin: &str,
     facs: &Facs,
     known: Option<&[Option<DVec3>]>,
+    prior: Option<&prior::ShapePrior>,
 ) -> Result<Fit> {
     let started = std::time::Instant::now();
     let template = Mesh::builtin_head();
@@ -226,13 +233,31 @@ pub fn fit_with(
         )));
     }
 
+    // The shape prior: the template shaped like the head, and the similarity again.
+    let pins: Vec<(u32, DVec3)> = marks.iter().map(|(l, q)| (head_index(l.hm08), *q)).collect();
+    let (sim, shape) = match prior {
+        Some(prior) => {
+            let problem = prior::Problem {
+                rest: &rest,
+                triangles: &t_tri,
+                height: t_height,
+                landmarks: &pins,
+                surface: &surface,
+                rejected: &rejected,
+            };
+            let shaped = prior::fit(prior, &problem, sim, &prior::Settings::default());
+            (shaped.similarity, shaped.displacement)
+        }
+        None => (sim, vec![DVec3::ZERO; n]),
+    };
+    let shaped: Vec<DVec3> = rest.iter().zip(&shape).map(|(p, d)| *p + *d).collect();
+
     // 2. The spline through the landmarks.
-    let aligned: Vec<DVec3> = from.iter().map(|p| sim.apply(*p)).collect();
+    let aligned: Vec<DVec3> = pins.iter().map(|(i, _)| sim.apply(shaped[*i as usize])).collect();
     let spline = ThinPlate::fit(&aligned, &to, 0.0).ok_or_else(|| bad("the landmarks lie in one plane".into()))?;
-    let start: Vec<DVec3> = rest.par_iter().map(|p| spline.apply(sim.apply(*p))).collect();
+    let start: Vec<DVec3> = shaped.par_iter().map(|p| spline.apply(sim.apply(*p))).collect();
 
     // 3. Non-rigid ICP of the whole skin.
-    let pins: Vec<(u32, DVec3)> = marks.iter().map(|(l, q)| (head_index(l.hm08), *q)).collect();
     let usable = vec![true; n];
     let mut reg = nicp::register(&start, &t_tri, &surface, &rejected, &pins, &usable, &nicp::Schedule::default());
     for (p, k) in reg.deformed.iter_mut().zip(known.unwrap_or_default()) {
@@ -254,6 +279,7 @@ pub fn fit_with(
         reach: 0.03 * t_height,
         similarity: sim,
         spline,
+        shape,
         rest: rest.clone(),
         affine: reg.affine.clone(),
         blend: 0.01 * t_height,

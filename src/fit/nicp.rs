@@ -224,7 +224,7 @@ pub fn register(
 /// agrees with `normal` (cosine over `facing`), within `reach`; when the nearest
 /// triangle faces away, the nearest that faces the same way, if it lies at most
 /// five times as far (the same sheet across a crease, not another part of the head).
-fn facing_closest(
+pub(super) fn facing_closest(
     surface: &Surface,
     normals: &[DVec3],
     q: DVec3,
