@@ -21,7 +21,7 @@ File layout, little-endian:
   K x f32             per component, decimetres per int16 step
   K x V x 3 x i16     per component, per skin vertex, x y z at one std dev
 
-  tools/make_shape_prior.py [--samples 800] [--seed 20261225] [--fraction 0.99]
+  tools/make_shape_prior.py [--samples 800] [--seed 20261225] [--fraction 0.999]
 
 Deterministic: the same wheel and arguments give byte-identical output.
 Needs numpy (target/venv).
@@ -59,7 +59,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--samples", type=int, default=800, help="random characters, 10 to 5000 (default 800)")
     ap.add_argument("--seed", type=int, default=20261225, help="random seed (default 20261225)")
-    ap.add_argument("--fraction", type=float, default=0.99, help="share of the variance kept (default 0.99)")
+    ap.add_argument("--fraction", type=float, default=0.999, help="share of the variance kept (default 0.999)")
     ap.add_argument("--anny", help="anny package dir, its mpfb2 dir, or the .whl (default: target/anny/, via pip)")
     ap.add_argument("--out", default=os.path.join(ROOT, "assets", "shape_prior.bin"))
     a = ap.parse_args()

@@ -125,7 +125,7 @@ pub struct Settings {
 
 impl Default for Settings {
     fn default() -> Settings {
-        Settings { noise: 0.005, surface: 1.0, rounds: 6, reach: 0.04 }
+        Settings { noise: 0.0025, surface: 1.0, rounds: 6, reach: 0.04 }
     }
 }
 
@@ -303,20 +303,23 @@ mod tests {
         let from: Vec<DVec3> = landmarks.iter().map(|(i, _)| rest[*i as usize]).collect();
         let to: Vec<DVec3> = landmarks.iter().map(|(_, q)| *q).collect();
         let start = Similarity::fit(&from, &to).unwrap();
-        // With a small misfit expected the data decide: c comes back.
-        let sharp = Settings { noise: 1e-4, rounds: 10, ..Settings::default() };
-        let got = fit(&prior, &problem, start, &sharp);
-        for (i, (c, want)) in got.coefficients.iter().zip(&truth).enumerate() {
-            assert!((c - want).abs() < 0.01, "component {i}: {c} against {want}");
-        }
-        assert!((got.similarity.scale - turn.scale).abs() < 1e-4 * turn.scale);
-        // With the default the prior's term pulls c towards 0 a little: the shape is
-        // still within a tenth of the deformation.
-        let pulled = fit(&prior, &problem, start, &Settings::default());
         let size = |f: &dyn Fn(usize) -> DVec3| {
             ((0..rest.len()).map(|i| f(i).length_squared()).sum::<f64>() / rest.len() as f64).sqrt()
         };
         let want = size(&|i| prior.displacement(i, &truth));
+        // With a small misfit expected the data decide: the large components come
+        // back, and the shape within 1 % of the deformation.
+        let sharp = Settings { noise: 1e-4, rounds: 10, ..Settings::default() };
+        let got = fit(&prior, &problem, start, &sharp);
+        for (i, (c, want)) in got.coefficients.iter().zip(&truth).enumerate().take(8) {
+            assert!((c - want).abs() < 0.01, "component {i}: {c} against {want}");
+        }
+        let off = size(&|i| got.displacement[i] - prior.displacement(i, &truth));
+        assert!(off < 0.01 * want, "{off} off a deformation of {want}");
+        assert!((got.similarity.scale - turn.scale).abs() < 1e-4 * turn.scale);
+        // With the default the prior's term pulls c towards 0 a little: the shape is
+        // still within a tenth of the deformation.
+        let pulled = fit(&prior, &problem, start, &Settings::default());
         let off = size(&|i| pulled.displacement[i] - prior.displacement(i, &truth));
         assert!(off < 0.1 * want, "{off} off a deformation of {want}");
         let own = Surface::new(rest.clone(), tri.clone());
