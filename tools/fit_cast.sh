@@ -11,6 +11,7 @@
 # perfect correspondence instead: the fit run with the character's own vertices of
 # the same hm08 ids in place of the registration (what carrying the rig loses by
 # itself; examples/fit_compare's FIT_OWN), that rig written as HEAD.own.rig.toml.
+# FIT_ARGS are passed to each `facebake fit` (e.g. FIT_ARGS="--shape-prior none").
 #
 #   tools/fit_cast.sh [OUT]        (default target/fit-cast; its heads are made
 #                                   once and kept, its fits made again each run)
@@ -39,7 +40,7 @@ while read -r native head lm json unit vertices; do
   else
     rig=$stem.rig.toml
     report=$stem
-    "$bin" fit "$head" --unit "$unit" --landmarks "$lm" -o "$rig" >"$stem.fit.txt"
+    "$bin" fit "$head" --unit "$unit" --landmarks "$lm" ${FIT_ARGS:-} -o "$rig" >"$stem.fit.txt"
     t1=$(date +%s.%N)
     rm -rf "$stem.out"
     "$bin" bake --mesh "$head" --unit "$unit" --rig "$rig" --out-dir "$stem.out" --clips none >"$stem.bake.txt" 2>&1
