@@ -31,7 +31,8 @@ fn own_landmarks() -> LandmarkFile {
 #[test]
 fn a_known_correspondence_of_the_wrong_length_is_refused() {
     let known = vec![None; 3];
-    let fit = facebake::fit::fit_with(&plain_head(), &own_landmarks(), "landmarks", &Facs::builtin(), Some(&known));
+    let fit =
+        facebake::fit::fit_with(&plain_head(), &own_landmarks(), "landmarks", &Facs::builtin(), Some(&known), None);
     let message = fit.err().expect("refused").message();
     assert!(message.contains("has 3 positions"), "{message}");
 }

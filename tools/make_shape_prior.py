@@ -84,7 +84,9 @@ def main():
     x = np.array(rows)
     _, sv, vt = np.linalg.svd(x, full_matrices=False)
     share = np.cumsum(sv**2) / (sv**2).sum()
-    k = min(int(np.searchsorted(share, a.fraction) + 1), MAX_K)
+    k = min(int(np.searchsorted(share, a.fraction) + 1), MAX_K, len(sv))
+    if sv[k - 1] <= 1e-12 * sv[0]:
+        sys.exit(f"make_shape_prior: component {k} of {a.samples} samples is empty; take fewer components or more samples")
     print(f"{a.samples} samples, {k} components explain {100 * share[k - 1]:.2f} % "
           f"(rms difference from the built-in head {1000 * 0.1 * np.sqrt((x**2).mean() * 3):.2f} mm)")
     comps = vt[:k] * (sv[:k, None] / np.sqrt(a.samples))

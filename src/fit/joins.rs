@@ -29,11 +29,16 @@ use crate::input::mesh::{shortest_paths, vertex_neighbours};
 /// length apart along the template and joins nothing; closed lips land farther.
 pub const JOIN_RATIO: f64 = 4.0;
 /// The reach of the relaxation about a joining edge, as a share of the head's
-/// height (8 mm on a 315 mm head).
-pub const JOIN_REACH: f64 = 0.025;
-/// The most Gauss–Seidel passes of the relaxation; it stops sooner when no weight
-/// changes by more than [`SETTLED`].
+/// height (16 mm on a 315 mm head).
+pub const JOIN_REACH: f64 = 0.05;
+/// The most passes of the relaxation; it stops sooner when no weight changes by
+/// more than [`SETTLED`].
 const MAX_PASSES: usize = 20_000;
+/// Successive over-relaxation's factor ω (Young 1950): each pass moves a weight
+/// ω times the way to its neighbours' mean, which converges to the same blend
+/// for any ω in (0, 2), in far fewer passes than Gauss–Seidel's ω = 1 on a
+/// fine mesh, whose reach spans many rows of vertices.
+const OVER_RELAXATION: f64 = 1.9;
 const SETTLED: f64 = 1e-9;
 
 /// The mesh's vertices whose weights are relaxed, and its edges.
@@ -70,6 +75,15 @@ impl Joins {
                 return false;
             }
             let bound = JOIN_RATIO * positions[a].distance(positions[b as usize]);
+            // Triangles that share an edge are neighbours on the template's surface:
+            // the way between the two points is the straight one across that edge,
+            // not round by a corner (on a mesh finer than the template, far the
+            // longer). Triangles that share only a corner (the lips' at the mouth's
+            // corner) are measured round it.
+            let (ta, tb) = (template[ha.triangle as usize], template[hb.triangle as usize]);
+            if ta.iter().filter(|c| tb.contains(c)).count() == 2 && ha.point.distance(hb.point) <= bound {
+                return false;
+            }
             let goal = corners(&hb);
             let mut apart = true;
             let edges = |v: u32| t_neighbours[v as usize].iter().copied();
@@ -101,7 +115,7 @@ impl Joins {
     }
 
     /// `values` (one per mesh vertex, None off the template) with each free vertex's
-    /// value the mean of its neighbours' (Gauss–Seidel to convergence), the others
+    /// value the mean of its neighbours' (successive over-relaxation to convergence), the others
     /// kept: the harmonic blend across the joins. A vertex off the template counts
     /// as 0, as the rig reads a vertex a weight map does not list; within the reach
     /// of the template's edge it takes the blend.
@@ -118,8 +132,10 @@ impl Joins {
                     continue;
                 }
                 let mean = near.iter().map(|&n| values[n as usize].unwrap_or(0.0)).sum::<f64>() / near.len() as f64;
-                change = change.max((mean - values[v].unwrap_or(mean)).abs());
-                values[v] = Some(mean);
+                let old = values[v].unwrap_or(mean);
+                let step = OVER_RELAXATION * (mean - old);
+                change = change.max(step.abs());
+                values[v] = Some(old + step);
             }
             if change <= SETTLED {
                 break;

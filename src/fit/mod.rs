@@ -245,6 +245,12 @@ pub fn fit_with(
     // The shape prior: the template shaped like the head, and the similarity again.
     let pins: Vec<(u32, DVec3)> = marks.iter().map(|(l, q)| (head_index(l.hm08), *q)).collect();
     let (sim, shape) = match prior {
+        Some(prior) if prior.vertices() != n => {
+            return Err(Error::input(
+                "the shape prior",
+                format!("it is made for {} skin vertices, the built-in head has {n}", prior.vertices()),
+            ))
+        }
         Some(prior) => {
             let problem = prior::Problem {
                 rest: &rest,

@@ -1,8 +1,7 @@
 //! Between steps 1 and 2: a statistical shape prior, as morphable-model fitting
 //! starts (V. Blanz, T. Vetter, "A morphable model for the synthesis of 3D faces",
-//! SIGGRAPH 1999; Amberg et al. 2007 also start their non-rigid ICP from one). The
-//! built-in head's skin may move only along the principal directions of human head
-//! shapes, `rest + Σₖ cₖ Dₖ` (Dₖ one standard deviation of component k, made from
+//! SIGGRAPH 1999). The built-in head's skin may move only along the principal
+//! directions of human head shapes, `rest + Σₖ cₖ Dₖ` (Dₖ one standard deviation of component k, made from
 //! MakeHuman's identity targets by tools/make_shape_prior.py, assets/ORIGIN.md),
 //! with the coefficients c that minimise
 //!
@@ -13,7 +12,7 @@
 //! the M skin vertices that find the mesh point to plane (Chen and Medioni 1992), so
 //! that the surface says how far out the skin lies and the landmarks and the prior
 //! where along it; σ is the expected misfit (a share of the head's height), the last
-//! term the Mahalanobis distance from the built-in head, which is c = 0 (the prior
+//! term the squared Mahalanobis distance from the built-in head, which is c = 0 (the prior
 //! is uncentred). For fixed correspondences E is quadratic in c: its K × K normal
 //! equations are solved by Cholesky, then the similarity is fitted again to the
 //! shaped landmarks (Horn 1987) and the correspondences are found again.
@@ -46,7 +45,7 @@ pub struct ShapePrior {
 impl ShapePrior {
     /// The built-in prior, checked against the built-in head's skin.
     pub fn builtin() -> Result<ShapePrior> {
-        let skin = crate::input::mesh::Mesh::builtin_head().group("skin").map_or(0, |g| g.vertices.len());
+        let skin = crate::input::mesh::Mesh::builtin_head().group("skin").map_or(0, |g| g.vertices.end as usize);
         ShapePrior::read(BUILTIN, "the built-in shape prior (assets/shape_prior.bin)", skin)
     }
 
@@ -94,6 +93,11 @@ impl ShapePrior {
         Ok(ShapePrior { components: k, basis })
     }
 
+    /// How many skin vertices it is made for.
+    pub fn vertices(&self) -> usize {
+        self.basis.len() / self.components
+    }
+
     /// How many components it holds.
     pub fn components(&self) -> usize {
         self.components
@@ -106,7 +110,7 @@ impl ShapePrior {
 
     /// Every skin vertex's displacement for coefficients `c`.
     pub fn displacements(&self, c: &[f64]) -> Vec<DVec3> {
-        (0..self.basis.len() / self.components).map(|i| self.displacement(i, c)).collect()
+        (0..self.vertices()).map(|i| self.displacement(i, c)).collect()
     }
 }
 
