@@ -111,6 +111,17 @@ fn a_rotated_head_gives_the_rotated_shapes() {
     );
 }
 
+/// The built-in head's own landmarks as (name, vertex id) lines of a landmark file.
+fn own_landmark_vertices() -> Vec<(&'static str, String)> {
+    let own = own_landmarks();
+    SET.iter()
+        .map(|l| match own.points[l.name] {
+            Point::Vertex(v) => (l.name, v.to_string()),
+            Point::Xyz(_) => unreachable!(),
+        })
+        .collect()
+}
+
 fn landmark_text(points: &[(&str, String)]) -> String {
     let mut s = String::from("format = \"facebake-landmarks-1\"\n[points]\n");
     for (n, p) in points {
@@ -196,14 +207,7 @@ fn mesh_node_is_for_gltf_heads_only() {
     std::fs::create_dir_all(&dir).unwrap();
     let head = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/head.obj");
     let lm = dir.join("all.toml");
-    let own = own_landmarks();
-    let points: Vec<(&str, String)> = SET
-        .iter()
-        .map(|l| match own.points[l.name] {
-            Point::Vertex(v) => (l.name, v.to_string()),
-            Point::Xyz(_) => unreachable!(),
-        })
-        .collect();
+    let points = own_landmark_vertices();
     std::fs::write(&lm, landmark_text(&points)).unwrap();
     let out = dir.join("head.rig.toml");
     let run = Command::new(env!("CARGO_BIN_EXE_facebake"))
@@ -257,14 +261,7 @@ fn the_shape_prior_finds_a_reshaped_head() {
     }
     let head = dir.join("reshaped.obj");
     std::fs::write(&head, text).unwrap();
-    let own = own_landmarks();
-    let points: Vec<(&str, String)> = SET
-        .iter()
-        .map(|l| match own.points[l.name] {
-            Point::Vertex(v) => (l.name, v.to_string()),
-            Point::Xyz(_) => unreachable!(),
-        })
-        .collect();
+    let points = own_landmark_vertices();
     let lm = dir.join("all.toml");
     std::fs::write(&lm, landmark_text(&points)).unwrap();
     for (choice, code) in [("human", 0), ("none", 0), ("sculpted", 2)] {

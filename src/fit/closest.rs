@@ -150,6 +150,11 @@ impl Surface {
         let [a, b, c] = self.triangles[t as usize].map(|v| self.positions[v as usize]);
         (b - a).cross(c - a).normalize_or_zero()
     }
+
+    /// Every triangle's unit normal, in triangle order.
+    pub fn normals(&self) -> Vec<DVec3> {
+        (0..self.triangles.len() as u32).map(|t| self.normal(t)).collect()
+    }
 }
 
 /// The point of triangle `[a, b, c]` nearest `p`, with its barycentric coordinates.

@@ -118,7 +118,7 @@ pub fn register(
     let mut distance = vec![f64::INFINITY; n];
     let stages = schedule.stiffness.len();
     let facing = schedule.facing;
-    let target_normals: Vec<DVec3> = (0..target.triangles.len() as u32).map(|t| target.normal(t)).collect();
+    let target_normals = target.normals();
     // The mesh's vertices for the reverse matches (off its boundary; at most one per
     // template vertex), with their normals, and the template's boundary, where a
     // reverse match may not land.
@@ -170,7 +170,7 @@ pub fn register(
             let mut goal: Vec<DVec3> = data.iter().map(|d| d.1).collect();
             if reverse > 0.0 {
                 let fitted = Surface::new(deformed.clone(), triangles.to_vec());
-                let fitted_normals: Vec<DVec3> = (0..triangles.len() as u32).map(|t| fitted.normal(t)).collect();
+                let fitted_normals = fitted.normals();
                 let hits: Vec<Option<(usize, [f64; 3], DVec3)>> = mesh_vertices
                     .par_iter()
                     .map(|&(p, normal)| {

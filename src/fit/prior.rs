@@ -163,7 +163,7 @@ pub struct Problem<'a> {
 pub fn fit(prior: &ShapePrior, problem: &Problem, start: Similarity, settings: &Settings) -> Shaped {
     let (k, n) = (prior.components, problem.rest.len());
     let facing = super::nicp::Schedule::default().facing;
-    let normals: Vec<DVec3> = (0..problem.surface.triangles.len() as u32).map(|t| problem.surface.normal(t)).collect();
+    let normals = problem.surface.normals();
     let sigma2 = (settings.noise * problem.height).powi(2);
     let mut c = vec![0.0; k];
     let mut sim = start;
