@@ -12,10 +12,12 @@
 //! goes on past it (a neck cut lower than the template's, under a chin where the
 //! jaw region is still 0.5–0.7), the mesh's vertices beyond the template's reach
 //! carry nothing (0), and the weights step from the template's edge to 0 across one
-//! row of triangles, which the jaw's drop turns over; relaxed, the weights fall to
-//! 0 over the reach on either side of that edge. On a mesh that joins nothing and
-//! lies within the template (the built-in head, any mesh that keeps the slit open)
-//! the weights stay as sampled.
+//! row of triangles, which the jaw's drop turns over; relaxed, the weights fall
+//! from the template's edge to 0 over the reach beyond it. The vertices on the
+//! template keep what they sampled there: a remesh whose neck ring lies a little
+//! past the template's keeps the jaw region's own falloff under the chin. On a mesh
+//! that joins nothing and lies within the template (the built-in head, any mesh
+//! that keeps the slit open) the weights stay as sampled.
 
 use glam::DVec3;
 use rayon::prelude::*;
@@ -43,7 +45,9 @@ const SETTLED: f64 = 1e-9;
 
 /// The mesh's vertices whose weights are relaxed, and its edges.
 pub struct Joins {
-    /// Per mesh vertex, whether it lies within the reach of a joining edge.
+    /// Per mesh vertex, whether its weight is relaxed: within the reach of an edge
+    /// joining two points of the template, or off the template within the reach of
+    /// its edge.
     pub free: Vec<bool>,
     neighbours: Vec<Vec<u32>>,
 }
@@ -63,14 +67,9 @@ impl Joins {
         let t_neighbours = vertex_neighbours(template, fitted.len(), |_| true);
         let neighbours = vertex_neighbours(triangles, positions.len(), |_| true);
         let corners = |h: &Hit| template[h.triangle as usize].map(|c| (c, fitted[c as usize].distance(h.point)));
-        // Each edge once (from its lower end), the ends of those that join.
+        // Whether an edge between two points of the template joins.
         let apart = |a: usize, b: u32| {
-            let (ha, hb) = match (hits[a], hits[b as usize]) {
-                (Some(ha), Some(hb)) => (ha, hb),
-                // One end on the template, the other past its edge.
-                (None, None) => return false,
-                _ => return true,
-            };
+            let (Some(ha), Some(hb)) = (hits[a], hits[b as usize]) else { return false };
             if ha.triangle == hb.triangle {
                 return false;
             }
@@ -94,6 +93,7 @@ impl Joins {
             });
             apart
         };
+        // Each edge once (from its lower end), the ends of those that join.
         let ends: Vec<(u32, f64)> = (0..positions.len())
             .into_par_iter()
             .flat_map_iter(|a| {
@@ -105,12 +105,20 @@ impl Joins {
                     .collect::<Vec<_>>()
             })
             .collect();
+        let off = |v: u32| hits[v as usize].is_none();
+        // The template's edge: the mesh's vertices off the template beside one on it.
+        let past: Vec<(u32, f64)> = (0..positions.len() as u32)
+            .filter(|&v| off(v) && neighbours[v as usize].iter().any(|&n| !off(n)))
+            .map(|v| (v, 0.0))
+            .collect();
         let mut free = vec![false; positions.len()];
-        let edges = |v: u32| neighbours[v as usize].iter().copied();
-        shortest_paths(positions, edges, &ends, reach, |v, _, _| {
+        let mut mark = |v: u32, _: f64, _: Option<u32>| {
             free[v as usize] = true;
             false
-        });
+        };
+        shortest_paths(positions, |v| neighbours[v as usize].iter().copied(), &ends, reach, &mut mark);
+        let beyond = |v: u32| neighbours[v as usize].iter().copied().filter(move |&n| off(n));
+        shortest_paths(positions, beyond, &past, reach, &mut mark);
         Joins { free, neighbours }
     }
 
@@ -236,19 +244,20 @@ mod tests {
         let at = |i: u32, j: u32| w[(j * n + i) as usize];
         for i in 0..n {
             let column: Vec<f64> = (0..8).map(|j| at(i, j).unwrap_or(0.0)).collect();
-            // Row 0 (1.5 from the edge's row 2) kept at 1; rows 1–4 free; row 5 on,
-            // past the reach and off the template, listed as nothing.
-            assert_eq!(at(i, 0), Some(1.0), "{column:?}");
+            // Rows 0–2, on the template, keep what they sampled; rows 3 and 4, off
+            // it within the relaxation's reach (1.5) of row 3, are free; row 5 on,
+            // past the reach, listed as nothing.
+            assert!((0..3).all(|j| at(i, j) == Some(1.0)), "{column:?}");
             assert!((5..8).all(|j| at(i, j).is_none()), "{column:?}");
             assert!(column.windows(2).all(|p| p[1] <= p[0] + 1e-9), "monotone: {column:?}");
             assert!(column.windows(2).all(|p| p[0] - p[1] <= 0.5), "no step over 1/2: {column:?}");
         }
-        // Away from the strip's ends, close to linear from 1 (row 0) to 0 (row 5).
-        for j in 1..5 {
+        // Away from the strip's ends, close to linear from 1 (row 2) to 0 (row 5).
+        for j in 3..5 {
             let mid = at(5, j).expect("free");
-            assert!((mid - (1.0 - j as f64 / 5.0)).abs() < 0.05, "row {j}: {mid}");
+            assert!((mid - (1.0 - (j - 2) as f64 / 3.0)).abs() < 0.05, "row {j}: {mid}");
         }
-        assert_eq!(joins.free.iter().filter(|&&f| f).count(), 4 * n as usize);
+        assert_eq!(joins.free.iter().filter(|&&f| f).count(), 2 * n as usize);
     }
 
     #[test]
