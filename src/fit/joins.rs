@@ -7,8 +7,9 @@
 //! corners' triangles turn over. An edge of the mesh *joins* when its two ends land
 //! on the fitted template farther apart along the template's surface than
 //! [`JOIN_RATIO`] times the edge; the weights within a reach of a joining edge are
-//! replaced by the harmonic blend of the weights around them, so the step becomes
-//! a slope over that reach. The template's own edge is a join too: where the mesh
+//! solved again so that no joining edge steps and every other edge keeps the
+//! template's slope (up to [`KEPT_SLOPE`]): the step becomes a slope over that
+//! reach, and the jaw region's own shape there stays. The template's own edge is a join too: where the mesh
 //! goes on past it (a neck cut lower than the template's, under a chin where the
 //! jaw region is still 0.5–0.7), the mesh's vertices beyond the template's reach
 //! carry nothing (0), and the weights step from the template's edge to 0 across one
@@ -42,6 +43,12 @@ const MAX_PASSES: usize = 20_000;
 /// fine mesh, whose reach spans many rows of vertices.
 const OVER_RELAXATION: f64 = 1.9;
 const SETTLED: f64 = 1e-9;
+/// The steepest slope of the template's weights an edge within the reach keeps, as
+/// a share of a unit step spread over the reach: steeper slopes (the lower lip's
+/// rise from the slit on the template's fine rows) are cut to it, so the slope and
+/// the step spread beside it together stay under what the jaw's thrust and
+/// sideways turn fold (MediaPipe's closed lips fold at 1).
+const KEPT_SLOPE: f64 = 0.5;
 
 /// The mesh's vertices whose weights are relaxed, and its edges.
 pub struct Joins {
@@ -50,6 +57,11 @@ pub struct Joins {
     /// its edge.
     pub free: Vec<bool>,
     neighbours: Vec<Vec<u32>>,
+    /// The joining edges between two points of the template (lower end first).
+    joined: ahash::AHashSet<(u32, u32)>,
+    /// The steepest slope a free edge keeps from the sampled weights, per mesh unit.
+    steepest: f64,
+    positions: Vec<DVec3>,
 }
 
 impl Joins {
@@ -93,18 +105,21 @@ impl Joins {
             });
             apart
         };
-        // Each edge once (from its lower end), the ends of those that join.
-        let ends: Vec<(u32, f64)> = (0..positions.len())
+        // Each edge once (from its lower end), those that join.
+        let joined: ahash::AHashSet<(u32, u32)> = (0..positions.len())
             .into_par_iter()
             .flat_map_iter(|a| {
                 neighbours[a]
                     .iter()
                     .filter(move |&&b| b as usize > a)
                     .filter(move |&&b| apart(a, b))
-                    .flat_map(move |&b| [(a as u32, 0.0), (b, 0.0)])
+                    .map(move |&b| (a as u32, b))
                     .collect::<Vec<_>>()
             })
+            .collect::<Vec<_>>()
+            .into_iter()
             .collect();
+        let ends: Vec<(u32, f64)> = joined.iter().flat_map(|&(a, b)| [(a, 0.0), (b, 0.0)]).collect();
         let off = |v: u32| hits[v as usize].is_none();
         // The template's edge: the mesh's vertices off the template beside one on it.
         let past: Vec<(u32, f64)> = (0..positions.len() as u32)
@@ -119,27 +134,43 @@ impl Joins {
         shortest_paths(positions, |v| neighbours[v as usize].iter().copied(), &ends, reach, &mut mark);
         let beyond = |v: u32| neighbours[v as usize].iter().copied().filter(move |&n| off(n));
         shortest_paths(positions, beyond, &past, reach, &mut mark);
-        Joins { free, neighbours }
+        Joins { free, neighbours, joined, steepest: KEPT_SLOPE / reach, positions: positions.to_vec() }
     }
 
     /// `values` (one per mesh vertex, None off the template) with each free vertex's
-    /// value the mean of its neighbours' (successive over-relaxation to convergence), the others
-    /// kept: the harmonic blend across the joins. A vertex off the template counts
+    /// value solved so that along every edge at it the values differ as sampled
+    /// (cut to [`KEPT_SLOPE`]), except across a joining edge and an edge off the
+    /// template, where they differ by nothing (the least-squares solution, the
+    /// others kept: successive over-relaxation to convergence). The step a join
+    /// carries is spread over the reach, and the template's slopes there are kept
+    /// (the jaw region's falloff down the chin, the still upper lip's edge); where
+    /// nothing joins, the values stay as sampled. A vertex off the template counts
     /// as 0, as the rig reads a vertex a weight map does not list; within the reach
-    /// of the template's edge it takes the blend.
-    pub fn relax(&self, mut values: Vec<Option<f64>>) -> Vec<Option<f64>> {
-        let free: Vec<usize> = (0..values.len()).filter(|&v| self.free[v]).collect();
+    /// of the template's edge it takes the blend of its neighbours.
+    pub fn relax(&self, sampled: Vec<Option<f64>>) -> Vec<Option<f64>> {
+        let free: Vec<usize> = (0..sampled.len()).filter(|&v| self.free[v]).collect();
+        let mut values = sampled.clone();
         for &v in &free {
             values[v] = Some(values[v].unwrap_or(0.0));
         }
+        // Per free vertex, its neighbours and the difference each edge keeps.
+        let kept = |a: usize, b: u32| match (sampled[a], sampled[b as usize]) {
+            (Some(x), Some(y)) if !self.joined.contains(&((a as u32).min(b), (a as u32).max(b))) => {
+                let most = self.steepest * self.positions[a].distance(self.positions[b as usize]);
+                (x - y).clamp(-most, most)
+            }
+            _ => 0.0,
+        };
+        let edges: Vec<Vec<(u32, f64)>> =
+            free.iter().map(|&v| self.neighbours[v].iter().map(|&n| (n, kept(v, n))).collect()).collect();
         for _ in 0..MAX_PASSES {
             let mut change = 0.0f64;
-            for &v in &free {
-                let near = &self.neighbours[v];
+            for (&v, near) in free.iter().zip(&edges) {
                 if near.is_empty() {
                     continue;
                 }
-                let mean = near.iter().map(|&n| values[n as usize].unwrap_or(0.0)).sum::<f64>() / near.len() as f64;
+                let mean =
+                    near.iter().map(|&(n, d)| values[n as usize].unwrap_or(0.0) + d).sum::<f64>() / near.len() as f64;
                 let old = values[v].unwrap_or(mean);
                 let step = OVER_RELAXATION * (mean - old);
                 change = change.max(step.abs());
@@ -282,6 +313,33 @@ mod tests {
             assert!((mid - j as f64 / 5.0).abs() < 0.05, "row {j}: {mid}");
         }
         assert!(joins.free.iter().filter(|&&f| f).count() == 4 * n as usize);
+    }
+
+    /// The slit's step with a bump of `height` on the lower sheet's middle row
+    /// (x 4..=7), relaxed: the bump's rise on the mesh's row 1, which the reach
+    /// frees (the mean over the bump's columns less that over columns 1, 2, 9, 10).
+    fn bump_kept(height: f64) -> f64 {
+        let ((tp, tt), step, (mp, mt)) = slit();
+        let n = 12;
+        let bump = |v: usize| if v / n as usize == 1 && (4..=7).contains(&(v % n as usize)) { height } else { 0.0 };
+        let weight: Vec<f64> = step.iter().enumerate().map(|(v, w)| w + bump(v)).collect();
+        let (joins, w) = carried(&tp, &tt, &weight, &mp, &mt);
+        assert!(joins.free[n as usize + 5]);
+        let mean = |cols: &[usize]| cols.iter().map(|&i| w[n as usize + i]).sum::<f64>() / cols.len() as f64;
+        mean(&[4, 5, 6, 7]) - mean(&[1, 2, 9, 10])
+    }
+
+    #[test]
+    fn the_templates_slopes_are_kept_across_the_reach_up_to_the_steepest() {
+        // A bump of 0.2 inside the reach, whose edges rise 0.2 (under the steepest
+        // kept, KEPT_SLOPE / reach = 1/3 per unit): kept, where the harmonic blend
+        // of the rows outside the reach (no bump) would flatten it to nothing.
+        let kept = bump_kept(0.2);
+        assert!((kept - 0.2).abs() < 0.05, "{kept}");
+        // A bump of 1 rises faster than a join's step spread over the reach could
+        // turn over: each edge keeps at most a third of it, the row under half.
+        let steep = bump_kept(1.0);
+        assert!(steep > 0.2 && steep < 0.5, "{steep}");
     }
 
     #[test]
