@@ -13,8 +13,8 @@
 # itself; examples/fit_compare's FIT_OWN), that rig written as HEAD.own.rig.toml.
 # FIT_ARGS are passed to each `facebake fit` (e.g. FIT_ARGS="--shape-prior none").
 # With FIT_GATES=1 it instead makes an upright copy of each head (OUT/upright,
-# once), fits it and runs inspect's visible and blink gates on it, one line per
-# head, and exits 1 if any gate fails.
+# once), fits it and runs inspect's visible and blink gates on it: one line per
+# head, then how many heads pass both; exit 1 if any fails.
 #
 #   tools/fit_cast.sh [OUT]        (default target/fit-cast; its heads are made
 #                                   once and kept, its fits made again each run)
@@ -27,22 +27,34 @@ py=target/venv/bin/python
 bin=target/release/facebake
 compare=target/release/examples/fit_compare
 mkdir -p "$out"
-if [ -n "${FIT_GATES:-}" ]; then
+if [ "${FIT_GATES:-0}" != 0 ]; then
   if [ ! -s "$out/upright.list" ]; then
     "$py" tools/fit_crowd.py --out "$out/upright" --only child-f,child-m,heavy-f,heavy-m,old-f,old-m \
       --topologies iso,dec --upright | grep -- '-native.obj ' >"$out/upright.list.part"
     mv "$out/upright.list.part" "$out/upright.list"
   fi
-  status=0
-  while read -r native head lm json unit vertices; do
+  failed=0 heads=0
+  while read -r _ head lm _ unit _; do
     stem=${head%.obj}
-    "$bin" fit "$head" --unit "$unit" --landmarks "$lm" ${FIT_ARGS:-} -o "$stem.rig.toml" >"$stem.fit.txt"
+    heads=$((heads + 1))
+    if ! "$bin" fit "$head" --unit "$unit" --landmarks "$lm" ${FIT_ARGS:-} -o "$stem.rig.toml" >"$stem.fit.txt" 2>&1 </dev/null; then
+      echo "$(basename "$head"): fit failed (see $stem.fit.txt)"
+      failed=$((failed + 1))
+      continue
+    fi
+    rc=0
     "$bin" inspect --mesh "$head" --unit "$unit" --rig "$stem.rig.toml" --gates visible,blink --clips none \
-      >"$stem.inspect.txt" 2>&1 || status=1
-    printf '%s: %s\n' "$(basename "$head")" \
-      "$(grep -E '^  (visible|blink) ' "$stem.inspect.txt" | awk '{printf "%s %s (%s of %s failing)  ", $1, $2, $5, $3}')"
+      >"$stem.inspect.txt" 2>&1 </dev/null || rc=$?
+    if [ "$rc" -gt 1 ]; then
+      echo "$(basename "$head"): inspect failed (see $stem.inspect.txt)"
+    else
+      printf '%s: %s\n' "$(basename "$head")" \
+        "$(grep -E '^  (visible|blink) ' "$stem.inspect.txt" | awk '{printf "%s %s (%s of %s failing)  ", $1, $2, $5, $3}')"
+    fi
+    [ "$rc" -eq 0 ] || failed=$((failed + 1))
   done <"$out/upright.list"
-  exit $status
+  echo "gates: $((heads - failed)) of $heads heads pass every gate"
+  exit $((failed > 0))
 fi
 if [ ! -s "$out/heads.list" ]; then
   "$py" tools/fit_crowd.py --out "$out/heads" --only child-f,child-m,heavy-f,heavy-m,old-f,old-m \

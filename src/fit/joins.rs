@@ -7,11 +7,12 @@
 //! corners' triangles turn over. An edge of the mesh *joins* when its two ends land
 //! on the fitted template farther apart along the template's surface than
 //! [`JOIN_RATIO`] times the edge; the weights within a reach of a joining edge are
-//! solved again so that no joining edge steps and every other edge keeps the
-//! template's slope (up to [`KEPT_SLOPE`]): the step becomes a slope over that
-//! reach, and the jaw region's own shape there stays. The template's own edge is a join too: where the mesh
-//! goes on past it (a neck cut lower than the template's, under a chin where the
-//! jaw region is still 0.5–0.7), the mesh's vertices beyond the template's reach
+//! solved again so that, as nearly as least squares allows, no joining edge steps
+//! and every other edge keeps the template's slope (up to [`KEPT_SLOPE`]): the
+//! step becomes a slope over that reach, and the jaw region's own shape there
+//! stays. The template's own edge is a join too: where the mesh goes on past it
+//! (a neck cut lower than the template's, under a chin where the jaw region is
+//! still 0.5–0.7), the mesh's vertices beyond the template's reach
 //! carry nothing (0), and the weights step from the template's edge to 0 across one
 //! row of triangles, which the jaw's drop turns over; relaxed, the weights fall
 //! from the template's edge to 0 over the reach beyond it. The vertices on the
@@ -38,16 +39,18 @@ pub const JOIN_REACH: f64 = 0.05;
 /// more than [`SETTLED`].
 const MAX_PASSES: usize = 20_000;
 /// Successive over-relaxation's factor ω (Young 1950): each pass moves a weight
-/// ω times the way to its neighbours' mean, which converges to the same blend
-/// for any ω in (0, 2), in far fewer passes than Gauss–Seidel's ω = 1 on a
-/// fine mesh, whose reach spans many rows of vertices.
+/// ω times the way to the mean of its neighbours' weights plus the differences
+/// their edges keep, which converges to the same solution for any ω in (0, 2),
+/// in far fewer passes than Gauss–Seidel's ω = 1 on a fine mesh, whose reach
+/// spans many rows of vertices.
 const OVER_RELAXATION: f64 = 1.9;
 const SETTLED: f64 = 1e-9;
 /// The steepest slope of the template's weights an edge within the reach keeps, as
 /// a share of a unit step spread over the reach: steeper slopes (the lower lip's
 /// rise from the slit on the template's fine rows) are cut to it, so the slope and
 /// the step spread beside it together stay under what the jaw's thrust and
-/// sideways turn fold (MediaPipe's closed lips fold at 1).
+/// sideways turn fold (MediaPipe's closed lips: with slopes cut at 1, AU30 turns 2
+/// triangles over; uncut, AU30 and AU29 turn 7).
 const KEPT_SLOPE: f64 = 0.5;
 
 /// The mesh's vertices whose weights are relaxed, and its edges.
@@ -56,12 +59,9 @@ pub struct Joins {
     /// joining two points of the template, or off the template within the reach of
     /// its edge.
     pub free: Vec<bool>,
-    neighbours: Vec<Vec<u32>>,
-    /// The joining edges between two points of the template (lower end first).
-    joined: ahash::AHashSet<(u32, u32)>,
-    /// The steepest slope a free edge keeps from the sampled weights, per mesh unit.
-    steepest: f64,
-    positions: Vec<DVec3>,
+    /// Per free vertex, its neighbours and the largest difference of the sampled
+    /// weights each edge keeps (0 across a joining edge).
+    edges: Vec<(u32, Vec<(u32, f64)>)>,
 }
 
 impl Joins {
@@ -134,47 +134,58 @@ impl Joins {
         shortest_paths(positions, |v| neighbours[v as usize].iter().copied(), &ends, reach, &mut mark);
         let beyond = |v: u32| neighbours[v as usize].iter().copied().filter(move |&n| off(n));
         shortest_paths(positions, beyond, &past, reach, &mut mark);
-        Joins { free, neighbours, joined, steepest: KEPT_SLOPE / reach, positions: positions.to_vec() }
+        let steepest = KEPT_SLOPE / reach;
+        let edges = (0..positions.len() as u32)
+            .filter(|&v| free[v as usize])
+            .map(|v| {
+                let most = |n: u32| {
+                    let joins = joined.contains(&(v.min(n), v.max(n)));
+                    if joins {
+                        0.0
+                    } else {
+                        steepest * positions[v as usize].distance(positions[n as usize])
+                    }
+                };
+                (v, neighbours[v as usize].iter().map(|&n| (n, most(n))).collect())
+            })
+            .collect();
+        Joins { free, edges }
     }
 
-    /// `values` (one per mesh vertex, None off the template) with each free vertex's
-    /// value solved so that along every edge at it the values differ as sampled
-    /// (cut to [`KEPT_SLOPE`]), except across a joining edge and an edge off the
-    /// template, where they differ by nothing (the least-squares solution, the
-    /// others kept: successive over-relaxation to convergence). The step a join
+    /// `sampled` (one weight per mesh vertex, None off the template) with each free
+    /// vertex's weight solved so that along every edge at it the weights differ as
+    /// the sampled ones do (cut to [`KEPT_SLOPE`]), and across a joining edge and an
+    /// edge off the template by nothing, as nearly as least squares allows (the
+    /// others kept; successive over-relaxation to convergence). The step a join
     /// carries is spread over the reach, and the template's slopes there are kept
     /// (the jaw region's falloff down the chin, the still upper lip's edge); where
-    /// nothing joins, the values stay as sampled. A vertex off the template counts
+    /// nothing joins, the weights stay as sampled. A vertex off the template counts
     /// as 0, as the rig reads a vertex a weight map does not list; within the reach
     /// of the template's edge it takes the blend of its neighbours.
     pub fn relax(&self, sampled: Vec<Option<f64>>) -> Vec<Option<f64>> {
-        let free: Vec<usize> = (0..sampled.len()).filter(|&v| self.free[v]).collect();
         let mut values = sampled.clone();
-        for &v in &free {
-            values[v] = Some(values[v].unwrap_or(0.0));
-        }
         // Per free vertex, its neighbours and the difference each edge keeps.
-        let kept = |a: usize, b: u32| match (sampled[a], sampled[b as usize]) {
-            (Some(x), Some(y)) if !self.joined.contains(&((a as u32).min(b), (a as u32).max(b))) => {
-                let most = self.steepest * self.positions[a].distance(self.positions[b as usize]);
-                (x - y).clamp(-most, most)
-            }
-            _ => 0.0,
-        };
-        let edges: Vec<Vec<(u32, f64)>> =
-            free.iter().map(|&v| self.neighbours[v].iter().map(|&n| (n, kept(v, n))).collect()).collect();
+        let edges: Vec<(usize, Vec<(usize, f64)>)> = self
+            .edges
+            .iter()
+            .map(|(v, near)| {
+                let v = *v as usize;
+                values[v] = Some(values[v].unwrap_or(0.0));
+                let kept = |n: usize, most: f64| match (sampled[v], sampled[n]) {
+                    (Some(x), Some(y)) => (x - y).min(most).max(-most),
+                    _ => 0.0,
+                };
+                (v, near.iter().map(|&(n, most)| (n as usize, kept(n as usize, most))).collect())
+            })
+            .collect();
         for _ in 0..MAX_PASSES {
             let mut change = 0.0f64;
-            for (&v, near) in free.iter().zip(&edges) {
-                if near.is_empty() {
-                    continue;
-                }
-                let mean =
-                    near.iter().map(|&(n, d)| values[n as usize].unwrap_or(0.0) + d).sum::<f64>() / near.len() as f64;
-                let old = values[v].unwrap_or(mean);
-                let step = OVER_RELAXATION * (mean - old);
+            for (v, near) in &edges {
+                let total: f64 = near.iter().map(|&(n, d)| values[n].unwrap_or(0.0) + d).sum();
+                let old = values[*v].unwrap_or(0.0);
+                let step = OVER_RELAXATION * (total / near.len().max(1) as f64 - old);
                 change = change.max(step.abs());
-                values[v] = Some(old + step);
+                values[*v] = Some(old + step);
             }
             if change <= SETTLED {
                 break;
