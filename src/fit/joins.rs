@@ -303,6 +303,28 @@ mod tests {
     }
 
     #[test]
+    fn a_join_and_the_templates_edge_relax_together() {
+        // The slit's template, and a mesh across it that goes on past the upper
+        // sheet's edge (y = 5) to y = 10: the rows y = 6 on are off the template
+        // (reach 0.5). Rows 1–4 are freed by the slit's join, rows 6 and 7 by the
+        // edge; row 5 is kept at its sampled 1, row 8 on carries nothing.
+        let ((tp, tt), weight, _) = slit();
+        let n = 12;
+        let (mp, mt) = grid(n, 11, 0.0, 0.0);
+        let (joins, w) = carried_within(&tp, &tt, &weight, &mp, &mt, 0.5);
+        for i in 0..n {
+            let column: Vec<f64> = (0..11).map(|j| w[(j * n + i) as usize].unwrap_or(0.0)).collect();
+            assert_eq!(column[0], 0.0, "{column:?}");
+            assert_eq!(column[5], 1.0, "{column:?}");
+            assert!((8..11).all(|j| w[(j * n + i) as usize].is_none()), "{column:?}");
+            assert!(column[..6].windows(2).all(|p| p[1] >= p[0] - 1e-9), "rising to the edge: {column:?}");
+            assert!(column[5..].windows(2).all(|p| p[1] <= p[0] + 1e-9), "falling past it: {column:?}");
+            assert!(column.windows(2).all(|p| (p[1] - p[0]).abs() <= 0.5), "no step over 1/2: {column:?}");
+        }
+        assert_eq!(joins.free.iter().filter(|&&f| f).count(), 6 * n as usize);
+    }
+
+    #[test]
     fn a_mesh_across_the_slit_gets_a_slope_not_a_step() {
         let ((tp, tt), weight, (mp, mt)) = slit();
         let (joins, w) = carried(&tp, &tt, &weight, &mp, &mt);
