@@ -27,12 +27,19 @@ py=target/venv/bin/python
 bin=target/release/facebake
 compare=target/release/examples/fit_compare
 mkdir -p "$out"
-if [ "${FIT_GATES:-0}" != 0 ]; then
-  if [ ! -s "$out/upright.list" ]; then
-    "$py" tools/fit_crowd.py --out "$out/upright" --only child-f,child-m,heavy-f,heavy-m,old-f,old-m \
-      --topologies iso,dec --upright | grep -- '-native.obj ' >"$out/upright.list.part"
-    mv "$out/upright.list.part" "$out/upright.list"
+# LIST DIR [ARGS]: the cast made by tools/fit_crowd.py into DIR, its heads listed in
+# LIST (native, head, landmarks, transform, unit, vertices), once.
+cast() {
+  local list=$1 dir=$2
+  shift 2
+  if [ ! -s "$list" ]; then
+    "$py" tools/fit_crowd.py --out "$dir" --only child-f,child-m,heavy-f,heavy-m,old-f,old-m \
+      --topologies iso,dec "$@" | grep -- '-native.obj ' >"$list.part"
+    mv "$list.part" "$list"
   fi
+}
+if [ "${FIT_GATES:-0}" != 0 ]; then
+  cast "$out/upright.list" "$out/upright" --upright
   failed=0 heads=0
   while read -r _ head lm _ unit _; do
     stem=${head%.obj}
@@ -56,11 +63,7 @@ if [ "${FIT_GATES:-0}" != 0 ]; then
   echo "gates: $((heads - failed)) of $heads heads pass every gate"
   exit $((failed > 0))
 fi
-if [ ! -s "$out/heads.list" ]; then
-  "$py" tools/fit_crowd.py --out "$out/heads" --only child-f,child-m,heavy-f,heavy-m,old-f,old-m \
-    --topologies iso,dec | grep -- '-native.obj ' >"$out/heads.list.part"
-  mv "$out/heads.list.part" "$out/heads.list"
-fi
+cast "$out/heads.list" "$out/heads"
 rm -f "$out/summary.txt"
 while read -r native head lm json unit vertices; do
   stem=${head%.obj}
